@@ -1,0 +1,30 @@
+cmake_minimum_required(VERSION 3.25)
+project(fractal_mpc VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(FMPC_WERROR "Treat warnings in the project's own code as errors" ON)
+option(FMPC_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(FMPC_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(FmpcHelpers)
+include(FmpcDependencies)
+
+if(FMPC_BUILD_TESTS)
+  enable_testing()
+  include(GoogleTest)
+endif()
+
+# Folders in dependency order: the arrows point server -> storage -> core, plants -> client, core.
+foreach(dir core proto storage server client plants tests bench)
+  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt")
+    add_subdirectory(${dir})
+  endif()
+endforeach()

@@ -1,0 +1,6 @@
+# core/: the math, no I/O. One target per subfolder (one concern each).
+foreach(dir base autodiff timeseries rules fractal nmpc pid)
+  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt")
+    add_subdirectory(${dir})
+  endif()
+endforeach()

@@ -1,0 +1,1 @@
+fmpc_library(fmpc_autodiff INTERFACE DEPS Eigen3::Eigen)

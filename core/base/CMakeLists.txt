@@ -1,0 +1,1 @@
+fmpc_library(fmpc_base INTERFACE DEPS absl::status absl::statusor absl::strings Eigen3::Eigen)

@@ -1,0 +1,70 @@
+// The contract between the NMPC and the models it optimizes over.
+//
+// A Predictor maps the plant's recent history and a planned input trajectory to predicted
+// outputs over the horizon (ŷ_{k+1} … ŷ_{k+N0} of eq. 4), with the exact Jacobian of those
+// predictions with respect to the planned inputs. Three families implement it: the raw rule set
+// R1 (eq. 8–9), the fractal rule set S (χ{S}, Fig. 3), and the physical model (plants/, CVODES
+// with forward sensitivities). The rule predictors are written once, templated on their scalar,
+// and produce the Jacobian by running on fmpc::Jet.
+//
+// Units: everything here is in engineering units (the tags' own units). Rule predictors scale
+// internally by the model's engineering ranges.
+//
+// Time indexing at sample k (the move being decided is u_k):
+//   history.y  ny × (n+1)  columns y_{k−n} … y_k   (oldest first, the last column is y_k)
+//   history.u  nu × m      columns u_{k−m} … u_{k−1}
+//   plan       nu × N0     columns u_k … u_{k+N0−1}
+//   prediction ny × N0     columns ŷ_{k+1} … ŷ_{k+N0}
+//   jacobian   (ny·N0) × (nu·N0), row ny·i + r = ŷ_{k+1+i}[r], column nu·j + c = u_{k+j}[c]
+//              (column-major stacking of prediction and plan).
+//
+// Thread-safety: Predict is const and may be called from several threads at once unless an
+// implementation says otherwise.
+#ifndef FMPC_CORE_NMPC_PREDICTOR_H_
+#define FMPC_CORE_NMPC_PREDICTOR_H_
+
+#include <Eigen/Core>
+
+#include "absl/status/status.h"
+
+namespace fmpc {
+
+// The plant's recent past, oldest first (see the indexing above).
+struct History {
+  Eigen::MatrixXd y;  // ny × (n+1)
+  Eigen::MatrixXd u;  // nu × m
+};
+
+// What a prediction reports beside the trajectory: how much of it the model really covered.
+struct PredictionQuality {
+  // Per predicted step, in [0, 1]: the total membership of the firing rules, clipped to 1 (the
+  // physical model reports 1). 0 means no rule fired and the step was extrapolated.
+  Eigen::VectorXd coverage;
+  // Number of steps answered by the nearest-rule fallback (extrapolation).
+  int extrapolated_steps = 0;
+};
+
+class Predictor {
+ public:
+  virtual ~Predictor() = default;
+
+  virtual int ny() const = 0;
+  virtual int nu() const = 0;
+  // Columns of History::y minus one (n) and columns of History::u (m) this predictor needs.
+  virtual int output_order() const = 0;
+  virtual int input_order() const = 0;
+
+  // Predicts plan.cols() steps. `jacobian` and `quality` may be null. Errors: INVALID_ARGUMENT
+  // for wrong sizes or non-finite values (the message names the argument).
+  virtual absl::Status Predict(const History& history, const Eigen::MatrixXd& plan,
+                               Eigen::MatrixXd* prediction, Eigen::MatrixXd* jacobian,
+                               PredictionQuality* quality) const = 0;
+
+  // Called once per sample period with the newest measurement, for predictors that keep state
+  // (the physical model's internal state, eq. 5's on-line identification). Default: nothing.
+  virtual absl::Status Observe(const History& /*history*/) { return absl::OkStatus(); }
+};
+
+}  // namespace fmpc
+
+#endif  // FMPC_CORE_NMPC_PREDICTOR_H_
