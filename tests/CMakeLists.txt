@@ -4,3 +4,6 @@ foreach(dir core plants storage server client e2e)
     add_subdirectory(${dir})
   endif()
 endforeach()
+
+add_test(NAME Layering.ArrowsPointOneWay
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.sh ${PROJECT_SOURCE_DIR})
