@@ -1,0 +1,3 @@
+fmpc_library(fmpc_rules
+  SOURCES binary_io.cc
+  DEPS fmpc_base fmpc_autodiff nanoflann::nanoflann)
