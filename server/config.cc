@@ -1,0 +1,259 @@
+#include "server/config.h"
+
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <string_view>
+#include <utility>
+
+#include <toml++/toml.h>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "core/base/status_macros.h"
+#include "server/listen_policy.h"
+
+namespace fmpc {
+namespace {
+
+absl::Status RejectUnknownKeys(const toml::table& table, const std::set<std::string>& known,
+                               absl::string_view prefix) {
+  for (const auto& [key, node] : table) {
+    if (known.count(std::string(key.str())) == 0) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          prefix, std::string(key.str()), ": unknown key (expected one of ", absl::StrJoin(known, ", "),
+          ")"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ReadString(const toml::table& table, const char* key, absl::string_view prefix,
+                        std::string* out) {
+  const toml::node* node = table.get(key);
+  if (node == nullptr) return absl::OkStatus();
+  const auto value = node->value<std::string>();
+  if (!node->is_string() || !value) {
+    return absl::InvalidArgumentError(absl::StrCat(prefix, key, ": must be a string"));
+  }
+  *out = *value;
+  return absl::OkStatus();
+}
+
+absl::Status ReadBool(const toml::table& table, const char* key, absl::string_view prefix,
+                      bool* out) {
+  const toml::node* node = table.get(key);
+  if (node == nullptr) return absl::OkStatus();
+  if (!node->is_boolean()) {
+    return absl::InvalidArgumentError(absl::StrCat(prefix, key, ": must be true or false"));
+  }
+  *out = *node->value<bool>();
+  return absl::OkStatus();
+}
+
+template <typename Int>
+absl::Status ReadInt(const toml::table& table, const char* key, absl::string_view prefix,
+                     Int* out) {
+  const toml::node* node = table.get(key);
+  if (node == nullptr) return absl::OkStatus();
+  if (!node->is_integer()) {
+    return absl::InvalidArgumentError(absl::StrCat(prefix, key, ": must be an integer"));
+  }
+  *out = static_cast<Int>(*node->value<std::int64_t>());
+  return absl::OkStatus();
+}
+
+absl::StatusOr<const toml::table*> SubTable(const toml::table& root, const char* key) {
+  const toml::node* node = root.get(key);
+  if (node == nullptr) return nullptr;
+  if (!node->is_table()) {
+    return absl::InvalidArgumentError(absl::StrCat(key, ": must be a table ([", key, "])"));
+  }
+  return node->as_table();
+}
+
+absl::StatusOr<std::string> ReadSecretFile(const std::string& path, absl::string_view field) {
+  std::ifstream in(path);
+  if (!in) {
+    return absl::NotFoundError(absl::StrCat(field, ": cannot read '", path, "'"));
+  }
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return std::string(absl::StripAsciiWhitespace(buffer.str()));
+}
+
+absl::Status ParseTokens(const toml::table& root, ServerConfig* config) {
+  const toml::node* node = root.get("tokens");
+  if (node == nullptr) return absl::OkStatus();
+  const toml::array* array = node->as_array();
+  if (array == nullptr) {
+    return absl::InvalidArgumentError("tokens: must be an array of tables ([[tokens]])");
+  }
+  for (std::size_t i = 0; i < array->size(); ++i) {
+    const std::string prefix = absl::StrCat("tokens[", i, "].");
+    const toml::node& element = (*array)[i];
+    const toml::table* entry = element.as_table();
+    if (entry == nullptr) {
+      return absl::InvalidArgumentError(absl::StrCat("tokens[", i, "]: must be a table"));
+    }
+    FMPC_RETURN_IF_ERROR(RejectUnknownKeys(*entry, {"name", "token", "token_file", "role"},
+                                           prefix));
+    TokenEntry token;
+    std::string role = "";
+    std::string token_file;
+    FMPC_RETURN_IF_ERROR(ReadString(*entry, "name", prefix, &token.name));
+    FMPC_RETURN_IF_ERROR(ReadString(*entry, "token", prefix, &token.token));
+    FMPC_RETURN_IF_ERROR(ReadString(*entry, "token_file", prefix, &token_file));
+    FMPC_RETURN_IF_ERROR(ReadString(*entry, "role", prefix, &role));
+    if (!token_file.empty()) {
+      if (!token.token.empty()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(prefix, "token_file: give either token or token_file, not both"));
+      }
+      FMPC_ASSIGN_OR_RETURN(token.token,
+                            ReadSecretFile(token_file, absl::StrCat(prefix, "token_file")));
+    }
+    absl::StatusOr<Role> parsed = ParseRole(role);
+    if (!parsed.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat(prefix, parsed.status().message()));
+    }
+    token.role = *parsed;
+    config->tokens.push_back(std::move(token));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ParseTable(const toml::table& root, ServerConfig* config) {
+  FMPC_RETURN_IF_ERROR(RejectUnknownKeys(
+      root,
+      {"listen", "db", "insecure", "max_receive_message_bytes", "max_samples_per_batch",
+       "max_horizon", "log_level", "tls", "queues", "tokens"},
+      ""));
+  FMPC_RETURN_IF_ERROR(ReadString(root, "listen", "", &config->listen));
+  FMPC_RETURN_IF_ERROR(ReadString(root, "db", "", &config->db_path));
+  FMPC_RETURN_IF_ERROR(ReadBool(root, "insecure", "", &config->insecure));
+  FMPC_RETURN_IF_ERROR(
+      ReadInt(root, "max_receive_message_bytes", "", &config->max_receive_message_bytes));
+  FMPC_RETURN_IF_ERROR(ReadInt(root, "max_samples_per_batch", "", &config->max_samples_per_batch));
+  FMPC_RETURN_IF_ERROR(ReadInt(root, "max_horizon", "", &config->max_horizon));
+  FMPC_RETURN_IF_ERROR(ReadString(root, "log_level", "", &config->log_level));
+
+  FMPC_ASSIGN_OR_RETURN(const toml::table* tls, SubTable(root, "tls"));
+  if (tls != nullptr) {
+    FMPC_RETURN_IF_ERROR(RejectUnknownKeys(*tls, {"cert", "key", "client_ca"}, "tls."));
+    FMPC_RETURN_IF_ERROR(ReadString(*tls, "cert", "tls.", &config->tls.cert_path));
+    FMPC_RETURN_IF_ERROR(ReadString(*tls, "key", "tls.", &config->tls.key_path));
+    FMPC_RETURN_IF_ERROR(ReadString(*tls, "client_ca", "tls.", &config->tls.client_ca_path));
+  }
+  FMPC_ASSIGN_OR_RETURN(const toml::table* queues, SubTable(root, "queues"));
+  if (queues != nullptr) {
+    FMPC_RETURN_IF_ERROR(
+        RejectUnknownKeys(*queues, {"ingest_batches", "solves", "rebuilds"}, "queues."));
+    FMPC_RETURN_IF_ERROR(
+        ReadInt(*queues, "ingest_batches", "queues.", &config->queues.ingest_batches));
+    FMPC_RETURN_IF_ERROR(ReadInt(*queues, "solves", "queues.", &config->queues.solves));
+    FMPC_RETURN_IF_ERROR(ReadInt(*queues, "rebuilds", "queues.", &config->queues.rebuilds));
+  }
+  return ParseTokens(root, config);
+}
+
+absl::Status CheckRange(absl::string_view key, std::int64_t value, std::int64_t lo,
+                        std::int64_t hi) {
+  if (value < lo || value > hi) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(key, ": must be in [", lo, ", ", hi, "], got ", value));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<ServerConfig> ParseServerConfig(absl::string_view toml_text,
+                                               absl::string_view source) {
+  ServerConfig config;
+  toml::table root;
+  try {
+    root = toml::parse(std::string_view(toml_text.data(), toml_text.size()),
+                       std::string_view(source.data(), source.size()));
+  } catch (const toml::parse_error& error) {
+    const auto& begin = error.source().begin;
+    return absl::InvalidArgumentError(
+        absl::StrCat(source, ":", begin.line, ":", begin.column, ": ",
+                     std::string(error.description())));
+  }
+  FMPC_RETURN_IF_ERROR(ParseTable(root, &config));
+  return config;
+}
+
+absl::StatusOr<ServerConfig> LoadServerConfig(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return absl::NotFoundError(absl::StrCat("--config: cannot read '", path, "'"));
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return ParseServerConfig(buffer.str(), path);
+}
+
+absl::Status ServerConfig::Validate() const {
+  if (db_path.empty()) {
+    return absl::InvalidArgumentError("db: must name the SQLite file (--db or db = \"...\")");
+  }
+  FMPC_RETURN_IF_ERROR(ParseListenAddress(listen).status());
+  FMPC_RETURN_IF_ERROR(CheckRange("max_receive_message_bytes", max_receive_message_bytes, 4096,
+                                  std::int64_t{1} << 30));
+  FMPC_RETURN_IF_ERROR(CheckRange("max_samples_per_batch", max_samples_per_batch, 1, 10000000));
+  FMPC_RETURN_IF_ERROR(CheckRange("max_horizon", max_horizon, 1, 10000));
+  FMPC_RETURN_IF_ERROR(CheckRange("queues.ingest_batches", queues.ingest_batches, 1, 1 << 20));
+  FMPC_RETURN_IF_ERROR(CheckRange("queues.solves", queues.solves, 1, 1 << 20));
+  FMPC_RETURN_IF_ERROR(CheckRange("queues.rebuilds", queues.rebuilds, 1, 1024));
+  static const std::set<std::string> kLevels = {"trace", "debug", "info", "warn", "error"};
+  if (kLevels.count(log_level) == 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "log_level: must be one of trace, debug, info, warn, error, got '", log_level, "'"));
+  }
+  if (tls.enabled() != !tls.key_path.empty()) {
+    return absl::InvalidArgumentError(
+        tls.enabled() ? "tls.key: required when tls.cert is set"
+                      : "tls.cert: required when tls.key is set");
+  }
+  if (!tls.client_ca_path.empty() && !tls.enabled()) {
+    return absl::InvalidArgumentError("tls.client_ca: needs tls.cert and tls.key");
+  }
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < tokens.size(); ++i) {
+    const std::string prefix = absl::StrCat("tokens[", i, "].");
+    if (tokens[i].name.empty()) {
+      return absl::InvalidArgumentError(absl::StrCat(prefix, "name: must not be empty"));
+    }
+    if (!names.insert(tokens[i].name).second) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(prefix, "name: duplicate token name '", tokens[i].name, "'"));
+    }
+    if (tokens[i].token.size() < 16) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(prefix, "token: must be at least 16 characters"));
+    }
+    for (std::size_t j = 0; j < i; ++j) {
+      if (ConstantTimeEquals(tokens[i].token, tokens[j].token)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(prefix, "token: same secret as tokens[", j, "]"));
+      }
+    }
+  }
+  return CheckListenPolicy(listen, tls.enabled(), !tokens.empty(), insecure);
+}
+
+std::string ServerConfig::Describe() const {
+  std::vector<std::string> token_names;
+  token_names.reserve(tokens.size());
+  for (const TokenEntry& t : tokens) {
+    token_names.push_back(absl::StrCat(t.name, ":", RoleName(t.role)));
+  }
+  return absl::StrCat("listen=", listen, " db=", db_path, " tls=", tls.enabled() ? "on" : "off",
+                      " insecure=", insecure ? "true" : "false", " tokens=[",
+                      absl::StrJoin(token_names, ","), "] max_receive_message_bytes=",
+                      max_receive_message_bytes, " queue_ingest=", queues.ingest_batches,
+                      " queue_solves=", queues.solves, " queue_rebuilds=", queues.rebuilds);
+}
+
+}  // namespace fmpc

@@ -1,0 +1,68 @@
+// ServerConfig: everything fmpc-server reads from its TOML file (deploy/fmpc-server.example.toml
+// is the annotated reference). Start here when adding an option.
+//
+// Precedence: built-in defaults < the TOML file < command-line flags (--db, --listen,
+// --insecure), applied by the caller before Validate().
+//
+// Secrets: tokens are held in memory only; nothing in this file logs or prints them.
+// ServerConfig::Describe() prints token names and roles, never the tokens.
+//
+// Errors: every error names the TOML key ("tokens[2].role: must be one of historian, operator,
+// admin, got 'root'") and is INVALID_ARGUMENT (bad content) or NOT_FOUND (file missing).
+#ifndef FMPC_SERVER_CONFIG_H_
+#define FMPC_SERVER_CONFIG_H_
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include "absl/strings/string_view.h"
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "server/auth.h"
+
+namespace fmpc {
+
+struct TlsConfig {
+  std::string cert_path;       // PEM server certificate chain; empty = TLS off
+  std::string key_path;        // PEM private key
+  std::string client_ca_path;  // optional PEM CA bundle: when set, clients must present a cert
+  bool enabled() const { return !cert_path.empty(); }
+};
+
+struct QueueConfig {
+  // Bounded queues; a full queue answers RESOURCE_EXHAUSTED instead of waiting.
+  int ingest_batches = 256;  // pending storage write batches (all Ingest streams together)
+  int solves = 64;           // pending Predict/OptimizeMove jobs on the solver thread
+  int rebuilds = 4;          // pending RebuildRuleSet jobs (one runs at a time)
+};
+
+struct ServerConfig {
+  std::string listen = "127.0.0.1:50051";  // host:port, [v6]:port, or unix:/path
+  std::string db_path;                     // SQLite file (created if missing)
+  bool insecure = false;  // allow a non-loopback listener without TLS and tokens
+  TlsConfig tls;
+  QueueConfig queues;
+  std::vector<TokenEntry> tokens;  // empty = authentication off (loopback/insecure only)
+  std::int64_t max_receive_message_bytes = 16 * 1024 * 1024;  // bytes, per message
+  int max_samples_per_batch = 100000;  // Ingest: samples in one IngestRequest
+  int max_horizon = 200;               // Predict/OptimizeMove: steps
+  std::string log_level = "info";      // trace, debug, info, warn, error
+
+  // Checks every field and the listen policy (server/listen_policy.h). Errors name the key.
+  absl::Status Validate() const;
+  // One line, key=value, safe to log (token names and roles only).
+  std::string Describe() const;
+};
+
+// Parses TOML text. `source` names the file in error messages. Unknown keys are errors (a typo
+// must not silently fall back to a default). Does not call Validate().
+absl::StatusOr<ServerConfig> ParseServerConfig(absl::string_view toml_text,
+                                               absl::string_view source = "config");
+// Reads and parses a file; token_file entries are resolved relative to the process cwd.
+absl::StatusOr<ServerConfig> LoadServerConfig(const std::string& path);
+
+}  // namespace fmpc
+
+#endif  // FMPC_SERVER_CONFIG_H_

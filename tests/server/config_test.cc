@@ -1,0 +1,140 @@
+#include "server/config.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+namespace fmpc {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr char kFull[] = R"(
+listen = "127.0.0.1:6000"
+db = "/tmp/x.db"
+max_receive_message_bytes = 1048576
+log_level = "debug"
+
+[tls]
+cert = "/etc/fmpc/server.crt"
+key = "/etc/fmpc/server.key"
+
+[queues]
+ingest_batches = 8
+solves = 4
+rebuilds = 2
+
+[[tokens]]
+name = "dcs"
+token = "historian-secret-0123456789"
+role = "historian"
+
+[[tokens]]
+name = "ops"
+token = "operator-secret-0123456789"
+role = "operator"
+)";
+
+TEST(ServerConfig, ParsesEveryKey) {
+  absl::StatusOr<ServerConfig> config = ParseServerConfig(kFull);
+  ASSERT_TRUE(config.ok()) << config.status();
+  EXPECT_EQ(config->listen, "127.0.0.1:6000");
+  EXPECT_EQ(config->db_path, "/tmp/x.db");
+  EXPECT_EQ(config->max_receive_message_bytes, 1048576);
+  EXPECT_EQ(config->log_level, "debug");
+  EXPECT_EQ(config->tls.cert_path, "/etc/fmpc/server.crt");
+  EXPECT_EQ(config->tls.key_path, "/etc/fmpc/server.key");
+  EXPECT_EQ(config->queues.ingest_batches, 8);
+  EXPECT_EQ(config->queues.solves, 4);
+  EXPECT_EQ(config->queues.rebuilds, 2);
+  ASSERT_EQ(config->tokens.size(), 2u);
+  EXPECT_EQ(config->tokens[0].role, Role::kHistorian);
+  EXPECT_EQ(config->tokens[1].name, "ops");
+  EXPECT_EQ(config->tokens[1].role, Role::kOperator);
+  EXPECT_TRUE(config->Validate().ok()) << config->Validate();
+}
+
+TEST(ServerConfig, DefaultsAreLoopbackAndSixteenMiB) {
+  absl::StatusOr<ServerConfig> config = ParseServerConfig("db = \"a.db\"");
+  ASSERT_TRUE(config.ok()) << config.status();
+  EXPECT_EQ(config->listen, "127.0.0.1:50051");
+  EXPECT_EQ(config->max_receive_message_bytes, 16 * 1024 * 1024);
+  EXPECT_TRUE(config->tokens.empty());
+  EXPECT_TRUE(config->Validate().ok());
+}
+
+TEST(ServerConfig, DescribeNeverContainsTokens) {
+  absl::StatusOr<ServerConfig> config = ParseServerConfig(kFull);
+  ASSERT_TRUE(config.ok());
+  const std::string text = config->Describe();
+  EXPECT_THAT(text, HasSubstr("dcs:historian"));
+  EXPECT_THAT(text, ::testing::Not(HasSubstr("secret")));
+}
+
+struct BadCase {
+  const char* toml;
+  const char* expected_in_message;
+};
+
+class ServerConfigBad : public ::testing::TestWithParam<BadCase> {};
+
+TEST_P(ServerConfigBad, ErrorNamesTheKey) {
+  absl::StatusOr<ServerConfig> config = ParseServerConfig(GetParam().toml);
+  absl::Status status = config.ok() ? config->Validate() : config.status();
+  ASSERT_FALSE(status.ok()) << GetParam().toml;
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument) << status;
+  EXPECT_THAT(std::string(status.message()), HasSubstr(GetParam().expected_in_message));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, ServerConfigBad,
+    ::testing::Values(
+        BadCase{"db = \"a\"\nlisen = \"x:1\"", "lisen: unknown key"},
+        BadCase{"db = 3", "db: must be a string"},
+        BadCase{"listen = \"127.0.0.1:1\"", "db: must name"},
+        BadCase{"db = \"a\"\nlisten = \"nohostport\"", "listen: expected"},
+        BadCase{"db = \"a\"\nlisten = \"127.0.0.1:70000\"", "listen: port"},
+        BadCase{"db = \"a\"\nmax_receive_message_bytes = 10", "max_receive_message_bytes"},
+        BadCase{"db = \"a\"\nmax_receive_message_bytes = \"big\"",
+                "max_receive_message_bytes: must be an integer"},
+        BadCase{"db = \"a\"\n[queues]\nsolves = 0", "queues.solves: must be in"},
+        BadCase{"db = \"a\"\n[queues]\nsolvers = 1", "queues.solvers: unknown key"},
+        BadCase{"db = \"a\"\n[tls]\ncert = \"c\"", "tls.key: required"},
+        BadCase{"db = \"a\"\n[tls]\nkey = \"k\"", "tls.cert: required"},
+        BadCase{"db = \"a\"\ntls = 1", "tls: must be a table"},
+        BadCase{"db = \"a\"\nlog_level = \"loud\"", "log_level"},
+        BadCase{"db = \"a\"\n[[tokens]]\nname = \"x\"\ntoken = \"0123456789abcdef\"\nrole = "
+                "\"root\"",
+                "tokens[0].role: must be one of"},
+        BadCase{"db = \"a\"\n[[tokens]]\nname = \"x\"\ntoken = \"short\"\nrole = \"admin\"",
+                "tokens[0].token: must be at least 16"},
+        BadCase{"db = \"a\"\n[[tokens]]\ntoken = \"0123456789abcdef\"\nrole = \"admin\"",
+                "tokens[0].name: must not be empty"},
+        BadCase{"db = \"a\"\n[[tokens]]\nname = \"x\"\ntoken = \"0123456789abcdef\"\nrole = "
+                "\"admin\"\n[[tokens]]\nname = \"x\"\ntoken = \"0123456789abcdeg\"\nrole = "
+                "\"admin\"",
+                "tokens[1].name: duplicate"},
+        BadCase{"db = \"a\"\n[[tokens]]\nname = \"x\"\ntoken = \"0123456789abcdef\"\nrole = "
+                "\"admin\"\n[[tokens]]\nname = \"y\"\ntoken = \"0123456789abcdef\"\nrole = "
+                "\"admin\"",
+                "tokens[1].token: same secret"},
+        BadCase{"db = \"a\"\n[[tokens]]\nname = \"x\"\ncolour = \"red\"", "tokens[0].colour"},
+        BadCase{"db = \"a\"\nlisten = ", "config:2"}));
+
+TEST(ServerConfig, NonLoopbackWithoutTlsIsRefusedUnlessInsecure) {
+  absl::StatusOr<ServerConfig> config =
+      ParseServerConfig("db = \"a\"\nlisten = \"0.0.0.0:50051\"");
+  ASSERT_TRUE(config.ok());
+  absl::Status status = config->Validate();
+  EXPECT_EQ(status.code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(std::string(status.message()), HasSubstr("--insecure"));
+  config->insecure = true;
+  EXPECT_TRUE(config->Validate().ok());
+}
+
+TEST(ServerConfig, MissingFileIsNotFound) {
+  EXPECT_EQ(LoadServerConfig("/nonexistent/fmpc.toml").status().code(),
+            absl::StatusCode::kNotFound);
+}
+
+}  // namespace
+}  // namespace fmpc
