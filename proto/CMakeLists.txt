@@ -1,0 +1,43 @@
+# The only target that runs protoc: fmpc_proto holds the generated messages and gRPC stubs of
+# fmpc.v1 (and grpc.health.v1 client stubs). Generated code lands in the build tree and is
+# included as SYSTEM, so it is compiled without the project's -Werror warnings.
+set(FMPC_PROTO_FILES
+    fmpc/v1/common.proto
+    fmpc/v1/historian.proto
+    fmpc/v1/models.proto
+    fmpc/v1/control.proto
+    grpc/health/v1/health.proto)
+
+set(_gen_dir "${CMAKE_CURRENT_BINARY_DIR}/gen")
+file(MAKE_DIRECTORY "${_gen_dir}")
+set(_all_protos "")
+foreach(_p ${FMPC_PROTO_FILES})
+  list(APPEND _all_protos "${CMAKE_CURRENT_SOURCE_DIR}/${_p}")
+endforeach()
+
+set(_gen_srcs "")
+set(_gen_hdrs "")
+foreach(_p ${FMPC_PROTO_FILES})
+  string(REGEX REPLACE "\\.proto$" "" _base "${_p}")
+  set(_out "${_gen_dir}/${_base}.pb.cc;${_gen_dir}/${_base}.pb.h;"
+           "${_gen_dir}/${_base}.grpc.pb.cc;${_gen_dir}/${_base}.grpc.pb.h")
+  add_custom_command(
+    OUTPUT ${_out}
+    COMMAND protobuf::protoc
+    ARGS --proto_path=${CMAKE_CURRENT_SOURCE_DIR}
+         --cpp_out=${_gen_dir}
+         --grpc_out=${_gen_dir}
+         --plugin=protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>
+         ${CMAKE_CURRENT_SOURCE_DIR}/${_p}
+    DEPENDS ${_all_protos} protobuf::protoc gRPC::grpc_cpp_plugin
+    COMMENT "protoc ${_p}"
+    VERBATIM)
+  list(APPEND _gen_srcs "${_gen_dir}/${_base}.pb.cc" "${_gen_dir}/${_base}.grpc.pb.cc")
+  list(APPEND _gen_hdrs "${_gen_dir}/${_base}.pb.h" "${_gen_dir}/${_base}.grpc.pb.h")
+endforeach()
+
+add_library(fmpc_proto STATIC ${_gen_srcs} ${_gen_hdrs})
+# SYSTEM: users of the generated headers do not get our warnings on them either.
+target_include_directories(fmpc_proto SYSTEM PUBLIC "${_gen_dir}")
+target_link_libraries(fmpc_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
+set_target_properties(fmpc_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
