@@ -98,38 +98,37 @@ absl::StatusOr<BlobReader> BlobReader::Open(std::string_view blob, std::string_v
                                             uint32_t min_version, uint32_t max_version) {
   assert(magic.size() == 4);
   if (blob.size() < kBlobHeaderBytes + kBlobTrailerBytes) {
-    return absl::DataLossError(absl::StrCat("blob: truncated, ", blob.size(),
-                                            " bytes is shorter than the ",
-                                            kBlobHeaderBytes + kBlobTrailerBytes,
-                                            "-byte header and trailer"));
+    return absl::DataLossError(
+        absl::StrCat("blob: truncated, ", blob.size(), " bytes is shorter than the ",
+                     kBlobHeaderBytes + kBlobTrailerBytes, "-byte header and trailer"));
   }
   if (blob.substr(0, 4) != magic) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "blob: bad magic, expected \"", absl::CEscape(Absl(magic)), "\", got \"",
-        absl::CEscape(Absl(blob.substr(0, 4))), "\""));
+    return absl::InvalidArgumentError(absl::StrCat("blob: bad magic, expected \"",
+                                                   absl::CEscape(Absl(magic)), "\", got \"",
+                                                   absl::CEscape(Absl(blob.substr(0, 4))), "\""));
   }
   const size_t body = blob.size() - kBlobTrailerBytes;
   const uint32_t stored = LoadLittleEndian<uint32_t>(blob.data() + body);
   const uint32_t computed = Crc32(blob.substr(0, body));
   if (stored != computed) {
-    return absl::DataLossError(absl::StrCat("blob: checksum mismatch, stored ", stored,
-                                            ", computed ", computed));
+    return absl::DataLossError(
+        absl::StrCat("blob: checksum mismatch, stored ", stored, ", computed ", computed));
   }
   // The version is read after the checksum so that a corrupted version is reported as
   // corruption, not as a format the reader does not know.
   const uint32_t version = LoadLittleEndian<uint32_t>(blob.data() + 4);
   if (version < min_version || version > max_version) {
     return absl::UnimplementedError(absl::StrCat("blob: format version ", version,
-                                                 " is not supported, expected [", min_version,
-                                                 ", ", max_version, "]"));
+                                                 " is not supported, expected [", min_version, ", ",
+                                                 max_version, "]"));
   }
   return BlobReader(blob.substr(kBlobHeaderBytes, body - kBlobHeaderBytes), version);
 }
 
 absl::Status BlobReader::Take(std::string_view field, size_t n, const char** p) {
   if (n > remaining()) {
-    return absl::DataLossError(absl::StrCat(Absl(field), ": truncated, needs ", n, " bytes, ",
-                                            remaining(), " left"));
+    return absl::DataLossError(
+        absl::StrCat(Absl(field), ": truncated, needs ", n, " bytes, ", remaining(), " left"));
   }
   *p = data_ + pos_;
   pos_ += n;
@@ -195,8 +194,8 @@ absl::Status BlobReader::GetBool(std::string_view field, bool* v) {
   return absl::OkStatus();
 }
 
-absl::Status BlobReader::GetCount(std::string_view field, size_t element_bytes,
-                                  size_t max_count, size_t* count) {
+absl::Status BlobReader::GetCount(std::string_view field, size_t element_bytes, size_t max_count,
+                                  size_t* count) {
   assert(element_bytes >= 1);
   const size_t saved = pos_;
   uint64_t n = 0;
@@ -227,8 +226,7 @@ absl::Status BlobReader::GetString(std::string_view field, size_t max_len, std::
 }
 
 template <typename U>
-absl::Status BlobReader::GetVector(std::string_view field, size_t max_count,
-                                   std::vector<U>* v) {
+absl::Status BlobReader::GetVector(std::string_view field, size_t max_count, std::vector<U>* v) {
   size_t n = 0;
   if (absl::Status st = GetCount(field, sizeof(U), max_count, &n); !st.ok()) return st;
   const char* p = nullptr;

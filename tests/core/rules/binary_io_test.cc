@@ -236,7 +236,7 @@ TEST(BinaryIo, BoolOtherThanZeroOrOneIsCorruption) {
 
 TEST(BinaryIo, CountChecksElementSize) {
   BlobWriter w(kMagic, 1);
-  w.PutU64(3);                        // three records ...
+  w.PutU64(3);                              // three records ...
   for (int i = 0; i < 5; ++i) w.PutU32(1);  // ... of 8 bytes need 24 bytes, 20 present
   const std::string blob = w.Finish();
   auto r = BlobReader::Open(blob, kMagic, 1, 1);

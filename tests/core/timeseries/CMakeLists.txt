@@ -1,0 +1,1 @@
+fmpc_test(fmpc_timeseries_test SOURCES scaling_test.cc time_grid_test.cc DEPS fmpc_timeseries fmpc_autodiff)
