@@ -1,0 +1,242 @@
+#include "plants/column.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "plants/internal/methanol_water.h"
+#include "plants/internal/parameter_table.h"
+
+namespace fmpc {
+
+namespace {
+
+using internal::MethanolWater;
+constexpr int kN = ColumnParams::kTrays;
+constexpr int kFeed = ColumnParams::kFeedTray;
+constexpr int kXd = ColumnParams::kStates - 1;
+
+const internal::ParameterTable<ColumnParams>& Table() {
+  using P = ColumnParams;
+  static const auto* table = new internal::ParameterTable<P>({
+      {"feed_flow", &P::feed_flow, true},
+      {"feed_temperature", &P::feed_temperature, true},
+      {"pressure", &P::pressure, true},
+      {"murphree_efficiency", &P::murphree_efficiency, true},
+      {"active_area", &P::active_area, true},
+      {"weir_length", &P::weir_length, true},
+      {"weir_height", &P::weir_height, true},
+      {"francis_coefficient", &P::francis_coefficient, true},
+      {"reboiler_holdup", &P::reboiler_holdup, true},
+      {"condenser_holdup", &P::condenser_holdup, true},
+  });
+  return *table;
+}
+
+// Logit interpolation: high-purity profiles are nearly straight in ln(x/(1−x)).
+double Logit(double x) { return std::log(x / (1.0 - x)); }
+double Logistic(double s) { return 1.0 / (1.0 + std::exp(-s)); }
+
+}  // namespace
+
+ColumnModel::ColumnModel(const ColumnParams& params) : params_(params) {
+  states_.push_back({"x_B", "mol/mol", 0.0, 1.0});
+  for (int n = 1; n <= kN; ++n) {
+    states_.push_back({absl::StrCat("M_", n), "gmol", 0.0, 1.0e5});
+    states_.push_back({absl::StrCat("x_", n), "mol/mol", 0.0, 1.0});
+  }
+  states_.push_back({"x_D", "mol/mol", 0.0, 1.0});
+  inputs_ = {{"L", "gmol/min", 0.7 * kNominalReflux, 1.3 * kNominalReflux},
+             {"V", "gmol/min", 0.7 * kNominalBoilup, 1.3 * kNominalBoilup}};
+  outputs_ = {{"x_D", "mol/mol", 0.99, 1.0}, {"x_B", "mol/mol", 0.0, 0.01}};
+  disturbances_ = {{"x_F", "mol/mol", 0.15, 0.35}};
+}
+
+Eigen::VectorXd ColumnModel::nominal_input() const {
+  Eigen::VectorXd u(2);
+  u << kNominalReflux, kNominalBoilup;
+  return u;
+}
+
+Eigen::VectorXd ColumnModel::nominal_disturbance() const {
+  return Eigen::VectorXd::Constant(1, 0.3);
+}
+
+InputConstraints ColumnModel::input_constraints() const {
+  const Eigen::VectorXd u0 = nominal_input();
+  return {0.7 * u0, 1.3 * u0, 0.02 * u0};
+}
+
+JacobianStructure ColumnModel::jacobian_structure() const {
+  return {JacobianStructure::Kind::kBanded, 3, 3};
+}
+
+double ColumnModel::WeirFlow(double m, double x) const {
+  const double vm = MethanolWater::LiquidMolarVolume(std::clamp(x, 0.0, 1.0));
+  const double how = m * vm / params_.active_area - params_.weir_height;
+  if (how <= 0.0) return 0.0;
+  // m³/s over the weir → gmol/min.
+  return 60.0 / vm * params_.francis_coefficient * params_.weir_length * how * std::sqrt(how);
+}
+
+double ColumnModel::HoldupForFlow(double l, double x) const {
+  const double vm = MethanolWater::LiquidMolarVolume(std::clamp(x, 0.0, 1.0));
+  const double q = std::max(l, 0.0) * vm / 60.0;
+  const double how = std::cbrt(std::pow(q / (params_.francis_coefficient * params_.weir_length), 2));
+  return (params_.weir_height + how) * params_.active_area / vm;
+}
+
+absl::Status ColumnModel::Evaluate(const double* x, const double* u, const double* d,
+                                   ColumnProfile* prof, double* xdot) const noexcept {
+  // Stage arrays, index 0 = reboiler, 1…38 = trays, 39 = the reflux entering tray 38.
+  std::array<double, kN + 2> xs{}, ys{}, temp{}, liq{}, vap{}, hl{}, hv{}, hold{};
+  const double x_d = x[kXd];
+  const double x_f = d[0];
+  for (int i = 0; i < ColumnParams::kStates; ++i) {
+    if (!std::isfinite(x[i])) return absl::InvalidArgumentError("column: non-finite state");
+  }
+  if (x_d < -0.05 || x_d > 1.05 || x[0] < -0.05 || x[0] > 1.05) {
+    return absl::OutOfRangeError("column: x_D or x_B outside [−0.05, 1.05]");
+  }
+  xs[0] = x[0];
+  hold[0] = params_.reboiler_holdup;
+  for (int n = 1; n <= kN; ++n) {
+    hold[n] = x[2 * n - 1];
+    xs[n] = x[2 * n];
+    if (!(hold[n] > 1.0) || xs[n] < -0.05 || xs[n] > 1.05) {
+      return absl::OutOfRangeError(absl::StrCat("column: tray ", n, " holdup ", hold[n],
+                                                " or composition ", xs[n], " out of range"));
+    }
+  }
+  const double e = params_.murphree_efficiency;
+  const double p = params_.pressure;
+  for (int n = 0; n <= kN; ++n) {
+    double y_eq = 0.0;
+    temp[n] = MethanolWater::BubblePoint(xs[n], p, &y_eq);
+    const double xc = std::clamp(xs[n], 0.0, 1.0);
+    ys[n] = n == 0 ? y_eq : ys[n - 1] + e * (y_eq - ys[n - 1]);
+    hl[n] = MethanolWater::LiquidEnthalpy(xc, temp[n]);
+    hv[n] = MethanolWater::VapourEnthalpy(std::clamp(ys[n], 0.0, 1.0), temp[n]);
+    if (n > 0) liq[n] = WeirFlow(hold[n], xs[n]);
+  }
+  const double t_d = MethanolWater::BubblePoint(x_d, p, nullptr);
+  xs[kN + 1] = x_d;
+  hl[kN + 1] = MethanolWater::LiquidEnthalpy(std::clamp(x_d, 0.0, 1.0), t_d);
+  const double h_feed = MethanolWater::LiquidEnthalpy(std::clamp(x_f, 0.0, 1.0),
+                                                      params_.feed_temperature);
+  // The sump cannot boil more than it receives (perfect level control keeps B ≥ 0).
+  vap[0] = std::clamp(u[1], 0.0, liq[1]);
+  const double bottoms = liq[1] - vap[0];
+  // Vapour flows from the energy balances, bottom-up; the reflux is known only after V_38, but
+  // it enters only tray 38, whose balance uses the reflux actually returned.
+  double reflux = std::max(u[0], 0.0);
+  for (int n = 1; n <= kN; ++n) {
+    const double feed = n == kFeed ? params_.feed_flow : 0.0;
+    const double l_above = n == kN ? reflux : liq[n + 1];
+    const double num = feed * (h_feed - hl[n]) + l_above * (hl[n + 1] - hl[n]) +
+                       vap[n - 1] * (hv[n - 1] - hl[n]);
+    vap[n] = std::max(num / (hv[n] - hl[n]), 0.0);
+  }
+  if (reflux > vap[kN]) {
+    // The accumulator would run dry: return all the condensate, D = 0. Recompute V_38 with
+    // the reduced reflux (one fixed-point pass is exact: V_38 is affine in the reflux).
+    const double a = (hl[kN + 1] - hl[kN]) / (hv[kN] - hl[kN]);
+    const double v0 = vap[kN] - reflux * a;
+    reflux = std::max(v0 / (1.0 - a), 0.0);
+    vap[kN] = reflux;
+  }
+  const double distillate = vap[kN] - reflux;
+  liq[kN + 1] = reflux;
+  liq[0] = bottoms;
+  if (xdot != nullptr) {
+    xdot[0] = (liq[1] * (xs[1] - xs[0]) - vap[0] * (ys[0] - xs[0])) / hold[0];
+    for (int n = 1; n <= kN; ++n) {
+      const double feed = n == kFeed ? params_.feed_flow : 0.0;
+      xdot[2 * n - 1] = feed + liq[n + 1] + vap[n - 1] - liq[n] - vap[n];
+      xdot[2 * n] = (liq[n + 1] * (xs[n + 1] - xs[n]) + vap[n - 1] * (ys[n - 1] - xs[n]) +
+                     feed * (x_f - xs[n]) - vap[n] * (ys[n] - xs[n])) /
+                    hold[n];
+    }
+    xdot[kXd] = vap[kN] * (ys[kN] - x_d) / params_.condenser_holdup;
+  }
+  if (prof != nullptr) {
+    prof->x.assign(xs.begin(), xs.begin() + kN + 1);
+    prof->y.assign(ys.begin(), ys.begin() + kN + 1);
+    prof->temperature.assign(temp.begin(), temp.begin() + kN + 1);
+    prof->liquid.assign(liq.begin(), liq.begin() + kN + 1);
+    prof->vapour.assign(vap.begin(), vap.begin() + kN + 1);
+    prof->holdup.assign(hold.begin(), hold.begin() + kN + 1);
+    prof->distillate = distillate;
+    prof->bottoms = bottoms;
+    prof->reflux = reflux;
+    prof->x_d = x_d;
+    prof->condenser_temperature = t_d;
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ColumnModel::Rhs(const double* x, const double* u, const double* d,
+                              double* xdot) const noexcept {
+  return Evaluate(x, u, d, nullptr, xdot);
+}
+
+void ColumnModel::Outputs(const double* x, const double* /*u*/, const double* /*d*/,
+                          double* y) const noexcept {
+  y[0] = x[kXd];
+  y[1] = x[0];
+}
+
+absl::StatusOr<ColumnProfile> ColumnModel::Profile(const Eigen::VectorXd& x,
+                                                   const Eigen::VectorXd& u,
+                                                   const Eigen::VectorXd& d) const {
+  if (x.size() != nx()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("x: expected ", nx(), " entries, got ", x.size()));
+  }
+  absl::Status s = ValidateInputs(u, d);
+  if (!s.ok()) return s;
+  ColumnProfile prof;
+  s = Evaluate(x.data(), u.data(), d.data(), &prof, nullptr);
+  if (!s.ok()) return s;
+  return prof;
+}
+
+Eigen::VectorXd ColumnModel::InitialGuess(const Eigen::VectorXd& u,
+                                          const Eigen::VectorXd& d) const {
+  // Compositions straight in logit between x_B ≈ 0.001 (stage 0), x_F (feed tray) and
+  // x_D ≈ 0.998 (stage 39); holdups from the weir at constant molar overflow.
+  const double x_f = std::clamp(d[0], 0.01, 0.99);
+  Eigen::VectorXd x(nx());
+  auto comp = [&](int n) {
+    if (n <= kFeed) {
+      return Logistic(Logit(0.001) + (Logit(x_f) - Logit(0.001)) * n / kFeed);
+    }
+    return Logistic(Logit(x_f) + (Logit(0.998) - Logit(x_f)) * (n - kFeed) / (kN + 1 - kFeed));
+  };
+  x[0] = comp(0);
+  for (int n = 1; n <= kN; ++n) {
+    const double xn = comp(n);
+    const double l = n < kFeed + 1 ? u[0] + params_.feed_flow : u[0];
+    x[2 * n - 1] = HoldupForFlow(l, xn);
+    x[2 * n] = xn;
+  }
+  x[kXd] = comp(kN + 1);
+  return x;
+}
+
+std::vector<std::string> ColumnModel::parameter_names() const { return Table().Names(); }
+
+absl::StatusOr<double> ColumnModel::parameter(std::string_view name) const {
+  return Table().Get(params_, name);
+}
+
+absl::Status ColumnModel::SetParameter(std::string_view name, double value) {
+  return Table().Set(params_, name, value);
+}
+
+std::unique_ptr<PlantModel> ColumnModel::Clone() const {
+  return std::make_unique<ColumnModel>(*this);
+}
+
+}  // namespace fmpc

@@ -1,0 +1,100 @@
+#include "plants/jacketed_cstr.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "plants/internal/parameter_table.h"
+
+namespace fmpc {
+
+namespace {
+
+const internal::ParameterTable<JacketedCstrParams>& Table() {
+  using P = JacketedCstrParams;
+  static const auto* table = new internal::ParameterTable<P>({
+      {"volume", &P::volume, true},
+      {"k0", &P::k0, true},
+      {"e_over_r", &P::e_over_r, true},
+      {"minus_dh", &P::minus_dh, false},
+      {"rho", &P::rho, true},
+      {"cp", &P::cp, true},
+      {"rho_c", &P::rho_c, true},
+      {"cp_c", &P::cp_c, true},
+      {"ha", &P::ha, true},
+      {"coolant_inlet_t", &P::coolant_inlet_t, true},
+  });
+  return *table;
+}
+
+}  // namespace
+
+JacketedCstrModel::JacketedCstrModel(const JacketedCstrParams& params)
+    : params_(params),
+      states_({{"C_A", "mol/L", 0.0, 1.0}, {"T", "K", 300.0, 550.0}}),
+      outputs_({{"C_A", "mol/L", 0.05, 0.15}, {"T", "K", 425.0, 455.0}}),
+      disturbances_({{"C_Af", "mol/L", 0.9, 1.1}, {"T_f", "K", 340.0, 360.0}}) {
+  inputs_ = {{"q", "L/min", 80.0, 120.0}, {"q_c", "L/min", 85.0, 115.0}};
+}
+
+Eigen::VectorXd JacketedCstrModel::nominal_input() const {
+  Eigen::VectorXd u(2);
+  u << 100.0, 103.41;
+  return u;
+}
+
+Eigen::VectorXd JacketedCstrModel::nominal_disturbance() const {
+  Eigen::VectorXd d(2);
+  d << 1.0, 350.0;
+  return d;
+}
+
+InputConstraints JacketedCstrModel::input_constraints() const {
+  InputConstraints c;
+  c.u_min.resize(2);
+  c.u_max.resize(2);
+  c.u_min << 80.0, 85.0;
+  c.u_max << 120.0, 115.0;
+  c.du_max = Eigen::VectorXd::Constant(2, 2.0);
+  return c;
+}
+
+absl::Status JacketedCstrModel::Rhs(const double* x, const double* u, const double* d,
+                                    double* xdot) const noexcept {
+  if (!(x[1] > 1.0)) {
+    return absl::OutOfRangeError(absl::StrCat("jacketed_cstr: T must be > 1 K, got ", x[1]));
+  }
+  if (!(u[1] > 0.0)) {
+    return absl::InvalidArgumentError(absl::StrCat("jacketed_cstr: q_c must be > 0, got ", u[1]));
+  }
+  JacketedCstrRhs(params_, x, u, d, xdot);
+  return absl::OkStatus();
+}
+
+void JacketedCstrModel::Outputs(const double* x, const double* /*u*/, const double* /*d*/,
+                                double* y) const noexcept {
+  y[0] = x[0];
+  y[1] = x[1];
+}
+
+Eigen::VectorXd JacketedCstrModel::InitialGuess(const Eigen::VectorXd& /*u*/,
+                                                const Eigen::VectorXd& d) const {
+  Eigen::VectorXd x(2);
+  x << 0.1 * d[0], 438.5;
+  return x;
+}
+
+std::vector<std::string> JacketedCstrModel::parameter_names() const { return Table().Names(); }
+
+absl::StatusOr<double> JacketedCstrModel::parameter(std::string_view name) const {
+  return Table().Get(params_, name);
+}
+
+absl::Status JacketedCstrModel::SetParameter(std::string_view name, double value) {
+  return Table().Set(params_, name, value);
+}
+
+std::unique_ptr<PlantModel> JacketedCstrModel::Clone() const {
+  return std::make_unique<JacketedCstrModel>(*this);
+}
+
+}  // namespace fmpc
