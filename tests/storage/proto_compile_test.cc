@@ -6,8 +6,8 @@
 #include "fmpc/v1/control.grpc.pb.h"
 #include "fmpc/v1/historian.grpc.pb.h"
 #include "fmpc/v1/models.grpc.pb.h"
-#include "grpc/health/v1/health.grpc.pb.h"
 #include "google/protobuf/descriptor.h"
+#include "grpc/health/v1/health.grpc.pb.h"
 #include "gtest/gtest.h"
 
 namespace fmpc {
@@ -55,9 +55,8 @@ TEST(ProtoApi, ServiceDescriptorsNameEveryRpc) {
   EXPECT_TRUE(historian->FindMethodByName("Ingest")->client_streaming());
   const auto* models = pool->FindServiceByName("fmpc.v1.Models");
   ASSERT_NE(models, nullptr);
-  for (const char* name : {"CreateModel", "GetModel", "ListModels", "DeleteModel",
-                           "RebuildRuleSet", "ListRuleSets", "ActivateRuleSet",
-                           "RollbackRuleSet"}) {
+  for (const char* name : {"CreateModel", "GetModel", "ListModels", "DeleteModel", "RebuildRuleSet",
+                           "ListRuleSets", "ActivateRuleSet", "RollbackRuleSet"}) {
     EXPECT_NE(models->FindMethodByName(name), nullptr) << name;
   }
   EXPECT_TRUE(models->FindMethodByName("RebuildRuleSet")->server_streaming());

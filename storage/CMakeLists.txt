@@ -1,0 +1,14 @@
+# storage/: the one SQLite file (historian samples, models, versioned rule sets). Plain C++ types
+# at the boundary; no gRPC or protobuf here.
+fmpc_library(fmpc_storage
+  SOURCES
+    internal/reader_pool.cc
+    internal/schema.cc
+    internal/sqlite.cc
+    internal/writer.cc
+    rule_set_repository.cc
+    sample_store.cc
+    sqlite_rule_sets.cc
+    sqlite_store.cc
+  DEPS fmpc_base SQLite::SQLite3 absl::status absl::statusor absl::strings absl::synchronization
+       absl::time absl::flat_hash_map absl::node_hash_map Threads::Threads)

@@ -1,0 +1,170 @@
+#include "storage/internal/writer.h"
+
+#include <utility>
+
+#include "absl/synchronization/notification.h"
+
+namespace fmpc::internal {
+
+absl::StatusOr<SqliteStmt*> WriteContext::Stmt(std::string_view sql) {
+  auto it = stmts_.find(AbslView(sql));
+  if (it != stmts_.end()) return &it->second;
+  absl::StatusOr<SqliteStmt> stmt = db_.Prepare(sql);
+  if (!stmt.ok()) return stmt.status();
+  auto [pos, inserted] = stmts_.emplace(std::string(sql), *std::move(stmt));
+  return &pos->second;
+}
+
+absl::StatusOr<int64_t> WriteContext::TagId(std::string_view tag, int64_t now_us) {
+  auto it = tag_ids_.find(AbslView(tag));
+  if (it != tag_ids_.end()) return it->second;
+  // Insert-or-ignore then select: one path whether or not the tag already existed.
+  absl::StatusOr<SqliteStmt*> insert = Stmt(
+      "INSERT INTO tags(name, unit, created_us) VALUES(?1, '', ?2) ON CONFLICT(name) DO NOTHING");
+  if (!insert.ok()) return insert.status();
+  {
+    ScopedReset reset(**insert);
+    if (absl::Status s = (*insert)->BindText(1, tag); !s.ok()) return s;
+    if (absl::Status s = (*insert)->BindInt64(2, now_us); !s.ok()) return s;
+    if (absl::Status s = (*insert)->Run(); !s.ok()) return s;
+  }
+  absl::StatusOr<SqliteStmt*> select = Stmt("SELECT id FROM tags WHERE name = ?1");
+  if (!select.ok()) return select.status();
+  ScopedReset reset(**select);
+  if (absl::Status s = (*select)->BindText(1, tag); !s.ok()) return s;
+  absl::StatusOr<bool> row = (*select)->Step();
+  if (!row.ok()) return row.status();
+  if (!*row) return absl::InternalError("tags: inserted tag not found");
+  const int64_t id = (*select)->ColumnInt64(0);
+  tag_ids_.emplace(std::string(tag), id);
+  return id;
+}
+
+absl::Status WriteContext::SetTagUnit(std::string_view tag, std::string_view unit, int64_t now_us) {
+  absl::StatusOr<SqliteStmt*> upsert = Stmt(
+      "INSERT INTO tags(name, unit, created_us) VALUES(?1, ?2, ?3) ON CONFLICT(name) DO UPDATE "
+      "SET unit = excluded.unit WHERE excluded.unit <> ''");
+  if (!upsert.ok()) return upsert.status();
+  ScopedReset reset(**upsert);
+  if (absl::Status s = (*upsert)->BindText(1, tag); !s.ok()) return s;
+  if (absl::Status s = (*upsert)->BindText(2, unit); !s.ok()) return s;
+  if (absl::Status s = (*upsert)->BindInt64(3, now_us); !s.ok()) return s;
+  return (*upsert)->Run();
+}
+
+Writer::Writer(SqliteDb db, WriterOptions options)
+    : options_(options), ctx_(std::move(db)), thread_([this] { Loop(); }) {}
+
+Writer::~Writer() {
+  {
+    absl::MutexLock lock(&mu_);
+    stopping_ = true;
+    work_.Signal();
+    room_.SignalAll();
+  }
+  thread_.join();
+  ctx_.FinalizeStatements();
+}
+
+void Writer::Submit(Op op, int64_t weight, absl::Duration wait, Done done) {
+  if (weight < 1) weight = 1;
+  absl::Status refused;
+  {
+    absl::MutexLock lock(&mu_);
+    const absl::Time deadline = absl::Now() + wait;
+    while (!HasRoom(weight) && !room_.WaitWithDeadline(&mu_, deadline)) {
+    }
+    if (stopping_) {
+      refused = absl::UnavailableError("storage: the store is shutting down");
+    } else if (!HasRoom(weight)) {
+      refused = absl::ResourceExhaustedError(
+          "storage: writer queue full (" + std::to_string(queued_weight_) + " samples waiting, " +
+          "limit " + std::to_string(options_.max_queued_weight) + ")");
+    } else {
+      queue_.push_back(Item{std::move(op), weight, std::move(done)});
+      queued_weight_ += weight;
+      work_.Signal();
+      return;
+    }
+  }
+  done(refused);
+}
+
+bool Writer::HasRoom(int64_t weight) const {
+  return stopping_ || queue_.empty() || queued_weight_ + weight <= options_.max_queued_weight;
+}
+
+absl::Status Writer::Run(Op op, int64_t weight) {
+  absl::Notification finished;
+  absl::Status result;
+  Submit(std::move(op), weight, options_.enqueue_timeout, [&](absl::Status s) {
+    result = std::move(s);
+    finished.Notify();
+  });
+  finished.WaitForNotification();
+  return result;
+}
+
+WriterStats Writer::stats() const {
+  absl::MutexLock lock(&mu_);
+  return stats_;
+}
+
+void Writer::Loop() {
+  for (;;) {
+    std::deque<Item> group;
+    {
+      absl::MutexLock lock(&mu_);
+      while (!stopping_ && queue_.empty()) work_.Wait(&mu_);
+      if (queue_.empty()) return;  // Stopping and drained.
+      int64_t weight = 0;
+      while (!queue_.empty() &&
+             (group.empty() || weight + queue_.front().weight <= options_.max_group_weight)) {
+        weight += queue_.front().weight;
+        group.push_back(std::move(queue_.front()));
+        queue_.pop_front();
+      }
+      queued_weight_ -= weight;  // Waiting submitters may enqueue while this group commits.
+      room_.SignalAll();
+    }
+    RunGroup(group);
+  }
+}
+
+void Writer::RunGroup(std::deque<Item>& group) {
+  std::vector<absl::Status> results(group.size());
+  absl::Status txn = ctx_.db().Exec("BEGIN IMMEDIATE", "storage: begin write transaction");
+  int64_t failed_commits = 0;
+  if (txn.ok()) {
+    for (size_t i = 0; i < group.size(); ++i) {
+      absl::Status s = ctx_.db().Exec("SAVEPOINT op", "storage: savepoint");
+      if (s.ok()) s = group[i].op(ctx_);
+      if (s.ok()) {
+        s = ctx_.db().Exec("RELEASE op", "storage: release savepoint");
+      } else {
+        // Undo this operation only; the rest of the group still commits.
+        (void)ctx_.db().Exec("ROLLBACK TO op; RELEASE op", "storage: rollback savepoint");
+        ctx_.ForgetTagIds();
+      }
+      results[i] = std::move(s);
+    }
+    txn = ctx_.db().Exec("COMMIT", "storage: commit");
+    if (!txn.ok()) {
+      (void)ctx_.db().Exec("ROLLBACK", "storage: rollback after failed commit");
+      ctx_.ForgetTagIds();
+      failed_commits = 1;
+    }
+  }
+  {
+    absl::MutexLock lock(&mu_);
+    stats_.operations += static_cast<int64_t>(group.size());
+    stats_.transactions += txn.ok() ? 1 : 0;
+    stats_.failed_commits += failed_commits;
+  }
+  // Acknowledge only now: COMMIT has returned, so every OK below is on disk.
+  for (size_t i = 0; i < group.size(); ++i) {
+    group[i].done(txn.ok() ? std::move(results[i]) : txn);
+  }
+}
+
+}  // namespace fmpc::internal

@@ -1,0 +1,121 @@
+// The single writing connection and the thread that owns it (DESIGN §6: exactly one writer, so
+// SQLite 3.40 never sees two connections writing or checkpointing).
+//
+// Callers submit operations; the writer thread takes every operation queued (up to a group
+// limit), runs them in ONE transaction (BEGIN IMMEDIATE … COMMIT: group commit, one fsync for
+// the group with synchronous=FULL), each inside its own SAVEPOINT so that a failing operation
+// rolls back alone, and only after COMMIT returns calls each operation's `done` with its status
+// (the COMMIT error if the commit failed). So an OK `done` means "durable".
+//
+// The queue is bounded by weight (samples): Submit either waits for space up to a timeout or
+// fails with RESOURCE_EXHAUSTED. An operation heavier than the bound is admitted when the queue
+// is empty, so nothing is refused for its size alone.
+//
+// Thread-safety: Submit/Run from any thread. Operations run on the writer thread only and get
+// the WriteContext (connection, cached statements, tag-id cache) that only that thread touches.
+#ifndef FMPC_STORAGE_INTERNAL_WRITER_H_
+#define FMPC_STORAGE_INTERNAL_WRITER_H_
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <string>
+#include <string_view>
+#include <thread>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/container/flat_hash_map.h"
+#include "absl/container/node_hash_map.h"
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "storage/internal/sqlite.h"
+
+namespace fmpc::internal {
+
+// What an operation sees on the writer thread. Statements are prepared once per SQL text and
+// kept for the life of the connection; every use must reset them (ScopedReset).
+class WriteContext {
+ public:
+  explicit WriteContext(SqliteDb db) : db_(std::move(db)) {}
+
+  SqliteDb& db() { return db_; }
+  absl::StatusOr<SqliteStmt*> Stmt(std::string_view sql);
+
+  // Id of `tag`, inserting the tag row (created_us = now) if it is new. Cached.
+  absl::StatusOr<int64_t> TagId(std::string_view tag, int64_t now_us);
+  // Sets the unit of `tag` (creating the tag if new); an empty unit leaves the stored one.
+  absl::Status SetTagUnit(std::string_view tag, std::string_view unit, int64_t now_us);
+  // Forgets cached tag ids (called after any rollback, which may have undone an insert).
+  void ForgetTagIds() { tag_ids_.clear(); }
+  // Statements must go before the connection closes.
+  void FinalizeStatements() { stmts_.clear(); }
+
+ private:
+  SqliteDb db_;
+  // Node map: the pointers Stmt() returns stay valid when more statements are added.
+  absl::node_hash_map<std::string, SqliteStmt> stmts_;
+  absl::flat_hash_map<std::string, int64_t> tag_ids_;
+};
+
+struct WriterOptions {
+  int64_t max_queued_weight = 1'000'000;               // Samples waiting, summed over operations.
+  int64_t max_group_weight = 1'000'000;                // Samples per transaction (at least one op).
+  absl::Duration enqueue_timeout = absl::Seconds(10);  // Blocking Submit waits this long.
+};
+
+// Counters for tests and diagnostics.
+struct WriterStats {
+  int64_t transactions = 0;  // Groups committed.
+  int64_t operations = 0;    // Operations run (committed or not).
+  int64_t failed_commits = 0;
+};
+
+class Writer {
+ public:
+  using Op = std::function<absl::Status(WriteContext&)>;
+  using Done = std::function<void(absl::Status)>;
+
+  // Takes the (migrated, configured) connection and starts the thread.
+  Writer(SqliteDb db, WriterOptions options);
+  // Stops accepting work, commits everything queued, joins, closes the connection.
+  ~Writer();
+  Writer(const Writer&) = delete;
+  Writer& operator=(const Writer&) = delete;
+
+  // Queues `op`. `done` runs exactly once on the writer thread after the group's COMMIT, or
+  // inline (with the error) if the op is refused: UNAVAILABLE after shutdown began,
+  // RESOURCE_EXHAUSTED when there is no room within `wait` (zero = do not wait).
+  void Submit(Op op, int64_t weight, absl::Duration wait, Done done);
+  // Submit with the configured enqueue timeout, then block until `done`.
+  absl::Status Run(Op op, int64_t weight);
+
+  WriterStats stats() const;
+
+ private:
+  struct Item {
+    Op op;
+    int64_t weight;
+    Done done;
+  };
+  bool HasRoom(int64_t weight) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void Loop();
+  void RunGroup(std::deque<Item>& group);
+
+  const WriterOptions options_;
+  WriteContext ctx_;  // Writer thread only (and the destructor after join).
+
+  mutable absl::Mutex mu_;
+  std::deque<Item> queue_ ABSL_GUARDED_BY(mu_);
+  int64_t queued_weight_ ABSL_GUARDED_BY(mu_) = 0;
+  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
+  absl::CondVar work_;  // Signalled when an item is queued or shutdown begins.
+  absl::CondVar room_;  // Signalled when queue weight drops or shutdown begins.
+  WriterStats stats_ ABSL_GUARDED_BY(mu_);
+  std::thread thread_;
+};
+
+}  // namespace fmpc::internal
+
+#endif  // FMPC_STORAGE_INTERNAL_WRITER_H_

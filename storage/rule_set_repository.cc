@@ -1,0 +1,23 @@
+#include "storage/rule_set_repository.h"
+
+#include "absl/strings/str_cat.h"
+
+namespace fmpc {
+
+absl::Status ValidateModelName(std::string_view name, std::string_view field) {
+  if (name.empty() || name.size() > kMaxModelNameBytes) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        std::string(field), ": must be 1..", kMaxModelNameBytes, " bytes, got ", name.size()));
+  }
+  for (char c : name) {
+    const bool ok = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') ||
+                    c == '_' || c == '.' || c == '-';
+    if (!ok) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          std::string(field), ": must use only [A-Za-z0-9_.-], got '", std::string(name), "'"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace fmpc

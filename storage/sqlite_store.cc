@@ -1,0 +1,446 @@
+// SqliteStore: opening, configuration and the historian half. The model / rule-set half is in
+// sqlite_rule_sets.cc.
+#include "storage/sqlite_store.h"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/synchronization/notification.h"
+#include "core/base/status_macros.h"
+#include "storage/internal/reader_pool.h"
+#include "storage/internal/schema.h"
+#include "storage/internal/sqlite.h"
+#include "storage/internal/writer.h"
+
+namespace fmpc {
+
+using internal::ReaderPool;
+using internal::ScopedReset;
+using internal::SqliteDb;
+using internal::SqliteStmt;
+using internal::WriteContext;
+using internal::Writer;
+
+absl::Status SqliteStoreOptions::Validate() const {
+  if (path.empty()) return absl::InvalidArgumentError("path: must not be empty");
+  if (busy_timeout_ms < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("busy_timeout_ms: must be >= 0, got ", busy_timeout_ms));
+  }
+  if (reader_connections < 1 || reader_connections > 64) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("reader_connections: must be in [1, 64], got ", reader_connections));
+  }
+  if (max_queued_samples < 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_queued_samples: must be >= 1, got ", max_queued_samples));
+  }
+  if (max_group_samples < 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_group_samples: must be >= 1, got ", max_group_samples));
+  }
+  if (enqueue_timeout < absl::ZeroDuration()) {
+    return absl::InvalidArgumentError("enqueue_timeout: must be >= 0");
+  }
+  if (wal_autocheckpoint_pages < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("wal_autocheckpoint_pages: must be >= 0, got ", wal_autocheckpoint_pages));
+  }
+  return absl::OkStatus();
+}
+
+namespace {
+
+// Rewrites "database is locked" at open into an error that tells the operator what to do.
+absl::Status ExplainOpenError(absl::Status s, const SqliteStoreOptions& options) {
+  if (absl::IsUnavailable(s)) {
+    return absl::UnavailableError(absl::StrCat(
+        "database '", options.path, "': locked by another connection or process (still busy after ",
+        options.busy_timeout_ms, " ms; only fmpc-server may write this file): ", s.message()));
+  }
+  if (absl::IsPermissionDenied(s)) {
+    return absl::PermissionDeniedError(
+        absl::StrCat("database '", options.path,
+                     "': read-only (the server needs write access to the file and its directory): ",
+                     s.message()));
+  }
+  return s;
+}
+
+absl::StatusOr<int> TakeLockFile(const std::string& db_path) {
+  const std::string lock_path = db_path + ".lock";
+  const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    const int err = errno;
+    if (err == EACCES || err == EROFS || err == EPERM) {
+      return absl::PermissionDeniedError(absl::StrCat("database '", db_path,
+                                                      "': read-only (cannot create lock file '",
+                                                      lock_path, "': ", std::strerror(err), ")"));
+    }
+    return absl::FailedPreconditionError(absl::StrCat(
+        "database '", db_path, "': cannot open lock file '", lock_path, "': ", std::strerror(err)));
+  }
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    ::close(fd);
+    return absl::FailedPreconditionError(absl::StrCat(
+        "database '", db_path, "': already open for writing by another fmpc store (lock file '",
+        lock_path, "' is held); only one server may own the file"));
+  }
+  return fd;
+}
+
+absl::Status Configure(SqliteDb& db, const SqliteStoreOptions& options) {
+  if (sqlite3_db_readonly(db.get(), "main") == 1) {
+    return absl::PermissionDeniedError(absl::StrCat(
+        "database '", options.path, "': file is read-only (the server needs write access)"));
+  }
+  // journal_mode returns the mode in force: anything but "wal" (e.g. a read-only directory that
+  // cannot hold the -wal file) is refused rather than silently running without WAL.
+  FMPC_ASSIGN_OR_RETURN(SqliteStmt mode, db.Prepare("PRAGMA journal_mode = WAL"));
+  FMPC_ASSIGN_OR_RETURN(bool row, mode.Step());
+  const std::string got = row ? mode.ColumnText(0) : std::string();
+  mode.Reset();
+  if (got != "wal") {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "database '", options.path, "': cannot switch to WAL mode (journal_mode is '", got, "')"));
+  }
+  const char* sync =
+      options.synchronous == SqliteStoreOptions::Synchronous::kFull ? "FULL" : "NORMAL";
+  FMPC_RETURN_IF_ERROR(db.Exec(absl::StrCat("PRAGMA synchronous = ", sync,
+                                            "; PRAGMA foreign_keys = ON;"
+                                            " PRAGMA wal_autocheckpoint = ",
+                                            options.wal_autocheckpoint_pages, ";"),
+                               "database: configure"));
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<SqliteStore>> SqliteStore::Open(const SqliteStoreOptions& options) {
+  FMPC_RETURN_IF_ERROR(options.Validate());
+  if (!options.create_if_missing && ::access(options.path.c_str(), F_OK) != 0) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("database '", options.path, "': does not exist (create_if_missing is off)"));
+  }
+  FMPC_ASSIGN_OR_RETURN(const int lock_fd, TakeLockFile(options.path));
+  auto fail = [lock_fd, &options](absl::Status s) {
+    ::close(lock_fd);
+    return ExplainOpenError(std::move(s), options);
+  };
+  absl::StatusOr<SqliteDb> db = SqliteDb::Open(
+      options.path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, options.busy_timeout_ms);
+  if (!db.ok()) return fail(db.status());
+  if (absl::Status s = Configure(*db, options); !s.ok()) return fail(s);
+  if (absl::Status s = internal::MigrateSchema(*db); !s.ok()) return fail(s);
+  absl::StatusOr<std::unique_ptr<ReaderPool>> readers =
+      ReaderPool::Open(options.path, options.reader_connections, options.busy_timeout_ms);
+  if (!readers.ok()) return fail(readers.status());
+  internal::WriterOptions writer_options;
+  writer_options.max_queued_weight = options.max_queued_samples;
+  writer_options.max_group_weight = options.max_group_samples;
+  writer_options.enqueue_timeout = options.enqueue_timeout;
+  auto writer = std::make_unique<Writer>(*std::move(db), writer_options);
+  return std::unique_ptr<SqliteStore>(
+      new SqliteStore(options.path, lock_fd, std::move(writer), *std::move(readers)));
+}
+
+SqliteStore::SqliteStore(std::string path, int lock_fd, std::unique_ptr<Writer> writer,
+                         std::unique_ptr<ReaderPool> readers)
+    : path_(std::move(path)),
+      lock_fd_(lock_fd),
+      writer_(std::move(writer)),
+      readers_(std::move(readers)) {}
+
+SqliteStore::~SqliteStore() {
+  readers_.reset();
+  writer_.reset();  // Commits what is queued; the last connection to close runs the checkpoint.
+  ::close(lock_fd_);
+}
+
+StoreStats SqliteStore::stats() const {
+  const internal::WriterStats w = writer_->stats();
+  return StoreStats{w.transactions, w.operations, w.failed_commits};
+}
+
+// ---------------------------------------------------------------------------------------------
+// Ingest
+
+namespace {
+
+// Validated work for the writer: invalid samples are already counted and removed.
+struct PendingIngest {
+  std::vector<SampleBatch> batches;
+  IngestResult result;
+  int64_t valid_samples = 0;
+};
+
+void AddError(IngestResult& result, int32_t batch, int32_t sample, std::string field,
+              std::string message) {
+  if (result.errors.size() >= kMaxReportedIngestErrors) return;
+  result.errors.push_back(IngestError{batch, sample, std::move(field), std::move(message)});
+}
+
+std::shared_ptr<PendingIngest> ValidateBatches(std::vector<SampleBatch> batches) {
+  auto pending = std::make_shared<PendingIngest>();
+  pending->result.batches = static_cast<int64_t>(batches.size());
+  for (size_t b = 0; b < batches.size(); ++b) {
+    SampleBatch& batch = batches[b];
+    const auto batch_index = static_cast<int32_t>(b);
+    const auto n = static_cast<int64_t>(batch.samples.size());
+    pending->result.samples += n;
+    if (batch.samples.size() > kMaxBatchSamples) {
+      pending->result.rejected += n;
+      AddError(pending->result, batch_index, -1, "samples",
+               absl::StrCat("samples: at most ", kMaxBatchSamples, " per batch, got ", n));
+      batch.samples.clear();
+      continue;
+    }
+    size_t kept = 0;
+    for (size_t i = 0; i < batch.samples.size(); ++i) {
+      absl::Status s = ValidateSample(batch.samples[i]);
+      if (!s.ok()) {
+        ++pending->result.rejected;
+        const absl::string_view msg = s.message();
+        AddError(pending->result, batch_index, static_cast<int32_t>(i),
+                 std::string(msg.substr(0, msg.find(':'))), std::string(msg));
+        continue;
+      }
+      if (kept != i) batch.samples[kept] = std::move(batch.samples[i]);
+      ++kept;
+    }
+    batch.samples.resize(kept);
+    pending->valid_samples += static_cast<int64_t>(kept);
+  }
+  pending->batches = std::move(batches);
+  return pending;
+}
+
+constexpr std::string_view kInsertSample =
+    "INSERT INTO samples(tag_id, ts_us, value, quality) VALUES(?1, ?2, ?3, ?4) "
+    "ON CONFLICT(tag_id, ts_us) DO NOTHING";
+constexpr std::string_view kReplaceSample =
+    "UPDATE samples SET value = ?3, quality = ?4 WHERE tag_id = ?1 AND ts_us = ?2";
+
+absl::Status BindSample(SqliteStmt& stmt, int64_t tag_id, const Sample& s) {
+  FMPC_RETURN_IF_ERROR(stmt.BindInt64(1, tag_id));
+  FMPC_RETURN_IF_ERROR(stmt.BindInt64(2, s.timestamp_us));
+  // NaN (BAD samples only) binds as NULL and reads back as NaN.
+  FMPC_RETURN_IF_ERROR(stmt.BindDouble(3, s.value));
+  return stmt.BindInt64(4, static_cast<int64_t>(s.quality));
+}
+
+// Runs on the writer thread inside the group's transaction.
+absl::Status ApplyIngest(WriteContext& ctx, PendingIngest& pending) {
+  FMPC_ASSIGN_OR_RETURN(SqliteStmt * insert, ctx.Stmt(kInsertSample));
+  FMPC_ASSIGN_OR_RETURN(SqliteStmt * replace, ctx.Stmt(kReplaceSample));
+  const int64_t now_us = absl::ToUnixMicros(absl::Now());
+  sqlite3* db = ctx.db().get();
+  for (const SampleBatch& batch : pending.batches) {
+    for (const Sample& s : batch.samples) {
+      FMPC_ASSIGN_OR_RETURN(const int64_t tag_id, ctx.TagId(s.tag, now_us));
+      {
+        ScopedReset reset(*insert);
+        FMPC_RETURN_IF_ERROR(BindSample(*insert, tag_id, s));
+        FMPC_RETURN_IF_ERROR(insert->Run());
+      }
+      // A new key changes one row; an existing key changes none and is resolved by the policy.
+      if (sqlite3_changes(db) == 1) {
+        ++pending.result.accepted;
+      } else if (batch.duplicate_policy == DuplicatePolicy::kReplace) {
+        ScopedReset reset(*replace);
+        FMPC_RETURN_IF_ERROR(BindSample(*replace, tag_id, s));
+        FMPC_RETURN_IF_ERROR(replace->Run());
+        ++pending.result.replaced;
+      } else {
+        ++pending.result.kept_first_skipped;
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+void SqliteStore::IngestAsync(std::vector<SampleBatch> batches,
+                              std::function<void(absl::StatusOr<IngestResult>)> done) {
+  std::shared_ptr<PendingIngest> pending = ValidateBatches(std::move(batches));
+  if (pending->valid_samples == 0) {
+    done(std::move(pending->result));  // Nothing to write: no need to wait for a commit.
+    return;
+  }
+  writer_->Submit([pending](WriteContext& ctx) { return ApplyIngest(ctx, *pending); },
+                  pending->valid_samples, absl::ZeroDuration(),
+                  [pending, done = std::move(done)](absl::Status s) {
+                    if (s.ok()) {
+                      done(std::move(pending->result));
+                    } else {
+                      done(std::move(s));
+                    }
+                  });
+}
+
+absl::StatusOr<IngestResult> SqliteStore::Ingest(std::vector<SampleBatch> batches) {
+  std::shared_ptr<PendingIngest> pending = ValidateBatches(std::move(batches));
+  if (pending->valid_samples == 0) return std::move(pending->result);
+  const absl::Status write_status = writer_->Run(
+      [pending](WriteContext& ctx) { return ApplyIngest(ctx, *pending); }, pending->valid_samples);
+  if (!write_status.ok()) return write_status;
+  return std::move(pending->result);
+}
+
+absl::Status SqliteStore::SetTagUnit(std::string_view tag, std::string_view unit) {
+  Sample probe;
+  probe.tag = std::string(tag);
+  FMPC_RETURN_IF_ERROR(ValidateSample(probe));
+  return writer_->Run(
+      [tag = std::string(tag), unit = std::string(unit)](WriteContext& ctx) {
+        return ctx.SetTagUnit(tag, unit, absl::ToUnixMicros(absl::Now()));
+      },
+      1);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reads
+
+namespace {
+
+absl::Status ValidateQuery(const SampleQuery& q) {
+  if (q.tags.empty()) return absl::InvalidArgumentError("tags: must name at least one tag");
+  for (size_t i = 0; i < q.tags.size(); ++i) {
+    for (size_t j = 0; j < i; ++j) {
+      if (q.tags[i] == q.tags[j]) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("tags[", i, "]: '", q.tags[i], "' is listed twice"));
+      }
+    }
+  }
+  if (q.to_us != 0 && q.to_us <= q.from_us) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("to_us: must be 0 (no bound) or > from_us (", q.from_us, "), got ", q.to_us));
+  }
+  if (q.limit < 0 || q.limit > kMaxQueryLimit) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("limit: must be in [0, ", kMaxQueryLimit, "], got ", q.limit));
+  }
+  return absl::OkStatus();
+}
+
+// Fixed SQL texts (never built from input): order × BAD filter.
+std::string_view QuerySql(SampleOrder order, bool exclude_bad) {
+  static constexpr std::string_view kSql[2][2] = {
+      {"SELECT ts_us, value, quality FROM samples WHERE tag_id = ?1 AND ts_us >= ?2 AND "
+       "ts_us < ?3 ORDER BY ts_us ASC LIMIT ?4",
+       "SELECT ts_us, value, quality FROM samples WHERE tag_id = ?1 AND ts_us >= ?2 AND "
+       "ts_us < ?3 AND quality <> 2 ORDER BY ts_us ASC LIMIT ?4"},
+      {"SELECT ts_us, value, quality FROM samples WHERE tag_id = ?1 AND ts_us >= ?2 AND "
+       "ts_us < ?3 ORDER BY ts_us DESC LIMIT ?4",
+       "SELECT ts_us, value, quality FROM samples WHERE tag_id = ?1 AND ts_us >= ?2 AND "
+       "ts_us < ?3 AND quality <> 2 ORDER BY ts_us DESC LIMIT ?4"}};
+  return kSql[order == SampleOrder::kDescending ? 1 : 0][exclude_bad ? 1 : 0];
+}
+
+absl::StatusOr<TagSeries> ReadSeries(internal::ReaderConnection& conn, const SampleQuery& q,
+                                     size_t index) {
+  TagSeries series;
+  series.tag = q.tags[index];
+  FMPC_ASSIGN_OR_RETURN(SqliteStmt * find, conn.Stmt("SELECT id FROM tags WHERE name = ?1"));
+  int64_t tag_id = 0;
+  {
+    ScopedReset reset(*find);
+    FMPC_RETURN_IF_ERROR(find->BindText(1, series.tag));
+    FMPC_ASSIGN_OR_RETURN(const bool found, find->Step());
+    if (!found) {
+      return absl::NotFoundError(absl::StrCat("tags[", index, "]: unknown tag '", series.tag, "'"));
+    }
+    tag_id = find->ColumnInt64(0);
+  }
+  const int64_t limit = q.limit == 0 ? kDefaultQueryLimit : q.limit;
+  FMPC_ASSIGN_OR_RETURN(SqliteStmt * select, conn.Stmt(QuerySql(q.order, q.exclude_bad)));
+  ScopedReset reset(*select);
+  FMPC_RETURN_IF_ERROR(select->BindInt64(1, tag_id));
+  FMPC_RETURN_IF_ERROR(select->BindInt64(2, q.from_us));
+  FMPC_RETURN_IF_ERROR(
+      select->BindInt64(3, q.to_us == 0 ? std::numeric_limits<int64_t>::max() : q.to_us));
+  FMPC_RETURN_IF_ERROR(select->BindInt64(4, limit + 1));  // One extra row detects truncation.
+  for (;;) {
+    FMPC_ASSIGN_OR_RETURN(const bool row, select->Step());
+    if (!row) break;
+    if (static_cast<int64_t>(series.points.size()) == limit) {
+      series.truncated = true;
+      break;
+    }
+    series.points.push_back(StoredPoint{select->ColumnInt64(0), select->ColumnDouble(1),
+                                        static_cast<Quality>(select->ColumnInt64(2))});
+  }
+  return series;
+}
+
+}  // namespace
+
+absl::StatusOr<std::vector<TagSeries>> SqliteStore::Query(const SampleQuery& query) {
+  FMPC_RETURN_IF_ERROR(ValidateQuery(query));
+  ReaderPool::Lease conn = readers_->Acquire();
+  // One read transaction: every tag is read from the same snapshot.
+  FMPC_RETURN_IF_ERROR(conn->db.Exec("BEGIN", "query: begin read"));
+  std::vector<TagSeries> out;
+  absl::Status status;
+  for (size_t i = 0; i < query.tags.size() && status.ok(); ++i) {
+    absl::StatusOr<TagSeries> series = ReadSeries(*conn, query, i);
+    if (series.ok()) {
+      out.push_back(*std::move(series));
+    } else {
+      status = series.status();
+    }
+  }
+  (void)conn->db.Exec("COMMIT", "query: end read");
+  if (!status.ok()) return status;
+  return out;
+}
+
+absl::StatusOr<std::vector<TagInfo>> SqliteStore::ListTags(std::string_view prefix) {
+  ReaderPool::Lease conn = readers_->Acquire();
+  FMPC_ASSIGN_OR_RETURN(
+      SqliteStmt * stmt,
+      conn->Stmt("SELECT name, unit, created_us,"
+                 " (SELECT ts_us FROM samples WHERE tag_id = tags.id ORDER BY ts_us ASC LIMIT 1),"
+                 " (SELECT ts_us FROM samples WHERE tag_id = tags.id ORDER BY ts_us DESC LIMIT 1)"
+                 " FROM tags WHERE substr(name, 1, length(?1)) = ?1 ORDER BY name"));
+  ScopedReset reset(*stmt);
+  FMPC_RETURN_IF_ERROR(stmt->BindText(1, prefix));
+  std::vector<TagInfo> out;
+  for (;;) {
+    FMPC_ASSIGN_OR_RETURN(const bool row, stmt->Step());
+    if (!row) break;
+    out.push_back(TagInfo{stmt->ColumnText(0), stmt->ColumnText(1), stmt->ColumnInt64(2),
+                          stmt->ColumnInt64(3), stmt->ColumnInt64(4)});
+  }
+  return out;
+}
+
+absl::StatusOr<std::string> SqliteStore::IntegrityCheck() {
+  ReaderPool::Lease conn = readers_->Acquire();
+  FMPC_ASSIGN_OR_RETURN(SqliteStmt stmt, conn->db.Prepare("PRAGMA integrity_check"));
+  std::string answer;
+  for (;;) {
+    FMPC_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    if (!answer.empty()) answer += "\n";
+    answer += stmt.ColumnText(0);
+  }
+  return answer;
+}
+
+absl::StatusOr<int64_t> SqliteStore::SchemaVersion() {
+  ReaderPool::Lease conn = readers_->Acquire();
+  return conn->db.QueryInt64("PRAGMA user_version");
+}
+
+}  // namespace fmpc

@@ -1,0 +1,346 @@
+// Historian storage on a real SQLite file: round trips, duplicate policies, out-of-order and BAD
+// samples, latest-window reads, validation errors, read-your-writes across threads.
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/synchronization/notification.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "storage/sqlite_store.h"
+#include "tests/storage/temp_dir.h"
+
+namespace fmpc {
+namespace {
+
+using ::testing::ElementsAre;
+using ::testing::HasSubstr;
+
+class SampleStoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    options_.path = dir_.File("historian.db");
+    absl::StatusOr<std::unique_ptr<SqliteStore>> store = SqliteStore::Open(options_);
+    ASSERT_TRUE(store.ok()) << store.status();
+    store_ = *std::move(store);
+  }
+
+  static Sample S(std::string tag, int64_t ts, double value, Quality q = Quality::kGood) {
+    return Sample{std::move(tag), ts, value, q};
+  }
+
+  IngestResult MustIngest(std::vector<Sample> samples,
+                          DuplicatePolicy policy = DuplicatePolicy::kReplace) {
+    std::vector<SampleBatch> batches(1);
+    batches[0].samples = std::move(samples);
+    batches[0].duplicate_policy = policy;
+    absl::StatusOr<IngestResult> result = store_->Ingest(std::move(batches));
+    EXPECT_TRUE(result.ok()) << result.status();
+    return result.ok() ? *result : IngestResult{};
+  }
+
+  std::vector<StoredPoint> All(const std::string& tag) {
+    SampleQuery q;
+    q.tags = {tag};
+    absl::StatusOr<std::vector<TagSeries>> series = store_->Query(q);
+    EXPECT_TRUE(series.ok()) << series.status();
+    if (!series.ok() || series->size() != 1) return {};
+    return (*series)[0].points;
+  }
+
+  testing_internal::TempDir dir_;
+  SqliteStoreOptions options_;
+  std::unique_ptr<SqliteStore> store_;
+};
+
+TEST_F(SampleStoreTest, IngestedSamplesReadBackExactly) {
+  IngestResult r = MustIngest({S("TI-101", 1000, 412.5), S("TI-101", 2000, 413.25),
+                               S("FI-7", 1500, -0.125, Quality::kUncertain)});
+  EXPECT_EQ(r.batches, 1);
+  EXPECT_EQ(r.samples, 3);
+  EXPECT_EQ(r.accepted, 3);
+  EXPECT_EQ(r.rejected, 0);
+  EXPECT_THAT(All("TI-101"), ElementsAre(StoredPoint{1000, 412.5, Quality::kGood},
+                                         StoredPoint{2000, 413.25, Quality::kGood}));
+  EXPECT_THAT(All("FI-7"), ElementsAre(StoredPoint{1500, -0.125, Quality::kUncertain}));
+}
+
+TEST_F(SampleStoreTest, SamplesSurviveReopen) {
+  MustIngest({S("y", 10, 1.0), S("y", 20, 2.0)});
+  store_.reset();
+  absl::StatusOr<std::unique_ptr<SqliteStore>> again = SqliteStore::Open(options_);
+  ASSERT_TRUE(again.ok()) << again.status();
+  store_ = *std::move(again);
+  EXPECT_THAT(All("y"), ElementsAre(StoredPoint{10, 1.0, Quality::kGood},
+                                    StoredPoint{20, 2.0, Quality::kGood}));
+}
+
+TEST_F(SampleStoreTest, ReplacePolicyOverwritesAndCountsReplaced) {
+  MustIngest({S("y", 10, 1.0)});
+  IngestResult r = MustIngest({S("y", 10, 5.0, Quality::kUncertain), S("y", 20, 2.0)});
+  EXPECT_EQ(r.accepted, 1);
+  EXPECT_EQ(r.replaced, 1);
+  EXPECT_EQ(r.kept_first_skipped, 0);
+  EXPECT_THAT(All("y"), ElementsAre(StoredPoint{10, 5.0, Quality::kUncertain},
+                                    StoredPoint{20, 2.0, Quality::kGood}));
+}
+
+TEST_F(SampleStoreTest, KeepFirstPolicyKeepsStoredSample) {
+  MustIngest({S("y", 10, 1.0)});
+  IngestResult r = MustIngest({S("y", 10, 5.0), S("y", 20, 2.0)}, DuplicatePolicy::kKeepFirst);
+  EXPECT_EQ(r.accepted, 1);
+  EXPECT_EQ(r.replaced, 0);
+  EXPECT_EQ(r.kept_first_skipped, 1);
+  EXPECT_THAT(All("y"), ElementsAre(StoredPoint{10, 1.0, Quality::kGood},
+                                    StoredPoint{20, 2.0, Quality::kGood}));
+}
+
+TEST_F(SampleStoreTest, DuplicatesWithinOneBatchApplyInOrder) {
+  IngestResult replace = MustIngest({S("a", 1, 1.0), S("a", 1, 2.0), S("a", 1, 3.0)});
+  EXPECT_EQ(replace.accepted, 1);
+  EXPECT_EQ(replace.replaced, 2);
+  EXPECT_THAT(All("a"), ElementsAre(StoredPoint{1, 3.0, Quality::kGood}));
+  IngestResult keep = MustIngest({S("b", 1, 1.0), S("b", 1, 2.0)}, DuplicatePolicy::kKeepFirst);
+  EXPECT_EQ(keep.accepted, 1);
+  EXPECT_EQ(keep.kept_first_skipped, 1);
+  EXPECT_THAT(All("b"), ElementsAre(StoredPoint{1, 1.0, Quality::kGood}));
+}
+
+TEST_F(SampleStoreTest, OutOfOrderSamplesAreAcceptedAndReadSorted) {
+  IngestResult r = MustIngest({S("y", 30, 3.0), S("y", 10, 1.0)});
+  EXPECT_EQ(r.accepted, 2);
+  MustIngest({S("y", 20, 2.0)});
+  EXPECT_THAT(All("y"), ElementsAre(StoredPoint{10, 1.0, Quality::kGood},
+                                    StoredPoint{20, 2.0, Quality::kGood},
+                                    StoredPoint{30, 3.0, Quality::kGood}));
+}
+
+TEST_F(SampleStoreTest, BadSamplesAreStoredIncludingNaNAndCanBeExcluded) {
+  IngestResult r = MustIngest(
+      {S("y", 10, 1.0), S("y", 20, std::nan(""), Quality::kBad), S("y", 30, 7.0, Quality::kBad)});
+  EXPECT_EQ(r.accepted, 3);
+  std::vector<StoredPoint> all = All("y");
+  ASSERT_EQ(all.size(), 3u);
+  EXPECT_EQ(all[1].quality, Quality::kBad);
+  EXPECT_TRUE(std::isnan(all[1].value));
+  EXPECT_EQ(all[2], (StoredPoint{30, 7.0, Quality::kBad}));
+  SampleQuery q;
+  q.tags = {"y"};
+  q.exclude_bad = true;
+  absl::StatusOr<std::vector<TagSeries>> good = store_->Query(q);
+  ASSERT_TRUE(good.ok()) << good.status();
+  EXPECT_THAT((*good)[0].points, ElementsAre(StoredPoint{10, 1.0, Quality::kGood}));
+}
+
+TEST_F(SampleStoreTest, InvalidSamplesAreRejectedByIndexAndTheRestStored) {
+  std::vector<SampleBatch> batches(2);
+  batches[0].samples = {S("ok", 1, 1.0), S("", 2, 1.0), S("ok", -5, 1.0)};
+  batches[1].samples = {S("ok", 3, std::numeric_limits<double>::infinity()), S("bad\ttag", 4, 1.0),
+                        S("ok", 5, 5.0)};
+  absl::StatusOr<IngestResult> r = store_->Ingest(std::move(batches));
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->samples, 6);
+  EXPECT_EQ(r->accepted, 2);
+  EXPECT_EQ(r->rejected, 4);
+  ASSERT_EQ(r->errors.size(), 4u);
+  EXPECT_EQ(r->errors[0].batch_index, 0);
+  EXPECT_EQ(r->errors[0].sample_index, 1);
+  EXPECT_EQ(r->errors[0].field, "tag");
+  EXPECT_EQ(r->errors[1].sample_index, 2);
+  EXPECT_EQ(r->errors[1].field, "timestamp_us");
+  EXPECT_EQ(r->errors[2].batch_index, 1);
+  EXPECT_EQ(r->errors[2].sample_index, 0);
+  EXPECT_EQ(r->errors[2].field, "value");
+  EXPECT_THAT(r->errors[2].message, HasSubstr("must be finite unless quality is BAD"));
+  EXPECT_EQ(r->errors[3].field, "tag");
+  EXPECT_THAT(All("ok"), ElementsAre(StoredPoint{1, 1.0, Quality::kGood},
+                                     StoredPoint{5, 5.0, Quality::kGood}));
+}
+
+TEST_F(SampleStoreTest, OversizedBatchIsRejectedWhole) {
+  std::vector<SampleBatch> batches(1);
+  batches[0].samples.assign(kMaxBatchSamples + 1, S("y", 1, 1.0));
+  absl::StatusOr<IngestResult> r = store_->Ingest(std::move(batches));
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->rejected, static_cast<int64_t>(kMaxBatchSamples + 1));
+  ASSERT_EQ(r->errors.size(), 1u);
+  EXPECT_EQ(r->errors[0].sample_index, -1);
+  EXPECT_EQ(r->errors[0].field, "samples");
+}
+
+TEST_F(SampleStoreTest, ErrorListIsCappedButCountsAreNot) {
+  std::vector<Sample> bad(250, S("", 1, 1.0));
+  IngestResult r = MustIngest(bad);
+  EXPECT_EQ(r.rejected, 250);
+  EXPECT_EQ(r.errors.size(), kMaxReportedIngestErrors);
+}
+
+TEST_F(SampleStoreTest, LatestWindowReadsNewestFirstWithTruncation) {
+  std::vector<Sample> samples;
+  for (int i = 0; i < 50; ++i) samples.push_back(S("y", 100 * i, i));
+  samples.push_back(S("y", 5000, -1.0, Quality::kBad));
+  MustIngest(samples);
+  SampleQuery q;
+  q.tags = {"y"};
+  q.order = SampleOrder::kDescending;
+  q.limit = 3;
+  q.exclude_bad = true;
+  absl::StatusOr<std::vector<TagSeries>> latest = store_->Query(q);
+  ASSERT_TRUE(latest.ok()) << latest.status();
+  EXPECT_TRUE((*latest)[0].truncated);
+  EXPECT_THAT((*latest)[0].points, ElementsAre(StoredPoint{4900, 49, Quality::kGood},
+                                               StoredPoint{4800, 48, Quality::kGood},
+                                               StoredPoint{4700, 47, Quality::kGood}));
+  // The latest window before a time: to_us is exclusive.
+  q.to_us = 4700;
+  latest = store_->Query(q);
+  ASSERT_TRUE(latest.ok()) << latest.status();
+  EXPECT_EQ((*latest)[0].points.front().timestamp_us, 4600);
+}
+
+TEST_F(SampleStoreTest, RangeQueryIsHalfOpenAndPerTagInRequestOrder) {
+  MustIngest({S("a", 10, 1), S("a", 20, 2), S("a", 30, 3), S("b", 20, 9)});
+  SampleQuery q;
+  q.tags = {"b", "a"};
+  q.from_us = 20;
+  q.to_us = 30;
+  absl::StatusOr<std::vector<TagSeries>> series = store_->Query(q);
+  ASSERT_TRUE(series.ok()) << series.status();
+  ASSERT_EQ(series->size(), 2u);
+  EXPECT_EQ((*series)[0].tag, "b");
+  EXPECT_THAT((*series)[0].points, ElementsAre(StoredPoint{20, 9, Quality::kGood}));
+  EXPECT_THAT((*series)[1].points, ElementsAre(StoredPoint{20, 2, Quality::kGood}));
+  EXPECT_FALSE((*series)[1].truncated);
+}
+
+TEST_F(SampleStoreTest, BadQueriesNameTheField) {
+  MustIngest({S("a", 10, 1)});
+  SampleQuery q;
+  EXPECT_THAT(store_->Query(q).status().message(), HasSubstr("tags"));
+  q.tags = {"a", "a"};
+  EXPECT_THAT(store_->Query(q).status().message(), HasSubstr("tags[1]"));
+  q.tags = {"a"};
+  q.from_us = 10;
+  q.to_us = 5;
+  EXPECT_EQ(store_->Query(q).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(store_->Query(q).status().message(), HasSubstr("to_us"));
+  q.to_us = 0;
+  q.limit = -1;
+  EXPECT_THAT(store_->Query(q).status().message(), HasSubstr("limit"));
+  q.limit = 0;
+  q.tags = {"a", "nope"};
+  absl::Status missing = store_->Query(q).status();
+  EXPECT_EQ(missing.code(), absl::StatusCode::kNotFound);
+  EXPECT_THAT(missing.message(), HasSubstr("tags[1]: unknown tag 'nope'"));
+}
+
+TEST_F(SampleStoreTest, ListTagsReportsRangeAndUnitsSortedByPrefix) {
+  MustIngest({S("T2", 50, 1), S("T1", 10, 1), S("T1", 90, 1), S("F1", 5, 1)});
+  ASSERT_TRUE(store_->SetTagUnit("T1", "K").ok());
+  ASSERT_TRUE(store_->SetTagUnit("T9", "K").ok());  // A tag without samples.
+  absl::StatusOr<std::vector<TagInfo>> tags = store_->ListTags("T");
+  ASSERT_TRUE(tags.ok()) << tags.status();
+  ASSERT_EQ(tags->size(), 3u);
+  EXPECT_EQ((*tags)[0].name, "T1");
+  EXPECT_EQ((*tags)[0].unit, "K");
+  EXPECT_EQ((*tags)[0].first_timestamp_us, 10);
+  EXPECT_EQ((*tags)[0].last_timestamp_us, 90);
+  EXPECT_GT((*tags)[0].created_us, 0);
+  EXPECT_EQ((*tags)[1].name, "T2");
+  EXPECT_EQ((*tags)[1].unit, "");
+  EXPECT_EQ((*tags)[2].name, "T9");
+  EXPECT_EQ((*tags)[2].last_timestamp_us, 0);
+  absl::StatusOr<std::vector<TagInfo>> all = store_->ListTags("");
+  ASSERT_TRUE(all.ok());
+  EXPECT_EQ(all->size(), 4u);
+  EXPECT_EQ(store_->SetTagUnit("", "K").code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST_F(SampleStoreTest, AsyncIngestAcknowledgesAfterCommitAndIsVisible) {
+  absl::Notification done;
+  absl::StatusOr<IngestResult> got;
+  std::vector<SampleBatch> batches(1);
+  batches[0].samples = {S("y", 1, 1.0), S("", 2, 2.0)};
+  store_->IngestAsync(std::move(batches), [&](absl::StatusOr<IngestResult> r) {
+    got = std::move(r);
+    done.Notify();
+  });
+  done.WaitForNotification();
+  ASSERT_TRUE(got.ok()) << got.status();
+  EXPECT_EQ(got->accepted, 1);
+  EXPECT_EQ(got->rejected, 1);
+  EXPECT_THAT(All("y"), ElementsAre(StoredPoint{1, 1.0, Quality::kGood}));
+}
+
+TEST_F(SampleStoreTest, ConcurrentWritersAreAllCommittedAndReadYourWrites) {
+  constexpr int kThreads = 4;
+  constexpr int kCalls = 50;
+  std::vector<std::thread> threads;
+  std::vector<int> failures(kThreads, 0);
+  for (int t = 0; t < kThreads; ++t) {
+    threads.emplace_back([this, t, &failures] {
+      const std::string tag = "w" + std::to_string(t);
+      for (int c = 0; c < kCalls; ++c) {
+        std::vector<SampleBatch> b(1);
+        for (int i = 0; i < 10; ++i) b[0].samples.push_back(S(tag, c * 10 + i, c));
+        absl::StatusOr<IngestResult> r = store_->Ingest(std::move(b));
+        // Read-your-writes: the acknowledged call is visible to the next read on this thread.
+        SampleQuery q;
+        q.tags = {tag};
+        q.order = SampleOrder::kDescending;
+        q.limit = 1;
+        absl::StatusOr<std::vector<TagSeries>> latest = store_->Query(q);
+        if (!r.ok() || r->accepted != 10 || !latest.ok() ||
+            (*latest)[0].points.at(0).timestamp_us != c * 10 + 9) {
+          ++failures[static_cast<size_t>(t)];
+        }
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  for (int t = 0; t < kThreads; ++t) EXPECT_EQ(failures[static_cast<size_t>(t)], 0) << t;
+  for (int t = 0; t < kThreads; ++t) {
+    EXPECT_EQ(All("w" + std::to_string(t)).size(), static_cast<size_t>(kCalls * 10));
+  }
+  const StoreStats stats = store_->stats();
+  EXPECT_EQ(stats.operations, kThreads * kCalls);
+  EXPECT_LE(stats.transactions, stats.operations);
+  EXPECT_EQ(stats.failed_commits, 0);
+}
+
+TEST_F(SampleStoreTest, FullQueueRefusesAsyncIngestWithResourceExhausted) {
+  store_.reset();
+  options_.max_queued_samples = 1;
+  absl::StatusOr<std::unique_ptr<SqliteStore>> small = SqliteStore::Open(options_);
+  ASSERT_TRUE(small.ok()) << small.status();
+  store_ = *std::move(small);
+  // Flood the queue faster than one writer can commit: some submissions must be refused, and
+  // every one that is accepted must be acknowledged OK.
+  constexpr int kCalls = 200;
+  std::atomic<int> ok{0}, exhausted{0}, other{0}, finished{0};
+  for (int c = 0; c < kCalls; ++c) {
+    std::vector<SampleBatch> b(1);
+    b[0].samples = {S("q", c, 1.0), S("q", c + 100000, 1.0)};
+    store_->IngestAsync(std::move(b), [&](absl::StatusOr<IngestResult> r) {
+      if (r.ok()) {
+        ++ok;
+      } else if (absl::IsResourceExhausted(r.status())) {
+        ++exhausted;
+      } else {
+        ++other;
+      }
+      ++finished;
+    });
+  }
+  while (finished.load() < kCalls) std::this_thread::yield();
+  EXPECT_GT(ok.load(), 0);
+  EXPECT_GT(exhausted.load(), 0);
+  EXPECT_EQ(other.load(), 0);
+  EXPECT_EQ(All("q").size(), static_cast<size_t>(2 * ok.load()));
+}
+
+}  // namespace
+}  // namespace fmpc
