@@ -2,14 +2,24 @@
 # closed-loop runner and the fmpc-plant executable.
 fmpc_library(fmpc_plants
   SOURCES
+    closed_loop.cc
     column.cc
     cstr.cc
     internal/methanol_water.cc
     jacketed_cstr.cc
+    pid_controller.cc
     plant.cc
+    plant_registry.cc
+    prbs.cc
+    scenario.cc
     steady_state.cc
     sundials_handles.cc
-  DEPS fmpc_base
+  DEPS fmpc_base fmpc_pid
   SYSTEM_DEPS SUNDIALS::cvodes_shared SUNDIALS::nvecserial_shared
               SUNDIALS::sunlinsoldense_shared SUNDIALS::sunlinsolband_shared
               SUNDIALS::sunmatrixdense_shared SUNDIALS::sunmatrixband_shared)
+
+# The executable: the only code in plants/ that writes files (result_writer.cc).
+add_executable(fmpc-plant fmpc_plant_main.cc result_writer.cc)
+target_link_libraries(fmpc-plant PRIVATE fmpc_plants CLI11::CLI11)
+fmpc_warnings(fmpc-plant)

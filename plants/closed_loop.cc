@@ -1,0 +1,310 @@
+#include "plants/closed_loop.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "core/base/status_macros.h"
+#include "plants/plant_registry.h"
+#include "plants/prbs.h"
+#include "plants/steady_state.h"
+
+namespace fmpc {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+absl::StatusOr<SteadyStateSummary> Solve(const PlantModel& model, const Eigen::VectorXd& u,
+                                         const Eigen::VectorXd& d, const Eigen::VectorXd& guess) {
+  SteadyStateOptions o;
+  o.initial_state = guess;
+  FMPC_ASSIGN_OR_RETURN(SteadyStateSummary ss, SolveSteadyState(model, u, d, o));
+  if (ss.termination != SteadyStateSummary::Termination::kConverged) {
+    return absl::FailedPreconditionError(absl::StrCat("steady state: ", ss.message));
+  }
+  return ss;
+}
+
+// Secant on the steady-state output: u[input] such that y[output] = target.
+absl::Status ApplyTrim(const Trim& trim, const PlantModel& model, const Eigen::VectorXd& d,
+                       Eigen::VectorXd* u, SteadyStateSummary* ss) {
+  const InputConstraints c = model.input_constraints();
+  double u0 = (*u)[trim.input];
+  double f0 = ss->y[trim.output] - trim.target;
+  double u1 = u0 + 1e-3 * (c.u_max[trim.input] - c.u_min[trim.input]);
+  for (int it = 0; it < 30 && std::abs(f0) > 1e-10; ++it) {
+    (*u)[trim.input] = u1;
+    FMPC_ASSIGN_OR_RETURN(SteadyStateSummary s1, Solve(model, *u, d, ss->x));
+    const double f1 = s1.y[trim.output] - trim.target;
+    *ss = s1;
+    if (std::abs(f1) <= 1e-10) return absl::OkStatus();
+    if (f1 == f0) break;
+    const double u2 = std::clamp(u1 - f1 * (u1 - u0) / (f1 - f0), c.u_min[trim.input],
+                                 c.u_max[trim.input]);
+    u0 = u1;
+    f0 = f1;
+    u1 = u2;
+  }
+  if (std::abs(ss->y[trim.output] - trim.target) > 1e-8) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "trim: could not bring ", model.outputs()[trim.output].name, " to ", trim.target,
+        " with ", model.inputs()[trim.input].name, " (reached ", ss->y[trim.output], ")"));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<OperatingPoint> PointAt(const Scenario& s, const PlantModel& model,
+                                       const Eigen::VectorXd& d) {
+  OperatingPoint op;
+  op.u = s.initial_input.size() ? s.initial_input : model.nominal_input();
+  op.d = d;
+  FMPC_ASSIGN_OR_RETURN(SteadyStateSummary ss, Solve(model, op.u, op.d, Eigen::VectorXd()));
+  if (s.trim.has_value()) FMPC_RETURN_IF_ERROR(ApplyTrim(*s.trim, model, op.d, &op.u, &ss));
+  op.x = ss.x;
+  op.y = ss.y;
+  op.setpoint = s.initial_setpoint.size() ? s.initial_setpoint : op.y;
+  return op;
+}
+
+// Shifts column vector `v` into the right end of `m` (oldest column dropped).
+void PushColumn(Eigen::MatrixXd* m, const Eigen::VectorXd& v) {
+  if (m->cols() == 0) return;
+  if (m->cols() > 1) {
+    const Eigen::MatrixXd tail = m->rightCols(m->cols() - 1);
+    m->leftCols(m->cols() - 1) = tail;
+  }
+  m->col(m->cols() - 1) = v;
+}
+
+void Allocate(Trajectory* tr, int n, const PlantModel& model) {
+  tr->t.resize(n + 1);
+  tr->y_true.resize(model.ny(), n + 1);
+  tr->y_measured.resize(model.ny(), n + 1);
+  tr->setpoint.resize(model.ny(), n + 1);
+  tr->u.resize(model.nu(), n + 1);
+  tr->d.resize(model.nd(), n + 1);
+}
+
+absl::StatusOr<std::unique_ptr<Plant>> MakePlant(const Scenario& s, const OperatingPoint& op) {
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(s.plant));
+  PlantOptions po;
+  po.noise_percent = s.noise_percent;
+  po.seed = s.seed;
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<Plant> plant, Plant::Create(std::move(model), po));
+  FMPC_RETURN_IF_ERROR(plant->SetState(op.x, 0.0));
+  return plant;
+}
+
+}  // namespace
+
+absl::StatusOr<OperatingPoint> InitialOperatingPoint(const Scenario& scenario,
+                                                     const PlantModel& model) {
+  FMPC_RETURN_IF_ERROR(scenario.Validate(model));
+  return PointAt(scenario, model,
+                 scenario.initial_disturbance.size() ? scenario.initial_disturbance
+                                                     : model.nominal_disturbance());
+}
+
+absl::StatusOr<ClosedLoopResult> RunClosedLoop(const Scenario& scenario, Controller& controller) {
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(scenario.plant));
+  FMPC_ASSIGN_OR_RETURN(OperatingPoint op, InitialOperatingPoint(scenario, *model));
+  return RunClosedLoop(scenario, controller, op);
+}
+
+absl::StatusOr<ClosedLoopResult> RunClosedLoop(const Scenario& scenario, Controller& controller,
+                                               const OperatingPoint& start) {
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<Plant> plant, MakePlant(scenario, start));
+  const PlantModel& model = plant->model();
+  FMPC_RETURN_IF_ERROR(scenario.Validate(model));
+  const int n = scenario.samples();
+  const double ts = scenario.sample_period;
+  const InputConstraints c = model.input_constraints();
+
+  ControllerContext ctx;
+  ctx.model = &model;
+  ctx.sample_period = ts;
+  ctx.controlled_outputs = scenario.controlled_outputs;
+  ctx.manipulated_inputs = scenario.manipulated_inputs;
+  ctx.constraints = c;
+  ctx.initial_input = start.u;
+  ctx.initial_output = start.y;
+  ctx.initial_setpoint = start.setpoint;
+  FMPC_RETURN_IF_ERROR(controller.Reset(ctx));
+
+  ClosedLoopResult res;
+  res.scenario = scenario.name;
+  res.controller = controller.name();
+  res.tuning = controller.tuning_description();
+  Trajectory& tr = res.trajectory;
+  Allocate(&tr, n, model);
+  std::vector<int> clamped(model.nu(), 0);
+
+  ControllerInput in;
+  in.sample_period = ts;
+  in.last_u = start.u;
+  const int hn = std::max(controller.output_order(), 0);
+  const int hm = std::max(controller.input_order(), 0);
+  in.history.y = start.y.replicate(1, hn + 1);
+  in.history.u = start.u.replicate(1, hm);
+  Eigen::VectorXd u = start.u;
+  for (int k = 0; k <= n; ++k) {
+    const double t = k * ts;
+    const Eigen::VectorXd d = ValueAt(scenario.disturbance_steps, start.d, t);
+    const Eigen::VectorXd r = ValueAt(scenario.setpoint_steps, start.setpoint, t);
+    auto t0 = Clock::now();
+    const Eigen::VectorXd y = plant->Measure();
+    tr.t[k] = t;
+    tr.y_true.col(k) = plant->TrueOutputs();
+    tr.y_measured.col(k) = y;
+    tr.setpoint.col(k) = r;
+    tr.d.col(k) = d;
+    res.plant_seconds += Seconds(t0);
+    if (k == n) {
+      tr.u.col(k) = u;
+      break;
+    }
+    in.k = k;
+    in.time = t;
+    in.y = y;
+    in.setpoint = r;
+    const int p = std::max(controller.setpoint_preview(), 0);
+    in.setpoint_preview.resize(model.ny(), p);
+    for (int j = 0; j < p; ++j) {
+      in.setpoint_preview.col(j) = ValueAt(scenario.setpoint_steps, start.setpoint, t + (j + 1) * ts);
+    }
+    PushColumn(&in.history.y, y);
+    t0 = Clock::now();
+    absl::StatusOr<Eigen::VectorXd> move = controller.Move(in);
+    res.controller_seconds += Seconds(t0);
+    if (!move.ok()) return move.status();
+    if (move->size() != model.nu() || !move->allFinite()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "controller ", controller.name(), " at sample ", k, ": expected ", model.nu(),
+          " finite inputs, got ", move->size(), move->allFinite() ? "" : " (non-finite)"));
+    }
+    Eigen::VectorXd wanted = in.last_u;
+    for (int i : scenario.manipulated_inputs) wanted[i] = (*move)[i];
+    u = c.Apply(wanted, in.last_u);
+    for (int i = 0; i < model.nu(); ++i) {
+      if (std::abs(u[i] - wanted[i]) > 1e-12 * (1.0 + std::abs(wanted[i]))) ++clamped[i];
+    }
+    tr.u.col(k) = u;
+    t0 = Clock::now();
+    FMPC_RETURN_IF_ERROR(plant->Step(u, d, ts));
+    res.plant_seconds += Seconds(t0);
+    PushColumn(&in.history.u, u);
+    in.last_u = u;
+  }
+  const double event = LastEventTime(scenario);
+  for (int o : scenario.controlled_outputs) {
+    res.outputs.push_back(ComputeOutputMetrics(tr, o, model.outputs()[o].span(), event));
+    res.outputs.back().name = model.outputs()[o].name;
+  }
+  for (int i : scenario.manipulated_inputs) {
+    res.inputs.push_back(ComputeInputMetrics(tr, i));
+    res.inputs.back().name = model.inputs()[i].name;
+    res.inputs.back().clamped_samples = clamped[i];
+  }
+  return res;
+}
+
+absl::StatusOr<std::vector<Trajectory>> RunIdentification(const Scenario& scenario) {
+  if (!scenario.excitation.has_value()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("scenario ", scenario.name, ": has no excitation (not an identification run)"));
+  }
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(scenario.plant));
+  FMPC_RETURN_IF_ERROR(scenario.Validate(*model));
+  const Excitation& e = *scenario.excitation;
+  const double ts = scenario.sample_period;
+  const int n = static_cast<int>(std::lround(e.segment_duration / ts));
+  const InputConstraints c = model->input_constraints();
+  std::vector<Trajectory> out;
+  for (size_t seg = 0; seg < e.disturbance_values.size(); ++seg) {
+    Eigen::VectorXd d0 = scenario.initial_disturbance.size() ? scenario.initial_disturbance
+                                                              : model->nominal_disturbance();
+    d0[e.disturbance_index] = e.disturbance_values[seg];
+    FMPC_ASSIGN_OR_RETURN(OperatingPoint op, PointAt(scenario, *model, d0));
+    FMPC_ASSIGN_OR_RETURN(std::unique_ptr<Plant> plant, MakePlant(scenario, op));
+    PrbsOptions po;
+    const int nm = static_cast<int>(scenario.manipulated_inputs.size());
+    po.center.resize(nm);
+    po.constraints.u_min.resize(nm);
+    po.constraints.u_max.resize(nm);
+    po.constraints.du_max.resize(nm);
+    for (int j = 0; j < nm; ++j) {
+      const int i = scenario.manipulated_inputs[j];
+      po.center[j] = op.u[i];
+      po.constraints.u_min[j] = c.u_min[i];
+      po.constraints.u_max[j] = c.u_max[i];
+      po.constraints.du_max[j] = c.du_max[i];
+    }
+    po.amplitude = e.amplitude;
+    po.min_amplitude_fraction = e.min_amplitude_fraction;
+    po.min_hold = e.min_hold;
+    po.max_hold = e.max_hold;
+    po.seed = e.seed + seg;
+    FMPC_ASSIGN_OR_RETURN(AmplitudeModulatedPrbs prbs, AmplitudeModulatedPrbs::Create(po));
+    Trajectory tr;
+    Allocate(&tr, n, *model);
+    Eigen::VectorXd u = op.u;
+    for (int k = 0; k <= n; ++k) {
+      const Eigen::VectorXd v = prbs.Next();
+      for (int j = 0; j < nm; ++j) u[scenario.manipulated_inputs[j]] = v[j];
+      tr.t[k] = k * ts;
+      tr.y_true.col(k) = plant->TrueOutputs();
+      tr.y_measured.col(k) = plant->Measure();
+      tr.setpoint.col(k) = op.setpoint;
+      tr.u.col(k) = u;
+      tr.d.col(k) = d0;
+      if (k < n) FMPC_RETURN_IF_ERROR(plant->Step(u, d0, ts));
+    }
+    out.push_back(std::move(tr));
+  }
+  return out;
+}
+
+OutputMetrics ComputeOutputMetrics(const Trajectory& tr, int output, double span,
+                                   double event_time) {
+  OutputMetrics m;
+  const int n = static_cast<int>(tr.t.size()) - 1;
+  if (n < 1) return m;
+  const double band = 0.02 * span;
+  double last_outside = -1.0;
+  bool outside_at_end = false;
+  for (int k = 1; k <= n; ++k) {
+    const double ts = tr.t[k] - tr.t[k - 1];
+    const double e = std::abs(tr.y_true(output, k) - tr.setpoint(output, k));
+    m.iae += e * ts;
+    m.ise += e * e * ts;
+    m.itae += tr.t[k] * e * ts;
+    m.max_deviation = std::max(m.max_deviation, e);
+    if (tr.t[k] >= event_time && e > band) {
+      last_outside = tr.t[k];
+      outside_at_end = k == n;
+    }
+  }
+  if (outside_at_end) {
+    m.settling_time = -1.0;
+  } else {
+    // The first sample after the last excursion is where the output is back in the band.
+    m.settling_time = last_outside < 0.0 ? 0.0
+                                         : last_outside - event_time + (tr.t[1] - tr.t[0]);
+  }
+  return m;
+}
+
+InputMetrics ComputeInputMetrics(const Trajectory& tr, int input) {
+  InputMetrics m;
+  for (int k = 1; k < tr.u.cols(); ++k) m.travel += std::abs(tr.u(input, k) - tr.u(input, k - 1));
+  return m;
+}
+
+}  // namespace fmpc

@@ -1,0 +1,164 @@
+// fmpc-plant: the plant simulators from the command line.
+//
+//   fmpc-plant simulate --plant cstr --scenario fig7 --controller pid --out DIR [--tune iae]
+//   fmpc-plant steady-state --plant column --json
+//
+// simulate writes DIR/<scenario>_<controller>.csv (result_writer.h) and prints the metrics and
+// the tuning used as JSON; identification scenarios (--controller none) write one CSV per
+// excitation segment. Errors go to stderr with a non-zero exit code.
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include "CLI/CLI.hpp"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/base/status_macros.h"
+#include "plants/closed_loop.h"
+#include "plants/column.h"
+#include "plants/pid_controller.h"
+#include "plants/plant_registry.h"
+#include "plants/result_writer.h"
+#include "plants/scenario.h"
+#include "plants/steady_state.h"
+
+namespace fmpc {
+namespace {
+
+// Open loop: holds the initial input (for --controller none on a regulation scenario).
+class HoldController final : public Controller {
+ public:
+  std::string name() const override { return "none"; }
+  std::string tuning_description() const override { return "inputs held at the initial values"; }
+  absl::Status Reset(const ControllerContext&) override { return absl::OkStatus(); }
+  absl::StatusOr<Eigen::VectorXd> Move(const ControllerInput& in) override { return in.last_u; }
+};
+
+struct SimulateArgs {
+  std::string plant, scenario, controller = "pid", out, tune = "simc";
+  double tau_c_factor = 1.0;
+  int max_evaluations = 150;
+};
+
+absl::Status Simulate(const SimulateArgs& a) {
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(a.plant));
+  FMPC_ASSIGN_OR_RETURN(Scenario scenario, FindScenario(a.scenario));
+  if (scenario.plant != a.plant) {
+    return absl::InvalidArgumentError(absl::StrCat("--scenario: ", a.scenario, " is for plant ",
+                                                   scenario.plant, ", not ", a.plant));
+  }
+  if (a.controller != "pid" && a.controller != "pi" && a.controller != "none") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--controller: expected pid, pi or none, got \"", a.controller, "\""));
+  }
+  if (a.tune != "simc" && a.tune != "iae") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--tune: expected simc or iae, got \"", a.tune, "\""));
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(a.out, ec);
+  if (ec) return absl::InternalError(absl::StrCat("--out: cannot create ", a.out, ": ", ec.message()));
+  if (scenario.excitation.has_value()) {
+    if (a.controller != "none") {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "--controller: ", a.scenario, " is an open-loop identification run; use none"));
+    }
+    FMPC_ASSIGN_OR_RETURN(std::vector<Trajectory> segs, RunIdentification(scenario));
+    std::string files;
+    for (size_t i = 0; i < segs.size(); ++i) {
+      const std::string path = absl::StrCat(a.out, "/", a.scenario, "_segment", i, ".csv");
+      FMPC_RETURN_IF_ERROR(WriteTrajectoryCsv(path, segs[i], *model));
+      files += absl::StrCat(i ? ", " : "", JsonString(path));
+    }
+    std::cout << "{\"scenario\": " << JsonString(a.scenario) << ", \"segments\": " << segs.size()
+              << ", \"files\": [" << files << "]}" << std::endl;
+    return absl::OkStatus();
+  }
+  std::unique_ptr<Controller> controller;
+  std::string extra;
+  if (a.controller == "none") {
+    controller = std::make_unique<HoldController>();
+  } else {
+    PidDesignOptions o;
+    o.type = a.controller == "pi" ? PidType::kPi : PidType::kPid;
+    o.tau_c_factor = a.tau_c_factor;
+    o.tune_by_iae = a.tune == "iae";
+    o.tuner.max_evaluations = a.max_evaluations;
+    FMPC_ASSIGN_OR_RETURN(PidDesign design, DesignPid(scenario, o));
+    extra = absl::StrCat("\"design\": ", JsonString(design.ToString(*model)));
+    if (o.tune_by_iae) extra += absl::StrCat(", \"tuner\": ", JsonString(design.tuner.message));
+    controller = std::make_unique<MultiLoopPid>(a.controller, design.loops);
+  }
+  FMPC_ASSIGN_OR_RETURN(ClosedLoopResult r, RunClosedLoop(scenario, *controller));
+  const std::string path = absl::StrCat(a.out, "/", a.scenario, "_", a.controller, ".csv");
+  FMPC_RETURN_IF_ERROR(WriteTrajectoryCsv(path, r.trajectory, *model));
+  extra += absl::StrCat(extra.empty() ? "" : ", ", "\"csv\": ", JsonString(path));
+  std::cout << MetricsJson(r, extra) << std::endl;
+  return absl::OkStatus();
+}
+
+absl::Status SteadyState(const std::string& plant, bool json) {
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(plant));
+  const Eigen::VectorXd u = model->nominal_input();
+  const Eigen::VectorXd d = model->nominal_disturbance();
+  FMPC_ASSIGN_OR_RETURN(SteadyStateSummary ss, SolveSteadyState(*model, u, d));
+  if (ss.termination != SteadyStateSummary::Termination::kConverged) {
+    return absl::InternalError(absl::StrCat("steady state: ", ss.message));
+  }
+  if (plant == "column") {
+    const auto& col = static_cast<const ColumnModel&>(*model);
+    FMPC_ASSIGN_OR_RETURN(ColumnProfile p, col.Profile(ss.x, u, d));
+    if (json) {
+      std::cout << ColumnSteadyStateJson(p) << std::endl;
+    } else {
+      std::cout << absl::StrFormat("x_D %.6f  x_B %.6f  D %.1f  B %.1f gmol/min\n", p.x_d,
+                                   p.x[0], p.distillate, p.bottoms);
+      std::cout << "tray      x       y    T/degC        L        V\n";
+      for (size_t n = 1; n < p.x.size(); ++n) {
+        std::cout << absl::StrFormat("%4d  %.4f  %.4f  %8.3f  %7.0f  %7.0f\n", n, p.x[n], p.y[n],
+                                     p.temperature[n] - 273.15, p.liquid[n], p.vapour[n]);
+      }
+    }
+    return absl::OkStatus();
+  }
+  if (json) {
+    std::cout << SteadyStateJson(*model, u, d, ss) << std::endl;
+  } else {
+    for (int i = 0; i < model->nx(); ++i) {
+      std::cout << absl::StrFormat("%-6s %12.6f %s\n", model->states()[i].name, ss.x[i],
+                                   model->states()[i].unit);
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+}  // namespace fmpc
+
+int main(int argc, char** argv) {
+  CLI::App app{"fmpc-plant: simulators of the paper's CSTR, jacketed CSTR and column"};
+  app.require_subcommand(1);
+  fmpc::SimulateArgs sim;
+  CLI::App* s = app.add_subcommand("simulate", "run a scenario in closed loop (or open loop)");
+  s->add_option("--plant", sim.plant, "cstr | jacketed_cstr | column")->required();
+  s->add_option("--scenario", sim.scenario, "fig7 … fig14, ident_*")->required();
+  s->add_option("--controller", sim.controller, "pid | pi | none");
+  s->add_option("--out", sim.out, "output directory for the trajectory CSV")->required();
+  s->add_option("--tune", sim.tune, "simc (step test + SIMC) | iae (SIMC refined on the scenario)");
+  s->add_option("--tau-c-factor", sim.tau_c_factor, "SIMC tau_c as a multiple of the delay");
+  s->add_option("--max-evaluations", sim.max_evaluations, "IAE tuner budget");
+  std::string ss_plant;
+  bool json = false;
+  CLI::App* st = app.add_subcommand("steady-state", "print the nominal steady state");
+  st->add_option("--plant", ss_plant, "cstr | jacketed_cstr | column")->required();
+  st->add_flag("--json", json, "JSON output");
+  CLI11_PARSE(app, argc, argv);
+  absl::Status status = s->parsed() ? fmpc::Simulate(sim) : fmpc::SteadyState(ss_plant, json);
+  if (!status.ok()) {
+    std::cerr << "fmpc-plant: " << status.message() << std::endl;
+    return 1;
+  }
+  return 0;
+}

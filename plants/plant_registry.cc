@@ -1,0 +1,22 @@
+#include "plants/plant_registry.h"
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "plants/column.h"
+#include "plants/cstr.h"
+#include "plants/jacketed_cstr.h"
+
+namespace fmpc {
+
+absl::StatusOr<std::unique_ptr<PlantModel>> MakePlantModel(std::string_view name) {
+  if (name == "cstr") return std::make_unique<CstrModel>();
+  if (name == "jacketed_cstr") return std::make_unique<JacketedCstrModel>();
+  if (name == "column") return std::make_unique<ColumnModel>();
+  return absl::NotFoundError(absl::StrCat("plant: unknown name \"", std::string(name),
+                                          "\"; expected one of ",
+                                          absl::StrJoin(PlantNames(), ", ")));
+}
+
+std::vector<std::string> PlantNames() { return {"cstr", "jacketed_cstr", "column"}; }
+
+}  // namespace fmpc
