@@ -1,3 +1,3 @@
 fmpc_test(fmpc_rules_test
-  SOURCES binary_io_test.cc model_spec_test.cc raw_rule_set_test.cc
+  SOURCES binary_io_test.cc model_spec_test.cc raw_rule_set_test.cc raw_rule_predictor_test.cc
   DEPS fmpc_rules)
