@@ -12,6 +12,7 @@
 #include <memory>
 #include <utility>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/notification.h"
 #include "core/base/status_macros.h"
@@ -66,13 +67,14 @@ absl::Status ExplainOpenError(absl::Status s, const SqliteStoreOptions& options)
         "database '", options.path, "': locked by another connection or process (still busy after ",
         options.busy_timeout_ms, " ms; only fmpc-server may write this file): ", s.message()));
   }
+  if (absl::StrContains(s.message(), options.path)) return s;
   if (absl::IsPermissionDenied(s)) {
     return absl::PermissionDeniedError(
         absl::StrCat("database '", options.path,
                      "': read-only (the server needs write access to the file and its directory): ",
                      s.message()));
   }
-  return s;
+  return absl::Status(s.code(), absl::StrCat("database '", options.path, "': ", s.message()));
 }
 
 absl::StatusOr<int> TakeLockFile(const std::string& db_path) {

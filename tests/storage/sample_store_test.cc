@@ -219,22 +219,22 @@ TEST_F(SampleStoreTest, RangeQueryIsHalfOpenAndPerTagInRequestOrder) {
 TEST_F(SampleStoreTest, BadQueriesNameTheField) {
   MustIngest({S("a", 10, 1)});
   SampleQuery q;
-  EXPECT_THAT(store_->Query(q).status().message(), HasSubstr("tags"));
+  EXPECT_THAT(std::string(store_->Query(q).status().message()), HasSubstr("tags"));
   q.tags = {"a", "a"};
-  EXPECT_THAT(store_->Query(q).status().message(), HasSubstr("tags[1]"));
+  EXPECT_THAT(std::string(store_->Query(q).status().message()), HasSubstr("tags[1]"));
   q.tags = {"a"};
   q.from_us = 10;
   q.to_us = 5;
   EXPECT_EQ(store_->Query(q).status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_THAT(store_->Query(q).status().message(), HasSubstr("to_us"));
+  EXPECT_THAT(std::string(store_->Query(q).status().message()), HasSubstr("to_us"));
   q.to_us = 0;
   q.limit = -1;
-  EXPECT_THAT(store_->Query(q).status().message(), HasSubstr("limit"));
+  EXPECT_THAT(std::string(store_->Query(q).status().message()), HasSubstr("limit"));
   q.limit = 0;
   q.tags = {"a", "nope"};
   absl::Status missing = store_->Query(q).status();
   EXPECT_EQ(missing.code(), absl::StatusCode::kNotFound);
-  EXPECT_THAT(missing.message(), HasSubstr("tags[1]: unknown tag 'nope'"));
+  EXPECT_THAT(std::string(missing.message()), HasSubstr("tags[1]: unknown tag 'nope'"));
 }
 
 TEST_F(SampleStoreTest, ListTagsReportsRangeAndUnitsSortedByPrefix) {
