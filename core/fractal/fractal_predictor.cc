@@ -1,0 +1,565 @@
+#include "core/fractal/fractal_predictor.h"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <numeric>
+#include <utility>
+
+#include <Eigen/Cholesky>
+
+#include "absl/strings/str_cat.h"
+#include "core/autodiff/jet.h"
+#include "core/base/status_macros.h"
+
+namespace fmpc {
+namespace {
+
+// Trapezoid: 1 up to core, linear to 0 at support.
+template <typename T>
+T Trapezoid(const T& r, double core, double support) {
+  if (r <= core) return T(1.0);
+  if (r >= support) return T(0.0);
+  return (support - r) / (support - core);
+}
+
+// Context kernel (1 − d²/w²)² on the input level; smooth, zero beyond w.
+template <typename T>
+T ContextKernel(const T* u, const double* us, int nu, double width) {
+  if (width <= 0.0) return T(1.0);
+  T d2(0.0);
+  for (int i = 0; i < nu; ++i) {
+    const T d = u[i] - us[i];
+    d2 += d * d;
+  }
+  const double w2 = width * width;
+  if (!(d2 < w2)) return T(0.0);
+  const T a = 1.0 - d2 / w2;
+  return a * a;
+}
+
+// Control-pattern membership (outputs mode): per element 1 up to quantum/2, 0 from quantum, min.
+template <typename T>
+T ControlMembership(const T* c, const double* cs, int size, double quantum) {
+  using std::abs;
+  T mu(1.0);
+  for (int i = 0; i < size; ++i) {
+    const T e = abs(c[i] - cs[i]);
+    const T mi = Trapezoid(e, 0.5 * quantum, quantum);
+    if (mi < mu) mu = mi;
+    if (!(mu > 0.0)) break;
+  }
+  return mu;
+}
+
+// Solves A x = b in place for small symmetric positive definite A (dim × dim, row-major) with
+// `rhs` right-hand sides (b dim × rhs, row-major). Returns false if A is not positive definite.
+template <typename T>
+bool CholeskySolve(std::vector<T>& a, std::vector<T>& b, int dim, int rhs) {
+  using std::sqrt;
+  for (int j = 0; j < dim; ++j) {
+    T d = a[static_cast<size_t>(j * dim + j)];
+    for (int k = 0; k < j; ++k) d -= a[static_cast<size_t>(j * dim + k)] * a[static_cast<size_t>(j * dim + k)];
+    if (!(d > 0.0)) return false;
+    const T l = sqrt(d);
+    a[static_cast<size_t>(j * dim + j)] = l;
+    for (int i = j + 1; i < dim; ++i) {
+      T s = a[static_cast<size_t>(i * dim + j)];
+      for (int k = 0; k < j; ++k) s -= a[static_cast<size_t>(i * dim + k)] * a[static_cast<size_t>(j * dim + k)];
+      a[static_cast<size_t>(i * dim + j)] = s / l;
+    }
+  }
+  for (int r = 0; r < rhs; ++r) {
+    for (int i = 0; i < dim; ++i) {  // forward: L y = b
+      T s = b[static_cast<size_t>(i * rhs + r)];
+      for (int k = 0; k < i; ++k) s -= a[static_cast<size_t>(i * dim + k)] * b[static_cast<size_t>(k * rhs + r)];
+      b[static_cast<size_t>(i * rhs + r)] = s / a[static_cast<size_t>(i * dim + i)];
+    }
+    for (int i = dim - 1; i >= 0; --i) {  // backward: Lᵀ x = y
+      T s = b[static_cast<size_t>(i * rhs + r)];
+      for (int k = i + 1; k < dim; ++k) s -= a[static_cast<size_t>(k * dim + i)] * b[static_cast<size_t>(k * rhs + r)];
+      b[static_cast<size_t>(i * rhs + r)] = s / a[static_cast<size_t>(i * dim + i)];
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+absl::Status ChiOptions::Validate() const {
+  if (variant != ChiVariant::kAverage && variant != ChiVariant::kLocalLinear) {
+    return absl::InvalidArgumentError("variant: must be kAverage or kLocalLinear");
+  }
+  if (!(core >= 0.0 && core < 1.0)) {
+    return absl::InvalidArgumentError(absl::StrCat("core: must be in [0, 1), got ", core));
+  }
+  if (!(support >= 0.0 && support <= 1.0)) {
+    return absl::InvalidArgumentError(absl::StrCat("support: must be in [0, 1], got ", support));
+  }
+  if (core > 0.0 && support > 0.0 && !(support > core)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("support: must exceed core (", core, "), got ", support));
+  }
+  if (neighbors < 0) {
+    return absl::InvalidArgumentError(absl::StrCat("neighbors: must be >= 0, got ", neighbors));
+  }
+  if (!(ridge > 0.0) || !std::isfinite(ridge)) {
+    return absl::InvalidArgumentError(absl::StrCat("ridge: must be > 0, got ", ridge));
+  }
+  if (!(context_width >= 0.0) || !std::isfinite(context_width)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("context_width: must be finite and >= 0, got ", context_width));
+  }
+  if (max_horizon < 1) {
+    return absl::InvalidArgumentError(absl::StrCat("max_horizon: must be >= 1, got ", max_horizon));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<FractalChi> FractalChi::Create(FractalRuleSet set, const ChiOptions& options) {
+  FMPC_RETURN_IF_ERROR(options.Validate());
+  FMPC_RETURN_IF_ERROR(set.CheckConsistent());
+  FractalChi chi;
+  chi.options_ = options;
+  ChiOptions& o = chi.options_;
+  if (o.core == 0.0) o.core = set.options.epsilon;
+  if (o.support == 0.0) o.support = std::min(1.0, 3.0 * o.core);
+  if (!(o.support > o.core)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("support: must exceed core (", o.core, "), got ", o.support));
+  }
+  const IncrementalLayout& l = set.layout;
+  chi.outputs_ = set.options.mode == SimilarityMode::kOutputs;
+  chi.p_ = chi.outputs_ ? l.h_size() : l.h_size() + l.c_size();
+  if (o.neighbors == 0) o.neighbors = 4 * chi.p_ + 4;
+  chi.eta_ = set.options.eta;
+  std::vector<int> active, quiet;
+  for (int s = 0; s < set.size(); ++s) {
+    const double kn = set.x.col(s).segment(l.h_offset(), chi.p_).norm();
+    // A representative with a zero known part cannot be scaled onto anything: treat it as
+    // quiescent even if τ ran with η = 0.
+    (set.quiescent[static_cast<size_t>(s)] || kn == 0.0 ? quiet : active).push_back(s);
+  }
+  if (active.empty()) {
+    return absl::FailedPreconditionError("set: has no non-quiescent representative");
+  }
+  auto gather = [&](const std::vector<int>& idx, Eigen::MatrixXd* known, Eigen::MatrixXd* out,
+                    Eigen::MatrixXd* ctrl, Eigen::MatrixXd* level) {
+    const Eigen::Index a = static_cast<Eigen::Index>(idx.size());
+    known->resize(chi.p_, a);
+    out->resize(l.ny, a);
+    ctrl->resize(l.c_size(), a);
+    level->resize(l.nu, a);
+    for (Eigen::Index j = 0; j < a; ++j) {
+      const int s = idx[static_cast<size_t>(j)];
+      known->col(j) = set.x.col(s).segment(l.h_offset(), chi.p_);
+      out->col(j) = set.x.col(s).segment(l.o_offset(), l.ny);
+      ctrl->col(j) = set.x.col(s).segment(l.c_offset(), l.c_size());
+      level->col(j) = set.u_level.col(s);
+    }
+  };
+  gather(active, &chi.known_, &chi.out_, &chi.ctrl_, &chi.level_);
+  gather(quiet, &chi.q_known_, &chi.q_out_, &chi.q_ctrl_, &chi.q_level_);
+  chi.norm2_ = chi.known_.colwise().squaredNorm().transpose();
+  chi.unit_ = chi.known_;
+  for (Eigen::Index j = 0; j < chi.unit_.cols(); ++j) chi.unit_.col(j) /= std::sqrt(chi.norm2_[j]);
+  // Global homogeneous fit o/‖k‖ ≈ θ0ᵀ k/‖k‖ over all representatives: the prior of
+  // kLocalLinear's ridge. A tiny relative ridge keeps it defined when R does not excite every
+  // direction.
+  {
+    Eigen::MatrixXd t = chi.out_;
+    for (Eigen::Index j = 0; j < t.cols(); ++j) t.col(j) /= std::sqrt(chi.norm2_[j]);
+    Eigen::MatrixXd a = chi.unit_ * chi.unit_.transpose();
+    a.diagonal().array() += 1e-9 * a.trace() + 1e-300;
+    chi.prior_ = a.ldlt().solve(chi.unit_ * t.transpose());
+  }
+  chi.set_ = std::move(set);
+  return chi;
+}
+
+template <typename T>
+ChiStepInfo FractalChi::Quiescent(const T* q, const T* c, const T* u_level, T* o) const {
+  using std::sqrt;
+  const IncrementalLayout& l = set_.layout;
+  const double scale = eta_ > 0.0 ? eta_ : 1e-12;
+  T den(0.0);
+  for (int i = 0; i < l.ny; ++i) o[i] = T(0.0);
+  for (Eigen::Index s = 0; s < q_known_.cols(); ++s) {
+    double d2v = 0.0;
+    for (int i = 0; i < p_; ++i) {
+      const double d = Value(q[i]) - q_known_(i, s);
+      d2v += d * d;
+    }
+    if (std::sqrt(d2v) >= options_.support * scale / options_.core) continue;
+    T mu(1.0);
+    if (std::sqrt(d2v) > scale) {
+      T d2(0.0);
+      for (int i = 0; i < p_; ++i) {
+        const T d = q[i] - q_known_(i, s);
+        d2 += d * d;
+      }
+      mu = Trapezoid(T(sqrt(d2) / scale), 1.0, options_.support / options_.core);
+    }
+    if (outputs_) {
+      const T mc = ControlMembership(c, &q_ctrl_(0, s), l.c_size(), set_.options.control_quantum);
+      if (mc < mu) mu = mc;
+    }
+    mu = mu * ContextKernel(u_level, &q_level_(0, s), l.nu, options_.context_width);
+    if (!(mu > 0.0)) continue;
+    den += mu;
+    for (int i = 0; i < l.ny; ++i) o[i] += mu * q_out_(i, s);
+  }
+  if (!(den > 0.0)) return ChiStepInfo{1.0, false};  // at rest, a homogeneous model predicts 0
+  for (int i = 0; i < l.ny; ++i) o[i] /= den;
+  return ChiStepInfo{std::min(1.0, Value(den)), false};
+}
+
+template <typename T>
+ChiStepInfo FractalChi::Increment(const T* h, const T* c, const T* u_level, T* o) const {
+  using std::sqrt;
+  const IncrementalLayout& l = set_.layout;
+  // Known part q = h (outputs) or [h | c] (joint).
+  T qbuf[64];
+  std::vector<T> qheap;
+  T* q = qbuf;
+  if (p_ > 64) {
+    qheap.resize(static_cast<size_t>(p_));
+    q = qheap.data();
+  }
+  for (int i = 0; i < l.h_size(); ++i) q[i] = h[i];
+  if (!outputs_) {
+    for (int i = 0; i < l.c_size(); ++i) q[l.h_size() + i] = c[i];
+  }
+  T nq2(0.0);
+  for (int i = 0; i < p_; ++i) nq2 += q[i] * q[i];
+  double hn2 = 0.0, cn2 = 0.0;
+  for (int i = 0; i < l.h_size(); ++i) hn2 += Value(h[i]) * Value(h[i]);
+  for (int i = 0; i < l.c_size(); ++i) cn2 += Value(c[i]) * Value(c[i]);
+  const double eta2 = eta_ * eta_;
+  if (hn2 < eta2 && (outputs_ || cn2 < eta2)) return Quiescent(q, c, u_level, o);
+  if (!(Value(nq2) > 0.0)) {  // outputs mode with h = 0 but η = 0: nothing to scale
+    for (int i = 0; i < l.ny; ++i) o[i] = T(0.0);
+    return ChiStepInfo{0.0, true};
+  }
+  // Directions: cos θ_s = ⟨q̂, k̂_s⟩ for all representatives in one matrix-vector product.
+  Eigen::VectorXd qv(p_);
+  for (int i = 0; i < p_; ++i) qv[i] = Value(q[i]);
+  qv /= std::sqrt(Value(nq2));
+  std::vector<double> cosines(static_cast<size_t>(unit_.cols()));
+  Eigen::Map<Eigen::VectorXd>(cosines.data(), unit_.cols()).noalias() = unit_.transpose() * qv;
+  if (options_.variant == ChiVariant::kLocalLinear) {
+    const ChiStepInfo info = LocalLinear(q, c, u_level, nq2, cosines, o);
+    if (info.coverage >= 0.0) return info;  // negative: too few candidates, use the average
+  }
+  const bool positive = set_.options.positive_scale_only;
+  const double core = options_.core, support = options_.support;
+  const double cos_support2 = 1.0 - support * support;
+  T den(0.0);
+  for (int i = 0; i < l.ny; ++i) o[i] = T(0.0);
+  double mu_sum = 0.0;
+  Eigen::Index best = -1;
+  double best_abs_cos = -1.0;
+  for (Eigen::Index s = 0; s < unit_.cols(); ++s) {
+    const double cs = cosines[static_cast<size_t>(s)];
+    if (positive && cs <= 0.0) continue;
+    const double c2 = cs * cs;
+    if (c2 > best_abs_cos) {
+      // Fallback candidate: only among the ones the context and the pattern admit.
+      bool admissible = true;
+      if (options_.context_width > 0.0) {
+        admissible = Value(ContextKernel(u_level, &level_(0, s), l.nu, options_.context_width)) > 0.0;
+      }
+      if (admissible && outputs_) {
+        admissible = Value(ControlMembership(c, &ctrl_(0, s), l.c_size(),
+                                             set_.options.control_quantum)) > 0.0;
+      }
+      if (admissible) {
+        best_abs_cos = c2;
+        best = s;
+      }
+    }
+    if (c2 <= cos_support2) continue;
+    T dot(0.0);
+    for (int i = 0; i < p_; ++i) dot += q[i] * known_(i, s);
+    const T scale = dot / norm2_[s];
+    T mu(1.0);
+    const double rho_v = std::sqrt(std::max(0.0, 1.0 - c2));
+    if (rho_v > core) {
+      const T r2 = 1.0 - dot * dot / (nq2 * norm2_[s]);
+      mu = Trapezoid(T(sqrt(r2)), core, support);
+    }
+    if (outputs_) {
+      const T mc = ControlMembership(c, &ctrl_(0, s), l.c_size(), set_.options.control_quantum);
+      if (mc < mu) mu = mc;
+    }
+    mu = mu * ContextKernel(u_level, &level_(0, s), l.nu, options_.context_width);
+    if (!(mu > 0.0)) continue;
+    den += mu;
+    mu_sum += Value(mu);
+    const T w = mu * scale;
+    for (int i = 0; i < l.ny; ++i) o[i] += w * out_(i, s);
+  }
+  if (den > 0.0) {
+    for (int i = 0; i < l.ny; ++i) o[i] /= den;
+    return ChiStepInfo{std::min(1.0, mu_sum), false};
+  }
+  if (best < 0) best = 0;
+  T dot(0.0);
+  for (int i = 0; i < p_; ++i) dot += q[i] * known_(i, best);
+  const T scale = dot / norm2_[best];
+  for (int i = 0; i < l.ny; ++i) o[i] = scale * out_(i, best);
+  return ChiStepInfo{0.0, true};
+}
+
+template <typename T>
+ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, const T& nq2,
+                                    const std::vector<double>& cosines, T* o) const {
+  const IncrementalLayout& l = set_.layout;
+  const bool positive = set_.options.positive_scale_only;
+  // Candidates admitted by the context and the control pattern, by increasing residual ρ².
+  std::vector<std::pair<double, Eigen::Index>> cand;
+  cand.reserve(cosines.size());
+  for (Eigen::Index s = 0; s < unit_.cols(); ++s) {
+    const double cs = cosines[static_cast<size_t>(s)];
+    if (positive && cs <= 0.0) continue;
+    if (options_.context_width > 0.0 &&
+        !(Value(ContextKernel(u_level, &level_(0, s), l.nu, options_.context_width)) > 0.0)) {
+      continue;
+    }
+    if (outputs_ && !(Value(ControlMembership(c, &ctrl_(0, s), l.c_size(),
+                                              set_.options.control_quantum)) > 0.0)) {
+      continue;
+    }
+    cand.emplace_back(std::max(0.0, 1.0 - cs * cs), s);
+  }
+  const size_t k = static_cast<size_t>(options_.neighbors);
+  if (cand.size() < static_cast<size_t>(p_ + 1)) return ChiStepInfo{-1.0, false};
+  const size_t used = std::min(k, cand.size() - 1);
+  std::nth_element(cand.begin(), cand.begin() + static_cast<std::ptrdiff_t>(used), cand.end());
+  // Bandwidth from the first representative left out, so that weights vanish continuously as
+  // representatives enter or leave the neighbourhood.
+  const Eigen::Index edge = cand[used].second;
+  auto residual2 = [&](Eigen::Index s) {
+    T dot(0.0);
+    for (int i = 0; i < p_; ++i) dot += q[i] * known_(i, s);
+    return T(1.0 - dot * dot / (nq2 * norm2_[s]));
+  };
+  T b2 = residual2(edge);
+  const double floor2 = options_.core * options_.core;
+  if (b2 < floor2) b2 = T(floor2);
+  const int p = p_, ny = l.ny;
+  std::vector<T> a(static_cast<size_t>(p * p), T(0.0));
+  std::vector<T> rhs(static_cast<size_t>(p * ny), T(0.0));
+  T wsum(0.0);
+  double mu_sum = 0.0;
+  for (size_t j = 0; j < used; ++j) {
+    const Eigen::Index s = cand[j].second;
+    const T r2 = residual2(s);
+    if (!(r2 < b2)) continue;
+    const T t = 1.0 - r2 / b2;
+    T w = t * t * ContextKernel(u_level, &level_(0, s), l.nu, options_.context_width);
+    if (outputs_) {
+      w = w * ControlMembership(c, &ctrl_(0, s), l.c_size(), set_.options.control_quantum);
+    }
+    if (!(w > 0.0)) continue;
+    wsum += w;
+    mu_sum += Trapezoid(std::sqrt(cand[j].first), options_.core, options_.support);
+    const double inv = 1.0 / std::sqrt(norm2_[s]);
+    for (int r = 0; r < p; ++r) {
+      const T wz = w * unit_(r, s);
+      for (int cc = 0; cc <= r; ++cc) a[static_cast<size_t>(r * p + cc)] += wz * unit_(cc, s);
+      for (int i = 0; i < ny; ++i) rhs[static_cast<size_t>(r * ny + i)] += wz * (out_(i, s) * inv);
+    }
+  }
+  if (!(wsum > 0.0)) return ChiStepInfo{-1.0, false};
+  // Ridge towards the global fit θ0: sparse neighbourhoods fall back on the global
+  // incremental model instead of on zero.
+  const T lambda = options_.ridge * wsum;
+  for (int r = 0; r < p; ++r) {
+    a[static_cast<size_t>(r * p + r)] += lambda;
+    for (int i = 0; i < ny; ++i) rhs[static_cast<size_t>(r * ny + i)] += lambda * prior_(r, i);
+    for (int cc = r + 1; cc < p; ++cc) a[static_cast<size_t>(r * p + cc)] = a[static_cast<size_t>(cc * p + r)];
+  }
+  if (!CholeskySolve(a, rhs, p, ny)) return ChiStepInfo{-1.0, false};
+  for (int i = 0; i < ny; ++i) {
+    T v(0.0);
+    for (int r = 0; r < p; ++r) v += rhs[static_cast<size_t>(r * ny + i)] * q[r];
+    o[i] = v;
+  }
+  return ChiStepInfo{std::min(1.0, mu_sum), mu_sum == 0.0};
+}
+
+template <typename T>
+void FractalChi::Predict(const T* y_hist, const T* u_hist, const T* plan, int steps, T* out,
+                         ChiStepInfo* info) const {
+  const IncrementalLayout& l = set_.layout;
+  const int ny = l.ny, nu = l.nu, n = l.n, m = l.m;
+  std::vector<T> y(y_hist + static_cast<size_t>(ny * n), y_hist + static_cast<size_t>(ny * (n + 1)));
+  std::vector<T> h(static_cast<size_t>(ny * n)), c(static_cast<size_t>(nu * m));
+  std::vector<T> o(static_cast<size_t>(ny)), hn(h.size());
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < ny; ++i) {
+      h[static_cast<size_t>(j * ny + i)] =
+          y_hist[(n - j) * ny + i] - y_hist[(n - j - 1) * ny + i];
+    }
+  }
+  // u_{k+t} for t in [−m, steps): hist columns first, then the plan.
+  auto u_at = [&](int t, int i) -> const T& {
+    return t < 0 ? u_hist[(m + t) * nu + i] : plan[t * nu + i];
+  };
+  for (int s = 0; s < steps; ++s) {
+    for (int j = 0; j < m; ++j) {
+      for (int i = 0; i < nu; ++i) {
+        c[static_cast<size_t>(j * nu + i)] = u_at(s - j, i) - u_at(s - j - 1, i);
+      }
+    }
+    const ChiStepInfo step = Increment(h.data(), c.data(), &plan[s * nu], o.data());
+    if (info != nullptr) info[s] = step;
+    for (int i = 0; i < ny; ++i) {
+      y[static_cast<size_t>(i)] += o[static_cast<size_t>(i)];
+      out[s * ny + i] = y[static_cast<size_t>(i)];
+    }
+    for (int j = n - 1; j > 0; --j) {
+      for (int i = 0; i < ny; ++i) {
+        h[static_cast<size_t>(j * ny + i)] = h[static_cast<size_t>((j - 1) * ny + i)];
+      }
+    }
+    for (int i = 0; i < ny; ++i) h[static_cast<size_t>(i)] = o[static_cast<size_t>(i)];
+  }
+}
+
+#define FMPC_INSTANTIATE_CHI(T)                                                              \
+  template ChiStepInfo FractalChi::Increment<T>(const T*, const T*, const T*, T*) const;     \
+  template void FractalChi::Predict<T>(const T*, const T*, const T*, int, T*, ChiStepInfo*) \
+      const;
+FMPC_INSTANTIATE_CHI(double)
+FMPC_INSTANTIATE_CHI(Jet<>)
+FMPC_INSTANTIATE_CHI(SmallJet)
+#undef FMPC_INSTANTIATE_CHI
+
+absl::Status EngineeringRanges::Validate(int ny, int nu) const {
+  auto check = [](const Eigen::VectorXd& lo, const Eigen::VectorXd& hi, int size,
+                  const char* name) -> absl::Status {
+    if (lo.size() != size || hi.size() != size) {
+      return absl::InvalidArgumentError(absl::StrCat("ranges.", name, "_lo/hi: expected ", size,
+                                                     " entries, got ", lo.size(), "/", hi.size()));
+    }
+    for (int i = 0; i < size; ++i) {
+      if (!std::isfinite(lo[i]) || !std::isfinite(hi[i]) || !(hi[i] > lo[i])) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("ranges.", name, "[", i, "]: need finite lo < hi, got [", lo[i], ", ",
+                         hi[i], "]"));
+      }
+    }
+    return absl::OkStatus();
+  };
+  FMPC_RETURN_IF_ERROR(check(y_lo, y_hi, ny, "y"));
+  return check(u_lo, u_hi, nu, "u");
+}
+
+absl::Status CheckPredictorArguments(const Predictor& p, const History& history,
+                                     const Eigen::MatrixXd& plan, int max_horizon) {
+  const int ny = p.ny(), nu = p.nu(), n = p.output_order(), m = p.input_order();
+  if (history.y.rows() != ny || history.y.cols() != n + 1) {
+    return absl::InvalidArgumentError(absl::StrCat("history.y: expected ", ny, " × ", n + 1,
+                                                   " (ny × (n+1)), got ", history.y.rows(), " × ",
+                                                   history.y.cols()));
+  }
+  if (history.u.rows() != nu || history.u.cols() != m) {
+    return absl::InvalidArgumentError(absl::StrCat("history.u: expected ", nu, " × ", m,
+                                                   " (nu × m), got ", history.u.rows(), " × ",
+                                                   history.u.cols()));
+  }
+  if (plan.rows() != nu || plan.cols() < 1 || plan.cols() > max_horizon) {
+    return absl::InvalidArgumentError(absl::StrCat("plan: expected ", nu, " × N with N in [1, ",
+                                                   max_horizon, "], got ", plan.rows(), " × ",
+                                                   plan.cols()));
+  }
+  if (!history.y.allFinite()) return absl::InvalidArgumentError("history.y: contains NaN or Inf");
+  if (!history.u.allFinite()) return absl::InvalidArgumentError("history.u: contains NaN or Inf");
+  if (!plan.allFinite()) return absl::InvalidArgumentError("plan: contains NaN or Inf");
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::unique_ptr<FractalRulePredictor>> FractalRulePredictor::Create(
+    FractalRuleSet set, const EngineeringRanges& ranges, const ChiOptions& options) {
+  FMPC_RETURN_IF_ERROR(ranges.Validate(set.layout.ny, set.layout.nu));
+  FMPC_ASSIGN_OR_RETURN(FractalChi chi, FractalChi::Create(std::move(set), options));
+  return std::unique_ptr<FractalRulePredictor>(new FractalRulePredictor(std::move(chi), ranges));
+}
+
+namespace {
+
+template <typename J>
+void PredictWithJacobian(const FractalChi& chi, const EngineeringRanges& rg,
+                         const Eigen::MatrixXd& ys, const Eigen::MatrixXd& us,
+                         const Eigen::MatrixXd& plan, Eigen::MatrixXd* prediction,
+                         Eigen::MatrixXd* jacobian, ChiStepInfo* info) {
+  const int ny = static_cast<int>(ys.rows()), nu = static_cast<int>(us.rows());
+  const int steps = static_cast<int>(plan.cols());
+  const int nvar = nu * steps;
+  std::vector<J> yj(static_cast<size_t>(ys.size())), uj(static_cast<size_t>(us.size()));
+  for (Eigen::Index i = 0; i < ys.size(); ++i) yj[static_cast<size_t>(i)] = J(ys.data()[i]);
+  for (Eigen::Index i = 0; i < us.size(); ++i) uj[static_cast<size_t>(i)] = J(us.data()[i]);
+  std::vector<J> pj(static_cast<size_t>(nvar));
+  for (int j = 0; j < steps; ++j) {
+    for (int c = 0; c < nu; ++c) {
+      const double span = rg.u_hi[c] - rg.u_lo[c];
+      J v = J::Variable((plan(c, j) - rg.u_lo[c]) / span, nu * j + c, nvar);
+      v.v /= span;  // d(scaled u)/d(engineering u)
+      pj[static_cast<size_t>(nu * j + c)] = v;
+    }
+  }
+  std::vector<J> out(static_cast<size_t>(ny * steps));
+  chi.Predict(yj.data(), uj.data(), pj.data(), steps, out.data(), info);
+  prediction->resize(ny, steps);
+  jacobian->setZero(ny * steps, nvar);
+  for (int s = 0; s < steps; ++s) {
+    for (int r = 0; r < ny; ++r) {
+      const double span = rg.y_hi[r] - rg.y_lo[r];
+      const J& o = out[static_cast<size_t>(s * ny + r)];
+      (*prediction)(r, s) = rg.y_lo[r] + span * o.a;
+      if (o.v.size() == nvar) jacobian->row(ny * s + r) = span * o.v.transpose();
+    }
+  }
+}
+
+}  // namespace
+
+absl::Status FractalRulePredictor::Predict(const History& history, const Eigen::MatrixXd& plan,
+                                           Eigen::MatrixXd* prediction, Eigen::MatrixXd* jacobian,
+                                           PredictionQuality* quality) const {
+  FMPC_RETURN_IF_ERROR(CheckPredictorArguments(*this, history, plan, chi_.options().max_horizon));
+  if (prediction == nullptr) return absl::InvalidArgumentError("prediction: must not be null");
+  const EngineeringRanges& rg = ranges_;
+  const Eigen::MatrixXd ys =
+      (history.y.colwise() - rg.y_lo).array().colwise() / (rg.y_hi - rg.y_lo).array();
+  const Eigen::MatrixXd us =
+      (history.u.colwise() - rg.u_lo).array().colwise() / (rg.u_hi - rg.u_lo).array();
+  const int steps = static_cast<int>(plan.cols());
+  std::vector<ChiStepInfo> info(static_cast<size_t>(steps));
+  if (jacobian != nullptr) {
+    if (nu() * steps <= 64) {
+      PredictWithJacobian<SmallJet>(chi_, rg, ys, us, plan, prediction, jacobian, info.data());
+    } else {
+      PredictWithJacobian<Jet<>>(chi_, rg, ys, us, plan, prediction, jacobian, info.data());
+    }
+  } else {
+    const Eigen::MatrixXd ps =
+        (plan.colwise() - rg.u_lo).array().colwise() / (rg.u_hi - rg.u_lo).array();
+    Eigen::MatrixXd out(ny(), steps);
+    chi_.Predict(ys.data(), us.data(), ps.data(), steps, out.data(), info.data());
+    *prediction = (out.array().colwise() * (rg.y_hi - rg.y_lo).array()).matrix().colwise() + rg.y_lo;
+  }
+  if (quality != nullptr) {
+    quality->coverage.resize(steps);
+    quality->extrapolated_steps = 0;
+    for (int s = 0; s < steps; ++s) {
+      quality->coverage[s] = info[static_cast<size_t>(s)].coverage;
+      quality->extrapolated_steps += info[static_cast<size_t>(s)].extrapolated ? 1 : 0;
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace fmpc

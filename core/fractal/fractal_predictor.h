@@ -1,0 +1,167 @@
+// Prediction with the fractal rule set: ŷ_{k+1} = χ{S} (eq. 14, Fig. 3; DESIGN.md §3).
+//
+// For the current window — h_q = [Δy_k … Δy_{k−n+1}], c_q = [Δu_k … Δu_{k−m+1}], scaled — the
+// known part is q = h_q (outputs mode) or q = [h_q | c_q] (joint mode). For every candidate
+// representative s with known part k_s:
+//   M_s = ⟨q, k_s⟩ / ⟨k_s, k_s⟩                       (least-squares scale of q onto s)
+//   ρ_s = ‖q − M_s k_s‖ / max(‖q‖, η)                  (= sin of the angle between q and k_s)
+//   μ_s = trapezoid(ρ_s; core, support)                1 up to core (default ε), 0 from support
+//         outputs mode: min'd with the control-pattern membership of c_q against c_s
+//         (per element 1 up to quantum/2, 0 from quantum);
+//         with an input-level context: times the kernel (1 − d²/w²)², d = ‖u_k − u_s‖.
+// Variants (ChiVariant):
+//   kAverage      ô = Σ μ_s M_s o_s / Σ μ_s (the paper's eq. 9 over scaled consequents);
+//   kLocalLinear  ô = θᵀ q with θ the weighted least-squares fit o_s/‖k_s‖ ≈ θᵀ k_s/‖k_s‖ over
+//                 the K best-matching representatives (weights (1 − ρ²/b²)², b the (K+1)-th
+//                 residual, times the context kernel), ridge-regularized: the same rules used
+//                 as local data. Homogeneous, so disturbance invariance is kept.
+// Then ŷ_{k+1} = y_k + ô. Multi-step prediction shifts the window, feeding back predictions and
+// the planned inputs. A quiescent query (‖h_q‖ and in joint mode ‖c_q‖ below η) uses the
+// quiescent representatives (unscaled, distance core..support × η); if none matches, ô = 0 (a
+// homogeneous model is exact at rest). When nothing fires, the best-matching representative's
+// M_s o_s is used and the step is marked extrapolated (coverage 0).
+//
+// Smoothness: memberships are piecewise linear and the candidate set changes with q, so ŷ is
+// continuous and piecewise smooth in the plan; the Jacobian is exact where it is smooth.
+// Scalar types: the templates are instantiated for double, Jet<> and SmallJet (jet.h).
+//
+// Thread-safety: FractalChi and FractalRulePredictor are immutable after Create; Predict is
+// const and may be called from several threads at once.
+#ifndef FMPC_CORE_FRACTAL_FRACTAL_PREDICTOR_H_
+#define FMPC_CORE_FRACTAL_FRACTAL_PREDICTOR_H_
+
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/fractal/fractal_rule_set.h"
+#include "core/nmpc/predictor.h"
+
+namespace fmpc {
+
+enum class ChiVariant { kAverage = 0, kLocalLinear = 1 };
+
+struct ChiOptions {
+  ChiVariant variant = ChiVariant::kAverage;
+  // Residual ρ at which a representative's membership starts to fall (0: the set's ε) and at
+  // which it reaches 0 (0: 3 × core). Need 0 < core < support < 1 after defaults.
+  double core = 0.0;
+  double support = 0.0;
+  // kLocalLinear: representatives used as local data (0: 4·p + 4, p the known dimension).
+  // Fewer than p + 1 candidates fall back to kAverage for that step.
+  int neighbors = 0;
+  // kLocalLinear: Tikhonov term ridge · Σw · ‖θ − θ0‖² with θ0 the global least-squares fit
+  // over all representatives (so a sparse neighbourhood leans on the global incremental
+  // model). Must be > 0.
+  double ridge = 1e-3;
+  // > 0: input-level context kernel half-width w on ‖u_k − u_s‖ (scaled units). 0: off.
+  double context_width = 0.0;
+  // Longest plan Predict accepts.
+  int max_horizon = 200;
+
+  // INVALID_ARGUMENT naming the field.
+  absl::Status Validate() const;
+};
+
+// Per predicted step.
+struct ChiStepInfo {
+  double coverage = 0.0;  // min(1, Σ μ_s), 1 for a quiescent query answered by homogeneity
+  bool extrapolated = false;
+};
+
+// χ{S} on scaled values. Holds the representatives in the layout the search wants (unit
+// directions of the known parts, consequents, context levels).
+class FractalChi {
+ public:
+  // Errors: INVALID_ARGUMENT for invalid options or an inconsistent set, FAILED_PRECONDITION for
+  // a set without any non-quiescent representative.
+  static absl::StatusOr<FractalChi> Create(FractalRuleSet set, const ChiOptions& options);
+
+  const FractalRuleSet& set() const { return set_; }
+  const ChiOptions& options() const { return options_; }  // with defaults resolved
+  const IncrementalLayout& layout() const { return set_.layout; }
+  int known_dim() const { return p_; }
+
+  // One step: h (ny·n), c (nu·m), u_level (nu) → o = Δy_{k+1} (ny). Scaled units.
+  template <typename T>
+  ChiStepInfo Increment(const T* h, const T* c, const T* u_level, T* o) const;
+
+  // Multi-step prediction, scaled units, column-major arrays:
+  //   y_hist ny × (n+1) (y_{k−n} … y_k), u_hist nu × m (u_{k−m} … u_{k−1}),
+  //   plan nu × steps (u_k … u_{k+steps−1}), out ny × steps (ŷ_{k+1} …), info `steps` entries
+  //   (may be null). Sizes are the caller's responsibility (asserted).
+  template <typename T>
+  void Predict(const T* y_hist, const T* u_hist, const T* plan, int steps, T* out,
+               ChiStepInfo* info) const;
+
+ private:
+  FractalChi() = default;
+  template <typename T>
+  ChiStepInfo Quiescent(const T* q, const T* c, const T* u_level, T* o) const;
+  template <typename T>
+  ChiStepInfo LocalLinear(const T* q, const T* c, const T* u_level, const T& nq2,
+                          const std::vector<double>& cosines, T* o) const;
+
+  FractalRuleSet set_;
+  ChiOptions options_;
+  int p_ = 0;             // known dimension
+  bool outputs_ = false;  // outputs mode
+  double eta_ = 0.0;
+  // Non-quiescent representatives (columns).
+  Eigen::MatrixXd known_;   // p × A, k_s
+  Eigen::MatrixXd unit_;    // p × A, k_s / ‖k_s‖
+  Eigen::VectorXd norm2_;   // A, ‖k_s‖²
+  Eigen::MatrixXd out_;     // ny × A, o_s
+  Eigen::MatrixXd ctrl_;    // nu·m × A, c_s (outputs mode)
+  Eigen::MatrixXd level_;   // nu × A, u_s
+  Eigen::MatrixXd prior_;   // p × ny, θ0: global fit, the ridge target of kLocalLinear
+  // Quiescent representatives.
+  Eigen::MatrixXd q_known_, q_out_, q_ctrl_, q_level_;
+};
+
+// Engineering ranges [lo, hi] per tag; scaled = (v − lo)/(hi − lo).
+struct EngineeringRanges {
+  Eigen::VectorXd y_lo, y_hi;  // ny each
+  Eigen::VectorXd u_lo, u_hi;  // nu each
+  // INVALID_ARGUMENT unless sizes are ny / nu, values finite and hi > lo.
+  absl::Status Validate(int ny, int nu) const;
+};
+
+// χ{S} behind the NMPC's Predictor interface (core/nmpc/predictor.h): engineering units in and
+// out, scaled internally by `ranges`; the Jacobian comes from running χ on jets.
+class FractalRulePredictor : public Predictor {
+ public:
+  static absl::StatusOr<std::unique_ptr<FractalRulePredictor>> Create(
+      FractalRuleSet set, const EngineeringRanges& ranges, const ChiOptions& options);
+
+  int ny() const override { return chi_.layout().ny; }
+  int nu() const override { return chi_.layout().nu; }
+  int output_order() const override { return chi_.layout().n; }
+  int input_order() const override { return chi_.layout().m; }
+
+  // Errors: INVALID_ARGUMENT for history.y not ny × (n+1), history.u not nu × m, plan not
+  // nu × N with 1 ≤ N ≤ max_horizon, or NaN/Inf anywhere (the message names the argument).
+  absl::Status Predict(const History& history, const Eigen::MatrixXd& plan,
+                       Eigen::MatrixXd* prediction, Eigen::MatrixXd* jacobian,
+                       PredictionQuality* quality) const override;
+
+  const FractalChi& chi() const { return chi_; }
+  const EngineeringRanges& ranges() const { return ranges_; }
+
+ private:
+  FractalRulePredictor(FractalChi chi, EngineeringRanges ranges)
+      : chi_(std::move(chi)), ranges_(std::move(ranges)) {}
+  FractalChi chi_;
+  EngineeringRanges ranges_;
+};
+
+// Checks a History and plan against a predictor's dimensions (shared by the rule predictors).
+absl::Status CheckPredictorArguments(const Predictor& p, const History& history,
+                                     const Eigen::MatrixXd& plan, int max_horizon);
+
+}  // namespace fmpc
+
+#endif  // FMPC_CORE_FRACTAL_FRACTAL_PREDICTOR_H_

@@ -1,0 +1,197 @@
+#include "core/fractal/fractal_predictor.h"
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "core/fractal/fractal_reducer.h"
+#include "tests/core/testing/cstr_test_plant.h"
+
+namespace fmpc {
+namespace {
+
+using testing::CstrTestPlant;
+
+EngineeringRanges CstrRanges() {
+  EngineeringRanges r;
+  r.y_lo = Eigen::VectorXd::Constant(1, CstrTestPlant::kRLo);
+  r.y_hi = Eigen::VectorXd::Constant(1, CstrTestPlant::kRHi);
+  r.u_lo = Eigen::VectorXd::Constant(1, CstrTestPlant::kTiLo);
+  r.u_hi = Eigen::VectorXd::Constant(1, CstrTestPlant::kTiHi);
+  return r;
+}
+
+FractalRuleSet CstrSet(const FractalOptions& o, int samples = 2000, uint64_t seed = 1) {
+  testing::AprbsOptions a;
+  a.seed = seed;
+  const testing::CstrRun run =
+      testing::ScaleCstrRun(testing::SimulateCstr(testing::Aprbs(samples, a), 1.0));
+  auto rules = ExtractIncrementalRules({ScaledSegment{run.y, run.u}}, IncrementalLayout{});
+  EXPECT_TRUE(rules.ok());
+  auto s = ReduceRules(*rules, o);
+  EXPECT_TRUE(s.ok()) << s.status();
+  return *s;
+}
+
+// A second-order LTI plant, MIMO-capable in form, here 2 × 2:
+// y_{k+1} = A1 y_k + A2 y_{k−1} + B1 u_k + B2 u_{k−1}.
+struct Lti {
+  Eigen::Matrix2d a1{{0.9, 0.05}, {-0.1, 0.7}}, a2{{-0.2, 0.0}, {0.05, -0.1}};
+  Eigen::Matrix2d b1{{0.5, 0.1}, {0.0, 0.3}}, b2{{0.2, 0.0}, {0.1, 0.2}};
+  ScaledSegment Run(const Eigen::MatrixXd& u) const {
+    ScaledSegment s;
+    s.u = u;
+    s.y = Eigen::MatrixXd::Zero(u.rows(), 2);
+    for (Eigen::Index k = 1; k + 1 < u.rows(); ++k) {
+      s.y.row(k + 1) = (a1 * s.y.row(k).transpose() + a2 * s.y.row(k - 1).transpose() +
+                        b1 * u.row(k).transpose() + b2 * u.row(k - 1).transpose())
+                           .transpose();
+    }
+    return s;
+  }
+};
+
+Eigen::MatrixXd RandomInputs(int t, int nu, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> level(-1.0, 1.0);
+  std::uniform_int_distribution<int> hold(1, 6);
+  Eigen::MatrixXd u(t, nu);
+  for (int i = 0; i < nu; ++i) {
+    double v = 0.0;
+    int left = 0;
+    for (int k = 0; k < t; ++k) {
+      if (left-- <= 0) {
+        v = level(rng);
+        left = hold(rng);
+      }
+      u(k, i) = v;
+    }
+  }
+  return u;
+}
+
+TEST(Prediction, MultiStepMatchesLinearPlant) {
+  const Lti plant;
+  const IncrementalLayout layout{2, 2, 3, 3};
+  auto rules = ExtractIncrementalRules({plant.Run(RandomInputs(3000, 2, 1))}, layout);
+  ASSERT_TRUE(rules.ok());
+  FractalOptions fo;
+  fo.mode = SimilarityMode::kJoint;
+  fo.epsilon = 0.05;
+  fo.eta = 1e-9;
+  auto s = ReduceRules(*rules, fo);
+  ASSERT_TRUE(s.ok());
+  EXPECT_LT(s->size(), rules->size());
+  ChiOptions co;
+  co.variant = ChiVariant::kLocalLinear;
+  auto chi = FractalChi::Create(*s, co);
+  ASSERT_TRUE(chi.ok()) << chi.status();
+  const ScaledSegment test = plant.Run(RandomInputs(400, 2, 2));
+  const Eigen::VectorXd span = test.y.colwise().maxCoeff() - test.y.colwise().minCoeff();
+  double worst = 0.0;
+  for (int k = 3; k + 10 < test.y.rows(); k += 3) {
+    Eigen::MatrixXd yh = test.y.middleRows(k - 3, 4).transpose();  // ny × (n+1)
+    Eigen::MatrixXd uh = test.u.middleRows(k - 3, 3).transpose();  // nu × m
+    Eigen::MatrixXd plan = test.u.middleRows(k, 10).transpose();
+    Eigen::MatrixXd out(2, 10);
+    chi->Predict(yh.data(), uh.data(), plan.data(), 10, out.data(), nullptr);
+    for (int i = 0; i < 2; ++i) {
+      worst = std::max(worst, std::abs(out(i, 9) - test.y(k + 10, i)) / span[i]);
+    }
+  }
+  EXPECT_LE(worst, 1e-3);
+}
+
+// The NMPC's gradients: Jacobian against central differences where χ is smooth.
+void CheckJacobian(const ChiOptions& co, const FractalOptions& fo) {
+  auto pred = FractalRulePredictor::Create(CstrSet(fo), CstrRanges(), co);
+  ASSERT_TRUE(pred.ok()) << pred.status();
+  testing::AprbsOptions a;
+  a.seed = 99;
+  const testing::CstrRun run = testing::SimulateCstr(testing::Aprbs(400, a), 1.0);
+  int checked = 0, smooth = 0;
+  for (int k = 20; k + 10 < run.y.rows(); k += 23) {
+    History h{run.y.middleRows(k - 3, 4).transpose(), run.u.middleRows(k - 3, 3).transpose()};
+    const Eigen::MatrixXd plan = run.u.middleRows(k, 10).transpose();
+    Eigen::MatrixXd p, jac;
+    ASSERT_TRUE((*pred)->Predict(h, plan, &p, &jac, nullptr).ok());
+    ASSERT_EQ(jac.rows(), 10);
+    ASSERT_EQ(jac.cols(), 10);
+    for (int j = 0; j < 10; ++j) {
+      Eigen::VectorXd fd[2];
+      for (int t = 0; t < 2; ++t) {
+        const double step = t == 0 ? 1e-4 : 5e-5;  // K
+        Eigen::MatrixXd up = plan, dn = plan, pu, pd;
+        up(0, j) += step;
+        dn(0, j) -= step;
+        ASSERT_TRUE((*pred)->Predict(h, up, &pu, nullptr, nullptr).ok());
+        ASSERT_TRUE((*pred)->Predict(h, dn, &pd, nullptr, nullptr).ok());
+        fd[t] = (pu - pd).reshaped() / (2 * step);
+      }
+      const double scale = std::max(fd[0].norm(), 1e-8);
+      ++checked;
+      // Two step sizes that disagree mean a kink (a membership corner) inside the stencil.
+      if ((fd[0] - fd[1]).norm() > 1e-7 * scale) continue;
+      ++smooth;
+      EXPECT_LE((jac.col(j) - fd[1]).norm(), 1e-5 * scale) << "k " << k << " j " << j;
+    }
+  }
+  EXPECT_GT(smooth, checked / 3);  // many points are smooth: the check is not vacuous
+}
+
+TEST(Prediction, JacobianMatchesCentralDifferencesLocalLinear) {
+  ChiOptions co;
+  co.variant = ChiVariant::kLocalLinear;
+  co.context_width = 0.15;
+  CheckJacobian(co, FractalOptions{});
+}
+
+TEST(Prediction, JacobianMatchesCentralDifferencesAverage) {
+  CheckJacobian(ChiOptions{}, FractalOptions{});
+}
+
+TEST(Prediction, BadInputIsInvalidArgument) {
+  auto pred = FractalRulePredictor::Create(CstrSet(FractalOptions{}, 500), CstrRanges(), ChiOptions{});
+  ASSERT_TRUE(pred.ok());
+  History h{Eigen::MatrixXd::Constant(1, 4, 0.5), Eigen::MatrixXd::Constant(1, 3, 427.0)};
+  Eigen::MatrixXd plan = Eigen::MatrixXd::Constant(1, 10, 427.0), p;
+  PredictionQuality q;
+  ASSERT_TRUE((*pred)->Predict(h, plan, &p, nullptr, &q).ok());
+  EXPECT_EQ(q.coverage.size(), 10);
+  auto code = [&](const History& hh, const Eigen::MatrixXd& pl) {
+    return (*pred)->Predict(hh, pl, &p, nullptr, nullptr).code();
+  };
+  History bad = h;
+  bad.y(0, 2) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(code(bad, plan), absl::StatusCode::kInvalidArgument);
+  bad = h;
+  bad.y.resize(1, 3);
+  EXPECT_EQ(code(bad, plan), absl::StatusCode::kInvalidArgument);
+  bad = h;
+  bad.u.resize(2, 3);
+  EXPECT_EQ(code(bad, plan), absl::StatusCode::kInvalidArgument);
+  Eigen::MatrixXd inf_plan = plan;
+  inf_plan(0, 4) = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(code(h, inf_plan), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(code(h, Eigen::MatrixXd(1, 0)), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(code(h, Eigen::MatrixXd::Constant(1, 1000, 427.0)), absl::StatusCode::kInvalidArgument);
+  // Bad options and ranges.
+  ChiOptions co;
+  co.ridge = 0.0;
+  EXPECT_EQ(FractalRulePredictor::Create(CstrSet(FractalOptions{}, 300), CstrRanges(), co)
+                .status()
+                .code(),
+            absl::StatusCode::kInvalidArgument);
+  EngineeringRanges r = CstrRanges();
+  r.u_hi[0] = r.u_lo[0];
+  EXPECT_EQ(FractalRulePredictor::Create(CstrSet(FractalOptions{}, 300), r, ChiOptions{})
+                .status()
+                .code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace fmpc
