@@ -1,0 +1,38 @@
+// One Ipopt solve of a fmpc::MoveProblem. Private to core/nmpc: fmpc::Nmpc is the entry point.
+//
+// Thread-safety: Ipopt 3.11.9 with MUMPS is not thread-safe. SolveMoveProblem serializes every
+// call in the process on one mutex as a safety net; the server still routes all solves through
+// fmpc::SolverThread so that waiting happens in its bounded queue, not on this mutex.
+#ifndef FMPC_CORE_NMPC_INTERNAL_IPOPT_SOLVER_H_
+#define FMPC_CORE_NMPC_INTERNAL_IPOPT_SOLVER_H_
+
+#include <Eigen/Core>
+#include <chrono>
+
+#include "core/nmpc/problem.h"
+#include "core/nmpc/solve_summary.h"
+
+namespace fmpc::internal {
+
+struct IpoptSettings {
+  int max_iterations = 100;
+  double tolerance = 1e-8;
+  double acceptable_tolerance = 1e-6;
+  HessianApproximation hessian = HessianApproximation::kGaussNewton;
+  std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
+};
+
+struct IpoptOutcome {
+  SolveSummary summary;
+  // The returned point, projected onto the hard constraints (MoveProblem::Project). Meaningful
+  // only if IsUsable(summary.termination).
+  Eigen::VectorXd x;
+};
+
+// Solves from x0 (projected onto the bounds first). Never throws.
+IpoptOutcome SolveMoveProblem(const MoveProblem& problem, const Eigen::VectorXd& x0,
+                              const IpoptSettings& settings) noexcept;
+
+}  // namespace fmpc::internal
+
+#endif  // FMPC_CORE_NMPC_INTERNAL_IPOPT_SOLVER_H_

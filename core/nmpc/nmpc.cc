@@ -1,0 +1,268 @@
+#include "core/nmpc/nmpc.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "core/base/status_macros.h"
+#include "core/nmpc/internal/ipopt_solver.h"
+
+namespace fmpc {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+Eigen::VectorXd OrDefault(const Eigen::VectorXd& v, Eigen::Index size, double value) {
+  return v.size() == 0 ? Eigen::VectorXd::Constant(size, value) : v;
+}
+
+// The plan clipped, column by column, into the bounds and the rate band around the previous
+// input; bounds that u_prev cannot reach in time are widened as in MoveProblem (reachability).
+Eigen::MatrixXd ClipPlan(const Eigen::MatrixXd& plan, const Eigen::VectorXd& u_prev,
+                         const NmpcOptions& o) {
+  const Eigen::Index nu = u_prev.size();
+  const Eigen::VectorXd u_min = OrDefault(o.u_min, nu, -kInf);
+  const Eigen::VectorXd u_max = OrDefault(o.u_max, nu, kInf);
+  const Eigen::VectorXd du_max = OrDefault(o.du_max, nu, kInf);
+  Eigen::MatrixXd out(plan.rows(), plan.cols());
+  Eigen::VectorXd u = u_prev;
+  for (Eigen::Index j = 0; j < plan.cols(); ++j) {
+    for (Eigen::Index c = 0; c < nu; ++c) {
+      double lo = std::max(u_min[c], u[c] - du_max[c]);
+      double hi = std::min(u_max[c], u[c] + du_max[c]);
+      if (lo > hi) {  // u is outside the bounds by more than a rate step: ramp toward them
+        lo = hi = u[c] < u_min[c] ? u[c] + du_max[c] : u[c] - du_max[c];
+      }
+      const double target = std::isfinite(plan(c, j)) ? plan(c, j) : u[c];
+      u[c] = std::clamp(target, lo, hi);
+    }
+    out.col(j) = u;
+  }
+  return out;
+}
+
+bool SameMatrix(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  if (a.rows() != b.rows() || a.cols() != b.cols()) return false;
+  for (Eigen::Index j = 0; j < a.cols(); ++j) {
+    for (Eigen::Index i = 0; i < a.rows(); ++i) {
+      if (std::abs(a(i, j) - b(i, j)) > 1e-12 * std::max(1.0, std::abs(a(i, j)))) return false;
+    }
+  }
+  return true;
+}
+
+// The plan shifted one step forward, its last column held.
+Eigen::MatrixXd Shift(const Eigen::MatrixXd& plan) {
+  Eigen::MatrixXd out(plan.rows(), plan.cols());
+  if (plan.cols() > 1) out.leftCols(plan.cols() - 1) = plan.rightCols(plan.cols() - 1);
+  out.col(plan.cols() - 1) = plan.col(plan.cols() - 1);
+  return out;
+}
+
+std::string Describe(const char* rung, const SolveSummary& s) {
+  return absl::StrCat(rung, ": ", SolveTerminationName(s.termination), " (", s.message, ")");
+}
+
+}  // namespace
+
+const char* RungName(Rung rung) {
+  switch (rung) {
+    case Rung::kFullSolve:
+      return "full_solve";
+    case Rung::kRelaxedSolve:
+      return "relaxed_solve";
+    case Rung::kShiftedPlan:
+      return "shifted_plan";
+    case Rung::kHoldLastInput:
+      return "hold_last_input";
+  }
+  return "unknown";
+}
+
+absl::StatusOr<std::unique_ptr<Nmpc>> Nmpc::Create(const Predictor* predictor,
+                                                   NmpcOptions options) {
+  if (predictor == nullptr) return absl::InvalidArgumentError("predictor: must not be null");
+  FMPC_RETURN_IF_ERROR(options.Validate(predictor->ny(), predictor->nu()));
+  return std::unique_ptr<Nmpc>(new Nmpc(predictor, std::move(options)));
+}
+
+Nmpc::Nmpc(const Predictor* predictor, NmpcOptions options)
+    : predictor_(predictor), options_(std::move(options)) {}
+
+void Nmpc::Reset() {
+  last_plan_.reset();
+  plan_age_ = 0;
+  last_history_.reset();
+  last_bias_.resize(0);
+}
+
+Eigen::VectorXd Nmpc::ComputeBias(const NmpcRequest& request, const Eigen::VectorXd& u_prev,
+                                  std::string* note) {
+  const int ny = predictor_->ny();
+  if (options_.disturbance == DisturbanceModel::kNone) return Eigen::VectorXd::Zero(ny);
+  if (!last_history_.has_value()) return Eigen::VectorXd::Zero(ny);
+  const History& prev = *last_history_;
+  const History& now = request.history;
+  // The new window must be the previous one advanced by exactly one sample.
+  const Eigen::Index n = now.y.cols() - 1;
+  const Eigen::Index m = now.u.cols();
+  const bool contiguous = prev.y.cols() == now.y.cols() && prev.u.cols() == m &&
+                          SameMatrix(prev.y.rightCols(n), now.y.leftCols(n)) &&
+                          (m == 0 || SameMatrix(prev.u.rightCols(m - 1), now.u.leftCols(m - 1)));
+  if (!contiguous) {
+    *note = "bias: history does not continue the previous call's; bias reset to 0";
+    return Eigen::VectorXd::Zero(ny);
+  }
+  Eigen::MatrixXd one_step;
+  const absl::Status st = predictor_->Predict(prev, u_prev, &one_step, nullptr, nullptr);
+  if (!st.ok() || one_step.rows() != ny || one_step.cols() != 1 || !one_step.allFinite()) {
+    *note =
+        absl::StrCat("bias: one-step prediction failed (", st.message(), "); previous bias kept");
+    return last_bias_.size() == ny ? last_bias_ : Eigen::VectorXd(Eigen::VectorXd::Zero(ny));
+  }
+  return now.y.col(now.y.cols() - 1) - one_step.col(0);
+}
+
+bool Nmpc::AcceptSolution(const MoveProblem& problem, const Eigen::VectorXd& x, Rung rung,
+                          NmpcResult* result) {
+  MoveProblem::Evaluation ev;
+  if (!problem.Evaluate(x, false, &ev).ok() || !std::isfinite(ev.merit)) return false;
+  result->rung = rung;
+  result->plan = problem.Plan(x);
+  result->move = result->plan.col(0);
+  result->prediction = std::move(ev.prediction);
+  result->quality = std::move(ev.quality);
+  result->objective = ev.merit;
+  last_plan_ = result->plan;
+  plan_age_ = 0;
+  return true;
+}
+
+void Nmpc::FallBack(const NmpcRequest& request, const Eigen::VectorXd& u_prev,
+                    const Eigen::VectorXd& bias, NmpcResult* result) {
+  const int n0 = options_.horizon;
+  if (last_plan_.has_value() && plan_age_ < n0 - 1) {
+    result->rung = Rung::kShiftedPlan;
+    result->plan = ClipPlan(Shift(*last_plan_), u_prev, options_);
+    last_plan_ = result->plan;
+    ++plan_age_;
+  } else {
+    result->rung = Rung::kHoldLastInput;
+    result->plan = ClipPlan(u_prev.replicate(1, n0), u_prev, options_);
+    last_plan_.reset();
+    plan_age_ = 0;
+  }
+  result->move = result->plan.col(0);
+  // Report what the predictor thinks of the fallback plan, if it can still answer.
+  MoveProblem::Variant all_moves;
+  all_moves.control_horizon = n0;
+  absl::StatusOr<MoveProblem> problem =
+      MoveProblem::Create(*predictor_, options_, request, bias, all_moves);
+  MoveProblem::Evaluation ev;
+  if (problem.ok() && problem->Evaluate(problem->MovesFromPlan(result->plan), false, &ev).ok()) {
+    result->prediction = std::move(ev.prediction);
+    result->quality = std::move(ev.quality);
+    result->objective = ev.merit;
+  } else {
+    result->objective = kInf;
+  }
+}
+
+absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& request) {
+  const Clock::time_point start = Clock::now();
+  const int ny = predictor_->ny();
+  const int nu = predictor_->nu();
+  NmpcResult result;
+
+  // Validates the request (sizes, finiteness) and fixes u_{k−1} before any state changes.
+  FMPC_ASSIGN_OR_RETURN(MoveProblem probe,
+                        MoveProblem::Create(*predictor_, options_, request, Eigen::VectorXd()));
+  const Eigen::VectorXd u_prev = probe.last_input();
+  std::string bias_note;
+  result.bias = ComputeBias(request, u_prev, &bias_note);
+
+  const auto budget = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(options_.time_budget_s));
+  const Clock::time_point deadline = std::min(request.deadline, start + budget);
+  const Clock::time_point full_deadline =
+      deadline <= start ? deadline
+                        : start + std::chrono::duration_cast<Clock::duration>(
+                                      (deadline - start) * options_.full_solve_time_fraction);
+
+  // Rung 1.
+  FMPC_ASSIGN_OR_RETURN(MoveProblem full,
+                        MoveProblem::Create(*predictor_, options_, request, result.bias));
+  const std::optional<Eigen::MatrixXd> warm =
+      last_plan_.has_value() ? std::optional<Eigen::MatrixXd>(Shift(*last_plan_)) : std::nullopt;
+  internal::IpoptSettings settings;
+  settings.max_iterations = options_.max_iterations;
+  settings.tolerance = options_.tolerance;
+  settings.acceptable_tolerance = options_.acceptable_tolerance;
+  settings.hessian = options_.hessian;
+  settings.deadline = full_deadline;
+  const Eigen::VectorXd x0_full =
+      warm ? full.MovesFromPlan(*warm)
+           : Eigen::VectorXd(Eigen::VectorXd::Zero(full.num_variables()));
+  internal::IpoptOutcome out = internal::SolveMoveProblem(full, x0_full, settings);
+  result.full_solve = out.summary;
+  bool done =
+      IsUsable(out.summary.termination) && AcceptSolution(full, out.x, Rung::kFullSolve, &result);
+  if (done) result.full_solve.objective = result.objective;
+  if (!done) result.fallback_reason = Describe("full_solve", result.full_solve);
+
+  // Rung 2.
+  if (!done && options_.relaxed.enabled) {
+    MoveProblem::Variant variant;
+    variant.control_horizon = std::min(options_.control_horizon, options_.relaxed.control_horizon);
+    variant.move_weight =
+        OrDefault(options_.move_weight, nu, 0.0).cwiseMax(options_.relaxed.move_weight_floor) *
+        options_.relaxed.move_weight_factor;
+    FMPC_ASSIGN_OR_RETURN(MoveProblem relaxed, MoveProblem::Create(*predictor_, options_, request,
+                                                                   result.bias, variant));
+    settings.max_iterations = options_.relaxed.max_iterations;
+    settings.tolerance = options_.relaxed.tolerance;
+    settings.acceptable_tolerance = std::max(options_.relaxed.tolerance, 1e-4);
+    settings.deadline = deadline;
+    const Eigen::VectorXd x0_relaxed =
+        warm ? relaxed.MovesFromPlan(*warm)
+             : Eigen::VectorXd(Eigen::VectorXd::Zero(relaxed.num_variables()));
+    out = internal::SolveMoveProblem(relaxed, x0_relaxed, settings);
+    result.relaxed_solve = out.summary;
+    done = IsUsable(out.summary.termination) &&
+           AcceptSolution(relaxed, out.x, Rung::kRelaxedSolve, &result);
+    if (done) result.relaxed_solve.objective = result.objective;
+    if (!done) {
+      absl::StrAppend(&result.fallback_reason, "; ",
+                      Describe("relaxed_solve", result.relaxed_solve));
+    }
+  }
+
+  // Rungs 3 and 4.
+  if (!done) FallBack(request, u_prev, result.bias, &result);
+  if (!bias_note.empty()) {
+    absl::StrAppend(&result.fallback_reason, result.fallback_reason.empty() ? "" : "; ", bias_note);
+  }
+
+  // Slack actually needed by the returned plan's predictions, per output.
+  result.slack = Eigen::VectorXd::Zero(ny);
+  if (result.prediction.size() > 0) {
+    const Eigen::VectorXd y_min = OrDefault(options_.soft_limits.y_min, ny, -kInf);
+    const Eigen::VectorXd y_max = OrDefault(options_.soft_limits.y_max, ny, kInf);
+    for (int r = 0; r < ny; ++r) {
+      const double over = result.prediction.row(r).maxCoeff() - y_max[r];
+      const double under = y_min[r] - result.prediction.row(r).minCoeff();
+      result.slack[r] = std::max({0.0, over, under});
+    }
+  }
+
+  last_history_ = request.history;
+  last_bias_ = result.bias;
+  result.wall_time_s = std::chrono::duration<double>(Clock::now() - start).count();
+  return result;
+}
+
+}  // namespace fmpc

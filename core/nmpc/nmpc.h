@@ -1,0 +1,118 @@
+// The nonlinear model predictive controller (eq. 4, 7; DESIGN §4). Start here.
+//
+// Nmpc decides the move u_k at each sample from a fmpc::Predictor: it builds the MoveProblem of
+// problem.h, solves it with Ipopt (exact first derivatives from the predictor's Jacobian,
+// limited-memory Hessian, warm start from the previous plan shifted by one step, iteration and
+// wall-time caps) and walks a fallback ladder so that a move is always returned:
+//
+//   rung 1  kFullSolve       the problem as configured
+//   rung 2  kRelaxedSolve    min(Nc, relaxed.control_horizon) moves, heavier move suppression,
+//                            looser tolerance, fewer iterations, the remaining time
+//   rung 3  kShiftedPlan     the last solved plan, shifted by one step per call (at most N0−1
+//                            times), clipped onto the bounds and rates around u_{k−1}
+//   rung 4  kHoldLastInput   u_{k−1}, clipped onto the bounds (moving toward them at full rate)
+//
+// Every returned move satisfies |u_k − u_{k−1}| ≤ Δu_max and u_min ≤ u_k ≤ u_max, except that
+// when u_{k−1} itself is outside the bounds by more than one rate step, u_k moves toward them
+// at full rate (see "Reachability" in problem.h).
+//
+// State kept between calls (one Nmpc per control loop): the last plan (warm start, rung 3) and,
+// for DisturbanceModel::kBias, the previous history, from which ŷ_{k|k−1} is recomputed with the
+// input actually applied (so an operator override does not corrupt the bias). If the new
+// history does not continue the previous one (a gap, a reset), the bias restarts at zero.
+//
+// Thread-safety: an Nmpc is not thread-safe (it keeps state); call it from one thread at a time.
+// Ipopt 3.11.9 with MUMPS is not thread-safe either: in a process with more than one caller,
+// run every OptimizeMove on fmpc::SolverThread (solver_thread.h). As a safety net the Ipopt call
+// itself is serialized on a process-wide mutex.
+//
+// Ownership: the predictor is not owned and must outlive the Nmpc; its Predict must be callable
+// from the solving thread.
+#ifndef FMPC_CORE_NMPC_NMPC_H_
+#define FMPC_CORE_NMPC_NMPC_H_
+
+#include <Eigen/Core>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/nmpc/predictor.h"
+#include "core/nmpc/problem.h"
+#include "core/nmpc/solve_summary.h"
+
+namespace fmpc {
+
+enum class Rung {
+  kFullSolve = 1,
+  kRelaxedSolve = 2,
+  kShiftedPlan = 3,
+  kHoldLastInput = 4,
+};
+
+// "full_solve", "relaxed_solve", "shifted_plan", "hold_last_input".
+const char* RungName(Rung rung);
+
+struct NmpcResult {
+  Eigen::VectorXd move;  // u_k (nu), engineering units: apply this
+  Rung rung = Rung::kHoldLastInput;
+  // Why the ladder went past rung 1 (empty for kFullSolve).
+  std::string fallback_reason;
+  Eigen::MatrixXd plan;  // nu × N0, u_k … u_{k+N0−1}; the move is its first column
+  // ny × N0, ŷ_{k+1} … ŷ_{k+N0} for the plan, bias included. Empty if the predictor could not
+  // be evaluated (rungs 3–4 after a predictor failure).
+  Eigen::MatrixXd prediction;
+  PredictionQuality quality;
+  Eigen::VectorXd bias;   // ny, the eq. 7 correction used (zero for kNone)
+  Eigen::VectorXd slack;  // per output with a soft limit (ny entries, 0 where unlimited)
+  // Merit (objective with minimal slacks) of the returned plan; +inf if not evaluable.
+  double objective = 0.0;
+  SolveSummary full_solve;     // rung 1 (kNotRun only if the request was rejected)
+  SolveSummary relaxed_solve;  // rung 2 (kNotRun if rung 1 was usable or rung 2 is disabled)
+  double wall_time_s = 0.0;    // whole call
+};
+
+class Nmpc {
+ public:
+  // Errors: INVALID_ARGUMENT if the options fail NmpcOptions::Validate against the predictor's
+  // ny and nu (the message names the field).
+  static absl::StatusOr<std::unique_ptr<Nmpc>> Create(const Predictor* predictor,
+                                                      NmpcOptions options);
+
+  Nmpc(const Nmpc&) = delete;
+  Nmpc& operator=(const Nmpc&) = delete;
+
+  // Decides u_k. Errors (no move): INVALID_ARGUMENT for a malformed request (sizes, non-finite
+  // values; the message names the field). Numerical trouble is never an error: the ladder
+  // answers and NmpcResult::rung says which rung did.
+  absl::StatusOr<NmpcResult> OptimizeMove(const NmpcRequest& request);
+
+  // Forgets the plan and the bias state (e.g. after the loop was in manual).
+  void Reset();
+
+  const NmpcOptions& options() const { return options_; }
+  const Predictor& predictor() const { return *predictor_; }
+
+ private:
+  Nmpc(const Predictor* predictor, NmpcOptions options);
+
+  Eigen::VectorXd ComputeBias(const NmpcRequest& request, const Eigen::VectorXd& u_prev,
+                              std::string* note);
+  // Fills a result from a solved (rung 1 or 2) point; false if the plan cannot be evaluated.
+  bool AcceptSolution(const MoveProblem& problem, const Eigen::VectorXd& x, Rung rung,
+                      NmpcResult* result);
+  void FallBack(const NmpcRequest& request, const Eigen::VectorXd& u_prev,
+                const Eigen::VectorXd& bias, NmpcResult* result);
+
+  const Predictor* predictor_;
+  NmpcOptions options_;
+  std::optional<Eigen::MatrixXd> last_plan_;  // nu × N0, the plan answered last
+  int plan_age_ = 0;                          // calls since last_plan_ was solved
+  std::optional<History> last_history_;       // for the eq. 7 bias
+  Eigen::VectorXd last_bias_;
+};
+
+}  // namespace fmpc
+
+#endif  // FMPC_CORE_NMPC_NMPC_H_

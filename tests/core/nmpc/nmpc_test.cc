@@ -1,0 +1,361 @@
+#include "core/nmpc/nmpc.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include "core/nmpc/linear_predictor.h"
+#include "core/nmpc/problem.h"
+#include "tests/core/nmpc/test_models.h"
+
+namespace fmpc {
+namespace {
+
+using ::fmpc::testing::SimulatedPlant;
+using ::fmpc::testing::SisoArx;
+using ::fmpc::testing::ToyNonlinearPredictor;
+using ::fmpc::testing::TwoByTwoArx;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// max |a − b| / max(max |b|, floor): the relative error of a whole gradient.
+double RelativeError(const Eigen::VectorXd& a, const Eigen::VectorXd& b, double floor = 1e-8) {
+  return (a - b).cwiseAbs().maxCoeff() / std::max(b.cwiseAbs().maxCoeff(), floor);
+}
+
+// Central differences of the objective and constraints of `problem` at x.
+void CentralDifferences(const MoveProblem& problem, const Eigen::VectorXd& x, Eigen::VectorXd* grad,
+                        Eigen::MatrixXd* jac) {
+  grad->resize(x.size());
+  jac->resize(problem.num_constraints(), x.size());
+  for (Eigen::Index i = 0; i < x.size(); ++i) {
+    const double h = 1e-6 * std::max(1.0, std::abs(x[i]));
+    Eigen::VectorXd xp = x, xm = x;
+    xp[i] += h;
+    xm[i] -= h;
+    MoveProblem::Evaluation ep, em;
+    ASSERT_TRUE(problem.Evaluate(xp, false, &ep).ok());
+    ASSERT_TRUE(problem.Evaluate(xm, false, &em).ok());
+    (*grad)[i] = (ep.objective - em.objective) / (2.0 * h);
+    jac->col(i) = (ep.constraints - em.constraints) / (2.0 * h);
+  }
+}
+
+History RandomHistory(const Predictor& p, unsigned seed) {
+  std::srand(seed);
+  History h;
+  h.y = Eigen::MatrixXd::Random(p.ny(), p.output_order() + 1);
+  h.u = Eigen::MatrixXd::Random(p.nu(), p.input_order());
+  return h;
+}
+
+void ExpectGradientMatches(const Predictor& predictor, const NmpcOptions& options,
+                           const Eigen::VectorXd& bias, unsigned seed) {
+  NmpcRequest request;
+  request.history = RandomHistory(predictor, seed);
+  request.setpoint = Eigen::MatrixXd::Random(predictor.ny(), options.horizon);
+  absl::StatusOr<MoveProblem> problem = MoveProblem::Create(predictor, options, request, bias);
+  ASSERT_TRUE(problem.ok()) << problem.status();
+  Eigen::VectorXd x = 0.3 * Eigen::VectorXd::Random(problem->num_variables());
+  x.tail(problem->num_slacks()) = x.tail(problem->num_slacks()).cwiseAbs();
+  MoveProblem::Evaluation ev;
+  ASSERT_TRUE(problem->Evaluate(x, true, &ev).ok());
+  Eigen::VectorXd fd_grad;
+  Eigen::MatrixXd fd_jac;
+  CentralDifferences(*problem, x, &fd_grad, &fd_jac);
+  EXPECT_LE(RelativeError(ev.gradient, fd_grad), 1e-5)
+      << "analytic " << ev.gradient.transpose() << "\nfd " << fd_grad.transpose();
+  if (problem->num_constraints() > 0) {
+    const Eigen::Map<const Eigen::VectorXd> a(ev.constraint_jacobian.data(),
+                                              ev.constraint_jacobian.size());
+    const Eigen::Map<const Eigen::VectorXd> b(fd_jac.data(), fd_jac.size());
+    EXPECT_LE(RelativeError(a, b), 1e-5);
+  }
+}
+
+TEST(Nmpc, GradientMatchesFiniteDifference) {
+  // Predictor level: LinearPredictor's analytic Jacobian.
+  const LinearPredictor mimo = TwoByTwoArx();
+  const History h = RandomHistory(mimo, 3);
+  const Eigen::MatrixXd plan = Eigen::MatrixXd::Random(2, 6);
+  Eigen::MatrixXd y, jac;
+  ASSERT_TRUE(mimo.Predict(h, plan, &y, &jac, nullptr).ok());
+  for (Eigen::Index col = 0; col < plan.size(); ++col) {
+    Eigen::MatrixXd pp = plan, pm = plan;
+    pp.data()[col] += 1e-6;
+    pm.data()[col] -= 1e-6;
+    Eigen::MatrixXd yp, ym;
+    ASSERT_TRUE(mimo.Predict(h, pp, &yp, nullptr, nullptr).ok());
+    ASSERT_TRUE(mimo.Predict(h, pm, &ym, nullptr, nullptr).ok());
+    const Eigen::MatrixXd d = (yp - ym) / 2e-6;
+    const Eigen::Map<const Eigen::VectorXd> fd(d.data(), d.size());
+    EXPECT_LE((jac.col(col) - fd).cwiseAbs().maxCoeff(), 1e-7) << "plan entry " << col;
+  }
+
+  // Objective level: tracking + move suppression + soft limits, Nc < N0, with a bias.
+  NmpcOptions options;
+  options.horizon = 8;
+  options.control_horizon = 3;
+  options.move_weight = Eigen::Vector2d(0.2, 0.05);
+  options.output_weight = Eigen::Vector2d(1.0, 3.0);
+  options.soft_limits.y_max = Eigen::Vector2d(0.1, kInf);
+  options.soft_limits.y_min = Eigen::Vector2d(-0.2, -0.1);
+  options.soft_limits.linear_weight = Eigen::Vector2d(2.0, 1.0);
+  options.soft_limits.quadratic_weight = Eigen::Vector2d(50.0, 10.0);
+  ExpectGradientMatches(mimo, options, Eigen::Vector2d(0.05, -0.02), 7);
+
+  // The paper's setting (Q = I, R = 0, Nc = N0) on a nonlinear model differentiated by jets.
+  const ToyNonlinearPredictor toy;
+  NmpcOptions paper;
+  paper.horizon = 10;
+  paper.control_horizon = 10;
+  ExpectGradientMatches(toy, paper, Eigen::VectorXd(), 11);
+  ExpectGradientMatches(SisoArx(), paper, Eigen::VectorXd(), 13);
+}
+
+// The test's own simulation of the SISO ARX of SisoArx(), independent of LinearPredictor.
+std::vector<double> SimulateSiso(const History& h, const std::vector<double>& u) {
+  double y1 = h.y(0, 0), y0 = h.y(0, 1), u_prev = h.u(0, 0);
+  std::vector<double> out;
+  for (double uk : u) {
+    const double next = 1.5 * y0 - 0.7 * y1 + 0.5 * uk + 0.3 * u_prev;
+    out.push_back(next);
+    y1 = y0;
+    y0 = next;
+    u_prev = uk;
+  }
+  return out;
+}
+
+TEST(Nmpc, LinearPlantMatchesUnconstrainedOptimum) {
+  const LinearPredictor plant = SisoArx();
+  constexpr int kN0 = 10;
+  constexpr int kNc = 4;
+  const double q = 2.0, r = 0.1;
+  for (HessianApproximation hessian :
+       {HessianApproximation::kGaussNewton, HessianApproximation::kLimitedMemory}) {
+    SCOPED_TRACE(hessian == HessianApproximation::kGaussNewton ? "gauss-newton" : "l-bfgs");
+    NmpcOptions options;
+    options.horizon = kN0;
+    options.control_horizon = kNc;
+    options.output_weight = Eigen::VectorXd::Constant(1, q);
+    options.move_weight = Eigen::VectorXd::Constant(1, r);
+    options.hessian = hessian;
+    auto nmpc = Nmpc::Create(&plant, options);
+    ASSERT_TRUE(nmpc.ok()) << nmpc.status();
+
+    NmpcRequest request;
+    request.history.y = Eigen::RowVector2d(0.3, 0.5);
+    request.history.u = Eigen::MatrixXd::Constant(1, 1, 0.2);
+    request.setpoint = Eigen::MatrixXd(1, kN0);
+    for (int i = 0; i < kN0; ++i) request.setpoint(0, i) = i < 5 ? 1.0 : 1.5;
+
+    // ŷ = ŷ_free + G Δu; G's column l is the response to a unit step starting at l.
+    const double u_prev = 0.2;
+    const std::vector<double> free =
+        SimulateSiso(request.history, std::vector<double>(kN0, u_prev));
+    Eigen::MatrixXd g(kN0, kNc);
+    for (int l = 0; l < kNc; ++l) {
+      std::vector<double> u(kN0, u_prev);
+      for (int j = l; j < kN0; ++j) u[j] += 1.0;
+      const std::vector<double> y = SimulateSiso(request.history, u);
+      for (int i = 0; i < kN0; ++i) g(i, l) = y[i] - free[i];
+    }
+    Eigen::VectorXd target(kN0);
+    for (int i = 0; i < kN0; ++i) target[i] = request.setpoint(0, i) - free[i];
+    const Eigen::MatrixXd hess = q * g.transpose() * g + r * Eigen::MatrixXd::Identity(kNc, kNc);
+    const Eigen::VectorXd du_star = hess.ldlt().solve(q * g.transpose() * target);
+
+    absl::StatusOr<NmpcResult> result = (*nmpc)->OptimizeMove(request);
+    ASSERT_TRUE(result.ok()) << result.status();
+    EXPECT_EQ(result->rung, Rung::kFullSolve) << result->fallback_reason;
+    EXPECT_EQ(result->full_solve.termination, SolveTermination::kConverged)
+        << result->full_solve.message;
+    Eigen::VectorXd du(kNc);
+    double u = u_prev;
+    for (int j = 0; j < kNc; ++j) {
+      du[j] = result->plan(0, j) - u;
+      u = result->plan(0, j);
+    }
+    EXPECT_LE((du - du_star).cwiseAbs().maxCoeff(), 1e-6)
+        << "nmpc " << du.transpose() << "\nlstsq " << du_star.transpose();
+    // Inputs are held after Nc.
+    for (int j = kNc; j < kN0; ++j) EXPECT_EQ(result->plan(0, j), result->plan(0, kNc - 1));
+    const Eigen::VectorXd residual = g * du_star - target;
+    const double j_star = q * residual.squaredNorm() + r * du_star.squaredNorm();
+    EXPECT_NEAR(result->objective, j_star, 1e-8 * std::max(1.0, j_star));
+  }
+}
+
+struct LoopCase {
+  const Predictor* model;
+  NmpcOptions options;
+  std::vector<Eigen::VectorXd> setpoints;  // switched every `period` steps
+  int period;
+};
+
+// Runs a closed loop and checks every move against the bounds and rate limits.
+void RunAndCheckLoop(const LoopCase& c, int* full_solves, Eigen::VectorXd* final_error) {
+  auto nmpc = Nmpc::Create(c.model, c.options);
+  ASSERT_TRUE(nmpc.ok()) << nmpc.status();
+  const int nu = c.model->nu();
+  const int ny = c.model->ny();
+  SimulatedPlant plant(c.model, Eigen::VectorXd::Zero(ny), Eigen::VectorXd::Zero(nu));
+  *full_solves = 0;
+  const int steps = c.period * static_cast<int>(c.setpoints.size());
+  for (int k = 0; k < steps; ++k) {
+    NmpcRequest request;
+    request.history = plant.history();
+    request.last_input = plant.last_input();
+    request.setpoint = c.setpoints[k / c.period];
+    absl::StatusOr<NmpcResult> result = (*nmpc)->OptimizeMove(request);
+    ASSERT_TRUE(result.ok()) << result.status();
+    if (result->rung == Rung::kFullSolve) ++*full_solves;
+    const Eigen::VectorXd& u = result->move;
+    ASSERT_EQ(u.size(), nu);
+    for (int i = 0; i < nu; ++i) {
+      EXPECT_GE(u[i], c.options.u_min[i] - 1e-9) << "step " << k;
+      EXPECT_LE(u[i], c.options.u_max[i] + 1e-9) << "step " << k;
+      EXPECT_LE(std::abs(u[i] - plant.last_input()[i]), c.options.du_max[i] + 1e-9) << "step " << k;
+    }
+    // The whole plan respects them as well.
+    Eigen::VectorXd prev = plant.last_input();
+    for (int j = 0; j < result->plan.cols(); ++j) {
+      for (int i = 0; i < nu; ++i) {
+        EXPECT_GE(result->plan(i, j), c.options.u_min[i] - 1e-9);
+        EXPECT_LE(result->plan(i, j), c.options.u_max[i] + 1e-9);
+        EXPECT_LE(std::abs(result->plan(i, j) - prev[i]), c.options.du_max[i] + 1e-9);
+      }
+      prev = result->plan.col(j);
+    }
+    plant.Apply(u, Eigen::VectorXd::Zero(ny));
+  }
+  *final_error = plant.y() - c.setpoints.back();
+}
+
+TEST(Nmpc, RespectsBoundsAndRates) {
+  // Nonlinear SISO toy: the first and third set-points need more input than the bounds allow.
+  const ToyNonlinearPredictor toy;
+  LoopCase siso{&toy, {}, {}, 15};
+  siso.options.horizon = 10;
+  siso.options.control_horizon = 4;
+  siso.options.move_weight = Eigen::VectorXd::Constant(1, 0.01);
+  siso.options.u_min = Eigen::VectorXd::Constant(1, -0.4);
+  siso.options.u_max = Eigen::VectorXd::Constant(1, 0.6);
+  siso.options.du_max = Eigen::VectorXd::Constant(1, 0.08);
+  for (double ys : {3.0, -1.0, 2.5, 0.5})
+    siso.setpoints.push_back(Eigen::VectorXd::Constant(1, ys));
+  int full = 0;
+  Eigen::VectorXd err;
+  RunAndCheckLoop(siso, &full, &err);
+  EXPECT_GE(full, 55);                // the solver, not the ladder, did the work
+  EXPECT_LT(std::abs(err[0]), 0.05);  // the last, reachable set-point is tracked
+
+  // 2×2 LTI plant with tight bounds and rates, and soft output limits.
+  const LinearPredictor mimo = TwoByTwoArx();
+  LoopCase two{&mimo, {}, {}, 12};
+  two.options.horizon = 10;
+  two.options.control_horizon = 3;
+  two.options.move_weight = Eigen::Vector2d(0.01, 0.01);
+  two.options.u_min = Eigen::Vector2d(-0.3, -0.5);
+  two.options.u_max = Eigen::Vector2d(0.5, 0.4);
+  two.options.du_max = Eigen::Vector2d(0.05, 0.1);
+  two.options.soft_limits.y_max = Eigen::Vector2d(1.5, 1.5);
+  two.setpoints = {Eigen::Vector2d(2.0, -1.0), Eigen::Vector2d(-1.0, 1.0),
+                   Eigen::Vector2d(0.6, 0.5)};
+  RunAndCheckLoop(two, &full, &err);
+  EXPECT_GE(full, 30);
+}
+
+TEST(Nmpc, BiasIsTheOneStepPredictionErrorAndShrinksOffset) {
+  // The plant has an unmeasured constant disturbance the model does not know about.
+  const LinearPredictor model = TwoByTwoArx();
+  const LinearPredictor plant_model = TwoByTwoArx(Eigen::Vector2d(0.05, -0.04));
+  const Eigen::Vector2d ys(0.5, 0.3);
+  Eigen::Vector2d final_error[2];
+  for (int with_bias = 0; with_bias < 2; ++with_bias) {
+    NmpcOptions options;
+    options.horizon = 10;
+    options.control_horizon = 3;
+    options.move_weight = Eigen::Vector2d(0.01, 0.01);
+    options.disturbance = with_bias ? DisturbanceModel::kBias : DisturbanceModel::kNone;
+    auto nmpc = Nmpc::Create(&model, options);
+    ASSERT_TRUE(nmpc.ok());
+    SimulatedPlant plant(&plant_model, Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero());
+    for (int k = 0; k < 40; ++k) {
+      NmpcRequest request;
+      request.history = plant.history();
+      request.setpoint = ys;
+      absl::StatusOr<NmpcResult> result = (*nmpc)->OptimizeMove(request);
+      ASSERT_TRUE(result.ok());
+      if (with_bias && k > 2) {
+        // ŷ_{k|k−1} was exact up to the disturbance, so the bias is the disturbance itself.
+        EXPECT_NEAR(result->bias[0], 0.05, 1e-9);
+        EXPECT_NEAR(result->bias[1], -0.04, 1e-9);
+      }
+      plant.Apply(result->move, Eigen::Vector2d::Zero());
+    }
+    final_error[with_bias] = plant.y() - ys;
+  }
+  EXPECT_GT(final_error[0].cwiseAbs().maxCoeff(), 0.02);  // offset without the correction
+  // Eq. 7's constant one-step bias shrinks the offset tenfold. It does not remove it with a
+  // predictor that restarts from the measured y_k (series-parallel): the model's own dynamics
+  // still pull steps 2…N0 toward its undisturbed steady state (docs/NMPC.md).
+  EXPECT_LT(final_error[1].cwiseAbs().maxCoeff(), 0.1 * final_error[0].cwiseAbs().maxCoeff());
+}
+
+TEST(Nmpc, SoftOutputLimitTradesTrackingForSlack) {
+  const LinearPredictor plant = SisoArx();
+  NmpcOptions options;
+  options.horizon = 10;
+  options.control_horizon = 3;
+  options.move_weight = Eigen::VectorXd::Constant(1, 0.01);
+  options.soft_limits.y_max = Eigen::VectorXd::Constant(1, 0.8);
+  options.soft_limits.quadratic_weight = Eigen::VectorXd::Constant(1, 1e4);
+  auto nmpc = Nmpc::Create(&plant, options);
+  ASSERT_TRUE(nmpc.ok());
+  NmpcRequest request;
+  request.history.y = Eigen::RowVector2d(0.0, 0.0);
+  request.history.u = Eigen::MatrixXd::Zero(1, 1);
+  request.setpoint = Eigen::MatrixXd::Constant(1, 1, 1.0);  // above the soft limit
+  absl::StatusOr<NmpcResult> result = (*nmpc)->OptimizeMove(request);
+  ASSERT_TRUE(result.ok());
+  ASSERT_EQ(result->rung, Rung::kFullSolve) << result->fallback_reason;
+  // The heavy slack weight keeps the predictions near the limit, not at the set-point.
+  EXPECT_LT(result->prediction.maxCoeff(), 0.82);
+  EXPECT_GT(result->prediction.maxCoeff(), 0.7);
+  EXPECT_LT(result->slack[0], 0.02);
+}
+
+TEST(Nmpc, WarmStartNeedsFewerIterations) {
+  const ToyNonlinearPredictor toy;
+  NmpcOptions options;
+  options.horizon = 10;
+  options.control_horizon = 4;
+  options.move_weight = Eigen::VectorXd::Constant(1, 0.05);
+  auto nmpc = Nmpc::Create(&toy, options);
+  ASSERT_TRUE(nmpc.ok());
+  SimulatedPlant plant(&toy, Eigen::VectorXd::Zero(1), Eigen::VectorXd::Zero(1));
+  int first = 0, later = 0;
+  for (int k = 0; k < 8; ++k) {
+    NmpcRequest request;
+    request.history = plant.history();
+    request.setpoint = Eigen::MatrixXd::Constant(1, 1, 1.0);
+    absl::StatusOr<NmpcResult> result = (*nmpc)->OptimizeMove(request);
+    ASSERT_TRUE(result.ok());
+    ASSERT_EQ(result->rung, Rung::kFullSolve);
+    if (k == 0) first = result->full_solve.iterations;
+    if (k == 7) later = result->full_solve.iterations;
+    plant.Apply(result->move, Eigen::VectorXd::Zero(1));
+  }
+  EXPECT_LT(later, first);
+}
+
+}  // namespace
+}  // namespace fmpc
