@@ -1,5 +1,26 @@
 # server/: the gRPC service (fmpc_server_lib) and the fmpc-server executable.
 fmpc_library(fmpc_server_lib
-  SOURCES auth.cc config.cc listen_policy.cc status_mapping.cc
-  DEPS fmpc_base absl::status absl::statusor absl::strings
-  SYSTEM_DEPS gRPC::grpc++ tomlplusplus::tomlplusplus spdlog::spdlog)
+  SOURCES
+    auth.cc
+    call_auth.cc
+    config.cc
+    control_service.cc
+    historian_conversion.cc
+    historian_service.cc
+    listen_policy.cc
+    logging.cc
+    model_cache.cc
+    models_conversion.cc
+    models_service.cc
+    rebuild_worker.cc
+    rule_set_builder.cc
+    server.cc
+    status_mapping.cc
+    work_queue.cc
+  DEPS fmpc_base fmpc_proto fmpc_storage absl::status absl::statusor absl::strings
+       absl::synchronization absl::time
+  SYSTEM_DEPS gRPC::grpc++ gRPC::grpc++_reflection tomlplusplus::tomlplusplus spdlog::spdlog)
+
+add_executable(fmpc-server main.cc)
+target_link_libraries(fmpc-server PRIVATE fmpc_server_lib CLI11::CLI11)
+fmpc_warnings(fmpc-server)

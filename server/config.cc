@@ -127,15 +127,14 @@ absl::Status ParseTokens(const toml::table& root, ServerConfig* config) {
 absl::Status ParseTable(const toml::table& root, ServerConfig* config) {
   FMPC_RETURN_IF_ERROR(RejectUnknownKeys(
       root,
-      {"listen", "db", "insecure", "max_receive_message_bytes", "max_samples_per_batch",
-       "max_horizon", "log_level", "tls", "queues", "tokens"},
+      {"listen", "db", "insecure", "max_receive_message_bytes", "max_horizon", "log_level", "tls",
+       "queues", "tokens"},
       ""));
   FMPC_RETURN_IF_ERROR(ReadString(root, "listen", "", &config->listen));
   FMPC_RETURN_IF_ERROR(ReadString(root, "db", "", &config->db_path));
   FMPC_RETURN_IF_ERROR(ReadBool(root, "insecure", "", &config->insecure));
   FMPC_RETURN_IF_ERROR(
       ReadInt(root, "max_receive_message_bytes", "", &config->max_receive_message_bytes));
-  FMPC_RETURN_IF_ERROR(ReadInt(root, "max_samples_per_batch", "", &config->max_samples_per_batch));
   FMPC_RETURN_IF_ERROR(ReadInt(root, "max_horizon", "", &config->max_horizon));
   FMPC_RETURN_IF_ERROR(ReadString(root, "log_level", "", &config->log_level));
 
@@ -149,11 +148,13 @@ absl::Status ParseTable(const toml::table& root, ServerConfig* config) {
   FMPC_ASSIGN_OR_RETURN(const toml::table* queues, SubTable(root, "queues"));
   if (queues != nullptr) {
     FMPC_RETURN_IF_ERROR(
-        RejectUnknownKeys(*queues, {"ingest_batches", "solves", "rebuilds"}, "queues."));
+        RejectUnknownKeys(*queues, {"ingest_samples", "solves", "rebuilds", "storage"},
+                          "queues."));
     FMPC_RETURN_IF_ERROR(
-        ReadInt(*queues, "ingest_batches", "queues.", &config->queues.ingest_batches));
+        ReadInt(*queues, "ingest_samples", "queues.", &config->queues.ingest_samples));
     FMPC_RETURN_IF_ERROR(ReadInt(*queues, "solves", "queues.", &config->queues.solves));
     FMPC_RETURN_IF_ERROR(ReadInt(*queues, "rebuilds", "queues.", &config->queues.rebuilds));
+    FMPC_RETURN_IF_ERROR(ReadInt(*queues, "storage", "queues.", &config->queues.storage));
   }
   return ParseTokens(root, config);
 }
@@ -201,11 +202,12 @@ absl::Status ServerConfig::Validate() const {
   FMPC_RETURN_IF_ERROR(ParseListenAddress(listen).status());
   FMPC_RETURN_IF_ERROR(CheckRange("max_receive_message_bytes", max_receive_message_bytes, 4096,
                                   std::int64_t{1} << 30));
-  FMPC_RETURN_IF_ERROR(CheckRange("max_samples_per_batch", max_samples_per_batch, 1, 10000000));
   FMPC_RETURN_IF_ERROR(CheckRange("max_horizon", max_horizon, 1, 10000));
-  FMPC_RETURN_IF_ERROR(CheckRange("queues.ingest_batches", queues.ingest_batches, 1, 1 << 20));
+  FMPC_RETURN_IF_ERROR(
+      CheckRange("queues.ingest_samples", queues.ingest_samples, 1000, 1 << 30));
   FMPC_RETURN_IF_ERROR(CheckRange("queues.solves", queues.solves, 1, 1 << 20));
   FMPC_RETURN_IF_ERROR(CheckRange("queues.rebuilds", queues.rebuilds, 1, 1024));
+  FMPC_RETURN_IF_ERROR(CheckRange("queues.storage", queues.storage, 1, 1 << 20));
   static const std::set<std::string> kLevels = {"trace", "debug", "info", "warn", "error"};
   if (kLevels.count(log_level) == 0) {
     return absl::InvalidArgumentError(absl::StrCat(
@@ -252,8 +254,8 @@ std::string ServerConfig::Describe() const {
   return absl::StrCat("listen=", listen, " db=", db_path, " tls=", tls.enabled() ? "on" : "off",
                       " insecure=", insecure ? "true" : "false", " tokens=[",
                       absl::StrJoin(token_names, ","), "] max_receive_message_bytes=",
-                      max_receive_message_bytes, " queue_ingest=", queues.ingest_batches,
-                      " queue_solves=", queues.solves, " queue_rebuilds=", queues.rebuilds);
+                      max_receive_message_bytes, " queue_ingest=", queues.ingest_samples,
+                      " queue_solves=", queues.solves, " queue_rebuilds=", queues.rebuilds, " queue_storage=", queues.storage);
 }
 
 }  // namespace fmpc

@@ -33,9 +33,12 @@ struct TlsConfig {
 
 struct QueueConfig {
   // Bounded queues; a full queue answers RESOURCE_EXHAUSTED instead of waiting.
-  int ingest_batches = 256;  // pending storage write batches (all Ingest streams together)
+  // Samples waiting for the storage writer (all Ingest streams together); beyond it Ingest
+  // answers RESOURCE_EXHAUSTED.
+  int ingest_samples = 2000000;
   int solves = 64;           // pending Predict/OptimizeMove jobs on the solver thread
   int rebuilds = 4;          // pending RebuildRuleSet jobs (one runs at a time)
+  int storage = 256;         // pending storage reads / model calls (Query, ListTags, Models.*)
 };
 
 struct ServerConfig {
@@ -46,7 +49,6 @@ struct ServerConfig {
   QueueConfig queues;
   std::vector<TokenEntry> tokens;  // empty = authentication off (loopback/insecure only)
   std::int64_t max_receive_message_bytes = 16 * 1024 * 1024;  // bytes, per message
-  int max_samples_per_batch = 100000;  // Ingest: samples in one IngestRequest
   int max_horizon = 200;               // Predict/OptimizeMove: steps
   std::string log_level = "info";      // trace, debug, info, warn, error
 

@@ -19,7 +19,7 @@ cert = "/etc/fmpc/server.crt"
 key = "/etc/fmpc/server.key"
 
 [queues]
-ingest_batches = 8
+ingest_samples = 8000
 solves = 4
 rebuilds = 2
 
@@ -43,7 +43,7 @@ TEST(ServerConfig, ParsesEveryKey) {
   EXPECT_EQ(config->log_level, "debug");
   EXPECT_EQ(config->tls.cert_path, "/etc/fmpc/server.crt");
   EXPECT_EQ(config->tls.key_path, "/etc/fmpc/server.key");
-  EXPECT_EQ(config->queues.ingest_batches, 8);
+  EXPECT_EQ(config->queues.ingest_samples, 8000);
   EXPECT_EQ(config->queues.solves, 4);
   EXPECT_EQ(config->queues.rebuilds, 2);
   ASSERT_EQ(config->tokens.size(), 2u);

@@ -1,0 +1,190 @@
+#include "server/historian_service.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
+#include "server/call_auth.h"
+#include "server/historian_conversion.h"
+#include "server/status_mapping.h"
+#include "server/unary_call.h"
+
+namespace fmpc {
+namespace {
+
+// One Ingest stream. Reads a batch, hands it to the writer thread and reads the next one while
+// it commits, with at most `max_in_flight` batches outstanding (beyond that the reactor stops
+// reading: HTTP/2 flow control then slows the client). Answers once the client has half-closed
+// and every batch has committed, or at the first store error.
+class IngestReactor final : public grpc::ServerReadReactor<fmpc::v1::IngestBatch> {
+ public:
+  IngestReactor(const ServiceContext* context, grpc::CallbackServerContext* call,
+                fmpc::v1::IngestResponse* response)
+      : context_(context), response_(response), start_(std::chrono::steady_clock::now()) {
+    absl::StatusOr<Principal> principal =
+        AuthorizeCall(*context->authenticator, *call, Access::kHistorian, "Historian.Ingest");
+    if (!principal.ok()) {
+      Finish(ToGrpcStatus(principal.status()));
+      return;
+    }
+    principal_ = principal->name;
+    StartRead(&batch_);
+  }
+
+  void OnReadDone(bool ok) override {
+    if (!ok) {
+      bool finish;
+      {
+        absl::MutexLock lock(&mu_);
+        reading_done_ = true;
+        finish = ShouldFinishLocked();
+      }
+      if (finish) FinishNow();
+      return;
+    }
+    SampleBatch batch = FromProto(&batch_);
+    int32_t index;
+    {
+      absl::MutexLock lock(&mu_);
+      // After a store error the answer is already decided: drop what still arrives.
+      if (finished_ || !error_.ok()) return;
+      index = batches_received_++;
+      ++in_flight_;
+    }
+    std::vector<SampleBatch> batches;
+    batches.push_back(std::move(batch));
+    // `done` may run inline (queue full) or on the writer thread before this returns.
+    context_->samples->IngestAsync(std::move(batches),
+                                   [this, index](absl::StatusOr<IngestResult> result) {
+                                     OnCommitted(index, std::move(result));
+                                   });
+    bool read_more;
+    {
+      absl::MutexLock lock(&mu_);
+      read_more = !finished_ && error_.ok() &&
+                  in_flight_ < context_->ingest_batches_in_flight_per_stream;
+      if (!read_more && !finished_ && error_.ok()) waiting_for_room_ = true;
+    }
+    if (read_more) StartRead(&batch_);
+  }
+
+  void OnDone() override { delete this; }
+
+ private:
+  // Runs on the store's writer thread: must stay quick.
+  void OnCommitted(int32_t index, absl::StatusOr<IngestResult> result) {
+    bool resume = false;
+    bool finish = false;
+    {
+      absl::MutexLock lock(&mu_);
+      --in_flight_;
+      if (result.ok()) {
+        total_.Add(*result, index);
+      } else if (error_.ok()) {
+        error_ = result.status();
+      }
+      if (waiting_for_room_ && error_.ok()) {
+        waiting_for_room_ = false;
+        resume = true;
+      }
+      finish = ShouldFinishLocked();
+    }
+    if (resume) StartRead(&batch_);
+    if (finish) FinishNow();
+  }
+
+  bool ShouldFinishLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (finished_ || in_flight_ > 0) return false;
+    if (!reading_done_ && error_.ok()) return false;
+    finished_ = true;
+    return true;
+  }
+
+  void FinishNow() {
+    absl::Status status;
+    IngestResult total;
+    {
+      absl::MutexLock lock(&mu_);
+      status = error_;
+      total = total_;
+    }
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    if (status.ok()) {
+      ToProto(total, response_);
+      spdlog::info(
+          "event=ingest_done client={} batches={} samples={} accepted={} replaced={} "
+          "kept_first={} rejected={} seconds={:.3f}",
+          principal_, total.batches, total.samples, total.accepted, total.replaced,
+          total.kept_first_skipped, total.rejected, seconds);
+    } else {
+      spdlog::warn("event=ingest_failed client={} code={} message=\"{}\"", principal_,
+                   absl::StatusCodeToString(status.code()), std::string(status.message()));
+    }
+    Finish(ToGrpcStatus(status));
+  }
+
+  const ServiceContext* context_;
+  fmpc::v1::IngestResponse* response_;
+  const std::chrono::steady_clock::time_point start_;
+  std::string principal_;
+  // Only touched by OnReadDone and the StartRead that follows it: reads are never concurrent.
+  fmpc::v1::IngestBatch batch_;
+
+  absl::Mutex mu_;
+  int32_t batches_received_ ABSL_GUARDED_BY(mu_) = 0;
+  int in_flight_ ABSL_GUARDED_BY(mu_) = 0;
+  bool reading_done_ ABSL_GUARDED_BY(mu_) = false;
+  bool waiting_for_room_ ABSL_GUARDED_BY(mu_) = false;
+  bool finished_ ABSL_GUARDED_BY(mu_) = false;
+  absl::Status error_ ABSL_GUARDED_BY(mu_);
+  IngestResult total_ ABSL_GUARDED_BY(mu_);
+};
+
+}  // namespace
+
+grpc::ServerReadReactor<fmpc::v1::IngestBatch>* HistorianService::Ingest(
+    grpc::CallbackServerContext* context, fmpc::v1::IngestResponse* response) {
+  return new IngestReactor(context_, context, response);
+}
+
+grpc::ServerUnaryReactor* HistorianService::Query(grpc::CallbackServerContext* context,
+                                                  const fmpc::v1::QueryRequest* request,
+                                                  fmpc::v1::QueryResponse* response) {
+  auto query = std::make_shared<SampleQuery>();
+  SampleStore* store = context_->samples;
+  return RunUnaryOnStorage(
+      *context_, context, Access::kHistorian, "Historian.Query",
+      [&]() -> absl::Status {
+        absl::StatusOr<SampleQuery> parsed = FromProto(*request);
+        if (parsed.ok()) *query = *std::move(parsed);
+        return parsed.status();
+      },
+      [store, query, response]() -> absl::Status {
+        absl::StatusOr<std::vector<TagSeries>> series = store->Query(*query);
+        if (series.ok()) ToProto(*series, response);
+        return series.status();
+      });
+}
+
+grpc::ServerUnaryReactor* HistorianService::ListTags(grpc::CallbackServerContext* context,
+                                                     const fmpc::v1::ListTagsRequest* request,
+                                                     fmpc::v1::ListTagsResponse* response) {
+  SampleStore* store = context_->samples;
+  return RunUnaryOnStorage(
+      *context_, context, Access::kHistorian, "Historian.ListTags",
+      [] { return absl::OkStatus(); },
+      [store, request, response]() -> absl::Status {
+        absl::StatusOr<std::vector<TagInfo>> tags = store->ListTags(request->prefix());
+        if (tags.ok()) ToProto(*tags, response);
+        return tags.status();
+      });
+}
+
+}  // namespace fmpc

@@ -1,0 +1,99 @@
+#include "server/model_cache.h"
+
+#include <spdlog/spdlog.h>
+
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "core/base/status_macros.h"
+
+namespace fmpc {
+
+absl::StatusOr<fmpc::v1::ModelSpec> ParseStoredSpec(const ModelRecord& record) {
+  fmpc::v1::ModelSpec spec;
+  if (!spec.ParseFromString(record.spec)) {
+    return absl::InternalError(
+        absl::StrCat("model '", record.name, "': stored spec does not parse"));
+  }
+  return spec;
+}
+
+std::shared_ptr<const LoadedModel> ModelCache::Get(const std::string& name) const {
+  absl::MutexLock lock(&mu_);
+  auto it = models_.find(name);
+  return it == models_.end() ? nullptr : it->second;
+}
+
+absl::StatusOr<std::shared_ptr<const LoadedModel>> ModelCache::Build(
+    RuleSetRepository& repository, const ModelRecord& record, int64_t version) const {
+  auto model = std::make_shared<LoadedModel>();
+  FMPC_ASSIGN_OR_RETURN(model->spec, ParseStoredSpec(record));
+  if (version == 0) return std::shared_ptr<const LoadedModel>(std::move(model));
+  FMPC_ASSIGN_OR_RETURN(RuleSet set, repository.GetRuleSet(record.name, version));
+  model->rule_set_version = set.info.version;
+  absl::StatusOr<std::shared_ptr<const Predictor>> predictor = factory_(model->spec, set);
+  if (predictor.ok()) {
+    model->predictor = *std::move(predictor);
+  } else {
+    model->load_error = std::string(predictor.status().message());
+  }
+  return std::shared_ptr<const LoadedModel>(std::move(model));
+}
+
+absl::Status ModelCache::Reload(RuleSetRepository& repository, const std::string& name) {
+  absl::StatusOr<ModelRecord> record = repository.GetModel(name);
+  if (absl::IsNotFound(record.status())) {
+    Erase(name);
+    return absl::OkStatus();
+  }
+  FMPC_RETURN_IF_ERROR(record.status());
+  FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const LoadedModel> model,
+                        Build(repository, *record, record->active_version));
+  if (!model->load_error.empty()) {
+    spdlog::warn("event=rule_set_load_failed model={} version={} reason=\"{}\"", name,
+                 model->rule_set_version, model->load_error);
+  }
+  Put(name, std::move(model));
+  return absl::OkStatus();
+}
+
+absl::Status ModelCache::LoadAll(RuleSetRepository& repository) {
+  FMPC_ASSIGN_OR_RETURN(std::vector<ModelRecord> records, repository.ListModels());
+  for (const ModelRecord& record : records) {
+    FMPC_RETURN_IF_ERROR(Reload(repository, record.name));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::shared_ptr<const LoadedModel>> ModelCache::LoadVersion(
+    RuleSetRepository& repository, const std::string& name, int64_t version) const {
+  FMPC_ASSIGN_OR_RETURN(ModelRecord record, repository.GetModel(name));
+  return Build(repository, record, version);
+}
+
+void ModelCache::Put(const std::string& name, std::shared_ptr<const LoadedModel> model) {
+  std::shared_ptr<const LoadedModel> old;
+  {
+    absl::MutexLock lock(&mu_);
+    old = std::exchange(models_[name], std::move(model));
+  }
+  // `old` is released here, outside the lock: freeing a large rule set must not stall readers.
+}
+
+void ModelCache::Erase(const std::string& name) {
+  std::shared_ptr<const LoadedModel> old;
+  {
+    absl::MutexLock lock(&mu_);
+    auto it = models_.find(name);
+    if (it == models_.end()) return;
+    old = std::move(it->second);
+    models_.erase(it);
+  }
+}
+
+int ModelCache::size() const {
+  absl::MutexLock lock(&mu_);
+  return static_cast<int>(models_.size());
+}
+
+}  // namespace fmpc

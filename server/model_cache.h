@@ -1,0 +1,83 @@
+// ModelCache: the server's in-memory view of every model and its active rule set, as immutable
+// snapshots. Readers (Predict, OptimizeMove) take a std::shared_ptr<const LoadedModel> under a
+// short mutex and then use it without any lock: a swap (rebuild, activation, rollback, delete)
+// replaces the pointer and never blocks a reader that already holds the old snapshot — the old
+// one is freed when its last reader lets go.
+//
+// Loading (decoding BLOBs into predictors) happens outside the mutex, on a worker; only the
+// pointer swap is under it. Thread-safety: every method may be called from any thread.
+#ifndef FMPC_SERVER_MODEL_CACHE_H_
+#define FMPC_SERVER_MODEL_CACHE_H_
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "core/nmpc/predictor.h"
+#include "fmpc/v1/models.pb.h"
+#include "storage/rule_set_repository.h"
+
+namespace fmpc {
+
+// One model with the rule set that answers for it. Immutable once published.
+struct LoadedModel {
+  fmpc::v1::ModelSpec spec;   // with server defaults filled in
+  int64_t rule_set_version = 0;  // 0: no active rule set
+  // The predictor of the active rule set (the model's variant); null when version is 0 or
+  // when the set could not be loaded (then `load_error` says why).
+  std::shared_ptr<const Predictor> predictor;
+  std::string load_error;
+};
+
+// Builds the predictor for a stored rule set (engine wiring, server/control_conversion.h).
+using PredictorFactory = std::function<absl::StatusOr<std::shared_ptr<const Predictor>>(
+    const fmpc::v1::ModelSpec& spec, const RuleSet& rule_set)>;
+
+class ModelCache {
+ public:
+  explicit ModelCache(PredictorFactory factory) : factory_(std::move(factory)) {}
+
+  // nullptr when the model is unknown to the cache.
+  std::shared_ptr<const LoadedModel> Get(const std::string& name) const;
+
+  // Reads the model and its active rule set from `repository`, builds the predictor and swaps
+  // the snapshot in. Blocking (SQLite + decoding): call from a worker. A model that no longer
+  // exists is erased. A rule set that fails to decode is published with load_error set, so
+  // Predict answers FAILED_PRECONDITION with the reason instead of using a stale set.
+  absl::Status Reload(RuleSetRepository& repository, const std::string& name);
+  // Reload for every stored model (server start).
+  absl::Status LoadAll(RuleSetRepository& repository);
+
+  // Builds a snapshot for an explicit (possibly inactive) version, without caching it.
+  absl::StatusOr<std::shared_ptr<const LoadedModel>> LoadVersion(RuleSetRepository& repository,
+                                                                 const std::string& name,
+                                                                 int64_t version) const;
+
+  // Publishes a snapshot built elsewhere (a rebuild that just activated its set).
+  void Put(const std::string& name, std::shared_ptr<const LoadedModel> model);
+  void Erase(const std::string& name);
+
+  int size() const;
+
+ private:
+  absl::StatusOr<std::shared_ptr<const LoadedModel>> Build(RuleSetRepository& repository,
+                                                           const ModelRecord& record,
+                                                           int64_t version) const;
+
+  PredictorFactory factory_;
+  mutable absl::Mutex mu_;
+  std::map<std::string, std::shared_ptr<const LoadedModel>> models_ ABSL_GUARDED_BY(mu_);
+};
+
+// Parses a stored ModelRecord's spec bytes. INTERNAL (naming the model) if they do not parse.
+absl::StatusOr<fmpc::v1::ModelSpec> ParseStoredSpec(const ModelRecord& record);
+
+}  // namespace fmpc
+
+#endif  // FMPC_SERVER_MODEL_CACHE_H_

@@ -1,0 +1,267 @@
+#include "server/models_conversion.h"
+
+#include <cmath>
+#include <set>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/str_cat.h"
+#include "core/base/status_macros.h"
+
+namespace fmpc {
+namespace {
+
+using fmpc::v1::ModelSpec;
+using fmpc::v1::TagSpec;
+
+absl::Status Invalid(absl::string_view field, absl::string_view what) {
+  return absl::InvalidArgumentError(absl::StrCat(field, ": ", what));
+}
+
+absl::Status CheckNonNegative(absl::string_view field, double value) {
+  if (!std::isfinite(value) || value < 0.0) {
+    return Invalid(field, absl::StrCat("must be finite and >= 0, got ", value));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckTags(absl::string_view list, const google::protobuf::RepeatedPtrField<TagSpec>& tags,
+                       bool required, std::set<std::string>* seen) {
+  if (required && tags.empty()) return Invalid(absl::StrCat("spec.", list), "at least one tag");
+  for (int i = 0; i < tags.size(); ++i) {
+    const std::string field = absl::StrCat("spec.", list, "[", i, "]");
+    const TagSpec& t = tags[i];
+    if (t.tag().empty() || t.tag().size() > 256) {
+      return Invalid(absl::StrCat(field, ".tag"), "must be 1..256 bytes");
+    }
+    if (!seen->insert(t.tag()).second) {
+      return Invalid(absl::StrCat(field, ".tag"),
+                     absl::StrCat("'", t.tag(), "' appears twice in the model"));
+    }
+    if (!std::isfinite(t.range_lo()) || !std::isfinite(t.range_hi())) {
+      return Invalid(absl::StrCat(field, ".range_lo"), "range must be finite");
+    }
+    if (!(t.range_hi() > t.range_lo())) {
+      return Invalid(absl::StrCat(field, ".range_hi"),
+                     absl::StrCat("must be > range_lo, got ", t.range_hi(), " <= ", t.range_lo()));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckFractal(const fmpc::v1::FractalOptions& f) {
+  if (!fmpc::v1::SimilarityMode_IsValid(f.mode())) {
+    return Invalid("spec.fractal.mode", absl::StrCat("unknown value ", f.mode()));
+  }
+  if (!std::isfinite(f.epsilon()) || f.epsilon() < 0.0 || f.epsilon() >= 1.0) {
+    return Invalid("spec.fractal.epsilon",
+                   absl::StrCat("must be in (0, 1) (0 = default), got ", f.epsilon()));
+  }
+  FMPC_RETURN_IF_ERROR(CheckNonNegative("spec.fractal.eta", f.eta()));
+  FMPC_RETURN_IF_ERROR(CheckNonNegative("spec.fractal.quantization", f.quantization()));
+  FMPC_RETURN_IF_ERROR(CheckNonNegative("spec.fractal.noise_half_width", f.noise_half_width()));
+  FMPC_RETURN_IF_ERROR(CheckNonNegative("spec.fractal.context_band", f.context_band()));
+  FMPC_RETURN_IF_ERROR(
+      CheckNonNegative("spec.fractal.soft_min_temperature", f.soft_min_temperature()));
+  FMPC_RETURN_IF_ERROR(CheckNonNegative("spec.fractal.max_hold_s", f.max_hold_s()));
+  return absl::OkStatus();
+}
+
+absl::Status CheckWeights(absl::string_view field,
+                          const google::protobuf::RepeatedField<double>& weights, int expected,
+                          absl::string_view what) {
+  if (!weights.empty() && weights.size() != expected) {
+    return Invalid(field, absl::StrCat("must be empty or have one weight per ", what, " (",
+                                       expected, "), got ", weights.size()));
+  }
+  for (int i = 0; i < weights.size(); ++i) {
+    FMPC_RETURN_IF_ERROR(CheckNonNegative(absl::StrCat(field, "[", i, "]"), weights[i]));
+  }
+  return absl::OkStatus();
+}
+
+std::set<std::string> TagSet(const google::protobuf::RepeatedPtrField<TagSpec>& tags) {
+  std::set<std::string> out;
+  for (const TagSpec& t : tags) out.insert(t.tag());
+  return out;
+}
+
+}  // namespace
+
+absl::Status CheckModelName(absl::string_view name, absl::string_view field) {
+  if (name.empty() || name.size() > 128) {
+    return Invalid(field, absl::StrCat("must be 1..128 bytes, got ", name.size()));
+  }
+  for (char c : name) {
+    if (!absl::ascii_isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '.' &&
+        c != '-') {
+      return Invalid(field, absl::StrCat("only [A-Za-z0-9_.-] allowed, got '", name, "'"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ValidateNmpcOptions(const fmpc::v1::NmpcOptions& o, const ModelSpec& spec,
+                                 absl::string_view prefix) {
+  const int n0 = o.prediction_horizon() == 0 ? kDefaultPredictionHorizon : o.prediction_horizon();
+  if (o.prediction_horizon() < 0 || o.prediction_horizon() > 200) {
+    return Invalid(absl::StrCat(prefix, "prediction_horizon"),
+                   absl::StrCat("must be in [1, 200] (0 = default), got ",
+                                o.prediction_horizon()));
+  }
+  if (o.control_horizon() < 0 || o.control_horizon() > n0) {
+    return Invalid(absl::StrCat(prefix, "control_horizon"),
+                   absl::StrCat("must be in [1, ", n0, "] (0 = N0), got ", o.control_horizon()));
+  }
+  FMPC_RETURN_IF_ERROR(CheckWeights(absl::StrCat(prefix, "output_weights"), o.output_weights(),
+                                    spec.outputs_size(), "output"));
+  FMPC_RETURN_IF_ERROR(CheckWeights(absl::StrCat(prefix, "move_weights"), o.move_weights(),
+                                    spec.inputs_size(), "input"));
+  const std::set<std::string> inputs = TagSet(spec.inputs());
+  for (int i = 0; i < o.input_limits_size(); ++i) {
+    const auto& l = o.input_limits(i);
+    const std::string field = absl::StrCat(prefix, "input_limits[", i, "]");
+    if (inputs.count(l.tag()) == 0) {
+      return Invalid(absl::StrCat(field, ".tag"), absl::StrCat("'", l.tag(), "' is not an input"));
+    }
+    if ((l.has_u_min() && !std::isfinite(l.u_min())) ||
+        (l.has_u_max() && !std::isfinite(l.u_max()))) {
+      return Invalid(absl::StrCat(field, ".u_min"), "bounds must be finite");
+    }
+    if (l.has_u_min() && l.has_u_max() && !(l.u_max() > l.u_min())) {
+      return Invalid(absl::StrCat(field, ".u_max"),
+                     absl::StrCat("must be > u_min, got ", l.u_max(), " <= ", l.u_min()));
+    }
+    if (l.has_du_max() && !(std::isfinite(l.du_max()) && l.du_max() > 0.0)) {
+      return Invalid(absl::StrCat(field, ".du_max"),
+                     absl::StrCat("must be finite and > 0, got ", l.du_max()));
+    }
+  }
+  const std::set<std::string> outputs = TagSet(spec.outputs());
+  for (int i = 0; i < o.output_limits_size(); ++i) {
+    const auto& l = o.output_limits(i);
+    const std::string field = absl::StrCat(prefix, "output_limits[", i, "]");
+    if (outputs.count(l.tag()) == 0) {
+      return Invalid(absl::StrCat(field, ".tag"), absl::StrCat("'", l.tag(), "' is not an output"));
+    }
+    if ((l.has_y_min() && std::isnan(l.y_min())) || (l.has_y_max() && std::isnan(l.y_max()))) {
+      return Invalid(absl::StrCat(field, ".y_min"), "limits must not be NaN");
+    }
+    if (l.has_y_min() && l.has_y_max() && !(l.y_max() >= l.y_min())) {
+      return Invalid(absl::StrCat(field, ".y_max"), "must be >= y_min");
+    }
+    FMPC_RETURN_IF_ERROR(CheckNonNegative(absl::StrCat(field, ".slack_weight"), l.slack_weight()));
+  }
+  if (!fmpc::v1::DisturbanceHandling_IsValid(o.disturbance_handling())) {
+    return Invalid(absl::StrCat(prefix, "disturbance_handling"), "unknown value");
+  }
+  if (o.max_iterations() < 0) {
+    return Invalid(absl::StrCat(prefix, "max_iterations"),
+                   absl::StrCat("must be >= 0, got ", o.max_iterations()));
+  }
+  return CheckNonNegative(absl::StrCat(prefix, "max_solve_time_ms"), o.max_solve_time_ms());
+}
+
+absl::Status ValidateModelSpec(const ModelSpec& spec) {
+  FMPC_RETURN_IF_ERROR(CheckModelName(spec.name(), "spec.name"));
+  std::set<std::string> seen;
+  FMPC_RETURN_IF_ERROR(CheckTags("outputs", spec.outputs(), true, &seen));
+  FMPC_RETURN_IF_ERROR(CheckTags("inputs", spec.inputs(), true, &seen));
+  FMPC_RETURN_IF_ERROR(CheckTags("disturbances", spec.disturbances(), false, &seen));
+  if (!std::isfinite(spec.sample_period_s()) || spec.sample_period_s() <= 0.0) {
+    return Invalid("spec.sample_period_s",
+                   absl::StrCat("must be finite and > 0 seconds, got ", spec.sample_period_s()));
+  }
+  if (spec.output_order() < 1 || spec.output_order() > 20) {
+    return Invalid("spec.output_order",
+                   absl::StrCat("must be in [1, 20], got ", spec.output_order()));
+  }
+  if (spec.input_order() < 1 || spec.input_order() > 20) {
+    return Invalid("spec.input_order", absl::StrCat("must be in [1, 20], got ", spec.input_order()));
+  }
+  FMPC_RETURN_IF_ERROR(CheckFractal(spec.fractal()));
+  if (!fmpc::v1::PredictorVariant_IsValid(spec.predictor())) {
+    return Invalid("spec.predictor", absl::StrCat("unknown value ", spec.predictor()));
+  }
+  if (!fmpc::v1::TNorm_IsValid(spec.t_norm())) {
+    return Invalid("spec.t_norm", absl::StrCat("unknown value ", spec.t_norm()));
+  }
+  return ValidateNmpcOptions(spec.nmpc(), spec, "spec.nmpc.");
+}
+
+ModelSpec WithServerDefaults(ModelSpec spec) {
+  auto* f = spec.mutable_fractal();
+  if (f->mode() == fmpc::v1::SIMILARITY_MODE_UNSPECIFIED) f->set_mode(fmpc::v1::SIMILARITY_MODE_JOINT);
+  if (f->epsilon() == 0.0) f->set_epsilon(kDefaultEpsilon);
+  if (f->eta() == 0.0) f->set_eta(kDefaultEta);
+  if (f->soft_min_temperature() == 0.0) f->set_soft_min_temperature(kDefaultSoftMinTemperature);
+  if (f->max_hold_s() == 0.0) f->set_max_hold_s(3.0 * spec.sample_period_s());
+  if (spec.predictor() == fmpc::v1::PREDICTOR_VARIANT_UNSPECIFIED) {
+    spec.set_predictor(fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR);
+  }
+  if (spec.t_norm() == fmpc::v1::TNORM_UNSPECIFIED) spec.set_t_norm(fmpc::v1::TNORM_MIN);
+  auto* n = spec.mutable_nmpc();
+  if (n->prediction_horizon() == 0) n->set_prediction_horizon(kDefaultPredictionHorizon);
+  if (n->control_horizon() == 0) n->set_control_horizon(n->prediction_horizon());
+  if (n->disturbance_handling() == fmpc::v1::DISTURBANCE_HANDLING_UNSPECIFIED) {
+    n->set_disturbance_handling(fmpc::v1::DISTURBANCE_HANDLING_NONE);
+  }
+  return spec;
+}
+
+std::vector<std::string> ModelTags(const ModelSpec& spec) {
+  std::vector<std::string> tags;
+  for (const TagSpec& t : spec.outputs()) tags.push_back(t.tag());
+  for (const TagSpec& t : spec.inputs()) tags.push_back(t.tag());
+  for (const TagSpec& t : spec.disturbances()) tags.push_back(t.tag());
+  return tags;
+}
+
+std::vector<TagUnit> ModelTagUnits(const ModelSpec& spec) {
+  std::vector<TagUnit> out;
+  for (const auto* list : {&spec.outputs(), &spec.inputs(), &spec.disturbances()}) {
+    for (const TagSpec& t : *list) out.push_back(TagUnit{t.tag(), t.unit()});
+  }
+  return out;
+}
+
+absl::Status ToProto(const ModelRecord& record, fmpc::v1::Model* out) {
+  if (!out->mutable_spec()->ParseFromString(record.spec)) {
+    return absl::InternalError(
+        absl::StrCat("model '", record.name, "': stored spec does not parse"));
+  }
+  out->set_created_us(record.created_us);
+  out->set_updated_us(record.updated_us);
+  out->set_active_rule_set_version(record.active_version);
+  return absl::OkStatus();
+}
+
+void ToProto(const RuleSetInfo& info, fmpc::v1::BuildStatistics* out) {
+  out->set_rule_set_version(info.version);
+  out->set_raw_rule_count(info.stats.raw_rule_count);
+  out->set_incremental_rule_count(info.stats.incremental_rule_count);
+  out->set_fractal_rule_count(info.stats.fractal_rule_count);
+  out->set_quiescent_rule_count(info.stats.quiescent_rule_count);
+  out->set_fractal_dimension(info.stats.fractal_dimension);
+  out->set_r_blob_bytes(info.r_blob_bytes);
+  out->set_s_blob_bytes(info.s_blob_bytes);
+  out->set_r_memory_bytes(info.stats.r_memory_bytes);
+  out->set_s_memory_bytes(info.stats.s_memory_bytes);
+  out->set_build_seconds(info.stats.build_seconds);
+  out->set_mode(fmpc::v1::SimilarityMode_IsValid(info.mode)
+                    ? static_cast<fmpc::v1::SimilarityMode>(info.mode)
+                    : fmpc::v1::SIMILARITY_MODE_UNSPECIFIED);
+  out->set_samples_used(info.stats.samples_used);
+  out->set_segments(info.stats.segments);
+  out->set_activated(info.active);
+}
+
+void ToProto(const RuleSetInfo& info, fmpc::v1::RuleSetInfo* out) {
+  out->set_version(info.version);
+  out->set_created_us(info.created_us);
+  out->set_from_us(info.from_us);
+  out->set_to_us(info.to_us);
+  out->set_active(info.active);
+  ToProto(info, out->mutable_statistics());
+}
+
+}  // namespace fmpc

@@ -1,0 +1,48 @@
+// Models service: validation of ModelSpec and the server defaults filled into it, plus the
+// proto ↔ core conversions of the Models service (rule-building options). The one file where
+// fmpc.v1.ModelSpec meets core types.
+//
+// Errors name the field with its path from the request: "spec.inputs[0].range_hi: must be >
+// range_lo, got 1 <= 1".
+#ifndef FMPC_SERVER_MODELS_CONVERSION_H_
+#define FMPC_SERVER_MODELS_CONVERSION_H_
+
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/strings/string_view.h"
+#include "fmpc/v1/models.pb.h"
+#include "storage/rule_set_repository.h"
+
+namespace fmpc {
+
+// Server defaults written into a stored spec (the Model message returns them filled in).
+inline constexpr double kDefaultEpsilon = 0.05;
+inline constexpr double kDefaultEta = 1e-4;
+inline constexpr double kDefaultSoftMinTemperature = 0.01;
+inline constexpr int kDefaultPredictionHorizon = 10;
+
+// A model name: 1..128 bytes of [A-Za-z0-9_.-]. `field` names it in errors.
+absl::Status CheckModelName(absl::string_view name, absl::string_view field);
+
+// Checks every field of a spec as given by a client (zeros meaning "server default" allowed).
+absl::Status ValidateModelSpec(const fmpc::v1::ModelSpec& spec);
+
+// Replaces every "0 / UNSPECIFIED = server default" by the default itself.
+fmpc::v1::ModelSpec WithServerDefaults(fmpc::v1::ModelSpec spec);
+
+// All tags of a model: outputs, then inputs, then disturbances (model order).
+std::vector<std::string> ModelTags(const fmpc::v1::ModelSpec& spec);
+
+// Tags with units, for RuleSetRepository::CreateModel (the historian learns units from them).
+std::vector<TagUnit> ModelTagUnits(const fmpc::v1::ModelSpec& spec);
+
+// Stored → wire. INTERNAL if the stored spec bytes do not parse.
+absl::Status ToProto(const ModelRecord& record, fmpc::v1::Model* out);
+void ToProto(const RuleSetInfo& info, fmpc::v1::RuleSetInfo* out);
+void ToProto(const RuleSetInfo& info, fmpc::v1::BuildStatistics* out);
+
+}  // namespace fmpc
+
+#endif  // FMPC_SERVER_MODELS_CONVERSION_H_

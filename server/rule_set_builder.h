@@ -1,0 +1,36 @@
+// The rule-set build pipeline behind Models.RebuildRuleSet and the predictor factory behind the
+// model cache: the server's wiring of core/timeseries, core/rules and core/fractal.
+//
+// BuildRuleSet (runs on the rebuild worker):
+//   1. LOADING     historian samples of every model tag in [from_us, to_us), BAD left out
+//   2. RESAMPLING  onto the Ts grid (last value held up to max_hold_s, gaps split segments)
+//   3. RULES       R1 (raw) and R2 (incremental) from the segments
+//   4. FRACTAL     S = τ{R2} in the model's (or the override's) similarity mode
+//   5. STORING     R and S encoded, written as one new version and activated in the same
+//                  transaction; then the in-memory snapshot is swapped (ModelCache::Put)
+// Cancellation is polled between phases; a cancelled build writes nothing.
+#ifndef FMPC_SERVER_RULE_SET_BUILDER_H_
+#define FMPC_SERVER_RULE_SET_BUILDER_H_
+
+#include <memory>
+
+#include "absl/status/statusor.h"
+#include "core/nmpc/predictor.h"
+#include "fmpc/v1/models.pb.h"
+#include "server/rebuild_worker.h"
+#include "server/service_context.h"
+#include "storage/rule_set_repository.h"
+
+namespace fmpc {
+
+absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
+    const ServiceContext& context, const fmpc::v1::RebuildRuleSetRequest& request,
+    RebuildProgressSink& sink);
+
+// Decodes a stored rule set into the predictor the model's spec asks for.
+absl::StatusOr<std::shared_ptr<const Predictor>> MakePredictor(const fmpc::v1::ModelSpec& spec,
+                                                               const RuleSet& rule_set);
+
+}  // namespace fmpc
+
+#endif  // FMPC_SERVER_RULE_SET_BUILDER_H_

@@ -1,0 +1,37 @@
+// What every service implementation shares: the authenticator, the stores, the workers and the
+// limits. Owned by FmpcServer (server.h), which outlives every call; services hold a pointer.
+#ifndef FMPC_SERVER_SERVICE_CONTEXT_H_
+#define FMPC_SERVER_SERVICE_CONTEXT_H_
+
+#include <atomic>
+
+#include "server/auth.h"
+#include "server/work_queue.h"
+#include "storage/rule_set_repository.h"
+#include "storage/sample_store.h"
+
+namespace fmpc {
+
+class ModelCache;
+class RebuildWorker;
+class ControlEngine;
+
+struct ServiceContext {
+  const Authenticator* authenticator = nullptr;
+  SampleStore* samples = nullptr;
+  RuleSetRepository* repository = nullptr;
+  // SQLite reads and repository calls (which block) run here, never in a reactor.
+  WorkQueue* storage_queue = nullptr;
+  ModelCache* models = nullptr;
+  RebuildWorker* rebuilds = nullptr;
+  ControlEngine* control = nullptr;
+  int max_horizon = 200;
+  // In-flight Ingest batches per stream before the reactor stops reading (backpressure).
+  int ingest_batches_in_flight_per_stream = 4;
+  // False until the database and the active rule sets are loaded, and again while draining.
+  std::atomic<bool>* ready = nullptr;
+};
+
+}  // namespace fmpc
+
+#endif  // FMPC_SERVER_SERVICE_CONTEXT_H_

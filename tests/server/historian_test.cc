@@ -1,0 +1,93 @@
+#include <cmath>
+#include <limits>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "tests/server/test_server.h"
+
+namespace fmpc {
+namespace {
+
+using ::fmpc::testing::TestConfig;
+using ::fmpc::testing::TestServer;
+
+fmpc::v1::IngestBatch Batch(const std::string& tag, int64_t t0, int n, double v0) {
+  fmpc::v1::IngestBatch batch;
+  for (int i = 0; i < n; ++i) {
+    fmpc::v1::Sample* s = batch.add_samples();
+    s->set_tag(tag);
+    s->set_timestamp_us(t0 + i * 1000);
+    s->set_value(v0 + i);
+  }
+  return batch;
+}
+
+absl::StatusOr<fmpc::v1::IngestResponse> Ingest(const Connection& c,
+                                                const std::vector<fmpc::v1::IngestBatch>& batches) {
+  auto context = c.NewContext();
+  fmpc::v1::IngestResponse response;
+  auto writer = c.historian().Ingest(context.get(), &response);
+  for (const auto& b : batches) {
+    if (!writer->Write(b)) break;
+  }
+  writer->WritesDone();
+  grpc::Status status = writer->Finish();
+  if (!status.ok()) return FromGrpcStatus(status);
+  return response;
+}
+
+TEST(Historian, IngestedSamplesAreCountedAndReadBack) {
+  ::fmpc::testing::TempDir dir;
+  TestServer server(TestConfig(dir.path(), false));
+  auto c = server.Connect("");
+  absl::StatusOr<fmpc::v1::IngestResponse> r =
+      Ingest(*c, {Batch("TI-1", 0, 100, 0.0), Batch("TI-1", 100000, 50, 100.0)});
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->batches(), 2);
+  EXPECT_EQ(r->samples(), 150);
+  EXPECT_EQ(r->accepted(), 150);
+  EXPECT_EQ(r->rejected(), 0);
+
+  fmpc::v1::QueryRequest q;
+  q.add_tags("TI-1");
+  fmpc::v1::QueryResponse qr;
+  auto context = c->NewContext();
+  ASSERT_TRUE(c->historian().Query(context.get(), q, &qr).ok());
+  ASSERT_EQ(qr.series_size(), 1);
+  ASSERT_EQ(qr.series(0).points_size(), 150);
+  EXPECT_EQ(qr.series(0).points(149).value(), 149.0);
+
+  fmpc::v1::ListTagsResponse tags;
+  auto context2 = c->NewContext();
+  ASSERT_TRUE(c->historian().ListTags(context2.get(), {}, &tags).ok());
+  ASSERT_EQ(tags.tags_size(), 1);
+  EXPECT_EQ(tags.tags(0).name(), "TI-1");
+  EXPECT_EQ(tags.tags(0).last_timestamp_us(), 149000);
+}
+
+TEST(Historian, DuplicatesFollowThePolicyAndInvalidSamplesAreReportedByIndex) {
+  ::fmpc::testing::TempDir dir;
+  TestServer server(TestConfig(dir.path(), false));
+  auto c = server.Connect("");
+  fmpc::v1::IngestBatch first = Batch("A", 0, 3, 1.0);
+  fmpc::v1::IngestBatch replace = Batch("A", 0, 1, 10.0);  // same key as first[0]
+  fmpc::v1::IngestBatch keep = Batch("A", 1000, 1, 20.0);  // same key as first[1]
+  keep.set_duplicate_policy(fmpc::v1::DUPLICATE_POLICY_KEEP_FIRST);
+  fmpc::v1::IngestBatch bad = Batch("A", 50000, 2, 0.0);
+  bad.mutable_samples(1)->set_value(std::numeric_limits<double>::quiet_NaN());
+  absl::StatusOr<fmpc::v1::IngestResponse> r = Ingest(*c, {first, replace, keep, bad});
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->samples(), 7);
+  EXPECT_EQ(r->accepted(), 4);
+  EXPECT_EQ(r->replaced(), 1);
+  EXPECT_EQ(r->kept_first_skipped(), 1);
+  EXPECT_EQ(r->rejected(), 1);
+  ASSERT_EQ(r->errors_size(), 1);
+  EXPECT_EQ(r->errors(0).batch_index(), 3);
+  EXPECT_EQ(r->errors(0).sample_index(), 1);
+  EXPECT_EQ(r->errors(0).field(), "value");
+}
+
+}  // namespace
+}  // namespace fmpc
