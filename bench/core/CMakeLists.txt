@@ -1,0 +1,15 @@
+# Core math benchmarks: one fmpc_benchmark block per program.
+fmpc_benchmark(fmpc_rules_bench
+  SOURCES rules_bench.cc
+  DEPS fmpc_rules)
+# core/fractal: τ and χ timings (fmpc_fractal_bench) and the DESIGN §8 accuracy table
+# (fmpc_fractal_accuracy, a measurement program; docs/MODEL.md).
+if(FMPC_BUILD_BENCH)
+  add_executable(fmpc_fractal_accuracy fractal_accuracy.cc)
+  target_link_libraries(fmpc_fractal_accuracy PRIVATE fmpc_fractal fmpc_rules fmpc_core_testing)
+  fmpc_warnings(fmpc_fractal_accuracy)
+endif()
+# core/nmpc: OptimizeMove in process, closed loop on the LTI predictor (docs/NMPC.md).
+fmpc_benchmark(fmpc_nmpc_bench
+  SOURCES nmpc_bench.cc
+  DEPS fmpc_nmpc)

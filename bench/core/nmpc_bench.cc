@@ -1,0 +1,176 @@
+// OptimizeMove in process (DESIGN §7: SISO N0 = 10 p50 < 2 ms and MIMO N0 = 10, Nc = 3
+// p50 < 10 ms over gRPC, so in process must be well under), with the LTI LinearPredictor.
+//
+// Each benchmark runs a closed loop: the plant is the predictor itself, the set-point switches
+// every 20 samples, and every call is one OptimizeMove with the previous plan as warm start.
+// Counters: p50_us / p99_us (per call), iterations (mean Ipopt iterations per call), and
+// full_solve_fraction. Answers are checked: a move outside the bounds or rate limits, or any
+// call that is not answered by a usable solve, fails the benchmark (SkipWithError).
+//
+// The Hessian argument compares Gauss–Newton (0, the default) with Ipopt's limited-memory
+// BFGS (1), the hook for comparing predictors and t-norms by iterations and objective.
+//
+//   fmpc_nmpc_bench --benchmark_min_time=2
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <benchmark/benchmark.h>
+
+#include "core/nmpc/linear_predictor.h"
+#include "core/nmpc/nmpc.h"
+
+namespace fmpc {
+namespace {
+
+LinearPredictor Siso() {
+  return LinearPredictor::Create(
+             {Eigen::MatrixXd::Constant(1, 1, 1.5), Eigen::MatrixXd::Constant(1, 1, -0.7)},
+             {Eigen::MatrixXd::Constant(1, 1, 0.5), Eigen::MatrixXd::Constant(1, 1, 0.3)})
+      .value();
+}
+
+LinearPredictor TwoByTwo() {
+  Eigen::MatrixXd a0(2, 2), b0(2, 2), b1(2, 2);
+  a0 << 0.8, 0.1, 0.05, 0.7;
+  b0 << 0.5, 0.1, 0.2, 0.4;
+  b1 << 0.1, 0.0, 0.0, 0.1;
+  return LinearPredictor::Create({a0}, {b0, b1}).value();
+}
+
+double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const size_t i = std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size())));
+  return v[i];
+}
+
+// Shifts a history window by one sample.
+void Push(Eigen::MatrixXd* window, const Eigen::VectorXd& newest) {
+  const Eigen::Index c = window->cols();
+  if (c == 0) return;
+  if (c > 1) {
+    const Eigen::MatrixXd tail = window->rightCols(c - 1);
+    window->leftCols(c - 1) = tail;
+  }
+  window->col(c - 1) = newest;
+}
+
+void RunClosedLoop(benchmark::State& state, const LinearPredictor& plant, NmpcOptions options,
+                   const std::vector<Eigen::VectorXd>& setpoints) {
+  options.hessian = state.range(0) == 0 ? HessianApproximation::kGaussNewton
+                                        : HessianApproximation::kLimitedMemory;
+  auto nmpc_or = Nmpc::Create(&plant, options);
+  if (!nmpc_or.ok()) {
+    state.SkipWithError(std::string(nmpc_or.status().message()).c_str());
+    return;
+  }
+  Nmpc& nmpc = **nmpc_or;
+  const int ny = plant.ny(), nu = plant.nu();
+  History h;
+  h.y = Eigen::MatrixXd::Zero(ny, plant.output_order() + 1);
+  h.u = Eigen::MatrixXd::Zero(nu, plant.input_order());
+  Eigen::VectorXd u_prev = Eigen::VectorXd::Zero(nu);
+  std::vector<double> times_us;
+  double iterations = 0.0;
+  int64_t calls = 0, full = 0;
+  for (auto _ : state) {
+    NmpcRequest request;
+    request.history = h;
+    request.last_input = u_prev;
+    request.setpoint = setpoints[static_cast<size_t>(calls / 20) % setpoints.size()];
+    const auto t0 = std::chrono::steady_clock::now();
+    absl::StatusOr<NmpcResult> result = nmpc.OptimizeMove(request);
+    const auto t1 = std::chrono::steady_clock::now();
+    if (!result.ok()) {
+      state.SkipWithError(std::string(result.status().message()).c_str());
+      return;
+    }
+    times_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    const Eigen::VectorXd& u = result->move;
+    for (int c = 0; c < nu; ++c) {
+      const bool ok = u[c] >= options.u_min[c] - 1e-9 && u[c] <= options.u_max[c] + 1e-9 &&
+                      std::abs(u[c] - u_prev[c]) <= options.du_max[c] + 1e-9;
+      if (!ok) {
+        state.SkipWithError("move outside bounds or rate limits");
+        return;
+      }
+    }
+    if (result->rung != Rung::kFullSolve && result->rung != Rung::kRelaxedSolve) {
+      state.SkipWithError(("not solved: " + result->fallback_reason).c_str());
+      return;
+    }
+    if (result->rung == Rung::kFullSolve) ++full;
+    iterations += result->full_solve.iterations;
+    ++calls;
+    // The plant is the model (the benchmark measures the optimizer, not model error).
+    state.PauseTiming();
+    Eigen::MatrixXd next;
+    (void)plant.Predict(h, u, &next, nullptr, nullptr);
+    Push(&h.y, next.col(0));
+    Push(&h.u, u);
+    u_prev = u;
+    state.ResumeTiming();
+  }
+  state.counters["p50_us"] = Percentile(times_us, 0.50);
+  state.counters["p99_us"] = Percentile(times_us, 0.99);
+  state.counters["iterations"] = calls > 0 ? iterations / static_cast<double>(calls) : 0.0;
+  state.counters["full_solve_fraction"] =
+      calls > 0 ? static_cast<double>(full) / static_cast<double>(calls) : 0.0;
+}
+
+// SISO, N0 = Nc = 10, Q = 1, small R, bounds and rates that bind on the set-point steps.
+void BM_OptimizeMoveSisoN10(benchmark::State& state) {
+  const LinearPredictor plant = Siso();
+  NmpcOptions o;
+  o.horizon = 10;
+  o.control_horizon = 10;
+  o.move_weight = Eigen::VectorXd::Constant(1, 0.01);
+  o.u_min = Eigen::VectorXd::Constant(1, -1.0);
+  o.u_max = Eigen::VectorXd::Constant(1, 1.0);
+  o.du_max = Eigen::VectorXd::Constant(1, 0.2);
+  RunClosedLoop(state, plant, o,
+                {Eigen::VectorXd::Constant(1, 1.0), Eigen::VectorXd::Constant(1, -0.5)});
+}
+BENCHMARK(BM_OptimizeMoveSisoN10)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// SISO, N0 = 10, Nc = 10, no constraints: one Newton step for Gauss–Newton.
+void BM_OptimizeMoveSisoN10Unconstrained(benchmark::State& state) {
+  const LinearPredictor plant = Siso();
+  NmpcOptions o;
+  o.horizon = 10;
+  o.control_horizon = 10;
+  o.move_weight = Eigen::VectorXd::Constant(1, 0.01);
+  o.u_min = Eigen::VectorXd::Constant(1, -1e300);
+  o.u_max = Eigen::VectorXd::Constant(1, 1e300);
+  o.du_max = Eigen::VectorXd::Constant(1, 1e300);
+  RunClosedLoop(state, plant, o,
+                {Eigen::VectorXd::Constant(1, 1.0), Eigen::VectorXd::Constant(1, -0.5)});
+}
+BENCHMARK(BM_OptimizeMoveSisoN10Unconstrained)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// 2×2, N0 = 10, Nc = 3, bounds, rates and a soft output limit.
+void BM_OptimizeMove2x2N10Nc3(benchmark::State& state) {
+  const LinearPredictor plant = TwoByTwo();
+  NmpcOptions o;
+  o.horizon = 10;
+  o.control_horizon = 3;
+  o.move_weight = Eigen::VectorXd::Constant(2, 0.01);
+  o.u_min = Eigen::VectorXd::Constant(2, -1.0);
+  o.u_max = Eigen::VectorXd::Constant(2, 1.0);
+  o.du_max = Eigen::VectorXd::Constant(2, 0.2);
+  o.soft_limits.y_max = Eigen::VectorXd::Constant(2, 1.2);
+  Eigen::VectorXd a(2), b(2);
+  a << 1.0, -0.5;
+  b << -0.5, 0.8;
+  RunClosedLoop(state, plant, o, {a, b});
+}
+BENCHMARK(BM_OptimizeMove2x2N10Nc3)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace fmpc
+
+BENCHMARK_MAIN();
