@@ -6,6 +6,7 @@
 #include <sys/file.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <limits>
@@ -114,6 +115,8 @@ absl::Status Configure(SqliteDb& db, const SqliteStoreOptions& options) {
     return absl::FailedPreconditionError(absl::StrCat(
         "database '", options.path, "': cannot switch to WAL mode (journal_mode is '", got, "')"));
   }
+  // The writer's page cache holds the interior pages of every tag's insertion point.
+  FMPC_RETURN_IF_ERROR(db.Exec("PRAGMA cache_size = -65536", "database: cache size"));
   const char* sync =
       options.synchronous == SqliteStoreOptions::Synchronous::kFull ? "FULL" : "NORMAL";
   FMPC_RETURN_IF_ERROR(db.Exec(absl::StrCat("PRAGMA synchronous = ", sync,
@@ -219,6 +222,13 @@ std::shared_ptr<PendingIngest> ValidateBatches(std::vector<SampleBatch> batches)
       ++kept;
     }
     batch.samples.resize(kept);
+    // Key order makes the writer's inserts local in the B-tree (neighbouring keys share leaf
+    // pages). Stable, so equal keys keep their order and duplicates resolve as sent.
+    std::stable_sort(batch.samples.begin(), batch.samples.end(),
+                     [](const Sample& x, const Sample& y) {
+                       if (x.tag != y.tag) return x.tag < y.tag;
+                       return x.timestamp_us < y.timestamp_us;
+                     });
     pending->valid_samples += static_cast<int64_t>(kept);
   }
   pending->batches = std::move(batches);
@@ -231,40 +241,87 @@ constexpr std::string_view kInsertSample =
 constexpr std::string_view kReplaceSample =
     "UPDATE samples SET value = ?3, quality = ?4 WHERE tag_id = ?1 AND ts_us = ?2";
 
-absl::Status BindSample(SqliteStmt& stmt, int64_t tag_id, const Sample& s) {
-  FMPC_RETURN_IF_ERROR(stmt.BindInt64(1, tag_id));
-  FMPC_RETURN_IF_ERROR(stmt.BindInt64(2, s.timestamp_us));
+// Rows per multi-row INSERT: one statement step per chunk instead of per sample (the step, not
+// the B-tree, dominates the cost of small rows). 4 parameters per row, well under SQLite's limit.
+constexpr int kChunkRows = 64;
+
+const std::string& ChunkInsertSql() {
+  static const std::string* const sql = [] {
+    auto* text = new std::string("INSERT INTO samples(tag_id, ts_us, value, quality) VALUES ");
+    for (int r = 0; r < kChunkRows; ++r) {
+      absl::StrAppend(text, r == 0 ? "" : ", ", "(?", 4 * r + 1, ", ?", 4 * r + 2, ", ?", 4 * r + 3,
+                      ", ?", 4 * r + 4, ")");
+    }
+    absl::StrAppend(text, " ON CONFLICT(tag_id, ts_us) DO NOTHING");
+    return text;
+  }();
+  return *sql;
+}
+
+absl::Status BindSampleAt(SqliteStmt& stmt, int first, int64_t tag_id, const Sample& s) {
+  FMPC_RETURN_IF_ERROR(stmt.BindInt64(first, tag_id));
+  FMPC_RETURN_IF_ERROR(stmt.BindInt64(first + 1, s.timestamp_us));
   // NaN (BAD samples only) binds as NULL and reads back as NaN.
-  FMPC_RETURN_IF_ERROR(stmt.BindDouble(3, s.value));
-  return stmt.BindInt64(4, static_cast<int64_t>(s.quality));
+  FMPC_RETURN_IF_ERROR(stmt.BindDouble(first + 2, s.value));
+  return stmt.BindInt64(first + 3, static_cast<int64_t>(s.quality));
+}
+
+// Applies samples[begin, begin + count) with one INSERT that skips existing keys. The counts
+// follow from the number of rows inserted: every skipped row met an existing key (stored
+// before, or earlier in this same chunk). Under kReplace those rows are then overwritten in
+// sample order, so the last occurrence of a key wins, exactly as one-by-one application would.
+absl::Status ApplyRows(WriteContext& ctx, const SampleBatch& batch, size_t begin, int count,
+                       const std::vector<int64_t>& tag_ids, IngestResult& result) {
+  FMPC_ASSIGN_OR_RETURN(
+      SqliteStmt * insert,
+      ctx.Stmt(count == kChunkRows ? std::string_view(ChunkInsertSql()) : kInsertSample));
+  {
+    ScopedReset reset(*insert);
+    for (int r = 0; r < count; ++r) {
+      const size_t i = begin + static_cast<size_t>(r);
+      FMPC_RETURN_IF_ERROR(BindSampleAt(*insert, 4 * r + 1, tag_ids[i], batch.samples[i]));
+    }
+    FMPC_RETURN_IF_ERROR(insert->Run());
+  }
+  const int inserted = sqlite3_changes(ctx.db().get());
+  result.accepted += inserted;
+  const int existing = count - inserted;
+  if (existing == 0) return absl::OkStatus();
+  if (batch.duplicate_policy == DuplicatePolicy::kKeepFirst) {
+    result.kept_first_skipped += existing;
+    return absl::OkStatus();
+  }
+  result.replaced += existing;
+  FMPC_ASSIGN_OR_RETURN(SqliteStmt * replace, ctx.Stmt(kReplaceSample));
+  for (int r = 0; r < count; ++r) {
+    const size_t i = begin + static_cast<size_t>(r);
+    ScopedReset reset(*replace);
+    FMPC_RETURN_IF_ERROR(BindSampleAt(*replace, 1, tag_ids[i], batch.samples[i]));
+    FMPC_RETURN_IF_ERROR(replace->Run());
+  }
+  return absl::OkStatus();
 }
 
 // Runs on the writer thread inside the group's transaction.
 absl::Status ApplyIngest(WriteContext& ctx, PendingIngest& pending) {
-  FMPC_ASSIGN_OR_RETURN(SqliteStmt * insert, ctx.Stmt(kInsertSample));
-  FMPC_ASSIGN_OR_RETURN(SqliteStmt * replace, ctx.Stmt(kReplaceSample));
   const int64_t now_us = absl::ToUnixMicros(absl::Now());
-  sqlite3* db = ctx.db().get();
+  std::vector<int64_t> tag_ids;
   for (const SampleBatch& batch : pending.batches) {
-    for (const Sample& s : batch.samples) {
-      FMPC_ASSIGN_OR_RETURN(const int64_t tag_id, ctx.TagId(s.tag, now_us));
-      {
-        ScopedReset reset(*insert);
-        FMPC_RETURN_IF_ERROR(BindSample(*insert, tag_id, s));
-        FMPC_RETURN_IF_ERROR(insert->Run());
+    const size_t n = batch.samples.size();
+    tag_ids.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+      // Batches are sorted by tag: look the id up once per run of equal tags.
+      if (i > 0 && batch.samples[i].tag == batch.samples[i - 1].tag) {
+        tag_ids[i] = tag_ids[i - 1];
+        continue;
       }
-      // A new key changes one row; an existing key changes none and is resolved by the policy.
-      if (sqlite3_changes(db) == 1) {
-        ++pending.result.accepted;
-      } else if (batch.duplicate_policy == DuplicatePolicy::kReplace) {
-        ScopedReset reset(*replace);
-        FMPC_RETURN_IF_ERROR(BindSample(*replace, tag_id, s));
-        FMPC_RETURN_IF_ERROR(replace->Run());
-        ++pending.result.replaced;
-      } else {
-        ++pending.result.kept_first_skipped;
-      }
+      FMPC_ASSIGN_OR_RETURN(tag_ids[i], ctx.TagId(batch.samples[i].tag, now_us));
     }
+    size_t i = 0;
+    for (; i + kChunkRows <= n; i += kChunkRows) {
+      FMPC_RETURN_IF_ERROR(ApplyRows(ctx, batch, i, kChunkRows, tag_ids, pending.result));
+    }
+    for (; i < n; ++i) FMPC_RETURN_IF_ERROR(ApplyRows(ctx, batch, i, 1, tag_ids, pending.result));
   }
   return absl::OkStatus();
 }

@@ -1,6 +1,7 @@
 #include "storage/internal/sqlite.h"
 
 #include <limits>
+#include <mutex>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
