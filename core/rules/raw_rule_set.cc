@@ -123,7 +123,7 @@ double TypicalSpacing(const internal::RuleIndex& index, const std::vector<double
   std::vector<uint32_t> nb;
   for (size_t j = 0; j < n; j += stride) {
     const double* p = ante.data() + dim * j;
-    index.NearestL2(p, kBetaNeighbours, &nb);
+    index.NearestInMetric(p, kBetaNeighbours, &nb);
     double best = std::numeric_limits<double>::infinity();
     for (uint32_t k : nb) {
       double d = 0.0;
@@ -152,10 +152,9 @@ absl::Status CheckFiniteVector(const std::vector<double>& v, std::string_view fi
 
 }  // namespace
 
-absl::StatusOr<RawRuleSet> RawRuleSet::Finish(std::unique_ptr<Data> d) {
+absl::StatusOr<RawRuleSet> RawRuleSet::Finish(std::unique_ptr<Data> d, bool reorder) {
   const size_t n = d->counts.size();
   const size_t dim = static_cast<size_t>(d->dim);
-  d->index = std::make_unique<internal::RuleIndex>(d->antecedents.data(), n, d->dim);
   if (d->params.alpha.empty()) {  // fresh build: derive the effective parameters
     const RuleOptions& ro = d->spec.rules;
     double beta = kDefaultBeta;
@@ -164,7 +163,9 @@ absl::StatusOr<RawRuleSet> RawRuleSet::Finish(std::unique_ptr<Data> d) {
     } else if (ro.quantization_step.has_value()) {
       beta = *ro.quantization_step;
     } else {
-      beta = TypicalSpacing(*d->index, d->antecedents, n, dim);
+      // A zero-support index is a plain L2 tree: enough to find each rule's neighbours.
+      const internal::RuleIndex l2(d->antecedents.data(), n, d->dim, std::vector<double>(dim));
+      beta = TypicalSpacing(l2, d->antecedents, n, dim);
     }
     d->params.alpha.assign(dim, ro.alpha);
     d->params.beta.assign(dim, beta);
@@ -173,6 +174,24 @@ absl::StatusOr<RawRuleSet> RawRuleSet::Finish(std::unique_ptr<Data> d) {
   }
   d->support.resize(dim);
   for (size_t i = 0; i < dim; ++i) d->support[i] = d->params.support(static_cast<int>(i));
+  if (!reorder) {
+    d->index = std::make_unique<internal::RuleIndex>(d->antecedents.data(), n, d->dim, d->support);
+  } else {
+    std::vector<uint32_t> perm;
+    d->index =
+        internal::RuleIndex::BuildReordered(d->antecedents.data(), n, d->dim, d->support, &perm);
+    const size_t ny = static_cast<size_t>(d->ny);
+    std::vector<double> cons(d->consequents.size()), spreads(d->spreads.size());
+    std::vector<uint32_t> counts(n);
+    for (size_t k = 0; k < n; ++k) {
+      std::copy_n(d->consequents.data() + ny * perm[k], ny, cons.data() + ny * k);
+      std::copy_n(d->spreads.data() + ny * perm[k], ny, spreads.data() + ny * k);
+      counts[k] = d->counts[perm[k]];
+    }
+    d->consequents = std::move(cons);
+    d->spreads = std::move(spreads);
+    d->counts = std::move(counts);
+  }
   RawRuleSet set;
   set.data_ = std::move(d);
   return set;
@@ -240,7 +259,7 @@ absl::StatusOr<RawRuleSet> RawRuleSet::BuildFromScaled(const ModelSpec& spec,
   }
   d->counts = std::move(acc.counts);
   sum.rules = d->size();
-  FMPC_ASSIGN_OR_RETURN(RawRuleSet set, Finish(std::move(d)));
+  FMPC_ASSIGN_OR_RETURN(RawRuleSet set, Finish(std::move(d), /*reorder=*/true));
   sum.beta = set.params().beta[0];
   return set;
 }
@@ -325,7 +344,7 @@ absl::StatusOr<RawRuleSet> RawRuleSet::FromRules(const ModelSpec& spec,
   d->consequents = std::move(consequents);
   d->spreads = std::move(spreads);
   d->counts = std::move(counts);
-  return Finish(std::move(d));
+  return Finish(std::move(d), /*reorder=*/false);
 }
 
 // Accessors. A default-constructed set has no data: the accessors then describe an empty set.
@@ -369,9 +388,9 @@ size_t RawRuleSet::MemoryBytes() const {
 
 void RawRuleSet::Candidates(const double* z, RuleSearch search, std::vector<uint32_t>* out) const {
   if (search == RuleSearch::kIndex) {
-    data_->index->InBox(z, data_->support.data(), out);
+    data_->index->InBox(z, out);
   } else {
-    data_->index->InBoxLinear(z, data_->support.data(), out);
+    data_->index->InBoxLinear(z, out);
   }
 }
 
@@ -552,7 +571,7 @@ absl::StatusOr<RawRuleSet> RawRuleSet::DecodeBlob(std::string_view blob) {
       std::find(d->counts.begin(), d->counts.end(), 0u) != d->counts.end()) {
     return absl::DataLossError("rules: non-finite value or zero count");
   }
-  return Finish(std::move(d));
+  return Finish(std::move(d), /*reorder=*/false);
 }
 
 }  // namespace fmpc

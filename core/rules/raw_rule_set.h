@@ -8,8 +8,10 @@
 // all in scaled units (scaling.h). Multi-input multi-output throughout. Rules never span two
 // segments. With RuleOptions::quantization_step q set, every antecedent is snapped to the cell
 // centre round(a/q)·q and the rules of one cell merge into one: consequent = mean, count = number
-// merged, spread = population standard deviation of the merged consequents (per output). Rule
-// order is deterministic: first appearance in the data.
+// merged, spread = population standard deviation of the merged consequents (per output).
+// Rule order: Build and BuildFromScaled store the rules in the k-d tree's leaf order (for memory
+// locality; deterministic for given data and options); FromRules keeps the order given; a decoded
+// set keeps the stored order.
 //
 // Prediction (fuzzy.h, eq. 8–9): the rules inside the query's support box (α_i + β_i per
 // element) come from a k-d tree (internal/rule_index.h); ŷ = Σ μ_j c_j / Σ μ_j. Coverage is
@@ -158,7 +160,7 @@ class RawRuleSet {
 
  private:
   struct Data;
-  static absl::StatusOr<RawRuleSet> Finish(std::unique_ptr<Data> data);
+  static absl::StatusOr<RawRuleSet> Finish(std::unique_ptr<Data> data, bool reorder);
 
   std::shared_ptr<const Data> data_;
 };

@@ -133,6 +133,33 @@ TEST(RawRuleSet, BetaIsDerivedFromTheDataWhenNeitherBetaNorQIsGiven) {
   EXPECT_EQ(set->params().beta[3], sum.beta);
 }
 
+// Build stores rules in the k-d tree's leaf order: every antecedent must keep its own consequent,
+// count and spread through that permutation.
+TEST(RawRuleSet, LeafOrderKeepsEachRuleIntact) {
+  ModelSpec spec = Spec(1, 1, 0, 0);
+  const std::vector<Eigen::MatrixXd> segs = {FirstOrder(5000, 0.4, 4)};
+  auto set = RawRuleSet::BuildFromScaled(spec, segs);
+  ASSERT_TRUE(set.ok());
+  ASSERT_EQ(set->size(), 4999);
+  for (int64_t j = 0; j < set->size(); ++j) {
+    const std::span<const double> a = set->antecedent(j);
+    ASSERT_NEAR(set->consequent(j)[0], 0.8 * a[0] + 0.2 * a[1], 1e-15) << j;
+  }
+  spec.rules.quantization_step = 0.05;
+  auto merged = RawRuleSet::BuildFromScaled(spec, segs);
+  ASSERT_TRUE(merged.ok());
+  uint64_t total = 0;
+  for (uint32_t c : merged->counts()) total += c;
+  EXPECT_EQ(total, 4999u);
+  // A rule of one window has zero spread; merged rules spread at most a cell's worth.
+  for (int64_t j = 0; j < merged->size(); ++j) {
+    if (merged->counts()[static_cast<size_t>(j)] == 1) {
+      EXPECT_EQ(merged->spreads()[static_cast<size_t>(j)], 0.0);
+    }
+    EXPECT_LE(merged->spreads()[static_cast<size_t>(j)], 0.05);
+  }
+}
+
 TEST(RawRuleSet, BuildFromEngineeringUnitsScalesAndIgnoresDisturbances) {
   ModelSpec spec = Spec(1, 1, 0, 0);
   spec.output_ranges = {{400.0, 440.0}};
