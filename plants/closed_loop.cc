@@ -32,30 +32,42 @@ absl::StatusOr<SteadyStateSummary> Solve(const PlantModel& model, const Eigen::V
   return ss;
 }
 
-// Secant on the steady-state output: u[input] such that y[output] = target.
+// Mole fractions near purity respond to the inputs almost linearly in logit(y): run the secant
+// there, which converges in a handful of steps where a secant on y itself overshoots.
+double TrimScale(const Tag& tag, double y) {
+  if (tag.unit == "mol/mol") {
+    const double c = std::clamp(y, 1e-12, 1.0 - 1e-12);
+    return std::log(c / (1.0 - c));
+  }
+  return y;
+}
+
+// Secant on the steady-state output: u[input] such that y[output] = target. Steps are limited
+// to 5 % of the input span so that each steady state starts near the previous one.
 absl::Status ApplyTrim(const Trim& trim, const PlantModel& model, const Eigen::VectorXd& d,
                        Eigen::VectorXd* u, SteadyStateSummary* ss) {
   const InputConstraints c = model.input_constraints();
+  const Tag& tag = model.outputs()[trim.output];
+  const double span = c.u_max[trim.input] - c.u_min[trim.input];
+  const double goal = TrimScale(tag, trim.target);
   double u0 = (*u)[trim.input];
-  double f0 = ss->y[trim.output] - trim.target;
-  double u1 = u0 + 1e-3 * (c.u_max[trim.input] - c.u_min[trim.input]);
-  for (int it = 0; it < 30 && std::abs(f0) > 1e-10; ++it) {
+  double f0 = TrimScale(tag, ss->y[trim.output]) - goal;
+  double u1 = u0 + 1e-3 * span;
+  for (int it = 0; it < 30 && std::abs(ss->y[trim.output] - trim.target) > 1e-10; ++it) {
     (*u)[trim.input] = u1;
     FMPC_ASSIGN_OR_RETURN(SteadyStateSummary s1, Solve(model, *u, d, ss->x));
-    const double f1 = s1.y[trim.output] - trim.target;
+    const double f1 = TrimScale(tag, s1.y[trim.output]) - goal;
     *ss = s1;
-    if (std::abs(f1) <= 1e-10) return absl::OkStatus();
     if (f1 == f0) break;
-    const double u2 = std::clamp(u1 - f1 * (u1 - u0) / (f1 - f0), c.u_min[trim.input],
-                                 c.u_max[trim.input]);
+    const double step = std::clamp(-f1 * (u1 - u0) / (f1 - f0), -0.05 * span, 0.05 * span);
     u0 = u1;
     f0 = f1;
-    u1 = u2;
+    u1 = std::clamp(u1 + step, c.u_min[trim.input], c.u_max[trim.input]);
   }
   if (std::abs(ss->y[trim.output] - trim.target) > 1e-8) {
     return absl::FailedPreconditionError(absl::StrCat(
-        "trim: could not bring ", model.outputs()[trim.output].name, " to ", trim.target,
-        " with ", model.inputs()[trim.input].name, " (reached ", ss->y[trim.output], ")"));
+        "trim: could not bring ", tag.name, " to ", trim.target, " with ",
+        model.inputs()[trim.input].name, " (reached ", ss->y[trim.output], ")"));
   }
   return absl::OkStatus();
 }

@@ -12,49 +12,88 @@ namespace fmpc {
 
 namespace {
 
-// max_i |f_i| / span_i, or +inf when the model rejects x.
+// max_i |f_i| / span_i (the convergence test) and, in *merit, Σ (f_i / span_i)² (the line
+// search's merit: smooth, unlike the max-norm); +inf when the model rejects x.
 double ScaledResidual(const PlantModel& model, const Eigen::VectorXd& x, const Eigen::VectorXd& u,
-                      const Eigen::VectorXd& d, Eigen::VectorXd* f) {
+                      const Eigen::VectorXd& d, Eigen::VectorXd* f, double* merit) {
   f->resize(model.nx());
+  *merit = HUGE_VAL;
   if (!model.Rhs(x.data(), u.data(), d.data(), f->data()).ok()) return HUGE_VAL;
-  double r = 0.0;
+  double r = 0.0, m = 0.0;
   for (int i = 0; i < model.nx(); ++i) {
     const double ri = std::abs((*f)[i]) / model.states()[i].span();
     if (!std::isfinite(ri)) return HUGE_VAL;
     r = std::max(r, ri);
+    m += ri * ri;
   }
+  *merit = m;
   return r;
 }
 
-// Damped Newton from *x; returns true when converged. Counts iterations into *iterations.
+// Newton from *x with a watchdog line search: the full step is taken even if the merit rises
+// (high-purity columns need that: the first steps overshoot the steep composition profiles), for
+// at most kWatchdog steps in a row; then Newton returns to the best point and backtracks
+// (Armijo). Returns true when converged; counts iterations into *iterations.
 bool Newton(const PlantModel& model, const Eigen::VectorXd& u, const Eigen::VectorXd& d,
             const SteadyStateOptions& options, Eigen::VectorXd* x, double* residual,
             int* iterations) {
+  constexpr int kWatchdog = 4;
   Eigen::VectorXd f, f_trial;
-  *residual = ScaledResidual(model, *x, u, d, &f);
+  double merit = HUGE_VAL, merit_trial = HUGE_VAL;
+  *residual = ScaledResidual(model, *x, u, d, &f, &merit);
+  Eigen::VectorXd best_x = *x, best_f = f;
+  double best_merit = merit, best_residual = *residual;
+  int uphill = 0;
   for (int it = 0; it < options.max_newton_iterations; ++it) {
     if (*residual <= options.residual_tolerance) return true;
     ++*iterations;
     absl::StatusOr<Eigen::MatrixXd> jac = StateJacobian(model, *x, u, d);
-    if (!jac.ok()) return false;
-    Eigen::PartialPivLU<Eigen::MatrixXd> lu(*jac);
-    const Eigen::VectorXd step = lu.solve(-f);
-    if (!step.allFinite()) return false;
-    bool improved = false;
-    for (double alpha = 1.0; alpha >= 1.0 / 256.0; alpha *= 0.5) {
-      const Eigen::VectorXd trial = *x + alpha * step;
-      const double r = ScaledResidual(model, trial, u, d, &f_trial);
-      if (r < *residual) {
-        *x = trial;
-        *residual = r;
-        f = f_trial;
-        improved = true;
-        break;
+    if (!jac.ok()) break;
+    const Eigen::VectorXd step = Eigen::PartialPivLU<Eigen::MatrixXd>(*jac).solve(-f);
+    if (!step.allFinite()) break;
+    const Eigen::VectorXd full = *x + step;
+    const double r_full = ScaledResidual(model, full, u, d, &f_trial, &merit_trial);
+    if (merit_trial < best_merit || (uphill < kWatchdog && merit_trial < 1e8 * best_merit)) {
+      uphill = merit_trial < best_merit ? 0 : uphill + 1;
+      *x = full;
+      *residual = r_full;
+      merit = merit_trial;
+      f = f_trial;
+    } else {
+      // Back to the best point, then a backtracking search along its Newton direction.
+      *x = best_x;
+      f = best_f;
+      merit = best_merit;
+      *residual = best_residual;
+      uphill = 0;
+      absl::StatusOr<Eigen::MatrixXd> jb = StateJacobian(model, *x, u, d);
+      if (!jb.ok()) break;
+      const Eigen::VectorXd sb = Eigen::PartialPivLU<Eigen::MatrixXd>(*jb).solve(-f);
+      bool improved = false;
+      for (double alpha = 0.5; alpha >= 1.0 / 1024.0 && sb.allFinite(); alpha *= 0.5) {
+        const Eigen::VectorXd trial = *x + alpha * sb;
+        const double r = ScaledResidual(model, trial, u, d, &f_trial, &merit_trial);
+        if (merit_trial <= (1.0 - 1e-4 * alpha) * merit) {
+          *x = trial;
+          *residual = r;
+          merit = merit_trial;
+          f = f_trial;
+          improved = true;
+          break;
+        }
       }
+      if (!improved) break;
     }
-    if (!improved) return *residual <= options.residual_tolerance;
+    if (merit < best_merit) {
+      best_x = *x;
+      best_f = f;
+      best_merit = merit;
+      best_residual = *residual;
+    }
   }
-  return *residual <= options.residual_tolerance;
+  *x = best_x;
+  *residual = best_residual;
+  return best_residual <= options.residual_tolerance;
 }
 
 }  // namespace

@@ -1,3 +1,3 @@
 fmpc_test(fmpc_plants_test
-  SOURCES plant_models_test.cc
+  SOURCES closed_loop_test.cc plant_models_test.cc
   DEPS fmpc_plants)

@@ -99,7 +99,7 @@ std::vector<Table2Row> ReadTable2() {
   return rows;
 }
 
-class ColumnPlantTest : public ::testing::Test {
+class ColumnPlant : public ::testing::Test {
  protected:
   void SetUp() override {
     ss_ = SolveOrDie(model_, model_.nominal_input(), model_.nominal_disturbance());
@@ -113,7 +113,7 @@ class ColumnPlantTest : public ::testing::Test {
 };
 
 // PLANTS.md §3: the full model at the Table 1 inputs against Table 2.
-TEST_F(ColumnPlantTest, MatchesTable2) {
+TEST_F(ColumnPlant, MatchesTable2) {
   const std::vector<Table2Row> table = ReadTable2();
   ASSERT_EQ(table.size(), 38u);
   double sx = 0.0, st = 0.0;
@@ -134,14 +134,14 @@ TEST_F(ColumnPlantTest, MatchesTable2) {
   EXPECT_NEAR(prof_.bottoms, 31505.0, 0.05 * 31505.0);
 }
 
-TEST_F(ColumnPlantTest, MassBalanceCloses) {
+TEST_F(ColumnPlant, MassBalanceCloses) {
   const double f = model_.params().feed_flow;
   const double x_f = model_.nominal_disturbance()[0];
   EXPECT_NEAR((prof_.distillate + prof_.bottoms) / f, 1.0, 1e-6);
   EXPECT_NEAR((prof_.distillate * ss_.y[0] + prof_.bottoms * ss_.y[1]) / (f * x_f), 1.0, 1e-6);
 }
 
-TEST_F(ColumnPlantTest, TrayResidenceTimesAreWithinChosenRange) {
+TEST_F(ColumnPlant, TrayResidenceTimesAreWithinChosenRange) {
   for (int n = 1; n <= ColumnParams::kTrays; ++n) {
     const double tau = prof_.holdup[n] / prof_.liquid[n];
     EXPECT_GE(tau, 0.25) << "tray " << n;
@@ -149,7 +149,7 @@ TEST_F(ColumnPlantTest, TrayResidenceTimesAreWithinChosenRange) {
   }
 }
 
-TEST_F(ColumnPlantTest, MoreRefluxPurifiesTheTop) {
+TEST_F(ColumnPlant, MoreRefluxPurifiesTheTop) {
   auto plant = Plant::Create(std::make_unique<ColumnModel>());
   ASSERT_TRUE(plant.ok());
   Plant& p = **plant;
