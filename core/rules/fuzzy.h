@@ -59,15 +59,23 @@ T TrapezoidMembership(const T& z, double center, double alpha, double beta) {
 // μ_j of one rule with antecedent a (dim elements) for the query z (dim elements), eq. 8.
 template <typename T>
 T RuleMembership(const T* z, const double* a, const FuzzyParams& p) {
-  const int dim = p.dim();
-  const size_t udim = static_cast<size_t>(dim);
+  const size_t udim = static_cast<size_t>(p.dim());
+  // A value pass decides which elements matter (exactly as the value comparisons would on a
+  // Jet): a zero anywhere ends the rule, elements on the flat top contribute a constant 1, and
+  // under min only the smallest element carries a derivative. Scalar work on T is then spent on
+  // the elements that shape μ_j alone.
+  auto value_of = [&](size_t i) {
+    return TrapezoidMembership(Value(z[i]), a[i], p.alpha[i], p.beta[i]);
+  };
+  auto element = [&](size_t i) { return TrapezoidMembership(z[i], a[i], p.alpha[i], p.beta[i]); };
   switch (p.t_norm) {
     case TNorm::kProduct: {
+      for (size_t i = 0; i < udim; ++i) {
+        if (value_of(i) <= 0.0) return T(0.0);
+      }
       T mu(1.0);
       for (size_t i = 0; i < udim; ++i) {
-        const T mi = TrapezoidMembership(z[i], a[i], p.alpha[i], p.beta[i]);
-        if (mi <= 0.0) return T(0.0);
-        if (mi < 1.0) mu = mu * mi;
+        if (value_of(i) < 1.0) mu = mu * element(i);
       }
       return mu;
     }
@@ -77,33 +85,39 @@ T RuleMembership(const T* z, const double* a, const FuzzyParams& p) {
       // Power mean M_{−κ}(μ) = exp(−L/κ) with L = log((1/D) Σ exp(s_i)), s_i = −κ log μ_i ≥ 0,
       // evaluated with the largest s_i factored out so that nothing overflows.
       const double kappa = p.softmin_sharpness;
-      std::vector<T> s;
-      s.reserve(udim);
       double s_max = 0.0;
+      size_t partial = 0;  // elements with μ_i < 1
       for (size_t i = 0; i < udim; ++i) {
-        const T mi = TrapezoidMembership(z[i], a[i], p.alpha[i], p.beta[i]);
+        const double mi = value_of(i);
         if (mi <= 0.0) return T(0.0);
         if (mi < 1.0) {
-          s.push_back(-kappa * log(mi));
-          s_max = std::max(s_max, Value(s.back()));
+          ++partial;
+          s_max = std::max(s_max, -kappa * std::log(mi));
         }
       }
-      if (s.empty()) return T(1.0);
+      if (partial == 0) return T(1.0);
       // Elements with μ_i = 1 have s_i = 0 and contribute exp(−s_max) each, with zero gradient.
-      T sum(static_cast<double>(udim - s.size()) * std::exp(-s_max));
-      for (const T& si : s) sum = sum + exp(si - s_max);
-      const T big_l = T(s_max) + log(sum / T(static_cast<double>(dim)));
+      T sum(static_cast<double>(udim - partial) * std::exp(-s_max));
+      for (size_t i = 0; i < udim; ++i) {
+        if (value_of(i) < 1.0) sum = sum + exp(-kappa * log(element(i)) - s_max);
+      }
+      const T big_l = T(s_max) + log(sum / T(static_cast<double>(udim)));
       return exp(-big_l / T(kappa));
     }
     case TNorm::kMin:
     default: {
-      T mu(1.0);
+      double best = 1.0;
+      size_t arg = udim;
       for (size_t i = 0; i < udim; ++i) {
-        const T mi = TrapezoidMembership(z[i], a[i], p.alpha[i], p.beta[i]);
+        const double mi = value_of(i);
         if (mi <= 0.0) return T(0.0);
-        if (mi < mu) mu = mi;
+        if (mi < best) {
+          best = mi;
+          arg = i;
+        }
       }
-      return mu;
+      if (arg == udim) return T(1.0);
+      return element(arg);
     }
   }
 }
