@@ -6,6 +6,7 @@ fmpc_library(fmpc_storage
     internal/schema.cc
     internal/sqlite.cc
     internal/writer.cc
+    memory_store.cc
     rule_set_repository.cc
     sample_store.cc
     sqlite_rule_sets.cc

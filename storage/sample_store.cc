@@ -1,6 +1,8 @@
 #include "storage/sample_store.h"
 
+#include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 
@@ -19,6 +21,77 @@ void IngestResult::Add(const IngestResult& other, int32_t batch_index_offset) {
     shifted.batch_index += batch_index_offset;
     errors.push_back(std::move(shifted));
   }
+}
+
+namespace {
+
+void AddError(IngestResult& result, int32_t batch, int32_t sample, std::string field,
+              std::string message) {
+  if (result.errors.size() >= kMaxReportedIngestErrors) return;
+  result.errors.push_back(IngestError{batch, sample, std::move(field), std::move(message)});
+}
+
+}  // namespace
+
+IngestResult PrepareBatches(std::vector<SampleBatch>& batches) {
+  IngestResult result;
+  result.batches = static_cast<int64_t>(batches.size());
+  for (size_t b = 0; b < batches.size(); ++b) {
+    SampleBatch& batch = batches[b];
+    const auto batch_index = static_cast<int32_t>(b);
+    const auto n = static_cast<int64_t>(batch.samples.size());
+    result.samples += n;
+    if (batch.samples.size() > kMaxBatchSamples) {
+      result.rejected += n;
+      AddError(result, batch_index, -1, "samples",
+               absl::StrCat("samples: at most ", kMaxBatchSamples, " per batch, got ", n));
+      batch.samples.clear();
+      continue;
+    }
+    size_t kept = 0;
+    for (size_t i = 0; i < batch.samples.size(); ++i) {
+      absl::Status s = ValidateSample(batch.samples[i]);
+      if (!s.ok()) {
+        ++result.rejected;
+        const absl::string_view msg = s.message();
+        AddError(result, batch_index, static_cast<int32_t>(i),
+                 std::string(msg.substr(0, msg.find(':'))), std::string(msg));
+        continue;
+      }
+      if (kept != i) batch.samples[kept] = std::move(batch.samples[i]);
+      ++kept;
+    }
+    batch.samples.resize(kept);
+    // Key order makes the writer's inserts local in the B-tree (neighbouring keys share leaf
+    // pages). Stable, so equal keys keep their order and duplicates resolve as sent.
+    std::stable_sort(batch.samples.begin(), batch.samples.end(),
+                     [](const Sample& x, const Sample& y) {
+                       if (x.tag != y.tag) return x.tag < y.tag;
+                       return x.timestamp_us < y.timestamp_us;
+                     });
+  }
+  return result;
+}
+
+absl::Status ValidateQuery(const SampleQuery& q) {
+  if (q.tags.empty()) return absl::InvalidArgumentError("tags: must name at least one tag");
+  for (size_t i = 0; i < q.tags.size(); ++i) {
+    for (size_t j = 0; j < i; ++j) {
+      if (q.tags[i] == q.tags[j]) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("tags[", i, "]: '", q.tags[i], "' is listed twice"));
+      }
+    }
+  }
+  if (q.to_us != 0 && q.to_us <= q.from_us) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("to_us: must be 0 (no bound) or > from_us (", q.from_us, "), got ", q.to_us));
+  }
+  if (q.limit < 0 || q.limit > kMaxQueryLimit) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("limit: must be in [0, ", kMaxQueryLimit, "], got ", q.limit));
+  }
+  return absl::OkStatus();
 }
 
 absl::Status ValidateSample(const Sample& sample) {

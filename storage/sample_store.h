@@ -116,6 +116,15 @@ struct TagInfo {
 // Used by every implementation so that fakes reject exactly what the file rejects.
 absl::Status ValidateSample(const Sample& sample);
 
+// Shared by every implementation, so that fakes accept and reject exactly what the file does:
+// Removes invalid samples from `batches` (counted as rejected and reported by index, as
+// ValidateSample says; an oversized batch is rejected whole) and stable-sorts each batch by
+// (tag, timestamp_us), which keeps the order of equal keys. Returns the counts so far
+// (batches, samples, rejected, errors).
+IngestResult PrepareBatches(std::vector<SampleBatch>& batches);
+// INVALID_ARGUMENT naming "tags", "tags[i]", "to_us" or "limit".
+absl::Status ValidateQuery(const SampleQuery& query);
+
 class SampleStore {
  public:
   virtual ~SampleStore() = default;

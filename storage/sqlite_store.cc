@@ -187,54 +187,6 @@ struct PendingIngest {
   int64_t valid_samples = 0;
 };
 
-void AddError(IngestResult& result, int32_t batch, int32_t sample, std::string field,
-              std::string message) {
-  if (result.errors.size() >= kMaxReportedIngestErrors) return;
-  result.errors.push_back(IngestError{batch, sample, std::move(field), std::move(message)});
-}
-
-std::shared_ptr<PendingIngest> ValidateBatches(std::vector<SampleBatch> batches) {
-  auto pending = std::make_shared<PendingIngest>();
-  pending->result.batches = static_cast<int64_t>(batches.size());
-  for (size_t b = 0; b < batches.size(); ++b) {
-    SampleBatch& batch = batches[b];
-    const auto batch_index = static_cast<int32_t>(b);
-    const auto n = static_cast<int64_t>(batch.samples.size());
-    pending->result.samples += n;
-    if (batch.samples.size() > kMaxBatchSamples) {
-      pending->result.rejected += n;
-      AddError(pending->result, batch_index, -1, "samples",
-               absl::StrCat("samples: at most ", kMaxBatchSamples, " per batch, got ", n));
-      batch.samples.clear();
-      continue;
-    }
-    size_t kept = 0;
-    for (size_t i = 0; i < batch.samples.size(); ++i) {
-      absl::Status s = ValidateSample(batch.samples[i]);
-      if (!s.ok()) {
-        ++pending->result.rejected;
-        const absl::string_view msg = s.message();
-        AddError(pending->result, batch_index, static_cast<int32_t>(i),
-                 std::string(msg.substr(0, msg.find(':'))), std::string(msg));
-        continue;
-      }
-      if (kept != i) batch.samples[kept] = std::move(batch.samples[i]);
-      ++kept;
-    }
-    batch.samples.resize(kept);
-    // Key order makes the writer's inserts local in the B-tree (neighbouring keys share leaf
-    // pages). Stable, so equal keys keep their order and duplicates resolve as sent.
-    std::stable_sort(batch.samples.begin(), batch.samples.end(),
-                     [](const Sample& x, const Sample& y) {
-                       if (x.tag != y.tag) return x.tag < y.tag;
-                       return x.timestamp_us < y.timestamp_us;
-                     });
-    pending->valid_samples += static_cast<int64_t>(kept);
-  }
-  pending->batches = std::move(batches);
-  return pending;
-}
-
 constexpr std::string_view kInsertSample =
     "INSERT INTO samples(tag_id, ts_us, value, quality) VALUES(?1, ?2, ?3, ?4) "
     "ON CONFLICT(tag_id, ts_us) DO NOTHING";
@@ -330,7 +282,12 @@ absl::Status ApplyIngest(WriteContext& ctx, PendingIngest& pending) {
 
 void SqliteStore::IngestAsync(std::vector<SampleBatch> batches,
                               std::function<void(absl::StatusOr<IngestResult>)> done) {
-  std::shared_ptr<PendingIngest> pending = ValidateBatches(std::move(batches));
+  auto pending = std::make_shared<PendingIngest>();
+  pending->result = PrepareBatches(batches);
+  pending->batches = std::move(batches);
+  for (const SampleBatch& b : pending->batches) {
+    pending->valid_samples += static_cast<int64_t>(b.samples.size());
+  }
   if (pending->valid_samples == 0) {
     done(std::move(pending->result));  // Nothing to write: no need to wait for a commit.
     return;
@@ -347,7 +304,12 @@ void SqliteStore::IngestAsync(std::vector<SampleBatch> batches,
 }
 
 absl::StatusOr<IngestResult> SqliteStore::Ingest(std::vector<SampleBatch> batches) {
-  std::shared_ptr<PendingIngest> pending = ValidateBatches(std::move(batches));
+  auto pending = std::make_shared<PendingIngest>();
+  pending->result = PrepareBatches(batches);
+  pending->batches = std::move(batches);
+  for (const SampleBatch& b : pending->batches) {
+    pending->valid_samples += static_cast<int64_t>(b.samples.size());
+  }
   if (pending->valid_samples == 0) return std::move(pending->result);
   const absl::Status write_status = writer_->Run(
       [pending](WriteContext& ctx) { return ApplyIngest(ctx, *pending); }, pending->valid_samples);
@@ -370,27 +332,6 @@ absl::Status SqliteStore::SetTagUnit(std::string_view tag, std::string_view unit
 // Reads
 
 namespace {
-
-absl::Status ValidateQuery(const SampleQuery& q) {
-  if (q.tags.empty()) return absl::InvalidArgumentError("tags: must name at least one tag");
-  for (size_t i = 0; i < q.tags.size(); ++i) {
-    for (size_t j = 0; j < i; ++j) {
-      if (q.tags[i] == q.tags[j]) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("tags[", i, "]: '", q.tags[i], "' is listed twice"));
-      }
-    }
-  }
-  if (q.to_us != 0 && q.to_us <= q.from_us) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("to_us: must be 0 (no bound) or > from_us (", q.from_us, "), got ", q.to_us));
-  }
-  if (q.limit < 0 || q.limit > kMaxQueryLimit) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("limit: must be in [0, ", kMaxQueryLimit, "], got ", q.limit));
-  }
-  return absl::OkStatus();
-}
 
 // Fixed SQL texts (never built from input): order × BAD filter.
 std::string_view QuerySql(SampleOrder order, bool exclude_bad) {

@@ -2,9 +2,12 @@
 // samples, latest-window reads, validation errors, read-your-writes across threads.
 #include <cmath>
 #include <limits>
+#include <map>
 #include <memory>
+#include <random>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "absl/synchronization/notification.h"
@@ -133,6 +136,54 @@ TEST_F(SampleStoreTest, BadSamplesAreStoredIncludingNaNAndCanBeExcluded) {
   absl::StatusOr<std::vector<TagSeries>> good = store_->Query(q);
   ASSERT_TRUE(good.ok()) << good.status();
   EXPECT_THAT((*good)[0].points, ElementsAre(StoredPoint{10, 1.0, Quality::kGood}));
+}
+
+// Large random batches (which take the multi-row insert path) with many duplicate keys, inside
+// and across batches, under both policies: counts and contents must equal applying every
+// sample one by one in order, as a std::map does.
+TEST_F(SampleStoreTest, LargeBatchesMatchOneByOneReference) {
+  std::mt19937 rng(42);
+  std::uniform_int_distribution<int> tag(0, 2), ts(0, 400), policy(0, 1);
+  std::map<std::pair<std::string, int64_t>, double> reference;
+  for (int call = 0; call < 6; ++call) {
+    IngestResult expected;
+    std::vector<SampleBatch> batches(3);
+    for (SampleBatch& b : batches) {
+      b.duplicate_policy =
+          policy(rng) == 0 ? DuplicatePolicy::kReplace : DuplicatePolicy::kKeepFirst;
+      for (int i = 0; i < 300; ++i) {
+        Sample s = S("r" + std::to_string(tag(rng)), ts(rng), call * 1000.0 + i);
+        const auto key = std::make_pair(s.tag, s.timestamp_us);
+        auto it = reference.find(key);
+        if (it == reference.end()) {
+          reference.emplace(key, s.value);
+          ++expected.accepted;
+        } else if (b.duplicate_policy == DuplicatePolicy::kReplace) {
+          it->second = s.value;
+          ++expected.replaced;
+        } else {
+          ++expected.kept_first_skipped;
+        }
+        b.samples.push_back(std::move(s));
+      }
+    }
+    absl::StatusOr<IngestResult> r = store_->Ingest(std::move(batches));
+    ASSERT_TRUE(r.ok()) << r.status();
+    EXPECT_EQ(r->samples, 900);
+    EXPECT_EQ(r->accepted, expected.accepted) << "call " << call;
+    EXPECT_EQ(r->replaced, expected.replaced) << "call " << call;
+    EXPECT_EQ(r->kept_first_skipped, expected.kept_first_skipped) << "call " << call;
+  }
+  SampleQuery q;
+  q.tags = {"r0", "r1", "r2"};
+  absl::StatusOr<std::vector<TagSeries>> series = store_->Query(q);
+  ASSERT_TRUE(series.ok()) << series.status();
+  std::map<std::pair<std::string, int64_t>, double> stored;
+  for (const TagSeries& t : *series) {
+    for (const StoredPoint& p : t.points)
+      stored.emplace(std::make_pair(t.tag, p.timestamp_us), p.value);
+  }
+  EXPECT_EQ(stored, reference);
 }
 
 TEST_F(SampleStoreTest, InvalidSamplesAreRejectedByIndexAndTheRestStored) {
