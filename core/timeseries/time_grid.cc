@@ -149,8 +149,9 @@ absl::StatusOr<std::vector<AlignedSegment>> AlignToGrid(std::span<const Sample> 
                                                         int num_tags, const GridOptions& options,
                                                         AlignmentSummary* summary) {
   if (absl::Status s = options.Validate(); !s.ok()) return s;
-  if (num_tags < 1) {
-    return absl::InvalidArgumentError(absl::StrCat("num_tags: must be ≥ 1, got ", num_tags));
+  if (num_tags < 1 || num_tags > kMaxGridTags) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("num_tags: must be in [1, ", kMaxGridTags, "], got ", num_tags));
   }
   if (samples.empty()) return absl::InvalidArgumentError("samples: must not be empty");
   if (samples.size() > UINT32_MAX) {

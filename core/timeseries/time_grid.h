@@ -20,12 +20,12 @@
 // The grid is anchored at `origin_us` (default the Unix epoch), so that two calls over different
 // windows of the same data produce instants on the same grid.
 //
-// Errors (INVALID_ARGUMENT, naming the field): num_tags < 1; ts_us ≤ 0; max_hold_us < 0;
-// samples empty; samples[i].tag outside [0, num_tags); samples[i].quality not an enumerator;
-// |timestamp| > kMaxAbsTimestampUs;
-// samples[i].value non-finite under NonFinitePolicy::kReject; a tag with no usable sample.
-// RESOURCE_EXHAUSTED when the output would exceed max_rows. A result with no segment (the tags
-// never overlap) is OK and empty; the summary says why.
+// Errors (INVALID_ARGUMENT, naming the field): num_tags outside [1, kMaxGridTags]; ts_us ≤ 0;
+// max_hold_us < 0; samples empty; samples[i].tag outside [0, num_tags); samples[i].quality not an
+// enumerator; |timestamp| > kMaxAbsTimestampUs; samples[i].value non-finite under
+// NonFinitePolicy::kReject; a tag with no usable sample. RESOURCE_EXHAUSTED when the output would
+// exceed max_rows. A result with no segment (the tags never overlap) is OK and empty; the summary
+// says why.
 //
 // Thread-safety: a pure function.
 #ifndef FMPC_CORE_TIMESERIES_TIME_GRID_H_
@@ -53,6 +53,9 @@ struct Sample {
 // Timestamps, the hold, Ts and the origin beyond ±2^61 µs (±73,000 years) are refused so that
 // no time arithmetic overflows.
 inline constexpr int64_t kMaxAbsTimestampUs = int64_t{1} << 61;
+
+// Most tags one call aligns (each costs memory before any sample is looked at).
+inline constexpr int kMaxGridTags = 65536;
 
 enum class DuplicatePolicy { kReplace, kKeepFirst };
 enum class NonFinitePolicy { kTreatAsBad, kReject };

@@ -185,6 +185,7 @@ TEST(TimeGrid, BadInputIsInvalidArgumentNamingTheField) {
   expect_error(AlignToGrid(good, 2, neg), "ts_us");
   expect_error(AlignToGrid(good, 2, Options(1, -1)), "max_hold_us");
   expect_error(AlignToGrid(good, 0, Options(1, 0)), "num_tags");
+  expect_error(AlignToGrid(good, 1 << 30, Options(1, 0)), "num_tags");
   expect_error(AlignToGrid(good, 1, Options(1, 0)), "samples[1].tag");
   std::vector<Sample> far = good;
   far[2].timestamp_us = std::numeric_limits<int64_t>::max();
@@ -206,6 +207,22 @@ TEST(TimeGrid, NoGoodSampleForATagIsInvalidArgument) {
   // A tag with no sample at all is reported the same way.
   auto missing = AlignToGrid(Regular(4), 3, Options(1, 0));
   EXPECT_NE(missing.status().message().find("tag 2"), absl::string_view::npos);
+}
+
+// Tag 1 goes BAD between two grid instants and is GOOD again before the next: the grid only
+// looks at its instants, sees a value at every one, and keeps one segment.
+TEST(TimeGrid, GapShorterThanAPeriodBetweenInstantsDoesNotSplit) {
+  std::vector<Sample> s;
+  for (int t = 0; t <= 20; t += 2) s.push_back({0, t * kS, 1.0 * t, Quality::kGood});
+  s.push_back({1, 0, 5.0, Quality::kGood});
+  s.push_back({1, 9 * kS, 0.0, Quality::kBad});  // gap in (8, 10) seen by no instant
+  s.push_back({1, 9 * kS + kS / 2, 6.0, Quality::kGood});
+  auto r = AlignToGrid(s, 2, Options(2, 20));  // instants every 2 s
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_EQ(r->size(), 1u);
+  EXPECT_EQ((*r)[0].rows(), 15);  // t = 0 … 28: tag 1's last value (9.5 s) is held 20 s
+  EXPECT_DOUBLE_EQ((*r)[0].values(4, 1), 5.0);  // t = 8
+  EXPECT_DOUBLE_EQ((*r)[0].values(5, 1), 6.0);  // t = 10
 }
 
 TEST(TimeGrid, HugeOutputIsResourceExhausted) {
