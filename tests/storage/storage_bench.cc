@@ -2,14 +2,16 @@
 //
 //   BM_WriterIngest/<batch>/<producers>/<sync>   through SqliteStore (validation, writer queue,
 //       group commit, per-sample duplicate resolution); sync 1 = synchronous=FULL, 0 = NORMAL.
-//   BM_RawInsert/<batch>/<without_rowid>         one connection, a prepared INSERT, one
-//       transaction per batch, synchronous=FULL, same schema — the ceiling for the writer.
+//   BM_RawInsert/<batch>/<without_rowid>/<rows_per_stmt>   one connection, prepared INSERTs,
+//       one transaction per batch, synchronous=FULL, the same schema (without_rowid 1) or the
+//       same columns in a rowid table with a primary-key index (0).
 //
 // Every run checks its answer: the rows in the file must equal the samples sent.
 // Files go to $FMPC_BENCH_DIR (default /tmp). Not run by ctest.
 // Lives in tests/storage/ for now; it belongs in bench/storage/ (move when that folder exists).
 #include <stdlib.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -124,16 +126,20 @@ void BM_WriterIngest(benchmark::State& state) {
   }
 }
 
+// Raw baseline. rows_per_stmt 1: the textbook prepared single-row INSERT in historian order
+// (timestamp-major, tags interleaved). rows_per_stmt 64: multi-row INSERTs over each batch sorted
+// by (tag, timestamp) — the writer's two tricks, without its validation, queue and counting.
 void BM_RawInsert(benchmark::State& state) {
   const int64_t batch_size = state.range(0);
   const bool without_rowid = state.range(1) == 1;
+  const int rows_per_stmt = static_cast<int>(state.range(2));
   const std::string path = BenchFile("fmpc_bench_raw.db");
   int64_t sent = 0;
   {
     absl::StatusOr<internal::SqliteDb> db =
         internal::SqliteDb::Open(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, 5000);
     if (!db.ok() || !db->Exec("PRAGMA journal_mode = WAL; PRAGMA synchronous = FULL; "
-                              "PRAGMA wal_autocheckpoint = 4000",
+                              "PRAGMA wal_autocheckpoint = 4000; PRAGMA cache_size = -65536",
                               "configure")
                          .ok()) {
       state.SkipWithError("cannot open the raw database");
@@ -145,29 +151,48 @@ void BM_RawInsert(benchmark::State& state) {
                                               "ts_us INTEGER NOT NULL, value REAL, quality INTEGER "
                                               "NOT NULL, PRIMARY KEY (tag_id, ts_us))",
                                               "rowid schema");
-    absl::StatusOr<internal::SqliteStmt> insert =
-        db->Prepare("INSERT INTO samples(tag_id, ts_us, value, quality) VALUES(?1, ?2, ?3, ?4)");
+    std::string sql = "INSERT INTO samples(tag_id, ts_us, value, quality) VALUES (?, ?, ?, ?)";
+    for (int r = 1; r < rows_per_stmt; ++r) sql += ", (?, ?, ?, ?)";
+    absl::StatusOr<internal::SqliteStmt> insert = db->Prepare(sql);
     if (!schema.ok() || !insert.ok()) {
       state.SkipWithError("cannot prepare the raw schema");
       return;
     }
+    struct Row {
+      int64_t tag_id, ts_us;
+      double value;
+    };
+    std::vector<Row> rows;
     int64_t ts = 0;
     for (auto _ : state) {
       for (int64_t done = 0; done < kSamplesPerIteration; done += batch_size) {
-        (void)db->Exec("BEGIN IMMEDIATE", "begin");
+        state.PauseTiming();
         const int64_t n = std::min(batch_size, kSamplesPerIteration - done);
+        rows.clear();
         for (int64_t i = 0; i < n; ++i) {
           if (i % kTags == 0) ++ts;
-          (void)insert->BindInt64(1, 1 + i % kTags);
-          (void)insert->BindInt64(2, ts * 1000);
-          (void)insert->BindDouble(3, static_cast<double>(ts % 1000));
-          (void)insert->BindInt64(4, 0);
+          rows.push_back(Row{1 + i % kTags, ts * 1000, static_cast<double>(ts % 1000)});
+        }
+        if (rows_per_stmt > 1) {
+          std::stable_sort(rows.begin(), rows.end(),
+                           [](const Row& x, const Row& y) { return x.tag_id < y.tag_id; });
+        }
+        state.ResumeTiming();
+        (void)db->Exec("BEGIN IMMEDIATE", "begin");
+        size_t i = 0;
+        for (; i + static_cast<size_t>(rows_per_stmt) <= rows.size();) {
+          for (int r = 0; r < rows_per_stmt; ++r, ++i) {
+            (void)insert->BindInt64(4 * r + 1, rows[i].tag_id);
+            (void)insert->BindInt64(4 * r + 2, rows[i].ts_us);
+            (void)insert->BindDouble(4 * r + 3, rows[i].value);
+            (void)insert->BindInt64(4 * r + 4, 0);
+          }
           (void)insert->Run();
           insert->Reset();
         }
         (void)db->Exec("COMMIT", "commit");
+        sent += static_cast<int64_t>(i);  // A tail shorter than one statement is not sent.
       }
-      sent += kSamplesPerIteration;
     }
     insert = internal::SqliteStmt();
   }
@@ -189,11 +214,15 @@ BENCHMARK(BM_WriterIngest)
     ->MeasureProcessCPUTime()
     ->UseRealTime();
 BENCHMARK(BM_RawInsert)
-    ->ArgNames({"batch", "without_rowid"})
-    ->Args({1'000, 1})
-    ->Args({10'000, 1})
-    ->Args({100'000, 1})
-    ->Args({10'000, 0})
+    ->ArgNames({"batch", "without_rowid", "rows_per_stmt"})
+    ->Args({1'000, 1, 1})
+    ->Args({10'000, 1, 1})
+    ->Args({100'000, 1, 1})
+    ->Args({10'000, 0, 1})
+    ->Args({10'000, 1, 64})
+    ->Args({10'000, 0, 64})
+    ->Args({100'000, 1, 64})
+    ->Args({100'000, 0, 64})
     ->Unit(benchmark::kMillisecond)
     ->MeasureProcessCPUTime()
     ->UseRealTime();
