@@ -91,7 +91,12 @@ absl::StatusOr<std::unique_ptr<Nmpc>> Nmpc::Create(const Predictor* predictor,
 }
 
 Nmpc::Nmpc(const Predictor* predictor, NmpcOptions options)
-    : predictor_(predictor), options_(std::move(options)) {}
+    : predictor_(predictor),
+      options_(std::move(options)),
+      full_session_(std::make_unique<internal::IpoptSession>()),
+      relaxed_session_(std::make_unique<internal::IpoptSession>()) {}
+
+Nmpc::~Nmpc() = default;
 
 void Nmpc::Reset() {
   last_plan_.reset();
@@ -207,7 +212,7 @@ absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& request) {
   const Eigen::VectorXd x0_full =
       warm ? full.MovesFromPlan(*warm)
            : Eigen::VectorXd(Eigen::VectorXd::Zero(full.num_variables()));
-  internal::IpoptOutcome out = internal::SolveMoveProblem(full, x0_full, settings);
+  internal::IpoptOutcome out = full_session_->Solve(full, x0_full, settings);
   result.full_solve = out.summary;
   bool done =
       IsUsable(out.summary.termination) && AcceptSolution(full, out.x, Rung::kFullSolve, &result);
@@ -230,7 +235,7 @@ absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& request) {
     const Eigen::VectorXd x0_relaxed =
         warm ? relaxed.MovesFromPlan(*warm)
              : Eigen::VectorXd(Eigen::VectorXd::Zero(relaxed.num_variables()));
-    out = internal::SolveMoveProblem(relaxed, x0_relaxed, settings);
+    out = relaxed_session_->Solve(relaxed, x0_relaxed, settings);
     result.relaxed_solve = out.summary;
     done = IsUsable(out.summary.termination) &&
            AcceptSolution(relaxed, out.x, Rung::kRelaxedSolve, &result);

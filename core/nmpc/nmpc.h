@@ -43,6 +43,9 @@
 #include "core/nmpc/solve_summary.h"
 
 namespace fmpc {
+namespace internal {
+class IpoptSession;
+}  // namespace internal
 
 enum class Rung {
   kFullSolve = 1,
@@ -80,6 +83,7 @@ class Nmpc {
   static absl::StatusOr<std::unique_ptr<Nmpc>> Create(const Predictor* predictor,
                                                       NmpcOptions options);
 
+  ~Nmpc();
   Nmpc(const Nmpc&) = delete;
   Nmpc& operator=(const Nmpc&) = delete;
 
@@ -107,6 +111,9 @@ class Nmpc {
 
   const Predictor* predictor_;
   NmpcOptions options_;
+  // One Ipopt application per rung, kept across calls (ReOptimizeTNLP; see ipopt_solver.h).
+  std::unique_ptr<internal::IpoptSession> full_session_;
+  std::unique_ptr<internal::IpoptSession> relaxed_session_;
   std::optional<Eigen::MatrixXd> last_plan_;  // nu × N0, the plan answered last
   int plan_age_ = 0;                          // calls since last_plan_ was solved
   std::optional<History> last_history_;       // for the eq. 7 bias

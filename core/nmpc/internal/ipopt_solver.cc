@@ -1,9 +1,11 @@
 #include "core/nmpc/internal/ipopt_solver.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <exception>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <sstream>
 #include <string>
@@ -95,21 +97,38 @@ const char* SolverReturnName(Ipopt::SolverReturn s) {
 // exception becomes `false` for Ipopt, and the first reason is kept for the Summary.
 class MoveTnlp : public Ipopt::TNLP {
  public:
-  MoveTnlp(const MoveProblem& problem, Eigen::VectorXd x0, Clock::time_point deadline,
-           bool gauss_newton)
-      : problem_(problem), x0_(std::move(x0)), deadline_(deadline), gauss_newton_(gauss_newton) {
-    problem_.Bounds(&x_lo_, &x_hi_, &g_lo_, &g_hi_);
+  explicit MoveTnlp(bool gauss_newton) : gauss_newton_(gauss_newton) {}
+
+  // Points the adapter at a new problem of the same structure (ReOptimizeTNLP needs the same
+  // TNLP object) and clears everything the previous solve left.
+  void Reset(const MoveProblem* problem, Eigen::VectorXd x0, Clock::time_point deadline) {
+    problem_ = problem;
+    x0_ = std::move(x0);
+    deadline_ = deadline;
+    problem_->Bounds(&x_lo_, &x_hi_, &g_lo_, &g_hi_);
+    cache_valid_ = false;
+    cache_has_derivatives_ = false;
+    best_x_.resize(0);
+    best_merit_ = std::numeric_limits<double>::infinity();
+    first_error_.clear();
+    iterations_ = 0;
+    function_evaluations_ = 0;
+    gradient_evaluations_ = 0;
+    deadline_hit_ = false;
+    finalized_ = false;
+    status_ = Ipopt::UNASSIGNED;
+    final_x_.resize(0);
   }
 
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
                     IndexStyleEnum& index_style) override {
-    n = problem_.num_variables();
-    m = problem_.num_constraints();
-    const int nu = problem_.nu();
-    const int nc = problem_.control_horizon();
+    n = problem_->num_variables();
+    m = problem_->num_constraints();
+    const int nu = problem_->nu();
+    const int nc = problem_->control_horizon();
     nnz_jac_g = nu * nc * (nc + 1) / 2 +
-                static_cast<Index>(problem_.soft_rows().size()) * (problem_.num_moves() + 1);
-    const Index nv = problem_.num_variables();
+                static_cast<Index>(problem_->soft_rows().size()) * (problem_->num_moves() + 1);
+    const Index nv = problem_->num_variables();
     nnz_h_lag = gauss_newton_ ? nv * (nv + 1) / 2 : 0;
     index_style = C_STYLE;
     return true;
@@ -161,9 +180,9 @@ class MoveTnlp : public Ipopt::TNLP {
 
   bool eval_jac_g(Index n, const Number* x, bool /*new_x*/, Index /*m*/, Index /*nele_jac*/,
                   Index* i_row, Index* j_col, Number* values) override {
-    const int nu = problem_.nu();
-    const int nc = problem_.control_horizon();
-    const int nm = problem_.num_moves();
+    const int nu = problem_->nu();
+    const int nc = problem_->control_horizon();
+    const int nm = problem_->num_moves();
     if (values == nullptr) {
       Index k = 0;
       for (int j = 0; j < nc; ++j) {
@@ -175,9 +194,9 @@ class MoveTnlp : public Ipopt::TNLP {
           }
         }
       }
-      const auto& rows = problem_.soft_rows();
+      const auto& rows = problem_->soft_rows();
       for (size_t r = 0; r < rows.size(); ++r) {
-        const Index g = problem_.num_input_rows() + static_cast<Index>(r);
+        const Index g = problem_->num_input_rows() + static_cast<Index>(r);
         for (int v = 0; v < nm; ++v) {
           i_row[k] = g;
           j_col[k] = v;
@@ -195,12 +214,12 @@ class MoveTnlp : public Ipopt::TNLP {
         for (int l = 0; l <= j; ++l) values[k++] = 1.0;
       }
     }
-    if (problem_.soft_rows().empty()) return true;
+    if (problem_->soft_rows().empty()) return true;
     const MoveProblem::Evaluation* ev = EvaluateAt(n, x, true);
     if (ev == nullptr) return false;
-    const auto& rows = problem_.soft_rows();
+    const auto& rows = problem_->soft_rows();
     for (size_t r = 0; r < rows.size(); ++r) {
-      const Index g = problem_.num_input_rows() + static_cast<Index>(r);
+      const Index g = problem_->num_input_rows() + static_cast<Index>(r);
       for (int v = 0; v < nm; ++v) values[k++] = ev->constraint_jacobian(g, v);
       values[k++] = ev->constraint_jacobian(g, nm + rows[r].slack);
     }
@@ -279,7 +298,7 @@ class MoveTnlp : public Ipopt::TNLP {
       const bool same = cache_valid_ && cache_x_.size() == n && cache_x_ == xv;
       if (same && (cache_has_derivatives_ || !with_derivatives)) return &cache_;
       cache_valid_ = false;
-      const absl::Status status = problem_.Evaluate(xv, with_derivatives, &cache_);
+      const absl::Status status = problem_->Evaluate(xv, with_derivatives, &cache_);
       if (with_derivatives) {
         ++gradient_evaluations_;
       } else {
@@ -293,7 +312,7 @@ class MoveTnlp : public Ipopt::TNLP {
       cache_valid_ = true;
       cache_has_derivatives_ = with_derivatives;
       if (std::isfinite(cache_.merit) && cache_.merit < best_merit_ &&
-          problem_.IsHardFeasible(cache_x_, kFeasibilityTolerance)) {
+          problem_->IsHardFeasible(cache_x_, kFeasibilityTolerance)) {
         best_merit_ = cache_.merit;
         best_x_ = cache_x_;
       }
@@ -307,10 +326,10 @@ class MoveTnlp : public Ipopt::TNLP {
     return nullptr;
   }
 
-  const MoveProblem& problem_;
-  const Eigen::VectorXd x0_;
-  const Clock::time_point deadline_;
   const bool gauss_newton_;
+  const MoveProblem* problem_ = nullptr;
+  Eigen::VectorXd x0_;
+  Clock::time_point deadline_;
   Eigen::VectorXd x_lo_, x_hi_, g_lo_, g_hi_;
 
   MoveProblem::Evaluation cache_;
@@ -330,30 +349,10 @@ class MoveTnlp : public Ipopt::TNLP {
   Eigen::VectorXd final_x_;
 };
 
-// One IpoptApplication for the process, created on first use and deliberately never destroyed
-// (no static-destruction order issues); guarded by IpoptMutex().
+// Every Ipopt/MUMPS call in the process runs under this lock (created once, never destroyed).
 std::mutex& IpoptMutex() {
   static std::mutex* mu = new std::mutex;
   return *mu;
-}
-
-Ipopt::IpoptApplication* Application(std::string* error) {
-  static Ipopt::SmartPtr<Ipopt::IpoptApplication>* app = nullptr;
-  if (app == nullptr) {
-    // No console journal: nothing Ipopt writes can reach stdout.
-    auto* created = new Ipopt::SmartPtr<Ipopt::IpoptApplication>(
-        new Ipopt::IpoptApplication(/*create_console_out=*/false));
-    (*created)->Options()->SetIntegerValue("print_level", 0);
-    (*created)->Options()->SetStringValue("sb", "yes");
-    std::istringstream no_options_file;  // never read ./ipopt.opt
-    if ((*created)->Initialize(no_options_file) != Ipopt::Solve_Succeeded) {
-      *error = "ipopt: Initialize failed";
-      delete created;
-      return nullptr;
-    }
-    app = created;
-  }
-  return Ipopt::GetRawPtr(*app);
 }
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
@@ -389,8 +388,24 @@ void Classify(const MoveTnlp& tnlp, const MoveProblem& problem, IpoptOutcome* ou
 
 }  // namespace
 
-IpoptOutcome SolveMoveProblem(const MoveProblem& problem, const Eigen::VectorXd& x0,
-                              const IpoptSettings& settings) noexcept {
+struct IpoptSession::Impl {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+  Ipopt::SmartPtr<MoveTnlp> tnlp;
+  // The structure the last solve had: ReOptimizeTNLP is valid only for the same one.
+  std::array<int, 4> structure{-1, -1, -1, -1};
+  bool solved_once = false;
+};
+
+IpoptSession::IpoptSession() : impl_(std::make_unique<Impl>()) {}
+
+IpoptSession::~IpoptSession() {
+  // MUMPS' instance is released inside Ipopt's destructors: under the same lock as its use.
+  std::lock_guard<std::mutex> lock(IpoptMutex());
+  impl_.reset();
+}
+
+IpoptOutcome IpoptSession::Solve(const MoveProblem& problem, const Eigen::VectorXd& x0,
+                                 const IpoptSettings& settings) noexcept {
   IpoptOutcome out;
   out.summary.num_variables = problem.num_variables();
   out.summary.num_constraints = problem.num_constraints();
@@ -401,25 +416,34 @@ IpoptOutcome SolveMoveProblem(const MoveProblem& problem, const Eigen::VectorXd&
                                   ? x0
                                   : Eigen::VectorXd(Eigen::VectorXd::Zero(problem.num_variables()));
     start_x = problem.Project(start_x);
-    Ipopt::SmartPtr<MoveTnlp> tnlp =
-        new MoveTnlp(problem, start_x, settings.deadline,
-                     settings.hessian == HessianApproximation::kGaussNewton);
+    const bool gauss_newton = settings.hessian == HessianApproximation::kGaussNewton;
+    const std::array<int, 4> structure{problem.num_variables(), problem.num_constraints(),
+                                       problem.control_horizon(), gauss_newton ? 1 : 0};
 
     std::lock_guard<std::mutex> lock(IpoptMutex());
-    std::string error;
-    Ipopt::IpoptApplication* app = Application(&error);
-    if (app == nullptr) {
-      out.summary.termination = SolveTermination::kFailed;
-      out.summary.message = error;
-      return out;
+    Impl& s = *impl_;
+    if (Ipopt::IsNull(s.app)) {
+      // No console journal: nothing Ipopt writes can reach stdout.
+      s.app = new Ipopt::IpoptApplication(/*create_console_out=*/false);
+      s.app->Options()->SetIntegerValue("print_level", 0);
+      s.app->Options()->SetStringValue("sb", "yes");
+      std::istringstream no_options_file;  // never read ./ipopt.opt
+      if (s.app->Initialize(no_options_file) != Ipopt::Solve_Succeeded) {
+        s.app = nullptr;
+        out.summary.termination = SolveTermination::kFailed;
+        out.summary.message = "ipopt: Initialize failed";
+        return out;
+      }
     }
+    const bool reuse = s.solved_once && structure == s.structure && Ipopt::IsValid(s.tnlp);
+    if (!reuse) s.tnlp = new MoveTnlp(gauss_newton);
+    s.tnlp->Reset(&problem, start_x, settings.deadline);
+
     const double remaining = Seconds(settings.deadline - Clock::now());
-    Ipopt::SmartPtr<Ipopt::OptionsList> opt = app->Options();
+    Ipopt::SmartPtr<Ipopt::OptionsList> opt = s.app->Options();
     opt->SetIntegerValue("print_level", 0);
     opt->SetStringValue("sb", "yes");
-    opt->SetStringValue(
-        "hessian_approximation",
-        settings.hessian == HessianApproximation::kGaussNewton ? "exact" : "limited-memory");
+    opt->SetStringValue("hessian_approximation", gauss_newton ? "exact" : "limited-memory");
     opt->SetIntegerValue("max_iter", settings.max_iterations);
     opt->SetNumericValue("tol", settings.tolerance);
     opt->SetNumericValue("acceptable_tol", settings.acceptable_tolerance);
@@ -428,15 +452,28 @@ IpoptOutcome SolveMoveProblem(const MoveProblem& problem, const Eigen::VectorXd&
     opt->SetNumericValue("max_cpu_time", std::clamp(remaining, 1e-6, 1e6));
     opt->SetStringValue("jac_d_constant", problem.soft_rows().empty() ? "yes" : "no");
     opt->SetStringValue("mu_strategy", "monotone");
+    // MUMPS' default workspace is 10× its estimate (mumps_mem_percent 1000): on problems this
+    // small the page faults of that allocation cost more than the factorization (measured 2×).
+    opt->SetIntegerValue("mumps_mem_percent", 10);
 
-    app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(Ipopt::GetRawPtr(tnlp)));
-    out.summary.iterations = tnlp->iterations();
-    if (Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app->Statistics(); Ipopt::IsValid(stats)) {
+    const Ipopt::SmartPtr<Ipopt::TNLP> as_tnlp(Ipopt::GetRawPtr(s.tnlp));
+    // Same structure as last time: keep the algorithm objects and MUMPS' symbolic analysis.
+    if (reuse) {
+      s.app->ReOptimizeTNLP(as_tnlp);
+    } else {
+      s.app->OptimizeTNLP(as_tnlp);
+    }
+    s.structure = structure;
+    s.solved_once = true;
+    const MoveTnlp& tnlp = *s.tnlp;
+    out.summary.iterations = tnlp.iterations();
+    if (Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = s.app->Statistics();
+        Ipopt::IsValid(stats)) {
       out.summary.iterations = stats->IterationCount();
     }
-    out.summary.function_evaluations = tnlp->function_evaluations();
-    out.summary.gradient_evaluations = tnlp->gradient_evaluations();
-    Classify(*tnlp, problem, &out);
+    out.summary.function_evaluations = tnlp.function_evaluations();
+    out.summary.gradient_evaluations = tnlp.gradient_evaluations();
+    Classify(tnlp, problem, &out);
   } catch (const std::exception& e) {
     out.summary.termination = SolveTermination::kFailed;
     out.summary.message = absl::StrCat("ipopt: exception: ", e.what());
@@ -446,6 +483,12 @@ IpoptOutcome SolveMoveProblem(const MoveProblem& problem, const Eigen::VectorXd&
   }
   out.summary.wall_time_s = Seconds(Clock::now() - start);
   return out;
+}
+
+IpoptOutcome SolveMoveProblem(const MoveProblem& problem, const Eigen::VectorXd& x0,
+                              const IpoptSettings& settings) noexcept {
+  IpoptSession session;
+  return session.Solve(problem, x0, settings);
 }
 
 }  // namespace internal

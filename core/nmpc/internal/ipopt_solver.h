@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 #include <chrono>
+#include <memory>
 
 #include "core/nmpc/problem.h"
 #include "core/nmpc/solve_summary.h"
@@ -29,7 +30,28 @@ struct IpoptOutcome {
   Eigen::VectorXd x;
 };
 
-// Solves from x0 (projected onto the bounds first). Never throws.
+// An IpoptApplication kept across solves. When a problem has the structure of the previous one
+// (variables, constraints, Hessian mode), the solve goes through ReOptimizeTNLP, which keeps
+// Ipopt's algorithm objects and MUMPS' symbolic analysis. One session per Nmpc rung. Not
+// thread-safe by itself (every solve also takes the process-wide Ipopt lock).
+class IpoptSession {
+ public:
+  IpoptSession();
+  ~IpoptSession();
+  IpoptSession(const IpoptSession&) = delete;
+  IpoptSession& operator=(const IpoptSession&) = delete;
+
+  // Solves from x0 (projected onto the bounds first). Never throws. `problem` must stay alive
+  // for the duration of the call only.
+  IpoptOutcome Solve(const MoveProblem& problem, const Eigen::VectorXd& x0,
+                     const IpoptSettings& settings) noexcept;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// A one-off solve in a fresh session.
 IpoptOutcome SolveMoveProblem(const MoveProblem& problem, const Eigen::VectorXd& x0,
                               const IpoptSettings& settings) noexcept;
 

@@ -150,46 +150,51 @@ TEST(Nmpc, LinearPlantMatchesUnconstrainedOptimum) {
     auto nmpc = Nmpc::Create(&plant, options);
     ASSERT_TRUE(nmpc.ok()) << nmpc.status();
 
-    NmpcRequest request;
-    request.history.y = Eigen::RowVector2d(0.3, 0.5);
-    request.history.u = Eigen::MatrixXd::Constant(1, 1, 0.2);
-    request.setpoint = Eigen::MatrixXd(1, kN0);
-    for (int i = 0; i < kN0; ++i) request.setpoint(0, i) = i < 5 ? 1.0 : 1.5;
+    // Several unrelated samples through the same controller: the later solves reuse its Ipopt
+    // session (ReOptimizeTNLP) and start from a warm start that is not the answer.
+    for (int call = 0; call < 6; ++call) {
+      SCOPED_TRACE(call);
+      NmpcRequest request;
+      request.history.y = Eigen::RowVector2d(0.3 + 0.1 * call, 0.5 - 0.2 * call);
+      const double u_prev = call % 2 == 0 ? 0.2 + 0.05 * call : -0.3;
+      request.history.u = Eigen::MatrixXd::Constant(1, 1, u_prev);
+      request.setpoint = Eigen::MatrixXd(1, kN0);
+      for (int i = 0; i < kN0; ++i) request.setpoint(0, i) = i < 5 ? 1.0 - 0.3 * call : 1.5;
 
-    // ŷ = ŷ_free + G Δu; G's column l is the response to a unit step starting at l.
-    const double u_prev = 0.2;
-    const std::vector<double> free =
-        SimulateSiso(request.history, std::vector<double>(kN0, u_prev));
-    Eigen::MatrixXd g(kN0, kNc);
-    for (int l = 0; l < kNc; ++l) {
-      std::vector<double> u(kN0, u_prev);
-      for (int j = l; j < kN0; ++j) u[j] += 1.0;
-      const std::vector<double> y = SimulateSiso(request.history, u);
-      for (int i = 0; i < kN0; ++i) g(i, l) = y[i] - free[i];
-    }
-    Eigen::VectorXd target(kN0);
-    for (int i = 0; i < kN0; ++i) target[i] = request.setpoint(0, i) - free[i];
-    const Eigen::MatrixXd hess = q * g.transpose() * g + r * Eigen::MatrixXd::Identity(kNc, kNc);
-    const Eigen::VectorXd du_star = hess.ldlt().solve(q * g.transpose() * target);
+      // ŷ = ŷ_free + G Δu; G's column l is the response to a unit step starting at l.
+      const std::vector<double> free =
+          SimulateSiso(request.history, std::vector<double>(kN0, u_prev));
+      Eigen::MatrixXd g(kN0, kNc);
+      for (int l = 0; l < kNc; ++l) {
+        std::vector<double> u(kN0, u_prev);
+        for (int j = l; j < kN0; ++j) u[j] += 1.0;
+        const std::vector<double> y = SimulateSiso(request.history, u);
+        for (int i = 0; i < kN0; ++i) g(i, l) = y[i] - free[i];
+      }
+      Eigen::VectorXd target(kN0);
+      for (int i = 0; i < kN0; ++i) target[i] = request.setpoint(0, i) - free[i];
+      const Eigen::MatrixXd hess = q * g.transpose() * g + r * Eigen::MatrixXd::Identity(kNc, kNc);
+      const Eigen::VectorXd du_star = hess.ldlt().solve(q * g.transpose() * target);
 
-    absl::StatusOr<NmpcResult> result = (*nmpc)->OptimizeMove(request);
-    ASSERT_TRUE(result.ok()) << result.status();
-    EXPECT_EQ(result->rung, Rung::kFullSolve) << result->fallback_reason;
-    EXPECT_EQ(result->full_solve.termination, SolveTermination::kConverged)
-        << result->full_solve.message;
-    Eigen::VectorXd du(kNc);
-    double u = u_prev;
-    for (int j = 0; j < kNc; ++j) {
-      du[j] = result->plan(0, j) - u;
-      u = result->plan(0, j);
+      absl::StatusOr<NmpcResult> result = (*nmpc)->OptimizeMove(request);
+      ASSERT_TRUE(result.ok()) << result.status();
+      EXPECT_EQ(result->rung, Rung::kFullSolve) << result->fallback_reason;
+      EXPECT_EQ(result->full_solve.termination, SolveTermination::kConverged)
+          << result->full_solve.message;
+      Eigen::VectorXd du(kNc);
+      double u = u_prev;
+      for (int j = 0; j < kNc; ++j) {
+        du[j] = result->plan(0, j) - u;
+        u = result->plan(0, j);
+      }
+      EXPECT_LE((du - du_star).cwiseAbs().maxCoeff(), 1e-6)
+          << "nmpc " << du.transpose() << "\nlstsq " << du_star.transpose();
+      // Inputs are held after Nc.
+      for (int j = kNc; j < kN0; ++j) EXPECT_EQ(result->plan(0, j), result->plan(0, kNc - 1));
+      const Eigen::VectorXd residual = g * du_star - target;
+      const double j_star = q * residual.squaredNorm() + r * du_star.squaredNorm();
+      EXPECT_NEAR(result->objective, j_star, 1e-8 * std::max(1.0, j_star));
     }
-    EXPECT_LE((du - du_star).cwiseAbs().maxCoeff(), 1e-6)
-        << "nmpc " << du.transpose() << "\nlstsq " << du_star.transpose();
-    // Inputs are held after Nc.
-    for (int j = kNc; j < kN0; ++j) EXPECT_EQ(result->plan(0, j), result->plan(0, kNc - 1));
-    const Eigen::VectorXd residual = g * du_star - target;
-    const double j_star = q * residual.squaredNorm() + r * du_star.squaredNorm();
-    EXPECT_NEAR(result->objective, j_star, 1e-8 * std::max(1.0, j_star));
   }
 }
 
