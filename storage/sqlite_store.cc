@@ -80,7 +80,8 @@ absl::Status ExplainOpenError(absl::Status s, const SqliteStoreOptions& options)
 
 absl::StatusOr<int> TakeLockFile(const std::string& db_path) {
   const std::string lock_path = db_path + ".lock";
-  const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  // Read-only is enough for flock, so a read-only lock file does not mask the database check.
+  const int fd = ::open(lock_path.c_str(), O_RDONLY | O_CREAT | O_CLOEXEC, 0644);
   if (fd < 0) {
     const int err = errno;
     if (err == EACCES || err == EROFS || err == EPERM) {

@@ -135,22 +135,16 @@ TEST_F(StoreOpenTest, SecondStoreOnTheSameFileIsRefused) {
   EXPECT_TRUE(SqliteStore::Open(Options()).ok());  // The lock goes with the store.
 }
 
-TEST_F(StoreOpenTest, ReadOnlyFileIsPermissionDenied) {
-  CreateStoreAndClose();
-  // Root ignores file modes, so the open runs in a child that drops to an unprivileged user;
-  // the child reports the status code and message through a pipe.
-  ASSERT_EQ(::chmod(dir_.path().c_str(), 0755), 0);
-  for (const char* f : {"fmpc.db", "fmpc.db.lock"}) {
-    ASSERT_EQ(::chmod(dir_.File(f).c_str(), 0444), 0) << f;
-  }
+// Opens the store in a child that drops root (root ignores file modes) and returns
+// "<code> <message>" of the result.
+std::string OpenAsUnprivileged(const SqliteStoreOptions& options) {
   int fds[2];
-  ASSERT_EQ(::pipe(fds), 0);
+  if (::pipe(fds) != 0) return "pipe failed";
   const pid_t pid = ::fork();
-  ASSERT_GE(pid, 0);
   if (pid == 0) {
     ::close(fds[0]);
     if (::geteuid() == 0 && (::setgid(65534) != 0 || ::setuid(65534) != 0)) ::_exit(3);
-    const absl::Status s = SqliteStore::Open(Options()).status();
+    const absl::Status s = SqliteStore::Open(options).status();
     const std::string report =
         std::to_string(static_cast<int>(s.code())) + " " + std::string(s.message());
     (void)!::write(fds[1], report.data(), report.size());
@@ -159,14 +153,39 @@ TEST_F(StoreOpenTest, ReadOnlyFileIsPermissionDenied) {
   ::close(fds[1]);
   std::string report;
   char buf[512];
-  for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;) report.append(buf, size_t(n));
+  for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;) {
+    report.append(buf, static_cast<size_t>(n));
+  }
   ::close(fds[0]);
   int wstatus = 0;
-  ASSERT_EQ(::waitpid(pid, &wstatus, 0), pid);
-  ASSERT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << "child failed to drop root";
-  EXPECT_EQ(report.substr(0, report.find(' ')),
-            std::to_string(static_cast<int>(absl::StatusCode::kPermissionDenied)))
-      << report;
+  ::waitpid(pid, &wstatus, 0);
+  if (!WIFEXITED(wstatus) || WEXITSTATUS(wstatus) != 0) return "child failed to drop root";
+  return report;
+}
+
+const std::string kPermissionDenied =
+    std::to_string(static_cast<int>(absl::StatusCode::kPermissionDenied));
+
+TEST_F(StoreOpenTest, ReadOnlyFileIsPermissionDenied) {
+  CreateStoreAndClose();
+  ASSERT_EQ(::chmod(dir_.path().c_str(), 0777), 0);  // The directory stays writable.
+  ASSERT_EQ(::chmod(dir_.File("fmpc.db").c_str(), 0444), 0);
+  ASSERT_EQ(::chmod(dir_.File("fmpc.db.lock").c_str(), 0444), 0);
+  const std::string report = OpenAsUnprivileged(Options());
+  EXPECT_EQ(report.substr(0, report.find(' ')), kPermissionDenied) << report;
+  EXPECT_THAT(report, HasSubstr("file is read-only")) << report;
+  EXPECT_THAT(report, HasSubstr("fmpc.db"));
+}
+
+TEST_F(StoreOpenTest, ReadOnlyDirectoryIsPermissionDenied) {
+  CreateStoreAndClose();
+  // The file is writable but its directory is not: the -wal and -shm files cannot be created.
+  ASSERT_EQ(::chmod(dir_.File("fmpc.db").c_str(), 0666), 0);
+  ASSERT_EQ(::chmod(dir_.path().c_str(), 0555), 0);
+  const std::string report = OpenAsUnprivileged(Options());
+  ASSERT_EQ(::chmod(dir_.path().c_str(), 0755), 0);
+  RecordProperty("message", report);
+  EXPECT_EQ(report.substr(0, report.find(' ')), kPermissionDenied) << report;
   EXPECT_THAT(report, HasSubstr("read-only"));
   EXPECT_THAT(report, HasSubstr("fmpc.db"));
 }
