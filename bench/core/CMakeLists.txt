@@ -4,6 +4,9 @@ fmpc_benchmark(fmpc_rules_bench
   DEPS fmpc_rules)
 # core/fractal: τ and χ timings (fmpc_fractal_bench) and the DESIGN §8 accuracy table
 # (fmpc_fractal_accuracy, a measurement program; docs/MODEL.md).
+fmpc_benchmark(fmpc_fractal_bench
+  SOURCES fractal_bench.cc
+  DEPS fmpc_fractal fmpc_core_testing)
 if(FMPC_BUILD_BENCH)
   add_executable(fmpc_fractal_accuracy fractal_accuracy.cc)
   target_link_libraries(fmpc_fractal_accuracy PRIVATE fmpc_fractal fmpc_rules fmpc_core_testing)

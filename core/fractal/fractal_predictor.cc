@@ -110,16 +110,22 @@ absl::Status ChiOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("context_width: must be finite and >= 0, got ", context_width));
   }
+  if (!(context_filter >= 0.0 && context_filter <= 1.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("context_filter: must be in [0, 1], got ", context_filter));
+  }
   if (max_horizon < 1) {
     return absl::InvalidArgumentError(absl::StrCat("max_horizon: must be >= 1, got ", max_horizon));
   }
   return absl::OkStatus();
 }
 
-absl::StatusOr<FractalChi> FractalChi::Create(FractalRuleSet set, const ChiOptions& options) {
+absl::StatusOr<FractalChi> FractalChi::Create(FractalRuleSet set_in, const ChiOptions& options) {
   FMPC_RETURN_IF_ERROR(options.Validate());
-  FMPC_RETURN_IF_ERROR(set.CheckConsistent());
+  FMPC_RETURN_IF_ERROR(set_in.CheckConsistent());
   FractalChi chi;
+  chi.set_ = std::move(set_in);
+  const FractalRuleSet& set = chi.set_;
   chi.options_ = options;
   ChiOptions& o = chi.options_;
   if (o.core == 0.0) o.core = set.options.epsilon;
@@ -155,7 +161,9 @@ absl::StatusOr<FractalChi> FractalChi::Create(FractalRuleSet set, const ChiOptio
       known->col(j) = set.x.col(s).segment(l.h_offset(), chi.p_);
       out->col(j) = set.x.col(s).segment(l.o_offset(), l.ny);
       ctrl->col(j) = set.x.col(s).segment(l.c_offset(), l.c_size());
-      level->col(j) = set.u_level.col(s);
+      Eigen::VectorXd lev(l.nu);
+      chi.ContextLevel(set.u_level.col(s).data(), ctrl->col(j).data(), lev.data());
+      level->col(j) = lev;
     }
   };
   gather(active, &chi.known_, &chi.out_, &chi.ctrl_, &chi.level_);
@@ -173,8 +181,29 @@ absl::StatusOr<FractalChi> FractalChi::Create(FractalRuleSet set, const ChiOptio
     a.diagonal().array() += 1e-9 * a.trace() + 1e-300;
     chi.prior_ = a.ldlt().solve(chi.unit_ * t.transpose());
   }
-  chi.set_ = std::move(set);
   return chi;
+}
+
+template <typename T>
+void FractalChi::ContextLevel(const T* u_level, const T* c, T* out) const {
+  const int nu = set_.layout.nu, m = set_.layout.m;
+  const double lambda = options_.context_filter;
+  for (int i = 0; i < nu; ++i) {
+    if (lambda == 0.0) {
+      out[i] = u_level[i];
+      continue;
+    }
+    // u_{k−j} = u_k − Σ_{l<j} Δu_{k−l}.
+    T u = u_level[i], acc = u_level[i];
+    double w = 1.0, wsum = 1.0;
+    for (int j = 1; j <= m; ++j) {
+      u = u - c[(j - 1) * nu + i];
+      w *= lambda;
+      wsum += w;
+      acc += w * u;
+    }
+    out[i] = acc / wsum;
+  }
 }
 
 template <typename T>
@@ -215,9 +244,17 @@ ChiStepInfo FractalChi::Quiescent(const T* q, const T* c, const T* u_level, T* o
 }
 
 template <typename T>
-ChiStepInfo FractalChi::Increment(const T* h, const T* c, const T* u_level, T* o) const {
+ChiStepInfo FractalChi::Increment(const T* h, const T* c, const T* u_now, T* o) const {
   using std::sqrt;
   const IncrementalLayout& l = set_.layout;
+  T lbuf[16];
+  std::vector<T> lheap;
+  T* u_level = lbuf;
+  if (l.nu > 16) {
+    lheap.resize(static_cast<size_t>(l.nu));
+    u_level = lheap.data();
+  }
+  ContextLevel(u_now, c, u_level);
   // Known part q = h (outputs) or [h | c] (joint).
   T qbuf[64];
   std::vector<T> qheap;

@@ -57,8 +57,13 @@ struct ChiOptions {
   // over all representatives (so a sparse neighbourhood leans on the global incremental
   // model). Must be > 0.
   double ridge = 1e-3;
-  // > 0: input-level context kernel half-width w on ‖u_k − u_s‖ (scaled units). 0: off.
+  // > 0: input-level context kernel half-width w on ‖ū_k − ū_s‖ (scaled units). 0: off.
   double context_width = 0.0;
+  // The context level ū_k = Σ_j λ^j u_{k−j} / Σ_j λ^j over j = 0 … m (λ = context_filter in
+  // [0, 1]); u_{k−j} is recovered from u_k and the increments c, for rules and queries alike.
+  // λ = 0 uses u_k alone; λ > 0 approximates the lagged state the input has driven (for the
+  // CSTR, the reactor temperature that lags the inlet temperature).
+  double context_filter = 0.0;
   // Longest plan Predict accepts.
   int max_horizon = 200;
 
@@ -99,6 +104,8 @@ class FractalChi {
 
  private:
   FractalChi() = default;
+  template <typename T>
+  void ContextLevel(const T* u_level, const T* c, T* out) const;
   template <typename T>
   ChiStepInfo Quiescent(const T* q, const T* c, const T* u_level, T* o) const;
   template <typename T>

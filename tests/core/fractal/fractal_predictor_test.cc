@@ -2,12 +2,15 @@
 
 #include <cmath>
 #include <limits>
+#include <span>
 #include <random>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "core/fractal/fractal_reducer.h"
+#include "core/rules/raw_rule_predictor.h"
+#include "core/rules/raw_rule_set.h"
 #include "tests/core/testing/cstr_test_plant.h"
 
 namespace fmpc {
@@ -191,6 +194,64 @@ TEST(Prediction, BadInputIsInvalidArgument) {
                 .status()
                 .code(),
             absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace fmpc
+
+namespace fmpc {
+namespace {
+
+// Fig. 10 on the CSTR: rules built at A_i = 1.00, tested at A_i = 1.05. R1 knows the operating
+// level but not the disturbance; χ(S) is disturbance-invariant.
+TEST(Prediction, FractalBeatsRawOffDesign) {
+  testing::AprbsOptions a;
+  a.seed = 1;
+  const testing::CstrRun id =
+      testing::ScaleCstrRun(testing::SimulateCstr(testing::Aprbs(2000, a), 1.0));
+  a.seed = 2;
+  const testing::CstrRun off =
+      testing::ScaleCstrRun(testing::SimulateCstr(testing::Aprbs(300, a), 1.05));
+  ModelSpec spec;
+  spec.output_tags = {"R"};
+  spec.input_tags = {"Ti"};
+  spec.output_ranges = {EngineeringRange{CstrTestPlant::kRLo, CstrTestPlant::kRHi}};
+  spec.input_ranges = {EngineeringRange{CstrTestPlant::kTiLo, CstrTestPlant::kTiHi}};
+  spec.ts_us = 15'000'000;
+  spec.output_order = 3;
+  spec.input_order = 3;
+  Eigen::MatrixXd seg(id.y.rows(), 2);
+  seg << id.y, id.u;
+  auto r1 = RawRuleSet::BuildFromScaled(spec, std::span<const Eigen::MatrixXd>(&seg, 1));
+  ASSERT_TRUE(r1.ok()) << r1.status();
+  auto rules = ExtractIncrementalRules({ScaledSegment{id.y, id.u}}, IncrementalLayout{});
+  ASSERT_TRUE(rules.ok());
+  FractalOptions fo;  // joint, ε = 0.05
+  auto s = ReduceRules(*rules, fo);
+  ASSERT_TRUE(s.ok());
+  ChiOptions co;
+  co.variant = ChiVariant::kLocalLinear;
+  co.context_width = 0.1;
+  co.context_filter = 0.78;
+  co.neighbors = 16;
+  auto chi = FractalChi::Create(*s, co);
+  ASSERT_TRUE(chi.ok());
+  double se_raw = 0.0, se_fractal = 0.0;
+  int count = 0;
+  for (int k = 3; k + 10 < off.y.rows(); ++k) {
+    double yh[4], uh[3], plan[10], o_raw[10], o_fr[10];
+    for (int j = 0; j < 4; ++j) yh[j] = off.y(k - 3 + j, 0);
+    for (int j = 0; j < 3; ++j) uh[j] = off.u(k - 3 + j, 0);
+    for (int j = 0; j < 10; ++j) plan[j] = off.u(k + j, 0);
+    SimulateRawRules(*r1, yh, uh, plan, 10, o_raw, nullptr);
+    chi->Predict(yh, uh, plan, 10, o_fr, nullptr);
+    se_raw += std::pow(o_raw[9] - off.y(k + 10, 0), 2);
+    se_fractal += std::pow(o_fr[9] - off.y(k + 10, 0), 2);
+    ++count;
+  }
+  const double rmse_raw = std::sqrt(se_raw / count), rmse_fractal = std::sqrt(se_fractal / count);
+  EXPECT_LT(2.0 * rmse_fractal, rmse_raw) << "fractal " << rmse_fractal << " raw " << rmse_raw;
+  EXPECT_LT(rmse_fractal, 0.03);  // and good in absolute terms (scaled units)
 }
 
 }  // namespace

@@ -1,0 +1,145 @@
+// Timings of τ and χ (DESIGN §7): τ on 1,000,000 SISO CSTR R2 rules (< 1 s on one core) and
+// a χ{S} 10-step prediction (< 5 µs). Each benchmark checks its answer and fails (SkipWithError)
+// when it is wrong: a fast wrong answer must not pass.
+//
+//   fmpc_fractal_bench [--benchmark_filter=...]
+#include <cmath>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+#include "core/fractal/fractal_predictor.h"
+#include "core/fractal/fractal_reducer.h"
+#include "tests/core/testing/cstr_test_plant.h"
+
+namespace fmpc {
+namespace {
+
+// R2 rules of one long APRBS identification run (cached: simulating 1e6 samples takes seconds).
+const IncrementalRules& CstrRules(int rules) {
+  static std::vector<std::pair<int, IncrementalRules>> cache;
+  for (const auto& [n, r] : cache) {
+    if (n == rules) return r;
+  }
+  testing::AprbsOptions a;
+  a.seed = 1;
+  const testing::CstrRun run =
+      testing::ScaleCstrRun(testing::SimulateCstr(testing::Aprbs(rules + 4, a), 1.0));
+  auto r = ExtractIncrementalRules({ScaledSegment{run.y, run.u}}, IncrementalLayout{});
+  cache.emplace_back(rules, *r);
+  return cache.back().second;
+}
+
+void BM_Tau(benchmark::State& state) {
+  const IncrementalRules& rules = CstrRules(static_cast<int>(state.range(0)));
+  FractalOptions o;  // joint, ε = 0.05, η = 1e-4
+  o.mode = state.range(1) == 0 ? SimilarityMode::kJoint : SimilarityMode::kOutputs;
+  ReductionSummary summary;
+  for (auto _ : state) {
+    auto s = ReduceRules(rules, o, &summary);
+    if (!s.ok() || s->rules_represented() != rules.size() || s->size() >= rules.size() ||
+        s->size() == 0) {
+      state.SkipWithError("tau: wrong answer (every rule must be represented, S smaller than R)");
+      return;
+    }
+    benchmark::DoNotOptimize(s->x.data());
+    state.counters["S"] = static_cast<double>(s->size());
+  }
+  state.counters["R"] = static_cast<double>(rules.size());
+  state.SetItemsProcessed(state.iterations() * rules.size());
+}
+BENCHMARK(BM_Tau)
+    ->Args({1'000'000, 0})
+    ->Args({1'000'000, 1})
+    ->Args({100'000, 0})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// χ{S} 10 steps over a fixed set of test windows; checked against the plant.
+void BM_Chi10Step(benchmark::State& state) {
+  const IncrementalRules& rules = CstrRules(2000);
+  FractalOptions fo;
+  fo.epsilon = 0.05;
+  auto s = ReduceRules(rules, fo);
+  ChiOptions co;
+  co.variant = state.range(0) == 0 ? ChiVariant::kAverage : ChiVariant::kLocalLinear;
+  if (state.range(0) == 1) {
+    co.context_width = 0.1;
+    co.context_filter = 0.78;
+    co.neighbors = 16;
+  }
+  auto chi = FractalChi::Create(*s, co);
+  testing::AprbsOptions a;
+  a.seed = 2;
+  const testing::CstrRun test =
+      testing::ScaleCstrRun(testing::SimulateCstr(testing::Aprbs(600, a), 1.0));
+  struct Window {
+    double yh[4], uh[3], plan[10], truth;
+  };
+  std::vector<Window> windows;
+  for (int k = 3; k + 10 < test.y.rows(); ++k) {
+    Window w;
+    for (int j = 0; j < 4; ++j) w.yh[j] = test.y(k - 3 + j, 0);
+    for (int j = 0; j < 3; ++j) w.uh[j] = test.u(k - 3 + j, 0);
+    for (int j = 0; j < 10; ++j) w.plan[j] = test.u(k + j, 0);
+    w.truth = test.y(k + 10, 0);
+    windows.push_back(w);
+  }
+  double out[10];
+  double se = 0.0;
+  for (const Window& w : windows) {
+    chi->Predict(w.yh, w.uh, w.plan, 10, out, nullptr);
+    se += (out[9] - w.truth) * (out[9] - w.truth);
+  }
+  const double rmse = std::sqrt(se / static_cast<double>(windows.size()));
+  if (!(rmse < 0.03)) {
+    state.SkipWithError("chi: 10-step RMSE above 0.03 (scaled): wrong answer");
+    return;
+  }
+  size_t i = 0;
+  for (auto _ : state) {
+    const Window& w = windows[i++ % windows.size()];
+    chi->Predict(w.yh, w.uh, w.plan, 10, out, nullptr);
+    benchmark::DoNotOptimize(out);
+  }
+  state.counters["S"] = static_cast<double>(s->size());
+  state.counters["rmse"] = rmse;
+}
+BENCHMARK(BM_Chi10Step)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// The NMPC's call: engineering units, 10 steps, with the exact 10 × 10 Jacobian.
+void BM_PredictorWithJacobian(benchmark::State& state) {
+  FractalOptions fo;
+  auto s = ReduceRules(CstrRules(2000), fo);
+  ChiOptions co;
+  co.variant = ChiVariant::kLocalLinear;
+  co.context_width = 0.1;
+  co.context_filter = 0.78;
+  co.neighbors = 16;
+  EngineeringRanges r;
+  r.y_lo = Eigen::VectorXd::Constant(1, testing::CstrTestPlant::kRLo);
+  r.y_hi = Eigen::VectorXd::Constant(1, testing::CstrTestPlant::kRHi);
+  r.u_lo = Eigen::VectorXd::Constant(1, testing::CstrTestPlant::kTiLo);
+  r.u_hi = Eigen::VectorXd::Constant(1, testing::CstrTestPlant::kTiHi);
+  auto pred = FractalRulePredictor::Create(*s, r, co);
+  testing::AprbsOptions a;
+  a.seed = 3;
+  const testing::CstrRun run = testing::SimulateCstr(testing::Aprbs(60, a), 1.0);
+  History h{run.y.middleRows(20, 4).transpose(), run.u.middleRows(20, 3).transpose()};
+  const Eigen::MatrixXd plan = run.u.middleRows(23, 10).transpose();
+  Eigen::MatrixXd p, jac;
+  for (auto _ : state) {
+    if (!(*pred)->Predict(h, plan, &p, &jac, nullptr).ok() || jac.rows() != 10 ||
+        !jac.allFinite() || std::abs(p(0, 9) - run.y(33, 0)) > 0.01) {
+      state.SkipWithError("predictor: failed or wrong");
+      return;
+    }
+    benchmark::DoNotOptimize(jac.data());
+  }
+}
+BENCHMARK(BM_PredictorWithJacobian)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace fmpc
+
+BENCHMARK_MAIN();
