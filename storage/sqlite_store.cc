@@ -52,6 +52,10 @@ absl::Status SqliteStoreOptions::Validate() const {
   if (enqueue_timeout < absl::ZeroDuration()) {
     return absl::InvalidArgumentError("enqueue_timeout: must be >= 0");
   }
+  if (max_database_bytes < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_database_bytes: must be >= 0, got ", max_database_bytes));
+  }
   if (wal_autocheckpoint_pages < 0) {
     return absl::InvalidArgumentError(
         absl::StrCat("wal_autocheckpoint_pages: must be >= 0, got ", wal_autocheckpoint_pages));
@@ -115,6 +119,12 @@ absl::Status Configure(SqliteDb& db, const SqliteStoreOptions& options) {
   if (got != "wal") {
     return absl::FailedPreconditionError(absl::StrCat(
         "database '", options.path, "': cannot switch to WAL mode (journal_mode is '", got, "')"));
+  }
+  if (options.max_database_bytes > 0) {
+    FMPC_ASSIGN_OR_RETURN(const int64_t page_size, db.QueryInt64("PRAGMA page_size"));
+    const int64_t pages = std::max<int64_t>(1, options.max_database_bytes / page_size);
+    FMPC_RETURN_IF_ERROR(
+        db.Exec(absl::StrCat("PRAGMA max_page_count = ", pages), "database: max_page_count"));
   }
   // The writer's page cache holds the interior pages of every tag's insertion point.
   FMPC_RETURN_IF_ERROR(db.Exec("PRAGMA cache_size = -65536", "database: cache size"));

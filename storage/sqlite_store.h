@@ -62,6 +62,9 @@ struct SqliteStoreOptions {
   int64_t max_group_samples = 1'000'000;
   // PRAGMA wal_autocheckpoint, pages (>= 0; 0 disables automatic checkpoints).
   int wal_autocheckpoint_pages = 4000;
+  // Cap on the database file, bytes (>= 0; 0 = no cap). Writes beyond it fail with
+  // RESOURCE_EXHAUSTED ("database or disk is full") exactly as a full disk would.
+  int64_t max_database_bytes = 0;
 
   // INVALID_ARGUMENT naming the field, e.g. "reader_connections: must be in [1, 64], got 0".
   absl::Status Validate() const;

@@ -2,6 +2,7 @@
 
 #include <utility>
 
+#include "absl/strings/str_cat.h"
 #include "absl/synchronization/notification.h"
 
 namespace fmpc::internal {
@@ -136,11 +137,19 @@ void Writer::RunGroup(std::deque<Item>& group) {
   absl::Status txn = ctx_.db().Exec("BEGIN IMMEDIATE", "storage: begin write transaction");
   int64_t failed_commits = 0;
   if (txn.ok()) {
-    for (size_t i = 0; i < group.size(); ++i) {
+    for (size_t i = 0; i < group.size() && txn.ok(); ++i) {
       absl::Status s = ctx_.db().Exec("SAVEPOINT op", "storage: savepoint");
       if (s.ok()) s = group[i].op(ctx_);
       if (s.ok()) {
         s = ctx_.db().Exec("RELEASE op", "storage: release savepoint");
+      } else if (sqlite3_get_autocommit(ctx_.db().get()) != 0) {
+        // SQLite rolled the whole transaction back itself (disk full, I/O error): the earlier
+        // operations are gone too, and running the rest would autocommit them one by one.
+        txn =
+            absl::Status(s.code(), absl::StrCat("storage: transaction rolled back: ", s.message()));
+        ctx_.ForgetTagIds();
+        failed_commits = 1;
+        break;
       } else {
         // Undo this operation only; the rest of the group still commits.
         (void)ctx_.db().Exec("ROLLBACK TO op; RELEASE op", "storage: rollback savepoint");
@@ -148,11 +157,13 @@ void Writer::RunGroup(std::deque<Item>& group) {
       }
       results[i] = std::move(s);
     }
-    txn = ctx_.db().Exec("COMMIT", "storage: commit");
-    if (!txn.ok()) {
-      (void)ctx_.db().Exec("ROLLBACK", "storage: rollback after failed commit");
-      ctx_.ForgetTagIds();
-      failed_commits = 1;
+    if (txn.ok()) {
+      txn = ctx_.db().Exec("COMMIT", "storage: commit");
+      if (!txn.ok()) {
+        (void)ctx_.db().Exec("ROLLBACK", "storage: rollback after failed commit");
+        ctx_.ForgetTagIds();
+        failed_commits = 1;
+      }
     }
   }
   {

@@ -393,5 +393,29 @@ TEST_F(SampleStoreTest, FullQueueRefusesAsyncIngestWithResourceExhausted) {
   EXPECT_EQ(All("q").size(), static_cast<size_t>(2 * ok.load()));
 }
 
+TEST_F(SampleStoreTest, FullDatabaseFailsTheWriteAndKeepsEarlierData) {
+  store_.reset();
+  options_.max_database_bytes = 256 * 1024;
+  absl::StatusOr<std::unique_ptr<SqliteStore>> small = SqliteStore::Open(options_);
+  ASSERT_TRUE(small.ok()) << small.status();
+  store_ = *std::move(small);
+  MustIngest({S("kept", 1, 1.0)});
+  absl::Status full;
+  int64_t ts = 0;
+  for (int call = 0; call < 100 && full.ok(); ++call) {
+    std::vector<SampleBatch> b(1);
+    for (int i = 0; i < 2000; ++i) b[0].samples.push_back(S("fill", ts++, 1.0));
+    full = store_->Ingest(std::move(b)).status();
+  }
+  EXPECT_EQ(full.code(), absl::StatusCode::kResourceExhausted) << full;
+  EXPECT_THAT(std::string(full.message()), HasSubstr("full"));
+  // The failed call left nothing behind, the store still answers, and earlier data is intact.
+  EXPECT_THAT(All("kept"), ElementsAre(StoredPoint{1, 1.0, Quality::kGood}));
+  EXPECT_EQ(All("fill").size() % 2000, 0u);
+  absl::StatusOr<std::string> integrity = store_->IntegrityCheck();
+  ASSERT_TRUE(integrity.ok());
+  EXPECT_EQ(*integrity, "ok");
+}
+
 }  // namespace
 }  // namespace fmpc
