@@ -5,6 +5,8 @@
 #include <cmath>
 #include <utility>
 
+#include <Eigen/LU>
+
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
 #include "plants/plant_registry.h"
@@ -42,32 +44,73 @@ double TrimScale(const Tag& tag, double y) {
   return y;
 }
 
-// Secant on the steady-state output: u[input] such that y[output] = target. Steps are limited
-// to 5 % of the input span so that each steady state starts near the previous one.
-absl::Status ApplyTrim(const Trim& trim, const PlantModel& model, const Eigen::VectorXd& d,
-                       Eigen::VectorXd* u, SteadyStateSummary* ss) {
+// Newton on the steady-state outputs: u[trims[i].input] such that y[trims[i].output] =
+// trims[i].target for all i. The Jacobian comes from forward differences once, then Broyden
+// updates; steps are limited to 5 % of each input span so that every steady state starts near
+// the previous one.
+absl::Status ApplyTrims(const std::vector<Trim>& trims, const PlantModel& model,
+                        const Eigen::VectorXd& d, Eigen::VectorXd* u, SteadyStateSummary* ss) {
+  const int n = static_cast<int>(trims.size());
   const InputConstraints c = model.input_constraints();
-  const Tag& tag = model.outputs()[trim.output];
-  const double span = c.u_max[trim.input] - c.u_min[trim.input];
-  const double goal = TrimScale(tag, trim.target);
-  double u0 = (*u)[trim.input];
-  double f0 = TrimScale(tag, ss->y[trim.output]) - goal;
-  double u1 = u0 + 1e-3 * span;
-  for (int it = 0; it < 30 && std::abs(ss->y[trim.output] - trim.target) > 1e-10; ++it) {
-    (*u)[trim.input] = u1;
-    FMPC_ASSIGN_OR_RETURN(SteadyStateSummary s1, Solve(model, *u, d, ss->x));
-    const double f1 = TrimScale(tag, s1.y[trim.output]) - goal;
+  auto residual = [&](const SteadyStateSummary& s) {
+    Eigen::VectorXd g(n);
+    for (int i = 0; i < n; ++i) {
+      const Tag& tag = model.outputs()[trims[i].output];
+      g[i] = TrimScale(tag, s.y[trims[i].output]) - TrimScale(tag, trims[i].target);
+    }
+    return g;
+  };
+  auto converged = [&](const SteadyStateSummary& s, double tol) {
+    for (const Trim& t : trims) {
+      if (std::abs(s.y[t.output] - t.target) > tol) return false;
+    }
+    return true;
+  };
+  Eigen::VectorXd span(n);
+  for (int i = 0; i < n; ++i) span[i] = c.u_max[trims[i].input] - c.u_min[trims[i].input];
+  Eigen::VectorXd g = residual(*ss);
+  Eigen::MatrixXd jac(n, n);
+  auto difference_jacobian = [&]() -> absl::Status {
+    for (int j = 0; j < n; ++j) {
+      Eigen::VectorXd up = *u;
+      up[trims[j].input] += 1e-3 * span[j];
+      FMPC_ASSIGN_OR_RETURN(SteadyStateSummary sj, Solve(model, up, d, ss->x));
+      jac.col(j) = (residual(sj) - g) / (1e-3 * span[j]);
+    }
+    return absl::OkStatus();
+  };
+  FMPC_RETURN_IF_ERROR(difference_jacobian());
+  for (int it = 0; it < 40 && !converged(*ss, 1e-10); ++it) {
+    Eigen::VectorXd step = jac.partialPivLu().solve(-g);
+    if (!step.allFinite()) break;
+    const double shrink = (step.cwiseAbs().cwiseQuotient(0.05 * span)).maxCoeff();
+    if (shrink > 1.0) step /= shrink;
+    Eigen::VectorXd trial = *u;
+    for (int i = 0; i < n; ++i) {
+      trial[trims[i].input] = std::clamp(trial[trims[i].input] + step[i],
+                                         c.u_min[trims[i].input], c.u_max[trims[i].input]);
+    }
+    Eigen::VectorXd du(n);
+    for (int i = 0; i < n; ++i) du[i] = trial[trims[i].input] - (*u)[trims[i].input];
+    if (du.squaredNorm() == 0.0) break;
+    FMPC_ASSIGN_OR_RETURN(SteadyStateSummary s1, Solve(model, trial, d, ss->x));
+    const Eigen::VectorXd g1 = residual(s1);
+    const bool poor = g1.norm() > 0.5 * g.norm();
+    jac += (g1 - g - jac * du) * du.transpose() / du.squaredNorm();
+    *u = trial;
     *ss = s1;
-    if (f1 == f0) break;
-    const double step = std::clamp(-f1 * (u1 - u0) / (f1 - f0), -0.05 * span, 0.05 * span);
-    u0 = u1;
-    f0 = f1;
-    u1 = std::clamp(u1 + step, c.u_min[trim.input], c.u_max[trim.input]);
+    g = g1;
+    // Broyden drifts on strongly nonlinear plants: refresh the Jacobian when progress stalls.
+    if (poor) FMPC_RETURN_IF_ERROR(difference_jacobian());
   }
-  if (std::abs(ss->y[trim.output] - trim.target) > 1e-8) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "trim: could not bring ", tag.name, " to ", trim.target, " with ",
-        model.inputs()[trim.input].name, " (reached ", ss->y[trim.output], ")"));
+  if (!converged(*ss, 1e-8)) {
+    std::string reached;
+    for (const Trim& t : trims) {
+      absl::StrAppend(&reached, reached.empty() ? "" : ", ", model.outputs()[t.output].name, " = ",
+                      ss->y[t.output], " (target ", t.target, ")");
+    }
+    return absl::FailedPreconditionError(
+        absl::StrCat("trim: the inputs could not reach the targets within bounds: ", reached));
   }
   return absl::OkStatus();
 }
@@ -78,7 +121,7 @@ absl::StatusOr<OperatingPoint> PointAt(const Scenario& s, const PlantModel& mode
   op.u = s.initial_input.size() ? s.initial_input : model.nominal_input();
   op.d = d;
   FMPC_ASSIGN_OR_RETURN(SteadyStateSummary ss, Solve(model, op.u, op.d, Eigen::VectorXd()));
-  if (s.trim.has_value()) FMPC_RETURN_IF_ERROR(ApplyTrim(*s.trim, model, op.d, &op.u, &ss));
+  if (!s.trims.empty()) FMPC_RETURN_IF_ERROR(ApplyTrims(s.trims, model, op.d, &op.u, &ss));
   op.x = ss.x;
   op.y = ss.y;
   op.setpoint = s.initial_setpoint.size() ? s.initial_setpoint : op.y;

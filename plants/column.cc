@@ -49,7 +49,7 @@ ColumnModel::ColumnModel(const ColumnParams& params) : params_(params) {
   states_.push_back({"x_D", "mol/mol", 0.0, 1.0});
   inputs_ = {{"L", "gmol/min", 0.7 * kNominalReflux, 1.3 * kNominalReflux},
              {"V", "gmol/min", 0.7 * kNominalBoilup, 1.3 * kNominalBoilup}};
-  outputs_ = {{"x_D", "mol/mol", 0.99, 1.0}, {"x_B", "mol/mol", 0.0, 0.01}};
+  outputs_ = {{"x_D", "mol/mol", 0.99, 1.0}, {"x_B", "mol/mol", 0.0, 0.005}};
   disturbances_ = {{"x_F", "mol/mol", 0.15, 0.35}};
 }
 

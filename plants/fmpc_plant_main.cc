@@ -1,7 +1,7 @@
 // fmpc-plant: the plant simulators from the command line.
 //
 //   fmpc-plant simulate --plant cstr --scenario fig7 --controller pid --out DIR [--tune iae]
-//   fmpc-plant steady-state --plant column --json
+//   fmpc-plant steady-state --plant column --json [--scenario fig11]
 //
 // simulate writes DIR/<scenario>_<controller>.csv (result_writer.h) and prints the metrics and
 // the tuning used as JSON; identification scenarios (--controller none) write one CSV per
@@ -99,11 +99,25 @@ absl::Status Simulate(const SimulateArgs& a) {
   return absl::OkStatus();
 }
 
-absl::Status SteadyState(const std::string& plant, bool json) {
+absl::Status SteadyState(const std::string& plant, const std::string& scenario_name, bool json) {
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(plant));
-  const Eigen::VectorXd u = model->nominal_input();
-  const Eigen::VectorXd d = model->nominal_disturbance();
-  FMPC_ASSIGN_OR_RETURN(SteadyStateSummary ss, SolveSteadyState(*model, u, d));
+  Eigen::VectorXd u = model->nominal_input();
+  Eigen::VectorXd d = model->nominal_disturbance();
+  SteadyStateOptions options;
+  if (!scenario_name.empty()) {
+    // The scenario's starting point (after its trims) instead of the nominal one.
+    FMPC_ASSIGN_OR_RETURN(Scenario scenario, FindScenario(scenario_name));
+    if (scenario.plant != plant) {
+      return absl::InvalidArgumentError(absl::StrCat("--scenario: ", scenario_name,
+                                                     " is for plant ", scenario.plant, ", not ",
+                                                     plant));
+    }
+    FMPC_ASSIGN_OR_RETURN(OperatingPoint op, InitialOperatingPoint(scenario, *model));
+    u = op.u;
+    d = op.d;
+    options.initial_state = op.x;
+  }
+  FMPC_ASSIGN_OR_RETURN(SteadyStateSummary ss, SolveSteadyState(*model, u, d, options));
   if (ss.termination != SteadyStateSummary::Termination::kConverged) {
     return absl::InternalError(absl::StrCat("steady state: ", ss.message));
   }
@@ -113,8 +127,9 @@ absl::Status SteadyState(const std::string& plant, bool json) {
     if (json) {
       std::cout << ColumnSteadyStateJson(p) << std::endl;
     } else {
-      std::cout << absl::StrFormat("x_D %.6f  x_B %.6f  D %.1f  B %.1f gmol/min\n", p.x_d,
-                                   p.x[0], p.distillate, p.bottoms);
+      std::cout << absl::StrFormat("L %.2f  V %.2f  x_F %.4f  ->  x_D %.6f  x_B %.6f  D %.1f  "
+                                   "B %.1f gmol/min\n",
+                                   u[0], u[1], d[0], p.x_d, p.x[0], p.distillate, p.bottoms);
       std::cout << "tray      x       y    T/degC        L        V\n";
       for (size_t n = 1; n < p.x.size(); ++n) {
         std::cout << absl::StrFormat("%4d  %.4f  %.4f  %8.3f  %7.0f  %7.0f\n", n, p.x[n], p.y[n],
@@ -153,9 +168,11 @@ int main(int argc, char** argv) {
   bool json = false;
   CLI::App* st = app.add_subcommand("steady-state", "print the nominal steady state");
   st->add_option("--plant", ss_plant, "cstr | jacketed_cstr | column")->required();
+  std::string ss_scenario;
+  st->add_option("--scenario", ss_scenario, "print this scenario's (trimmed) starting point");
   st->add_flag("--json", json, "JSON output");
   CLI11_PARSE(app, argc, argv);
-  absl::Status status = s->parsed() ? fmpc::Simulate(sim) : fmpc::SteadyState(ss_plant, json);
+  absl::Status status = s->parsed() ? fmpc::Simulate(sim) : fmpc::SteadyState(ss_plant, ss_scenario, json);
   if (!status.ok()) {
     std::cerr << "fmpc-plant: " << status.message() << std::endl;
     return 1;

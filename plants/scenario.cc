@@ -43,7 +43,7 @@ Scenario Column(std::string name, std::string description, double x_f_after, boo
   s.sample_period = 1.0;
   s.noise_percent = noise;
   s.seed = 14;
-  s.trim = Trim{0, 0, 0.998};
+  s.trims = {Trim{0, 0, 0.998}, Trim{1, 1, 0.001}};
   s.disturbance_steps = {{0.0, 0, x_f_after}};
   s.controlled_outputs = mimo ? std::vector<int>{0, 1} : std::vector<int>{0};
   s.manipulated_inputs = mimo ? std::vector<int>{0, 1} : std::vector<int>{0};
@@ -191,9 +191,19 @@ absl::Status Scenario::Validate(const PlantModel& model) const {
         "manipulated_inputs: must pair with controlled_outputs (", controlled_outputs.size(),
         " entries), got ", manipulated_inputs.size()));
   }
-  if (trim.has_value() && (trim->input < 0 || trim->input >= model.nu() || trim->output < 0 ||
-                           trim->output >= model.ny() || !std::isfinite(trim->target))) {
-    return absl::InvalidArgumentError("trim: input/output index out of range or target not finite");
+  for (size_t i = 0; i < trims.size(); ++i) {
+    const Trim& t = trims[i];
+    if (t.input < 0 || t.input >= model.nu() || t.output < 0 || t.output >= model.ny() ||
+        !std::isfinite(t.target)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "trims[", i, "]: input/output index out of range or target not finite"));
+    }
+    for (size_t j = 0; j < i; ++j) {
+      if (trims[j].input == t.input || trims[j].output == t.output) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("trims[", i, "]: input and output must differ from trims[", j, "]"));
+      }
+    }
   }
   if (excitation.has_value()) {
     const Excitation& e = *excitation;

@@ -17,13 +17,14 @@
 //   fig12  column SISO, x_F 0.3 → 0.25, 400 min
 //   fig13  column SISO, x_F 0.3 → 0.2, then set point 0.998 → 0.9975 at t = 150 min, 400 min
 //   fig14  column MIMO (x_D ↔ L, x_B ↔ V), x_F 0.3 → 0.2, 2 % noise, 400 min
-// Column scenarios start at the steady state with x_D = 0.998 (Table 2; the reflux is trimmed,
-// the boil-up nominal): see Scenario::trim.
+// Column scenarios start at Table 1's product specification, x_D = 0.998 and x_B = 0.001 (which
+// with F x_F = D x_D + B x_B gives Table 1's D = 13 495 gmol/min): reflux and boil-up are
+// trimmed to it, see Scenario::trims.
 // Identification scenarios (open loop, APRBS on the manipulated inputs; one segment per listed
 // disturbance value, each starting from its own steady state):
 //   ident_cstr            T_i ± 12 K around 427 K, A_i ∈ {1.0, 1.05}, 2000 samples each
 //   ident_jacketed_cstr   q, q_c ± 8 L/min, C_Af ∈ {1.0, 1.05}, 2000 samples each
-//   ident_column          L, V ± 3 % around the x_D = 0.998 point, x_F ∈ {0.3, 0.2}, 1500 min each
+//   ident_column          L, V ± 3 % around the x_D = 0.998, x_B = 0.001 point, x_F ∈ {0.3, 0.2}, 1500 min each
 #ifndef FMPC_PLANTS_SCENARIO_H_
 #define FMPC_PLANTS_SCENARIO_H_
 
@@ -47,7 +48,8 @@ struct ScheduledStep {
 };
 
 // Before the run, adjust input `input` so that output `output` sits at `target` at the initial
-// steady state (a 1-D secant on steady states; the other inputs stay as given).
+// steady state. Several trims are solved together (Newton with a Broyden-updated Jacobian on
+// steady states; mole fractions in logit coordinates); the other inputs stay as given.
 struct Trim {
   int input = 0;
   int output = 0;
@@ -76,7 +78,7 @@ struct Scenario {
   uint64_t seed = 1;           // noise seed
   Eigen::VectorXd initial_input;        // empty = the model's nominal input
   Eigen::VectorXd initial_disturbance;  // empty = the model's nominal disturbance
-  std::optional<Trim> trim;
+  std::vector<Trim> trims;
   Eigen::VectorXd initial_setpoint;     // empty = the outputs at the initial steady state
   std::vector<ScheduledStep> disturbance_steps;
   std::vector<ScheduledStep> setpoint_steps;

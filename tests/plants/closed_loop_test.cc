@@ -6,6 +6,7 @@
 #include <set>
 
 #include "gtest/gtest.h"
+#include "plants/column.h"
 #include "plants/cstr.h"
 #include "plants/pid_controller.h"
 #include "plants/plant_registry.h"
@@ -252,16 +253,22 @@ TEST(Identification, CstrRunHasOneSegmentPerDisturbanceValue) {
   EXPECT_EQ(RunIdentification(Get("fig7")).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
-TEST(ColumnScenario, TrimPutsTheTopAtTheTable2Purity) {
+TEST(ColumnScenario, TrimPutsTheColumnAtTheTable1ProductSpecs) {
   const Scenario s = Get("fig11");
   absl::StatusOr<std::unique_ptr<PlantModel>> m = MakePlantModel("column");
   ASSERT_TRUE(m.ok());
   absl::StatusOr<OperatingPoint> op = InitialOperatingPoint(s, **m);
   ASSERT_TRUE(op.ok()) << op.status();
   EXPECT_NEAR(op->y[0], 0.998, 1e-8);
+  EXPECT_NEAR(op->y[1], 0.001, 1e-8);
   EXPECT_NEAR(op->setpoint[0], 0.998, 1e-8);
-  EXPECT_EQ(op->u[1], (*m)->nominal_input()[1]);  // boil-up untouched
-  EXPECT_NEAR(op->u[0] / (*m)->nominal_input()[0], 1.0, 0.02);
+  // Within 5 % of Table 1's reflux and of the nominal boil-up.
+  EXPECT_NEAR(op->u[0] / (*m)->nominal_input()[0], 1.0, 0.05) << op->u[0];
+  EXPECT_NEAR(op->u[1] / (*m)->nominal_input()[1], 1.0, 0.05) << op->u[1];
+  absl::StatusOr<ColumnProfile> p =
+      static_cast<const ColumnModel&>(**m).Profile(op->x, op->u, op->d);
+  ASSERT_TRUE(p.ok());
+  EXPECT_NEAR(p->distillate, 13495.0, 2.0);  // Table 1, by the component balance
 }
 
 }  // namespace
