@@ -46,13 +46,15 @@ struct FuzzyParams {
   }
 };
 
-// μ_i of one element (see the file comment). β = 0 makes it a crisp box of half-width α.
+// μ_i of one element (see the file comment). β = 0 makes it a crisp open box of half-width α.
 template <typename T>
 T TrapezoidMembership(const T& z, double center, double alpha, double beta) {
   using std::abs;
   const T d = abs(z - center);
+  // β = 0: the open box |z − a| < α, the same box the index searches.
+  if (beta <= 0.0) return d < alpha ? T(1.0) : T(0.0);
   if (d <= alpha) return T(1.0);
-  if (beta <= 0.0 || d >= alpha + beta) return T(0.0);
+  if (d >= alpha + beta) return T(0.0);
   return (T(alpha + beta) - d) / T(beta);
 }
 

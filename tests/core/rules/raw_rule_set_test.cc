@@ -242,7 +242,9 @@ TEST(FuzzyMembership, TrapezoidHasAFlatTopAndALinearFlank) {
   EXPECT_NEAR(TrapezoidMembership(0.7, 0.5, 0.1, 0.2), 0.5, 1e-12);
   EXPECT_NEAR(TrapezoidMembership(0.3, 0.5, 0.1, 0.2), 0.5, 1e-12);
   EXPECT_EQ(TrapezoidMembership(0.8, 0.5, 0.1, 0.2), 0.0);
-  EXPECT_EQ(TrapezoidMembership(0.61, 0.5, 0.1, 0.0), 0.0);  // β = 0: a crisp box
+  EXPECT_EQ(TrapezoidMembership(0.61, 0.5, 0.1, 0.0), 0.0);  // β = 0: a crisp box ...
+  EXPECT_EQ(TrapezoidMembership(0.55, 0.5, 0.1, 0.0), 1.0);
+  EXPECT_EQ(TrapezoidMembership(0.5, 0.25, 0.25, 0.0), 0.0);  // ... open, like the index's
 }
 
 TEST(FuzzyMembership, TNormsCombineElementMemberships) {
