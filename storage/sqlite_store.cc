@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cstring>
 #include <limits>
@@ -198,27 +199,33 @@ struct PendingIngest {
   int64_t valid_samples = 0;
 };
 
-constexpr std::string_view kInsertSample =
-    "INSERT INTO samples(tag_id, ts_us, value, quality) VALUES(?1, ?2, ?3, ?4) "
-    "ON CONFLICT(tag_id, ts_us) DO NOTHING";
 constexpr std::string_view kReplaceSample =
     "UPDATE samples SET value = ?3, quality = ?4 WHERE tag_id = ?1 AND ts_us = ?2";
 
 // Rows per multi-row INSERT: one statement step per chunk instead of per sample (the step, not
-// the B-tree, dominates the cost of small rows). 4 parameters per row, well under SQLite's limit.
-constexpr int kChunkRows = 64;
+// the B-tree, dominates the cost of small rows). A batch is cut into chunks of 64, then 16, 4 and
+// 1 rows for the tail. 4 parameters per row, well under SQLite's limit.
+constexpr std::array<int, 4> kChunkRows = {64, 16, 4, 1};
 
-const std::string& ChunkInsertSql() {
-  static const std::string* const sql = [] {
-    auto* text = new std::string("INSERT INTO samples(tag_id, ts_us, value, quality) VALUES ");
-    for (int r = 0; r < kChunkRows; ++r) {
-      absl::StrAppend(text, r == 0 ? "" : ", ", "(?", 4 * r + 1, ", ?", 4 * r + 2, ", ?", 4 * r + 3,
-                      ", ?", 4 * r + 4, ")");
+// The INSERT text for `rows` rows (one of kChunkRows).
+std::string_view ChunkInsertSql(int rows) {
+  static const std::array<std::string, kChunkRows.size()>* const texts = [] {
+    auto* out = new std::array<std::string, kChunkRows.size()>();
+    for (size_t k = 0; k < kChunkRows.size(); ++k) {
+      std::string& text = (*out)[k];
+      text = "INSERT INTO samples(tag_id, ts_us, value, quality) VALUES ";
+      for (int r = 0; r < kChunkRows[k]; ++r) {
+        absl::StrAppend(&text, r == 0 ? "" : ", ", "(?", 4 * r + 1, ", ?", 4 * r + 2, ", ?",
+                        4 * r + 3, ", ?", 4 * r + 4, ")");
+      }
+      absl::StrAppend(&text, " ON CONFLICT(tag_id, ts_us) DO NOTHING");
     }
-    absl::StrAppend(text, " ON CONFLICT(tag_id, ts_us) DO NOTHING");
-    return text;
+    return out;
   }();
-  return *sql;
+  for (size_t k = 0; k < kChunkRows.size(); ++k) {
+    if (kChunkRows[k] == rows) return (*texts)[k];
+  }
+  return (*texts).back();  // Not reached: callers pass a kChunkRows value.
 }
 
 absl::Status BindSampleAt(SqliteStmt& stmt, int first, int64_t tag_id, const Sample& s) {
@@ -235,9 +242,7 @@ absl::Status BindSampleAt(SqliteStmt& stmt, int first, int64_t tag_id, const Sam
 // sample order, so the last occurrence of a key wins, exactly as one-by-one application would.
 absl::Status ApplyRows(WriteContext& ctx, const SampleBatch& batch, size_t begin, int count,
                        const std::vector<int64_t>& tag_ids, IngestResult& result) {
-  FMPC_ASSIGN_OR_RETURN(
-      SqliteStmt * insert,
-      ctx.Stmt(count == kChunkRows ? std::string_view(ChunkInsertSql()) : kInsertSample));
+  FMPC_ASSIGN_OR_RETURN(SqliteStmt * insert, ctx.Stmt(ChunkInsertSql(count)));
   {
     ScopedReset reset(*insert);
     for (int r = 0; r < count; ++r) {
@@ -281,10 +286,11 @@ absl::Status ApplyIngest(WriteContext& ctx, PendingIngest& pending) {
       FMPC_ASSIGN_OR_RETURN(tag_ids[i], ctx.TagId(batch.samples[i].tag, now_us));
     }
     size_t i = 0;
-    for (; i + kChunkRows <= n; i += kChunkRows) {
-      FMPC_RETURN_IF_ERROR(ApplyRows(ctx, batch, i, kChunkRows, tag_ids, pending.result));
+    for (const int rows : kChunkRows) {
+      for (; i + static_cast<size_t>(rows) <= n; i += static_cast<size_t>(rows)) {
+        FMPC_RETURN_IF_ERROR(ApplyRows(ctx, batch, i, rows, tag_ids, pending.result));
+      }
     }
-    for (; i < n; ++i) FMPC_RETURN_IF_ERROR(ApplyRows(ctx, batch, i, 1, tag_ids, pending.result));
   }
   return absl::OkStatus();
 }

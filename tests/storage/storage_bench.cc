@@ -204,6 +204,8 @@ void BM_RawInsert(benchmark::State& state) {
 
 BENCHMARK(BM_WriterIngest)
     ->ArgNames({"batch", "producers", "full_sync"})
+    ->Args({100, 16, 1})  // Many small concurrent calls: what group commit is for.
+    ->Args({1'000, 8, 1})
     ->Args({1'000, 1, 1})
     ->Args({10'000, 1, 1})
     ->Args({100'000, 1, 1})
