@@ -21,8 +21,9 @@
 // every rule; it exists as the baseline the benchmark measures against.
 //
 // Effective fuzzy parameters: α_i = rules.alpha; β_i = rules.beta, else q when quantized, else the
-// median max-norm distance from a rule to its nearest distinct neighbour (estimated over at most
-// 4096 evenly spaced rules; 0.01 when no two rules differ). They are stored with the set
+// rules' typical spacing: for at most 4096 evenly spaced rules, the smallest non-zero max-norm
+// distance among its 16 L2-nearest rules; β is the median of those (0.01 when no two rules
+// differ). They are stored with the set
 // (params()) and in its blob, so a decoded set predicts exactly as the built one.
 //
 // Ownership and thread-safety: RawRuleSet is an immutable value with shared ownership of its
@@ -30,7 +31,8 @@
 // threads at once. A default-constructed set is empty (size() == 0) and only good for assignment.
 //
 // Errors from Build (the message names the field):
-//   INVALID_ARGUMENT    spec.Validate() fails; a segment's column count is not ny + nu + nd;
+//   INVALID_ARGUMENT    spec.Validate() fails; no segment given; a segment's column count is not
+//                       ny + nu + nd (Build) or below ny + nu (BuildFromScaled);
 //                       a non-finite value (segments[s] row r column c); a scaled value beyond
 //                       ±kMaxAbsScaled (a wrong engineering range); q so small that a cell index
 //                       overflows
