@@ -15,4 +15,4 @@ endif()
 # core/nmpc: OptimizeMove in process, closed loop on the LTI predictor (docs/NMPC.md).
 fmpc_benchmark(fmpc_nmpc_bench
   SOURCES nmpc_bench.cc
-  DEPS fmpc_nmpc)
+  DEPS fmpc_nmpc fmpc_rules)

@@ -8,12 +8,16 @@
 // call that is not answered by a usable solve, fails the benchmark (SkipWithError).
 //
 // The Hessian argument compares Gauss–Newton (0, the default) with Ipopt's limited-memory
-// BFGS (1), the hook for comparing predictors and t-norms by iterations and objective.
+// BFGS (1). BM_OptimizeMoveRawRules compares the raw rule predictor's t-norms (0 min,
+// 1 product, 2 soft-min) in a closed loop on a nonlinear toy plant the rules were built from:
+// iterations, objective and IAE per call are the measurement DESIGN §4 asks for.
 //
 //   fmpc_nmpc_bench --benchmark_min_time=2
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <random>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -22,6 +26,8 @@
 
 #include "core/nmpc/linear_predictor.h"
 #include "core/nmpc/nmpc.h"
+#include "core/rules/raw_rule_predictor.h"
+#include "core/rules/raw_rule_set.h"
 
 namespace fmpc {
 namespace {
@@ -169,6 +175,118 @@ void BM_OptimizeMove2x2N10Nc3(benchmark::State& state) {
   RunClosedLoop(state, plant, o, {a, b});
 }
 BENCHMARK(BM_OptimizeMove2x2N10Nc3)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// The toy plant y+ = 0.6 y + 0.2 y₋₁ + 0.5 tanh(u) + 0.1 u₋₁ / (1 + y²).
+double ToyStep(double y0, double y1, double u0, double u1) {
+  return 0.6 * y0 + 0.2 * y1 + 0.5 * std::tanh(u0) + 0.1 * u1 / (1.0 + y0 * y0);
+}
+
+RawRulePredictor ToyRules(TNorm t_norm) {
+  ModelSpec spec;
+  spec.output_tags = {"y"};
+  spec.input_tags = {"u"};
+  spec.output_ranges = {{-2.5, 2.5}};
+  spec.input_ranges = {{-1.2, 1.2}};
+  spec.ts_us = 1'000'000;
+  spec.output_order = 1;
+  spec.input_order = 1;
+  spec.rules.alpha = 0.002;
+  // Wider than the data-derived β (≈ 0.003 here): with β that narrow one rule answers each
+  // query, the prediction is flat in the plan, and the optimizer never moves (DESIGN §8's
+  // "raw R1 does not move").
+  spec.rules.beta = 0.05;
+  spec.rules.t_norm = t_norm;
+  // Amplitude-modulated PRBS in [−1, 1], held 2–8 samples.
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> level(-1.0, 1.0);
+  std::uniform_int_distribution<int> hold(2, 8);
+  const int rows = 20000;
+  AlignedSegment seg;
+  seg.ts_us = spec.ts_us;
+  seg.values.resize(rows, 2);
+  double y0 = 0.0, y1 = 0.0, u0 = 0.0, u1 = 0.0;
+  for (int k = 0, left = 0; k < rows; ++k) {
+    if (left-- <= 0) {
+      u0 = level(rng);
+      left = hold(rng);
+    }
+    seg.values(k, 0) = y0;
+    seg.values(k, 1) = u0;
+    const double next = ToyStep(y0, y1, u0, u1);
+    y1 = y0;
+    y0 = next;
+    u1 = u0;
+  }
+  const std::vector<AlignedSegment> segs = {seg};
+  return RawRulePredictor(RawRuleSet::Build(spec, segs).value());
+}
+
+void BM_OptimizeMoveRawRules(benchmark::State& state) {
+  const TNorm t_norm = state.range(0) == 0   ? TNorm::kMin
+                       : state.range(0) == 1 ? TNorm::kProduct
+                                             : TNorm::kSoftMin;
+  const RawRulePredictor rules = ToyRules(t_norm);
+  NmpcOptions o;
+  o.horizon = 10;
+  o.control_horizon = 4;
+  o.move_weight = Eigen::VectorXd::Constant(1, 0.01);
+  o.u_min = Eigen::VectorXd::Constant(1, -1.0);
+  o.u_max = Eigen::VectorXd::Constant(1, 1.0);
+  o.du_max = Eigen::VectorXd::Constant(1, 0.3);
+  o.time_budget_s = 0.2;
+  auto nmpc_or = Nmpc::Create(&rules, o);
+  if (!nmpc_or.ok()) {
+    state.SkipWithError(std::string(nmpc_or.status().message()).c_str());
+    return;
+  }
+  Nmpc& nmpc = **nmpc_or;
+  History h;
+  h.y = Eigen::MatrixXd::Zero(1, 2);
+  h.u = Eigen::MatrixXd::Zero(1, 1);
+  double u_prev = 0.0, iterations = 0.0, objective = 0.0, iae = 0.0;
+  int64_t calls = 0, solved = 0;
+  std::vector<double> times_us;
+  for (auto _ : state) {
+    const double ys = (calls / 20) % 2 == 0 ? 1.0 : -0.5;
+    NmpcRequest request;
+    request.history = h;
+    request.setpoint = Eigen::MatrixXd::Constant(1, 1, ys);
+    const auto t0 = std::chrono::steady_clock::now();
+    absl::StatusOr<NmpcResult> result = nmpc.OptimizeMove(request);
+    const auto t1 = std::chrono::steady_clock::now();
+    if (!result.ok()) {
+      state.SkipWithError(std::string(result.status().message()).c_str());
+      return;
+    }
+    times_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    const double u = result->move[0];
+    if (u < -1.0 - 1e-9 || u > 1.0 + 1e-9 || std::abs(u - u_prev) > 0.3 + 1e-9) {
+      state.SkipWithError("move outside bounds or rate limits");
+      return;
+    }
+    if (result->rung == Rung::kFullSolve || result->rung == Rung::kRelaxedSolve) ++solved;
+    iterations += result->full_solve.iterations;
+    if (std::isfinite(result->objective)) objective += result->objective;
+    ++calls;
+    state.PauseTiming();
+    const double next = ToyStep(h.y(0, 1), h.y(0, 0), u, h.u(0, 0));
+    h.y(0, 0) = h.y(0, 1);
+    h.y(0, 1) = next;
+    h.u(0, 0) = u;
+    u_prev = u;
+    iae += std::abs(next - ys);
+    state.ResumeTiming();
+  }
+  const double n = calls > 0 ? static_cast<double>(calls) : 1.0;
+  state.counters["p50_us"] = Percentile(times_us, 0.50);
+  state.counters["p99_us"] = Percentile(times_us, 0.99);
+  state.counters["iterations"] = iterations / n;
+  state.counters["objective"] = objective / n;
+  state.counters["iae_per_step"] = iae / n;
+  state.counters["solved_fraction"] = static_cast<double>(solved) / n;
+}
+BENCHMARK(BM_OptimizeMoveRawRules)->Arg(0)->Arg(1)->Arg(2)->Iterations(200)->Unit(
+    benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace fmpc

@@ -477,9 +477,11 @@ IpoptOutcome IpoptSession::Solve(const MoveProblem& problem, const Eigen::Vector
   } catch (const std::exception& e) {
     out.summary.termination = SolveTermination::kFailed;
     out.summary.message = absl::StrCat("ipopt: exception: ", e.what());
+    impl_->solved_once = false;  // never re-optimize from a state an exception interrupted
   } catch (...) {
     out.summary.termination = SolveTermination::kFailed;
     out.summary.message = "ipopt: unknown exception";
+    impl_->solved_once = false;
   }
   out.summary.wall_time_s = Seconds(Clock::now() - start);
   return out;
