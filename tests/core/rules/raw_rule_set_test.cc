@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <thread>
 #include <vector>
 
 #include "core/autodiff/jet.h"
@@ -399,6 +400,35 @@ TEST(FuzzyPrediction, JetGradientMatchesCentralDifferences) {
     // Jet division is x·(1/y): the value may differ from the double path in the last bit.
     EXPECT_NEAR(yj.a, y, 1e-14);
   }
+}
+
+// Copies share the rules and index; concurrent predictions must agree with serial ones.
+TEST(FuzzyPrediction, ConcurrentPredictionsOnSharedCopiesAgreeWithSerial) {
+  ModelSpec spec = Spec(1, 1, 2, 2);
+  spec.rules.beta = 0.05;
+  auto built =
+      RawRuleSet::BuildFromScaled(spec, std::vector<Eigen::MatrixXd>{FirstOrder(4000, 0.3, 6)});
+  ASSERT_TRUE(built.ok());
+  const RawRuleSet set = *built;
+  const RawRuleSet copy = set;  // shares the data
+  EXPECT_EQ(copy.antecedents().data(), set.antecedents().data());
+  std::vector<double> serial(400);
+  for (int q = 0; q < 400; ++q) {
+    set.PredictStep(set.antecedent(q * 9).data(), &serial[static_cast<size_t>(q)]);
+  }
+  std::vector<double> a(400), b(400);
+  std::thread t1([&] {
+    for (int q = 0; q < 400; ++q)
+      set.PredictStep(set.antecedent(q * 9).data(), &a[static_cast<size_t>(q)]);
+  });
+  std::thread t2([&] {
+    for (int q = 0; q < 400; ++q)
+      copy.PredictStep(copy.antecedent(q * 9).data(), &b[static_cast<size_t>(q)]);
+  });
+  t1.join();
+  t2.join();
+  EXPECT_EQ(a, serial);
+  EXPECT_EQ(b, serial);
 }
 
 // ---------------------------------------------------------------------------------------------
