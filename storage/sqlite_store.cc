@@ -131,11 +131,14 @@ absl::Status Configure(SqliteDb& db, const SqliteStoreOptions& options) {
   FMPC_RETURN_IF_ERROR(db.Exec("PRAGMA cache_size = -65536", "database: cache size"));
   const char* sync =
       options.synchronous == SqliteStoreOptions::Synchronous::kFull ? "FULL" : "NORMAL";
-  FMPC_RETURN_IF_ERROR(db.Exec(absl::StrCat("PRAGMA synchronous = ", sync,
-                                            "; PRAGMA foreign_keys = ON;"
-                                            " PRAGMA wal_autocheckpoint = ",
-                                            options.wal_autocheckpoint_pages, ";"),
-                               "database: configure"));
+  FMPC_RETURN_IF_ERROR(db.Exec(
+      absl::StrCat(
+          "PRAGMA synchronous = ", sync,
+          "; PRAGMA foreign_keys = ON;"
+          " PRAGMA journal_size_limit = 67108864;"  // Truncate the WAL to 64 MiB after checkpoints.
+          " PRAGMA wal_autocheckpoint = ",
+          options.wal_autocheckpoint_pages, ";"),
+      "database: configure"));
   return absl::OkStatus();
 }
 
