@@ -137,8 +137,10 @@ class SampleStore {
   virtual absl::StatusOr<IngestResult> Ingest(std::vector<SampleBatch> batches) = 0;
 
   // Non-blocking form for callback-API servers: `done` runs exactly once, after COMMIT, on the
-  // store's writer thread (or inline, with RESOURCE_EXHAUSTED, when the queue is full). `done`
-  // must be quick and must not call blocking methods of this store.
+  // store's writer thread — or inline, before IngestAsync returns, when the queue is full
+  // (RESOURCE_EXHAUSTED), when the store is shutting down (UNAVAILABLE), when every sample was
+  // rejected (nothing to commit), and always in MemoryStore. `done` must be quick and must not
+  // call blocking methods of this store.
   virtual void IngestAsync(std::vector<SampleBatch> batches,
                            std::function<void(absl::StatusOr<IngestResult>)> done) = 0;
 
