@@ -458,6 +458,32 @@ absl::StatusOr<std::string> SqliteStore::IntegrityCheck() {
   return answer;
 }
 
+absl::Status SqliteStore::BackupTo(const std::string& dest_path) {
+  if (::access(dest_path.c_str(), F_OK) == 0) {
+    return absl::AlreadyExistsError(
+        absl::StrCat("dest_path: '", dest_path, "' exists; a backup never overwrites a file"));
+  }
+  FMPC_ASSIGN_OR_RETURN(SqliteDb dest,
+                        SqliteDb::Open(dest_path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE,
+                                       /*busy_timeout_ms=*/0));
+  ReaderPool::Lease conn = readers_->Acquire();
+  sqlite3_backup* backup = sqlite3_backup_init(dest.get(), "main", conn->db.get(), "main");
+  if (backup == nullptr) {
+    return dest.LastError(sqlite3_errcode(dest.get()),
+                          absl::StrCat("backup to '", dest_path, "': init"));
+  }
+  // One step copies every page inside one read transaction on the source: a single snapshot.
+  const int step = sqlite3_backup_step(backup, -1);
+  const int finish = sqlite3_backup_finish(backup);
+  if (step != SQLITE_DONE) {
+    return internal::SqliteError(step, nullptr, absl::StrCat("backup to '", dest_path, "'"));
+  }
+  if (finish != SQLITE_OK) {
+    return dest.LastError(finish, absl::StrCat("backup to '", dest_path, "': finish"));
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<int64_t> SqliteStore::SchemaVersion() {
   ReaderPool::Lease conn = readers_->Acquire();
   return conn->db.QueryInt64("PRAGMA user_version");

@@ -116,6 +116,12 @@ class SqliteStore final : public SampleStore, public RuleSetRepository {
   absl::StatusOr<Activation> ActivateRuleSet(std::string_view model, int64_t version) override;
   absl::StatusOr<Activation> RollbackRuleSet(std::string_view model) override;
 
+  // Online backup: copies one consistent snapshot of the database (everything committed when the
+  // copy starts) to `dest_path`, which must not exist, using SQLite's backup API from a reader
+  // connection — writes go on meanwhile. The copy opens as an ordinary store. Errors:
+  // ALREADY_EXISTS if dest_path exists; the mapped SQLite error naming dest_path otherwise.
+  absl::Status BackupTo(const std::string& dest_path);
+
   // Diagnostics: PRAGMA integrity_check's answer ("ok" when sound), on a reader connection.
   absl::StatusOr<std::string> IntegrityCheck();
   // PRAGMA user_version of the open file (== internal::kSchemaVersion after Open).

@@ -260,5 +260,27 @@ TEST_F(RuleSetRepositoryTest, DeleteModelRemovesItsRuleSetsAndNameCanBeReused) {
   EXPECT_EQ(*integrity, "ok");
 }
 
+TEST_F(RuleSetRepositoryTest, OnlineBackupOpensAsAStoreWithTheSameContent) {
+  MustCreate("m");
+  MustAdd("m", 1, true);
+  std::vector<SampleBatch> b(1);
+  b[0].samples = {{"y", 5, 1.5, Quality::kGood}};
+  ASSERT_TRUE(store_->Ingest(b).ok());
+  const std::string copy = dir_.File("backup.db");
+  ASSERT_TRUE(store_->BackupTo(copy).ok());
+  EXPECT_EQ(store_->BackupTo(copy).code(), absl::StatusCode::kAlreadyExists);
+  MustAdd("m", 2, true);  // After the snapshot: not in the copy.
+  SqliteStoreOptions copy_options;
+  copy_options.path = copy;
+  absl::StatusOr<std::unique_ptr<SqliteStore>> restored = SqliteStore::Open(copy_options);
+  ASSERT_TRUE(restored.ok()) << restored.status();
+  EXPECT_EQ((*restored)->GetModel("m")->active_version, 1);
+  EXPECT_EQ((*restored)->GetRuleSet("m", 0)->r_blob, MakeSet(1).r_blob);
+  SampleQuery q;
+  q.tags = {"y"};
+  EXPECT_EQ((*restored)->Query(q)->at(0).points.size(), 1u);
+  EXPECT_EQ((*restored)->IntegrityCheck().value(), "ok");
+}
+
 }  // namespace
 }  // namespace fmpc
