@@ -13,9 +13,9 @@
 // may have a file open at a time, in any process: Open takes an exclusive advisory lock on
 // "<path>.lock" (released automatically when the process dies, even by kill -9).
 //
-// Destruction commits everything already queued, closes the readers, then the writer (the
-// writer is the last connection, so it alone runs the final checkpoint). No method may be called
-// during or after destruction.
+// Destruction closes the readers, then commits everything already queued (every pending `done`
+// runs) and closes the writer: the writer is the last connection, so it alone runs the final
+// checkpoint. No method may be called during or after destruction.
 #ifndef FMPC_STORAGE_SQLITE_STORE_H_
 #define FMPC_STORAGE_SQLITE_STORE_H_
 
