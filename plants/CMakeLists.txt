@@ -7,6 +7,7 @@ fmpc_library(fmpc_plants
     cstr.cc
     internal/methanol_water.cc
     jacketed_cstr.cc
+    physical_model_predictor.cc
     pid_controller.cc
     plant.cc
     plant_registry.cc
@@ -14,7 +15,7 @@ fmpc_library(fmpc_plants
     scenario.cc
     steady_state.cc
     sundials_handles.cc
-  DEPS fmpc_base fmpc_pid
+  DEPS fmpc_base fmpc_pid fmpc_nmpc
   SYSTEM_DEPS SUNDIALS::cvodes_shared SUNDIALS::nvecserial_shared
               SUNDIALS::sunlinsoldense_shared SUNDIALS::sunlinsolband_shared
               SUNDIALS::sunmatrixdense_shared SUNDIALS::sunmatrixband_shared)

@@ -39,6 +39,7 @@ class HoldController final : public Controller {
 struct SimulateArgs {
   std::string plant, scenario, controller = "pid", out, tune = "simc";
   double tau_c_factor = 1.0;
+  double travel_weight = 0.0;
   int max_evaluations = 150;
 };
 
@@ -85,6 +86,7 @@ absl::Status Simulate(const SimulateArgs& a) {
     o.type = a.controller == "pi" ? PidType::kPi : PidType::kPid;
     o.tau_c_factor = a.tau_c_factor;
     o.tune_by_iae = a.tune == "iae";
+    o.travel_weight = a.travel_weight;
     o.tuner.max_evaluations = a.max_evaluations;
     FMPC_ASSIGN_OR_RETURN(PidDesign design, DesignPid(scenario, o));
     extra = absl::StrCat("\"design\": ", JsonString(design.ToString(*model)));
@@ -164,6 +166,8 @@ int main(int argc, char** argv) {
   s->add_option("--tune", sim.tune, "simc (step test + SIMC) | iae (SIMC refined on the scenario)");
   s->add_option("--tau-c-factor", sim.tau_c_factor, "SIMC tau_c as a multiple of the delay");
   s->add_option("--max-evaluations", sim.max_evaluations, "IAE tuner budget");
+  s->add_option("--travel-weight", sim.travel_weight,
+                "IAE tuning: add this weight x (input travel / span) to the cost");
   std::string ss_plant;
   bool json = false;
   CLI::App* st = app.add_subcommand("steady-state", "print the nominal steady state");

@@ -114,6 +114,9 @@ double ScaledIae(const ClosedLoopResult& result, const PlantModel& model) {
 }
 
 absl::StatusOr<PidDesign> DesignPid(const Scenario& scenario, const PidDesignOptions& options) {
+  if (!(options.travel_weight >= 0.0) || !std::isfinite(options.travel_weight)) {
+    return absl::InvalidArgumentError("travel_weight: must be finite and >= 0");
+  }
   if (!(options.tau_c_factor > 0.0)) {
     return absl::InvalidArgumentError("tau_c_factor: must be > 0");
   }
@@ -149,7 +152,11 @@ absl::StatusOr<PidDesign> DesignPid(const Scenario& scenario, const PidDesignOpt
     for (size_t i = 0; i < loops.size(); ++i) loops[i].tuning = t[i];
     MultiLoopPid pid(name, loops);
     FMPC_ASSIGN_OR_RETURN(ClosedLoopResult r, RunClosedLoop(scenario, pid, op));
-    return ScaledIae(r, *model);
+    double travel = 0.0;
+    for (size_t i = 0; i < r.inputs.size(); ++i) {
+      travel += r.inputs[i].travel / model->inputs()[scenario.manipulated_inputs[i]].span();
+    }
+    return ScaledIae(r, *model) + options.travel_weight * travel;
   };
   std::vector<PidTuning> initial;
   for (const PidLoop& l : design.loops) initial.push_back(l.tuning);

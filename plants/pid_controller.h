@@ -60,6 +60,10 @@ struct PidDesignOptions {
   double tau_c_factor = 1.0;
   StepTestOptions step_test;
   bool tune_by_iae = false;  // refine the SIMC tuning by minimizing the scenario's IAE
+  // Added to the IAE cost: travel_weight · Σ_inputs travel / span (0 = pure IAE). Pure IAE
+  // drives the column loops into rate-limited chattering; docs/PLANTS.md §6 gives the effect
+  // of a weight on fig11.
+  double travel_weight = 0.0;
   TunerOptions tuner;
 };
 

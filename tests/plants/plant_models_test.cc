@@ -165,6 +165,26 @@ TEST_F(ColumnPlant, MoreRefluxPurifiesTheTop) {
   EXPECT_GT(p.TrueOutputs()[1], ss_.y[1]);
 }
 
+// The banded Jacobian is an approximation for the Newton iteration only: it must not change
+// the trajectory beyond the integration tolerance.
+TEST_F(ColumnPlant, BandedAndDenseJacobiansGiveTheSameTrajectory) {
+  PlantOptions dense;
+  dense.force_dense_jacobian = true;
+  auto a = Plant::Create(std::make_unique<ColumnModel>());
+  auto b = Plant::Create(std::make_unique<ColumnModel>(), dense);
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_TRUE((*a)->SetState(ss_.x).ok());
+  ASSERT_TRUE((*b)->SetState(ss_.x).ok());
+  const Eigen::VectorXd d = Eigen::VectorXd::Constant(1, 0.2);
+  for (int k = 0; k < 40; ++k) {
+    ASSERT_TRUE((*a)->Step(model_.nominal_input(), d, 1.0).ok());
+    ASSERT_TRUE((*b)->Step(model_.nominal_input(), d, 1.0).ok());
+  }
+  EXPECT_LT(((*a)->TrueOutputs() - (*b)->TrueOutputs()).cwiseAbs().maxCoeff(), 1e-5);
+  EXPECT_LT((*a)->TrueOutputs()[0], ss_.y[0] - 0.01);  // the top really moved
+  EXPECT_GT((*a)->counters().steps, 0);
+}
+
 TEST(PlantInterface, RejectsBadInputs) {
   auto plant = Plant::Create(std::make_unique<CstrModel>());
   ASSERT_TRUE(plant.ok());
