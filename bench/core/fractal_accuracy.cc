@@ -146,6 +146,31 @@ int Main(int argc, char** argv) {
   variants.push_back({"S joint, local_linear, filtered context", fo_of(joint, 0.05, 0), llf});
   variants.push_back({"S joint eps 0.02, local_linear, filtered context", fo_of(joint, 0.02, 0), llf});
   variants.push_back({"S joint eps 0.05 band 0.1, local_linear, filtered context", fo_of(joint, 0.05, 0.1), llf});
+  ChiOptions sch;
+  sch.variant = ChiVariant::kScheduledLinear;
+  sch.context_width = 0.15;
+  sch.context_filter = 0.85;
+  variants.push_back({"S joint, scheduled_linear, filtered context", fo_of(joint, 0.05, 0), sch});
+  variants.push_back({"S joint eps 0.02, scheduled_linear, filtered context", fo_of(joint, 0.02, 0), sch});
+  variants.push_back({"S joint eps 0.1, scheduled_linear, filtered context", fo_of(joint, 0.1, 0), sch});
+  if (std::getenv("FMPC_SCHED") != nullptr) {
+    for (double eps : {0.02, 0.05, 0.1}) {
+      for (double w : {0.05, 0.1, 0.15, 0.2, 0.3}) {
+        for (double lambda : {0.7, 0.78, 0.85, 0.9}) {
+          for (double ridge : {1e-3, 1e-2}) {
+            ChiOptions c = sch;
+            c.context_width = w;
+            c.context_filter = lambda;
+            c.ridge = ridge;
+            char name[128];
+            std::snprintf(name, sizeof(name), "sched eps %.2f w %.2f lambda %.2f ridge %g", eps, w,
+                          lambda, ridge);
+            variants.push_back({name, fo_of(joint, eps, 0.0), c});
+          }
+        }
+      }
+    }
+  }
   const std::string kBest = "S joint, local_linear, filtered context";
 
   if (std::getenv("FMPC_DIAG") != nullptr) {

@@ -62,11 +62,14 @@ void BM_Chi10Step(benchmark::State& state) {
   fo.epsilon = 0.05;
   auto s = ReduceRules(rules, fo);
   ChiOptions co;
-  co.variant = state.range(0) == 0 ? ChiVariant::kAverage : ChiVariant::kLocalLinear;
-  if (state.range(0) == 1) {
+  co.variant = static_cast<ChiVariant>(state.range(0));
+  if (co.variant == ChiVariant::kLocalLinear) {
     co.context_width = 0.1;
     co.context_filter = 0.78;
     co.neighbors = 16;
+  } else if (co.variant == ChiVariant::kScheduledLinear) {
+    co.context_width = 0.15;
+    co.context_filter = 0.85;
   }
   auto chi = FractalChi::Create(*s, co);
   testing::AprbsOptions a;
@@ -105,16 +108,17 @@ void BM_Chi10Step(benchmark::State& state) {
   state.counters["S"] = static_cast<double>(s->size());
   state.counters["rmse"] = rmse;
 }
-BENCHMARK(BM_Chi10Step)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+// 0: average, 1: local_linear + filtered context, 2: scheduled_linear + filtered context.
+BENCHMARK(BM_Chi10Step)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
 
 // The NMPC's call: engineering units, 10 steps, with the exact 10 × 10 Jacobian.
 void BM_PredictorWithJacobian(benchmark::State& state) {
   FractalOptions fo;
   auto s = ReduceRules(CstrRules(2000), fo);
   ChiOptions co;
-  co.variant = ChiVariant::kLocalLinear;
-  co.context_width = 0.1;
-  co.context_filter = 0.78;
+  co.variant = static_cast<ChiVariant>(state.range(0));
+  co.context_width = co.variant == ChiVariant::kScheduledLinear ? 0.15 : 0.1;
+  co.context_filter = co.variant == ChiVariant::kScheduledLinear ? 0.85 : 0.78;
   co.neighbors = 16;
   EngineeringRanges r;
   r.y_lo = Eigen::VectorXd::Constant(1, testing::CstrTestPlant::kRLo);
@@ -137,7 +141,7 @@ void BM_PredictorWithJacobian(benchmark::State& state) {
     benchmark::DoNotOptimize(jac.data());
   }
 }
-BENCHMARK(BM_PredictorWithJacobian)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_PredictorWithJacobian)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace fmpc

@@ -87,8 +87,10 @@ bool CholeskySolve(std::vector<T>& a, std::vector<T>& b, int dim, int rhs) {
 }  // namespace
 
 absl::Status ChiOptions::Validate() const {
-  if (variant != ChiVariant::kAverage && variant != ChiVariant::kLocalLinear) {
-    return absl::InvalidArgumentError("variant: must be kAverage or kLocalLinear");
+  if (variant != ChiVariant::kAverage && variant != ChiVariant::kLocalLinear &&
+      variant != ChiVariant::kScheduledLinear) {
+    return absl::InvalidArgumentError(
+        "variant: must be kAverage, kLocalLinear or kScheduledLinear");
   }
   if (!(core >= 0.0 && core < 1.0)) {
     return absl::InvalidArgumentError(absl::StrCat("core: must be in [0, 1), got ", core));
@@ -181,7 +183,46 @@ absl::StatusOr<FractalChi> FractalChi::Create(FractalRuleSet set_in, const ChiOp
     a.diagonal().array() += 1e-9 * a.trace() + 1e-300;
     chi.prior_ = a.ldlt().solve(chi.unit_ * t.transpose());
   }
+  chi.level_lo_ = chi.level_.minCoeff();
+  chi.level_hi_ = chi.level_.maxCoeff();
+  if (o.variant == ChiVariant::kScheduledLinear && l.nu == 1) {
+    const int g = kScheduleGrid;
+    const double pad = o.context_width > 0.0 ? o.context_width : 0.0;
+    chi.grid_lo_ = chi.level_lo_ - pad;
+    chi.grid_step_ = std::max(1e-12, (chi.level_hi_ + pad - chi.grid_lo_) / (g - 1));
+    const size_t block = static_cast<size_t>(chi.p_ * l.ny);
+    chi.grid_theta_.resize(block * static_cast<size_t>(g));
+    chi.grid_mass_.resize(static_cast<size_t>(g));
+    for (int i = 0; i < g; ++i) {
+      const double level = chi.grid_lo_ + i * chi.grid_step_;
+      chi.FitAtLevel(&level, &chi.grid_theta_[block * static_cast<size_t>(i)],
+                     &chi.grid_mass_[static_cast<size_t>(i)]);
+    }
+  }
   return chi;
+}
+
+void FractalChi::FitAtLevel(const double* level, double* theta, double* mass) const {
+  const int ny = set_.layout.ny, nu = set_.layout.nu;
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(p_, p_), b = Eigen::MatrixXd::Zero(p_, ny);
+  double wsum = 0.0;
+  for (Eigen::Index s = 0; s < unit_.cols(); ++s) {
+    const double w = ContextKernel(level, &level_(0, s), nu, options_.context_width);
+    if (!(w > 0.0)) continue;
+    wsum += w;
+    a.selfadjointView<Eigen::Lower>().rankUpdate(unit_.col(s), w);
+    b.noalias() += w * unit_.col(s) * (out_.col(s).transpose() / std::sqrt(norm2_[s]));
+  }
+  *mass = wsum;
+  Eigen::Map<Eigen::MatrixXd> th(theta, p_, ny);
+  if (!(wsum > 0.0)) {
+    th = prior_;
+    return;
+  }
+  const double lambda = options_.ridge * wsum;
+  a.diagonal().array() += lambda;
+  b += lambda * prior_;
+  th = a.selfadjointView<Eigen::Lower>().ldlt().solve(b);
 }
 
 template <typename T>
@@ -278,6 +319,7 @@ ChiStepInfo FractalChi::Increment(const T* h, const T* c, const T* u_now, T* o) 
     for (int i = 0; i < l.ny; ++i) o[i] = T(0.0);
     return ChiStepInfo{0.0, true};
   }
+  if (options_.variant == ChiVariant::kScheduledLinear) return Scheduled(q, u_level, o);
   // Directions: cos θ_s = ⟨q̂, k̂_s⟩ for all representatives in one matrix-vector product.
   Eigen::VectorXd qv(p_);
   for (int i = 0; i < p_; ++i) qv[i] = Value(q[i]);
@@ -346,6 +388,47 @@ ChiStepInfo FractalChi::Increment(const T* h, const T* c, const T* u_now, T* o) 
   const T scale = dot / norm2_[best];
   for (int i = 0; i < l.ny; ++i) o[i] = scale * out_(i, best);
   return ChiStepInfo{0.0, true};
+}
+
+template <typename T>
+ChiStepInfo FractalChi::Scheduled(const T* q, const T* u_level, T* o) const {
+  const int ny = set_.layout.ny;
+  const size_t block = static_cast<size_t>(p_ * ny);
+  if (set_.layout.nu == 1) {
+    // Linear interpolation between grid levels; clamped outside the grid.
+    const T x = (u_level[0] - grid_lo_) / grid_step_;
+    const int last = kScheduleGrid - 1;
+    int i = static_cast<int>(std::floor(Value(x)));
+    i = std::clamp(i, 0, last - 1);
+    T f = x - static_cast<double>(i);
+    if (f < 0.0) f = T(0.0);
+    if (f > 1.0) f = T(1.0);
+    const double* t0 = &grid_theta_[block * static_cast<size_t>(i)];
+    const double* t1 = t0 + block;
+    for (int r = 0; r < ny; ++r) {
+      T v(0.0);
+      for (int j = 0; j < p_; ++j) {
+        const size_t e = static_cast<size_t>(r * p_ + j);
+        v += (t0[e] + f * (t1[e] - t0[e])) * q[j];
+      }
+      o[r] = v;
+    }
+    const double fv = std::clamp(Value(x) - i, 0.0, 1.0);
+    const double mass = (1.0 - fv) * grid_mass_[static_cast<size_t>(i)] +
+                        fv * grid_mass_[static_cast<size_t>(i + 1)];
+    return ChiStepInfo{std::min(1.0, mass), !(mass > 0.0)};
+  }
+  // nu > 1: solve at this level (values only: θ is treated as locally constant in ū).
+  std::vector<double> lv(static_cast<size_t>(set_.layout.nu)), th(block);
+  for (int i = 0; i < set_.layout.nu; ++i) lv[static_cast<size_t>(i)] = Value(u_level[i]);
+  double mass = 0.0;
+  FitAtLevel(lv.data(), th.data(), &mass);
+  for (int r = 0; r < ny; ++r) {
+    T v(0.0);
+    for (int j = 0; j < p_; ++j) v += th[static_cast<size_t>(r * p_ + j)] * q[j];
+    o[r] = v;
+  }
+  return ChiStepInfo{std::min(1.0, mass), !(mass > 0.0)};
 }
 
 template <typename T>

@@ -15,6 +15,12 @@
 //                 the K best-matching representatives (weights (1 − ρ²/b²)², b the (K+1)-th
 //                 residual, times the context kernel), ridge-regularized: the same rules used
 //                 as local data. Homogeneous, so disturbance invariance is kept.
+//   kScheduledLinear  ô = θ(ū_k)ᵀ q: the kLocalLinear fit over every representative, weighted by
+//                 the input-level context kernel only (no direction weighting), so θ depends on
+//                 the context level ū_k alone. For nu = 1 it is precomputed on a grid of
+//                 kScheduleGrid levels and interpolated linearly (continuous in ū, exact
+//                 Jacobian of the interpolant); for nu > 1 it is solved per step. The fastest
+//                 variant and, on the CSTR, as accurate as kLocalLinear (docs/MODEL.md).
 // Then ŷ_{k+1} = y_k + ô. Multi-step prediction shifts the window, feeding back predictions and
 // the planned inputs. A quiescent query (‖h_q‖ and in joint mode ‖c_q‖ below η) uses the
 // quiescent representatives (unscaled, distance core..support × η); if none matches, ô = 0 (a
@@ -42,7 +48,7 @@
 
 namespace fmpc {
 
-enum class ChiVariant { kAverage = 0, kLocalLinear = 1 };
+enum class ChiVariant { kAverage = 0, kLocalLinear = 1, kScheduledLinear = 2 };
 
 struct ChiOptions {
   ChiVariant variant = ChiVariant::kAverage;
@@ -53,7 +59,7 @@ struct ChiOptions {
   // kLocalLinear: representatives used as local data (0: 4·p + 4, p the known dimension).
   // Fewer than p + 1 candidates fall back to kAverage for that step.
   int neighbors = 0;
-  // kLocalLinear: Tikhonov term ridge · Σw · ‖θ − θ0‖² with θ0 the global least-squares fit
+  // kLocalLinear, kScheduledLinear: Tikhonov term ridge · Σw · ‖θ − θ0‖² with θ0 the global least-squares fit
   // over all representatives (so a sparse neighbourhood leans on the global incremental
   // model). Must be > 0.
   double ridge = 1e-3;
@@ -81,6 +87,7 @@ struct ChiStepInfo {
 // directions of the known parts, consequents, context levels).
 class FractalChi {
  public:
+  static constexpr int kScheduleGrid = 512;
   // Errors: INVALID_ARGUMENT for invalid options or an inconsistent set, FAILED_PRECONDITION for
   // a set without any non-quiescent representative.
   static absl::StatusOr<FractalChi> Create(FractalRuleSet set, const ChiOptions& options);
@@ -109,6 +116,10 @@ class FractalChi {
   template <typename T>
   ChiStepInfo Quiescent(const T* q, const T* c, const T* u_level, T* o) const;
   template <typename T>
+  ChiStepInfo Scheduled(const T* q, const T* u_level, T* o) const;
+  // θ(level) by the weighted fit over every representative (double), and its kernel mass.
+  void FitAtLevel(const double* level, double* theta, double* mass) const;
+  template <typename T>
   ChiStepInfo LocalLinear(const T* q, const T* c, const T* u_level, const T& nq2,
                           const std::vector<double>& cosines, T* o) const;
 
@@ -125,6 +136,11 @@ class FractalChi {
   Eigen::MatrixXd ctrl_;    // nu·m × A, c_s (outputs mode)
   Eigen::MatrixXd level_;   // nu × A, u_s
   Eigen::MatrixXd prior_;   // p × ny, θ0: global fit, the ridge target of kLocalLinear
+  // kScheduledLinear (nu = 1): θ at grid levels lo + g·step, p·ny per level (column-major θ),
+  // and the context kernel mass Σκ there (coverage).
+  double grid_lo_ = 0.0, grid_step_ = 1.0;
+  std::vector<double> grid_theta_, grid_mass_;
+  double level_lo_ = 0.0, level_hi_ = 0.0;  // range of the representatives' context levels
   // Quiescent representatives.
   Eigen::MatrixXd q_known_, q_out_, q_ctrl_, q_level_;
 };

@@ -42,11 +42,15 @@ std::vector<Cluster> LeaderCluster(const std::vector<int64_t>& members, int dim,
   const double cos_min = std::sqrt(1.0 - epsilon * epsilon);
   std::vector<double> norms(count);
   for (size_t i = 0; i < count; ++i) norms[i] = vec(members[i]).norm();
-  // Points as seen by the tree: unit directions (scaled) or raw vectors.
+  // Points as seen by the tree: unit directions (scaled) or raw vectors. With both signs
+  // allowed, directions are folded onto the half-sphere x_0 ≥ 0, so that one query finds both
+  // x and −x; only a query within the cone's chord of the fold needs its mirror image too.
+  const bool fold = scaled && both_signs;
   std::vector<float> pts(count * static_cast<size_t>(dim));
   for (size_t i = 0; i < count; ++i) {
     const auto v = vec(members[i]);
-    const double inv = scaled ? 1.0 / norms[i] : 1.0;
+    double inv = scaled ? 1.0 / norms[i] : 1.0;
+    if (fold && v[0] < 0.0) inv = -inv;
     for (int d = 0; d < dim; ++d) pts[i * static_cast<size_t>(dim) + d] = static_cast<float>(v[d] * inv);
   }
   // The chord of the cone on the unit sphere, inflated for float rounding; hits are re-checked.
@@ -54,8 +58,10 @@ std::vector<Cluster> LeaderCluster(const std::vector<int64_t>& members, int dim,
   const float query_sq = static_cast<float>(chord_sq * 1.0001 + 1e-6);
   std::unique_ptr<internal::DirectionTree> tree;
   if (count >= static_cast<size_t>(kTreeThreshold)) {
-    tree = std::make_unique<internal::DirectionTree>(pts, dim);
+    tree = std::make_unique<internal::DirectionTree>(std::move(pts), dim);
   }
+  // The points, wherever they live now.
+  const float* points = tree ? tree->points() : pts.data();
   std::vector<char> taken(count, 0);
   std::vector<uint32_t> hits;
   std::vector<float> query(static_cast<size_t>(dim));
@@ -67,7 +73,7 @@ std::vector<Cluster> LeaderCluster(const std::vector<int64_t>& members, int dim,
       for (size_t j = 0; j < count; ++j) {
         float d2 = 0.0f;
         for (int d = 0; d < dim; ++d) {
-          const float diff = pts[j * static_cast<size_t>(dim) + d] - q[d];
+          const float diff = points[j * static_cast<size_t>(dim) + d] - q[d];
           d2 += diff * diff;
         }
         if (d2 < query_sq) hits.push_back(static_cast<uint32_t>(j));
@@ -95,9 +101,10 @@ std::vector<Cluster> LeaderCluster(const std::vector<int64_t>& members, int dim,
     if (taken[i]) continue;
     taken[i] = 1;
     Cluster cluster{members[i], {}};
-    const float* q = &pts[i * static_cast<size_t>(dim)];
+    const float* q = &points[i * static_cast<size_t>(dim)];
     visit(i, &cluster, q);
-    if (scaled && both_signs) {
+    const double q0 = static_cast<double>(q[0]);
+    if (fold && q0 * q0 < 1.0001 * chord_sq + 1e-6) {
       for (int d = 0; d < dim; ++d) query[static_cast<size_t>(d)] = -q[d];
       visit(i, &cluster, query.data());
     }
@@ -183,7 +190,8 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
   }
   std::map<std::vector<int64_t>, int32_t> group_of_key;
   std::vector<int32_t> group(static_cast<size_t>(count), 0);
-  for (int64_t r = 0; r < count; ++r) {
+  if (key_size == 0) group_of_key.emplace(std::vector<int64_t>{}, 0);
+  for (int64_t r = 0; key_size > 0 && r < count; ++r) {
     std::vector<int64_t> key(keys.begin() + r * key_size, keys.begin() + (r + 1) * key_size);
     group_of_key.emplace(std::move(key), 0);
   }
@@ -191,7 +199,7 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
     int32_t g = 0;
     for (auto& [key, id] : group_of_key) id = g++;
   }
-  for (int64_t r = 0; r < count; ++r) {
+  for (int64_t r = 0; key_size > 0 && r < count; ++r) {
     std::vector<int64_t> key(keys.begin() + r * key_size, keys.begin() + (r + 1) * key_size);
     group[static_cast<size_t>(r)] = group_of_key[key];
   }
@@ -206,19 +214,31 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
     const double cn = rules.x.col(r).segment(l.c_offset(), l.c_size()).norm();
     quiet[static_cast<size_t>(r)] = hn < options.eta && (outputs || cn < options.eta);
   }
-  std::vector<int64_t> order(static_cast<size_t>(count));
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](int64_t a, int64_t b) {
-    const size_t ua = static_cast<size_t>(a), ub = static_cast<size_t>(b);
-    if (group[ua] != group[ub]) return group[ua] < group[ub];
-    if (quiet[ua] != quiet[ub]) return quiet[ua] < quiet[ub];
-    if (norm[ua] != norm[ub]) return norm[ua] > norm[ub];
+  // Packed sort keys (cache-friendly); X is compared only to break exact norm ties.
+  struct SortKey {
+    int32_t group;
+    int32_t quiet;
+    double norm;
+    int64_t rule;
+  };
+  std::vector<SortKey> keyed(static_cast<size_t>(count));
+  for (int64_t r = 0; r < count; ++r) {
+    const size_t ur = static_cast<size_t>(r);
+    keyed[ur] = SortKey{group[ur], quiet[ur], norm[ur], r};
+  }
+  std::sort(keyed.begin(), keyed.end(), [&](const SortKey& a, const SortKey& b) {
+    if (a.group != b.group) return a.group < b.group;
+    if (a.quiet != b.quiet) return a.quiet < b.quiet;
+    if (a.norm != b.norm) return a.norm > b.norm;
     for (int d = 0; d < l.dim(); ++d) {
-      const double xa = rules.x(d, a), xb = rules.x(d, b);
+      const double xa = rules.x(d, a.rule), xb = rules.x(d, b.rule);
       if (xa != xb) return xa > xb;
     }
     return false;
   });
+  std::vector<int64_t> order(static_cast<size_t>(count));
+  for (size_t i = 0; i < keyed.size(); ++i) order[i] = keyed[i].rule;
+  keyed = {};
 
   auto vec = [&](int64_t r) { return rules.x.col(r).head(cmp_dim); };
   std::vector<Cluster> clusters;

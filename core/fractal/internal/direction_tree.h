@@ -1,32 +1,32 @@
-// A static k-d tree over points stored contiguously (row per point), for radius queries in
-// τ (fractal_reducer.cc) and χ (fractal_predictor.cc). Wraps nanoflann; float storage keeps the
-// tree cache-friendly, and callers re-check every hit in double, so the float rounding only
-// needs a slightly inflated radius.
+// A static k-d tree over points stored contiguously (row per point), for the cone queries of τ
+// (fractal_reducer.cc). Wraps nanoflann, with the dimension fixed at compile time for the
+// common sizes (2 … 16: unrolled distance loops) and dynamic beyond. Float storage keeps the
+// tree cache-friendly; callers re-check every hit in double, so the float rounding only needs a
+// slightly inflated radius.
 #ifndef FMPC_CORE_FRACTAL_INTERNAL_DIRECTION_TREE_H_
 #define FMPC_CORE_FRACTAL_INTERNAL_DIRECTION_TREE_H_
 
 #include <cstdint>
 #include <memory>
-#include <utility>
 #include <vector>
-
-#include <nanoflann.hpp>
 
 namespace fmpc::internal {
 
 class DirectionTree {
  public:
-  // points: count × dim floats, row-major. The tree keeps its own copy.
+  // points: count × dim floats, row-major. The tree takes them over.
   DirectionTree(std::vector<float> points, int dim);
+  ~DirectionTree();
   DirectionTree(const DirectionTree&) = delete;
   DirectionTree& operator=(const DirectionTree&) = delete;
 
-  // Appends to `out` the indices of all points within squared Euclidean distance radius_sq of
-  // query (dim floats). `out` is cleared first.
+  // Sets `out` to the indices of all points within squared Euclidean distance radius_sq of
+  // query (dim floats), in no particular order.
   void RadiusQuery(const float* query, float radius_sq, std::vector<uint32_t>* out) const;
 
   int dim() const { return dim_; }
   size_t size() const { return points_.size() / static_cast<size_t>(dim_); }
+  const float* points() const { return points_.data(); }
 
   // nanoflann dataset interface.
   size_t kdtree_get_point_count() const { return size(); }
@@ -38,13 +38,12 @@ class DirectionTree {
     return false;
   }
 
+  class Index;  // the nanoflann tree behind a dimension-erased interface
+
  private:
-  using Tree = nanoflann::KDTreeSingleIndexAdaptor<
-      nanoflann::L2_Simple_Adaptor<float, DirectionTree, float, uint32_t>, DirectionTree, -1,
-      uint32_t>;
   std::vector<float> points_;
   int dim_;
-  std::unique_ptr<Tree> tree_;
+  std::unique_ptr<Index> index_;
 };
 
 }  // namespace fmpc::internal

@@ -152,6 +152,14 @@ TEST(Prediction, JacobianMatchesCentralDifferencesLocalLinear) {
   CheckJacobian(co, FractalOptions{});
 }
 
+TEST(Prediction, JacobianMatchesCentralDifferencesScheduledLinear) {
+  ChiOptions co;
+  co.variant = ChiVariant::kScheduledLinear;
+  co.context_width = 0.15;
+  co.context_filter = 0.85;
+  CheckJacobian(co, FractalOptions{});
+}
+
 TEST(Prediction, JacobianMatchesCentralDifferencesAverage) {
   CheckJacobian(ChiOptions{}, FractalOptions{});
 }
