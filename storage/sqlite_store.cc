@@ -187,7 +187,7 @@ SqliteStore::~SqliteStore() {
 
 StoreStats SqliteStore::stats() const {
   const internal::WriterStats w = writer_->stats();
-  return StoreStats{w.transactions, w.operations, w.failed_commits};
+  return StoreStats{w.transactions, w.operations, w.failed_commits, w.cpu_ns};
 }
 
 // ---------------------------------------------------------------------------------------------

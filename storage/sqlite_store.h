@@ -75,6 +75,7 @@ struct StoreStats {
   int64_t transactions = 0;  // Write transactions committed (one per group).
   int64_t operations = 0;    // Write operations run (Ingest calls, model/rule-set changes).
   int64_t failed_commits = 0;
+  int64_t writer_cpu_ns = 0;  // CPU time the writer thread spent in write transactions.
 };
 
 class SqliteStore final : public SampleStore, public RuleSetRepository {

@@ -1,5 +1,7 @@
 #include "storage/internal/writer.h"
 
+#include <time.h>
+
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -132,7 +134,16 @@ void Writer::Loop() {
   }
 }
 
+namespace {
+int64_t ThreadCpuNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
+}
+}  // namespace
+
 void Writer::RunGroup(std::deque<Item>& group) {
+  const int64_t cpu_start = ThreadCpuNs();
   std::vector<absl::Status> results(group.size());
   absl::Status txn = ctx_.db().Exec("BEGIN IMMEDIATE", "storage: begin write transaction");
   int64_t failed_commits = 0;
@@ -171,6 +182,7 @@ void Writer::RunGroup(std::deque<Item>& group) {
     stats_.operations += static_cast<int64_t>(group.size());
     stats_.transactions += txn.ok() ? 1 : 0;
     stats_.failed_commits += failed_commits;
+    stats_.cpu_ns += ThreadCpuNs() - cpu_start;
   }
   // Acknowledge only now: COMMIT has returned, so every OK below is on disk.
   for (size_t i = 0; i < group.size(); ++i) {

@@ -70,6 +70,7 @@ struct WriterStats {
   int64_t transactions = 0;  // Groups committed.
   int64_t operations = 0;    // Operations run (committed or not).
   int64_t failed_commits = 0;
+  int64_t cpu_ns = 0;  // CPU time of the writer thread inside transactions (capacity planning).
 };
 
 class Writer {

@@ -117,6 +117,9 @@ void BM_WriterIngest(benchmark::State& state) {
     }
     const StoreStats stats = (*store)->stats();
     state.counters["txns"] = static_cast<double>(stats.transactions);
+    // Writer-thread CPU per sample bounds the rate one free core gives the writer.
+    state.counters["writer_ns_per_sample"] =
+        static_cast<double>(stats.writer_cpu_ns) / static_cast<double>(std::max<int64_t>(1, sent));
     state.counters["ops_per_txn"] = static_cast<double>(stats.operations) /
                                     static_cast<double>(std::max<int64_t>(1, stats.transactions));
   }
