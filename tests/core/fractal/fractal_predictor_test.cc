@@ -264,3 +264,46 @@ TEST(Prediction, FractalBeatsRawOffDesign) {
 
 }  // namespace
 }  // namespace fmpc
+
+#include "core/fractal/hybrid_predictor.h"
+
+namespace fmpc {
+namespace {
+
+// A predictor answering a constant trajectory and Jacobian with a given coverage.
+class FakePredictor : public Predictor {
+ public:
+  FakePredictor(double value, double coverage) : value_(value), coverage_(coverage) {}
+  int ny() const override { return 1; }
+  int nu() const override { return 1; }
+  int output_order() const override { return 3; }
+  int input_order() const override { return 3; }
+  absl::Status Predict(const History&, const Eigen::MatrixXd& plan, Eigen::MatrixXd* p,
+                       Eigen::MatrixXd* j, PredictionQuality* q) const override {
+    *p = Eigen::MatrixXd::Constant(1, plan.cols(), value_);
+    if (j != nullptr) *j = Eigen::MatrixXd::Constant(plan.cols(), plan.cols(), value_);
+    if (q != nullptr) q->coverage = Eigen::VectorXd::Constant(plan.cols(), coverage_);
+    return absl::OkStatus();
+  }
+
+ private:
+  double value_, coverage_;
+};
+
+TEST(HybridPredictor, BlendsByRawCoverage) {
+  for (double w : {0.0, 0.25, 1.0}) {
+    auto h = HybridRulePredictor::Create(std::make_shared<FakePredictor>(2.0, w),
+                                         std::make_shared<FakePredictor>(6.0, 1.0));
+    ASSERT_TRUE(h.ok());
+    Eigen::MatrixXd p, j;
+    PredictionQuality q;
+    History hist{Eigen::MatrixXd::Zero(1, 4), Eigen::MatrixXd::Zero(1, 3)};
+    ASSERT_TRUE((*h)->Predict(hist, Eigen::MatrixXd::Zero(1, 5), &p, &j, &q).ok());
+    EXPECT_DOUBLE_EQ(p(0, 4), w * 2.0 + (1 - w) * 6.0);
+    EXPECT_DOUBLE_EQ(j(3, 1), w * 2.0 + (1 - w) * 6.0);
+  }
+  EXPECT_FALSE(HybridRulePredictor::Create(nullptr, std::make_shared<FakePredictor>(1, 1)).ok());
+}
+
+}  // namespace
+}  // namespace fmpc
