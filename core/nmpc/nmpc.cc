@@ -101,16 +101,19 @@ Nmpc::~Nmpc() = default;
 void Nmpc::Reset() {
   last_plan_.reset();
   plan_age_ = 0;
-  last_history_.reset();
-  last_bias_.resize(0);
+  past_.clear();
+  applied_.clear();
+  last_bias_.resize(0, 0);
 }
 
-Eigen::VectorXd Nmpc::ComputeBias(const NmpcRequest& request, const Eigen::VectorXd& u_prev,
+Eigen::MatrixXd Nmpc::ComputeBias(const NmpcRequest& request, const Eigen::VectorXd& u_prev,
                                   std::string* note) {
   const int ny = predictor_->ny();
-  if (options_.disturbance == DisturbanceModel::kNone) return Eigen::VectorXd::Zero(ny);
-  if (!last_history_.has_value()) return Eigen::VectorXd::Zero(ny);
-  const History& prev = *last_history_;
+  const int nu = predictor_->nu();
+  const int n0 = options_.horizon;
+  const Eigen::MatrixXd zero = Eigen::MatrixXd::Zero(ny, n0);
+  if (options_.disturbance == DisturbanceModel::kNone || past_.empty()) return zero;
+  const History& prev = past_.front();
   const History& now = request.history;
   // The new window must be the previous one advanced by exactly one sample.
   const Eigen::Index n = now.y.cols() - 1;
@@ -120,16 +123,37 @@ Eigen::VectorXd Nmpc::ComputeBias(const NmpcRequest& request, const Eigen::Vecto
                           (m == 0 || SameMatrix(prev.u.rightCols(m - 1), now.u.leftCols(m - 1)));
   if (!contiguous) {
     *note = "bias: history does not continue the previous call's; bias reset to 0";
-    return Eigen::VectorXd::Zero(ny);
+    past_.clear();
+    applied_.clear();
+    return zero;
   }
-  Eigen::MatrixXd one_step;
-  const absl::Status st = predictor_->Predict(prev, u_prev, &one_step, nullptr, nullptr);
-  if (!st.ok() || one_step.rows() != ny || one_step.cols() != 1 || !one_step.allFinite()) {
-    *note =
-        absl::StrCat("bias: one-step prediction failed (", st.message(), "); previous bias kept");
-    return last_bias_.size() == ny ? last_bias_ : Eigen::VectorXd(Eigen::VectorXd::Zero(ny));
+  applied_.push_front(u_prev);  // u_{k−1} followed H_{k−1}: now applied_[i] follows past_[i]
+  const int depth = options_.disturbance == DisturbanceModel::kBias
+                        ? 1
+                        : std::min(n0, static_cast<int>(past_.size()));
+  const Eigen::VectorXd y_k = now.y.col(now.y.cols() - 1);
+  Eigen::MatrixXd bias(ny, n0);
+  int have = 0;
+  for (int i = 1; i <= depth; ++i) {
+    // ŷ_{k|k−i}: from H_{k−i} with the inputs applied since, u_{k−i} … u_{k−1}.
+    Eigen::MatrixXd plan(nu, i);
+    for (int j = 0; j < i; ++j) plan.col(j) = applied_[static_cast<size_t>(i - 1 - j)];
+    Eigen::MatrixXd pred;
+    const absl::Status st =
+        predictor_->Predict(past_[static_cast<size_t>(i - 1)], plan, &pred, nullptr, nullptr);
+    if (!st.ok() || pred.rows() != ny || pred.cols() != i || !pred.allFinite()) {
+      *note = absl::StrCat("bias: ", i, "-step prediction failed (", st.message(), ")");
+      break;
+    }
+    bias.col(i - 1) = y_k - pred.col(i - 1);
+    have = i;
   }
-  return now.y.col(now.y.cols() - 1) - one_step.col(0);
+  if (have == 0) {
+    absl::StrAppend(note, "; previous bias kept");
+    return last_bias_.rows() == ny && last_bias_.cols() == n0 ? last_bias_ : zero;
+  }
+  for (int i = have; i < n0; ++i) bias.col(i) = bias.col(have - 1);
+  return bias;
 }
 
 bool Nmpc::AcceptSolution(const MoveProblem& problem, const Eigen::VectorXd& x, Rung rung,
@@ -148,7 +172,7 @@ bool Nmpc::AcceptSolution(const MoveProblem& problem, const Eigen::VectorXd& x, 
 }
 
 void Nmpc::FallBack(const NmpcRequest& request, const Eigen::VectorXd& u_prev,
-                    const Eigen::VectorXd& bias, NmpcResult* result) {
+                    const Eigen::MatrixXd& bias, NmpcResult* result) {
   const int n0 = options_.horizon;
   if (last_plan_.has_value() && plan_age_ < n0 - 1) {
     result->rung = Rung::kShiftedPlan;
@@ -185,7 +209,7 @@ absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& request) {
 
   // Validates the request (sizes, finiteness) and fixes u_{k−1} before any state changes.
   FMPC_ASSIGN_OR_RETURN(MoveProblem probe,
-                        MoveProblem::Create(*predictor_, options_, request, Eigen::VectorXd()));
+                        MoveProblem::Create(*predictor_, options_, request, Eigen::MatrixXd()));
   const Eigen::VectorXd u_prev = probe.last_input();
   std::string bias_note;
   result.bias = ComputeBias(request, u_prev, &bias_note);
@@ -264,7 +288,11 @@ absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& request) {
     }
   }
 
-  last_history_ = request.history;
+  if (options_.disturbance != DisturbanceModel::kNone) {
+    past_.push_front(request.history);
+    while (static_cast<int>(past_.size()) > options_.horizon) past_.pop_back();
+    while (static_cast<int>(applied_.size()) > options_.horizon) applied_.pop_back();
+  }
   last_bias_ = result.bias;
   result.wall_time_s = std::chrono::duration<double>(Clock::now() - start).count();
   return result;

@@ -17,9 +17,10 @@
 // at full rate (see "Reachability" in problem.h).
 //
 // State kept between calls (one Nmpc per control loop): the last plan (warm start, rung 3) and,
-// for DisturbanceModel::kBias, the previous history, from which ŷ_{k|k−1} is recomputed with the
-// input actually applied (so an operator override does not corrupt the bias). If the new
-// history does not continue the previous one (a gap, a reset), the bias restarts at zero.
+// for DisturbanceModel::kBias / kStepBias, the past histories (up to N0) and the inputs applied
+// after them, from which ŷ_{k|k−i} is recomputed with the inputs actually applied (so an
+// operator override does not corrupt the bias). If the new history does not continue the
+// previous one (a gap, a reset), the stored past is dropped and the bias restarts at zero.
 //
 // Thread-safety: an Nmpc is not thread-safe (it keeps state); call it from one thread at a time.
 // Ipopt 3.11.9 with MUMPS is not thread-safe either: in a process with more than one caller,
@@ -32,6 +33,7 @@
 #define FMPC_CORE_NMPC_NMPC_H_
 
 #include <Eigen/Core>
+#include <deque>
 #include <memory>
 #include <optional>
 #include <string>
@@ -67,7 +69,7 @@ struct NmpcResult {
   // be evaluated (rungs 3–4 after a predictor failure).
   Eigen::MatrixXd prediction;
   PredictionQuality quality;
-  Eigen::VectorXd bias;   // ny, the eq. 7 correction used (zero for kNone)
+  Eigen::MatrixXd bias;   // ny × N0, the correction added to each step (zero for kNone)
   Eigen::VectorXd slack;  // per output with a soft limit (ny entries, 0 where unlimited)
   // Merit (objective with minimal slacks) of the returned plan; +inf if not evaluable.
   double objective = 0.0;
@@ -101,13 +103,13 @@ class Nmpc {
  private:
   Nmpc(const Predictor* predictor, NmpcOptions options);
 
-  Eigen::VectorXd ComputeBias(const NmpcRequest& request, const Eigen::VectorXd& u_prev,
+  Eigen::MatrixXd ComputeBias(const NmpcRequest& request, const Eigen::VectorXd& u_prev,
                               std::string* note);
   // Fills a result from a solved (rung 1 or 2) point; false if the plan cannot be evaluated.
   bool AcceptSolution(const MoveProblem& problem, const Eigen::VectorXd& x, Rung rung,
                       NmpcResult* result);
   void FallBack(const NmpcRequest& request, const Eigen::VectorXd& u_prev,
-                const Eigen::VectorXd& bias, NmpcResult* result);
+                const Eigen::MatrixXd& bias, NmpcResult* result);
 
   const Predictor* predictor_;
   NmpcOptions options_;
@@ -116,8 +118,12 @@ class Nmpc {
   std::unique_ptr<internal::IpoptSession> relaxed_session_;
   std::optional<Eigen::MatrixXd> last_plan_;  // nu × N0, the plan answered last
   int plan_age_ = 0;                          // calls since last_plan_ was solved
-  std::optional<History> last_history_;       // for the eq. 7 bias
-  Eigen::VectorXd last_bias_;
+  // For the bias: past histories, newest first (H_{k−1}, H_{k−2}, …), and the input applied
+  // right after each (applied_[i] follows past_[i + 1]; the newest one's is the next call's
+  // u_{k−1}), so that ŷ_{k|k−i} can be recomputed. At most N0 kept.
+  std::deque<History> past_;
+  std::deque<Eigen::VectorXd> applied_;
+  Eigen::MatrixXd last_bias_;
 };
 
 }  // namespace fmpc

@@ -142,7 +142,7 @@ absl::Status NmpcOptions::Validate(int ny, int nu) const {
 absl::StatusOr<MoveProblem> MoveProblem::Create(const Predictor& predictor,
                                                 const NmpcOptions& options,
                                                 const NmpcRequest& request,
-                                                const Eigen::VectorXd& bias,
+                                                const Eigen::MatrixXd& bias,
                                                 const Variant& variant) {
   const int ny = predictor.ny();
   const int nu = predictor.nu();
@@ -190,12 +190,19 @@ absl::StatusOr<MoveProblem> MoveProblem::Create(const Predictor& predictor,
   }
   FMPC_RETURN_IF_ERROR(CheckFiniteMatrix("setpoint", ys));
   p.setpoint_ = ys.cols() == 1 ? Eigen::MatrixXd(ys.replicate(1, p.n0_)) : ys;
-  if (bias.size() != 0 && bias.size() != ny) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("bias: must have ", ny, " elements (ny), got ", bias.size()));
+  if (bias.size() != 0 && (bias.rows() != ny || (bias.cols() != 1 && bias.cols() != p.n0_))) {
+    return absl::InvalidArgumentError(absl::StrCat("bias: must be ", ny, " x 1 or ", ny, " x ",
+                                                   p.n0_, ", got ", bias.rows(), " x ",
+                                                   bias.cols()));
   }
   FMPC_RETURN_IF_ERROR(CheckFiniteMatrix("bias", bias));
-  p.bias_ = bias.size() == 0 ? Eigen::VectorXd::Zero(ny) : bias;
+  if (bias.size() == 0) {
+    p.bias_ = Eigen::MatrixXd::Zero(ny, p.n0_);
+  } else if (bias.cols() == 1) {
+    p.bias_ = bias.replicate(1, p.n0_);
+  } else {
+    p.bias_ = bias;
+  }
   p.history_ = h;
 
   // Weights and bounds with their documented defaults.
@@ -316,7 +323,7 @@ absl::Status MoveProblem::Evaluate(const Eigen::VectorXd& x, bool with_derivativ
       (jac.rows() != ny_ * n0_ || jac.cols() != nu_ * n0_ || !jac.allFinite())) {
     return absl::InternalError("predictor: returned a non-finite or mis-sized jacobian");
   }
-  ev->prediction.colwise() += bias_;
+  ev->prediction += bias_;
   const Eigen::MatrixXd err = ev->prediction - setpoint_;
   const Eigen::VectorXd du = x.head(nm);
   const Eigen::VectorXd eps = x.tail(num_slacks());

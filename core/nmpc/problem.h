@@ -3,17 +3,19 @@
 // At sample k, with u_{k−1} the last applied input and ŷ from a fmpc::Predictor:
 //
 //   min over Δu_k … Δu_{k+Nc−1} (and slacks ε ≥ 0)
-//       Σ_{i=1..N0} Σ_r Q_r (ŷ_{k+i,r} + b_r − y_{s,k+i,r})²           tracking (eq. 4)
+//       Σ_{i=1..N0} Σ_r Q_r (ŷ_{k+i,r} + b_{k+i,r} − y_{s,k+i,r})²     tracking (eq. 4)
 //     + Σ_{j=0..Nc−1} Σ_c R_c Δu_{k+j,c}²                                move suppression
 //     + Σ_r (w1_r ε_r + w2_r ε_r²)                                       soft output limits
 //   subject to
 //     u_{k+j} = u_{k−1} + Σ_{l≤j} Δu_{k+l}      j < Nc;  u_{k+j} = u_{k+Nc−1} for j ≥ Nc (held)
 //     u_min ≤ u_{k+j} ≤ u_max                    (hard; see "reachability" below)
 //     |Δu_{k+j}| ≤ Δu_max                        (hard; the first move is relative to u_{k−1})
-//     y_min_r − ε_r ≤ ŷ_{k+i,r} + b_r ≤ y_max_r + ε_r   for every i (soft: one slack per output)
+//     y_min_r − ε_r ≤ ŷ_{k+i,r} + b_{k+i,r} ≤ y_max_r + ε_r   every i (soft: one slack/output)
 //
-// Q = I, R = 0, Nc = N0, no limits and b = 0 reproduce the paper's φ_i. The bias b is zero for
-// DisturbanceModel::kNone and ȳ_k − ŷ_{k|k−1} for kBias (eq. 7), computed by fmpc::Nmpc.
+// Q = I, R = 0, Nc = N0, no limits and b = 0 reproduce the paper's φ_i. The bias b (ny × N0,
+// one column per step; b_{k+i} below) is zero for DisturbanceModel::kNone, ȳ_k − ŷ_{k|k−1} in
+// every column for kBias (eq. 7), and ȳ_k − ŷ_{k|k−i} in column i for kStepBias; fmpc::Nmpc
+// computes it.
 //
 // Reachability: if u_{k−1} lies outside [u_min, u_max] (the bounds were tightened, or an
 // operator moved the valve), no first move can both respect the rate limit and land inside the
@@ -50,7 +52,15 @@ enum class DisturbanceModel {
   kNone,
   // Eq. 7: add the constant b = ȳ_k − ŷ_{k|k−1} to every predicted step, where ŷ_{k|k−1} is the
   // one-step prediction made from the previous call's history and the input actually applied.
+  // With a predictor that restarts from the measured y_k this shrinks, but does not remove, a
+  // steady-state offset (steps 2…N0 still follow the model's undisturbed dynamics).
   kBias,
+  // Beyond the paper: step i gets its own b_i = ȳ_k − ŷ_{k|k−i}, the error of the i-step
+  // prediction made i calls ago with the inputs actually applied since (b_1 is eq. 7's b). At a
+  // steady state every b_i makes the held-input prediction equal ȳ_k, so constant disturbances
+  // leave no offset. Costs up to N0 extra predictions per call; steps beyond the stored past
+  // use the longest b available.
+  kStepBias,
 };
 
 // Soft output limits (one slack per limited output, shared by all steps of the horizon).
@@ -155,14 +165,15 @@ class MoveProblem {
     Eigen::MatrixXd gauss_newton_hessian;
   };
 
-  // Errors: INVALID_ARGUMENT for options that fail Validate, or a request whose sizes do not
-  // match (the message names the field), or a non-finite request value.
+  // `bias`: empty (zero), ny × 1 (every step) or ny × N0. Errors: INVALID_ARGUMENT for options
+  // that fail Validate, or a request or bias whose sizes do not match (the message names the
+  // field), or a non-finite value.
   static absl::StatusOr<MoveProblem> Create(const Predictor& predictor, const NmpcOptions& options,
-                                            const NmpcRequest& request, const Eigen::VectorXd& bias,
+                                            const NmpcRequest& request, const Eigen::MatrixXd& bias,
                                             const Variant& variant);
   static absl::StatusOr<MoveProblem> Create(const Predictor& predictor, const NmpcOptions& options,
                                             const NmpcRequest& request,
-                                            const Eigen::VectorXd& bias) {
+                                            const Eigen::MatrixXd& bias) {
     return Create(predictor, options, request, bias, Variant());
   }
 
@@ -222,7 +233,7 @@ class MoveProblem {
   History history_;
   Eigen::VectorXd u_prev_;
   Eigen::MatrixXd setpoint_;  // ny × N0
-  Eigen::VectorXd bias_;      // ny
+  Eigen::MatrixXd bias_;      // ny × N0
   Eigen::VectorXd q_;         // ny
   Eigen::VectorXd r_;         // nu
   Eigen::VectorXd du_max_;    // nu (+inf if unlimited)

@@ -80,12 +80,16 @@ void SolverThread::Run() {
       queue_.pop_front();
       cancelled = stopping_;
     }
+    absl::Status start;
     if (cancelled) {
-      item.task(absl::CancelledError("solver thread: shut down before the request started"));
+      start = absl::CancelledError("solver thread: shut down before the request started");
     } else if (Clock::now() >= item.deadline) {
-      item.task(absl::DeadlineExceededError("solver queue: deadline passed while queued"));
-    } else {
-      item.task(absl::OkStatus());
+      start = absl::DeadlineExceededError("solver queue: deadline passed while queued");
+    }
+    // A task that throws must not take the one solver thread (and every later caller) down.
+    try {
+      item.task(std::move(start));
+    } catch (...) {
     }
   }
 }

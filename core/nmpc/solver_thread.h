@@ -12,7 +12,8 @@
 // DEADLINE_EXCEEDED (expired while queued), CANCELLED (the thread shut down first).
 //
 // Callbacks run on the solver thread: keep them short and never call back into this
-// SolverThread's destructor from one. An Nmpc submitted here must not be used from another
+// SolverThread's destructor from one. An exception escaping a task is swallowed (the thread
+// keeps serving); tasks should not throw. An Nmpc submitted here must not be used from another
 // thread meanwhile, and must outlive the request. Pure C++ threads, no I/O.
 //
 // Thread-safety: Submit, Post, queue_depth and Shutdown may be called from any thread.

@@ -283,13 +283,16 @@ TEST(Nmpc, BiasIsTheOneStepPredictionErrorAndShrinksOffset) {
   const LinearPredictor model = TwoByTwoArx();
   const LinearPredictor plant_model = TwoByTwoArx(Eigen::Vector2d(0.05, -0.04));
   const Eigen::Vector2d ys(0.5, 0.3);
-  Eigen::Vector2d final_error[2];
-  for (int with_bias = 0; with_bias < 2; ++with_bias) {
+  Eigen::Vector2d final_error[3];
+  const DisturbanceModel models[3] = {DisturbanceModel::kNone, DisturbanceModel::kBias,
+                                      DisturbanceModel::kStepBias};
+  for (int d = 0; d < 3; ++d) {
+    SCOPED_TRACE(d);
     NmpcOptions options;
     options.horizon = 10;
     options.control_horizon = 3;
     options.move_weight = Eigen::Vector2d(0.01, 0.01);
-    options.disturbance = with_bias ? DisturbanceModel::kBias : DisturbanceModel::kNone;
+    options.disturbance = models[d];
     auto nmpc = Nmpc::Create(&model, options);
     ASSERT_TRUE(nmpc.ok());
     SimulatedPlant plant(&plant_model, Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero());
@@ -299,20 +302,66 @@ TEST(Nmpc, BiasIsTheOneStepPredictionErrorAndShrinksOffset) {
       request.setpoint = ys;
       absl::StatusOr<NmpcResult> result = (*nmpc)->OptimizeMove(request);
       ASSERT_TRUE(result.ok());
-      if (with_bias && k > 2) {
-        // ŷ_{k|k−1} was exact up to the disturbance, so the bias is the disturbance itself.
-        EXPECT_NEAR(result->bias[0], 0.05, 1e-9);
-        EXPECT_NEAR(result->bias[1], -0.04, 1e-9);
+      ASSERT_EQ(result->bias.rows(), 2);
+      ASSERT_EQ(result->bias.cols(), 10);
+      if (d == 0) {
+        EXPECT_TRUE(result->bias.isZero());
+      }
+      if (d > 0 && k > 2) {
+        // ŷ_{k|k−1} was exact up to the disturbance, so b_1 is the disturbance itself.
+        EXPECT_NEAR(result->bias(0, 0), 0.05, 1e-9);
+        EXPECT_NEAR(result->bias(1, 0), -0.04, 1e-9);
+      }
+      if (d == 1) {
+        EXPECT_EQ(result->bias.col(9), result->bias.col(0));  // one constant
       }
       plant.Apply(result->move, Eigen::Vector2d::Zero());
     }
-    final_error[with_bias] = plant.y() - ys;
+    final_error[d] = plant.y() - ys;
   }
   EXPECT_GT(final_error[0].cwiseAbs().maxCoeff(), 0.02);  // offset without the correction
   // Eq. 7's constant one-step bias shrinks the offset tenfold. It does not remove it with a
   // predictor that restarts from the measured y_k (series-parallel): the model's own dynamics
   // still pull steps 2…N0 toward its undisturbed steady state (docs/NMPC.md).
   EXPECT_LT(final_error[1].cwiseAbs().maxCoeff(), 0.1 * final_error[0].cwiseAbs().maxCoeff());
+  EXPECT_GT(final_error[1].cwiseAbs().maxCoeff(), 1e-3);
+  // The i-step bias removes it.
+  EXPECT_LT(final_error[2].cwiseAbs().maxCoeff(), 1e-6);
+}
+
+TEST(Nmpc, BiasRestartsWhenTheHistoryIsNotContiguous) {
+  const LinearPredictor model = TwoByTwoArx();
+  NmpcOptions options;
+  options.horizon = 5;
+  options.control_horizon = 2;
+  options.disturbance = DisturbanceModel::kStepBias;
+  auto nmpc = Nmpc::Create(&model, options);
+  ASSERT_TRUE(nmpc.ok());
+  NmpcRequest request;
+  request.history.y = Eigen::Vector2d(0.1, 0.2);
+  request.history.u = Eigen::Vector2d(0.0, 0.0);
+  request.setpoint = Eigen::Vector2d(0.5, 0.3);
+  ASSERT_TRUE((*nmpc)->OptimizeMove(request).ok());
+  request.history.u = Eigen::Vector2d(0.3, -0.3);  // not the move just returned: fine (applied)
+  request.history.y = Eigen::Vector2d(0.7, 0.7);
+  absl::StatusOr<NmpcResult> r = (*nmpc)->OptimizeMove(request);
+  ASSERT_TRUE(r.ok());
+  EXPECT_FALSE(r->bias.isZero());  // n = 0: any new y_k continues the window
+  // A window of the wrong length cannot continue the previous one.
+  const LinearPredictor siso = SisoArx();
+  NmpcOptions o1 = options;
+  auto nmpc1 = Nmpc::Create(&siso, o1);
+  ASSERT_TRUE(nmpc1.ok());
+  NmpcRequest a;
+  a.history.y = Eigen::RowVector2d(0.1, 0.2);
+  a.history.u = Eigen::MatrixXd::Zero(1, 1);
+  a.setpoint = Eigen::MatrixXd::Constant(1, 1, 0.5);
+  ASSERT_TRUE((*nmpc1)->OptimizeMove(a).ok());
+  a.history.y = Eigen::RowVector2d(0.9, 0.4);  // y_{k−1} should have been 0.2
+  r = (*nmpc1)->OptimizeMove(a);
+  ASSERT_TRUE(r.ok());
+  EXPECT_TRUE(r->bias.isZero());
+  EXPECT_THAT(r->fallback_reason, ::testing::HasSubstr("does not continue"));
 }
 
 TEST(Nmpc, SoftOutputLimitTradesTrackingForSlack) {
