@@ -1,12 +1,12 @@
 #include "plants/physical_model_predictor.h"
 
+#include <cvodes/cvodes.h>
+#include <nvector/nvector_serial.h>
+
 #include <algorithm>
 #include <cmath>
 #include <utility>
 #include <vector>
-
-#include <cvodes/cvodes.h>
-#include <nvector/nvector_serial.h>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -76,8 +76,8 @@ absl::Status CheckFinite(const Eigen::MatrixXd& m, const char* name) {
 absl::Status CheckShape(const Eigen::MatrixXd& m, Eigen::Index rows, Eigen::Index cols,
                         const char* name) {
   if (m.rows() != rows || m.cols() != cols) {
-    return absl::InvalidArgumentError(absl::StrCat(name, ": must be ", rows, " × ", cols,
-                                                   ", got ", m.rows(), " × ", m.cols()));
+    return absl::InvalidArgumentError(
+        absl::StrCat(name, ": must be ", rows, " × ", cols, ", got ", m.rows(), " × ", m.cols()));
   }
   return CheckFinite(m, name);
 }
@@ -160,9 +160,9 @@ absl::StatusOr<SegmentIntegrator> SegmentIntegrator::Create(const PlantModel& mo
 absl::Status SegmentIntegrator::Flag(int flag, const char* what) const {
   if (flag >= 0) return absl::OkStatus();
   std::string reason = data_->model_error.ok() ? "" : std::string(data_->model_error.message());
-  return absl::InternalError(absl::StrCat(model_->name(), ": ", what, ": ",
-                                          CVodeGetReturnFlagName(flag), " ",
-                                          data_->solver_message, " ", reason));
+  return absl::InternalError(absl::StrCat(std::string(model_->name()), ": ", what, ": ",
+                                          std::string(CVodeGetReturnFlagName(flag)), " ", data_->solver_message,
+                                          " ", reason));
 }
 
 absl::Status SegmentIntegrator::Step(const Eigen::VectorXd& x, const Eigen::VectorXd& u,
@@ -190,14 +190,15 @@ absl::Status SegmentIntegrator::Step(const Eigen::VectorXd& x, const Eigen::Vect
       // Parameters: the input (read by f) then nx dummies (not read: their sensitivities are
       // the initial-condition sensitivities, started at the identity).
       std::vector<int> plist(static_cast<size_t>(nx_ + nu_));
-      for (int s = 0; s < nx_ + nu_; ++s) plist[static_cast<size_t>(s)] = s < nx_ ? nu_ + s : s - nx_;
+      for (int s = 0; s < nx_ + nu_; ++s)
+        plist[static_cast<size_t>(s)] = s < nx_ ? nu_ + s : s - nx_;
       if (flag == CV_SUCCESS) {
         flag = CVodeSensInit1(mem, nx_ + nu_, CV_STAGGERED, nullptr, ys_->get());
       }
       // CVODES copies p's address and plist/pbar's values.
       if (flag == CV_SUCCESS) flag = CVodeSetSensParams(mem, p_.data(), pbar_.data(), plist.data());
       if (flag == CV_SUCCESS) flag = CVodeSensEEtolerances(mem);
-      if (flag == CV_SUCCESS) flag = CVodeSetSensErrCon(mem, SUNTRUE);
+      if (flag == CV_SUCCESS) flag = CVodeSetSensErrCon(mem, options_.sensitivity_error_control ? SUNTRUE : SUNFALSE);
       if (flag == CV_SUCCESS) flag = CVodeSetSensDQMethod(mem, CV_CENTERED, 0.0);
     }
     FMPC_RETURN_IF_ERROR(Flag(flag, "CVODES setup"));
@@ -294,20 +295,20 @@ absl::Status PhysicalModelPredictorOptions::Validate(const PlantModel& model) co
   if (identify.has_value()) {
     const OnlineIdentificationOptions& id = *identify;
     if (id.index < 0 || id.index >= model.nd()) {
-      return absl::InvalidArgumentError(absl::StrCat("identify.index: must be in [0, ",
-                                                     model.nd(), "), got ", id.index));
+      return absl::InvalidArgumentError(
+          absl::StrCat("identify.index: must be in [0, ", model.nd(), "), got ", id.index));
     }
     if (id.window < 1 || id.window > 500) {
       return absl::InvalidArgumentError(
           absl::StrCat("identify.window: must be in [1, 500], got ", id.window));
     }
     if (!(std::isfinite(id.lo) && std::isfinite(id.hi) && id.lo < id.hi)) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "identify.lo/hi: must be finite with lo < hi, got ", id.lo, ", ", id.hi));
+      return absl::InvalidArgumentError(
+          absl::StrCat("identify.lo/hi: must be finite with lo < hi, got ", id.lo, ", ", id.hi));
     }
     if (id.max_iterations < 1 || id.max_iterations > 100) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "identify.max_iterations: must be in [1, 100], got ", id.max_iterations));
+      return absl::InvalidArgumentError(
+          absl::StrCat("identify.max_iterations: must be in [1, 100], got ", id.max_iterations));
     }
   }
   return absl::OkStatus();
@@ -330,10 +331,10 @@ absl::StatusOr<std::unique_ptr<PhysicalModelPredictor>> PhysicalModelPredictor::
 std::string PhysicalModelPredictor::Describe() const {
   std::string d;
   for (int i = 0; i < model_->nd(); ++i) {
-    absl::StrAppend(&d, i > 0 ? ", " : "", model_->disturbances()[static_cast<size_t>(i)].name,
-                    "=", absl::StrFormat("%.4g", d_[i]));
+    absl::StrAppend(&d, i > 0 ? ", " : "", model_->disturbances()[static_cast<size_t>(i)].name, "=",
+                    absl::StrFormat("%.4g", d_[i]));
   }
-  std::string s = absl::StrCat("physical model ", model_->name(), " (", d,
+  std::string s = absl::StrCat("physical model ", std::string(model_->name()), " (", d,
                                absl::StrFormat(", rtol %.0e", options_.rtol), ")");
   if (options_.identify.has_value()) {
     absl::StrAppend(&s, " + eq. 5 identification of ",
@@ -344,13 +345,14 @@ std::string PhysicalModelPredictor::Describe() const {
 }
 
 absl::Status PhysicalModelPredictor::Simulate(const Eigen::VectorXd& x, const Eigen::VectorXd& d,
-                                              const Eigen::MatrixXd& plan,
-                                              Eigen::MatrixXd* outputs, Eigen::MatrixXd* jacobian,
+                                              const Eigen::MatrixXd& plan, Eigen::MatrixXd* outputs,
+                                              Eigen::MatrixXd* jacobian,
                                               Eigen::VectorXd* final_state) const {
-  const int nx = model_->nx(), nu = model_->nu(), ny = model_->ny();
+  const int nu = model_->nu(), ny = model_->ny();
   const int steps = static_cast<int>(plan.cols());
   const bool sens = jacobian != nullptr;
-  FMPC_ASSIGN_OR_RETURN(SegmentIntegrator integ, SegmentIntegrator::Create(*model_, options_, sens));
+  FMPC_ASSIGN_OR_RETURN(SegmentIntegrator integ,
+                        SegmentIntegrator::Create(*model_, options_, sens));
   outputs->resize(ny, steps);
   if (sens) jacobian->setZero(ny * steps, nu * steps);
   // dx[l] = ∂x_{current}/∂u_l, nx × nu per planned input so far.
@@ -380,8 +382,7 @@ absl::Status PhysicalModelPredictor::Simulate(const Eigen::VectorXd& x, const Ei
 }
 
 absl::Status PhysicalModelPredictor::Predict(const History& history, const Eigen::MatrixXd& plan,
-                                             Eigen::MatrixXd* prediction,
-                                             Eigen::MatrixXd* jacobian,
+                                             Eigen::MatrixXd* prediction, Eigen::MatrixXd* jacobian,
                                              PredictionQuality* quality) const {
   FMPC_RETURN_IF_ERROR(CheckShape(history.y, ny(), 1, "history.y"));
   FMPC_RETURN_IF_ERROR(CheckShape(history.u, nu(), 1, "history.u"));

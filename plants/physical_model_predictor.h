@@ -52,12 +52,11 @@
 #ifndef FMPC_PLANTS_PHYSICAL_MODEL_PREDICTOR_H_
 #define FMPC_PLANTS_PHYSICAL_MODEL_PREDICTOR_H_
 
+#include <Eigen/Core>
 #include <deque>
 #include <memory>
 #include <optional>
 #include <string>
-
-#include <Eigen/Core>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -68,9 +67,9 @@ namespace fmpc {
 
 // Eq. 5: on-line least-squares estimate of one disturbance entry over N1 past samples.
 struct OnlineIdentificationOptions {
-  int index = 0;      // which entry of the model's disturbance vector d
-  int window = 10;    // N1, samples, [1, 500]
-  double lo = 0.0;    // bounds on the estimate (disturbance units), lo < hi
+  int index = 0;    // which entry of the model's disturbance vector d
+  int window = 10;  // N1, samples, [1, 500]
+  double lo = 0.0;  // bounds on the estimate (disturbance units), lo < hi
   double hi = 1.0;
   int max_iterations = 5;  // Gauss–Newton steps per Observe
 };
@@ -83,7 +82,12 @@ struct PhysicalModelPredictorOptions {
   double rtol = 1e-8;            // CVODES relative tolerance, (0, 1e-2]
   double atol_fraction = 1e-10;  // absolute tolerance per state = atol_fraction · state span
   long max_steps_per_sample = 100000;
-  int max_horizon = 200;         // longest plan accepted
+  // Include the sensitivities in CVODES' local error test. Off by default: the sensitivities'
+  // right-hand sides are centered difference quotients with noise ≈ uround/√rtol, which an error
+  // test at rtol below ~1e-9 cannot pass; without it the sensitivities ride on the state's steps
+  // (staggered corrector converged), accurate to ~1e-7 relative at the default rtol.
+  bool sensitivity_error_control = false;
+  int max_horizon = 200;  // longest plan accepted
   std::optional<OnlineIdentificationOptions> identify;
 
   absl::Status Validate(const PlantModel& model) const;

@@ -28,8 +28,10 @@ History OneSample(double y, double u_prev) {
   return h;
 }
 
-std::unique_ptr<PhysicalModelPredictor> MakeCstrPredictor(double a_i, double rtol) {
+std::unique_ptr<PhysicalModelPredictor> MakeCstrPredictor(double a_i, double rtol,
+                                                          bool sens_error_control = false) {
   PhysicalModelPredictorOptions o;
+  o.sensitivity_error_control = sens_error_control;
   o.sample_period = kTs;
   o.disturbance = Eigen::VectorXd::Constant(1, a_i);
   o.rtol = rtol;
@@ -50,7 +52,10 @@ Eigen::MatrixXd TestPlan(int steps) {
 TEST(PhysicalModelPredictor, PredictionsMatchThePlantSimulatedWithTheSameInputs) {
   std::unique_ptr<PhysicalModelPredictor> p = MakeCstrPredictor(1.0, 1e-9);
   ASSERT_TRUE(p->Observe(OneSample(0.5051, 427.0)).ok());  // starts at the steady state
-  absl::StatusOr<std::unique_ptr<Plant>> plant = Plant::Create(std::make_unique<CstrModel>());
+  PlantOptions po;
+  po.rtol = 1e-10;
+  po.atol_fraction = 1e-12;
+  absl::StatusOr<std::unique_ptr<Plant>> plant = Plant::Create(std::make_unique<CstrModel>(), po);
   ASSERT_TRUE(plant.ok());
   const Eigen::VectorXd d = Eigen::VectorXd::Constant(1, 1.0);
   ASSERT_TRUE((*plant)->InitializeAtSteadyState(Eigen::VectorXd::Constant(1, 427.0), d).ok());
@@ -72,12 +77,18 @@ TEST(PhysicalModelPredictor, PredictionsMatchThePlantSimulatedWithTheSameInputs)
 }
 
 TEST(PhysicalModelPredictor, JacobianMatchesCentralDifferences) {
-  std::unique_ptr<PhysicalModelPredictor> p = MakeCstrPredictor(1.05, 1e-11);
-  ASSERT_TRUE(p->Observe(OneSample(0.53, 420.0)).ok());
+  // The Jacobian from sensitivities under CVODES' error test at rtol 1e-9; the differences
+  // from a separate, tighter (1e-12) state-only integration so that their noise (~rtol/step)
+  // stays far below the tolerance.
+  std::unique_ptr<PhysicalModelPredictor> p = MakeCstrPredictor(1.05, 1e-9, true);
+  std::unique_ptr<PhysicalModelPredictor> p_fd = MakeCstrPredictor(1.05, 1e-12);
   const History h = OneSample(0.53, 420.0);
+  ASSERT_TRUE(p->Observe(h).ok());
+  ASSERT_TRUE(p_fd->Observe(h).ok());
   const Eigen::MatrixXd plan = TestPlan(10);
   Eigen::MatrixXd pred, jac;
-  ASSERT_TRUE(p->Predict(h, plan, &pred, &jac, nullptr).ok());
+  const absl::Status st = p->Predict(h, plan, &pred, &jac, nullptr);
+  ASSERT_TRUE(st.ok()) << st;
   ASSERT_EQ(jac.rows(), 10);
   ASSERT_EQ(jac.cols(), 10);
   Eigen::MatrixXd fd(10, 10);
@@ -86,8 +97,8 @@ TEST(PhysicalModelPredictor, JacobianMatchesCentralDifferences) {
     Eigen::MatrixXd up = plan, um = plan, yp, ym;
     up(0, l) += step;
     um(0, l) -= step;
-    ASSERT_TRUE(p->Predict(h, up, &yp, nullptr, nullptr).ok());
-    ASSERT_TRUE(p->Predict(h, um, &ym, nullptr, nullptr).ok());
+    ASSERT_TRUE(p_fd->Predict(h, up, &yp, nullptr, nullptr).ok());
+    ASSERT_TRUE(p_fd->Predict(h, um, &ym, nullptr, nullptr).ok());
     fd.col(l) = (yp - ym).transpose() / (2.0 * step);
   }
   EXPECT_LE(RelativeError(jac, fd), 1e-5) << "jac\n" << jac << "\nfd\n" << fd;
@@ -95,10 +106,10 @@ TEST(PhysicalModelPredictor, JacobianMatchesCentralDifferences) {
   for (int i = 0; i < 10; ++i) {
     for (int j = i + 1; j < 10; ++j) EXPECT_EQ(jac(i, j), 0.0);
   }
-  // The predictions with and without the Jacobian agree.
+  // The predictions with and without the Jacobian agree (to the integration tolerance).
   Eigen::MatrixXd pred2;
   ASSERT_TRUE(p->Predict(h, plan, &pred2, nullptr, nullptr).ok());
-  EXPECT_LT((pred - pred2).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((pred - pred2).cwiseAbs().maxCoeff(), 1e-7);  // different steps, same rtol
 }
 
 TEST(PhysicalModelPredictor, ObserveAdvancesTheStateAndPredictKnowsThePreviousHistory) {
@@ -111,16 +122,16 @@ TEST(PhysicalModelPredictor, ObserveAdvancesTheStateAndPredictKnowsThePreviousHi
   EXPECT_GT((p->state() - x0).norm(), 1e-4);
   // From the previous history: starts at x̂_{k−1}, so u = 420 reproduces x̂_k's output.
   Eigen::MatrixXd from_prev, from_now;
-  ASSERT_TRUE(p->Predict(h0, Eigen::MatrixXd::Constant(1, 1, 420.0), &from_prev, nullptr,
-                         nullptr).ok());
+  ASSERT_TRUE(
+      p->Predict(h0, Eigen::MatrixXd::Constant(1, 1, 420.0), &from_prev, nullptr, nullptr).ok());
   EXPECT_NEAR(from_prev(0, 0), p->state()[1], 1e-9);  // y = R = x[1]
-  ASSERT_TRUE(p->Predict(h1, Eigen::MatrixXd::Constant(1, 1, 420.0), &from_now, nullptr,
-                         nullptr).ok());
+  ASSERT_TRUE(
+      p->Predict(h1, Eigen::MatrixXd::Constant(1, 1, 420.0), &from_now, nullptr, nullptr).ok());
   EXPECT_GT(std::abs(from_now(0, 0) - from_prev(0, 0)), 1e-5);
   p->ResetState();
-  EXPECT_EQ(p->Predict(h1, Eigen::MatrixXd::Constant(1, 1, 420.0), &from_now, nullptr, nullptr)
-                .code(),
-            absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(
+      p->Predict(h1, Eigen::MatrixXd::Constant(1, 1, 420.0), &from_now, nullptr, nullptr).code(),
+      absl::StatusCode::kFailedPrecondition);
 }
 
 TEST(PhysicalModelPredictor, OnlineIdentificationRecoversTheDisturbance) {
@@ -186,9 +197,11 @@ TEST(PhysicalModelPredictor, RejectsBadOptionsAndArguments) {
 // The NMPC objective's exact gradient (predictor Jacobian chained through Δu → u and the hold
 // after Nc) against central differences of the objective itself.
 TEST(Nmpc, GradientMatchesFiniteDifferencePhysical) {
-  std::unique_ptr<PhysicalModelPredictor> p = MakeCstrPredictor(1.05, 1e-11);
+  std::unique_ptr<PhysicalModelPredictor> p = MakeCstrPredictor(1.05, 1e-9, true);
+  std::unique_ptr<PhysicalModelPredictor> p_fd = MakeCstrPredictor(1.05, 1e-12);
   const History h = OneSample(0.52, 421.0);
   ASSERT_TRUE(p->Observe(h).ok());
+  ASSERT_TRUE(p_fd->Observe(h).ok());
   NmpcOptions o;
   o.horizon = 10;
   o.control_horizon = 4;
@@ -202,6 +215,9 @@ TEST(Nmpc, GradientMatchesFiniteDifferencePhysical) {
   absl::StatusOr<MoveProblem> problem =
       MoveProblem::Create(*p, o, request, Eigen::VectorXd::Constant(1, 0.001));
   ASSERT_TRUE(problem.ok()) << problem.status();
+  absl::StatusOr<MoveProblem> problem_fd =
+      MoveProblem::Create(*p_fd, o, request, Eigen::VectorXd::Constant(1, 0.001));
+  ASSERT_TRUE(problem_fd.ok()) << problem_fd.status();
   Eigen::VectorXd x(4);
   x << -3.0, -2.0, 1.5, -0.5;
   MoveProblem::Evaluation ev;
@@ -212,8 +228,8 @@ TEST(Nmpc, GradientMatchesFiniteDifferencePhysical) {
     xp[i] += 0.05;
     xm[i] -= 0.05;
     MoveProblem::Evaluation ep, em;
-    ASSERT_TRUE(problem->Evaluate(xp, false, &ep).ok());
-    ASSERT_TRUE(problem->Evaluate(xm, false, &em).ok());
+    ASSERT_TRUE(problem_fd->Evaluate(xp, false, &ep).ok());
+    ASSERT_TRUE(problem_fd->Evaluate(xm, false, &em).ok());
     fd[i] = (ep.objective - em.objective) / 0.1;
   }
   EXPECT_LE(RelativeError(ev.gradient, fd), 1e-5) << ev.gradient.transpose() << "\n"
