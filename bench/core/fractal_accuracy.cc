@@ -5,6 +5,7 @@
 // measurement program whose output goes into docs/MODEL.md.
 //
 //   fmpc_fractal_accuracy [--noise F] [--sweep]
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -102,8 +103,17 @@ int Main(int argc, char** argv) {
     SimulateRawRules(*r1, yh, uh, plan, steps, out, r1_info.data());
   };
 
-  // R2.
-  auto rules = ExtractIncrementalRules({ScaledSegment{data.id.y, data.id.u}}, IncrementalLayout{});
+  // R2 (optionally from zero-phase smoothed outputs: FMPC_SMOOTH = half-width of a centred
+  // moving average, an experiment for noisy data).
+  Eigen::MatrixXd ys = data.id.y;
+  if (const char* hw = std::getenv("FMPC_SMOOTH"); hw != nullptr) {
+    const int w = std::atoi(hw);
+    for (Eigen::Index k = 0; k < ys.rows(); ++k) {
+      const Eigen::Index a = std::max<Eigen::Index>(0, k - w), b = std::min<Eigen::Index>(ys.rows() - 1, k + w);
+      ys(k, 0) = data.id.y.middleRows(a, b - a + 1).mean();
+    }
+  }
+  auto rules = ExtractIncrementalRules({ScaledSegment{ys, data.id.u}}, IncrementalLayout{});
   if (!rules.ok()) return 1;
 
   std::vector<Row> rows;

@@ -47,10 +47,14 @@ std::vector<Cluster> LeaderCluster(const std::vector<int64_t>& members, int dim,
   // x and −x; only a query within the cone's chord of the fold needs its mirror image too.
   const bool fold = scaled && both_signs;
   std::vector<float> pts(count * static_cast<size_t>(dim));
+  std::vector<int8_t> sign(count, 1);
   for (size_t i = 0; i < count; ++i) {
     const auto v = vec(members[i]);
     double inv = scaled ? 1.0 / norms[i] : 1.0;
-    if (fold && v[0] < 0.0) inv = -inv;
+    if (fold && v[0] < 0.0) {
+      inv = -inv;
+      sign[i] = -1;
+    }
     for (int d = 0; d < dim; ++d) pts[i * static_cast<size_t>(dim) + d] = static_cast<float>(v[d] * inv);
   }
   // The chord of the cone on the unit sphere, inflated for float rounding; hits are re-checked.
@@ -65,7 +69,11 @@ std::vector<Cluster> LeaderCluster(const std::vector<int64_t>& members, int dim,
   std::vector<char> taken(count, 0);
   std::vector<uint32_t> hits;
   std::vector<float> query(static_cast<size_t>(dim));
-  auto visit = [&](size_t leader, Cluster* cluster, const float* q) {
+  // Hits clearly inside the cone (by a margin far above float rounding) are accepted from the
+  // float distance, cos θ = 1 − d²/2 on unit vectors, without touching the rules again; only
+  // hits near the boundary get the exact double test. Same decisions as testing all in double.
+  const double margin = 1e-5;
+  auto visit = [&](size_t leader, Cluster* cluster, const float* q, double mirror) {
     if (tree) {
       tree->RadiusQuery(q, query_sq, &hits);
     } else {
@@ -83,8 +91,22 @@ std::vector<Cluster> LeaderCluster(const std::vector<int64_t>& members, int dim,
     const double nl2 = norms[leader] * norms[leader];
     for (uint32_t j : hits) {
       if (taken[j]) continue;
-      const auto xj = vec(members[j]);
       double scale = 1.0;
+      if (scaled) {
+        const float* pj = &points[static_cast<size_t>(j) * static_cast<size_t>(dim)];
+        double d2 = 0.0;
+        for (int d = 0; d < dim; ++d) {
+          const double diff = static_cast<double>(pj[d]) - static_cast<double>(q[d]);
+          d2 += diff * diff;
+        }
+        if (d2 <= chord_sq - margin) {
+          scale = mirror * sign[j] * sign[leader] * (1.0 - 0.5 * d2) * norms[j] / norms[leader];
+          taken[j] = 1;
+          cluster->absorbed.push_back({members[j], scale});
+          continue;
+        }
+      }
+      const auto xj = vec(members[j]);
       if (scaled) {
         const double dot = xj.dot(xl);
         if (std::abs(dot) < cos_min * norms[j] * norms[leader]) continue;
@@ -102,11 +124,11 @@ std::vector<Cluster> LeaderCluster(const std::vector<int64_t>& members, int dim,
     taken[i] = 1;
     Cluster cluster{members[i], {}};
     const float* q = &points[i * static_cast<size_t>(dim)];
-    visit(i, &cluster, q);
+    visit(i, &cluster, q, 1.0);
     const double q0 = static_cast<double>(q[0]);
     if (fold && q0 * q0 < 1.0001 * chord_sq + 1e-6) {
       for (int d = 0; d < dim; ++d) query[static_cast<size_t>(d)] = -q[d];
-      visit(i, &cluster, query.data());
+      visit(i, &cluster, query.data(), -1.0);
     }
     clusters.push_back(std::move(cluster));
   }
