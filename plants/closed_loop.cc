@@ -1,11 +1,10 @@
 #include "plants/closed_loop.h"
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <utility>
-
-#include <Eigen/LU>
 
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
@@ -87,8 +86,8 @@ absl::Status ApplyTrims(const std::vector<Trim>& trims, const PlantModel& model,
     if (shrink > 1.0) step /= shrink;
     Eigen::VectorXd trial = *u;
     for (int i = 0; i < n; ++i) {
-      trial[trims[i].input] = std::clamp(trial[trims[i].input] + step[i],
-                                         c.u_min[trims[i].input], c.u_max[trims[i].input]);
+      trial[trims[i].input] = std::clamp(trial[trims[i].input] + step[i], c.u_min[trims[i].input],
+                                         c.u_max[trims[i].input]);
     }
     Eigen::VectorXd du(n);
     for (int i = 0; i < n; ++i) du[i] = trial[trims[i].input] - (*u)[trims[i].input];
@@ -232,7 +231,8 @@ absl::StatusOr<ClosedLoopResult> RunClosedLoop(const Scenario& scenario, Control
     const int p = std::max(controller.setpoint_preview(), 0);
     in.setpoint_preview.resize(model.ny(), p);
     for (int j = 0; j < p; ++j) {
-      in.setpoint_preview.col(j) = ValueAt(scenario.setpoint_steps, start.setpoint, t + (j + 1) * ts);
+      in.setpoint_preview.col(j) =
+          ValueAt(scenario.setpoint_steps, start.setpoint, t + (j + 1) * ts);
     }
     PushColumn(&in.history.y, y);
     t0 = Clock::now();
@@ -272,8 +272,8 @@ absl::StatusOr<ClosedLoopResult> RunClosedLoop(const Scenario& scenario, Control
 
 absl::StatusOr<std::vector<Trajectory>> RunIdentification(const Scenario& scenario) {
   if (!scenario.excitation.has_value()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("scenario ", scenario.name, ": has no excitation (not an identification run)"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "scenario ", scenario.name, ": has no excitation (not an identification run)"));
   }
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(scenario.plant));
   FMPC_RETURN_IF_ERROR(scenario.Validate(*model));
@@ -284,7 +284,7 @@ absl::StatusOr<std::vector<Trajectory>> RunIdentification(const Scenario& scenar
   std::vector<Trajectory> out;
   for (size_t seg = 0; seg < e.disturbance_values.size(); ++seg) {
     Eigen::VectorXd d0 = scenario.initial_disturbance.size() ? scenario.initial_disturbance
-                                                              : model->nominal_disturbance();
+                                                             : model->nominal_disturbance();
     d0[e.disturbance_index] = e.disturbance_values[seg];
     FMPC_ASSIGN_OR_RETURN(OperatingPoint op, PointAt(scenario, *model, d0));
     FMPC_ASSIGN_OR_RETURN(std::unique_ptr<Plant> plant, MakePlant(scenario, op));
@@ -350,8 +350,7 @@ OutputMetrics ComputeOutputMetrics(const Trajectory& tr, int output, double span
     m.settling_time = -1.0;
   } else {
     // The first sample after the last excursion is where the output is back in the band.
-    m.settling_time = last_outside < 0.0 ? 0.0
-                                         : last_outside - event_time + (tr.t[1] - tr.t[0]);
+    m.settling_time = last_outside < 0.0 ? 0.0 : last_outside - event_time + (tr.t[1] - tr.t[0]);
   }
   return m;
 }

@@ -22,11 +22,10 @@
 #ifndef FMPC_PLANTS_CLOSED_LOOP_H_
 #define FMPC_PLANTS_CLOSED_LOOP_H_
 
+#include <Eigen/Core>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "absl/status/statusor.h"
 #include "core/nmpc/predictor.h"
@@ -42,8 +41,8 @@ struct ControllerContext {
   std::vector<int> controlled_outputs;  // see Scenario: pairs with manipulated_inputs
   std::vector<int> manipulated_inputs;
   InputConstraints constraints;
-  Eigen::VectorXd initial_input;     // u at the initial steady state
-  Eigen::VectorXd initial_output;    // noise-free y there
+  Eigen::VectorXd initial_input;   // u at the initial steady state
+  Eigen::VectorXd initial_output;  // noise-free y there
   Eigen::VectorXd initial_setpoint;
 };
 
@@ -96,12 +95,12 @@ struct InputMetrics {
 };
 
 struct Trajectory {
-  Eigen::VectorXd t;            // N+1 sample times
-  Eigen::MatrixXd y_true;       // ny × (N+1)
-  Eigen::MatrixXd y_measured;   // ny × (N+1)
-  Eigen::MatrixXd setpoint;     // ny × (N+1)
-  Eigen::MatrixXd u;            // nu × (N+1): u_k held over [t_k, t_k+1]; the last column repeats
-  Eigen::MatrixXd d;            // nd × (N+1)
+  Eigen::VectorXd t;           // N+1 sample times
+  Eigen::MatrixXd y_true;      // ny × (N+1)
+  Eigen::MatrixXd y_measured;  // ny × (N+1)
+  Eigen::MatrixXd setpoint;    // ny × (N+1)
+  Eigen::MatrixXd u;           // nu × (N+1): u_k held over [t_k, t_k+1]; the last column repeats
+  Eigen::MatrixXd d;           // nd × (N+1)
 };
 
 struct ClosedLoopResult {

@@ -83,7 +83,8 @@ double ColumnModel::WeirFlow(double m, double x) const {
 double ColumnModel::HoldupForFlow(double l, double x) const {
   const double vm = MethanolWater::LiquidMolarVolume(std::clamp(x, 0.0, 1.0));
   const double q = std::max(l, 0.0) * vm / 60.0;
-  const double how = std::cbrt(std::pow(q / (params_.francis_coefficient * params_.weir_length), 2));
+  const double how =
+      std::cbrt(std::pow(q / (params_.francis_coefficient * params_.weir_length), 2));
   return (params_.weir_height + how) * params_.active_area / vm;
 }
 
@@ -123,8 +124,8 @@ absl::Status ColumnModel::Evaluate(const double* x, const double* u, const doubl
   const double t_d = MethanolWater::BubblePoint(x_d, p, nullptr);
   xs[kN + 1] = x_d;
   hl[kN + 1] = MethanolWater::LiquidEnthalpy(std::clamp(x_d, 0.0, 1.0), t_d);
-  const double h_feed = MethanolWater::LiquidEnthalpy(std::clamp(x_f, 0.0, 1.0),
-                                                      params_.feed_temperature);
+  const double h_feed =
+      MethanolWater::LiquidEnthalpy(std::clamp(x_f, 0.0, 1.0), params_.feed_temperature);
   // The sump cannot boil more than it receives (perfect level control keeps B ≥ 0).
   vap[0] = std::clamp(u[1], 0.0, liq[1]);
   const double bottoms = liq[1] - vap[0];
@@ -134,8 +135,8 @@ absl::Status ColumnModel::Evaluate(const double* x, const double* u, const doubl
   for (int n = 1; n <= kN; ++n) {
     const double feed = n == kFeed ? params_.feed_flow : 0.0;
     const double l_above = n == kN ? reflux : liq[n + 1];
-    const double num = feed * (h_feed - hl[n]) + l_above * (hl[n + 1] - hl[n]) +
-                       vap[n - 1] * (hv[n - 1] - hl[n]);
+    const double num =
+        feed * (h_feed - hl[n]) + l_above * (hl[n + 1] - hl[n]) + vap[n - 1] * (hv[n - 1] - hl[n]);
     vap[n] = std::max(num / (hv[n] - hl[n]), 0.0);
   }
   if (reflux > vap[kN]) {

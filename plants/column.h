@@ -39,18 +39,18 @@ struct ColumnParams {
   static constexpr int kFeedTray = 10;
   static constexpr int kStates = 2 * kTrays + 2;
 
-  double feed_flow = 45000.0;          // F, gmol/min (Table 1)
-  double feed_temperature = 330.0;     // K (Table 1), subcooled
-  double pressure = 101.3;             // kPa
-  double murphree_efficiency = 0.75;   // E on every tray (Table 1)
+  double feed_flow = 45000.0;         // F, gmol/min (Table 1)
+  double feed_temperature = 330.0;    // K (Table 1), subcooled
+  double pressure = 101.3;            // kPa
+  double murphree_efficiency = 0.75;  // E on every tray (Table 1)
   // Tray hydraulics (chosen; docs/PLANTS.md): 3.2 m tower, weir length 0.75 D.
-  double active_area = 6.1;            // m², tower area minus two downcomers
-  double weir_length = 2.4;            // m
-  double weir_height = 0.045;          // m
-  double francis_coefficient = 1.84;   // m^0.5/s: Q[m³/s] = 1.84 l_w h_ow^1.5
+  double active_area = 6.1;           // m², tower area minus two downcomers
+  double weir_length = 2.4;           // m
+  double weir_height = 0.045;         // m
+  double francis_coefficient = 1.84;  // m^0.5/s: Q[m³/s] = 1.84 l_w h_ow^1.5
   // Perfectly level-controlled holdups (chosen).
-  double reboiler_holdup = 30000.0;    // gmol
-  double condenser_holdup = 30000.0;   // gmol
+  double reboiler_holdup = 30000.0;   // gmol
+  double condenser_holdup = 30000.0;  // gmol
 };
 
 // Every algebraic quantity of the column at one state: for the steady-state report, the

@@ -33,9 +33,7 @@ CstrModel::CstrModel(const CstrParams& params)
 
 Eigen::VectorXd CstrModel::nominal_input() const { return Eigen::VectorXd::Constant(1, 427.0); }
 
-Eigen::VectorXd CstrModel::nominal_disturbance() const {
-  return Eigen::VectorXd::Constant(1, 1.0);
-}
+Eigen::VectorXd CstrModel::nominal_disturbance() const { return Eigen::VectorXd::Constant(1, 1.0); }
 
 InputConstraints CstrModel::input_constraints() const {
   InputConstraints c;
@@ -75,8 +73,6 @@ absl::Status CstrModel::SetParameter(std::string_view name, double value) {
   return Table().Set(params_, name, value);
 }
 
-std::unique_ptr<PlantModel> CstrModel::Clone() const {
-  return std::make_unique<CstrModel>(*this);
-}
+std::unique_ptr<PlantModel> CstrModel::Clone() const { return std::make_unique<CstrModel>(*this); }
 
 }  // namespace fmpc

@@ -26,14 +26,14 @@
 namespace fmpc {
 
 struct CstrParams {
-  double c1 = 5.0e3;          // s⁻¹
-  double c_minus1 = 1.0e6;    // s⁻¹
-  double q1 = 1.0e4;          // cal/mol
-  double q_minus1 = 1.5e4;    // cal/mol
-  double r_gas = 1.987;       // cal/(mol K)
-  double heat_rise = 5.0;     // (−ΔH)/(ρ C_p), K·L/mol
-  double tau = 60.0;          // residence time, s
-  double r_inlet = 0.0;       // R_i, mol/L
+  double c1 = 5.0e3;        // s⁻¹
+  double c_minus1 = 1.0e6;  // s⁻¹
+  double q1 = 1.0e4;        // cal/mol
+  double q_minus1 = 1.5e4;  // cal/mol
+  double r_gas = 1.987;     // cal/(mol K)
+  double heat_rise = 5.0;   // (−ΔH)/(ρ C_p), K·L/mol
+  double tau = 60.0;        // residence time, s
+  double r_inlet = 0.0;     // R_i, mol/L
 };
 
 // xdot = f(x, u, d) for x = (A, R, T), u = (T_i), d = (A_i).

@@ -60,7 +60,8 @@ absl::Status Simulate(const SimulateArgs& a) {
   }
   std::error_code ec;
   std::filesystem::create_directories(a.out, ec);
-  if (ec) return absl::InternalError(absl::StrCat("--out: cannot create ", a.out, ": ", ec.message()));
+  if (ec)
+    return absl::InternalError(absl::StrCat("--out: cannot create ", a.out, ": ", ec.message()));
   if (scenario.excitation.has_value()) {
     if (a.controller != "none") {
       return absl::InvalidArgumentError(absl::StrCat(
@@ -110,9 +111,8 @@ absl::Status SteadyState(const std::string& plant, const std::string& scenario_n
     // The scenario's starting point (after its trims) instead of the nominal one.
     FMPC_ASSIGN_OR_RETURN(Scenario scenario, FindScenario(scenario_name));
     if (scenario.plant != plant) {
-      return absl::InvalidArgumentError(absl::StrCat("--scenario: ", scenario_name,
-                                                     " is for plant ", scenario.plant, ", not ",
-                                                     plant));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "--scenario: ", scenario_name, " is for plant ", scenario.plant, ", not ", plant));
     }
     FMPC_ASSIGN_OR_RETURN(OperatingPoint op, InitialOperatingPoint(scenario, *model));
     u = op.u;
@@ -129,9 +129,10 @@ absl::Status SteadyState(const std::string& plant, const std::string& scenario_n
     if (json) {
       std::cout << ColumnSteadyStateJson(p) << std::endl;
     } else {
-      std::cout << absl::StrFormat("L %.2f  V %.2f  x_F %.4f  ->  x_D %.6f  x_B %.6f  D %.1f  "
-                                   "B %.1f gmol/min\n",
-                                   u[0], u[1], d[0], p.x_d, p.x[0], p.distillate, p.bottoms);
+      std::cout << absl::StrFormat(
+          "L %.2f  V %.2f  x_F %.4f  ->  x_D %.6f  x_B %.6f  D %.1f  "
+          "B %.1f gmol/min\n",
+          u[0], u[1], d[0], p.x_d, p.x[0], p.distillate, p.bottoms);
       std::cout << "tray      x       y    T/degC        L        V\n";
       for (size_t n = 1; n < p.x.size(); ++n) {
         std::cout << absl::StrFormat("%4d  %.4f  %.4f  %8.3f  %7.0f  %7.0f\n", n, p.x[n], p.y[n],
@@ -176,7 +177,8 @@ int main(int argc, char** argv) {
   st->add_option("--scenario", ss_scenario, "print this scenario's (trimmed) starting point");
   st->add_flag("--json", json, "JSON output");
   CLI11_PARSE(app, argc, argv);
-  absl::Status status = s->parsed() ? fmpc::Simulate(sim) : fmpc::SteadyState(ss_plant, ss_scenario, json);
+  absl::Status status =
+      s->parsed() ? fmpc::Simulate(sim) : fmpc::SteadyState(ss_plant, ss_scenario, json);
   if (!status.ok()) {
     std::cerr << "fmpc-plant: " << status.message() << std::endl;
     return 1;

@@ -21,15 +21,15 @@
 namespace fmpc {
 
 struct JacketedCstrParams {
-  double volume = 100.0;          // V, L
-  double k0 = 7.2e10;             // min⁻¹
-  double e_over_r = 1.0e4;        // K
-  double minus_dh = 2.0e5;        // −ΔH, cal/mol
-  double rho = 1000.0;            // g/L
-  double cp = 1.0;                // cal/(g K)
-  double rho_c = 1000.0;          // g/L
-  double cp_c = 1.0;              // cal/(g K)
-  double ha = 7.0e5;              // cal/(min K)
+  double volume = 100.0;           // V, L
+  double k0 = 7.2e10;              // min⁻¹
+  double e_over_r = 1.0e4;         // K
+  double minus_dh = 2.0e5;         // −ΔH, cal/mol
+  double rho = 1000.0;             // g/L
+  double cp = 1.0;                 // cal/(g K)
+  double rho_c = 1000.0;           // g/L
+  double cp_c = 1.0;               // cal/(g K)
+  double ha = 7.0e5;               // cal/(min K)
   double coolant_inlet_t = 350.0;  // T_cf, K
 };
 

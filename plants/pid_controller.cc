@@ -17,9 +17,9 @@ MultiLoopPid::MultiLoopPid(std::string name, std::vector<PidLoop> loops)
 std::string MultiLoopPid::tuning_description() const {
   std::vector<std::string> parts;
   for (size_t i = 0; i < loops_.size(); ++i) {
-    const std::string label = i < labels_.size() ? labels_[i]
-                                                 : absl::StrCat("y", loops_[i].output, "<-u",
-                                                                loops_[i].input);
+    const std::string label = i < labels_.size()
+                                  ? labels_[i]
+                                  : absl::StrCat("y", loops_[i].output, "<-u", loops_[i].input);
     parts.push_back(absl::StrCat(label, ": ", loops_[i].tuning.ToString()));
   }
   return absl::StrJoin(parts, "; ");
@@ -44,8 +44,8 @@ absl::Status MultiLoopPid::Reset(const ControllerContext& ctx) {
     pid.Reset(ctx.initial_input[l.input], ctx.initial_output[l.output],
               ctx.initial_setpoint[l.output]);
     pids_.push_back(std::move(pid));
-    labels_.push_back(absl::StrCat(ctx.model->outputs()[l.output].name, "<-",
-                                   ctx.model->inputs()[l.input].name));
+    labels_.push_back(
+        absl::StrCat(ctx.model->outputs()[l.output].name, "<-", ctx.model->inputs()[l.input].name));
   }
   return absl::OkStatus();
 }
@@ -83,9 +83,8 @@ absl::StatusOr<Fopdt> StepTest(const Scenario& scenario, const OperatingPoint& o
   }
   FMPC_ASSIGN_OR_RETURN(FopdtFitSummary fit, IdentifyFopdt(t, y, 0.0, op.y[output], du));
   if (fit.termination != FopdtFitSummary::Termination::kConverged) {
-    return absl::FailedPreconditionError(absl::StrCat("step test of ",
-                                                      plant->model().outputs()[output].name,
-                                                      ": ", fit.message));
+    return absl::FailedPreconditionError(
+        absl::StrCat("step test of ", plant->model().outputs()[output].name, ": ", fit.message));
   }
   return fit.fopdt;
 }
@@ -97,8 +96,8 @@ std::string PidDesign::ToString(const PlantModel& model) const {
   for (size_t i = 0; i < loops.size(); ++i) {
     parts.push_back(absl::StrCat(model.outputs()[loops[i].output].name, "<-",
                                  model.inputs()[loops[i].input].name, " [", method, "; FOPDT ",
-                                 i < models.size() ? models[i].ToString() : "-", "]: ",
-                                 loops[i].tuning.ToString()));
+                                 i < models.size() ? models[i].ToString() : "-",
+                                 "]: ", loops[i].tuning.ToString()));
   }
   return absl::StrJoin(parts, "; ");
 }

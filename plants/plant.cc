@@ -1,12 +1,12 @@
 #include "plants/plant.h"
 
+#include <cvodes/cvodes.h>
+#include <cvodes/cvodes_ls.h>
+
 #include <algorithm>
 #include <cmath>
 #include <string>
 #include <utility>
-
-#include <cvodes/cvodes.h>
-#include <cvodes/cvodes_ls.h>
 
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
@@ -36,7 +36,7 @@ struct CallbackData {
   const PlantModel* model = nullptr;
   const double* u = nullptr;
   const double* d = nullptr;
-  absl::Status model_error;  // the model's last non-OK reason
+  absl::Status model_error;    // the model's last non-OK reason
   std::string solver_message;  // CVODES' last error message
 };
 
@@ -95,8 +95,7 @@ absl::StatusOr<Eigen::VectorXd> PlantModel::OutputsOf(const Eigen::VectorXd& x,
 }
 
 absl::StatusOr<Eigen::MatrixXd> StateJacobian(const PlantModel& model, const Eigen::VectorXd& x,
-                                              const Eigen::VectorXd& u,
-                                              const Eigen::VectorXd& d) {
+                                              const Eigen::VectorXd& u, const Eigen::VectorXd& d) {
   FMPC_ASSIGN_OR_RETURN(Eigen::VectorXd f0, model.Derivatives(x, u, d));
   const int n = model.nx();
   Eigen::MatrixXd jac(n, n);
@@ -180,8 +179,7 @@ absl::Status Plant::BuildIntegrator() {
     FMPC_ASSIGN_OR_RETURN(in->ls, SunLinearSolver::Band(in->y.get(), in->a.get(), in->ctx.get()));
   } else {
     FMPC_ASSIGN_OR_RETURN(in->a, SunMatrix::Dense(n, in->ctx.get()));
-    FMPC_ASSIGN_OR_RETURN(in->ls,
-                          SunLinearSolver::Dense(in->y.get(), in->a.get(), in->ctx.get()));
+    FMPC_ASSIGN_OR_RETURN(in->ls, SunLinearSolver::Dense(in->y.get(), in->a.get(), in->ctx.get()));
   }
   FMPC_ASSIGN_OR_RETURN(in->mem, CvodeMemory::Bdf(in->ctx.get()));
   void* mem = in->mem.get();
@@ -216,8 +214,8 @@ absl::Status Plant::InitializeAtSteadyState(const Eigen::VectorXd& u, const Eige
                                             double t) {
   FMPC_ASSIGN_OR_RETURN(SteadyStateSummary ss, SolveSteadyState(*model_, u, d));
   if (ss.termination != SteadyStateSummary::Termination::kConverged) {
-    return absl::FailedPreconditionError(
-        absl::StrCat("steady state of ", std::string(model_->name()), " did not converge: ", ss.message));
+    return absl::FailedPreconditionError(absl::StrCat(
+        "steady state of ", std::string(model_->name()), " did not converge: ", ss.message));
   }
   FMPC_RETURN_IF_ERROR(SetState(ss.x, t));
   u_ = model_->input_constraints().Apply(u, u);
@@ -257,10 +255,11 @@ absl::Status Plant::Step(const Eigen::VectorXd& u, const Eigen::VectorXd& d, dou
   if (flag == CV_SUCCESS) flag = CVode(mem, t_end, in.y.get(), &t_ret, CV_NORMAL);
   if (flag < 0) {
     needs_reinit_ = true;
-    return absl::InternalError(absl::StrCat(
-        std::string(model_->name()), ": CVODE failed at t = ", t_ret, ": ", CVodeGetReturnFlagName(flag), " ",
-        in.data.solver_message, in.data.model_error.ok() ? "" : " model: ",
-        in.data.model_error.ok() ? "" : in.data.model_error.message()));
+    return absl::InternalError(
+        absl::StrCat(std::string(model_->name()), ": CVODE failed at t = ", t_ret, ": ",
+                     CVodeGetReturnFlagName(flag), " ", in.data.solver_message,
+                     in.data.model_error.ok() ? "" : " model: ",
+                     in.data.model_error.ok() ? "" : in.data.model_error.message()));
   }
   x_ = Eigen::Map<const Eigen::VectorXd>(in.y.data(), model_->nx());
   t_ = t_end;

@@ -23,14 +23,13 @@
 #ifndef FMPC_PLANTS_PLANT_H_
 #define FMPC_PLANTS_PLANT_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <memory>
 #include <random>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"

@@ -36,13 +36,13 @@ absl::Status PrbsOptions::Validate() const {
   FMPC_RETURN_IF_ERROR(CheckSized(constraints.du_max, n, "constraints.du_max", true));
   for (int i = 0; i < n; ++i) {
     if (!(constraints.u_min[i] < constraints.u_max[i])) {
-      return absl::InvalidArgumentError(absl::StrCat("constraints.u_min[", i,
-                                                     "]: must be < u_max"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("constraints.u_min[", i, "]: must be < u_max"));
     }
   }
   if (!(min_amplitude_fraction >= 0.0 && min_amplitude_fraction <= 1.0)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "min_amplitude_fraction: must be in [0, 1], got ", min_amplitude_fraction));
+    return absl::InvalidArgumentError(
+        absl::StrCat("min_amplitude_fraction: must be in [0, 1], got ", min_amplitude_fraction));
   }
   if (min_hold < 1) {
     return absl::InvalidArgumentError(absl::StrCat("min_hold: must be >= 1, got ", min_hold));
@@ -84,13 +84,12 @@ Eigen::VectorXd AmplitudeModulatedPrbs::Next() {
   for (int i = 0; i < u_.size(); ++i) {
     if (hold_left_[i] <= 0) {
       sign_[i] = -sign_[i];
-      const double frac = options_.min_amplitude_fraction +
-                          (1.0 - options_.min_amplitude_fraction) * Uniform01();
+      const double frac =
+          options_.min_amplitude_fraction + (1.0 - options_.min_amplitude_fraction) * Uniform01();
       target_[i] = std::clamp(options_.center[i] + sign_[i] * frac * options_.amplitude[i],
                               c.u_min[i], c.u_max[i]);
       const int span = options_.max_hold - options_.min_hold + 1;
-      hold_left_[i] =
-          options_.min_hold + std::min(span - 1, static_cast<int>(Uniform01() * span));
+      hold_left_[i] = options_.min_hold + std::min(span - 1, static_cast<int>(Uniform01() * span));
     }
     --hold_left_[i];
     u_[i] += std::clamp(target_[i] - u_[i], -c.du_max[i], c.du_max[i]);

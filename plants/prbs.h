@@ -15,11 +15,10 @@
 #ifndef FMPC_PLANTS_PRBS_H_
 #define FMPC_PLANTS_PRBS_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <random>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "absl/status/statusor.h"
 #include "plants/plant.h"
@@ -27,11 +26,11 @@
 namespace fmpc {
 
 struct PrbsOptions {
-  Eigen::VectorXd center;     // per input, input units
-  Eigen::VectorXd amplitude;  // per input, > 0: the largest |u − center|
+  Eigen::VectorXd center;               // per input, input units
+  Eigen::VectorXd amplitude;            // per input, > 0: the largest |u − center|
   double min_amplitude_fraction = 0.2;  // in [0, 1]
-  int min_hold = 3;   // samples, ≥ 1
-  int max_hold = 15;  // samples, ≥ min_hold
+  int min_hold = 3;                     // samples, ≥ 1
+  int max_hold = 15;                    // samples, ≥ min_hold
   uint64_t seed = 1;
   InputConstraints constraints;  // bounds and du_max per sample, all of size nu
 

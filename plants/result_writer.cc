@@ -32,10 +32,18 @@ std::string JsonString(const std::string& s) {
   std::string out = "\"";
   for (char c : s) {
     switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
       default:
         if (static_cast<unsigned char>(c) < 0x20) {
           out += absl::StrFormat("\\u%04x", static_cast<unsigned char>(c));
@@ -79,32 +87,30 @@ absl::Status WriteTrajectoryCsv(const std::string& path, const Trajectory& tr,
 std::string MetricsJson(const ClosedLoopResult& r, const std::string& extra) {
   std::vector<std::string> outs, ins;
   for (const OutputMetrics& m : r.outputs) {
-    outs.push_back(absl::StrCat("{\"name\": ", JsonString(m.name), ", \"iae\": ", Num(m.iae),
-                                ", \"ise\": ", Num(m.ise), ", \"itae\": ", Num(m.itae),
-                                ", \"max_deviation\": ", Num(m.max_deviation),
-                                ", \"settling_time\": ",
-                                m.settling_time < 0.0 ? "null" : Num(m.settling_time), "}"));
+    outs.push_back(absl::StrCat(
+        "{\"name\": ", JsonString(m.name), ", \"iae\": ", Num(m.iae), ", \"ise\": ", Num(m.ise),
+        ", \"itae\": ", Num(m.itae), ", \"max_deviation\": ", Num(m.max_deviation),
+        ", \"settling_time\": ", m.settling_time < 0.0 ? "null" : Num(m.settling_time), "}"));
   }
   for (const InputMetrics& m : r.inputs) {
     ins.push_back(absl::StrCat("{\"name\": ", JsonString(m.name), ", \"travel\": ", Num(m.travel),
                                ", \"clamped_samples\": ", m.clamped_samples, "}"));
   }
-  return absl::StrCat("{\"scenario\": ", JsonString(r.scenario),
-                      ", \"controller\": ", JsonString(r.controller),
-                      ", \"tuning\": ", JsonString(r.tuning), ", \"outputs\": [",
-                      absl::StrJoin(outs, ", "), "], \"inputs\": [", absl::StrJoin(ins, ", "),
-                      "], \"controller_seconds\": ", Num(r.controller_seconds),
-                      ", \"plant_seconds\": ", Num(r.plant_seconds),
-                      extra.empty() ? "" : ", ", extra, "}");
+  return absl::StrCat(
+      "{\"scenario\": ", JsonString(r.scenario), ", \"controller\": ", JsonString(r.controller),
+      ", \"tuning\": ", JsonString(r.tuning), ", \"outputs\": [", absl::StrJoin(outs, ", "),
+      "], \"inputs\": [", absl::StrJoin(ins, ", "),
+      "], \"controller_seconds\": ", Num(r.controller_seconds),
+      ", \"plant_seconds\": ", Num(r.plant_seconds), extra.empty() ? "" : ", ", extra, "}");
 }
 
 std::string ColumnSteadyStateJson(const ColumnProfile& p) {
   std::vector<std::string> trays;
   for (size_t n = 1; n < p.x.size(); ++n) {
-    trays.push_back(absl::StrCat("{\"tray\": ", n, ", \"x\": ", Num(p.x[n]), ", \"y\": ",
-                                 Num(p.y[n]), ", \"T_C\": ", Num(p.temperature[n] - 273.15),
-                                 ", \"L\": ", Num(p.liquid[n]), ", \"V\": ", Num(p.vapour[n]),
-                                 "}"));
+    trays.push_back(
+        absl::StrCat("{\"tray\": ", n, ", \"x\": ", Num(p.x[n]), ", \"y\": ", Num(p.y[n]),
+                     ", \"T_C\": ", Num(p.temperature[n] - 273.15), ", \"L\": ", Num(p.liquid[n]),
+                     ", \"V\": ", Num(p.vapour[n]), "}"));
   }
   return absl::StrCat("{\"x_D\": ", Num(p.x_d), ", \"x_B\": ", Num(p.x[0]), ", \"trays\": [",
                       absl::StrJoin(trays, ", "), "]}");

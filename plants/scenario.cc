@@ -52,8 +52,8 @@ Scenario Column(std::string name, std::string description, double x_f_after, boo
 
 std::vector<Scenario> AllScenarios() {
   std::vector<Scenario> all;
-  all.push_back(Cstr("fig7", "SISO CSTR regulation: A_i 1 -> 1.05 at t = 0, set point R = 0.505",
-                     0.0, 7));
+  all.push_back(
+      Cstr("fig7", "SISO CSTR regulation: A_i 1 -> 1.05 at t = 0, set point R = 0.505", 0.0, 7));
   all.push_back(Cstr("fig8", "fig7 with 8 % Gaussian measurement noise", 8.0, 8));
   {
     Scenario s;
@@ -73,10 +73,10 @@ std::vector<Scenario> AllScenarios() {
                        "column SISO (x_D <- L), x_F 0.3 -> 0.2: on-line tracking of predictors "
                        "built at x_F = 0.3",
                        0.2, false, 0.0));
-  all.push_back(Column("fig11", "column SISO (x_D <- L) regulation: x_F 0.3 -> 0.2", 0.2, false,
-                       0.0));
-  all.push_back(Column("fig12", "column SISO (x_D <- L) regulation: x_F 0.3 -> 0.25", 0.25, false,
-                       0.0));
+  all.push_back(
+      Column("fig11", "column SISO (x_D <- L) regulation: x_F 0.3 -> 0.2", 0.2, false, 0.0));
+  all.push_back(
+      Column("fig12", "column SISO (x_D <- L) regulation: x_F 0.3 -> 0.25", 0.25, false, 0.0));
   {
     Scenario s = Column("fig13",
                         "column SISO: x_F 0.3 -> 0.2, then set point x_D 0.998 -> 0.9975 at "
@@ -107,11 +107,11 @@ std::vector<Scenario> AllScenarios() {
     all.push_back(s);
   }
   {
-    Scenario s = Column("ident_column", "APRBS on L and V (+-3 %) at x_F = 0.3 and 0.2", 0.3,
-                        true, 0.0);
+    Scenario s =
+        Column("ident_column", "APRBS on L and V (+-3 %) at x_F = 0.3 and 0.2", 0.3, true, 0.0);
     s.disturbance_steps.clear();
-    s.excitation = Excitation{Vec({0.03 * 15128.0, 0.03 * 27610.0}), 0.2, 5, 30, 23, 0,
-                              {0.3, 0.2}, 1500.0};
+    s.excitation =
+        Excitation{Vec({0.03 * 15128.0, 0.03 * 27610.0}), 0.2, 5, 30, 23, 0, {0.3, 0.2}, 1500.0};
     all.push_back(s);
   }
   for (Scenario& s : all) {
@@ -149,9 +149,7 @@ absl::Status CheckIndices(const std::vector<int>& idx, int n, const char* name) 
 
 }  // namespace
 
-int Scenario::samples() const {
-  return static_cast<int>(std::lround(duration / sample_period));
-}
+int Scenario::samples() const { return static_cast<int>(std::lround(duration / sample_period)); }
 
 absl::Status Scenario::Validate(const PlantModel& model) const {
   if (plant != model.name()) {
@@ -187,16 +185,16 @@ absl::Status Scenario::Validate(const PlantModel& model) const {
   FMPC_RETURN_IF_ERROR(CheckIndices(controlled_outputs, model.ny(), "controlled_outputs"));
   FMPC_RETURN_IF_ERROR(CheckIndices(manipulated_inputs, model.nu(), "manipulated_inputs"));
   if (controlled_outputs.size() != manipulated_inputs.size()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "manipulated_inputs: must pair with controlled_outputs (", controlled_outputs.size(),
-        " entries), got ", manipulated_inputs.size()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("manipulated_inputs: must pair with controlled_outputs (",
+                     controlled_outputs.size(), " entries), got ", manipulated_inputs.size()));
   }
   for (size_t i = 0; i < trims.size(); ++i) {
     const Trim& t = trims[i];
     if (t.input < 0 || t.input >= model.nu() || t.output < 0 || t.output >= model.ny() ||
         !std::isfinite(t.target)) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "trims[", i, "]: input/output index out of range or target not finite"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("trims[", i, "]: input/output index out of range or target not finite"));
     }
     for (size_t j = 0; j < i; ++j) {
       if (trims[j].input == t.input || trims[j].output == t.output) {

@@ -24,17 +24,17 @@
 // disturbance value, each starting from its own steady state):
 //   ident_cstr            T_i ± 12 K around 427 K, A_i ∈ {1.0, 1.05}, 2000 samples each
 //   ident_jacketed_cstr   q, q_c ± 8 L/min, C_Af ∈ {1.0, 1.05}, 2000 samples each
-//   ident_column          L, V ± 3 % around the x_D = 0.998, x_B = 0.001 point, x_F ∈ {0.3, 0.2}, 1500 min each
+//   ident_column          L, V ± 3 % around the x_D = 0.998, x_B = 0.001 point, x_F ∈ {0.3, 0.2},
+//   1500 min each
 #ifndef FMPC_PLANTS_SCENARIO_H_
 #define FMPC_PLANTS_SCENARIO_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "absl/status/statusor.h"
 #include "plants/plant.h"
@@ -74,12 +74,12 @@ struct Scenario {
   std::string plant;  // plant_registry.h name
   double duration = 0.0;
   double sample_period = 0.0;
-  double noise_percent = 0.0;  // σ as % of each output's span
-  uint64_t seed = 1;           // noise seed
+  double noise_percent = 0.0;           // σ as % of each output's span
+  uint64_t seed = 1;                    // noise seed
   Eigen::VectorXd initial_input;        // empty = the model's nominal input
   Eigen::VectorXd initial_disturbance;  // empty = the model's nominal disturbance
   std::vector<Trim> trims;
-  Eigen::VectorXd initial_setpoint;     // empty = the outputs at the initial steady state
+  Eigen::VectorXd initial_setpoint;  // empty = the outputs at the initial steady state
   std::vector<ScheduledStep> disturbance_steps;
   std::vector<ScheduledStep> setpoint_steps;
   // Loop pairing: controlled_outputs[i] is paired with manipulated_inputs[i] (decentralized

@@ -1,9 +1,8 @@
 #include "plants/steady_state.h"
 
+#include <Eigen/LU>
 #include <cmath>
 #include <utility>
-
-#include <Eigen/LU>
 
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
@@ -127,28 +126,26 @@ absl::StatusOr<SteadyStateSummary> SolveSteadyState(const PlantModel& model,
   SteadyStateSummary s;
   s.x = options.initial_state.size() > 0 ? options.initial_state : model.InitialGuess(u, d);
   if (s.x.size() != model.nx()) {
-    return absl::InvalidArgumentError(absl::StrCat("initial_state: expected ", model.nx(),
-                                                   " entries, got ", s.x.size()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("initial_state: expected ", model.nx(), " entries, got ", s.x.size()));
   }
-  const double settle = options.settle_time > 0.0
-                            ? options.settle_time
-                            : 20000.0 * model.default_sample_period();
+  const double settle =
+      options.settle_time > 0.0 ? options.settle_time : 20000.0 * model.default_sample_period();
   for (;;) {
     Eigen::VectorXd x = s.x;
     const bool ok = Newton(model, u, d, options, &x, &s.residual, &s.newton_iterations);
     if (std::isfinite(s.residual)) s.x = x;
     if (ok) {
       s.termination = SteadyStateSummary::Termination::kConverged;
-      s.message = absl::StrCat("converged: residual ", s.residual, " after ",
-                               s.newton_iterations, " Newton iterations and ", s.settle_rounds,
-                               " settling rounds");
+      s.message = absl::StrCat("converged: residual ", s.residual, " after ", s.newton_iterations,
+                               " Newton iterations and ", s.settle_rounds, " settling rounds");
       break;
     }
     if (s.settle_rounds >= options.max_settle_rounds) {
       s.termination = SteadyStateSummary::Termination::kIterationLimit;
-      s.message = absl::StrCat("not converged: residual ", s.residual, " after ",
-                               s.newton_iterations, " Newton iterations and ", s.settle_rounds,
-                               " settling rounds");
+      s.message =
+          absl::StrCat("not converged: residual ", s.residual, " after ", s.newton_iterations,
+                       " Newton iterations and ", s.settle_rounds, " settling rounds");
       break;
     }
     ++s.settle_rounds;

@@ -11,9 +11,8 @@
 #ifndef FMPC_PLANTS_STEADY_STATE_H_
 #define FMPC_PLANTS_STEADY_STATE_H_
 
-#include <string>
-
 #include <Eigen/Core>
+#include <string>
 
 #include "absl/status/statusor.h"
 #include "plants/plant.h"

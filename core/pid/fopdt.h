@@ -12,16 +12,16 @@
 // SIMC (SimcTuning), with closed-loop time constant τc (default τc = θ, "tight control"):
 //   PI:  Kc = τ / (k (τc + θ)),  τI = min(τ, 4 (τc + θ))
 //   PID: the PI settings above as a series-form PID with τD = θ/3 (the "improved SIMC" rule
-//        of Grimholt & Skogestad for FOPDT plants), converted to the ideal form of pid.h:  Kc' = Kc (1 + τD/τI), τI' = τI + τD, τD' = τI τD/(τI + τD).
+//        of Grimholt & Skogestad for FOPDT plants), converted to the ideal form of pid.h:  Kc' = Kc
+//        (1 + τD/τI), τI' = τI + τD, τD' = τI τD/(τI + τD).
 // For a sampled loop the delay includes half a sample (zero-order hold): θ_eff = θ + Ts/2.
 //
 // Units: k in output units per input unit; τ, θ, τc, Ts in the plant's time unit.
 #ifndef FMPC_CORE_PID_FOPDT_H_
 #define FMPC_CORE_PID_FOPDT_H_
 
-#include <string>
-
 #include <Eigen/Core>
+#include <string>
 
 #include "absl/status/statusor.h"
 #include "core/pid/pid.h"
@@ -44,9 +44,9 @@ struct FopdtFitOptions {
 
 struct FopdtFitSummary {
   enum class Termination {
-    kConverged,  // fopdt usable
-    kNoResponse, // the output did not move measurably: fopdt not usable
-    kUnsettled,  // the response never reached 63 %: fopdt not usable
+    kConverged,   // fopdt usable
+    kNoResponse,  // the output did not move measurably: fopdt not usable
+    kUnsettled,   // the response never reached 63 %: fopdt not usable
   };
   Termination termination = Termination::kNoResponse;
   std::string message;

@@ -27,8 +27,8 @@ namespace fmpc {
 
 struct PidTuning {
   double kc = 1.0;
-  double tau_i = 1.0;   // > 0
-  double tau_d = 0.0;   // ≥ 0; 0 = PI
+  double tau_i = 1.0;               // > 0
+  double tau_d = 0.0;               // ≥ 0; 0 = PI
   double derivative_filter = 10.0;  // N: the filter time constant is τD / N, N > 0
 
   bool is_pi() const { return tau_d == 0.0; }

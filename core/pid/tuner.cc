@@ -1,11 +1,10 @@
 #include "core/pid/tuner.h"
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <numeric>
-
-#include <Eigen/Core>
 
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
@@ -125,8 +124,9 @@ absl::StatusOr<TunerSummary> TuneLoops(const std::vector<PidTuning>& initial, co
       simplex[worst] = xr, f[worst] = fr;
     } else {
       const bool outside = fr < f[worst];
-      const Eigen::VectorXd xc = outside ? Eigen::VectorXd(centroid + 0.5 * (xr - centroid))
-                                         : Eigen::VectorXd(centroid + 0.5 * (simplex[worst] - centroid));
+      const Eigen::VectorXd xc =
+          outside ? Eigen::VectorXd(centroid + 0.5 * (xr - centroid))
+                  : Eigen::VectorXd(centroid + 0.5 * (simplex[worst] - centroid));
       const double fc = eval(xc);
       if (fc < std::min(fr, f[worst])) {
         simplex[worst] = xc, f[worst] = fc;
@@ -144,13 +144,11 @@ absl::StatusOr<TunerSummary> TuneLoops(const std::vector<PidTuning>& initial, co
     s.best_cost = f[best];
     s.best = packing.Unpack(simplex[best]);
   }
-  s.wall_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  s.message = absl::StrCat(s.termination == TunerSummary::Termination::kConverged
-                               ? "converged"
-                               : "evaluation limit reached",
-                           ": cost ", s.initial_cost, " -> ", s.best_cost, " in ", s.evaluations,
-                           " evaluations");
+  s.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  s.message = absl::StrCat(
+      s.termination == TunerSummary::Termination::kConverged ? "converged"
+                                                             : "evaluation limit reached",
+      ": cost ", s.initial_cost, " -> ", s.best_cost, " in ", s.evaluations, " evaluations");
   return s;
 }
 

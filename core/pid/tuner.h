@@ -36,9 +36,9 @@ struct TunerOptions {
 
 struct TunerSummary {
   enum class Termination {
-    kConverged,       // the simplex collapsed: best is a local minimum, usable
-    kEvaluationLimit, // max_evaluations reached: best is the best seen, usable
-    kFailed,          // the initial tuning has an infinite cost: best = initial, not tuned
+    kConverged,        // the simplex collapsed: best is a local minimum, usable
+    kEvaluationLimit,  // max_evaluations reached: best is the best seen, usable
+    kFailed,           // the initial tuning has an infinite cost: best = initial, not tuned
   };
   Termination termination = Termination::kFailed;
   std::string message;

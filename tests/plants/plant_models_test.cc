@@ -1,11 +1,10 @@
 // Reference answers for the three plant models (PLANTS.md §1–3, the paper's Table 2).
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <Eigen/Eigenvalues>
 
 #include "gtest/gtest.h"
 #include "plants/column.h"
@@ -198,8 +197,7 @@ TEST(PlantInterface, RejectsBadInputs) {
   EXPECT_EQ(p.SetNoise(-1.0, 1).code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(p.mutable_model().SetParameter("no_such_thing", 1.0).code(),
             absl::StatusCode::kNotFound);
-  EXPECT_EQ(p.mutable_model().SetParameter("tau", -1.0).code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(p.mutable_model().SetParameter("tau", -1.0).code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(Plant::Create(nullptr).status().code(), absl::StatusCode::kInvalidArgument);
   PlantOptions bad;
   bad.rtol = 0.0;

@@ -8,8 +8,8 @@ namespace fmpc {
 namespace {
 
 // The exact step response of k e^{−θs}/(τs+1) to a step du at t_step.
-void FopdtResponse(double k, double tau, double theta, double du, double t_step, double y0,
-                   int n, double dt, Eigen::VectorXd* t, Eigen::VectorXd* y) {
+void FopdtResponse(double k, double tau, double theta, double du, double t_step, double y0, int n,
+                   double dt, Eigen::VectorXd* t, Eigen::VectorXd* y) {
   t->resize(n);
   y->resize(n);
   for (int i = 0; i < n; ++i) {
