@@ -172,6 +172,8 @@ absl::StatusOr<ClosedLoopResult> RunClosedLoop(const Scenario& scenario, Control
   return RunClosedLoop(scenario, controller, op);
 }
 
+// Longer than most functions here: it is the sample loop of the header comment, steps 1–4 in
+// order, and splitting it would scatter the state (history, clamping counts, timers) it threads.
 absl::StatusOr<ClosedLoopResult> RunClosedLoop(const Scenario& scenario, Controller& controller,
                                                const OperatingPoint& start) {
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<Plant> plant, MakePlant(scenario, start));

@@ -88,6 +88,9 @@ double ColumnModel::HoldupForFlow(double l, double x) const {
   return (params_.weir_height + how) * params_.active_area / vm;
 }
 
+// One bottom-up pass over the stages. It is long because the vapour flows are a recursion
+// through the energy balances that needs every stage's temperature and enthalpies first; it
+// stays one function so that the right-hand side allocates nothing (fixed-size arrays).
 absl::Status ColumnModel::Evaluate(const double* x, const double* u, const double* d,
                                    ColumnProfile* prof, double* xdot) const noexcept {
   // Stage arrays, index 0 = reboiler, 1…38 = trays, 39 = the reflux entering tray 38.

@@ -184,6 +184,17 @@ TEST_F(ColumnPlant, BandedAndDenseJacobiansGiveTheSameTrajectory) {
   EXPECT_GT((*a)->counters().steps, 0);
 }
 
+TEST(ColumnHydraulics, WeirFlowAndHoldupAreInverse) {
+  ColumnModel m;
+  for (double x : {0.001, 0.3, 0.9}) {
+    for (double l : {5000.0, 14000.0, 60000.0}) {
+      EXPECT_NEAR(m.WeirFlow(m.HoldupForFlow(l, x), x) / l, 1.0, 1e-9);
+    }
+    // Below the weir crest nothing flows.
+    EXPECT_EQ(m.WeirFlow(0.5 * m.HoldupForFlow(0.0, x), x), 0.0);
+  }
+}
+
 TEST(PlantInterface, RejectsBadInputs) {
   auto plant = Plant::Create(std::make_unique<CstrModel>());
   ASSERT_TRUE(plant.ok());
