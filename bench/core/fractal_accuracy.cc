@@ -4,7 +4,9 @@
 // A_i = 1.00 and at A_i = 1.05; plus |R|, |S|, D and sizes. Not a timed benchmark: a
 // measurement program whose output goes into docs/MODEL.md.
 //
-//   fmpc_fractal_accuracy [--noise F] [--sweep]
+//   fmpc_fractal_accuracy [--noise F | --id-noise F --test-noise F] [--sweep]
+// Noise is Gaussian, F × span of R, on the measured outputs; errors are always taken against
+// the noise-free plant.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -31,15 +33,15 @@ struct Data {
   testing::CstrRun test[2];    // scaled test runs at A_i = 1.00, 1.05
 };
 
-Data MakeData(double noise) {
+Data MakeData(double id_noise, double test_noise) {
   Data d;
   testing::AprbsOptions a;
   a.seed = 1;
-  d.id = testing::ScaleCstrRun(testing::SimulateCstr(testing::Aprbs(2000, a), 1.0, noise, 5));
+  d.id = testing::ScaleCstrRun(testing::SimulateCstr(testing::Aprbs(2000, a), 1.0, id_noise, 5));
   a.seed = 2;
   const std::vector<double> u = testing::Aprbs(600, a);
-  d.test[0] = testing::ScaleCstrRun(testing::SimulateCstr(u, 1.00, noise, 6));
-  d.test[1] = testing::ScaleCstrRun(testing::SimulateCstr(u, 1.05, noise, 6));
+  d.test[0] = testing::ScaleCstrRun(testing::SimulateCstr(u, 1.00, test_noise, 6));
+  d.test[1] = testing::ScaleCstrRun(testing::SimulateCstr(u, 1.05, test_noise, 6));
   return d;
 }
 
@@ -72,14 +74,19 @@ struct Row {
 };
 
 int Main(int argc, char** argv) {
-  double noise = 0.0;
+  double noise = 0.0, id_noise = -1.0, test_noise = -1.0;
   bool sweep = false;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--noise") == 0 && i + 1 < argc) noise = std::atof(argv[++i]);
+    if (std::strcmp(argv[i], "--id-noise") == 0 && i + 1 < argc) id_noise = std::atof(argv[++i]);
+    if (std::strcmp(argv[i], "--test-noise") == 0 && i + 1 < argc) test_noise = std::atof(argv[++i]);
     if (std::strcmp(argv[i], "--sweep") == 0) sweep = true;
   }
-  const Data data = MakeData(noise);
-  const Data clean = noise > 0.0 ? MakeData(0.0) : data;
+  if (id_noise < 0.0) id_noise = noise;
+  if (test_noise < 0.0) test_noise = noise;
+  noise = std::max(id_noise, test_noise);
+  const Data data = MakeData(id_noise, test_noise);
+  const Data clean = noise > 0.0 ? MakeData(0.0, 0.0) : data;
 
   // R1.
   ModelSpec spec;
@@ -180,6 +187,15 @@ int Main(int argc, char** argv) {
         }
       }
     }
+  }
+  if (noise > 0.0) {
+    // Noise-aware fits: σ of an increment = √2 × the output noise.
+    ChiOptions schn = sch, llfn = llf;
+    schn.increment_noise = llfn.increment_noise = std::sqrt(2.0) * noise;
+    variants.push_back({"S joint, scheduled_linear, filtered context, noise-aware",
+                        fo_of(joint, 0.05, 0), schn});
+    variants.push_back({"S joint, local_linear, filtered context, noise-aware",
+                        fo_of(joint, 0.05, 0), llfn});
   }
   const std::string kBest = "S joint, local_linear, filtered context";
 

@@ -116,6 +116,10 @@ absl::Status ChiOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("context_filter: must be in [0, 1], got ", context_filter));
   }
+  if (!(increment_noise >= 0.0) || !std::isfinite(increment_noise)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("increment_noise: must be finite and >= 0, got ", increment_noise));
+  }
   if (max_horizon < 1) {
     return absl::InvalidArgumentError(absl::StrCat("max_horizon: must be >= 1, got ", max_horizon));
   }
@@ -204,6 +208,8 @@ absl::StatusOr<FractalChi> FractalChi::Create(FractalRuleSet set_in, const ChiOp
 
 void FractalChi::FitAtLevel(const double* level, double* theta, double* mass) const {
   const int ny = set_.layout.ny, nu = set_.layout.nu;
+  const int h_size = set_.layout.h_size();
+  const double sigma2 = options_.increment_noise * options_.increment_noise;
   Eigen::MatrixXd a = Eigen::MatrixXd::Zero(p_, p_), b = Eigen::MatrixXd::Zero(p_, ny);
   double wsum = 0.0;
   for (Eigen::Index s = 0; s < unit_.cols(); ++s) {
@@ -211,6 +217,7 @@ void FractalChi::FitAtLevel(const double* level, double* theta, double* mass) co
     if (!(w > 0.0)) continue;
     wsum += w;
     a.selfadjointView<Eigen::Lower>().rankUpdate(unit_.col(s), w);
+    if (sigma2 > 0.0) a.diagonal().head(h_size).array() += w * sigma2 / norm2_[s];
     b.noalias() += w * unit_.col(s) * (out_.col(s).transpose() / std::sqrt(norm2_[s]));
   }
   *mass = wsum;
@@ -468,6 +475,7 @@ ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, co
   const double floor2 = options_.core * options_.core;
   if (b2 < floor2) b2 = T(floor2);
   const int p = p_, ny = l.ny;
+  const double sigma2 = options_.increment_noise * options_.increment_noise;
   std::vector<T> a(static_cast<size_t>(p * p), T(0.0));
   std::vector<T> rhs(static_cast<size_t>(p * ny), T(0.0));
   T wsum(0.0);
@@ -485,6 +493,9 @@ ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, co
     wsum += w;
     mu_sum += Trapezoid(std::sqrt(cand[j].first), options_.core, options_.support);
     const double inv = 1.0 / std::sqrt(norm2_[s]);
+    if (sigma2 > 0.0) {
+      for (int r = 0; r < l.h_size(); ++r) a[static_cast<size_t>(r * p + r)] += w * (sigma2 / norm2_[s]);
+    }
     for (int r = 0; r < p; ++r) {
       const T wz = w * unit_(r, s);
       for (int cc = 0; cc <= r; ++cc) a[static_cast<size_t>(r * p + cc)] += wz * unit_(cc, s);

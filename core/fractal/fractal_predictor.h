@@ -70,6 +70,12 @@ struct ChiOptions {
   // λ = 0 uses u_k alone; λ > 0 approximates the lagged state the input has driven (for the
   // CSTR, the reactor temperature that lags the inlet temperature).
   double context_filter = 0.0;
+  // kLocalLinear, kScheduledLinear: standard deviation σ of the noise on each measured output
+  // increment (scaled units; √2 × the output noise). The fit then minimizes the expected error
+  // for noisy regressors, Σ w (t − θᵀz)² + Σ w σ²/‖k_s‖² ‖θ_h‖², which keeps θ_h from
+  // amplifying the noise of a measured window (with σ = 0 a model fitted on clean data is very
+  // sensitive to noisy windows: docs/MODEL.md). Must be >= 0.
+  double increment_noise = 0.0;
   // Longest plan Predict accepts.
   int max_horizon = 200;
 

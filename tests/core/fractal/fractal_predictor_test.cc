@@ -190,12 +190,18 @@ TEST(Prediction, BadInputIsInvalidArgument) {
   EXPECT_EQ(code(h, Eigen::MatrixXd(1, 0)), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(code(h, Eigen::MatrixXd::Constant(1, 1000, 427.0)), absl::StatusCode::kInvalidArgument);
   // Bad options and ranges.
-  ChiOptions co;
-  co.ridge = 0.0;
-  EXPECT_EQ(FractalRulePredictor::Create(CstrSet(FractalOptions{}, 300), CstrRanges(), co)
-                .status()
-                .code(),
-            absl::StatusCode::kInvalidArgument);
+  for (int field = 0; field < 4; ++field) {
+    ChiOptions co;
+    if (field == 0) co.ridge = 0.0;
+    if (field == 1) co.increment_noise = -1.0;
+    if (field == 2) co.context_filter = 1.5;
+    if (field == 3) co.core = 0.3, co.support = 0.2;
+    EXPECT_EQ(FractalRulePredictor::Create(CstrSet(FractalOptions{}, 300), CstrRanges(), co)
+                  .status()
+                  .code(),
+              absl::StatusCode::kInvalidArgument)
+        << field;
+  }
   EngineeringRanges r = CstrRanges();
   r.u_hi[0] = r.u_lo[0];
   EXPECT_EQ(FractalRulePredictor::Create(CstrSet(FractalOptions{}, 300), r, ChiOptions{})
@@ -303,6 +309,47 @@ TEST(HybridPredictor, BlendsByRawCoverage) {
     EXPECT_DOUBLE_EQ(j(3, 1), w * 2.0 + (1 - w) * 6.0);
   }
   EXPECT_FALSE(HybridRulePredictor::Create(nullptr, std::make_shared<FakePredictor>(1, 1)).ok());
+}
+
+}  // namespace
+}  // namespace fmpc
+
+namespace fmpc {
+namespace {
+
+// A model fitted on clean data amplifies the noise of a measured window; the noise-aware fit
+// (ChiOptions::increment_noise) does not.
+TEST(Prediction, NoiseAwareFitToleratesNoisyWindows) {
+  const FractalRuleSet s = CstrSet(FractalOptions{}, 2000, 1);
+  testing::AprbsOptions a;
+  a.seed = 2;
+  const std::vector<double> u = testing::Aprbs(300, a);
+  const testing::CstrRun noisy = testing::ScaleCstrRun(testing::SimulateCstr(u, 1.0, 0.01, 3));
+  const testing::CstrRun clean = testing::ScaleCstrRun(testing::SimulateCstr(u, 1.0));
+  auto rmse = [&](double increment_noise) {
+    ChiOptions co;
+    co.variant = ChiVariant::kScheduledLinear;
+    co.context_width = 0.15;
+    co.context_filter = 0.85;
+    co.increment_noise = increment_noise;
+    auto chi = FractalChi::Create(s, co);
+    EXPECT_TRUE(chi.ok());
+    double se = 0.0;
+    int count = 0;
+    for (int k = 3; k + 10 < noisy.y.rows(); ++k) {
+      double yh[4], uh[3], plan[10], out[10];
+      for (int j = 0; j < 4; ++j) yh[j] = noisy.y(k - 3 + j, 0);
+      for (int j = 0; j < 3; ++j) uh[j] = noisy.u(k - 3 + j, 0);
+      for (int j = 0; j < 10; ++j) plan[j] = noisy.u(k + j, 0);
+      chi->Predict(yh, uh, plan, 10, out, nullptr);
+      se += std::pow(out[9] - clean.y(k + 10, 0), 2);
+      ++count;
+    }
+    return std::sqrt(se / count);
+  };
+  const double plain = rmse(0.0), aware = rmse(std::sqrt(2.0) * 0.01);
+  EXPECT_LT(3.0 * aware, plain) << "aware " << aware << " plain " << plain;
+  EXPECT_LT(aware, 0.08);
 }
 
 }  // namespace
