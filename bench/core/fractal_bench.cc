@@ -34,6 +34,7 @@ void BM_Tau(benchmark::State& state) {
   const IncrementalRules& rules = CstrRules(static_cast<int>(state.range(0)));
   FractalOptions o;  // joint, ε = 0.05, η = 1e-4
   o.mode = state.range(1) == 0 ? SimilarityMode::kJoint : SimilarityMode::kOutputs;
+  o.keep_scales = state.range(2) != 0;
   ReductionSummary summary;
   for (auto _ : state) {
     auto s = ReduceRules(rules, o, &summary);
@@ -44,14 +45,17 @@ void BM_Tau(benchmark::State& state) {
     }
     benchmark::DoNotOptimize(s->x.data());
     state.counters["S"] = static_cast<double>(s->size());
+    state.counters["R_over_S_bytes"] =
+        static_cast<double>(rules.bytes()) / static_cast<double>(s->bytes());
   }
   state.counters["R"] = static_cast<double>(rules.size());
   state.SetItemsProcessed(state.iterations() * rules.size());
 }
 BENCHMARK(BM_Tau)
-    ->Args({1'000'000, 0})
-    ->Args({1'000'000, 1})
-    ->Args({100'000, 0})
+    ->Args({1'000'000, 0, 1})
+    ->Args({1'000'000, 0, 0})
+    ->Args({1'000'000, 1, 1})
+    ->Args({100'000, 0, 1})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

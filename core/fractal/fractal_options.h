@@ -36,6 +36,10 @@ struct FractalOptions {
   // If > 0: the absolute input level u_k is a context, quantized in bands of this width
   // (floor(u_k / band) per input); rules merge only inside one band. 0 disables it. Must be >= 0.
   double context_band = 0.0;
+  // If false, S does not keep the absorbed scales (8 bytes per rule of R): τ then reports the
+  // overall fractal dimension in its summary and S is ≈ |R|/|S| times smaller than R (Table 3).
+  // Not stored in the blob (a decoded set simply has no scales).
+  bool keep_scales = true;
 
   // INVALID_ARGUMENT naming the field ("epsilon: must be in (0, 1), got 0").
   absl::Status Validate() const;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <memory>
 #include <numeric>
@@ -10,6 +11,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/fractal/fractal_dimension.h"
 #include "core/fractal/internal/direction_tree.h"
 
 namespace fmpc {
@@ -324,7 +326,14 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
     }
     set.scale_offsets.push_back(static_cast<int64_t>(set.scales.size()));
   }
+  double dimension = std::numeric_limits<double>::quiet_NaN();
+  if (!options.keep_scales) {
+    dimension = DimensionFromScales(set.scales).dimension;
+    set.scales = {};
+    std::fill(set.scale_offsets.begin(), set.scale_offsets.end(), 0);
+  }
   if (summary != nullptr) {
+    summary->dimension = dimension;
     summary->rules_in = count;
     summary->representatives = s_count;
     summary->quiescent_rules = quiescent_rules;

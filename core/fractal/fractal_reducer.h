@@ -24,6 +24,7 @@
 #define FMPC_CORE_FRACTAL_FRACTAL_REDUCER_H_
 
 #include <cstdint>
+#include <limits>
 #include <string>
 
 #include "absl/status/statusor.h"
@@ -42,6 +43,9 @@ struct ReductionSummary {
   int64_t quiescent_representatives = 0;  // of |S|
   int64_t groups = 0;
   double seconds = 0.0;                   // wall time
+  // Overall D of eq. 12 (fractal_dimension.h); computed only when options.keep_scales is false
+  // (otherwise call ComputeFractalDimension on S), NaN if undefined or not computed.
+  double dimension = std::numeric_limits<double>::quiet_NaN();
   std::string message;                    // one human-readable line
 };
 

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "core/fractal/fractal_dimension.h"
 #include "core/fractal/fractal_predictor.h"
 #include "core/fractal/fractal_rule_set.h"
 #include "tests/core/testing/cstr_test_plant.h"
@@ -236,6 +237,23 @@ TEST(Fractal, RepresentativeIsLargerNormAndScalesAreBounded) {
                     if (s->quiescent[static_cast<size_t>(i)]) q += s->count[static_cast<size_t>(i)];
                   return q;
                 }());
+}
+
+TEST(Fractal, DroppingScalesKeepsRepresentativesAndReportsDimension) {
+  const IncrementalRules rules = CstrRules(2000, 1.0, 10);
+  FractalOptions o;
+  ReductionSummary with, without;
+  auto a = ReduceRules(rules, o, &with);
+  o.keep_scales = false;
+  auto b = ReduceRules(rules, o, &without);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->x, b->x);
+  EXPECT_EQ(a->count, b->count);
+  EXPECT_TRUE(b->scales.empty());
+  EXPECT_LT(b->bytes(), a->bytes());
+  EXPECT_TRUE(std::isnan(with.dimension));
+  EXPECT_DOUBLE_EQ(without.dimension, DimensionFromScales(a->scales).dimension);
+  EXPECT_TRUE(DecodeFractalRuleSet(EncodeFractalRuleSet(*b)).ok());
 }
 
 TEST(Fractal, BlobRoundTripIsBitExact) {
