@@ -439,7 +439,6 @@ IpoptOutcome IpoptSession::Solve(const MoveProblem& problem, const Eigen::Vector
     if (!reuse) s.tnlp = new MoveTnlp(gauss_newton);
     s.tnlp->Reset(&problem, start_x, settings.deadline);
 
-    const double remaining = Seconds(settings.deadline - Clock::now());
     Ipopt::SmartPtr<Ipopt::OptionsList> opt = s.app->Options();
     opt->SetIntegerValue("print_level", 0);
     opt->SetStringValue("sb", "yes");
@@ -447,9 +446,10 @@ IpoptOutcome IpoptSession::Solve(const MoveProblem& problem, const Eigen::Vector
     opt->SetIntegerValue("max_iter", settings.max_iterations);
     opt->SetNumericValue("tol", settings.tolerance);
     opt->SetNumericValue("acceptable_tol", settings.acceptable_tolerance);
-    // CPU time never exceeds wall time on this single thread: a backstop for one long iteration
-    // that the per-iteration wall-clock check could not see.
-    opt->SetNumericValue("max_cpu_time", std::clamp(remaining, 1e-6, 1e6));
+    // No max_cpu_time: on a re-optimized application Ipopt 3.11 measures it from the session's
+    // first solve, so it cut every later solve off at iteration 0 (measured). The wall-time cap
+    // is intermediate_callback alone.
+    opt->SetNumericValue("max_cpu_time", 1e6);
     opt->SetStringValue("jac_d_constant", problem.soft_rows().empty() ? "yes" : "no");
     opt->SetStringValue("mu_strategy", "monotone");
     // MUMPS' default workspace is 10× its estimate (mumps_mem_percent 1000): on problems this

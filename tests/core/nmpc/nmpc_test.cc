@@ -364,6 +364,36 @@ TEST(Nmpc, BiasRestartsWhenTheHistoryIsNotContiguous) {
   EXPECT_THAT(r->fallback_reason, ::testing::HasSubstr("does not continue"));
 }
 
+TEST(Nmpc, ManyCallsOnOneControllerKeepConverging) {
+  // Solves on one controller reuse its Ipopt application; no state of earlier solves (such as a
+  // CPU clock started at the first one) may cut later solves short.
+  const ToyNonlinearPredictor toy;
+  NmpcOptions options;
+  options.horizon = 10;
+  options.control_horizon = 4;
+  options.move_weight = Eigen::VectorXd::Constant(1, 0.01);
+  options.u_min = Eigen::VectorXd::Constant(1, -1.0);
+  options.u_max = Eigen::VectorXd::Constant(1, 1.0);
+  options.du_max = Eigen::VectorXd::Constant(1, 0.1);
+  options.time_budget_s = 0.2;  // far more than one solve needs, less than all of them
+  auto nmpc = Nmpc::Create(&toy, options);
+  ASSERT_TRUE(nmpc.ok());
+  SimulatedPlant plant(&toy, Eigen::VectorXd::Zero(1), Eigen::VectorXd::Zero(1));
+  int moving_solves = 0;
+  for (int k = 0; k < 150; ++k) {
+    NmpcRequest request;
+    request.history = plant.history();
+    request.setpoint = Eigen::MatrixXd::Constant(1, 1, (k / 15) % 2 == 0 ? 1.0 : -0.5);
+    absl::StatusOr<NmpcResult> result = (*nmpc)->OptimizeMove(request);
+    ASSERT_TRUE(result.ok());
+    EXPECT_EQ(result->full_solve.termination, SolveTermination::kConverged)
+        << "call " << k << ": " << result->full_solve.message;
+    if (result->full_solve.iterations > 0) ++moving_solves;
+    plant.Apply(result->move, Eigen::VectorXd::Zero(1));
+  }
+  EXPECT_GT(moving_solves, 20);  // set-point steps need real iterations, not warm starts
+}
+
 TEST(Nmpc, SoftOutputLimitTradesTrackingForSlack) {
   const LinearPredictor plant = SisoArx();
   NmpcOptions options;
