@@ -1,5 +1,13 @@
 # client/: the C++ client library (fmpc_client) and the admin CLI fmpc.
 fmpc_library(fmpc_client
-  SOURCES connection.cc csv_samples.cc timestamp.cc
+  SOURCES connection.cc csv_samples.cc historian_import.cc model_spec_file.cc progress_bar.cc
+          table.cc timestamp.cc
   DEPS fmpc_proto absl::status absl::statusor absl::strings absl::time
-  SYSTEM_DEPS gRPC::grpc++)
+  SYSTEM_DEPS gRPC::grpc++ tomlplusplus::tomlplusplus)
+
+add_executable(fmpc fmpc_main.cc)
+target_link_libraries(fmpc PRIVATE fmpc_client CLI11::CLI11)
+fmpc_warnings(fmpc)
+# GCC 12 reports a false -Wnull-dereference inside libstdc++ as inlined from CLI11's
+# StringTools.hpp (CLI::detail::split); it is not in our code.
+target_compile_options(fmpc PRIVATE -Wno-null-dereference)

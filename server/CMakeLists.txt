@@ -4,6 +4,7 @@ fmpc_library(fmpc_server_lib
     auth.cc
     call_auth.cc
     config.cc
+    control_conversion.cc
     control_service.cc
     historian_conversion.cc
     historian_service.cc
@@ -13,11 +14,12 @@ fmpc_library(fmpc_server_lib
     models_conversion.cc
     models_service.cc
     rebuild_worker.cc
+    internal/rule_engine.cc
     rule_set_builder.cc
     server.cc
     status_mapping.cc
     work_queue.cc
-  DEPS fmpc_base fmpc_proto fmpc_storage absl::status absl::statusor absl::strings
+  DEPS fmpc_base fmpc_proto fmpc_storage fmpc_timeseries fmpc_rules fmpc_fractal fmpc_nmpc absl::status absl::statusor absl::strings
        absl::synchronization absl::time
   SYSTEM_DEPS gRPC::grpc++ gRPC::grpc++_reflection tomlplusplus::tomlplusplus spdlog::spdlog)
 

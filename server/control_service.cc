@@ -1,33 +1,244 @@
 #include "server/control_service.h"
 
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <utility>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "core/base/status_macros.h"
 #include "server/call_auth.h"
+#include "server/control_conversion.h"
+#include "server/internal/rule_engine.h"
+#include "server/models_conversion.h"
 #include "server/status_mapping.h"
 
 namespace fmpc {
+namespace {
+
+absl::Status CheckCommon(const std::string& model, int64_t version) {
+  FMPC_RETURN_IF_ERROR(CheckModelName(model, "model"));
+  if (version < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("rule_set_version: must be >= 0 (0 = active), got ", version));
+  }
+  return absl::OkStatus();
+}
+
+// The snapshot that answers: the cached active one, or an explicit version from SQLite.
+// Storage queue only (may read SQLite).
+absl::StatusOr<std::shared_ptr<const LoadedModel>> Snapshot(const ServiceContext& ctx,
+                                                            const std::string& model,
+                                                            int64_t version) {
+  std::shared_ptr<const LoadedModel> snapshot =
+      version == 0 ? ctx.models->Get(model) : nullptr;
+  if (version == 0 && snapshot == nullptr) {
+    return absl::NotFoundError(absl::StrCat("model: no model named '", model, "'"));
+  }
+  if (version != 0) {
+    FMPC_ASSIGN_OR_RETURN(snapshot, ctx.models->LoadVersion(*ctx.repository, model, version));
+  }
+  if (snapshot->rule_set_version == 0) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("model '", model, "': no active rule set (run RebuildRuleSet first)"));
+  }
+  if (snapshot->predictor == nullptr) {
+    return absl::FailedPreconditionError(absl::StrCat("model '", model, "': rule set version ",
+                                                      snapshot->rule_set_version,
+                                                      " cannot be used: ", snapshot->load_error));
+  }
+  return snapshot;
+}
+
+// The window at sample k from the historian's newest samples of the model's outputs and inputs.
+absl::StatusOr<History> WindowFromHistorian(const ServiceContext& ctx,
+                                            const fmpc::v1::ModelSpec& spec, int64_t* end_us) {
+  std::vector<std::string> tags;
+  for (const auto& t : spec.outputs()) tags.push_back(t.tag());
+  for (const auto& t : spec.inputs()) tags.push_back(t.tag());
+  // Newest GOOD/UNCERTAIN output sample decides k; read a span behind it for every tag.
+  int64_t newest = -1;
+  for (const auto& t : spec.outputs()) {
+    SampleQuery latest;
+    latest.tags = {t.tag()};
+    latest.limit = 1;
+    latest.order = SampleOrder::kDescending;
+    latest.exclude_bad = true;
+    absl::StatusOr<std::vector<TagSeries>> s = ctx.samples->Query(latest);
+    if (absl::IsNotFound(s.status()) || (s.ok() && s->front().points.empty())) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("window: the historian has no GOOD/UNCERTAIN samples of output '",
+                       t.tag(), "'"));
+    }
+    FMPC_RETURN_IF_ERROR(s.status());
+    newest = std::max(newest, s->front().points.front().timestamp_us);
+  }
+  SampleQuery query;
+  query.tags = tags;
+  query.from_us = std::max<int64_t>(0, newest - internal::WindowReadSpanUs(spec));
+  query.to_us = newest + 1;
+  query.limit = kMaxQueryLimit;
+  query.exclude_bad = true;
+  absl::StatusOr<std::vector<TagSeries>> series = ctx.samples->Query(query);
+  if (absl::IsNotFound(series.status())) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("window: ", series.status().message()));
+  }
+  FMPC_RETURN_IF_ERROR(series.status());
+  std::vector<internal::TagPoints> points(series->size());
+  for (std::size_t i = 0; i < series->size(); ++i) {
+    for (const StoredPoint& p : (*series)[i].points) {
+      points[i].timestamp_us.push_back(p.timestamp_us);
+      points[i].value.push_back(p.value);
+      points[i].quality.push_back(static_cast<int>(p.quality));
+    }
+  }
+  return internal::WindowFromPoints(spec, points, end_us);
+}
+
+std::chrono::steady_clock::time_point SteadyDeadline(const grpc::CallbackServerContext& call) {
+  const auto system_deadline = call.deadline();
+  if (system_deadline == std::chrono::system_clock::time_point::max()) {
+    return std::chrono::steady_clock::time_point::max();
+  }
+  const auto left = system_deadline - std::chrono::system_clock::now();
+  return std::chrono::steady_clock::now() +
+         std::chrono::duration_cast<std::chrono::steady_clock::duration>(left);
+}
+
+absl::Status RunPredict(const ServiceContext& ctx, const fmpc::v1::PredictRequest& request,
+                        fmpc::v1::PredictResponse* response) {
+  FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const LoadedModel> snapshot,
+                        Snapshot(ctx, request.model(), request.rule_set_version()));
+  const fmpc::v1::ModelSpec& spec = snapshot->spec;
+  FMPC_ASSIGN_OR_RETURN(Eigen::MatrixXd plan,
+                        PlanFromProto(spec, request.planned_inputs(), request.horizon()));
+  int64_t end_us = 0;
+  History history;
+  if (request.has_window()) {
+    FMPC_ASSIGN_OR_RETURN(history, HistoryFromProto(spec, request.window()));
+    end_us = request.window().end_timestamp_us();
+  } else {
+    FMPC_ASSIGN_OR_RETURN(history, WindowFromHistorian(ctx, spec, &end_us));
+  }
+  Eigen::MatrixXd prediction;
+  PredictionQuality quality;
+  FMPC_RETURN_IF_ERROR(
+      snapshot->predictor->Predict(history, plan, &prediction, nullptr, &quality));
+  OutputsToProto(spec, prediction, response->mutable_predicted_outputs());
+  for (int j = 0; j < quality.coverage.size(); ++j) response->add_coverage(quality.coverage[j]);
+  response->set_extrapolated(quality.extrapolated_steps > 0);
+  response->set_extrapolated_steps(quality.extrapolated_steps);
+  response->set_rule_set_version(snapshot->rule_set_version);
+  response->set_window_end_timestamp_us(end_us);
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+ControlEngine::ControlEngine(int queue_capacity) {
+  SolverThread::Options options;
+  options.queue_capacity = queue_capacity;
+  solver_ = std::make_unique<SolverThread>(options);
+}
+
+ControlEngine::~ControlEngine() { Shutdown(); }
+
+void ControlEngine::Shutdown() {
+  if (solver_ != nullptr) solver_->Shutdown();
+}
+
+absl::StatusOr<Nmpc*> ControlEngine::ControllerFor(const std::string& model,
+                                                   std::shared_ptr<const LoadedModel> snapshot,
+                                                   const NmpcOptions& options,
+                                                   const std::string& options_key) {
+  Entry& e = controllers_[model];
+  if (e.nmpc == nullptr || e.snapshot != snapshot || e.options_key != options_key) {
+    FMPC_ASSIGN_OR_RETURN(std::unique_ptr<Nmpc> nmpc,
+                          Nmpc::Create(snapshot->predictor.get(), options));
+    e.nmpc = std::move(nmpc);
+    e.snapshot = std::move(snapshot);
+    e.options_key = options_key;
+  }
+  return e.nmpc.get();
+}
 
 grpc::ServerUnaryReactor* ControlService::Predict(grpc::CallbackServerContext* call,
-                                                  const fmpc::v1::PredictRequest* /*request*/,
-                                                  fmpc::v1::PredictResponse* /*response*/) {
+                                                  const fmpc::v1::PredictRequest* request,
+                                                  fmpc::v1::PredictResponse* response) {
   grpc::ServerUnaryReactor* reactor = call->DefaultReactor();
   absl::StatusOr<Principal> principal =
       AuthorizeCall(*context_->authenticator, *call, Access::kOperator, "Control.Predict");
-  reactor->Finish(ToGrpcStatus(
-      principal.ok() ? absl::UnimplementedError(
-                           "Predict: the rule predictors are not wired into this server build yet")
-                     : principal.status()));
+  absl::Status status = principal.status();
+  if (status.ok()) status = CheckCommon(request->model(), request->rule_set_version());
+  if (status.ok() && (request->horizon() < 1 || request->horizon() > context_->max_horizon)) {
+    status = absl::InvalidArgumentError(absl::StrCat(
+        "horizon: must be in [1, ", context_->max_horizon, "], got ", request->horizon()));
+  }
+  if (status.ok()) {
+    const ServiceContext* ctx = context_;
+    status = ctx->storage_queue->TrySubmit([ctx, request, response, reactor] {
+      reactor->Finish(ToGrpcStatus(RunPredict(*ctx, *request, response)));
+    });
+  }
+  if (!status.ok()) reactor->Finish(ToGrpcStatus(status));
   return reactor;
 }
 
 grpc::ServerUnaryReactor* ControlService::OptimizeMove(
-    grpc::CallbackServerContext* call, const fmpc::v1::OptimizeMoveRequest* /*request*/,
-    fmpc::v1::OptimizeMoveResponse* /*response*/) {
+    grpc::CallbackServerContext* call, const fmpc::v1::OptimizeMoveRequest* request,
+    fmpc::v1::OptimizeMoveResponse* response) {
   grpc::ServerUnaryReactor* reactor = call->DefaultReactor();
   absl::StatusOr<Principal> principal =
       AuthorizeCall(*context_->authenticator, *call, Access::kOperator, "Control.OptimizeMove");
-  reactor->Finish(ToGrpcStatus(
-      principal.ok()
-          ? absl::UnimplementedError("OptimizeMove: the NMPC is not wired into this server build yet")
-          : principal.status()));
+  absl::Status status = principal.status();
+  if (status.ok()) status = CheckCommon(request->model(), request->rule_set_version());
+  if (status.ok()) {
+    const ServiceContext* ctx = context_;
+    const auto deadline = SteadyDeadline(*call);
+    status = ctx->storage_queue->TrySubmit([ctx, request, response, reactor, deadline] {
+      absl::Status s = [&]() -> absl::Status {
+        FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const LoadedModel> snapshot,
+                              Snapshot(*ctx, request->model(), request->rule_set_version()));
+        const fmpc::v1::ModelSpec& spec = snapshot->spec;
+        FMPC_ASSIGN_OR_RETURN(NmpcOptions options,
+                              NmpcOptionsFromProto(spec, request->overrides(), ctx->max_horizon));
+        NmpcRequest nmpc_request;
+        FMPC_ASSIGN_OR_RETURN(nmpc_request.setpoint,
+                              SetPointsFromProto(spec, request->set_points()));
+        int64_t end_us = 0;
+        if (request->has_window()) {
+          FMPC_ASSIGN_OR_RETURN(nmpc_request.history, HistoryFromProto(spec, request->window()));
+          end_us = request->window().end_timestamp_us();
+        } else {
+          FMPC_ASSIGN_OR_RETURN(nmpc_request.history, WindowFromHistorian(*ctx, spec, &end_us));
+        }
+        nmpc_request.deadline = deadline;
+        const std::string key = request->overrides().SerializeAsString();
+        return ctx->control->solver().Post(
+            [ctx, request, response, reactor, snapshot, options, key, end_us,
+             nmpc_request = std::move(nmpc_request)](absl::Status queued) mutable {
+              absl::Status result = [&]() -> absl::Status {
+                FMPC_RETURN_IF_ERROR(queued);
+                FMPC_ASSIGN_OR_RETURN(
+                    Nmpc * nmpc,
+                    ctx->control->ControllerFor(request->model(), snapshot, options, key));
+                FMPC_ASSIGN_OR_RETURN(NmpcResult r, nmpc->OptimizeMove(nmpc_request));
+                ToProto(snapshot->spec, r, response);
+                response->set_rule_set_version(snapshot->rule_set_version);
+                response->set_window_end_timestamp_us(end_us);
+                return absl::OkStatus();
+              }();
+              reactor->Finish(ToGrpcStatus(result));
+            },
+            deadline);
+      }();
+      // Post succeeded: the solver thread finishes the call. Otherwise finish here.
+      if (!s.ok()) reactor->Finish(ToGrpcStatus(s));
+    });
+  }
+  if (!status.ok()) reactor->Finish(ToGrpcStatus(status));
   return reactor;
 }
 

@@ -1,15 +1,55 @@
-// fmpc.v1.Control on the gRPC callback API: Predict and OptimizeMove. Both read the model's
-// snapshot from the ModelCache (no lock held while predicting), take the window from the request
-// or from the historian (a storage read on the storage queue; read-your-writes because Ingest
-// answers only after COMMIT), and run the prediction or the NMPC solve on the solver thread.
+// fmpc.v1.Control on the gRPC callback API: Predict and OptimizeMove.
+//
+// Flow of both (validate → call → map → finish, nothing blocking in a reactor):
+//   reactor:        authorize (operator), cheap request checks, hand off to the storage queue;
+//   storage queue:  the model's snapshot (ModelCache, or an explicit version from SQLite), the
+//                   request checked against the spec, the window (from the request, or the
+//                   historian's latest samples resampled onto the Ts grid — read-your-writes,
+//                   because Ingest answers only after COMMIT), then
+//                   Predict: the predictor runs there (no Ipopt) and the call finishes;
+//                   OptimizeMove: the solve is posted to the solver thread;
+//   solver thread:  the model's Nmpc (kept per model, rule-set version and options, for warm
+//                   starts and the eq. 7 bias) runs OptimizeMove and the call finishes.
 // Role: operator (or admin).
 #ifndef FMPC_SERVER_CONTROL_SERVICE_H_
 #define FMPC_SERVER_CONTROL_SERVICE_H_
 
+#include <map>
+#include <memory>
+#include <string>
+
+#include "core/nmpc/nmpc.h"
+#include "core/nmpc/solver_thread.h"
 #include "fmpc/v1/control.grpc.pb.h"
+#include "server/model_cache.h"
 #include "server/service_context.h"
 
 namespace fmpc {
+
+// The solver thread and the controllers it owns. Nmpc objects are created, used and destroyed
+// only on the solver thread, so they need no lock.
+class ControlEngine {
+ public:
+  explicit ControlEngine(int queue_capacity);
+  ~ControlEngine();
+
+  SolverThread& solver() { return *solver_; }
+  // Solver thread only: the controller for this model snapshot and these options, reused across
+  // calls while both stay the same (warm start, bias state); rebuilt when either changes.
+  absl::StatusOr<Nmpc*> ControllerFor(const std::string& model,
+                                      std::shared_ptr<const LoadedModel> snapshot,
+                                      const NmpcOptions& options, const std::string& options_key);
+  void Shutdown();
+
+ private:
+  struct Entry {
+    std::shared_ptr<const LoadedModel> snapshot;  // keeps the predictor alive
+    std::string options_key;
+    std::unique_ptr<Nmpc> nmpc;
+  };
+  std::map<std::string, Entry> controllers_;  // solver thread only
+  std::unique_ptr<SolverThread> solver_;
+};
 
 class ControlService final : public fmpc::v1::Control::CallbackService {
  public:

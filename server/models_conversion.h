@@ -26,6 +26,11 @@ inline constexpr int kDefaultPredictionHorizon = 10;
 // A model name: 1..128 bytes of [A-Za-z0-9_.-]. `field` names it in errors.
 absl::Status CheckModelName(absl::string_view name, absl::string_view field);
 
+// NmpcOptions checks shared by CreateModel and OptimizeMove's merged overrides; `prefix` is
+// prepended to field names ("spec.nmpc.", "overrides.").
+absl::Status ValidateNmpcOptions(const fmpc::v1::NmpcOptions& options,
+                                 const fmpc::v1::ModelSpec& spec, absl::string_view prefix);
+
 // Checks every field of a spec as given by a client (zeros meaning "server default" allowed).
 absl::Status ValidateModelSpec(const fmpc::v1::ModelSpec& spec);
 

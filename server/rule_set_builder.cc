@@ -1,19 +1,127 @@
 #include "server/rule_set_builder.h"
 
-namespace fmpc {
+#include <chrono>
+#include <string>
+#include <utility>
+#include <vector>
 
-absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
-    const ServiceContext& /*context*/, const fmpc::v1::RebuildRuleSetRequest& /*request*/,
-    RebuildProgressSink& /*sink*/) {
-  return absl::UnimplementedError(
-      "RebuildRuleSet: the rule engine (core/rules, core/fractal) is not wired into this server "
-      "build yet");
+#include "absl/strings/str_cat.h"
+#include "core/base/status_macros.h"
+#include "server/internal/rule_engine.h"
+#include "server/model_cache.h"
+#include "server/models_conversion.h"
+
+namespace fmpc {
+namespace {
+
+// All GOOD/UNCERTAIN samples of `tag` in [from_us, to_us), oldest first, read in pages of the
+// store's largest query.
+absl::Status ReadTag(SampleStore& store, const std::string& tag, int64_t from_us, int64_t to_us,
+                     internal::TagPoints* out) {
+  SampleQuery query;
+  query.tags = {tag};
+  query.from_us = from_us;
+  query.to_us = to_us;
+  query.limit = kMaxQueryLimit;
+  query.exclude_bad = true;
+  for (;;) {
+    absl::StatusOr<std::vector<TagSeries>> series = store.Query(query);
+    if (absl::IsNotFound(series.status())) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("history: tag '", tag, "' has no samples in the historian"));
+    }
+    FMPC_RETURN_IF_ERROR(series.status());
+    const TagSeries& s = series->front();
+    for (const StoredPoint& p : s.points) {
+      out->timestamp_us.push_back(p.timestamp_us);
+      out->value.push_back(p.value);
+      out->quality.push_back(static_cast<int>(p.quality));
+    }
+    if (!s.truncated || s.points.empty()) return absl::OkStatus();
+    query.from_us = s.points.back().timestamp_us + 1;
+  }
 }
 
-absl::StatusOr<std::shared_ptr<const Predictor>> MakePredictor(
-    const fmpc::v1::ModelSpec& /*spec*/, const RuleSet& /*rule_set*/) {
-  return absl::UnimplementedError(
-      "rule set: decoding stored rule sets is not wired into this server build yet");
+}  // namespace
+
+absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
+    const ServiceContext& context, const fmpc::v1::RebuildRuleSetRequest& request,
+    RebuildProgressSink& sink) {
+  const auto start = std::chrono::steady_clock::now();
+  FMPC_ASSIGN_OR_RETURN(ModelRecord record, context.repository->GetModel(request.model()));
+  FMPC_ASSIGN_OR_RETURN(fmpc::v1::ModelSpec spec, ParseStoredSpec(record));
+  const int mode = request.mode_override() != fmpc::v1::SIMILARITY_MODE_UNSPECIFIED
+                       ? request.mode_override()
+                       : spec.fractal().mode();
+
+  std::vector<std::string> tags;
+  for (const auto& t : spec.outputs()) tags.push_back(t.tag());
+  for (const auto& t : spec.inputs()) tags.push_back(t.tag());
+  std::vector<internal::TagPoints> points(tags.size());
+  int64_t newest = 0;
+  for (std::size_t i = 0; i < tags.size(); ++i) {
+    if (sink.Cancelled()) return absl::CancelledError("rebuild: cancelled by the client");
+    sink.Report(fmpc::v1::REBUILD_PHASE_LOADING, static_cast<double>(i) / static_cast<double>(tags.size()),
+                absl::StrCat("reading ", tags[i]));
+    FMPC_RETURN_IF_ERROR(
+        ReadTag(*context.samples, tags[i], request.from_us(), request.to_us(), &points[i]));
+    if (!points[i].timestamp_us.empty()) newest = std::max(newest, points[i].timestamp_us.back());
+  }
+  sink.Report(fmpc::v1::REBUILD_PHASE_LOADING, 1.0, "samples read");
+
+  FMPC_ASSIGN_OR_RETURN(
+      internal::BuiltRuleSet built,
+      internal::BuildRules(spec, mode, points,
+                           [&sink](int phase, double fraction, const std::string& message) {
+                             sink.Report(static_cast<fmpc::v1::RebuildPhase>(phase), fraction,
+                                         message);
+                             return !sink.Cancelled();
+                           }));
+  if (sink.Cancelled()) return absl::CancelledError("rebuild: cancelled by the client");
+
+  sink.Report(fmpc::v1::REBUILD_PHASE_STORING, 0.0, "writing the new version");
+  NewRuleSet set;
+  set.mode = mode;
+  set.from_us = request.from_us();
+  set.to_us = request.to_us() != 0 ? request.to_us() : newest + 1;
+  set.stats.raw_rule_count = built.raw_rule_count;
+  set.stats.incremental_rule_count = built.incremental_rule_count;
+  set.stats.fractal_rule_count = built.fractal_rule_count;
+  set.stats.quiescent_rule_count = built.quiescent_rule_count;
+  set.stats.fractal_dimension = built.fractal_dimension;
+  set.stats.r_memory_bytes = built.r_memory_bytes;
+  set.stats.s_memory_bytes = built.s_memory_bytes;
+  set.stats.samples_used = built.samples_used;
+  set.stats.segments = built.segments;
+  set.stats.build_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const bool activate = !request.skip_activation();
+  // Decode before storing: a set the server cannot load must not become active.
+  FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const Predictor> predictor,
+                        internal::MakeRulePredictor(spec, built.r_blob, built.s_blob));
+  set.r_blob = std::move(built.r_blob);
+  set.s_blob = std::move(built.s_blob);
+  FMPC_ASSIGN_OR_RETURN(RuleSetInfo info,
+                        context.repository->AddRuleSet(request.model(), set, activate));
+  if (activate) {
+    auto model = std::make_shared<LoadedModel>();
+    model->spec = spec;
+    model->rule_set_version = info.version;
+    model->predictor = std::move(predictor);
+    context.models->Put(request.model(), std::move(model));
+  }
+  sink.Report(fmpc::v1::REBUILD_PHASE_STORING, 1.0, absl::StrCat("version ", info.version));
+  fmpc::v1::BuildStatistics stats;
+  ToProto(info, &stats);
+  stats.set_activated(activate);
+  stats.set_build_seconds(
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  return stats;
+}
+
+absl::StatusOr<std::shared_ptr<const Predictor>> MakePredictor(const fmpc::v1::ModelSpec& spec,
+                                                               const RuleSet& rule_set) {
+  return internal::MakeRulePredictor(spec, rule_set.r_blob, rule_set.s_blob);
 }
 
 }  // namespace fmpc

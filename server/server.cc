@@ -34,6 +34,7 @@ struct FmpcServer::State {
   std::unique_ptr<WorkQueue> storage_queue;
   std::unique_ptr<RebuildWorker> rebuilds;
   std::unique_ptr<ModelCache> models;
+  std::unique_ptr<ControlEngine> control_engine;
   std::atomic<bool> ready{false};
   ServiceContext context;
   std::unique_ptr<HistorianService> historian;
@@ -87,6 +88,7 @@ absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig
   state->storage_queue = std::make_unique<WorkQueue>("storage", 2, config.queues.storage);
   state->rebuilds = std::make_unique<RebuildWorker>(config.queues.rebuilds, BuildRuleSet);
   state->models = std::make_unique<ModelCache>(MakePredictor);
+  state->control_engine = std::make_unique<ControlEngine>(config.queues.solves);
 
   ServiceContext& ctx = state->context;
   ctx.authenticator = state->authenticator.get();
@@ -95,6 +97,7 @@ absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig
   ctx.storage_queue = state->storage_queue.get();
   ctx.models = state->models.get();
   ctx.rebuilds = state->rebuilds.get();
+  ctx.control = state->control_engine.get();
   ctx.max_horizon = config.max_horizon;
   ctx.ready = &state->ready;
   state->historian = std::make_unique<HistorianService>(&ctx);
@@ -145,6 +148,7 @@ void FmpcServer::Shutdown(absl::Duration grace) {
   s.server->Wait();
   s.rebuilds->Shutdown();
   s.storage_queue->Shutdown();
+  s.control_engine->Shutdown();
   const int64_t seconds_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
                                  std::chrono::steady_clock::now() - start)
                                  .count();

@@ -83,6 +83,87 @@ class TestServer {
   std::unique_ptr<FmpcServer> server_;
 };
 
+// Sends `batches` on one Ingest stream and returns the answer (or the call's status).
+inline absl::StatusOr<fmpc::v1::IngestResponse> IngestBatches(
+    const Connection& c, const std::vector<fmpc::v1::IngestBatch>& batches) {
+  auto context = c.NewContext();
+  fmpc::v1::IngestResponse response;
+  auto writer = c.historian().Ingest(context.get(), &response);
+  for (const auto& b : batches) {
+    if (!writer->Write(b)) break;
+  }
+  writer->WritesDone();
+  grpc::Status status = writer->Finish();
+  if (!status.ok()) return FromGrpcStatus(status);
+  return response;
+}
+
+// A SISO first-order plant y_{k+1} = a y_k + b u_k sampled every second, driven by a
+// deterministic pseudo-random binary input: tags "y" (range [0, 10]) and "u" (range [0, 1]).
+inline std::vector<fmpc::v1::IngestBatch> FirstOrderPlantData(int samples, int64_t t0_us = 0) {
+  fmpc::v1::IngestBatch batch;
+  double y = 2.0;
+  uint32_t state = 12345u;
+  double u = 0.5;
+  for (int k = 0; k < samples; ++k) {
+    if (k % 5 == 0) {
+      state = state * 1103515245u + 12345u;
+      u = 0.2 + 0.6 * static_cast<double>((state >> 16) & 0xff) / 255.0;
+    }
+    for (const auto& [tag, value] : {std::pair<const char*, double>{"y", y}, {"u", u}}) {
+      fmpc::v1::Sample* s = batch.add_samples();
+      s->set_tag(tag);
+      s->set_timestamp_us(t0_us + int64_t{k} * 1000000);
+      s->set_value(value);
+    }
+    y = 0.9 * y + 0.8 * u;
+  }
+  return {batch};
+}
+
+// The model of FirstOrderPlantData: n = m = 1, Ts = 1 s.
+inline fmpc::v1::ModelSpec FirstOrderModel(const std::string& name) {
+  fmpc::v1::ModelSpec spec;
+  spec.set_name(name);
+  auto* y = spec.add_outputs();
+  y->set_tag("y");
+  y->set_range_lo(0.0);
+  y->set_range_hi(10.0);
+  auto* u = spec.add_inputs();
+  u->set_tag("u");
+  u->set_range_lo(0.0);
+  u->set_range_hi(1.0);
+  spec.set_sample_period_s(1.0);
+  spec.set_output_order(1);
+  spec.set_input_order(1);
+  return spec;
+}
+
+inline grpc::Status CreateModel(const Connection& c, const fmpc::v1::ModelSpec& spec) {
+  fmpc::v1::CreateModelRequest request;
+  *request.mutable_spec() = spec;
+  fmpc::v1::Model response;
+  auto context = c.NewContext();
+  return c.models().CreateModel(context.get(), request, &response);
+}
+
+// Runs RebuildRuleSet to the end; returns the final statistics.
+inline absl::StatusOr<fmpc::v1::BuildStatistics> Rebuild(const Connection& c,
+                                                          const std::string& model) {
+  fmpc::v1::RebuildRuleSetRequest request;
+  request.set_model(model);
+  auto context = c.NewContext();
+  auto reader = c.models().RebuildRuleSet(context.get(), request);
+  fmpc::v1::RebuildEvent event;
+  fmpc::v1::BuildStatistics done;
+  while (reader->Read(&event)) {
+    if (event.has_done()) done = event.done();
+  }
+  grpc::Status status = reader->Finish();
+  if (!status.ok()) return FromGrpcStatus(status);
+  return done;
+}
+
 }  // namespace fmpc::testing
 
 #endif  // FMPC_TESTS_SERVER_TEST_SERVER_H_

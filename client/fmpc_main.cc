@@ -1,0 +1,583 @@
+// fmpc: the admin CLI of fmpc-server. Tables for people, --json for scripts; on error the
+// server's status code and message on stderr and exit code 1 (2 for a bad command line).
+//
+//   fmpc health
+//   fmpc model create --spec cstr.toml | --name N --output TAG:LO:HI --input TAG:LO:HI --ts S
+//   fmpc model list | show NAME | delete NAME
+//   fmpc rules rebuild MODEL [--from T --to T] [--mode joint|outputs] [--no-activate]
+//   fmpc rules list MODEL | activate MODEL VERSION | rollback MODEL | stats MODEL [VERSION]
+//   fmpc ingest --csv FILE [--batch N] [--keep-first]
+//   fmpc query TAG... [--from T --to T --limit N] | fmpc tags [PREFIX]
+//   fmpc predict MODEL --horizon N --input TAG=V[,V...]...
+//   fmpc move MODEL --setpoint TAG=V...
+// Connection: --server/$FMPC_SERVER, --token/$FMPC_TOKEN, --ca-cert/$FMPC_CA_CERT (see
+// client/connection.h).
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <google/protobuf/util/json_util.h>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+#include "client/connection.h"
+#include "client/historian_import.h"
+#include "client/model_spec_file.h"
+#include "client/progress_bar.h"
+#include "client/table.h"
+#include "client/timestamp.h"
+
+namespace fmpc {
+namespace {
+
+struct Globals {
+  ClientOptions client;
+  bool json = false;
+  int timeout_s = 30;
+};
+
+int Fail(const absl::Status& status) {
+  std::fprintf(stderr, "fmpc: %s: %s\n", absl::StatusCodeToString(status.code()).c_str(),
+               std::string(status.message()).c_str());
+  return 1;
+}
+
+void PrintJson(const google::protobuf::Message& message) {
+  google::protobuf::util::JsonPrintOptions options;
+  options.add_whitespace = true;
+  options.preserve_proto_field_names = true;
+  options.always_print_primitive_fields = true;
+  std::string out;
+  (void)google::protobuf::util::MessageToJsonString(message, &out, options);
+  std::cout << out;
+}
+
+std::string Num(double v) { return absl::StrFormat("%.6g", v); }
+std::string Time(int64_t us) { return us == 0 ? "-" : FormatTimestampUs(us); }
+
+// "TAG=V[,V...]" → (tag, values).
+absl::StatusOr<std::pair<std::string, std::vector<double>>> ParseTagValues(const std::string& text,
+                                                                           const char* flag) {
+  const std::size_t eq = text.find('=');
+  if (eq == std::string::npos || eq == 0) {
+    return absl::InvalidArgumentError(absl::StrCat(flag, ": expected TAG=V[,V...], got '", text, "'"));
+  }
+  std::vector<double> values;
+  for (absl::string_view part : absl::StrSplit(text.substr(eq + 1), ',')) {
+    double v = 0.0;
+    if (!absl::SimpleAtod(part, &v)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(flag, ": '", part, "' is not a number in '", text, "'"));
+    }
+    values.push_back(v);
+  }
+  return std::make_pair(text.substr(0, eq), values);
+}
+
+class Cli {
+ public:
+  explicit Cli(const Globals& g) : g_(g) {}
+
+  absl::Status Connect() {
+    ClientOptions options = g_.client;
+    options.ApplyEnvironment();
+    options.default_timeout = std::chrono::seconds(g_.timeout_s);
+    absl::StatusOr<std::unique_ptr<Connection>> c = Connection::Connect(options);
+    if (!c.ok()) return c.status();
+    connection_ = *std::move(c);
+    return absl::OkStatus();
+  }
+  const Connection& c() const { return *connection_; }
+  bool json() const { return g_.json; }
+
+ private:
+  const Globals& g_;
+  std::unique_ptr<Connection> connection_;
+};
+
+void PrintModels(const std::vector<const fmpc::v1::Model*>& models) {
+  Table t({"NAME", "OUTPUTS", "INPUTS", "TS_S", "N", "M", "MODE", "PREDICTOR", "ACTIVE"});
+  for (const auto* m : models) {
+    std::vector<std::string> outs, ins;
+    for (const auto& x : m->spec().outputs()) outs.push_back(x.tag());
+    for (const auto& x : m->spec().inputs()) ins.push_back(x.tag());
+    t.AddRow({m->spec().name(), absl::StrJoin(outs, ","), absl::StrJoin(ins, ","),
+              Num(m->spec().sample_period_s()), absl::StrCat(m->spec().output_order()),
+              absl::StrCat(m->spec().input_order()),
+              fmpc::v1::SimilarityMode_Name(m->spec().fractal().mode()),
+              fmpc::v1::PredictorVariant_Name(m->spec().predictor()),
+              absl::StrCat(m->active_rule_set_version())});
+  }
+  t.Print(std::cout);
+}
+
+void PrintStats(const fmpc::v1::BuildStatistics& s) {
+  Table t({"FIELD", "VALUE"});
+  t.AddRow({"version", absl::StrCat(s.rule_set_version())});
+  t.AddRow({"mode", fmpc::v1::SimilarityMode_Name(s.mode())});
+  t.AddRow({"raw rules |R1|", absl::StrCat(s.raw_rule_count())});
+  t.AddRow({"incremental rules |R2|", absl::StrCat(s.incremental_rule_count())});
+  t.AddRow({"fractal rules |S|", absl::StrCat(s.fractal_rule_count())});
+  t.AddRow({"quiescent in S", absl::StrCat(s.quiescent_rule_count())});
+  t.AddRow({"fractal dimension D", Num(s.fractal_dimension())});
+  t.AddRow({"R blob / memory bytes", absl::StrCat(s.r_blob_bytes(), " / ", s.r_memory_bytes())});
+  t.AddRow({"S blob / memory bytes", absl::StrCat(s.s_blob_bytes(), " / ", s.s_memory_bytes())});
+  t.AddRow({"samples used / segments", absl::StrCat(s.samples_used(), " / ", s.segments())});
+  t.AddRow({"build seconds", Num(s.build_seconds())});
+  t.AddRow({"activated", s.activated() ? "yes" : "no"});
+  t.Print(std::cout);
+}
+
+template <typename Response>
+absl::Status Finish(const grpc::Status& status, const Response& response, bool json,
+                    const std::function<void(const Response&)>& human) {
+  if (!status.ok()) return FromGrpcStatus(status);
+  if (json) {
+    PrintJson(response);
+  } else {
+    human(response);
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+}  // namespace fmpc
+
+int main(int argc, char** argv) {
+  using namespace fmpc;  // NOLINT: the CLI's main only
+  Globals g;
+  CLI::App app{"fmpc: admin CLI of fmpc-server"};
+  app.require_subcommand(1);
+  app.add_option("--server", g.client.server, "host:port ($FMPC_SERVER, default 127.0.0.1:50051)");
+  app.add_option("--token", g.client.token, "bearer token ($FMPC_TOKEN)");
+  app.add_option("--ca-cert", g.client.ca_cert_path, "PEM CA of the server ($FMPC_CA_CERT); turns TLS on");
+  app.add_flag("--tls", g.client.tls, "TLS with the system roots");
+  app.add_flag("--insecure", g.client.allow_insecure, "allow a token over plaintext beyond loopback");
+  app.add_flag("--json", g.json, "machine-readable output (proto3 JSON)");
+  app.add_option("--timeout", g.timeout_s, "seconds per call")->check(CLI::Range(1, 86400));
+  Cli cli(g);
+  absl::Status result;
+  auto run = [&](auto&& body) {
+    return [&, body] {
+      result = cli.Connect();
+      if (result.ok()) result = body();
+    };
+  };
+
+  // health
+  app.add_subcommand("health", "grpc.health.v1 check of the whole server")->callback(run([&] {
+    grpc::health::v1::HealthCheckRequest request;
+    grpc::health::v1::HealthCheckResponse response;
+    auto context = cli.c().NewContext();
+    grpc::Status s = cli.c().health().Check(context.get(), request, &response);
+    if (!s.ok()) return FromGrpcStatus(s);
+    if (cli.json()) {
+      PrintJson(response);
+    } else {
+      std::cout << grpc::health::v1::HealthCheckResponse::ServingStatus_Name(response.status())
+                << "\n";
+    }
+    return response.status() == grpc::health::v1::HealthCheckResponse::SERVING
+               ? absl::OkStatus()
+               : absl::UnavailableError("server is not serving");
+  }));
+
+  // model ...
+  CLI::App* model = app.add_subcommand("model", "models: create, list, show, delete");
+  model->require_subcommand(1);
+  CLI::App* create = model->add_subcommand("create", "create a model from --spec FILE or flags");
+  std::string spec_path, name, mode = "joint", predictor;
+  std::vector<std::string> outputs, inputs;
+  double ts = 0.0;
+  int n = 3, m = 3;
+  create->add_option("--spec", spec_path, "TOML (.toml) or JSON model spec (fmpc.v1.ModelSpec)");
+  create->add_option("--name", name, "model name (overrides the file's)");
+  create->add_option("--output", outputs, "output tag TAG:LO:HI[:UNIT] (repeatable)");
+  create->add_option("--input", inputs, "input tag TAG:LO:HI[:UNIT] (repeatable)");
+  create->add_option("--ts", ts, "sample period, seconds");
+  create->add_option("--n", n, "output order");
+  create->add_option("--m", m, "input order");
+  create->add_option("--mode", mode, "similarity mode: joint or outputs")
+      ->check(CLI::IsMember({"joint", "outputs"}));
+  create->add_option("--predictor", predictor, "average, local_linear, context, raw");
+  create->callback(run([&]() -> absl::Status {
+    fmpc::v1::CreateModelRequest request;
+    fmpc::v1::ModelSpec& spec = *request.mutable_spec();
+    if (!spec_path.empty()) {
+      absl::StatusOr<fmpc::v1::ModelSpec> loaded = LoadModelSpecFile(spec_path);
+      if (!loaded.ok()) return loaded.status();
+      spec = *loaded;
+    } else {
+      spec.set_output_order(n);
+      spec.set_input_order(m);
+      spec.mutable_fractal()->set_mode(mode == "outputs" ? fmpc::v1::SIMILARITY_MODE_OUTPUTS
+                                                         : fmpc::v1::SIMILARITY_MODE_JOINT);
+    }
+    if (!name.empty()) spec.set_name(name);
+    for (const auto& o : outputs) {
+      absl::StatusOr<fmpc::v1::TagSpec> t = ParseTagFlag(o, "--output");
+      if (!t.ok()) return t.status();
+      *spec.add_outputs() = *t;
+    }
+    for (const auto& i : inputs) {
+      absl::StatusOr<fmpc::v1::TagSpec> t = ParseTagFlag(i, "--input");
+      if (!t.ok()) return t.status();
+      *spec.add_inputs() = *t;
+    }
+    if (ts > 0.0) spec.set_sample_period_s(ts);
+    if (!predictor.empty()) {
+      fmpc::v1::PredictorVariant v;
+      std::string upper = "PREDICTOR_VARIANT_";
+      for (char ch : predictor) upper.push_back(static_cast<char>(std::toupper(ch)));
+      if (!fmpc::v1::PredictorVariant_Parse(upper, &v)) {
+        return absl::InvalidArgumentError(absl::StrCat("--predictor: unknown '", predictor, "'"));
+      }
+      spec.set_predictor(v);
+    }
+    fmpc::v1::Model response;
+    auto context = cli.c().NewContext();
+    return Finish<fmpc::v1::Model>(cli.c().models().CreateModel(context.get(), request, &response),
+                                   response, cli.json(),
+                                   [](const fmpc::v1::Model& r) { PrintModels({&r}); });
+  }));
+  model->add_subcommand("list", "every model")->callback(run([&] {
+    fmpc::v1::ListModelsResponse response;
+    auto context = cli.c().NewContext();
+    return Finish<fmpc::v1::ListModelsResponse>(
+        cli.c().models().ListModels(context.get(), {}, &response), response, cli.json(),
+        [](const fmpc::v1::ListModelsResponse& r) {
+          std::vector<const fmpc::v1::Model*> list;
+          for (const auto& x : r.models()) list.push_back(&x);
+          PrintModels(list);
+        });
+  }));
+  std::string model_name;
+  CLI::App* show = model->add_subcommand("show", "one model (its full spec with --json)");
+  show->add_option("NAME", model_name)->required();
+  show->callback(run([&] {
+    fmpc::v1::GetModelRequest request;
+    request.set_name(model_name);
+    fmpc::v1::Model response;
+    auto context = cli.c().NewContext();
+    return Finish<fmpc::v1::Model>(cli.c().models().GetModel(context.get(), request, &response),
+                                   response, cli.json(),
+                                   [](const fmpc::v1::Model& r) { PrintModels({&r}); });
+  }));
+  CLI::App* del = model->add_subcommand("delete", "delete a model and its rule sets");
+  del->add_option("NAME", model_name)->required();
+  del->callback(run([&] {
+    fmpc::v1::DeleteModelRequest request;
+    request.set_name(model_name);
+    fmpc::v1::DeleteModelResponse response;
+    auto context = cli.c().NewContext();
+    return Finish<fmpc::v1::DeleteModelResponse>(
+        cli.c().models().DeleteModel(context.get(), request, &response), response, cli.json(),
+        [&](const fmpc::v1::DeleteModelResponse& r) {
+          std::cout << "deleted " << model_name << " (" << r.rule_sets_deleted()
+                    << " rule sets)\n";
+        });
+  }));
+
+  // rules ...
+  CLI::App* rules = app.add_subcommand("rules", "rule sets: rebuild, list, activate, rollback, stats");
+  rules->require_subcommand(1);
+  CLI::App* rebuild = rules->add_subcommand("rebuild", "build a new rule-set version");
+  std::string from_text, to_text, rebuild_mode;
+  bool no_activate = false;
+  rebuild->add_option("MODEL", model_name)->required();
+  rebuild->add_option("--from", from_text, "range start (µs or RFC 3339), inclusive");
+  rebuild->add_option("--to", to_text, "range end (µs or RFC 3339), exclusive");
+  rebuild->add_option("--mode", rebuild_mode, "joint or outputs (default: the model's)")
+      ->check(CLI::IsMember({"joint", "outputs"}));
+  rebuild->add_flag("--no-activate", no_activate, "store the version without activating it");
+  rebuild->callback(run([&]() -> absl::Status {
+    fmpc::v1::RebuildRuleSetRequest request;
+    request.set_model(model_name);
+    if (!from_text.empty()) {
+      absl::StatusOr<int64_t> t = ParseTimestampUs(from_text, "--from");
+      if (!t.ok()) return t.status();
+      request.set_from_us(*t);
+    }
+    if (!to_text.empty()) {
+      absl::StatusOr<int64_t> t = ParseTimestampUs(to_text, "--to");
+      if (!t.ok()) return t.status();
+      request.set_to_us(*t);
+    }
+    if (!rebuild_mode.empty()) {
+      request.set_mode_override(rebuild_mode == "outputs" ? fmpc::v1::SIMILARITY_MODE_OUTPUTS
+                                                          : fmpc::v1::SIMILARITY_MODE_JOINT);
+    }
+    request.set_skip_activation(no_activate);
+    auto context = cli.c().NewContext(std::chrono::hours(6));
+    auto reader = cli.c().models().RebuildRuleSet(context.get(), request);
+    ProgressBar bar(!cli.json());
+    fmpc::v1::RebuildEvent event;
+    fmpc::v1::BuildStatistics done;
+    bool have_done = false;
+    // Phases 1..5 map onto one bar.
+    while (reader->Read(&event)) {
+      if (event.has_progress()) {
+        const auto& p = event.progress();
+        bar.Update((static_cast<double>(p.phase()) - 1.0 + p.fraction()) / 5.0,
+                   absl::StrCat(fmpc::v1::RebuildPhase_Name(p.phase()).substr(14), " ",
+                                p.message()));
+      } else if (event.has_done()) {
+        done = event.done();
+        have_done = true;
+      }
+    }
+    bar.Done();
+    grpc::Status s = reader->Finish();
+    if (!s.ok()) return FromGrpcStatus(s);
+    if (!have_done) return absl::InternalError("rebuild: stream ended without statistics");
+    if (cli.json()) {
+      PrintJson(done);
+    } else {
+      PrintStats(done);
+    }
+    return absl::OkStatus();
+  }));
+  CLI::App* list_sets = rules->add_subcommand("list", "rule-set versions of a model");
+  list_sets->add_option("MODEL", model_name)->required();
+  list_sets->callback(run([&] {
+    fmpc::v1::ListRuleSetsRequest request;
+    request.set_model(model_name);
+    fmpc::v1::ListRuleSetsResponse response;
+    auto context = cli.c().NewContext();
+    return Finish<fmpc::v1::ListRuleSetsResponse>(
+        cli.c().models().ListRuleSets(context.get(), request, &response), response, cli.json(),
+        [](const fmpc::v1::ListRuleSetsResponse& r) {
+          Table t({"VERSION", "ACTIVE", "CREATED", "FROM", "TO", "|R1|", "|S|", "MODE"});
+          for (const auto& x : r.rule_sets()) {
+            t.AddRow({absl::StrCat(x.version()), x.active() ? "*" : "", Time(x.created_us()),
+                      Time(x.from_us()), Time(x.to_us()),
+                      absl::StrCat(x.statistics().raw_rule_count()),
+                      absl::StrCat(x.statistics().fractal_rule_count()),
+                      fmpc::v1::SimilarityMode_Name(x.statistics().mode())});
+          }
+          t.Print(std::cout);
+        });
+  }));
+  int64_t version = 0;
+  CLI::App* activate = rules->add_subcommand("activate", "make a version the active one");
+  activate->add_option("MODEL", model_name)->required();
+  activate->add_option("VERSION", version)->required();
+  CLI::App* rollback = rules->add_subcommand("rollback", "undo the latest activation");
+  rollback->add_option("MODEL", model_name)->required();
+  auto print_activation = [&](const fmpc::v1::ActivationResponse& r) {
+    std::cout << model_name << ": active version " << r.active_version() << " (was "
+              << r.previous_version() << ")\n";
+  };
+  activate->callback(run([&] {
+    fmpc::v1::ActivateRuleSetRequest request;
+    request.set_model(model_name);
+    request.set_version(version);
+    fmpc::v1::ActivationResponse response;
+    auto context = cli.c().NewContext();
+    return Finish<fmpc::v1::ActivationResponse>(
+        cli.c().models().ActivateRuleSet(context.get(), request, &response), response,
+        cli.json(), print_activation);
+  }));
+  rollback->callback(run([&] {
+    fmpc::v1::RollbackRuleSetRequest request;
+    request.set_model(model_name);
+    fmpc::v1::ActivationResponse response;
+    auto context = cli.c().NewContext();
+    return Finish<fmpc::v1::ActivationResponse>(
+        cli.c().models().RollbackRuleSet(context.get(), request, &response), response,
+        cli.json(), print_activation);
+  }));
+  CLI::App* stats = rules->add_subcommand("stats", "build statistics of a version (default: active)");
+  stats->add_option("MODEL", model_name)->required();
+  stats->add_option("VERSION", version, "version (default: the active one)");
+  stats->callback(run([&]() -> absl::Status {
+    fmpc::v1::ListRuleSetsRequest request;
+    request.set_model(model_name);
+    fmpc::v1::ListRuleSetsResponse response;
+    auto context = cli.c().NewContext();
+    grpc::Status s = cli.c().models().ListRuleSets(context.get(), request, &response);
+    if (!s.ok()) return FromGrpcStatus(s);
+    const int64_t wanted = version > 0 ? version : response.active_version();
+    for (const auto& x : response.rule_sets()) {
+      if (x.version() != wanted) continue;
+      if (cli.json()) {
+        PrintJson(x.statistics());
+      } else {
+        PrintStats(x.statistics());
+      }
+      return absl::OkStatus();
+    }
+    return absl::NotFoundError(wanted == 0 ? absl::StrCat("model '", model_name, "': no active rule set")
+                                           : absl::StrCat("version: no version ", wanted));
+  }));
+
+  // ingest
+  CLI::App* ingest = app.add_subcommand("ingest", "import historian samples from CSV");
+  std::string csv_path;
+  CsvImportOptions import_options;
+  ingest->add_option("--csv", csv_path, "tag,timestamp,value[,quality] file")->required();
+  ingest->add_option("--batch", import_options.batch_samples, "samples per batch")
+      ->check(CLI::Range(1, 100000));
+  ingest->add_flag("--keep-first", import_options.keep_first, "keep stored samples on duplicates");
+  ingest->callback(run([&]() -> absl::Status {
+    ProgressBar bar(!cli.json());
+    import_options.progress = [&bar](double f, int64_t sent) {
+      bar.Update(f, absl::StrCat(sent, " samples sent"));
+    };
+    absl::StatusOr<fmpc::v1::IngestResponse> r = ImportCsv(cli.c(), csv_path, import_options);
+    bar.Done();
+    if (!r.ok()) return r.status();
+    if (cli.json()) {
+      PrintJson(*r);
+      return absl::OkStatus();
+    }
+    Table t({"SAMPLES", "ACCEPTED", "REPLACED", "KEPT_FIRST", "REJECTED"});
+    t.AddRow({absl::StrCat(r->samples()), absl::StrCat(r->accepted()),
+              absl::StrCat(r->replaced()), absl::StrCat(r->kept_first_skipped()),
+              absl::StrCat(r->rejected())});
+    t.Print(std::cout);
+    for (const auto& e : r->errors()) {
+      std::cout << "batch " << e.batch_index() << " sample " << e.sample_index() << ": "
+                << e.message() << "\n";
+    }
+    return absl::OkStatus();
+  }));
+
+  // query / tags
+  CLI::App* query = app.add_subcommand("query", "stored samples of tags");
+  std::vector<std::string> tags;
+  int limit = 0;
+  query->add_option("TAG", tags)->required();
+  query->add_option("--from", from_text, "range start (µs or RFC 3339)");
+  query->add_option("--to", to_text, "range end (µs or RFC 3339)");
+  query->add_option("--limit", limit, "points per tag");
+  query->callback(run([&]() -> absl::Status {
+    fmpc::v1::QueryRequest request;
+    for (const auto& t : tags) request.add_tags(t);
+    if (!from_text.empty()) {
+      absl::StatusOr<int64_t> t = ParseTimestampUs(from_text, "--from");
+      if (!t.ok()) return t.status();
+      request.set_from_us(*t);
+    }
+    if (!to_text.empty()) {
+      absl::StatusOr<int64_t> t = ParseTimestampUs(to_text, "--to");
+      if (!t.ok()) return t.status();
+      request.set_to_us(*t);
+    }
+    request.set_limit(limit);
+    fmpc::v1::QueryResponse response;
+    auto context = cli.c().NewContext();
+    return Finish<fmpc::v1::QueryResponse>(
+        cli.c().historian().Query(context.get(), request, &response), response, cli.json(),
+        [](const fmpc::v1::QueryResponse& r) {
+          Table t({"TAG", "TIME", "VALUE", "QUALITY"});
+          for (const auto& s : r.series()) {
+            for (const auto& p : s.points()) {
+              t.AddRow({s.tag(), FormatTimestampUs(p.timestamp_us()), Num(p.value()),
+                        fmpc::v1::Quality_Name(p.quality()).substr(8)});
+            }
+          }
+          t.Print(std::cout);
+        });
+  }));
+  CLI::App* tags_cmd = app.add_subcommand("tags", "tags known to the historian");
+  std::string prefix;
+  tags_cmd->add_option("PREFIX", prefix);
+  tags_cmd->callback(run([&] {
+    fmpc::v1::ListTagsRequest request;
+    request.set_prefix(prefix);
+    fmpc::v1::ListTagsResponse response;
+    auto context = cli.c().NewContext();
+    return Finish<fmpc::v1::ListTagsResponse>(
+        cli.c().historian().ListTags(context.get(), request, &response), response, cli.json(),
+        [](const fmpc::v1::ListTagsResponse& r) {
+          Table t({"TAG", "UNIT", "FIRST", "LAST"});
+          for (const auto& x : r.tags()) {
+            t.AddRow({x.name(), x.unit(), Time(x.first_timestamp_us()),
+                      Time(x.last_timestamp_us())});
+          }
+          t.Print(std::cout);
+        });
+  }));
+
+  // predict / move
+  CLI::App* predict = app.add_subcommand("predict", "predict a model's outputs (window from the historian)");
+  int horizon = 10;
+  std::vector<std::string> planned, setpoints;
+  predict->add_option("MODEL", model_name)->required();
+  predict->add_option("--horizon", horizon, "steps");
+  predict->add_option("--input", planned, "planned input TAG=V[,V...] (last value held)")->required();
+  predict->add_option("--version", version, "rule-set version (default: active)");
+  predict->callback(run([&]() -> absl::Status {
+    fmpc::v1::PredictRequest request;
+    request.set_model(model_name);
+    request.set_horizon(horizon);
+    request.set_rule_set_version(version);
+    for (const auto& p : planned) {
+      auto parsed = ParseTagValues(p, "--input");
+      if (!parsed.ok()) return parsed.status();
+      auto* tv = request.add_planned_inputs();
+      tv->set_tag(parsed->first);
+      for (double v : parsed->second) tv->add_values(v);
+    }
+    fmpc::v1::PredictResponse response;
+    auto context = cli.c().NewContext();
+    return Finish<fmpc::v1::PredictResponse>(
+        cli.c().control().Predict(context.get(), request, &response), response, cli.json(),
+        [](const fmpc::v1::PredictResponse& r) {
+          std::vector<std::string> header = {"STEP"};
+          for (const auto& o : r.predicted_outputs()) header.push_back(o.tag());
+          header.push_back("COVERAGE");
+          Table t(header);
+          for (int j = 0; j < r.coverage_size(); ++j) {
+            std::vector<std::string> row = {absl::StrCat(j + 1)};
+            for (const auto& o : r.predicted_outputs()) row.push_back(Num(o.values(j)));
+            row.push_back(Num(r.coverage(j)));
+            t.AddRow(row);
+          }
+          t.Print(std::cout);
+          std::cout << "rule set " << r.rule_set_version() << ", window end "
+                    << Time(r.window_end_timestamp_us()) << ", extrapolated steps "
+                    << r.extrapolated_steps() << "\n";
+        });
+  }));
+  CLI::App* move = app.add_subcommand("move", "NMPC move u_k for set points (window from the historian)");
+  move->add_option("MODEL", model_name)->required();
+  move->add_option("--setpoint", setpoints, "TAG=VALUE per output")->required();
+  move->add_option("--horizon", horizon, "prediction horizon N0 (default: the model's)");
+  move->callback(run([&]() -> absl::Status {
+    fmpc::v1::OptimizeMoveRequest request;
+    request.set_model(model_name);
+    for (const auto& p : setpoints) {
+      auto parsed = ParseTagValues(p, "--setpoint");
+      if (!parsed.ok()) return parsed.status();
+      auto* sp = request.add_set_points();
+      sp->set_tag(parsed->first);
+      sp->set_value(parsed->second.front());
+    }
+    if (move->count("--horizon") > 0) request.mutable_overrides()->set_prediction_horizon(horizon);
+    fmpc::v1::OptimizeMoveResponse response;
+    auto context = cli.c().NewContext();
+    return Finish<fmpc::v1::OptimizeMoveResponse>(
+        cli.c().control().OptimizeMove(context.get(), request, &response), response, cli.json(),
+        [](const fmpc::v1::OptimizeMoveResponse& r) {
+          Table t({"INPUT", "MOVE"});
+          for (const auto& mv : r.move()) t.AddRow({mv.tag(), Num(mv.value())});
+          t.Print(std::cout);
+          std::cout << fmpc::v1::FallbackRung_Name(r.summary().rung()) << ", "
+                    << fmpc::v1::SolverStatus_Name(r.summary().status()) << ", "
+                    << r.summary().iterations() << " iterations, "
+                    << r.summary().solve_time_us() << " us: " << r.summary().message() << "\n";
+        });
+  }));
+
+  CLI11_PARSE(app, argc, argv);
+  return result.ok() ? 0 : Fail(result);
+}

@@ -1,0 +1,30 @@
+// Streams a CSV file (client/csv_samples.h) into Historian.Ingest in batches, reporting progress
+// as the fraction of the file's bytes read. The whole file is one Ingest stream: the answer's
+// counts cover every line; a malformed line aborts before the stream is closed (the batches
+// already sent are committed — REPLACE makes a re-run idempotent).
+#ifndef FMPC_CLIENT_HISTORIAN_IMPORT_H_
+#define FMPC_CLIENT_HISTORIAN_IMPORT_H_
+
+#include <functional>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "client/connection.h"
+#include "fmpc/v1/historian.pb.h"
+
+namespace fmpc {
+
+struct CsvImportOptions {
+  int batch_samples = 10000;  // samples per IngestBatch, [1, 100000]
+  bool keep_first = false;    // DUPLICATE_POLICY_KEEP_FIRST instead of REPLACE
+  std::function<void(double fraction, int64_t samples)> progress;  // may be empty
+};
+
+// INVALID_ARGUMENT "FILE:LINE: field: ..." for a malformed line; the server's status otherwise.
+absl::StatusOr<fmpc::v1::IngestResponse> ImportCsv(const Connection& connection,
+                                                   const std::string& path,
+                                                   const CsvImportOptions& options);
+
+}  // namespace fmpc
+
+#endif  // FMPC_CLIENT_HISTORIAN_IMPORT_H_

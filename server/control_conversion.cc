@@ -1,0 +1,314 @@
+#include "server/control_conversion.h"
+
+#include <cmath>
+#include <limits>
+#include <map>
+#include <string>
+
+#include "absl/strings/str_cat.h"
+#include "core/base/status_macros.h"
+#include "server/models_conversion.h"
+
+namespace fmpc {
+namespace {
+
+using google::protobuf::RepeatedPtrField;
+using fmpc::v1::TagValues;
+
+absl::Status Invalid(const std::string& field, const std::string& what) {
+  return absl::InvalidArgumentError(absl::StrCat(field, ": ", what));
+}
+
+absl::Status CheckFinite(const std::string& field, double v) {
+  if (!std::isfinite(v)) return Invalid(field, absl::StrCat("must be finite, got ", v));
+  return absl::OkStatus();
+}
+
+// tag → index of the entry in `list`, rejecting unknown and repeated tags.
+absl::StatusOr<std::map<std::string, int>> IndexByTag(const RepeatedPtrField<TagValues>& list,
+                                                      const std::map<std::string, int>& allowed,
+                                                      const std::string& field) {
+  std::map<std::string, int> out;
+  for (int i = 0; i < list.size(); ++i) {
+    const std::string& tag = list[i].tag();
+    if (allowed.count(tag) == 0) {
+      return Invalid(absl::StrCat(field, "[", i, "].tag"),
+                     absl::StrCat("'", tag, "' is not a tag of this model here"));
+    }
+    if (!out.emplace(tag, i).second) {
+      return Invalid(absl::StrCat(field, "[", i, "].tag"), absl::StrCat("'", tag, "' appears twice"));
+    }
+  }
+  return out;
+}
+
+std::map<std::string, int> Positions(const RepeatedPtrField<fmpc::v1::TagSpec>& tags) {
+  std::map<std::string, int> out;
+  for (int i = 0; i < tags.size(); ++i) out[tags[i].tag()] = i;
+  return out;
+}
+
+double Span(const fmpc::v1::TagSpec& t) { return t.range_hi() - t.range_lo(); }
+
+}  // namespace
+
+absl::StatusOr<Eigen::MatrixXd> PlanFromProto(const fmpc::v1::ModelSpec& spec,
+                                              const RepeatedPtrField<TagValues>& planned_inputs,
+                                              int horizon) {
+  const std::map<std::string, int> inputs = Positions(spec.inputs());
+  FMPC_ASSIGN_OR_RETURN(auto index, IndexByTag(planned_inputs, inputs, "planned_inputs"));
+  Eigen::MatrixXd plan(spec.inputs_size(), horizon);
+  for (const auto& [tag, row] : inputs) {
+    auto it = index.find(tag);
+    if (it == index.end()) {
+      return Invalid("planned_inputs", absl::StrCat("missing input tag '", tag, "'"));
+    }
+    const TagValues& tv = planned_inputs[it->second];
+    const std::string field = absl::StrCat("planned_inputs[", it->second, "].values");
+    if (tv.values().empty() || tv.values_size() > horizon) {
+      return Invalid(field, absl::StrCat("needs 1 to horizon = ", horizon, " values, got ",
+                                         tv.values_size()));
+    }
+    for (int j = 0; j < horizon; ++j) {
+      const int src = std::min(j, tv.values_size() - 1);
+      FMPC_RETURN_IF_ERROR(CheckFinite(absl::StrCat(field, "[", src, "]"), tv.values(src)));
+      plan(row, j) = tv.values(src);
+    }
+  }
+  return plan;
+}
+
+absl::StatusOr<History> HistoryFromProto(const fmpc::v1::ModelSpec& spec,
+                                         const fmpc::v1::Window& window) {
+  std::map<std::string, int> allowed;
+  for (const std::string& tag : ModelTags(spec)) allowed[tag] = 0;
+  FMPC_ASSIGN_OR_RETURN(auto index, IndexByTag(window.series(), allowed, "window.series"));
+  const int n = spec.output_order();
+  const int m = spec.input_order();
+  History h;
+  h.y.resize(spec.outputs_size(), n + 1);
+  h.u.resize(spec.inputs_size(), m);
+  auto fill = [&](const fmpc::v1::TagSpec& t, int expected, const char* what,
+                  auto&& put) -> absl::Status {
+    auto it = index.find(t.tag());
+    if (it == index.end()) {
+      return Invalid("window.series", absl::StrCat("missing tag '", t.tag(), "'"));
+    }
+    const TagValues& tv = window.series(it->second);
+    const std::string field = absl::StrCat("window.series[", it->second, "]");
+    if (tv.values_size() != expected) {
+      return Invalid(field, absl::StrCat("tag '", t.tag(), "' needs ", expected, " values (",
+                                         what, "), got ", tv.values_size()));
+    }
+    for (int j = 0; j < expected; ++j) {
+      FMPC_RETURN_IF_ERROR(CheckFinite(absl::StrCat(field, ".values[", j, "]"), tv.values(j)));
+      put(j, tv.values(j));
+    }
+    return absl::OkStatus();
+  };
+  for (int r = 0; r < spec.outputs_size(); ++r) {
+    FMPC_RETURN_IF_ERROR(fill(spec.outputs(r), n + 1, "output_order + 1",
+                              [&](int j, double v) { h.y(r, j) = v; }));
+  }
+  for (int c = 0; c < spec.inputs_size(); ++c) {
+    FMPC_RETURN_IF_ERROR(
+        fill(spec.inputs(c), m, "input_order", [&](int j, double v) { h.u(c, j) = v; }));
+  }
+  for (const auto& d : spec.disturbances()) {
+    if (index.count(d.tag()) == 0) continue;  // optional: the rule predictors do not use them
+    FMPC_RETURN_IF_ERROR(fill(d, n + 1, "output_order + 1", [](int, double) {}));
+  }
+  return h;
+}
+
+absl::StatusOr<Eigen::MatrixXd> SetPointsFromProto(
+    const fmpc::v1::ModelSpec& spec, const RepeatedPtrField<fmpc::v1::TagValue>& set_points) {
+  const std::map<std::string, int> outputs = Positions(spec.outputs());
+  Eigen::MatrixXd ys = Eigen::MatrixXd::Constant(spec.outputs_size(), 1,
+                                                 std::numeric_limits<double>::quiet_NaN());
+  for (int i = 0; i < set_points.size(); ++i) {
+    const std::string field = absl::StrCat("set_points[", i, "]");
+    auto it = outputs.find(set_points[i].tag());
+    if (it == outputs.end()) {
+      return Invalid(field + ".tag",
+                     absl::StrCat("'", set_points[i].tag(), "' is not an output of this model"));
+    }
+    if (!std::isnan(ys(it->second, 0))) {
+      return Invalid(field + ".tag", absl::StrCat("'", set_points[i].tag(), "' appears twice"));
+    }
+    FMPC_RETURN_IF_ERROR(CheckFinite(field + ".value", set_points[i].value()));
+    ys(it->second, 0) = set_points[i].value();
+  }
+  for (const auto& [tag, row] : outputs) {
+    if (std::isnan(ys(row, 0))) {
+      return Invalid("set_points", absl::StrCat("missing output tag '", tag, "'"));
+    }
+  }
+  return ys;
+}
+
+absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec,
+                                                 const fmpc::v1::NmpcOverrides& overrides,
+                                                 int max_horizon) {
+  fmpc::v1::NmpcOptions o = spec.nmpc();
+  if (overrides.has_prediction_horizon()) {
+    if (overrides.prediction_horizon() < 1 || overrides.prediction_horizon() > max_horizon) {
+      return Invalid("overrides.prediction_horizon",
+                     absl::StrCat("must be in [1, ", max_horizon, "], got ",
+                                  overrides.prediction_horizon()));
+    }
+    o.set_prediction_horizon(overrides.prediction_horizon());
+    if (!overrides.has_control_horizon() && o.control_horizon() > o.prediction_horizon()) {
+      o.set_control_horizon(o.prediction_horizon());
+    }
+  }
+  if (overrides.has_control_horizon()) o.set_control_horizon(overrides.control_horizon());
+  if (!overrides.output_weights().empty()) *o.mutable_output_weights() = overrides.output_weights();
+  if (!overrides.move_weights().empty()) *o.mutable_move_weights() = overrides.move_weights();
+  for (const auto& l : overrides.input_limits()) {
+    bool replaced = false;
+    for (auto& existing : *o.mutable_input_limits()) {
+      if (existing.tag() == l.tag()) {
+        existing = l;
+        replaced = true;
+      }
+    }
+    if (!replaced) *o.add_input_limits() = l;
+  }
+  for (const auto& l : overrides.output_limits()) {
+    bool replaced = false;
+    for (auto& existing : *o.mutable_output_limits()) {
+      if (existing.tag() == l.tag()) {
+        existing = l;
+        replaced = true;
+      }
+    }
+    if (!replaced) *o.add_output_limits() = l;
+  }
+  if (overrides.has_max_iterations()) o.set_max_iterations(overrides.max_iterations());
+  if (overrides.has_max_solve_time_ms()) o.set_max_solve_time_ms(overrides.max_solve_time_ms());
+  if (o.prediction_horizon() == 0) o.set_prediction_horizon(kDefaultPredictionHorizon);
+  if (o.control_horizon() == 0) o.set_control_horizon(o.prediction_horizon());
+  // Same checks as CreateModel, now on the merged options, with the overrides' field names.
+  if (o.prediction_horizon() > max_horizon) {
+    return Invalid("overrides.prediction_horizon",
+                   absl::StrCat("must be in [1, ", max_horizon, "], got ", o.prediction_horizon()));
+  }
+  FMPC_RETURN_IF_ERROR(ValidateNmpcOptions(o, spec, "overrides."));
+
+  const int ny = spec.outputs_size();
+  const int nu = spec.inputs_size();
+  NmpcOptions out;
+  out.horizon = o.prediction_horizon();
+  out.control_horizon = o.control_horizon();
+  out.output_weight.resize(ny);
+  for (int r = 0; r < ny; ++r) {
+    const double w = o.output_weights().empty() ? 1.0 : o.output_weights(r);
+    out.output_weight[r] = w / (Span(spec.outputs(r)) * Span(spec.outputs(r)));
+  }
+  out.move_weight.resize(nu);
+  out.u_min.resize(nu);
+  out.u_max.resize(nu);
+  out.du_max = Eigen::VectorXd::Constant(nu, std::numeric_limits<double>::infinity());
+  const std::map<std::string, int> inputs = Positions(spec.inputs());
+  for (int c = 0; c < nu; ++c) {
+    const double w = o.move_weights().empty() ? 0.0 : o.move_weights(c);
+    out.move_weight[c] = w / (Span(spec.inputs(c)) * Span(spec.inputs(c)));
+    out.u_min[c] = spec.inputs(c).range_lo();
+    out.u_max[c] = spec.inputs(c).range_hi();
+  }
+  for (const auto& l : o.input_limits()) {
+    const int c = inputs.at(l.tag());
+    if (l.has_u_min()) out.u_min[c] = l.u_min();
+    if (l.has_u_max()) out.u_max[c] = l.u_max();
+    if (l.has_du_max()) out.du_max[c] = l.du_max();
+  }
+  if (!o.output_limits().empty()) {
+    const double inf = std::numeric_limits<double>::infinity();
+    SoftOutputLimits& s = out.soft_limits;
+    s.y_min = Eigen::VectorXd::Constant(ny, -inf);
+    s.y_max = Eigen::VectorXd::Constant(ny, inf);
+    s.linear_weight = Eigen::VectorXd::Zero(ny);
+    s.quadratic_weight = Eigen::VectorXd::Constant(ny, 1e3);
+    const std::map<std::string, int> outputs = Positions(spec.outputs());
+    for (const auto& l : o.output_limits()) {
+      const int r = outputs.at(l.tag());
+      if (l.has_y_min()) s.y_min[r] = l.y_min();
+      if (l.has_y_max()) s.y_max[r] = l.y_max();
+      const double span = Span(spec.outputs(r));
+      if (l.slack_weight() > 0.0) s.quadratic_weight[r] = l.slack_weight() / (span * span);
+    }
+  }
+  out.disturbance = o.disturbance_handling() == fmpc::v1::DISTURBANCE_HANDLING_BIAS
+                        ? DisturbanceModel::kBias
+                        : DisturbanceModel::kNone;
+  if (o.max_iterations() > 0) out.max_iterations = o.max_iterations();
+  if (o.max_solve_time_ms() > 0.0) out.time_budget_s = o.max_solve_time_ms() / 1000.0;
+  return out;
+}
+
+void OutputsToProto(const fmpc::v1::ModelSpec& spec, const Eigen::MatrixXd& prediction,
+                    RepeatedPtrField<TagValues>* out) {
+  for (int r = 0; r < spec.outputs_size() && r < prediction.rows(); ++r) {
+    TagValues* tv = out->Add();
+    tv->set_tag(spec.outputs(r).tag());
+    for (int j = 0; j < prediction.cols(); ++j) tv->add_values(prediction(r, j));
+  }
+}
+
+namespace {
+
+fmpc::v1::SolverStatus StatusOf(const SolveSummary& s) {
+  switch (s.termination) {
+    case SolveTermination::kConverged:
+      return fmpc::v1::SOLVER_STATUS_CONVERGED;
+    case SolveTermination::kIterationLimit:
+      return fmpc::v1::SOLVER_STATUS_ITERATION_LIMIT;
+    case SolveTermination::kTimeLimit:
+      return fmpc::v1::SOLVER_STATUS_TIME_LIMIT;
+    default:
+      return fmpc::v1::SOLVER_STATUS_FAILED;
+  }
+}
+
+}  // namespace
+
+void ToProto(const fmpc::v1::ModelSpec& spec, const NmpcResult& result,
+             fmpc::v1::OptimizeMoveResponse* out) {
+  for (int c = 0; c < spec.inputs_size(); ++c) {
+    fmpc::v1::TagValue* mv = out->add_move();
+    mv->set_tag(spec.inputs(c).tag());
+    mv->set_value(result.move[c]);
+    TagValues* plan = out->add_plan();
+    plan->set_tag(spec.inputs(c).tag());
+    for (int j = 0; j < result.plan.cols(); ++j) plan->add_values(result.plan(c, j));
+  }
+  OutputsToProto(spec, result.prediction, out->mutable_predicted_outputs());
+  for (int j = 0; j < result.quality.coverage.size(); ++j) {
+    out->add_coverage(result.quality.coverage[j]);
+  }
+  fmpc::v1::SolverSummary* s = out->mutable_summary();
+  switch (result.rung) {
+    case Rung::kFullSolve:
+      s->set_rung(fmpc::v1::FALLBACK_RUNG_FULL_SOLVE);
+      s->set_status(StatusOf(result.full_solve));
+      s->set_message(result.full_solve.message);
+      break;
+    case Rung::kRelaxedSolve:
+      s->set_rung(fmpc::v1::FALLBACK_RUNG_RELAXED_SOLVE);
+      s->set_status(StatusOf(result.relaxed_solve));
+      s->set_message(absl::StrCat(result.relaxed_solve.message, "; ", result.fallback_reason));
+      break;
+    default:
+      // kShiftedPlan and kHoldLastInput (which the proto has no rung for) both answer without a
+      // usable solve; the message says which.
+      s->set_rung(fmpc::v1::FALLBACK_RUNG_SHIFTED_PLAN);
+      s->set_status(fmpc::v1::SOLVER_STATUS_FAILED);
+      s->set_message(absl::StrCat(RungName(result.rung), ": ", result.fallback_reason));
+  }
+  s->set_iterations(result.full_solve.iterations + result.relaxed_solve.iterations);
+  s->set_solve_time_us(static_cast<int64_t>(result.wall_time_s * 1e6));
+  s->set_objective(result.objective);
+}
+
+}  // namespace fmpc

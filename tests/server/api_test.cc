@@ -1,0 +1,511 @@
+// The service's answers to malformed input and to callers without the right token, on a real
+// server (loopback port, SQLite file in a temp dir).
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "tests/server/test_server.h"
+
+namespace fmpc {
+namespace {
+
+using ::fmpc::testing::kAdminToken;
+using ::fmpc::testing::kHistorianToken;
+using ::fmpc::testing::kOperatorToken;
+using ::fmpc::testing::TempDir;
+using ::fmpc::testing::TestConfig;
+using ::fmpc::testing::TestServer;
+using ::testing::HasSubstr;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// A server with tokens, a 1 MiB message limit, a model "plant" with an active rule set built
+// from first-order plant data, and a model "empty" without one.
+class ApiTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ServerConfig config = TestConfig(dir_.path(), /*with_tokens=*/true);
+    config.max_receive_message_bytes = 1 << 20;
+    server_ = std::make_unique<TestServer>(config);
+    admin_ = server_->Connect(kAdminToken);
+    op_ = server_->Connect(kOperatorToken);
+    hist_ = server_->Connect(kHistorianToken);
+    ASSERT_TRUE(testing::IngestBatches(*hist_, testing::FirstOrderPlantData(400)).ok());
+    ASSERT_TRUE(testing::CreateModel(*admin_, testing::FirstOrderModel("plant")).ok());
+    ASSERT_TRUE(testing::CreateModel(*admin_, testing::FirstOrderModel("empty")).ok());
+    absl::StatusOr<fmpc::v1::BuildStatistics> built = testing::Rebuild(*admin_, "plant");
+    ASSERT_TRUE(built.ok()) << built.status();
+  }
+
+  fmpc::v1::PredictRequest GoodPredict() const {
+    fmpc::v1::PredictRequest r;
+    r.set_model("plant");
+    r.set_horizon(5);
+    auto* u = r.add_planned_inputs();
+    u->set_tag("u");
+    u->add_values(0.5);
+    return r;
+  }
+  grpc::Status Predict(const fmpc::v1::PredictRequest& r) const {
+    fmpc::v1::PredictResponse response;
+    auto context = op_->NewContext();
+    return op_->control().Predict(context.get(), r, &response);
+  }
+  fmpc::v1::OptimizeMoveRequest GoodMove() const {
+    fmpc::v1::OptimizeMoveRequest r;
+    r.set_model("plant");
+    auto* sp = r.add_set_points();
+    sp->set_tag("y");
+    sp->set_value(5.0);
+    return r;
+  }
+  grpc::Status Move(const fmpc::v1::OptimizeMoveRequest& r) const {
+    fmpc::v1::OptimizeMoveResponse response;
+    auto context = op_->NewContext();
+    return op_->control().OptimizeMove(context.get(), r, &response);
+  }
+  grpc::Status Query(const fmpc::v1::QueryRequest& r) const {
+    fmpc::v1::QueryResponse response;
+    auto context = hist_->NewContext();
+    return hist_->historian().Query(context.get(), r, &response);
+  }
+  grpc::Status Create(const fmpc::v1::ModelSpec& spec) const {
+    return testing::CreateModel(*admin_, spec);
+  }
+  absl::StatusOr<fmpc::v1::IngestResponse> IngestOne(const fmpc::v1::Sample& s) const {
+    fmpc::v1::IngestBatch b;
+    *b.add_samples() = s;
+    return testing::IngestBatches(*hist_, {b});
+  }
+
+  TempDir dir_;
+  std::unique_ptr<TestServer> server_;
+  std::unique_ptr<Connection> admin_, op_, hist_;
+};
+
+struct BadCase {
+  std::string name;
+  std::function<grpc::Status()> call;
+  grpc::StatusCode code;
+  std::string field;  // expected in the message
+};
+
+fmpc::v1::Sample S(const std::string& tag, int64_t t, double v, int quality = 0) {
+  fmpc::v1::Sample s;
+  s.set_tag(tag);
+  s.set_timestamp_us(t);
+  s.set_value(v);
+  s.set_quality(static_cast<fmpc::v1::Quality>(quality));
+  return s;
+}
+
+TEST_F(ApiTest, BadInputs) {
+  using grpc::StatusCode;
+  auto predict_with = [this](std::function<void(fmpc::v1::PredictRequest*)> edit) {
+    return [this, edit] {
+      fmpc::v1::PredictRequest r = GoodPredict();
+      edit(&r);
+      return Predict(r);
+    };
+  };
+  auto move_with = [this](std::function<void(fmpc::v1::OptimizeMoveRequest*)> edit) {
+    return [this, edit] {
+      fmpc::v1::OptimizeMoveRequest r = GoodMove();
+      edit(&r);
+      return Move(r);
+    };
+  };
+  auto spec_with = [this](std::function<void(fmpc::v1::ModelSpec*)> edit) {
+    return [this, edit] {
+      fmpc::v1::ModelSpec spec = testing::FirstOrderModel("fresh");
+      edit(&spec);
+      return Create(spec);
+    };
+  };
+  auto query_with = [this](std::function<void(fmpc::v1::QueryRequest*)> edit) {
+    return [this, edit] {
+      fmpc::v1::QueryRequest r;
+      r.add_tags("y");
+      edit(&r);
+      return Query(r);
+    };
+  };
+  const std::vector<BadCase> cases = {
+      {"predict unknown model", predict_with([](auto* r) { r->set_model("nope"); }),
+       StatusCode::NOT_FOUND, "model"},
+      {"predict horizon 0", predict_with([](auto* r) { r->set_horizon(0); }),
+       StatusCode::INVALID_ARGUMENT, "horizon"},
+      {"predict horizon 10^6", predict_with([](auto* r) { r->set_horizon(1000000); }),
+       StatusCode::INVALID_ARGUMENT, "horizon"},
+      {"predict NaN plan", predict_with([](auto* r) { r->mutable_planned_inputs(0)->set_values(0, kNaN); }),
+       StatusCode::INVALID_ARGUMENT, "planned_inputs[0].values[0]"},
+      {"predict plan longer than horizon",
+       predict_with([](auto* r) { for (int i = 0; i < 9; ++i) r->mutable_planned_inputs(0)->add_values(0.5); }),
+       StatusCode::INVALID_ARGUMENT, "planned_inputs[0].values"},
+      {"predict missing input", predict_with([](auto* r) { r->clear_planned_inputs(); }),
+       StatusCode::INVALID_ARGUMENT, "planned_inputs"},
+      {"predict unknown input tag", predict_with([](auto* r) { r->mutable_planned_inputs(0)->set_tag("v"); }),
+       StatusCode::INVALID_ARGUMENT, "planned_inputs[0].tag"},
+      {"predict window wrong size",
+       predict_with([](auto* r) {
+         auto* w = r->mutable_window();
+         auto* y = w->add_series();
+         y->set_tag("y");
+         y->add_values(1.0);  // needs n + 1 = 2
+         auto* u = w->add_series();
+         u->set_tag("u");
+         u->add_values(0.5);
+       }),
+       StatusCode::INVALID_ARGUMENT, "window.series[0]"},
+      {"predict window NaN",
+       predict_with([](auto* r) {
+         auto* w = r->mutable_window();
+         auto* y = w->add_series();
+         y->set_tag("y");
+         y->add_values(1.0);
+         y->add_values(kNaN);
+         auto* u = w->add_series();
+         u->set_tag("u");
+         u->add_values(0.5);
+       }),
+       StatusCode::INVALID_ARGUMENT, "window.series[0].values[1]"},
+      {"predict negative version", predict_with([](auto* r) { r->set_rule_set_version(-1); }),
+       StatusCode::INVALID_ARGUMENT, "rule_set_version"},
+      {"predict absent version", predict_with([](auto* r) { r->set_rule_set_version(99); }),
+       StatusCode::NOT_FOUND, "version"},
+      {"predict without rule set", predict_with([](auto* r) { r->set_model("empty"); }),
+       StatusCode::FAILED_PRECONDITION, "no active rule set"},
+      {"move NaN set point", move_with([](auto* r) { r->mutable_set_points(0)->set_value(kNaN); }),
+       StatusCode::INVALID_ARGUMENT, "set_points[0].value"},
+      {"move missing set point", move_with([](auto* r) { r->clear_set_points(); }),
+       StatusCode::INVALID_ARGUMENT, "set_points"},
+      {"move horizon 0",
+       move_with([](auto* r) { r->mutable_overrides()->set_prediction_horizon(0); }),
+       StatusCode::INVALID_ARGUMENT, "overrides.prediction_horizon"},
+      {"move negative rate limit",
+       move_with([](auto* r) {
+         auto* l = r->mutable_overrides()->add_input_limits();
+         l->set_tag("u");
+         l->set_du_max(-1.0);
+       }),
+       StatusCode::INVALID_ARGUMENT, "overrides.input_limits[0].du_max"},
+      {"create without spec",
+       [this] {
+         fmpc::v1::Model m;
+         auto context = admin_->NewContext();
+         return admin_->models().CreateModel(context.get(), {}, &m);
+       },
+       StatusCode::INVALID_ARGUMENT, "spec"},
+      {"create range hi <= lo", spec_with([](auto* s) { s->mutable_outputs(0)->set_range_hi(0.0); }),
+       StatusCode::INVALID_ARGUMENT, "spec.outputs[0].range_hi"},
+      {"create NaN sample period", spec_with([](auto* s) { s->set_sample_period_s(kNaN); }),
+       StatusCode::INVALID_ARGUMENT, "spec.sample_period_s"},
+      {"create order 0", spec_with([](auto* s) { s->set_output_order(0); }),
+       StatusCode::INVALID_ARGUMENT, "spec.output_order"},
+      {"create bad name", spec_with([](auto* s) { s->set_name("a b"); }),
+       StatusCode::INVALID_ARGUMENT, "spec.name"},
+      {"create duplicate tag", spec_with([](auto* s) { s->mutable_inputs(0)->set_tag("y"); }),
+       StatusCode::INVALID_ARGUMENT, "spec.inputs[0].tag"},
+      {"create existing name", spec_with([](auto* s) { s->set_name("plant"); }),
+       StatusCode::ALREADY_EXISTS, "plant"},
+      {"get unknown model",
+       [this] {
+         fmpc::v1::GetModelRequest r;
+         r.set_name("nope");
+         fmpc::v1::Model m;
+         auto context = op_->NewContext();
+         return op_->models().GetModel(context.get(), r, &m);
+       },
+       StatusCode::NOT_FOUND, "nope"},
+      {"activate version 0",
+       [this] {
+         fmpc::v1::ActivateRuleSetRequest r;
+         r.set_model("plant");
+         fmpc::v1::ActivationResponse a;
+         auto context = admin_->NewContext();
+         return admin_->models().ActivateRuleSet(context.get(), r, &a);
+       },
+       StatusCode::INVALID_ARGUMENT, "version"},
+      {"rollback without history",
+       [this] {
+         fmpc::v1::RollbackRuleSetRequest r;
+         r.set_model("plant");
+         fmpc::v1::ActivationResponse a;
+         auto context = admin_->NewContext();
+         return admin_->models().RollbackRuleSet(context.get(), r, &a);
+       },
+       StatusCode::FAILED_PRECONDITION, "roll back"},
+      {"rebuild to <= from",
+       [this] {
+         fmpc::v1::RebuildRuleSetRequest r;
+         r.set_model("plant");
+         r.set_from_us(100);
+         r.set_to_us(50);
+         auto context = admin_->NewContext();
+         auto reader = admin_->models().RebuildRuleSet(context.get(), r);
+         fmpc::v1::RebuildEvent e;
+         while (reader->Read(&e)) {
+         }
+         return reader->Finish();
+       },
+       StatusCode::INVALID_ARGUMENT, "to_us"},
+      {"rebuild without history",
+       [this] {
+         fmpc::v1::RebuildRuleSetRequest r;
+         r.set_model("plant");
+         r.set_from_us(int64_t{1} << 50);
+         auto context = admin_->NewContext();
+         auto reader = admin_->models().RebuildRuleSet(context.get(), r);
+         fmpc::v1::RebuildEvent e;
+         while (reader->Read(&e)) {
+         }
+         return reader->Finish();
+       },
+       StatusCode::FAILED_PRECONDITION, "history"},
+      {"query no tags", query_with([](auto* r) { r->clear_tags(); }), StatusCode::INVALID_ARGUMENT,
+       "tags"},
+      {"query to <= from",
+       query_with([](auto* r) {
+         r->set_from_us(10);
+         r->set_to_us(5);
+       }),
+       StatusCode::INVALID_ARGUMENT, "to_us"},
+      {"query negative limit", query_with([](auto* r) { r->set_limit(-1); }),
+       StatusCode::INVALID_ARGUMENT, "limit"},
+      {"query unknown tag", query_with([](auto* r) { r->set_tags(0, "nope"); }),
+       StatusCode::NOT_FOUND, "nope"},
+      {"ingest oversized message",
+       [this] {
+         fmpc::v1::IngestBatch b;
+         for (int i = 0; i < 60000; ++i) *b.add_samples() = S("oversized-tag-name", i, 1.0);
+         auto context = hist_->NewContext();
+         fmpc::v1::IngestResponse response;
+         auto writer = hist_->historian().Ingest(context.get(), &response);
+         writer->Write(b);
+         writer->WritesDone();
+         return writer->Finish();
+       },
+       StatusCode::RESOURCE_EXHAUSTED, ""},
+      {"bad token",
+       [this] {
+         auto c = server_->Connect("not-a-valid-token-at-all");
+         fmpc::v1::ListModelsResponse r;
+         auto context = c->NewContext();
+         return c->models().ListModels(context.get(), {}, &r);
+       },
+       StatusCode::UNAUTHENTICATED, "authorization"},
+      {"missing role",
+       [this] {
+         fmpc::v1::Model m;
+         fmpc::v1::CreateModelRequest r;
+         *r.mutable_spec() = testing::FirstOrderModel("x");
+         auto context = hist_->NewContext();
+         return hist_->models().CreateModel(context.get(), r, &m);
+       },
+       StatusCode::PERMISSION_DENIED, "admin"},
+  };
+  ASSERT_GE(cases.size(), 20u);
+  for (const BadCase& c : cases) {
+    SCOPED_TRACE(c.name);
+    const grpc::Status status = c.call();
+    EXPECT_EQ(status.error_code(), c.code) << status.error_message();
+    EXPECT_THAT(status.error_message(), HasSubstr(c.field));
+  }
+
+  // Per-sample problems are not call errors: the counts say what happened (policy: duplicates
+  // replace, out-of-order accepted, invalid samples rejected by index and field).
+  {
+    fmpc::v1::IngestBatch b;
+    *b.add_samples() = S("z", 3000, 1.0);
+    *b.add_samples() = S("z", 1000, 2.0);  // out of order: accepted
+    *b.add_samples() = S("z", 3000, 3.0);  // duplicate: replaced
+    *b.add_samples() = S("z", 4000, kNaN);  // NaN GOOD: rejected
+    *b.add_samples() = S("", 5000, 1.0);    // empty tag
+    *b.add_samples() = S("z", -1, 1.0);     // negative timestamp
+    *b.add_samples() = S("z", 6000, 1.0, 7);  // unknown quality
+    *b.add_samples() = S("z", 7000, kNaN, 2);  // NaN BAD: stored
+    absl::StatusOr<fmpc::v1::IngestResponse> r = testing::IngestBatches(*hist_, {b});
+    ASSERT_TRUE(r.ok()) << r.status();
+    EXPECT_EQ(r->samples(), 8);
+    EXPECT_EQ(r->accepted(), 3);
+    EXPECT_EQ(r->replaced(), 1);
+    EXPECT_EQ(r->rejected(), 4);
+    std::vector<std::string> fields;
+    for (const auto& e : r->errors()) fields.push_back(e.field());
+    EXPECT_THAT(fields, ::testing::ElementsAre("value", "tag", "timestamp_us", "quality"));
+  }
+  {
+    absl::StatusOr<fmpc::v1::IngestResponse> empty = testing::IngestBatches(*hist_, {});
+    ASSERT_TRUE(empty.ok()) << empty.status();
+    EXPECT_EQ(empty->samples(), 0);
+    EXPECT_EQ(empty->batches(), 0);
+  }
+
+  // Still healthy, and still answering good calls.
+  grpc::health::v1::HealthCheckResponse health;
+  auto context = op_->NewContext();
+  ASSERT_TRUE(op_->health().Check(context.get(), {}, &health).ok());
+  EXPECT_EQ(health.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+  EXPECT_TRUE(Predict(GoodPredict()).ok());
+}
+
+TEST_F(ApiTest, PredictSeesSamplesAcknowledgedByIngest) {
+  fmpc::v1::PredictRequest r = GoodPredict();
+  fmpc::v1::PredictResponse before;
+  auto c1 = op_->NewContext();
+  ASSERT_TRUE(op_->control().Predict(c1.get(), r, &before).ok());
+  // Two newer samples per tag: the window must end at them on the very next call.
+  fmpc::v1::IngestBatch b;
+  *b.add_samples() = S("y", 400000000, 3.0);
+  *b.add_samples() = S("u", 400000000, 0.5);
+  *b.add_samples() = S("y", 401000000, 3.0);
+  *b.add_samples() = S("u", 401000000, 0.5);
+  ASSERT_TRUE(testing::IngestBatches(*hist_, {b}).ok());
+  fmpc::v1::PredictResponse after;
+  auto c2 = op_->NewContext();
+  ASSERT_TRUE(op_->control().Predict(c2.get(), r, &after).ok());
+  EXPECT_EQ(after.window_end_timestamp_us(), 401000000);
+  EXPECT_LT(before.window_end_timestamp_us(), after.window_end_timestamp_us());
+  ASSERT_EQ(after.predicted_outputs_size(), 1);
+  EXPECT_EQ(after.predicted_outputs(0).values_size(), 5);
+  EXPECT_EQ(after.rule_set_version(), 1);
+}
+
+TEST_F(ApiTest, OptimizeMoveReturnsAMoveWithinTheInputRange) {
+  fmpc::v1::OptimizeMoveResponse response;
+  auto context = op_->NewContext();
+  grpc::Status status = op_->control().OptimizeMove(context.get(), GoodMove(), &response);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(response.move_size(), 1);
+  EXPECT_EQ(response.move(0).tag(), "u");
+  EXPECT_GE(response.move(0).value(), 0.0);
+  EXPECT_LE(response.move(0).value(), 1.0);
+  EXPECT_NE(response.summary().rung(), fmpc::v1::FALLBACK_RUNG_UNSPECIFIED);
+  EXPECT_EQ(response.rule_set_version(), 1);
+}
+
+// Every RPC refuses a call without a token (UNAUTHENTICATED) and a call with a token whose
+// role does not grant it (PERMISSION_DENIED); the right role gets past authorization.
+TEST(Auth, RolesEnforced) {
+  TempDir dir;
+  TestServer server(TestConfig(dir.path(), /*with_tokens=*/true));
+  auto none = server.Connect("");
+  auto hist = server.Connect(kHistorianToken);
+  auto op = server.Connect(kOperatorToken);
+  auto admin = server.Connect(kAdminToken);
+
+  using Call = std::function<grpc::Status(const Connection&)>;
+  struct Rpc {
+    std::string name;
+    Call call;
+    const Connection* wrong_role;
+    const Connection* right_role;
+  };
+  auto unary = [](auto method, auto request, auto response) {
+    return [method, request, response](const Connection& c) mutable {
+      auto context = c.NewContext();
+      return method(c, context.get(), request, &response);
+    };
+  };
+  std::vector<Rpc> rpcs = {
+      {"Ingest",
+       [](const Connection& c) {
+         auto context = c.NewContext();
+         fmpc::v1::IngestResponse r;
+         auto w = c.historian().Ingest(context.get(), &r);
+         w->WritesDone();
+         return w->Finish();
+       },
+       op.get(), hist.get()},
+      {"Query",
+       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::QueryRequest& q,
+                fmpc::v1::QueryResponse* r) { return c.historian().Query(x, q, r); },
+             fmpc::v1::QueryRequest(), fmpc::v1::QueryResponse()),
+       op.get(), hist.get()},
+      {"ListTags",
+       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::ListTagsRequest& q,
+                fmpc::v1::ListTagsResponse* r) { return c.historian().ListTags(x, q, r); },
+             fmpc::v1::ListTagsRequest(), fmpc::v1::ListTagsResponse()),
+       op.get(), hist.get()},
+      {"CreateModel",
+       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::CreateModelRequest& q,
+                fmpc::v1::Model* r) { return c.models().CreateModel(x, q, r); },
+             fmpc::v1::CreateModelRequest(), fmpc::v1::Model()),
+       op.get(), admin.get()},
+      {"GetModel",
+       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::GetModelRequest& q,
+                fmpc::v1::Model* r) { return c.models().GetModel(x, q, r); },
+             fmpc::v1::GetModelRequest(), fmpc::v1::Model()),
+       hist.get(), op.get()},
+      {"ListModels",
+       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::ListModelsRequest& q,
+                fmpc::v1::ListModelsResponse* r) { return c.models().ListModels(x, q, r); },
+             fmpc::v1::ListModelsRequest(), fmpc::v1::ListModelsResponse()),
+       hist.get(), op.get()},
+      {"DeleteModel",
+       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::DeleteModelRequest& q,
+                fmpc::v1::DeleteModelResponse* r) { return c.models().DeleteModel(x, q, r); },
+             fmpc::v1::DeleteModelRequest(), fmpc::v1::DeleteModelResponse()),
+       op.get(), admin.get()},
+      {"RebuildRuleSet",
+       [](const Connection& c) {
+         auto context = c.NewContext();
+         auto reader = c.models().RebuildRuleSet(context.get(), fmpc::v1::RebuildRuleSetRequest());
+         fmpc::v1::RebuildEvent e;
+         while (reader->Read(&e)) {
+         }
+         return reader->Finish();
+       },
+       op.get(), admin.get()},
+      {"ListRuleSets",
+       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::ListRuleSetsRequest& q,
+                fmpc::v1::ListRuleSetsResponse* r) { return c.models().ListRuleSets(x, q, r); },
+             fmpc::v1::ListRuleSetsRequest(), fmpc::v1::ListRuleSetsResponse()),
+       hist.get(), op.get()},
+      {"ActivateRuleSet",
+       unary([](const Connection& c, grpc::ClientContext* x,
+                const fmpc::v1::ActivateRuleSetRequest& q,
+                fmpc::v1::ActivationResponse* r) { return c.models().ActivateRuleSet(x, q, r); },
+             fmpc::v1::ActivateRuleSetRequest(), fmpc::v1::ActivationResponse()),
+       op.get(), admin.get()},
+      {"RollbackRuleSet",
+       unary([](const Connection& c, grpc::ClientContext* x,
+                const fmpc::v1::RollbackRuleSetRequest& q,
+                fmpc::v1::ActivationResponse* r) { return c.models().RollbackRuleSet(x, q, r); },
+             fmpc::v1::RollbackRuleSetRequest(), fmpc::v1::ActivationResponse()),
+       op.get(), admin.get()},
+      {"Predict",
+       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::PredictRequest& q,
+                fmpc::v1::PredictResponse* r) { return c.control().Predict(x, q, r); },
+             fmpc::v1::PredictRequest(), fmpc::v1::PredictResponse()),
+       hist.get(), op.get()},
+      {"OptimizeMove",
+       unary([](const Connection& c, grpc::ClientContext* x,
+                const fmpc::v1::OptimizeMoveRequest& q,
+                fmpc::v1::OptimizeMoveResponse* r) { return c.control().OptimizeMove(x, q, r); },
+             fmpc::v1::OptimizeMoveRequest(), fmpc::v1::OptimizeMoveResponse()),
+       hist.get(), op.get()},
+  };
+  for (Rpc& rpc : rpcs) {
+    SCOPED_TRACE(rpc.name);
+    const grpc::Status anonymous = rpc.call(*none);
+    EXPECT_EQ(anonymous.error_code(), grpc::StatusCode::UNAUTHENTICATED);
+    EXPECT_THAT(anonymous.error_message(), HasSubstr("authorization"));
+    const grpc::Status wrong = rpc.call(*rpc.wrong_role);
+    EXPECT_EQ(wrong.error_code(), grpc::StatusCode::PERMISSION_DENIED);
+    EXPECT_THAT(wrong.error_message(), HasSubstr(rpc.name));
+    for (const Connection* allowed : {rpc.right_role, static_cast<const Connection*>(admin.get())}) {
+      const grpc::Status ok = rpc.call(*allowed);
+      EXPECT_NE(ok.error_code(), grpc::StatusCode::UNAUTHENTICATED) << ok.error_message();
+      EXPECT_NE(ok.error_code(), grpc::StatusCode::PERMISSION_DENIED) << ok.error_message();
+    }
+  }
+}
+
+}  // namespace
+}  // namespace fmpc
