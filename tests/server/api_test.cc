@@ -1,6 +1,9 @@
 // The service's answers to malformed input and to callers without the right token, on a real
 // server (loopback port, SQLite file in a temp dir).
+#include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <thread>
 #include <functional>
 #include <limits>
 #include <string>
@@ -387,6 +390,51 @@ TEST_F(ApiTest, OptimizeMoveReturnsAMoveWithinTheInputRange) {
   EXPECT_LE(response.move(0).value(), 1.0);
   EXPECT_NE(response.summary().rung(), fmpc::v1::FALLBACK_RUNG_UNSPECIFIED);
   EXPECT_EQ(response.rule_set_version(), 1);
+}
+
+// Rebuilds swap the active rule set while Predict calls run: every call answers OK from a
+// complete version, versions never go backwards, and a rollback restores the previous one.
+TEST_F(ApiTest, RebuildAtomicActivationUnderConcurrentPredicts) {
+  std::atomic<bool> stop{false};
+  std::vector<int64_t> versions;
+  std::vector<std::string> failures;
+  std::thread reader([&] {
+    while (!stop.load()) {
+      fmpc::v1::PredictResponse response;
+      auto context = op_->NewContext();
+      grpc::Status s = op_->control().Predict(context.get(), GoodPredict(), &response);
+      if (s.ok()) {
+        versions.push_back(response.rule_set_version());
+      } else {
+        failures.push_back(s.error_message());
+      }
+    }
+  });
+  for (int i = 0; i < 3; ++i) {
+    absl::StatusOr<fmpc::v1::BuildStatistics> built = testing::Rebuild(*admin_, "plant");
+    ASSERT_TRUE(built.ok()) << built.status();
+    EXPECT_EQ(built->rule_set_version(), i + 2);
+    EXPECT_TRUE(built->activated());
+  }
+  stop.store(true);
+  reader.join();
+  EXPECT_THAT(failures, ::testing::IsEmpty());
+  ASSERT_FALSE(versions.empty());
+  EXPECT_TRUE(std::is_sorted(versions.begin(), versions.end()));
+  EXPECT_GE(versions.front(), 1);
+  EXPECT_LE(versions.back(), 4);
+
+  fmpc::v1::RollbackRuleSetRequest rollback;
+  rollback.set_model("plant");
+  fmpc::v1::ActivationResponse activation;
+  auto context = admin_->NewContext();
+  ASSERT_TRUE(admin_->models().RollbackRuleSet(context.get(), rollback, &activation).ok());
+  EXPECT_EQ(activation.active_version(), 3);
+  EXPECT_EQ(activation.previous_version(), 4);
+  fmpc::v1::PredictResponse response;
+  auto c2 = op_->NewContext();
+  ASSERT_TRUE(op_->control().Predict(c2.get(), GoodPredict(), &response).ok());
+  EXPECT_EQ(response.rule_set_version(), 3);
 }
 
 // Every RPC refuses a call without a token (UNAUTHENTICATED) and a call with a token whose
