@@ -232,6 +232,7 @@ absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& request) {
   settings.tolerance = options_.tolerance;
   settings.acceptable_tolerance = options_.acceptable_tolerance;
   settings.hessian = options_.hessian;
+  settings.warm_start = warm.has_value();
   settings.deadline = full_deadline;
   const Eigen::VectorXd x0_full =
       warm ? full.MovesFromPlan(*warm)

@@ -20,6 +20,8 @@ struct IpoptSettings {
   double tolerance = 1e-8;
   double acceptable_tolerance = 1e-6;
   HessianApproximation hessian = HessianApproximation::kGaussNewton;
+  // x0 is the previous plan shifted (near the answer): start with a small barrier parameter.
+  bool warm_start = false;
   std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
 };
 
