@@ -29,7 +29,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // A server with tokens, a 1 MiB message limit, a model "plant" with an active rule set built
 // from first-order plant data, and a model "empty" without one.
-class ApiTest : public ::testing::Test {
+class Api : public ::testing::Test {
  protected:
   void SetUp() override {
     ServerConfig config = TestConfig(dir_.path(), /*with_tokens=*/true);
@@ -107,7 +107,7 @@ fmpc::v1::Sample S(const std::string& tag, int64_t t, double v, int quality = 0)
   return s;
 }
 
-TEST_F(ApiTest, BadInputs) {
+TEST_F(Api, BadInputs) {
   using grpc::StatusCode;
   auto predict_with = [this](std::function<void(fmpc::v1::PredictRequest*)> edit) {
     return [this, edit] {
@@ -357,7 +357,7 @@ TEST_F(ApiTest, BadInputs) {
   EXPECT_TRUE(Predict(GoodPredict()).ok());
 }
 
-TEST_F(ApiTest, PredictSeesSamplesAcknowledgedByIngest) {
+TEST_F(Api, PredictSeesSamplesAcknowledgedByIngest) {
   fmpc::v1::PredictRequest r = GoodPredict();
   fmpc::v1::PredictResponse before;
   auto c1 = op_->NewContext();
@@ -379,7 +379,7 @@ TEST_F(ApiTest, PredictSeesSamplesAcknowledgedByIngest) {
   EXPECT_EQ(after.rule_set_version(), 1);
 }
 
-TEST_F(ApiTest, OptimizeMoveReturnsAMoveWithinTheInputRange) {
+TEST_F(Api, OptimizeMoveReturnsAMoveWithinTheInputRange) {
   fmpc::v1::OptimizeMoveResponse response;
   auto context = op_->NewContext();
   grpc::Status status = op_->control().OptimizeMove(context.get(), GoodMove(), &response);
@@ -392,9 +392,11 @@ TEST_F(ApiTest, OptimizeMoveReturnsAMoveWithinTheInputRange) {
   EXPECT_EQ(response.rule_set_version(), 1);
 }
 
+using Rebuild = Api;
+
 // Rebuilds swap the active rule set while Predict calls run: every call answers OK from a
 // complete version, versions never go backwards, and a rollback restores the previous one.
-TEST_F(ApiTest, RebuildAtomicActivationUnderConcurrentPredicts) {
+TEST_F(Rebuild, AtomicActivation) {
   std::atomic<bool> stop{false};
   std::vector<int64_t> versions;
   std::vector<std::string> failures;

@@ -97,6 +97,38 @@ TEST(Lifecycle, SigtermDrainsExitsZeroAndKeepsAcknowledgedSamples) {
   EXPECT_EQ((*store)->IntegrityCheck().value_or(""), "ok");
 }
 
+// kill -9 right after the acknowledgement: every acknowledged sample is in the file.
+TEST(Ingest, AcknowledgedSamplesSurviveKill) {
+  testing::TempDir dir;
+  const std::string db = dir.path() + "/fmpc.db";
+  Child child = StartServer(db);
+  ASSERT_GT(child.port, 0);
+  ClientOptions options;
+  options.server = "127.0.0.1:" + std::to_string(child.port);
+  auto c = Connection::Connect(options);
+  ASSERT_TRUE(c.ok()) << c.status();
+  absl::StatusOr<fmpc::v1::IngestResponse> r =
+      testing::IngestBatches(**c, testing::FirstOrderPlantData(2000));
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_EQ(r->accepted(), 4000);
+  ASSERT_EQ(kill(child.pid, SIGKILL), 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(child.pid, &status, 0), child.pid);
+  ASSERT_TRUE(WIFSIGNALED(status));
+
+  SqliteStoreOptions store_options;
+  store_options.path = db;
+  store_options.create_if_missing = false;
+  absl::StatusOr<std::unique_ptr<SqliteStore>> store = SqliteStore::Open(store_options);
+  ASSERT_TRUE(store.ok()) << store.status();
+  SampleQuery query;
+  query.tags = {"y", "u"};
+  absl::StatusOr<std::vector<TagSeries>> series = (*store)->Query(query);
+  ASSERT_TRUE(series.ok()) << series.status();
+  EXPECT_EQ((*series)[0].points.size(), 2000u);
+  EXPECT_EQ((*series)[1].points.size(), 2000u);
+}
+
 TEST(Lifecycle, RefusesANonLoopbackListenerWithoutTls) {
   testing::TempDir dir;
   const std::string binary = std::string(FMPC_BINARY_DIR) + "/server/fmpc-server";
