@@ -1,0 +1,22 @@
+# bench/server: fmpc-bench, the closed-loop gRPC load generator (docs/BENCHMARKS.md), and its tests.
+# Built with the benchmarks (FMPC_BUILD_BENCH); not run by ctest except through its own tests.
+if(NOT FMPC_BUILD_BENCH)
+  return()
+endif()
+
+fmpc_library(fmpc_bench_load
+  SOURCES latency_histogram.cc load_generator.cc load_report.cc
+  DEPS fmpc_client fmpc_proto absl::status absl::statusor absl::strings absl::str_format
+       absl::time
+  SYSTEM_DEPS gRPC::grpc++)
+
+add_executable(fmpc-bench fmpc_bench_main.cc)
+target_link_libraries(fmpc-bench PRIVATE fmpc_bench_load CLI11::CLI11)
+fmpc_warnings(fmpc-bench)
+# GCC 12 reports a false -Wnull-dereference inside libstdc++ as inlined from CLI11's
+# StringTools.hpp (as for client/'s fmpc); it is not in our code.
+target_compile_options(fmpc-bench PRIVATE -Wno-null-dereference)
+
+fmpc_test(fmpc_bench_load_test
+  SOURCES latency_histogram_test.cc load_report_test.cc
+  DEPS fmpc_bench_load)
