@@ -40,7 +40,7 @@ template <int kDim>
 class TreeIndex final : public DirectionTree::Index {
  public:
   TreeIndex(const DirectionTree& data, int dim)
-      : tree_(dim, data, nanoflann::KDTreeSingleIndexAdaptorParams(32)) {}
+      : tree_(dim, data, nanoflann::KDTreeSingleIndexAdaptorParams(64)) {}
   void Query(const float* q, float radius_sq, std::vector<uint32_t>* out) const override {
     IndexCollector collector(radius_sq, out);
     tree_.findNeighbors(collector, q, nanoflann::SearchParams(32, 0.0f, false));
