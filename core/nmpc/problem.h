@@ -90,8 +90,8 @@ enum class HessianApproximation {
   // Gauss–Newton (the default): 2 Gᵀ Q G + 2 R (+ 2 w2 on the slacks), G = dŷ/dΔu, constraint
   // curvature ignored; passed to Ipopt as its "exact" Hessian. Exact for linear predictors
   // without soft limits (one Newton step), a few iterations on smooth nonlinear ones. Measured
-  // (docs/NMPC.md): 1 Ipopt iteration where limited-memory needs 20–50, and with Ipopt 3.11.9 +
-  // MUMPS 5.5 each iteration costs a fixed ~0.3–2 ms of linear-solver overhead.
+  // (docs/NMPC.md §6): 0.6–9 Ipopt iterations per call where limited-memory needs 48–62, and
+  // with Ipopt 3.11.9 + MUMPS 5.5 each iteration costs a fixed ~0.5 ms CPU of overhead.
   kGaussNewton,
   // Ipopt's limited-memory quasi-Newton (hessian_approximation limited-memory), DESIGN §4's
   // original choice; kept for comparison and for predictors whose Jacobian is too rough for
