@@ -7,6 +7,7 @@ fmpc_library(fmpc_plants
     cstr.cc
     internal/methanol_water.cc
     jacketed_cstr.cc
+    nmpc_controller.cc
     physical_model_predictor.cc
     pid_controller.cc
     plant.cc

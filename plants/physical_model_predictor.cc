@@ -277,6 +277,12 @@ absl::Status PhysicalModelPredictorOptions::Validate(const PlantModel& model) co
       return absl::InvalidArgumentError("disturbance: must be finite");
     }
   }
+  if (initial_disturbance.size() != 0 &&
+      (initial_disturbance.size() != model.nd() || !initial_disturbance.allFinite())) {
+    return absl::InvalidArgumentError(absl::StrCat("initial_disturbance: must have ", model.nd(),
+                                                   " finite entries, got ",
+                                                   initial_disturbance.size()));
+  }
   if (!(rtol > 0.0 && rtol <= 1e-2)) {
     return absl::InvalidArgumentError(absl::StrCat("rtol: must be in (0, 1e-2], got ", rtol));
   }
@@ -437,7 +443,9 @@ absl::Status PhysicalModelPredictor::Observe(const History& history) {
   FMPC_RETURN_IF_ERROR(CheckShape(history.u, nu(), 1, "history.u"));
   const Eigen::VectorXd u = history.u.col(0);
   if (!h_now_.has_value()) {
-    FMPC_ASSIGN_OR_RETURN(SteadyStateSummary ss, SolveSteadyState(*model_, u, d_));
+    const Eigen::VectorXd& d0 =
+        options_.initial_disturbance.size() != 0 ? options_.initial_disturbance : d_;
+    FMPC_ASSIGN_OR_RETURN(SteadyStateSummary ss, SolveSteadyState(*model_, u, d0));
     if (ss.termination != SteadyStateSummary::Termination::kConverged) {
       return absl::InternalError(absl::StrCat("steady state of the model at u = ", u[0],
                                               " did not converge: ", ss.message));

@@ -23,8 +23,8 @@
 //
 // State. The predictor keeps x̂ (an open-loop internal model, as in internal model control):
 // Observe(history) advances x̂ by one sample with the input last applied (the last column of
-// history.u). The first Observe starts x̂ at the model's steady state for that input and the
-// model's disturbance. Predict starts from the state that belongs to the history it is given:
+// history.u). The first Observe starts x̂ at the model's steady state for that input and
+// options.initial_disturbance (default: the model's disturbance). Predict starts from the state that belongs to the history it is given:
 // the latest observed one, or the one before it (which is what fmpc::Nmpc's eq. 7 bias needs
 // for ŷ_{k|k−1}); any other history starts from the latest state. Offsets between the model
 // and the plant are left to DisturbanceModel::kBias, or to the optional on-line identification
@@ -79,6 +79,10 @@ struct PhysicalModelPredictorOptions {
   // The model's disturbance d (nd entries; empty = the model's nominal disturbance). Set it to
   // a wrong value on purpose for the wrong-model baseline.
   Eigen::VectorXd disturbance;
+  // The disturbance at which the first Observe computes its starting steady state (the plant's
+  // operating point before a disturbance event; empty = `disturbance`). The true-model
+  // baseline of Fig. 7 starts at the A_i = 1.00 steady state and predicts with A_i = 1.05.
+  Eigen::VectorXd initial_disturbance;
   double rtol = 1e-8;            // CVODES relative tolerance, (0, 1e-2]
   double atol_fraction = 1e-10;  // absolute tolerance per state = atol_fraction · state span
   long max_steps_per_sample = 100000;

@@ -2,8 +2,8 @@ fmpc_test(fmpc_plants_test
   SOURCES closed_loop_test.cc plant_models_test.cc
   DEPS fmpc_plants)
 fmpc_test(fmpc_plants_nmpc_test
-  SOURCES physical_model_predictor_test.cc
-  DEPS fmpc_plants)
+  SOURCES physical_model_predictor_test.cc closed_loop_nmpc_test.cc
+  DEPS fmpc_plants fmpc_rules fmpc_fractal)
 
 # The fmpc-plant CLI: the steady-state JSON shape and clear failures on bad names.
 if(FMPC_BUILD_TESTS AND TARGET fmpc-plant)

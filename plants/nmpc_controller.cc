@@ -1,0 +1,161 @@
+#include "plants/nmpc_controller.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "core/base/status_macros.h"
+
+namespace fmpc {
+namespace {
+
+std::string VectorText(const Eigen::VectorXd& v) {
+  std::vector<std::string> parts;
+  for (Eigen::Index i = 0; i < v.size(); ++i) parts.push_back(absl::StrFormat("%.3g", v[i]));
+  return absl::StrCat("[", absl::StrJoin(parts, ", "), "]");
+}
+
+Eigen::MatrixXd Rows(const Eigen::MatrixXd& m, const std::vector<int>& rows) {
+  Eigen::MatrixXd out(static_cast<Eigen::Index>(rows.size()), m.cols());
+  for (size_t i = 0; i < rows.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = m.row(rows[i]);
+  return out;
+}
+
+Eigen::VectorXd Entries(const Eigen::VectorXd& v, const std::vector<int>& idx) {
+  Eigen::VectorXd out(static_cast<Eigen::Index>(idx.size()));
+  for (size_t i = 0; i < idx.size(); ++i) out[static_cast<Eigen::Index>(i)] = v[idx[i]];
+  return out;
+}
+
+std::vector<int> Iota(int n) {
+  std::vector<int> v(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) v[static_cast<size_t>(i)] = i;
+  return v;
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<NmpcController>> NmpcController::Create(
+    Predictor* predictor, NmpcControllerOptions options) {
+  if (predictor == nullptr) return absl::InvalidArgumentError("predictor: must not be null");
+  FMPC_RETURN_IF_ERROR(options.nmpc.Validate(predictor->ny(), predictor->nu()));
+  return std::unique_ptr<NmpcController>(new NmpcController(predictor, std::move(options)));
+}
+
+std::string NmpcController::tuning_description() const {
+  const NmpcOptions& o = nmpc_ != nullptr ? nmpc_->options() : options_.nmpc;
+  const int ny = predictor_->ny(), nu = predictor_->nu();
+  const Eigen::VectorXd q = o.output_weight.size() ? o.output_weight : Eigen::VectorXd::Ones(ny);
+  const Eigen::VectorXd r = o.move_weight.size() ? o.move_weight : Eigen::VectorXd::Zero(nu);
+  std::string s = absl::StrCat(
+      "N0=", o.horizon, ", Nc=", o.control_horizon, ", Q=", VectorText(q), ", R=", VectorText(r));
+  if (o.du_max.size()) absl::StrAppend(&s, ", du_max=", VectorText(o.du_max));
+  absl::StrAppend(&s, ", disturbance=", o.disturbance == DisturbanceModel::kBias ? "bias" : "none",
+                  ", hessian=",
+                  o.hessian == HessianApproximation::kGaussNewton ? "gauss-newton"
+                                                                   : "limited-memory");
+  if (options_.screen_ramps) absl::StrAppend(&s, ", ramp screening");
+  if (!options_.predictor_description.empty()) {
+    absl::StrAppend(&s, "; predictor: ", options_.predictor_description);
+  }
+  return s;
+}
+
+absl::Status NmpcController::Reset(const ControllerContext& context) {
+  if (context.model == nullptr) return absl::InvalidArgumentError("context.model: must not be null");
+  const int ny = predictor_->ny(), nu = predictor_->nu();
+  if (ny == static_cast<int>(context.controlled_outputs.size()) &&
+      nu == static_cast<int>(context.manipulated_inputs.size())) {
+    outputs_ = context.controlled_outputs;
+    inputs_ = context.manipulated_inputs;
+  } else if (ny == context.model->ny() && nu == context.model->nu()) {
+    outputs_ = Iota(ny);
+    inputs_ = Iota(nu);
+  } else {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "predictor: has ", ny, " outputs and ", nu, " inputs; expected the scenario's pairing (",
+        context.controlled_outputs.size(), ", ", context.manipulated_inputs.size(),
+        ") or the plant's (", context.model->ny(), ", ", context.model->nu(), ")"));
+  }
+  initial_input_ = context.initial_input;
+  NmpcOptions o = options_.nmpc;
+  const InputConstraints& c = context.constraints;
+  if (o.u_min.size() == 0) o.u_min = Entries(c.u_min, inputs_);
+  if (o.u_max.size() == 0) o.u_max = Entries(c.u_max, inputs_);
+  if (o.du_max.size() == 0) o.du_max = Entries(c.du_max, inputs_);
+  // A whole-plant model: inputs the scenario does not manipulate stay where they started.
+  for (size_t i = 0; i < inputs_.size(); ++i) {
+    const int plant_input = inputs_[i];
+    if (std::find(context.manipulated_inputs.begin(), context.manipulated_inputs.end(),
+                  plant_input) == context.manipulated_inputs.end()) {
+      o.u_min[static_cast<Eigen::Index>(i)] = context.initial_input[plant_input];
+      o.u_max[static_cast<Eigen::Index>(i)] = context.initial_input[plant_input];
+    }
+  }
+  FMPC_ASSIGN_OR_RETURN(nmpc_, Nmpc::Create(predictor_, std::move(o)));
+  if (options_.on_reset) options_.on_reset();
+  last_.reset();
+  stats_ = NmpcControllerStats();
+  return absl::OkStatus();
+}
+
+absl::StatusOr<Eigen::VectorXd> NmpcController::Move(const ControllerInput& input) {
+  if (nmpc_ == nullptr) return absl::FailedPreconditionError("Move: Reset was not called");
+  NmpcRequest request;
+  request.history.y = Rows(input.history.y, outputs_);
+  request.history.u = Rows(input.history.u, inputs_);
+  request.last_input = Entries(input.last_u, inputs_);
+  if (input.setpoint_preview.cols() == nmpc_->options().horizon) {
+    request.setpoint = Rows(input.setpoint_preview, outputs_);
+  } else {
+    request.setpoint = Rows(Eigen::MatrixXd(input.setpoint), outputs_);
+  }
+  FMPC_RETURN_IF_ERROR(predictor_->Observe(request.history));
+  FMPC_ASSIGN_OR_RETURN(NmpcResult result, nmpc_->OptimizeMove(request));
+  if (options_.screen_ramps) ScreenRamps(request, &result);
+  Eigen::VectorXd u = input.last_u;
+  for (size_t i = 0; i < inputs_.size(); ++i) u[inputs_[i]] = result.move[static_cast<Eigen::Index>(i)];
+  ++stats_.moves;
+  ++stats_.rung_count[static_cast<int>(result.rung) - 1];
+  stats_.ipopt_iterations += result.full_solve.iterations + result.relaxed_solve.iterations;
+  stats_.max_wall_time_s = std::max(stats_.max_wall_time_s, result.wall_time_s);
+  last_ = std::move(result);
+  return u;
+}
+
+void NmpcController::ScreenRamps(const NmpcRequest& request, NmpcResult* result) {
+  const NmpcOptions& o = nmpc_->options();
+  if (o.du_max.size() == 0 || !o.du_max.allFinite()) return;
+  absl::StatusOr<MoveProblem> problem = MoveProblem::Create(*predictor_, o, request, result->bias);
+  if (!problem.ok()) return;
+  const int nu = problem->nu(), nc = problem->control_horizon();
+  double best = std::isfinite(result->objective) ? result->objective
+                                                 : std::numeric_limits<double>::infinity();
+  std::optional<Eigen::VectorXd> winner;
+  for (double a : {-1.0, -0.5, 0.0, 0.5, 1.0}) {
+    for (bool held : {false, true}) {
+      if (held && (a == 0.0 || nc == 1)) continue;
+      Eigen::VectorXd x = Eigen::VectorXd::Zero(problem->num_variables());
+      for (int j = 0; j < (held ? 1 : nc); ++j) {
+        x.segment(nu * j, nu) = a * o.du_max;
+      }
+      x = problem->Project(x);
+      MoveProblem::Evaluation ev;
+      if (!problem->Evaluate(x, false, &ev).ok() || !std::isfinite(ev.merit)) continue;
+      if (ev.merit < best) {
+        best = ev.merit;
+        winner = problem->Plan(x).col(0);
+      }
+    }
+  }
+  if (winner.has_value()) {
+    result->move = *winner;
+    ++stats_.screened_wins;
+  }
+}
+
+}  // namespace fmpc
