@@ -20,3 +20,18 @@ target_compile_options(fmpc-bench PRIVATE -Wno-null-dereference)
 fmpc_test(fmpc_bench_load_test
   SOURCES latency_histogram_test.cc load_report_test.cc
   DEPS fmpc_bench_load)
+
+# Starts the real fmpc-server on a loopback port with a temporary SQLite file and runs fmpc-bench.
+if(TARGET fmpc-server)
+  fmpc_test(fmpc_bench_integration_test
+    SOURCES fmpc_bench_integration_test.cc
+    DEPS fmpc_proto protobuf::libprotobuf absl::strings
+    TIMEOUT 120
+    LABELS integration)
+  if(TARGET fmpc_bench_integration_test)
+    target_compile_definitions(fmpc_bench_integration_test PRIVATE
+      FMPC_SERVER_BINARY="$<TARGET_FILE:fmpc-server>"
+      FMPC_BENCH_BINARY="$<TARGET_FILE:fmpc-bench>")
+    add_dependencies(fmpc_bench_integration_test fmpc-server fmpc-bench)
+  endif()
+endif()
