@@ -84,6 +84,12 @@ absl::Status NmpcController::Reset(const ControllerContext& context) {
   initial_input_ = context.initial_input;
   NmpcOptions o = options_.nmpc;
   const InputConstraints& c = context.constraints;
+  const Eigen::Index plant_nu = context.model->nu();
+  if (c.u_min.size() != plant_nu || c.u_max.size() != plant_nu || c.du_max.size() != plant_nu ||
+      context.initial_input.size() != plant_nu) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "context: constraints and initial_input must have the plant's ", plant_nu, " inputs"));
+  }
   if (o.u_min.size() == 0) o.u_min = Entries(c.u_min, inputs_);
   if (o.u_max.size() == 0) o.u_max = Entries(c.u_max, inputs_);
   if (o.du_max.size() == 0) o.du_max = Entries(c.du_max, inputs_);

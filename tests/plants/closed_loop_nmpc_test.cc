@@ -269,5 +269,39 @@ TEST(ClosedLoop, Fig7TableOfEveryController) {
   EXPECT_GE(rows[2].y.settling_time, 0.0) << "wrong-A_i NMPC with bias did not settle";
 }
 
+TEST(NmpcController, RejectsNullPredictorBadOptionsAndMissingConstraints) {
+  NmpcControllerOptions co;
+  EXPECT_EQ(NmpcController::Create(nullptr, co).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  PhysicalModelPredictorOptions po;
+  po.sample_period = 15.0;
+  absl::StatusOr<std::unique_ptr<PhysicalModelPredictor>> p =
+      PhysicalModelPredictor::Create(std::make_unique<CstrModel>(), po);
+  ASSERT_TRUE(p.ok());
+  co.nmpc.horizon = 0;
+  absl::Status s = NmpcController::Create(p->get(), co).status();
+  EXPECT_NE(s.message().find("horizon"), std::string::npos) << s;
+  co.nmpc.horizon = 10;
+  co.nmpc.control_horizon = 3;
+  absl::StatusOr<std::unique_ptr<NmpcController>> c = NmpcController::Create(p->get(), co);
+  ASSERT_TRUE(c.ok()) << c.status();
+  ControllerInput in;
+  EXPECT_EQ((*c)->Move(in).status().code(), absl::StatusCode::kFailedPrecondition);
+  // A SISO predictor with a two-loop pairing: the whole-plant channels are used instead.
+  ControllerContext ctx;
+  CstrModel model;
+  ctx.model = &model;
+  ctx.controlled_outputs = {0, 0};
+  ctx.manipulated_inputs = {0, 0};
+  EXPECT_EQ((*c)->Reset(ctx).code(), absl::StatusCode::kInvalidArgument);  // no constraints
+  ctx.constraints = model.input_constraints();
+  ctx.initial_input = model.nominal_input();
+  EXPECT_EQ((*c)->Reset(ctx).code(), absl::StatusCode::kOk);  // falls back to the whole plant
+  EXPECT_NE((*c)->tuning_description().find("N0=10, Nc=3"), std::string::npos);
+  EXPECT_EQ((*c)->setpoint_preview(), 10);
+  EXPECT_EQ((*c)->output_order(), 0);
+  EXPECT_EQ((*c)->input_order(), 1);
+}
+
 }  // namespace
 }  // namespace fmpc
