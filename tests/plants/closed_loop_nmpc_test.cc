@@ -101,8 +101,10 @@ absl::StatusOr<Row> RunNmpc(const Scenario& fig7, Predictor* predictor, const st
 }
 
 absl::StatusOr<Row> PhysicalNmpc(const Scenario& fig7, double model_a_i, const std::string& name,
-                                 int nc = 3, double move_weight = 1e-7) {
+                                 bool identify = false) {
   PhysicalModelPredictorOptions po;
+  // Eq. 5: A_i re-estimated by least squares over the last N1 = 4 samples.
+  if (identify) po.identify = OnlineIdentificationOptions{0, 4, 0.8, 1.2, 5};
   po.sample_period = fig7.sample_period;
   po.disturbance = Eigen::VectorXd::Constant(1, model_a_i);
   // The run starts at the A_i = 1.00 steady state (the step acts from t = 0 on).
@@ -110,7 +112,7 @@ absl::StatusOr<Row> PhysicalNmpc(const Scenario& fig7, double model_a_i, const s
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PhysicalModelPredictor> p,
                         PhysicalModelPredictor::Create(std::make_unique<CstrModel>(), po));
   PhysicalModelPredictor* raw = p.get();
-  return RunNmpc(fig7, raw, name, raw->Describe(), BaseNmpc(nc, move_weight, DisturbanceModel::kBias),
+  return RunNmpc(fig7, raw, name, raw->Describe(), BaseNmpc(3, 1e-7, DisturbanceModel::kBias),
                  [raw] { raw->ResetState(); });
 }
 
@@ -253,6 +255,9 @@ TEST(ClosedLoop, Fig7TableOfEveryController) {
   ASSERT_TRUE(r.ok()) << r.status();
   rows.push_back(*r);
   r = PhysicalNmpc(fig7, 1.00, "nmpc-wrong-Ai+bias");
+  ASSERT_TRUE(r.ok()) << r.status();
+  rows.push_back(*r);
+  r = PhysicalNmpc(fig7, 1.00, "nmpc-wrong-Ai+eq5+bias", /*identify=*/true);
   ASSERT_TRUE(r.ok()) << r.status();
   rows.push_back(*r);
   const IdentificationData id = Identify();
