@@ -186,9 +186,7 @@ for name in sorted(os.listdir(out)):
     print(f"| {name[:-5]} ({r['rpc']}, {r['clients']} cl.) | {r['p50_us']} | {r['p90_us']} | "
           f"{r['p99_us']} | {r['rps']:,.0f} | {sps} | {r['errors']} | {r['load_avg_1m']:.1f} | "
           f"{cores} | {per_call} |")
-print()
-print("| Google Benchmark case | real time | cpu time |")
-print("|---|---|---|")
+rows = []
 for name in sorted(os.listdir(out)):
     if not (name.startswith("fmpc_") and name.endswith(".json")):
         continue
@@ -196,14 +194,19 @@ for name in sorted(os.listdir(out)):
         with open(os.path.join(out, name)) as f:
             data = json.load(f)
     except (ValueError, OSError):
-        print(f"| {name[:-5]}: no JSON output | | |")
+        rows.append(f"| {name[:-5]}: no JSON output | | |")
         continue
     for b in data.get("benchmarks", []):
         if b.get("run_type") == "aggregate":
             continue
         unit = b.get("time_unit", "ns")
-        print(f"| {name[:-5]}/{b['name']} | {b['real_time']:.4g} {unit} | "
-              f"{b['cpu_time']:.4g} {unit} |")
+        rows.append(f"| {name[:-5]}/{b['name']} | {b['real_time']:.4g} {unit} | "
+                    f"{b['cpu_time']:.4g} {unit} |")
+if rows:
+    print()
+    print("| Google Benchmark case | real time | cpu time |")
+    print("|---|---|---|")
+    print("\n".join(rows))
 EOF
 machine="$(nproc) CPU(s), load average $(cut -d' ' -f1-3 /proc/loadavg), $(date -u +%Y-%m-%dT%H:%MZ)"
 echo
