@@ -96,8 +96,8 @@ struct LoadResult {
   std::int64_t ok_calls = 0;
   std::int64_t errors = 0;                             // failed calls of the measured window
   std::map<std::string, std::int64_t> errors_by_code;  // "UNAVAILABLE" → count, …
-  std::string first_error;       // "CODE: message" of the first failed call, empty if none
-  std::int64_t samples = 0;      // ingest: samples acknowledged (accepted + replaced) in the window
+  std::string first_error;   // "CODE: message" of the first failed call, empty if none
+  std::int64_t samples = 0;  // ingest: samples acknowledged (accepted + replaced) in the window
   // Measured window: the first recorded call's start to the last recorded call's end, s.
   double elapsed_seconds = 0.0;
 
