@@ -15,7 +15,7 @@ SampleBatch FromProto(fmpc::v1::IngestBatch* batch) {
   out.samples.resize(static_cast<std::size_t>(batch->samples_size()));
   for (int i = 0; i < batch->samples_size(); ++i) {
     fmpc::v1::Sample* in = batch->mutable_samples(i);
-    Sample& s = out.samples[static_cast<std::size_t>(i)];
+    HistorianSample& s = out.samples[static_cast<std::size_t>(i)];
     s.tag = std::move(*in->mutable_tag());
     s.timestamp_us = in->timestamp_us();
     s.value = in->value();

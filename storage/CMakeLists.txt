@@ -11,5 +11,5 @@ fmpc_library(fmpc_storage
     sample_store.cc
     sqlite_rule_sets.cc
     sqlite_store.cc
-  DEPS fmpc_base SQLite::SQLite3 absl::status absl::statusor absl::strings absl::synchronization
+  DEPS fmpc_base fmpc_timeseries SQLite::SQLite3 absl::status absl::statusor absl::strings absl::synchronization
        absl::time absl::flat_hash_map absl::node_hash_map Threads::Threads)

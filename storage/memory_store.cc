@@ -32,7 +32,7 @@ absl::StatusOr<IngestResult> MemoryStore::Ingest(std::vector<SampleBatch> batche
   FMPC_RETURN_IF_ERROR(fail_writes_);
   const int64_t now_us = NowUs();
   for (const SampleBatch& batch : batches) {
-    for (const Sample& s : batch.samples) {
+    for (const HistorianSample& s : batch.samples) {
       Tag& tag = TagFor(s.tag, now_us);
       const StoredPoint point{s.timestamp_us, s.value, s.quality};
       auto [it, inserted] = tag.points.try_emplace(s.timestamp_us, point);
@@ -106,7 +106,7 @@ absl::StatusOr<std::vector<TagInfo>> MemoryStore::ListTags(std::string_view pref
 }
 
 absl::Status MemoryStore::SetTagUnit(std::string_view tag, std::string_view unit) {
-  Sample probe;
+  HistorianSample probe;
   probe.tag = std::string(tag);
   FMPC_RETURN_IF_ERROR(ValidateSample(probe));
   absl::MutexLock lock(&mu_);
@@ -128,7 +128,7 @@ absl::StatusOr<ModelRecord> MemoryStore::CreateModel(std::string_view name, std:
                                                      const std::vector<TagUnit>& tags) {
   FMPC_RETURN_IF_ERROR(ValidateModelName(name));
   for (size_t i = 0; i < tags.size(); ++i) {
-    Sample probe;
+    HistorianSample probe;
     probe.tag = tags[i].tag;
     if (absl::Status s = ValidateSample(probe); !s.ok()) {
       return absl::InvalidArgumentError(absl::StrCat("tags[", i, "].", s.message()));

@@ -65,7 +65,7 @@ IngestResult PrepareBatches(std::vector<SampleBatch>& batches) {
     // Key order makes the writer's inserts local in the B-tree (neighbouring keys share leaf
     // pages). Stable, so equal keys keep their order and duplicates resolve as sent.
     std::stable_sort(batch.samples.begin(), batch.samples.end(),
-                     [](const Sample& x, const Sample& y) {
+                     [](const HistorianSample& x, const HistorianSample& y) {
                        if (x.tag != y.tag) return x.tag < y.tag;
                        return x.timestamp_us < y.timestamp_us;
                      });
@@ -94,7 +94,7 @@ absl::Status ValidateQuery(const SampleQuery& q) {
   return absl::OkStatus();
 }
 
-absl::Status ValidateSample(const Sample& sample) {
+absl::Status ValidateSample(const HistorianSample& sample) {
   if (sample.tag.empty() || sample.tag.size() > kMaxTagBytes) {
     return absl::InvalidArgumentError(
         absl::StrCat("tag: must be 1..", kMaxTagBytes, " bytes, got ", sample.tag.size()));

@@ -23,27 +23,23 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/timeseries/time_grid.h"
 
 namespace fmpc {
 
-// OPC UA quality. The numeric values are stored in the file (samples.quality) and equal the
-// fmpc.v1.Quality wire values; never renumber.
-enum class Quality : int { kGood = 0, kUncertain = 1, kBad = 2 };
+// Quality (OPC UA GOOD/UNCERTAIN/BAD) and DuplicatePolicy are core's (core/timeseries/time_grid.h):
+// one definition for the whole program. Their numeric values are stored in the file
+// (samples.quality) and equal the fmpc.v1 wire values; never renumber.
 
-struct Sample {
+struct HistorianSample {
   std::string tag;           // 1..kMaxTagBytes bytes, no ASCII control characters.
   int64_t timestamp_us = 0;  // Source timestamp, µs UTC, >= 0.
   double value = 0.0;        // Engineering units; finite unless quality == kBad.
   Quality quality = Quality::kGood;
 };
 
-enum class DuplicatePolicy : int {
-  kReplace = 0,    // Overwrite value and quality of an existing key (counted as replaced).
-  kKeepFirst = 1,  // Keep the stored sample, drop the new one (counted as kept_first_skipped).
-};
-
 struct SampleBatch {
-  std::vector<Sample> samples;  // At most kMaxBatchSamples, else the whole batch is rejected.
+  std::vector<HistorianSample> samples;  // At most kMaxBatchSamples, else the whole batch is rejected.
   DuplicatePolicy duplicate_policy = DuplicatePolicy::kReplace;
 };
 
@@ -114,7 +110,7 @@ struct TagInfo {
 
 // Validates one sample; the error message names the field ("tag: ...", "value: ...").
 // Used by every implementation so that fakes reject exactly what the file rejects.
-absl::Status ValidateSample(const Sample& sample);
+absl::Status ValidateSample(const HistorianSample& sample);
 
 // Shared by every implementation, so that fakes accept and reject exactly what the file does:
 // Removes invalid samples from `batches` (counted as rejected and reported by index, as

@@ -156,7 +156,7 @@ absl::StatusOr<ModelRecord> SqliteStore::CreateModel(std::string_view name, std:
                                                      const std::vector<TagUnit>& tags) {
   FMPC_RETURN_IF_ERROR(ValidateModelName(name));
   for (size_t i = 0; i < tags.size(); ++i) {
-    Sample probe;
+    HistorianSample probe;
     probe.tag = tags[i].tag;
     if (absl::Status s = ValidateSample(probe); !s.ok()) {
       return absl::InvalidArgumentError(absl::StrCat("tags[", i, "].", s.message()));

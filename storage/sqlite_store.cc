@@ -231,7 +231,7 @@ std::string_view ChunkInsertSql(int rows) {
   return (*texts).back();  // Not reached: callers pass a kChunkRows value.
 }
 
-absl::Status BindSampleAt(SqliteStmt& stmt, int first, int64_t tag_id, const Sample& s) {
+absl::Status BindSampleAt(SqliteStmt& stmt, int first, int64_t tag_id, const HistorianSample& s) {
   FMPC_RETURN_IF_ERROR(stmt.BindInt64(first, tag_id));
   FMPC_RETURN_IF_ERROR(stmt.BindInt64(first + 1, s.timestamp_us));
   // NaN (BAD samples only) binds as NULL and reads back as NaN.
@@ -338,7 +338,7 @@ absl::StatusOr<IngestResult> SqliteStore::Ingest(std::vector<SampleBatch> batche
 }
 
 absl::Status SqliteStore::SetTagUnit(std::string_view tag, std::string_view unit) {
-  Sample probe;
+  HistorianSample probe;
   probe.tag = std::string(tag);
   FMPC_RETURN_IF_ERROR(ValidateSample(probe));
   return writer_->Run(

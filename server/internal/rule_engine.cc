@@ -72,8 +72,7 @@ double ContextBand(const ModelSpec& spec) {
                                              : kDefaultContextBand;
 }
 
-// Resamples the first `num_tags` entries of `points` onto the model's grid. The core samples
-// live in a plain array (not a std::vector<fmpc::Sample>) on purpose: see the header.
+// Resamples the first `num_tags` entries of `points` onto the model's grid.
 absl::StatusOr<std::vector<AlignedSegment>> Align(const ModelSpec& spec,
                                                   const std::vector<TagPoints>& points,
                                                   int num_tags, int64_t min_rows,

@@ -1,10 +1,9 @@
 // The server's bridge to the rule math (core/timeseries, core/rules, core/fractal), kept in its
 // own translation unit with neutral types at its boundary.
 //
-// Why a separate TU: core/timeseries/time_grid.h and storage/sample_store.h both define
-// fmpc::Sample, fmpc::Quality and fmpc::DuplicatePolicy (differently), so no file may include
-// both. Storage-facing code (rule_set_builder.cc, control_service.cc) converts historian points
-// into TagPoints and calls in here; this file never sees storage headers.
+// Why a separate TU: it keeps the rule math's headers out of the storage- and proto-facing
+// handlers. Storage-facing code (rule_set_builder.cc, control_service.cc) converts historian
+// points into TagPoints and calls in here; this file never sees storage headers.
 //
 // Units: TagPoints and History are in engineering units; everything scaled stays inside.
 // Thread-safety: pure functions; the returned predictors are immutable and thread-safe.

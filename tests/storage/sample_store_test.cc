@@ -31,11 +31,11 @@ class SampleStoreTest : public ::testing::Test {
     store_ = *std::move(store);
   }
 
-  static Sample S(std::string tag, int64_t ts, double value, Quality q = Quality::kGood) {
-    return Sample{std::move(tag), ts, value, q};
+  static HistorianSample S(std::string tag, int64_t ts, double value, Quality q = Quality::kGood) {
+    return HistorianSample{std::move(tag), ts, value, q};
   }
 
-  IngestResult MustIngest(std::vector<Sample> samples,
+  IngestResult MustIngest(std::vector<HistorianSample> samples,
                           DuplicatePolicy policy = DuplicatePolicy::kReplace) {
     std::vector<SampleBatch> batches(1);
     batches[0].samples = std::move(samples);
@@ -152,7 +152,7 @@ TEST_F(SampleStoreTest, LargeBatchesMatchOneByOneReference) {
       b.duplicate_policy =
           policy(rng) == 0 ? DuplicatePolicy::kReplace : DuplicatePolicy::kKeepFirst;
       for (int i = 0; i < 300; ++i) {
-        Sample s = S("r" + std::to_string(tag(rng)), ts(rng), call * 1000.0 + i);
+        HistorianSample s = S("r" + std::to_string(tag(rng)), ts(rng), call * 1000.0 + i);
         const auto key = std::make_pair(s.tag, s.timestamp_us);
         auto it = reference.find(key);
         if (it == reference.end()) {
@@ -223,14 +223,14 @@ TEST_F(SampleStoreTest, OversizedBatchIsRejectedWhole) {
 }
 
 TEST_F(SampleStoreTest, ErrorListIsCappedButCountsAreNot) {
-  std::vector<Sample> bad(250, S("", 1, 1.0));
+  std::vector<HistorianSample> bad(250, S("", 1, 1.0));
   IngestResult r = MustIngest(bad);
   EXPECT_EQ(r.rejected, 250);
   EXPECT_EQ(r.errors.size(), kMaxReportedIngestErrors);
 }
 
 TEST_F(SampleStoreTest, LatestWindowReadsNewestFirstWithTruncation) {
-  std::vector<Sample> samples;
+  std::vector<HistorianSample> samples;
   for (int i = 0; i < 50; ++i) samples.push_back(S("y", 100 * i, i));
   samples.push_back(S("y", 5000, -1.0, Quality::kBad));
   MustIngest(samples);

@@ -37,7 +37,7 @@ class StoreContractTest : public ::testing::TestWithParam<std::string> {
     }
   }
 
-  IngestResult Ingest(std::vector<Sample> samples, DuplicatePolicy policy) {
+  IngestResult Ingest(std::vector<HistorianSample> samples, DuplicatePolicy policy) {
     std::vector<SampleBatch> b(1);
     b[0].samples = std::move(samples);
     b[0].duplicate_policy = policy;
@@ -73,7 +73,7 @@ TEST_P(StoreContractTest, DuplicatePoliciesCountAndStoreAlike) {
 }
 
 TEST_P(StoreContractTest, LatestWindowAndErrorsAlike) {
-  std::vector<Sample> many;
+  std::vector<HistorianSample> many;
   for (int i = 0; i < 10; ++i) many.push_back({"y", i * 10, double(i), Quality::kGood});
   many.push_back({"y", 95, std::nan(""), Quality::kBad});
   many.push_back({"", 1, 1.0, Quality::kGood});
