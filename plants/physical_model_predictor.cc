@@ -12,36 +12,11 @@
 #include "absl/strings/str_format.h"
 #include "core/base/status_macros.h"
 #include "plants/steady_state.h"
+#include "plants/internal/cvode_callbacks.h"
 #include "plants/sundials_handles.h"
 
 namespace fmpc {
 namespace {
-
-// What the CVODES callbacks see. `p` is the parameter array CVODES perturbs for the
-// difference-quotient sensitivities: the held input first (nu), then nx dummies f never reads.
-struct CallbackData {
-  const PlantModel* model = nullptr;
-  const double* p = nullptr;
-  const double* d = nullptr;
-  absl::Status model_error;
-  std::string solver_message;
-};
-
-int RhsTrampoline(sunrealtype /*t*/, N_Vector x, N_Vector xdot, void* user_data) noexcept {
-  auto* data = static_cast<CallbackData*>(user_data);
-  absl::Status s =
-      data->model->Rhs(N_VGetArrayPointer(x), data->p, data->d, N_VGetArrayPointer(xdot));
-  if (s.ok()) return 0;
-  const bool recoverable = absl::IsOutOfRange(s);
-  data->model_error = std::move(s);
-  return recoverable ? 1 : -1;
-}
-
-void ErrorTrampoline(int /*code*/, const char* module, const char* function, char* msg,
-                     void* user_data) noexcept {
-  auto* data = static_cast<CallbackData*>(user_data);
-  data->solver_message = absl::StrCat(module, "/", function, ": ", msg);
-}
 
 // Owns an array of N_Vectors (CVODES' sensitivity vectors).
 class VectorArray {
@@ -114,8 +89,10 @@ class SegmentIntegrator {
   SunLinearSolver ls_;
   CvodeMemory mem_;
   std::unique_ptr<VectorArray> ys_;
+  // The parameter array CVODES perturbs for the difference-quotient sensitivities: the held
+  // input first (nu), then nx dummies the right-hand side never reads.
   std::vector<double> p_, pbar_;
-  std::unique_ptr<CallbackData> data_;
+  std::unique_ptr<internal::CvodeCallbackData> data_;
   bool initialized_ = false;
 };
 
@@ -150,9 +127,9 @@ absl::StatusOr<SegmentIntegrator> SegmentIntegrator::Create(const PlantModel& mo
     s.pbar_[static_cast<size_t>(c)] = model.inputs()[static_cast<size_t>(c)].span();
   }
   // The callback data lives on the heap so that moving the integrator keeps its address.
-  s.data_ = std::make_unique<CallbackData>();
+  s.data_ = std::make_unique<internal::CvodeCallbackData>();
   s.data_->model = &model;
-  s.data_->p = s.p_.data();
+  s.data_->u = s.p_.data();
   if (sensitivities) s.ys_ = std::make_unique<VectorArray>(s.nx_ + s.nu_, s.y_.get());
   return s;
 }
@@ -180,8 +157,8 @@ absl::Status SegmentIntegrator::Step(const Eigen::VectorXd& x, const Eigen::Vect
   void* mem = mem_.get();
   // Every segment starts afresh at t = 0: the input is discontinuous at sample boundaries.
   if (!initialized_) {
-    int flag = CVodeSetErrHandlerFn(mem, ErrorTrampoline, data_.get());
-    if (flag == CV_SUCCESS) flag = CVodeInit(mem, RhsTrampoline, 0.0, y_.get());
+    int flag = CVodeSetErrHandlerFn(mem, internal::CvodeErrorTrampoline, data_.get());
+    if (flag == CV_SUCCESS) flag = CVodeInit(mem, internal::CvodeRhsTrampoline, 0.0, y_.get());
     if (flag == CV_SUCCESS) flag = CVodeSetUserData(mem, data_.get());
     if (flag == CV_SUCCESS) flag = CVodeSVtolerances(mem, options_.rtol, atol_.get());
     if (flag == CV_SUCCESS) flag = CVodeSetLinearSolver(mem, ls_.get(), a_.get());

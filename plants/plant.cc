@@ -11,6 +11,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
 #include "plants/steady_state.h"
+#include "plants/internal/cvode_callbacks.h"
 #include "plants/sundials_handles.h"
 
 namespace fmpc {
@@ -29,32 +30,6 @@ absl::Status CheckVector(const Eigen::VectorXd& v, int expected, std::string_vie
     }
   }
   return absl::OkStatus();
-}
-
-// What the CVODES callbacks see: the model and the inputs held over the current sample.
-struct CallbackData {
-  const PlantModel* model = nullptr;
-  const double* u = nullptr;
-  const double* d = nullptr;
-  absl::Status model_error;    // the model's last non-OK reason
-  std::string solver_message;  // CVODES' last error message
-};
-
-// CVRhsFn: translates the model's Status into CVODES' convention (0 / +1 recoverable / −1).
-int RhsTrampoline(sunrealtype /*t*/, N_Vector x, N_Vector xdot, void* user_data) noexcept {
-  auto* data = static_cast<CallbackData*>(user_data);
-  absl::Status s =
-      data->model->Rhs(N_VGetArrayPointer(x), data->u, data->d, N_VGetArrayPointer(xdot));
-  if (s.ok()) return 0;
-  const bool recoverable = absl::IsOutOfRange(s);
-  data->model_error = std::move(s);
-  return recoverable ? 1 : -1;
-}
-
-void ErrorTrampoline(int /*code*/, const char* module, const char* function, char* msg,
-                     void* user_data) noexcept {
-  auto* data = static_cast<CallbackData*>(user_data);
-  data->solver_message = absl::StrCat(module, "/", function, ": ", msg);
 }
 
 }  // namespace
@@ -139,7 +114,7 @@ struct Plant::Integrator {
   SunMatrix a;
   SunLinearSolver ls;
   CvodeMemory mem;
-  CallbackData data;
+  internal::CvodeCallbackData data;
   // CVODES counters at the last read; they restart from zero at every CVodeReInit.
   long seen_steps = 0, seen_rhs = 0, seen_jac = 0;
 };
@@ -186,8 +161,8 @@ absl::Status Plant::BuildIntegrator() {
   in->data.model = model_.get();
   in->data.u = u_.data();
   in->data.d = d_.data();
-  int flag = CVodeSetErrHandlerFn(mem, ErrorTrampoline, &in->data);
-  if (flag == CV_SUCCESS) flag = CVodeInit(mem, RhsTrampoline, t_, in->y.get());
+  int flag = CVodeSetErrHandlerFn(mem, internal::CvodeErrorTrampoline, &in->data);
+  if (flag == CV_SUCCESS) flag = CVodeInit(mem, internal::CvodeRhsTrampoline, t_, in->y.get());
   if (flag == CV_SUCCESS) flag = CVodeSetUserData(mem, &in->data);
   if (flag == CV_SUCCESS) flag = CVodeSVtolerances(mem, options_.rtol, in->atol.get());
   if (flag == CV_SUCCESS) flag = CVodeSetLinearSolver(mem, in->ls.get(), in->a.get());
