@@ -13,9 +13,22 @@ option(FMPC_WERROR "Treat warnings in the project's own code as errors" ON)
 option(FMPC_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(FMPC_BUILD_BENCH "Build the Google Benchmark programs" ON)
 
+set(FMPC_SANITIZE "" CACHE STRING
+    "Sanitizer for the project's own targets: empty, address (ASan+UBSan) or thread (TSan)")
+set_property(CACHE FMPC_SANITIZE PROPERTY STRINGS "" address thread)
+option(FMPC_FUZZ "Build the libFuzzer targets under fuzz/ (clang only)" OFF)
+
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(FmpcHelpers)
 include(FmpcDependencies)
+fmpc_sanitizers()
+if(FMPC_FUZZ)
+  # libFuzzer (deploy/fuzz.sh) needs clang; all code gets its coverage instrumentation.
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "FMPC_FUZZ=ON needs clang (CXX=clang++), got ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 if(FMPC_BUILD_TESTS)
   enable_testing()
@@ -28,3 +41,8 @@ foreach(dir core proto storage server client plants tests bench)
     add_subdirectory(${dir})
   endif()
 endforeach()
+
+# libFuzzer targets under fuzz/ (deploy/fuzz.sh): clang only.
+if(FMPC_FUZZ AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/CMakeLists.txt")
+  add_subdirectory(fuzz)
+endif()

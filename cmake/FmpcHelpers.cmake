@@ -1,5 +1,34 @@
 # Helpers shared by every folder: warnings for the project's own code and the test wrapper.
 
+# fmpc_sanitizers(): applies FMPC_SANITIZE to every target defined after it (the project's own
+# code, including the generated protobuf sources; the Debian libraries stay uninstrumented).
+#   address: ASan + UBSan; any undefined behaviour aborts (-fno-sanitize-recover) so ctest fails.
+#   thread:  TSan.
+# Called once from the top-level CMakeLists.txt, after FmpcDependencies, before any
+# add_subdirectory.
+function(fmpc_sanitizers)
+  if(FMPC_SANITIZE STREQUAL "")
+    return()
+  elseif(FMPC_SANITIZE STREQUAL "address")
+    set(_flags -fsanitize=address,undefined -fno-sanitize-recover=undefined)
+  elseif(FMPC_SANITIZE STREQUAL "thread")
+    set(_flags -fsanitize=thread)
+  else()
+    message(FATAL_ERROR "FMPC_SANITIZE: must be empty, address or thread, got '${FMPC_SANITIZE}'")
+  endif()
+  add_compile_options(${_flags} -fno-omit-frame-pointer)
+  add_link_options(${_flags})
+  add_compile_definitions(FMPC_SANITIZE_${FMPC_SANITIZE})
+  if(FMPC_SANITIZE STREQUAL "thread")
+    # Debian's absl is not instrumented: give TSan absl::Mutex's happens-before edges (see the
+    # file's comment) in every target, instead of suppressing the false reports they cause.
+    add_library(fmpc_tsan_absl_sync OBJECT
+                ${PROJECT_SOURCE_DIR}/deploy/sanitizers/tsan_absl_sync.cc)
+    target_link_libraries(fmpc_tsan_absl_sync PUBLIC absl::synchronization ${CMAKE_DL_LIBS})
+    link_libraries(fmpc_tsan_absl_sync)
+  endif()
+endfunction()
+
 # fmpc_warnings(target): strict warnings on the project's own code only (never on generated
 # protobuf sources or third-party headers, which are included as SYSTEM).
 function(fmpc_warnings target)

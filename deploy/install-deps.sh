@@ -14,6 +14,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   libcli11-dev libspdlog-dev libnanoflann-dev libtomlplusplus-dev
   gnuplot-nox openssl
+  clang libclang-rt-14-dev
 )
 if [ -n "${FMPC_EXTRA_PACKAGES:-}" ]; then
   # shellcheck disable=SC2206

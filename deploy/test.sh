@@ -1,9 +1,82 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds, and runs every test through ctest.
+#
+#   deploy/test.sh                     normal build in build/ (or $FMPC_BUILD_DIR), whole suite
+#   deploy/test.sh --sanitize=address  ASan + UBSan build in build-asan/, whole suite
+#   deploy/test.sh --sanitize=thread   TSan build in build-tsan/, suite minus label tsan_slow
+#   deploy/test.sh --ci                what .ci/run does: the normal suite, then the ASan+UBSan one
+#
+# Sanitizer runs use the suppression files in deploy/sanitizers/ (third-party code only; see the
+# comment on each entry) and stop at the first report. docs/SANITIZERS_AND_FUZZING.md explains
+# the choices and the measured times.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+
+usage() {
+  echo "usage: deploy/test.sh [--sanitize=address|thread] [--ci]" >&2
+  exit 2
+}
+
+sanitize=""
+ci=0
+for arg in "$@"; do
+  case "$arg" in
+    --sanitize=address | --sanitize=thread) sanitize="${arg#--sanitize=}" ;;
+    --ci) ci=1 ;;
+    -h | --help) usage ;;
+    *)
+      echo "deploy/test.sh: unknown argument '$arg'" >&2
+      usage
+      ;;
+  esac
+done
+if [ "$ci" -eq 1 ] && [ -n "$sanitize" ]; then
+  echo "deploy/test.sh: --ci already runs the normal and the address suites" >&2
+  usage
+fi
+
+jobs="${FMPC_JOBS:-$(nproc)}"
+supp="$root/deploy/sanitizers"
+
+# run_suite MODE: builds (MODE = normal, address or thread) and runs ctest in that build.
+run_suite() {
+  local mode="$1" build
+  local -a cmake_args=() ctest_args=()
+  case "$mode" in
+    normal)
+      build="${FMPC_BUILD_DIR:-$root/build}"
+      ;;
+    address)
+      build="$root/build-asan"
+      # Benchmarks are not run by ctest: no need to build them instrumented.
+      cmake_args=(-DFMPC_SANITIZE=address -DFMPC_BUILD_BENCH=OFF)
+      export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:strict_string_checks=1:check_initialization_order=1:strict_init_order=1:detect_stack_use_after_return=1"
+      export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
+      export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:suppressions=$supp/ubsan.supp"
+      ;;
+    thread)
+      build="$root/build-tsan"
+      cmake_args=(-DFMPC_SANITIZE=thread -DFMPC_BUILD_BENCH=OFF)
+      # tsan_slow: tests whose work is single-threaded number crunching that TSan slows ~10x
+      # without adding a thread to check (the label is set, with its reason, next to the test).
+      ctest_args=(-LE tsan_slow)
+      export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$supp/tsan.supp:print_suppressions=0"
+      ;;
+  esac
+  echo "deploy/test.sh: === $mode suite in $build ==="
+  local start=$SECONDS
+  FMPC_BUILD_DIR="$build" "$root/deploy/build.sh" "${cmake_args[@]}"
+  local built=$SECONDS
+  (cd "$build" && ctest --output-on-failure -j "$jobs" --timeout 600 "${ctest_args[@]}")
+  echo "deploy/test.sh: $mode suite passed (build $((built - start)) s, tests $((SECONDS - built)) s)"
+}
+
 "$root/deploy/install-deps.sh"
-"$root/deploy/build.sh"
-build="${FMPC_BUILD_DIR:-$root/build}"
-cd "$build"
-ctest --output-on-failure -j "${FMPC_JOBS:-$(nproc)}" --timeout 600
+if [ "$ci" -eq 1 ]; then
+  run_suite normal
+  run_suite address
+elif [ -n "$sanitize" ]; then
+  run_suite "$sanitize"
+else
+  run_suite normal
+fi
