@@ -1,0 +1,444 @@
+// OptimizeMove in process on the windows of real closed-loop runs (issue #4 benchmarks, issue #7
+// scaling tables; docs/PERFORMANCE.md "OptimizeMove in process").
+//
+// Each workload first runs a closed loop with NmpcController (bench/plants/nmpc_workloads.h),
+// recording every NmpcRequest; the benchmark then replays those windows in order on a fresh
+// fmpc::Nmpc (so warm starts and the eq. 7 bias state evolve as in the loop; Reset between
+// passes) and times each Nmpc::OptimizeMove with steady_clock. Ramp screening is a controller
+// feature and is not timed here. Counters: p50_us, p99_us, mean_us per call, iterations (Ipopt
+// per call), full_solve_fraction, windows, and for the workload rules / |S|; cpu_p50_us /
+// cpu_p99_us are the same percentiles of the calling thread's CPU time (CLOCK_THREAD_CPUTIME_ID),
+// the better figure when other jobs load the machine.
+//
+// Every answer is checked (move finite, inside the bounds, within du_max of u_{k−1}); a
+// violation fails the benchmark (SkipWithError) and the program exits with status 1.
+//
+//   BM_Cstr/S, BM_Cstr/R1        Fig. 7 CSTR, N0 = 10, Nc = 3, S resp. R1, each on its own loop
+//   BM_CstrSideBySide            S and R1 alternating on the same (S loop's) windows; ratio
+//   BM_CstrTolerance/k           S on the Fig. 7 windows with Ipopt tol 10^−k (k = 8 default)
+//   BM_Column/S                  column, fig14 pairing (2×2) noise-free, N0 = 10, Nc = 3
+//   BM_ScalingN0/N0              S on the Fig. 7 windows, N0 ∈ {5, 10, 20, 40}, Nc = 3
+//   BM_ScalingS/target           S of about `target` representatives (ε chosen by bisection)
+//   BM_ScalingSize/k             LTI k×k, N0 = 10, Nc = 3, on its own closed loop
+//
+//   fmpc_optimize_move_bench --benchmark_counters_tabular=true
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+#include "absl/strings/str_cat.h"
+#include "bench/plants/nmpc_workloads.h"
+#include "core/fractal/fractal_reducer.h"
+#include "core/nmpc/linear_predictor.h"
+
+namespace fmpc {
+namespace {
+
+bool g_failed = false;
+
+void Fail(benchmark::State& state, const std::string& what) {
+  g_failed = true;
+  std::fprintf(stderr, "FAILED: %s\n", what.c_str());
+  state.SkipWithError(what.c_str());
+}
+
+template <typename T>
+const T* Must(const absl::StatusOr<T>& v, const char* what) {
+  if (!v.ok()) {
+    std::fprintf(stderr, "workload %s: %s\n", what, std::string(v.status().message()).c_str());
+    g_failed = true;
+    return nullptr;
+  }
+  return &*v;
+}
+
+// ---- workloads, built once ----
+
+const IdentifiedData* CstrData() {
+  static const absl::StatusOr<IdentifiedData> d = IdentifyCstr(4000);
+  return Must(d, "cstr identification");
+}
+
+const FractalBuild* CstrS() {
+  static const absl::StatusOr<FractalBuild> s = [] () -> absl::StatusOr<FractalBuild> {
+    const IdentifiedData* d = CstrData();
+    if (d == nullptr) return absl::InternalError("no data");
+    return BuildFractal(*d, CstrReduceOptions(), CstrChiOptions());
+  }();
+  return Must(s, "cstr S");
+}
+
+RawRulePredictor* CstrR1() {
+  static absl::StatusOr<std::unique_ptr<RawRulePredictor>> r =
+      [] () -> absl::StatusOr<std::unique_ptr<RawRulePredictor>> {
+    const IdentifiedData* d = CstrData();
+    if (d == nullptr) return absl::InternalError("no data");
+    return BuildRaw(*d, TNorm::kMin);
+  }();
+  if (Must(r, "cstr R1") == nullptr) return nullptr;
+  return r->get();
+}
+
+Scenario Fig(const char* name) {
+  absl::StatusOr<Scenario> s = FindScenario(name);
+  return s.ok() ? *s : Scenario();
+}
+
+const RecordedLoop* Fig7LoopS() {
+  static const absl::StatusOr<RecordedLoop> l = [] () -> absl::StatusOr<RecordedLoop> {
+    const FractalBuild* s = CstrS();
+    if (s == nullptr) return absl::InternalError("no S");
+    return RecordClosedLoop(Fig("fig7"), s->predictor.get(), CstrFractalController());
+  }();
+  const RecordedLoop* p = Must(l, "fig7 loop with S");
+  if (p != nullptr) {
+    static bool printed = false;
+    if (!printed) {
+      printed = true;
+      std::fprintf(stderr, "fig7 loop with S: IAE %.4f, %zu windows, rung-1 %d/%d\n",
+                   p->result.outputs.at(0).iae, p->requests.size(), p->stats.rung_count[0],
+                   p->stats.moves);
+    }
+  }
+  return p;
+}
+
+const RecordedLoop* Fig7LoopR1() {
+  static const absl::StatusOr<RecordedLoop> l = [] () -> absl::StatusOr<RecordedLoop> {
+    RawRulePredictor* r = CstrR1();
+    if (r == nullptr) return absl::InternalError("no R1");
+    return RecordClosedLoop(Fig("fig7"), r, CstrRawController());
+  }();
+  return Must(l, "fig7 loop with R1");
+}
+
+const FractalBuild* ColumnS() {
+  static const absl::StatusOr<FractalBuild> s = [] () -> absl::StatusOr<FractalBuild> {
+    absl::StatusOr<IdentifiedData> d = IdentifyColumn(1500.0);
+    if (!d.ok()) return d.status();
+    return BuildFractal(*d, ColumnReduceOptions(), ColumnChiOptions());
+  }();
+  return Must(s, "column S");
+}
+
+const RecordedLoop* Fig14Loop() {
+  static const absl::StatusOr<RecordedLoop> l = [] () -> absl::StatusOr<RecordedLoop> {
+    const FractalBuild* s = ColumnS();
+    if (s == nullptr) return absl::InternalError("no column S");
+    Scenario sc = Fig("fig14");
+    sc.noise_percent = 0.0;
+    return RecordClosedLoop(sc, s->predictor.get(), ColumnFractalController());
+  }();
+  const RecordedLoop* p = Must(l, "fig14 loop with S");
+  if (p != nullptr) {
+    static bool printed = false;
+    if (!printed) {
+      printed = true;
+      std::fprintf(stderr, "fig14 (noise-free) loop with S: IAE x_D %.4g, x_B %.4g, rung-1 %d/%d\n",
+                   p->result.outputs.at(0).iae, p->result.outputs.at(1).iae,
+                   p->stats.rung_count[0], p->stats.moves);
+    }
+  }
+  return p;
+}
+
+// ---- the replay ----
+
+// CPU time of the calling thread, µs (wall time is inflated when other jobs share the cores).
+double ThreadCpuUs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e6 + static_cast<double>(ts.tv_nsec) * 1e-3;
+}
+
+struct ReplayCounters {
+  std::vector<double> times_us;
+  std::vector<double> cpu_us;
+  double iterations = 0.0;
+  int max_iterations = 0;
+  int64_t calls = 0, full = 0;
+};
+
+// One OptimizeMove on window `i` (Reset at the start of each pass); false after a failure.
+bool TimedCall(benchmark::State& state, Nmpc& nmpc, const NmpcOptions& options,
+               const std::vector<NmpcRequest>& windows, size_t i, ReplayCounters* c) {
+  if (i == 0) nmpc.Reset();
+  const NmpcRequest& request = windows[i];
+  const double c0 = ThreadCpuUs();
+  const auto t0 = std::chrono::steady_clock::now();
+  absl::StatusOr<NmpcResult> result = nmpc.OptimizeMove(request);
+  const auto t1 = std::chrono::steady_clock::now();
+  const double c1 = ThreadCpuUs();
+  if (!result.ok()) {
+    Fail(state, std::string(result.status().message()));
+    return false;
+  }
+  const std::string bad = CheckMove(options, request, *result);
+  if (!bad.empty()) {
+    Fail(state, absl::StrCat("window ", i, ": ", bad));
+    return false;
+  }
+  c->times_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+  c->cpu_us.push_back(c1 - c0);
+  const int its = result->full_solve.iterations + result->relaxed_solve.iterations;
+  c->iterations += its;
+  c->max_iterations = std::max(c->max_iterations, its);
+  if (result->rung == Rung::kFullSolve) ++c->full;
+  ++c->calls;
+  return true;
+}
+
+void Report(benchmark::State& state, const ReplayCounters& c, const std::string& prefix = "") {
+  double sum = 0.0;
+  for (double t : c.times_us) sum += t;
+  const double n = static_cast<double>(std::max<int64_t>(1, c.calls));
+  state.counters[prefix + "p50_us"] = Percentile(c.times_us, 0.50);
+  state.counters[prefix + "p99_us"] = Percentile(c.times_us, 0.99);
+  state.counters[prefix + "mean_us"] = sum / n;
+  state.counters[prefix + "cpu_p50_us"] = Percentile(c.cpu_us, 0.50);
+  state.counters[prefix + "cpu_p99_us"] = Percentile(c.cpu_us, 0.99);
+  state.counters[prefix + "iterations"] = c.iterations / n;
+  state.counters[prefix + "max_iterations"] = c.max_iterations;
+  state.counters[prefix + "full_solve_fraction"] = static_cast<double>(c.full) / n;
+}
+
+void Replay(benchmark::State& state, const Predictor& predictor, const NmpcOptions& options,
+            const std::vector<NmpcRequest>& windows) {
+  if (windows.empty()) return Fail(state, "no windows");
+  absl::StatusOr<std::unique_ptr<Nmpc>> nmpc = Nmpc::Create(&predictor, options);
+  if (!nmpc.ok()) return Fail(state, std::string(nmpc.status().message()));
+  ReplayCounters c;
+  size_t i = 0;
+  for (auto _ : state) {
+    if (!TimedCall(state, **nmpc, options, windows, i, &c)) return;
+    i = (i + 1) % windows.size();
+  }
+  Report(state, c);
+  state.counters["windows"] = static_cast<double>(windows.size());
+}
+
+// ---- Task A ----
+
+void BM_Cstr(benchmark::State& state) {
+  const bool fractal = state.range(0) == 0;
+  const RecordedLoop* loop = fractal ? Fig7LoopS() : Fig7LoopR1();
+  if (loop == nullptr) return Fail(state, "workload failed");
+  const Predictor* p =
+      fractal ? static_cast<const Predictor*>(CstrS()->predictor.get()) : CstrR1();
+  Replay(state, *p, loop->options, loop->requests);
+  state.counters["rules"] =
+      fractal ? CstrS()->representatives : static_cast<double>(CstrR1()->rules().size());
+  state.counters["loop_iae"] = loop->result.outputs.at(0).iae;
+  state.SetLabel(fractal ? "S" : "R1");
+}
+BENCHMARK(BM_Cstr)->Arg(0)->Iterations(300)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Cstr)->Arg(1)->Iterations(100)->Unit(benchmark::kMillisecond);
+
+// S and R1 on the same windows, alternating call by call (the ratio DESIGN §7 asks for).
+void BM_CstrSideBySide(benchmark::State& state) {
+  const RecordedLoop* loop = Fig7LoopS();
+  const RecordedLoop* raw_loop = Fig7LoopR1();
+  if (loop == nullptr || raw_loop == nullptr) return Fail(state, "workload failed");
+  auto s = Nmpc::Create(CstrS()->predictor.get(), loop->options);
+  auto r = Nmpc::Create(CstrR1(), raw_loop->options);
+  if (!s.ok() || !r.ok()) return Fail(state, "Nmpc::Create failed");
+  ReplayCounters cs, cr;
+  size_t i = 0;
+  for (auto _ : state) {
+    if (!TimedCall(state, **s, loop->options, loop->requests, i, &cs)) return;
+    if (!TimedCall(state, **r, raw_loop->options, loop->requests, i, &cr)) return;
+    i = (i + 1) % loop->requests.size();
+  }
+  Report(state, cs, "S_");
+  Report(state, cr, "R1_");
+  state.counters["R1_over_S_p50"] =
+      Percentile(cr.times_us, 0.5) / std::max(1e-9, Percentile(cs.times_us, 0.5));
+  double ss = 0.0, sr = 0.0;
+  for (double t : cs.times_us) ss += t;
+  for (double t : cr.times_us) sr += t;
+  state.counters["R1_over_S_mean"] = sr / std::max(1e-9, ss);
+}
+BENCHMARK(BM_CstrSideBySide)->Iterations(100)->Unit(benchmark::kMillisecond);
+
+void BM_Column(benchmark::State& state) {
+  const RecordedLoop* loop = Fig14Loop();
+  if (loop == nullptr) return Fail(state, "workload failed");
+  Replay(state, *ColumnS()->predictor, loop->options, loop->requests);
+  state.counters["rules"] = ColumnS()->representatives;
+  state.counters["loop_iae_xD"] = loop->result.outputs.at(0).iae;
+  state.counters["loop_iae_xB"] = loop->result.outputs.at(1).iae;
+  state.SetLabel("S");
+}
+BENCHMARK(BM_Column)->Iterations(400)->Unit(benchmark::kMillisecond);
+
+// The solver tolerance as a lever: S on the Fig. 7 windows with tol = 10^−arg (acceptable_tol
+// 100× looser, as the defaults 1e-8 / 1e-6).
+void BM_CstrTolerance(benchmark::State& state) {
+  const RecordedLoop* loop = Fig7LoopS();
+  if (loop == nullptr) return Fail(state, "workload failed");
+  NmpcOptions o = loop->options;
+  o.tolerance = std::pow(10.0, -static_cast<double>(state.range(0)));
+  o.acceptable_tolerance = 100.0 * o.tolerance;
+  Replay(state, *CstrS()->predictor, o, loop->requests);
+}
+BENCHMARK(BM_CstrTolerance)->Arg(8)->Arg(6)->Arg(4)->Iterations(200)
+    ->Unit(benchmark::kMillisecond);
+
+// ---- Task C: scaling ----
+
+void BM_ScalingN0(benchmark::State& state) {
+  const RecordedLoop* loop = Fig7LoopS();
+  if (loop == nullptr) return Fail(state, "workload failed");
+  NmpcOptions o = loop->options;
+  o.horizon = static_cast<int>(state.range(0));
+  o.control_horizon = std::min(3, o.horizon);
+  std::vector<NmpcRequest> windows = loop->requests;
+  for (NmpcRequest& w : windows) {
+    const Eigen::MatrixXd held = w.setpoint.col(0);  // fig7's set point is constant
+    w.setpoint = held;
+  }
+  Replay(state, *CstrS()->predictor, o, windows);
+}
+BENCHMARK(BM_ScalingN0)->Arg(5)->Arg(10)->Arg(20)->Arg(40)->Iterations(200)
+    ->Unit(benchmark::kMillisecond);
+
+// S with about `target` representatives from a 12 000-sample identification: ε by bisection
+// (log scale) on |S|.
+const FractalBuild* SizedS(int target) {
+  static std::map<int, absl::StatusOr<FractalBuild>> cache;
+  auto it = cache.find(target);
+  if (it == cache.end()) {
+    static const absl::StatusOr<IdentifiedData> data = IdentifyCstr(12000);
+    absl::StatusOr<FractalBuild> built = absl::InternalError("no data");
+    if (data.ok()) {
+      IncrementalLayout layout;
+      absl::StatusOr<IncrementalRules> rules = ExtractIncrementalRules(data->segments, layout);
+      if (rules.ok()) {
+        double lo = std::log(1e-5), hi = std::log(0.95), best_eps = 0.05;
+        int best_size = -1;
+        for (int step = 0; step < 24; ++step) {
+          const double mid = 0.5 * (lo + hi);
+          FractalOptions f = CstrReduceOptions();
+          f.epsilon = std::exp(mid);
+          absl::StatusOr<FractalRuleSet> s = ReduceRules(*rules, f);
+          if (!s.ok()) break;
+          if (best_size < 0 || std::abs(std::log(s->size() / static_cast<double>(target))) <
+                                   std::abs(std::log(best_size / static_cast<double>(target)))) {
+            best_size = s->size();
+            best_eps = f.epsilon;
+          }
+          if (s->size() > target) {
+            lo = mid;
+          } else {
+            hi = mid;
+          }
+        }
+        FractalOptions f = CstrReduceOptions();
+        f.epsilon = best_eps;
+        built = BuildFractal(*data, f, CstrChiOptions());
+        if (built.ok()) {
+          std::fprintf(stderr, "|S| target %d: eps %.3g -> |S| = %d of |R| = %d\n", target,
+                       best_eps, built->representatives, built->rules);
+        }
+      } else {
+        built = rules.status();
+      }
+    } else {
+      built = data.status();
+    }
+    it = cache.emplace(target, std::move(built)).first;
+  }
+  return Must(it->second, "sized S");
+}
+
+void BM_ScalingS(benchmark::State& state) {
+  const RecordedLoop* loop = Fig7LoopS();
+  const FractalBuild* s = SizedS(static_cast<int>(state.range(0)));
+  if (loop == nullptr || s == nullptr) return Fail(state, "workload failed");
+  Replay(state, *s->predictor, loop->options, loop->requests);
+  state.counters["rules"] = s->representatives;
+}
+BENCHMARK(BM_ScalingS)->Arg(10)->Arg(100)->Arg(1000)->Arg(10000)->Iterations(100)
+    ->Unit(benchmark::kMillisecond);
+
+// LTI k×k: A_0 = 0.8 I + 0.02 (off-diagonal), B_0 = 0.5 I + 0.1 (off-diagonal), B_1 = 0.1 I;
+// u ∈ [−1, 1], |Δu| ≤ 0.2, R = 0.01; its own closed loop (plant = model), the set point
+// switching every 20 samples between two vectors of alternating sign.
+struct LtiWorkload {
+  std::unique_ptr<LinearPredictor> plant;
+  NmpcOptions options;
+  std::vector<NmpcRequest> windows;
+};
+
+const LtiWorkload* Lti(int k) {
+  static std::map<int, std::unique_ptr<LtiWorkload>> cache;
+  auto it = cache.find(k);
+  if (it != cache.end()) return it->second.get();
+  auto w = std::make_unique<LtiWorkload>();
+  const Eigen::MatrixXd off = Eigen::MatrixXd::Ones(k, k) - Eigen::MatrixXd::Identity(k, k);
+  Eigen::MatrixXd a0 = 0.8 * Eigen::MatrixXd::Identity(k, k) + 0.02 * off;
+  Eigen::MatrixXd b0 = 0.5 * Eigen::MatrixXd::Identity(k, k) + 0.1 * off;
+  Eigen::MatrixXd b1 = 0.1 * Eigen::MatrixXd::Identity(k, k);
+  absl::StatusOr<LinearPredictor> p = LinearPredictor::Create({a0}, {b0, b1});
+  if (!p.ok()) return nullptr;
+  w->plant = std::make_unique<LinearPredictor>(*p);
+  NmpcOptions& o = w->options;
+  o.horizon = 10;
+  o.control_horizon = 3;
+  o.move_weight = Eigen::VectorXd::Constant(k, 0.01);
+  o.u_min = Eigen::VectorXd::Constant(k, -1.0);
+  o.u_max = Eigen::VectorXd::Constant(k, 1.0);
+  o.du_max = Eigen::VectorXd::Constant(k, 0.2);
+  absl::StatusOr<std::unique_ptr<Nmpc>> nmpc = Nmpc::Create(w->plant.get(), o);
+  if (!nmpc.ok()) return nullptr;
+  History h;
+  h.y = Eigen::MatrixXd::Zero(k, 1);
+  h.u = Eigen::MatrixXd::Zero(k, 1);
+  for (int t = 0; t < 100; ++t) {
+    Eigen::VectorXd sp(k);
+    for (int r = 0; r < k; ++r) sp[r] = ((r + t / 20) % 2 == 0 ? 1.0 : -0.5);
+    NmpcRequest req;
+    req.history = h;
+    req.setpoint = sp;
+    req.last_input = h.u.col(0);
+    absl::StatusOr<NmpcResult> res = (*nmpc)->OptimizeMove(req);
+    if (!res.ok()) return nullptr;
+    w->windows.push_back(req);
+    const Eigen::VectorXd y = w->plant->Step(h, res->move);
+    h.y.col(0) = y;
+    h.u.col(0) = res->move;
+  }
+  return cache.emplace(k, std::move(w)).first->second.get();
+}
+
+void BM_ScalingSize(benchmark::State& state) {
+  const LtiWorkload* w = Lti(static_cast<int>(state.range(0)));
+  if (w == nullptr) return Fail(state, "LTI workload failed");
+  Replay(state, *w->plant, w->options, w->windows);
+  state.SetLabel(absl::StrCat("LTI ", state.range(0), "x", state.range(0)));
+}
+BENCHMARK(BM_ScalingSize)->Arg(1)->Arg(2)->Arg(4)->Iterations(300)
+    ->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace fmpc
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  if (fmpc::g_failed) {
+    std::fprintf(stderr, "fmpc_optimize_move_bench: a benchmark failed its answer check\n");
+    return 1;
+  }
+  return 0;
+}
