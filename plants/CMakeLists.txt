@@ -21,7 +21,10 @@ fmpc_library(fmpc_plants
               SUNDIALS::sunlinsoldense_shared SUNDIALS::sunlinsolband_shared
               SUNDIALS::sunmatrixdense_shared SUNDIALS::sunmatrixband_shared)
 
+# The plants as a DCS in front of fmpc-server (links the client library).
+add_subdirectory(dcs)
+
 # The executable: the only code in plants/ that writes files (result_writer.cc).
 add_executable(fmpc-plant fmpc_plant_main.cc result_writer.cc)
-target_link_libraries(fmpc-plant PRIVATE fmpc_plants CLI11::CLI11)
+target_link_libraries(fmpc-plant PRIVATE fmpc_plants fmpc_plants_dcs CLI11::CLI11)
 fmpc_warnings(fmpc-plant)

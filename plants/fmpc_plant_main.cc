@@ -2,10 +2,19 @@
 //
 //   fmpc-plant simulate --plant cstr --scenario fig7 --controller pid --out DIR [--tune iae]
 //   fmpc-plant steady-state --plant column --json [--scenario fig11]
+//   fmpc-plant identify --plant cstr --server 127.0.0.1:50051 [--samples 4000 --center 420
+//                       --amplitude 15 --disturbance 1.0]
+//   fmpc-plant run --plant cstr --scenario fig7 --controller nmpc|pid|pi --server ADDR
+//                  --model cstr [--token T] [--out DIR]
+//
+// identify and run are the plant as a DCS in front of fmpc-server (plants/dcs/dcs_session.h):
+// every sample goes to Historian.Ingest; nmpc moves come from Control.OptimizeMove. run prints
+// one key=value summary line (or --json, the metrics JSON of simulate).
 //
 // simulate writes DIR/<scenario>_<controller>.csv (result_writer.h) and prints the metrics and
 // the tuning used as JSON; identification scenarios (--controller none) write one CSV per
 // excitation segment. Errors go to stderr with a non-zero exit code.
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -17,7 +26,10 @@
 #include "absl/strings/str_format.h"
 #include "core/base/status_macros.h"
 #include "plants/closed_loop.h"
+#include "client/timestamp.h"
 #include "plants/column.h"
+#include "plants/dcs/dcs_session.h"
+#include "plants/dcs/historian_stream.h"
 #include "plants/pid_controller.h"
 #include "plants/plant_registry.h"
 #include "plants/result_writer.h"
@@ -152,6 +164,94 @@ absl::Status SteadyState(const std::string& plant, const std::string& scenario_n
   return absl::OkStatus();
 }
 
+// Where the DCS sends: --server/--token (or FMPC_SERVER/FMPC_TOKEN); --historian-token, when
+// given, is used for the historian calls instead (a DCS with separate historian and operator
+// tokens).
+struct ServerArgs {
+  std::string server, token, historian_token, ca_cert;
+};
+
+struct Connections {
+  std::unique_ptr<Connection> historian, control;
+};
+
+absl::StatusOr<Connections> ConnectToServer(const ServerArgs& a) {
+  ClientOptions o;
+  o.server = a.server;
+  o.token = a.token;
+  o.ca_cert_path = a.ca_cert;
+  o.ApplyEnvironment();
+  Connections c;
+  FMPC_ASSIGN_OR_RETURN(c.control, Connection::Connect(o));
+  if (!a.historian_token.empty()) o.token = a.historian_token;
+  FMPC_ASSIGN_OR_RETURN(c.historian, Connection::Connect(o));
+  FMPC_RETURN_IF_ERROR(CheckReachable(*c.control));
+  return c;
+}
+
+absl::Status IdentifyCommand(const ServerArgs& server, const IdentifyOptions& o, bool json) {
+  // Plant and scenario are checked before the network is touched.
+  FMPC_RETURN_IF_ERROR(MakePlantModel(o.plant).status());
+  FMPC_ASSIGN_OR_RETURN(Connections c, ConnectToServer(server));
+  FMPC_ASSIGN_OR_RETURN(IdentifySummary s, IdentifyToHistorian(*c.historian, o));
+  if (json) {
+    std::cout << absl::StrFormat(
+                     "{\"scenario\": %s, \"segments\": %d, \"samples_sent\": %d, "
+                     "\"from_us\": %d, \"to_us\": %d}",
+                     JsonString(s.scenario), s.segments, s.samples_sent, s.from_us, s.to_us)
+              << std::endl;
+  } else {
+    std::cout << absl::StrFormat("%s segments=%d samples_sent=%d from=%s to=%s from_us=%d "
+                                 "to_us=%d",
+                                 s.scenario, s.segments, s.samples_sent,
+                                 FormatTimestampUs(s.from_us), FormatTimestampUs(s.to_us),
+                                 s.from_us, s.to_us)
+              << std::endl;
+  }
+  return absl::OkStatus();
+}
+
+absl::Status RunCommand(const ServerArgs& server, const DcsRunOptions& o, const std::string& out,
+                        bool json) {
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(o.plant));
+  FMPC_ASSIGN_OR_RETURN(Scenario scenario, FindScenario(o.scenario));
+  if (scenario.plant != o.plant) {
+    return absl::InvalidArgumentError(absl::StrCat("--scenario: ", o.scenario, " is for plant ",
+                                                   scenario.plant, ", not ", o.plant));
+  }
+  if (!out.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(out, ec);
+    if (ec) return absl::InternalError(absl::StrCat("--out: cannot create ", out, ": ", ec.message()));
+  }
+  FMPC_ASSIGN_OR_RETURN(Connections c, ConnectToServer(server));
+  FMPC_ASSIGN_OR_RETURN(DcsRunSummary s, RunThroughServer(*c.historian, *c.control, o));
+  std::string extra = absl::StrCat("\"start_us\": ", s.start_us,
+                                   ", \"samples_sent\": ", s.samples_sent);
+  if (!s.design.empty()) absl::StrAppend(&extra, ", \"design\": ", JsonString(s.design));
+  if (!out.empty()) {
+    const std::string path = absl::StrCat(out, "/", o.scenario, "_", o.controller, ".csv");
+    FMPC_RETURN_IF_ERROR(WriteTrajectoryCsv(path, s.result.trajectory, *model));
+    absl::StrAppend(&extra, ", \"csv\": ", JsonString(path));
+  }
+  if (json) {
+    std::cout << MetricsJson(s.result, extra) << std::endl;
+  } else {
+    std::cout << SummaryLine(s) << std::endl;
+  }
+  return absl::OkStatus();
+}
+
+void AddServerOptions(CLI::App* app, ServerArgs* a) {
+  app->add_option("--server", a->server, "fmpc-server host:port (default $FMPC_SERVER or "
+                                         "127.0.0.1:50051)");
+  app->add_option("--token", a->token, "bearer token (default $FMPC_TOKEN); admin, or operator "
+                                       "with --historian-token");
+  app->add_option("--historian-token", a->historian_token,
+                  "token for Historian calls when it differs from --token");
+  app->add_option("--ca-cert", a->ca_cert, "PEM CA file: TLS (default $FMPC_CA_CERT)");
+}
+
 }  // namespace
 }  // namespace fmpc
 
@@ -176,9 +276,59 @@ int main(int argc, char** argv) {
   std::string ss_scenario;
   st->add_option("--scenario", ss_scenario, "print this scenario's (trimmed) starting point");
   st->add_flag("--json", json, "JSON output");
+
+  fmpc::ServerArgs id_server;
+  fmpc::IdentifyOptions id;
+  bool id_json = false;
+  CLI::App* ident =
+      app.add_subcommand("identify", "stream an identification run (APRBS) to the historian");
+  ident->add_option("--plant", id.plant, "cstr | jacketed_cstr | column")->required();
+  ident->add_option("--scenario", id.scenario, "identification scenario (default ident_PLANT)");
+  fmpc::AddServerOptions(ident, &id_server);
+  ident->add_option("--disturbance", id.disturbance_values,
+                    "disturbance value of each segment (repeatable; default the scenario's)");
+  ident->add_option("--samples", id.samples, "samples per segment (default the scenario's)");
+  ident->add_option("--center", id.center,
+                    "operating point of each manipulated input, engineering units");
+  ident->add_option("--amplitude", id.amplitude, "APRBS amplitude of each manipulated input");
+  ident->add_option("--seed", id.seed, "APRBS seed (default the scenario's)");
+  std::string id_end;
+  ident->add_option("--end", id_end, "stamp of the last sample, µs or RFC 3339 (default now)");
+  ident->add_flag("--json", id_json, "JSON output");
+
+  fmpc::ServerArgs run_server;
+  fmpc::DcsRunOptions run;
+  std::string run_out;
+  bool run_json = false;
+  int deadline_ms = 10000;
+  CLI::App* r = app.add_subcommand("run", "run a scenario in closed loop through fmpc-server");
+  r->add_option("--plant", run.plant, "cstr | jacketed_cstr | column")->required();
+  r->add_option("--scenario", run.scenario, "fig7 … fig14")->required();
+  r->add_option("--controller", run.controller, "nmpc (Control.OptimizeMove) | pid | pi (local)");
+  r->add_option("--model", run.model, "server model (required with nmpc)");
+  fmpc::AddServerOptions(r, &run_server);
+  r->add_option("--out", run_out, "output directory for the trajectory CSV");
+  r->add_option("--tune", run.tune, "pid/pi: simc | iae (SIMC refined on the scenario, default)");
+  r->add_option("--deadline-ms", deadline_ms, "deadline of each OptimizeMove call");
+  r->add_flag("--json", run_json, "print the metrics JSON instead of the summary line");
+
   CLI11_PARSE(app, argc, argv);
-  absl::Status status =
-      s->parsed() ? fmpc::Simulate(sim) : fmpc::SteadyState(ss_plant, ss_scenario, json);
+  absl::Status status;
+  if (s->parsed()) {
+    status = fmpc::Simulate(sim);
+  } else if (ident->parsed()) {
+    if (!id_end.empty()) {
+      absl::StatusOr<int64_t> end = fmpc::ParseTimestampUs(id_end, "--end");
+      status = end.status();
+      if (end.ok()) id.end_us = *end;
+    }
+    if (status.ok()) status = fmpc::IdentifyCommand(id_server, id, id_json);
+  } else if (r->parsed()) {
+    run.deadline = std::chrono::milliseconds(deadline_ms);
+    status = fmpc::RunCommand(run_server, run, run_out, run_json);
+  } else {
+    status = fmpc::SteadyState(ss_plant, ss_scenario, json);
+  }
   if (!status.ok()) {
     std::cerr << "fmpc-plant: " << status.message() << std::endl;
     return 1;
