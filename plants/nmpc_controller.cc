@@ -58,7 +58,7 @@ std::string NmpcController::tuning_description() const {
                   ", hessian=",
                   o.hessian == HessianApproximation::kGaussNewton ? "gauss-newton"
                                                                    : "limited-memory");
-  if (options_.screen_ramps) absl::StrAppend(&s, ", ramp screening");
+  if (options_.screen_ramps || options_.nmpc.screen_ramps) absl::StrAppend(&s, ", ramp screening");
   if (!options_.predictor_description.empty()) {
     absl::StrAppend(&s, "; predictor: ", options_.predictor_description);
   }
@@ -83,6 +83,7 @@ absl::Status NmpcController::Reset(const ControllerContext& context) {
   }
   initial_input_ = context.initial_input;
   NmpcOptions o = options_.nmpc;
+  o.screen_ramps = o.screen_ramps || options_.screen_ramps;
   const InputConstraints& c = context.constraints;
   const Eigen::Index plant_nu = context.model->nu();
   if (c.u_min.size() != plant_nu || c.u_max.size() != plant_nu || c.du_max.size() != plant_nu ||
@@ -122,7 +123,7 @@ absl::StatusOr<Eigen::VectorXd> NmpcController::Move(const ControllerInput& inpu
   }
   FMPC_RETURN_IF_ERROR(predictor_->Observe(request.history));
   FMPC_ASSIGN_OR_RETURN(NmpcResult result, nmpc_->OptimizeMove(request));
-  if (options_.screen_ramps) ScreenRamps(request, &result);
+  if (result.screened) ++stats_.screened_wins;
   Eigen::VectorXd u = input.last_u;
   for (size_t i = 0; i < inputs_.size(); ++i) u[inputs_[i]] = result.move[static_cast<Eigen::Index>(i)];
   ++stats_.moves;
@@ -131,37 +132,6 @@ absl::StatusOr<Eigen::VectorXd> NmpcController::Move(const ControllerInput& inpu
   stats_.max_wall_time_s = std::max(stats_.max_wall_time_s, result.wall_time_s);
   last_ = std::move(result);
   return u;
-}
-
-void NmpcController::ScreenRamps(const NmpcRequest& request, NmpcResult* result) {
-  const NmpcOptions& o = nmpc_->options();
-  if (o.du_max.size() == 0 || !o.du_max.allFinite()) return;
-  absl::StatusOr<MoveProblem> problem = MoveProblem::Create(*predictor_, o, request, result->bias);
-  if (!problem.ok()) return;
-  const int nu = problem->nu(), nc = problem->control_horizon();
-  double best = std::isfinite(result->objective) ? result->objective
-                                                 : std::numeric_limits<double>::infinity();
-  std::optional<Eigen::VectorXd> winner;
-  for (double a : {-1.0, -0.5, 0.0, 0.5, 1.0}) {
-    for (bool held : {false, true}) {
-      if (held && (a == 0.0 || nc == 1)) continue;
-      Eigen::VectorXd x = Eigen::VectorXd::Zero(problem->num_variables());
-      for (int j = 0; j < (held ? 1 : nc); ++j) {
-        x.segment(nu * j, nu) = a * o.du_max;
-      }
-      x = problem->Project(x);
-      MoveProblem::Evaluation ev;
-      if (!problem->Evaluate(x, false, &ev).ok() || !std::isfinite(ev.merit)) continue;
-      if (ev.merit < best) {
-        best = ev.merit;
-        winner = problem->Plan(x).col(0);
-      }
-    }
-  }
-  if (winner.has_value()) {
-    result->move = *winner;
-    ++stats_.screened_wins;
-  }
 }
 
 }  // namespace fmpc

@@ -43,11 +43,8 @@ struct NmpcControllerOptions {
   NmpcOptions nmpc;
   // Called at every Reset (e.g. PhysicalModelPredictor::ResetState). May be empty.
   std::function<void()> on_reset;
-  // Multi-start by screening: besides Ipopt's solution (warm-started from the previous plan),
-  // evaluate the merit of simple plans — every input ramping at a·du_max for the Nc moves, and
-  // a·du_max for the first move then held, a ∈ {±1, ±0.5, 0} — and apply the first move of the
-  // best if it beats the solution's merit. A guard against the local minima of piecewise-smooth
-  // rule predictors; costs 9 predictions per sample. Needs finite du_max.
+  // Sets NmpcOptions::screen_ramps (core/nmpc/problem.h): simple ramp plans screened against
+  // the solver's, a guard against the local minima of piecewise-smooth rule predictors.
   bool screen_ramps = false;
 };
 
@@ -88,8 +85,6 @@ class NmpcController final : public Controller {
  private:
   NmpcController(Predictor* predictor, NmpcControllerOptions options)
       : predictor_(predictor), options_(std::move(options)) {}
-  // The screening of NmpcControllerOptions::screen_ramps; may replace result->move.
-  void ScreenRamps(const NmpcRequest& request, NmpcResult* result);
 
   Predictor* predictor_;
   NmpcControllerOptions options_;

@@ -147,6 +147,36 @@ absl::StatusOr<Eigen::MatrixXd> SetPointsFromProto(
   return ys;
 }
 
+absl::StatusOr<Eigen::MatrixXd> SetPointsFromRequest(
+    const fmpc::v1::ModelSpec& spec, const RepeatedPtrField<fmpc::v1::TagValue>& set_points,
+    const RepeatedPtrField<TagValues>& trajectory, int horizon) {
+  if (trajectory.empty()) return SetPointsFromProto(spec, set_points);
+  if (!set_points.empty()) {
+    return Invalid("set_point_trajectory", "give either set_points or set_point_trajectory, not both");
+  }
+  const std::map<std::string, int> outputs = Positions(spec.outputs());
+  FMPC_ASSIGN_OR_RETURN(auto index, IndexByTag(trajectory, outputs, "set_point_trajectory"));
+  Eigen::MatrixXd ys(spec.outputs_size(), horizon);
+  for (const auto& [tag, row] : outputs) {
+    auto it = index.find(tag);
+    if (it == index.end()) {
+      return Invalid("set_point_trajectory", absl::StrCat("missing output tag '", tag, "'"));
+    }
+    const TagValues& tv = trajectory[it->second];
+    const std::string field = absl::StrCat("set_point_trajectory[", it->second, "].values");
+    if (tv.values().empty() || tv.values_size() > horizon) {
+      return Invalid(field, absl::StrCat("needs 1 to prediction_horizon = ", horizon,
+                                         " values, got ", tv.values_size()));
+    }
+    for (int j = 0; j < horizon; ++j) {
+      const int src = std::min(j, tv.values_size() - 1);
+      FMPC_RETURN_IF_ERROR(CheckFinite(absl::StrCat(field, "[", src, "]"), tv.values(src)));
+      ys(row, j) = tv.values(src);
+    }
+  }
+  return ys;
+}
+
 absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec,
                                                  const fmpc::v1::NmpcOverrides& overrides,
                                                  int max_horizon) {
@@ -187,6 +217,7 @@ absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec
   }
   if (overrides.has_max_iterations()) o.set_max_iterations(overrides.max_iterations());
   if (overrides.has_max_solve_time_ms()) o.set_max_solve_time_ms(overrides.max_solve_time_ms());
+  if (overrides.has_screen_ramps()) o.set_screen_ramps(overrides.screen_ramps());
   if (o.prediction_horizon() == 0) o.set_prediction_horizon(kDefaultPredictionHorizon);
   if (o.control_horizon() == 0) o.set_control_horizon(o.prediction_horizon());
   // Same checks as CreateModel, now on the merged options, with the overrides' field names.
@@ -244,6 +275,7 @@ absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec
                         : DisturbanceModel::kNone;
   if (o.max_iterations() > 0) out.max_iterations = o.max_iterations();
   if (o.max_solve_time_ms() > 0.0) out.time_budget_s = o.max_solve_time_ms() / 1000.0;
+  out.screen_ramps = o.screen_ramps();
   return out;
 }
 
@@ -299,13 +331,16 @@ void ToProto(const fmpc::v1::ModelSpec& spec, const NmpcResult& result,
       s->set_status(StatusOf(result.relaxed_solve));
       s->set_message(absl::StrCat(result.relaxed_solve.message, "; ", result.fallback_reason));
       break;
-    default:
-      // kShiftedPlan and kHoldLastInput (which the proto has no rung for) both answer without a
-      // usable solve; the message says which.
-      s->set_rung(fmpc::v1::FALLBACK_RUNG_SHIFTED_PLAN);
+    case Rung::kShiftedPlan:
+    case Rung::kHoldLastInput:
+      s->set_rung(result.rung == Rung::kShiftedPlan ? fmpc::v1::FALLBACK_RUNG_SHIFTED_PLAN
+                                                    : fmpc::v1::FALLBACK_RUNG_HOLD_LAST_INPUT);
       s->set_status(fmpc::v1::SOLVER_STATUS_FAILED);
       s->set_message(absl::StrCat(RungName(result.rung), ": ", result.fallback_reason));
+      break;
   }
+  s->set_screened(result.screened);
+  if (result.screened) s->set_message(absl::StrCat(s->message(), "; ramp screening won"));
   s->set_iterations(result.full_solve.iterations + result.relaxed_solve.iterations);
   s->set_solve_time_us(static_cast<int64_t>(result.wall_time_s * 1e6));
   s->set_objective(result.objective);

@@ -33,6 +33,14 @@ absl::StatusOr<Eigen::MatrixXd> SetPointsFromProto(
     const fmpc::v1::ModelSpec& spec,
     const google::protobuf::RepeatedPtrField<fmpc::v1::TagValue>& set_points);
 
+// The set points of an OptimizeMove call: `set_points` (ny × 1, as SetPointsFromProto) or
+// `trajectory` (ny × horizon: per output tag exactly once, 1 … horizon finite values, the last
+// held), never both. INVALID_ARGUMENT naming the field otherwise.
+absl::StatusOr<Eigen::MatrixXd> SetPointsFromRequest(
+    const fmpc::v1::ModelSpec& spec,
+    const google::protobuf::RepeatedPtrField<fmpc::v1::TagValue>& set_points,
+    const google::protobuf::RepeatedPtrField<fmpc::v1::TagValues>& trajectory, int horizon);
+
 // The model's NMPC defaults with the call's overrides, converted from the proto's scaled
 // weights to the core's engineering-unit weights (Q_eng = Q / span², R_eng = R / span²).
 absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec,

@@ -205,8 +205,10 @@ grpc::ServerUnaryReactor* ControlService::OptimizeMove(
         FMPC_ASSIGN_OR_RETURN(NmpcOptions options,
                               NmpcOptionsFromProto(spec, request->overrides(), ctx->max_horizon));
         NmpcRequest nmpc_request;
-        FMPC_ASSIGN_OR_RETURN(nmpc_request.setpoint,
-                              SetPointsFromProto(spec, request->set_points()));
+        FMPC_ASSIGN_OR_RETURN(
+            nmpc_request.setpoint,
+            SetPointsFromRequest(spec, request->set_points(), request->set_point_trajectory(),
+                                 options.horizon));
         int64_t end_us = 0;
         if (request->has_window()) {
           FMPC_ASSIGN_OR_RETURN(nmpc_request.history, HistoryFromProto(spec, request->window()));

@@ -63,6 +63,15 @@ absl::Status CheckFractal(const fmpc::v1::FractalOptions& f) {
   FMPC_RETURN_IF_ERROR(
       CheckNonNegative("spec.fractal.soft_min_temperature", f.soft_min_temperature()));
   FMPC_RETURN_IF_ERROR(CheckNonNegative("spec.fractal.max_hold_s", f.max_hold_s()));
+  if (!std::isfinite(f.context_filter()) || f.context_filter() < 0.0 ||
+      f.context_filter() > 1.0) {
+    return Invalid("spec.fractal.context_filter",
+                   absl::StrCat("must be in [0, 1], got ", f.context_filter()));
+  }
+  if (f.neighbors() < 0 || f.neighbors() > kMaxNeighbors) {
+    return Invalid("spec.fractal.neighbors", absl::StrCat("must be in [0, ", kMaxNeighbors,
+                                                          "] (0 = default), got ", f.neighbors()));
+  }
   return absl::OkStatus();
 }
 

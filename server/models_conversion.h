@@ -22,6 +22,9 @@ inline constexpr double kDefaultEpsilon = 0.05;
 inline constexpr double kDefaultEta = 1e-4;
 inline constexpr double kDefaultSoftMinTemperature = 0.01;
 inline constexpr int kDefaultPredictionHorizon = 10;
+// Upper bound of FractalOptions.neighbors (a local fit over more representatives is no longer
+// local, and its cost grows with the square of the count).
+inline constexpr int kMaxNeighbors = 4096;
 
 // A model name: 1..128 bytes of [A-Za-z0-9_.-]. `field` names it in errors.
 absl::Status CheckModelName(absl::string_view name, absl::string_view field);

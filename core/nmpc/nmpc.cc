@@ -171,6 +171,40 @@ bool Nmpc::AcceptSolution(const MoveProblem& problem, const Eigen::VectorXd& x, 
   return true;
 }
 
+void Nmpc::ScreenRamps(const MoveProblem& problem, NmpcResult* result) const {
+  const Eigen::VectorXd du_max = OrDefault(options_.du_max, problem.nu(), kInf);
+  if (!du_max.allFinite()) return;
+  const int nu = problem.nu();
+  const int nc = problem.control_horizon();
+  double best = std::isfinite(result->objective) ? result->objective : kInf;
+  std::optional<Eigen::VectorXd> winner;
+  MoveProblem::Evaluation winner_ev;
+  for (double a : {-1.0, -0.5, 0.0, 0.5, 1.0}) {
+    for (bool held : {false, true}) {
+      if (held && (a == 0.0 || nc == 1)) continue;
+      Eigen::VectorXd x = Eigen::VectorXd::Zero(problem.num_variables());
+      for (int j = 0; j < (held ? 1 : nc); ++j) x.segment(nu * j, nu) = a * du_max;
+      x = problem.Project(x);
+      MoveProblem::Evaluation ev;
+      if (!problem.Evaluate(x, false, &ev).ok() || !std::isfinite(ev.merit)) continue;
+      if (ev.merit < best) {
+        best = ev.merit;
+        winner = std::move(x);
+        winner_ev = std::move(ev);
+      }
+    }
+  }
+  if (!winner.has_value()) return;
+  // The solver's plan stays the warm start of the next call (last_plan_ is not touched): a
+  // ramp is a one-sample answer, not a better starting point for the optimizer.
+  result->screened = true;
+  result->plan = problem.Plan(*winner);
+  result->move = result->plan.col(0);
+  result->prediction = std::move(winner_ev.prediction);
+  result->quality = std::move(winner_ev.quality);
+  result->objective = best;
+}
+
 void Nmpc::FallBack(const NmpcRequest& request, const Eigen::VectorXd& u_prev,
                     const Eigen::MatrixXd& bias, NmpcResult* result) {
   const int n0 = options_.horizon;
@@ -273,6 +307,7 @@ absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& request) {
 
   // Rungs 3 and 4.
   if (!done) FallBack(request, u_prev, result.bias, &result);
+  if (options_.screen_ramps) ScreenRamps(full, &result);
   if (!bias_note.empty()) {
     absl::StrAppend(&result.fallback_reason, result.fallback_reason.empty() ? "" : "; ", bias_note);
   }

@@ -12,6 +12,9 @@
 //                            times), clipped onto the bounds and rates around u_{k−1}
 //   rung 4  kHoldLastInput   u_{k−1}, clipped onto the bounds (moving toward them at full rate)
 //
+// With NmpcOptions::screen_ramps, simple ramp plans are screened after the ladder and replace
+// its plan when their merit is lower (NmpcResult::screened).
+//
 // Every returned move satisfies |u_k − u_{k−1}| ≤ Δu_max and u_min ≤ u_k ≤ u_max, except that
 // when u_{k−1} itself is outside the bounds by more than one rate step, u_k moves toward them
 // at full rate (see "Reachability" in problem.h).
@@ -73,6 +76,9 @@ struct NmpcResult {
   Eigen::VectorXd slack;  // per output with a soft limit (ny entries, 0 where unlimited)
   // Merit (objective with minimal slacks) of the returned plan; +inf if not evaluable.
   double objective = 0.0;
+  // True when NmpcOptions::screen_ramps replaced the ladder's plan by a screened ramp (the
+  // rung then says where the ladder ended; plan, prediction and objective are the ramp's).
+  bool screened = false;
   SolveSummary full_solve;     // rung 1 (kNotRun only if the request was rejected)
   SolveSummary relaxed_solve;  // rung 2 (kNotRun if rung 1 was usable or rung 2 is disabled)
   double wall_time_s = 0.0;    // whole call
@@ -110,6 +116,8 @@ class Nmpc {
                       NmpcResult* result);
   void FallBack(const NmpcRequest& request, const Eigen::VectorXd& u_prev,
                 const Eigen::MatrixXd& bias, NmpcResult* result);
+  // NmpcOptions::screen_ramps over `problem` (the full solve's); may replace the result's plan.
+  void ScreenRamps(const MoveProblem& problem, NmpcResult* result) const;
 
   const Predictor* predictor_;
   NmpcOptions options_;

@@ -121,6 +121,14 @@ struct NmpcOptions {
   double full_solve_time_fraction = 0.7;  // (0, 1]
   RelaxedSolveOptions relaxed;
 
+  // Multi-start by screening, a guard against the local minima of piecewise-smooth rule
+  // predictors: after the ladder, the merit of simple plans — every input ramping at a·Δu_max
+  // for the Nc moves, and a·Δu_max for the first move then held, a ∈ {±1, ±0.5, 0} — is
+  // compared with the returned plan's, and the best one's first move is applied. Costs 9
+  // predictions per call; needs finite du_max (otherwise it is skipped). The warm start of the
+  // next call stays the solver's plan.
+  bool screen_ramps = false;
+
   // Checks every field against the predictor's dimensions. INVALID_ARGUMENT names the field:
   // "horizon: must be in [1, 200], got 0".
   absl::Status Validate(int ny, int nu) const;

@@ -15,6 +15,7 @@
 #include "core/fractal/fractal_predictor.h"
 #include "core/fractal/fractal_reducer.h"
 #include "core/fractal/fractal_rule_set.h"
+#include "core/fractal/hybrid_predictor.h"
 #include "core/fractal/incremental_rules.h"
 #include "core/rules/model_spec.h"
 #include "core/rules/raw_rule_predictor.h"
@@ -213,10 +214,6 @@ absl::StatusOr<std::shared_ptr<const Predictor>> MakeRulePredictor(const ModelSp
                           RawRuleSet::DecodeBlob(std::string_view(r_blob.data(), r_blob.size())));
     return std::shared_ptr<const Predictor>(std::make_shared<RawRulePredictor>(std::move(raw)));
   }
-  if (spec.predictor() == fmpc::v1::PREDICTOR_VARIANT_HYBRID) {
-    return absl::UnimplementedError(
-        "spec.predictor: HYBRID (R1 and S blended by coverage) is not available in core yet");
-  }
   FMPC_ASSIGN_OR_RETURN(FractalRuleSet set, DecodeFractalRuleSet(std::string_view(
                                                 s_blob.data(), s_blob.size())));
   EngineeringRanges ranges;
@@ -236,9 +233,20 @@ absl::StatusOr<std::shared_ptr<const Predictor>> MakeRulePredictor(const ModelSp
   chi.variant = spec.predictor() == fmpc::v1::PREDICTOR_VARIANT_AVERAGE ? ChiVariant::kAverage
                                                                         : ChiVariant::kLocalLinear;
   chi.context_width = ContextBand(spec);
-  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<FractalRulePredictor> predictor,
+  if (chi.context_width > 0.0) chi.context_filter = spec.fractal().context_filter();
+  chi.neighbors = spec.fractal().neighbors();
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<FractalRulePredictor> fractal,
                         FractalRulePredictor::Create(std::move(set), ranges, chi));
-  return std::shared_ptr<const Predictor>(std::move(predictor));
+  if (spec.predictor() != fmpc::v1::PREDICTOR_VARIANT_HYBRID) {
+    return std::shared_ptr<const Predictor>(std::move(fractal));
+  }
+  FMPC_ASSIGN_OR_RETURN(RawRuleSet raw,
+                        RawRuleSet::DecodeBlob(std::string_view(r_blob.data(), r_blob.size())));
+  FMPC_ASSIGN_OR_RETURN(
+      std::unique_ptr<HybridRulePredictor> hybrid,
+      HybridRulePredictor::Create(std::make_shared<RawRulePredictor>(std::move(raw)),
+                                  std::shared_ptr<const Predictor>(std::move(fractal))));
+  return std::shared_ptr<const Predictor>(std::move(hybrid));
 }
 
 int64_t WindowReadSpanUs(const ModelSpec& spec) {

@@ -55,9 +55,8 @@ absl::StatusOr<BuiltRuleSet> BuildRules(const fmpc::v1::ModelSpec& spec, int mod
                                         const std::vector<TagPoints>& points,
                                         const BuildProgress& progress);
 
-// The predictor for the spec's variant from stored BLOBs (RAW uses R1, the others S).
-// UNIMPLEMENTED for PREDICTOR_VARIANT_HYBRID (not in core yet); DATA_LOSS / INVALID_ARGUMENT
-// from the decoders.
+// The predictor for the spec's variant from stored BLOBs (RAW uses R1, HYBRID both, the others
+// S). DATA_LOSS / INVALID_ARGUMENT from the decoders.
 absl::StatusOr<std::shared_ptr<const Predictor>> MakeRulePredictor(
     const fmpc::v1::ModelSpec& spec, absl::string_view r_blob, absl::string_view s_blob);
 

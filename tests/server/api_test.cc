@@ -392,6 +392,94 @@ TEST_F(Api, OptimizeMoveReturnsAMoveWithinTheInputRange) {
   EXPECT_EQ(response.rule_set_version(), 1);
 }
 
+// A known set-point schedule and ramp screening reach the solver; malformed schedules are
+// refused naming the field.
+TEST_F(Api, OptimizeMoveTakesASetPointTrajectoryAndRampScreening) {
+  fmpc::v1::OptimizeMoveRequest r;
+  r.set_model("plant");
+  auto* traj = r.add_set_point_trajectory();
+  traj->set_tag("y");
+  for (double v : {2.0, 3.0, 4.0}) traj->add_values(v);
+  auto* limit = r.mutable_overrides()->add_input_limits();
+  limit->set_tag("u");
+  limit->set_du_max(0.05);
+  r.mutable_overrides()->set_screen_ramps(true);
+  fmpc::v1::OptimizeMoveResponse response;
+  auto context = op_->NewContext();
+  grpc::Status status = op_->control().OptimizeMove(context.get(), r, &response);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(response.move_size(), 1);
+  ASSERT_EQ(response.plan_size(), 1);
+  EXPECT_EQ(response.plan(0).values(0), response.move(0).value());
+  ASSERT_EQ(response.predicted_outputs_size(), 1);
+  EXPECT_EQ(response.predicted_outputs(0).values_size(), 10);
+  if (response.summary().screened()) {
+    EXPECT_THAT(response.summary().message(), HasSubstr("ramp screening"));
+  }
+
+  fmpc::v1::OptimizeMoveRequest both = r;
+  auto* sp = both.add_set_points();
+  sp->set_tag("y");
+  sp->set_value(5.0);
+  EXPECT_THAT(Move(both).error_message(), HasSubstr("set_point_trajectory"));
+  EXPECT_EQ(Move(both).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+
+  fmpc::v1::OptimizeMoveRequest too_long = r;
+  for (int i = 0; i < 8; ++i) too_long.mutable_set_point_trajectory(0)->add_values(4.0);
+  grpc::Status s = Move(too_long);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("set_point_trajectory[0].values"));
+
+  fmpc::v1::OptimizeMoveRequest nan = r;
+  nan.mutable_set_point_trajectory(0)->set_values(1, kNaN);
+  s = Move(nan);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("set_point_trajectory[0].values[1]"));
+
+  fmpc::v1::OptimizeMoveRequest unknown = r;
+  unknown.mutable_set_point_trajectory(0)->set_tag("u");
+  s = Move(unknown);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("set_point_trajectory[0].tag"));
+}
+
+// Every predictor variant, HYBRID included, answers from the same stored rule set; the new
+// χ options are validated naming the field.
+TEST_F(Api, EveryPredictorVariantServesAndChiOptionsAreValidated) {
+  const std::vector<fmpc::v1::PredictorVariant> variants = {
+      fmpc::v1::PREDICTOR_VARIANT_AVERAGE, fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR,
+      fmpc::v1::PREDICTOR_VARIANT_CONTEXT, fmpc::v1::PREDICTOR_VARIANT_HYBRID,
+      fmpc::v1::PREDICTOR_VARIANT_RAW};
+  for (fmpc::v1::PredictorVariant v : variants) {
+    const std::string name = "variant-" + std::to_string(static_cast<int>(v));
+    fmpc::v1::ModelSpec spec = testing::FirstOrderModel(name);
+    spec.set_predictor(v);
+    spec.mutable_fractal()->set_context_filter(0.5);
+    spec.mutable_fractal()->set_neighbors(12);
+    ASSERT_TRUE(Create(spec).ok()) << name;
+    absl::StatusOr<fmpc::v1::BuildStatistics> built = testing::Rebuild(*admin_, name);
+    ASSERT_TRUE(built.ok()) << name << ": " << built.status();
+    fmpc::v1::PredictRequest p = GoodPredict();
+    p.set_model(name);
+    fmpc::v1::PredictResponse response;
+    auto context = op_->NewContext();
+    grpc::Status status = op_->control().Predict(context.get(), p, &response);
+    ASSERT_TRUE(status.ok()) << name << ": " << status.error_message();
+    ASSERT_EQ(response.predicted_outputs_size(), 1);
+    for (double y : response.predicted_outputs(0).values()) EXPECT_TRUE(std::isfinite(y)) << name;
+  }
+  fmpc::v1::ModelSpec bad = testing::FirstOrderModel("bad-filter");
+  bad.mutable_fractal()->set_context_filter(1.5);
+  grpc::Status s = Create(bad);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("spec.fractal.context_filter"));
+  bad = testing::FirstOrderModel("bad-neighbors");
+  bad.mutable_fractal()->set_neighbors(-1);
+  s = Create(bad);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("spec.fractal.neighbors"));
+}
+
 using Rebuild = Api;
 
 // Rebuilds swap the active rule set while Predict calls run: every call answers OK from a

@@ -441,5 +441,74 @@ TEST(Nmpc, WarmStartNeedsFewerIterations) {
   EXPECT_LT(later, first);
 }
 
+// A predictor whose Jacobian is zero: the extreme of a piecewise-constant rule model, where
+// the optimizer sees no descent direction at all and stops where it started.
+class FlatJacobianPredictor final : public Predictor {
+ public:
+  explicit FlatJacobianPredictor(const Predictor* inner) : inner_(inner) {}
+  int ny() const override { return inner_->ny(); }
+  int nu() const override { return inner_->nu(); }
+  int output_order() const override { return inner_->output_order(); }
+  int input_order() const override { return inner_->input_order(); }
+  absl::Status Predict(const History& history, const Eigen::MatrixXd& plan,
+                       Eigen::MatrixXd* prediction, Eigen::MatrixXd* jacobian,
+                       PredictionQuality* quality) const override {
+    const absl::Status s = inner_->Predict(history, plan, prediction, jacobian, quality);
+    if (jacobian != nullptr) jacobian->setZero();
+    return s;
+  }
+
+ private:
+  const Predictor* inner_;
+};
+
+TEST(Nmpc, RampScreeningEscapesAFlatModelAndReportsIt) {
+  const LinearPredictor model = SisoArx();
+  const FlatJacobianPredictor flat(&model);
+  NmpcOptions options;
+  options.horizon = 10;
+  options.control_horizon = 3;
+  options.u_min = Eigen::VectorXd::Constant(1, -1.0);
+  options.u_max = Eigen::VectorXd::Constant(1, 1.0);
+  options.du_max = Eigen::VectorXd::Constant(1, 0.2);
+  NmpcRequest request;
+  request.history.y = Eigen::MatrixXd::Zero(1, 2);
+  request.history.u = Eigen::MatrixXd::Zero(1, 1);
+  request.setpoint = Eigen::MatrixXd::Constant(1, 1, 1.0);
+
+  auto plain = Nmpc::Create(&flat, options);
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  absl::StatusOr<NmpcResult> stuck = (*plain)->OptimizeMove(request);
+  ASSERT_TRUE(stuck.ok()) << stuck.status();
+  EXPECT_FALSE(stuck->screened);
+  EXPECT_NEAR(stuck->move[0], 0.0, 1e-9);  // no gradient: the solver does not move
+
+  options.screen_ramps = true;
+  auto screened = Nmpc::Create(&flat, options);
+  ASSERT_TRUE(screened.ok()) << screened.status();
+  absl::StatusOr<NmpcResult> r = (*screened)->OptimizeMove(request);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_TRUE(r->screened);
+  // The set point needs more input: the chosen ramp climbs, within the rate limit.
+  EXPECT_GT(r->move[0], 0.05);
+  EXPECT_LE(r->move[0], 0.2 + 1e-12);
+  EXPECT_LT(r->objective, stuck->objective);
+  // The reported plan and prediction are the applied ramp's.
+  ASSERT_EQ(r->plan.cols(), 10);
+  EXPECT_NEAR(r->plan(0, 0), r->move[0], 1e-12);
+  for (int j = 3; j < 10; ++j) EXPECT_EQ(r->plan(0, j), r->plan(0, 2)) << j;  // held after Nc
+  Eigen::MatrixXd expected;
+  ASSERT_TRUE(model.Predict(request.history, r->plan, &expected, nullptr, nullptr).ok());
+  EXPECT_LT((r->prediction - expected).cwiseAbs().maxCoeff(), 1e-12);
+
+  // Without finite rate limits there is no ramp to screen: the flag is ignored.
+  options.du_max = Eigen::VectorXd();
+  auto unlimited = Nmpc::Create(&flat, options);
+  ASSERT_TRUE(unlimited.ok()) << unlimited.status();
+  absl::StatusOr<NmpcResult> u = (*unlimited)->OptimizeMove(request);
+  ASSERT_TRUE(u.ok()) << u.status();
+  EXPECT_FALSE(u->screened);
+}
+
 }  // namespace
 }  // namespace fmpc
