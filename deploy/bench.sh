@@ -5,8 +5,9 @@
 #   3. fmpc-server on a temporary SQLite file on a loopback port, and fmpc-bench against it:
 #      health (1 and 8 clients), ingest (1 and 4 clients), and predict/optimize when a model with
 #      an active rule set could be prepared (CSTR identification run via fmpc-plant + fmpc);
-#   4. a summary table on stdout, also written between the markers in docs/BENCHMARKS.md
-#      (FMPC_BENCH_NO_DOCS=1 leaves the docs alone).
+#   4. a summary table on stdout, also written between the markers in docs/BENCHMARKS.md, and
+#      the targets of DESIGN §7 as ratios measured in this one run, written between the markers
+#      of docs/PERFORMANCE.md (FMPC_BENCH_NO_DOCS=1 leaves the docs alone).
 # Environment: FMPC_BUILD_DIR (default build/), FMPC_BENCH_OUT (default out/bench/),
 # FMPC_BENCH_MIN_TIME (Google Benchmark seconds per case, default 0.05),
 # FMPC_BENCH_SECONDS (fmpc-bench measured seconds per run, default 3), FMPC_BENCH_WARMUP (1).
@@ -102,39 +103,36 @@ else
       >"$out/$label.server_cpu"
   }
 
-  # Model for predict/optimize: the CSTR identification run (DESIGN §8), ingested through the
-  # server and rebuilt into an active rule set. Every step is optional: a missing tool skips it.
+  # Models for predict/optimize: the CSTR identification run of the quick start (A_i = 1.00,
+  # 4000 APRBS samples around 420 K, streamed by `fmpc-plant identify`), rebuilt twice from the
+  # same samples: "cstr" with the Fig. 7 fractal tuning (deploy/models/cstr.toml) and "cstr_r1",
+  # the same spec answered by the raw rules R1 (PREDICTOR_VARIANT_RAW), so that OptimizeMove with
+  # S and with R1 run at the same horizon, on the same window, in the same run.
   model=""
+  raw_model=""
   plant_bin="$build/plants/fmpc-plant"
   cli_bin="$build/client/fmpc"
-  if [ -x "$plant_bin" ] && [ -x "$cli_bin" ]; then
-    if "$plant_bin" simulate --plant cstr --scenario ident_cstr --controller none \
-        --out "$tmp/ident" >"$out/prepare_model.log" 2>&1; then
-      # Segment 0 (A_i = 1.0, the build condition of DESIGN §8; 2000 samples at Ts = 15 s) as
-      # historian samples starting 24 h ago; its newest samples form the window.
-      csv="$(find "$tmp/ident" -name '*segment0*.csv' | head -1)"
-      base_us=$(( $(date +%s) * 1000000 - 24 * 3600 * 1000000 ))
-      awk -F, -v base="$base_us" '
-        NR == 1 { for (i = 1; i <= NF; i++) col[$i] = i; next }
-        { ts = sprintf("%.0f", base + $col["t"] * 1e6)
-          print "R," ts "," $col["R_measured"]; print "T_i," ts "," $col["T_i"] }' \
-        "$csv" >"$tmp/ident_samples.csv"
-      if "$cli_bin" --server "$addr" ingest --csv "$tmp/ident_samples.csv" \
-            >>"$out/prepare_model.log" 2>&1 &&
-         "$cli_bin" --server "$addr" model create --name bench_cstr \
-            --output R:0.40:0.56:mol/L --input T_i:400:450:K --ts 15 --n 3 --m 3 \
-            >>"$out/prepare_model.log" 2>&1 &&
-         "$cli_bin" --server "$addr" --timeout 600 rules rebuild bench_cstr \
-            >>"$out/prepare_model.log" 2>&1; then
-        model=bench_cstr
-      else
-        note "skip predict/optimize: model preparation failed ($(tail -1 "$out/prepare_model.log"))"
-      fi
+  spec="$root/deploy/models/cstr.toml"
+  if [ -x "$plant_bin" ] && [ -x "$cli_bin" ] && [ -f "$spec" ]; then
+    sed -e 's/^name = "cstr"/name = "cstr_r1"/' \
+        -e 's/^predictor = .*/predictor = "PREDICTOR_VARIANT_RAW"/' "$spec" >"$tmp/cstr_r1.toml"
+    if "$plant_bin" identify --plant cstr --server "$addr" --disturbance 1.0 --samples 4000 \
+          --center 420 --amplitude 15 >"$out/prepare_model.log" 2>&1 &&
+       "$cli_bin" --server "$addr" model create --spec "$spec" >>"$out/prepare_model.log" 2>&1 &&
+       "$cli_bin" --server "$addr" model create --spec "$tmp/cstr_r1.toml" \
+          >>"$out/prepare_model.log" 2>&1 &&
+       "$cli_bin" --server "$addr" --timeout 600 rules rebuild cstr >>"$out/prepare_model.log" 2>&1 &&
+       "$cli_bin" --server "$addr" --timeout 600 rules rebuild cstr_r1 \
+          >>"$out/prepare_model.log" 2>&1; then
+      model=cstr
+      raw_model=cstr_r1
+      "$cli_bin" --server "$addr" --json rules stats cstr >"$out/rules_stats.json" 2>>"$out/prepare_model.log" ||
+        note "rules stats failed ($(tail -1 "$out/prepare_model.log"))"
     else
-      note "skip predict/optimize: fmpc-plant simulate failed ($(tail -1 "$out/prepare_model.log"))"
+      note "skip predict/optimize: model preparation failed ($(tail -1 "$out/prepare_model.log"))"
     fi
   else
-    note "skip predict/optimize: need $plant_bin and $cli_bin to prepare a model"
+    note "skip predict/optimize: need $plant_bin, $cli_bin and $spec to prepare a model"
   fi
 
   run_bench health_c1 --rpc health --clients 1
@@ -142,7 +140,12 @@ else
     # Same run as health_c1: DESIGN §7 compares predict's p50 with the empty call's.
     run_bench predict_c1 --rpc predict --model "$model" --clients 1
     run_bench predict_window_c1 --rpc predict --model "$model" --clients 1 --window-from-request
+    # Predict throughput against clients (the scaling table of DESIGN §7).
+    for c in 4 16 64; do
+      run_bench "predict_c$c" --rpc predict --model "$model" --clients "$c"
+    done
     run_bench optimize_c1 --rpc optimize --model "$model" --clients 1
+    run_bench optimize_r1_c1 --rpc optimize --model "$raw_model" --clients 1
   fi
   run_bench health_c8 --rpc health --clients 8
   run_bench health_c8_shared --rpc health --clients 8 --channels shared
@@ -208,9 +211,98 @@ if rows:
     print("|---|---|---|")
     print("\n".join(rows))
 EOF
+# The targets of DESIGN §7 as ratios, each from this one run (docs/PERFORMANCE.md).
+python3 - "$out" >"$out/targets.md" <<'EOF2'
+import json, os, sys
+out = sys.argv[1]
+
+def grpc(label):
+    try:
+        with open(os.path.join(out, label + ".json")) as f:
+            return json.loads(f.readline())
+    except (OSError, ValueError):
+        return None
+
+def gbench(program, prefix):
+    try:
+        with open(os.path.join(out, program + ".json")) as f:
+            data = json.load(f)
+    except (OSError, ValueError):
+        return []
+    return [b for b in data.get("benchmarks", [])
+            if b["name"].startswith(prefix) and b.get("run_type") != "aggregate"
+            and not b.get("error_occurred")]
+
+def ms(b):
+    scale = {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}[b.get("time_unit", "ns")]
+    return b["real_time"] * scale
+
+rows = []
+def row(what, target, measured, ok):
+    status = "—" if ok is None else ("met" if ok else "**missed**")
+    rows.append(f"| {what} | {target} | {measured} | {status} |")
+
+h, p = grpc("health_c1"), grpc("predict_c1")
+if h and p and h["p50_us"] > 0:
+    r = p["p50_us"] / h["p50_us"]
+    row("Predict p50 / empty unary call p50 (1 client)", "≤ 1.5×",
+        f"{p['p50_us']} µs / {h['p50_us']} µs = {r:.2f}×", r <= 1.5)
+o, o1 = grpc("optimize_c1"), grpc("optimize_r1_c1")
+if o:
+    row("OptimizeMove SISO CSTR, N0 = 10, S, over gRPC", "p50 < 2 ms",
+        f"p50 {o['p50_us'] / 1000:.2f} ms, p99 {o['p99_us'] / 1000:.2f} ms", o["p50_us"] < 2000)
+if o and o1 and o["p50_us"] > 0:
+    r = o1["p50_us"] / o["p50_us"]
+    row("OptimizeMove with R1 / with S, same horizon and window", "≥ 10×",
+        f"{o1['p50_us'] / 1000:.2f} ms / {o['p50_us'] / 1000:.2f} ms = {r:.2f}×", r >= 10)
+ing = grpc("ingest_c4") or grpc("ingest_c1")
+raw = [b for b in gbench("fmpc_storage_bench", "BM_RawInsert") if "items_per_second" in b]
+if ing and "samples_per_s" in ing:
+    best_raw = max(raw, key=lambda b: b["items_per_second"]) if raw else None
+    text = f"{ing['samples_per_s']:,.0f} samples/s over gRPC ({ing['clients']} cl.)"
+    if best_raw:
+        text += (f"; raw batched INSERT into the same schema, same disk: "
+                 f"{best_raw['items_per_second']:,.0f}/s ({best_raw['name']}) = "
+                 f"{ing['samples_per_s'] / best_raw['items_per_second']:.2f}× of raw")
+    row("Ingest, batched stream, durable", "≥ 500,000 samples/s", text,
+        ing["samples_per_s"] >= 500000)
+try:
+    with open(os.path.join(out, "rules_stats.json")) as f:
+        st = json.load(f)
+    rm = float(st.get("rMemoryBytes", st.get("r_memory_bytes", 0)))
+    sm = float(st.get("sMemoryBytes", st.get("s_memory_bytes", 0)))
+    rc = st.get("rawRuleCount", st.get("raw_rule_count", "?"))
+    sc = st.get("fractalRuleCount", st.get("fractal_rule_count", "?"))
+    if sm > 0:
+        row("memory S vs R, SISO CSTR (the served model)", "≥ 50×",
+            f"{rm:,.0f} B ({rc} rules) / {sm:,.0f} B ({sc} representatives) = {rm / sm:.1f}×",
+            rm / sm >= 50)
+except (OSError, ValueError):
+    pass
+for b in gbench("fmpc_fractal_bench", "BM_Tau/1000000"):
+    row(f"τ on 10⁶ rules ({b['name']})", "< 1 s", f"{ms(b) / 1000:.3f} s", ms(b) < 1000)
+for b in gbench("fmpc_plants_bench", "BM_ColumnSimulation"):
+    if "sim_min_per_s" in b:
+        f = b["sim_min_per_s"] * 60
+        row(f"column simulation ({b['name']}, {b.get('label', '')})", "≥ 1000× real time",
+            f"{f:,.0f}×", f >= 1000)
+print("| target (DESIGN §7) | target | measured in this run | status |")
+print("|---|---|---|---|")
+print("\n".join(rows))
+scaling = [(c, grpc(f"predict_c{c}")) for c in (1, 4, 16, 64)]
+scaling = [(c, r) for c, r in scaling if r]
+if scaling:
+    print()
+    print("| Predict clients | p50 µs | p99 µs | calls/s | errors |")
+    print("|---|---|---|---|---|")
+    for c, r in scaling:
+        print(f"| {c} | {r['p50_us']} | {r['p99_us']} | {r['rps']:,.0f} | {r['errors']} |")
+EOF2
 machine="$(nproc) CPU(s), load average $(cut -d' ' -f1-3 /proc/loadavg), $(date -u +%Y-%m-%dT%H:%MZ)"
 echo
 echo "Machine: $machine"
+cat "$out/targets.md"
+echo
 cat "$summary"
 [ -f "$out/notes.txt" ] && cat "$out/notes.txt"
 
@@ -232,5 +324,21 @@ if [ "${FMPC_BENCH_NO_DOCS:-0}" != 1 ] && grep -q '<!-- BEGIN deploy/bench.sh --
   } >"$tmp/doc.md"
   cp "$tmp/doc.md" "$doc"
   echo "bench.sh: tables written to docs/BENCHMARKS.md" >&2
+fi
+perf="$root/docs/PERFORMANCE.md"
+if [ "${FMPC_BENCH_NO_DOCS:-0}" != 1 ] && grep -q '<!-- BEGIN deploy/bench.sh -->' "$perf"; then
+  {
+    sed -n '1,/<!-- BEGIN deploy\/bench.sh -->/p' "$perf"
+    echo
+    echo "Generated by \`deploy/bench.sh\` — $(uname -m), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $machine."
+    echo
+    cat "$out/targets.md"
+    echo
+    echo "Every program's raw table: docs/BENCHMARKS.md and \`$out\`."
+    echo
+    sed -n '/<!-- END deploy\/bench.sh -->/,$p' "$perf"
+  } >"$tmp/perf.md"
+  cp "$tmp/perf.md" "$perf"
+  echo "bench.sh: targets written to docs/PERFORMANCE.md" >&2
 fi
 exit $((failures > 0))
