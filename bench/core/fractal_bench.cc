@@ -4,6 +4,10 @@
 //
 //   fmpc_fractal_bench [--benchmark_filter=...]
 #include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -36,6 +40,7 @@ void BM_Tau(benchmark::State& state) {
   o.mode = state.range(1) == 0 ? SimilarityMode::kJoint : SimilarityMode::kOutputs;
   o.keep_scales = state.range(2) != 0;
   ReductionSummary summary;
+  std::optional<FractalRuleSet> last;
   for (auto _ : state) {
     auto s = ReduceRules(rules, o, &summary);
     if (!s.ok() || s->rules_represented() != rules.size() || s->size() >= rules.size() ||
@@ -47,6 +52,15 @@ void BM_Tau(benchmark::State& state) {
     state.counters["S"] = static_cast<double>(s->size());
     state.counters["R_over_S_bytes"] =
         static_cast<double>(rules.bytes()) / static_cast<double>(s->bytes());
+    last = *std::move(s);
+  }
+  // Fingerprint of S (FNV-1a of its blob, 32 bits): equal across builds iff S is bit-identical.
+  if (last) {
+    uint32_t h = 2166136261u;
+    for (char ch : EncodeFractalRuleSet(*last)) {
+      h = (h ^ static_cast<uint8_t>(ch)) * 16777619u;
+    }
+    state.counters["S_fnv"] = static_cast<double>(h);
   }
   state.counters["R"] = static_cast<double>(rules.size());
   state.SetItemsProcessed(state.iterations() * rules.size());
@@ -94,9 +108,15 @@ void BM_Chi10Step(benchmark::State& state) {
   }
   double out[10];
   double se = 0.0;
+  uint32_t fnv = 2166136261u;  // fingerprint of every predicted bit (equal iff identical)
   for (const Window& w : windows) {
     chi->Predict(w.yh, w.uh, w.plan, 10, out, nullptr);
     se += (out[9] - w.truth) * (out[9] - w.truth);
+    for (double v : out) {
+      uint64_t bits;
+      std::memcpy(&bits, &v, sizeof bits);
+      for (int b = 0; b < 8; ++b) fnv = (fnv ^ static_cast<uint8_t>(bits >> (8 * b))) * 16777619u;
+    }
   }
   const double rmse = std::sqrt(se / static_cast<double>(windows.size()));
   if (!(rmse < 0.03)) {
@@ -111,6 +131,7 @@ void BM_Chi10Step(benchmark::State& state) {
   }
   state.counters["S"] = static_cast<double>(s->size());
   state.counters["rmse"] = rmse;
+  state.counters["pred_fnv"] = static_cast<double>(fnv);
 }
 // 0: average, 1: local_linear + filtered context, 2: scheduled_linear + filtered context.
 BENCHMARK(BM_Chi10Step)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <utility>
 
@@ -83,6 +84,26 @@ bool CholeskySolve(std::vector<T>& a, std::vector<T>& b, int dim, int rhs) {
   }
   return true;
 }
+
+// Per-thread buffers of χ, so that a prediction does not allocate once they have grown
+// (Predict is const and may run on several threads at once).
+struct CandidateScratch {
+  std::vector<uint32_t> ids;
+  std::vector<std::pair<double, Eigen::Index>> ranked;
+  std::vector<double> cosines;
+};
+CandidateScratch& Scratch() {
+  thread_local CandidateScratch scratch;
+  return scratch;
+}
+template <typename T>
+std::vector<T>& ScalarScratch(int which) {
+  thread_local std::vector<T> buffers[3];
+  return buffers[which];
+}
+
+// Leaf size of χ's direction index (small sets: short leaves, tight boxes).
+constexpr int kChiLeafSize = 32;
 
 }  // namespace
 
@@ -187,6 +208,40 @@ absl::StatusOr<FractalChi> FractalChi::Create(FractalRuleSet set_in, const ChiOp
     a.diagonal().array() += 1e-9 * a.trace() + 1e-300;
     chi.prior_ = a.ldlt().solve(chi.unit_ * t.transpose());
   }
+  {
+    chi.fold_ = !set.options.positive_scale_only;
+    const size_t pu = static_cast<size_t>(chi.p_);
+    const size_t nctx = o.context_width > 0.0 ? static_cast<size_t>(l.nu) : 0;
+    const size_t row = pu + nctx;
+    std::vector<double> pts(static_cast<size_t>(chi.unit_.cols()) * row);
+    for (Eigen::Index j = 0; j < chi.unit_.cols(); ++j) {
+      const double flip = chi.fold_ && chi.unit_(0, j) < 0.0 ? -1.0 : 1.0;
+      double* pt = &pts[static_cast<size_t>(j) * row];
+      for (size_t i = 0; i < pu; ++i) pt[i] = flip * chi.unit_(static_cast<Eigen::Index>(i), j);
+      for (size_t i = 0; i < nctx; ++i) pt[pu + i] = chi.level_(static_cast<Eigen::Index>(i), j);
+    }
+    chi.index_ = internal::DirectionTree<double>(std::move(pts), static_cast<int>(row), kChiLeafSize);
+    // sin θ < support ⇔ |cos θ| > √(1 − support²) ⇔ folded chord² < 2 − 2√(1 − support²);
+    // inflated for rounding (the candidates are re-tested on their cosines).
+    const double support = o.support;
+    chi.support_chord_sq_ = (2.0 - 2.0 * std::sqrt(1.0 - support * support)) * (1.0 + 1e-6) + 1e-12;
+  }
+  if (o.context_width > 0.0 && l.nu == 1) {
+    const Eigen::Index a = chi.level_.cols();
+    chi.by_level_.resize(static_cast<size_t>(a));
+    std::iota(chi.by_level_.begin(), chi.by_level_.end(), 0u);
+    std::sort(chi.by_level_.begin(), chi.by_level_.end(), [&](uint32_t x, uint32_t y) {
+      const double lx = chi.level_(0, x), ly = chi.level_(0, y);
+      return lx != ly ? lx < ly : x < y;
+    });
+    chi.sorted_level_.resize(static_cast<size_t>(a));
+    chi.sorted_unit_.resize(chi.p_, a);
+    for (Eigen::Index i = 0; i < a; ++i) {
+      const Eigen::Index s = static_cast<Eigen::Index>(chi.by_level_[static_cast<size_t>(i)]);
+      chi.sorted_level_[static_cast<size_t>(i)] = chi.level_(0, s);
+      chi.sorted_unit_.col(i) = chi.unit_.col(s);
+    }
+  }
   chi.level_lo_ = chi.level_.minCoeff();
   chi.level_hi_ = chi.level_.maxCoeff();
   if (o.variant == ChiVariant::kScheduledLinear && l.nu == 1) {
@@ -230,6 +285,66 @@ void FractalChi::FitAtLevel(const double* level, double* theta, double* mass) co
   a.diagonal().array() += lambda;
   b += lambda * prior_;
   th = a.selfadjointView<Eigen::Lower>().ldlt().solve(b);
+}
+
+double FractalChi::Cosine(const double* qhat, Eigen::Index s) const {
+  const double* k = &unit_(0, s);
+  double cs = 0.0;
+  for (int i = 0; i < p_; ++i) cs += k[i] * qhat[i];
+  return cs;
+}
+
+void FractalChi::Candidates(const double* qhat, double radius_sq, const double* level,
+                            std::vector<uint32_t>* ids) const {
+  ids->clear();
+  const uint32_t count = static_cast<uint32_t>(unit_.cols());
+  const bool slab = level != nullptr && options_.context_width > 0.0;
+  if (radius_sq >= 1.0 && !slab) {
+    for (uint32_t s = 0; s < count; ++s) ids->push_back(s);
+    return;
+  }
+  constexpr int kStack = 64;
+  double qbuf[kStack], lobuf[16], hibuf[16];
+  std::vector<double> heap;
+  double* qf = qbuf;
+  double* slab_lo = lobuf;
+  double* slab_hi = hibuf;
+  const int nu = set_.layout.nu;
+  if (p_ > kStack || nu > 16) {
+    heap.resize(static_cast<size_t>(index_.dim() + 2 * nu));
+    qf = heap.data();
+    slab_lo = qf + index_.dim();
+    slab_hi = slab_lo + nu;
+  }
+  const double flip = fold_ && qhat[0] < 0.0 ? -1.0 : 1.0;
+  for (int i = 0; i < p_; ++i) qf[i] = flip * qhat[i];
+  if (slab) {
+    // A superset of ‖u − u_s‖ < w (the exact test is the caller's).
+    const double w = options_.context_width * (1.0 + 1e-9) + 1e-12;
+    for (int i = 0; i < nu; ++i) {
+      slab_lo[i] = level[i] - w;
+      slab_hi[i] = level[i] + w;
+    }
+  }
+  const bool all = radius_sq >= 1.0;  // slab only: one query, no direction bound
+  const double r2 = all ? std::numeric_limits<double>::infinity() : radius_sq;
+  auto leaf = [&](uint32_t begin, uint32_t end, uint32_t) {
+    for (uint32_t slot = begin; slot < end; ++slot) {
+      const double* pt = index_.point(slot);
+      double d2 = 0.0;
+      for (int i = 0; i < p_; ++i) d2 += (pt[i] - qf[i]) * (pt[i] - qf[i]);
+      if (d2 <= r2) ids->push_back(index_.id(slot));
+    }
+  };
+  index_.ForEachLeafInSlab(qf, r2, p_, slab ? slab_lo : nullptr, slab ? slab_hi : nullptr, leaf);
+  // The opposite direction, folded, lies within the radius only if q̂ is that close to the fold
+  // (x_0 = 0); with radius < 1 the two queries cannot return the same representative.
+  if (!all && fold_ && qf[0] * qf[0] < r2) {
+    for (int i = 0; i < p_; ++i) qf[i] = -qf[i];
+    index_.ForEachLeafInSlab(qf, r2, p_, slab ? slab_lo : nullptr, slab ? slab_hi : nullptr,
+                             leaf);
+  }
+  std::sort(ids->begin(), ids->end());
 }
 
 template <typename T>
@@ -327,14 +442,20 @@ ChiStepInfo FractalChi::Increment(const T* h, const T* c, const T* u_now, T* o) 
     return ChiStepInfo{0.0, true};
   }
   if (options_.variant == ChiVariant::kScheduledLinear) return Scheduled(q, u_level, o);
-  // Directions: cos θ_s = ⟨q̂, k̂_s⟩ for all representatives in one matrix-vector product.
-  Eigen::VectorXd qv(p_);
-  for (int i = 0; i < p_; ++i) qv[i] = Value(q[i]);
-  qv /= std::sqrt(Value(nq2));
-  std::vector<double> cosines(static_cast<size_t>(unit_.cols()));
-  Eigen::Map<Eigen::VectorXd>(cosines.data(), unit_.cols()).noalias() = unit_.transpose() * qv;
+  // q̂ = q/‖q‖; candidates come from the direction index, not a scan over S.
+  double qbuf_hat[64];
+  std::vector<double> qheap_hat;
+  double* qhat = qbuf_hat;
+  if (p_ > 64) {
+    qheap_hat.resize(static_cast<size_t>(p_));
+    qhat = qheap_hat.data();
+  }
+  {
+    const double nq = std::sqrt(Value(nq2));
+    for (int i = 0; i < p_; ++i) qhat[i] = Value(q[i]) / nq;
+  }
   if (options_.variant == ChiVariant::kLocalLinear) {
-    const ChiStepInfo info = LocalLinear(q, c, u_level, nq2, cosines, o);
+    const ChiStepInfo info = LocalLinear(q, c, u_level, nq2, qhat, o);
     if (info.coverage >= 0.0) return info;  // negative: too few candidates, use the average
   }
   const bool positive = set_.options.positive_scale_only;
@@ -343,27 +464,22 @@ ChiStepInfo FractalChi::Increment(const T* h, const T* c, const T* u_now, T* o) 
   T den(0.0);
   for (int i = 0; i < l.ny; ++i) o[i] = T(0.0);
   double mu_sum = 0.0;
-  Eigen::Index best = -1;
-  double best_abs_cos = -1.0;
-  for (Eigen::Index s = 0; s < unit_.cols(); ++s) {
-    const double cs = cosines[static_cast<size_t>(s)];
+  // Every representative with sin θ < support (the only ones that can fire), ascending.
+  std::vector<uint32_t>& ids = Scratch().ids;
+  double lv[16];
+  std::vector<double> lheap_v;
+  double* level_v = lv;
+  if (l.nu > 16) {
+    lheap_v.resize(static_cast<size_t>(l.nu));
+    level_v = lheap_v.data();
+  }
+  for (int i = 0; i < l.nu; ++i) level_v[i] = Value(u_level[i]);
+  Candidates(qhat, support_chord_sq_, level_v, &ids);
+  for (const uint32_t id : ids) {
+    const Eigen::Index s = static_cast<Eigen::Index>(id);
+    const double cs = Cosine(qhat, s);
     if (positive && cs <= 0.0) continue;
     const double c2 = cs * cs;
-    if (c2 > best_abs_cos) {
-      // Fallback candidate: only among the ones the context and the pattern admit.
-      bool admissible = true;
-      if (options_.context_width > 0.0) {
-        admissible = Value(ContextKernel(u_level, &level_(0, s), l.nu, options_.context_width)) > 0.0;
-      }
-      if (admissible && outputs_) {
-        admissible = Value(ControlMembership(c, &ctrl_(0, s), l.c_size(),
-                                             set_.options.control_quantum)) > 0.0;
-      }
-      if (admissible) {
-        best_abs_cos = c2;
-        best = s;
-      }
-    }
     if (c2 <= cos_support2) continue;
     T dot(0.0);
     for (int i = 0; i < p_; ++i) dot += q[i] * known_(i, s);
@@ -388,6 +504,27 @@ ChiStepInfo FractalChi::Increment(const T* h, const T* c, const T* u_now, T* o) 
   if (den > 0.0) {
     for (int i = 0; i < l.ny; ++i) o[i] /= den;
     return ChiStepInfo{std::min(1.0, mu_sum), false};
+  }
+  // Nothing fired (rare: an extrapolation): the best-aligned admissible representative of all.
+  Eigen::Index best = -1;
+  double best_abs_cos = -1.0;
+  for (Eigen::Index s = 0; s < unit_.cols(); ++s) {
+    const double cs = Cosine(qhat, s);
+    if (positive && cs <= 0.0) continue;
+    const double c2 = cs * cs;
+    if (!(c2 > best_abs_cos)) continue;
+    bool admissible = true;
+    if (options_.context_width > 0.0) {
+      admissible = Value(ContextKernel(u_level, &level_(0, s), l.nu, options_.context_width)) > 0.0;
+    }
+    if (admissible && outputs_) {
+      admissible = Value(ControlMembership(c, &ctrl_(0, s), l.c_size(),
+                                           set_.options.control_quantum)) > 0.0;
+    }
+    if (admissible) {
+      best_abs_cos = c2;
+      best = s;
+    }
   }
   if (best < 0) best = 0;
   T dot(0.0);
@@ -440,32 +577,91 @@ ChiStepInfo FractalChi::Scheduled(const T* q, const T* u_level, T* o) const {
 
 template <typename T>
 ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, const T& nq2,
-                                    const std::vector<double>& cosines, T* o) const {
+                                    const double* qhat, T* o) const {
   const IncrementalLayout& l = set_.layout;
   const bool positive = set_.options.positive_scale_only;
-  // Candidates admitted by the context and the control pattern, by increasing residual ρ².
-  std::vector<std::pair<double, Eigen::Index>> cand;
-  cand.reserve(cosines.size());
-  for (Eigen::Index s = 0; s < unit_.cols(); ++s) {
-    const double cs = cosines[static_cast<size_t>(s)];
-    if (positive && cs <= 0.0) continue;
-    if (options_.context_width > 0.0 &&
-        !(Value(ContextKernel(u_level, &level_(0, s), l.nu, options_.context_width)) > 0.0)) {
-      continue;
-    }
-    if (outputs_ && !(Value(ControlMembership(c, &ctrl_(0, s), l.c_size(),
-                                              set_.options.control_quantum)) > 0.0)) {
-      continue;
-    }
-    cand.emplace_back(std::max(0.0, 1.0 - cs * cs), s);
+  // Admissibility (context, control pattern) only depends on values.
+  double ubuf[16], cbuf[64];
+  std::vector<double> uheap, cheap;
+  double* uv = ubuf;
+  double* cv = cbuf;
+  if (l.nu > 16) {
+    uheap.resize(static_cast<size_t>(l.nu));
+    uv = uheap.data();
   }
+  if (l.c_size() > 64) {
+    cheap.resize(static_cast<size_t>(l.c_size()));
+    cv = cheap.data();
+  }
+  for (int i = 0; i < l.nu; ++i) uv[i] = Value(u_level[i]);
+  for (int i = 0; i < l.c_size(); ++i) cv[i] = Value(c[i]);
+  // The admissible representatives of smallest residual ρ² = 1 − cos² (ties by index, i.e.
+  // the order of (ρ², s) pairs): the K + 1 smallest are kept in `best`, ascending, as they are
+  // found. With a context on one input the admissible ones are a contiguous run of the
+  // representatives sorted by level (the kernel is monotone in |u − u_s|): only that run is
+  // scanned, its cosines in one matrix-vector product. Otherwise all are.
   const size_t k = static_cast<size_t>(options_.neighbors);
-  if (cand.size() < static_cast<size_t>(p_ + 1)) return ChiStepInfo{-1.0, false};
-  const size_t used = std::min(k, cand.size() - 1);
-  std::nth_element(cand.begin(), cand.begin() + static_cast<std::ptrdiff_t>(used), cand.end());
-  // Bandwidth from the first representative left out, so that weights vanish continuously as
-  // representatives enter or leave the neighbourhood.
-  const Eigen::Index edge = cand[used].second;
+  CandidateScratch& scratch = Scratch();
+  std::vector<std::pair<double, Eigen::Index>>& best = scratch.ranked;
+  best.clear();
+  size_t admissible = 0;
+  const Eigen::Map<const Eigen::VectorXd> qv(qhat, p_);
+  auto consider = [&](Eigen::Index s, double cs) {
+    if (positive && cs <= 0.0) return;
+    if (outputs_ &&
+        !(ControlMembership(cv, &ctrl_(0, s), l.c_size(), set_.options.control_quantum) > 0.0)) {
+      return;
+    }
+    ++admissible;
+    const std::pair<double, Eigen::Index> key(std::max(0.0, 1.0 - cs * cs), s);
+    if (best.size() == k + 1) {
+      if (key.first > best.back().first || !(key < best.back())) return;
+      best.pop_back();
+    }
+    best.insert(std::upper_bound(best.begin(), best.end(), key), key);
+  };
+  std::vector<double>& cosines = scratch.cosines;
+  if (!by_level_.empty()) {
+    const double u = uv[0];
+    const double w2 = options_.context_width * options_.context_width;
+    auto inside = [&](double us) {
+      const double d = u - us;
+      return d * d < w2;
+    };
+    const auto first = std::partition_point(sorted_level_.begin(), sorted_level_.end(),
+                                            [&](double us) { return us < u && !inside(us); });
+    const auto last = std::partition_point(first, sorted_level_.end(),
+                                           [&](double us) { return us <= u || inside(us); });
+    const Eigen::Index begin = first - sorted_level_.begin();
+    const Eigen::Index n = last - first;
+    cosines.resize(static_cast<size_t>(n));
+    Eigen::Map<Eigen::VectorXd>(cosines.data(), n).noalias() =
+        sorted_unit_.middleCols(begin, n).transpose() * qv;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      consider(static_cast<Eigen::Index>(by_level_[static_cast<size_t>(begin + i)]),
+               cosines[static_cast<size_t>(i)]);
+    }
+  } else {
+    cosines.resize(static_cast<size_t>(unit_.cols()));
+    Eigen::Map<Eigen::VectorXd>(cosines.data(), unit_.cols()).noalias() = unit_.transpose() * qv;
+    for (Eigen::Index s = 0; s < unit_.cols(); ++s) {
+      if (options_.context_width > 0.0 &&
+          !(ContextKernel(uv, &level_(0, s), l.nu, options_.context_width) > 0.0)) {
+        continue;
+      }
+      consider(s, cosines[static_cast<size_t>(s)]);
+    }
+  }
+  if (admissible < static_cast<size_t>(p_ + 1)) return ChiStepInfo{-1.0, false};
+  // `best` holds min(K + 1, admissible) pairs: the first `used` are the neighbourhood, the next
+  // one sets the bandwidth, so that weights vanish continuously as representatives enter or
+  // leave it.
+  const size_t used = std::min(k, admissible - 1);
+  const Eigen::Index edge = best[used].second;
+  std::vector<std::pair<double, Eigen::Index>>& cand = best;
+  // The fit sums in representative order, whatever order the search found them in.
+  std::sort(cand.begin(), cand.begin() + static_cast<std::ptrdiff_t>(used),
+            [](const auto& x, const auto& y) { return x.second < y.second; });
   auto residual2 = [&](Eigen::Index s) {
     T dot(0.0);
     for (int i = 0; i < p_; ++i) dot += q[i] * known_(i, s);
@@ -476,8 +672,10 @@ ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, co
   if (b2 < floor2) b2 = T(floor2);
   const int p = p_, ny = l.ny;
   const double sigma2 = options_.increment_noise * options_.increment_noise;
-  std::vector<T> a(static_cast<size_t>(p * p), T(0.0));
-  std::vector<T> rhs(static_cast<size_t>(p * ny), T(0.0));
+  std::vector<T>& a = ScalarScratch<T>(0);
+  std::vector<T>& rhs = ScalarScratch<T>(1);
+  a.assign(static_cast<size_t>(p * p), T(0.0));
+  rhs.assign(static_cast<size_t>(p * ny), T(0.0));
   T wsum(0.0);
   double mu_sum = 0.0;
   for (size_t j = 0; j < used; ++j) {
@@ -525,9 +723,14 @@ void FractalChi::Predict(const T* y_hist, const T* u_hist, const T* plan, int st
                          ChiStepInfo* info) const {
   const IncrementalLayout& l = set_.layout;
   const int ny = l.ny, nu = l.nu, n = l.n, m = l.m;
-  std::vector<T> y(y_hist + static_cast<size_t>(ny * n), y_hist + static_cast<size_t>(ny * (n + 1)));
-  std::vector<T> h(static_cast<size_t>(ny * n)), c(static_cast<size_t>(nu * m));
-  std::vector<T> o(static_cast<size_t>(ny)), hn(h.size());
+  // y (ny), h (ny·n), c (nu·m), o (ny) in one per-thread buffer: no allocation per call.
+  std::vector<T>& buffer = ScalarScratch<T>(2);
+  buffer.resize(static_cast<size_t>(2 * ny + ny * n + nu * m));
+  T* y = buffer.data();
+  T* h = y + ny;
+  T* c = h + ny * n;
+  T* o = c + nu * m;
+  for (int i = 0; i < ny; ++i) y[i] = y_hist[ny * n + i];
   for (int j = 0; j < n; ++j) {
     for (int i = 0; i < ny; ++i) {
       h[static_cast<size_t>(j * ny + i)] =
@@ -544,7 +747,7 @@ void FractalChi::Predict(const T* y_hist, const T* u_hist, const T* plan, int st
         c[static_cast<size_t>(j * nu + i)] = u_at(s - j, i) - u_at(s - j - 1, i);
       }
     }
-    const ChiStepInfo step = Increment(h.data(), c.data(), &plan[s * nu], o.data());
+    const ChiStepInfo step = Increment(h, c, &plan[s * nu], o);
     if (info != nullptr) info[s] = step;
     for (int i = 0; i < ny; ++i) {
       y[static_cast<size_t>(i)] += o[static_cast<size_t>(i)];

@@ -44,6 +44,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "core/fractal/fractal_rule_set.h"
+#include "core/fractal/internal/direction_tree.h"
 #include "core/nmpc/predictor.h"
 
 namespace fmpc {
@@ -127,7 +128,17 @@ class FractalChi {
   void FitAtLevel(const double* level, double* theta, double* mass) const;
   template <typename T>
   ChiStepInfo LocalLinear(const T* q, const T* c, const T* u_level, const T& nq2,
-                          const std::vector<double>& cosines, T* o) const;
+                          const double* qhat, T* o) const;
+  // cos θ_s = ⟨q̂, k̂_s⟩ of representative s.
+  double Cosine(const double* qhat, Eigen::Index s) const;
+  // Sets `ids` to every representative whose direction (or, unless positive_scale_only, its
+  // opposite) lies within chord distance √radius_sq of the unit vector qhat — a superset of
+  // those with sin θ below the matching bound — in ascending order; every representative if
+  // radius_sq ≥ 1 (then the two half-sphere queries would overlap). With a context kernel,
+  // `level` (nu values) further restricts them to the box |u_s − level|_∞ < width that holds
+  // every representative the kernel admits.
+  void Candidates(const double* qhat, double radius_sq, const double* level,
+                  std::vector<uint32_t>* ids) const;
 
   FractalRuleSet set_;
   ChiOptions options_;
@@ -149,6 +160,18 @@ class FractalChi {
   double level_lo_ = 0.0, level_hi_ = 0.0;  // range of the representatives' context levels
   // Quiescent representatives.
   Eigen::MatrixXd q_known_, q_out_, q_ctrl_, q_level_;
+  // Index over the unit directions k̂_s, folded onto k̂_0 ≥ 0 unless positive_scale_only (then
+  // only k̂_s itself is similar to q̂): the candidate search of kAverage and kLocalLinear.
+  // With a context kernel the index points are [k̂_s | ū_s], so that the kernel's box prunes too.
+  internal::DirectionTree<double> index_;
+  bool fold_ = false;
+  // Context on one input (kLocalLinear's scan): representatives sorted by level, their levels
+  // and unit directions in that order.
+  std::vector<uint32_t> by_level_;
+  std::vector<double> sorted_level_;
+  Eigen::MatrixXd sorted_unit_;
+  // Chord radius² on the unit sphere that contains every representative with sin θ < support.
+  double support_chord_sq_ = 0.0;
 };
 
 // Engineering ranges [lo, hi] per tag; scaled = (v − lo)/(hi − lo).

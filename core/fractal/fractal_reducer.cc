@@ -17,124 +17,128 @@
 namespace fmpc {
 namespace {
 
-// Below this many points a group is clustered by a plain scan: building a tree costs more.
-constexpr int kTreeThreshold = 48;
+// Leaf size of the direction tree: a leaf is a contiguous block scanned linearly.
+constexpr int kLeafSize = 32;
 
-struct Absorbed {
-  int64_t rule;   // index into R
-  double scale;   // M of eq. 10 (1 for quiescent)
-};
-
-struct Cluster {
-  int64_t representative;  // index into R
-  std::vector<Absorbed> absorbed;
+// Result of clustering one group: for each member (by position in `members`) the local index of
+// the cluster that absorbed it (its own cluster for a representative) and the scale M it was
+// absorbed with; the representatives' positions in order.
+struct GroupClusters {
+  std::vector<int32_t> owner;
+  std::vector<double> scale;
+  std::vector<uint32_t> representatives;
 };
 
 // Leader clustering of the points `members` (indices into R) in the given order: the first
 // unabsorbed point becomes a leader and absorbs every unabsorbed point within the cone / ball.
-// `vec(i)` is the compared vector of rule i. In scaled mode points are compared by direction
-// (sin θ ≤ ε, optionally both signs); otherwise by plain distance ‖x − x′‖ ≤ radius.
+// `vec(i)` is the compared vector of rule i and norm[i] its norm. In scaled mode points are
+// compared by direction (sin θ ≤ ε, optionally both signs); otherwise by plain distance
+// ‖x − x′‖ ≤ radius. Absorbed points leave the tree, so each is tested again only while it is
+// still free.
 template <typename VecFn>
-std::vector<Cluster> LeaderCluster(const std::vector<int64_t>& members, int dim, VecFn vec,
-                                   bool scaled, bool both_signs, double epsilon, double radius) {
+GroupClusters LeaderCluster(const std::vector<int64_t>& members, int dim, VecFn vec,
+                            const std::vector<double>& norm, bool scaled, bool both_signs,
+                            double epsilon, double radius) {
   const size_t count = members.size();
-  std::vector<Cluster> clusters;
-  if (count == 0) return clusters;
+  const size_t udim = static_cast<size_t>(dim);
+  GroupClusters out;
+  out.owner.assign(count, -1);
+  out.scale.assign(count, 1.0);
+  if (count == 0) return out;
   // Exact test in double: cos θ ≥ cos_min (scaled) or ‖x − x′‖² ≤ radius² (unscaled).
   const double cos_min = std::sqrt(1.0 - epsilon * epsilon);
   std::vector<double> norms(count);
-  for (size_t i = 0; i < count; ++i) norms[i] = vec(members[i]).norm();
+  for (size_t i = 0; i < count; ++i) norms[i] = norm[static_cast<size_t>(members[i])];
   // Points as seen by the tree: unit directions (scaled) or raw vectors. With both signs
   // allowed, directions are folded onto the half-sphere x_0 ≥ 0, so that one query finds both
   // x and −x; only a query within the cone's chord of the fold needs its mirror image too.
   const bool fold = scaled && both_signs;
-  std::vector<float> pts(count * static_cast<size_t>(dim));
+  std::vector<float> pts(count * udim);
   std::vector<int8_t> sign(count, 1);
   for (size_t i = 0; i < count; ++i) {
-    const auto v = vec(members[i]);
+    const double* v = vec(members[i]).data();
     double inv = scaled ? 1.0 / norms[i] : 1.0;
     if (fold && v[0] < 0.0) {
       inv = -inv;
       sign[i] = -1;
     }
-    for (int d = 0; d < dim; ++d) pts[i * static_cast<size_t>(dim) + d] = static_cast<float>(v[d] * inv);
+    for (size_t d = 0; d < udim; ++d) pts[i * udim + d] = static_cast<float>(v[d] * inv);
   }
   // The chord of the cone on the unit sphere, inflated for float rounding; hits are re-checked.
   const double chord_sq = scaled ? 2.0 - 2.0 * cos_min : radius * radius;
-  const float query_sq = static_cast<float>(chord_sq * 1.0001 + 1e-6);
-  std::unique_ptr<internal::DirectionTree> tree;
-  if (count >= static_cast<size_t>(kTreeThreshold)) {
-    tree = std::make_unique<internal::DirectionTree>(std::move(pts), dim);
-  }
-  // The points, wherever they live now.
-  const float* points = tree ? tree->points() : pts.data();
-  std::vector<char> taken(count, 0);
-  std::vector<uint32_t> hits;
-  std::vector<float> query(static_cast<size_t>(dim));
+  const double query_sq = static_cast<double>(static_cast<float>(chord_sq * 1.0001 + 1e-6));
+  internal::DirectionTree<float> tree(std::move(pts), dim, kLeafSize);
+  std::vector<float> query(udim);
   // Hits clearly inside the cone (by a margin far above float rounding) are accepted from the
   // float distance, cos θ = 1 − d²/2 on unit vectors, without touching the rules again; only
   // hits near the boundary get the exact double test. Same decisions as testing all in double.
   const double margin = 1e-5;
-  auto visit = [&](size_t leader, Cluster* cluster, const float* q, double mirror) {
-    if (tree) {
-      tree->RadiusQuery(q, query_sq, &hits);
-    } else {
-      hits.clear();
-      for (size_t j = 0; j < count; ++j) {
-        float d2 = 0.0f;
-        for (int d = 0; d < dim; ++d) {
-          const float diff = points[j * static_cast<size_t>(dim) + d] - q[d];
-          d2 += diff * diff;
-        }
-        if (d2 < query_sq) hits.push_back(static_cast<uint32_t>(j));
+  int32_t cluster = -1;
+  size_t leader = 0;
+  double mirror = 1.0;
+  auto leaf_fn = [&](uint32_t begin, uint32_t end, uint32_t leaf) {
+    const float* q = query.data();
+    for (uint32_t slot = begin; slot < end;) {
+      const uint32_t j = tree.id(slot);
+      const float* pj = tree.point(slot);
+      double d2 = 0.0;
+      for (size_t d = 0; d < udim; ++d) {
+        const double diff = static_cast<double>(pj[d]) - static_cast<double>(q[d]);
+        d2 += diff * diff;
       }
-    }
-    const auto xl = vec(members[leader]);
-    const double nl2 = norms[leader] * norms[leader];
-    for (uint32_t j : hits) {
-      if (taken[j]) continue;
-      double scale = 1.0;
-      if (scaled) {
-        const float* pj = &points[static_cast<size_t>(j) * static_cast<size_t>(dim)];
-        double d2 = 0.0;
-        for (int d = 0; d < dim; ++d) {
-          const double diff = static_cast<double>(pj[d]) - static_cast<double>(q[d]);
-          d2 += diff * diff;
-        }
-        if (d2 <= chord_sq - margin) {
-          scale = mirror * sign[j] * sign[leader] * (1.0 - 0.5 * d2) * norms[j] / norms[leader];
-          taken[j] = 1;
-          cluster->absorbed.push_back({members[j], scale});
-          continue;
-        }
-      }
-      const auto xj = vec(members[j]);
-      if (scaled) {
-        const double dot = xj.dot(xl);
-        if (std::abs(dot) < cos_min * norms[j] * norms[leader]) continue;
-        if (!both_signs && dot <= 0.0) continue;
-        scale = dot / nl2;
-      } else if ((xj - xl).squaredNorm() > chord_sq) {
+      if (j == leader) {  // the leader itself: leaves the tree, owns its cluster
+        tree.RemoveInLeaf(slot, leaf);
+        --end;
         continue;
       }
-      taken[j] = 1;
-      cluster->absorbed.push_back({members[j], scale});
+      if (!(d2 < query_sq)) {
+        ++slot;
+        continue;
+      }
+      double scale = 1.0;
+      bool in = false;
+      if (scaled && d2 <= chord_sq - margin) {
+        scale = mirror * sign[j] * sign[leader] * (1.0 - 0.5 * d2) * norms[j] / norms[leader];
+        in = true;
+      } else {
+        const auto xj = vec(members[j]);
+        const auto xl = vec(members[leader]);
+        if (scaled) {
+          const double dot = xj.dot(xl);
+          in = !(std::abs(dot) < cos_min * norms[j] * norms[leader]) && (both_signs || dot > 0.0);
+          if (in) scale = dot / (norms[leader] * norms[leader]);
+        } else {
+          in = !((xj - xl).squaredNorm() > chord_sq);
+        }
+      }
+      if (!in) {
+        ++slot;
+        continue;
+      }
+      out.owner[j] = cluster;
+      out.scale[j] = scale;
+      tree.RemoveInLeaf(slot, leaf);
+      --end;
     }
   };
   for (size_t i = 0; i < count; ++i) {
-    if (taken[i]) continue;
-    taken[i] = 1;
-    Cluster cluster{members[i], {}};
-    const float* q = &points[i * static_cast<size_t>(dim)];
-    visit(i, &cluster, q, 1.0);
-    const double q0 = static_cast<double>(q[0]);
+    if (out.owner[i] >= 0) continue;
+    cluster = static_cast<int32_t>(out.representatives.size());
+    out.representatives.push_back(static_cast<uint32_t>(i));
+    out.owner[i] = cluster;
+    leader = i;
+    const float* p = tree.point(tree.slot_of(static_cast<uint32_t>(i)));
+    std::copy(p, p + udim, query.begin());
+    mirror = 1.0;
+    tree.ForEachLeafNear(query.data(), static_cast<float>(query_sq), leaf_fn);
+    const double q0 = static_cast<double>(query[0]);
     if (fold && q0 * q0 < 1.0001 * chord_sq + 1e-6) {
-      for (int d = 0; d < dim; ++d) query[static_cast<size_t>(d)] = -q[d];
-      visit(i, &cluster, query.data(), -1.0);
+      for (float& v : query) v = -v;
+      mirror = -1.0;
+      tree.ForEachLeafNear(query.data(), static_cast<float>(query_sq), leaf_fn);
     }
-    clusters.push_back(std::move(cluster));
   }
-  return clusters;
+  return out;
 }
 
 absl::Status CheckRules(const IncrementalRules& rules) {
@@ -265,15 +269,22 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
   keyed = {};
 
   auto vec = [&](int64_t r) { return rules.x.col(r).head(cmp_dim); };
-  std::vector<Cluster> clusters;
-  std::vector<char> cluster_quiet;
+  // Clusters in order (group, kind, leader position); their absorbed scales, sorted per
+  // representative, concatenated.
+  std::vector<int64_t> representative, represented;
+  std::vector<uint8_t> cluster_quiet;
   std::vector<int32_t> cluster_group;
+  std::vector<double> scales;
+  std::vector<int64_t> scale_offsets(1, 0);
+  scales.reserve(static_cast<size_t>(count));
   int64_t quiescent_rules = 0;
   size_t begin = 0;
+  std::vector<int64_t> members;
+  std::vector<uint32_t> fill;
   while (begin < order.size()) {
     const size_t ub = static_cast<size_t>(order[begin]);
     size_t end = begin;
-    std::vector<int64_t> members;
+    members.clear();
     while (end < order.size() && group[static_cast<size_t>(order[end])] == group[ub] &&
            quiet[static_cast<size_t>(order[end])] == quiet[ub]) {
       members.push_back(order[end]);
@@ -281,13 +292,38 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
     }
     const bool q = quiet[ub] != 0;
     if (q) quiescent_rules += static_cast<int64_t>(members.size());
-    std::vector<Cluster> part =
-        LeaderCluster(members, cmp_dim, vec, /*scaled=*/!q, !options.positive_scale_only,
+    const GroupClusters part =
+        LeaderCluster(members, cmp_dim, vec, norm, /*scaled=*/!q, !options.positive_scale_only,
                       options.epsilon, options.eta);
-    for (Cluster& c : part) {
-      clusters.push_back(std::move(c));
+    const size_t k = part.representatives.size();
+    // Counting sort of the absorbed members by owner: offsets per cluster into `scales`.
+    std::vector<int64_t> size_of(k, 0);
+    for (int32_t o : part.owner) ++size_of[static_cast<size_t>(o)];
+    const size_t base = scales.size();
+    fill.assign(k, 0);
+    for (size_t c = 0; c < k; ++c) {
+      representative.push_back(members[part.representatives[c]]);
+      represented.push_back(size_of[c]);
       cluster_quiet.push_back(q ? 1 : 0);
       cluster_group.push_back(group[ub]);
+      if (!q) {
+        fill[c] = static_cast<uint32_t>(scales.size() - base + 0);
+        scales.resize(scales.size() + static_cast<size_t>(size_of[c] - 1));
+      }
+      scale_offsets.push_back(static_cast<int64_t>(scales.size()));
+    }
+    if (!q) {
+      for (size_t j = 0; j < members.size(); ++j) {
+        const size_t o = static_cast<size_t>(part.owner[j]);
+        if (part.representatives[o] == j) continue;
+        scales[base + fill[o]++] = part.scale[j];
+      }
+      if (options.keep_scales) {
+        for (size_t c = 0; c < k; ++c) {
+          const size_t at = scale_offsets.size() - 1 - k + c;
+          std::sort(scales.begin() + scale_offsets[at], scales.begin() + scale_offsets[at + 1]);
+        }
+      }
     }
     begin = end;
   }
@@ -295,37 +331,28 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
   FractalRuleSet set;
   set.layout = l;
   set.options = options;
-  const Eigen::Index s_count = static_cast<Eigen::Index>(clusters.size());
+  const Eigen::Index s_count = static_cast<Eigen::Index>(representative.size());
   set.x.resize(l.dim(), s_count);
   set.u_level.resize(l.nu, s_count);
   set.y_level.resize(l.ny, s_count);
-  set.count.resize(static_cast<size_t>(s_count));
-  set.quiescent = std::vector<uint8_t>(cluster_quiet.begin(), cluster_quiet.end());
-  set.group = cluster_group;
+  set.count = std::move(represented);
+  set.quiescent = std::move(cluster_quiet);
+  set.group = std::move(cluster_group);
   set.group_key_size = key_size;
   set.group_keys.reserve(static_cast<size_t>(group_count) * static_cast<size_t>(key_size));
   for (const auto& [key, id] : group_of_key) {
     set.group_keys.insert(set.group_keys.end(), key.begin(), key.end());
   }
-  set.scale_offsets.assign(1, 0);
   int64_t quiescent_reps = 0;
   for (Eigen::Index s = 0; s < s_count; ++s) {
-    Cluster& c = clusters[static_cast<size_t>(s)];
-    set.x.col(s) = rules.x.col(c.representative);
-    set.u_level.col(s) = rules.u_level.col(c.representative);
-    set.y_level.col(s) = rules.y_level.col(c.representative);
-    set.count[static_cast<size_t>(s)] = 1 + static_cast<int64_t>(c.absorbed.size());
-    if (cluster_quiet[static_cast<size_t>(s)]) {
-      ++quiescent_reps;
-    } else {
-      std::vector<double> m;
-      m.reserve(c.absorbed.size());
-      for (const Absorbed& a : c.absorbed) m.push_back(a.scale);
-      std::sort(m.begin(), m.end());
-      set.scales.insert(set.scales.end(), m.begin(), m.end());
-    }
-    set.scale_offsets.push_back(static_cast<int64_t>(set.scales.size()));
+    const int64_t r = representative[static_cast<size_t>(s)];
+    set.x.col(s) = rules.x.col(r);
+    set.u_level.col(s) = rules.u_level.col(r);
+    set.y_level.col(s) = rules.y_level.col(r);
+    if (set.quiescent[static_cast<size_t>(s)]) ++quiescent_reps;
   }
+  set.scales = std::move(scales);
+  set.scale_offsets = std::move(scale_offsets);
   double dimension = std::numeric_limits<double>::quiet_NaN();
   if (!options.keep_scales) {
     dimension = DimensionFromScales(set.scales).dimension;

@@ -1,82 +1,84 @@
 #include "core/fractal/internal/direction_tree.h"
 
+#include <algorithm>
+#include <cassert>
+#include <numeric>
 #include <utility>
 
-#include <nanoflann.hpp>
-
 namespace fmpc::internal {
-namespace {
 
-// Collects indices only: the distances are recomputed in double by the caller.
-class IndexCollector {
- public:
-  IndexCollector(float radius_sq, std::vector<uint32_t>* out) : radius_sq_(radius_sq), out_(out) {}
-  void init() {}
-  void clear() { out_->clear(); }
-  size_t size() const { return out_->size(); }
-  bool full() const { return true; }
-  bool addPoint(float dist, uint32_t index) {
-    if (dist < radius_sq_) out_->push_back(index);
-    return true;
-  }
-  float worstDist() const { return radius_sq_; }
-
- private:
-  float radius_sq_;
-  std::vector<uint32_t>* out_;
-};
-
-}  // namespace
-
-class DirectionTree::Index {
- public:
-  virtual ~Index() = default;
-  virtual void Query(const float* q, float radius_sq, std::vector<uint32_t>* out) const = 0;
-};
-
-namespace {
-
-template <int kDim>
-class TreeIndex final : public DirectionTree::Index {
- public:
-  TreeIndex(const DirectionTree& data, int dim)
-      : tree_(dim, data, nanoflann::KDTreeSingleIndexAdaptorParams(64)) {}
-  void Query(const float* q, float radius_sq, std::vector<uint32_t>* out) const override {
-    IndexCollector collector(radius_sq, out);
-    tree_.findNeighbors(collector, q, nanoflann::SearchParams(32, 0.0f, false));
-  }
-
- private:
-  nanoflann::KDTreeSingleIndexAdaptor<
-      nanoflann::L2_Simple_Adaptor<float, DirectionTree, float, uint32_t>, DirectionTree, kDim,
-      uint32_t>
-      tree_;
-};
-
-template <int kDim>
-std::unique_ptr<DirectionTree::Index> MakeIndex(const DirectionTree& data, int dim) {
-  if constexpr (kDim > 16) {
-    return std::make_unique<TreeIndex<-1>>(data, dim);
-  } else {
-    if (dim == kDim) return std::make_unique<TreeIndex<kDim>>(data, dim);
-    return MakeIndex<kDim + 1>(data, dim);
-  }
+template <typename Real>
+DirectionTree<Real>::DirectionTree(std::vector<Real> points, int dim, int leaf_size)
+    : dim_(dim), coords_(std::move(points)) {
+  assert(dim >= 1 && leaf_size >= 1);
+  const size_t count = coords_.size() / static_cast<size_t>(dim);
+  ids_.resize(count);
+  slots_.resize(count);
+  std::iota(ids_.begin(), ids_.end(), 0u);
+  if (count == 0) return;
+  nodes_.reserve(2 * (count / static_cast<size_t>(leaf_size)) + 3);
+  box_.reserve(nodes_.capacity() * 2 * static_cast<size_t>(dim));
+  nodes_.push_back(Node{0, static_cast<uint32_t>(count), static_cast<uint32_t>(count), -1, -1});
+  box_.resize(2 * static_cast<size_t>(dim));
+  Build(0, leaf_size, 0);
+  for (uint32_t s = 0; s < count; ++s) slots_[ids_[s]] = s;
 }
 
-}  // namespace
-
-DirectionTree::DirectionTree(std::vector<float> points, int dim)
-    : points_(std::move(points)), dim_(dim) {
-  index_ = MakeIndex<1>(*this, dim_);
+template <typename Real>
+void DirectionTree<Real>::Build(int32_t n, int leaf_size, int depth) {
+  const size_t dim = static_cast<size_t>(dim_);
+  const uint32_t begin = nodes_[static_cast<size_t>(n)].begin;
+  const uint32_t end = nodes_[static_cast<size_t>(n)].end;
+  // Exact bounding box (also what the queries prune on).
+  {
+    Real* lo = &box_[static_cast<size_t>(n) * 2 * dim];
+    Real* hi = lo + dim;
+    const Real* p = &coords_[static_cast<size_t>(begin) * dim];
+    for (size_t d = 0; d < dim; ++d) lo[d] = hi[d] = p[d];
+    for (uint32_t s = begin + 1; s < end; ++s) {
+      p = &coords_[static_cast<size_t>(s) * dim];
+      for (size_t d = 0; d < dim; ++d) {
+        lo[d] = std::min(lo[d], p[d]);
+        hi[d] = std::max(hi[d], p[d]);
+      }
+    }
+  }
+  if (end - begin <= static_cast<uint32_t>(leaf_size) || depth >= kMaxDepth) return;
+  const Real* lo = &box_[static_cast<size_t>(n) * 2 * dim];
+  const Real* hi = lo + dim;
+  size_t axis = 0;
+  for (size_t d = 1; d < dim; ++d) {
+    if (hi[d] - lo[d] > hi[axis] - lo[axis]) axis = d;
+  }
+  const Real cut = lo[axis] + (hi[axis] - lo[axis]) / 2;
+  // In-place partition of the rows: < cut to the left.
+  uint32_t i = begin, j = end;
+  while (true) {
+    while (i < j && coords_[static_cast<size_t>(i) * dim + axis] < cut) ++i;
+    while (i < j && !(coords_[static_cast<size_t>(j - 1) * dim + axis] < cut)) --j;
+    if (i >= j) break;
+    // Rows and ids only: slots_ is rebuilt once the tree is done.
+    {
+      Real* pa = &coords_[static_cast<size_t>(i) * dim];
+      Real* pb = &coords_[static_cast<size_t>(j - 1) * dim];
+      for (size_t d = 0; d < dim; ++d) std::swap(pa[d], pb[d]);
+      std::swap(ids_[i], ids_[j - 1]);
+    }
+    ++i;
+    --j;
+  }
+  const uint32_t mid = i;
+  if (mid == begin || mid == end) return;  // all equal up to rounding: keep as a leaf
+  const int32_t left = static_cast<int32_t>(nodes_.size());
+  nodes_[static_cast<size_t>(n)].left = left;
+  nodes_.push_back(Node{begin, mid, mid - begin, -1, n});
+  nodes_.push_back(Node{mid, end, end - mid, -1, n});
+  box_.resize(nodes_.size() * 2 * dim);
+  Build(left, leaf_size, depth + 1);
+  Build(left + 1, leaf_size, depth + 1);
 }
 
-DirectionTree::~DirectionTree() = default;
-
-void DirectionTree::RadiusQuery(const float* query, float radius_sq,
-                                std::vector<uint32_t>* out) const {
-  out->clear();
-  if (size() == 0) return;
-  index_->Query(query, radius_sq, out);
-}
+template class DirectionTree<float>;
+template class DirectionTree<double>;
 
 }  // namespace fmpc::internal

@@ -5,5 +5,5 @@ if(NOT TARGET fmpc_core_testing)
 endif()
 fmpc_test(fmpc_fractal_test
   SOURCES cstr_test_plant_test.cc incremental_rules_test.cc fractal_reducer_test.cc
-          fractal_dimension_test.cc fractal_predictor_test.cc
+          fractal_dimension_test.cc fractal_predictor_test.cc direction_tree_test.cc
   DEPS fmpc_fractal fmpc_core_testing)
