@@ -128,7 +128,7 @@ absl::Status ParseTable(const toml::table& root, ServerConfig* config) {
   FMPC_RETURN_IF_ERROR(RejectUnknownKeys(
       root,
       {"listen", "db", "insecure", "max_receive_message_bytes", "max_horizon", "log_level", "tls",
-       "queues", "tokens"},
+       "queues", "storage", "tokens"},
       ""));
   FMPC_RETURN_IF_ERROR(ReadString(root, "listen", "", &config->listen));
   FMPC_RETURN_IF_ERROR(ReadString(root, "db", "", &config->db_path));
@@ -155,6 +155,21 @@ absl::Status ParseTable(const toml::table& root, ServerConfig* config) {
     FMPC_RETURN_IF_ERROR(ReadInt(*queues, "solves", "queues.", &config->queues.solves));
     FMPC_RETURN_IF_ERROR(ReadInt(*queues, "rebuilds", "queues.", &config->queues.rebuilds));
     FMPC_RETURN_IF_ERROR(ReadInt(*queues, "storage", "queues.", &config->queues.storage));
+  }
+  FMPC_ASSIGN_OR_RETURN(const toml::table* storage, SubTable(root, "storage"));
+  if (storage != nullptr) {
+    FMPC_RETURN_IF_ERROR(RejectUnknownKeys(
+        *storage,
+        {"synchronous", "wal_autocheckpoint_pages", "busy_timeout_ms", "max_database_bytes"},
+        "storage."));
+    StorageConfig& out = config->storage;
+    FMPC_RETURN_IF_ERROR(ReadString(*storage, "synchronous", "storage.", &out.synchronous));
+    FMPC_RETURN_IF_ERROR(ReadInt(*storage, "wal_autocheckpoint_pages", "storage.",
+                                 &out.wal_autocheckpoint_pages));
+    FMPC_RETURN_IF_ERROR(
+        ReadInt(*storage, "busy_timeout_ms", "storage.", &out.busy_timeout_ms));
+    FMPC_RETURN_IF_ERROR(
+        ReadInt(*storage, "max_database_bytes", "storage.", &out.max_database_bytes));
   }
   return ParseTokens(root, config);
 }
@@ -208,6 +223,18 @@ absl::Status ServerConfig::Validate() const {
   FMPC_RETURN_IF_ERROR(CheckRange("queues.solves", queues.solves, 1, 1 << 20));
   FMPC_RETURN_IF_ERROR(CheckRange("queues.rebuilds", queues.rebuilds, 1, 1024));
   FMPC_RETURN_IF_ERROR(CheckRange("queues.storage", queues.storage, 1, 1 << 20));
+  if (storage.synchronous != "full" && storage.synchronous != "normal") {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "storage.synchronous: must be full or normal, got '", storage.synchronous, "'"));
+  }
+  FMPC_RETURN_IF_ERROR(CheckRange("storage.wal_autocheckpoint_pages",
+                                  storage.wal_autocheckpoint_pages, 0, 10'000'000));
+  FMPC_RETURN_IF_ERROR(
+      CheckRange("storage.busy_timeout_ms", storage.busy_timeout_ms, 0, 600'000));
+  if (storage.max_database_bytes != 0) {
+    FMPC_RETURN_IF_ERROR(CheckRange("storage.max_database_bytes", storage.max_database_bytes,
+                                    65536, std::int64_t{1} << 50));
+  }
   static const std::set<std::string> kLevels = {"trace", "debug", "info", "warn", "error"};
   if (kLevels.count(log_level) == 0) {
     return absl::InvalidArgumentError(absl::StrCat(
@@ -255,7 +282,9 @@ std::string ServerConfig::Describe() const {
                       " insecure=", insecure ? "true" : "false", " tokens=[",
                       absl::StrJoin(token_names, ","), "] max_receive_message_bytes=",
                       max_receive_message_bytes, " queue_ingest=", queues.ingest_samples,
-                      " queue_solves=", queues.solves, " queue_rebuilds=", queues.rebuilds, " queue_storage=", queues.storage);
+                      " queue_solves=", queues.solves, " queue_rebuilds=", queues.rebuilds, " queue_storage=", queues.storage,
+                      " synchronous=", storage.synchronous,
+                      " wal_autocheckpoint_pages=", storage.wal_autocheckpoint_pages);
 }
 
 }  // namespace fmpc

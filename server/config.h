@@ -41,12 +41,24 @@ struct QueueConfig {
   int storage = 256;         // pending storage reads / model calls (Query, ListTags, Models.*)
 };
 
+struct StorageConfig {
+  // PRAGMA synchronous: "full" (default; an acknowledged sample survives power loss) or
+  // "normal" (survives kill -9 only). storage/sqlite_store.h.
+  std::string synchronous = "full";
+  int wal_autocheckpoint_pages = 4000;  // PRAGMA wal_autocheckpoint, pages, [0, 1e7]; 0 = off
+  int busy_timeout_ms = 5000;           // wait for a lock held by another process, [0, 600000]
+  // Cap on the database file, bytes (0 = none, else >= 65536): writes beyond it fail with
+  // RESOURCE_EXHAUSTED as a full disk would.
+  std::int64_t max_database_bytes = 0;
+};
+
 struct ServerConfig {
   std::string listen = "127.0.0.1:50051";  // host:port, [v6]:port, or unix:/path
   std::string db_path;                     // SQLite file (created if missing)
   bool insecure = false;  // allow a non-loopback listener without TLS and tokens
   TlsConfig tls;
   QueueConfig queues;
+  StorageConfig storage;
   std::vector<TokenEntry> tokens;  // empty = authentication off (loopback/insecure only)
   std::int64_t max_receive_message_bytes = 16 * 1024 * 1024;  // bytes, per message
   int max_horizon = 200;               // Predict/OptimizeMove: steps

@@ -4,6 +4,7 @@
 // 1 when the server cannot start (database, port).
 #include <pthread.h>
 #include <signal.h>
+#include <unistd.h>
 
 #include <spdlog/spdlog.h>
 
@@ -74,5 +75,11 @@ int main(int argc, char** argv) {
   (*server)->Shutdown(absl::Seconds(drain_seconds));
   server->reset();
   spdlog::info("event=exit code=0");
-  return 0;
+  spdlog::shutdown();
+  std::fflush(nullptr);
+  // Everything the process owns is closed: in-flight calls have finished or been cancelled, the
+  // store has committed its queue and checkpointed, the log is flushed. What would remain is
+  // gRPC's library teardown at exit (timer and executor threads winding down), which took 2-5 s
+  // with a client channel still open and protects nothing: skip it.
+  _exit(0);
 }

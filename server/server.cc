@@ -2,17 +2,26 @@
 
 #include <spdlog/spdlog.h>
 
+#include <atomic>
+#include <cstdint>
 #include <chrono>
 #include <fstream>
 #include <sstream>
+#include <thread>
 #include <utility>
+#include <vector>
+
+#include <grpc/grpc.h>
 
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <grpcpp/security/server_credentials.h>
 #include <grpcpp/server_builder.h>
+#include <grpcpp/support/server_interceptor.h>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/strings/str_cat.h"
+#include "absl/synchronization/mutex.h"
 #include "core/base/status_macros.h"
 #include "server/control_service.h"
 #include "server/historian_service.h"
@@ -25,10 +34,64 @@
 #include "storage/sqlite_store.h"
 
 namespace fmpc {
+namespace {
+
+// Calls the gRPC server has accepted and not yet finished (every service, health included).
+class CallCounter {
+ public:
+  void Add() {
+    absl::MutexLock lock(&mu_);
+    ++calls_;
+  }
+  void Remove() {
+    absl::MutexLock lock(&mu_);
+    --calls_;
+  }
+  // True when no call is in flight, waiting until `deadline` at most.
+  bool WaitForNone(absl::Time deadline) {
+    absl::MutexLock lock(&mu_);
+    return mu_.AwaitWithDeadline(absl::Condition(&IsZero, &calls_), deadline);
+  }
+
+ private:
+  static bool IsZero(int64_t* n) { return *n == 0; }
+  absl::Mutex mu_;
+  int64_t calls_ ABSL_GUARDED_BY(mu_) = 0;
+};
+
+// gRPC creates one interceptor per call and destroys it when the call is over: its lifetime is
+// the call's.
+class CountingInterceptor final : public grpc::experimental::Interceptor {
+ public:
+  explicit CountingInterceptor(CallCounter* counter) : counter_(counter) { counter_->Add(); }
+  ~CountingInterceptor() override { counter_->Remove(); }
+  void Intercept(grpc::experimental::InterceptorBatchMethods* methods) override {
+    methods->Proceed();
+  }
+
+ private:
+  CallCounter* counter_;
+};
+
+class CountingInterceptorFactory final
+    : public grpc::experimental::ServerInterceptorFactoryInterface {
+ public:
+  explicit CountingInterceptorFactory(CallCounter* counter) : counter_(counter) {}
+  grpc::experimental::Interceptor* CreateServerInterceptor(
+      grpc::experimental::ServerRpcInfo* /*info*/) override {
+    return new CountingInterceptor(counter_);
+  }
+
+ private:
+  CallCounter* counter_;
+};
+
+}  // namespace
 
 // Declaration order is destruction order in reverse: services and the gRPC server go first,
 // then the workers, the store last.
 struct FmpcServer::State {
+  CallCounter calls;  // outlives the gRPC server, whose calls' interceptors update it
   std::unique_ptr<SqliteStore> store;
   std::unique_ptr<Authenticator> authenticator;
   std::unique_ptr<WorkQueue> storage_queue;
@@ -80,6 +143,12 @@ absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig
   SqliteStoreOptions store_options;
   store_options.path = config.db_path;
   store_options.max_queued_samples = config.queues.ingest_samples;
+  store_options.synchronous = config.storage.synchronous == "normal"
+                                  ? SqliteStoreOptions::Synchronous::kNormal
+                                  : SqliteStoreOptions::Synchronous::kFull;
+  store_options.wal_autocheckpoint_pages = config.storage.wal_autocheckpoint_pages;
+  store_options.busy_timeout_ms = config.storage.busy_timeout_ms;
+  store_options.max_database_bytes = config.storage.max_database_bytes;
   FMPC_ASSIGN_OR_RETURN(state->store, SqliteStore::Open(store_options));
   FMPC_ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials,
                         MakeCredentials(config.tls));
@@ -110,6 +179,9 @@ absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig
   int port = 0;
   builder.AddListeningPort(config.listen, credentials, &port);
   builder.SetMaxReceiveMessageSize(static_cast<int>(config.max_receive_message_bytes));
+  std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> counting;
+  counting.push_back(std::make_unique<CountingInterceptorFactory>(&state->calls));
+  builder.experimental().SetInterceptorCreators(std::move(counting));
   builder.RegisterService(state->historian.get());
   builder.RegisterService(state->models_service.get());
   builder.RegisterService(state->control.get());
@@ -143,9 +215,28 @@ void FmpcServer::Shutdown(absl::Duration grace) {
   s.ready.store(false);
   grpc::HealthCheckServiceInterface* health = s.server->GetHealthCheckService();
   if (health != nullptr) health->SetServingStatus(false);
-  // Stops accepting calls, waits for in-flight ones up to the deadline, then cancels the rest.
-  s.server->Shutdown(std::chrono::system_clock::now() + absl::ToChronoMilliseconds(grace));
+  // grpc::Server::Shutdown stops accepting calls, sends GOAWAY and waits until every call has
+  // finished AND every client has closed its connection, cancelling what is left at the
+  // deadline. An idle gRPC client reads the GOAWAY only at its next poll (its backup poller runs
+  // every 5 s), so an idle open channel used to hold the exit that long. So: Shutdown runs on a
+  // helper thread; this one waits only for the in-flight calls (counted by the interceptor),
+  // up to the grace, then cancels what remains and disconnects every client at once.
+  const absl::Time deadline = absl::Now() + grace;
+  std::atomic<bool> stopped{false};
+  std::thread stopper([&s, &stopped, deadline] {
+    s.server->Shutdown(absl::ToChronoTime(deadline));
+    stopped.store(true);
+  });
+  const bool drained = s.calls.WaitForNone(deadline);
+  // Repeated until Shutdown returns: a connection accepted just before Shutdown took effect is
+  // disconnected too. Harmless after the calls have drained.
+  while (!stopped.load()) {
+    grpc_server_cancel_all_calls(s.server->c_server());
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  stopper.join();
   s.server->Wait();
+  if (!drained) spdlog::warn("event=drain_grace_expired grace_ms={}", absl::ToInt64Milliseconds(grace));
   s.rebuilds->Shutdown();
   s.storage_queue->Shutdown();
   s.control_engine->Shutdown();

@@ -5,7 +5,7 @@ if(NOT FMPC_BUILD_BENCH)
 endif()
 
 fmpc_library(fmpc_bench_load
-  SOURCES latency_histogram.cc load_generator.cc load_report.cc
+  SOURCES bench_fixture.cc latency_histogram.cc load_generator.cc load_report.cc
   DEPS fmpc_client fmpc_proto absl::status absl::statusor absl::strings absl::str_format
        absl::time
   SYSTEM_DEPS gRPC::grpc++)
@@ -33,5 +33,19 @@ if(TARGET fmpc-server)
       FMPC_SERVER_BINARY="$<TARGET_FILE:fmpc-server>"
       FMPC_BENCH_BINARY="$<TARGET_FILE:fmpc-bench>")
     add_dependencies(fmpc_bench_integration_test fmpc-server fmpc-bench)
+  endif()
+endif()
+
+# Short mixed-load, overload and deadline run (deploy/load.sh is the 60 s, 64-client version).
+if(TARGET fmpc-server)
+  fmpc_test(fmpc_bench_load_mix_test
+    SOURCES load_mix_test.cc
+    DEPS fmpc_client fmpc_server_lib fmpc_proto protobuf::libprotobuf
+    TIMEOUT 120
+    LABELS integration)
+  if(TARGET fmpc_bench_load_mix_test)
+    target_compile_definitions(fmpc_bench_load_mix_test PRIVATE
+      FMPC_BENCH_BINARY="$<TARGET_FILE:fmpc-bench>")
+    add_dependencies(fmpc_bench_load_mix_test fmpc-server fmpc-bench)
   endif()
 endif()

@@ -1,15 +1,18 @@
 // fmpc-bench: closed-loop load generator for fmpc-server (docs/BENCHMARKS.md).
 //
-//   fmpc-bench --server ADDR [--token T] [--ca-cert F] --rpc health|predict|optimize|ingest
+//   fmpc-bench --server ADDR [--token T] [--ca-cert F] --rpc health|predict|optimize|ingest|mix
 //              [--model NAME] --clients N --seconds S [--warmup S] [--batch N] [--json]
+//              [--mix I:P:O] [--prepare-model NAME]
 //
 // Exit codes: 0 when the run finished and no call failed; 1 when the run could not start
 // (unreachable server, unknown model, probe call failed) or some calls failed; 2 for a bad
 // command line.
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <memory>
 #include <string>
 
+#include "bench/server/bench_fixture.h"
 #include "bench/server/load_generator.h"
 #include "bench/server/load_report.h"
 
@@ -29,7 +32,9 @@ int main(int argc, char** argv) {
   app.add_flag("--tls", tls, "TLS with the system roots");
   app.add_option("--tls-server-name", options.client.tls_server_name,
                  "name checked in the server certificate");
-  app.add_option("--rpc", rpc_name, "health | predict | optimize | ingest")->required();
+  app.add_option("--rpc", rpc_name, "health | predict | optimize | ingest | mix")->required();
+  std::string mix = "1:1:1";
+  app.add_option("--mix", mix, "mix: weights ingest:predict:optimize (default 1:1:1)");
   app.add_option("--model", options.model, "model name (predict, optimize)");
   app.add_option("--clients", options.clients, "client threads, closed loop")->required();
   app.add_option("--seconds", options.seconds, "measured window, s")->required();
@@ -43,9 +48,19 @@ int main(int argc, char** argv) {
   app.add_option("--channels", channels_name, "per-thread (default) | shared");
   app.add_option("--timeout-ms", timeout_ms, "deadline of every call, ms (default 10000)");
   app.add_flag("--json", json, "print one JSON line");
+  std::string prepare_model;
+  app.add_option("--prepare-model", prepare_model,
+                 "first ingest a first-order plant run and build this model unless it exists "
+                 "(bench/server/bench_fixture.h)");
   CLI11_PARSE(app, argc, argv);
 
   options.client.tls = tls;
+  if (std::sscanf(mix.c_str(), "%d:%d:%d", &options.mix_weights[0], &options.mix_weights[1],
+                  &options.mix_weights[2]) != 3) {
+    std::fprintf(stderr, "fmpc-bench: --mix: expected I:P:O weights like 2:1:1, got '%s'\n",
+                 mix.c_str());
+    return 2;
+  }
   options.client.ApplyEnvironment();
   options.call_timeout = std::chrono::milliseconds(timeout_ms);
   absl::StatusOr<fmpc::BenchRpc> rpc = fmpc::ParseBenchRpc(rpc_name);
@@ -61,6 +76,19 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  if (!prepare_model.empty()) {
+    absl::StatusOr<std::unique_ptr<fmpc::Connection>> connection =
+        fmpc::Connection::Connect(options.client);
+    absl::Status prepared = connection.ok()
+                                ? fmpc::PrepareBenchModel(**connection, prepare_model)
+                                : connection.status();
+    if (!prepared.ok()) {
+      std::fprintf(stderr, "fmpc-bench: %s: %s\n",
+                   absl::StatusCodeToString(prepared.code()).c_str(),
+                   std::string(prepared.message()).c_str());
+      return 1;
+    }
+  }
   absl::StatusOr<fmpc::LoadResult> result = fmpc::LoadGenerator(options).Run();
   if (!result.ok()) {
     std::fprintf(stderr, "fmpc-bench: %s: %s\n",

@@ -27,6 +27,7 @@ std::string CodeName(grpc::StatusCode code) {
 // The result of one call as the thread loop sees it: a gRPC failure or an application-level
 // failure (NOT_SERVING, REJECTED) both count as errors under their code name.
 struct CallOutcome {
+  BenchRpc rpc = BenchRpc::kHealth;
   bool ok = true;
   std::string code;
   std::string message;
@@ -57,6 +58,7 @@ class HealthCall final : public CallMaker {
   CallOutcome Call(grpc::ClientContext* context) override {
     grpc::health::v1::HealthCheckResponse response;
     CallOutcome out = FromGrpc(stub_->Check(context, request_, &response));
+    out.rpc = BenchRpc::kHealth;
     if (out.ok && response.status() != grpc::health::v1::HealthCheckResponse::SERVING) {
       out.ok = false;
       out.code = "NOT_SERVING";
@@ -101,6 +103,7 @@ class IngestCall final : public CallMaker {
     writer->Write(batch_);
     writer->WritesDone();
     CallOutcome out = FromGrpc(writer->Finish());
+    out.rpc = BenchRpc::kIngest;
     if (!out.ok) return out;
     out.samples = response.accepted() + response.replaced();
     if (out.samples != batch_.samples_size()) {
@@ -128,7 +131,9 @@ class PredictCall final : public CallMaker {
       : stub_(fmpc::v1::Control::NewStub(channel)), request_(std::move(request)) {}
   CallOutcome Call(grpc::ClientContext* context) override {
     fmpc::v1::PredictResponse response;
-    return FromGrpc(stub_->Predict(context, request_, &response));
+    CallOutcome out = FromGrpc(stub_->Predict(context, request_, &response));
+    out.rpc = BenchRpc::kPredict;
+    return out;
   }
 
  private:
@@ -142,12 +147,37 @@ class OptimizeCall final : public CallMaker {
       : stub_(fmpc::v1::Control::NewStub(channel)), request_(std::move(request)) {}
   CallOutcome Call(grpc::ClientContext* context) override {
     fmpc::v1::OptimizeMoveResponse response;
-    return FromGrpc(stub_->OptimizeMove(context, request_, &response));
+    CallOutcome out = FromGrpc(stub_->OptimizeMove(context, request_, &response));
+    out.rpc = BenchRpc::kOptimize;
+    return out;
   }
 
  private:
   std::unique_ptr<fmpc::v1::Control::Stub> stub_;
   fmpc::v1::OptimizeMoveRequest request_;
+};
+
+// Ingest, Predict and OptimizeMove on one channel, in a fixed cycle of the weights.
+class MixCall final : public CallMaker {
+ public:
+  MixCall(std::vector<std::unique_ptr<CallMaker>> parts, const int weights[3], int offset) {
+    for (std::size_t p = 0; p < parts.size(); ++p) {
+      for (int w = 0; w < weights[p]; ++w) cycle_.push_back(parts[p].get());
+    }
+    parts_ = std::move(parts);
+    next_ = static_cast<std::size_t>(offset) % cycle_.size();
+  }
+  CallOutcome Call(grpc::ClientContext* context) override {
+    CallMaker* maker = cycle_[next_];
+    next_ = (next_ + 1) % cycle_.size();
+    return maker->Call(context);
+  }
+  std::size_t cycle_length() const { return cycle_.size(); }
+
+ private:
+  std::vector<std::unique_ptr<CallMaker>> parts_;
+  std::vector<CallMaker*> cycle_;
+  std::size_t next_ = 0;
 };
 
 double Middle(const fmpc::v1::TagSpec& tag) { return 0.5 * (tag.range_lo() + tag.range_hi()); }
@@ -275,6 +305,8 @@ struct ThreadTally {
   std::int64_t errors = 0;
   std::int64_t samples = 0;
   std::map<std::string, std::int64_t> errors_by_code;
+  std::map<std::string, RpcTally> by_rpc;
+  std::int64_t late_calls = 0;
   std::string first_error;
   Clock::time_point first_error_time = Clock::time_point::max();
   Clock::time_point first_start = Clock::time_point::max();  // of the first recorded call
@@ -282,7 +314,8 @@ struct ThreadTally {
 };
 
 void RunThread(CallMaker& maker, const Connection& connection, std::chrono::milliseconds timeout,
-               Clock::time_point measure_start, Clock::time_point measure_end, ThreadTally& tally) {
+               bool per_rpc, Clock::time_point measure_start, Clock::time_point measure_end,
+               ThreadTally& tally) {
   while (true) {
     const Clock::time_point t0 = Clock::now();
     if (t0 >= measure_end) break;
@@ -292,10 +325,21 @@ void RunThread(CallMaker& maker, const Connection& connection, std::chrono::mill
     if (t0 < measure_start) continue;  // warm-up
     tally.first_start = std::min(tally.first_start, t0);
     tally.last_end = t1;
+    const std::int64_t us = std::chrono::duration_cast<std::chrono::microseconds>(t1 - t0).count();
+    if (t1 - t0 > timeout + std::chrono::seconds(1)) ++tally.late_calls;
+    if (per_rpc) {
+      RpcTally& r = tally.by_rpc[std::string(BenchRpcName(outcome.rpc))];
+      if (outcome.ok) {
+        ++r.ok_calls;
+        r.latency.Record(us);
+      } else {
+        ++r.errors;
+      }
+    }
     if (outcome.ok) {
       ++tally.ok_calls;
       tally.samples += outcome.samples;
-      tally.latency.Record(std::chrono::duration_cast<std::chrono::microseconds>(t1 - t0).count());
+      tally.latency.Record(us);
     } else {
       ++tally.errors;
       ++tally.errors_by_code[outcome.code];
@@ -318,8 +362,9 @@ absl::StatusOr<BenchRpc> ParseBenchRpc(absl::string_view name) {
   if (name == "predict") return BenchRpc::kPredict;
   if (name == "optimize") return BenchRpc::kOptimize;
   if (name == "ingest") return BenchRpc::kIngest;
-  return absl::InvalidArgumentError(
-      absl::StrCat("--rpc: must be one of health, predict, optimize, ingest, got '", name, "'"));
+  if (name == "mix") return BenchRpc::kMix;
+  return absl::InvalidArgumentError(absl::StrCat(
+      "--rpc: must be one of health, predict, optimize, ingest, mix, got '", name, "'"));
 }
 
 absl::string_view BenchRpcName(BenchRpc rpc) {
@@ -332,6 +377,8 @@ absl::string_view BenchRpcName(BenchRpc rpc) {
       return "optimize";
     case BenchRpc::kIngest:
       return "ingest";
+    case BenchRpc::kMix:
+      return "mix";
   }
   return "unknown";
 }
@@ -376,7 +423,19 @@ absl::Status LoadOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("--timeout-ms: must be in [1, 600000], got ", call_timeout.count()));
   }
-  const bool needs_model = rpc == BenchRpc::kPredict || rpc == BenchRpc::kOptimize;
+  if (rpc == BenchRpc::kMix) {
+    int sum = 0;
+    for (const int w : mix_weights) {
+      if (w < 0 || w > 100) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("--mix: each weight must be in [0, 100], got ", w));
+      }
+      sum += w;
+    }
+    if (sum < 1) return absl::InvalidArgumentError("--mix: at least one weight must be > 0");
+  }
+  const bool needs_model =
+      rpc == BenchRpc::kPredict || rpc == BenchRpc::kOptimize || rpc == BenchRpc::kMix;
   if (needs_model && model.empty()) {
     return absl::InvalidArgumentError(
         absl::StrCat("--model: required for --rpc ", BenchRpcName(rpc)));
@@ -405,7 +464,7 @@ absl::StatusOr<LoadResult> LoadGenerator::Run() {
   if (absl::Status reachable = CheckReachable(connection); !reachable.ok()) return reachable;
 
   fmpc::v1::ModelSpec spec;
-  if (o.rpc == BenchRpc::kPredict || o.rpc == BenchRpc::kOptimize) {
+  if (o.rpc == BenchRpc::kPredict || o.rpc == BenchRpc::kOptimize || o.rpc == BenchRpc::kMix) {
     absl::StatusOr<fmpc::v1::ModelSpec> fetched = FetchModel(connection, o.model);
     if (!fetched.ok()) return fetched.status();
     spec = *std::move(fetched);
@@ -433,14 +492,37 @@ absl::StatusOr<LoadResult> LoadGenerator::Run() {
       case BenchRpc::kOptimize:
         makers.push_back(std::make_unique<OptimizeCall>(channel, MakeOptimizeRequest(o, spec)));
         break;
+      case BenchRpc::kMix: {
+        std::vector<std::unique_ptr<CallMaker>> parts;
+        parts.push_back(std::make_unique<IngestCall>(channel, o, t, base_us));
+        parts.push_back(std::make_unique<PredictCall>(channel, MakePredictRequest(o, spec)));
+        parts.push_back(std::make_unique<OptimizeCall>(channel, MakeOptimizeRequest(o, spec)));
+        makers.push_back(std::make_unique<MixCall>(std::move(parts), o.mix_weights, t));
+        break;
+      }
     }
   }
 
   // One probe call of the measured RPC: a run that could only produce errors fails here, with
   // the server's own message (e.g. FAILED_PRECONDITION: not enough history for the window).
-  {
+  // A mix probes every RPC of its cycle (on a maker of its own, so thread 0's cycle is intact).
+  std::size_t probes = 1;
+  std::unique_ptr<CallMaker> mix_prober;
+  CallMaker* prober = makers[0].get();
+  if (o.rpc == BenchRpc::kMix) {
+    std::vector<std::unique_ptr<CallMaker>> parts;
+    parts.push_back(std::make_unique<IngestCall>(connection.channel(), o, 0, base_us - 1));
+    parts.push_back(std::make_unique<PredictCall>(connection.channel(), MakePredictRequest(o, spec)));
+    parts.push_back(
+        std::make_unique<OptimizeCall>(connection.channel(), MakeOptimizeRequest(o, spec)));
+    auto mix = std::make_unique<MixCall>(std::move(parts), o.mix_weights, 0);
+    probes = mix->cycle_length();
+    mix_prober = std::move(mix);
+    prober = mix_prober.get();
+  }
+  for (std::size_t p = 0; p < probes; ++p) {
     std::unique_ptr<grpc::ClientContext> context = connection.NewContext(o.call_timeout);
-    const CallOutcome probe = makers[0]->Call(context.get());
+    const CallOutcome probe = prober->Call(context.get());
     if (!probe.ok) {
       // Map the code name back: gRPC codes keep their number; NOT_SERVING / REJECTED are the
       // server refusing the work, a failed precondition of the run.
@@ -451,8 +533,9 @@ absl::StatusOr<LoadResult> LoadGenerator::Run() {
         }
       }
       return absl::Status(
-          mapped, absl::StrCat("--rpc ", BenchRpcName(o.rpc), ": probe call failed: ", probe.code,
-                               ": ", probe.message));
+          mapped, absl::StrCat("--rpc ", BenchRpcName(o.rpc), ": probe call (",
+                               BenchRpcName(probe.rpc), ") failed: ", probe.code, ": ",
+                               probe.message));
     }
   }
 
@@ -465,7 +548,8 @@ absl::StatusOr<LoadResult> LoadGenerator::Run() {
     threads.reserve(static_cast<std::size_t>(o.clients));
     for (std::size_t t = 0; t < tallies.size(); ++t) {
       threads.emplace_back([&, t] {
-        RunThread(*makers[t], connection, o.call_timeout, measure_start, measure_end, tallies[t]);
+        RunThread(*makers[t], connection, o.call_timeout, o.rpc == BenchRpc::kMix,
+                  measure_start, measure_end, tallies[t]);
       });
     }
   }  // jthreads join here
@@ -485,6 +569,8 @@ absl::StatusOr<LoadResult> LoadGenerator::Run() {
     result.errors += tally.errors;
     result.samples += tally.samples;
     for (const auto& [code, count] : tally.errors_by_code) result.errors_by_code[code] += count;
+    for (const auto& [rpc, part] : tally.by_rpc) result.by_rpc[rpc].Merge(part);
+    result.late_calls += tally.late_calls;
     if (!tally.first_error.empty() && tally.first_error_time < first_error_time) {
       first_error_time = tally.first_error_time;
       result.first_error = tally.first_error;

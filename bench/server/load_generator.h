@@ -23,6 +23,9 @@
 //   kPredict   fmpc.v1.Control/Predict of `horizon` steps with every input held at the middle of
 //              its engineering range.
 //   kOptimize  fmpc.v1.Control/OptimizeMove with every set point at the middle of its range.
+//   kMix       ingest, predict and optimize interleaved on every thread by the weights
+//              `mix_weights` (default 1:1:1: a fixed cycle, each thread starting at its own
+//              offset), with per-RPC counts and latencies in LoadResult::by_rpc. Needs --model.
 //   For predict/optimize the window comes from the historian (the server's default) or, with
 //   window_from_request, a synthetic window (every value at the middle of its tag's range) is
 //   sent in every request.
@@ -60,10 +63,10 @@
 
 namespace fmpc {
 
-enum class BenchRpc { kHealth, kPredict, kOptimize, kIngest };
+enum class BenchRpc { kHealth, kPredict, kOptimize, kIngest, kMix };
 enum class ChannelMode { kPerThread, kShared };
 
-// "health", "predict", "optimize", "ingest"; INVALID_ARGUMENT naming --rpc otherwise.
+// "health", "predict", "optimize", "ingest", "mix"; INVALID_ARGUMENT naming --rpc otherwise.
 absl::StatusOr<BenchRpc> ParseBenchRpc(absl::string_view name);
 absl::string_view BenchRpcName(BenchRpc rpc);
 // "per-thread", "shared"; INVALID_ARGUMENT naming --channels otherwise.
@@ -83,9 +86,23 @@ struct LoadOptions {
   bool window_from_request = false;
   ChannelMode channels = ChannelMode::kPerThread;
   std::chrono::milliseconds call_timeout{10000};  // deadline of every call, [1 ms, 600 s]
+  // mix: relative weights of ingest, predict, optimize, each in [0, 100], sum >= 1.
+  int mix_weights[3] = {1, 1, 1};
 
   // Checks every field; errors name the flag ("--clients: must be in [1, 256], got 0").
   absl::Status Validate() const;
+};
+
+// One RPC's share of a mix run.
+struct RpcTally {
+  LatencyHistogram latency;  // OK calls, µs
+  std::int64_t ok_calls = 0;
+  std::int64_t errors = 0;
+  void Merge(const RpcTally& other) {
+    latency.Merge(other.latency);
+    ok_calls += other.ok_calls;
+    errors += other.errors;
+  }
 };
 
 struct LoadResult {
@@ -98,6 +115,10 @@ struct LoadResult {
   std::map<std::string, std::int64_t> errors_by_code;  // "UNAVAILABLE" → count, …
   std::string first_error;   // "CODE: message" of the first failed call, empty if none
   std::int64_t samples = 0;  // ingest: samples acknowledged (accepted + replaced) in the window
+  // Calls (OK or not) that took longer than call_timeout + 1 s: a deadline not honoured.
+  std::int64_t late_calls = 0;
+  // mix only: per RPC ("ingest", "predict", "optimize").
+  std::map<std::string, RpcTally> by_rpc;
   // Measured window: the first recorded call's start to the last recorded call's end, s.
   double elapsed_seconds = 0.0;
 

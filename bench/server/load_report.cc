@@ -49,7 +49,7 @@ std::string FormatJsonReport(const LoadResult& r, double load_average) {
       "\"errors\":%d",
       JsonQuote(BenchRpcName(r.rpc)), r.clients, r.latency.Percentile(0.50),
       r.latency.Percentile(0.90), r.latency.Percentile(0.99), r.CallsPerSecond(), r.errors);
-  if (r.rpc == BenchRpc::kIngest) {
+  if (r.rpc == BenchRpc::kIngest || r.rpc == BenchRpc::kMix) {
     absl::StrAppendFormat(&out, ",\"samples_per_s\":%.0f,\"samples\":%d", r.SamplesPerSecond(),
                           r.samples);
   }
@@ -63,7 +63,22 @@ std::string FormatJsonReport(const LoadResult& r, double load_average) {
     absl::StrAppend(&out, first ? "" : ",", JsonQuote(code), ":", count);
     first = false;
   }
-  absl::StrAppend(&out, "},\"first_error\":", JsonQuote(r.first_error), "}");
+  absl::StrAppend(&out, "},\"late_calls\":", r.late_calls);
+  if (r.rpc == BenchRpc::kMix) {
+    absl::StrAppend(&out, ",\"by_rpc\":{");
+    first = true;
+    for (const auto& [rpc, part] : r.by_rpc) {
+      absl::StrAppendFormat(&out,
+                            "%s%s:{\"calls\":%d,\"errors\":%d,\"p50_us\":%d,\"p99_us\":%d,"
+                            "\"max_us\":%d}",
+                            first ? "" : ",", JsonQuote(rpc), part.ok_calls, part.errors,
+                            part.latency.Percentile(0.50), part.latency.Percentile(0.99),
+                            part.latency.max());
+      first = false;
+    }
+    absl::StrAppend(&out, "}");
+  }
+  absl::StrAppend(&out, ",\"first_error\":", JsonQuote(r.first_error), "}");
   return out;
 }
 
@@ -76,9 +91,18 @@ std::string FormatTextReport(const LoadResult& r, double load_average) {
                         r.latency.Percentile(0.99), r.latency.mean(), r.latency.max());
   absl::StrAppendFormat(&out, "  throughput   %.1f calls/s (%d OK calls)\n", r.CallsPerSecond(),
                         r.ok_calls);
-  if (r.rpc == BenchRpc::kIngest) {
+  if (r.rpc == BenchRpc::kIngest || r.rpc == BenchRpc::kMix) {
     absl::StrAppendFormat(&out, "  ingest       %.0f samples/s (%d samples acknowledged)\n",
                           r.SamplesPerSecond(), r.samples);
+  }
+  for (const auto& [rpc, part] : r.by_rpc) {
+    absl::StrAppendFormat(&out, "  %-12s %d OK, %d failed, p50 %d us, p99 %d us, max %d us\n", rpc,
+                          part.ok_calls, part.errors, part.latency.Percentile(0.50),
+                          part.latency.Percentile(0.99), part.latency.max());
+  }
+  if (r.late_calls > 0) {
+    absl::StrAppendFormat(&out, "  late         %d call(s) outlived their deadline by > 1 s\n",
+                          r.late_calls);
   }
   absl::StrAppendFormat(&out, "  errors       %d", r.errors);
   for (const auto& [code, count] : r.errors_by_code) {

@@ -5,7 +5,10 @@
 //    "samples_per_s":...        (ingest only: acknowledged samples per second)
 //    "calls":..., "seconds":..., "mean_us":..., "max_us":..., "channels":"per-thread",
 //    "load_avg_1m":...,         (the machine's 1-minute load average at the end, -1 if unknown)
-//    "errors_by_code":{"UNAVAILABLE":3}, "first_error":"..."}
+//    "errors_by_code":{"UNAVAILABLE":3}, "late_calls":0,
+//    "by_rpc":{"ingest":{"calls":..,"errors":..,"p50_us":..,"p99_us":..,"max_us":..},...}
+//                               (mix only; samples_per_s/samples appear for mix too),
+//    "first_error":"..."}
 // Latencies are integers in µs (histogram buckets, see latency_histogram.h), rates calls or
 // samples per second of the measured window.
 #ifndef FMPC_BENCH_SERVER_LOAD_REPORT_H_

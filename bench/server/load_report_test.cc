@@ -55,6 +55,38 @@ TEST(LoadOptions, PredictAndOptimizeRequireModel) {
   }
 }
 
+TEST(LoadOptions, MixRequiresModelAndSaneWeights) {
+  LoadOptions o = ValidIngest();
+  o.rpc = BenchRpc::kMix;
+  EXPECT_THAT(std::string(o.Validate().message()), HasSubstr("--model: required for --rpc mix"));
+  o.model = "cstr";
+  EXPECT_TRUE(o.Validate().ok());
+  o.mix_weights[1] = 101;
+  EXPECT_THAT(std::string(o.Validate().message()), HasSubstr("--mix: each weight"));
+  o.mix_weights[0] = o.mix_weights[1] = o.mix_weights[2] = 0;
+  EXPECT_THAT(std::string(o.Validate().message()), HasSubstr("--mix: at least one"));
+  EXPECT_EQ(BenchRpcName(*ParseBenchRpc("mix")), "mix");
+}
+
+TEST(LoadReport, MixJsonHasPerRpcFiguresAndLateCalls) {
+  LoadResult r;
+  r.rpc = BenchRpc::kMix;
+  r.clients = 3;
+  r.elapsed_seconds = 1.0;
+  r.latency.Record(100);
+  r.ok_calls = 2;
+  r.by_rpc["ingest"].ok_calls = 1;
+  r.by_rpc["ingest"].latency.Record(100);
+  r.by_rpc["optimize"].errors = 4;
+  r.late_calls = 0;
+  const std::string json = FormatJsonReport(r, 0.5);
+  EXPECT_THAT(json, StartsWith("{\"rpc\":\"mix\",\"clients\":3,"));
+  EXPECT_THAT(json, HasSubstr("\"late_calls\":0"));
+  EXPECT_THAT(json, HasSubstr("\"by_rpc\":{\"ingest\":{\"calls\":1,\"errors\":0,"));
+  EXPECT_THAT(json, HasSubstr("\"optimize\":{\"calls\":0,\"errors\":4,"));
+  EXPECT_THAT(FormatTextReport(r, 0.5), HasSubstr("optimize"));
+}
+
 TEST(LoadOptions, WindowFromRequestOnlyForModelCalls) {
   LoadOptions o = ValidIngest();
   o.window_from_request = true;

@@ -1,5 +1,10 @@
 #include "storage/internal/sqlite.h"
 
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <sys/statvfs.h>
+
+#include <string>
 #include <limits>
 #include <mutex>
 #include <utility>
@@ -7,6 +12,40 @@
 #include "absl/strings/str_cat.h"
 
 namespace fmpc::internal {
+namespace {
+
+// Why `path` cannot grow, or "" when it can: the file system (nearly) full, or the database or
+// its WAL at the process's RLIMIT_FSIZE.
+std::string DescribeSpaceShortage(const std::string& path) {
+  constexpr unsigned long long kSlack = 1 << 20;  // a failed write may have wanted this much
+  const std::string dir = path.substr(0, path.find_last_of('/') == std::string::npos
+                                             ? 0
+                                             : path.find_last_of('/') + 1);
+  struct statvfs fs {};
+  if (::statvfs(dir.empty() ? "." : dir.c_str(), &fs) == 0) {
+    const unsigned long long free_bytes =
+        static_cast<unsigned long long>(fs.f_bavail) * fs.f_frsize;
+    if (free_bytes < kSlack) {
+      return absl::StrCat("the file system holding '", path, "' is full (", free_bytes,
+                          " bytes free)");
+    }
+  }
+  rlimit limit{};
+  if (::getrlimit(RLIMIT_FSIZE, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY) {
+    for (const std::string& f : {path, path + "-wal"}) {
+      struct stat st {};
+      if (::stat(f.c_str(), &st) == 0 &&
+          static_cast<unsigned long long>(st.st_size) + kSlack >
+              static_cast<unsigned long long>(limit.rlim_cur)) {
+        return absl::StrCat("'", f, "' reached the process's file size limit (RLIMIT_FSIZE ",
+                            static_cast<unsigned long long>(limit.rlim_cur), " bytes)");
+      }
+    }
+  }
+  return "";
+}
+
+}  // namespace
 
 absl::StatusCode SqliteCodeToStatusCode(int sqlite_code) {
   switch (sqlite_code & 0xff) {
@@ -37,9 +76,32 @@ absl::Status SqliteError(int sqlite_code, sqlite3* db, std::string_view context)
   // sqlite3_errmsg describes the most recent failure on the connection, which is the one being
   // reported because every wrapper call converts its error immediately.
   const char* detail = db != nullptr ? sqlite3_errmsg(db) : sqlite3_errstr(sqlite_code);
-  return absl::Status(SqliteCodeToStatusCode(sqlite_code),
-                      absl::StrCat(AbslView(context), ": ", detail, " (",
-                                   sqlite3_errstr(sqlite_code), ", code ", sqlite_code, ")"));
+  absl::StatusCode code = SqliteCodeToStatusCode(sqlite_code);
+  std::string cause;
+  const int primary = sqlite_code & 0xff;
+  if (primary == SQLITE_FULL || sqlite_code == SQLITE_IOERR_WRITE ||
+      sqlite_code == SQLITE_IOERR_TRUNCATE) {
+    // A write that hit a full file system (ENOSPC), a quota (EDQUOT) or the process's file size
+    // limit (EFBIG, RLIMIT_FSIZE) reaches us as SQLITE_IOERR_WRITE or SQLITE_FULL. SQLite's
+    // errno is read after the fact and often lost, so look at the file system itself.
+    const char* file = db != nullptr ? sqlite3_db_filename(db, "main") : nullptr;
+    const std::string space = file != nullptr ? DescribeSpaceShortage(file) : std::string();
+    if (!space.empty()) {
+      code = absl::StatusCode::kResourceExhausted;
+      cause = absl::StrCat("; out of space: ", space,
+                           "; nothing of this write was kept, writes succeed again once space is "
+                           "freed");
+    } else if (primary == SQLITE_FULL) {
+      cause = "; out of space: the disk is full or the database reached its size cap";
+    } else {
+      // A write failed for another reason (EIO, …): the storage is unavailable, not our bug.
+      code = absl::StatusCode::kUnavailable;
+      cause = "; the database file could not be written (I/O error)";
+    }
+  }
+  return absl::Status(code, absl::StrCat(AbslView(context), ": ", detail, " (",
+                                         sqlite3_errstr(sqlite_code), ", code ", sqlite_code,
+                                         ")", cause));
 }
 
 SqliteStmt::~SqliteStmt() { sqlite3_finalize(stmt_); }

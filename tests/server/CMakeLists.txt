@@ -14,3 +14,22 @@ fmpc_test(fmpc_server_lifecycle_test
 if(TARGET fmpc_server_lifecycle_test)
   add_dependencies(fmpc_server_lifecycle_test fmpc-server)
 endif()
+
+# kill -9 at random points of ingest, rebuild, activation and checkpoint; disk full
+# (FMPC_FAULT_TRIALS trials each, default 5; deploy/faults.sh runs 20).
+fmpc_test(fmpc_server_fault_test
+  SOURCES fault_test.cc
+  DEPS fmpc_server_lib fmpc_client fmpc_storage
+  TIMEOUT 300)
+if(TARGET fmpc_server_fault_test)
+  add_dependencies(fmpc_server_fault_test fmpc-server)
+endif()
+
+# TLS with certificates made by openssl at test time; tokens never logged; oversized messages;
+# SQL only through bound parameters.
+fmpc_test(fmpc_server_security_test
+  SOURCES security_test.cc tls_test.cc
+  DEPS fmpc_server_lib fmpc_client fmpc_storage)
+if(TARGET fmpc_server_security_test)
+  add_dependencies(fmpc_server_security_test fmpc-server)
+endif()

@@ -118,7 +118,29 @@ INSTANTIATE_TEST_SUITE_P(
                 "\"admin\"",
                 "tokens[1].token: same secret"},
         BadCase{"db = \"a\"\n[[tokens]]\nname = \"x\"\ncolour = \"red\"", "tokens[0].colour"},
-        BadCase{"db = \"a\"\nlisten = ", "config:2"}));
+        BadCase{"db = \"a\"\nlisten = ", "config:2"},
+        BadCase{"db = \"a\"\n[storage]\nsynchronous = \"off\"",
+                "storage.synchronous: must be full or normal"},
+        BadCase{"db = \"a\"\n[storage]\nbusy_timeout_ms = -1", "storage.busy_timeout_ms"},
+        BadCase{"db = \"a\"\n[storage]\nmax_database_bytes = 10",
+                "storage.max_database_bytes: must be in"},
+        BadCase{"db = \"a\"\n[storage]\nwal = 1", "storage.wal: unknown key"}));
+
+TEST(ServerConfig, StorageTableSetsDurabilityAndLimits) {
+  absl::StatusOr<ServerConfig> config = ParseServerConfig(
+      "db = \"a.db\"\n[storage]\nsynchronous = \"normal\"\nwal_autocheckpoint_pages = 8\n"
+      "busy_timeout_ms = 250\nmax_database_bytes = 1048576\n");
+  ASSERT_TRUE(config.ok()) << config.status();
+  EXPECT_EQ(config->storage.synchronous, "normal");
+  EXPECT_EQ(config->storage.wal_autocheckpoint_pages, 8);
+  EXPECT_EQ(config->storage.busy_timeout_ms, 250);
+  EXPECT_EQ(config->storage.max_database_bytes, 1048576);
+  EXPECT_TRUE(config->Validate().ok()) << config->Validate();
+  absl::StatusOr<ServerConfig> defaults = ParseServerConfig("db = \"a.db\"");
+  ASSERT_TRUE(defaults.ok());
+  EXPECT_EQ(defaults->storage.synchronous, "full");
+  EXPECT_EQ(defaults->storage.wal_autocheckpoint_pages, 4000);
+}
 
 TEST(ServerConfig, NonLoopbackWithoutTlsIsRefusedUnlessInsecure) {
   absl::StatusOr<ServerConfig> config =

@@ -1,87 +1,68 @@
-// fmpc-server as a separate process: it drains on SIGTERM and exits 0, and every sample it
-// acknowledged is in the SQLite file afterwards.
+// fmpc-server as a separate process: it drains on SIGTERM and exits 0 promptly, every sample it
+// acknowledged is in the SQLite file after a SIGTERM or a kill -9 at any moment, and a database
+// it cannot own (read-only, locked by another process) stops it at start with a clear error.
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
-#include <thread>
+#include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "storage/internal/sqlite.h"
 #include "storage/sqlite_store.h"
+#include "tests/server/child_server.h"
+#include "tests/server/fault_support.h"
 #include "tests/server/test_server.h"
 
 namespace fmpc {
 namespace {
 
-// Starts fmpc-server on a kernel-chosen port; returns its pid and the port it logged.
-struct Child {
-  pid_t pid = -1;
-  int port = 0;
-};
+using ::fmpc::testing::AckingIngestClient;
+using ::fmpc::testing::ChildServer;
+using ::fmpc::testing::DescribeWaitStatus;
+using ::fmpc::testing::TempDir;
+using ::testing::HasSubstr;
 
-Child StartServer(const std::string& db) {
-  int fds[2];
-  EXPECT_EQ(pipe(fds), 0);
-  Child child;
-  child.pid = fork();
-  if (child.pid == 0) {
-    dup2(fds[1], STDERR_FILENO);
-    close(fds[0]);
-    const std::string binary = std::string(FMPC_BINARY_DIR) + "/server/fmpc-server";
-    execl(binary.c_str(), binary.c_str(), "--db", db.c_str(), "--listen", "127.0.0.1:0",
-          "--log-level", "info", static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  close(fds[1]);
-  FILE* err = fdopen(fds[0], "r");
-  char line[4096];
-  while (child.port == 0 && std::fgets(line, sizeof line, err) != nullptr) {
-    const char* p = std::strstr(line, "event=serving port=");
-    if (p != nullptr) child.port = std::atoi(p + std::strlen("event=serving port="));
-  }
-  // Keep draining the pipe so the child never blocks on a full stderr.
-  std::thread([err] {
-    char buf[4096];
-    while (std::fgets(buf, sizeof buf, err) != nullptr) {
-    }
-    std::fclose(err);
-  }).detach();
-  return child;
+std::unique_ptr<Connection> ConnectTo(const ChildServer& server) {
+  ClientOptions options;
+  options.server = server.address();
+  absl::StatusOr<std::unique_ptr<Connection>> c = Connection::Connect(options);
+  EXPECT_TRUE(c.ok()) << c.status();
+  return c.ok() ? *std::move(c) : nullptr;
 }
 
 TEST(Lifecycle, SigtermDrainsExitsZeroAndKeepsAcknowledgedSamples) {
-  testing::TempDir dir;
+  TempDir dir;
   const std::string db = dir.path() + "/fmpc.db";
-  Child child = StartServer(db);
-  ASSERT_GT(child.pid, 0);
-  ASSERT_GT(child.port, 0) << "the server did not log its port";
+  ChildServer child({"--db", db}, dir.path() + "/server.log");
+  ASSERT_TRUE(child.Start()) << child.log();
 
-  ClientOptions options;
-  options.server = "127.0.0.1:" + std::to_string(child.port);
-  auto c = Connection::Connect(options);
-  ASSERT_TRUE(c.ok()) << c.status();
+  std::unique_ptr<Connection> c = ConnectTo(child);
+  ASSERT_NE(c, nullptr);
   grpc::health::v1::HealthCheckResponse health;
-  auto context = (*c)->NewContext();
-  ASSERT_TRUE((*c)->health().Check(context.get(), {}, &health).ok());
+  auto context = c->NewContext();
+  ASSERT_TRUE(c->health().Check(context.get(), {}, &health).ok());
   EXPECT_EQ(health.status(), grpc::health::v1::HealthCheckResponse::SERVING);
 
   absl::StatusOr<fmpc::v1::IngestResponse> r =
-      testing::IngestBatches(**c, testing::FirstOrderPlantData(500));
+      testing::IngestBatches(*c, testing::FirstOrderPlantData(500));
   ASSERT_TRUE(r.ok()) << r.status();
   ASSERT_EQ(r->accepted(), 1000);
 
-  ASSERT_EQ(kill(child.pid, SIGTERM), 0);
-  int status = 0;
-  ASSERT_EQ(waitpid(child.pid, &status, 0), child.pid);
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 0);
+  ASSERT_TRUE(child.Signal(SIGTERM));
+  const int status = child.Wait(std::chrono::seconds(30));
+  ASSERT_TRUE(WIFEXITED(status)) << DescribeWaitStatus(status) << "\n" << child.log();
+  EXPECT_EQ(WEXITSTATUS(status), 0) << child.log();
+  EXPECT_THAT(child.log(), HasSubstr("event=stopped"));
 
   SqliteStoreOptions store_options;
   store_options.path = db;
@@ -97,45 +78,198 @@ TEST(Lifecycle, SigtermDrainsExitsZeroAndKeepsAcknowledgedSamples) {
   EXPECT_EQ((*store)->IntegrityCheck().value_or(""), "ok");
 }
 
-// kill -9 right after the acknowledgement: every acknowledged sample is in the file.
-TEST(Ingest, AcknowledgedSamplesSurviveKill) {
-  testing::TempDir dir;
-  const std::string db = dir.path() + "/fmpc.db";
-  Child child = StartServer(db);
-  ASSERT_GT(child.port, 0);
-  ClientOptions options;
-  options.server = "127.0.0.1:" + std::to_string(child.port);
-  auto c = Connection::Connect(options);
-  ASSERT_TRUE(c.ok()) << c.status();
-  absl::StatusOr<fmpc::v1::IngestResponse> r =
-      testing::IngestBatches(**c, testing::FirstOrderPlantData(2000));
-  ASSERT_TRUE(r.ok()) << r.status();
-  ASSERT_EQ(r->accepted(), 4000);
-  ASSERT_EQ(kill(child.pid, SIGKILL), 0);
-  int status = 0;
-  ASSERT_EQ(waitpid(child.pid, &status, 0), child.pid);
-  ASSERT_TRUE(WIFSIGNALED(status));
+// Regression: with a client channel open (idle, as every DCS gateway keeps one), SIGTERM used to
+// take ~5 s to exit. The default drain grace is 30 s: exiting within a few seconds shows the
+// server does not wait on idle connections.
+TEST(Lifecycle, SigtermWithAnIdleOpenChannelExitsZeroPromptly) {
+  TempDir dir;
+  ChildServer child({"--db", dir.path() + "/fmpc.db"}, dir.path() + "/server.log");
+  ASSERT_TRUE(child.Start()) << child.log();
+  std::unique_ptr<Connection> c = ConnectTo(child);
+  ASSERT_NE(c, nullptr);
+  ASSERT_TRUE(testing::IngestBatches(*c, testing::FirstOrderPlantData(10)).ok());
+  grpc::health::v1::HealthCheckResponse health;
+  auto context = c->NewContext();
+  ASSERT_TRUE(c->health().Check(context.get(), {}, &health).ok());
 
-  SqliteStoreOptions store_options;
-  store_options.path = db;
-  store_options.create_if_missing = false;
-  absl::StatusOr<std::unique_ptr<SqliteStore>> store = SqliteStore::Open(store_options);
-  ASSERT_TRUE(store.ok()) << store.status();
-  SampleQuery query;
-  query.tags = {"y", "u"};
-  absl::StatusOr<std::vector<TagSeries>> series = (*store)->Query(query);
-  ASSERT_TRUE(series.ok()) << series.status();
-  EXPECT_EQ((*series)[0].points.size(), 2000u);
-  EXPECT_EQ((*series)[1].points.size(), 2000u);
+  const auto start = std::chrono::steady_clock::now();
+  ASSERT_TRUE(child.Signal(SIGTERM));
+  const int status = child.Wait(std::chrono::seconds(3));
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ASSERT_TRUE(WIFEXITED(status)) << DescribeWaitStatus(status) << " after " << seconds << " s\n"
+                                 << child.log();
+  EXPECT_EQ(WEXITSTATUS(status), 0) << child.log();
+  RecordProperty("exit_seconds", std::to_string(seconds));
+}
+
+// SIGTERM while a client ingests back to back: in-flight calls finish (or are refused), the
+// writer is flushed, exit 0 — and every acknowledged call is in the file.
+TEST(Lifecycle, SigtermDuringIngestKeepsEveryAcknowledgedCallAndExitsZero) {
+  TempDir dir;
+  const std::string db = dir.path() + "/fmpc.db";
+  ChildServer child({"--db", db}, dir.path() + "/server.log");
+  ASSERT_TRUE(child.Start()) << child.log();
+  AckingIngestClient client(child.address(), "", 0);
+  while (client.acked_count() < 3) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_TRUE(child.Signal(SIGTERM));
+  const int status = child.Wait(std::chrono::seconds(10));
+  client.Stop();
+  ASSERT_TRUE(WIFEXITED(status)) << DescribeWaitStatus(status) << "\n" << child.log();
+  EXPECT_EQ(WEXITSTATUS(status), 0) << child.log();
+  EXPECT_THAT(client.unexpected(), ::testing::IsEmpty());
+  EXPECT_EQ(testing::VerifyFaultSamples(db, client.acked(), client.next_call()), "");
+}
+
+// A stream the client never closes holds the drain only until --drain-seconds; then it is
+// cancelled and the server still exits 0.
+TEST(Lifecycle, SigtermCancelsAStreamThatOutlivesTheDrainGrace) {
+  TempDir dir;
+  ChildServer child({"--db", dir.path() + "/fmpc.db", "--drain-seconds", "1"},
+                    dir.path() + "/server.log");
+  ASSERT_TRUE(child.Start()) << child.log();
+  std::unique_ptr<Connection> c = ConnectTo(child);
+  ASSERT_NE(c, nullptr);
+  auto context = c->NewContext(std::chrono::milliseconds(20000));
+  fmpc::v1::IngestResponse response;
+  auto writer = c->historian().Ingest(context.get(), &response);
+  ASSERT_TRUE(writer->Write(testing::FaultBatch(0, 0)));
+
+  const auto start = std::chrono::steady_clock::now();
+  ASSERT_TRUE(child.Signal(SIGTERM));
+  const int status = child.Wait(std::chrono::seconds(6));
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ASSERT_TRUE(WIFEXITED(status)) << DescribeWaitStatus(status) << "\n" << child.log();
+  EXPECT_EQ(WEXITSTATUS(status), 0) << child.log();
+  EXPECT_GE(seconds, 0.9) << "the open stream was not given its grace period";
+  writer->WritesDone();
+  const grpc::Status finish = writer->Finish();
+  EXPECT_FALSE(finish.ok()) << "a stream cut by shutdown must not look acknowledged";
+}
+
+// kill -9 at a random moment while Ingest calls are in flight, five times on the same file, the
+// server restarted each time: every sample of every acknowledged call is present with its value,
+// no batch is half stored, integrity_check is ok, and ingest continues after the restart.
+TEST(Ingest, AcknowledgedSamplesSurviveKill) {
+  TempDir dir;
+  const std::string db = dir.path() + "/fmpc.db";
+  std::mt19937 random(20261214);
+  std::vector<int64_t> acked;
+  int64_t next_call = 0;
+  for (int round = 0; round < 5; ++round) {
+    ChildServer child({"--db", db}, dir.path() + "/server.log");
+    ASSERT_TRUE(child.Start()) << "round " << round << ":\n" << child.log();
+    AckingIngestClient client(child.address(), "", next_call);
+    // At least one acknowledgement in this round, then a random moment mid-stream.
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    while (client.acked_count() < 1 && std::chrono::steady_clock::now() < give_up) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    ASSERT_GE(client.acked_count(), 1) << "round " << round << ": " << client.last_error();
+    std::this_thread::sleep_for(
+        std::chrono::microseconds(std::uniform_int_distribution<int>(0, 300000)(random)));
+    ASSERT_TRUE(child.Signal(SIGKILL));
+    const int status = child.Wait(std::chrono::seconds(10));
+    ASSERT_TRUE(WIFSIGNALED(status)) << DescribeWaitStatus(status);
+    client.Stop();
+    EXPECT_THAT(client.unexpected(), ::testing::IsEmpty());
+    acked.insert(acked.end(), client.acked().begin(), client.acked().end());
+    next_call = client.next_call();
+    int64_t stored = 0;
+    ASSERT_EQ(testing::VerifyFaultSamples(db, acked, next_call, &stored), "")
+        << "round " << round;
+    EXPECT_GE(stored, static_cast<int64_t>(acked.size()) * 2 * testing::kBatchesPerCall *
+                          testing::kSamplesPerBatch);
+  }
+  EXPECT_GE(acked.size(), 5u);
 }
 
 TEST(Lifecycle, RefusesANonLoopbackListenerWithoutTls) {
-  testing::TempDir dir;
-  const std::string binary = std::string(FMPC_BINARY_DIR) + "/server/fmpc-server";
-  const std::string command = binary + " --db " + dir.path() + "/x.db --listen 0.0.0.0:0 2>/dev/null";
-  const int status = std::system(command.c_str());
-  ASSERT_TRUE(WIFEXITED(status));
+  TempDir dir;
+  ChildServer child({"--db", dir.path() + "/x.db", "--listen", "0.0.0.0:0"},
+                    dir.path() + "/server.log");
+  EXPECT_FALSE(child.Start());
+  const int status = child.exit_status();
+  ASSERT_TRUE(WIFEXITED(status)) << DescribeWaitStatus(status);
   EXPECT_EQ(WEXITSTATUS(status), 2);
+  EXPECT_THAT(child.log(), HasSubstr("--insecure"));
+}
+
+// Another process owns the file (the store's "<db>.lock" flock): exit 1 at start, saying so.
+TEST(Lifecycle, DatabaseLockedByAnotherProcessIsAClearErrorAtStart) {
+  TempDir dir;
+  const std::string db = dir.path() + "/fmpc.db";
+  SqliteStoreOptions options;
+  options.path = db;
+  absl::StatusOr<std::unique_ptr<SqliteStore>> owner = SqliteStore::Open(options);
+  ASSERT_TRUE(owner.ok()) << owner.status();
+  ChildServer child({"--db", db}, dir.path() + "/server.log");
+  EXPECT_FALSE(child.Start());
+  const int status = child.exit_status();
+  ASSERT_TRUE(WIFEXITED(status)) << DescribeWaitStatus(status) << "\n" << child.log();
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  EXPECT_THAT(child.log(), HasSubstr("event=start_failed"));
+  EXPECT_THAT(child.log(), HasSubstr("already open for writing"));
+  EXPECT_THAT(child.log(), HasSubstr(db));
+  owner->reset();
+  EXPECT_TRUE(child.Start()) << "the file is usable once the other owner is gone:\n"
+                             << child.log();
+}
+
+// A process holding an SQLite lock on the file without the flock (e.g. the sqlite3 shell in
+// exclusive mode): exit 1 once storage.busy_timeout_ms has passed, naming the cause.
+TEST(Lifecycle, DatabaseHeldBySqliteLockIsAClearErrorAtStart) {
+  TempDir dir;
+  const std::string db = dir.path() + "/fmpc.db";
+  {
+    SqliteStoreOptions options;
+    options.path = db;
+    ASSERT_TRUE(SqliteStore::Open(options).ok());
+  }
+  const std::string config = dir.path() + "/fmpc.toml";
+  {
+    std::FILE* f = std::fopen(config.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fprintf(f, "db = \"%s\"\nlisten = \"127.0.0.1:0\"\n[storage]\nbusy_timeout_ms = 200\n",
+                 db.c_str());
+    std::fclose(f);
+  }
+  absl::StatusOr<internal::SqliteDb> holder =
+      internal::SqliteDb::Open(db, SQLITE_OPEN_READWRITE, 100);
+  ASSERT_TRUE(holder.ok()) << holder.status();
+  ASSERT_TRUE(holder->Exec("PRAGMA locking_mode = EXCLUSIVE; BEGIN EXCLUSIVE;", "lock").ok());
+  ChildServer child({"--config", config}, dir.path() + "/server.log");
+  EXPECT_FALSE(child.Start());
+  const int status = child.exit_status();
+  ASSERT_TRUE(WIFEXITED(status)) << DescribeWaitStatus(status) << "\n" << child.log();
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  EXPECT_THAT(child.log(), HasSubstr("locked by another connection or process"));
+  EXPECT_THAT(child.log(), HasSubstr("200 ms"));
+}
+
+// A read-only database file: exit 1 at start with PERMISSION_DENIED naming the file. The
+// server runs as "nobody" (root ignores file modes).
+TEST(Lifecycle, ReadOnlyDatabaseIsAClearErrorAtStart) {
+  TempDir dir;
+  const std::string db = dir.path() + "/fmpc.db";
+  {
+    SqliteStoreOptions options;
+    options.path = db;
+    ASSERT_TRUE(SqliteStore::Open(options).ok());
+  }
+  ASSERT_EQ(chmod(dir.path().c_str(), 0777), 0);  // the directory stays writable
+  ASSERT_EQ(chmod(db.c_str(), 0444), 0);
+  ASSERT_EQ(chmod((db + ".lock").c_str(), 0444), 0);
+  ChildServer child({"--db", db}, dir.path() + "/server.log");
+  child.set_run_as_nobody(geteuid() == 0);
+  EXPECT_FALSE(child.Start());
+  const int status = child.exit_status();
+  ASSERT_TRUE(WIFEXITED(status)) << DescribeWaitStatus(status) << "\n" << child.log();
+  EXPECT_EQ(WEXITSTATUS(status), 1) << child.log();
+  EXPECT_THAT(child.log(), HasSubstr("PERMISSION_DENIED"));
+  EXPECT_THAT(child.log(), HasSubstr("read-only"));
+  EXPECT_THAT(child.log(), HasSubstr(db));
 }
 
 }  // namespace
