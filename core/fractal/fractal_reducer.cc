@@ -20,13 +20,13 @@ namespace {
 // Leaf size of the direction tree: a leaf is a contiguous block scanned linearly.
 constexpr int kLeafSize = 32;
 
-// Result of clustering one group: for each member (by position in `members`) the local index of
-// the cluster that absorbed it (its own cluster for a representative) and the scale M it was
-// absorbed with; the representatives' positions in order.
+// Result of clustering one group: the representatives (positions in `members`) in order and,
+// for cluster c, the scales M it absorbed at [start[c], start[c + 1]) of `scale` (in the order
+// they were found; clusters are filled one after the other, so no regrouping is needed).
 struct GroupClusters {
-  std::vector<int32_t> owner;
-  std::vector<double> scale;
   std::vector<uint32_t> representatives;
+  std::vector<size_t> start;
+  std::vector<double> scale;
 };
 
 // Leader clustering of the points `members` (indices into R) in the given order: the first
@@ -42,39 +42,42 @@ GroupClusters LeaderCluster(const std::vector<int64_t>& members, int dim, VecFn 
   const size_t count = members.size();
   const size_t udim = static_cast<size_t>(dim);
   GroupClusters out;
-  out.owner.assign(count, -1);
-  out.scale.assign(count, 1.0);
+  out.start.push_back(0);
   if (count == 0) return out;
+  out.scale.reserve(count);
   // Exact test in double: cos θ ≥ cos_min (scaled) or ‖x − x′‖² ≤ radius² (unscaled).
   const double cos_min = std::sqrt(1.0 - epsilon * epsilon);
-  std::vector<double> norms(count);
-  for (size_t i = 0; i < count; ++i) norms[i] = norm[static_cast<size_t>(members[i])];
   // Points as seen by the tree: unit directions (scaled) or raw vectors. With both signs
   // allowed, directions are folded onto the half-sphere x_0 ≥ 0, so that one query finds both
   // x and −x; only a query within the cone's chord of the fold needs its mirror image too.
+  // Each point carries sign · norm (the fold's sign, its norm) through the tree.
   const bool fold = scaled && both_signs;
-  std::vector<float> pts(count * udim);
-  std::vector<int8_t> sign(count, 1);
+  std::vector<float> pts;
+  pts.reserve(count * udim);
+  std::vector<double> signed_norm(count);
   for (size_t i = 0; i < count; ++i) {
     const double* v = vec(members[i]).data();
-    double inv = scaled ? 1.0 / norms[i] : 1.0;
+    const double n = norm[static_cast<size_t>(members[i])];
+    double inv = scaled ? 1.0 / n : 1.0;
+    signed_norm[i] = n;
     if (fold && v[0] < 0.0) {
       inv = -inv;
-      sign[i] = -1;
+      signed_norm[i] = -n;
     }
-    for (size_t d = 0; d < udim; ++d) pts[i * udim + d] = static_cast<float>(v[d] * inv);
+    for (size_t d = 0; d < udim; ++d) pts.push_back(static_cast<float>(v[d] * inv));
   }
   // The chord of the cone on the unit sphere, inflated for float rounding; hits are re-checked.
   const double chord_sq = scaled ? 2.0 - 2.0 * cos_min : radius * radius;
   const double query_sq = static_cast<double>(static_cast<float>(chord_sq * 1.0001 + 1e-6));
-  internal::DirectionTree<float> tree(std::move(pts), dim, kLeafSize);
+  internal::DirectionTree<float> tree(std::move(pts), dim, kLeafSize, std::move(signed_norm));
+  std::vector<char> taken(count, 0);
   std::vector<float> query(udim);
   // Hits clearly inside the cone (by a margin far above float rounding) are accepted from the
   // float distance, cos θ = 1 − d²/2 on unit vectors, without touching the rules again; only
   // hits near the boundary get the exact double test. Same decisions as testing all in double.
   const double margin = 1e-5;
-  int32_t cluster = -1;
   size_t leader = 0;
+  double leader_norm = 1.0, leader_sign = 1.0;
   double mirror = 1.0;
   auto leaf_fn = [&](uint32_t begin, uint32_t end, uint32_t leaf) {
     const float* q = query.data();
@@ -95,18 +98,21 @@ GroupClusters LeaderCluster(const std::vector<int64_t>& members, int dim, VecFn 
         ++slot;
         continue;
       }
+      const double sn = tree.payload(slot);
+      const double sign_j = sn < 0.0 ? -1.0 : 1.0;
+      const double norm_j = sn < 0.0 ? -sn : sn;
       double scale = 1.0;
       bool in = false;
       if (scaled && d2 <= chord_sq - margin) {
-        scale = mirror * sign[j] * sign[leader] * (1.0 - 0.5 * d2) * norms[j] / norms[leader];
+        scale = mirror * sign_j * leader_sign * (1.0 - 0.5 * d2) * norm_j / leader_norm;
         in = true;
       } else {
         const auto xj = vec(members[j]);
         const auto xl = vec(members[leader]);
         if (scaled) {
           const double dot = xj.dot(xl);
-          in = !(std::abs(dot) < cos_min * norms[j] * norms[leader]) && (both_signs || dot > 0.0);
-          if (in) scale = dot / (norms[leader] * norms[leader]);
+          in = !(std::abs(dot) < cos_min * norm_j * leader_norm) && (both_signs || dot > 0.0);
+          if (in) scale = dot / (leader_norm * leader_norm);
         } else {
           in = !((xj - xl).squaredNorm() > chord_sq);
         }
@@ -115,19 +121,21 @@ GroupClusters LeaderCluster(const std::vector<int64_t>& members, int dim, VecFn 
         ++slot;
         continue;
       }
-      out.owner[j] = cluster;
-      out.scale[j] = scale;
+      taken[j] = 1;
+      out.scale.push_back(scale);
       tree.RemoveInLeaf(slot, leaf);
       --end;
     }
   };
   for (size_t i = 0; i < count; ++i) {
-    if (out.owner[i] >= 0) continue;
-    cluster = static_cast<int32_t>(out.representatives.size());
+    if (taken[i]) continue;
     out.representatives.push_back(static_cast<uint32_t>(i));
-    out.owner[i] = cluster;
+    taken[i] = 1;
     leader = i;
-    const float* p = tree.point(tree.slot_of(static_cast<uint32_t>(i)));
+    const uint32_t slot = tree.slot_of(static_cast<uint32_t>(i));
+    leader_norm = std::abs(tree.payload(slot));
+    leader_sign = tree.payload(slot) < 0.0 ? -1.0 : 1.0;
+    const float* p = tree.point(slot);
     std::copy(p, p + udim, query.begin());
     mirror = 1.0;
     tree.ForEachLeafNear(query.data(), static_cast<float>(query_sq), leaf_fn);
@@ -137,6 +145,7 @@ GroupClusters LeaderCluster(const std::vector<int64_t>& members, int dim, VecFn 
       mirror = -1.0;
       tree.ForEachLeafNear(query.data(), static_cast<float>(query_sq), leaf_fn);
     }
+    out.start.push_back(out.scale.size());
   }
   return out;
 }
@@ -280,7 +289,6 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
   int64_t quiescent_rules = 0;
   size_t begin = 0;
   std::vector<int64_t> members;
-  std::vector<uint32_t> fill;
   while (begin < order.size()) {
     const size_t ub = static_cast<size_t>(order[begin]);
     size_t end = begin;
@@ -292,38 +300,22 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
     }
     const bool q = quiet[ub] != 0;
     if (q) quiescent_rules += static_cast<int64_t>(members.size());
-    const GroupClusters part =
+    GroupClusters part =
         LeaderCluster(members, cmp_dim, vec, norm, /*scaled=*/!q, !options.positive_scale_only,
                       options.epsilon, options.eta);
     const size_t k = part.representatives.size();
-    // Counting sort of the absorbed members by owner: offsets per cluster into `scales`.
-    std::vector<int64_t> size_of(k, 0);
-    for (int32_t o : part.owner) ++size_of[static_cast<size_t>(o)];
-    const size_t base = scales.size();
-    fill.assign(k, 0);
     for (size_t c = 0; c < k; ++c) {
       representative.push_back(members[part.representatives[c]]);
-      represented.push_back(size_of[c]);
+      represented.push_back(1 + static_cast<int64_t>(part.start[c + 1] - part.start[c]));
       cluster_quiet.push_back(q ? 1 : 0);
       cluster_group.push_back(group[ub]);
       if (!q) {
-        fill[c] = static_cast<uint32_t>(scales.size() - base + 0);
-        scales.resize(scales.size() + static_cast<size_t>(size_of[c] - 1));
+        auto first = part.scale.begin() + static_cast<std::ptrdiff_t>(part.start[c]);
+        auto last = part.scale.begin() + static_cast<std::ptrdiff_t>(part.start[c + 1]);
+        if (options.keep_scales) std::sort(first, last);
+        scales.insert(scales.end(), first, last);
       }
       scale_offsets.push_back(static_cast<int64_t>(scales.size()));
-    }
-    if (!q) {
-      for (size_t j = 0; j < members.size(); ++j) {
-        const size_t o = static_cast<size_t>(part.owner[j]);
-        if (part.representatives[o] == j) continue;
-        scales[base + fill[o]++] = part.scale[j];
-      }
-      if (options.keep_scales) {
-        for (size_t c = 0; c < k; ++c) {
-          const size_t at = scale_offsets.size() - 1 - k + c;
-          std::sort(scales.begin() + scale_offsets[at], scales.begin() + scale_offsets[at + 1]);
-        }
-      }
     }
     begin = end;
   }

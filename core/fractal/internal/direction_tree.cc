@@ -6,10 +6,59 @@
 #include <utility>
 
 namespace fmpc::internal {
+namespace {
+
+// lo, hi (box[0, dim), box[dim, 2 dim)) of `count` rows; the dimension fixed at compile time
+// for the common sizes, so that the running box stays in registers.
+template <int kDim, typename Real>
+void BoxFixed(const Real* p, uint32_t count, Real* box) {
+  Real lo[kDim], hi[kDim];
+  for (int d = 0; d < kDim; ++d) lo[d] = hi[d] = p[d];
+  for (uint32_t s = 1; s < count; ++s) {
+    const Real* r = p + static_cast<size_t>(s) * kDim;
+    for (int d = 0; d < kDim; ++d) {
+      lo[d] = r[d] < lo[d] ? r[d] : lo[d];
+      hi[d] = r[d] > hi[d] ? r[d] : hi[d];
+    }
+  }
+  for (int d = 0; d < kDim; ++d) {
+    box[d] = lo[d];
+    box[kDim + d] = hi[d];
+  }
+}
 
 template <typename Real>
-DirectionTree<Real>::DirectionTree(std::vector<Real> points, int dim, int leaf_size)
-    : dim_(dim), coords_(std::move(points)) {
+void BoundingBox(const Real* p, uint32_t count, int dim, Real* box) {
+  switch (dim) {
+    case 1: return BoxFixed<1>(p, count, box);
+    case 2: return BoxFixed<2>(p, count, box);
+    case 3: return BoxFixed<3>(p, count, box);
+    case 4: return BoxFixed<4>(p, count, box);
+    case 5: return BoxFixed<5>(p, count, box);
+    case 6: return BoxFixed<6>(p, count, box);
+    case 7: return BoxFixed<7>(p, count, box);
+    case 8: return BoxFixed<8>(p, count, box);
+    default: break;
+  }
+  const size_t udim = static_cast<size_t>(dim);
+  Real* lo = box;
+  Real* hi = box + dim;
+  for (size_t d = 0; d < udim; ++d) lo[d] = hi[d] = p[d];
+  for (uint32_t s = 1; s < count; ++s) {
+    const Real* r = p + static_cast<size_t>(s) * udim;
+    for (size_t d = 0; d < udim; ++d) {
+      lo[d] = std::min(lo[d], r[d]);
+      hi[d] = std::max(hi[d], r[d]);
+    }
+  }
+}
+
+}  // namespace
+
+template <typename Real>
+DirectionTree<Real>::DirectionTree(std::vector<Real> points, int dim, int leaf_size,
+                                   std::vector<double> payload)
+    : dim_(dim), coords_(std::move(points)), payload_(std::move(payload)) {
   assert(dim >= 1 && leaf_size >= 1);
   const size_t count = coords_.size() / static_cast<size_t>(dim);
   ids_.resize(count);
@@ -30,19 +79,8 @@ void DirectionTree<Real>::Build(int32_t n, int leaf_size, int depth) {
   const uint32_t begin = nodes_[static_cast<size_t>(n)].begin;
   const uint32_t end = nodes_[static_cast<size_t>(n)].end;
   // Exact bounding box (also what the queries prune on).
-  {
-    Real* lo = &box_[static_cast<size_t>(n) * 2 * dim];
-    Real* hi = lo + dim;
-    const Real* p = &coords_[static_cast<size_t>(begin) * dim];
-    for (size_t d = 0; d < dim; ++d) lo[d] = hi[d] = p[d];
-    for (uint32_t s = begin + 1; s < end; ++s) {
-      p = &coords_[static_cast<size_t>(s) * dim];
-      for (size_t d = 0; d < dim; ++d) {
-        lo[d] = std::min(lo[d], p[d]);
-        hi[d] = std::max(hi[d], p[d]);
-      }
-    }
-  }
+  BoundingBox(&coords_[static_cast<size_t>(begin) * dim], end - begin, dim_,
+              &box_[static_cast<size_t>(n) * 2 * dim]);
   if (end - begin <= static_cast<uint32_t>(leaf_size) || depth >= kMaxDepth) return;
   const Real* lo = &box_[static_cast<size_t>(n) * 2 * dim];
   const Real* hi = lo + dim;
@@ -63,6 +101,7 @@ void DirectionTree<Real>::Build(int32_t n, int leaf_size, int depth) {
       Real* pb = &coords_[static_cast<size_t>(j - 1) * dim];
       for (size_t d = 0; d < dim; ++d) std::swap(pa[d], pb[d]);
       std::swap(ids_[i], ids_[j - 1]);
+      if (!payload_.empty()) std::swap(payload_[i], payload_[j - 1]);
     }
     ++i;
     --j;

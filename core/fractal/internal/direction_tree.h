@@ -24,7 +24,9 @@ class DirectionTree {
  public:
   DirectionTree() = default;
   // points: count × dim, row-major (taken over); point i gets id i. leaf_size >= 1.
-  DirectionTree(std::vector<Real> points, int dim, int leaf_size);
+  // payload (empty or one value per point, taken over) travels with its point: payload(slot).
+  DirectionTree(std::vector<Real> points, int dim, int leaf_size,
+                std::vector<double> payload = {});
 
   int dim() const { return dim_; }
   size_t size() const { return ids_.size(); }
@@ -32,6 +34,7 @@ class DirectionTree {
   const Real* point(uint32_t slot) const { return &coords_[static_cast<size_t>(slot) * dim_]; }
   uint32_t id(uint32_t slot) const { return ids_[slot]; }
   uint32_t slot_of(uint32_t id) const { return slots_[id]; }
+  double payload(uint32_t slot) const { return payload_[slot]; }
 
   // Calls leaf(begin, end, leaf_index) for every leaf with a live point that may lie within
   // squared distance radius_sq of q: the live slots of that leaf are [begin, end). The caller
@@ -70,6 +73,7 @@ class DirectionTree {
   std::vector<Real> coords_;  // size × dim, tree order
   std::vector<uint32_t> ids_;
   std::vector<uint32_t> slots_;
+  std::vector<double> payload_;
   std::vector<Node> nodes_;
   std::vector<Real> box_;     // per node: lo[dim], hi[dim]
 };
@@ -148,6 +152,11 @@ inline void DirectionTree<Real>::SwapSlots(uint32_t a, uint32_t b) {
   const uint32_t ia = ids_[a], ib = ids_[b];
   ids_[a] = ib;
   ids_[b] = ia;
+  if (!payload_.empty()) {
+    const double t = payload_[a];
+    payload_[a] = payload_[b];
+    payload_[b] = t;
+  }
   slots_[ib] = a;
   slots_[ia] = b;
 }
