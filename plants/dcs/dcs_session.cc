@@ -196,9 +196,9 @@ std::string SummaryLine(const DcsRunSummary& s) {
   }
   absl::StrAppend(&line, " samples_sent=", s.samples_sent, " ingest_calls=", s.ingest_calls);
   if (s.nmpc.has_value()) {
-    absl::StrAppend(&line, absl::StrFormat(" moves=%d fallbacks=%d rule_set=%d "
+    absl::StrAppend(&line, absl::StrFormat(" moves=%d fallbacks=%d screened=%d rule_set=%d "
                                            "optimize_p50_ms=%.2f optimize_max_ms=%.2f",
-                                           s.nmpc->moves, s.nmpc->fallbacks(),
+                                           s.nmpc->moves, s.nmpc->fallbacks(), s.nmpc->screened,
                                            s.nmpc->rule_set_version,
                                            s.nmpc->RoundTripQuantileMs(0.5),
                                            s.nmpc->RoundTripQuantileMs(1.0)));

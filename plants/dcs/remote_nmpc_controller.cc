@@ -28,18 +28,14 @@ int IndexOf(const std::vector<Tag>& tags, const std::string& name) {
 
 // The set point of one output: r_{k+1} … r_{k+N0} as OptimizeMoveRequest.set_point_trajectory
 // (the known schedule, as the in-process NmpcController previews it), or r_k as set_points when
-// there is no preview. TEMPORARY guard until the proto field is committed: with an older
-// generated request only set_points is sent.
-template <typename Request>
-void AddSetPoint(Request& request, const std::string& tag, double now,
+// there is no preview (the server takes one or the other, not both).
+void AddSetPoint(fmpc::v1::OptimizeMoveRequest& request, const std::string& tag, double now,
                  const Eigen::MatrixXd& preview, int row) {
-  if constexpr (requires { request.add_set_point_trajectory(); }) {
-    if (preview.cols() > 0) {
-      fmpc::v1::TagValues* tr = request.add_set_point_trajectory();
-      tr->set_tag(tag);
-      for (Eigen::Index j = 0; j < preview.cols(); ++j) tr->add_values(preview(row, j));
-      return;
-    }
+  if (preview.cols() > 0) {
+    fmpc::v1::TagValues* tr = request.add_set_point_trajectory();
+    tr->set_tag(tag);
+    for (Eigen::Index j = 0; j < preview.cols(); ++j) tr->add_values(preview(row, j));
+    return;
   }
   fmpc::v1::TagValue* sp = request.add_set_points();
   sp->set_tag(tag);
@@ -186,6 +182,7 @@ absl::StatusOr<Eigen::VectorXd> RemoteNmpcController::Move(const ControllerInput
   ++stats_.moves;
   const int rung = static_cast<int>(response.summary().rung());
   if (rung >= 0 && rung < 5) ++stats_.rung_count[rung];
+  if (response.summary().screened()) ++stats_.screened;
   stats_.solve_ms.push_back(static_cast<double>(response.summary().solve_time_us()) * 1e-3);
   stats_.rule_set_version = response.rule_set_version();
   return u;
