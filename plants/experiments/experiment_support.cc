@@ -1,0 +1,408 @@
+#include "plants/experiments/experiment_support.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/base/status_macros.h"
+#include "plants/dcs/historian_stream.h"
+#include "plants/dcs/remote_nmpc_controller.h"
+#include "plants/pid_controller.h"
+#include "plants/plant_registry.h"
+
+namespace fmpc {
+namespace {
+
+constexpr int kPreroll = 21;  // as plants/dcs: covers any n, m <= 20
+constexpr int kGapSamples = 10;
+
+}  // namespace
+
+std::string JsonNumber(double v) {
+  return std::isfinite(v) ? absl::StrFormat("%.6g", v) : std::string("null");
+}
+
+std::string JsonStr(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (c == '\n') {
+      out += "\\n";
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      out += ' ';
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
+
+void Progress(const ExperimentContext& ctx, const std::string& line) {
+  if (ctx.log != nullptr) *ctx.log << line << std::endl;
+}
+
+absl::StatusOr<fmpc::v1::ModelSpec> MakeSpec(const Scenario& scenario, const SpecChoice& choice) {
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(scenario.plant));
+  FMPC_ASSIGN_OR_RETURN(const int64_t unit_us, PlantTimeUnitUs(*model));
+  fmpc::v1::ModelSpec spec;
+  spec.set_name(choice.name);
+  spec.set_description(absl::StrCat("experiment model for ", scenario.name));
+  spec.set_sample_period_s(scenario.sample_period * static_cast<double>(unit_us) * 1e-6);
+  spec.set_output_order(3);
+  spec.set_input_order(3);
+  spec.set_predictor(choice.predictor);
+  spec.set_t_norm(choice.t_norm);
+  const InputConstraints c = model->input_constraints();
+  const bool cstr = scenario.plant == "cstr";
+  for (int o : scenario.controlled_outputs) {
+    const Tag& t = model->outputs()[static_cast<size_t>(o)];
+    auto* s = spec.add_outputs();
+    s->set_tag(t.name);
+    s->set_unit(t.unit);
+    s->set_range_lo(cstr ? 0.40 : t.lo);
+    s->set_range_hi(cstr ? 0.56 : t.hi);
+    // Q = 1 per scaled unit² (the paper's Q = I on scaled outputs).
+    spec.mutable_nmpc()->add_output_weights(cstr ? 0.0256 : 1.0);
+  }
+  for (int i : scenario.manipulated_inputs) {
+    const Tag& t = model->inputs()[static_cast<size_t>(i)];
+    auto* s = spec.add_inputs();
+    s->set_tag(t.name);
+    s->set_unit(t.unit);
+    s->set_range_lo(t.lo);
+    s->set_range_hi(t.hi);
+    spec.mutable_nmpc()->add_move_weights(cstr ? 2.5e-6 : 1e-6);
+    auto* lim = spec.mutable_nmpc()->add_input_limits();
+    lim->set_tag(t.name);
+    lim->set_u_min(c.u_min[i]);
+    lim->set_u_max(c.u_max[i]);
+    lim->set_du_max(c.du_max[i]);
+  }
+  auto* f = spec.mutable_fractal();
+  f->set_mode(choice.mode);
+  f->set_epsilon(0.05);
+  f->set_eta(1e-4);
+  f->set_context_band(0.1);
+  f->set_context_filter(0.78);
+  f->set_neighbors(16);
+  auto* n = spec.mutable_nmpc();
+  n->set_prediction_horizon(10);
+  n->set_control_horizon(3);
+  n->set_max_solve_time_ms(2000.0);
+  const bool raw = choice.predictor == fmpc::v1::PREDICTOR_VARIANT_RAW;
+  // Raw R1 starts from its own table, not from y_k: eq. 7's bias (docs/CONTROL.md).
+  n->set_disturbance_handling(raw ? fmpc::v1::DISTURBANCE_HANDLING_BIAS
+                                  : fmpc::v1::DISTURBANCE_HANDLING_NONE);
+  n->set_screen_ramps(!raw);
+  return spec;
+}
+
+absl::StatusOr<IdentifySummary> Identify(const ExperimentContext& ctx, const std::string& plant,
+                                         const IdentifyRun& run) {
+  IdentifyOptions o;
+  o.plant = plant;
+  o.center = run.center;
+  o.amplitude = run.amplitude;
+  o.disturbance_values = run.disturbance_values;
+  o.samples = run.samples;
+  o.seed = run.seed;
+  // IdentifyToHistorian lays the run out in the past ending at end_us; the experiments of one
+  // server follow each other on the same tags, so the run is placed after everything already
+  // stored (earlier identifications and closed loops, which run ahead of the wall clock).
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(plant));
+  FMPC_ASSIGN_OR_RETURN(Scenario ident, FindScenario("ident_" + plant));
+  FMPC_ASSIGN_OR_RETURN(const int64_t ts_us, SamplePeriodUs(*model, ident.sample_period));
+  HistorianStream tags_of(ctx.connection, *model);
+  std::vector<std::string> tags = tags_of.output_tags();
+  tags.insert(tags.end(), tags_of.input_tags().begin(), tags_of.input_tags().end());
+  FMPC_ASSIGN_OR_RETURN(const int64_t newest, NewestTimestampUs(*ctx.connection, tags));
+  const int64_t per_segment =
+      run.samples > 0 ? run.samples
+                      : std::llround(ident.excitation->segment_duration / ident.sample_period);
+  const int64_t segments = static_cast<int64_t>(
+      run.disturbance_values.empty() ? ident.excitation->disturbance_values.size()
+                                     : run.disturbance_values.size());
+  o.end_us = std::max(FloorToGrid(NowUs(), ts_us), FloorToGrid(newest, ts_us)) +
+             (segments * (per_segment + 1 + o.gap_samples) + 2 * kGapSamples) * ts_us;
+  FMPC_ASSIGN_OR_RETURN(IdentifySummary s, IdentifyToHistorian(*ctx.connection, o));
+  std::string d;
+  for (double v : run.disturbance_values) absl::StrAppend(&d, d.empty() ? "" : ",", v);
+  Progress(ctx, absl::StrFormat("  identify %s: %d segment(s) at d = {%s}, %d historian samples",
+                                plant, s.segments, d, s.samples_sent));
+  return s;
+}
+
+absl::StatusOr<fmpc::v1::BuildStatistics> BuildModel(const ExperimentContext& ctx,
+                                                     const fmpc::v1::ModelSpec& spec,
+                                                     int64_t from_us, int64_t to_us,
+                                                     fmpc::v1::SimilarityMode mode_override,
+                                                     bool create) {
+  const Connection& c = *ctx.connection;
+  if (create) {
+    {
+      auto context = c.NewContext();
+      fmpc::v1::DeleteModelRequest del;
+      del.set_name(spec.name());
+      fmpc::v1::DeleteModelResponse ignored;
+      (void)c.models().DeleteModel(context.get(), del, &ignored);  // NOT_FOUND is fine
+    }
+    auto context = c.NewContext();
+    fmpc::v1::CreateModelRequest request;
+    *request.mutable_spec() = spec;
+    fmpc::v1::Model created;
+    const grpc::Status s = c.models().CreateModel(context.get(), request, &created);
+    if (!s.ok()) {
+      return absl::Status(FromGrpcStatus(s).code(),
+                          absl::StrCat("CreateModel ", spec.name(), ": ", s.error_message()));
+    }
+  }
+  auto context = c.NewContext(std::chrono::milliseconds(600000));
+  fmpc::v1::RebuildRuleSetRequest request;
+  request.set_model(spec.name());
+  request.set_from_us(from_us);
+  request.set_to_us(to_us);
+  request.set_mode_override(mode_override);
+  auto reader = c.models().RebuildRuleSet(context.get(), request);
+  fmpc::v1::RebuildEvent event;
+  std::optional<fmpc::v1::BuildStatistics> done;
+  while (reader->Read(&event)) {
+    if (event.has_done()) done = event.done();
+  }
+  const grpc::Status s = reader->Finish();
+  if (!s.ok()) {
+    return absl::Status(FromGrpcStatus(s).code(),
+                        absl::StrCat("RebuildRuleSet ", spec.name(), ": ", s.error_message()));
+  }
+  if (!done.has_value()) {
+    return absl::InternalError(absl::StrCat("RebuildRuleSet ", spec.name(), ": no done event"));
+  }
+  Progress(ctx, absl::StrFormat("  rebuild %s: |R1| = %d, |R2| = %d, |S| = %d, D = %.4g, %.2f s",
+                                spec.name(), done->raw_rule_count(),
+                                done->incremental_rule_count(), done->fractal_rule_count(),
+                                done->fractal_dimension(), done->build_seconds()));
+  return *done;
+}
+
+Scenario Shortened(Scenario s, bool quick, double quick_duration) {
+  if (quick && quick_duration < s.duration) s.duration = quick_duration;
+  return s;
+}
+
+absl::StatusOr<ControllerRun> RunController(const ExperimentContext& ctx, const Scenario& scenario,
+                                            const std::string& label, const std::string& kind,
+                                            const std::string& model_name,
+                                            const std::string& tune) {
+  const Connection& c = *ctx.connection;
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(scenario.plant));
+  FMPC_ASSIGN_OR_RETURN(const int64_t ts_us, SamplePeriodUs(*model, scenario.sample_period));
+  HistorianStream stream(&c, *model);
+  std::vector<std::string> tags = stream.output_tags();
+  tags.insert(tags.end(), stream.input_tags().begin(), stream.input_tags().end());
+  FMPC_ASSIGN_OR_RETURN(const int64_t newest, NewestTimestampUs(c, tags));
+  const int64_t start = std::max(FloorToGrid(NowUs(), ts_us), FloorToGrid(newest, ts_us)) +
+                        (kGapSamples + kPreroll) * ts_us;
+  RunRecorder recorder(&stream, start, ts_us, kPreroll);
+  ControllerRun out;
+  out.label = label;
+  std::unique_ptr<RemoteNmpcController> nmpc;
+  std::unique_ptr<MultiLoopPid> pid;
+  std::unique_ptr<StreamingController> streaming;
+  Controller* controller = nullptr;
+  if (kind == "nmpc") {
+    RemoteNmpcOptions ro;
+    ro.model = model_name;
+    ro.control = &c;
+    ro.recorder = &recorder;
+    FMPC_ASSIGN_OR_RETURN(nmpc, RemoteNmpcController::Create(std::move(ro)));
+    controller = nmpc.get();
+  } else if (kind == "pid" || kind == "pi") {
+    PidDesignOptions o;
+    o.type = kind == "pi" ? PidType::kPi : PidType::kPid;
+    o.tune_by_iae = tune == "iae";
+    if (scenario.plant == "column") o.travel_weight = 0.5;  // docs/PLANTS.md §6: no chatter
+    FMPC_ASSIGN_OR_RETURN(PidDesign design, DesignPid(scenario, o));
+    out.tuning = design.ToString(*model);
+    pid = std::make_unique<MultiLoopPid>(kind, design.loops);
+    streaming = std::make_unique<StreamingController>(pid.get(), &recorder);
+    controller = streaming.get();
+  } else {
+    return absl::InvalidArgumentError(absl::StrCat("kind: expected nmpc, pid or pi, got ", kind));
+  }
+  FMPC_ASSIGN_OR_RETURN(out.result, RunClosedLoop(scenario, *controller));
+  FMPC_RETURN_IF_ERROR(recorder.Finish(out.result.trajectory));
+  if (nmpc != nullptr) {
+    out.nmpc = nmpc->stats();
+    out.tuning = nmpc->tuning_description();
+  }
+  const OutputMetrics& y = out.result.outputs.front();
+  Progress(ctx, absl::StrFormat("  %-22s %s: IAE %.5g, max dev %.4g, settling %.0f%s", label,
+                                scenario.name, y.iae, y.max_deviation, y.settling_time,
+                                out.nmpc ? absl::StrFormat(", fallbacks %d, p50 %.1f ms",
+                                                           out.nmpc->fallbacks(),
+                                                           out.nmpc->RoundTripQuantileMs(0.5))
+                                         : std::string()));
+  return out;
+}
+
+std::string MetricsJsonOf(const ControllerRun& run) {
+  const ClosedLoopResult& r = run.result;
+  std::string s = absl::StrCat("{\"label\": ", JsonStr(run.label), ", \"controller\": ",
+                               JsonStr(r.controller), ", \"tuning\": ", JsonStr(run.tuning),
+                               ", \"outputs\": [");
+  for (size_t i = 0; i < r.outputs.size(); ++i) {
+    const OutputMetrics& o = r.outputs[i];
+    absl::StrAppend(&s, i ? ", " : "", "{\"name\": ", JsonStr(o.name),
+                    ", \"iae\": ", JsonNumber(o.iae), ", \"ise\": ", JsonNumber(o.ise),
+                    ", \"max_deviation\": ", JsonNumber(o.max_deviation),
+                    ", \"settling_time\": ", JsonNumber(o.settling_time), "}");
+  }
+  absl::StrAppend(&s, "], \"inputs\": [");
+  for (size_t i = 0; i < r.inputs.size(); ++i) {
+    absl::StrAppend(&s, i ? ", " : "", "{\"name\": ", JsonStr(r.inputs[i].name),
+                    ", \"travel\": ", JsonNumber(r.inputs[i].travel),
+                    ", \"clamped_samples\": ", r.inputs[i].clamped_samples, "}");
+  }
+  absl::StrAppend(&s, "]");
+  if (run.nmpc.has_value()) {
+    std::vector<double> solve = run.nmpc->solve_ms;
+    std::sort(solve.begin(), solve.end());
+    const double median = solve.empty() ? 0.0 : solve[solve.size() / 2];
+    absl::StrAppend(&s, ", \"moves\": ", run.nmpc->moves, ", \"fallbacks\": ",
+                    run.nmpc->fallbacks(), ", \"rule_set_version\": ",
+                    run.nmpc->rule_set_version, ", \"optimize_p50_ms\": ",
+                    JsonNumber(run.nmpc->RoundTripQuantileMs(0.5)), ", \"solve_median_ms\": ",
+                    JsonNumber(median));
+  }
+  return s + "}";
+}
+
+absl::Status RunGnuplot(const ExperimentContext& ctx, const std::string& name,
+                        const std::string& script) {
+  const std::string gp = absl::StrCat(ctx.out, "/", name, ".gp");
+  {
+    std::ofstream f(gp);
+    f << script;
+    if (!f) return absl::InternalError(absl::StrCat("cannot write ", gp));
+  }
+  const std::string cmd = absl::StrCat("cd '", ctx.out, "' && gnuplot '", name, ".gp' 2>&1");
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (p == nullptr) return absl::InternalError("gnuplot: popen failed");
+  std::string output;
+  char buf[512];
+  while (std::fgets(buf, sizeof buf, p) != nullptr) output += buf;
+  const int rc = ::pclose(p);
+  if (rc != 0) return absl::InternalError(absl::StrCat("gnuplot ", gp, " failed: ", output));
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::string> WriteClosedLoopFigure(const ExperimentContext& ctx,
+                                                  const Scenario& scenario,
+                                                  const std::string& name,
+                                                  const std::string& title,
+                                                  const std::vector<ControllerRun>& runs,
+                                                  const std::string& extra_json) {
+  if (runs.empty()) return absl::InvalidArgumentError("runs: empty");
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(scenario.plant));
+  const std::vector<int>& outs = scenario.controlled_outputs;
+  const std::vector<int>& ins = scenario.manipulated_inputs;
+  const std::string csv = absl::StrCat(ctx.out, "/", name, ".csv");
+  {
+    std::ofstream f(csv);
+    // t, setpoint per controlled output, then y (noise-free) per run and output, then u per run
+    // and manipulated input, then the disturbance.
+    f << "t";
+    for (int j : outs) f << ",setpoint_" << model->outputs()[static_cast<size_t>(j)].name;
+    for (const ControllerRun& r : runs) {
+      for (int j : outs) f << "," << r.label << ":" << model->outputs()[static_cast<size_t>(j)].name;
+    }
+    for (const ControllerRun& r : runs) {
+      for (int i : ins) f << "," << r.label << ":" << model->inputs()[static_cast<size_t>(i)].name;
+    }
+    for (const Tag& d : model->disturbances()) f << ",d_" << d.name;
+    f << "\n";
+    const Trajectory& t0 = runs.front().result.trajectory;
+    for (Eigen::Index k = 0; k < t0.t.size(); ++k) {
+      f << absl::StrFormat("%.6g", t0.t[k]);
+      for (int j : outs) f << absl::StrFormat(",%.9g", t0.setpoint(j, k));
+      for (const ControllerRun& r : runs) {
+        for (int j : outs) {
+          const Trajectory& tr = r.result.trajectory;
+          f << (k < tr.t.size() ? absl::StrFormat(",%.9g", tr.y_true(j, k)) : std::string(","));
+        }
+      }
+      for (const ControllerRun& r : runs) {
+        for (int i : ins) {
+          const Trajectory& tr = r.result.trajectory;
+          f << (k < tr.t.size() ? absl::StrFormat(",%.9g", tr.u(i, k)) : std::string(","));
+        }
+      }
+      for (Eigen::Index d = 0; d < t0.d.rows(); ++d) f << absl::StrFormat(",%.9g", t0.d(d, k));
+      f << "\n";
+    }
+    if (!f) return absl::InternalError(absl::StrCat("cannot write ", csv));
+  }
+  // One panel per controlled output and per manipulated input.
+  const int ny = static_cast<int>(outs.size());
+  const int nu = static_cast<int>(ins.size());
+  const int nr = static_cast<int>(runs.size());
+  const int panels = ny + nu;
+  std::string gp = absl::StrFormat(
+      "set terminal pngcairo size 1000,%d font 'Sans,10'\nset output '%s.png'\n"
+      "set datafile separator ','\nset key outside right\nset grid\n"
+      "set multiplot layout %d,1 title %s\n",
+      300 * panels, name, panels, JsonStr(title));
+  for (int j = 0; j < ny; ++j) {
+    const Tag& tag = model->outputs()[static_cast<size_t>(outs[static_cast<size_t>(j)])];
+    absl::StrAppend(&gp, absl::StrFormat("set xlabel 't [%s]'\nset ylabel '%s [%s]'\nplot ",
+                                         model->time_unit(), tag.name, tag.unit));
+    absl::StrAppend(&gp, absl::StrFormat("'%s.csv' using 1:%d with lines dt 2 lc rgb 'black' "
+                                         "title 'set point'",
+                                         name, 2 + j));
+    for (int r = 0; r < nr; ++r) {
+      absl::StrAppend(&gp, absl::StrFormat(", '' using 1:%d with lines lw 2 title %s",
+                                           2 + ny + r * ny + j, JsonStr(runs[static_cast<size_t>(r)].label)));
+    }
+    absl::StrAppend(&gp, "\n");
+  }
+  for (int i = 0; i < nu; ++i) {
+    const Tag& tag = model->inputs()[static_cast<size_t>(ins[static_cast<size_t>(i)])];
+    absl::StrAppend(&gp, absl::StrFormat("set ylabel '%s [%s]'\nplot ", tag.name, tag.unit));
+    for (int r = 0; r < nr; ++r) {
+      absl::StrAppend(&gp, absl::StrFormat("%s'%s.csv' using 1:%d with steps lw 1.5 title %s",
+                                           r ? ", " : "", name, 2 + ny + nr * ny + r * nu + i,
+                                           JsonStr(runs[static_cast<size_t>(r)].label)));
+    }
+    absl::StrAppend(&gp, "\n");
+  }
+  absl::StrAppend(&gp, "unset multiplot\n");
+  FMPC_RETURN_IF_ERROR(RunGnuplot(ctx, name, gp));
+  // JSON of metrics.
+  std::string json = absl::StrCat(
+      "{\"experiment\": ", JsonStr(name), ", \"title\": ", JsonStr(title), ", \"scenario\": ",
+      JsonStr(scenario.name), ", \"plant\": ", JsonStr(scenario.plant), ", \"sample_period\": ",
+      JsonNumber(scenario.sample_period), ", \"duration\": ", JsonNumber(scenario.duration),
+      ", \"noise_percent\": ", JsonNumber(scenario.noise_percent), ", \"noise_seed\": ",
+      scenario.seed, ", \"quick\": ", ctx.quick ? "true" : "false", ", \"controllers\": [");
+  for (int r = 0; r < nr; ++r) {
+    absl::StrAppend(&json, r ? ", " : "", MetricsJsonOf(runs[static_cast<size_t>(r)]));
+  }
+  absl::StrAppend(&json, "]", extra_json, "}\n");
+  const std::string jpath = absl::StrCat(ctx.out, "/", name, ".json");
+  std::ofstream jf(jpath);
+  jf << json;
+  if (!jf) return absl::InternalError(absl::StrCat("cannot write ", jpath));
+  std::string line = name;
+  for (const ControllerRun& r : runs) {
+    absl::StrAppend(&line, absl::StrFormat(" | %s IAE=%.4g", r.label, r.result.outputs[0].iae));
+    if (ny > 1) absl::StrAppend(&line, absl::StrFormat("/%.4g", r.result.outputs[1].iae));
+  }
+  return line;
+}
+
+}  // namespace fmpc

@@ -1,0 +1,107 @@
+// The pieces every experiment of `fmpc-plant experiment` is made of, all through fmpc-server:
+//   Identify      an identification run (APRBS, plants/dcs IdentifyToHistorian) streamed to
+//                 Historian.Ingest; returns the stamped range and the trajectories;
+//   BuildModel    Models.CreateModel (replacing a model of the same name) + RebuildRuleSet over
+//                 a historian range; returns the BuildStatistics (|R|, |S|, D, bytes, seconds);
+//   RunController a closed-loop scenario with every NMPC move from Control.OptimizeMove
+//                 (RemoteNmpcController, no window: the server reads the historian) or the local
+//                 PID/PI (DesignPid, SIMC or SIMC refined on the scenario's IAE), every sample
+//                 streamed — plants/dcs's RunThroughServer, but on a Scenario value so that
+//                 --quick can shorten it and every controller of a figure gets the same one;
+//   FigureWriter  CSV (one row per sample, columns per controller), gnuplot PNG (pngcairo),
+//                 JSON of metrics, one summary line.
+// Model specs (MakeSpec) are derived from the plant's tags and ranges and the scenario's
+// pairing; the CSTR tuning is deploy/models/cstr.toml's (docs/CONTROL.md).
+//
+// Thread-safety: none; one experiment at a time per context.
+#ifndef FMPC_PLANTS_EXPERIMENTS_EXPERIMENT_SUPPORT_H_
+#define FMPC_PLANTS_EXPERIMENTS_EXPERIMENT_SUPPORT_H_
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <memory>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "client/connection.h"
+#include "fmpc/v1/models.pb.h"
+#include "plants/closed_loop.h"
+#include "plants/dcs/dcs_session.h"
+#include "plants/scenario.h"
+
+namespace fmpc {
+
+struct ExperimentContext {
+  const Connection* connection = nullptr;  // historian + operator + admin (or auth off)
+  std::string out;                         // output directory (exists)
+  bool quick = false;                      // reduced lengths (the smoke test)
+  std::ostream* log = nullptr;             // progress lines; may be null
+};
+
+// What a rule-based NMPC model is built as (the ablation axes of the figures).
+struct SpecChoice {
+  std::string name;                                            // server model name
+  fmpc::v1::PredictorVariant predictor = fmpc::v1::PREDICTOR_VARIANT_CONTEXT;
+  fmpc::v1::SimilarityMode mode = fmpc::v1::SIMILARITY_MODE_JOINT;
+  fmpc::v1::TNorm t_norm = fmpc::v1::TNORM_MIN;
+};
+
+// The model spec for `scenario`'s controlled outputs and manipulated inputs.
+absl::StatusOr<fmpc::v1::ModelSpec> MakeSpec(const Scenario& scenario, const SpecChoice& choice);
+
+struct IdentifyRun {
+  std::vector<double> center, amplitude, disturbance_values;
+  int samples = 0;
+  uint64_t seed = 0;
+};
+absl::StatusOr<IdentifySummary> Identify(const ExperimentContext& ctx, const std::string& plant,
+                                         const IdentifyRun& run);
+
+// Creates (replacing) the model and builds + activates a rule set from [from_us, to_us].
+// mode_override: UNSPECIFIED = the spec's.
+absl::StatusOr<fmpc::v1::BuildStatistics> BuildModel(
+    const ExperimentContext& ctx, const fmpc::v1::ModelSpec& spec, int64_t from_us,
+    int64_t to_us,
+    fmpc::v1::SimilarityMode mode_override = fmpc::v1::SIMILARITY_MODE_UNSPECIFIED,
+    bool create = true);
+
+struct ControllerRun {
+  std::string label;            // curve name in the figure ("fractal NMPC", "PID", …)
+  ClosedLoopResult result;
+  std::string tuning;           // controller tuning / model description
+  std::optional<RemoteNmpcStats> nmpc;
+};
+
+// kind: "nmpc" (model required), "pid", "pi"; tune: "simc" | "iae" (pid/pi).
+absl::StatusOr<ControllerRun> RunController(const ExperimentContext& ctx, const Scenario& scenario,
+                                            const std::string& label, const std::string& kind,
+                                            const std::string& model, const std::string& tune);
+
+// The scenario with --quick applied (duration cut to `quick_duration` if shorter).
+Scenario Shortened(Scenario s, bool quick, double quick_duration);
+
+// Writes NAME.csv, NAME.gp, NAME.png, NAME.json under ctx.out and returns the summary line.
+// `extra_json` is merged into the JSON object (", \"key\": …" form, may be empty); `notes`
+// lines go into the JSON as "notes".
+absl::StatusOr<std::string> WriteClosedLoopFigure(const ExperimentContext& ctx,
+                                                  const Scenario& scenario,
+                                                  const std::string& name,
+                                                  const std::string& title,
+                                                  const std::vector<ControllerRun>& runs,
+                                                  const std::string& extra_json);
+
+// Runs gnuplot on NAME.gp (writes NAME.png). INTERNAL when gnuplot fails or is missing.
+absl::Status RunGnuplot(const ExperimentContext& ctx, const std::string& name,
+                        const std::string& script);
+
+std::string JsonNumber(double v);  // finite → %.6g, else null
+std::string JsonStr(const std::string& s);
+std::string MetricsJsonOf(const ControllerRun& run);
+void Progress(const ExperimentContext& ctx, const std::string& line);
+
+}  // namespace fmpc
+
+#endif  // FMPC_PLANTS_EXPERIMENTS_EXPERIMENT_SUPPORT_H_

@@ -1,0 +1,613 @@
+#include "plants/experiments/experiments.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/base/status_macros.h"
+#include "core/fractal/fractal_dimension.h"
+#include "core/fractal/fractal_reducer.h"
+#include "core/fractal/incremental_rules.h"
+#include "plants/dcs/historian_stream.h"
+#include "plants/nmpc_controller.h"
+#include "plants/physical_model_predictor.h"
+#include "plants/plant_registry.h"
+
+namespace fmpc {
+namespace {
+
+using v1::PREDICTOR_VARIANT_CONTEXT;
+using v1::PREDICTOR_VARIANT_RAW;
+using v1::SIMILARITY_MODE_JOINT;
+using v1::SIMILARITY_MODE_OUTPUTS;
+
+std::string Tune(const ExperimentContext& ctx) { return ctx.quick ? "simc" : "iae"; }
+
+std::string DisturbanceList(const std::vector<double>& d) {
+  std::string s = "[";
+  for (size_t i = 0; i < d.size(); ++i) absl::StrAppend(&s, i ? ", " : "", JsonNumber(d[i]));
+  return s + "]";
+}
+
+std::string BuildJson(const v1::BuildStatistics& b) {
+  return absl::StrCat(
+      "{\"raw_rules\": ", b.raw_rule_count(), ", \"incremental_rules\": ",
+      b.incremental_rule_count(), ", \"fractal_rules\": ", b.fractal_rule_count(),
+      ", \"quiescent\": ", b.quiescent_rule_count(), ", \"fractal_dimension\": ",
+      JsonNumber(b.fractal_dimension()), ", \"r_memory_bytes\": ", b.r_memory_bytes(),
+      ", \"s_memory_bytes\": ", b.s_memory_bytes(), ", \"r_blob_bytes\": ", b.r_blob_bytes(),
+      ", \"s_blob_bytes\": ", b.s_blob_bytes(), ", \"build_seconds\": ",
+      JsonNumber(b.build_seconds()), "}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Identification plans (the disturbance values used are listed in every JSON).
+
+// SISO CSTR: docs/CONTROL.md's run, APRBS on T_i 420 ± 15 K at A_i = 1.00 only.
+IdentifyRun CstrIdent(const ExperimentContext& ctx, int samples = 4000) {
+  IdentifyRun r;
+  r.center = {420.0};
+  r.amplitude = {15.0};
+  r.disturbance_values = {1.0};
+  r.samples = ctx.quick ? std::min(samples, 1200) : samples;
+  r.seed = 11;
+  return r;
+}
+
+// Jacketed CSTR: q, q_c ± 8 L/min at C_Af = 1.0 only (the +5 % of Fig. 9 is never seen).
+IdentifyRun JacketedIdent(const ExperimentContext& ctx) {
+  IdentifyRun r;
+  r.disturbance_values = {1.0};
+  r.samples = ctx.quick ? 600 : 3000;
+  r.seed = 12;
+  return r;
+}
+
+// Column: L (and V for MIMO) ± 3 % at x_F = 0.3 only (Figs. 10–14 run at 0.2 / 0.25).
+// SISO: V is barely excited (±1 gmol/min), as the SISO loop holds it.
+IdentifyRun ColumnIdent(const ExperimentContext& ctx, bool mimo) {
+  IdentifyRun r;
+  r.disturbance_values = {0.3};
+  r.samples = ctx.quick ? 150 : 1500;
+  r.seed = 13;
+  if (!mimo) r.amplitude = {0.03 * 15128.0, 1.0};
+  return r;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Rule-based NMPC on one scenario: identify, build fractal (and raw) models, run them and the
+// baselines, write the figure.
+
+struct Variant {
+  std::string label;
+  SpecChoice choice;
+};
+
+struct Fig {
+  std::string name, title, scenario, plant;
+  double quick_duration = 0.0;
+  IdentifyRun ident;
+  std::vector<Variant> rule_models;     // plotted
+  std::vector<std::string> baselines;   // "pid", "pi", "physical"
+  std::vector<Variant> ablation;        // run, listed in the JSON, not plotted
+};
+
+absl::StatusOr<ControllerRun> PhysicalModelRun(const ExperimentContext& ctx,
+                                               const Scenario& scenario) {
+  // Economou et al. 1986: the plant's own ODEs with the disturbance of the design case
+  // (x_F = 0.3, the scenario's initial disturbance), eq. 7 bias, no on-line identification.
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(scenario.plant));
+  FMPC_ASSIGN_OR_RETURN(OperatingPoint op, InitialOperatingPoint(scenario, *model));
+  PhysicalModelPredictorOptions po;
+  po.sample_period = scenario.sample_period;
+  po.disturbance = op.d;
+  po.rtol = 1e-6;
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PhysicalModelPredictor> p,
+                        PhysicalModelPredictor::Create(model->Clone(), po));
+  PhysicalModelPredictor* raw = p.get();
+  NmpcControllerOptions co;
+  co.name = "nmpc-physical";
+  co.predictor_description = raw->Describe();
+  co.nmpc.horizon = 10;
+  co.nmpc.control_horizon = 3;
+  const int nu = static_cast<int>(scenario.manipulated_inputs.size());
+  const int ny = static_cast<int>(scenario.controlled_outputs.size());
+  co.nmpc.output_weight = Eigen::VectorXd::Ones(ny);
+  for (int j = 0; j < ny; ++j) {
+    const double span = model->outputs()[static_cast<size_t>(scenario.controlled_outputs[static_cast<size_t>(j)])].span();
+    co.nmpc.output_weight[j] = 1.0 / (span * span);
+  }
+  co.nmpc.move_weight = Eigen::VectorXd::Zero(nu);
+  for (int i = 0; i < nu; ++i) {
+    const double span = model->inputs()[static_cast<size_t>(scenario.manipulated_inputs[static_cast<size_t>(i)])].span();
+    co.nmpc.move_weight[i] = 1e-6 / (span * span);
+  }
+  co.nmpc.disturbance = DisturbanceModel::kBias;
+  co.nmpc.time_budget_s = 2.0;
+  co.on_reset = [raw] { raw->ResetState(); };
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<NmpcController> c,
+                        NmpcController::Create(raw, std::move(co)));
+  ControllerRun out;
+  out.label = "physical-model NMPC";
+  FMPC_ASSIGN_OR_RETURN(out.result, RunClosedLoop(scenario, *c));
+  out.tuning = c->tuning_description();
+  Progress(ctx, absl::StrFormat("  %-22s %s: IAE %.5g", out.label, scenario.name,
+                                out.result.outputs[0].iae));
+  return out;
+}
+
+absl::StatusOr<std::string> RunFig(const ExperimentContext& ctx, const Fig& fig) {
+  FMPC_ASSIGN_OR_RETURN(Scenario base, FindScenario(fig.scenario));
+  const Scenario scenario = Shortened(base, ctx.quick, fig.quick_duration);
+  FMPC_ASSIGN_OR_RETURN(IdentifySummary id, Identify(ctx, fig.plant, fig.ident));
+  std::vector<ControllerRun> runs;
+  std::string builds = ", \"rule_sets\": {";
+  bool first = true;
+  auto build_and_run = [&](const Variant& v) -> absl::StatusOr<ControllerRun> {
+    FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, MakeSpec(scenario, v.choice));
+    FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics b, BuildModel(ctx, spec, id.from_us, id.to_us + 1));
+    absl::StrAppend(&builds, first ? "" : ", ", JsonStr(v.label), ": ", BuildJson(b));
+    first = false;
+    return RunController(ctx, scenario, v.label, "nmpc", spec.name(), "");
+  };
+  for (const Variant& v : fig.rule_models) {
+    FMPC_ASSIGN_OR_RETURN(ControllerRun r, build_and_run(v));
+    runs.push_back(std::move(r));
+  }
+  for (const std::string& b : fig.baselines) {
+    if (b == "physical") {
+      FMPC_ASSIGN_OR_RETURN(ControllerRun r, PhysicalModelRun(ctx, scenario));
+      runs.push_back(std::move(r));
+    } else {
+      FMPC_ASSIGN_OR_RETURN(ControllerRun r, RunController(ctx, scenario, b == "pid" ? "PID" : "PI",
+                                                           b, "", Tune(ctx)));
+      runs.push_back(std::move(r));
+    }
+  }
+  std::string ablation;
+  if (!fig.ablation.empty()) {
+    ablation = ", \"ablation\": [";
+    for (size_t i = 0; i < fig.ablation.size(); ++i) {
+      FMPC_ASSIGN_OR_RETURN(ControllerRun r, build_and_run(fig.ablation[i]));
+      absl::StrAppend(&ablation, i ? ", " : "", MetricsJsonOf(r));
+    }
+    absl::StrAppend(&ablation, "]");
+  }
+  absl::StrAppend(&builds, "}");
+  const std::string extra = absl::StrCat(
+      builds, ablation, ", \"identification\": {\"plant\": ", JsonStr(fig.plant),
+      ", \"disturbance_values\": ", DisturbanceList(fig.ident.disturbance_values),
+      ", \"samples_per_segment\": ", fig.ident.samples, ", \"historian_samples\": ",
+      id.samples_sent, "}");
+  return WriteClosedLoopFigure(ctx, scenario, fig.name, fig.title, runs, extra);
+}
+
+Variant Fractal(const std::string& fig) {
+  return {"fractal NMPC", {"exp_" + fig + "_fractal", PREDICTOR_VARIANT_CONTEXT,
+                           SIMILARITY_MODE_JOINT, v1::TNORM_MIN}};
+}
+Variant Raw(const std::string& fig) {
+  return {"raw-rule NMPC", {"exp_" + fig + "_raw", PREDICTOR_VARIANT_RAW, SIMILARITY_MODE_JOINT,
+                            v1::TNORM_MIN}};
+}
+// τ mode × t-norm; the plotted model is (joint, min).
+std::vector<Variant> Ablation(const std::string& fig, bool quick) {
+  std::vector<Variant> v;
+  const std::pair<v1::SimilarityMode, const char*> modes[] = {{SIMILARITY_MODE_JOINT, "joint"},
+                                                              {SIMILARITY_MODE_OUTPUTS, "outputs"}};
+  const std::pair<v1::TNorm, const char*> norms[] = {
+      {v1::TNORM_MIN, "min"}, {v1::TNORM_PRODUCT, "product"}, {v1::TNORM_SOFT_MIN, "softmin"}};
+  for (const auto& [mode, mname] : modes) {
+    for (const auto& [norm, nname] : norms) {
+      if (mode == SIMILARITY_MODE_JOINT && norm == v1::TNORM_MIN) continue;  // the main curve
+      if (quick && !(mode == SIMILARITY_MODE_OUTPUTS && norm == v1::TNORM_MIN)) continue;
+      v.push_back({absl::StrCat("tau=", mname, " tnorm=", nname),
+                   {absl::StrCat("exp_", fig, "_", mname, "_", nname), PREDICTOR_VARIANT_CONTEXT,
+                    mode, norm}});
+    }
+  }
+  return v;
+}
+
+absl::StatusOr<std::string> Fig7(const ExperimentContext& ctx) {
+  Fig f{"fig7", "Fig. 7: SISO CSTR regulation, A_i 1 -> 1.05", "fig7", "cstr", 450.0,
+        CstrIdent(ctx), {Fractal("fig7"), Raw("fig7")}, {"pid"}, Ablation("fig7", ctx.quick)};
+  return RunFig(ctx, f);
+}
+absl::StatusOr<std::string> Fig8(const ExperimentContext& ctx) {
+  Fig f{"fig8", "Fig. 8: SISO CSTR regulation with 8 % measurement noise", "fig8", "cstr", 450.0,
+        CstrIdent(ctx), {Fractal("fig8"), Raw("fig8")}, {"pid"}, {}};
+  return RunFig(ctx, f);
+}
+absl::StatusOr<std::string> Fig9(const ExperimentContext& ctx) {
+  Fig f{"fig9", "Fig. 9: MIMO jacketed CSTR, C_Af +5 %, 8 % noise", "fig9", "jacketed_cstr", 2.0,
+        JacketedIdent(ctx), {Fractal("fig9")}, {"pid"}, {}};
+  return RunFig(ctx, f);
+}
+absl::StatusOr<std::string> Fig11(const ExperimentContext& ctx) {
+  Fig f{"fig11", "Fig. 11: column SISO regulation, x_F 0.3 -> 0.2", "fig11", "column", 25.0,
+        ColumnIdent(ctx, false), {Fractal("fig11")}, {"pi"}, Ablation("fig11", ctx.quick)};
+  return RunFig(ctx, f);
+}
+absl::StatusOr<std::string> Fig12(const ExperimentContext& ctx) {
+  Fig f{"fig12", "Fig. 12: column SISO, x_F 0.3 -> 0.25, fractal vs raw rules", "fig12",
+        "column", 25.0, ColumnIdent(ctx, false), {Fractal("fig12"), Raw("fig12")}, {}, {}};
+  return RunFig(ctx, f);
+}
+absl::StatusOr<std::string> Fig13(const ExperimentContext& ctx) {
+  Fig f{"fig13", "Fig. 13: column SISO, x_F 0.3 -> 0.2, set point 0.998 -> 0.9975 at 150 min",
+        "fig13", "column", 25.0, ColumnIdent(ctx, false), {Fractal("fig13")}, {"physical"}, {}};
+  return RunFig(ctx, f);
+}
+absl::StatusOr<std::string> Fig14(const ExperimentContext& ctx) {
+  Fig f{"fig14", "Fig. 14: column MIMO, x_F 0.3 -> 0.2, 2 % noise", "fig14", "column", 25.0,
+        ColumnIdent(ctx, true), {Fractal("fig14")}, {"pi"}, Ablation("fig14", ctx.quick)};
+  return RunFig(ctx, f);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Fig. 10: on-line tracking of x_D at x_F = 0.2 by Control.Predict with rule sets built at 0.3.
+
+absl::StatusOr<std::string> Fig10(const ExperimentContext& ctx) {
+  FMPC_ASSIGN_OR_RETURN(Scenario base, FindScenario("fig10"));
+  const Scenario scenario = Shortened(base, ctx.quick, 25.0);
+  const IdentifyRun ir = ColumnIdent(ctx, false);
+  FMPC_ASSIGN_OR_RETURN(IdentifySummary id, Identify(ctx, "column", ir));
+  const Variant models[] = {Fractal("fig10"), Raw("fig10")};
+  std::string builds;
+  for (const Variant& v : models) {
+    FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, MakeSpec(scenario, v.choice));
+    FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics b, BuildModel(ctx, spec, id.from_us, id.to_us + 1));
+    absl::StrAppend(&builds, builds.empty() ? "" : ", ", JsonStr(v.label), ": ", BuildJson(b));
+  }
+  // The run the predictors track: the plant under PI (tuned by SIMC) through x_F 0.3 -> 0.2.
+  FMPC_ASSIGN_OR_RETURN(ControllerRun pi, RunController(ctx, scenario, "PI", "pi", "", "simc"));
+  const Trajectory& tr = pi.result.trajectory;
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel("column"));
+  const int n = 3, m = 3, horizon = 1;
+  const int out = scenario.controlled_outputs[0];
+  const int in = scenario.manipulated_inputs[0];
+  const std::string ytag = model->outputs()[static_cast<size_t>(out)].name;
+  const std::string utag = model->inputs()[static_cast<size_t>(in)].name;
+  const Eigen::Index samples = tr.t.size();
+  std::vector<std::vector<double>> pred(2, std::vector<double>(static_cast<size_t>(samples),
+                                                               std::nan("")));
+  double sq[2] = {0.0, 0.0};
+  int count[2] = {0, 0};
+  for (Eigen::Index k = std::max(n, m); k + horizon < samples; ++k) {
+    v1::Window w;
+    auto* ys = w.add_series();
+    ys->set_tag(ytag);
+    for (Eigen::Index j = k - n; j <= k; ++j) ys->add_values(tr.y_measured(out, j));
+    auto* us = w.add_series();
+    us->set_tag(utag);
+    for (Eigen::Index j = k - m; j < k; ++j) us->add_values(tr.u(in, j));
+    for (int v = 0; v < 2; ++v) {
+      v1::PredictRequest request;
+      request.set_model(models[v].choice.name);
+      request.set_horizon(horizon);
+      auto* plan = request.add_planned_inputs();
+      plan->set_tag(utag);
+      plan->add_values(tr.u(in, k));
+      *request.mutable_window() = w;
+      v1::PredictResponse response;
+      auto context = ctx.connection->NewContext();
+      const grpc::Status s = ctx.connection->control().Predict(context.get(), request, &response);
+      if (!s.ok()) {
+        return absl::Status(FromGrpcStatus(s).code(),
+                            absl::StrCat("Predict ", request.model(), " k=", k, ": ",
+                                         s.error_message()));
+      }
+      const double yhat = response.predicted_outputs(0).values(0);
+      pred[static_cast<size_t>(v)][static_cast<size_t>(k + 1)] = yhat;
+      const double e = yhat - tr.y_true(out, k + 1);
+      sq[v] += e * e;
+      ++count[v];
+    }
+  }
+  const std::string csv = absl::StrCat(ctx.out, "/fig10.csv");
+  {
+    std::ofstream f(csv);
+    f << "t,x_D_plant,fractal_prediction,raw_prediction,x_F\n";
+    for (Eigen::Index k = 0; k < samples; ++k) {
+      f << absl::StrFormat("%.6g,%.9g", tr.t[k], tr.y_true(out, k));
+      for (int v = 0; v < 2; ++v) {
+        const double p = pred[static_cast<size_t>(v)][static_cast<size_t>(k)];
+        f << (std::isfinite(p) ? absl::StrFormat(",%.9g", p) : std::string(","));
+      }
+      f << absl::StrFormat(",%.6g\n", tr.d(0, k));
+    }
+  }
+  const std::string gp =
+      "set terminal pngcairo size 1000,500 font 'Sans,10'\nset output 'fig10.png'\n"
+      "set datafile separator ','\nset key outside right\nset grid\n"
+      "set title 'Fig. 10: one-step prediction of x_D at x_F = 0.2, rules built at x_F = 0.3'\n"
+      "set xlabel 't [min]'\nset ylabel 'x_D [mol/mol]'\n"
+      "plot 'fig10.csv' using 1:2 with lines lw 2 lc rgb 'black' title 'plant', "
+      "'' using 1:3 with points pt 7 ps 0.5 title 'fractal S (Predict)', "
+      "'' using 1:4 with points pt 5 ps 0.5 title 'raw R1 (Predict)'\n";
+  FMPC_RETURN_IF_ERROR(RunGnuplot(ctx, "fig10", gp));
+  const double rmse_f = count[0] ? std::sqrt(sq[0] / count[0]) : std::nan("");
+  const double rmse_r = count[1] ? std::sqrt(sq[1] / count[1]) : std::nan("");
+  std::ofstream j(absl::StrCat(ctx.out, "/fig10.json"));
+  j << "{\"experiment\": \"fig10\", \"quick\": " << (ctx.quick ? "true" : "false")
+    << ", \"one_step_rmse\": {\"fractal\": " << JsonNumber(rmse_f)
+    << ", \"raw\": " << JsonNumber(rmse_r) << "}, \"predictions\": " << count[0]
+    << ", \"rule_sets\": {" << builds << "}, \"identification\": {\"disturbance_values\": "
+    << DisturbanceList(ir.disturbance_values) << ", \"samples_per_segment\": " << ir.samples
+    << "}, \"controllers\": [" << MetricsJsonOf(pi) << "]}\n";
+  return absl::StrFormat("fig10 | one-step RMSE of x_D: fractal %.4g, raw %.4g (%d predictions)",
+                         rmse_f, rmse_r, count[0]);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Figs. 5 and 6: rules from one long CSTR identification run, built by the service; the plot
+// points of eq. 12 from the same data in process (BuildStatistics carries D, not the points).
+
+struct CstrRuleData {
+  IdentifySummary id;
+  IncrementalRules rules;
+  int64_t ts_us = 15'000'000;
+};
+
+absl::StatusOr<CstrRuleData> CstrRules(const ExperimentContext& ctx, int samples) {
+  CstrRuleData d;
+  IdentifyRun r = CstrIdent(ctx, samples);
+  r.samples = samples;
+  FMPC_ASSIGN_OR_RETURN(d.id, Identify(ctx, "cstr", r));
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel("cstr"));
+  const Trajectory& tr = d.id.trajectories.at(0);
+  ScaledSegment seg;
+  seg.y.resize(tr.t.size(), 1);
+  seg.u.resize(tr.t.size(), 1);
+  for (Eigen::Index k = 0; k < tr.t.size(); ++k) {
+    seg.y(k, 0) = (tr.y_measured(0, k) - 0.40) / 0.16;
+    seg.u(k, 0) = (tr.u(0, k) - model->inputs()[0].lo) / model->inputs()[0].span();
+  }
+  FMPC_ASSIGN_OR_RETURN(d.rules, ExtractIncrementalRules({seg}, IncrementalLayout{1, 1, 3, 3}));
+  return d;
+}
+
+IncrementalRules FirstRules(const IncrementalRules& r, int count) {
+  IncrementalRules out;
+  out.layout = r.layout;
+  const int c = std::min(count, r.size());
+  out.x = r.x.leftCols(c);
+  out.u_level = r.u_level.leftCols(c);
+  out.y_level = r.y_level.leftCols(c);
+  return out;
+}
+
+absl::StatusOr<std::string> Fig5(const ExperimentContext& ctx) {
+  const std::vector<int> sizes = ctx.quick ? std::vector<int>{1000, 2000}
+                                           : std::vector<int>{1000, 10000};
+  FMPC_ASSIGN_OR_RETURN(CstrRuleData data, CstrRules(ctx, sizes.back() + 10));
+  FMPC_ASSIGN_OR_RETURN(Scenario fig7, FindScenario("fig7"));
+  SpecChoice choice{"exp_fig5", PREDICTOR_VARIANT_CONTEXT, SIMILARITY_MODE_OUTPUTS, v1::TNORM_MIN};
+  FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, MakeSpec(fig7, choice));
+  std::ofstream csv(absl::StrCat(ctx.out, "/fig5.csv"));
+  csv << "rules,set,ln_M,ln_N\n";
+  std::string json = "{\"experiment\": \"fig5\", \"mode\": \"outputs\", \"cases\": [";
+  std::string line = "fig5";
+  std::string plots;
+  for (size_t i = 0; i < sizes.size(); ++i) {
+    const int n = sizes[i];
+    // Through the service: the rule set of the first n + 4 samples (n rules).
+    const int64_t to = data.id.from_us + static_cast<int64_t>(n + 4) * data.ts_us;
+    FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics b,
+                          BuildModel(ctx, spec, data.id.from_us, to + 1,
+                                     v1::SIMILARITY_MODE_UNSPECIFIED, i == 0));
+    // In process, same data: the plot points.
+    FractalOptions fo;
+    fo.mode = SimilarityMode::kOutputs;
+    fo.epsilon = 0.05;
+    fo.eta = 1e-4;
+    const IncrementalRules r = FirstRules(data.rules, n);
+    FMPC_ASSIGN_OR_RETURN(FractalRuleSet s, ReduceRules(r, fo));
+    const FractalDimensionReport rep = ComputeFractalDimension(s);
+    // The largest group: one control pattern (the paper's "same control actions").
+    size_t best = 0;
+    for (size_t g = 0; g < rep.per_group.size(); ++g) {
+      if (rep.per_group[g].removed > rep.per_group[best].removed) best = g;
+    }
+    const DimensionPlot& grp = rep.per_group.empty() ? rep.overall : rep.per_group[best];
+    for (const auto& [label, p] : {std::pair<const char*, const DimensionPlot*>{"overall",
+                                                                                 &rep.overall},
+                                   {"pattern", &grp}}) {
+      for (size_t k = 0; k < p->ln_m.size(); ++k) {
+        csv << n << "," << label << "," << absl::StrFormat("%.6g,%.6g\n", p->ln_m[k], p->ln_n[k]);
+      }
+    }
+    absl::StrAppend(&json, i ? ", " : "", "{\"rules\": ", n, ", \"service\": ", BuildJson(b),
+                    ", \"in_process\": {\"fractal_rules\": ", s.size(),
+                    ", \"dimension_overall\": ", JsonNumber(rep.overall.dimension),
+                    ", \"removed_overall\": ", rep.overall.removed,
+                    ", \"dimension_largest_pattern\": ", JsonNumber(grp.dimension),
+                    ", \"largest_pattern_removed\": ", grp.removed, "}}");
+    absl::StrAppend(&line, absl::StrFormat(" | %d rules: D(service) = %.4g, D(pattern) = %.4g",
+                                           n, b.fractal_dimension(), grp.dimension));
+    absl::StrAppend(&plots, i ? ", " : "",
+                    absl::StrFormat("'fig5.csv' using ($1==%d && strcol(2) eq 'overall' ? $3 : "
+                                    "1/0):4 with points pt %d title '%d rules, all patterns', "
+                                    "'' using ($1==%d && strcol(2) eq 'pattern' ? $3 : 1/0):4 "
+                                    "with points pt %d title '%d rules, one pattern'",
+                                    n, 7 + 2 * static_cast<int>(i), n, n,
+                                    6 + 2 * static_cast<int>(i), n));
+  }
+  absl::StrAppend(&json, "], \"identification\": {\"plant\": \"cstr\", \"disturbance_values\": "
+                         "[1], \"note\": \"D from BuildStatistics; plot points computed in "
+                         "process from the same streamed samples\"}}\n");
+  csv.close();
+  std::ofstream(absl::StrCat(ctx.out, "/fig5.json")) << json;
+  FMPC_RETURN_IF_ERROR(RunGnuplot(
+      ctx, "fig5",
+      absl::StrCat("set terminal pngcairo size 900,600 font 'Sans,10'\nset output 'fig5.png'\n"
+                   "set datafile separator ','\nset key top left\nset grid\n"
+                   "set title 'Fig. 5: ln N(M) against ln M (eq. 12), SISO CSTR, tau outputs "
+                   "mode'\nset xlabel 'ln M'\nset ylabel 'ln N (rules removed, magnification <= "
+                   "M)'\nplot ",
+                   plots, "\n")));
+  return line;
+}
+
+absl::StatusOr<std::string> Fig6(const ExperimentContext& ctx) {
+  const std::vector<int> sizes =
+      ctx.quick ? std::vector<int>{250, 500, 1000, 2000}
+                : std::vector<int>{500, 1000, 2000, 3000, 5000, 7500, 10000, 15000, 20000};
+  FMPC_ASSIGN_OR_RETURN(CstrRuleData data, CstrRules(ctx, sizes.back() + 10));
+  FMPC_ASSIGN_OR_RETURN(Scenario fig7, FindScenario("fig7"));
+  SpecChoice choice{"exp_fig6", PREDICTOR_VARIANT_CONTEXT, SIMILARITY_MODE_OUTPUTS, v1::TNORM_MIN};
+  FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, MakeSpec(fig7, choice));
+  std::ofstream csv(absl::StrCat(ctx.out, "/fig6.csv"));
+  csv << "R,S_outputs,S_joint,S_largest_pattern,R_largest_pattern\n";
+  std::string json = "{\"experiment\": \"fig6\", \"points\": [";
+  int last_s = 0;
+  for (size_t i = 0; i < sizes.size(); ++i) {
+    const int n = sizes[i];
+    const int64_t to = data.id.from_us + static_cast<int64_t>(n + 4) * data.ts_us;
+    FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics bo,
+                          BuildModel(ctx, spec, data.id.from_us, to + 1,
+                                     SIMILARITY_MODE_OUTPUTS, i == 0));
+    FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics bj,
+                          BuildModel(ctx, spec, data.id.from_us, to + 1, SIMILARITY_MODE_JOINT,
+                                     false));
+    // Per control pattern (DESIGN §3: Figs. 5–6 are per pattern): the largest group, in process.
+    FractalOptions fo;
+    fo.mode = SimilarityMode::kOutputs;
+    FMPC_ASSIGN_OR_RETURN(FractalRuleSet s, ReduceRules(FirstRules(data.rules, n), fo));
+    std::vector<int64_t> reps(static_cast<size_t>(s.group_count()), 0);
+    std::vector<int64_t> members(static_cast<size_t>(s.group_count()), 0);
+    for (int k = 0; k < s.size(); ++k) {
+      ++reps[static_cast<size_t>(s.group[static_cast<size_t>(k)])];
+      members[static_cast<size_t>(s.group[static_cast<size_t>(k)])] +=
+          s.count[static_cast<size_t>(k)];
+    }
+    size_t g = 0;
+    for (size_t q = 0; q < members.size(); ++q) {
+      if (members[q] > members[g]) g = q;
+    }
+    csv << bo.incremental_rule_count() << "," << bo.fractal_rule_count() << ","
+        << bj.fractal_rule_count() << "," << reps[g] << "," << members[g] << "\n";
+    absl::StrAppend(&json, i ? ", " : "", "{\"R\": ", bo.incremental_rule_count(),
+                    ", \"S_outputs\": ", bo.fractal_rule_count(), ", \"S_joint\": ",
+                    bj.fractal_rule_count(), ", \"largest_pattern_R\": ", members[g],
+                    ", \"largest_pattern_S\": ", reps[g], "}");
+    last_s = static_cast<int>(bo.fractal_rule_count());
+  }
+  absl::StrAppend(&json, "], \"identification\": {\"plant\": \"cstr\", \"disturbance_values\": "
+                         "[1]}}\n");
+  csv.close();
+  std::ofstream(absl::StrCat(ctx.out, "/fig6.json")) << json;
+  FMPC_RETURN_IF_ERROR(RunGnuplot(
+      ctx, "fig6",
+      "set terminal pngcairo size 900,600 font 'Sans,10'\nset output 'fig6.png'\n"
+      "set datafile separator ','\nset key top left\nset grid\n"
+      "set title 'Fig. 6: |S| against |R|, SISO CSTR (RebuildRuleSet)'\n"
+      "set xlabel '|R| (incremental rules)'\nset ylabel '|S|'\n"
+      "plot 'fig6.csv' using 1:2 with linespoints pt 7 title 'tau outputs mode (all patterns)', "
+      "'' using 1:3 with linespoints pt 5 title 'tau joint mode', "
+      "'' using 5:4 with linespoints pt 9 title 'largest control pattern (|R| of that pattern "
+      "on x)'\n"));
+  return absl::StrFormat("fig6 | |R| up to %d: |S| (outputs mode) = %d", sizes.back(), last_s);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Table 3: memory of R and S and CPU time per move with each, four cases, through the service.
+
+absl::StatusOr<std::string> Table3(const ExperimentContext& ctx) {
+  struct Case {
+    const char* label;
+    const char* scenario;
+    const char* plant;
+    IdentifyRun ident;
+    double paper[4];  // MB R, s R, MB S, s S
+  };
+  const Case cases[] = {
+      {"SISO CSTR", "fig7", "cstr", CstrIdent(ctx), {88, 1.1, 1.3, 0.21}},
+      {"MIMO CSTR", "fig9", "jacketed_cstr", JacketedIdent(ctx), {465, 0.65, 0.7, 0.01}},
+      {"column SISO", "fig11", "column", ColumnIdent(ctx, false), {21, 0.08, 3, 0.1}},
+      {"column MIMO", "fig14", "column", ColumnIdent(ctx, true), {80, 0.2, 3.1, 0.08}},
+  };
+  std::ofstream csv(absl::StrCat(ctx.out, "/table3.csv"));
+  csv << "case,R_rules,S_rules,R_memory_MB,S_memory_MB,R_cpu_per_move_s,S_cpu_per_move_s,"
+         "paper_R_MB,paper_R_s,paper_S_MB,paper_S_s\n";
+  std::string json = "{\"experiment\": \"table3\", \"cases\": [";
+  std::string line = "table3";
+  std::string gp_data;
+  int idx = 0;
+  for (const Case& c : cases) {
+    FMPC_ASSIGN_OR_RETURN(Scenario base, FindScenario(c.scenario));
+    const Scenario s = Shortened(base, true, (ctx.quick ? 6 : 30) * base.sample_period);
+    FMPC_ASSIGN_OR_RETURN(IdentifySummary id, Identify(ctx, c.plant, c.ident));
+    double mem[2] = {0, 0}, cpu[2] = {0, 0};
+    int64_t rules[2] = {0, 0};
+    for (int v = 0; v < 2; ++v) {
+      const std::string tag = absl::StrCat("exp_table3_", idx, v == 0 ? "_raw" : "_fractal");
+      SpecChoice choice{tag, v == 0 ? PREDICTOR_VARIANT_RAW : PREDICTOR_VARIANT_CONTEXT,
+                        SIMILARITY_MODE_JOINT, v1::TNORM_MIN};
+      FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, MakeSpec(s, choice));
+      FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics b, BuildModel(ctx, spec, id.from_us, id.to_us + 1));
+      FMPC_ASSIGN_OR_RETURN(ControllerRun run,
+                            RunController(ctx, s, v == 0 ? "R" : "S", "nmpc", tag, ""));
+      std::vector<double> solve = run.nmpc->solve_ms;
+      std::sort(solve.begin(), solve.end());
+      cpu[v] = solve.empty() ? 0.0 : solve[solve.size() / 2] * 1e-3;
+      mem[v] = static_cast<double>(v == 0 ? b.r_memory_bytes() : b.s_memory_bytes()) / 1e6;
+      rules[v] = v == 0 ? b.raw_rule_count() : b.fractal_rule_count();
+    }
+    csv << '"' << c.label << '"' << "," << rules[0] << "," << rules[1]
+        << absl::StrFormat(",%.6g,%.6g,%.6g,%.6g,%g,%g,%g,%g\n", mem[0], mem[1], cpu[0], cpu[1],
+                           c.paper[0], c.paper[1], c.paper[2], c.paper[3]);
+    absl::StrAppend(&gp_data, absl::StrFormat("%d \"%s\" %.6g %.6g %.6g %.6g\n", idx, c.label,
+                                              mem[0], mem[1], cpu[0], cpu[1]));
+    absl::StrAppend(&json, idx ? ", " : "", "{\"case\": ", JsonStr(c.label), ", \"R_rules\": ",
+                    rules[0], ", \"S_rules\": ", rules[1], ", \"R_memory_MB\": ",
+                    JsonNumber(mem[0]), ", \"S_memory_MB\": ", JsonNumber(mem[1]),
+                    ", \"R_cpu_per_move_s\": ", JsonNumber(cpu[0]), ", \"S_cpu_per_move_s\": ",
+                    JsonNumber(cpu[1]), ", \"moves_timed\": ",
+                    static_cast<int>(s.samples()), ", \"identification_disturbance_values\": ",
+                    DisturbanceList(c.ident.disturbance_values),
+                    absl::StrFormat(", \"paper\": {\"R_MB\": %g, \"R_s\": %g, \"S_MB\": %g, "
+                                    "\"S_s\": %g}}",
+                                    c.paper[0], c.paper[1], c.paper[2], c.paper[3]));
+    absl::StrAppend(&line, absl::StrFormat(" | %s: R %.3g MB %.3g s, S %.3g MB %.3g s", c.label,
+                                           mem[0], cpu[0], mem[1], cpu[1]));
+    ++idx;
+  }
+  absl::StrAppend(&json, "], \"cpu\": \"median server solve time per OptimizeMove "
+                         "(SolverSummary.solve_time_us)\", \"memory\": \"BuildStatistics "
+                         "r_memory_bytes of the raw model, s_memory_bytes of the fractal "
+                         "model\"}\n");
+  csv.close();
+  std::ofstream(absl::StrCat(ctx.out, "/table3.json")) << json;
+  FMPC_RETURN_IF_ERROR(RunGnuplot(
+      ctx, "table3",
+      absl::StrCat("set terminal pngcairo size 1000,450 font 'Sans,10'\nset output "
+                   "'table3.png'\n$d << EOD\n",
+                   gp_data,
+                   "EOD\nset multiplot layout 1,2 title 'Table 3: memory and CPU time per move, "
+                   "R (raw) vs S (fractal)'\nset style data histogram\nset style histogram "
+                   "cluster gap 1\nset style fill solid 0.7\nset logscale y\nset grid y\n"
+                   "set xtics rotate by -20\nset ylabel 'memory [MB]'\n"
+                   "plot $d using 3:xtic(2) title 'R', '' using 4 title 'S'\n"
+                   "set ylabel 'CPU per move [s]'\n"
+                   "plot $d using 5:xtic(2) title 'R', '' using 6 title 'S'\n"
+                   "unset multiplot\n")));
+  return line;
+}
+
+}  // namespace
+
+const std::vector<ExperimentEntry>& Experiments() {
+  static const std::vector<ExperimentEntry> kAll = {
+      {"fig5", Fig5},   {"fig6", Fig6},   {"table3", Table3}, {"fig7", Fig7},
+      {"fig8", Fig8},   {"fig9", Fig9},   {"fig10", Fig10},   {"fig11", Fig11},
+      {"fig12", Fig12}, {"fig13", Fig13}, {"fig14", Fig14},
+  };
+  return kAll;
+}
+
+}  // namespace fmpc
