@@ -12,13 +12,18 @@
 #   overload:   every failed call is RESOURCE_EXHAUSTED, some calls still succeed, none late,
 #               health SERVING afterwards; the server exits 0 on SIGTERM.
 # Environment: FMPC_BUILD_DIR (default build/), FMPC_LOAD_WARMUP (s, default 10),
-# FMPC_LOAD_SKIP_BUILD=1. Raw JSON lines and the RSS samples go to out/load/.
+# FMPC_LOAD_SKIP_BUILD=1, FMPC_LOAD_MIX (ingest:predict:optimize weights, default 1:1:1),
+# FMPC_LOAD_WINDOW_FROM_REQUEST=1 (Predict/OptimizeMove send a synthetic steady window instead of
+# reading the historian). Raw JSON lines and the RSS samples go to out/load/.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${FMPC_BUILD_DIR:-$root/build}"
 seconds="${1:-60}"
 clients="${2:-64}"
 warmup="${FMPC_LOAD_WARMUP:-10}"
+mix="${FMPC_LOAD_MIX:-1:1:1}"
+window_flag=()
+[ "${FMPC_LOAD_WINDOW_FROM_REQUEST:-0}" = 1 ] && window_flag=(--window-from-request)
 out="$root/out/load"
 
 if [ "${FMPC_LOAD_SKIP_BUILD:-0}" != 1 ]; then
@@ -71,12 +76,12 @@ json_field() { python3 -c "import json,sys; d=json.loads(sys.stdin.readline()); 
 cat >"$tmp/mixed.toml" <<EOF
 db = "$tmp/load.db"
 listen = "127.0.0.1:0"
-log_level = "warn"
+log_level = "info"
 EOF
 cat >"$tmp/overload.toml" <<EOF
 db = "$tmp/load.db"
 listen = "127.0.0.1:0"
-log_level = "warn"
+log_level = "info"
 [queues]
 solves = 2
 storage = 2
@@ -84,7 +89,7 @@ EOF
 
 # --- mixed load ----------------------------------------------------------------------------
 start_server "$tmp/mixed.toml" "$out/server-mixed.log"
-echo "load.sh: server pid $server_pid at $addr; $clients clients, ${warmup} s warm-up + ${seconds} s, load $(cut -d' ' -f1 /proc/loadavg)"
+echo "load.sh: server pid $server_pid at $addr; $clients clients, mix $mix ${window_flag[*]}, ${warmup} s warm-up + ${seconds} s, load $(cut -d' ' -f1 /proc/loadavg)"
 ( while kill -0 "$server_pid" 2>/dev/null; do
     echo "$(date +%s.%N) $(awk '/VmRSS/ {print $2}' "/proc/$server_pid/status" 2>/dev/null)"
     sleep 1
@@ -92,9 +97,9 @@ echo "load.sh: server pid $server_pid at $addr; $clients clients, ${warmup} s wa
 sampler_pid=$!
 bench_start=$(date +%s.%N)
 set +e
-"$bench_bin" --server "$addr" --prepare-model load_plant --rpc mix --model load_plant \
-  --clients "$clients" --seconds "$seconds" --warmup "$warmup" --batch 100 --timeout-ms 10000 \
-  --json >"$out/mixed.json" 2>"$out/mixed.err"
+"$bench_bin" --server "$addr" --prepare-model load_plant --rpc mix --mix "$mix" \
+  --model load_plant "${window_flag[@]}" --clients "$clients" --seconds "$seconds" \
+  --warmup "$warmup" --batch 100 --timeout-ms 10000 --json >"$out/mixed.json" 2>"$out/mixed.err"
 bench_code=$?
 set -e
 kill "$sampler_pid" 2>/dev/null || true
@@ -127,7 +132,8 @@ stop_server
 # --- overload ------------------------------------------------------------------------------
 start_server "$tmp/overload.toml" "$out/server-overload.log"
 set +e
-"$bench_bin" --server "$addr" --rpc mix --mix 1:2:2 --model load_plant --clients "$clients" \
+"$bench_bin" --server "$addr" --rpc mix --mix 1:2:2 --model load_plant "${window_flag[@]}" \
+  --clients "$clients" \
   --seconds 10 --warmup 0 --batch 100 --timeout-ms 5000 --json >"$out/overload.json" \
   2>"$out/overload.err"
 set -e

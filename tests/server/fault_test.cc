@@ -193,7 +193,8 @@ TEST_F(Faults, KillDuringIngest) {
               acked.size(), trials);
 }
 
-// Kill at a random moment of a RebuildRuleSet (0–3× a rebuild's duration after it started):
+// Kill at a random moment of a RebuildRuleSet (0–3× a rebuild's duration after it started; every
+// fourth trial right after the client saw it finish):
 // after restart the active version is the previous one, or the new one if its (atomic)
 // store-and-activate committed — and exactly the new one when the client saw it done.
 TEST_F(Faults, KillDuringRebuild) {
@@ -223,9 +224,16 @@ TEST_F(Faults, KillDuringRebuild) {
       }
       if (reader->Finish().ok()) acked_version.store(done_version);
     });
-    SleepMicros(Uniform(0, std::max(20000, rebuild_us_ * 3)));
+    // Every fourth trial kills right after the client saw the build finish (the acknowledged
+    // branch); the others at a random moment of the build.
+    const bool after_ack = trial % 4 == 3;
+    if (after_ack) {
+      rebuild.join();
+    } else {
+      SleepMicros(Uniform(0, std::max(20000, rebuild_us_ * 3)));
+    }
     const std::string integrity = KillAndCheckIntegrity(server);
-    rebuild.join();
+    if (!after_ack) rebuild.join();
     ASSERT_EQ(integrity, "") << "trial " << trial;
     std::vector<int64_t> allowed = {before.active_version(), newest + 1};
     if (acked_version.load() != 0) {
@@ -237,8 +245,9 @@ TEST_F(Faults, KillDuringRebuild) {
     server.Signal(SIGKILL);
     server.Wait(std::chrono::seconds(10));
   }
-  std::printf("FAULTS scenario=rebuild trials=%d completed_before_kill=%d held=%d\n", trials,
-              completed, trials);
+  std::printf(
+      "FAULTS scenario=rebuild trials=%d completed_before_kill=%d first_rebuild_ms=%d held=%d\n",
+      trials, completed, rebuild_us_ / 1000, trials);
 }
 
 // Kill while a client flips the active version between 1 and 2 back to back: after restart the
