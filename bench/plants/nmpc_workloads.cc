@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <span>
 #include <utility>
 
@@ -79,7 +80,10 @@ NmpcOptions Base(int nc, double move_weight, int nu, DisturbanceModel disturbanc
   o.control_horizon = nc;
   o.move_weight = Eigen::VectorXd::Constant(nu, move_weight);
   o.disturbance = disturbance;
-  o.time_budget_s = 2.0;
+  // The tests use 2 s; under load on the shared machine that wall-clock cap bound in some calls
+  // and made the recorded loops (and iteration counts) differ from run to run. 60 s lets every
+  // solve end on Ipopt's own criteria (max_iterations 100), so the workload is reproducible.
+  o.time_budget_s = 60.0;
   return o;
 }
 
@@ -115,9 +119,11 @@ class RecordingController final : public Controller {
       request.setpoint = Rows(Eigen::MatrixXd(input.setpoint), outputs_);
     }
     out_->requests.push_back(std::move(request));
+    const double c0 = ThreadCpuUs();
     const auto t0 = std::chrono::steady_clock::now();
     absl::StatusOr<Eigen::VectorXd> u = inner_->Move(input);
     const auto t1 = std::chrono::steady_clock::now();
+    out_->move_cpu_us.push_back(ThreadCpuUs() - c0);
     out_->move_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
     return u;
   }
@@ -235,6 +241,8 @@ absl::StatusOr<RecordedLoop> RecordClosedLoop(const Scenario& scenario, Predicto
                                               NmpcControllerOptions options) {
   RecordedLoop out;
   out.options = options.nmpc;
+  // As NmpcController::Reset: the controller's screening flag turns on core Nmpc's.
+  out.options.screen_ramps = options.nmpc.screen_ramps || options.screen_ramps;
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<NmpcController> c,
                         NmpcController::Create(predictor, std::move(options)));
   RecordingController recorder(c.get(), &out);
@@ -260,6 +268,12 @@ std::string CheckMove(const NmpcOptions& options, const NmpcRequest& request,
     }
   }
   return "";
+}
+
+double ThreadCpuUs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e6 + static_cast<double>(ts.tv_nsec) * 1e-3;
 }
 
 double Percentile(std::vector<double> v, double p) {

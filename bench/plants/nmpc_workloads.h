@@ -6,7 +6,8 @@
 // CSTR (Fig. 7, tests/plants/closed_loop_nmpc_test.cc): rules from one APRBS run through the
 // `ident_cstr` scenario at A_i = 1.00, re-centred at T_i = 420 K, ±15 K, 4000 samples; S joint
 // ε 0.05, η 1e-4, χ local_linear, context width 0.1, filter 0.78, K 16; N0 = 10, Nc = 3,
-// R = 1e-9, no bias (S) / R = 1e-7, eq. 7 bias (R1), time budget 2 s.
+// R = 1e-9, no bias (S) / R = 1e-7, eq. 7 bias (R1). Time budget 60 s instead of the test's 2 s,
+// so that a loaded machine's wall clock does not cut solves (the loops are then reproducible).
 //
 // Column (Fig. 14's 2×2 pairing x_D ↔ L, x_B ↔ V; noise-free): S from the `ident_column`
 // scenario's first segment (x_F = 0.3, APRBS ±3 % on L and V, 1500 min), joint, χ local_linear
@@ -70,7 +71,8 @@ ChiOptions ColumnChiOptions();
 NmpcControllerOptions ColumnFractalController();
 
 // One closed-loop run with every NmpcRequest the NMPC was asked, and the options it ran with
-// (bounds filled from the plant as NmpcController does).
+// (bounds filled from the plant and screen_ramps set as NmpcController::Reset does, so a replay
+// on a fresh Nmpc runs exactly the controller's OptimizeMove, ramp screening included).
 struct RecordedLoop {
   std::vector<NmpcRequest> requests;
   NmpcOptions options;
@@ -78,6 +80,7 @@ struct RecordedLoop {
   NmpcControllerStats stats;
   // Wall time of each NmpcController::Move (Observe + OptimizeMove + screening), µs.
   std::vector<double> move_us;
+  std::vector<double> move_cpu_us;  // the same calls' thread CPU time, µs
 };
 
 // Runs `scenario` with an NmpcController over `predictor` and records its requests. Requires
@@ -90,7 +93,10 @@ absl::StatusOr<RecordedLoop> RecordClosedLoop(const Scenario& scenario, Predicto
 std::string CheckMove(const NmpcOptions& options, const NmpcRequest& request,
                       const NmpcResult& result);
 
+// p in [0, 1], linear interpolation between order statistics; 0 for an empty v.
 double Percentile(std::vector<double> v, double p);
+// CPU time of the calling thread (CLOCK_THREAD_CPUTIME_ID), µs.
+double ThreadCpuUs();
 
 }  // namespace fmpc
 

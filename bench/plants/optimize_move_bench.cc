@@ -4,11 +4,12 @@
 // Each workload first runs a closed loop with NmpcController (bench/plants/nmpc_workloads.h),
 // recording every NmpcRequest; the benchmark then replays those windows in order on a fresh
 // fmpc::Nmpc (so warm starts and the eq. 7 bias state evolve as in the loop; Reset between
-// passes) and times each Nmpc::OptimizeMove with steady_clock. Ramp screening is a controller
-// feature and is not timed here. Counters: p50_us, p99_us, mean_us per call, iterations (Ipopt
-// per call), full_solve_fraction, windows, and for the workload rules / |S|; cpu_p50_us /
-// cpu_p99_us are the same percentiles of the calling thread's CPU time (CLOCK_THREAD_CPUTIME_ID),
-// the better figure when other jobs load the machine.
+// passes) and times each Nmpc::OptimizeMove with steady_clock, with the controller's options
+// (ramp screening included where the tuning uses it: the CSTR and column S rows). Counters:
+// p50_us, p99_us, mean_us per call (wall), cpu_p50_us / cpu_p99_us (the calling thread's CPU
+// time, CLOCK_THREAD_CPUTIME_ID: the better figure when other jobs load the machine),
+// iterations and max_iterations (Ipopt, per call), f_evals / g_evals (predictions without /
+// with Jacobian per call), full_solve_fraction, windows, and rules (|S| or |R1|).
 //
 // Every answer is checked (move finite, inside the bounds, within du_max of u_{k−1}); a
 // violation fails the benchmark (SkipWithError) and the program exits with status 1.
@@ -16,6 +17,8 @@
 //   BM_Cstr/S, BM_Cstr/R1        Fig. 7 CSTR, N0 = 10, Nc = 3, S resp. R1, each on its own loop
 //   BM_CstrSideBySide            S and R1 alternating on the same (S loop's) windows; ratio
 //   BM_CstrTolerance/k           S on the Fig. 7 windows with Ipopt tol 10^−k (k = 8 default)
+//   BM_Predict/{S,R1}/{0,1}      one 10-step Predict on the Fig. 7 windows, without / with Jacobian
+//   BM_EvaluationProbe           predictions per OptimizeMove (S, Fig. 7) and how many repeat a plan
 //   BM_Column/S                  column, fig14 pairing (2×2) noise-free, N0 = 10, Nc = 3
 //   BM_ScalingN0/N0              S on the Fig. 7 windows, N0 ∈ {5, 10, 20, 40}, Nc = 3
 //   BM_ScalingS/target           S of about `target` representatives (ε chosen by bisection)
@@ -28,6 +31,7 @@
 #include <cstdio>
 #include <ctime>
 #include <map>
+#include <utility>
 #include <memory>
 #include <string>
 #include <vector>
@@ -152,18 +156,12 @@ const RecordedLoop* Fig14Loop() {
 
 // ---- the replay ----
 
-// CPU time of the calling thread, µs (wall time is inflated when other jobs share the cores).
-double ThreadCpuUs() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) * 1e6 + static_cast<double>(ts.tv_nsec) * 1e-3;
-}
-
 struct ReplayCounters {
   std::vector<double> times_us;
   std::vector<double> cpu_us;
   double iterations = 0.0;
   int max_iterations = 0;
+  double function_evaluations = 0.0, gradient_evaluations = 0.0;
   int64_t calls = 0, full = 0;
 };
 
@@ -191,6 +189,10 @@ bool TimedCall(benchmark::State& state, Nmpc& nmpc, const NmpcOptions& options,
   const int its = result->full_solve.iterations + result->relaxed_solve.iterations;
   c->iterations += its;
   c->max_iterations = std::max(c->max_iterations, its);
+  c->function_evaluations +=
+      result->full_solve.function_evaluations + result->relaxed_solve.function_evaluations;
+  c->gradient_evaluations +=
+      result->full_solve.gradient_evaluations + result->relaxed_solve.gradient_evaluations;
   if (result->rung == Rung::kFullSolve) ++c->full;
   ++c->calls;
   return true;
@@ -207,6 +209,8 @@ void Report(benchmark::State& state, const ReplayCounters& c, const std::string&
   state.counters[prefix + "cpu_p99_us"] = Percentile(c.cpu_us, 0.99);
   state.counters[prefix + "iterations"] = c.iterations / n;
   state.counters[prefix + "max_iterations"] = c.max_iterations;
+  state.counters[prefix + "f_evals"] = c.function_evaluations / n;
+  state.counters[prefix + "g_evals"] = c.gradient_evaluations / n;
   state.counters[prefix + "full_solve_fraction"] = static_cast<double>(c.full) / n;
 }
 
@@ -281,6 +285,7 @@ BENCHMARK(BM_Column)->Iterations(400)->Unit(benchmark::kMillisecond);
 
 // The solver tolerance as a lever: S on the Fig. 7 windows with tol = 10^−arg (acceptable_tol
 // 100× looser, as the defaults 1e-8 / 1e-6).
+// Also runs the closed loop with that tolerance (loop_iae).
 void BM_CstrTolerance(benchmark::State& state) {
   const RecordedLoop* loop = Fig7LoopS();
   if (loop == nullptr) return Fail(state, "workload failed");
@@ -288,9 +293,92 @@ void BM_CstrTolerance(benchmark::State& state) {
   o.tolerance = std::pow(10.0, -static_cast<double>(state.range(0)));
   o.acceptable_tolerance = 100.0 * o.tolerance;
   Replay(state, *CstrS()->predictor, o, loop->requests);
+  NmpcControllerOptions co = CstrFractalController();
+  co.nmpc.tolerance = o.tolerance;
+  co.nmpc.acceptable_tolerance = o.acceptable_tolerance;
+  absl::StatusOr<RecordedLoop> own = RecordClosedLoop(Fig("fig7"), CstrS()->predictor.get(), co);
+  if (!own.ok()) return Fail(state, std::string(own.status().message()));
+  state.counters["loop_iae"] = own->result.outputs.at(0).iae;
 }
+
+// One Predict on each Fig. 7 window (plan: u_{k−1} held over N0 = 10), without (arg 0) and with
+// (arg 1) the Jacobian: the predictor's share of an OptimizeMove is f_evals · t(0) +
+// g_evals · t(1).
+void BM_Predict(benchmark::State& state, bool fractal) {
+  const RecordedLoop* loop = Fig7LoopS();
+  if (loop == nullptr || CstrR1() == nullptr) return Fail(state, "workload failed");
+  const Predictor& p = fractal ? static_cast<const Predictor&>(*CstrS()->predictor) : *CstrR1();
+  const bool jac = state.range(0) == 1;
+  size_t i = 0;
+  Eigen::MatrixXd y, j;
+  for (auto _ : state) {
+    const NmpcRequest& w = loop->requests[i];
+    const Eigen::MatrixXd plan = w.last_input.replicate(1, 10);
+    const absl::Status st = p.Predict(w.history, plan, &y, jac ? &j : nullptr, nullptr);
+    if (!st.ok() || !y.allFinite()) return Fail(state, "Predict failed");
+    benchmark::DoNotOptimize(y.data());
+    i = (i + 1) % loop->requests.size();
+  }
+}
+BENCHMARK_CAPTURE(BM_Predict, S, true)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Predict, R1, false)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_CstrTolerance)->Arg(8)->Arg(6)->Arg(4)->Iterations(200)
     ->Unit(benchmark::kMillisecond);
+
+// Counts the predictions one OptimizeMove asks for and how many repeat a plan already evaluated
+// in the same call (with the Jacobian if it was asked for): what a bigger evaluation cache in the
+// Ipopt adapter could save.
+class CountingPredictor final : public Predictor {
+ public:
+  explicit CountingPredictor(const Predictor* inner) : inner_(inner) {}
+  int ny() const override { return inner_->ny(); }
+  int nu() const override { return inner_->nu(); }
+  int output_order() const override { return inner_->output_order(); }
+  int input_order() const override { return inner_->input_order(); }
+  absl::Status Predict(const History& history, const Eigen::MatrixXd& plan,
+                       Eigen::MatrixXd* prediction, Eigen::MatrixXd* jacobian,
+                       PredictionQuality* quality) const override {
+    const std::vector<double> key(plan.data(), plan.data() + plan.size());
+    bool seen = false;
+    for (const auto& [k, with_jac] : seen_) {
+      if (k == key && (with_jac || jacobian == nullptr)) seen = true;
+    }
+    ++(jacobian != nullptr ? calls_jac_ : calls_);
+    if (seen) ++(jacobian != nullptr ? repeats_jac_ : repeats_);
+    seen_.emplace_back(key, jacobian != nullptr);
+    return inner_->Predict(history, plan, prediction, jacobian, quality);
+  }
+  void NewCall() const { seen_.clear(); }
+  mutable int64_t calls_ = 0, calls_jac_ = 0, repeats_ = 0, repeats_jac_ = 0;
+
+ private:
+  const Predictor* inner_;
+  mutable std::vector<std::pair<std::vector<double>, bool>> seen_;
+};
+
+void BM_EvaluationProbe(benchmark::State& state) {
+  const RecordedLoop* loop = Fig7LoopS();
+  if (loop == nullptr) return Fail(state, "workload failed");
+  CountingPredictor counting(CstrS()->predictor.get());
+  absl::StatusOr<std::unique_ptr<Nmpc>> nmpc = Nmpc::Create(&counting, loop->options);
+  if (!nmpc.ok()) return Fail(state, std::string(nmpc.status().message()));
+  size_t i = 0;
+  int64_t calls = 0;
+  for (auto _ : state) {
+    if (i == 0) (*nmpc)->Reset();
+    counting.NewCall();
+    absl::StatusOr<NmpcResult> r = (*nmpc)->OptimizeMove(loop->requests[i]);
+    if (!r.ok()) return Fail(state, std::string(r.status().message()));
+    ++calls;
+    i = (i + 1) % loop->requests.size();
+  }
+  const double n = static_cast<double>(std::max<int64_t>(1, calls));
+  state.counters["predict"] = static_cast<double>(counting.calls_) / n;
+  state.counters["predict_jac"] = static_cast<double>(counting.calls_jac_) / n;
+  state.counters["repeat"] = static_cast<double>(counting.repeats_) / n;
+  state.counters["repeat_jac"] = static_cast<double>(counting.repeats_jac_) / n;
+}
+BENCHMARK(BM_EvaluationProbe)->Iterations(100)->Unit(benchmark::kMillisecond);
 
 // ---- Task C: scaling ----
 

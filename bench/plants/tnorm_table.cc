@@ -3,8 +3,10 @@
 // membership of raw R1, and of R1 inside the hybrid R1/S predictor (the only place S's
 // predictions depend on a t-norm: χ{S} itself combines no per-element memberships, see below).
 // Rules from the Fig. 7 test's identification (bench/plants/nmpc_workloads.h). Each row is one
-// whole closed-loop run: IAE, Ipopt iterations per move, wall time per move (p50 / p99 / mean of
-// NmpcController::Move), and fallbacks (moves not answered by the full solve).
+// whole closed-loop run: IAE, Ipopt iterations per move, CPU time per move (p50 / p99 / mean of
+// NmpcController::Move, the thread's CPU clock), wall p50, and fallbacks (moves not answered by
+// the full solve). The time budget is raised to 60 s so that solves end on Ipopt's criteria, not
+// on a wall clock stretched by other jobs on the machine.
 //
 // R1 rows use the test's R1 tuning (N0 = 10, Nc = 3, R = 1e-7, eq. 7 bias) with the
 // data-derived β, and again with β = 0.05 (wider trapezoids, so that several rules overlap and
@@ -38,6 +40,9 @@ const char* Name(TNorm t) {
 
 bool Row(const std::string& predictor, const std::string& t_norm, Predictor* p,
          NmpcControllerOptions options, const Scenario& fig7) {
+  // Solves end on Ipopt's own criteria, not on a wall clock that other jobs on the machine
+  // stretch (the tests' 2 s budget was hit under load and changed the answers).
+  options.nmpc.time_budget_s = 60.0;
   absl::StatusOr<RecordedLoop> loop = RecordClosedLoop(fig7, p, std::move(options));
   if (!loop.ok()) {
     std::fprintf(stderr, "%s / %s: %s\n", predictor.c_str(), t_norm.c_str(),
@@ -52,12 +57,14 @@ bool Row(const std::string& predictor, const std::string& t_norm, Predictor* p,
   }
   const NmpcControllerStats& s = loop->stats;
   double sum = 0.0;
-  for (double t : loop->move_us) sum += t;
+  for (double t : loop->move_cpu_us) sum += t;
   const double moves = s.moves > 0 ? s.moves : 1;
-  std::printf("| %s | %s | %.4f | %.1f | %.2f | %.2f | %.2f | %d | %.1f |\n", predictor.c_str(),
-              t_norm.c_str(), loop->result.outputs.at(0).iae, s.ipopt_iterations / moves,
-              Percentile(loop->move_us, 0.5) / 1e3, Percentile(loop->move_us, 0.99) / 1e3,
-              sum / moves / 1e3, s.moves - s.rung_count[0], loop->result.inputs.at(0).travel);
+  std::printf("| %s | %s | %.4f | %.1f | %.2f | %.2f | %.2f | %.2f | %d | %.1f |\n",
+              predictor.c_str(), t_norm.c_str(), loop->result.outputs.at(0).iae,
+              s.ipopt_iterations / moves, Percentile(loop->move_cpu_us, 0.5) / 1e3,
+              Percentile(loop->move_cpu_us, 0.99) / 1e3, sum / moves / 1e3,
+              Percentile(loop->move_us, 0.5) / 1e3, s.moves - s.rung_count[0],
+              loop->result.inputs.at(0).travel);
   std::fflush(stdout);
   return true;
 }
@@ -77,8 +84,9 @@ int Main() {
   std::shared_ptr<FractalRulePredictor> fractal(std::move(s->predictor));
   std::printf("Fig. 7 closed loop (SISO CSTR, 100 samples), |R| = %d, |S| = %d\n\n", s->rules,
               s->representatives);
-  std::printf("| predictor | t-norm | IAE | Ipopt it./move | p50 ms/move | p99 ms/move | "
-              "mean ms/move | fallbacks | T_i travel K |\n|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| predictor | t-norm | IAE | Ipopt it./move | CPU p50 ms/move | CPU p99 ms/move | "
+              "CPU mean ms/move | wall p50 ms/move | fallbacks | T_i travel K |\n"
+              "|---|---|---|---|---|---|---|---|---|---|\n");
   bool ok = Row(absl::StrFormat("fractal S (%d)", s->representatives), "none (χ)",
                 fractal.get(), CstrFractalController(), *fig7);
   for (double beta : {0.0, 0.05}) {
