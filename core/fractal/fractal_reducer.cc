@@ -29,17 +29,18 @@ struct GroupClusters {
   std::vector<double> scale;
 };
 
-// Leader clustering of the points `members` (indices into R) in the given order: the first
-// unabsorbed point becomes a leader and absorbs every unabsorbed point within the cone / ball.
-// `vec(i)` is the compared vector of rule i and norm[i] its norm. In scaled mode points are
-// compared by direction (sin θ ≤ ε, optionally both signs); otherwise by plain distance
-// ‖x − x′‖ ≤ radius. Absorbed points leave the tree, so each is tested again only while it is
-// still free.
+// Leader clustering of one segment's `count` rules in their sorted order: the first unabsorbed
+// one becomes a leader and absorbs every unabsorbed rule within the cone / ball. The rules are
+// asc[0 … count) (indices into R, ascending, so that gathering the points reads R in one
+// sequential pass); the i-th in sorted order is asc[asc_of[i]]. `vec(r)` is the compared
+// vector of rule r and norm[r] its norm. In scaled mode points are compared by direction
+// (sin θ ≤ ε, optionally both signs); otherwise by plain distance ‖x − x′‖ ≤ radius. Absorbed
+// points leave the tree, so each is tested again only while it is still free. Representatives
+// are reported as sorted positions i.
 template <typename VecFn>
-GroupClusters LeaderCluster(const std::vector<int64_t>& members, int dim, VecFn vec,
-                            const std::vector<double>& norm, bool scaled, bool both_signs,
-                            double epsilon, double radius) {
-  const size_t count = members.size();
+GroupClusters LeaderCluster(size_t count, const int64_t* asc, const uint32_t* asc_of, int dim,
+                            VecFn vec, const std::vector<double>& norm, bool scaled,
+                            bool both_signs, double epsilon, double radius) {
   const size_t udim = static_cast<size_t>(dim);
   GroupClusters out;
   out.start.push_back(0);
@@ -56,8 +57,8 @@ GroupClusters LeaderCluster(const std::vector<int64_t>& members, int dim, VecFn 
   pts.reserve(count * udim);
   std::vector<double> signed_norm(count);
   for (size_t i = 0; i < count; ++i) {
-    const double* v = vec(members[i]).data();
-    const double n = norm[static_cast<size_t>(members[i])];
+    const double* v = vec(asc[i]).data();
+    const double n = norm[static_cast<size_t>(asc[i])];
     double inv = scaled ? 1.0 / n : 1.0;
     signed_norm[i] = n;
     if (fold && v[0] < 0.0) {
@@ -107,8 +108,8 @@ GroupClusters LeaderCluster(const std::vector<int64_t>& members, int dim, VecFn 
         scale = mirror * sign_j * leader_sign * (1.0 - 0.5 * d2) * norm_j / leader_norm;
         in = true;
       } else {
-        const auto xj = vec(members[j]);
-        const auto xl = vec(members[leader]);
+        const auto xj = vec(asc[j]);
+        const auto xl = vec(asc[leader]);
         if (scaled) {
           const double dot = xj.dot(xl);
           in = !(std::abs(dot) < cos_min * norm_j * leader_norm) && (both_signs || dot > 0.0);
@@ -128,11 +129,12 @@ GroupClusters LeaderCluster(const std::vector<int64_t>& members, int dim, VecFn 
     }
   };
   for (size_t i = 0; i < count; ++i) {
-    if (taken[i]) continue;
+    const uint32_t a = asc_of[i];
+    if (taken[a]) continue;
     out.representatives.push_back(static_cast<uint32_t>(i));
-    taken[i] = 1;
-    leader = i;
-    const uint32_t slot = tree.slot_of(static_cast<uint32_t>(i));
+    taken[a] = 1;
+    leader = a;
+    const uint32_t slot = tree.slot_of(a);
     leader_norm = std::abs(tree.payload(slot));
     leader_sign = tree.payload(slot) < 0.0 ? -1.0 : 1.0;
     const float* p = tree.point(slot);
@@ -273,9 +275,38 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
     }
     return false;
   });
+  // Sorted order, cut into segments of one (group, kind) each.
   std::vector<int64_t> order(static_cast<size_t>(count));
-  for (size_t i = 0; i < keyed.size(); ++i) order[i] = keyed[i].rule;
+  std::vector<size_t> seg_begin;
+  for (size_t i = 0; i < keyed.size(); ++i) {
+    order[i] = keyed[i].rule;
+    if (i == 0 || keyed[i].group != keyed[i - 1].group || keyed[i].quiet != keyed[i - 1].quiet) {
+      seg_begin.push_back(i);
+    }
+  }
+  seg_begin.push_back(static_cast<size_t>(count));
   keyed = {};
+  // Each segment's rules also in ascending index order (asc), and for each sorted position
+  // where its rule sits there (asc_of, relative to the segment).
+  std::vector<int64_t> asc(static_cast<size_t>(count));
+  std::vector<uint32_t> asc_of(static_cast<size_t>(count));
+  {
+    std::vector<uint32_t> seg_of(static_cast<size_t>(count)), rank(static_cast<size_t>(count));
+    for (size_t sg = 0; sg + 1 < seg_begin.size(); ++sg) {
+      for (size_t i = seg_begin[sg]; i < seg_begin[sg + 1]; ++i) {
+        const size_t r = static_cast<size_t>(order[i]);
+        seg_of[r] = static_cast<uint32_t>(sg);
+        rank[r] = static_cast<uint32_t>(i - seg_begin[sg]);
+      }
+    }
+    std::vector<size_t> next(seg_begin.begin(), seg_begin.end() - 1);
+    for (size_t r = 0; r < static_cast<size_t>(count); ++r) {
+      const size_t sg = seg_of[r];
+      const size_t k = next[sg]++;
+      asc[k] = static_cast<int64_t>(r);
+      asc_of[seg_begin[sg] + rank[r]] = static_cast<uint32_t>(k - seg_begin[sg]);
+    }
+  }
 
   auto vec = [&](int64_t r) { return rules.x.col(r).head(cmp_dim); };
   // Clusters in order (group, kind, leader position); their absorbed scales, sorted per
@@ -287,22 +318,15 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
   std::vector<int64_t> scale_offsets(1, 0);
   scales.reserve(static_cast<size_t>(count));
   int64_t quiescent_rules = 0;
-  size_t begin = 0;
-  std::vector<int64_t> members;
-  while (begin < order.size()) {
-    const size_t ub = static_cast<size_t>(order[begin]);
-    size_t end = begin;
-    members.clear();
-    while (end < order.size() && group[static_cast<size_t>(order[end])] == group[ub] &&
-           quiet[static_cast<size_t>(order[end])] == quiet[ub]) {
-      members.push_back(order[end]);
-      ++end;
-    }
+  for (size_t sg = 0; sg + 1 < seg_begin.size(); ++sg) {
+    const size_t begin = seg_begin[sg], end = seg_begin[sg + 1];
+    const int64_t* members = order.data() + begin;
+    const size_t ub = static_cast<size_t>(members[0]);
     const bool q = quiet[ub] != 0;
-    if (q) quiescent_rules += static_cast<int64_t>(members.size());
-    GroupClusters part =
-        LeaderCluster(members, cmp_dim, vec, norm, /*scaled=*/!q, !options.positive_scale_only,
-                      options.epsilon, options.eta);
+    if (q) quiescent_rules += static_cast<int64_t>(end - begin);
+    GroupClusters part = LeaderCluster(end - begin, asc.data() + begin, asc_of.data() + begin,
+                                       cmp_dim, vec, norm, /*scaled=*/!q,
+                                       !options.positive_scale_only, options.epsilon, options.eta);
     const size_t k = part.representatives.size();
     for (size_t c = 0; c < k; ++c) {
       representative.push_back(members[part.representatives[c]]);
@@ -317,7 +341,6 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
       }
       scale_offsets.push_back(static_cast<int64_t>(scales.size()));
     }
-    begin = end;
   }
 
   FractalRuleSet set;
