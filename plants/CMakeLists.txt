@@ -28,3 +28,6 @@ add_subdirectory(dcs)
 add_executable(fmpc-plant fmpc_plant_main.cc result_writer.cc)
 target_link_libraries(fmpc-plant PRIVATE fmpc_plants fmpc_plants_dcs CLI11::CLI11)
 fmpc_warnings(fmpc-plant)
+
+# `fmpc-plant experiment`: the paper's figures through the service (links itself into fmpc-plant).
+add_subdirectory(experiments)
