@@ -24,12 +24,13 @@
 #include "CLI/CLI.hpp"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "client/timestamp.h"
 #include "core/base/status_macros.h"
 #include "plants/closed_loop.h"
-#include "client/timestamp.h"
 #include "plants/column.h"
 #include "plants/dcs/dcs_session.h"
 #include "plants/dcs/historian_stream.h"
+#include "plants/experiments/experiment_command.h"
 #include "plants/pid_controller.h"
 #include "plants/plant_registry.h"
 #include "plants/result_writer.h"
@@ -201,11 +202,11 @@ absl::Status IdentifyCommand(const ServerArgs& server, const IdentifyOptions& o,
                      JsonString(s.scenario), s.segments, s.samples_sent, s.from_us, s.to_us)
               << std::endl;
   } else {
-    std::cout << absl::StrFormat("%s segments=%d samples_sent=%d from=%s to=%s from_us=%d "
-                                 "to_us=%d",
-                                 s.scenario, s.segments, s.samples_sent,
-                                 FormatTimestampUs(s.from_us), FormatTimestampUs(s.to_us),
-                                 s.from_us, s.to_us)
+    std::cout << absl::StrFormat(
+                     "%s segments=%d samples_sent=%d from=%s to=%s from_us=%d "
+                     "to_us=%d",
+                     s.scenario, s.segments, s.samples_sent, FormatTimestampUs(s.from_us),
+                     FormatTimestampUs(s.to_us), s.from_us, s.to_us)
               << std::endl;
   }
   return absl::OkStatus();
@@ -222,12 +223,14 @@ absl::Status RunCommand(const ServerArgs& server, const DcsRunOptions& o, const 
   if (!out.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(out, ec);
-    if (ec) return absl::InternalError(absl::StrCat("--out: cannot create ", out, ": ", ec.message()));
+    if (ec) {
+      return absl::InternalError(absl::StrCat("--out: cannot create ", out, ": ", ec.message()));
+    }
   }
   FMPC_ASSIGN_OR_RETURN(Connections c, ConnectToServer(server));
   FMPC_ASSIGN_OR_RETURN(DcsRunSummary s, RunThroughServer(*c.historian, *c.control, o));
-  std::string extra = absl::StrCat("\"start_us\": ", s.start_us,
-                                   ", \"samples_sent\": ", s.samples_sent);
+  std::string extra =
+      absl::StrCat("\"start_us\": ", s.start_us, ", \"samples_sent\": ", s.samples_sent);
   if (!s.design.empty()) absl::StrAppend(&extra, ", \"design\": ", JsonString(s.design));
   if (!out.empty()) {
     const std::string path = absl::StrCat(out, "/", o.scenario, "_", o.controller, ".csv");
@@ -243,10 +246,12 @@ absl::Status RunCommand(const ServerArgs& server, const DcsRunOptions& o, const 
 }
 
 void AddServerOptions(CLI::App* app, ServerArgs* a) {
-  app->add_option("--server", a->server, "fmpc-server host:port (default $FMPC_SERVER or "
-                                         "127.0.0.1:50051)");
-  app->add_option("--token", a->token, "bearer token (default $FMPC_TOKEN); admin, or operator "
-                                       "with --historian-token");
+  app->add_option("--server", a->server,
+                  "fmpc-server host:port (default $FMPC_SERVER or "
+                  "127.0.0.1:50051)");
+  app->add_option("--token", a->token,
+                  "bearer token (default $FMPC_TOKEN); admin, or operator "
+                  "with --historian-token");
   app->add_option("--historian-token", a->historian_token,
                   "token for Historian calls when it differs from --token");
   app->add_option("--ca-cert", a->ca_cert, "PEM CA file: TLS (default $FMPC_CA_CERT)");
@@ -312,6 +317,7 @@ int main(int argc, char** argv) {
   r->add_option("--deadline-ms", deadline_ms, "deadline of each OptimizeMove call");
   r->add_flag("--json", run_json, "print the metrics JSON instead of the summary line");
 
+  fmpc::AddExperimentCommand(app);  // `experiment`: runs from its callback (plants/experiments)
   CLI11_PARSE(app, argc, argv);
   absl::Status status;
   if (s->parsed()) {
