@@ -1,0 +1,51 @@
+// Raw rule-set blob decoding (core/rules/raw_rule_set.h RawRuleSet::DecodeBlob), as the server
+// does for every stored rule set it loads. The input is a blob without its CRC-32 trailer: the
+// fuzzer decodes it as given (exercising the checksum and size checks) and with the right
+// checksum appended (so that mutations reach the field decoding behind the check). A blob that
+// decodes must re-encode to itself and answer a prediction without crashing.
+#include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/rules/binary_io.h"
+#include "core/rules/raw_rule_set.h"
+
+namespace {
+
+void Check(bool ok) {
+  if (!ok) std::abort();
+}
+
+void Exercise(std::string_view blob) {
+  absl::StatusOr<fmpc::RawRuleSet> set = fmpc::RawRuleSet::DecodeBlob(blob);
+  if (!set.ok()) {
+    Check(!set.status().message().empty());
+    return;
+  }
+  Check(set->EncodeBlob() == blob);
+  if (set->size() == 0) return;
+  // The first rule's antecedent, and the origin: one inside, one likely outside the support.
+  std::vector<double> y(static_cast<size_t>(set->ny()));
+  fmpc::FuzzyStepInfo info;
+  const std::span<const double> a = set->antecedent(0);
+  const std::vector<double> first(a.begin(), a.end());
+  (void)set->Predict(first, y, &info);
+  const std::vector<double> origin(static_cast<size_t>(set->dim()), 0.0);
+  (void)set->Predict(origin, y, &info, fmpc::RuleSearch::kIndex);
+  (void)set->Predict(origin, y, &info, fmpc::RuleSearch::kLinearScan);
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  const std::string body(reinterpret_cast<const char*>(data), size);
+  Exercise(body);
+  std::string blob = body;
+  const uint32_t crc = fmpc::Crc32(blob);
+  for (int i = 0; i < 4; ++i) blob.push_back(static_cast<char>((crc >> (8 * i)) & 0xFFu));
+  Exercise(blob);
+  return 0;
+}
