@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cassert>
+#include <limits>
 #include <numeric>
 #include <utility>
 
@@ -69,18 +70,18 @@ DirectionTree<Real>::DirectionTree(std::vector<Real> points, int dim, int leaf_s
   box_.reserve(nodes_.capacity() * 2 * static_cast<size_t>(dim));
   nodes_.push_back(Node{0, static_cast<uint32_t>(count), static_cast<uint32_t>(count), -1, -1});
   box_.resize(2 * static_cast<size_t>(dim));
+  BoundingBox(coords_.data(), static_cast<uint32_t>(count), dim_, box_.data());
   Build(0, leaf_size, 0);
   for (uint32_t s = 0; s < count; ++s) slots_[ids_[s]] = s;
 }
 
 template <typename Real>
 void DirectionTree<Real>::Build(int32_t n, int leaf_size, int depth) {
+  // The node's exact bounding box is already in box_ (the root's from the constructor, the
+  // others from their parent's partition pass); the queries prune on it.
   const size_t dim = static_cast<size_t>(dim_);
   const uint32_t begin = nodes_[static_cast<size_t>(n)].begin;
   const uint32_t end = nodes_[static_cast<size_t>(n)].end;
-  // Exact bounding box (also what the queries prune on).
-  BoundingBox(&coords_[static_cast<size_t>(begin) * dim], end - begin, dim_,
-              &box_[static_cast<size_t>(n) * 2 * dim]);
   if (end - begin <= static_cast<uint32_t>(leaf_size) || depth >= kMaxDepth) return;
   const Real* lo = &box_[static_cast<size_t>(n) * 2 * dim];
   const Real* hi = lo + dim;
@@ -89,19 +90,44 @@ void DirectionTree<Real>::Build(int32_t n, int leaf_size, int depth) {
     if (hi[d] - lo[d] > hi[axis] - lo[axis]) axis = d;
   }
   const Real cut = lo[axis] + (hi[axis] - lo[axis]) / 2;
-  // In-place partition of the rows: < cut to the left.
+  // In-place partition of the rows (< cut to the left) that also accumulates both children's
+  // boxes, so that each level costs one pass over the points.
+  constexpr size_t kFused = 16;
+  const bool fused = dim <= kFused;
+  Real lb[2 * kFused], rb[2 * kFused];
+  if (fused) {
+    for (size_t d = 0; d < dim; ++d) {
+      lb[d] = rb[d] = std::numeric_limits<Real>::infinity();
+      lb[dim + d] = rb[dim + d] = -std::numeric_limits<Real>::infinity();
+    }
+  }
+  auto add = [dim](Real* b, const Real* r) {
+    for (size_t d = 0; d < dim; ++d) {
+      b[d] = r[d] < b[d] ? r[d] : b[d];
+      b[dim + d] = r[d] > b[dim + d] ? r[d] : b[dim + d];
+    }
+  };
+  auto row = [&](uint32_t s) { return &coords_[static_cast<size_t>(s) * dim]; };
   uint32_t i = begin, j = end;
   while (true) {
-    while (i < j && coords_[static_cast<size_t>(i) * dim + axis] < cut) ++i;
-    while (i < j && !(coords_[static_cast<size_t>(j - 1) * dim + axis] < cut)) --j;
+    while (i < j && row(i)[axis] < cut) {
+      if (fused) add(lb, row(i));
+      ++i;
+    }
+    while (i < j && !(row(j - 1)[axis] < cut)) {
+      if (fused) add(rb, row(j - 1));
+      --j;
+    }
     if (i >= j) break;
     // Rows and ids only: slots_ is rebuilt once the tree is done.
-    {
-      Real* pa = &coords_[static_cast<size_t>(i) * dim];
-      Real* pb = &coords_[static_cast<size_t>(j - 1) * dim];
-      for (size_t d = 0; d < dim; ++d) std::swap(pa[d], pb[d]);
-      std::swap(ids_[i], ids_[j - 1]);
-      if (!payload_.empty()) std::swap(payload_[i], payload_[j - 1]);
+    Real* pa = row(i);
+    Real* pb = row(j - 1);
+    for (size_t d = 0; d < dim; ++d) std::swap(pa[d], pb[d]);
+    std::swap(ids_[i], ids_[j - 1]);
+    if (!payload_.empty()) std::swap(payload_[i], payload_[j - 1]);
+    if (fused) {
+      add(lb, pa);
+      add(rb, pb);
     }
     ++i;
     --j;
@@ -113,6 +139,15 @@ void DirectionTree<Real>::Build(int32_t n, int leaf_size, int depth) {
   nodes_.push_back(Node{begin, mid, mid - begin, -1, n});
   nodes_.push_back(Node{mid, end, end - mid, -1, n});
   box_.resize(nodes_.size() * 2 * dim);
+  Real* left_box = &box_[static_cast<size_t>(left) * 2 * dim];
+  Real* right_box = left_box + 2 * dim;
+  if (fused) {
+    std::copy(lb, lb + 2 * dim, left_box);
+    std::copy(rb, rb + 2 * dim, right_box);
+  } else {
+    BoundingBox(row(begin), mid - begin, dim_, left_box);
+    BoundingBox(row(mid), end - mid, dim_, right_box);
+  }
   Build(left, leaf_size, depth + 1);
   Build(left + 1, leaf_size, depth + 1);
 }
