@@ -171,8 +171,8 @@ absl::StatusOr<FractalBuild> BuildFractal(const IdentifiedData& data, const Frac
   return out;
 }
 
-absl::StatusOr<std::unique_ptr<RawRulePredictor>> BuildRaw(const IdentifiedData& data,
-                                                           TNorm t_norm, double beta) {
+absl::StatusOr<std::unique_ptr<RawRulePredictor>> BuildRaw(const IdentifiedData& data, TNorm t_norm,
+                                                           double beta) {
   ModelSpec spec = data.spec;
   spec.rules.t_norm = t_norm;
   if (beta > 0.0) spec.rules.beta = beta;
@@ -184,8 +184,8 @@ absl::StatusOr<std::unique_ptr<RawRulePredictor>> BuildRaw(const IdentifiedData&
     m << s.y, s.u;
     segs.push_back(std::move(m));
   }
-  FMPC_ASSIGN_OR_RETURN(RawRuleSet r1, RawRuleSet::BuildFromScaled(
-                                           spec, std::span<const Eigen::MatrixXd>(segs)));
+  FMPC_ASSIGN_OR_RETURN(RawRuleSet r1,
+                        RawRuleSet::BuildFromScaled(spec, std::span<const Eigen::MatrixXd>(segs)));
   return std::make_unique<RawRulePredictor>(std::move(r1));
 }
 

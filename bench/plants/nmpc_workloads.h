@@ -49,7 +49,7 @@ absl::StatusOr<IdentifiedData> IdentifyColumn(double minutes = 1500.0);
 
 struct FractalBuild {
   std::unique_ptr<FractalRulePredictor> predictor;
-  int rules = 0;           // |R|
+  int rules = 0;            // |R|
   int representatives = 0;  // |S|
 };
 
@@ -57,8 +57,7 @@ struct FractalBuild {
 absl::StatusOr<FractalBuild> BuildFractal(const IdentifiedData& data, const FractalOptions& reduce,
                                           const ChiOptions& chi);
 // Raw R1 from the same data with the given t-norm (β derived from the data unless given).
-absl::StatusOr<std::unique_ptr<RawRulePredictor>> BuildRaw(const IdentifiedData& data,
-                                                           TNorm t_norm,
+absl::StatusOr<std::unique_ptr<RawRulePredictor>> BuildRaw(const IdentifiedData& data, TNorm t_norm,
                                                            double beta = 0.0);
 
 // The Fig. 7 test's tunings (BestFractalTuning / RawRuleNmpc).

@@ -18,25 +18,25 @@
 //   BM_CstrSideBySide            S and R1 alternating on the same (S loop's) windows; ratio
 //   BM_CstrTolerance/k           S on the Fig. 7 windows with Ipopt tol 10^−k (k = 8 default)
 //   BM_Predict/{S,R1}/{0,1}      one 10-step Predict on the Fig. 7 windows, without / with Jacobian
-//   BM_EvaluationProbe           predictions per OptimizeMove (S, Fig. 7) and how many repeat a plan
-//   BM_Column/S                  column, fig14 pairing (2×2) noise-free, N0 = 10, Nc = 3
+//   BM_EvaluationProbe           predictions per OptimizeMove (S, Fig. 7) and how many repeat a
+//   plan BM_Column/S                  column, fig14 pairing (2×2) noise-free, N0 = 10, Nc = 3
 //   BM_ScalingN0/N0              S on the Fig. 7 windows, N0 ∈ {5, 10, 20, 40}, Nc = 3
 //   BM_ScalingS/target           S of about `target` representatives (ε chosen by bisection)
 //   BM_ScalingSize/k             LTI k×k, N0 = 10, Nc = 3, on its own closed loop
 //
 //   fmpc_optimize_move_bench --benchmark_counters_tabular=true
+#include <benchmark/benchmark.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <map>
-#include <utility>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
-
-#include <benchmark/benchmark.h>
 
 #include "absl/strings/str_cat.h"
 #include "bench/plants/nmpc_workloads.h"
@@ -72,7 +72,7 @@ const IdentifiedData* CstrData() {
 }
 
 const FractalBuild* CstrS() {
-  static const absl::StatusOr<FractalBuild> s = [] () -> absl::StatusOr<FractalBuild> {
+  static const absl::StatusOr<FractalBuild> s = []() -> absl::StatusOr<FractalBuild> {
     const IdentifiedData* d = CstrData();
     if (d == nullptr) return absl::InternalError("no data");
     return BuildFractal(*d, CstrReduceOptions(), CstrChiOptions());
@@ -82,7 +82,7 @@ const FractalBuild* CstrS() {
 
 RawRulePredictor* CstrR1() {
   static absl::StatusOr<std::unique_ptr<RawRulePredictor>> r =
-      [] () -> absl::StatusOr<std::unique_ptr<RawRulePredictor>> {
+      []() -> absl::StatusOr<std::unique_ptr<RawRulePredictor>> {
     const IdentifiedData* d = CstrData();
     if (d == nullptr) return absl::InternalError("no data");
     return BuildRaw(*d, TNorm::kMin);
@@ -97,7 +97,7 @@ Scenario Fig(const char* name) {
 }
 
 const RecordedLoop* Fig7LoopS() {
-  static const absl::StatusOr<RecordedLoop> l = [] () -> absl::StatusOr<RecordedLoop> {
+  static const absl::StatusOr<RecordedLoop> l = []() -> absl::StatusOr<RecordedLoop> {
     const FractalBuild* s = CstrS();
     if (s == nullptr) return absl::InternalError("no S");
     return RecordClosedLoop(Fig("fig7"), s->predictor.get(), CstrFractalController());
@@ -116,7 +116,7 @@ const RecordedLoop* Fig7LoopS() {
 }
 
 const RecordedLoop* Fig7LoopR1() {
-  static const absl::StatusOr<RecordedLoop> l = [] () -> absl::StatusOr<RecordedLoop> {
+  static const absl::StatusOr<RecordedLoop> l = []() -> absl::StatusOr<RecordedLoop> {
     RawRulePredictor* r = CstrR1();
     if (r == nullptr) return absl::InternalError("no R1");
     return RecordClosedLoop(Fig("fig7"), r, CstrRawController());
@@ -125,7 +125,7 @@ const RecordedLoop* Fig7LoopR1() {
 }
 
 const FractalBuild* ColumnS() {
-  static const absl::StatusOr<FractalBuild> s = [] () -> absl::StatusOr<FractalBuild> {
+  static const absl::StatusOr<FractalBuild> s = []() -> absl::StatusOr<FractalBuild> {
     absl::StatusOr<IdentifiedData> d = IdentifyColumn(1500.0);
     if (!d.ok()) return d.status();
     return BuildFractal(*d, ColumnReduceOptions(), ColumnChiOptions());
@@ -134,7 +134,7 @@ const FractalBuild* ColumnS() {
 }
 
 const RecordedLoop* Fig14Loop() {
-  static const absl::StatusOr<RecordedLoop> l = [] () -> absl::StatusOr<RecordedLoop> {
+  static const absl::StatusOr<RecordedLoop> l = []() -> absl::StatusOr<RecordedLoop> {
     const FractalBuild* s = ColumnS();
     if (s == nullptr) return absl::InternalError("no column S");
     Scenario sc = Fig("fig14");
@@ -147,8 +147,8 @@ const RecordedLoop* Fig14Loop() {
     if (!printed) {
       printed = true;
       std::fprintf(stderr, "fig14 (noise-free) loop with S: IAE x_D %.4g, x_B %.4g, rung-1 %d/%d\n",
-                   p->result.outputs.at(0).iae, p->result.outputs.at(1).iae,
-                   p->stats.rung_count[0], p->stats.moves);
+                   p->result.outputs.at(0).iae, p->result.outputs.at(1).iae, p->stats.rung_count[0],
+                   p->stats.moves);
     }
   }
   return p;
@@ -235,8 +235,7 @@ void BM_Cstr(benchmark::State& state) {
   const bool fractal = state.range(0) == 0;
   const RecordedLoop* loop = fractal ? Fig7LoopS() : Fig7LoopR1();
   if (loop == nullptr) return Fail(state, "workload failed");
-  const Predictor* p =
-      fractal ? static_cast<const Predictor*>(CstrS()->predictor.get()) : CstrR1();
+  const Predictor* p = fractal ? static_cast<const Predictor*>(CstrS()->predictor.get()) : CstrR1();
   Replay(state, *p, loop->options, loop->requests);
   state.counters["rules"] =
       fractal ? CstrS()->representatives : static_cast<double>(CstrR1()->rules().size());
@@ -322,8 +321,7 @@ void BM_Predict(benchmark::State& state, bool fractal) {
 }
 BENCHMARK_CAPTURE(BM_Predict, S, true)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Predict, R1, false)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_CstrTolerance)->Arg(8)->Arg(6)->Arg(4)->Iterations(200)
-    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CstrTolerance)->Arg(8)->Arg(6)->Arg(4)->Iterations(200)->Unit(benchmark::kMillisecond);
 
 // Counts the predictions one OptimizeMove asks for and how many repeat a plan already evaluated
 // in the same call (with the Jacobian if it was asked for): what a bigger evaluation cache in the
@@ -395,7 +393,12 @@ void BM_ScalingN0(benchmark::State& state) {
   }
   Replay(state, *CstrS()->predictor, o, windows);
 }
-BENCHMARK(BM_ScalingN0)->Arg(5)->Arg(10)->Arg(20)->Arg(40)->Iterations(200)
+BENCHMARK(BM_ScalingN0)
+    ->Arg(5)
+    ->Arg(10)
+    ->Arg(20)
+    ->Arg(40)
+    ->Iterations(200)
     ->Unit(benchmark::kMillisecond);
 
 // S with about `target` representatives from a 12 000-sample identification: ε by bisection
@@ -454,7 +457,12 @@ void BM_ScalingS(benchmark::State& state) {
   Replay(state, *s->predictor, loop->options, loop->requests);
   state.counters["rules"] = s->representatives;
 }
-BENCHMARK(BM_ScalingS)->Arg(10)->Arg(100)->Arg(1000)->Arg(10000)->Iterations(100)
+BENCHMARK(BM_ScalingS)
+    ->Arg(10)
+    ->Arg(100)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Iterations(100)
     ->Unit(benchmark::kMillisecond);
 
 // LTI k×k: A_0 = 0.8 I + 0.02 (off-diagonal), B_0 = 0.5 I + 0.1 (off-diagonal), B_1 = 0.1 I;
@@ -513,8 +521,7 @@ void BM_ScalingSize(benchmark::State& state) {
   Replay(state, *w->plant, w->options, w->windows);
   state.SetLabel(absl::StrCat("LTI ", state.range(0), "x", state.range(0)));
 }
-BENCHMARK(BM_ScalingSize)->Arg(1)->Arg(2)->Arg(4)->Iterations(300)
-    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ScalingSize)->Arg(1)->Arg(2)->Arg(4)->Iterations(300)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace fmpc

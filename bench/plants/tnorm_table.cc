@@ -84,11 +84,12 @@ int Main() {
   std::shared_ptr<FractalRulePredictor> fractal(std::move(s->predictor));
   std::printf("Fig. 7 closed loop (SISO CSTR, 100 samples), |R| = %d, |S| = %d\n\n", s->rules,
               s->representatives);
-  std::printf("| predictor | t-norm | IAE | Ipopt it./move | CPU p50 ms/move | CPU p99 ms/move | "
-              "CPU mean ms/move | wall p50 ms/move | fallbacks | T_i travel K |\n"
-              "|---|---|---|---|---|---|---|---|---|---|\n");
-  bool ok = Row(absl::StrFormat("fractal S (%d)", s->representatives), "none (χ)",
-                fractal.get(), CstrFractalController(), *fig7);
+  std::printf(
+      "| predictor | t-norm | IAE | Ipopt it./move | CPU p50 ms/move | CPU p99 ms/move | "
+      "CPU mean ms/move | wall p50 ms/move | fallbacks | T_i travel K |\n"
+      "|---|---|---|---|---|---|---|---|---|---|\n");
+  bool ok = Row(absl::StrFormat("fractal S (%d)", s->representatives), "none (χ)", fractal.get(),
+                CstrFractalController(), *fig7);
   for (double beta : {0.0, 0.05}) {
     for (TNorm t : {TNorm::kMin, TNorm::kProduct, TNorm::kSoftMin}) {
       absl::StatusOr<std::unique_ptr<RawRulePredictor>> r1 = BuildRaw(*data, t, beta);
@@ -96,9 +97,9 @@ int Main() {
         std::fprintf(stderr, "R1: %s\n", std::string(r1.status().message()).c_str());
         return 1;
       }
-      const std::string label =
-          beta > 0.0 ? absl::StrFormat("raw R1, β = %.2g", beta)
-                     : absl::StrFormat("raw R1, β = %.2g (data)", (*r1)->rules().params().beta.at(0));
+      const std::string label = beta > 0.0 ? absl::StrFormat("raw R1, β = %.2g", beta)
+                                           : absl::StrFormat("raw R1, β = %.2g (data)",
+                                                             (*r1)->rules().params().beta.at(0));
       ok = Row(label, Name(t), r1->get(), CstrRawController(), *fig7) && ok;
     }
   }
