@@ -12,8 +12,9 @@
 // data-derived β, and again with β = 0.05 (wider trapezoids, so that several rules overlap and
 // the t-norm's smoothness can matter). The fractal S row (no t-norm) is the reference.
 //
-//   fmpc_tnorm_table            (prints a Markdown table; exit 1 if a run fails or a move
-//                                violates the bounds)
+//   fmpc_tnorm_table [FILTER]   (prints a Markdown table; exit 1 if a run fails or a move
+//                                had to be clamped; FILTER keeps only the rows whose
+//                                "<predictor> / <t-norm>" contains it, e.g. "hybrid R1/S / soft")
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -38,8 +39,12 @@ const char* Name(TNorm t) {
   return "?";
 }
 
+// Rows run only if "<predictor> / <t-norm>" contains this (the program's optional argument).
+std::string g_filter;
+
 bool Row(const std::string& predictor, const std::string& t_norm, Predictor* p,
          NmpcControllerOptions options, const Scenario& fig7) {
+  if ((predictor + " / " + t_norm).find(g_filter) == std::string::npos) return true;
   // Solves end on Ipopt's own criteria, not on a wall clock that other jobs on the machine
   // stretch (the tests' 2 s budget was hit under load and changed the answers).
   options.nmpc.time_budget_s = 60.0;
@@ -69,7 +74,8 @@ bool Row(const std::string& predictor, const std::string& t_norm, Predictor* p,
   return true;
 }
 
-int Main() {
+int Main(int argc, char** argv) {
+  if (argc > 1) g_filter = argv[1];
   absl::StatusOr<Scenario> fig7 = FindScenario("fig7");
   absl::StatusOr<IdentifiedData> data = IdentifyCstr(4000);
   if (!fig7.ok() || !data.ok()) {
@@ -121,4 +127,4 @@ int Main() {
 }  // namespace
 }  // namespace fmpc
 
-int main() { return fmpc::Main(); }
+int main(int argc, char** argv) { return fmpc::Main(argc, argv); }
