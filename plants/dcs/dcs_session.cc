@@ -28,9 +28,8 @@ absl::StatusOr<Scenario> ScenarioFor(const std::string& plant, const std::string
 
 absl::Status CheckSize(const std::vector<double>& v, size_t expected, const char* flag) {
   if (!v.empty() && v.size() != expected) {
-    return absl::InvalidArgumentError(absl::StrCat(flag, ": expected ", expected,
-                                                   " value(s), one per manipulated input, got ",
-                                                   v.size()));
+    return absl::InvalidArgumentError(absl::StrCat(
+        flag, ": expected ", expected, " value(s), one per manipulated input, got ", v.size()));
   }
   return absl::OkStatus();
 }
@@ -117,8 +116,8 @@ absl::StatusOr<DcsRunSummary> RunThroughServer(const Connection& historian,
         "--scenario: ", options.scenario, " is an identification run; use `fmpc-plant identify`"));
   }
   if (options.controller != "nmpc" && options.controller != "pid" && options.controller != "pi") {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--controller: expected nmpc, pid or pi, got \"", options.controller, "\""));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--controller: expected nmpc, pid or pi, got \"", options.controller, "\""));
   }
   if (options.controller != "nmpc" && options.tune != "simc" && options.tune != "iae") {
     return absl::InvalidArgumentError(
@@ -186,8 +185,7 @@ std::string SummaryLine(const DcsRunSummary& s) {
     const OutputMetrics& y = r.outputs.front();
     absl::StrAppend(&line, absl::StrFormat(" output=%s iae=%.4f ise=%.4e max_dev=%.4g "
                                            "settling_s=%.0f",
-                                           y.name, y.iae, y.ise, y.max_deviation,
-                                           y.settling_time));
+                                           y.name, y.iae, y.ise, y.max_deviation, y.settling_time));
   }
   if (!r.inputs.empty()) {
     const InputMetrics& u = r.inputs.front();
@@ -196,12 +194,12 @@ std::string SummaryLine(const DcsRunSummary& s) {
   }
   absl::StrAppend(&line, " samples_sent=", s.samples_sent, " ingest_calls=", s.ingest_calls);
   if (s.nmpc.has_value()) {
-    absl::StrAppend(&line, absl::StrFormat(" moves=%d fallbacks=%d screened=%d rule_set=%d "
-                                           "optimize_p50_ms=%.2f optimize_max_ms=%.2f",
-                                           s.nmpc->moves, s.nmpc->fallbacks(), s.nmpc->screened,
-                                           s.nmpc->rule_set_version,
-                                           s.nmpc->RoundTripQuantileMs(0.5),
-                                           s.nmpc->RoundTripQuantileMs(1.0)));
+    absl::StrAppend(&line,
+                    absl::StrFormat(" moves=%d fallbacks=%d screened=%d rule_set=%d "
+                                    "optimize_p50_ms=%.2f optimize_max_ms=%.2f",
+                                    s.nmpc->moves, s.nmpc->fallbacks(), s.nmpc->screened,
+                                    s.nmpc->rule_set_version, s.nmpc->RoundTripQuantileMs(0.5),
+                                    s.nmpc->RoundTripQuantileMs(1.0)));
   }
   return line;
 }

@@ -66,9 +66,9 @@ absl::StatusOr<IdentifySummary> IdentifyToHistorian(const Connection& historian,
 struct DcsRunOptions {
   std::string plant;
   std::string scenario;
-  std::string controller = "nmpc";  // nmpc | pid | pi
-  std::string model;                // server model (nmpc only)
-  std::string tune = "iae";         // pid/pi: simc | iae
+  std::string controller = "nmpc";            // nmpc | pid | pi
+  std::string model;                          // server model (nmpc only)
+  std::string tune = "iae";                   // pid/pi: simc | iae
   std::chrono::milliseconds deadline{10000};  // per OptimizeMove call
   int64_t start_us = 0;  // t_0; 0 = automatic (see the file comment); else a grid multiple
   int gap_samples = 10;
@@ -79,7 +79,7 @@ struct DcsRunSummary {
   int64_t start_us = 0;
   int64_t samples_sent = 0;
   int64_t ingest_calls = 0;
-  std::string design;             // pid/pi: DesignPid's description
+  std::string design;                   // pid/pi: DesignPid's description
   std::optional<RemoteNmpcStats> nmpc;  // nmpc only
 };
 
@@ -90,8 +90,10 @@ absl::StatusOr<DcsRunSummary> RunThroughServer(const Connection& historian,
                                                const Connection& control,
                                                const DcsRunOptions& options);
 
-// "fig7 nmpc iae=0.5870 ise=… max_dev=… settling_s=… travel=… clamped=… fallbacks=… samples=…
-//  optimize_p50_ms=…": one line, key=value, the first controlled output and manipulated input.
+// "fig7 nmpc output=R iae=0.6172 ise=… max_dev=… settling_s=… input=T_i travel=… clamped=…
+//  samples_sent=… ingest_calls=…" plus, for nmpc, "moves=… fallbacks=… screened=… rule_set=…
+//  optimize_p50_ms=… optimize_max_ms=…": one key=value line (first controlled output and
+//  manipulated input).
 std::string SummaryLine(const DcsRunSummary& summary);
 
 }  // namespace fmpc

@@ -24,9 +24,9 @@ absl::StatusOr<int64_t> SamplePeriodUs(const PlantModel& model, double sample_pe
   const double us = sample_period * static_cast<double>(unit);
   const int64_t rounded = std::llround(us);
   if (!(us > 0.0) || std::abs(us - static_cast<double>(rounded)) > 1e-6 * us) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "sample period: must be a positive whole number of microseconds, got ", sample_period,
-        " ", std::string(model.time_unit())));
+    return absl::InvalidArgumentError(
+        absl::StrCat("sample period: must be a positive whole number of microseconds, got ",
+                     sample_period, " ", std::string(model.time_unit())));
   }
   return rounded;
 }

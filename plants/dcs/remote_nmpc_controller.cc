@@ -75,9 +75,9 @@ absl::StatusOr<std::unique_ptr<RemoteNmpcController>> RemoteNmpcController::Crea
     return absl::Status(s.code(), absl::StrCat("--model ", options.model, ": ", s.message()));
   }
   if (model.active_rule_set_version() == 0) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "--model ", options.model, ": no active rule set (run `fmpc rules rebuild ",
-        options.model, "` first)"));
+    return absl::FailedPreconditionError(
+        absl::StrCat("--model ", options.model, ": no active rule set (run `fmpc rules rebuild ",
+                     options.model, "` first)"));
   }
   auto c = std::unique_ptr<RemoteNmpcController>(
       new RemoteNmpcController(std::move(options), model.spec()));
@@ -90,16 +90,16 @@ int RemoteNmpcController::preroll() const {
 }
 
 std::string RemoteNmpcController::tuning_description() const {
-  return absl::StrCat("server model ", spec_.name(), " v", stats_.rule_set_version, " (",
-                      fmpc::v1::PredictorVariant_Name(spec_.predictor()), ", n=",
-                      spec_.output_order(), ", m=", spec_.input_order(),
-                      ", Ts=", spec_.sample_period_s(), " s; fractal {",
-                      spec_.fractal().ShortDebugString(), "}; nmpc {",
-                      spec_.nmpc().ShortDebugString(), "})");
+  return absl::StrCat(
+      "server model ", spec_.name(), " v", stats_.rule_set_version, " (",
+      fmpc::v1::PredictorVariant_Name(spec_.predictor()), ", n=", spec_.output_order(),
+      ", m=", spec_.input_order(), ", Ts=", spec_.sample_period_s(), " s; fractal {",
+      spec_.fractal().ShortDebugString(), "}; nmpc {", spec_.nmpc().ShortDebugString(), "})");
 }
 
 absl::Status RemoteNmpcController::Reset(const ControllerContext& context) {
-  if (context.model == nullptr) return absl::InvalidArgumentError("context.model: must not be null");
+  if (context.model == nullptr)
+    return absl::InvalidArgumentError("context.model: must not be null");
   outputs_.clear();
   inputs_.clear();
   for (const auto& t : spec_.outputs()) {
@@ -121,8 +121,7 @@ absl::Status RemoteNmpcController::Reset(const ControllerContext& context) {
     inputs_.push_back(i);
   }
   const int64_t model_ts_us = std::llround(spec_.sample_period_s() * 1e6);
-  const int64_t plant_ts_us =
-      options_.recorder->TimeUs(1) - options_.recorder->TimeUs(0);
+  const int64_t plant_ts_us = options_.recorder->TimeUs(1) - options_.recorder->TimeUs(0);
   if (model_ts_us != plant_ts_us) {
     return absl::InvalidArgumentError(absl::StrCat(
         "model ", spec_.name(), ": sample period ", spec_.sample_period_s(),
@@ -154,8 +153,8 @@ absl::StatusOr<Eigen::VectorXd> RemoteNmpcController::Move(const ControllerInput
   stats_.round_trip_ms.push_back(
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   if (!s.ok()) {
-    return AtSample(input.k, absl::Status(s.code(), absl::StrCat("Control.OptimizeMove: ",
-                                                                 s.message())));
+    return AtSample(input.k,
+                    absl::Status(s.code(), absl::StrCat("Control.OptimizeMove: ", s.message())));
   }
   const int64_t expected_end = options_.recorder->TimeUs(input.k);
   if (response.window_end_timestamp_us() != expected_end) {
@@ -174,9 +173,9 @@ absl::StatusOr<Eigen::VectorXd> RemoteNmpcController::Move(const ControllerInput
       found = true;
     }
     if (!found) {
-      return AtSample(input.k, absl::InternalError(absl::StrCat(
-                                   "Control.OptimizeMove: the answer has no move for input '",
-                                   tag, "'")));
+      return AtSample(input.k,
+                      absl::InternalError(absl::StrCat(
+                          "Control.OptimizeMove: the answer has no move for input '", tag, "'")));
     }
   }
   ++stats_.moves;

@@ -35,7 +35,7 @@
 namespace fmpc {
 
 struct RemoteNmpcOptions {
-  std::string model;                  // server model name
+  std::string model;                    // server model name
   const Connection* control = nullptr;  // operator (or admin) role
   RunRecorder* recorder = nullptr;
   // Deadline of each OptimizeMove call (the server's solver cap is min(model cap, deadline −
@@ -47,7 +47,7 @@ struct RemoteNmpcOptions {
 struct RemoteNmpcStats {
   int moves = 0;
   int rung_count[5] = {0, 0, 0, 0, 0};  // by fmpc.v1.FallbackRung number (1 = full solve)
-  int screened = 0;  // moves where a screened ramp replaced the solver's plan
+  int screened = 0;                     // moves where a screened ramp replaced the solver's plan
   int64_t rule_set_version = 0;
   std::vector<double> round_trip_ms;  // per OptimizeMove call, wall clock
   std::vector<double> solve_ms;       // per call, the server's SolverSummary.solve_time_us

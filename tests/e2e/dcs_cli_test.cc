@@ -1,10 +1,10 @@
 // Bad input to the DCS side: `fmpc-plant identify/run` refuse unknown plants and scenarios,
 // unreachable servers and missing models with a clear message and exit code 1, and the library
 // refuses wrong roles, unknown models and models whose tags the plant does not have.
-#include <string>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <string>
 
 #include "absl/strings/str_cat.h"
 #include "plants/dcs/dcs_session.h"
@@ -42,8 +42,8 @@ TEST(DcsCli, UnreachableServerIsAClearError) {
   testing::CommandResult r = Plant(absl::StrCat("identify --plant cstr --samples 50 ", kNowhere));
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr("127.0.0.1:1: unreachable"));
-  r = Plant(absl::StrCat("run --plant cstr --scenario fig7 --controller nmpc --model cstr ",
-                         kNowhere));
+  r = Plant(
+      absl::StrCat("run --plant cstr --scenario fig7 --controller nmpc --model cstr ", kNowhere));
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr("unreachable"));
 }

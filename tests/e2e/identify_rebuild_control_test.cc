@@ -5,10 +5,10 @@
 // Control.OptimizeMove (window read from the historian) against the best PID run in the DCS.
 // Roles as deployed: the DCS ingests with the historian token and asks for moves with the
 // operator token; the CLI uses the admin token.
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "absl/strings/str_cat.h"
 #include "fmpc/v1/historian.pb.h"
@@ -25,8 +25,8 @@ using testing::kHistorianToken;
 using testing::kOperatorToken;
 
 std::string Cli(testing::TestServer& server, const std::string& args) {
-  return absl::StrCat(FMPC_CLI_BINARY, " --server 127.0.0.1:", server.server()->port(),
-                      " --token ", kAdminToken, " ", args);
+  return absl::StrCat(FMPC_CLI_BINARY, " --server 127.0.0.1:", server.server()->port(), " --token ",
+                      kAdminToken, " ", args);
 }
 
 // Every sample of `tag` in [from_us, to_us), oldest first.
