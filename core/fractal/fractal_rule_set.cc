@@ -1,5 +1,6 @@
 #include "core/fractal/fractal_rule_set.h"
 
+#include <limits>
 #include <numeric>
 #include <span>
 
@@ -32,7 +33,8 @@ absl::Status GetMatrix(BlobReader& r, std::string_view field, Eigen::Index rows,
   }
   std::vector<double> v;
   FMPC_RETURN_IF_ERROR(r.GetDoubles(field, kMaxCount, &v));
-  if (v.size() != static_cast<size_t>(rows * cols)) {
+  // cols comes from the blob: compare by division so that rows × cols cannot overflow.
+  if (cols > static_cast<int64_t>(v.size()) / rows || v.size() != static_cast<size_t>(rows * cols)) {
     return absl::InvalidArgumentError(absl::StrCat(std::string(field), ": element count does not match shape"));
   }
   *m = Eigen::Map<const Eigen::MatrixXd>(v.data(), rows, cols);
@@ -102,7 +104,10 @@ absl::Status FractalRuleSet::CheckConsistent() const {
     if (scale_offsets[s + 1] < scale_offsets[s]) {
       return absl::InvalidArgumentError("scale_offsets: must be non-decreasing");
     }
-    if (count[s] < 1) return absl::InvalidArgumentError("count: entries must be >= 1");
+    // Bounded so that rules_represented() cannot overflow (at most 2^31 entries of 2^31 each).
+    if (count[s] < 1 || count[s] > static_cast<int64_t>(kMaxCount)) {
+      return absl::InvalidArgumentError("count: entries must be in [1, 2^31]");
+    }
   }
   if (group_key_size < 0 || (group_key_size > 0 && group_keys.size() % static_cast<size_t>(group_key_size) != 0)) {
     return absl::InvalidArgumentError("group_keys: size must be a multiple of group_key_size");
@@ -151,6 +156,12 @@ absl::StatusOr<FractalRuleSet> DecodeFractalRuleSet(std::string_view blob) {
   FMPC_RETURN_IF_ERROR(r.GetI32("layout.n", &set.layout.n));
   FMPC_RETURN_IF_ERROR(r.GetI32("layout.m", &set.layout.m));
   FMPC_RETURN_IF_ERROR(set.layout.Validate());
+  // The sizes come from the blob: layout.dim() must not overflow int (fuzz_fractal_rule_set_blob).
+  const int64_t dim = int64_t{set.layout.ny} * (int64_t{set.layout.n} + 1) +
+                      int64_t{set.layout.nu} * int64_t{set.layout.m};
+  if (dim > std::numeric_limits<int32_t>::max()) {
+    return absl::InvalidArgumentError(absl::StrCat("layout: dimension ", dim, " too large"));
+  }
   FMPC_RETURN_IF_ERROR(r.GetI32("options.mode", &mode));
   if (mode != 0 && mode != 1) {
     return absl::InvalidArgumentError(absl::StrCat("options.mode: unknown value ", mode));

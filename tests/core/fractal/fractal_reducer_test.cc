@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -11,6 +12,7 @@
 #include "core/fractal/fractal_dimension.h"
 #include "core/fractal/fractal_predictor.h"
 #include "core/fractal/fractal_rule_set.h"
+#include "core/rules/binary_io.h"
 #include "tests/core/testing/cstr_test_plant.h"
 
 namespace fmpc {
@@ -342,6 +344,62 @@ TEST(Fractal, SizeSaturatesForOneControlPattern) {
   ASSERT_TRUE(small.ok() && large.ok());
   // 8× the rules, far less than 8× the representatives.
   EXPECT_LT(large->size(), 2 * small->size());
+}
+
+// Hostile blobs found by fuzz/fractal_rule_set_blob_fuzzer.cc: each used to reach undefined
+// behaviour (signed overflow) before being rejected. Now each is a Status.
+std::string WithCrc(std::string body) {
+  const uint32_t crc = Crc32(body);
+  for (int i = 0; i < 4; ++i) body.push_back(static_cast<char>((crc >> (8 * i)) & 0xFFu));
+  return body;
+}
+
+TEST(FractalBlob, HugeLayoutIsRejectedWithoutOverflow) {
+  // The fuzzer's input (layout ny = 0x3b00, n = 0x1f0 << 16, ...): layout.dim() overflowed int.
+  const unsigned char crash[] = {
+      0x46, 0x52, 0x53, 0x00, 0x01, 0x00, 0x00, 0x00, 0x00, 0x52, 0x53, 0x00, 0x01, 0x00, 0x00,
+      0x00, 0x00, 0x00, 0x3b, 0x00, 0x00, 0x00, 0xf0, 0x10, 0x01, 0x00, 0x00, 0x00, 0x00, 0x01,
+      0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x3b, 0x00, 0x00, 0x00, 0x3b, 0x00, 0x3b, 0x04, 0x00,
+      0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x10, 0xef, 0xfe, 0xff, 0xff, 0x00, 0x00, 0x00, 0x00,
+      0x29, 0x00, 0x3b};
+  const std::string body(reinterpret_cast<const char*>(crash), sizeof(crash));
+  EXPECT_FALSE(DecodeFractalRuleSet(WithCrc(body)).ok());
+
+  BlobWriter w(std::string_view("FRS\0", 4), 1);
+  for (int32_t v : {1 << 30, 1 << 30, 1, 1}) w.PutI32(v);  // ny, nu, n, m
+  auto huge = DecodeFractalRuleSet(w.Finish());
+  EXPECT_EQ(huge.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(huge.status().message().find("layout"), std::string::npos) << huge.status();
+}
+
+TEST(FractalBlob, MatrixShapeAndCountsCannotOverflow) {
+  const IncrementalRules rules = CstrRules(300, 1.0, 5);
+  auto s = ReduceRules(rules, FractalOptions{});
+  ASSERT_TRUE(s.ok()) << s.status();
+  ASSERT_GT(s->size(), 1);
+  // A column count whose product with the rows overflows int64 (UB before the fix; the
+  // sanitizer build catches a regression).
+  const std::string blob = EncodeFractalRuleSet(*s);
+  // x's shape follows the header (8 bytes), the layout (16) and the options (4+8+8+1+8+8 = 37).
+  const size_t cols_at = 8 + 16 + 37 + 8;
+  ASSERT_GE(s->layout.dim(), 2);
+  uint64_t rows_in_blob = 0;
+  for (int i = 7; i >= 0; --i) {
+    rows_in_blob = (rows_in_blob << 8) | static_cast<unsigned char>(blob[cols_at - 8 + i]);
+  }
+  ASSERT_EQ(rows_in_blob, static_cast<uint64_t>(s->layout.dim()));
+  const uint64_t cols = uint64_t{1} << 62;
+  std::string body = blob.substr(0, blob.size() - kBlobTrailerBytes);
+  for (int i = 0; i < 8; ++i) body[cols_at + i] = static_cast<char>((cols >> (8 * i)) & 0xFF);
+  EXPECT_FALSE(DecodeFractalRuleSet(WithCrc(body)).ok());
+
+  // Counts whose sum would overflow int64 in rules_represented().
+  FractalRuleSet many = *s;
+  many.count[0] = std::numeric_limits<int64_t>::max();
+  many.count[1] = std::numeric_limits<int64_t>::max();
+  auto back = DecodeFractalRuleSet(EncodeFractalRuleSet(many));
+  EXPECT_EQ(back.status().code(), absl::StatusCode::kInvalidArgument) << back.status();
+  EXPECT_TRUE(DecodeFractalRuleSet(EncodeFractalRuleSet(*s)).ok());
 }
 
 }  // namespace
