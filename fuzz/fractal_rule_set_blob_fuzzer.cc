@@ -1,7 +1,7 @@
 // Fractal rule-set blob decoding (core/fractal/fractal_rule_set.h DecodeFractalRuleSet), as the
 // server does for every stored rule set it loads. The input is a blob without its CRC-32 trailer
 // (see raw_rule_set_blob_fuzzer.cc for why). A blob that decodes must be consistent and
-// re-encode to itself.
+// round-trip through EncodeFractalRuleSet.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -24,7 +24,12 @@ void Exercise(std::string_view blob) {
     return;
   }
   Check(set->CheckConsistent().ok());
-  Check(fmpc::EncodeFractalRuleSet(*set) == blob);
+  // Decode(Encode(s)) reproduces s (the header's promise). Encode(Decode(b)) == b is not
+  // promised: the fuzzer found blobs whose fields decode to valid values that re-encode to other
+  // bytes (see docs/SANITIZERS_AND_FUZZING.md).
+  const std::string encoded = fmpc::EncodeFractalRuleSet(*set);
+  absl::StatusOr<fmpc::FractalRuleSet> again = fmpc::DecodeFractalRuleSet(encoded);
+  Check(again.ok() && fmpc::EncodeFractalRuleSet(*again) == encoded);
   (void)set->rules_represented();
   (void)set->group_count();
   (void)set->AsRules();

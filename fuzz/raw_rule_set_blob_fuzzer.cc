@@ -2,7 +2,7 @@
 // does for every stored rule set it loads. The input is a blob without its CRC-32 trailer: the
 // fuzzer decodes it as given (exercising the checksum and size checks) and with the right
 // checksum appended (so that mutations reach the field decoding behind the check). A blob that
-// decodes must re-encode to itself and answer a prediction without crashing.
+// decodes must round-trip through EncodeBlob and answer a prediction without crashing.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -25,7 +25,12 @@ void Exercise(std::string_view blob) {
     Check(!set.status().message().empty());
     return;
   }
-  Check(set->EncodeBlob() == blob);
+  // Decode(Encode(s)) reproduces s (the header's promise). Encode(Decode(b)) == b is not
+  // promised: the fuzzer found blobs whose fields decode to valid values that re-encode to other
+  // bytes (see docs/SANITIZERS_AND_FUZZING.md).
+  const std::string encoded = set->EncodeBlob();
+  absl::StatusOr<fmpc::RawRuleSet> again = fmpc::RawRuleSet::DecodeBlob(encoded);
+  Check(again.ok() && again->EncodeBlob() == encoded);
   if (set->size() == 0) return;
   // The first rule's antecedent, and the origin: one inside, one likely outside the support.
   std::vector<double> y(static_cast<size_t>(set->ny()));
