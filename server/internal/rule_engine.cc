@@ -110,6 +110,31 @@ absl::StatusOr<std::vector<AlignedSegment>> Align(const ModelSpec& spec,
   return segments;
 }
 
+// The grid holds each tag's last value for up to max_hold past its newest sample, so a
+// segment's last rows can be held values rather than measurements: rules built on them would
+// claim the plant sat still at the end of the data (3 such rules per segment at the default
+// hold). For rule building those rows are trimmed, back to the newest instant at which every tag
+// has a real sample; windows keep the hold (there the input stamped at t_{k−1} must reach t_k).
+void TrimTrailingHold(const std::vector<TagPoints>& points, int num_tags, int64_t min_rows,
+                      std::vector<AlignedSegment>* segments) {
+  for (AlignedSegment& seg : *segments) {
+    if (seg.rows() == 0) continue;
+    const int64_t end = seg.time_us(seg.rows() - 1);
+    int64_t newest_common = end;
+    for (int t = 0; t < num_tags; ++t) {
+      const std::vector<int64_t>& ts = points[static_cast<std::size_t>(t)].timestamp_us;
+      auto it = std::upper_bound(ts.begin(), ts.end(), end);
+      newest_common = it == ts.begin() ? seg.start_us - 1 : std::min(newest_common, *(it - 1));
+    }
+    const int64_t keep =
+        newest_common < seg.start_us ? 0 : (newest_common - seg.start_us) / seg.ts_us + 1;
+    if (keep < seg.rows()) seg.values.conservativeResize(keep, Eigen::NoChange);
+  }
+  segments->erase(std::remove_if(segments->begin(), segments->end(),
+                                 [min_rows](const AlignedSegment& s) { return s.rows() < min_rows; }),
+                  segments->end());
+}
+
 }  // namespace
 
 absl::StatusOr<BuiltRuleSet> BuildRules(const ModelSpec& spec, int mode,
@@ -128,6 +153,7 @@ absl::StatusOr<BuiltRuleSet> BuildRules(const ModelSpec& spec, int mode,
   BuiltRuleSet out;
   FMPC_ASSIGN_OR_RETURN(std::vector<AlignedSegment> segments,
                         Align(spec, points, ny + nu, lag + 2, &out.samples_used));
+  TrimTrailingHold(points, ny + nu, lag + 2, &segments);
   out.segments = static_cast<int64_t>(segments.size());
   if (segments.empty()) {
     return absl::FailedPreconditionError(absl::StrCat(
@@ -190,7 +216,10 @@ absl::StatusOr<BuiltRuleSet> BuildRules(const ModelSpec& spec, int mode,
   fo.eta = spec.fractal().eta();
   fo.positive_scale_only = spec.fractal().positive_scale_only();
   if (spec.fractal().quantization() > 0.0) fo.control_quantum = spec.fractal().quantization();
-  fo.context_band = ContextBand(spec);
+  // The input-level context acts in χ only: banding τ by it as well keeps ~40 % more
+  // representatives on the CSTR (|S| 1032 vs 731) and lost Fig. 7 IAE (0.608 vs 0.587, in
+  // process), so S is built unbanded as in the in-process tuning (docs/CONTROL.md).
+  fo.context_band = 0.0;
   FMPC_RETURN_IF_ERROR(fo.Validate());
   ReductionSummary reduction;
   FMPC_ASSIGN_OR_RETURN(FractalRuleSet s, ReduceRules(*r2, fo, &reduction));
