@@ -480,6 +480,25 @@ TEST_F(Api, EveryPredictorVariantServesAndChiOptionsAreValidated) {
   EXPECT_THAT(s.error_message(), HasSubstr("spec.fractal.neighbors"));
 }
 
+// The grid's last-value hold is not data: a longer max_hold_s must not add rules at the end of
+// the history (the held rows would claim the plant sat still there).
+TEST_F(Api, RebuildIgnoresTheHoldPastTheNewestSample) {
+  fmpc::v1::ModelSpec short_hold = testing::FirstOrderModel("hold3");
+  short_hold.mutable_fractal()->set_max_hold_s(3.0);
+  fmpc::v1::ModelSpec long_hold = testing::FirstOrderModel("hold10");
+  long_hold.mutable_fractal()->set_max_hold_s(10.0);
+  ASSERT_TRUE(Create(short_hold).ok());
+  ASSERT_TRUE(Create(long_hold).ok());
+  absl::StatusOr<fmpc::v1::BuildStatistics> a = testing::Rebuild(*admin_, "hold3");
+  absl::StatusOr<fmpc::v1::BuildStatistics> b = testing::Rebuild(*admin_, "hold10");
+  ASSERT_TRUE(a.ok()) << a.status();
+  ASSERT_TRUE(b.ok()) << b.status();
+  EXPECT_GT(a->raw_rule_count(), 300);
+  EXPECT_EQ(a->raw_rule_count(), b->raw_rule_count());
+  EXPECT_EQ(a->incremental_rule_count(), b->incremental_rule_count());
+  EXPECT_EQ(a->segments(), 1);
+}
+
 using Rebuild = Api;
 
 // Rebuilds swap the active rule set while Predict calls run: every call answers OK from a
