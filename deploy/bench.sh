@@ -146,6 +146,17 @@ else
     done
     run_bench optimize_c1 --rpc optimize --model "$model" --clients 1
     run_bench optimize_r1_c1 --rpc optimize --model "$raw_model" --clients 1
+    # fmpc-bench repeats one window and one set point, which is not what a controller asks:
+    # the Fig. 7 closed loop through the server (fmpc-plant run as the DCS) gives the round
+    # trips of real windows, for S and for R1, each on its own loop.
+    for m in "$model" "$raw_model"; do
+      echo "bench.sh: fmpc-plant run fig7 nmpc --model $m (load $(loadavg))" >&2
+      if ! "$plant_bin" run --plant cstr --scenario fig7 --controller nmpc --model "$m" \
+          --server "$addr" >"$out/closed_loop_$m.txt" 2>&1; then
+        note "FAIL closed loop with $m: $(tail -1 "$out/closed_loop_$m.txt")"
+        failures=$((failures + 1))
+      fi
+    done
   fi
   run_bench health_c8 --rpc health --clients 8
   run_bench health_c8_shared --rpc health --clients 8 --channels shared
@@ -249,12 +260,30 @@ if h and p and h["p50_us"] > 0:
         f"{p['p50_us']} µs / {h['p50_us']} µs = {r:.2f}×", r <= 1.5)
 o, o1 = grpc("optimize_c1"), grpc("optimize_r1_c1")
 if o:
-    row("OptimizeMove SISO CSTR, N0 = 10, S, over gRPC", "p50 < 2 ms",
+    row("OptimizeMove SISO CSTR, N0 = 10, S, over gRPC, fmpc-bench (one window repeated)", "p50 < 2 ms",
         f"p50 {o['p50_us'] / 1000:.2f} ms, p99 {o['p99_us'] / 1000:.2f} ms", o["p50_us"] < 2000)
 if o and o1 and o["p50_us"] > 0:
     r = o1["p50_us"] / o["p50_us"]
-    row("OptimizeMove with R1 / with S, same horizon and window", "≥ 10×",
+    row("OptimizeMove with R1 / with S, fmpc-bench, same horizon and window", "≥ 10×",
         f"{o1['p50_us'] / 1000:.2f} ms / {o['p50_us'] / 1000:.2f} ms = {r:.2f}×", r >= 10)
+def closed_loop(model):
+    try:
+        with open(os.path.join(out, f"closed_loop_{model}.txt")) as f:
+            line = f.read().strip().splitlines()[-1]
+        kv = dict(x.split("=", 1) for x in line.split() if "=" in x)
+        return {k: float(kv[k]) for k in ("iae", "optimize_p50_ms", "optimize_max_ms") if k in kv}
+    except (OSError, ValueError, IndexError):
+        return None
+cs, cr = closed_loop("cstr"), closed_loop("cstr_r1")
+if cs and "optimize_p50_ms" in cs:
+    row("OptimizeMove SISO CSTR, N0 = 10, S, over gRPC, Fig. 7 closed loop (round trip)",
+        "p50 < 2 ms", f"p50 {cs['optimize_p50_ms']:.2f} ms, max {cs.get('optimize_max_ms', 0):.1f} ms, "
+        f"loop IAE {cs.get('iae', float('nan')):.3f}", cs["optimize_p50_ms"] < 2)
+if cs and cr and cs.get("optimize_p50_ms", 0) > 0 and "optimize_p50_ms" in cr:
+    r = cr["optimize_p50_ms"] / cs["optimize_p50_ms"]
+    row("OptimizeMove with R1 / with S over gRPC, each on its own Fig. 7 loop", "≥ 10×",
+        f"{cr['optimize_p50_ms']:.2f} ms / {cs['optimize_p50_ms']:.2f} ms = {r:.1f}× "
+        f"(R1 loop IAE {cr.get('iae', float('nan')):.2f})", r >= 10)
 ing = grpc("ingest_c4") or grpc("ingest_c1")
 raw = [b for b in gbench("fmpc_storage_bench", "BM_RawInsert") if "items_per_second" in b]
 if ing and "samples_per_s" in ing:
