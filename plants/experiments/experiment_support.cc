@@ -155,6 +155,8 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildModel(const ExperimentContext& ct
     auto context = c.NewContext();
     fmpc::v1::CreateModelRequest request;
     *request.mutable_spec() = spec;
+    // --quick: a shorter solver cap per move (the smoke test checks plumbing, not optimality).
+    if (ctx.quick) request.mutable_spec()->mutable_nmpc()->set_max_solve_time_ms(250.0);
     fmpc::v1::Model created;
     const grpc::Status s = c.models().CreateModel(context.get(), request, &created);
     if (!s.ok()) {
@@ -225,7 +227,10 @@ absl::StatusOr<ControllerRun> RunController(const ExperimentContext& ctx, const 
     PidDesignOptions o;
     o.type = kind == "pi" ? PidType::kPi : PidType::kPid;
     o.tune_by_iae = tune == "iae";
-    if (scenario.plant == "column") o.travel_weight = 0.5;  // docs/PLANTS.md §6: no chatter
+    if (scenario.plant == "column") {
+      o.travel_weight = 0.5;         // docs/PLANTS.md §6: pure IAE chatters on the rate limit
+      o.tuner.max_evaluations = 30;  // 400-sample column runs: bounds `all`'s time
+    }
     FMPC_ASSIGN_OR_RETURN(PidDesign design, DesignPid(scenario, o));
     out.tuning = design.ToString(*model);
     pid = std::make_unique<MultiLoopPid>(kind, design.loops);

@@ -113,20 +113,25 @@ absl::StatusOr<ControllerRun> PhysicalModelRun(const ExperimentContext& ctx,
   co.predictor_description = raw->Describe();
   co.nmpc.horizon = 10;
   co.nmpc.control_horizon = 3;
-  const int nu = static_cast<int>(scenario.manipulated_inputs.size());
-  const int ny = static_cast<int>(scenario.controlled_outputs.size());
-  co.nmpc.output_weight = Eigen::VectorXd::Ones(ny);
-  for (int j = 0; j < ny; ++j) {
-    const double span = model->outputs()[static_cast<size_t>(scenario.controlled_outputs[static_cast<size_t>(j)])].span();
+  // The physical predictor covers the whole plant: Q weighs the controlled outputs only, and
+  // inputs the scenario does not manipulate get a prohibitive move weight (the runner holds them).
+  const int ny = model->ny();
+  const int nu = model->nu();
+  co.nmpc.output_weight = Eigen::VectorXd::Zero(ny);
+  for (int j : scenario.controlled_outputs) {
+    const double span = model->outputs()[static_cast<size_t>(j)].span();
     co.nmpc.output_weight[j] = 1.0 / (span * span);
   }
   co.nmpc.move_weight = Eigen::VectorXd::Zero(nu);
   for (int i = 0; i < nu; ++i) {
-    const double span = model->inputs()[static_cast<size_t>(scenario.manipulated_inputs[static_cast<size_t>(i)])].span();
-    co.nmpc.move_weight[i] = 1e-6 / (span * span);
+    const double span = model->inputs()[static_cast<size_t>(i)].span();
+    const bool manipulated = std::find(scenario.manipulated_inputs.begin(),
+                                       scenario.manipulated_inputs.end(),
+                                       i) != scenario.manipulated_inputs.end();
+    co.nmpc.move_weight[i] = (manipulated ? 1e-6 : 1e6) / (span * span);
   }
   co.nmpc.disturbance = DisturbanceModel::kBias;
-  co.nmpc.time_budget_s = 2.0;
+  co.nmpc.time_budget_s = 1.0;
   co.on_reset = [raw] { raw->ResetState(); };
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<NmpcController> c,
                         NmpcController::Create(raw, std::move(co)));
@@ -194,7 +199,7 @@ Variant Raw(const std::string& fig) {
                             v1::TNORM_MIN}};
 }
 // τ mode × t-norm; the plotted model is (joint, min).
-std::vector<Variant> Ablation(const std::string& fig, bool quick) {
+std::vector<Variant> Ablation(const std::string& fig, bool quick, bool full = true) {
   std::vector<Variant> v;
   const std::pair<v1::SimilarityMode, const char*> modes[] = {{SIMILARITY_MODE_JOINT, "joint"},
                                                               {SIMILARITY_MODE_OUTPUTS, "outputs"}};
@@ -204,6 +209,8 @@ std::vector<Variant> Ablation(const std::string& fig, bool quick) {
     for (const auto& [norm, nname] : norms) {
       if (mode == SIMILARITY_MODE_JOINT && norm == v1::TNORM_MIN) continue;  // the main curve
       if (quick && !(mode == SIMILARITY_MODE_OUTPUTS && norm == v1::TNORM_MIN)) continue;
+      // The column figures (400 samples each) keep three of the five to bound `all`'s time.
+      if (!full && mode == SIMILARITY_MODE_OUTPUTS && norm != v1::TNORM_MIN) continue;
       v.push_back({absl::StrCat("tau=", mname, " tnorm=", nname),
                    {absl::StrCat("exp_", fig, "_", mname, "_", nname), PREDICTOR_VARIANT_CONTEXT,
                     mode, norm}});
@@ -213,38 +220,38 @@ std::vector<Variant> Ablation(const std::string& fig, bool quick) {
 }
 
 absl::StatusOr<std::string> Fig7(const ExperimentContext& ctx) {
-  Fig f{"fig7", "Fig. 7: SISO CSTR regulation, A_i 1 -> 1.05", "fig7", "cstr", 450.0,
+  Fig f{"fig7", "Fig. 7: SISO CSTR regulation, A_i 1 -> 1.05", "fig7", "cstr", 300.0,
         CstrIdent(ctx), {Fractal("fig7"), Raw("fig7")}, {"pid"}, Ablation("fig7", ctx.quick)};
   return RunFig(ctx, f);
 }
 absl::StatusOr<std::string> Fig8(const ExperimentContext& ctx) {
-  Fig f{"fig8", "Fig. 8: SISO CSTR regulation with 8 % measurement noise", "fig8", "cstr", 450.0,
+  Fig f{"fig8", "Fig. 8: SISO CSTR regulation with 8 % measurement noise", "fig8", "cstr", 300.0,
         CstrIdent(ctx), {Fractal("fig8"), Raw("fig8")}, {"pid"}, {}};
   return RunFig(ctx, f);
 }
 absl::StatusOr<std::string> Fig9(const ExperimentContext& ctx) {
-  Fig f{"fig9", "Fig. 9: MIMO jacketed CSTR, C_Af +5 %, 8 % noise", "fig9", "jacketed_cstr", 2.0,
+  Fig f{"fig9", "Fig. 9: MIMO jacketed CSTR, C_Af +5 %, 8 % noise", "fig9", "jacketed_cstr", 1.0,
         JacketedIdent(ctx), {Fractal("fig9")}, {"pid"}, {}};
   return RunFig(ctx, f);
 }
 absl::StatusOr<std::string> Fig11(const ExperimentContext& ctx) {
-  Fig f{"fig11", "Fig. 11: column SISO regulation, x_F 0.3 -> 0.2", "fig11", "column", 25.0,
-        ColumnIdent(ctx, false), {Fractal("fig11")}, {"pi"}, Ablation("fig11", ctx.quick)};
+  Fig f{"fig11", "Fig. 11: column SISO regulation, x_F 0.3 -> 0.2", "fig11", "column", 12.0,
+        ColumnIdent(ctx, false), {Fractal("fig11")}, {"pi"}, Ablation("fig11", ctx.quick, false)};
   return RunFig(ctx, f);
 }
 absl::StatusOr<std::string> Fig12(const ExperimentContext& ctx) {
   Fig f{"fig12", "Fig. 12: column SISO, x_F 0.3 -> 0.25, fractal vs raw rules", "fig12",
-        "column", 25.0, ColumnIdent(ctx, false), {Fractal("fig12"), Raw("fig12")}, {}, {}};
+        "column", 12.0, ColumnIdent(ctx, false), {Fractal("fig12"), Raw("fig12")}, {}, {}};
   return RunFig(ctx, f);
 }
 absl::StatusOr<std::string> Fig13(const ExperimentContext& ctx) {
   Fig f{"fig13", "Fig. 13: column SISO, x_F 0.3 -> 0.2, set point 0.998 -> 0.9975 at 150 min",
-        "fig13", "column", 25.0, ColumnIdent(ctx, false), {Fractal("fig13")}, {"physical"}, {}};
+        "fig13", "column", 12.0, ColumnIdent(ctx, false), {Fractal("fig13")}, {"physical"}, {}};
   return RunFig(ctx, f);
 }
 absl::StatusOr<std::string> Fig14(const ExperimentContext& ctx) {
-  Fig f{"fig14", "Fig. 14: column MIMO, x_F 0.3 -> 0.2, 2 % noise", "fig14", "column", 25.0,
-        ColumnIdent(ctx, true), {Fractal("fig14")}, {"pi"}, Ablation("fig14", ctx.quick)};
+  Fig f{"fig14", "Fig. 14: column MIMO, x_F 0.3 -> 0.2, 2 % noise", "fig14", "column", 12.0,
+        ColumnIdent(ctx, true), {Fractal("fig14")}, {"pi"}, Ablation("fig14", ctx.quick, false)};
   return RunFig(ctx, f);
 }
 
@@ -253,7 +260,7 @@ absl::StatusOr<std::string> Fig14(const ExperimentContext& ctx) {
 
 absl::StatusOr<std::string> Fig10(const ExperimentContext& ctx) {
   FMPC_ASSIGN_OR_RETURN(Scenario base, FindScenario("fig10"));
-  const Scenario scenario = Shortened(base, ctx.quick, 25.0);
+  const Scenario scenario = Shortened(base, ctx.quick, 12.0);
   const IdentifyRun ir = ColumnIdent(ctx, false);
   FMPC_ASSIGN_OR_RETURN(IdentifySummary id, Identify(ctx, "column", ir));
   const Variant models[] = {Fractal("fig10"), Raw("fig10")};
@@ -540,7 +547,7 @@ absl::StatusOr<std::string> Table3(const ExperimentContext& ctx) {
   int idx = 0;
   for (const Case& c : cases) {
     FMPC_ASSIGN_OR_RETURN(Scenario base, FindScenario(c.scenario));
-    const Scenario s = Shortened(base, true, (ctx.quick ? 6 : 30) * base.sample_period);
+    const Scenario s = Shortened(base, true, (ctx.quick ? 4 : 30) * base.sample_period);
     FMPC_ASSIGN_OR_RETURN(IdentifySummary id, Identify(ctx, c.plant, c.ident));
     double mem[2] = {0, 0}, cpu[2] = {0, 0};
     int64_t rules[2] = {0, 0};
@@ -603,9 +610,10 @@ absl::StatusOr<std::string> Table3(const ExperimentContext& ctx) {
 
 const std::vector<ExperimentEntry>& Experiments() {
   static const std::vector<ExperimentEntry> kAll = {
-      {"fig5", Fig5},   {"fig6", Fig6},   {"table3", Table3}, {"fig7", Fig7},
-      {"fig8", Fig8},   {"fig9", Fig9},   {"fig10", Fig10},   {"fig11", Fig11},
-      {"fig12", Fig12}, {"fig13", Fig13}, {"fig14", Fig14},
+      // Priority order (the headline claims first), so that a cut-short `all` has them.
+      {"fig7", Fig7},   {"fig5", Fig5},   {"fig6", Fig6},   {"table3", Table3},
+      {"fig10", Fig10}, {"fig11", Fig11}, {"fig13", Fig13}, {"fig8", Fig8},
+      {"fig9", Fig9},   {"fig12", Fig12}, {"fig14", Fig14},
   };
   return kAll;
 }

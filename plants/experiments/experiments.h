@@ -21,7 +21,7 @@ struct ExperimentEntry {
   ExperimentFn run;
 };
 
-// In the order `all` runs them.
+// In the order `all` runs them (headline claims first: fig7, fig5, fig6, table3, fig10, fig11, fig13).
 const std::vector<ExperimentEntry>& Experiments();
 
 }  // namespace fmpc
