@@ -1,0 +1,128 @@
+// Experiments.SmokeAll: every experiment of `fmpc-plant experiment` at reduced length (--quick)
+// through a private fmpc-server started by the command itself; the CSV, PNG and JSON of each
+// exist and every metric in the JSON is a finite number. Bad inputs: an unknown NAME and a
+// missing server binary fail with a message and a non-zero exit code.
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace {
+
+struct Result {
+  int exit_code = -1;
+  std::string output;
+};
+
+Result RunShell(const std::string& command) {
+  Result r;
+  FILE* p = ::popen((command + " 2>&1").c_str(), "r");
+  if (p == nullptr) return r;
+  char buf[4096];
+  while (std::fgets(buf, sizeof buf, p) != nullptr) r.output += buf;
+  const int status = ::pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class TempDir {
+ public:
+  TempDir() {
+    char pattern[] = "/tmp/fmpc-experiments-test-XXXXXX";
+    path_ = ::mkdtemp(pattern);
+  }
+  ~TempDir() { std::filesystem::remove_all(path_); }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+// Every value of the named keys in `json`; fails on null (a non-finite metric).
+int CheckFinite(const std::string& json, const std::string& keys, const std::string& file) {
+  const std::regex re("\"(" + keys + ")\": ([^,}\\]]+)");
+  int found = 0;
+  for (auto it = std::sregex_iterator(json.begin(), json.end(), re); it != std::sregex_iterator();
+       ++it) {
+    const std::string value = (*it)[2].str();
+    char* end = nullptr;
+    const double v = std::strtod(value.c_str(), &end);
+    EXPECT_TRUE(end != value.c_str() && std::isfinite(v))
+        << file << ": " << (*it)[1].str() << " = " << value;
+    ++found;
+  }
+  return found;
+}
+
+// The server the command starts: $FMPC_SERVER_BINARY when set (fmpc-plant reads it), else the
+// build tree's.
+std::string ServerFlag() {
+  const char* env = std::getenv("FMPC_SERVER_BINARY");
+  if (env != nullptr && *env != '\0') return "";
+  return std::string(" --server-binary ") + FMPC_SERVER_BINARY_PATH;
+}
+
+TEST(Experiments, SmokeAll) {
+  TempDir dir;
+  const Result r = RunShell(std::string(FMPC_PLANT_BINARY) + " experiment all --quick --out " +
+                       dir.path() + ServerFlag());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const char* names[] = {"fig5",  "fig6",  "table3", "fig7",  "fig8",  "fig9",
+                         "fig10", "fig11", "fig12",  "fig13", "fig14"};
+  for (const char* name : names) {
+    const std::string base = dir.path() + "/" + name;
+    for (const char* ext : {".csv", ".png", ".json"}) {
+      EXPECT_TRUE(std::filesystem::exists(base + ext)) << base + ext;
+      if (std::filesystem::exists(base + ext)) {
+        EXPECT_GT(std::filesystem::file_size(base + ext), 0u) << base + ext;
+      }
+    }
+    const std::string json = ReadAll(base + ".json");
+    const std::string file = std::string(name) + ".json";
+    if (std::string(name) == "fig5") {
+      EXPECT_GE(CheckFinite(json, "fractal_rules|incremental_rules|removed_overall", file), 4);
+    } else if (std::string(name) == "fig6") {
+      EXPECT_GE(CheckFinite(json, "R|S_outputs|S_joint", file), 12);
+    } else if (std::string(name) == "table3") {
+      EXPECT_EQ(CheckFinite(json, "R_memory_MB|S_memory_MB|R_cpu_per_move_s|S_cpu_per_move_s",
+                            file),
+                16);
+    } else if (std::string(name) == "fig10") {
+      EXPECT_EQ(CheckFinite(json, "fractal|raw", file), 2);
+    } else {
+      EXPECT_GE(CheckFinite(json, "iae|ise|max_deviation|settling_time|travel", file), 10)
+          << json;
+    }
+    // One summary line per experiment on stdout.
+    EXPECT_NE(r.output.find(std::string(name) + " |"), std::string::npos) << name;
+  }
+}
+
+TEST(Experiments, UnknownNameAndMissingServerFail) {
+  TempDir dir;
+  const Result unknown = RunShell(std::string(FMPC_PLANT_BINARY) + " experiment fig99 --out " +
+                             dir.path() + ServerFlag());
+  EXPECT_NE(unknown.exit_code, 0);
+  EXPECT_NE(unknown.output.find("fig99"), std::string::npos) << unknown.output;
+  const Result missing = RunShell(std::string(FMPC_PLANT_BINARY) + " experiment fig7 --out " +
+                             dir.path() + " --server-binary /nonexistent/fmpc-server");
+  EXPECT_NE(missing.exit_code, 0);
+  EXPECT_NE(missing.output.find("--server-binary"), std::string::npos) << missing.output;
+}
+
+}  // namespace
