@@ -104,7 +104,7 @@ absl::StatusOr<ControllerRun> PhysicalModelRun(const ExperimentContext& ctx,
   PhysicalModelPredictorOptions po;
   po.sample_period = scenario.sample_period;
   po.disturbance = op.d;
-  po.rtol = 1e-6;
+  po.rtol = ctx.quick ? 1e-4 : 1e-6;
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PhysicalModelPredictor> p,
                         PhysicalModelPredictor::Create(model->Clone(), po));
   PhysicalModelPredictor* raw = p.get();
@@ -132,12 +132,23 @@ absl::StatusOr<ControllerRun> PhysicalModelRun(const ExperimentContext& ctx,
   }
   co.nmpc.disturbance = DisturbanceModel::kBias;
   co.nmpc.time_budget_s = 1.0;
+  Scenario run = scenario;
+  if (ctx.quick) {
+    // The smoke run only shows the path works: on the 78-state column each move integrates
+    // the sensitivities of every state over the horizon (seconds per move), so --quick takes
+    // three samples with a short horizon, one move and a loose tolerance.
+    run.duration = std::min(run.duration, 3.0 * run.sample_period);
+    co.nmpc.horizon = 4;
+    co.nmpc.control_horizon = 1;
+    co.nmpc.max_iterations = 5;
+    co.nmpc.time_budget_s = 0.5;
+  }
   co.on_reset = [raw] { raw->ResetState(); };
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<NmpcController> c,
                         NmpcController::Create(raw, std::move(co)));
   ControllerRun out;
   out.label = "physical-model NMPC";
-  FMPC_ASSIGN_OR_RETURN(out.result, RunClosedLoop(scenario, *c));
+  FMPC_ASSIGN_OR_RETURN(out.result, RunClosedLoop(run, *c));
   out.tuning = c->tuning_description();
   Progress(ctx, absl::StrFormat("  %-22s %s: IAE %.5g", out.label, scenario.name,
                                 out.result.outputs[0].iae));
