@@ -499,11 +499,12 @@ TEST_F(Api, RebuildIgnoresTheHoldPastTheNewestSample) {
   EXPECT_EQ(a->segments(), 1);
 }
 
-using Rebuild = Api;
+using RebuildSwap = Api;
 
 // Rebuilds swap the active rule set while Predict calls run: every call answers OK from a
 // complete version, versions never go backwards, and a rollback restores the previous one.
-TEST_F(Rebuild, AtomicActivation) {
+// (Rebuild.AtomicActivation, the kill during a rebuild, is in fault_test.cc.)
+TEST_F(RebuildSwap, ActiveSetIsSwappedAtomicallyUnderConcurrentPredict) {
   std::atomic<bool> stop{false};
   std::vector<int64_t> versions;
   std::vector<std::string> failures;

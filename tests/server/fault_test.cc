@@ -197,7 +197,9 @@ TEST_F(Faults, KillDuringIngest) {
 // fourth trial right after the client saw it finish):
 // after restart the active version is the previous one, or the new one if its (atomic)
 // store-and-activate committed — and exactly the new one when the client saw it done.
-TEST_F(Faults, KillDuringRebuild) {
+// The Rebuild.AtomicActivation: the rebuild-kill trials above.
+using Rebuild = Faults;
+TEST_F(Rebuild, AtomicActivation) {
   ASSERT_NO_FATAL_FAILURE(MakeModel(1));
   const int trials = Trials();
   int completed = 0;
