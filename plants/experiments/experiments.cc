@@ -53,7 +53,7 @@ IdentifyRun CstrIdent(const ExperimentContext& ctx, int samples = 4000) {
   r.amplitude = {15.0};
   r.disturbance_values = {1.0};
   r.samples = ctx.quick ? std::min(samples, 1200) : samples;
-  r.seed = 11;
+  r.seed = 0;  // the scenario's: the identification run of the test and the quick start
   return r;
 }
 
