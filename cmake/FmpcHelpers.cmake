@@ -11,6 +11,9 @@ function(fmpc_sanitizers)
     return()
   elseif(FMPC_SANITIZE STREQUAL "address")
     set(_flags -fsanitize=address,undefined -fno-sanitize-recover=undefined)
+    # GCC 12's -Wmaybe-uninitialized misfires inside libstdc++'s <regex> under the sanitizers
+    # (tests/server/security_test.cc stopped the gcc ASan build); it stays on in normal builds.
+    add_compile_options(-Wno-maybe-uninitialized)
   elseif(FMPC_SANITIZE STREQUAL "thread")
     set(_flags -fsanitize=thread)
   else()
