@@ -64,11 +64,24 @@ run_suite() {
       ;;
   esac
   echo "deploy/test.sh: === $mode suite in $build ==="
-  local start=$SECONDS
+  local start=$SECONDS cpu0 cpu1 cpu2
+  cpu0=$(children_cpu_s)
   FMPC_BUILD_DIR="$build" "$root/deploy/build.sh" "${cmake_args[@]}"
   local built=$SECONDS
+  cpu1=$(children_cpu_s)
   (cd "$build" && ctest --output-on-failure -j "$jobs" --timeout 600 "${ctest_args[@]}")
-  echo "deploy/test.sh: $mode suite passed (build $((built - start)) s, tests $((SECONDS - built)) s)"
+  cpu2=$(children_cpu_s)
+  echo "deploy/test.sh: $mode suite passed (build $((built - start)) s wall, $((cpu1 - cpu0)) s CPU;" \
+    "tests $((SECONDS - built)) s wall, $((cpu2 - cpu1)) s CPU; load $(cut -d' ' -f1-3 /proc/loadavg))"
+}
+
+# children_cpu_s: user + system CPU seconds of this shell's finished children so far
+# (/proc/PID/stat fields 16 and 17, in clock ticks), so the run reports CPU beside wall time.
+children_cpu_s() {
+  local -a f
+  read -r -a f <"/proc/$$/stat"
+  # The command name (field 2) has no spaces here (bash), so the fields split cleanly.
+  echo $(((f[15] + f[16]) / $(getconf CLK_TCK)))
 }
 
 "$root/deploy/install-deps.sh"
