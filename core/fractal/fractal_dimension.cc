@@ -6,42 +6,84 @@
 
 namespace fmpc {
 
-DimensionPlot DimensionFromScales(const std::vector<double>& scales) {
-  std::vector<double> mag;
-  mag.reserve(scales.size());
-  for (double m : scales) {
+namespace {
+
+// Keeps the finite, non-zero scales of `v` as magnifications ≥ 1 (in place) and sorts them.
+void ToSortedMagnifications(std::vector<double>& v) {
+  size_t kept = 0;
+  for (const double m : v) {
     const double a = std::abs(m);
     if (!(a > 0.0) || !std::isfinite(a)) continue;
-    mag.push_back(a >= 1.0 ? a : 1.0 / a);
+    v[kept++] = a >= 1.0 ? a : 1.0 / a;
   }
-  std::sort(mag.begin(), mag.end());
-  DimensionPlot plot;
-  plot.removed = static_cast<int64_t>(mag.size());
-  for (size_t i = 0; i < mag.size(); ++i) {
-    // N(M) counts every removal with magnification ≤ M: take the last of equal values.
-    if (i + 1 < mag.size() && mag[i + 1] == mag[i]) continue;
-    plot.ln_m.push_back(std::log(mag[i]));
-    plot.ln_n.push_back(std::log(static_cast<double>(i + 1)));
-  }
-  const size_t p = plot.ln_m.size();
-  if (p < 2) {
-    plot.dimension = std::numeric_limits<double>::quiet_NaN();
-    return plot;
-  }
+  v.resize(kept);
+  std::sort(v.begin(), v.end());
+}
+
+// D from sorted magnifications, the same arithmetic (hence the same bits) whether or not the
+// plot is kept. With `plot` null, `mag` is overwritten (τ's summary: no copy, no plot arrays).
+double SlopeOfSorted(std::vector<double>& mag, DimensionPlot* plot) {
+  // N(M) counts every removal with magnification ≤ M: take the last of equal values.
+  auto last_of_equal = [&](size_t i) { return i + 1 >= mag.size() || mag[i + 1] != mag[i]; };
+  size_t p = 0;
   double mx = 0.0, my = 0.0;
-  for (size_t i = 0; i < p; ++i) {
-    mx += plot.ln_m[i];
-    my += plot.ln_n[i];
+  if (plot != nullptr) {
+    for (size_t i = 0; i < mag.size(); ++i) {
+      if (!last_of_equal(i)) continue;
+      plot->ln_m.push_back(std::log(mag[i]));
+      plot->ln_n.push_back(std::log(static_cast<double>(i + 1)));
+    }
+    p = plot->ln_m.size();
+    for (size_t i = 0; i < p; ++i) {
+      mx += plot->ln_m[i];
+      my += plot->ln_n[i];
+    }
+  } else {
+    // ln M replaces M where a distinct magnification ends; -1 (ln M ≥ 0) marks the others.
+    for (size_t i = 0; i < mag.size(); ++i) {
+      const bool keep = last_of_equal(i);
+      if (!keep) {
+        mag[i] = -1.0;
+        continue;
+      }
+      mag[i] = std::log(mag[i]);
+      mx += mag[i];
+      my += std::log(static_cast<double>(i + 1));
+      ++p;
+    }
   }
+  if (p < 2) return std::numeric_limits<double>::quiet_NaN();
   mx /= static_cast<double>(p);
   my /= static_cast<double>(p);
   double sxy = 0.0, sxx = 0.0;
-  for (size_t i = 0; i < p; ++i) {
-    sxy += (plot.ln_m[i] - mx) * (plot.ln_n[i] - my);
-    sxx += (plot.ln_m[i] - mx) * (plot.ln_m[i] - mx);
+  auto add = [&](double lm, double ln) {
+    sxy += (lm - mx) * (ln - my);
+    sxx += (lm - mx) * (lm - mx);
+  };
+  if (plot != nullptr) {
+    for (size_t i = 0; i < p; ++i) add(plot->ln_m[i], plot->ln_n[i]);
+  } else {
+    for (size_t i = 0; i < mag.size(); ++i) {
+      if (mag[i] >= 0.0) add(mag[i], std::log(static_cast<double>(i + 1)));
+    }
   }
-  plot.dimension = sxx > 0.0 ? sxy / sxx : std::numeric_limits<double>::quiet_NaN();
+  return sxx > 0.0 ? sxy / sxx : std::numeric_limits<double>::quiet_NaN();
+}
+
+}  // namespace
+
+DimensionPlot DimensionFromScales(const std::vector<double>& scales) {
+  std::vector<double> mag = scales;
+  ToSortedMagnifications(mag);
+  DimensionPlot plot;
+  plot.removed = static_cast<int64_t>(mag.size());
+  plot.dimension = SlopeOfSorted(mag, &plot);
   return plot;
+}
+
+double DimensionOfScalesInPlace(std::vector<double>* scales) {
+  ToSortedMagnifications(*scales);
+  return SlopeOfSorted(*scales, nullptr);
 }
 
 FractalDimensionReport ComputeFractalDimension(const FractalRuleSet& set) {

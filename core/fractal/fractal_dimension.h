@@ -32,6 +32,9 @@ struct FractalDimensionReport {
 // D and the Fig. 5 points from a list of absorbed (signed) scales. Zero or non-finite scales are
 // ignored (they cannot come out of τ).
 DimensionPlot DimensionFromScales(const std::vector<double>& scales);
+// DimensionFromScales(*scales).dimension, bit for bit, without a copy or the plot: overwrites
+// *scales (τ's summary when it does not keep the scales).
+double DimensionOfScalesInPlace(std::vector<double>* scales);
 
 FractalDimensionReport ComputeFractalDimension(const FractalRuleSet& set);
 

@@ -20,32 +20,30 @@ namespace {
 // Leaf size of the direction tree: a leaf is a contiguous block scanned linearly.
 constexpr int kLeafSize = 32;
 
-// Result of clustering one group: the representatives (positions in `members`) in order and,
-// for cluster c, the scales M it absorbed at [start[c], start[c + 1]) of `scale` (in the order
-// they were found; clusters are filled one after the other, so no regrouping is needed).
-struct GroupClusters {
-  std::vector<uint32_t> representatives;
-  std::vector<size_t> start;
-  std::vector<double> scale;
+
+// Sort key of a segment's rule at position `pos` of the segment's ascending rule list.
+struct SortKey {
+  double norm;
+  uint32_t pos;
 };
 
 // Leader clustering of one segment's `count` rules in their sorted order: the first unabsorbed
 // one becomes a leader and absorbs every unabsorbed rule within the cone / ball. The rules are
 // asc[0 … count) (indices into R, ascending, so that gathering the points reads R in one
-// sequential pass); the i-th in sorted order is asc[asc_of[i]]. `vec(r)` is the compared
-// vector of rule r and norm[r] its norm. In scaled mode points are compared by direction
+// sequential pass); keys[i] is the i-th in sorted order (its norm and its position in asc).
+// `vec(r)` is the compared vector of rule r. In scaled mode points are compared by direction
 // (sin θ ≤ ε, optionally both signs); otherwise by plain distance ‖x − x′‖ ≤ radius. Absorbed
-// points leave the tree, so each is tested again only while it is still free. Representatives
-// are reported as sorted positions i.
+// points leave the tree, so each is tested again only while it is still free.
+// Appends, per cluster in order: its leader's sorted position to `leaders`, the number of rules
+// it absorbed to `absorbed` and (scaled mode only) their scales M to `scales`, in the order
+// found. `taken` is scratch of at least `count` zeros (left dirty).
 template <typename VecFn>
-GroupClusters LeaderCluster(size_t count, const int64_t* asc, const uint32_t* asc_of, int dim,
-                            VecFn vec, const std::vector<double>& norm, bool scaled,
-                            bool both_signs, double epsilon, double radius) {
+void LeaderCluster(size_t count, const uint32_t* asc, const SortKey* keys, int dim, VecFn vec,
+                   bool scaled, bool both_signs, double epsilon, double radius,
+                   uint8_t* taken, std::vector<uint32_t>* leaders, std::vector<int64_t>* absorbed,
+                   std::vector<double>* scales) {
   const size_t udim = static_cast<size_t>(dim);
-  GroupClusters out;
-  out.start.push_back(0);
-  if (count == 0) return out;
-  out.scale.reserve(count);
+  if (count == 0) return;
   // Exact test in double: cos θ ≥ cos_min (scaled) or ‖x − x′‖² ≤ radius² (unscaled).
   const double cos_min = std::sqrt(1.0 - epsilon * epsilon);
   // Points as seen by the tree: unit directions (scaled) or raw vectors. With both signs
@@ -53,26 +51,36 @@ GroupClusters LeaderCluster(size_t count, const int64_t* asc, const uint32_t* as
   // x and −x; only a query within the cone's chord of the fold needs its mirror image too.
   // Each point carries sign · norm (the fold's sign, its norm) through the tree.
   const bool fold = scaled && both_signs;
+  // The point of rule asc[k] with norm n, and the fold's sign; the leader's query is computed
+  // by the same expression, hence bit-identical to its stored point.
+  auto direction = [&](size_t k, double n, float* out) {
+    const double* v = vec(asc[k]).data();
+    double inv = scaled ? 1.0 / n : 1.0;
+    double sign = 1.0;
+    if (fold && v[0] < 0.0) {
+      inv = -inv;
+      sign = -1.0;
+    }
+    for (size_t d = 0; d < udim; ++d) out[d] = static_cast<float>(v[d] * inv);
+    return sign;
+  };
   std::vector<float> pts;
   pts.reserve(count * udim);
   std::vector<double> signed_norm(count);
-  for (size_t i = 0; i < count; ++i) {
-    const double* v = vec(asc[i]).data();
-    const double n = norm[static_cast<size_t>(asc[i])];
-    double inv = scaled ? 1.0 / n : 1.0;
-    signed_norm[i] = n;
-    if (fold && v[0] < 0.0) {
-      inv = -inv;
-      signed_norm[i] = -n;
+  std::vector<float> query(udim);
+  {
+    // keys are in sorted order; the points are gathered in ascending (asc) order.
+    for (size_t i = 0; i < count; ++i) signed_norm[keys[i].pos] = keys[i].norm;
+    for (size_t k = 0; k < count; ++k) {
+      signed_norm[k] *= direction(k, signed_norm[k], query.data());
+      pts.insert(pts.end(), query.begin(), query.end());
     }
-    for (size_t d = 0; d < udim; ++d) pts.push_back(static_cast<float>(v[d] * inv));
   }
   // The chord of the cone on the unit sphere, inflated for float rounding; hits are re-checked.
   const double chord_sq = scaled ? 2.0 - 2.0 * cos_min : radius * radius;
   const double query_sq = static_cast<double>(static_cast<float>(chord_sq * 1.0001 + 1e-6));
-  internal::DirectionTree<float> tree(std::move(pts), dim, kLeafSize, std::move(signed_norm));
-  std::vector<char> taken(count, 0);
-  std::vector<float> query(udim);
+  internal::DirectionTree<float> tree(std::move(pts), dim, kLeafSize, std::move(signed_norm),
+                                      /*track_slots=*/false);
   // Hits clearly inside the cone (by a margin far above float rounding) are accepted from the
   // float distance, cos θ = 1 − d²/2 on unit vectors, without touching the rules again; only
   // hits near the boundary get the exact double test. Same decisions as testing all in double.
@@ -80,6 +88,7 @@ GroupClusters LeaderCluster(size_t count, const int64_t* asc, const uint32_t* as
   size_t leader = 0;
   double leader_norm = 1.0, leader_sign = 1.0;
   double mirror = 1.0;
+  int64_t found = 0;
   auto leaf_fn = [&](uint32_t begin, uint32_t end, uint32_t leaf) {
     const float* q = query.data();
     for (uint32_t slot = begin; slot < end;) {
@@ -123,33 +132,31 @@ GroupClusters LeaderCluster(size_t count, const int64_t* asc, const uint32_t* as
         continue;
       }
       taken[j] = 1;
-      out.scale.push_back(scale);
+      ++found;
+      if (scaled) scales->push_back(scale);
       tree.RemoveInLeaf(slot, leaf);
       --end;
     }
   };
   for (size_t i = 0; i < count; ++i) {
-    const uint32_t a = asc_of[i];
+    const uint32_t a = keys[i].pos;
     if (taken[a]) continue;
-    out.representatives.push_back(static_cast<uint32_t>(i));
+    leaders->push_back(static_cast<uint32_t>(i));
     taken[a] = 1;
     leader = a;
-    const uint32_t slot = tree.slot_of(a);
-    leader_norm = std::abs(tree.payload(slot));
-    leader_sign = tree.payload(slot) < 0.0 ? -1.0 : 1.0;
-    const float* p = tree.point(slot);
-    std::copy(p, p + udim, query.begin());
+    leader_norm = keys[i].norm;
+    leader_sign = direction(a, leader_norm, query.data());
     mirror = 1.0;
+    found = 0;
     tree.ForEachLeafNear(query.data(), static_cast<float>(query_sq), leaf_fn);
     const double q0 = static_cast<double>(query[0]);
     if (fold && q0 * q0 < 1.0001 * chord_sq + 1e-6) {
-      for (float& v : query) v = -v;
+      for (size_t d = 0; d < udim; ++d) query[d] = -query[d];
       mirror = -1.0;
       tree.ForEachLeafNear(query.data(), static_cast<float>(query_sq), leaf_fn);
     }
-    out.start.push_back(out.scale.size());
+    absorbed->push_back(found);
   }
-  return out;
 }
 
 absl::Status CheckRules(const IncrementalRules& rules) {
@@ -212,105 +219,64 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
 
   // Group keys: ordered map, so group indices follow the keys, not the order of R.
   const int key_size = (outputs ? l.c_size() : 0) + (options.context_band > 0.0 ? l.nu : 0);
-  std::vector<int64_t> keys(static_cast<size_t>(count) * static_cast<size_t>(key_size));
-  for (int64_t r = 0; r < count; ++r) {
-    int64_t* key = keys.data() + r * key_size;
-    int at = 0;
-    if (outputs) {
-      for (int i = 0; i < l.c_size(); ++i) {
-        key[at++] = std::llround(rules.x(l.c_offset() + i, r) / options.control_quantum);
-      }
-    }
-    if (options.context_band > 0.0) {
-      for (int i = 0; i < l.nu; ++i) {
-        key[at++] = static_cast<int64_t>(std::floor(rules.u_level(i, r) / options.context_band));
-      }
-    }
-  }
   std::map<std::vector<int64_t>, int32_t> group_of_key;
-  std::vector<int32_t> group(static_cast<size_t>(count), 0);
+  // Segment of each rule: 2 · group + quiescent (non-quiescent first inside a group).
+  std::vector<uint32_t> seg(static_cast<size_t>(count));
   if (key_size == 0) group_of_key.emplace(std::vector<int64_t>{}, 0);
-  for (int64_t r = 0; key_size > 0 && r < count; ++r) {
-    std::vector<int64_t> key(keys.begin() + r * key_size, keys.begin() + (r + 1) * key_size);
-    group_of_key.emplace(std::move(key), 0);
-  }
   {
+    std::vector<int64_t> keys(static_cast<size_t>(count) * static_cast<size_t>(key_size));
+    for (int64_t r = 0; key_size > 0 && r < count; ++r) {
+      int64_t* key = keys.data() + r * key_size;
+      int at = 0;
+      if (outputs) {
+        for (int i = 0; i < l.c_size(); ++i) {
+          key[at++] = std::llround(rules.x(l.c_offset() + i, r) / options.control_quantum);
+        }
+      }
+      if (options.context_band > 0.0) {
+        for (int i = 0; i < l.nu; ++i) {
+          key[at++] = static_cast<int64_t>(std::floor(rules.u_level(i, r) / options.context_band));
+        }
+      }
+    }
+    for (int64_t r = 0; key_size > 0 && r < count; ++r) {
+      std::vector<int64_t> key(keys.begin() + r * key_size, keys.begin() + (r + 1) * key_size);
+      group_of_key.emplace(std::move(key), 0);
+    }
     int32_t g = 0;
     for (auto& [key, id] : group_of_key) id = g++;
-  }
-  for (int64_t r = 0; key_size > 0 && r < count; ++r) {
-    std::vector<int64_t> key(keys.begin() + r * key_size, keys.begin() + (r + 1) * key_size);
-    group[static_cast<size_t>(r)] = group_of_key[key];
+    for (int64_t r = 0; r < count; ++r) {
+      int32_t group = 0;
+      if (key_size > 0) {
+        std::vector<int64_t> key(keys.begin() + r * key_size, keys.begin() + (r + 1) * key_size);
+        group = group_of_key[key];
+      }
+      const double hn = rules.x.col(r).segment(l.h_offset(), l.h_size()).norm();
+      const double cn = rules.x.col(r).segment(l.c_offset(), l.c_size()).norm();
+      const bool quiet = hn < options.eta && (outputs || cn < options.eta);
+      seg[static_cast<size_t>(r)] = 2 * static_cast<uint32_t>(group) + (quiet ? 1 : 0);
+    }
   }
   const int32_t group_count = static_cast<int32_t>(group_of_key.size());
+  const size_t seg_count = 2 * static_cast<size_t>(group_count);
 
-  // Members per group and kind; sorted by decreasing norm, ties lexicographic on X.
-  std::vector<double> norm(static_cast<size_t>(count));
-  std::vector<char> quiet(static_cast<size_t>(count));
-  for (int64_t r = 0; r < count; ++r) {
-    norm[static_cast<size_t>(r)] = rules.x.col(r).head(cmp_dim).norm();
-    const double hn = rules.x.col(r).segment(l.h_offset(), l.h_size()).norm();
-    const double cn = rules.x.col(r).segment(l.c_offset(), l.c_size()).norm();
-    quiet[static_cast<size_t>(r)] = hn < options.eta && (outputs || cn < options.eta);
-  }
-  // Packed sort keys (cache-friendly); X is compared only to break exact norm ties.
-  struct SortKey {
-    int32_t group;
-    int32_t quiet;
-    double norm;
-    int64_t rule;
-  };
-  std::vector<SortKey> keyed(static_cast<size_t>(count));
-  for (int64_t r = 0; r < count; ++r) {
-    const size_t ur = static_cast<size_t>(r);
-    keyed[ur] = SortKey{group[ur], quiet[ur], norm[ur], r};
-  }
-  std::sort(keyed.begin(), keyed.end(), [&](const SortKey& a, const SortKey& b) {
-    if (a.group != b.group) return a.group < b.group;
-    if (a.quiet != b.quiet) return a.quiet < b.quiet;
-    if (a.norm != b.norm) return a.norm > b.norm;
-    for (int d = 0; d < l.dim(); ++d) {
-      const double xa = rules.x(d, a.rule), xb = rules.x(d, b.rule);
-      if (xa != xb) return xa > xb;
-    }
-    return false;
-  });
-  // Sorted order, cut into segments of one (group, kind) each.
-  std::vector<int64_t> order(static_cast<size_t>(count));
-  std::vector<size_t> seg_begin;
-  for (size_t i = 0; i < keyed.size(); ++i) {
-    order[i] = keyed[i].rule;
-    if (i == 0 || keyed[i].group != keyed[i - 1].group || keyed[i].quiet != keyed[i - 1].quiet) {
-      seg_begin.push_back(i);
-    }
-  }
-  seg_begin.push_back(static_cast<size_t>(count));
-  keyed = {};
-  // Each segment's rules also in ascending index order (asc), and for each sorted position
-  // where its rule sits there (asc_of, relative to the segment).
-  std::vector<int64_t> asc(static_cast<size_t>(count));
-  std::vector<uint32_t> asc_of(static_cast<size_t>(count));
+  // Each segment's rules in ascending order (a counting sort by segment): asc.
+  std::vector<size_t> seg_begin(seg_count + 1, 0);
+  for (int64_t r = 0; r < count; ++r) ++seg_begin[seg[static_cast<size_t>(r)] + 1];
+  for (size_t sg = 0; sg < seg_count; ++sg) seg_begin[sg + 1] += seg_begin[sg];
+  std::vector<uint32_t> asc(static_cast<size_t>(count));
   {
-    std::vector<uint32_t> seg_of(static_cast<size_t>(count)), rank(static_cast<size_t>(count));
-    for (size_t sg = 0; sg + 1 < seg_begin.size(); ++sg) {
-      for (size_t i = seg_begin[sg]; i < seg_begin[sg + 1]; ++i) {
-        const size_t r = static_cast<size_t>(order[i]);
-        seg_of[r] = static_cast<uint32_t>(sg);
-        rank[r] = static_cast<uint32_t>(i - seg_begin[sg]);
-      }
-    }
     std::vector<size_t> next(seg_begin.begin(), seg_begin.end() - 1);
-    for (size_t r = 0; r < static_cast<size_t>(count); ++r) {
-      const size_t sg = seg_of[r];
-      const size_t k = next[sg]++;
-      asc[k] = static_cast<int64_t>(r);
-      asc_of[seg_begin[sg] + rank[r]] = static_cast<uint32_t>(k - seg_begin[sg]);
+    for (int64_t r = 0; r < count; ++r) {
+      asc[next[seg[static_cast<size_t>(r)]]++] = static_cast<uint32_t>(r);
     }
   }
+  // seg's memory (already touched) becomes the clustering's `taken` flags.
+  uint8_t* taken = reinterpret_cast<uint8_t*>(seg.data());
 
   auto vec = [&](int64_t r) { return rules.x.col(r).head(cmp_dim); };
-  // Clusters in order (group, kind, leader position); their absorbed scales, sorted per
-  // representative, concatenated.
+  // Clusters in order (group, kind, leader position), their absorbed scales concatenated in
+  // the same order (sorted per representative if kept).
   std::vector<int64_t> representative, represented;
   std::vector<uint8_t> cluster_quiet;
   std::vector<int32_t> cluster_group;
@@ -318,30 +284,54 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
   std::vector<int64_t> scale_offsets(1, 0);
   scales.reserve(static_cast<size_t>(count));
   int64_t quiescent_rules = 0;
-  for (size_t sg = 0; sg + 1 < seg_begin.size(); ++sg) {
+  std::vector<SortKey> keyed;
+  std::vector<uint32_t> leaders;
+  std::vector<int64_t> absorbed;
+  for (size_t sg = 0; sg < seg_count; ++sg) {
     const size_t begin = seg_begin[sg], end = seg_begin[sg + 1];
-    const int64_t* members = order.data() + begin;
-    const size_t ub = static_cast<size_t>(members[0]);
-    const bool q = quiet[ub] != 0;
-    if (q) quiescent_rules += static_cast<int64_t>(end - begin);
-    GroupClusters part = LeaderCluster(end - begin, asc.data() + begin, asc_of.data() + begin,
-                                       cmp_dim, vec, norm, /*scaled=*/!q,
-                                       !options.positive_scale_only, options.epsilon, options.eta);
-    const size_t k = part.representatives.size();
-    for (size_t c = 0; c < k; ++c) {
-      representative.push_back(members[part.representatives[c]]);
-      represented.push_back(1 + static_cast<int64_t>(part.start[c + 1] - part.start[c]));
-      cluster_quiet.push_back(q ? 1 : 0);
-      cluster_group.push_back(group[ub]);
-      if (!q) {
-        auto first = part.scale.begin() + static_cast<std::ptrdiff_t>(part.start[c]);
-        auto last = part.scale.begin() + static_cast<std::ptrdiff_t>(part.start[c + 1]);
-        if (options.keep_scales) std::sort(first, last);
-        scales.insert(scales.end(), first, last);
+    if (begin == end) continue;
+    const size_t n = end - begin;
+    const uint32_t* members = asc.data() + begin;
+    const bool q = (sg & 1) != 0;
+    if (q) quiescent_rules += static_cast<int64_t>(n);
+    // Sorted by decreasing norm, ties lexicographic on X (decreasing), then by index (exact
+    // duplicates: interchangeable, but the choice is fixed).
+    keyed.clear();
+    keyed.reserve(n);
+    for (size_t k = 0; k < n; ++k) {
+      keyed.push_back(SortKey{vec(members[k]).norm(), static_cast<uint32_t>(k)});
+    }
+    std::sort(keyed.begin(), keyed.end(), [&](const SortKey& a, const SortKey& b) {
+      if (a.norm != b.norm) return a.norm > b.norm;
+      const int64_t ra = members[a.pos], rb = members[b.pos];
+      for (int d = 0; d < l.dim(); ++d) {
+        const double xa = rules.x(d, ra), xb = rules.x(d, rb);
+        if (xa != xb) return xa > xb;
       }
-      scale_offsets.push_back(static_cast<int64_t>(scales.size()));
+      return a.pos < b.pos;
+    });
+    std::fill(taken, taken + n, uint8_t{0});
+    leaders.clear();
+    absorbed.clear();
+    const size_t scales_before = scales.size();
+    LeaderCluster(n, members, keyed.data(), cmp_dim, vec, /*scaled=*/!q,
+                  !options.positive_scale_only, options.epsilon, options.eta, taken, &leaders,
+                  &absorbed, &scales);
+    size_t at = scales_before;
+    for (size_t c = 0; c < leaders.size(); ++c) {
+      representative.push_back(members[keyed[leaders[c]].pos]);
+      represented.push_back(1 + absorbed[c]);
+      cluster_quiet.push_back(q ? 1 : 0);
+      cluster_group.push_back(static_cast<int32_t>(sg / 2));
+      if (!q) {
+        const auto first = scales.begin() + static_cast<std::ptrdiff_t>(at);
+        at += static_cast<size_t>(absorbed[c]);
+        if (options.keep_scales) std::sort(first, scales.begin() + static_cast<std::ptrdiff_t>(at));
+      }
+      scale_offsets.push_back(static_cast<int64_t>(at));
     }
   }
+  keyed = {};
 
   FractalRuleSet set;
   set.layout = l;
@@ -370,7 +360,7 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
   set.scale_offsets = std::move(scale_offsets);
   double dimension = std::numeric_limits<double>::quiet_NaN();
   if (!options.keep_scales) {
-    dimension = DimensionFromScales(set.scales).dimension;
+    dimension = DimensionOfScalesInPlace(&set.scales);
     set.scales = {};
     std::fill(set.scale_offsets.begin(), set.scale_offsets.end(), 0);
   }

@@ -58,12 +58,11 @@ void BoundingBox(const Real* p, uint32_t count, int dim, Real* box) {
 
 template <typename Real>
 DirectionTree<Real>::DirectionTree(std::vector<Real> points, int dim, int leaf_size,
-                                   std::vector<double> payload)
+                                   std::vector<double> payload, bool track_slots)
     : dim_(dim), coords_(std::move(points)), payload_(std::move(payload)) {
   assert(dim >= 1 && leaf_size >= 1);
   const size_t count = coords_.size() / static_cast<size_t>(dim);
   ids_.resize(count);
-  slots_.resize(count);
   std::iota(ids_.begin(), ids_.end(), 0u);
   if (count == 0) return;
   nodes_.reserve(2 * (count / static_cast<size_t>(leaf_size)) + 3);
@@ -72,7 +71,10 @@ DirectionTree<Real>::DirectionTree(std::vector<Real> points, int dim, int leaf_s
   box_.resize(2 * static_cast<size_t>(dim));
   BoundingBox(coords_.data(), static_cast<uint32_t>(count), dim_, box_.data());
   Build(0, leaf_size, 0);
-  for (uint32_t s = 0; s < count; ++s) slots_[ids_[s]] = s;
+  if (track_slots) {
+    slots_.resize(count);
+    for (uint32_t s = 0; s < count; ++s) slots_[ids_[s]] = s;
+  }
 }
 
 template <typename Real>

@@ -25,12 +25,14 @@ class DirectionTree {
   DirectionTree() = default;
   // points: count × dim, row-major (taken over); point i gets id i. leaf_size >= 1.
   // payload (empty or one value per point, taken over) travels with its point: payload(slot).
+  // track_slots = false saves 4 bytes a point (τ's 10⁶-point trees): slot_of is then unusable.
   DirectionTree(std::vector<Real> points, int dim, int leaf_size,
-                std::vector<double> payload = {});
+                std::vector<double> payload = {}, bool track_slots = true);
 
   int dim() const { return dim_; }
   size_t size() const { return ids_.size(); }
-  // Slot s (tree order) holds point id(s) with coordinates point(s); slot_of(id) inverts it.
+  // Slot s (tree order) holds point id(s) with coordinates point(s); slot_of(id) inverts it
+  // (only if built with track_slots).
   const Real* point(uint32_t slot) const { return &coords_[static_cast<size_t>(slot) * dim_]; }
   uint32_t id(uint32_t slot) const { return ids_[slot]; }
   uint32_t slot_of(uint32_t id) const { return slots_[id]; }
@@ -72,7 +74,7 @@ class DirectionTree {
   int dim_ = 0;
   std::vector<Real> coords_;  // size × dim, tree order
   std::vector<uint32_t> ids_;
-  std::vector<uint32_t> slots_;
+  std::vector<uint32_t> slots_;  // empty unless track_slots
   std::vector<double> payload_;
   std::vector<Node> nodes_;
   std::vector<Real> box_;     // per node: lo[dim], hi[dim]
@@ -157,8 +159,10 @@ inline void DirectionTree<Real>::SwapSlots(uint32_t a, uint32_t b) {
     payload_[a] = payload_[b];
     payload_[b] = t;
   }
-  slots_[ib] = a;
-  slots_[ia] = b;
+  if (!slots_.empty()) {
+    slots_[ib] = a;
+    slots_[ia] = b;
+  }
 }
 
 extern template class DirectionTree<float>;
