@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cassert>
+#include <cstring>
 #include <limits>
 #include <numeric>
+#include <type_traits>
 #include <utility>
 
 namespace fmpc::internal {
@@ -54,6 +56,87 @@ void BoundingBox(const Real* p, uint32_t count, int dim, Real* box) {
   }
 }
 
+// Four floats in one SSE-sized register (GCC/Clang vector extension; plain code elsewhere).
+typedef float Float4 __attribute__((vector_size(16)));
+
+inline Float4 Load4(const float* p) {
+  Float4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void Store4(float* p, Float4 v) { std::memcpy(p, &v, sizeof v); }
+inline Float4 Min4(Float4 a, Float4 b) { return a < b ? a : b; }
+inline Float4 Max4(Float4 a, Float4 b) { return a > b ? a : b; }
+
+// The partition pass of Build for float rows of 4 ≤ dim ≤ 8 coordinates: rows [begin, end)
+// with row[axis] < cut move to the front (Hoare; the same moves as the generic loop), and the
+// exact boxes of both sides are accumulated on the way, in registers: a row is two overlapping
+// four-float loads, [0, 4) and [dim − 4, dim). Returns the first row of the right side; writes
+// lo[dim], hi[dim] of each side to left_box / right_box.
+uint32_t PartitionFloatRows(float* coords, uint32_t* ids, double* payload, int dim,
+                            uint32_t begin, uint32_t end, size_t axis, float cut,
+                            float* left_box, float* right_box) {
+  const size_t udim = static_cast<size_t>(dim);
+  const size_t tail = udim - 4;
+  const float inf = std::numeric_limits<float>::infinity();
+  const Float4 pos_inf = {inf, inf, inf, inf};
+  const Float4 neg_inf = -pos_inf;
+  Float4 l_lo_a = pos_inf, l_lo_b = pos_inf, l_hi_a = neg_inf, l_hi_b = neg_inf;
+  Float4 r_lo_a = pos_inf, r_lo_b = pos_inf, r_hi_a = neg_inf, r_hi_b = neg_inf;
+  auto row = [&](uint32_t s) { return coords + static_cast<size_t>(s) * udim; };
+  auto add_left = [&](Float4 a, Float4 b) {
+    l_lo_a = Min4(l_lo_a, a);
+    l_hi_a = Max4(l_hi_a, a);
+    l_lo_b = Min4(l_lo_b, b);
+    l_hi_b = Max4(l_hi_b, b);
+  };
+  auto add_right = [&](Float4 a, Float4 b) {
+    r_lo_a = Min4(r_lo_a, a);
+    r_hi_a = Max4(r_hi_a, a);
+    r_lo_b = Min4(r_lo_b, b);
+    r_hi_b = Max4(r_hi_b, b);
+  };
+  uint32_t i = begin, j = end;
+  while (true) {
+    while (i < j && row(i)[axis] < cut) {
+      add_left(Load4(row(i)), Load4(row(i) + tail));
+      ++i;
+    }
+    while (i < j && !(row(j - 1)[axis] < cut)) {
+      add_right(Load4(row(j - 1)), Load4(row(j - 1) + tail));
+      --j;
+    }
+    if (i >= j) break;
+    float* pa = row(i);
+    float* pb = row(j - 1);
+    const Float4 a0 = Load4(pa), a1 = Load4(pa + tail);
+    const Float4 b0 = Load4(pb), b1 = Load4(pb + tail);
+    // Overlapping stores write equal values to the shared coordinates.
+    Store4(pa, b0);
+    Store4(pa + tail, b1);
+    Store4(pb, a0);
+    Store4(pb + tail, a1);
+    std::swap(ids[i], ids[j - 1]);
+    if (payload != nullptr) std::swap(payload[i], payload[j - 1]);
+    add_left(b0, b1);
+    add_right(a0, a1);
+    ++i;
+    --j;
+  }
+  auto store_box = [&](Float4 lo_a, Float4 lo_b, Float4 hi_a, Float4 hi_b, float* box) {
+    float lo[8], hi[8];
+    Store4(lo, lo_a);
+    Store4(lo + tail, lo_b);
+    Store4(hi, hi_a);
+    Store4(hi + tail, hi_b);
+    std::copy(lo, lo + udim, box);
+    std::copy(hi, hi + udim, box + udim);
+  };
+  store_box(l_lo_a, l_lo_b, l_hi_a, l_hi_b, left_box);
+  store_box(r_lo_a, r_lo_b, r_hi_a, r_hi_b, right_box);
+  return i;
+}
+
 }  // namespace
 
 template <typename Real>
@@ -92,6 +175,17 @@ void DirectionTree<Real>::Build(int32_t n, int leaf_size, int depth) {
     if (hi[d] - lo[d] > hi[axis] - lo[axis]) axis = d;
   }
   const Real cut = lo[axis] + (hi[axis] - lo[axis]) / 2;
+  if constexpr (std::is_same_v<Real, float>) {
+    if (dim >= 4 && dim <= 8) {
+      float lb[16], rb[16];
+      const uint32_t mid =
+          PartitionFloatRows(coords_.data(), ids_.data(), payload_.empty() ? nullptr : payload_.data(),
+                             dim_, begin, end, axis, cut, lb, rb);
+      if (mid == begin || mid == end) return;  // all equal up to rounding: keep as a leaf
+      Split(n, mid, lb, rb, leaf_size, depth);
+      return;
+    }
+  }
   // In-place partition of the rows (< cut to the left) that also accumulates both children's
   // boxes, so that each level costs one pass over the points.
   constexpr size_t kFused = 16;
@@ -136,19 +230,29 @@ void DirectionTree<Real>::Build(int32_t n, int leaf_size, int depth) {
   }
   const uint32_t mid = i;
   if (mid == begin || mid == end) return;  // all equal up to rounding: keep as a leaf
+  Split(n, mid, fused ? lb : nullptr, fused ? rb : nullptr, leaf_size, depth);
+}
+
+template <typename Real>
+void DirectionTree<Real>::Split(int32_t n, uint32_t mid, const Real* left_box,
+                                const Real* right_box, int leaf_size, int depth) {
+  const size_t dim = static_cast<size_t>(dim_);
+  const uint32_t begin = nodes_[static_cast<size_t>(n)].begin;
+  const uint32_t end = nodes_[static_cast<size_t>(n)].end;
   const int32_t left = static_cast<int32_t>(nodes_.size());
   nodes_[static_cast<size_t>(n)].left = left;
   nodes_.push_back(Node{begin, mid, mid - begin, -1, n});
   nodes_.push_back(Node{mid, end, end - mid, -1, n});
   box_.resize(nodes_.size() * 2 * dim);
-  Real* left_box = &box_[static_cast<size_t>(left) * 2 * dim];
-  Real* right_box = left_box + 2 * dim;
-  if (fused) {
-    std::copy(lb, lb + 2 * dim, left_box);
-    std::copy(rb, rb + 2 * dim, right_box);
+  Real* lbox = &box_[static_cast<size_t>(left) * 2 * dim];
+  Real* rbox = lbox + 2 * dim;
+  if (left_box != nullptr) {
+    std::copy(left_box, left_box + 2 * dim, lbox);
+    std::copy(right_box, right_box + 2 * dim, rbox);
   } else {
-    BoundingBox(row(begin), mid - begin, dim_, left_box);
-    BoundingBox(row(mid), end - mid, dim_, right_box);
+    const Real* rows = coords_.data();
+    BoundingBox(rows + static_cast<size_t>(begin) * dim, mid - begin, dim_, lbox);
+    BoundingBox(rows + static_cast<size_t>(mid) * dim, end - mid, dim_, rbox);
   }
   Build(left, leaf_size, depth + 1);
   Build(left + 1, leaf_size, depth + 1);

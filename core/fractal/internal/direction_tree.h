@@ -67,6 +67,10 @@ class DirectionTree {
     int32_t parent;
   };
   void Build(int32_t node, int leaf_size, int depth);
+  // Makes the children [begin, mid) and [mid, end) of `node` with the given boxes (lo, hi each;
+  // null: computed here) and builds them.
+  void Split(int32_t node, uint32_t mid, const Real* left_box, const Real* right_box,
+             int leaf_size, int depth);
   void SwapSlots(uint32_t a, uint32_t b);
   Real BoxDistance(int32_t node, const Real* q, int dims) const;
   bool BoxMissesSlab(int32_t node, int near_dims, const Real* slab_lo, const Real* slab_hi) const;
