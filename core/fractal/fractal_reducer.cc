@@ -91,6 +91,7 @@ void LeaderCluster(size_t count, const uint32_t* asc, const SortKey* keys, int d
   int64_t found = 0;
   auto leaf_fn = [&](uint32_t begin, uint32_t end, uint32_t leaf) {
     const float* q = query.data();
+    const uint32_t live_before = end - begin;
     for (uint32_t slot = begin; slot < end;) {
       const uint32_t j = tree.id(slot);
       const float* pj = tree.point(slot);
@@ -100,7 +101,7 @@ void LeaderCluster(size_t count, const uint32_t* asc, const SortKey* keys, int d
         d2 += diff * diff;
       }
       if (j == leader) {  // the leader itself: leaves the tree, owns its cluster
-        tree.RemoveInLeaf(slot, leaf);
+        tree.RemoveInLeafDeferred(slot, leaf);
         --end;
         continue;
       }
@@ -134,9 +135,10 @@ void LeaderCluster(size_t count, const uint32_t* asc, const SortKey* keys, int d
       taken[j] = 1;
       ++found;
       if (scaled) scales->push_back(scale);
-      tree.RemoveInLeaf(slot, leaf);
+      tree.RemoveInLeafDeferred(slot, leaf);
       --end;
     }
+    tree.PropagateRemovals(leaf, live_before - (end - begin));
   };
   for (size_t i = 0; i < count; ++i) {
     const uint32_t a = keys[i].pos;

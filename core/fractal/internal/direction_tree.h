@@ -55,6 +55,12 @@ class DirectionTree {
   // Removes live slot `slot` of leaf `leaf_index`: the leaf's last live point moves into `slot`
   // (so a caller scanning the leaf must re-examine `slot`), and ancestors' live counts drop.
   void RemoveInLeaf(uint32_t slot, uint32_t leaf_index);
+  // The same, but only the leaf's own live count drops: the caller then calls
+  // PropagateRemovals(leaf_index, removed) once for the `removed` points it took from that leaf
+  // (before the next query, e.g. at the end of its leaf callback) — one walk up the tree per
+  // leaf instead of one per point.
+  void RemoveInLeafDeferred(uint32_t slot, uint32_t leaf_index);
+  void PropagateRemovals(uint32_t leaf_index, uint32_t removed);
   // Number of live points.
   size_t live() const { return nodes_.empty() ? 0 : nodes_[0].live; }
 
@@ -143,6 +149,22 @@ inline void DirectionTree<Real>::RemoveInLeaf(uint32_t slot, uint32_t leaf_index
   for (int32_t n = static_cast<int32_t>(leaf_index); n >= 0;
        n = nodes_[static_cast<size_t>(n)].parent) {
     --nodes_[static_cast<size_t>(n)].live;
+  }
+}
+
+template <typename Real>
+inline void DirectionTree<Real>::RemoveInLeafDeferred(uint32_t slot, uint32_t leaf_index) {
+  Node& leaf = nodes_[leaf_index];
+  const uint32_t last = leaf.begin + leaf.live - 1;
+  if (slot != last) SwapSlots(slot, last);
+  --leaf.live;
+}
+
+template <typename Real>
+inline void DirectionTree<Real>::PropagateRemovals(uint32_t leaf_index, uint32_t removed) {
+  if (removed == 0) return;
+  for (int32_t n = nodes_[leaf_index].parent; n >= 0; n = nodes_[static_cast<size_t>(n)].parent) {
+    nodes_[static_cast<size_t>(n)].live -= removed;
   }
 }
 

@@ -81,7 +81,12 @@ TEST(DirectionTree, RadiusQueriesFindExactlyThePointsInTheBall) {
   }
 }
 
-TEST(DirectionTree, RemovedPointsAreNeverVisitedAgain) {
+// Both removal flavours: immediate (RemoveInLeaf) and deferred (RemoveInLeafDeferred, then one
+// PropagateRemovals per leaf visit, as τ does).
+class DirectionTreeRemoval : public ::testing::TestWithParam<bool> {};
+
+TEST_P(DirectionTreeRemoval, RemovedPointsAreNeverVisitedAgain) {
+  const bool deferred = GetParam();
   const int dim = 4;
   const std::vector<double> pts = UnitPoints(2000, dim, 5u);
   DirectionTree<double> tree(pts, dim, 16);
@@ -94,6 +99,7 @@ TEST(DirectionTree, RemovedPointsAreNeverVisitedAgain) {
     const std::vector<uint32_t> expect = Brute(pts, dim, q.data(), r2, removed);
     std::vector<uint32_t> got;
     tree.ForEachLeafNear(q.data(), r2, [&](uint32_t b, uint32_t e, uint32_t leaf) {
+      const uint32_t before = e - b;
       for (uint32_t s = b; s < e;) {
         double d2 = 0.0;
         for (int d = 0; d < dim; ++d) {
@@ -103,12 +109,17 @@ TEST(DirectionTree, RemovedPointsAreNeverVisitedAgain) {
         if (d2 <= r2) {
           got.push_back(tree.id(s));
           removed[tree.id(s)] = 1;
-          tree.RemoveInLeaf(s, leaf);
+          if (deferred) {
+            tree.RemoveInLeafDeferred(s, leaf);
+          } else {
+            tree.RemoveInLeaf(s, leaf);
+          }
           --e;
         } else {
           ++s;
         }
       }
+      if (deferred) tree.PropagateRemovals(leaf, before - (e - b));
     });
     std::sort(got.begin(), got.end());
     EXPECT_EQ(got, expect) << "query " << k;
@@ -126,6 +137,7 @@ TEST(DirectionTree, RemovedPointsAreNeverVisitedAgain) {
   });
   EXPECT_EQ(visited, left);
 }
+INSTANTIATE_TEST_SUITE_P(ImmediateAndDeferred, DirectionTreeRemoval, ::testing::Bool());
 
 TEST(DirectionTree, IdenticalPointsAndFloatStorage) {
   std::vector<float> same(500 * 3, 0.5f);
