@@ -12,9 +12,12 @@
 #include "absl/strings/str_cat.h"
 #include "core/autodiff/jet.h"
 #include "core/base/status_macros.h"
+#include "core/fractal/internal/float4.h"
 
 namespace fmpc {
 namespace {
+
+constexpr int FractalChiScanMaxDim() { return 64; }
 
 // Trapezoid: 1 up to core, linear to 0 at support.
 template <typename T>
@@ -101,6 +104,9 @@ std::vector<T>& ScalarScratch(int which) {
   thread_local std::vector<T> buffers[3];
   return buffers[which];
 }
+
+// Leaf size of the groups of χ's cap scan.
+constexpr int kCapLeafSize = 16;
 
 // Leaf size of χ's direction index (small sets: short leaves, tight boxes).
 constexpr int kChiLeafSize = 32;
@@ -226,6 +232,7 @@ absl::StatusOr<FractalChi> FractalChi::Create(FractalRuleSet set_in, const ChiOp
     const double support = o.support;
     chi.support_chord_sq_ = (2.0 - 2.0 * std::sqrt(1.0 - support * support)) * (1.0 + 1e-6) + 1e-12;
   }
+  if (chi.unit_.cols() <= kScanMax && chi.p_ <= kScanMaxDim) chi.BuildCaps();
   if (o.context_width > 0.0 && l.nu == 1) {
     const Eigen::Index a = chi.level_.cols();
     chi.by_level_.resize(static_cast<size_t>(a));
@@ -261,6 +268,70 @@ absl::StatusOr<FractalChi> FractalChi::Create(FractalRuleSet set_in, const ChiOp
   return chi;
 }
 
+void FractalChi::BuildCaps() {
+  const size_t pu = static_cast<size_t>(p_);
+  const size_t a = static_cast<size_t>(unit_.cols());
+  // Groups: the leaves of a k-d tree over the folded unit directions (compact in angle).
+  std::vector<double> pts(a * pu);
+  for (size_t j = 0; j < a; ++j) {
+    const Eigen::Index jj = static_cast<Eigen::Index>(j);
+    const double flip = unit_(0, jj) < 0.0 ? -1.0 : 1.0;
+    for (size_t i = 0; i < pu; ++i) pts[j * pu + i] = flip * unit_(static_cast<Eigen::Index>(i), jj);
+  }
+  const internal::DirectionTree<double> groups(pts, p_, kCapLeafSize);
+  std::vector<std::pair<uint32_t, uint32_t>> leaves;
+  groups.ForEachLeaf([&](uint32_t b, uint32_t e) { leaves.emplace_back(b, e); });
+  // Members in slot order, each group padded to a multiple of four.
+  cap_begin_.clear();
+  scan_id_.clear();
+  for (const auto& [b, e] : leaves) {
+    cap_begin_.push_back(static_cast<uint32_t>(scan_id_.size()));
+    for (uint32_t slot = b; slot < e; ++slot) scan_id_.push_back(groups.id(slot));
+    while (scan_id_.size() % 4 != 0) scan_id_.push_back(UINT32_MAX);
+  }
+  cap_begin_.push_back(static_cast<uint32_t>(scan_id_.size()));
+  scan_stride_ = scan_id_.size();
+  scan_unit_.assign(pu * scan_stride_, 0.0f);
+  for (size_t k = 0; k < scan_stride_; ++k) {
+    if (scan_id_[k] == UINT32_MAX) continue;
+    for (size_t i = 0; i < pu; ++i) {
+      scan_unit_[i * scan_stride_ + k] = static_cast<float>(
+          unit_(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(scan_id_[k])));
+    }
+  }
+  // Caps: centre line c_g and the angle R_g of its farthest member. A member within angle θ of
+  // q̂ (up to sign) needs angle(q̂, c_g) ≤ R_g + θ: groups with |⟨q̂, c_g⟩| below the cosine of
+  // that (less margins far above float rounding) are skipped. Pads are never visited.
+  const size_t groups_count = leaves.size();
+  cap_stride_ = (groups_count + 3) / 4 * 4;
+  cap_centre_.assign(pu * cap_stride_, 0.0f);
+  cap_min_cos2_.assign(cap_stride_, 4.0f);
+  const double theta = std::acos(std::max(-1.0, 1.0 - 0.5 * support_chord_sq_));
+  for (size_t g = 0; g < groups_count; ++g) {
+    Eigen::VectorXd c = Eigen::VectorXd::Zero(p_);
+    for (uint32_t slot = leaves[g].first; slot < leaves[g].second; ++slot) {
+      c += Eigen::Map<const Eigen::VectorXd>(groups.point(slot), p_);
+    }
+    const double cn = c.norm();
+    double reach = 0.5 * M_PI;  // an empty or degenerate centre: visit always
+    if (cn > 0.0) {
+      c /= cn;
+      double r = 0.0;
+      for (uint32_t slot = leaves[g].first; slot < leaves[g].second; ++slot) {
+        const double cs = std::abs(c.dot(Eigen::Map<const Eigen::VectorXd>(groups.point(slot), p_)));
+        r = std::max(r, std::acos(std::min(1.0, cs)));
+      }
+      reach = r + theta + 1e-3;
+    }
+    for (size_t i = 0; i < pu; ++i) {
+      cap_centre_[i * cap_stride_ + g] = static_cast<float>(c[static_cast<Eigen::Index>(i)]);
+    }
+    const double min_cos = reach < 0.5 * M_PI ? std::cos(reach) - 1e-5 : 0.0;
+    cap_min_cos2_[g] = min_cos > 0.0 ? static_cast<float>(min_cos * min_cos) : -1.0f;
+  }
+  cap_chord_sq_ = support_chord_sq_;
+}
+
 void FractalChi::FitAtLevel(const double* level, double* theta, double* mass) const {
   const int ny = set_.layout.ny, nu = set_.layout.nu;
   const int h_size = set_.layout.h_size();
@@ -294,6 +365,48 @@ double FractalChi::Cosine(const double* qhat, Eigen::Index s) const {
   return cs;
 }
 
+template <int kP>
+void FractalChi::ScanCapsFixed(const float* q, float min_cos2, std::vector<uint32_t>* ids) const {
+  using internal::Float4;
+  const int p = kP > 0 ? kP : p_;
+  Float4 q4[FractalChiScanMaxDim()];
+  for (int i = 0; i < p; ++i) q4[i] = internal::Broadcast4(q[i]);
+  auto cos4 = [&](const float* u, size_t stride, size_t s) {
+    Float4 acc = q4[0] * internal::Load4(u + s);
+    for (int i = 1; i < p; ++i) acc += q4[i] * internal::Load4(u + static_cast<size_t>(i) * stride + s);
+    return acc * acc;
+  };
+  const Float4 member_min = internal::Broadcast4(min_cos2);
+  for (size_t g0 = 0; g0 < cap_stride_; g0 += 4) {
+    const Float4 cg = cos4(cap_centre_.data(), cap_stride_, g0);
+    const internal::Int4 visit = cg >= internal::Load4(&cap_min_cos2_[g0]);
+    if (!internal::Any4(visit)) continue;
+    for (size_t k = 0; k < 4; ++k) {
+      if (visit[k] == 0) continue;
+      const size_t g = g0 + k;
+      for (size_t s = cap_begin_[g]; s < cap_begin_[g + 1]; s += 4) {
+        const Float4 c2 = cos4(scan_unit_.data(), scan_stride_, s);
+        if (!internal::Any4(c2 >= member_min)) continue;
+        for (size_t m = 0; m < 4; ++m) {
+          if (c2[m] >= min_cos2 && scan_id_[s + m] != UINT32_MAX) ids->push_back(scan_id_[s + m]);
+        }
+      }
+    }
+  }
+}
+
+void FractalChi::ScanCaps(const float* q, float min_cos2, std::vector<uint32_t>* ids) const {
+  switch (p_) {
+    case 3: return ScanCapsFixed<3>(q, min_cos2, ids);
+    case 4: return ScanCapsFixed<4>(q, min_cos2, ids);
+    case 5: return ScanCapsFixed<5>(q, min_cos2, ids);
+    case 6: return ScanCapsFixed<6>(q, min_cos2, ids);
+    case 7: return ScanCapsFixed<7>(q, min_cos2, ids);
+    case 8: return ScanCapsFixed<8>(q, min_cos2, ids);
+    default: return ScanCapsFixed<0>(q, min_cos2, ids);
+  }
+}
+
 void FractalChi::Candidates(const double* qhat, double radius_sq, const double* level,
                             std::vector<uint32_t>* ids) const {
   ids->clear();
@@ -325,6 +438,22 @@ void FractalChi::Candidates(const double* qhat, double radius_sq, const double* 
       slab_lo[i] = level[i] - w;
       slab_hi[i] = level[i] + w;
     }
+  }
+  if (!cap_begin_.empty() && radius_sq == cap_chord_sq_) {
+    // |cos θ| ≥ 1 − r²/2 on the folded sphere, less a margin far above float rounding (a
+    // superset, like the tree's; the context box is left to the caller's exact kernel).
+    const float min_cos = static_cast<float>(1.0 - 0.5 * radius_sq - 1e-4);
+    float qf32[kScanMaxDim];
+    for (int i = 0; i < p_; ++i) qf32[i] = static_cast<float>(qhat[i]);
+    ScanCaps(qf32, min_cos * min_cos, ids);
+    // Ascending, as the sums need (a handful of ids: insertion sort).
+    for (size_t i = 1; i < ids->size(); ++i) {
+      const uint32_t v = (*ids)[i];
+      size_t j = i;
+      for (; j > 0 && (*ids)[j - 1] > v; --j) (*ids)[j] = (*ids)[j - 1];
+      (*ids)[j] = v;
+    }
+    return;
   }
   const bool all = radius_sq >= 1.0;  // slab only: one query, no direction bound
   const double r2 = all ? std::numeric_limits<double>::infinity() : radius_sq;

@@ -139,6 +139,12 @@ class FractalChi {
   // every representative the kernel admits.
   void Candidates(const double* qhat, double radius_sq, const double* level,
                   std::vector<uint32_t>* ids) const;
+  // The cap scan behind Candidates (see scan_unit_): appends, unordered, every member with
+  // float ⟨q, k̂_s⟩² ≥ min_cos2 of the groups that can hold one.
+  void BuildCaps();
+  void ScanCaps(const float* q, float min_cos2, std::vector<uint32_t>* ids) const;
+  template <int kP>
+  void ScanCapsFixed(const float* q, float min_cos2, std::vector<uint32_t>* ids) const;
 
   FractalRuleSet set_;
   ChiOptions options_;
@@ -165,6 +171,24 @@ class FractalChi {
   // With a context kernel the index points are [k̂_s | ū_s], so that the kernel's box prunes too.
   internal::DirectionTree<double> index_;
   bool fold_ = false;
+  // Small sets (at most kScanMax representatives, p ≤ kScanMaxDim): the candidate search is a
+  // one-level cap tree on lines (directions up to sign) instead: the index's leaves are groups,
+  // each with a centre line c_g and the cosine bound below which no member can be within the
+  // support of q̂ (triangle inequality of the angle between lines); the surviving groups'
+  // members are scanned as float cosines, four at a time. Fewer operations than the tree's node
+  // tests and leaf scans at |S| ≈ 500. Float data, dimension-major, zero-padded to multiples of
+  // four: members in index slot order (each group starting at a multiple of four), centres.
+  static constexpr int kScanMax = 4096;
+  static constexpr int kScanMaxDim = 64;  // = FractalChiScanMaxDim() in the .cc
+  std::vector<float> scan_unit_;          // p × scan_stride_
+  std::vector<uint32_t> scan_id_;         // scan_stride_: representative, or UINT32_MAX (pad)
+  size_t scan_stride_ = 0;
+  std::vector<float> cap_centre_;         // p × cap_stride_
+  std::vector<float> cap_min_cos2_;       // cap_stride_: visit if ⟨q̂, c_g⟩² ≥ it (pads: 4)
+  std::vector<uint32_t> cap_begin_;       // groups + 1: member range [begin, next begin)
+  size_t cap_stride_ = 0;
+  double cap_chord_sq_ = -1.0;            // the candidate radius the bounds were made for
+
   // Context on one input (kLocalLinear's scan): representatives sorted by level, their levels
   // and unit directions in that order.
   std::vector<uint32_t> by_level_;

@@ -8,6 +8,8 @@
 #include <type_traits>
 #include <utility>
 
+#include "core/fractal/internal/float4.h"
+
 namespace fmpc::internal {
 namespace {
 
@@ -55,18 +57,6 @@ void BoundingBox(const Real* p, uint32_t count, int dim, Real* box) {
     }
   }
 }
-
-// Four floats in one SSE-sized register (GCC/Clang vector extension; plain code elsewhere).
-typedef float Float4 __attribute__((vector_size(16)));
-
-inline Float4 Load4(const float* p) {
-  Float4 v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-inline void Store4(float* p, Float4 v) { std::memcpy(p, &v, sizeof v); }
-inline Float4 Min4(Float4 a, Float4 b) { return a < b ? a : b; }
-inline Float4 Max4(Float4 a, Float4 b) { return a > b ? a : b; }
 
 // The partition pass of Build for float rows of 4 ≤ dim ≤ 8 coordinates: rows [begin, end)
 // with row[axis] < cut move to the front (Hoare; the same moves as the generic loop), and the

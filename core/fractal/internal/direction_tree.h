@@ -63,6 +63,13 @@ class DirectionTree {
   void PropagateRemovals(uint32_t leaf_index, uint32_t removed);
   // Number of live points.
   size_t live() const { return nodes_.empty() ? 0 : nodes_[0].live; }
+  // Calls leaf(begin, end) for every leaf's slots (live or not), in slot order.
+  template <typename LeafFn>
+  void ForEachLeaf(LeafFn&& leaf) const {
+    for (const Node& node : nodes_) {
+      if (node.left < 0) leaf(node.begin, node.end);
+    }
+  }
 
  private:
   static constexpr int kMaxDepth = 120;
