@@ -62,27 +62,40 @@ bool SameHistory(const History& a, const History& b) {
          a.u.cols() == b.u.cols() && a.y == b.y && a.u == b.u;
 }
 
-// One CVODES integrator with nx + nu sensitivities, reused over the segments of one call.
+// One CVODES integrator, reused over the segments of one call. With sensitivities, a segment
+// integrates k "carried" sensitivity vectors (started at the columns the caller gives, through
+// dummy parameters the right-hand side never reads, so their equation is ṡ = ∂f/∂x · s) and nu
+// input sensitivities (started at zero, ṡ = ∂f/∂x · s + ∂f/∂u). k may change from segment to
+// segment (CVODES' sensitivity memory is then re-allocated).
 class SegmentIntegrator {
  public:
   static absl::StatusOr<SegmentIntegrator> Create(const PlantModel& model,
                                                   const PhysicalModelPredictorOptions& o,
                                                   bool sensitivities);
 
-  // Integrates over one sample from x with input u held. With sensitivities, fills
-  // phi (nx × nx) and gamma (nx × nu).
+  // Integrates over one sample from x with input u held. With sensitivities (`carried` not
+  // null, nx × k with k ≤ max_carried()), fills sens_end (nx × (k + nu)): the carried columns
+  // propagated to the end of the sample, then the nu input vectors, which start at
+  // `input_start` (nx × nu; null: zero) and are forced by ∂f/∂u.
   absl::Status Step(const Eigen::VectorXd& x, const Eigen::VectorXd& u, const Eigen::VectorXd& d,
-                    double ts, Eigen::VectorXd* x_end, Eigen::MatrixXd* phi,
-                    Eigen::MatrixXd* gamma);
+                    double ts, const Eigen::MatrixXd* carried, const Eigen::MatrixXd* input_start,
+                    Eigen::VectorXd* x_end, Eigen::MatrixXd* sens_end);
+
+  int max_carried() const { return static_cast<int>(p_.size()) - nu_; }
+  long steps() const { return steps_; }  // CVODES steps over every Step so far
 
  private:
   SegmentIntegrator() = default;
   absl::Status Flag(int flag, const char* what) const;
+  // (Re)initializes CVODES' sensitivity module for `count` vectors, the first count − nu on
+  // dummy parameters, the last nu on the input.
+  int InitSensitivities(void* mem, int count);
 
   const PlantModel* model_ = nullptr;
   PhysicalModelPredictorOptions options_;
   bool sens_ = false;
   int nx_ = 0, nu_ = 0;
+  int ns_ = 0;  // sensitivity vectors CVODES is set up for (0: none yet)
   SunContext ctx_;
   NVector y_, atol_;
   SunMatrix a_;
@@ -90,10 +103,11 @@ class SegmentIntegrator {
   CvodeMemory mem_;
   std::unique_ptr<VectorArray> ys_;
   // The parameter array CVODES perturbs for the difference-quotient sensitivities: the held
-  // input first (nu), then nx dummies the right-hand side never reads.
+  // input first (nu), then dummies the right-hand side never reads (one per carried vector).
   std::vector<double> p_, pbar_;
   std::unique_ptr<internal::CvodeCallbackData> data_;
   bool initialized_ = false;
+  long steps_ = 0;
 };
 
 absl::StatusOr<SegmentIntegrator> SegmentIntegrator::Create(const PlantModel& model,
@@ -121,7 +135,9 @@ absl::StatusOr<SegmentIntegrator> SegmentIntegrator::Create(const PlantModel& mo
     FMPC_ASSIGN_OR_RETURN(s.ls_, SunLinearSolver::Dense(s.y_.get(), s.a_.get(), s.ctx_.get()));
   }
   FMPC_ASSIGN_OR_RETURN(s.mem_, CvodeMemory::Bdf(s.ctx_.get()));
-  s.p_.assign(static_cast<size_t>(s.nu_ + s.nx_), 1.0);
+  // Carried vectors: at most nx (the state-transition route) or nu·(N − 1) (the input route).
+  const int carried = sensitivities ? std::max(s.nx_, s.nu_ * (o.max_horizon - 1)) : 0;
+  s.p_.assign(static_cast<size_t>(s.nu_ + carried), 1.0);
   s.pbar_.assign(s.p_.size(), 1.0);
   for (int c = 0; c < s.nu_; ++c) {
     s.pbar_[static_cast<size_t>(c)] = model.inputs()[static_cast<size_t>(c)].span();
@@ -130,7 +146,6 @@ absl::StatusOr<SegmentIntegrator> SegmentIntegrator::Create(const PlantModel& mo
   s.data_ = std::make_unique<internal::CvodeCallbackData>();
   s.data_->model = &model;
   s.data_->u = s.p_.data();
-  if (sensitivities) s.ys_ = std::make_unique<VectorArray>(s.nx_ + s.nu_, s.y_.get());
   return s;
 }
 
@@ -142,68 +157,87 @@ absl::Status SegmentIntegrator::Flag(int flag, const char* what) const {
                                           " ", reason));
 }
 
+int SegmentIntegrator::InitSensitivities(void* mem, int count) {
+  if (ns_ != 0) CVodeSensFree(mem);
+  ns_ = 0;
+  ys_ = std::make_unique<VectorArray>(count, y_.get());
+  const int k = count - nu_;
+  // Vector s < k rides on dummy parameter nu + s; vector k + c on input c.
+  std::vector<int> plist(static_cast<size_t>(count));
+  for (int s = 0; s < count; ++s) plist[static_cast<size_t>(s)] = s < k ? nu_ + s : s - k;
+  int flag = CVodeSensInit1(mem, count, CV_STAGGERED, nullptr, ys_->get());
+  // CVODES copies p's address and plist/pbar's values.
+  if (flag == CV_SUCCESS) flag = CVodeSetSensParams(mem, p_.data(), pbar_.data(), plist.data());
+  if (flag == CV_SUCCESS) flag = CVodeSensEEtolerances(mem);
+  if (flag == CV_SUCCESS) {
+    flag = CVodeSetSensErrCon(mem, options_.sensitivity_error_control ? SUNTRUE : SUNFALSE);
+  }
+  if (flag == CV_SUCCESS) {
+    flag = CVodeSetSensDQMethod(
+        mem, options_.sensitivity_forward_differences ? CV_FORWARD : CV_CENTERED, 0.0);
+  }
+  if (flag == CV_SUCCESS) ns_ = count;
+  return flag;
+}
+
 absl::Status SegmentIntegrator::Step(const Eigen::VectorXd& x, const Eigen::VectorXd& u,
-                                     const Eigen::VectorXd& d, double ts, Eigen::VectorXd* x_end,
-                                     Eigen::MatrixXd* phi, Eigen::MatrixXd* gamma) {
+                                     const Eigen::VectorXd& d, double ts,
+                                     const Eigen::MatrixXd* carried,
+                                     const Eigen::MatrixXd* input_start, Eigen::VectorXd* x_end,
+                                     Eigen::MatrixXd* sens_end) {
+  const bool sens = sens_ && carried != nullptr;
+  const int k = sens ? static_cast<int>(carried->cols()) : 0;
+  if (sens && (carried->rows() != nx_ || k > max_carried())) {
+    return absl::InternalError(absl::StrCat("carried sensitivities: ", carried->rows(), " × ", k,
+                                            ", at most ", nx_, " × ", max_carried()));
+  }
   for (int i = 0; i < nx_; ++i) y_.data()[i] = x[i];
   for (int c = 0; c < nu_; ++c) p_[static_cast<size_t>(c)] = u[c];
   data_->d = d.data();
-  if (sens_) {
-    for (int s = 0; s < nx_ + nu_; ++s) {
-      double* v = ys_->data(s);
-      for (int i = 0; i < nx_; ++i) v[i] = (s < nx_ && i == s) ? 1.0 : 0.0;
-    }
-  }
   void* mem = mem_.get();
   // Every segment starts afresh at t = 0: the input is discontinuous at sample boundaries.
+  int flag = CV_SUCCESS;
   if (!initialized_) {
-    int flag = CVodeSetErrHandlerFn(mem, internal::CvodeErrorTrampoline, data_.get());
+    flag = CVodeSetErrHandlerFn(mem, internal::CvodeErrorTrampoline, data_.get());
     if (flag == CV_SUCCESS) flag = CVodeInit(mem, internal::CvodeRhsTrampoline, 0.0, y_.get());
     if (flag == CV_SUCCESS) flag = CVodeSetUserData(mem, data_.get());
     if (flag == CV_SUCCESS) flag = CVodeSVtolerances(mem, options_.rtol, atol_.get());
     if (flag == CV_SUCCESS) flag = CVodeSetLinearSolver(mem, ls_.get(), a_.get());
     if (flag == CV_SUCCESS) flag = CVodeSetMaxNumSteps(mem, options_.max_steps_per_sample);
-    if (sens_) {
-      // Parameters: the input (read by f) then nx dummies (not read: their sensitivities are
-      // the initial-condition sensitivities, started at the identity).
-      std::vector<int> plist(static_cast<size_t>(nx_ + nu_));
-      for (int s = 0; s < nx_ + nu_; ++s)
-        plist[static_cast<size_t>(s)] = s < nx_ ? nu_ + s : s - nx_;
-      if (flag == CV_SUCCESS) {
-        flag = CVodeSensInit1(mem, nx_ + nu_, CV_STAGGERED, nullptr, ys_->get());
-      }
-      // CVODES copies p's address and plist/pbar's values.
-      if (flag == CV_SUCCESS) flag = CVodeSetSensParams(mem, p_.data(), pbar_.data(), plist.data());
-      if (flag == CV_SUCCESS) flag = CVodeSensEEtolerances(mem);
-      if (flag == CV_SUCCESS) flag = CVodeSetSensErrCon(mem, options_.sensitivity_error_control ? SUNTRUE : SUNFALSE);
-      if (flag == CV_SUCCESS) flag = CVodeSetSensDQMethod(mem, CV_CENTERED, 0.0);
-    }
     FMPC_RETURN_IF_ERROR(Flag(flag, "CVODES setup"));
     initialized_ = true;
   } else {
-    int flag = CVodeReInit(mem, 0.0, y_.get());
-    if (flag == CV_SUCCESS && sens_) flag = CVodeSensReInit(mem, CV_STAGGERED, ys_->get());
-    FMPC_RETURN_IF_ERROR(Flag(flag, "CVodeReInit"));
+    FMPC_RETURN_IF_ERROR(Flag(CVodeReInit(mem, 0.0, y_.get()), "CVodeReInit"));
+  }
+  if (sens) {
+    if (k + nu_ != ns_) {
+      FMPC_RETURN_IF_ERROR(Flag(InitSensitivities(mem, k + nu_), "CVODES sensitivity setup"));
+    }
+    for (int s = 0; s < ns_; ++s) {
+      double* v = ys_->data(s);
+      for (int i = 0; i < nx_; ++i) {
+        v[i] = s < k ? (*carried)(i, s) : input_start != nullptr ? (*input_start)(i, s - k) : 0.0;
+      }
+    }
+    FMPC_RETURN_IF_ERROR(
+        Flag(CVodeSensReInit(mem, CV_STAGGERED, ys_->get()), "CVodeSensReInit"));
+  } else if (ns_ != 0) {
+    FMPC_RETURN_IF_ERROR(Flag(CVodeSensToggleOff(mem), "CVodeSensToggleOff"));
   }
   double t_ret = 0.0;
-  int flag = CVodeSetStopTime(mem, ts);
+  flag = CVodeSetStopTime(mem, ts);
   if (flag == CV_SUCCESS) flag = CVode(mem, ts, y_.get(), &t_ret, CV_NORMAL);
   FMPC_RETURN_IF_ERROR(Flag(flag, "CVode"));
+  long n = 0;
+  if (CVodeGetNumSteps(mem, &n) == CV_SUCCESS) steps_ += n;
   x_end->resize(nx_);
   for (int i = 0; i < nx_; ++i) (*x_end)[i] = y_.data()[i];
-  if (sens_) {
+  if (sens) {
     FMPC_RETURN_IF_ERROR(Flag(CVodeGetSens(mem, &t_ret, ys_->get()), "CVodeGetSens"));
-    phi->resize(nx_, nx_);
-    gamma->resize(nx_, nu_);
-    for (int s = 0; s < nx_ + nu_; ++s) {
+    sens_end->resize(nx_, ns_);
+    for (int s = 0; s < ns_; ++s) {
       const double* v = ys_->data(s);
-      for (int i = 0; i < nx_; ++i) {
-        if (s < nx_) {
-          (*phi)(i, s) = v[i];
-        } else {
-          (*gamma)(i, s - nx_) = v[i];
-        }
-      }
+      for (int i = 0; i < nx_; ++i) (*sens_end)(i, s) = v[i];
     }
   }
   return absl::OkStatus();
@@ -275,6 +309,10 @@ absl::Status PhysicalModelPredictorOptions::Validate(const PlantModel& model) co
     return absl::InvalidArgumentError(
         absl::StrCat("max_horizon: must be in [1, 10000], got ", max_horizon));
   }
+  if (held_after < 0 || held_after > max_horizon) {
+    return absl::InvalidArgumentError(absl::StrCat("held_after: must be in [0, max_horizon = ",
+                                                   max_horizon, "], got ", held_after));
+  }
   if (identify.has_value()) {
     const OnlineIdentificationOptions& id = *identify;
     if (id.index < 0 || id.index >= model.nd()) {
@@ -331,6 +369,16 @@ absl::Status PhysicalModelPredictor::Simulate(const Eigen::VectorXd& x, const Ei
                                               const Eigen::MatrixXd& plan, Eigen::MatrixXd* outputs,
                                               Eigen::MatrixXd* jacobian,
                                               Eigen::VectorXd* final_state) const {
+  return SimulateCounted(x, d, plan, outputs, jacobian, final_state, nullptr);
+}
+
+absl::Status PhysicalModelPredictor::SimulateCounted(const Eigen::VectorXd& x,
+                                                     const Eigen::VectorXd& d,
+                                                     const Eigen::MatrixXd& plan,
+                                                     Eigen::MatrixXd* outputs,
+                                                     Eigen::MatrixXd* jacobian,
+                                                     Eigen::VectorXd* final_state,
+                                                     long* cvode_steps) const {
   const int nu = model_->nu(), ny = model_->ny();
   const int steps = static_cast<int>(plan.cols());
   const bool sens = jacobian != nullptr;
@@ -338,29 +386,73 @@ absl::Status PhysicalModelPredictor::Simulate(const Eigen::VectorXd& x, const Ei
                         SegmentIntegrator::Create(*model_, options_, sens));
   outputs->resize(ny, steps);
   if (sens) jacobian->setZero(ny * steps, nu * steps);
-  // dx[l] = ∂x_{current}/∂u_l, nx × nu per planned input so far.
-  std::vector<Eigen::MatrixXd> dx;
-  if (sens) dx.reserve(static_cast<size_t>(steps));
+  const int nx = model_->nx();
+  // held_after (Nc): a plan held from column Nc−1 on is differentiated along u_0 … u_{Nc−2}
+  // and the held tail u_{Nc−1} = … = u_{N−1} jointly (the header).
+  const int nc = options_.held_after;
+  bool held = sens && nc >= 1 && steps > nc;
+  for (int j = nc; held && j < steps; ++j) held = plan.col(j) == plan.col(nc - 1);
+  const int free_cols = held ? nc - 1 : steps;  // planned inputs differentiated one by one
+  // At the start of segment j: dx = ∂x_j/∂[u_0 … u_{min(j, free_cols)−1}] (nx × nu·that), column
+  // nu·l + c for u_l[c]; tail = ∂x_j/∂(held tail) (nx × nu, zero until segment free_cols).
+  // Per segment, the cheaper of two exact routes (the linearized flow composes either way):
+  //   input route  carry dx (and the tail) through the segment as sensitivity vectors, plus nu
+  //                for u_j (the tail's own vectors once j ≥ free_cols);
+  //   state route  nx + nu vectors (Φ_j = ∂x_{j+1}/∂x_j from the identity, Γ_j = ∂x_{j+1}/∂u_j),
+  //                then dx ← [Φ_j dx | Γ_j] (tail ← Φ_j tail + Γ_j).
+  // The input route costs nu·(j+1) vectors in segment j (at most nu·Nc when held), so it wins
+  // while that is ≤ nx + nu: always for the column over a horizon of 10, the first samples for
+  // the CSTRs.
+  Eigen::MatrixXd dx(nx, 0);
+  Eigen::MatrixXd tail = Eigen::MatrixXd::Zero(nx, nu);
+  const Eigen::MatrixXd identity = Eigen::MatrixXd::Identity(nx, nx);
   Eigen::VectorXd xc = x, xn;
-  Eigen::MatrixXd phi, gamma, cx, du;
+  Eigen::MatrixXd se, cx, du;
   for (int j = 0; j < steps; ++j) {
     const Eigen::VectorXd u = plan.col(j);
-    FMPC_RETURN_IF_ERROR(integ.Step(xc, u, d, options_.sample_period, &xn, &phi, &gamma));
+    const bool in_tail = j >= free_cols;  // u_j is the held tail's (held plans only)
+    const int carried = static_cast<int>(dx.cols());
+    const bool input_route =
+        options_.sensitivity_route == SensitivityRoute::kInputs ||
+        (options_.sensitivity_route == SensitivityRoute::kCheapest && carried <= nx);
+    const Eigen::MatrixXd* start = in_tail && j > free_cols ? &tail : nullptr;
+    FMPC_RETURN_IF_ERROR(integ.Step(xc, u, d, options_.sample_period,
+                                    sens ? (input_route ? &dx : &identity) : nullptr,
+                                    input_route ? start : nullptr, &xn, &se));
     Eigen::VectorXd y(ny);
     model_->Outputs(xn.data(), u.data(), d.data(), y.data());
     outputs->col(j) = y;
     if (sens) {
-      for (Eigen::MatrixXd& m : dx) m = phi * m;
-      dx.push_back(gamma);
-      OutputDerivatives(*model_, xn, u, d, &cx, &du);
-      for (int l = 0; l <= j; ++l) {
-        jacobian->block(ny * j, nu * l, ny, nu) = cx * dx[static_cast<size_t>(l)];
+      Eigen::MatrixXd dx_next, gamma;
+      if (input_route) {
+        dx_next = se.leftCols(carried);
+        gamma = se.rightCols(nu);  // includes the tail's start when j > free_cols
+      } else {
+        dx_next = se.leftCols(nx) * dx;
+        gamma = se.rightCols(nu);
+        if (start != nullptr) gamma += se.leftCols(nx) * tail;
       }
-      jacobian->block(ny * j, nu * j, ny, nu) += du;
+      if (in_tail) {
+        tail = std::move(gamma);
+        dx = std::move(dx_next);
+      } else {
+        dx.resize(nx, carried + nu);
+        dx.leftCols(carried) = dx_next;
+        dx.rightCols(nu) = gamma;
+      }
+      OutputDerivatives(*model_, xn, u, d, &cx, &du);
+      const int cols = static_cast<int>(dx.cols());
+      if (cols > 0) jacobian->block(ny * j, 0, ny, cols) = cx * dx;
+      if (in_tail) {
+        jacobian->block(ny * j, nu * free_cols, ny, nu) = cx * tail + du;
+      } else {
+        jacobian->block(ny * j, nu * j, ny, nu) += du;
+      }
     }
     xc = xn;
   }
   if (final_state != nullptr) *final_state = xc;
+  if (cvode_steps != nullptr) *cvode_steps = integ.steps();
   return absl::OkStatus();
 }
 
@@ -384,12 +476,36 @@ absl::Status PhysicalModelPredictor::Predict(const History& history, const Eigen
       (h_prev_.has_value() && !SameHistory(history, *h_now_) && SameHistory(history, *h_prev_))
           ? x_prev_
           : x_now_;
-  FMPC_RETURN_IF_ERROR(Simulate(x0, d_, plan, prediction, jacobian, nullptr));
+  long steps = 0;
+  FMPC_RETURN_IF_ERROR(SimulateCounted(x0, d_, plan, prediction, jacobian, nullptr, &steps));
+  if (jacobian != nullptr) {
+    jacobian_predictions_.fetch_add(1, std::memory_order_relaxed);
+    jacobian_steps_.fetch_add(steps, std::memory_order_relaxed);
+  } else {
+    predictions_.fetch_add(1, std::memory_order_relaxed);
+    steps_.fetch_add(steps, std::memory_order_relaxed);
+  }
   if (quality != nullptr) {
     quality->coverage = Eigen::VectorXd::Ones(plan.cols());
     quality->extrapolated_steps = 0;
   }
   return absl::OkStatus();
+}
+
+PhysicalModelCounters PhysicalModelPredictor::counters() const {
+  PhysicalModelCounters c;
+  c.predictions = predictions_.load(std::memory_order_relaxed);
+  c.jacobian_predictions = jacobian_predictions_.load(std::memory_order_relaxed);
+  c.steps = steps_.load(std::memory_order_relaxed);
+  c.jacobian_steps = jacobian_steps_.load(std::memory_order_relaxed);
+  return c;
+}
+
+void PhysicalModelPredictor::ResetCounters() {
+  predictions_ = 0;
+  jacobian_predictions_ = 0;
+  steps_ = 0;
+  jacobian_steps_ = 0;
 }
 
 absl::Status PhysicalModelPredictor::SetState(const Eigen::VectorXd& x, const History& history) {
@@ -509,6 +625,110 @@ absl::Status PhysicalModelPredictor::Identify() {
     xs = xn;
   }
   return absl::OkStatus();
+}
+
+// ---------------------------------------------------------------------------------------------
+// ChannelSubsetModel
+
+absl::StatusOr<std::unique_ptr<ChannelSubsetModel>> ChannelSubsetModel::Create(
+    std::unique_ptr<PlantModel> base, std::vector<int> inputs, std::vector<int> outputs,
+    Eigen::VectorXd held) {
+  if (base == nullptr) return absl::InvalidArgumentError("base: must not be null");
+  if (base->nu() > kMaxBaseChannels || base->ny() > kMaxBaseChannels) {
+    return absl::InvalidArgumentError(absl::StrCat("base: at most ", kMaxBaseChannels,
+                                                   " inputs and outputs"));
+  }
+  auto check = [](const std::vector<int>& idx, int n, const char* name) -> absl::Status {
+    if (idx.empty()) return absl::InvalidArgumentError(absl::StrCat(name, ": must not be empty"));
+    for (size_t i = 0; i < idx.size(); ++i) {
+      if (idx[i] < 0 || idx[i] >= n) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(name, "[", i, "]: must be in [0, ", n, "), got ", idx[i]));
+      }
+      for (size_t k = 0; k < i; ++k) {
+        if (idx[k] == idx[i]) {
+          return absl::InvalidArgumentError(absl::StrCat(name, ": ", idx[i], " repeated"));
+        }
+      }
+    }
+    return absl::OkStatus();
+  };
+  FMPC_RETURN_IF_ERROR(check(inputs, base->nu(), "inputs"));
+  FMPC_RETURN_IF_ERROR(check(outputs, base->ny(), "outputs"));
+  if (held.size() != base->nu() || !held.allFinite()) {
+    return absl::InvalidArgumentError(absl::StrCat("held: must have ", base->nu(),
+                                                   " finite entries, got ", held.size()));
+  }
+  std::unique_ptr<ChannelSubsetModel> m(new ChannelSubsetModel());
+  for (int i : inputs) m->input_tags_.push_back(base->inputs()[static_cast<size_t>(i)]);
+  for (int j : outputs) m->output_tags_.push_back(base->outputs()[static_cast<size_t>(j)]);
+  m->base_ = std::move(base);
+  m->inputs_ = std::move(inputs);
+  m->outputs_ = std::move(outputs);
+  m->held_ = std::move(held);
+  return m;
+}
+
+void ChannelSubsetModel::FullInput(const double* u, double* full) const {
+  for (Eigen::Index c = 0; c < held_.size(); ++c) full[c] = held_[c];
+  for (size_t i = 0; i < inputs_.size(); ++i) full[inputs_[i]] = u[i];
+}
+
+Eigen::VectorXd ChannelSubsetModel::nominal_input() const {
+  const Eigen::VectorXd full = base_->nominal_input();
+  Eigen::VectorXd u(static_cast<Eigen::Index>(inputs_.size()));
+  for (size_t i = 0; i < inputs_.size(); ++i) u[static_cast<Eigen::Index>(i)] = full[inputs_[i]];
+  return u;
+}
+
+InputConstraints ChannelSubsetModel::input_constraints() const {
+  const InputConstraints full = base_->input_constraints();
+  InputConstraints c;
+  const auto n = static_cast<Eigen::Index>(inputs_.size());
+  c.u_min.resize(n);
+  c.u_max.resize(n);
+  c.du_max.resize(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const int k = inputs_[static_cast<size_t>(i)];
+    c.u_min[i] = full.u_min[k];
+    c.u_max[i] = full.u_max[k];
+    c.du_max[i] = full.du_max[k];
+  }
+  return c;
+}
+
+absl::Status ChannelSubsetModel::Rhs(const double* x, const double* u, const double* d,
+                                     double* xdot) const noexcept {
+  double full[kMaxBaseChannels];
+  FullInput(u, full);
+  return base_->Rhs(x, full, d, xdot);
+}
+
+void ChannelSubsetModel::Outputs(const double* x, const double* u, const double* d,
+                                 double* y) const noexcept {
+  double full_u[kMaxBaseChannels];
+  double full_y[kMaxBaseChannels];
+  FullInput(u, full_u);
+  base_->Outputs(x, full_u, d, full_y);
+  for (size_t j = 0; j < outputs_.size(); ++j) y[j] = full_y[outputs_[j]];
+}
+
+Eigen::VectorXd ChannelSubsetModel::InitialGuess(const Eigen::VectorXd& u,
+                                                 const Eigen::VectorXd& d) const {
+  Eigen::VectorXd full(held_.size());
+  FullInput(u.data(), full.data());
+  return base_->InitialGuess(full, d);
+}
+
+std::unique_ptr<PlantModel> ChannelSubsetModel::Clone() const {
+  std::unique_ptr<ChannelSubsetModel> m(new ChannelSubsetModel());
+  m->base_ = base_->Clone();
+  m->inputs_ = inputs_;
+  m->outputs_ = outputs_;
+  m->held_ = held_;
+  m->input_tags_ = input_tags_;
+  m->output_tags_ = output_tags_;
+  return m;
 }
 
 }  // namespace fmpc

@@ -9,17 +9,35 @@
 // over one sample period each (zero-order hold, as Plant::Step does) with the model's
 // disturbance d held; ŷ_{k+1+i} = g(x̂(t_{k+1+i}), u_{k+i}, d).
 //
-// Jacobian. Per sample segment j, CVODES forward sensitivities give the state-transition
-// matrices Φ_j = ∂x_{j+1}/∂x_j (nx × nx) and Γ_j = ∂x_{j+1}/∂u_j (nx × nu): nx + nu sensitivity
-// vectors, the first nx started at the identity (initial-condition sensitivities through dummy
-// parameters that f does not read), the last nu started at zero, the right-hand side's
-// sensitivities by CVODES' centered difference quotients on the input held in the parameter
-// array. The horizon Jacobian is the chain ∂x_{i+1}/∂u_l = Φ_i ⋯ Φ_{l+1} Γ_l, then
-// ∂ŷ/∂x = C_i and ∂ŷ/∂u = D_i from central differences of the algebraic output map (exact for
-// the plants here, whose outputs are states). Why chained instead of nu·N sensitivities over the
-// whole horizon: the cost per segment is nx + nu sensitivities independent of N, every segment
-// restarts CVODES at the input discontinuity anyway, and the products are exact (semigroup of
-// the linearized flow); docs/CONTROL.md compares the two.
+// Jacobian. CVODES forward sensitivities, segment by segment (every segment restarts CVODES at
+// the input discontinuity), the right-hand side's sensitivities by CVODES' centered difference
+// quotients (the held input sits in the parameter array; vectors that are not w.r.t. the input
+// ride on dummy parameters f never reads). dx_j = ∂x_j/∂[u_0 … u_{j−1}] (nx × nu·j) is carried
+// from segment to segment by one of two exact routes, chosen per segment (SensitivityRoute):
+//   inputs            integrate dx_j's nu·j columns through segment j as sensitivity vectors
+//                     (ṡ = f_x s), plus nu vectors for u_j started at zero (ṡ = f_x s + f_u):
+//                     nu·(j+1) vectors, only the sensitivities w.r.t. the planned inputs;
+//   state transition  nx + nu vectors, Φ_j = ∂x_{j+1}/∂x_j from the identity and
+//                     Γ_j = ∂x_{j+1}/∂u_j, then dx_{j+1} = [Φ_j dx_j | Γ_j].
+// The default takes the cheaper one per segment (inputs while nu·j ≤ nx): on the 78-state
+// column with nu = 2 and N0 = 10 that is 110 vector-segments per Jacobian instead of 800, on
+// the 2-state CSTR the state route after the first samples. Then ∂ŷ_{j+1}/∂u_l = C_j dx_{j+1}[l]
+// (+ D_j for l = j), with C_j = ∂g/∂x and D_j = ∂g/∂u from central differences of the algebraic
+// output map (exact for the plants here, whose outputs are states). docs/CONTROL.md and
+// docs/RESULTS.md (Fig. 13) compare the routes.
+//
+// Held plans (opt-in, held_after = Nc ≥ 1). fmpc::MoveProblem (core/nmpc/problem.h) plans
+// Nc moves and holds the input after them, and uses the Jacobian only through the sums
+// Σ_{j ≥ l} ∂ŷ/∂u_j for l < Nc' ≤ Nc (its chain rule through the Δu → u map; the relaxed rung
+// has Nc' = 1). For a plan whose columns Nc−1 … N−1 are equal (checked exactly), the predictor
+// then carries sensitivities w.r.t. u_0 … u_{Nc−2} one by one and w.r.t. the held tail
+// u_{Nc−1} = … = u_{N−1} jointly: nu·min(j+1, Nc) vectors in segment j instead of nu·(j+1)
+// (27 instead of 55 vector-segments for the SISO column, N0 = 10, Nc = 3). The tail's derivative
+// is reported in column Nc−1 and columns Nc … N−1 are zero: J·δ is exact for every δ held after
+// column Nc−1, and so is every sum MoveProblem forms, but the individual columns from Nc−1 on
+// are not ∂ŷ/∂u_j. Plans that are not held get the full Jacobian. Use it only under an Nmpc
+// whose control_horizon is ≤ Nc (tests/experiments/physical_baseline_test.cc checks the
+// gradient against the full Jacobian's).
 //
 // State. The predictor keeps x̂ (an open-loop internal model, as in internal model control):
 // Observe(history) advances x̂ by one sample with the input last applied (the last column of
@@ -53,10 +71,13 @@
 #define FMPC_PLANTS_PHYSICAL_MODEL_PREDICTOR_H_
 
 #include <Eigen/Core>
+#include <atomic>
+#include <cstdint>
 #include <deque>
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -72,6 +93,13 @@ struct OnlineIdentificationOptions {
   double lo = 0.0;  // bounds on the estimate (disturbance units), lo < hi
   double hi = 1.0;
   int max_iterations = 5;  // Gauss–Newton steps per Observe
+};
+
+// How the Jacobian's sensitivities are carried over the horizon (both exact; see the header).
+enum class SensitivityRoute {
+  kCheapest,         // per segment, whichever integrates fewer vectors (the default)
+  kStateTransition,  // nx + nu vectors per segment, chained through Φ_j
+  kInputs,           // nu·(j+1) vectors in segment j, carried across the segments
 };
 
 struct PhysicalModelPredictorOptions {
@@ -91,10 +119,26 @@ struct PhysicalModelPredictorOptions {
   // test at rtol below ~1e-9 cannot pass; without it the sensitivities ride on the state's steps
   // (staggered corrector converged), accurate to ~1e-7 relative at the default rtol.
   bool sensitivity_error_control = false;
+  // Forward (one right-hand side per vector) instead of centered (two) difference quotients
+  // for the sensitivities' right-hand sides: half the cost, error ~√uround instead of uround^⅔
+  // relative — far below rtol ≥ 1e-8 (the column: docs/RESULTS.md, Fig. 13).
+  bool sensitivity_forward_differences = false;
+  SensitivityRoute sensitivity_route = SensitivityRoute::kCheapest;
+  // The NMPC's control horizon Nc, for a cheaper Jacobian of the plans fmpc::MoveProblem sends
+  // (0 = off, the full Jacobian always; see "Held plans" above). [0, max_horizon].
+  int held_after = 0;
   int max_horizon = 200;  // longest plan accepted
   std::optional<OnlineIdentificationOptions> identify;
 
   absl::Status Validate(const PlantModel& model) const;
+};
+
+// What the predictor did (since Create or ResetCounters): for the cost per NMPC move.
+struct PhysicalModelCounters {
+  int64_t predictions = 0;           // Predict calls without a Jacobian
+  int64_t jacobian_predictions = 0;  // Predict calls with one
+  int64_t steps = 0;                 // CVODES steps in the former
+  int64_t jacobian_steps = 0;        // CVODES steps in the latter (states and sensitivities)
 };
 
 class PhysicalModelPredictor final : public Predictor {
@@ -133,6 +177,8 @@ class PhysicalModelPredictor final : public Predictor {
   const PhysicalModelPredictorOptions& options() const { return options_; }
   // "physical model cstr, A_i=1.000 (rtol 1e-08)".
   std::string Describe() const;
+  PhysicalModelCounters counters() const;
+  void ResetCounters();
 
   // Integrates `plan` (nu × N) from x with disturbance d; fills the outputs (ny × N), the final
   // state and, if requested, the Jacobian as in predictor.h. Exposed for tests and for the
@@ -144,6 +190,10 @@ class PhysicalModelPredictor final : public Predictor {
  private:
   PhysicalModelPredictor(std::unique_ptr<PlantModel> model, PhysicalModelPredictorOptions options);
   absl::Status Identify();
+  absl::Status SimulateCounted(const Eigen::VectorXd& x, const Eigen::VectorXd& d,
+                               const Eigen::MatrixXd& plan, Eigen::MatrixXd* outputs,
+                               Eigen::MatrixXd* jacobian, Eigen::VectorXd* final_state,
+                               long* cvode_steps) const;
 
   std::unique_ptr<PlantModel> model_;
   PhysicalModelPredictorOptions options_;
@@ -158,6 +208,66 @@ class PhysicalModelPredictor final : public Predictor {
     Eigen::VectorXd y;         // measurement at the end of the sample
   };
   std::deque<Sample> window_;
+  // Counters (Predict is const and may run concurrently).
+  mutable std::atomic<int64_t> predictions_{0}, jacobian_predictions_{0}, steps_{0},
+      jacobian_steps_{0};
+};
+
+// A PlantModel restricted to some of its inputs and outputs: the other inputs held at fixed
+// values (as the runner holds the inputs a SISO loop does not manipulate), the other outputs
+// dropped. States, disturbances, parameters and equations are the base model's, unchanged.
+// For the physical-model NMPC of a SISO loop on a MIMO plant (Fig. 13: x_D <- L on the column,
+// V held): the predictor's Jacobian is then w.r.t. the manipulated input only, half the
+// sensitivity vectors of the full (L, V) model.
+//
+// Thread-safety: as the base model's (Rhs and Outputs are const and keep no state).
+class ChannelSubsetModel final : public PlantModel {
+ public:
+  static constexpr int kMaxBaseChannels = 16;
+  // `inputs`, `outputs`: indices into the base model's, in the order wanted (non-empty,
+  // distinct); `held`: the base model's full input vector (the entries not in `inputs` are the
+  // held values). INVALID_ARGUMENT on bad indices or sizes (the message names the argument).
+  static absl::StatusOr<std::unique_ptr<ChannelSubsetModel>> Create(
+      std::unique_ptr<PlantModel> base, std::vector<int> inputs, std::vector<int> outputs,
+      Eigen::VectorXd held);
+
+  std::string_view name() const override { return base_->name(); }
+  std::string_view time_unit() const override { return base_->time_unit(); }
+  const std::vector<Tag>& states() const override { return base_->states(); }
+  const std::vector<Tag>& inputs() const override { return input_tags_; }
+  const std::vector<Tag>& outputs() const override { return output_tags_; }
+  const std::vector<Tag>& disturbances() const override { return base_->disturbances(); }
+  Eigen::VectorXd nominal_input() const override;
+  Eigen::VectorXd nominal_disturbance() const override { return base_->nominal_disturbance(); }
+  InputConstraints input_constraints() const override;
+  double default_sample_period() const override { return base_->default_sample_period(); }
+  JacobianStructure jacobian_structure() const override { return base_->jacobian_structure(); }
+  absl::Status Rhs(const double* x, const double* u, const double* d,
+                   double* xdot) const noexcept override;
+  void Outputs(const double* x, const double* u, const double* d,
+               double* y) const noexcept override;
+  Eigen::VectorXd InitialGuess(const Eigen::VectorXd& u, const Eigen::VectorXd& d) const override;
+  std::vector<std::string> parameter_names() const override { return base_->parameter_names(); }
+  absl::StatusOr<double> parameter(std::string_view name) const override {
+    return base_->parameter(name);
+  }
+  absl::Status SetParameter(std::string_view name, double value) override {
+    return base_->SetParameter(name, value);
+  }
+  std::unique_ptr<PlantModel> Clone() const override;
+
+  const std::vector<int>& input_indices() const { return inputs_; }
+  const std::vector<int>& output_indices() const { return outputs_; }
+  const Eigen::VectorXd& held() const { return held_; }
+
+ private:
+  ChannelSubsetModel() = default;
+  void FullInput(const double* u, double* full) const;
+
+  std::unique_ptr<PlantModel> base_;
+  std::vector<int> inputs_, outputs_;
+  Eigen::VectorXd held_;
+  std::vector<Tag> input_tags_, output_tags_;
 };
 
 }  // namespace fmpc

@@ -13,3 +13,9 @@ if(TARGET fmpc-plant AND TARGET fmpc-server AND TARGET fmpc_plants_experiments)
     add_dependencies(fmpc_experiments_test fmpc-plant)
   endif()
 endif()
+
+# Fig. 13's physical-model baseline on the column: the sensitivity routes agree (unit level).
+fmpc_test(fmpc_physical_baseline_test
+  SOURCES physical_baseline_test.cc
+  DEPS fmpc_plants
+  TIMEOUT 300)
