@@ -735,19 +735,29 @@ ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, co
   best.clear();
   size_t admissible = 0;
   const Eigen::Map<const Eigen::VectorXd> qv(qhat, p_);
-  auto consider = [&](Eigen::Index s, double cs) {
+  double worst = std::numeric_limits<double>::infinity();  // ρ² of the last kept, once full
+  best.reserve(k + 1);
+  auto consider = [&](Eigen::Index s, double cs) __attribute__((always_inline)) {
     if (positive && cs <= 0.0) return;
     if (outputs_ &&
         !(ControlMembership(cv, &ctrl_(0, s), l.c_size(), set_.options.control_quantum) > 0.0)) {
       return;
     }
     ++admissible;
-    const std::pair<double, Eigen::Index> key(std::max(0.0, 1.0 - cs * cs), s);
+    const double r2 = std::max(0.0, 1.0 - cs * cs);
+    // Most are rejected by this one compare once `best` is full.
+    if (r2 > worst) return;
+    const std::pair<double, Eigen::Index> key(r2, s);
     if (best.size() == k + 1) {
-      if (key.first > best.back().first || !(key < best.back())) return;
+      if (!(key < best.back())) return;
       best.pop_back();
     }
-    best.insert(std::upper_bound(best.begin(), best.end(), key), key);
+    // Insert in order (the pairs are distinct): shift the larger ones up by one.
+    best.push_back(key);
+    size_t at = best.size() - 1;
+    for (; at > 0 && key < best[at - 1]; --at) best[at] = best[at - 1];
+    best[at] = key;
+    if (best.size() == k + 1) worst = best.back().first;
   };
   std::vector<double>& cosines = scratch.cosines;
   if (!by_level_.empty()) {
