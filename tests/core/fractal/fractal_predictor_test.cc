@@ -354,3 +354,91 @@ TEST(Prediction, NoiseAwareFitToleratesNoisyWindows) {
 
 }  // namespace
 }  // namespace fmpc
+
+namespace fmpc {
+namespace {
+
+// A joint-mode S of `size` representatives clustered around a few random directions (SISO,
+// n = m = 3: known part p = 6), counts 1, no scales.
+FractalRuleSet ClusteredSet(int size, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0.0, 1.0);
+  FractalRuleSet s;
+  s.layout = IncrementalLayout{};
+  s.options = FractalOptions{};
+  const int dim = s.layout.dim();
+  Eigen::MatrixXd centres(dim, 40);
+  for (Eigen::Index i = 0; i < centres.size(); ++i) centres.data()[i] = g(rng);
+  s.x.resize(dim, size);
+  for (int j = 0; j < size; ++j) {
+    s.x.col(j) = (centres.col(j % 40) + 0.08 * Eigen::VectorXd::NullaryExpr(dim, [&] { return g(rng); })) *
+                 (0.05 + 0.01 * std::abs(g(rng)));
+  }
+  s.u_level = Eigen::MatrixXd::Constant(1, size, 0.5);
+  s.y_level = Eigen::MatrixXd::Constant(1, size, 0.5);
+  s.count.assign(static_cast<size_t>(size), 1);
+  s.quiescent.assign(static_cast<size_t>(size), 0);
+  s.group.assign(static_cast<size_t>(size), 0);
+  s.scale_offsets.assign(static_cast<size_t>(size) + 1, 0);
+  return s;
+}
+
+// χ average, eq. 9 over every representative in ascending order (the reference for the
+// candidate search: the cap scan of small sets and the k-d tree of large ones must both find
+// every representative that can fire).
+double ReferenceAverage(const FractalRuleSet& s, const ChiOptions& o, const Eigen::VectorXd& q) {
+  const IncrementalLayout& l = s.layout;
+  const int p = l.h_size() + l.c_size();
+  const double core = s.options.epsilon, support = 3.0 * core;
+  double den = 0.0, num = 0.0;
+  for (int j = 0; j < s.size(); ++j) {
+    const Eigen::VectorXd k = s.x.col(j).segment(l.h_offset(), p);
+    const double cs = (k / k.norm()).dot(q / q.norm());
+    if (cs * cs <= 1.0 - support * support) continue;
+    const double dot = q.dot(k);
+    double mu = 1.0;
+    if (std::sqrt(std::max(0.0, 1.0 - cs * cs)) > core) {
+      const double r = std::sqrt(1.0 - dot * dot / (q.squaredNorm() * k.squaredNorm()));
+      mu = r <= core ? 1.0 : r >= support ? 0.0 : (support - r) / (support - core);
+    }
+    if (!(mu > 0.0)) continue;
+    den += mu;
+    num += mu * (dot / k.squaredNorm()) * s.x(l.o_offset(), j);
+  }
+  (void)o;
+  return den > 0.0 ? num / den : std::numeric_limits<double>::quiet_NaN();
+}
+
+TEST(Prediction, AverageCandidateSearchFindsEveryFiringRepresentative) {
+  // 600 representatives: the cap scan; 6000: the k-d tree (above FractalChi's scan limit).
+  for (int size : {600, 6000}) {
+    const FractalRuleSet s = ClusteredSet(size, 31u + static_cast<uint64_t>(size));
+    ChiOptions o;
+    auto chi = FractalChi::Create(s, o);
+    ASSERT_TRUE(chi.ok()) << chi.status();
+    std::mt19937_64 rng(7);
+    std::normal_distribution<double> g(0.0, 1.0);
+    int fired = 0;
+    for (int t = 0; t < 300; ++t) {
+      // Near a representative, either sign, at another scale.
+      const int j = static_cast<int>(rng() % static_cast<uint64_t>(size));
+      Eigen::VectorXd q = s.x.col(j).segment(1, 6);
+      q += 0.04 * q.norm() * Eigen::VectorXd::NullaryExpr(6, [&] { return g(rng); });
+      q *= (t % 2 == 0 ? 1.0 : -1.0) * (0.5 + std::abs(g(rng)));
+      const double ref = ReferenceAverage(s, chi->options(), q);
+      double o_step = 0.0;
+      const double u_level = 0.5;
+      const ChiStepInfo info = chi->Increment(q.data(), q.data() + 3, &u_level, &o_step);
+      if (std::isnan(ref)) {
+        EXPECT_TRUE(info.extrapolated) << "size " << size << " query " << t;
+        continue;
+      }
+      ++fired;
+      EXPECT_NEAR(o_step, ref, 1e-12 * (1.0 + std::abs(ref))) << "size " << size << " query " << t;
+    }
+    EXPECT_GT(fired, 200) << size;
+  }
+}
+
+}  // namespace
+}  // namespace fmpc
