@@ -276,6 +276,7 @@ absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec
   if (o.max_iterations() > 0) out.max_iterations = o.max_iterations();
   if (o.max_solve_time_ms() > 0.0) out.time_budget_s = o.max_solve_time_ms() / 1000.0;
   out.screen_ramps = o.screen_ramps();
+  if (o.has_stall_iterations()) out.stall_iterations = o.stall_iterations();
   return out;
 }
 
@@ -298,6 +299,8 @@ fmpc::v1::SolverStatus StatusOf(const SolveSummary& s) {
       return fmpc::v1::SOLVER_STATUS_ITERATION_LIMIT;
     case SolveTermination::kTimeLimit:
       return fmpc::v1::SOLVER_STATUS_TIME_LIMIT;
+    case SolveTermination::kStalled:
+      return fmpc::v1::SOLVER_STATUS_STALLED;
     default:
       return fmpc::v1::SOLVER_STATUS_FAILED;
   }

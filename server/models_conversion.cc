@@ -167,6 +167,10 @@ absl::Status ValidateNmpcOptions(const fmpc::v1::NmpcOptions& o, const ModelSpec
     return Invalid(absl::StrCat(prefix, "max_iterations"),
                    absl::StrCat("must be >= 0, got ", o.max_iterations()));
   }
+  if (o.has_stall_iterations() && (o.stall_iterations() < 0 || o.stall_iterations() > 10000)) {
+    return Invalid(absl::StrCat(prefix, "stall_iterations"),
+                   absl::StrCat("must be in [0, 10000], got ", o.stall_iterations()));
+  }
   return CheckNonNegative(absl::StrCat(prefix, "max_solve_time_ms"), o.max_solve_time_ms());
 }
 

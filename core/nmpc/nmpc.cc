@@ -263,6 +263,7 @@ absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& request) {
       last_plan_.has_value() ? std::optional<Eigen::MatrixXd>(Shift(*last_plan_)) : std::nullopt;
   internal::IpoptSettings settings;
   settings.max_iterations = options_.max_iterations;
+  settings.stall_iterations = options_.stall_iterations;
   settings.tolerance = options_.tolerance;
   settings.acceptable_tolerance = options_.acceptable_tolerance;
   settings.hessian = options_.hessian;

@@ -122,6 +122,7 @@ absl::Status NmpcOptions::Validate(int ny, int nu) const {
   FMPC_RETURN_IF_ERROR(CheckSize("soft_limits.quadratic_weight", s.quadratic_weight, ny, "ny"));
   FMPC_RETURN_IF_ERROR(CheckNonNegative("soft_limits.quadratic_weight", s.quadratic_weight));
   FMPC_RETURN_IF_ERROR(CheckIntRange("max_iterations", max_iterations, 1, 10000));
+  FMPC_RETURN_IF_ERROR(CheckIntRange("stall_iterations", stall_iterations, 0, 10000));
   FMPC_RETURN_IF_ERROR(CheckRange("tolerance", tolerance, 0.0, 1.0, true));
   FMPC_RETURN_IF_ERROR(
       CheckRange("acceptable_tolerance", acceptable_tolerance, tolerance, 1.0, false));

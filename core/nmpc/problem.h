@@ -115,6 +115,13 @@ struct NmpcOptions {
   int max_iterations = 100;            // Ipopt max_iter, [1, 10000]
   double tolerance = 1e-8;             // Ipopt tol (scaled NLP), (0, 1)
   double acceptable_tolerance = 1e-6;  // Ipopt acceptable_tol, ≥ tolerance
+  // Both solves stop at their best point once, over this many Ipopt iterations, its merit has
+  // not improved by more than tolerance·max(1, |merit|) and Ipopt's dual infeasibility has not
+  // halved, [0, 10000], 0 = never. A rule
+  // predictor's kinks can keep Ipopt's dual infeasibility above tol at a point it reached early:
+  // measured on a served first-order model, the best merit was final at iteration 21 of a solve
+  // that ran to its cap of 100 (then the next call failed in restoration after 68).
+  int stall_iterations = 10;
   // Wall-time budget of one OptimizeMove, seconds, (0, 3600]; a request deadline can shorten
   // it. The full solve may use full_solve_time_fraction of it, the relaxed solve the rest.
   double time_budget_s = 0.5;

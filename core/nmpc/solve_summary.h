@@ -21,6 +21,11 @@ enum class SolveTermination {
   // The wall-time budget or the request deadline passed (checked once per Ipopt iteration, so a
   // solve can overrun by one iteration). Usable, as kIterationLimit.
   kTimeLimit,
+  // The best merit stopped improving: no gain beyond the tolerance over stall_iterations
+  // consecutive Ipopt iterations (NmpcOptions). Seen where a rule predictor's kinks keep the
+  // dual infeasibility above tol forever, so Ipopt would spend its whole iteration cap (or fail
+  // in restoration) at a point it already had. Usable, as kIterationLimit.
+  kStalled,
   // Anything else: infeasible, evaluation errors (the predictor failed or returned NaN),
   // restoration failure, or a limit hit before any hard-feasible point. Not usable.
   kFailed,
@@ -29,10 +34,10 @@ enum class SolveTermination {
 // "converged", "iteration_limit", ...
 const char* SolveTerminationName(SolveTermination t);
 
-// True for kConverged, kIterationLimit and kTimeLimit.
+// True for kConverged, kIterationLimit, kTimeLimit and kStalled.
 inline bool IsUsable(SolveTermination t) {
   return t == SolveTermination::kConverged || t == SolveTermination::kIterationLimit ||
-         t == SolveTermination::kTimeLimit;
+         t == SolveTermination::kTimeLimit || t == SolveTermination::kStalled;
 }
 
 struct SolveSummary {

@@ -28,6 +28,8 @@ const char* SolveTerminationName(SolveTermination t) {
       return "iteration_limit";
     case SolveTermination::kTimeLimit:
       return "time_limit";
+    case SolveTermination::kStalled:
+      return "stalled";
     case SolveTermination::kFailed:
       return "failed";
   }
@@ -101,10 +103,16 @@ class MoveTnlp : public Ipopt::TNLP {
 
   // Points the adapter at a new problem of the same structure (ReOptimizeTNLP needs the same
   // TNLP object) and clears everything the previous solve left.
-  void Reset(const MoveProblem* problem, Eigen::VectorXd x0, Clock::time_point deadline) {
+  void Reset(const MoveProblem* problem, Eigen::VectorXd x0, const IpoptSettings& settings) {
     problem_ = problem;
     x0_ = std::move(x0);
-    deadline_ = deadline;
+    deadline_ = settings.deadline;
+    stall_iterations_ = settings.stall_iterations;
+    stall_tolerance_ = settings.tolerance;
+    progress_merit_ = std::numeric_limits<double>::infinity();
+    progress_inf_du_ = std::numeric_limits<double>::infinity();
+    progress_iteration_ = 0;
+    stalled_ = false;
     problem_->Bounds(&x_lo_, &x_hi_, &g_lo_, &g_hi_);
     cache_valid_ = false;
     cache_has_derivatives_ = false;
@@ -253,7 +261,7 @@ class MoveTnlp : public Ipopt::TNLP {
   }
 
   bool intermediate_callback(Ipopt::AlgorithmMode /*mode*/, Index iter, Number /*obj_value*/,
-                             Number /*inf_pr*/, Number /*inf_du*/, Number /*mu*/, Number /*d_norm*/,
+                             Number /*inf_pr*/, Number inf_du, Number /*mu*/, Number /*d_norm*/,
                              Number /*regularization_size*/, Number /*alpha_du*/,
                              Number /*alpha_pr*/, Index /*ls_trials*/,
                              const Ipopt::IpoptData* /*ip_data*/,
@@ -262,6 +270,21 @@ class MoveTnlp : public Ipopt::TNLP {
     if (Clock::now() >= deadline_) {
       deadline_hit_ = true;
       return false;  // 3.11 has no max_wall_time: stopping here is the wall-time cap
+    }
+    // Progress: the best hard-feasible merit seen (line-search trials included) gained more
+    // than tol, or the dual infeasibility halved. A kink of the predictor at the minimum does
+    // neither (inf_du oscillates, the best point stays); a converging tail, even L-BFGS's slow
+    // one with gains far below tol, keeps shrinking inf_du.
+    const bool merit_gain =
+        best_merit_ < progress_merit_ - stall_tolerance_ * std::max(1.0, std::abs(best_merit_));
+    const bool dual_gain = inf_du < 0.5 * progress_inf_du_;
+    if (merit_gain || dual_gain) {
+      if (merit_gain) progress_merit_ = best_merit_;
+      progress_inf_du_ = std::min(progress_inf_du_, inf_du);
+      progress_iteration_ = iter;
+    } else if (stall_iterations_ > 0 && has_best() && iter - progress_iteration_ >= stall_iterations_) {
+      stalled_ = true;
+      return false;
     }
     return true;
   }
@@ -280,6 +303,8 @@ class MoveTnlp : public Ipopt::TNLP {
   Ipopt::SolverReturn status() const { return status_; }
   const Eigen::VectorXd& final_x() const { return final_x_; }
   bool deadline_hit() const { return deadline_hit_; }
+  bool stalled() const { return stalled_; }
+  int stall_iterations() const { return stall_iterations_; }
   int iterations() const { return iterations_; }
   int function_evaluations() const { return function_evaluations_; }
   int gradient_evaluations() const { return gradient_evaluations_; }
@@ -330,6 +355,12 @@ class MoveTnlp : public Ipopt::TNLP {
   const MoveProblem* problem_ = nullptr;
   Eigen::VectorXd x0_;
   Clock::time_point deadline_;
+  int stall_iterations_ = 0;
+  double stall_tolerance_ = 0.0;
+  double progress_merit_ = std::numeric_limits<double>::infinity();  // best merit at last gain
+  double progress_inf_du_ = std::numeric_limits<double>::infinity();  // least inf_du at a gain
+  int progress_iteration_ = 0;
+  bool stalled_ = false;
   Eigen::VectorXd x_lo_, x_hi_, g_lo_, g_hi_;
 
   MoveProblem::Evaluation cache_;
@@ -376,6 +407,15 @@ void Classify(const MoveTnlp& tnlp, const MoveProblem& problem, IpoptOutcome* ou
   const bool time_limit =
       st == Ipopt::CPUTIME_EXCEEDED || (st == Ipopt::USER_REQUESTED_STOP && tnlp.deadline_hit());
   const bool iteration_limit = st == Ipopt::MAXITER_EXCEEDED;
+  const bool stalled = st == Ipopt::USER_REQUESTED_STOP && tnlp.stalled();
+  if (stalled && tnlp.has_best()) {
+    s.termination = SolveTermination::kStalled;
+    s.message = absl::StrCat("STALLED: no gain in merit or dual infeasibility for ",
+                             tnlp.stall_iterations(), " iterations");
+    out->x = problem.Project(tnlp.best_x());
+    s.objective = tnlp.best_merit();
+    return;
+  }
   if ((time_limit || iteration_limit) && tnlp.has_best()) {
     s.termination = time_limit ? SolveTermination::kTimeLimit : SolveTermination::kIterationLimit;
     out->x = problem.Project(tnlp.best_x());
@@ -437,7 +477,7 @@ IpoptOutcome IpoptSession::Solve(const MoveProblem& problem, const Eigen::Vector
     }
     const bool reuse = s.solved_once && structure == s.structure && Ipopt::IsValid(s.tnlp);
     if (!reuse) s.tnlp = new MoveTnlp(gauss_newton);
-    s.tnlp->Reset(&problem, start_x, settings.deadline);
+    s.tnlp->Reset(&problem, start_x, settings);
 
     Ipopt::SmartPtr<Ipopt::OptionsList> opt = s.app->Options();
     opt->SetIntegerValue("print_level", 0);

@@ -22,6 +22,9 @@ struct IpoptSettings {
   HessianApproximation hessian = HessianApproximation::kGaussNewton;
   // x0 is the previous plan shifted (near the answer): start with a small barrier parameter.
   bool warm_start = false;
+  // Stop at the best point once, over this many iterations, its merit has gained no more than
+  // tolerance·max(1, |merit|) and inf_du has not halved (0 = never): SolveTermination::kStalled.
+  int stall_iterations = 0;
   std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
 };
 

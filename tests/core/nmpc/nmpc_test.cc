@@ -147,6 +147,9 @@ TEST(Nmpc, LinearPlantMatchesUnconstrainedOptimum) {
     options.output_weight = Eigen::VectorXd::Constant(1, q);
     options.move_weight = Eigen::VectorXd::Constant(1, r);
     options.hessian = hessian;
+    // Correctness, not speed: L-BFGS's ~50 iterations must not meet the 0.5 s default budget on
+    // a loaded CI machine (seen: kTimeLimit at 1.7 s for the test under load 7).
+    options.time_budget_s = 60.0;
     auto nmpc = Nmpc::Create(&plant, options);
     ASSERT_TRUE(nmpc.ok()) << nmpc.status();
 
@@ -461,6 +464,69 @@ class FlatJacobianPredictor final : public Predictor {
  private:
   const Predictor* inner_;
 };
+
+// ŷ_{k+1+t} = y_k + 0.2 + |u_{k+t} − 0.3|: with the set point at y_k the objective
+// Σ (0.2 + |u − 0.3|)² has its minimum on a kink (slopes ±0.4 per step), so the gradient never
+// vanishes and Ipopt cannot meet tol: the shape of a rule predictor's minimum between rules.
+class KinkedPredictor final : public Predictor {
+ public:
+  int ny() const override { return 1; }
+  int nu() const override { return 1; }
+  int output_order() const override { return 0; }
+  int input_order() const override { return 1; }
+  absl::Status Predict(const History& history, const Eigen::MatrixXd& plan,
+                       Eigen::MatrixXd* prediction, Eigen::MatrixXd* jacobian,
+                       PredictionQuality* quality) const override {
+    const Eigen::Index steps = plan.cols();
+    if (prediction != nullptr) prediction->resize(1, steps);
+    if (jacobian != nullptr) jacobian->setZero(steps, steps);
+    for (Eigen::Index t = 0; t < steps; ++t) {
+      const double d = plan(0, t) - 0.3;
+      if (prediction != nullptr) (*prediction)(0, t) = history.y(0, 0) + 0.2 + std::abs(d);
+      if (jacobian != nullptr) (*jacobian)(t, t) = d >= 0.0 ? 1.0 : -1.0;
+    }
+    if (quality != nullptr) {
+      quality->coverage = Eigen::VectorXd::Ones(steps);
+      quality->extrapolated_steps = 0;
+    }
+    return absl::OkStatus();
+  }
+};
+
+TEST(Nmpc, StalledSolveStopsAtItsBestPoint) {
+  const KinkedPredictor kinked;
+  NmpcRequest request;
+  request.history.y = Eigen::MatrixXd::Constant(1, 1, 1.0);
+  request.history.u = Eigen::MatrixXd::Constant(1, 1, 0.9);
+  request.setpoint = Eigen::MatrixXd::Constant(1, 1, 1.0);
+  NmpcOptions options;
+  options.horizon = 5;
+  options.control_horizon = 1;
+  options.u_min = Eigen::VectorXd::Constant(1, -1.0);
+  options.u_max = Eigen::VectorXd::Constant(1, 1.0);
+  options.relaxed.enabled = false;
+
+  options.stall_iterations = 0;  // Ipopt alone: it cannot certify the kink
+  auto plain = Nmpc::Create(&kinked, options);
+  ASSERT_TRUE(plain.ok());
+  absl::StatusOr<NmpcResult> without = (*plain)->OptimizeMove(request);
+  ASSERT_TRUE(without.ok()) << without.status();
+  EXPECT_NE(without->full_solve.termination, SolveTermination::kConverged);
+  EXPECT_NE(without->full_solve.termination, SolveTermination::kStalled);
+
+  options.stall_iterations = 10;
+  auto guarded = Nmpc::Create(&kinked, options);
+  ASSERT_TRUE(guarded.ok());
+  absl::StatusOr<NmpcResult> with = (*guarded)->OptimizeMove(request);
+  ASSERT_TRUE(with.ok()) << with.status();
+  EXPECT_EQ(with->full_solve.termination, SolveTermination::kStalled) << with->full_solve.message;
+  EXPECT_EQ(with->rung, Rung::kFullSolve);
+  EXPECT_LT(with->full_solve.iterations, without->full_solve.iterations);
+  EXPECT_LT(with->full_solve.iterations, 40);
+  EXPECT_NEAR(with->move[0], 0.3, 1e-3);
+  // The stop gives up no objective: the best point is as good as the one found without it.
+  EXPECT_LE(with->objective, without->objective + 1e-9);
+}
 
 TEST(Nmpc, RampScreeningEscapesAFlatModelAndReportsIt) {
   const LinearPredictor model = SisoArx();
