@@ -11,6 +11,10 @@
 #               RSS growth from the end of the warm-up to the end < 10 %;
 #   overload:   every failed call is RESOURCE_EXHAUSTED, some calls still succeed, none late,
 #               health SERVING afterwards; the server exits 0 on SIGTERM.
+# Before the mixed run the historian is pre-filled by FMPC_LOAD_PREFILL (s, default 30) of
+# batched ingest, so that the measured window starts, like a server that has run for a while,
+# with SQLite's page caches full (the writer's cache_size is 64 MiB and fills with new pages as
+# the database grows: without the pre-fill, RSS climbs with the ingested volume for minutes).
 # Environment: FMPC_BUILD_DIR (default build/), FMPC_LOAD_WARMUP (s, default 10),
 # FMPC_LOAD_SKIP_BUILD=1, FMPC_LOAD_MIX (ingest:predict:optimize weights, default 1:1:1),
 # FMPC_LOAD_WINDOW_FROM_REQUEST=1 (Predict/OptimizeMove send a synthetic steady window instead of
@@ -21,6 +25,7 @@ build="${FMPC_BUILD_DIR:-$root/build}"
 seconds="${1:-60}"
 clients="${2:-64}"
 warmup="${FMPC_LOAD_WARMUP:-10}"
+prefill="${FMPC_LOAD_PREFILL:-30}"
 mix="${FMPC_LOAD_MIX:-1:1:1}"
 window_flag=()
 [ "${FMPC_LOAD_WINDOW_FROM_REQUEST:-0}" = 1 ] && window_flag=(--window-from-request)
@@ -95,6 +100,13 @@ echo "load.sh: server pid $server_pid at $addr; $clients clients, mix $mix ${win
     sleep 1
   done ) >"$out/mixed.rss" &
 sampler_pid=$!
+if [ "$prefill" != 0 ]; then
+  "$bench_bin" --server "$addr" --rpc ingest --clients 4 --batch 1000 --seconds "$prefill" \
+    --warmup 0 --timeout-ms 10000 --json >"$out/prefill.json" 2>"$out/prefill.err" ||
+    fail "pre-fill: fmpc-bench exited $?: $(cat "$out/prefill.err")"
+  echo "load.sh: pre-filled the historian: $(json_field "['samples']" <"$out/prefill.json") samples" \
+    "in ${prefill} s, RSS $(awk '/VmRSS/ {print $2}' "/proc/$server_pid/status") kB"
+fi
 bench_start=$(date +%s.%N)
 set +e
 "$bench_bin" --server "$addr" --prepare-model load_plant --rpc mix --mix "$mix" \
