@@ -1,9 +1,15 @@
 #include "plants/experiments/experiment_command.h"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
+#include <sstream>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -13,6 +19,42 @@
 #include "plants/experiments/private_server.h"
 
 namespace fmpc {
+namespace {
+
+// user + system CPU seconds of this process.
+double OwnCpuSeconds() {
+  rusage r{};
+  ::getrusage(RUSAGE_SELF, &r);
+  return static_cast<double>(r.ru_utime.tv_sec + r.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(r.ru_utime.tv_usec + r.ru_stime.tv_usec);
+}
+
+// user + system CPU seconds of a child still running (/proc/PID/stat, fields 14 and 15); 0 when
+// it cannot be read (no private server).
+double ProcessCpuSeconds(pid_t pid) {
+  if (pid <= 0) return 0.0;
+  std::ifstream f(absl::StrCat("/proc/", pid, "/stat"));
+  std::string stat;
+  std::getline(f, stat);
+  const size_t close = stat.rfind(')');
+  if (close == std::string::npos) return 0.0;
+  std::istringstream rest(stat.substr(close + 2));
+  std::string field;
+  double ticks = 0.0;
+  for (int i = 3; i <= 15 && rest >> field; ++i) {
+    if (i == 14 || i == 15) ticks += std::atof(field.c_str());
+  }
+  return ticks / static_cast<double>(::sysconf(_SC_CLK_TCK));
+}
+
+std::string LoadAverage() {
+  std::ifstream f("/proc/loadavg");
+  double one = 0.0;
+  f >> one;
+  return absl::StrFormat("%.1f", one);
+}
+
+}  // namespace
 
 absl::Status RunExperimentCommand(const ExperimentArgs& args) {
   std::vector<ExperimentEntry> selected;
@@ -51,13 +93,22 @@ absl::Status RunExperimentCommand(const ExperimentArgs& args) {
   ctx.quick = args.quick;
   ctx.log = &std::cerr;
   const auto t0 = std::chrono::steady_clock::now();
+  const double cpu_plant0 = OwnCpuSeconds(), cpu_server0 = ProcessCpuSeconds(server.pid());
   absl::Status status;
   for (size_t i = 0; i < selected.size(); ++i) {
     const auto start = std::chrono::steady_clock::now();
-    std::cerr << absl::StrFormat("[%zu/%zu] %s ...", i + 1, selected.size(), selected[i].name)
+    const double cpu_plant = OwnCpuSeconds(), cpu_server = ProcessCpuSeconds(server.pid());
+    std::cerr << absl::StrFormat("[%zu/%zu] %s ... (load %s)", i + 1, selected.size(),
+                                 selected[i].name, LoadAverage())
               << std::endl;
     absl::StatusOr<std::string> line = selected[i].run(ctx);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    // CPU of this process (plants, PID/PI, the physical-model NMPC) and of the private server
+    // (historian, rebuilds, every OptimizeMove): the machine may be shared, wall time is not.
+    const std::string cpu = absl::StrFormat(
+        "%.1f s wall, CPU %.1f s plant + %.1f s server, load %s", secs,
+        OwnCpuSeconds() - cpu_plant, ProcessCpuSeconds(server.pid()) - cpu_server,
+        LoadAverage());
     if (!line.ok()) {
       status = absl::Status(line.status().code(),
                             absl::StrCat(selected[i].name, ": ", line.status().message()));
@@ -68,11 +119,13 @@ absl::Status RunExperimentCommand(const ExperimentArgs& args) {
       if (selected.size() == 1) break;
       continue;  // `all` goes on with the next experiment and fails at the end
     }
-    std::cout << *line << absl::StrFormat(" (%.1f s)", secs) << std::endl;
+    std::cout << *line << " (" << cpu << ")" << std::endl;
   }
   std::cerr << absl::StrFormat(
-                   "done in %.1f s",
-                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count())
+                   "done in %.1f s wall, CPU %.1f s plant + %.1f s server, load %s",
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+                   OwnCpuSeconds() - cpu_plant0, ProcessCpuSeconds(server.pid()) - cpu_server0,
+                   LoadAverage())
             << std::endl;
   connection.reset();
   FMPC_RETURN_IF_ERROR(server.Stop());

@@ -284,7 +284,7 @@ std::string MetricsJsonOf(const ControllerRun& run) {
                     JsonNumber(run.nmpc->RoundTripQuantileMs(0.5)), ", \"solve_median_ms\": ",
                     JsonNumber(median));
   }
-  return s + "}";
+  return s + run.extra_json + "}";
 }
 
 absl::Status RunGnuplot(const ExperimentContext& ctx, const std::string& name,

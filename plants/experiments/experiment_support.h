@@ -73,6 +73,8 @@ struct ControllerRun {
   ClosedLoopResult result;
   std::string tuning;           // controller tuning / model description
   std::optional<RemoteNmpcStats> nmpc;
+  // Appended to this controller's JSON object (", \"key\": …" form; may be empty).
+  std::string extra_json;
 };
 
 // kind: "nmpc" (model required), "pid", "pi"; tune: "simc" | "iae" (pid/pi).

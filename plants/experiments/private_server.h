@@ -38,6 +38,7 @@ class PrivateServer {
   absl::Status Stop();
 
   std::string address() const;  // "127.0.0.1:PORT"
+  pid_t pid() const { return pid_; }  // −1 when not running
   const std::string& directory() const { return dir_; }
 
  private:
