@@ -3,6 +3,7 @@
 #include <grpcpp/grpcpp.h>
 
 #include <algorithm>
+#include <chrono>
 #include <fstream>
 #include <memory>
 #include <sstream>
@@ -256,6 +257,20 @@ std::shared_ptr<grpc::Channel> OwnChannel(const ClientOptions& o,
   return grpc::CreateCustomChannel(o.server, creds, args);
 }
 
+absl::Status ConnectAll(const std::vector<std::shared_ptr<grpc::Channel>>& channels,
+                        std::chrono::milliseconds timeout) {
+  for (std::size_t t = 0; t < channels.size(); ++t) {
+    if (t > 0 && channels[t] == channels[t - 1]) continue;  // shared: one connection
+    const auto deadline = std::chrono::system_clock::now() + timeout;
+    if (!channels[t]->WaitForConnected(deadline)) {
+      return absl::UnavailableError(absl::StrCat(
+          "client ", t, ": channel did not connect within ", timeout.count(),
+          " ms (state ", static_cast<int>(channels[t]->GetState(false)), ")"));
+    }
+  }
+  return absl::OkStatus();
+}
+
 absl::Status CheckReachable(const Connection& connection) {
   grpc::health::v1::HealthCheckRequest request;
   grpc::health::v1::HealthCheckResponse response;
@@ -474,11 +489,24 @@ absl::StatusOr<LoadResult> LoadGenerator::Run() {
   if (!credentials.ok()) return credentials.status();
 
   const std::int64_t base_us = absl::ToUnixMicros(absl::Now());
+  std::vector<std::shared_ptr<grpc::Channel>> channels;
+  for (int t = 0; t < o.clients; ++t) {
+    channels.push_back(o.channels == ChannelMode::kShared
+                           ? connection.channel()
+                           : OwnChannel(connection.options(), *credentials));
+  }
+  // Every connection is up before the first measured call, one after the other: the run
+  // measures calls, not a burst of 64 simultaneous connects (which once failed 1,092 calls
+  // with UNAVAILABLE "failed to connect to all addresses" on a loaded machine).
+  // (A generous connect deadline: a run with 1 ms call deadlines still gets its connections.)
+  if (absl::Status up =
+          ConnectAll(channels, std::max(o.call_timeout, std::chrono::milliseconds(10000)));
+      !up.ok()) {
+    return up;
+  }
   std::vector<std::unique_ptr<CallMaker>> makers;
   for (int t = 0; t < o.clients; ++t) {
-    std::shared_ptr<grpc::Channel> channel = o.channels == ChannelMode::kShared
-                                                 ? connection.channel()
-                                                 : OwnChannel(connection.options(), *credentials);
+    const std::shared_ptr<grpc::Channel>& channel = channels[static_cast<std::size_t>(t)];
     switch (o.rpc) {
       case BenchRpc::kHealth:
         makers.push_back(std::make_unique<HealthCall>(channel));
