@@ -92,6 +92,7 @@ bool CholeskySolve(std::vector<T>& a, std::vector<T>& b, int dim, int rhs) {
 // (Predict is const and may run on several threads at once).
 struct CandidateScratch {
   std::vector<uint32_t> ids;
+  std::vector<float> cos2;  // float ⟨q̂, k̂_s⟩² of ids (cap scan), NaN where unknown
   std::vector<std::pair<double, Eigen::Index>> ranked;
   std::vector<double> cosines;
 };
@@ -366,7 +367,8 @@ double FractalChi::Cosine(const double* qhat, Eigen::Index s) const {
 }
 
 template <int kP>
-void FractalChi::ScanCapsFixed(const float* q, float min_cos2, std::vector<uint32_t>* ids) const {
+void FractalChi::ScanCapsFixed(const float* q, float min_cos2, std::vector<uint32_t>* ids,
+                               std::vector<float>* cos2) const {
   using internal::Float4;
   const int p = kP > 0 ? kP : p_;
   Float4 q4[FractalChiScanMaxDim()];
@@ -388,32 +390,59 @@ void FractalChi::ScanCapsFixed(const float* q, float min_cos2, std::vector<uint3
         const Float4 c2 = cos4(scan_unit_.data(), scan_stride_, s);
         if (!internal::Any4(c2 >= member_min)) continue;
         for (size_t m = 0; m < 4; ++m) {
-          if (c2[m] >= min_cos2 && scan_id_[s + m] != UINT32_MAX) ids->push_back(scan_id_[s + m]);
+          if (c2[m] >= min_cos2 && scan_id_[s + m] != UINT32_MAX) {
+            ids->push_back(scan_id_[s + m]);
+            cos2->push_back(c2[m]);
+          }
         }
       }
     }
   }
 }
 
-void FractalChi::ScanCaps(const float* q, float min_cos2, std::vector<uint32_t>* ids) const {
+void FractalChi::ScanCaps(const float* q, float min_cos2, std::vector<uint32_t>* ids,
+                          std::vector<float>* cos2) const {
   switch (p_) {
-    case 3: return ScanCapsFixed<3>(q, min_cos2, ids);
-    case 4: return ScanCapsFixed<4>(q, min_cos2, ids);
-    case 5: return ScanCapsFixed<5>(q, min_cos2, ids);
-    case 6: return ScanCapsFixed<6>(q, min_cos2, ids);
-    case 7: return ScanCapsFixed<7>(q, min_cos2, ids);
-    case 8: return ScanCapsFixed<8>(q, min_cos2, ids);
-    default: return ScanCapsFixed<0>(q, min_cos2, ids);
+    case 3: return ScanCapsFixed<3>(q, min_cos2, ids, cos2);
+    case 4: return ScanCapsFixed<4>(q, min_cos2, ids, cos2);
+    case 5: return ScanCapsFixed<5>(q, min_cos2, ids, cos2);
+    case 6: return ScanCapsFixed<6>(q, min_cos2, ids, cos2);
+    case 7: return ScanCapsFixed<7>(q, min_cos2, ids, cos2);
+    case 8: return ScanCapsFixed<8>(q, min_cos2, ids, cos2);
+    default: return ScanCapsFixed<0>(q, min_cos2, ids, cos2);
   }
 }
 
 void FractalChi::Candidates(const double* qhat, double radius_sq, const double* level,
-                            std::vector<uint32_t>* ids) const {
+                            std::vector<uint32_t>* ids, std::vector<float>* cos2) const {
   ids->clear();
+  cos2->clear();
+  if (!cap_begin_.empty() && radius_sq == cap_chord_sq_ && radius_sq < 1.0) {
+    // |cos θ| ≥ 1 − r²/2 on the folded sphere, less a margin far above float rounding (a
+    // superset, like the tree's; the context box is left to the caller's exact kernel).
+    const float min_cos = static_cast<float>(1.0 - 0.5 * radius_sq - 1e-4);
+    float qf32[kScanMaxDim];
+    for (int i = 0; i < p_; ++i) qf32[i] = static_cast<float>(qhat[i]);
+    ScanCaps(qf32, min_cos * min_cos, ids, cos2);
+    // Ascending, as the sums need (a handful of ids: insertion sort).
+    for (size_t i = 1; i < ids->size(); ++i) {
+      const uint32_t v = (*ids)[i];
+      const float c = (*cos2)[i];
+      size_t j = i;
+      for (; j > 0 && (*ids)[j - 1] > v; --j) {
+        (*ids)[j] = (*ids)[j - 1];
+        (*cos2)[j] = (*cos2)[j - 1];
+      }
+      (*ids)[j] = v;
+      (*cos2)[j] = c;
+    }
+    return;
+  }
   const uint32_t count = static_cast<uint32_t>(unit_.cols());
   const bool slab = level != nullptr && options_.context_width > 0.0;
   if (radius_sq >= 1.0 && !slab) {
     for (uint32_t s = 0; s < count; ++s) ids->push_back(s);
+    cos2->assign(ids->size(), std::numeric_limits<float>::quiet_NaN());
     return;
   }
   constexpr int kStack = 64;
@@ -439,22 +468,6 @@ void FractalChi::Candidates(const double* qhat, double radius_sq, const double* 
       slab_hi[i] = level[i] + w;
     }
   }
-  if (!cap_begin_.empty() && radius_sq == cap_chord_sq_) {
-    // |cos θ| ≥ 1 − r²/2 on the folded sphere, less a margin far above float rounding (a
-    // superset, like the tree's; the context box is left to the caller's exact kernel).
-    const float min_cos = static_cast<float>(1.0 - 0.5 * radius_sq - 1e-4);
-    float qf32[kScanMaxDim];
-    for (int i = 0; i < p_; ++i) qf32[i] = static_cast<float>(qhat[i]);
-    ScanCaps(qf32, min_cos * min_cos, ids);
-    // Ascending, as the sums need (a handful of ids: insertion sort).
-    for (size_t i = 1; i < ids->size(); ++i) {
-      const uint32_t v = (*ids)[i];
-      size_t j = i;
-      for (; j > 0 && (*ids)[j - 1] > v; --j) (*ids)[j] = (*ids)[j - 1];
-      (*ids)[j] = v;
-    }
-    return;
-  }
   const bool all = radius_sq >= 1.0;  // slab only: one query, no direction bound
   const double r2 = all ? std::numeric_limits<double>::infinity() : radius_sq;
   auto leaf = [&](uint32_t begin, uint32_t end, uint32_t) {
@@ -474,6 +487,7 @@ void FractalChi::Candidates(const double* qhat, double radius_sq, const double* 
                              leaf);
   }
   std::sort(ids->begin(), ids->end());
+  cos2->assign(ids->size(), std::numeric_limits<float>::quiet_NaN());
 }
 
 template <typename T>
@@ -603,19 +617,33 @@ ChiStepInfo FractalChi::Increment(const T* h, const T* c, const T* u_now, T* o) 
     level_v = lheap_v.data();
   }
   for (int i = 0; i < l.nu; ++i) level_v[i] = Value(u_level[i]);
-  Candidates(qhat, support_chord_sq_, level_v, &ids);
-  for (const uint32_t id : ids) {
-    const Eigen::Index s = static_cast<Eigen::Index>(id);
-    const double cs = Cosine(qhat, s);
-    if (positive && cs <= 0.0) continue;
-    const double c2 = cs * cs;
-    if (c2 <= cos_support2) continue;
+  std::vector<float>& cos2f = Scratch().cos2;
+  Candidates(qhat, support_chord_sq_, level_v, &ids, &cos2f);
+  // c2 only decides (in the support? in the core?): the scan's float value decides when it is
+  // clearly away from both thresholds (float error ≪ kDecide), the exact cosine otherwise.
+  constexpr double kDecide = 1e-4;
+  const double core2 = core * core;
+  for (size_t n = 0; n < ids.size(); ++n) {
+    const Eigen::Index s = static_cast<Eigen::Index>(ids[n]);
+    const double c2f = static_cast<double>(cos2f[n]);  // NaN: unknown
+    const bool clear = !positive && std::abs(c2f - cos_support2) > kDecide &&
+                       std::abs((1.0 - c2f) - core2) > kDecide;
+    bool in_core;
+    if (clear) {
+      if (c2f <= cos_support2) continue;
+      in_core = !(1.0 - c2f > core2);
+    } else {
+      const double cs = Cosine(qhat, s);
+      if (positive && cs <= 0.0) continue;
+      const double c2 = cs * cs;
+      if (c2 <= cos_support2) continue;
+      in_core = !(std::sqrt(std::max(0.0, 1.0 - c2)) > core);
+    }
     T dot(0.0);
     for (int i = 0; i < p_; ++i) dot += q[i] * known_(i, s);
     const T scale = dot / norm2_[s];
     T mu(1.0);
-    const double rho_v = std::sqrt(std::max(0.0, 1.0 - c2));
-    if (rho_v > core) {
+    if (!in_core) {
       const T r2 = 1.0 - dot * dot / (nq2 * norm2_[s]);
       mu = Trapezoid(T(sqrt(r2)), core, support);
     }

@@ -137,14 +137,17 @@ class FractalChi {
   // radius_sq ≥ 1 (then the two half-sphere queries would overlap). With a context kernel,
   // `level` (nu values) further restricts them to the box |u_s − level|_∞ < width that holds
   // every representative the kernel admits.
+  // cos2 gets, per id, the float ⟨q̂, k̂_s⟩² the cap scan computed (error < 1e-5), or NaN.
   void Candidates(const double* qhat, double radius_sq, const double* level,
-                  std::vector<uint32_t>* ids) const;
+                  std::vector<uint32_t>* ids, std::vector<float>* cos2) const;
   // The cap scan behind Candidates (see scan_unit_): appends, unordered, every member with
   // float ⟨q, k̂_s⟩² ≥ min_cos2 of the groups that can hold one.
   void BuildCaps();
-  void ScanCaps(const float* q, float min_cos2, std::vector<uint32_t>* ids) const;
+  void ScanCaps(const float* q, float min_cos2, std::vector<uint32_t>* ids,
+                std::vector<float>* cos2) const;
   template <int kP>
-  void ScanCapsFixed(const float* q, float min_cos2, std::vector<uint32_t>* ids) const;
+  void ScanCapsFixed(const float* q, float min_cos2, std::vector<uint32_t>* ids,
+                     std::vector<float>* cos2) const;
 
   FractalRuleSet set_;
   ChiOptions options_;
