@@ -400,6 +400,22 @@ void FractalChi::ScanCapsFixed(const float* q, float min_cos2, std::vector<uint3
   }
 }
 
+void FractalChi::AllCos2(const float* q, float* cos2_by_rep) const {
+  using internal::Float4;
+  Float4 q4[FractalChiScanMaxDim()];
+  for (int i = 0; i < p_; ++i) q4[i] = internal::Broadcast4(q[i]);
+  for (size_t s = 0; s < scan_stride_; s += 4) {
+    Float4 acc = q4[0] * internal::Load4(scan_unit_.data() + s);
+    for (int i = 1; i < p_; ++i) {
+      acc += q4[i] * internal::Load4(scan_unit_.data() + static_cast<size_t>(i) * scan_stride_ + s);
+    }
+    const Float4 c2 = acc * acc;
+    for (size_t m = 0; m < 4; ++m) {
+      if (scan_id_[s + m] != UINT32_MAX) cos2_by_rep[scan_id_[s + m]] = c2[m];
+    }
+  }
+}
+
 void FractalChi::ScanCaps(const float* q, float min_cos2, std::vector<uint32_t>* ids,
                           std::vector<float>* cos2) const {
   switch (p_) {
@@ -662,10 +678,23 @@ ChiStepInfo FractalChi::Increment(const T* h, const T* c, const T* u_now, T* o) 
     for (int i = 0; i < l.ny; ++i) o[i] /= den;
     return ChiStepInfo{std::min(1.0, mu_sum), false};
   }
-  // Nothing fired (rare: an extrapolation): the best-aligned admissible representative of all.
+  // Nothing fired (an extrapolation): the best-aligned admissible representative of all. With
+  // the cap scan's data, float cos² of all first: a representative whose float value is below
+  // the best exact one so far by more than the float error cannot win, and is skipped.
   Eigen::Index best = -1;
   double best_abs_cos = -1.0;
+  std::vector<float>& all_c2 = Scratch().cos2;
+  const bool have_c2 = !scan_unit_.empty();
+  if (have_c2) {
+    float qf32[kScanMaxDim];
+    for (int i = 0; i < p_; ++i) qf32[i] = static_cast<float>(qhat[i]);
+    all_c2.assign(static_cast<size_t>(unit_.cols()), 0.0f);
+    AllCos2(qf32, all_c2.data());
+  }
   for (Eigen::Index s = 0; s < unit_.cols(); ++s) {
+    if (have_c2 && static_cast<double>(all_c2[static_cast<size_t>(s)]) + kDecide < best_abs_cos) {
+      continue;
+    }
     const double cs = Cosine(qhat, s);
     if (positive && cs <= 0.0) continue;
     const double c2 = cs * cs;

@@ -145,6 +145,8 @@ class FractalChi {
   void BuildCaps();
   void ScanCaps(const float* q, float min_cos2, std::vector<uint32_t>* ids,
                 std::vector<float>* cos2) const;
+  // Float ⟨q, k̂_s⟩² of every representative s (error < 1e-5), by representative.
+  void AllCos2(const float* q, float* cos2_by_rep) const;
   template <int kP>
   void ScanCapsFixed(const float* q, float min_cos2, std::vector<uint32_t>* ids,
                      std::vector<float>* cos2) const;

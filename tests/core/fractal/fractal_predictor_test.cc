@@ -406,7 +406,20 @@ double ReferenceAverage(const FractalRuleSet& s, const ChiOptions& o, const Eige
     num += mu * (dot / k.squaredNorm()) * s.x(l.o_offset(), j);
   }
   (void)o;
-  return den > 0.0 ? num / den : std::numeric_limits<double>::quiet_NaN();
+  if (den > 0.0) return num / den;
+  // Nothing fired: the best-aligned representative (the first of equals), scaled.
+  int best = 0;
+  double best_c2 = -1.0;
+  for (int j = 0; j < s.size(); ++j) {
+    const Eigen::VectorXd k = s.x.col(j).segment(l.h_offset(), p);
+    const double cs = (k / k.norm()).dot(q / q.norm());
+    if (cs * cs > best_c2) {
+      best_c2 = cs * cs;
+      best = j;
+    }
+  }
+  const Eigen::VectorXd k = s.x.col(best).segment(l.h_offset(), p);
+  return q.dot(k) / k.squaredNorm() * s.x(l.o_offset(), best);
 }
 
 TEST(Prediction, AverageCandidateSearchFindsEveryFiringRepresentative) {
@@ -425,18 +438,16 @@ TEST(Prediction, AverageCandidateSearchFindsEveryFiringRepresentative) {
       Eigen::VectorXd q = s.x.col(j).segment(1, 6);
       q += 0.04 * q.norm() * Eigen::VectorXd::NullaryExpr(6, [&] { return g(rng); });
       q *= (t % 2 == 0 ? 1.0 : -1.0) * (0.5 + std::abs(g(rng)));
+      // Every fourth query far from everything: the "nothing fired" fallback.
+      if (t % 4 == 3) q = Eigen::VectorXd::NullaryExpr(6, [&] { return g(rng); });
       const double ref = ReferenceAverage(s, chi->options(), q);
       double o_step = 0.0;
       const double u_level = 0.5;
       const ChiStepInfo info = chi->Increment(q.data(), q.data() + 3, &u_level, &o_step);
-      if (std::isnan(ref)) {
-        EXPECT_TRUE(info.extrapolated) << "size " << size << " query " << t;
-        continue;
-      }
-      ++fired;
+      if (!info.extrapolated) ++fired;
       EXPECT_NEAR(o_step, ref, 1e-12 * (1.0 + std::abs(ref))) << "size " << size << " query " << t;
     }
-    EXPECT_GT(fired, 200) << size;
+    EXPECT_GT(fired, 150) << size;
   }
 }
 
