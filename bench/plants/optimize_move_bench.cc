@@ -326,13 +326,9 @@ BENCHMARK(BM_CstrTolerance)->Arg(8)->Arg(6)->Arg(4)->Iterations(200)->Unit(bench
 // Counts the predictions one OptimizeMove asks for and how many repeat a plan already evaluated
 // in the same call (with the Jacobian if it was asked for): what a bigger evaluation cache in the
 // Ipopt adapter could save.
-class CountingPredictor final : public Predictor {
+class CountingPredictor final : public ForwardingPredictor {
  public:
-  explicit CountingPredictor(const Predictor* inner) : inner_(inner) {}
-  int ny() const override { return inner_->ny(); }
-  int nu() const override { return inner_->nu(); }
-  int output_order() const override { return inner_->output_order(); }
-  int input_order() const override { return inner_->input_order(); }
+  explicit CountingPredictor(const Predictor* inner) : ForwardingPredictor(inner) {}
   absl::Status Predict(const History& history, const Eigen::MatrixXd& plan,
                        Eigen::MatrixXd* prediction, Eigen::MatrixXd* jacobian,
                        PredictionQuality* quality) const override {
@@ -344,13 +340,12 @@ class CountingPredictor final : public Predictor {
     ++(jacobian != nullptr ? calls_jac_ : calls_);
     if (seen) ++(jacobian != nullptr ? repeats_jac_ : repeats_);
     seen_.emplace_back(key, jacobian != nullptr);
-    return inner_->Predict(history, plan, prediction, jacobian, quality);
+    return ForwardingPredictor::Predict(history, plan, prediction, jacobian, quality);
   }
   void NewCall() const { seen_.clear(); }
   mutable int64_t calls_ = 0, calls_jac_ = 0, repeats_ = 0, repeats_jac_ = 0;
 
  private:
-  const Predictor* inner_;
   mutable std::vector<std::pair<std::vector<double>, bool>> seen_;
 };
 

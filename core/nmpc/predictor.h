@@ -65,6 +65,28 @@ class Predictor {
   virtual absl::Status Observe(const History& /*history*/) { return absl::OkStatus(); }
 };
 
+// A predictor that wraps another and forwards its dimensions and Predict to it: the base of
+// decorators that change one aspect (count calls, inject failures, flatten the Jacobian) and
+// keep the rest. `inner` is not owned, must outlive this object, and is held const, so Observe
+// is not forwarded: wrap stateless predictors only.
+class ForwardingPredictor : public Predictor {
+ public:
+  explicit ForwardingPredictor(const Predictor* inner) : inner_(inner) {}
+
+  int ny() const override { return inner_->ny(); }
+  int nu() const override { return inner_->nu(); }
+  int output_order() const override { return inner_->output_order(); }
+  int input_order() const override { return inner_->input_order(); }
+  absl::Status Predict(const History& history, const Eigen::MatrixXd& plan,
+                       Eigen::MatrixXd* prediction, Eigen::MatrixXd* jacobian,
+                       PredictionQuality* quality) const override {
+    return inner_->Predict(history, plan, prediction, jacobian, quality);
+  }
+
+ private:
+  const Predictor* inner_;
+};
+
 }  // namespace fmpc
 
 #endif  // FMPC_CORE_NMPC_PREDICTOR_H_

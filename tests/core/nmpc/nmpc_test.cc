@@ -446,23 +446,17 @@ TEST(Nmpc, WarmStartNeedsFewerIterations) {
 
 // A predictor whose Jacobian is zero: the extreme of a piecewise-constant rule model, where
 // the optimizer sees no descent direction at all and stops where it started.
-class FlatJacobianPredictor final : public Predictor {
+class FlatJacobianPredictor final : public ForwardingPredictor {
  public:
-  explicit FlatJacobianPredictor(const Predictor* inner) : inner_(inner) {}
-  int ny() const override { return inner_->ny(); }
-  int nu() const override { return inner_->nu(); }
-  int output_order() const override { return inner_->output_order(); }
-  int input_order() const override { return inner_->input_order(); }
+  using ForwardingPredictor::ForwardingPredictor;
   absl::Status Predict(const History& history, const Eigen::MatrixXd& plan,
                        Eigen::MatrixXd* prediction, Eigen::MatrixXd* jacobian,
                        PredictionQuality* quality) const override {
-    const absl::Status s = inner_->Predict(history, plan, prediction, jacobian, quality);
+    const absl::Status s =
+        ForwardingPredictor::Predict(history, plan, prediction, jacobian, quality);
     if (jacobian != nullptr) jacobian->setZero();
     return s;
   }
-
- private:
-  const Predictor* inner_;
 };
 
 // ŷ_{k+1+t} = y_k + 0.2 + |u_{k+t} − 0.3|: with the set point at y_k the objective

@@ -77,22 +77,19 @@ class ToyNonlinearPredictor final : public Predictor {
 };
 
 // Wraps a predictor; on demand returns NaN predictions or an error status.
-class FailingPredictor final : public Predictor {
+class FailingPredictor final : public ForwardingPredictor {
  public:
   enum class Mode { kHealthy, kNan, kError };
-  explicit FailingPredictor(const Predictor* inner) : inner_(inner) {}
+  explicit FailingPredictor(const Predictor* inner) : ForwardingPredictor(inner) {}
   void set_mode(Mode mode) { mode_.store(mode); }
 
-  int ny() const override { return inner_->ny(); }
-  int nu() const override { return inner_->nu(); }
-  int output_order() const override { return inner_->output_order(); }
-  int input_order() const override { return inner_->input_order(); }
   absl::Status Predict(const History& history, const Eigen::MatrixXd& plan,
                        Eigen::MatrixXd* prediction, Eigen::MatrixXd* jacobian,
                        PredictionQuality* quality) const override {
     const Mode mode = mode_.load();
     if (mode == Mode::kError) return absl::InternalError("injected predictor failure");
-    const absl::Status s = inner_->Predict(history, plan, prediction, jacobian, quality);
+    const absl::Status s =
+        ForwardingPredictor::Predict(history, plan, prediction, jacobian, quality);
     if (mode == Mode::kNan && prediction != nullptr) {
       prediction->setConstant(std::nan(""));
     }
@@ -100,7 +97,6 @@ class FailingPredictor final : public Predictor {
   }
 
  private:
-  const Predictor* inner_;
   std::atomic<Mode> mode_{Mode::kHealthy};
 };
 
