@@ -23,8 +23,8 @@
 // column with nu = 2 and N0 = 10 that is 110 vector-segments per Jacobian instead of 800, on
 // the 2-state CSTR the state route after the first samples. Then ∂ŷ_{j+1}/∂u_l = C_j dx_{j+1}[l]
 // (+ D_j for l = j), with C_j = ∂g/∂x and D_j = ∂g/∂u from central differences of the algebraic
-// output map (exact for the plants here, whose outputs are states). docs/CONTROL.md and
-// docs/RESULTS.md (Fig. 13) compare the routes.
+// output map (exact for the plants here, whose outputs are states). docs/RESULTS.md (Fig. 13)
+// compares the routes' costs on the column.
 //
 // Held plans (opt-in, held_after = Nc ≥ 1). fmpc::MoveProblem (core/nmpc/problem.h) plans
 // Nc moves and holds the input after them, and uses the Jacobian only through the sums

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdlib>
 #include <fstream>
 
 #include <time.h>
@@ -193,9 +192,6 @@ absl::StatusOr<ControllerRun> PhysicalModelRun(const ExperimentContext& ctx,
   co.nmpc.time_budget_s = 20.0;
   Scenario run = scenario;
   if (ctx.quick) run.duration = std::min(run.duration, 5.0 * run.sample_period);
-  if (const char* n = std::getenv("FMPC_EXPERIMENT_PHYSICAL_SAMPLES")) {  // diagnostics only
-    run.duration = std::min(scenario.duration, std::atof(n) * run.sample_period);
-  }
   co.on_reset = [raw] { raw->ResetState(); };
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<NmpcController> c,
                         NmpcController::Create(raw, std::move(co)));
