@@ -308,8 +308,15 @@ try:
             rm / sm >= 50)
 except (OSError, ValueError):
     pass
+def cpu_ms(b):
+    scale = {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}[b.get("time_unit", "ns")]
+    return b["cpu_time"] * scale
+
+# "On one core": τ is single-threaded, so its CPU time is the figure; the wall time is shown
+# beside it because on a shared machine it also holds the time spent waiting for a core.
 for b in gbench("fmpc_fractal_bench", "BM_Tau/1000000"):
-    row(f"τ on 10⁶ rules ({b['name']})", "< 1 s", f"{ms(b) / 1000:.3f} s", ms(b) < 1000)
+    row(f"τ on 10⁶ rules ({b['name']}), CPU of its one thread", "< 1 s",
+        f"{cpu_ms(b) / 1000:.3f} s CPU (wall {ms(b) / 1000:.3f} s)", cpu_ms(b) < 1000)
 for b in gbench("fmpc_plants_bench", "BM_ColumnSimulation"):
     if "sim_min_per_s" in b:
         f = b["sim_min_per_s"] * 60
