@@ -13,6 +13,7 @@
 #include "core/nmpc/linear_predictor.h"
 #include "core/nmpc/problem.h"
 #include "tests/core/nmpc/test_models.h"
+#include "tests/testing/sanitizer_time_scale.h"
 
 namespace fmpc {
 namespace {
@@ -378,7 +379,8 @@ TEST(Nmpc, ManyCallsOnOneControllerKeepConverging) {
   options.u_min = Eigen::VectorXd::Constant(1, -1.0);
   options.u_max = Eigen::VectorXd::Constant(1, 1.0);
   options.du_max = Eigen::VectorXd::Constant(1, 0.1);
-  options.time_budget_s = 0.2;  // far more than one solve needs, less than all of them
+  // Far more than one solve needs, less than all of them (both scale alike under a sanitizer).
+  options.time_budget_s = 0.2 * ::fmpc::testing::kSanitizerTimeScale;
   auto nmpc = Nmpc::Create(&toy, options);
   ASSERT_TRUE(nmpc.ok());
   SimulatedPlant plant(&toy, Eigen::VectorXd::Zero(1), Eigen::VectorXd::Zero(1));
