@@ -55,10 +55,24 @@ struct WrappedCondition {
   void* mu;
 };
 
+// absl evaluates a waiter's condition on whichever thread holds the mutex at the time, often
+// the unlocking one inside UnlockSlow. So: the waiter releases its WrappedCondition before
+// handing it over (Wrap) and the evaluator acquires it; the evaluation reads guarded data
+// under the mutex, so it is ordered after the last holder (acquire) and before the next one
+// (release), like any critical section. Without the two release points TSan reported
+// SolverThread::ReadyLocked vs Post and the Notification in storage's writer (session 3).
 bool EvalAfterAcquire(void* arg) {
+  __tsan_acquire(arg);
   auto* w = static_cast<WrappedCondition*>(arg);
   __tsan_acquire(w->mu);
-  return w->cond->Eval();
+  const bool r = w->cond->Eval();
+  __tsan_release(w->mu);
+  return r;
+}
+
+WrappedCondition* Wrap(WrappedCondition* w) {
+  __tsan_release(w);
+  return w;
 }
 
 }  // namespace
@@ -103,21 +117,21 @@ void Mutex::LockWhen(const Condition& cond) {
   static const auto real = Real<void (*)(Mutex*, const Condition&)>(
       "5Mutex8LockWhenERKNS0_9ConditionE");
   WrappedCondition w{&cond, this};
-  real(this, Condition(&EvalAfterAcquire, &w));
+  real(this, Condition(&EvalAfterAcquire, Wrap(&w)));
   __tsan_acquire(this);
 }
 void Mutex::ReaderLockWhen(const Condition& cond) {
   static const auto real = Real<void (*)(Mutex*, const Condition&)>(
       "5Mutex14ReaderLockWhenERKNS0_9ConditionE");
   WrappedCondition w{&cond, this};
-  real(this, Condition(&EvalAfterAcquire, &w));
+  real(this, Condition(&EvalAfterAcquire, Wrap(&w)));
   __tsan_acquire(this);
 }
 bool Mutex::LockWhenWithTimeout(const Condition& cond, Duration timeout) {
   static const auto real = Real<bool (*)(Mutex*, const Condition&, Duration)>(
       "5Mutex19LockWhenWithTimeoutERKNS0_9ConditionENS0_8DurationE");
   WrappedCondition w{&cond, this};
-  const bool r = real(this, Condition(&EvalAfterAcquire, &w), timeout);
+  const bool r = real(this, Condition(&EvalAfterAcquire, Wrap(&w)), timeout);
   __tsan_acquire(this);
   return r;
 }
@@ -125,7 +139,7 @@ bool Mutex::LockWhenWithDeadline(const Condition& cond, Time deadline) {
   static const auto real = Real<bool (*)(Mutex*, const Condition&, Time)>(
       "5Mutex20LockWhenWithDeadlineERKNS0_9ConditionENS0_4TimeE");
   WrappedCondition w{&cond, this};
-  const bool r = real(this, Condition(&EvalAfterAcquire, &w), deadline);
+  const bool r = real(this, Condition(&EvalAfterAcquire, Wrap(&w)), deadline);
   __tsan_acquire(this);
   return r;
 }
@@ -134,7 +148,7 @@ void Mutex::Await(const Condition& cond) {
       Real<void (*)(Mutex*, const Condition&)>("5Mutex5AwaitERKNS0_9ConditionE");
   WrappedCondition w{&cond, this};
   __tsan_release(this);
-  real(this, Condition(&EvalAfterAcquire, &w));
+  real(this, Condition(&EvalAfterAcquire, Wrap(&w)));
   __tsan_acquire(this);
 }
 bool Mutex::AwaitWithTimeout(const Condition& cond, Duration timeout) {
@@ -142,7 +156,7 @@ bool Mutex::AwaitWithTimeout(const Condition& cond, Duration timeout) {
       "5Mutex16AwaitWithTimeoutERKNS0_9ConditionENS0_8DurationE");
   WrappedCondition w{&cond, this};
   __tsan_release(this);
-  const bool r = real(this, Condition(&EvalAfterAcquire, &w), timeout);
+  const bool r = real(this, Condition(&EvalAfterAcquire, Wrap(&w)), timeout);
   __tsan_acquire(this);
   return r;
 }
@@ -151,7 +165,7 @@ bool Mutex::AwaitWithDeadline(const Condition& cond, Time deadline) {
       "5Mutex17AwaitWithDeadlineERKNS0_9ConditionENS0_4TimeE");
   WrappedCondition w{&cond, this};
   __tsan_release(this);
-  const bool r = real(this, Condition(&EvalAfterAcquire, &w), deadline);
+  const bool r = real(this, Condition(&EvalAfterAcquire, Wrap(&w)), deadline);
   __tsan_acquire(this);
   return r;
 }
