@@ -501,6 +501,8 @@ TEST(Nmpc, StalledSolveStopsAtItsBestPoint) {
   options.u_min = Eigen::VectorXd::Constant(1, -1.0);
   options.u_max = Eigen::VectorXd::Constant(1, 1.0);
   options.relaxed.enabled = false;
+  // The stop under test is the stall rule, not the wall budget (hit first under TSan).
+  options.time_budget_s = 0.5 * ::fmpc::testing::kSanitizerTimeScale;
 
   options.stall_iterations = 0;  // Ipopt alone: it cannot certify the kink
   auto plain = Nmpc::Create(&kinked, options);
