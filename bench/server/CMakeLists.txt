@@ -1,6 +1,8 @@
 # bench/server: fmpc-bench, the closed-loop gRPC load generator (docs/BENCHMARKS.md), and its tests.
-# Built with the benchmarks (FMPC_BUILD_BENCH); not run by ctest except through its own tests.
-if(NOT FMPC_BUILD_BENCH)
+# It does not use Google Benchmark: built with the benchmarks (FMPC_BUILD_BENCH) or with the tests,
+# so that the sanitizer suites (which turn the benchmarks off) still run LoadMix.* and its
+# integration tests.
+if(NOT FMPC_BUILD_BENCH AND NOT FMPC_BUILD_TESTS)
   return()
 endif()
 
