@@ -244,9 +244,9 @@ def gbench(program, prefix):
             if b["name"].startswith(prefix) and b.get("run_type") != "aggregate"
             and not b.get("error_occurred")]
 
-def ms(b):
+def ms(b, key="real_time"):
     scale = {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}[b.get("time_unit", "ns")]
-    return b["real_time"] * scale
+    return b[key] * scale
 
 rows = []
 def row(what, target, measured, ok):
@@ -309,8 +309,7 @@ try:
 except (OSError, ValueError):
     pass
 def cpu_ms(b):
-    scale = {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}[b.get("time_unit", "ns")]
-    return b["cpu_time"] * scale
+    return ms(b, "cpu_time")
 
 # "On one core": τ is single-threaded, so its CPU time is the figure; the wall time is shown
 # beside it because on a shared machine it also holds the time spent waiting for a core.

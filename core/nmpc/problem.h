@@ -117,12 +117,11 @@ struct NmpcOptions {
   double acceptable_tolerance = 1e-6;  // Ipopt acceptable_tol, ≥ tolerance
   // Both solves stop at their best point once, over this many Ipopt iterations, its merit has
   // not improved by more than tolerance·max(1, |merit|) and Ipopt's dual infeasibility has not
-  // halved, [0, 10000], 0 = never. A rule
-  // predictor's kinks can keep Ipopt's dual infeasibility above tol at a point it reached early:
-  // measured on a served first-order model, the best merit was final at iteration 21 of a solve
-  // that ran to its cap of 100 (then the next call failed in restoration after 68). 20, not 10:
-  // on the Fig. 7 loop through the server 10 cost 6 % of IAE (0.596 → 0.631) for 71 % less
-  // solver CPU, 20 costs 1 % (0.603) for 48 % less (docs/NMPC.md §4).
+  // halved, [0, 10000], 0 = never. A rule predictor's kinks can keep inf_du above tol at a point
+  // Ipopt reached early: on a served first-order model the best merit was final at iteration 21
+  // of a solve that ran to its cap of 100 (the next call failed in restoration after 68).
+  // 20, not 10: on the Fig. 7 loop through the server 10 cost 6 % of IAE (0.596 → 0.631) for
+  // 71 % less solver CPU, 20 costs 1 % (0.603) for 48 % less (docs/NMPC.md §4).
   int stall_iterations = 20;
   // Wall-time budget of one OptimizeMove, seconds, (0, 3600]; a request deadline can shorten
   // it. The full solve may use full_solve_time_fraction of it, the relaxed solve the rest.

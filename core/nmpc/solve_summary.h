@@ -21,8 +21,8 @@ enum class SolveTermination {
   // The wall-time budget or the request deadline passed (checked once per Ipopt iteration, so a
   // solve can overrun by one iteration). Usable, as kIterationLimit.
   kTimeLimit,
-  // The best merit stopped improving: no gain beyond the tolerance over stall_iterations
-  // consecutive Ipopt iterations (NmpcOptions). Seen where a rule predictor's kinks keep the
+  // No progress for stall_iterations consecutive Ipopt iterations (NmpcOptions): the best merit
+  // gained no more than the tolerance and the dual infeasibility did not halve. Seen where a rule predictor's kinks keep the
   // dual infeasibility above tol forever, so Ipopt would spend its whole iteration cap (or fail
   // in restoration) at a point it already had. Usable, as kIterationLimit.
   kStalled,
