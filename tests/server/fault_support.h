@@ -71,6 +71,9 @@ class AckingIngestClient {
   }
   // Acknowledged so far (any thread).
   int64_t acked_count() const { return acked_count_.load(); }
+  // True once the loop has stopped on an error or an unexpected answer (any thread; the text is
+  // in last_error() / unexpected() after Stop()).
+  bool stopped_early() const { return stopped_early_.load(); }
   // After Stop(): the acknowledged call indices, the next index never started, and the
   // first unexpected answer (an OK response that did not accept everything), if any.
   const std::vector<int64_t>& acked() const { return acked_; }
@@ -82,6 +85,7 @@ class AckingIngestClient {
   void Loop() {
     if (connection_ == nullptr) {
       last_error_ = "cannot create the channel";
+      stopped_early_.store(true);
       return;
     }
     while (!stop_.load()) {
@@ -97,12 +101,14 @@ class AckingIngestClient {
       if (!status.ok()) {
         last_error_ =
             absl::StrCat(static_cast<int>(status.error_code()), ": ", status.error_message());
+        stopped_early_.store(true);
         return;
       }
       if (response.accepted() + response.replaced() != 2 * kBatchesPerCall * kSamplesPerBatch) {
         unexpected_ = absl::StrCat("call ", call, ": accepted ", response.accepted(),
                                    " replaced ", response.replaced(), " rejected ",
                                    response.rejected());
+        stopped_early_.store(true);
         return;
       }
       acked_.push_back(call);
@@ -113,6 +119,7 @@ class AckingIngestClient {
   std::unique_ptr<Connection> connection_;
   std::atomic<bool> stop_{false};
   std::atomic<int64_t> acked_count_{0};
+  std::atomic<bool> stopped_early_{false};
   int64_t next_call_;
   std::vector<int64_t> acked_;
   std::string unexpected_;

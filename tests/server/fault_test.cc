@@ -177,7 +177,7 @@ TEST_F(Faults, KillDuringIngest) {
     ChildServer server({"--db", db_}, log_path());
     ASSERT_TRUE(server.Start()) << "trial " << trial << ":\n" << server.log();
     AckingIngestClient client(server.address(), "", next_call);
-    while (client.acked_count() < 1 && client.last_error().empty()) {
+    while (client.acked_count() < 1 && !client.stopped_early()) {
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
     SleepMicros(Uniform(0, 200000));
@@ -322,7 +322,7 @@ TEST_F(Faults, KillDuringCheckpoint) {
     ChildServer server({"--config", config}, log_path());
     ASSERT_TRUE(server.Start()) << server.log();
     AckingIngestClient client(server.address(), "", next_call);
-    while (client.acked_count() < 2 && client.last_error().empty()) {
+    while (client.acked_count() < 2 && !client.stopped_early()) {
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
     SleepMicros(Uniform(0, 100000));

@@ -166,7 +166,9 @@ TEST(Ingest, AcknowledgedSamplesSurviveKill) {
     while (client.acked_count() < 1 && std::chrono::steady_clock::now() < give_up) {
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
-    ASSERT_GE(client.acked_count(), 1) << "round " << round << ": " << client.last_error();
+    // last_error() is only safe to read once the client's loop has stopped.
+    ASSERT_GE(client.acked_count(), 1)
+        << "round " << round << ": " << (client.stopped_early() ? client.last_error() : "");
     std::this_thread::sleep_for(
         std::chrono::microseconds(std::uniform_int_distribution<int>(0, 300000)(random)));
     ASSERT_TRUE(child.Signal(SIGKILL));
