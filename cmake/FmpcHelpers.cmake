@@ -29,6 +29,9 @@ function(fmpc_sanitizers)
                 ${PROJECT_SOURCE_DIR}/deploy/sanitizers/tsan_absl_sync.cc)
     target_link_libraries(fmpc_tsan_absl_sync PUBLIC absl::synchronization ${CMAKE_DL_LIBS})
     link_libraries(fmpc_tsan_absl_sync)
+    # Debian's libprotobuf is not instrumented either, and one of its headers changes a class's
+    # layout under TSan: read it as the library was built (see the wrapper's comment).
+    include_directories(BEFORE SYSTEM ${PROJECT_SOURCE_DIR}/deploy/sanitizers/tsan_include)
   endif()
 endfunction()
 
