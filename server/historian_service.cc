@@ -11,6 +11,7 @@
 #include "absl/base/thread_annotations.h"
 #include "absl/synchronization/mutex.h"
 #include "server/call_auth.h"
+#include "server/grpc_handoff.h"
 #include "server/historian_conversion.h"
 #include "server/status_mapping.h"
 #include "server/unary_call.h"
@@ -30,14 +31,17 @@ class IngestReactor final : public grpc::ServerReadReactor<fmpc::v1::IngestBatch
     absl::StatusOr<Principal> principal =
         AuthorizeCall(*context->authenticator, *call, Access::kHistorian, "Historian.Ingest");
     if (!principal.ok()) {
+      ReleaseToGrpc(this);
       Finish(ToGrpcStatus(principal.status()));
       return;
     }
     principal_ = principal->name;
+    ReleaseToGrpc(this);
     StartRead(&batch_);
   }
 
   void OnReadDone(bool ok) override {
+    AcquireFromGrpc(this);
     if (!ok) {
       bool finish;
       {
@@ -71,10 +75,16 @@ class IngestReactor final : public grpc::ServerReadReactor<fmpc::v1::IngestBatch
                   in_flight_ < context_->ingest_batches_in_flight_per_stream;
       if (!read_more && !finished_ && error_.ok()) waiting_for_room_ = true;
     }
-    if (read_more) StartRead(&batch_);
+    if (read_more) {
+      ReleaseToGrpc(this);
+      StartRead(&batch_);
+    }
   }
 
-  void OnDone() override { delete this; }
+  void OnDone() override {
+    AcquireFromGrpc(this);
+    delete this;
+  }
 
  private:
   // Runs on the store's writer thread: must stay quick.
@@ -95,7 +105,10 @@ class IngestReactor final : public grpc::ServerReadReactor<fmpc::v1::IngestBatch
       }
       finish = ShouldFinishLocked();
     }
-    if (resume) StartRead(&batch_);
+    if (resume) {
+      ReleaseToGrpc(this);
+      StartRead(&batch_);
+    }
     if (finish) FinishNow();
   }
 
@@ -127,6 +140,7 @@ class IngestReactor final : public grpc::ServerReadReactor<fmpc::v1::IngestBatch
       spdlog::warn("event=ingest_failed client={} code={} message=\"{}\"", principal_,
                    absl::StatusCodeToString(status.code()), std::string(status.message()));
     }
+    ReleaseToGrpc(this);
     Finish(ToGrpcStatus(status));
   }
 

@@ -9,6 +9,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/mutex.h"
 #include "server/call_auth.h"
+#include "server/grpc_handoff.h"
 #include "server/models_conversion.h"
 #include "server/status_mapping.h"
 
@@ -78,6 +79,7 @@ class RebuildReactor final : public grpc::ServerWriteReactor<RebuildEvent>,
   }
 
   void OnWriteDone(bool ok) override {
+    AcquireFromGrpc(this);
     {
       absl::MutexLock lock(&mu_);
       writing_ = false;
@@ -95,6 +97,7 @@ class RebuildReactor final : public grpc::ServerWriteReactor<RebuildEvent>,
   void OnCancel() override { cancelled_.store(true); }
 
   void OnDone() override {
+    AcquireFromGrpc(this);
     std::shared_ptr<RebuildReactor> self;  // destroyed after the lock is released
     absl::MutexLock lock(&mu_);
     self = std::move(self_);
@@ -120,6 +123,7 @@ class RebuildReactor final : public grpc::ServerWriteReactor<RebuildEvent>,
       }
     }
     // current_ is only replaced while writing_ is false, so it is stable during the write.
+    if (action != kNothing) ReleaseToGrpc(this);
     if (action == kWrite) StartWrite(&current_);
     if (action == kFinish) Finish(ToGrpcStatus(status));
   }
