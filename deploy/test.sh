@@ -48,8 +48,8 @@ run_suite() {
       ;;
     address)
       build="$root/build-asan"
-      # Benchmark programs are not run by ctest. This also drops bench/server's three tests from
-      # the sanitizer suites (its CMakeLists needs FMPC_BUILD_BENCH): docs/SANITIZERS_AND_FUZZING.md.
+      # Benchmark programs are not run by ctest (bench/server's tests still build: they need only
+      # FMPC_BUILD_TESTS).
       cmake_args=(-DFMPC_SANITIZE=address -DFMPC_BUILD_BENCH=OFF)
       export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:strict_string_checks=1:check_initialization_order=1:strict_init_order=1:detect_stack_use_after_return=1"
       export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
