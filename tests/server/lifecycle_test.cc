@@ -134,6 +134,21 @@ TEST(Lifecycle, SigtermCancelsAStreamThatOutlivesTheDrainGrace) {
   fmpc::v1::IngestResponse response;
   auto writer = c->historian().Ingest(context.get(), &response);
   ASSERT_TRUE(writer->Write(testing::FaultBatch(0, 0)));
+  // Write() returning true only means the batch left the client: wait until the server has
+  // committed it, so the stream is surely in flight there when SIGTERM arrives (without this,
+  // about 1 run in 15 signalled a server that had no call yet and exited at once).
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  bool committed = false;
+  while (!committed && std::chrono::steady_clock::now() < give_up) {
+    auto query_context = c->NewContext(std::chrono::milliseconds(2000));
+    fmpc::v1::QueryRequest query;
+    query.add_tags(testing::kFaultTagA);
+    fmpc::v1::QueryResponse answer;
+    committed = c->historian().Query(query_context.get(), query, &answer).ok() &&
+                answer.series_size() == 1 && answer.series(0).points_size() > 0;
+    if (!committed) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_TRUE(committed) << "the first batch never became visible:\n" << child.log();
 
   const auto start = std::chrono::steady_clock::now();
   ASSERT_TRUE(child.Signal(SIGTERM));
