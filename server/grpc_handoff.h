@@ -10,14 +10,8 @@
 // without TSan. They never add an order gRPC does not give: a release goes right before a
 // hand-off to gRPC, an acquire first thing in a callback that hand-off leads to.
 
-#if defined(__SANITIZE_THREAD__)  // g++
-#define FMPC_GRPC_HANDOFF_TSAN 1
-#elif defined(__has_feature)  // clang
-#if __has_feature(thread_sanitizer)
-#define FMPC_GRPC_HANDOFF_TSAN 1
-#endif
-#endif
-#if defined(FMPC_GRPC_HANDOFF_TSAN)
+// FMPC_SANITIZE_thread: defined by cmake/FmpcHelpers.cmake in FMPC_SANITIZE=thread builds.
+#if defined(FMPC_SANITIZE_thread)
 #include <sanitizer/tsan_interface.h>
 #endif
 
@@ -25,7 +19,7 @@ namespace fmpc {
 
 // Call right before handing `reactor` to gRPC (StartRead, StartWrite, Finish).
 inline void ReleaseToGrpc(const void* reactor) {
-#if defined(FMPC_GRPC_HANDOFF_TSAN)
+#if defined(FMPC_SANITIZE_thread)
   __tsan_release(const_cast<void*>(reactor));
 #else
   (void)reactor;
@@ -34,7 +28,7 @@ inline void ReleaseToGrpc(const void* reactor) {
 
 // Call first thing in a reactor callback that gRPC runs.
 inline void AcquireFromGrpc(const void* reactor) {
-#if defined(FMPC_GRPC_HANDOFF_TSAN)
+#if defined(FMPC_SANITIZE_thread)
   __tsan_acquire(const_cast<void*>(reactor));
 #else
   (void)reactor;
