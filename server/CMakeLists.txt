@@ -14,12 +14,11 @@ fmpc_library(fmpc_server_lib
     models_conversion.cc
     models_service.cc
     rebuild_worker.cc
-    internal/rule_engine.cc
     rule_set_builder.cc
     server.cc
     status_mapping.cc
     work_queue.cc
-  DEPS fmpc_base fmpc_proto fmpc_storage fmpc_timeseries fmpc_rules fmpc_fractal fmpc_nmpc absl::status absl::statusor absl::strings
+  DEPS fmpc_base fmpc_proto fmpc_storage fmpc_model fmpc_nmpc absl::status absl::statusor absl::strings
        absl::synchronization absl::time
   SYSTEM_DEPS gRPC::grpc++ gRPC::grpc++_reflection tomlplusplus::tomlplusplus spdlog::spdlog)
 

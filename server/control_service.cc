@@ -10,8 +10,9 @@
 #include "core/base/status_macros.h"
 #include "server/call_auth.h"
 #include "server/control_conversion.h"
-#include "server/internal/rule_engine.h"
+#include "core/model/model_pipeline.h"
 #include "server/models_conversion.h"
+#include "server/rule_set_builder.h"
 #include "server/status_mapping.h"
 
 namespace fmpc {
@@ -52,31 +53,30 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> Snapshot(const ServiceContext
 }
 
 // The window at sample k from the historian's newest samples of the model's outputs and inputs.
-absl::StatusOr<History> WindowFromHistorian(const ServiceContext& ctx,
-                                            const fmpc::v1::ModelSpec& spec, int64_t* end_us) {
-  std::vector<std::string> tags;
-  for (const auto& t : spec.outputs()) tags.push_back(t.tag());
-  for (const auto& t : spec.inputs()) tags.push_back(t.tag());
+absl::StatusOr<History> WindowFromHistorian(const ServiceContext& ctx, const LoadedModel& model,
+                                            int64_t* end_us) {
+  const ModelSpec& rules = model.definition.spec;
+  std::vector<std::string> tags = rules.output_tags;
+  tags.insert(tags.end(), rules.input_tags.begin(), rules.input_tags.end());
   // Newest GOOD/UNCERTAIN output sample decides k; read a span behind it for every tag.
   int64_t newest = -1;
-  for (const auto& t : spec.outputs()) {
+  for (const std::string& tag : rules.output_tags) {
     SampleQuery latest;
-    latest.tags = {t.tag()};
+    latest.tags = {tag};
     latest.limit = 1;
     latest.order = SampleOrder::kDescending;
     latest.exclude_bad = true;
     absl::StatusOr<std::vector<TagSeries>> s = ctx.samples->Query(latest);
     if (absl::IsNotFound(s.status()) || (s.ok() && s->front().points.empty())) {
-      return absl::FailedPreconditionError(
-          absl::StrCat("window: the historian has no GOOD/UNCERTAIN samples of output '",
-                       t.tag(), "'"));
+      return absl::FailedPreconditionError(absl::StrCat(
+          "window: the historian has no GOOD/UNCERTAIN samples of output '", tag, "'"));
     }
     FMPC_RETURN_IF_ERROR(s.status());
     newest = std::max(newest, s->front().points.front().timestamp_us);
   }
   SampleQuery query;
   query.tags = tags;
-  query.from_us = std::max<int64_t>(0, newest - internal::WindowReadSpanUs(spec));
+  query.from_us = std::max<int64_t>(0, newest - WindowReadSpanUs(model.definition));
   query.to_us = newest + 1;
   query.limit = kMaxQueryLimit;
   query.exclude_bad = true;
@@ -86,15 +86,9 @@ absl::StatusOr<History> WindowFromHistorian(const ServiceContext& ctx,
         absl::StrCat("window: ", series.status().message()));
   }
   FMPC_RETURN_IF_ERROR(series.status());
-  std::vector<internal::TagPoints> points(series->size());
-  for (std::size_t i = 0; i < series->size(); ++i) {
-    for (const StoredPoint& p : (*series)[i].points) {
-      points[i].timestamp_us.push_back(p.timestamp_us);
-      points[i].value.push_back(p.value);
-      points[i].quality.push_back(static_cast<int>(p.quality));
-    }
-  }
-  return internal::WindowFromPoints(spec, points, end_us);
+  std::vector<TagSamples> samples(series->size());
+  for (std::size_t i = 0; i < series->size(); ++i) AppendPoints((*series)[i], &samples[i]);
+  return WindowAt(model.definition, samples, end_us);
 }
 
 std::chrono::steady_clock::time_point SteadyDeadline(const grpc::CallbackServerContext& call) {
@@ -120,7 +114,7 @@ absl::Status RunPredict(const ServiceContext& ctx, const fmpc::v1::PredictReques
     FMPC_ASSIGN_OR_RETURN(history, HistoryFromProto(spec, request.window()));
     end_us = request.window().end_timestamp_us();
   } else {
-    FMPC_ASSIGN_OR_RETURN(history, WindowFromHistorian(ctx, spec, &end_us));
+    FMPC_ASSIGN_OR_RETURN(history, WindowFromHistorian(ctx, *snapshot, &end_us));
   }
   Eigen::MatrixXd prediction;
   PredictionQuality quality;
@@ -214,7 +208,8 @@ grpc::ServerUnaryReactor* ControlService::OptimizeMove(
           FMPC_ASSIGN_OR_RETURN(nmpc_request.history, HistoryFromProto(spec, request->window()));
           end_us = request->window().end_timestamp_us();
         } else {
-          FMPC_ASSIGN_OR_RETURN(nmpc_request.history, WindowFromHistorian(*ctx, spec, &end_us));
+          FMPC_ASSIGN_OR_RETURN(nmpc_request.history,
+                                WindowFromHistorian(*ctx, *snapshot, &end_us));
         }
         nmpc_request.deadline = deadline;
         const std::string key = request->overrides().SerializeAsString();

@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
+#include "server/models_conversion.h"
 
 namespace fmpc {
 
@@ -31,7 +32,14 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> ModelCache::Build(
   if (version == 0) return std::shared_ptr<const LoadedModel>(std::move(model));
   FMPC_ASSIGN_OR_RETURN(RuleSet set, repository.GetRuleSet(record.name, version));
   model->rule_set_version = set.info.version;
-  absl::StatusOr<std::shared_ptr<const Predictor>> predictor = factory_(model->spec, set);
+  // A spec the pipeline cannot read is published like a set that cannot be decoded.
+  absl::StatusOr<ModelDefinition> definition = ToModelDefinition(model->spec);
+  if (!definition.ok()) {
+    model->load_error = std::string(definition.status().message());
+    return std::shared_ptr<const LoadedModel>(std::move(model));
+  }
+  model->definition = *std::move(definition);
+  absl::StatusOr<std::shared_ptr<const Predictor>> predictor = factory_(model->definition, set);
   if (predictor.ok()) {
     model->predictor = *std::move(predictor);
   } else {

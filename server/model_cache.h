@@ -19,6 +19,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
+#include "core/model/model_definition.h"
 #include "core/nmpc/predictor.h"
 #include "fmpc/v1/models.pb.h"
 #include "storage/rule_set_repository.h"
@@ -28,6 +29,7 @@ namespace fmpc {
 // One model with the rule set that answers for it. Immutable once published.
 struct LoadedModel {
   fmpc::v1::ModelSpec spec;   // with server defaults filled in
+  ModelDefinition definition;  // the spec in the model pipeline's terms (ToModelDefinition)
   int64_t rule_set_version = 0;  // 0: no active rule set
   // The predictor of the active rule set (the model's variant); null when version is 0 or
   // when the set could not be loaded (then `load_error` says why).
@@ -35,9 +37,9 @@ struct LoadedModel {
   std::string load_error;
 };
 
-// Builds the predictor for a stored rule set (engine wiring, server/control_conversion.h).
+// Builds the predictor for a stored rule set (server/rule_set_builder.h).
 using PredictorFactory = std::function<absl::StatusOr<std::shared_ptr<const Predictor>>(
-    const fmpc::v1::ModelSpec& spec, const RuleSet& rule_set)>;
+    const ModelDefinition& definition, const RuleSet& rule_set)>;
 
 class ModelCache {
  public:

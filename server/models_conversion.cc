@@ -1,5 +1,6 @@
 #include "server/models_conversion.h"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 
@@ -10,7 +11,6 @@
 namespace fmpc {
 namespace {
 
-using fmpc::v1::ModelSpec;
 using fmpc::v1::TagSpec;
 
 absl::Status Invalid(absl::string_view field, absl::string_view what) {
@@ -109,7 +109,7 @@ absl::Status CheckModelName(absl::string_view name, absl::string_view field) {
   return absl::OkStatus();
 }
 
-absl::Status ValidateNmpcOptions(const fmpc::v1::NmpcOptions& o, const ModelSpec& spec,
+absl::Status ValidateNmpcOptions(const fmpc::v1::NmpcOptions& o, const v1::ModelSpec& spec,
                                  absl::string_view prefix) {
   const int n0 = o.prediction_horizon() == 0 ? kDefaultPredictionHorizon : o.prediction_horizon();
   if (o.prediction_horizon() < 0 || o.prediction_horizon() > 200) {
@@ -174,7 +174,7 @@ absl::Status ValidateNmpcOptions(const fmpc::v1::NmpcOptions& o, const ModelSpec
   return CheckNonNegative(absl::StrCat(prefix, "max_solve_time_ms"), o.max_solve_time_ms());
 }
 
-absl::Status ValidateModelSpec(const ModelSpec& spec) {
+absl::Status ValidateModelSpec(const v1::ModelSpec& spec) {
   FMPC_RETURN_IF_ERROR(CheckModelName(spec.name(), "spec.name"));
   std::set<std::string> seen;
   FMPC_RETURN_IF_ERROR(CheckTags("outputs", spec.outputs(), true, &seen));
@@ -201,7 +201,7 @@ absl::Status ValidateModelSpec(const ModelSpec& spec) {
   return ValidateNmpcOptions(spec.nmpc(), spec, "spec.nmpc.");
 }
 
-ModelSpec WithServerDefaults(ModelSpec spec) {
+v1::ModelSpec WithServerDefaults(v1::ModelSpec spec) {
   auto* f = spec.mutable_fractal();
   if (f->mode() == fmpc::v1::SIMILARITY_MODE_UNSPECIFIED) f->set_mode(fmpc::v1::SIMILARITY_MODE_JOINT);
   if (f->epsilon() == 0.0) f->set_epsilon(kDefaultEpsilon);
@@ -221,7 +221,93 @@ ModelSpec WithServerDefaults(ModelSpec spec) {
   return spec;
 }
 
-std::vector<std::string> ModelTags(const ModelSpec& spec) {
+namespace {
+
+int64_t ToMicros(double seconds) { return std::llround(seconds * 1e6); }
+
+// Only outputs and inputs enter the rules and the window (measured disturbances are carried in
+// the spec but neither R1 nor R2 uses them yet), so a missing disturbance tag never blocks.
+fmpc::ModelSpec ToRuleSpec(const v1::ModelSpec& spec) {
+  fmpc::ModelSpec core;
+  for (const TagSpec& t : spec.outputs()) {
+    core.output_tags.push_back(t.tag());
+    core.output_ranges.push_back({t.range_lo(), t.range_hi()});
+  }
+  for (const TagSpec& t : spec.inputs()) {
+    core.input_tags.push_back(t.tag());
+    core.input_ranges.push_back({t.range_lo(), t.range_hi()});
+  }
+  core.ts_us = ToMicros(spec.sample_period_s());
+  core.output_order = spec.output_order();
+  core.input_order = spec.input_order();
+  if (spec.fractal().quantization() > 0.0) {
+    core.rules.quantization_step = spec.fractal().quantization();
+  }
+  core.rules.alpha = spec.fractal().noise_half_width();
+  switch (spec.t_norm()) {
+    case fmpc::v1::TNORM_PRODUCT:
+      core.rules.t_norm = fmpc::TNorm::kProduct;
+      break;
+    case fmpc::v1::TNORM_SOFT_MIN:
+      core.rules.t_norm = fmpc::TNorm::kSoftMin;
+      break;
+    default:
+      core.rules.t_norm = fmpc::TNorm::kMin;
+  }
+  // The proto gives a temperature; the core's soft-min takes its inverse, a sharpness.
+  const double temperature = spec.fractal().soft_min_temperature();
+  if (temperature > 0.0) core.rules.softmin_sharpness = std::clamp(1.0 / temperature, 1.0, 1000.0);
+  return core;
+}
+
+PredictorKind PredictorKindFromProto(fmpc::v1::PredictorVariant variant) {
+  switch (variant) {
+    case fmpc::v1::PREDICTOR_VARIANT_AVERAGE:
+      return PredictorKind::kAverage;
+    case fmpc::v1::PREDICTOR_VARIANT_CONTEXT:
+      return PredictorKind::kContext;
+    case fmpc::v1::PREDICTOR_VARIANT_HYBRID:
+      return PredictorKind::kHybrid;
+    case fmpc::v1::PREDICTOR_VARIANT_RAW:
+      return PredictorKind::kRaw;
+    default:
+      return PredictorKind::kLocalLinear;
+  }
+}
+
+constexpr double kDefaultContextBand = 0.1;
+
+}  // namespace
+
+SimilarityMode SimilarityModeFromProto(int mode) {
+  return mode == fmpc::v1::SIMILARITY_MODE_OUTPUTS ? SimilarityMode::kOutputs
+                                                   : SimilarityMode::kJoint;
+}
+
+absl::StatusOr<ModelDefinition> ToModelDefinition(const v1::ModelSpec& spec) {
+  ModelDefinition d;
+  d.spec = ToRuleSpec(spec);
+  const fmpc::v1::FractalOptions& f = spec.fractal();
+  d.max_hold_us = ToMicros(f.max_hold_s() > 0.0 ? f.max_hold_s() : 3.0 * spec.sample_period_s());
+  d.reduction.mode = SimilarityModeFromProto(f.mode());
+  d.reduction.epsilon = f.epsilon();
+  d.reduction.eta = f.eta();
+  d.reduction.positive_scale_only = f.positive_scale_only();
+  if (f.quantization() > 0.0) d.reduction.control_quantum = f.quantization();
+  // The input-level context acts in χ only: banding τ by it as well keeps more representatives
+  // and controls worse (docs/CONTROL.md), so S is built unbanded.
+  d.reduction.context_band = 0.0;
+  d.predictor = PredictorKindFromProto(spec.predictor());
+  if (d.predictor == PredictorKind::kContext) {
+    d.chi.context_width = f.context_band() > 0.0 ? f.context_band() : kDefaultContextBand;
+    d.chi.context_filter = f.context_filter();
+  }
+  d.chi.neighbors = f.neighbors();
+  FMPC_RETURN_IF_ERROR(d.Validate());
+  return d;
+}
+
+std::vector<std::string> ModelTags(const v1::ModelSpec& spec) {
   std::vector<std::string> tags;
   for (const TagSpec& t : spec.outputs()) tags.push_back(t.tag());
   for (const TagSpec& t : spec.inputs()) tags.push_back(t.tag());
@@ -229,7 +315,7 @@ std::vector<std::string> ModelTags(const ModelSpec& spec) {
   return tags;
 }
 
-std::vector<TagUnit> ModelTagUnits(const ModelSpec& spec) {
+std::vector<TagUnit> ModelTagUnits(const v1::ModelSpec& spec) {
   std::vector<TagUnit> out;
   for (const auto* list : {&spec.outputs(), &spec.inputs(), &spec.disturbances()}) {
     for (const TagSpec& t : *list) out.push_back(TagUnit{t.tag(), t.unit()});

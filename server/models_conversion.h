@@ -12,6 +12,8 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/string_view.h"
+#include "absl/status/statusor.h"
+#include "core/model/model_definition.h"
 #include "fmpc/v1/models.pb.h"
 #include "storage/rule_set_repository.h"
 
@@ -39,6 +41,14 @@ absl::Status ValidateModelSpec(const fmpc::v1::ModelSpec& spec);
 
 // Replaces every "0 / UNSPECIFIED = server default" by the default itself.
 fmpc::v1::ModelSpec WithServerDefaults(fmpc::v1::ModelSpec spec);
+
+// The core model definition of a stored spec (server defaults filled in): the one place the
+// proto's options become the pipeline's. INVALID_ARGUMENT naming the core field when the spec
+// cannot be built (e.g. a sample period that rounds to 0 µs).
+absl::StatusOr<ModelDefinition> ToModelDefinition(const fmpc::v1::ModelSpec& spec);
+
+// τ's similarity mode for a wire value (UNSPECIFIED and unknown values: JOINT, the default).
+SimilarityMode SimilarityModeFromProto(int mode);
 
 // All tags of a model: outputs, then inputs, then disturbances (model order).
 std::vector<std::string> ModelTags(const fmpc::v1::ModelSpec& spec);

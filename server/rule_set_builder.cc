@@ -7,7 +7,6 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
-#include "server/internal/rule_engine.h"
 #include "server/model_cache.h"
 #include "server/models_conversion.h"
 
@@ -17,7 +16,7 @@ namespace {
 // All GOOD/UNCERTAIN samples of `tag` in [from_us, to_us), oldest first, read in pages of the
 // store's largest query.
 absl::Status ReadTag(SampleStore& store, const std::string& tag, int64_t from_us, int64_t to_us,
-                     internal::TagPoints* out) {
+                     TagSamples* out) {
   SampleQuery query;
   query.tags = {tag};
   query.from_us = from_us;
@@ -32,17 +31,35 @@ absl::Status ReadTag(SampleStore& store, const std::string& tag, int64_t from_us
     }
     FMPC_RETURN_IF_ERROR(series.status());
     const TagSeries& s = series->front();
-    for (const StoredPoint& p : s.points) {
-      out->timestamp_us.push_back(p.timestamp_us);
-      out->value.push_back(p.value);
-      out->quality.push_back(static_cast<int>(p.quality));
-    }
+    AppendPoints(s, out);
     if (!s.truncated || s.points.empty()) return absl::OkStatus();
     query.from_us = s.points.back().timestamp_us + 1;
   }
 }
 
+fmpc::v1::RebuildPhase ToProtoPhase(BuildPhase phase) {
+  switch (phase) {
+    case BuildPhase::kResampling:
+      return fmpc::v1::REBUILD_PHASE_RESAMPLING;
+    case BuildPhase::kRules:
+      return fmpc::v1::REBUILD_PHASE_RULES;
+    case BuildPhase::kFractal:
+      return fmpc::v1::REBUILD_PHASE_FRACTAL;
+    case BuildPhase::kValidating:
+      break;
+  }
+  return fmpc::v1::REBUILD_PHASE_FRACTAL;
+}
+
 }  // namespace
+
+void AppendPoints(const TagSeries& series, TagSamples* out) {
+  for (const StoredPoint& p : series.points) {
+    out->timestamp_us.push_back(p.timestamp_us);
+    out->value.push_back(p.value);
+    out->quality.push_back(p.quality);
+  }
+}
 
 absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
     const ServiceContext& context, const fmpc::v1::RebuildRuleSetRequest& request,
@@ -53,30 +70,30 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
   const int mode = request.mode_override() != fmpc::v1::SIMILARITY_MODE_UNSPECIFIED
                        ? request.mode_override()
                        : spec.fractal().mode();
+  FMPC_ASSIGN_OR_RETURN(ModelDefinition definition, ToModelDefinition(spec));
+  definition.reduction.mode = SimilarityModeFromProto(mode);
 
-  std::vector<std::string> tags;
-  for (const auto& t : spec.outputs()) tags.push_back(t.tag());
-  for (const auto& t : spec.inputs()) tags.push_back(t.tag());
-  std::vector<internal::TagPoints> points(tags.size());
+  std::vector<std::string> tags = definition.spec.output_tags;
+  tags.insert(tags.end(), definition.spec.input_tags.begin(), definition.spec.input_tags.end());
+  std::vector<TagSamples> samples(tags.size());
   int64_t newest = 0;
   for (std::size_t i = 0; i < tags.size(); ++i) {
     if (sink.Cancelled()) return absl::CancelledError("rebuild: cancelled by the client");
     sink.Report(fmpc::v1::REBUILD_PHASE_LOADING, static_cast<double>(i) / static_cast<double>(tags.size()),
                 absl::StrCat("reading ", tags[i]));
     FMPC_RETURN_IF_ERROR(
-        ReadTag(*context.samples, tags[i], request.from_us(), request.to_us(), &points[i]));
-    if (!points[i].timestamp_us.empty()) newest = std::max(newest, points[i].timestamp_us.back());
+        ReadTag(*context.samples, tags[i], request.from_us(), request.to_us(), &samples[i]));
+    if (!samples[i].timestamp_us.empty()) newest = std::max(newest, samples[i].timestamp_us.back());
   }
   sink.Report(fmpc::v1::REBUILD_PHASE_LOADING, 1.0, "samples read");
 
   FMPC_ASSIGN_OR_RETURN(
-      internal::BuiltRuleSet built,
-      internal::BuildRules(spec, mode, points,
-                           [&sink](int phase, double fraction, const std::string& message) {
-                             sink.Report(static_cast<fmpc::v1::RebuildPhase>(phase), fraction,
-                                         message);
-                             return !sink.Cancelled();
-                           }));
+      BuiltModel built,
+      BuildModel(definition, samples,
+                 [&sink](BuildPhase phase, double fraction, const std::string& message) {
+                   sink.Report(ToProtoPhase(phase), fraction, message);
+                   return !sink.Cancelled();
+                 }));
   if (sink.Cancelled()) return absl::CancelledError("rebuild: cancelled by the client");
 
   sink.Report(fmpc::v1::REBUILD_PHASE_STORING, 0.0, "writing the new version");
@@ -84,28 +101,30 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
   set.mode = mode;
   set.from_us = request.from_us();
   set.to_us = request.to_us() != 0 ? request.to_us() : newest + 1;
-  set.stats.raw_rule_count = built.raw_rule_count;
-  set.stats.incremental_rule_count = built.incremental_rule_count;
-  set.stats.fractal_rule_count = built.fractal_rule_count;
-  set.stats.quiescent_rule_count = built.quiescent_rule_count;
-  set.stats.fractal_dimension = built.fractal_dimension;
-  set.stats.r_memory_bytes = built.r_memory_bytes;
-  set.stats.s_memory_bytes = built.s_memory_bytes;
-  set.stats.samples_used = built.samples_used;
-  set.stats.segments = built.segments;
+  const ModelStatistics& st = built.statistics;
+  set.stats.raw_rule_count = st.raw_rule_count;
+  set.stats.incremental_rule_count = st.incremental_rule_count;
+  set.stats.fractal_rule_count = st.fractal_rule_count;
+  set.stats.quiescent_rule_count = st.quiescent_rule_count;
+  set.stats.fractal_dimension = st.fractal_dimension;
+  set.stats.r_memory_bytes = st.r_memory_bytes;
+  set.stats.s_memory_bytes = st.s_memory_bytes;
+  set.stats.samples_used = st.samples_used;
+  set.stats.segments = st.segments;
   set.stats.build_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const bool activate = !request.skip_activation();
   // Decode before storing: a set the server cannot load must not become active.
   FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const Predictor> predictor,
-                        internal::MakeRulePredictor(spec, built.r_blob, built.s_blob));
-  set.r_blob = std::move(built.r_blob);
-  set.s_blob = std::move(built.s_blob);
+                        MakePredictor(definition, built.encodings));
+  set.r_blob = std::move(built.encodings.r_blob);
+  set.s_blob = std::move(built.encodings.s_blob);
   FMPC_ASSIGN_OR_RETURN(RuleSetInfo info,
                         context.repository->AddRuleSet(request.model(), set, activate));
   if (activate) {
     auto model = std::make_shared<LoadedModel>();
     model->spec = spec;
+    model->definition = definition;
     model->rule_set_version = info.version;
     model->predictor = std::move(predictor);
     context.models->Put(request.model(), std::move(model));
@@ -119,9 +138,9 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
   return stats;
 }
 
-absl::StatusOr<std::shared_ptr<const Predictor>> MakePredictor(const fmpc::v1::ModelSpec& spec,
-                                                               const RuleSet& rule_set) {
-  return internal::MakeRulePredictor(spec, rule_set.r_blob, rule_set.s_blob);
+absl::StatusOr<std::shared_ptr<const Predictor>> MakeStoredPredictor(
+    const ModelDefinition& definition, const RuleSet& rule_set) {
+  return MakePredictor(definition, ModelEncodings{rule_set.r_blob, rule_set.s_blob});
 }
 
 }  // namespace fmpc

@@ -1,5 +1,5 @@
-// The rule-set build pipeline behind Models.RebuildRuleSet and the predictor factory behind the
-// model cache: the server's wiring of core/timeseries, core/rules and core/fractal.
+// The rule-set build behind Models.RebuildRuleSet and the predictor factory behind the model
+// cache: the server's wiring of the model pipeline (core/model) to the historian and storage.
 //
 // BuildRuleSet (runs on the rebuild worker):
 //   1. LOADING     historian samples of every model tag in [from_us, to_us), BAD left out
@@ -15,11 +15,13 @@
 #include <memory>
 
 #include "absl/status/statusor.h"
+#include "core/model/model_pipeline.h"
 #include "core/nmpc/predictor.h"
 #include "fmpc/v1/models.pb.h"
 #include "server/rebuild_worker.h"
 #include "server/service_context.h"
 #include "storage/rule_set_repository.h"
+#include "storage/sample_store.h"
 
 namespace fmpc {
 
@@ -27,9 +29,13 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
     const ServiceContext& context, const fmpc::v1::RebuildRuleSetRequest& request,
     RebuildProgressSink& sink);
 
-// Decodes a stored rule set into the predictor the model's spec asks for.
-absl::StatusOr<std::shared_ptr<const Predictor>> MakePredictor(const fmpc::v1::ModelSpec& spec,
-                                                               const RuleSet& rule_set);
+// Decodes a stored rule set into the predictor the model's definition asks for (the model
+// cache's PredictorFactory).
+absl::StatusOr<std::shared_ptr<const Predictor>> MakeStoredPredictor(
+    const ModelDefinition& definition, const RuleSet& rule_set);
+
+// Appends a historian series' points to the pipeline's per-tag samples.
+void AppendPoints(const TagSeries& series, TagSamples* out);
 
 }  // namespace fmpc
 

@@ -47,6 +47,11 @@ class LinearPredictor final : public Predictor {
   // One plant step: y_{k+1} from the history and u_k (the LTI plant in tests and benches).
   Eigen::VectorXd Step(const History& history, const Eigen::VectorXd& u) const;
 
+  // The coefficients as given to Create (offset zero-filled when it was empty).
+  const std::vector<Eigen::MatrixXd>& a() const { return a_; }
+  const std::vector<Eigen::MatrixXd>& b() const { return b_; }
+  const Eigen::VectorXd& offset() const { return offset_; }
+
   // Markov parameters G_0 … G_{count−1} (ny × nu each).
   std::vector<Eigen::MatrixXd> MarkovParameters(int count) const;
 

@@ -1,5 +1,5 @@
 fmpc_test(fmpc_base_test SOURCES jet_test.cc status_macros_test.cc DEPS fmpc_base fmpc_autodiff)
-foreach(dir timeseries rules fractal nmpc pid)
+foreach(dir timeseries rules fractal nmpc model pid)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt")
     add_subdirectory(${dir})
   endif()

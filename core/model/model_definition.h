@@ -1,0 +1,68 @@
+// ModelDefinition: everything the model pipeline needs to know about one model, in core terms.
+//
+// A definition names the model's output and input tags with their engineering ranges, the
+// sample period Ts, the orders n and m (the core/rules ModelSpec), the resampling hold, the
+// options of τ (FractalOptions) and χ (ChiOptions), and which predictor serves the model. The
+// service converts its request messages into a definition once; the experiments, benchmarks and
+// tests build the same definition directly. Every later step —
+// BuildModel, MakePredictor, WindowAt (core/model/model_pipeline.h) — reads only this.
+//
+// Measured disturbance tags are not part of the definition: neither R1 nor R2 uses them, so a
+// missing disturbance tag never blocks a build or a window.
+//
+// Units: ranges, Ts and the hold are in engineering units and µs; every tolerance in the τ, χ and
+// rule options is dimensionless (scaled units, core/timeseries/scaling.h).
+//
+// Thread-safety: value types.
+#ifndef FMPC_CORE_MODEL_MODEL_DEFINITION_H_
+#define FMPC_CORE_MODEL_MODEL_DEFINITION_H_
+
+#include <algorithm>
+#include <cstdint>
+#include <string_view>
+
+#include "absl/status/status.h"
+#include "core/fractal/fractal_options.h"
+#include "core/fractal/fractal_predictor.h"
+#include "core/rules/model_spec.h"
+
+namespace fmpc {
+
+// Which operator answers Predict for the model.
+enum class PredictorKind : uint8_t {
+  kAverage = 0,      // χ{S}, the paper's eq. 9
+  kLocalLinear = 1,  // χ{S}, weighted local least squares over the best-matching representatives
+  kContext = 2,      // kLocalLinear restricted by the input-level context kernel
+  kHybrid = 3,       // R1 and χ{S} blended by R1's coverage
+  kRaw = 4,          // R1 with fuzzy inference (eq. 8–9)
+};
+
+// Lower-case name for messages ("local_linear").
+const char* PredictorKindName(PredictorKind kind);
+
+struct ModelDefinition {
+  // Output and input tags, ranges, Ts, orders and the rule options of R1.
+  ModelSpec spec;
+  // Longest hold of a tag's last value when resampling onto the Ts grid, µs (> 0); a longer gap
+  // splits the data into segments. Conventionally 3·Ts.
+  int64_t max_hold_us = 0;
+  // τ{R2}.
+  FractalOptions reduction;
+  // χ{S}. `chi.variant` is derived from `predictor` by MakePredictor (kAverage for kAverage,
+  // kLocalLinear otherwise); a context kernel (`chi.context_width` > 0) belongs to kContext
+  // only, and kContext needs one.
+  ChiOptions chi;
+  PredictorKind predictor = PredictorKind::kLocalLinear;
+
+  int ny() const { return spec.ny(); }
+  int nu() const { return spec.nu(); }
+  // max(n, m): the longest lag a window or a rule reaches back.
+  int lag() const { return std::max(spec.output_order, spec.input_order); }
+
+  // INVALID_ARGUMENT naming the field (the spec's, "max_hold_us", "reduction.epsilon", ...).
+  absl::Status Validate() const;
+};
+
+}  // namespace fmpc
+
+#endif  // FMPC_CORE_MODEL_MODEL_DEFINITION_H_

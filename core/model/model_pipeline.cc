@@ -1,0 +1,300 @@
+#include "core/model/model_pipeline.h"
+
+#include <algorithm>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "core/base/status_macros.h"
+#include "core/fractal/fractal_dimension.h"
+#include "core/fractal/fractal_reducer.h"
+#include "core/fractal/fractal_rule_set.h"
+#include "core/fractal/hybrid_predictor.h"
+#include "core/fractal/incremental_rules.h"
+#include "core/rules/raw_rule_predictor.h"
+#include "core/rules/raw_rule_set.h"
+#include "core/timeseries/scaling.h"
+
+namespace fmpc {
+namespace {
+
+absl::Status Cancelled() { return absl::CancelledError("rebuild: cancelled by the client"); }
+
+// Resamples the samples of every model tag (outputs, inputs) onto the model's grid.
+absl::StatusOr<std::vector<AlignedSegment>> Align(const ModelDefinition& definition,
+                                                  std::span<const TagSamples> samples,
+                                                  int64_t min_rows, int64_t* samples_used) {
+  std::vector<Sample> flat;
+  std::size_t total = 0;
+  for (const TagSamples& t : samples) total += t.timestamp_us.size();
+  if (total == 0) {
+    return absl::FailedPreconditionError(
+        "history: no GOOD/UNCERTAIN samples of the model's tags in the range");
+  }
+  flat.reserve(total);
+  for (std::size_t t = 0; t < samples.size(); ++t) {
+    const TagSamples& p = samples[t];
+    for (std::size_t i = 0; i < p.timestamp_us.size(); ++i) {
+      flat.push_back(Sample{static_cast<int>(t), p.timestamp_us[i], p.value[i], p.quality[i]});
+    }
+  }
+  GridOptions options;
+  options.ts_us = definition.spec.ts_us;
+  options.max_hold_us = definition.max_hold_us;
+  options.min_segment_rows = min_rows;
+  AlignmentSummary summary;
+  FMPC_ASSIGN_OR_RETURN(std::vector<AlignedSegment> segments,
+                        AlignToGrid(flat, static_cast<int>(samples.size()), options, &summary));
+  if (samples_used != nullptr) *samples_used = summary.samples_in - summary.bad;
+  return segments;
+}
+
+// The grid holds each tag's last value for up to max_hold past its newest sample, so a
+// segment's last rows can be held values rather than measurements: rules built on them would
+// claim the plant sat still at the end of the data (3 such rules per segment at the default
+// hold). For rule building those rows are trimmed, back to the newest instant at which every tag
+// has a real sample; windows keep the hold (there the input stamped at t_{k−1} must reach t_k).
+void TrimTrailingHold(std::span<const TagSamples> samples, int64_t min_rows,
+                      std::vector<AlignedSegment>* segments) {
+  for (AlignedSegment& seg : *segments) {
+    if (seg.rows() == 0) continue;
+    const int64_t end = seg.time_us(seg.rows() - 1);
+    int64_t newest_common = end;
+    for (const TagSamples& t : samples) {
+      const std::vector<int64_t>& ts = t.timestamp_us;
+      auto it = std::upper_bound(ts.begin(), ts.end(), end);
+      newest_common = it == ts.begin() ? seg.start_us - 1 : std::min(newest_common, *(it - 1));
+    }
+    const int64_t keep =
+        newest_common < seg.start_us ? 0 : (newest_common - seg.start_us) / seg.ts_us + 1;
+    if (keep < seg.rows()) seg.values.conservativeResize(keep, Eigen::NoChange);
+  }
+  std::erase_if(*segments, [min_rows](const AlignedSegment& s) { return s.rows() < min_rows; });
+}
+
+// Outputs and inputs of each segment in scaled units, as R2 wants them.
+std::vector<ScaledSegment> ScaleSegments(const ModelSpec& spec,
+                                         const std::vector<AlignedSegment>& segments) {
+  const int ny = spec.ny();
+  const int nu = spec.nu();
+  std::vector<ScaledSegment> scaled;
+  scaled.reserve(segments.size());
+  for (const AlignedSegment& seg : segments) {
+    ScaledSegment s;
+    s.y = ScaleColumns(seg.values.leftCols(ny), spec.output_ranges);
+    s.u = ScaleColumns(seg.values.middleCols(ny, nu), spec.input_ranges);
+    scaled.push_back(std::move(s));
+  }
+  return scaled;
+}
+
+// R1 from the segments into `out`.
+absl::Status BuildRaw(const ModelSpec& spec, const std::vector<AlignedSegment>& segments,
+                      BuiltModel* out) {
+  absl::StatusOr<RawRuleSet> raw = RawRuleSet::Build(spec, segments);
+  if (!raw.ok()) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("history: cannot build R1: ", raw.status().message()));
+  }
+  out->statistics.raw_rule_count = raw->size();
+  out->statistics.r_memory_bytes = static_cast<int64_t>(raw->MemoryBytes());
+  out->encodings.r_blob = raw->EncodeBlob();
+  return absl::OkStatus();
+}
+
+// S = τ{R2} into `out`.
+absl::Status BuildFractal(const ModelDefinition& definition, const IncrementalRules& r2,
+                          BuiltModel* out) {
+  ReductionSummary reduction;
+  FMPC_ASSIGN_OR_RETURN(FractalRuleSet s, ReduceRules(r2, definition.reduction, &reduction));
+  out->statistics.fractal_rule_count = s.size();
+  out->statistics.quiescent_rule_count =
+      std::count(s.quiescent.begin(), s.quiescent.end(), uint8_t{1});
+  out->statistics.fractal_dimension = ComputeFractalDimension(s).overall.dimension;
+  out->statistics.s_memory_bytes = s.bytes();
+  out->encodings.s_blob = EncodeFractalRuleSet(s);
+  return absl::OkStatus();
+}
+
+bool Report(const BuildProgress& progress, BuildPhase phase, double fraction,
+            const std::string& message) {
+  return !progress || progress(phase, fraction, message);
+}
+
+}  // namespace
+
+absl::StatusOr<BuiltModel> BuildModel(const ModelDefinition& definition,
+                                      std::span<const TagSamples> samples,
+                                      const BuildProgress& progress) {
+  FMPC_RETURN_IF_ERROR(definition.Validate());
+  if (static_cast<int>(samples.size()) != definition.ny() + definition.nu()) {
+    return absl::InvalidArgumentError(absl::StrCat("samples: expected one entry per output and input tag (",
+                                                   definition.ny() + definition.nu(), "), got ",
+                                                   samples.size()));
+  }
+  if (!Report(progress, BuildPhase::kResampling, 0.0, "resampling onto the Ts grid")) {
+    return Cancelled();
+  }
+  const int64_t min_rows = definition.lag() + 2;
+  int64_t samples_used = 0;
+  FMPC_ASSIGN_OR_RETURN(std::vector<AlignedSegment> segments,
+                        Align(definition, samples, min_rows, &samples_used));
+  TrimTrailingHold(samples, min_rows, &segments);
+  if (segments.empty()) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "history: no gap-free stretch of at least ", min_rows,
+        " sample periods where every output and input tag has GOOD/UNCERTAIN data"));
+  }
+  if (!Report(progress, BuildPhase::kResampling, 1.0, absl::StrCat(segments.size(), " segments"))) {
+    return Cancelled();
+  }
+  FMPC_ASSIGN_OR_RETURN(BuiltModel built,
+                        BuildModelFromSegments(definition, std::move(segments), progress));
+  built.statistics.samples_used = samples_used;
+  return built;
+}
+
+absl::StatusOr<BuiltModel> BuildModelFromSegments(const ModelDefinition& definition,
+                                                  std::vector<AlignedSegment> segments,
+                                                  const BuildProgress& progress) {
+  FMPC_RETURN_IF_ERROR(definition.Validate());
+  const ModelSpec& spec = definition.spec;
+  BuiltModel out;
+  out.statistics.segments = static_cast<int64_t>(segments.size());
+  if (!Report(progress, BuildPhase::kRules, 0.0, "building R1")) return Cancelled();
+  FMPC_RETURN_IF_ERROR(BuildRaw(spec, segments, &out));
+  if (!Report(progress, BuildPhase::kRules, 0.5,
+              absl::StrCat(out.statistics.raw_rule_count, " raw rules"))) {
+    return Cancelled();
+  }
+  const IncrementalLayout layout{spec.ny(), spec.nu(), spec.output_order, spec.input_order};
+  absl::StatusOr<IncrementalRules> r2 =
+      ExtractIncrementalRules(ScaleSegments(spec, segments), layout);
+  if (!r2.ok()) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("history: cannot build R2: ", r2.status().message()));
+  }
+  out.statistics.incremental_rule_count = r2->size();
+  if (!Report(progress, BuildPhase::kRules, 1.0,
+              absl::StrCat(out.statistics.incremental_rule_count, " incremental rules"))) {
+    return Cancelled();
+  }
+  if (!Report(progress, BuildPhase::kFractal, 0.0, "tau")) return Cancelled();
+  FMPC_RETURN_IF_ERROR(BuildFractal(definition, *r2, &out));
+  if (!Report(progress, BuildPhase::kFractal, 1.0,
+              absl::StrCat(out.statistics.fractal_rule_count, " representatives"))) {
+    return Cancelled();
+  }
+  return out;
+}
+
+namespace {
+
+EngineeringRanges FractalRanges(const ModelSpec& spec) {
+  EngineeringRanges ranges;
+  ranges.y_lo.resize(spec.ny());
+  ranges.y_hi.resize(spec.ny());
+  ranges.u_lo.resize(spec.nu());
+  ranges.u_hi.resize(spec.nu());
+  for (int i = 0; i < spec.ny(); ++i) {
+    ranges.y_lo[i] = spec.output_ranges[static_cast<std::size_t>(i)].lo;
+    ranges.y_hi[i] = spec.output_ranges[static_cast<std::size_t>(i)].hi;
+  }
+  for (int i = 0; i < spec.nu(); ++i) {
+    ranges.u_lo[i] = spec.input_ranges[static_cast<std::size_t>(i)].lo;
+    ranges.u_hi[i] = spec.input_ranges[static_cast<std::size_t>(i)].hi;
+  }
+  return ranges;
+}
+
+absl::StatusOr<std::shared_ptr<const RawRulePredictor>> DecodeRaw(std::string_view r_blob) {
+  FMPC_ASSIGN_OR_RETURN(RawRuleSet raw, RawRuleSet::DecodeBlob(r_blob));
+  return std::make_shared<const RawRulePredictor>(std::move(raw));
+}
+
+}  // namespace
+
+absl::StatusOr<std::shared_ptr<const Predictor>> MakePredictor(const ModelDefinition& definition,
+                                                               const ModelEncodings& encodings) {
+  if (definition.predictor == PredictorKind::kRaw) {
+    FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const RawRulePredictor> raw,
+                          DecodeRaw(encodings.r_blob));
+    return std::shared_ptr<const Predictor>(std::move(raw));
+  }
+  FMPC_ASSIGN_OR_RETURN(FractalRuleSet set, DecodeFractalRuleSet(encodings.s_blob));
+  ChiOptions chi = definition.chi;
+  chi.variant = definition.predictor == PredictorKind::kAverage ? ChiVariant::kAverage
+                                                                : ChiVariant::kLocalLinear;
+  FMPC_ASSIGN_OR_RETURN(
+      std::unique_ptr<FractalRulePredictor> fractal,
+      FractalRulePredictor::Create(std::move(set), FractalRanges(definition.spec), chi));
+  if (definition.predictor != PredictorKind::kHybrid) {
+    return std::shared_ptr<const Predictor>(std::move(fractal));
+  }
+  FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const RawRulePredictor> raw, DecodeRaw(encodings.r_blob));
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<HybridRulePredictor> hybrid,
+                        HybridRulePredictor::Create(std::move(raw), std::shared_ptr<const Predictor>(
+                                                                        std::move(fractal))));
+  return std::shared_ptr<const Predictor>(std::move(hybrid));
+}
+
+int64_t WindowReadSpanUs(const ModelDefinition& definition) {
+  return (definition.lag() + 3) * definition.spec.ts_us + definition.max_hold_us;
+}
+
+absl::StatusOr<History> WindowAt(const ModelDefinition& definition,
+                                 std::span<const TagSamples> samples, int64_t* end_us) {
+  const ModelSpec& spec = definition.spec;
+  const int ny = spec.ny();
+  const int nu = spec.nu();
+  const int n = spec.output_order;
+  const int m = spec.input_order;
+  if (static_cast<int>(samples.size()) != ny + nu) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "samples: expected one entry per output and input tag (", ny + nu, "), got ",
+        samples.size()));
+  }
+  for (int t = 0; t < ny + nu; ++t) {
+    if (samples[static_cast<std::size_t>(t)].timestamp_us.empty()) {
+      const std::string& tag = t < ny ? spec.output_tags[static_cast<std::size_t>(t)]
+                                      : spec.input_tags[static_cast<std::size_t>(t - ny)];
+      return absl::FailedPreconditionError(
+          absl::StrCat("window: no recent GOOD/UNCERTAIN samples of tag '", tag, "'"));
+    }
+  }
+  const int64_t rows_needed = definition.lag() + 1;
+  FMPC_ASSIGN_OR_RETURN(std::vector<AlignedSegment> segments,
+                        Align(definition, samples, rows_needed, nullptr));
+  if (segments.empty()) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "window: the historian holds fewer than ", rows_needed,
+        " consecutive sample periods where every output and input tag has a value"));
+  }
+  // Sample k is the grid instant of the newest output sample: the grid's last-value hold may
+  // run past it, and those held rows are not measurements.
+  int64_t newest = 0;
+  for (int t = 0; t < ny; ++t) {
+    newest = std::max(newest, samples[static_cast<std::size_t>(t)].timestamp_us.back());
+  }
+  const AlignedSegment* found = nullptr;
+  int64_t k = -1;
+  for (auto it = segments.rbegin(); it != segments.rend(); ++it) {
+    if (it->start_us > newest) continue;
+    found = &*it;
+    k = std::min<int64_t>(it->rows() - 1, (newest - it->start_us) / it->ts_us);
+    break;
+  }
+  if (found == nullptr || k < definition.lag()) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "window: fewer than ", rows_needed,
+        " consecutive sample periods up to the newest output sample where every output and "
+        "input tag has a value"));
+  }
+  History h;
+  h.y = found->values.block(k - n, 0, n + 1, ny).transpose();
+  // u_{k−m} … u_{k−1}: row k−1 holds the input applied during [k−1, k), as in the rules.
+  h.u = found->values.block(k - m, ny, m, nu).transpose();
+  if (end_us != nullptr) *end_us = found->time_us(k);
+  return h;
+}
+
+}  // namespace fmpc

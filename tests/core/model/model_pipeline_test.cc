@@ -1,0 +1,158 @@
+// The model pipeline end to end inside core: historian-like samples → BuildModel → MakePredictor,
+// and WindowAt against the samples it reads.
+#include "core/model/model_pipeline.h"
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "gtest/gtest.h"
+
+namespace fmpc {
+namespace {
+
+constexpr int64_t kTs = 2'000'000;  // 2 s
+
+// A nonlinear first-order plant, engineering units: y in K (about 400–440), u in % (0–100).
+double Next(double y, double u) {
+  const double target = 400.0 + 40.0 * (1.0 - std::exp(-u / 40.0));
+  return y + 0.25 * (target - y);
+}
+
+// Samples of y (tag 0) and u (tag 1) on the grid for `rows` periods from `start_row`; u is a
+// random staircase. u stamped at t_k is the input applied during [t_k, t_{k+1}).
+std::vector<TagSamples> PlantRun(int rows, unsigned seed, int64_t start_row = 0) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> level(0.0, 100.0);
+  std::uniform_int_distribution<int> hold(1, 6);
+  std::vector<TagSamples> tags(2);
+  double y = 410.0, u = 30.0;
+  int left = 0;
+  for (int k = 0; k < rows; ++k) {
+    if (left-- <= 0) {
+      u = level(rng);
+      left = hold(rng);
+    }
+    const int64_t t = (start_row + k) * kTs;
+    tags[0].timestamp_us.push_back(t);
+    tags[0].value.push_back(y);
+    tags[0].quality.push_back(Quality::kGood);
+    tags[1].timestamp_us.push_back(t);
+    tags[1].value.push_back(u);
+    tags[1].quality.push_back(Quality::kGood);
+    y = Next(y, u);
+  }
+  return tags;
+}
+
+ModelDefinition Definition(PredictorKind predictor = PredictorKind::kLocalLinear) {
+  ModelDefinition d;
+  d.spec.output_tags = {"TI-1"};
+  d.spec.input_tags = {"HIC-1.OP"};
+  d.spec.output_ranges = {{390.0, 450.0}};
+  d.spec.input_ranges = {{0.0, 100.0}};
+  d.spec.ts_us = kTs;
+  d.spec.output_order = 2;
+  d.spec.input_order = 2;
+  d.max_hold_us = 3 * kTs;
+  d.predictor = predictor;
+  if (predictor == PredictorKind::kContext) d.chi.context_width = 0.1;
+  return d;
+}
+
+TEST(ModelPipeline, BuildsEveryPredictorAndPredictsFreshData) {
+  const std::vector<TagSamples> train = PlantRun(3000, 1);
+  const std::vector<TagSamples> fresh = PlantRun(400, 2);
+  for (PredictorKind kind : {PredictorKind::kAverage, PredictorKind::kLocalLinear,
+                             PredictorKind::kContext, PredictorKind::kHybrid, PredictorKind::kRaw}) {
+    SCOPED_TRACE(PredictorKindName(kind));
+    const ModelDefinition d = Definition(kind);
+    std::vector<int> phases;
+    absl::StatusOr<BuiltModel> built =
+        BuildModel(d, train, [&](BuildPhase phase, double, const std::string&) {
+          phases.push_back(static_cast<int>(phase));
+          return true;
+        });
+    ASSERT_TRUE(built.ok()) << built.status();
+    EXPECT_TRUE(std::is_sorted(phases.begin(), phases.end()));
+    EXPECT_EQ(built->statistics.samples_used, 6000);
+    EXPECT_EQ(built->statistics.segments, 1);
+    EXPECT_GT(built->statistics.raw_rule_count, 100);
+    EXPECT_GT(built->statistics.incremental_rule_count, 100);
+    EXPECT_GT(built->statistics.fractal_rule_count, 0);
+    absl::StatusOr<std::shared_ptr<const Predictor>> p = MakePredictor(d, built->encodings);
+    ASSERT_TRUE(p.ok()) << p.status();
+    // One-step predictions on a run the model was not built from: within 2 % of the span, and
+    // far better than persistence (ŷ_{k+1} = y_k).
+    double sse = 0.0, sse_persistence = 0.0;
+    int count = 0;
+    Eigen::MatrixXd prediction;
+    for (int k = 2; k + 1 < 400; ++k) {
+      History h;
+      h.y.resize(1, 3);
+      h.u.resize(1, 2);
+      for (int j = 0; j < 3; ++j) h.y(0, j) = fresh[0].value[static_cast<size_t>(k - 2 + j)];
+      for (int j = 0; j < 2; ++j) h.u(0, j) = fresh[1].value[static_cast<size_t>(k - 2 + j)];
+      const Eigen::MatrixXd plan = Eigen::MatrixXd::Constant(1, 1, fresh[1].value[static_cast<size_t>(k)]);
+      ASSERT_TRUE((*p)->Predict(h, plan, &prediction, nullptr, nullptr).ok());
+      const double next = fresh[0].value[static_cast<size_t>(k + 1)];
+      sse += std::pow(prediction(0, 0) - next, 2);
+      sse_persistence += std::pow(h.y(0, 2) - next, 2);
+      ++count;
+    }
+    EXPECT_LT(std::sqrt(sse / count), 0.02 * 60.0);
+    EXPECT_LT(sse, 0.2 * sse_persistence);
+  }
+}
+
+TEST(ModelPipeline, CancelledBuildReturnsCancelled) {
+  absl::StatusOr<BuiltModel> built = BuildModel(
+      Definition(), PlantRun(500, 3),
+      [](BuildPhase phase, double, const std::string&) { return phase != BuildPhase::kFractal; });
+  EXPECT_TRUE(absl::IsCancelled(built.status())) << built.status();
+}
+
+TEST(ModelPipeline, TooLittleHistoryIsFailedPrecondition) {
+  absl::StatusOr<BuiltModel> built = BuildModel(Definition(), PlantRun(3, 3), {});
+  EXPECT_TRUE(absl::IsFailedPrecondition(built.status())) << built.status();
+  EXPECT_NE(built.status().message().find("history:"), std::string::npos);
+}
+
+TEST(ModelPipeline, InvalidDefinitionNamesTheField) {
+  ModelDefinition d = Definition();
+  d.max_hold_us = 0;
+  EXPECT_NE(BuildModel(d, PlantRun(100, 3), {}).status().message().find("max_hold_us"),
+            std::string::npos);
+  d = Definition(PredictorKind::kLocalLinear);
+  d.chi.context_width = 0.2;  // a context on a predictor that does not use one
+  EXPECT_NE(d.Validate().message().find("chi.context_width"), std::string::npos);
+  d = Definition(PredictorKind::kContext);
+  d.chi.context_width = 0.0;
+  EXPECT_NE(d.Validate().message().find("chi.context_width"), std::string::npos);
+}
+
+TEST(ModelPipeline, WindowAtTakesTheNewestRows) {
+  const ModelDefinition d = Definition();
+  std::vector<TagSamples> tags = PlantRun(50, 4, 100);
+  int64_t end_us = 0;
+  absl::StatusOr<History> h = WindowAt(d, tags, &end_us);
+  ASSERT_TRUE(h.ok()) << h.status();
+  EXPECT_EQ(end_us, tags[0].timestamp_us.back());
+  ASSERT_EQ(h->y.cols(), 3);
+  ASSERT_EQ(h->u.cols(), 2);
+  for (int j = 0; j < 3; ++j) EXPECT_EQ(h->y(0, j), tags[0].value[static_cast<size_t>(47 + j)]);
+  // u_{k−2}, u_{k−1}: the inputs applied during the two periods before sample k.
+  for (int j = 0; j < 2; ++j) EXPECT_EQ(h->u(0, j), tags[1].value[static_cast<size_t>(47 + j)]);
+  EXPECT_GE(WindowReadSpanUs(d), 3 * kTs + d.max_hold_us);
+}
+
+TEST(ModelPipeline, WindowAtNamesATagWithoutSamples) {
+  std::vector<TagSamples> tags = PlantRun(50, 4);
+  tags[1] = TagSamples{};
+  absl::StatusOr<History> h = WindowAt(Definition(), tags, nullptr);
+  EXPECT_TRUE(absl::IsFailedPrecondition(h.status())) << h.status();
+  EXPECT_NE(h.status().message().find("HIC-1.OP"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace fmpc
