@@ -4,7 +4,7 @@
 //   fmpc health
 //   fmpc model create --spec cstr.toml | --name N --output TAG:LO:HI --input TAG:LO:HI --ts S
 //   fmpc model list | show NAME | delete NAME
-//   fmpc rules rebuild MODEL [--from T --to T] [--mode joint|outputs] [--no-activate]
+//   fmpc rules rebuild MODEL [--from T --to T] [--mode joint|outputs] [--no-activate] [--force]
 //   fmpc rules list MODEL | activate MODEL VERSION | rollback MODEL | stats MODEL [VERSION]
 //   fmpc ingest --csv FILE [--batch N] [--keep-first]
 //   fmpc query TAG... [--from T --to T --limit N] | fmpc tags [PREFIX]
@@ -118,6 +118,43 @@ void PrintModels(const std::vector<const fmpc::v1::Model*>& models) {
   t.Print(std::cout);
 }
 
+// "0.0123 (1.2 %)": an RMSE in engineering units with its share of the span.
+std::string Rmse(double v, double pct) {
+  if (std::isnan(v)) return "-";
+  if (std::isinf(v)) return "diverged";
+  return absl::StrFormat("%.4g (%.3g %%)", v, pct);
+}
+
+void AddScoreRows(const std::string& name, const fmpc::v1::PredictorScore& score, Table* t) {
+  for (const fmpc::v1::PredictionErrors& e : score.outputs()) {
+    auto pct = [&e](double v) { return e.span() > 0.0 ? 100.0 * v / e.span() : 0.0; };
+    t->AddRow({name, e.tag(), Rmse(e.one_step(), pct(e.one_step())),
+               Rmse(e.horizon(), pct(e.horizon())), Rmse(e.free_run(), pct(e.free_run()))});
+  }
+}
+
+// The hold-out table of a rebuild: the new version, the ARX baseline and the version it was
+// to replace, per output, in engineering units and % of span; then the gate's verdict.
+void PrintValidation(const fmpc::v1::ValidationReport& v) {
+  if (!v.validated()) {
+    std::cout << (v.note().empty() ? "not validated" : v.note()) << "\n";
+    return;
+  }
+  std::cout << "validation: " << v.fit_rows() << " rows fitted, " << v.holdout_rows()
+            << " held out from " << Time(v.holdout_from_us()) << "\n";
+  Table t({"PREDICTOR", "OUTPUT", "1-STEP", absl::StrCat(v.horizon(), "-STEP"), "FREE RUN"});
+  AddScoreRows("new version", v.model(), &t);
+  AddScoreRows("ARX", v.arx(), &t);
+  if (v.has_active()) AddScoreRows(absl::StrCat("active v", v.active_version()), v.active(), &t);
+  const fmpc::v1::PredictionErrors& w = v.model().worst_percent_of_span();
+  const fmpc::v1::PredictionErrors& a = v.arx().worst_percent_of_span();
+  t.AddRow({"new version", "worst, % of span", Num(w.one_step()), Num(w.horizon()), Num(w.free_run())});
+  t.AddRow({"ARX", "worst, % of span", Num(a.one_step()), Num(a.horizon()), Num(a.free_run())});
+  t.Print(std::cout);
+  std::cout << (v.gate_passed() ? "gate: passed" : absl::StrCat("gate: refused (", v.gate_reason(), ")"))
+            << "\n";
+}
+
 void PrintStats(const fmpc::v1::BuildStatistics& s) {
   Table t({"FIELD", "VALUE"});
   t.AddRow({"version", absl::StrCat(s.rule_set_version())});
@@ -133,6 +170,8 @@ void PrintStats(const fmpc::v1::BuildStatistics& s) {
   t.AddRow({"build seconds", Num(s.build_seconds())});
   t.AddRow({"activated", s.activated() ? "yes" : "no"});
   t.Print(std::cout);
+  if (!s.activation_note().empty()) std::cout << s.activation_note() << "\n";
+  if (s.has_validation()) PrintValidation(s.validation());
 }
 
 template <typename Response>
@@ -297,6 +336,10 @@ int main(int argc, char** argv) {
   rebuild->add_option("--mode", rebuild_mode, "joint or outputs (default: the model's)")
       ->check(CLI::IsMember({"joint", "outputs"}));
   rebuild->add_flag("--no-activate", no_activate, "store the version without activating it");
+  bool force = false;
+  rebuild->add_flag("--force", force,
+                    "activate the new version even if it validates worse than the ARX baseline "
+                    "or the active version");
   rebuild->callback(run([&]() -> absl::Status {
     fmpc::v1::RebuildRuleSetRequest request;
     request.set_model(model_name);
@@ -315,17 +358,28 @@ int main(int argc, char** argv) {
                                                           : fmpc::v1::SIMILARITY_MODE_JOINT);
     }
     request.set_skip_activation(no_activate);
+    request.set_force_activation(force);
     auto context = cli.c().NewContext(std::chrono::hours(6));
     auto reader = cli.c().models().RebuildRuleSet(context.get(), request);
     ProgressBar bar(!cli.json());
     fmpc::v1::RebuildEvent event;
     fmpc::v1::BuildStatistics done;
     bool have_done = false;
-    // Phases 1..5 map onto one bar.
+    // The phases in the order they run map onto one bar.
+    auto position = [](fmpc::v1::RebuildPhase phase) {
+      switch (phase) {
+        case fmpc::v1::REBUILD_PHASE_VALIDATING:
+          return 4.0;
+        case fmpc::v1::REBUILD_PHASE_STORING:
+          return 5.0;
+        default:
+          return static_cast<double>(phase) - 1.0;
+      }
+    };
     while (reader->Read(&event)) {
       if (event.has_progress()) {
         const auto& p = event.progress();
-        bar.Update((static_cast<double>(p.phase()) - 1.0 + p.fraction()) / 5.0,
+        bar.Update((position(p.phase()) + p.fraction()) / 6.0,
                    absl::StrCat(fmpc::v1::RebuildPhase_Name(p.phase()).substr(14), " ",
                                 p.message()));
       } else if (event.has_done()) {
@@ -354,13 +408,18 @@ int main(int argc, char** argv) {
     return Finish<fmpc::v1::ListRuleSetsResponse>(
         cli.c().models().ListRuleSets(context.get(), request, &response), response, cli.json(),
         [](const fmpc::v1::ListRuleSetsResponse& r) {
-          Table t({"VERSION", "ACTIVE", "CREATED", "FROM", "TO", "|R1|", "|S|", "MODE"});
+          Table t({"VERSION", "ACTIVE", "CREATED", "FROM", "TO", "|R1|", "|S|", "MODE",
+                   "FREE RUN %", "ARX %", "GATE"});
           for (const auto& x : r.rule_sets()) {
+            const fmpc::v1::ValidationReport& v = x.statistics().validation();
             t.AddRow({absl::StrCat(x.version()), x.active() ? "*" : "", Time(x.created_us()),
                       Time(x.from_us()), Time(x.to_us()),
                       absl::StrCat(x.statistics().raw_rule_count()),
                       absl::StrCat(x.statistics().fractal_rule_count()),
-                      fmpc::v1::SimilarityMode_Name(x.statistics().mode())});
+                      fmpc::v1::SimilarityMode_Name(x.statistics().mode()),
+                      v.validated() ? Num(v.model().worst_percent_of_span().free_run()) : "-",
+                      v.validated() ? Num(v.arx().worst_percent_of_span().free_run()) : "-",
+                      !v.validated() ? "-" : v.gate_passed() ? "passed" : "refused"});
           }
           t.Print(std::cout);
         });
@@ -374,6 +433,7 @@ int main(int argc, char** argv) {
   auto print_activation = [&](const fmpc::v1::ActivationResponse& r) {
     std::cout << model_name << ": active version " << r.active_version() << " (was "
               << r.previous_version() << ")\n";
+    if (r.has_validation()) PrintValidation(r.validation());
   };
   activate->callback(run([&] {
     fmpc::v1::ActivateRuleSetRequest request;

@@ -121,8 +121,8 @@ else
        "$cli_bin" --server "$addr" model create --spec "$spec" >>"$out/prepare_model.log" 2>&1 &&
        "$cli_bin" --server "$addr" model create --spec "$tmp/cstr_r1.toml" \
           >>"$out/prepare_model.log" 2>&1 &&
-       "$cli_bin" --server "$addr" --timeout 600 rules rebuild cstr >>"$out/prepare_model.log" 2>&1 &&
-       "$cli_bin" --server "$addr" --timeout 600 rules rebuild cstr_r1 \
+       "$cli_bin" --server "$addr" --timeout 600 rules rebuild cstr --force >>"$out/prepare_model.log" 2>&1 &&
+       "$cli_bin" --server "$addr" --timeout 600 rules rebuild cstr_r1 --force \
           >>"$out/prepare_model.log" 2>&1; then
       model=cstr
       raw_model=cstr_r1

@@ -66,7 +66,10 @@ echo "-- identification run streamed to the historian"
 echo
 echo "-- model and fractal rule set"
 "$fmpc" --server "$addr" model create --spec "$root/deploy/models/cstr.toml"
-"$fmpc" --server "$addr" rules rebuild cstr
+# The rebuild validates the paper's model on the newest 20 % of the run against the ARX
+# baseline (the table it prints). That model drifts in free run, so the gate refuses it; --force
+# activates it anyway, since this run reproduces the paper's Fig. 7.
+"$fmpc" --server "$addr" rules rebuild cstr --force
 
 echo
 echo "-- Fig. 7 in closed loop through the server"

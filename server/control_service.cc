@@ -11,6 +11,7 @@
 #include "server/call_auth.h"
 #include "server/control_conversion.h"
 #include "core/model/model_pipeline.h"
+#include "core/model/output_range.h"
 #include "server/models_conversion.h"
 #include "server/rule_set_builder.h"
 #include "server/status_mapping.h"
@@ -101,6 +102,26 @@ std::chrono::steady_clock::time_point SteadyDeadline(const grpc::CallbackServerC
          std::chrono::duration_cast<std::chrono::steady_clock::duration>(left);
 }
 
+// A plan whose predicted trajectory leaves the band the model was built for is never applied:
+// u_{k−1} is held instead, re-predicted so that the response shows what holding does. Returns
+// why it held (empty: it did not). The solver's own status is left as it was.
+std::string HoldIfOutOfRange(const LoadedModel& model, const History& history, NmpcResult* r) {
+  const RangeViolation violation = CheckOutputRange(r->prediction, model.definition.spec);
+  if (violation.steps == 0 || history.u.cols() == 0) return "";
+  const Eigen::VectorXd held = history.u.col(history.u.cols() - 1);
+  r->move = held;
+  r->plan = held.replicate(1, std::max<Eigen::Index>(r->plan.cols(), 1));
+  r->screened = false;
+  Eigen::MatrixXd prediction;
+  PredictionQuality quality;
+  if (model.predictor->Predict(history, r->plan, &prediction, nullptr, &quality).ok()) {
+    r->prediction = std::move(prediction);
+    r->quality = std::move(quality);
+  }
+  return absl::StrCat("hold last input: the solver's plan predicts ",
+                      violation.Describe(model.definition.spec));
+}
+
 absl::Status RunPredict(const ServiceContext& ctx, const fmpc::v1::PredictRequest& request,
                         fmpc::v1::PredictResponse* response) {
   FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const LoadedModel> snapshot,
@@ -122,8 +143,10 @@ absl::Status RunPredict(const ServiceContext& ctx, const fmpc::v1::PredictReques
       snapshot->predictor->Predict(history, plan, &prediction, nullptr, &quality));
   OutputsToProto(spec, prediction, response->mutable_predicted_outputs());
   for (int j = 0; j < quality.coverage.size(); ++j) response->add_coverage(quality.coverage[j]);
-  response->set_extrapolated(quality.extrapolated_steps > 0);
+  const int out_of_range = CheckOutputRange(prediction, snapshot->definition.spec).steps;
+  response->set_extrapolated(quality.extrapolated_steps > 0 || out_of_range > 0);
   response->set_extrapolated_steps(quality.extrapolated_steps);
+  response->set_out_of_range_steps(out_of_range);
   response->set_rule_set_version(snapshot->rule_set_version);
   response->set_window_end_timestamp_us(end_us);
   return absl::OkStatus();
@@ -222,7 +245,16 @@ grpc::ServerUnaryReactor* ControlService::OptimizeMove(
                     Nmpc * nmpc,
                     ctx->control->ControllerFor(request->model(), snapshot, options, key));
                 FMPC_ASSIGN_OR_RETURN(NmpcResult r, nmpc->OptimizeMove(nmpc_request));
+                const std::string held = HoldIfOutOfRange(*snapshot, nmpc_request.history, &r);
                 ToProto(snapshot->spec, r, response);
+                if (!held.empty()) {
+                  response->set_range_guard_held(true);
+                  response->mutable_summary()->set_rung(fmpc::v1::FALLBACK_RUNG_HOLD_LAST_INPUT);
+                  response->mutable_summary()->set_message(
+                      absl::StrCat(held, "; ", response->summary().message()));
+                }
+                response->set_out_of_range_steps(
+                    CheckOutputRange(r.prediction, snapshot->definition.spec).steps);
                 response->set_rule_set_version(snapshot->rule_set_version);
                 response->set_window_end_timestamp_us(end_us);
                 return absl::OkStatus();

@@ -198,6 +198,13 @@ absl::Status ValidateModelSpec(const v1::ModelSpec& spec) {
   if (!fmpc::v1::TNorm_IsValid(spec.t_norm())) {
     return Invalid("spec.t_norm", absl::StrCat("unknown value ", spec.t_norm()));
   }
+  const fmpc::v1::ValidationOptions& v = spec.validation();
+  if (v.has_holdout_fraction() &&
+      !(v.holdout_fraction() >= 0.0 && v.holdout_fraction() <= 0.9)) {
+    return Invalid("spec.validation.holdout_fraction",
+                   absl::StrCat("must be in [0, 0.9], got ", v.holdout_fraction()));
+  }
+  FMPC_RETURN_IF_ERROR(CheckNonNegative("spec.validation.gate_margin", v.gate_margin()));
   return ValidateNmpcOptions(spec.nmpc(), spec, "spec.nmpc.");
 }
 
@@ -212,6 +219,9 @@ v1::ModelSpec WithServerDefaults(v1::ModelSpec spec) {
     spec.set_predictor(fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR);
   }
   if (spec.t_norm() == fmpc::v1::TNORM_UNSPECIFIED) spec.set_t_norm(fmpc::v1::TNORM_MIN);
+  if (!spec.validation().has_holdout_fraction()) {
+    spec.mutable_validation()->set_holdout_fraction(kDefaultHoldoutFraction);
+  }
   auto* n = spec.mutable_nmpc();
   if (n->prediction_horizon() == 0) n->set_prediction_horizon(kDefaultPredictionHorizon);
   if (n->control_horizon() == 0) n->set_control_horizon(n->prediction_horizon());
@@ -270,6 +280,8 @@ PredictorKind PredictorKindFromProto(fmpc::v1::PredictorVariant variant) {
       return PredictorKind::kHybrid;
     case fmpc::v1::PREDICTOR_VARIANT_RAW:
       return PredictorKind::kRaw;
+    case fmpc::v1::PREDICTOR_VARIANT_ARX:
+      return PredictorKind::kArx;
     default:
       return PredictorKind::kLocalLinear;
   }
@@ -303,6 +315,11 @@ absl::StatusOr<ModelDefinition> ToModelDefinition(const v1::ModelSpec& spec) {
     d.chi.context_filter = f.context_filter();
   }
   d.chi.neighbors = f.neighbors();
+  d.validation.holdout_fraction = spec.validation().has_holdout_fraction()
+                                      ? spec.validation().holdout_fraction()
+                                      : kDefaultHoldoutFraction;
+  d.validation.horizon = spec.nmpc().prediction_horizon() > 0 ? spec.nmpc().prediction_horizon()
+                                                              : kDefaultPredictionHorizon;
   FMPC_RETURN_IF_ERROR(d.Validate());
   return d;
 }
@@ -352,6 +369,47 @@ void ToProto(const RuleSetInfo& info, fmpc::v1::BuildStatistics* out) {
   out->set_samples_used(info.stats.samples_used);
   out->set_segments(info.stats.segments);
   out->set_activated(info.active);
+  // Stored by this server; a version stored before validation existed has none.
+  if (!info.validation.empty()) (void)out->mutable_validation()->ParseFromString(info.validation);
+}
+
+namespace {
+
+void ToProto(const OutputErrors& e, const std::string& tag, double span,
+             fmpc::v1::PredictionErrors* out) {
+  out->set_tag(tag);
+  out->set_span(span);
+  out->set_one_step(e.one_step);
+  out->set_horizon(e.horizon);
+  out->set_free_run(e.free_run);
+}
+
+void ToProto(const PredictorScore& score, const ModelDefinition& definition,
+             fmpc::v1::PredictorScore* out) {
+  for (size_t r = 0; r < score.outputs.size(); ++r) {
+    ToProto(score.outputs[r], definition.spec.output_tags[r],
+            definition.spec.output_ranges[r].span(), out->add_outputs());
+  }
+  ToProto(score.worst_pct, "", 0.0, out->mutable_worst_percent_of_span());
+}
+
+}  // namespace
+
+void ToProto(const ValidationReport& report, const GateVerdict& verdict,
+             const ModelDefinition& definition, fmpc::v1::ValidationReport* out) {
+  out->set_validated(report.validated);
+  out->set_note(report.note);
+  out->set_fit_rows(report.fit_rows);
+  out->set_holdout_rows(report.holdout_rows);
+  out->set_holdout_from_us(report.holdout_from_us);
+  out->set_horizon(report.horizon);
+  if (report.validated) {
+    ToProto(report.model, definition, out->mutable_model());
+    ToProto(report.arx, definition, out->mutable_arx());
+    if (report.has_active) ToProto(report.active, definition, out->mutable_active());
+  }
+  out->set_gate_passed(verdict.pass);
+  out->set_gate_reason(verdict.reason);
 }
 
 void ToProto(const RuleSetInfo& info, fmpc::v1::RuleSetInfo* out) {

@@ -60,6 +60,12 @@ std::vector<TagUnit> ModelTagUnits(const fmpc::v1::ModelSpec& spec);
 absl::Status ToProto(const ModelRecord& record, fmpc::v1::Model* out);
 void ToProto(const RuleSetInfo& info, fmpc::v1::RuleSetInfo* out);
 void ToProto(const RuleSetInfo& info, fmpc::v1::BuildStatistics* out);
+// Core validation report → wire, with the gate's verdict; output tags from `definition`.
+void ToProto(const ValidationReport& report, const GateVerdict& verdict,
+             const ModelDefinition& definition, fmpc::v1::ValidationReport* out);
+
+// Server default of ValidationOptions.holdout_fraction.
+inline constexpr double kDefaultHoldoutFraction = 0.2;
 
 }  // namespace fmpc
 

@@ -15,6 +15,24 @@ namespace fmpc {
 
 using fmpc::v1::ActivationResponse;
 
+namespace {
+
+// The validation stored with `version`, so that an activation shows the numbers its rebuild
+// reported (versions stored before validation existed have none).
+absl::Status SetActiveValidation(const ServiceContext& ctx, const std::string& model,
+                                 int64_t version, ActivationResponse* response) {
+  if (version == 0) return absl::OkStatus();
+  FMPC_ASSIGN_OR_RETURN(std::vector<RuleSetInfo> sets, ctx.repository->ListRuleSets(model));
+  for (const RuleSetInfo& set : sets) {
+    if (set.version == version && !set.validation.empty()) {
+      (void)response->mutable_validation()->ParseFromString(set.validation);
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
 grpc::ServerUnaryReactor* ModelsService::CreateModel(grpc::CallbackServerContext* call,
                                                      const fmpc::v1::CreateModelRequest* request,
                                                      fmpc::v1::Model* response) {
@@ -120,6 +138,7 @@ grpc::ServerUnaryReactor* ModelsService::ActivateRuleSet(
         FMPC_RETURN_IF_ERROR(ctx->models->Reload(*ctx->repository, request->model()));
         response->set_active_version(a.active_version);
         response->set_previous_version(a.previous_version);
+        FMPC_RETURN_IF_ERROR(SetActiveValidation(*ctx, request->model(), a.active_version, response));
         spdlog::info("event=rule_set_activated model={} version={} previous={}", request->model(),
                      a.active_version, a.previous_version);
         return absl::OkStatus();
@@ -138,6 +157,7 @@ grpc::ServerUnaryReactor* ModelsService::RollbackRuleSet(
         FMPC_RETURN_IF_ERROR(ctx->models->Reload(*ctx->repository, request->model()));
         response->set_active_version(a.active_version);
         response->set_previous_version(a.previous_version);
+        FMPC_RETURN_IF_ERROR(SetActiveValidation(*ctx, request->model(), a.active_version, response));
         spdlog::info("event=rule_set_rolled_back model={} version={} previous={}",
                      request->model(), a.active_version, a.previous_version);
         return absl::OkStatus();

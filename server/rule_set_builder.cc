@@ -46,9 +46,9 @@ fmpc::v1::RebuildPhase ToProtoPhase(BuildPhase phase) {
     case BuildPhase::kFractal:
       return fmpc::v1::REBUILD_PHASE_FRACTAL;
     case BuildPhase::kValidating:
-      break;
+      return fmpc::v1::REBUILD_PHASE_VALIDATING;
   }
-  return fmpc::v1::REBUILD_PHASE_FRACTAL;
+  return fmpc::v1::REBUILD_PHASE_VALIDATING;
 }
 
 }  // namespace
@@ -87,13 +87,23 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
   }
   sink.Report(fmpc::v1::REBUILD_PHASE_LOADING, 1.0, "samples read");
 
+  // The version active now is scored on the same held-out data: the gate's second reference.
+  const std::shared_ptr<const LoadedModel> active = context.models->Get(request.model());
+  const bool has_active =
+      active != nullptr && active->rule_set_version > 0 && active->predictor != nullptr;
   FMPC_ASSIGN_OR_RETURN(
       BuiltModel built,
-      BuildModel(definition, samples,
-                 [&sink](BuildPhase phase, double fraction, const std::string& message) {
-                   sink.Report(ToProtoPhase(phase), fraction, message);
-                   return !sink.Cancelled();
-                 }));
+      BuildModel(
+          definition, samples,
+          [&sink](BuildPhase phase, double fraction, const std::string& message) {
+            sink.Report(ToProtoPhase(phase), fraction, message);
+            return !sink.Cancelled();
+          },
+          has_active ? active->predictor.get() : nullptr));
+  const GateVerdict verdict = JudgeActivation(built.validation, spec.validation().gate_margin());
+  fmpc::v1::ValidationReport validation;
+  ToProto(built.validation, verdict, definition, &validation);
+  if (has_active) validation.set_active_version(active->rule_set_version);
   if (sink.Cancelled()) return absl::CancelledError("rebuild: cancelled by the client");
 
   sink.Report(fmpc::v1::REBUILD_PHASE_STORING, 0.0, "writing the new version");
@@ -113,12 +123,21 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
   set.stats.segments = st.segments;
   set.stats.build_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  const bool activate = !request.skip_activation();
+  const bool activate =
+      !request.skip_activation() && (verdict.pass || request.force_activation());
+  std::string activation_note;
+  if (!request.skip_activation() && !verdict.pass) {
+    activation_note = request.force_activation()
+                          ? absl::StrCat("activated by force_activation although ", verdict.reason)
+                          : absl::StrCat("not activated: ", verdict.reason);
+  }
+  set.validation = validation.SerializeAsString();
   // Decode before storing: a set the server cannot load must not become active.
   FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const Predictor> predictor,
                         MakePredictor(definition, built.encodings));
   set.r_blob = std::move(built.encodings.r_blob);
   set.s_blob = std::move(built.encodings.s_blob);
+  set.arx_blob = std::move(built.encodings.arx_blob);
   FMPC_ASSIGN_OR_RETURN(RuleSetInfo info,
                         context.repository->AddRuleSet(request.model(), set, activate));
   if (activate) {
@@ -133,6 +152,7 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
   fmpc::v1::BuildStatistics stats;
   ToProto(info, &stats);
   stats.set_activated(activate);
+  stats.set_activation_note(activation_note);
   stats.set_build_seconds(
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   return stats;
@@ -140,7 +160,8 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
 
 absl::StatusOr<std::shared_ptr<const Predictor>> MakeStoredPredictor(
     const ModelDefinition& definition, const RuleSet& rule_set) {
-  return MakePredictor(definition, ModelEncodings{rule_set.r_blob, rule_set.s_blob});
+  return MakePredictor(definition,
+                       ModelEncodings{rule_set.r_blob, rule_set.s_blob, rule_set.arx_blob});
 }
 
 }  // namespace fmpc

@@ -189,6 +189,8 @@ absl::StatusOr<RuleSetInfo> MemoryStore::AddRuleSet(std::string_view model, cons
   info.s_blob_bytes = static_cast<int64_t>(set.s_blob.size());
   stored.r_blob = set.r_blob;
   stored.s_blob = set.s_blob;
+  stored.arx_blob = set.arx_blob;
+  info.validation = set.validation;
   const int64_t version = info.version;
   m->rule_sets.emplace(version, stored);
   if (activate) {

@@ -1,8 +1,9 @@
 // RuleSetRepository: models and their versioned rule sets, with an active pointer per model.
 //
 // Storage does not interpret a model's spec or a rule set's BLOBs: the server stores the
-// serialized fmpc.v1.ModelSpec as `spec` and the core/rules binary encodings as `r_blob` and
-// `s_blob`; storage keeps them byte-exact.
+// serialized fmpc.v1.ModelSpec as `spec`, the core binary encodings as `r_blob`, `s_blob` and
+// `arx_blob`, and the serialized validation report as `validation`; storage keeps them
+// byte-exact.
 //
 // Versions: per model, assigned by AddRuleSet, starting at 1, increasing, never reused for that
 // model (a model deleted and created again is a new model and starts at 1 again).
@@ -66,6 +67,8 @@ struct NewRuleSet {
   RuleSetStats stats;
   std::string r_blob;  // Encoded R (may be empty).
   std::string s_blob;  // Encoded S (may be empty).
+  std::string arx_blob;    // Encoded ARX baseline (may be empty).
+  std::string validation;  // Opaque validation report (the server's serialized message).
 };
 
 // A stored version without its BLOBs (cheap to list).
@@ -79,6 +82,7 @@ struct RuleSetInfo {
   RuleSetStats stats;
   int64_t r_blob_bytes = 0;
   int64_t s_blob_bytes = 0;
+  std::string validation;  // As stored with the version (empty for versions without one).
   bool active = false;
 };
 
@@ -86,6 +90,7 @@ struct RuleSet {
   RuleSetInfo info;
   std::string r_blob;
   std::string s_blob;
+  std::string arx_blob;
 };
 
 struct Activation {

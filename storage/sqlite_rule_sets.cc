@@ -103,7 +103,9 @@ absl::Status BindNewRuleSet(SqliteStmt& stmt, int64_t model_id, int64_t version,
   FMPC_RETURN_IF_ERROR(stmt.BindInt64(15, st.samples_used));
   FMPC_RETURN_IF_ERROR(stmt.BindInt64(16, st.segments));
   FMPC_RETURN_IF_ERROR(stmt.BindBlob(17, set.r_blob));
-  return stmt.BindBlob(18, set.s_blob);
+  FMPC_RETURN_IF_ERROR(stmt.BindBlob(18, set.s_blob));
+  FMPC_RETURN_IF_ERROR(stmt.BindBlob(19, set.arx_blob));
+  return stmt.BindBlob(20, set.validation);
 }
 
 constexpr std::string_view kInfoColumns =
@@ -111,7 +113,7 @@ constexpr std::string_view kInfoColumns =
     "r.incremental_rule_count, r.fractal_rule_count, r.quiescent_rule_count, "
     "r.fractal_dimension, r.r_memory_bytes, r.s_memory_bytes, r.build_seconds, r.samples_used, "
     "r.segments, length(r.r_blob), length(r.s_blob), "
-    "coalesce(m.active_version, 0) = r.version";
+    "coalesce(m.active_version, 0) = r.version, r.validation";
 
 RuleSetInfo ReadInfo(const SqliteStmt& stmt, std::string_view model) {
   RuleSetInfo info;
@@ -134,6 +136,7 @@ RuleSetInfo ReadInfo(const SqliteStmt& stmt, std::string_view model) {
   info.r_blob_bytes = stmt.ColumnInt64(15);
   info.s_blob_bytes = stmt.ColumnInt64(16);
   info.active = stmt.ColumnInt64(17) != 0;
+  info.validation = stmt.ColumnBlob(18);
   return info;
 }
 
@@ -247,6 +250,7 @@ absl::StatusOr<RuleSetInfo> SqliteStore::AddRuleSet(std::string_view model, cons
   info.stats = set.stats;
   info.r_blob_bytes = static_cast<int64_t>(set.r_blob.size());
   info.s_blob_bytes = static_cast<int64_t>(set.s_blob.size());
+  info.validation = set.validation;
   info.active = activate;
   // Weight the queue by blob size so that huge rule sets count like many samples.
   const int64_t weight = 1 + info.r_blob_bytes / 64 + info.s_blob_bytes / 64;
@@ -268,8 +272,9 @@ absl::StatusOr<RuleSetInfo> SqliteStore::AddRuleSet(std::string_view model, cons
               ctx.Stmt("INSERT INTO rule_sets(model_id, version, created_us, mode, from_us, to_us,"
                        " raw_rule_count, incremental_rule_count, fractal_rule_count,"
                        " quiescent_rule_count, fractal_dimension, r_memory_bytes, s_memory_bytes,"
-                       " build_seconds, samples_used, segments, r_blob, s_blob) VALUES(?1, ?2, ?3,"
-                       " ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18)"));
+                       " build_seconds, samples_used, segments, r_blob, s_blob, arx_blob,"
+                       " validation) VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12,"
+                       " ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20)"));
           ScopedReset reset(*insert);
           FMPC_RETURN_IF_ERROR(BindNewRuleSet(*insert, key.id, info.version, info.created_us, set));
           FMPC_RETURN_IF_ERROR(insert->Run());
@@ -326,7 +331,7 @@ absl::StatusOr<RuleSet> SqliteStore::GetRuleSet(std::string_view model, int64_t 
     FMPC_ASSIGN_OR_RETURN(
         SqliteStmt * stmt,
         conn->Stmt(absl::StrCat("SELECT ", internal::AbslView(kInfoColumns),
-                                ", r.r_blob, r.s_blob FROM rule_sets r JOIN models m"
+                                ", r.r_blob, r.s_blob, r.arx_blob FROM rule_sets r JOIN models m"
                                 " ON m.id = r.model_id WHERE m.name = ?1 AND r.version = ?2")));
     ScopedReset reset(*stmt);
     FMPC_RETURN_IF_ERROR(stmt->BindText(1, model));
@@ -336,7 +341,8 @@ absl::StatusOr<RuleSet> SqliteStore::GetRuleSet(std::string_view model, int64_t 
       return absl::NotFoundError(absl::StrCat("version: model '", internal::AbslView(model),
                                               "' has no rule-set version ", wanted));
     }
-    return RuleSet{ReadInfo(*stmt, model), stmt->ColumnBlob(18), stmt->ColumnBlob(19)};
+    return RuleSet{ReadInfo(*stmt, model), stmt->ColumnBlob(19), stmt->ColumnBlob(20),
+                   stmt->ColumnBlob(21)};
   }();
   (void)conn->db.Exec("COMMIT", "rule set: end read");
   return out;

@@ -79,6 +79,8 @@ absl::Status PrepareBenchModel(const Connection& connection, const std::string& 
   }
   fmpc::v1::RebuildRuleSetRequest rebuild;
   rebuild.set_model(name);
+  // The benchmarks time a model's calls whatever it validates to.
+  rebuild.set_force_activation(true);
   auto context = connection.NewContext(std::chrono::milliseconds(600000));
   auto reader = connection.models().RebuildRuleSet(context.get(), rebuild);
   fmpc::v1::RebuildEvent event;

@@ -17,6 +17,8 @@ const char* PredictorKindName(PredictorKind kind) {
       return "hybrid";
     case PredictorKind::kRaw:
       return "raw";
+    case PredictorKind::kArx:
+      return "arx";
   }
   return "unknown";
 }
@@ -30,6 +32,8 @@ absl::Status ModelDefinition::Validate() const {
   if (!s.ok()) return absl::InvalidArgumentError(absl::StrCat("reduction.", s.message()));
   s = chi.Validate();
   if (!s.ok()) return absl::InvalidArgumentError(absl::StrCat("chi.", s.message()));
+  s = validation.Validate();
+  if (!s.ok()) return absl::InvalidArgumentError(absl::StrCat("validation.", s.message()));
   const bool context = predictor == PredictorKind::kContext;
   if (context != (chi.context_width > 0.0)) {
     return absl::InvalidArgumentError(absl::StrCat(

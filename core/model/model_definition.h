@@ -2,7 +2,8 @@
 //
 // A definition names the model's output and input tags with their engineering ranges, the
 // sample period Ts, the orders n and m (the core/rules ModelSpec), the resampling hold, the
-// options of τ (FractalOptions) and χ (ChiOptions), and which predictor serves the model. The
+// options of τ (FractalOptions) and χ (ChiOptions), which predictor serves the model, and how
+// a build validates itself. The
 // service converts its request messages into a definition once; the experiments, benchmarks and
 // tests build the same definition directly. Every later step —
 // BuildModel, MakePredictor, WindowAt (core/model/model_pipeline.h) — reads only this.
@@ -24,6 +25,7 @@
 #include "absl/status/status.h"
 #include "core/fractal/fractal_options.h"
 #include "core/fractal/fractal_predictor.h"
+#include "core/model/validation.h"
 #include "core/rules/model_spec.h"
 
 namespace fmpc {
@@ -35,6 +37,7 @@ enum class PredictorKind : uint8_t {
   kContext = 2,      // kLocalLinear restricted by the input-level context kernel
   kHybrid = 3,       // R1 and χ{S} blended by R1's coverage
   kRaw = 4,          // R1 with fuzzy inference (eq. 8–9)
+  kArx = 5,          // the least-squares ARX(n, m) with constant every build fits (arx.h)
 };
 
 // Lower-case name for messages ("local_linear").
@@ -53,6 +56,8 @@ struct ModelDefinition {
   // only, and kContext needs one.
   ChiOptions chi;
   PredictorKind predictor = PredictorKind::kLocalLinear;
+  // The hold-out a build fits without and scores on (validation.h).
+  ValidationOptions validation;
 
   int ny() const { return spec.ny(); }
   int nu() const { return spec.nu(); }

@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
+#include "core/model/arx.h"
 #include "core/fractal/fractal_dimension.h"
 #include "core/fractal/fractal_reducer.h"
 #include "core/fractal/fractal_rule_set.h"
@@ -120,11 +121,55 @@ bool Report(const BuildProgress& progress, BuildPhase phase, double fraction,
   return !progress || progress(phase, fraction, message);
 }
 
+int64_t Rows(const std::vector<AlignedSegment>& segments) {
+  int64_t rows = 0;
+  for (const AlignedSegment& s : segments) rows += s.rows();
+  return rows;
+}
+
+// The ARX baseline, fitted on the same rows as the rules, into `out`.
+absl::Status BuildArx(const ModelSpec& spec, const std::vector<AlignedSegment>& fit,
+                      BuiltModel* out) {
+  FMPC_ASSIGN_OR_RETURN(LinearPredictor arx, FitArx(spec, fit));
+  out->encodings.arx_blob = EncodeArx(arx);
+  return absl::OkStatus();
+}
+
+// Scores the new predictor, the ARX and the incumbent on the held-out segments.
+absl::Status Validate(const ModelDefinition& definition, const HoldoutSplit& split,
+                      const Predictor* incumbent, BuiltModel* out) {
+  ValidationReport& report = out->validation;
+  report.fit_rows = Rows(split.fit);
+  report.holdout_rows = Rows(split.held_out);
+  report.horizon = definition.validation.horizon;
+  if (split.held_out.empty()) {
+    report.note = definition.validation.holdout_fraction == 0.0
+                      ? "not validated: holdout_fraction is 0"
+                      : "not validated: too little data to hold a window out";
+    return absl::OkStatus();
+  }
+  report.holdout_from_us = split.held_out.front().start_us;
+  ValidationOptions options = definition.validation;
+  options.max_call_horizon = std::min(options.max_call_horizon, definition.chi.max_horizon);
+  const ModelSpec& spec = definition.spec;
+  FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const Predictor> model,
+                        MakePredictor(definition, out->encodings));
+  FMPC_ASSIGN_OR_RETURN(LinearPredictor arx, DecodeArx(out->encodings.arx_blob, spec));
+  report.model = ScorePredictor(*model, split.held_out, spec, options);
+  report.arx = ScorePredictor(arx, split.held_out, spec, options);
+  if (incumbent != nullptr) {
+    report.has_active = true;
+    report.active = ScorePredictor(*incumbent, split.held_out, spec, options);
+  }
+  report.validated = true;
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 absl::StatusOr<BuiltModel> BuildModel(const ModelDefinition& definition,
                                       std::span<const TagSamples> samples,
-                                      const BuildProgress& progress) {
+                                      const BuildProgress& progress, const Predictor* incumbent) {
   FMPC_RETURN_IF_ERROR(definition.Validate());
   if (static_cast<int>(samples.size()) != definition.ny() + definition.nu()) {
     return absl::InvalidArgumentError(absl::StrCat("samples: expected one entry per output and input tag (",
@@ -147,28 +192,38 @@ absl::StatusOr<BuiltModel> BuildModel(const ModelDefinition& definition,
   if (!Report(progress, BuildPhase::kResampling, 1.0, absl::StrCat(segments.size(), " segments"))) {
     return Cancelled();
   }
-  FMPC_ASSIGN_OR_RETURN(BuiltModel built,
-                        BuildModelFromSegments(definition, std::move(segments), progress));
+  FMPC_ASSIGN_OR_RETURN(
+      BuiltModel built,
+      BuildModelFromSegments(definition, std::move(segments), progress, incumbent));
   built.statistics.samples_used = samples_used;
   return built;
 }
 
 absl::StatusOr<BuiltModel> BuildModelFromSegments(const ModelDefinition& definition,
                                                   std::vector<AlignedSegment> segments,
-                                                  const BuildProgress& progress) {
+                                                  const BuildProgress& progress,
+                                                  const Predictor* incumbent) {
   FMPC_RETURN_IF_ERROR(definition.Validate());
   const ModelSpec& spec = definition.spec;
   BuiltModel out;
   out.statistics.segments = static_cast<int64_t>(segments.size());
+  const HoldoutSplit split = SplitHoldout(
+      std::move(segments), definition.validation.holdout_fraction, definition.lag() + 2);
+  const std::vector<AlignedSegment>& fit = split.fit;
+  if (fit.empty()) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "history: nothing left to fit after holding out the newest ",
+        definition.validation.holdout_fraction * 100.0, " % of the rows"));
+  }
   if (!Report(progress, BuildPhase::kRules, 0.0, "building R1")) return Cancelled();
-  FMPC_RETURN_IF_ERROR(BuildRaw(spec, segments, &out));
+  FMPC_RETURN_IF_ERROR(BuildRaw(spec, fit, &out));
   if (!Report(progress, BuildPhase::kRules, 0.5,
               absl::StrCat(out.statistics.raw_rule_count, " raw rules"))) {
     return Cancelled();
   }
   const IncrementalLayout layout{spec.ny(), spec.nu(), spec.output_order, spec.input_order};
   absl::StatusOr<IncrementalRules> r2 =
-      ExtractIncrementalRules(ScaleSegments(spec, segments), layout);
+      ExtractIncrementalRules(ScaleSegments(spec, fit), layout);
   if (!r2.ok()) {
     return absl::FailedPreconditionError(
         absl::StrCat("history: cannot build R2: ", r2.status().message()));
@@ -184,6 +239,13 @@ absl::StatusOr<BuiltModel> BuildModelFromSegments(const ModelDefinition& definit
               absl::StrCat(out.statistics.fractal_rule_count, " representatives"))) {
     return Cancelled();
   }
+  FMPC_RETURN_IF_ERROR(BuildArx(spec, fit, &out));
+  if (!Report(progress, BuildPhase::kValidating, 0.0,
+              absl::StrCat("scoring on ", Rows(split.held_out), " held-out rows"))) {
+    return Cancelled();
+  }
+  FMPC_RETURN_IF_ERROR(Validate(definition, split, incumbent, &out));
+  if (!Report(progress, BuildPhase::kValidating, 1.0, "scored")) return Cancelled();
   return out;
 }
 
@@ -215,6 +277,14 @@ absl::StatusOr<std::shared_ptr<const RawRulePredictor>> DecodeRaw(std::string_vi
 
 absl::StatusOr<std::shared_ptr<const Predictor>> MakePredictor(const ModelDefinition& definition,
                                                                const ModelEncodings& encodings) {
+  if (definition.predictor == PredictorKind::kArx) {
+    if (encodings.arx_blob.empty()) {
+      return absl::FailedPreconditionError(
+          "arx: this rule-set version was stored without an ARX baseline (rebuild the model)");
+    }
+    FMPC_ASSIGN_OR_RETURN(LinearPredictor arx, DecodeArx(encodings.arx_blob, definition.spec));
+    return std::shared_ptr<const Predictor>(std::make_shared<const LinearPredictor>(std::move(arx)));
+  }
   if (definition.predictor == PredictorKind::kRaw) {
     FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const RawRulePredictor> raw,
                           DecodeRaw(encodings.r_blob));

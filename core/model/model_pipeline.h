@@ -1,7 +1,9 @@
-// The model pipeline: historian samples → aligned segments → R1, R2 → S = τ{R2}; and from the
-// stored encodings back to the predictor that serves the model, and the window it predicts from.
+// The model pipeline: historian samples → aligned segments → R1, R2 → S = τ{R2}, the ARX
+// baseline, and the validation of both on held-out data; and from the stored encodings back to
+// the predictor that serves the model, and the window it predicts from.
 //
-//   BuildModel              samples per tag → BuiltModel (encoded R1 and S; statistics)
+//   BuildModel              samples per tag → BuiltModel (encoded R1, S and ARX; statistics;
+//                           the validation on held-out data)
 //   BuildModelFromSegments  the same from segments already on the Ts grid
 //   MakePredictor           BuiltModel encodings → the definition's predictor
 //   WindowAt                the newest samples per tag → the History at sample k
@@ -24,6 +26,7 @@
 
 #include "absl/status/statusor.h"
 #include "core/model/model_definition.h"
+#include "core/model/validation.h"
 #include "core/nmpc/predictor.h"
 #include "core/timeseries/time_grid.h"
 
@@ -53,35 +56,42 @@ struct ModelStatistics {
   int64_t r_memory_bytes = 0;      // R1 in memory
   int64_t s_memory_bytes = 0;      // S in memory
   int64_t samples_used = 0;        // GOOD/UNCERTAIN samples read
-  int64_t segments = 0;            // gap-free grid segments (fit and held-out parts together)
+  int64_t segments = 0;            // gap-free grid segments (before the hold-out is split off)
 };
 
 // The encodings a model is served from, as stored with a rule-set version.
 struct ModelEncodings {
   std::string r_blob;    // RawRuleSet::EncodeBlob (R1)
   std::string s_blob;    // EncodeFractalRuleSet (S)
+  std::string arx_blob;  // EncodeArx (the ARX baseline); empty for versions built without one
 };
 
 struct BuiltModel {
   ModelEncodings encodings;
   ModelStatistics statistics;
+  ValidationReport validation;
 };
 
-// Resample → R1, R2 → τ → encode.
-// `samples` holds one entry per model tag, outputs then inputs. FAILED_PRECONDITION when the data
-// give no rule ("history: ..."); CANCELLED when `progress` returns false.
+// Resample → hold out the newest part → R1, R2, τ and the ARX on the rest → score the new
+// predictor, the ARX and `incumbent` (may be null: the version being replaced) on the held-out
+// part → encode. `samples` holds one entry per model tag, outputs then inputs.
+// FAILED_PRECONDITION when the data give no rule ("history: ..."); CANCELLED when `progress`
+// returns false.
 absl::StatusOr<BuiltModel> BuildModel(const ModelDefinition& definition,
                                       std::span<const TagSamples> samples,
-                                      const BuildProgress& progress);
+                                      const BuildProgress& progress,
+                                      const Predictor* incumbent = nullptr);
 
 // The same from segments on the Ts grid whose columns are the outputs then the inputs
 // (engineering units), e.g. a simulated identification run. `progress` may be empty.
 absl::StatusOr<BuiltModel> BuildModelFromSegments(const ModelDefinition& definition,
                                                   std::vector<AlignedSegment> segments,
-                                                  const BuildProgress& progress = {});
+                                                  const BuildProgress& progress = {},
+                                                  const Predictor* incumbent = nullptr);
 
-// The definition's predictor from stored encodings (RAW uses R1, HYBRID R1 and S, the others S).
-// DATA_LOSS / INVALID_ARGUMENT from the decoders.
+// The definition's predictor from stored encodings (RAW uses R1, HYBRID R1 and S, ARX the ARX,
+// the others S). DATA_LOSS / INVALID_ARGUMENT from the decoders; FAILED_PRECONDITION for an ARX
+// model whose version was stored without one.
 absl::StatusOr<std::shared_ptr<const Predictor>> MakePredictor(const ModelDefinition& definition,
                                                                const ModelEncodings& encodings);
 

@@ -157,6 +157,11 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildModel(const ExperimentContext& ct
     *request.mutable_spec() = spec;
     // --quick: a shorter solver cap per move (the smoke test checks plumbing, not optimality).
     if (ctx.quick) request.mutable_spec()->mutable_nmpc()->set_max_solve_time_ms(250.0);
+    // The paper identifies on the whole run: nothing is held out, so the figures' models are
+    // the paper's (the validation of these plants is measured by fmpc_model_validation).
+    if (!request.spec().validation().has_holdout_fraction()) {
+      request.mutable_spec()->mutable_validation()->set_holdout_fraction(0.0);
+    }
     fmpc::v1::Model created;
     const grpc::Status s = c.models().CreateModel(context.get(), request, &created);
     if (!s.ok()) {

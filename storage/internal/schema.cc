@@ -69,7 +69,14 @@ CREATE TABLE rule_set_activations (
 ) WITHOUT ROWID;
 )sql";
 
-constexpr std::array<std::string_view, kSchemaVersion> kMigrations = {kStep1, kStep2};
+// Step 3: what a rebuild stores beside R and S: the encoded ARX baseline and the validation
+// report (opaque bytes to storage, like the spec). Versions stored before it have neither.
+constexpr std::string_view kStep3 = R"sql(
+ALTER TABLE rule_sets ADD COLUMN arx_blob   BLOB NOT NULL DEFAULT x'';
+ALTER TABLE rule_sets ADD COLUMN validation BLOB NOT NULL DEFAULT x'';
+)sql";
+
+constexpr std::array<std::string_view, kSchemaVersion> kMigrations = {kStep1, kStep2, kStep3};
 
 absl::Status CheckApplicationId(SqliteDb& db) {
   absl::StatusOr<int64_t> app_id = db.QueryInt64("PRAGMA application_id");

@@ -159,6 +159,8 @@ TEST_F(DcsAgainstServer, ModelWithoutRuleSetOrWithOtherTagsIsRefused) {
     auto context = admin->NewContext();
     fmpc::v1::RebuildRuleSetRequest request;
     request.set_model("first_order");
+    // A linear plant: the ARX baseline fits it exactly and the gate would refuse the rules.
+    request.set_force_activation(true);
     auto reader = admin->models().RebuildRuleSet(context.get(), request);
     fmpc::v1::RebuildEvent event;
     bool done = false;

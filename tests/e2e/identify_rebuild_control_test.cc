@@ -5,6 +5,7 @@
 // Control.OptimizeMove (window read from the historian) against the best PID run in the DCS.
 // Roles as deployed: the DCS ingests with the historian token and asks for moves with the
 // operator token; the CLI uses the admin token.
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -23,6 +24,7 @@ namespace {
 using testing::kAdminToken;
 using testing::kHistorianToken;
 using testing::kOperatorToken;
+using ::testing::HasSubstr;
 
 std::string Cli(testing::TestServer& server, const std::string& args) {
   return absl::StrCat(FMPC_CLI_BINARY, " --server 127.0.0.1:", server.server()->port(), " --token ",
@@ -70,8 +72,15 @@ TEST(EndToEnd, IdentifyRebuildControlCstr) {
   const std::string spec = absl::StrCat(FMPC_SOURCE_DIR, "/deploy/models/cstr.toml");
   testing::CommandResult created = testing::RunCommand(Cli(server, "model create --spec " + spec));
   ASSERT_EQ(created.exit_code, 0) << created.output;
-  testing::CommandResult rebuilt = testing::RunCommand(Cli(server, "rules rebuild cstr"));
+  // The paper's model drifts in free run where the ARX baseline does not, so the validation
+  // gate refuses it (docs/MODEL.md); the test reproduces the paper's flow, hence --force, and
+  // keeps the gate's verdict in its log.
+  testing::CommandResult rebuilt =
+      testing::RunCommand(Cli(server, "rules rebuild cstr --force"));
   ASSERT_EQ(rebuilt.exit_code, 0) << rebuilt.output;
+  EXPECT_THAT(rebuilt.output, HasSubstr("validation: "));
+  EXPECT_THAT(rebuilt.output, HasSubstr("ARX "));
+  std::printf("%s", rebuilt.output.c_str());  // the statistics and the validation table
   {
     auto context = admin->NewContext();
     fmpc::v1::ListRuleSetsRequest request;

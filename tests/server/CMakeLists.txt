@@ -4,7 +4,7 @@ fmpc_test(fmpc_server_unit_test
 
 # Real server on loopback, real SQLite file in a temp dir: no mocks of gRPC or SQLite.
 fmpc_test(fmpc_server_api_test
-  SOURCES api_test.cc historian_test.cc
+  SOURCES api_test.cc historian_test.cc validation_test.cc safety_test.cc
   DEPS fmpc_server_lib fmpc_client)
 
 # fmpc-server as a child process (SIGTERM drain, exit codes).

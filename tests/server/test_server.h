@@ -148,10 +148,8 @@ inline grpc::Status CreateModel(const Connection& c, const fmpc::v1::ModelSpec& 
 }
 
 // Runs RebuildRuleSet to the end; returns the final statistics.
-inline absl::StatusOr<fmpc::v1::BuildStatistics> Rebuild(const Connection& c,
-                                                          const std::string& model) {
-  fmpc::v1::RebuildRuleSetRequest request;
-  request.set_model(model);
+inline absl::StatusOr<fmpc::v1::BuildStatistics> RebuildWith(
+    const Connection& c, const fmpc::v1::RebuildRuleSetRequest& request) {
   auto context = c.NewContext();
   auto reader = c.models().RebuildRuleSet(context.get(), request);
   fmpc::v1::RebuildEvent event;
@@ -162,6 +160,35 @@ inline absl::StatusOr<fmpc::v1::BuildStatistics> Rebuild(const Connection& c,
   grpc::Status status = reader->Finish();
   if (!status.ok()) return FromGrpcStatus(status);
   return done;
+}
+
+// A server with tokens, admin and operator connections, and `samples` of FirstOrderPlantData
+// in its historian (StartWithHistory, from a derived fixture's SetUp).
+class FirstOrderPlantServer : public ::testing::Test {
+ protected:
+  void StartWithHistory(int samples) {
+    server_ = std::make_unique<TestServer>(TestConfig(dir_.path(), /*with_tokens=*/true));
+    admin_ = server_->Connect(kAdminToken);
+    op_ = server_->Connect(kOperatorToken);
+    ASSERT_TRUE(IngestBatches(*server_->Connect(kHistorianToken), FirstOrderPlantData(samples))
+                    .ok());
+  }
+
+  TempDir dir_;
+  std::unique_ptr<TestServer> server_;
+  std::unique_ptr<Connection> admin_, op_;
+};
+
+// A rebuild that always activates its version: the suites that use it test serving, and their
+// linear test plant is one the ARX baseline fits exactly, so the validation gate refuses the
+// predictor variants that only approximate it (RAW, AVERAGE; the gate is tested in
+// validation_test.cc).
+inline absl::StatusOr<fmpc::v1::BuildStatistics> Rebuild(const Connection& c,
+                                                          const std::string& model) {
+  fmpc::v1::RebuildRuleSetRequest request;
+  request.set_model(model);
+  request.set_force_activation(true);
+  return RebuildWith(c, request);
 }
 
 }  // namespace fmpc::testing

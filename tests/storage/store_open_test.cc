@@ -8,6 +8,7 @@
 #include <memory>
 #include <string>
 
+#include "absl/strings/str_cat.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "storage/internal/schema.h"
@@ -69,7 +70,7 @@ TEST_F(StoreOpenTest, MigratesAVersionOneFileKeepingItsSamples) {
   }
   absl::StatusOr<std::unique_ptr<SqliteStore>> store = SqliteStore::Open(Options());
   ASSERT_TRUE(store.ok()) << store.status();
-  EXPECT_EQ((*store)->SchemaVersion().value(), 2);
+  EXPECT_EQ((*store)->SchemaVersion().value(), internal::kSchemaVersion);
   SampleQuery q;
   q.tags = {"y"};
   absl::StatusOr<std::vector<TagSeries>> series = (*store)->Query(q);
@@ -77,6 +78,39 @@ TEST_F(StoreOpenTest, MigratesAVersionOneFileKeepingItsSamples) {
   ASSERT_EQ((*series)[0].points.size(), 1u);
   EXPECT_EQ((*series)[0].points[0].value, 2.5);
   EXPECT_TRUE((*store)->CreateModel("m", "spec", {}).ok());
+}
+
+// A file written before validation existed keeps its rule sets; they read back with no ARX and
+// no validation report.
+TEST_F(StoreOpenTest, MigratesAVersionTwoFileKeepingItsRuleSets) {
+  {
+    absl::StatusOr<std::unique_ptr<SqliteStore>> store = SqliteStore::Open(Options());
+    ASSERT_TRUE(store.ok()) << store.status();
+  }
+  {
+    SqliteDb raw = Raw();
+    // Back to the version-2 layout: the file as an older binary left it.
+    ASSERT_TRUE(raw.Exec("ALTER TABLE rule_sets DROP COLUMN arx_blob;"
+                         "ALTER TABLE rule_sets DROP COLUMN validation;"
+                         "PRAGMA user_version = 2;"
+                         "INSERT INTO models(id, name, spec, created_us, updated_us, active_version)"
+                         " VALUES(1, 'm', x'00', 1, 1, 1);"
+                         "INSERT INTO rule_sets VALUES(1, 1, 2, 2, 0, 10, 5, 5, 3, 0, 1.5, 100, 50,"
+                         " 0.1, 10, 1, x'0102', x'0304');",
+                         "seed v2")
+                    .ok());
+  }
+  absl::StatusOr<std::unique_ptr<SqliteStore>> store = SqliteStore::Open(Options());
+  ASSERT_TRUE(store.ok()) << store.status();
+  EXPECT_EQ((*store)->SchemaVersion().value(), internal::kSchemaVersion);
+  absl::StatusOr<RuleSet> set = (*store)->GetRuleSet("m", 1);
+  ASSERT_TRUE(set.ok()) << set.status();
+  EXPECT_EQ(set->r_blob, "\x01\x02");
+  EXPECT_EQ(set->s_blob, "\x03\x04");
+  EXPECT_TRUE(set->arx_blob.empty());
+  EXPECT_TRUE(set->info.validation.empty());
+  EXPECT_EQ(set->info.stats.fractal_rule_count, 3);
+  EXPECT_TRUE(set->info.active);
 }
 
 TEST_F(StoreOpenTest, FileFromANewerBinaryIsRefused) {
@@ -88,7 +122,8 @@ TEST_F(StoreOpenTest, FileFromANewerBinaryIsRefused) {
   absl::Status s = SqliteStore::Open(Options()).status();
   EXPECT_EQ(s.code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_THAT(std::string(s.message()),
-              HasSubstr("schema version 99 is newer than this binary supports (2)"));
+              HasSubstr(absl::StrCat("schema version 99 is newer than this binary supports (",
+                                     internal::kSchemaVersion, ")")));
   EXPECT_THAT(std::string(s.message()), HasSubstr("fmpc.db"));
   SqliteDb raw = Raw();  // Refusing did not touch the file.
   EXPECT_EQ(raw.QueryInt64("PRAGMA user_version").value(), 99);

@@ -76,7 +76,8 @@ TEST(ModelPipeline, BuildsEveryPredictorAndPredictsFreshData) {
     ASSERT_TRUE(built.ok()) << built.status();
     EXPECT_TRUE(std::is_sorted(phases.begin(), phases.end()));
     EXPECT_EQ(built->statistics.samples_used, 6000);
-    EXPECT_EQ(built->statistics.segments, 1);
+    EXPECT_EQ(built->statistics.segments, 1);  // gap-free stretches, before the hold-out
+    EXPECT_TRUE(built->validation.validated);
     EXPECT_GT(built->statistics.raw_rule_count, 100);
     EXPECT_GT(built->statistics.incremental_rule_count, 100);
     EXPECT_GT(built->statistics.fractal_rule_count, 0);
@@ -103,6 +104,47 @@ TEST(ModelPipeline, BuildsEveryPredictorAndPredictsFreshData) {
     EXPECT_LT(std::sqrt(sse / count), 0.02 * 60.0);
     EXPECT_LT(sse, 0.2 * sse_persistence);
   }
+}
+
+TEST(ModelPipeline, BuildHoldsOutTheNewestRowsAndScoresTheArxToo) {
+  ModelDefinition d = Definition();
+  d.validation.holdout_fraction = 0.25;
+  absl::StatusOr<BuiltModel> built = BuildModel(d, PlantRun(2000, 5), {});
+  ASSERT_TRUE(built.ok()) << built.status();
+  const ValidationReport& v = built->validation;
+  ASSERT_TRUE(v.validated) << v.note;
+  EXPECT_EQ(v.holdout_rows, 500);
+  EXPECT_EQ(v.fit_rows, 1500);
+  EXPECT_EQ(v.holdout_from_us, 1500 * kTs);
+  EXPECT_EQ(built->statistics.segments, 1);
+  // Rules are fitted on the fit part only: 1500 rows give at most 1500 − 3 raw windows.
+  EXPECT_LE(built->statistics.raw_rule_count, 1497);
+  ASSERT_EQ(v.model.outputs.size(), 1u);
+  ASSERT_EQ(v.arx.outputs.size(), 1u);
+  for (const PredictorScore* s : {&v.model, &v.arx}) {
+    EXPECT_GT(s->outputs[0].one_step, 0.0);
+    EXPECT_LE(s->outputs[0].one_step, s->outputs[0].free_run);
+    EXPECT_TRUE(std::isfinite(s->outputs[0].free_run));
+  }
+  EXPECT_LT(v.model.outputs[0].one_step, 0.02 * 60.0);
+  // And it can serve the model itself.
+  d.predictor = PredictorKind::kArx;
+  absl::StatusOr<std::shared_ptr<const Predictor>> arx = MakePredictor(d, built->encodings);
+  ASSERT_TRUE(arx.ok()) << arx.status();
+  EXPECT_EQ((*arx)->output_order(), 2);
+  ModelEncodings old = built->encodings;
+  old.arx_blob.clear();
+  EXPECT_TRUE(absl::IsFailedPrecondition(MakePredictor(d, old).status()));
+}
+
+TEST(ModelPipeline, NoHoldoutMeansNoValidation) {
+  ModelDefinition d = Definition();
+  d.validation.holdout_fraction = 0.0;
+  absl::StatusOr<BuiltModel> built = BuildModel(d, PlantRun(500, 6), {});
+  ASSERT_TRUE(built.ok()) << built.status();
+  EXPECT_FALSE(built->validation.validated);
+  EXPECT_EQ(built->validation.note, "not validated: holdout_fraction is 0");
+  EXPECT_EQ(built->validation.fit_rows, 500);
 }
 
 TEST(ModelPipeline, CancelledBuildReturnsCancelled) {

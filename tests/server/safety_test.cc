@@ -1,0 +1,106 @@
+// A prediction outside the range the model was built for is flagged, and never acted on.
+#include <memory>
+#include <string>
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/server/test_server.h"
+
+namespace fmpc {
+namespace {
+
+using ::testing::HasSubstr;
+
+// The ARX model of the linear first-order test plant, y_{k+1} = 0.9 y_k + 0.8 u_k (y ranged
+// [0, 10], so the trusted band is [−1, 11]): its predictions are exact, so the steps that leave
+// the band are known in advance.
+class RangeGuard : public testing::FirstOrderPlantServer {
+ protected:
+  void SetUp() override {
+    StartWithHistory(600);
+    fmpc::v1::ModelSpec spec = testing::FirstOrderModel("arx");
+    spec.set_predictor(fmpc::v1::PREDICTOR_VARIANT_ARX);
+    ASSERT_TRUE(testing::CreateModel(*admin_, spec).ok());
+    absl::StatusOr<fmpc::v1::BuildStatistics> built = testing::Rebuild(*admin_, "arx");
+    ASSERT_TRUE(built.ok()) << built.status();
+  }
+  // y_k = y and u_{k−1} = u, with y_{k−1} the value the plant passed through to reach y_k: a
+  // window the plant could have produced (the data admit more than one exact ARX, which agree on
+  // such windows only).
+  static fmpc::v1::Window WindowAt(double y, double u) {
+    fmpc::v1::Window w;
+    fmpc::v1::TagValues* ys = w.add_series();
+    ys->set_tag("y");
+    ys->add_values((y - 0.8 * u) / 0.9);
+    ys->add_values(y);
+    fmpc::v1::TagValues* us = w.add_series();
+    us->set_tag("u");
+    us->add_values(u);
+    return w;
+  }
+  fmpc::v1::OptimizeMoveResponse Move(double y, double u, double set_point) {
+    fmpc::v1::OptimizeMoveRequest r;
+    r.set_model("arx");
+    *r.mutable_window() = WindowAt(y, u);
+    fmpc::v1::TagValue* sp = r.add_set_points();
+    sp->set_tag("y");
+    sp->set_value(set_point);
+    fmpc::v1::OptimizeMoveResponse response;
+    auto context = op_->NewContext();
+    const grpc::Status s = op_->control().OptimizeMove(context.get(), r, &response);
+    EXPECT_TRUE(s.ok()) << s.error_message();
+    return response;
+  }
+};
+
+using Coverage = RangeGuard;
+using Safety = RangeGuard;
+
+TEST_F(Coverage, OutOfRangePredictionIsFlagged) {
+  fmpc::v1::PredictRequest r;
+  r.set_model("arx");
+  r.set_horizon(3);
+  *r.mutable_window() = WindowAt(12.0, 0.5);
+  fmpc::v1::TagValues* u = r.add_planned_inputs();
+  u->set_tag("u");
+  u->add_values(1.0);
+  fmpc::v1::PredictResponse response;
+  auto context = op_->NewContext();
+  ASSERT_TRUE(op_->control().Predict(context.get(), r, &response).ok());
+  // 11.6, 11.24, 10.916: the first two leave [−1, 11].
+  ASSERT_EQ(response.predicted_outputs(0).values_size(), 3);
+  EXPECT_NEAR(response.predicted_outputs(0).values(0), 11.6, 1e-6);
+  EXPECT_EQ(response.out_of_range_steps(), 2);
+  EXPECT_TRUE(response.extrapolated());
+  EXPECT_EQ(response.extrapolated_steps(), 0);  // the ARX has no rule to miss
+
+  *r.mutable_window() = WindowAt(5.0, 0.5);
+  context = op_->NewContext();
+  ASSERT_TRUE(op_->control().Predict(context.get(), r, &response).ok());
+  EXPECT_EQ(response.out_of_range_steps(), 0);
+  EXPECT_FALSE(response.extrapolated());
+}
+
+TEST_F(Safety, NoMoveFromFlaggedPrediction) {
+  // The set point is above the range: the optimal plan drives y out of the band, so the
+  // server holds u_{k−1} = 0.5 and says why.
+  fmpc::v1::OptimizeMoveResponse held = Move(12.0, 0.5, 11.8);
+  EXPECT_TRUE(held.range_guard_held());
+  ASSERT_EQ(held.move_size(), 1);
+  EXPECT_EQ(held.move(0).value(), 0.5);
+  for (double v : held.plan(0).values()) EXPECT_EQ(v, 0.5);
+  EXPECT_EQ(held.summary().rung(), fmpc::v1::FALLBACK_RUNG_HOLD_LAST_INPUT);
+  EXPECT_THAT(held.summary().message(), HasSubstr("outside [-1, 11]"));
+  // The held input's own prediction, 0.9·12 + 0.8·0.5 = 11.2 at the first step, still leaves it.
+  EXPECT_NEAR(held.predicted_outputs(0).values(0), 11.2, 1e-6);
+  EXPECT_GE(held.out_of_range_steps(), 1);
+
+  // Inside the range nothing is held.
+  fmpc::v1::OptimizeMoveResponse free = Move(5.0, 0.5, 6.0);
+  EXPECT_FALSE(free.range_guard_held());
+  EXPECT_EQ(free.out_of_range_steps(), 0);
+  EXPECT_NE(free.summary().rung(), fmpc::v1::FALLBACK_RUNG_HOLD_LAST_INPUT);
+}
+
+}  // namespace
+}  // namespace fmpc
