@@ -1,5 +1,8 @@
 #include "server/config.h"
 
+#include <sys/stat.h>
+
+#include <cstdio>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -74,6 +77,17 @@ absl::StatusOr<const toml::table*> SubTable(const toml::table& root, const char*
 }
 
 absl::StatusOr<std::string> ReadSecretFile(const std::string& path, absl::string_view field) {
+  // As ssh does with private keys: a secret that group or others may read (or replace) is
+  // already shared, so the server refuses to start rather than trust it.
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && (st.st_mode & 077) != 0) {
+    char mode[8];
+    std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(st.st_mode & 07777));
+    return absl::PermissionDeniedError(absl::StrCat(
+        field, ": '", path, "' has mode ", mode,
+        "; a token file must be readable by its owner only (mode 0600 or 0400: chmod 600 '",
+        path, "')"));
+  }
   std::ifstream in(path);
   if (!in) {
     return absl::NotFoundError(absl::StrCat(field, ": cannot read '", path, "'"));

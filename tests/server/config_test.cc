@@ -1,5 +1,13 @@
 #include "server/config.h"
 
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -151,6 +159,41 @@ TEST(ServerConfig, NonLoopbackWithoutTlsIsRefusedUnlessInsecure) {
   EXPECT_THAT(std::string(status.message()), HasSubstr("--insecure"));
   config->insecure = true;
   EXPECT_TRUE(config->Validate().ok());
+}
+
+// A token file group or others may read is a secret already shared: the config is refused,
+// naming the file and its mode, as ssh refuses such a private key. 0600 and 0400 are accepted.
+TEST(Config, TokenFileModeEnforced) {
+  std::string dir = (std::filesystem::temp_directory_path() / "fmpc-config-XXXXXX").string();
+  ASSERT_NE(mkdtemp(dir.data()), nullptr);
+  const std::string path = dir + "/dcs-token";
+  {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs("historian-secret-0123456789\n", f);
+    std::fclose(f);
+  }
+  const std::string toml = "db = \"a.db\"\n[[tokens]]\nname = \"dcs\"\ntoken_file = \"" + path +
+                           "\"\nrole = \"historian\"\n";
+  for (mode_t refused : {0644, 0640, 0604, 0660, 0700 | 0004}) {
+    ASSERT_EQ(chmod(path.c_str(), refused), 0);
+    absl::StatusOr<ServerConfig> config = ParseServerConfig(toml);
+    ASSERT_FALSE(config.ok()) << "mode " << std::oct << refused;
+    EXPECT_EQ(config.status().code(), absl::StatusCode::kPermissionDenied);
+    EXPECT_THAT(std::string(config.status().message()), HasSubstr("tokens[0].token_file"));
+    EXPECT_THAT(std::string(config.status().message()), HasSubstr(path));
+    EXPECT_THAT(std::string(config.status().message()), HasSubstr("0600 or 0400"));
+  }
+  ASSERT_EQ(chmod(path.c_str(), 0644), 0);
+  EXPECT_THAT(std::string(ParseServerConfig(toml).status().message()), HasSubstr("mode 0644"));
+  for (mode_t accepted : {0600, 0400}) {
+    ASSERT_EQ(chmod(path.c_str(), accepted), 0);
+    absl::StatusOr<ServerConfig> config = ParseServerConfig(toml);
+    ASSERT_TRUE(config.ok()) << "mode " << std::oct << accepted << ": " << config.status();
+    ASSERT_EQ(config->tokens.size(), 1u);
+    EXPECT_EQ(config->tokens[0].token, "historian-secret-0123456789");
+  }
+  std::filesystem::remove_all(dir);
 }
 
 TEST(ServerConfig, MissingFileIsNotFound) {
