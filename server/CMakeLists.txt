@@ -14,6 +14,7 @@ fmpc_library(fmpc_server_lib
     models_conversion.cc
     models_service.cc
     rebuild_worker.cc
+    request_parse_interceptor.cc
     internal/rule_engine.cc
     rule_set_builder.cc
     server.cc

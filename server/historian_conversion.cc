@@ -7,6 +7,15 @@
 
 namespace fmpc {
 
+absl::Status CheckBatch(const fmpc::v1::IngestBatch& batch, int32_t batch_index) {
+  if (!fmpc::v1::DuplicatePolicy_IsValid(batch.duplicate_policy())) {
+    return absl::InvalidArgumentError(absl::StrCat("batches[", batch_index,
+                                                   "].duplicate_policy: unknown value ",
+                                                   batch.duplicate_policy()));
+  }
+  return absl::OkStatus();
+}
+
 SampleBatch FromProto(fmpc::v1::IngestBatch* batch) {
   SampleBatch out;
   out.duplicate_policy = batch->duplicate_policy() == fmpc::v1::DUPLICATE_POLICY_KEEP_FIRST

@@ -12,6 +12,11 @@
 
 namespace fmpc {
 
+// INVALID_ARGUMENT naming "batches[<batch_index>].duplicate_policy" when it holds a value the
+// API does not define (the batch cannot be applied as the client meant). Samples are checked
+// one by one later (ValidateSample).
+absl::Status CheckBatch(const fmpc::v1::IngestBatch& batch, int32_t batch_index);
+
 // Moves the samples out of `batch` (it is left empty).
 SampleBatch FromProto(fmpc::v1::IngestBatch* batch);
 

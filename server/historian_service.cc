@@ -8,8 +8,12 @@
 #include <utility>
 #include <vector>
 
+#include <grpcpp/support/proto_buffer_reader.h>
+
 #include "absl/base/thread_annotations.h"
+#include "absl/strings/str_cat.h"
 #include "absl/synchronization/mutex.h"
+#include "core/base/status_macros.h"
 #include "server/call_auth.h"
 #include "server/grpc_handoff.h"
 #include "server/historian_conversion.h"
@@ -19,14 +23,36 @@
 namespace fmpc {
 namespace {
 
+// Batch `index` of a stream from its bytes: INVALID_ARGUMENT naming it when the bytes do not
+// parse or a field holds a value the API does not define. Leaves `bytes` empty.
+absl::StatusOr<SampleBatch> ParseBatch(grpc::ByteBuffer* bytes, int32_t index) {
+  fmpc::v1::IngestBatch batch;
+  const std::size_t size = bytes->Length();
+  bool parsed;
+  {
+    grpc::ProtoBufferReader reader(bytes);
+    parsed = batch.ParseFromZeroCopyStream(&reader) && reader.status().ok();
+  }
+  bytes->Clear();
+  if (!parsed) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "batches[", index, "]: cannot parse as ", fmpc::v1::IngestBatch::descriptor()->full_name(),
+        " (", size, " bytes); the batches before it are committed, it and every later one are "
+        "not"));
+  }
+  FMPC_RETURN_IF_ERROR(CheckBatch(batch, index));
+  return FromProto(&batch);
+}
+
 // One Ingest stream. Reads a batch, hands it to the writer thread and reads the next one while
 // it commits, with at most `max_in_flight` batches outstanding (beyond that the reactor stops
 // reading: HTTP/2 flow control then slows the client). Answers once the client has half-closed
-// and every batch has committed, or at the first store error.
-class IngestReactor final : public grpc::ServerReadReactor<fmpc::v1::IngestBatch> {
+// and every batch has committed, or at the first store error, or — once the batches already
+// handed over have committed — at the first batch that is not a valid IngestBatch.
+class IngestReactor final : public grpc::ServerReadReactor<grpc::ByteBuffer> {
  public:
   IngestReactor(const ServiceContext* context, grpc::CallbackServerContext* call,
-                fmpc::v1::IngestResponse* response)
+                grpc::ByteBuffer* response)
       : context_(context), response_(response), start_(std::chrono::steady_clock::now()) {
     absl::StatusOr<Principal> principal =
         AuthorizeCall(*context->authenticator, *call, Access::kHistorian, "Historian.Ingest");
@@ -43,26 +69,28 @@ class IngestReactor final : public grpc::ServerReadReactor<fmpc::v1::IngestBatch
   void OnReadDone(bool ok) override {
     AcquireFromGrpc(this);
     if (!ok) {
-      bool finish;
-      {
-        absl::MutexLock lock(&mu_);
-        reading_done_ = true;
-        finish = ShouldFinishLocked();
-      }
-      if (finish) FinishNow();
+      EndReading(absl::OkStatus());
       return;
     }
-    SampleBatch batch = FromProto(&batch_);
     int32_t index;
     {
       absl::MutexLock lock(&mu_);
       // After a store error the answer is already decided: drop what still arrives.
       if (finished_ || !error_.ok()) return;
-      index = batches_received_++;
+      index = batches_received_;
+    }
+    absl::StatusOr<SampleBatch> batch = ParseBatch(&batch_, index);
+    if (!batch.ok()) {
+      EndReading(batch.status());
+      return;
+    }
+    {
+      absl::MutexLock lock(&mu_);
+      ++batches_received_;
       ++in_flight_;
     }
     std::vector<SampleBatch> batches;
-    batches.push_back(std::move(batch));
+    batches.push_back(*std::move(batch));
     // `done` may run inline (queue full) or on the writer thread before this returns.
     context_->samples->IngestAsync(std::move(batches),
                                    [this, index](absl::StatusOr<IngestResult> result) {
@@ -87,6 +115,21 @@ class IngestReactor final : public grpc::ServerReadReactor<fmpc::v1::IngestBatch
   }
 
  private:
+  // No more reads: the client half-closed (`why` OK) or sent a batch that is not valid.
+  void EndReading(absl::Status why) {
+    bool finish;
+    {
+      absl::MutexLock lock(&mu_);
+      reading_done_ = true;
+      if (error_.ok() && !why.ok()) {
+        error_ = std::move(why);
+        invalid_batch_ = true;
+      }
+      finish = ShouldFinishLocked();
+    }
+    if (finish) FinishNow();
+  }
+
   // Runs on the store's writer thread: must stay quick.
   void OnCommitted(int32_t index, absl::StatusOr<IngestResult> result) {
     bool resume = false;
@@ -96,8 +139,11 @@ class IngestReactor final : public grpc::ServerReadReactor<fmpc::v1::IngestBatch
       --in_flight_;
       if (result.ok()) {
         total_.Add(*result, index);
-      } else if (error_.ok()) {
+      } else if (error_.ok() || invalid_batch_) {
+        // A store error outranks an invalid batch: "the batches before it are committed" would
+        // no longer be true.
         error_ = result.status();
+        invalid_batch_ = false;
       }
       if (waiting_for_room_ && error_.ok()) {
         waiting_for_room_ = false;
@@ -130,7 +176,11 @@ class IngestReactor final : public grpc::ServerReadReactor<fmpc::v1::IngestBatch
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
     if (status.ok()) {
-      ToProto(total, response_);
+      fmpc::v1::IngestResponse response;
+      ToProto(total, &response);
+      const std::string bytes = response.SerializeAsString();
+      grpc::Slice slice(bytes);
+      *response_ = grpc::ByteBuffer(&slice, 1);
       spdlog::info(
           "event=ingest_done client={} batches={} samples={} accepted={} replaced={} "
           "kept_first={} rejected={} seconds={:.3f}",
@@ -145,11 +195,11 @@ class IngestReactor final : public grpc::ServerReadReactor<fmpc::v1::IngestBatch
   }
 
   const ServiceContext* context_;
-  fmpc::v1::IngestResponse* response_;
+  grpc::ByteBuffer* response_;
   const std::chrono::steady_clock::time_point start_;
   std::string principal_;
   // Only touched by OnReadDone and the StartRead that follows it: reads are never concurrent.
-  fmpc::v1::IngestBatch batch_;
+  grpc::ByteBuffer batch_;
 
   absl::Mutex mu_;
   int32_t batches_received_ ABSL_GUARDED_BY(mu_) = 0;
@@ -157,14 +207,15 @@ class IngestReactor final : public grpc::ServerReadReactor<fmpc::v1::IngestBatch
   bool reading_done_ ABSL_GUARDED_BY(mu_) = false;
   bool waiting_for_room_ ABSL_GUARDED_BY(mu_) = false;
   bool finished_ ABSL_GUARDED_BY(mu_) = false;
+  bool invalid_batch_ ABSL_GUARDED_BY(mu_) = false;  // error_ is a batch that was not valid
   absl::Status error_ ABSL_GUARDED_BY(mu_);
   IngestResult total_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace
 
-grpc::ServerReadReactor<fmpc::v1::IngestBatch>* HistorianService::Ingest(
-    grpc::CallbackServerContext* context, fmpc::v1::IngestResponse* response) {
+grpc::ServerReadReactor<grpc::ByteBuffer>* HistorianService::Ingest(
+    grpc::CallbackServerContext* context, grpc::ByteBuffer* response) {
   return new IngestReactor(context_, context, response);
 }
 

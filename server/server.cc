@@ -28,6 +28,7 @@
 #include "server/model_cache.h"
 #include "server/models_service.h"
 #include "server/rebuild_worker.h"
+#include "server/request_parse_interceptor.h"
 #include "server/rule_set_builder.h"
 #include "server/service_context.h"
 #include "server/work_queue.h"
@@ -181,6 +182,7 @@ absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig
   builder.SetMaxReceiveMessageSize(static_cast<int>(config.max_receive_message_bytes));
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> counting;
   counting.push_back(std::make_unique<CountingInterceptorFactory>(&state->calls));
+  counting.push_back(std::make_unique<RequestParseInterceptorFactory>());
   builder.experimental().SetInterceptorCreators(std::move(counting));
   builder.RegisterService(state->historian.get());
   builder.RegisterService(state->models_service.get());

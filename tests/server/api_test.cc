@@ -555,6 +555,59 @@ TEST_F(RebuildSwap, ActiveSetIsSwappedAtomicallyUnderConcurrentPredict) {
 
 // Every RPC refuses a call without a token (UNAUTHENTICATED) and a call with a token whose
 // role does not grant it (PERMISSION_DENIED); the right role gets past authorization.
+// Request bytes that do not parse (a stray 0xff, a field cut short, a string that is not UTF-8)
+// are INVALID_ARGUMENT naming the request type, on every method whose request gRPC parses
+// before the handler runs (gRPC's own answer was UNIMPLEMENTED with an empty message).
+TEST_F(Api, UnparseableMessagesAreInvalidArgument) {
+  fmpc::v1::QueryRequest query;
+  query.add_tags("y");
+  fmpc::v1::CreateModelRequest create;
+  *create.mutable_spec() = testing::FirstOrderModel("fresh");
+  fmpc::v1::RebuildRuleSetRequest rebuild;
+  rebuild.set_model("plant");
+  fmpc::v1::GetModelRequest get;
+  get.set_name("plant");
+  struct Method {
+    std::string path;
+    std::string request_type;
+    std::string valid;  // a valid request whose last field is length-delimited
+    const Connection* connection;
+  };
+  const std::vector<Method> methods = {
+      {"/fmpc.v1.Control/Predict", "fmpc.v1.PredictRequest", GoodPredict().SerializeAsString(),
+       op_.get()},
+      {"/fmpc.v1.Control/OptimizeMove", "fmpc.v1.OptimizeMoveRequest",
+       GoodMove().SerializeAsString(), op_.get()},
+      {"/fmpc.v1.Historian/Query", "fmpc.v1.QueryRequest", query.SerializeAsString(), hist_.get()},
+      {"/fmpc.v1.Models/CreateModel", "fmpc.v1.CreateModelRequest", create.SerializeAsString(),
+       admin_.get()},
+      {"/fmpc.v1.Models/GetModel", "fmpc.v1.GetModelRequest", get.SerializeAsString(),
+       admin_.get()},
+      {"/fmpc.v1.Models/RebuildRuleSet", "fmpc.v1.RebuildRuleSetRequest",
+       rebuild.SerializeAsString(), admin_.get()},
+  };
+  for (const Method& m : methods) {
+    // Field 1 of each of these requests is a string (or, for CreateModel, the spec whose field 1
+    // is the name): make its bytes invalid UTF-8.
+    std::string utf8 = m.path == "/fmpc.v1.Models/CreateModel"
+                           ? std::string("\x0a\x04\x0a\x02\xc3\x28", 6)
+                           : std::string("\x0a\x02\xc3\x28", 4);
+    const std::vector<std::pair<std::string, std::string>> bad = {
+        {"stray 0xff byte", "\xff"},
+        {"truncated field", m.valid.substr(0, m.valid.size() - 1)},
+        {"invalid UTF-8", utf8},
+    };
+    for (const auto& [what, bytes] : bad) {
+      SCOPED_TRACE(m.path + ", " + what);
+      const grpc::Status status = testing::RawUnaryCall(*m.connection, m.path, bytes);
+      EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
+      EXPECT_EQ(status.error_message(), "request: cannot parse as " + m.request_type);
+    }
+  }
+  // The valid bytes of the same requests still reach the handlers.
+  EXPECT_TRUE(testing::RawUnaryCall(*op_, "/fmpc.v1.Control/Predict", methods[0].valid).ok());
+}
+
 TEST(Auth, RolesEnforced) {
   TempDir dir;
   TestServer server(TestConfig(dir.path(), /*with_tokens=*/true));

@@ -1,5 +1,7 @@
 #include <cmath>
 #include <limits>
+#include <string>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -11,6 +13,7 @@ namespace {
 
 using ::fmpc::testing::TestConfig;
 using ::fmpc::testing::TestServer;
+using ::testing::HasSubstr;
 
 fmpc::v1::IngestBatch Batch(const std::string& tag, int64_t t0, int n, double v0) {
   fmpc::v1::IngestBatch batch;
@@ -87,6 +90,58 @@ TEST(Historian, DuplicatesFollowThePolicyAndInvalidSamplesAreReportedByIndex) {
   EXPECT_EQ(r->errors(0).batch_index(), 3);
   EXPECT_EQ(r->errors(0).sample_index(), 1);
   EXPECT_EQ(r->errors(0).field(), "value");
+}
+
+int PointsOf(const Connection& c, const std::string& tag) {
+  fmpc::v1::QueryRequest q;
+  q.add_tags(tag);
+  fmpc::v1::QueryResponse qr;
+  auto context = c.NewContext();
+  const grpc::Status status = c.historian().Query(context.get(), q, &qr);
+  if (status.error_code() == grpc::StatusCode::NOT_FOUND) return 0;
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  return qr.series_size() == 1 ? qr.series(0).points_size() : -1;
+}
+
+// [10 valid samples, a message that does not parse, 10 valid samples]: the stream fails with
+// INVALID_ARGUMENT naming batches[1]; the first batch is committed, nothing after it is. Once
+// the server answered OK for the first batch alone and dropped the rest in silence.
+TEST(Ingest, CorruptMessageFailsTheStream) {
+  ::fmpc::testing::TempDir dir;
+  TestServer server(TestConfig(dir.path(), false));
+  auto c = server.Connect("");
+  // A batch whose one sample has the tag "zz", to be spoiled into invalid UTF-8 below.
+  std::string utf8 = Batch("zz", 0, 1, 0.0).SerializeAsString();
+  utf8.replace(utf8.find("zz"), 2, "\xc3\x28");
+  const std::string whole = Batch("TI-9", 0, 10, 0.0).SerializeAsString();
+  const std::vector<std::pair<std::string, std::string>> corrupt = {
+      {"stray 0xff byte", "\xff"},
+      {"truncated field", whole.substr(0, whole.size() - 3)},
+      {"invalid UTF-8 tag", utf8},
+  };
+  for (std::size_t k = 0; k < corrupt.size(); ++k) {
+    SCOPED_TRACE(corrupt[k].first);
+    const std::string tag = "C-" + std::to_string(k);
+    fmpc::v1::IngestResponse response;
+    const grpc::Status status = ::fmpc::testing::RawIngest(
+        *c,
+        {Batch(tag, 0, 10, 0.0).SerializeAsString(), corrupt[k].second,
+         Batch(tag, 1000000, 10, 0.0).SerializeAsString()},
+        &response);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
+    EXPECT_THAT(status.error_message(), HasSubstr("batches[1]: cannot parse as fmpc.v1.IngestBatch"));
+    EXPECT_EQ(PointsOf(*c, tag), 10) << "the batch before the corrupt one is committed, no later one";
+  }
+  // The same three messages without the corrupt one are an ordinary stream.
+  fmpc::v1::IngestResponse response;
+  const grpc::Status ok = ::fmpc::testing::RawIngest(
+      *c, {Batch("C-ok", 0, 10, 0.0).SerializeAsString(),
+           Batch("C-ok", 1000000, 10, 0.0).SerializeAsString()},
+      &response);
+  ASSERT_TRUE(ok.ok()) << ok.error_message();
+  EXPECT_EQ(response.batches(), 2);
+  EXPECT_EQ(response.accepted(), 20);
+  EXPECT_EQ(PointsOf(*c, "C-ok"), 20);
 }
 
 }  // namespace

@@ -9,6 +9,10 @@
 #include <string>
 #include <vector>
 
+#include <grpcpp/impl/client_unary_call.h>
+#include <grpcpp/impl/rpc_method.h>
+#include <grpcpp/support/byte_buffer.h>
+#include <grpcpp/support/sync_stream.h>
 #include <gtest/gtest.h>
 #include <spdlog/spdlog.h>
 
@@ -96,6 +100,49 @@ inline absl::StatusOr<fmpc::v1::IngestResponse> IngestBatches(
   grpc::Status status = writer->Finish();
   if (!status.ok()) return FromGrpcStatus(status);
   return response;
+}
+
+// Raw bytes as one request message of `method` ("/fmpc.v1.Control/Predict"), for requests a
+// generated stub could never send (truncated fields, stray bytes, invalid UTF-8). gRPC has no
+// public blocking generic call in 1.51, so this uses the one its generated stubs use.
+inline grpc::Status RawUnaryCall(const Connection& c, const std::string& method,
+                                 const std::string& bytes) {
+  auto context = c.NewContext();
+  grpc::Slice slice(bytes);
+  grpc::ByteBuffer request(&slice, 1);
+  grpc::ByteBuffer response;
+  return grpc::internal::BlockingUnaryCall<grpc::ByteBuffer, grpc::ByteBuffer>(
+      c.channel().get(),
+      grpc::internal::RpcMethod(method.c_str(), grpc::internal::RpcMethod::NORMAL_RPC),
+      context.get(), request, &response);
+}
+
+// Raw bytes as the messages of one Ingest stream (each entry one message), then half-close.
+// On OK, `response` holds the parsed IngestResponse.
+inline grpc::Status RawIngest(const Connection& c, const std::vector<std::string>& messages,
+                              fmpc::v1::IngestResponse* response) {
+  auto context = c.NewContext();
+  grpc::ByteBuffer answer;
+  std::unique_ptr<grpc::ClientWriter<grpc::ByteBuffer>> writer(
+      grpc::internal::ClientWriterFactory<grpc::ByteBuffer>::Create(
+          c.channel().get(),
+          grpc::internal::RpcMethod("/fmpc.v1.Historian/Ingest",
+                                    grpc::internal::RpcMethod::CLIENT_STREAMING),
+          context.get(), &answer));
+  for (const std::string& m : messages) {
+    grpc::Slice slice(m);
+    if (!writer->Write(grpc::ByteBuffer(&slice, 1))) break;
+  }
+  writer->WritesDone();
+  grpc::Status status = writer->Finish();
+  if (status.ok()) {
+    std::vector<grpc::Slice> slices;
+    EXPECT_TRUE(answer.Dump(&slices).ok());
+    std::string bytes;
+    for (const grpc::Slice& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
+    EXPECT_TRUE(response->ParseFromString(bytes));
+  }
+  return status;
 }
 
 // A SISO first-order plant y_{k+1} = a y_k + b u_k sampled every second, driven by a
