@@ -13,6 +13,7 @@ fmpc_library(fmpc_server_lib
     model_cache.cc
     models_conversion.cc
     models_service.cc
+    quoted.cc
     rebuild_worker.cc
     request_parse_interceptor.cc
     internal/rule_engine.cc

@@ -8,6 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
 #include "server/models_conversion.h"
+#include "server/quoted.h"
 
 namespace fmpc {
 namespace {
@@ -19,11 +20,6 @@ absl::Status Invalid(const std::string& field, const std::string& what) {
   return absl::InvalidArgumentError(absl::StrCat(field, ": ", what));
 }
 
-absl::Status CheckFinite(const std::string& field, double v) {
-  if (!std::isfinite(v)) return Invalid(field, absl::StrCat("must be finite, got ", v));
-  return absl::OkStatus();
-}
-
 // tag → index of the entry in `list`, rejecting unknown and repeated tags.
 absl::StatusOr<std::map<std::string, int>> IndexByTag(const RepeatedPtrField<TagValues>& list,
                                                       const std::map<std::string, int>& allowed,
@@ -33,10 +29,10 @@ absl::StatusOr<std::map<std::string, int>> IndexByTag(const RepeatedPtrField<Tag
     const std::string& tag = list[i].tag();
     if (allowed.count(tag) == 0) {
       return Invalid(absl::StrCat(field, "[", i, "].tag"),
-                     absl::StrCat("'", tag, "' is not a tag of this model here"));
+                     absl::StrCat(Quoted(tag), " is not a tag of this model here"));
     }
     if (!out.emplace(tag, i).second) {
-      return Invalid(absl::StrCat(field, "[", i, "].tag"), absl::StrCat("'", tag, "' appears twice"));
+      return Invalid(absl::StrCat(field, "[", i, "].tag"), absl::StrCat(Quoted(tag), " appears twice"));
     }
   }
   return out;
@@ -50,6 +46,22 @@ std::map<std::string, int> Positions(const RepeatedPtrField<fmpc::v1::TagSpec>& 
 
 double Span(const fmpc::v1::TagSpec& t) { return t.range_hi() - t.range_lo(); }
 
+// Every field of the overrides on its own, named as the client sent it ("overrides.
+// input_limits[0].u_min"), before they are merged into the model's options (where list
+// indices no longer match the request's).
+absl::Status CheckOverrides(const fmpc::v1::ModelSpec& spec,
+                            const fmpc::v1::NmpcOverrides& overrides) {
+  FMPC_RETURN_IF_ERROR(CheckWeights("overrides.output_weights", overrides.output_weights(),
+                                    spec.outputs_size(), "output"));
+  FMPC_RETURN_IF_ERROR(CheckWeights("overrides.move_weights", overrides.move_weights(),
+                                    spec.inputs_size(), "input"));
+  FMPC_RETURN_IF_ERROR(CheckInputLimits(overrides.input_limits(), spec, "overrides."));
+  FMPC_RETURN_IF_ERROR(CheckOutputLimits(overrides.output_limits(), spec, "overrides."));
+  return CheckSolverCaps(overrides.has_max_iterations() ? overrides.max_iterations() : 0,
+                         overrides.has_max_solve_time_ms() ? overrides.max_solve_time_ms() : 0.0,
+                         "overrides.");
+}
+
 }  // namespace
 
 absl::StatusOr<Eigen::MatrixXd> PlanFromProto(const fmpc::v1::ModelSpec& spec,
@@ -61,7 +73,7 @@ absl::StatusOr<Eigen::MatrixXd> PlanFromProto(const fmpc::v1::ModelSpec& spec,
   for (const auto& [tag, row] : inputs) {
     auto it = index.find(tag);
     if (it == index.end()) {
-      return Invalid("planned_inputs", absl::StrCat("missing input tag '", tag, "'"));
+      return Invalid("planned_inputs", absl::StrCat("missing input tag ", Quoted(tag)));
     }
     const TagValues& tv = planned_inputs[it->second];
     const std::string field = absl::StrCat("planned_inputs[", it->second, "].values");
@@ -71,7 +83,8 @@ absl::StatusOr<Eigen::MatrixXd> PlanFromProto(const fmpc::v1::ModelSpec& spec,
     }
     for (int j = 0; j < horizon; ++j) {
       const int src = std::min(j, tv.values_size() - 1);
-      FMPC_RETURN_IF_ERROR(CheckFinite(absl::StrCat(field, "[", src, "]"), tv.values(src)));
+      FMPC_RETURN_IF_ERROR(
+          CheckTagValue(absl::StrCat(field, "[", src, "]"), tv.values(src), spec.inputs(row)));
       plan(row, j) = tv.values(src);
     }
   }
@@ -92,16 +105,16 @@ absl::StatusOr<History> HistoryFromProto(const fmpc::v1::ModelSpec& spec,
                   auto&& put) -> absl::Status {
     auto it = index.find(t.tag());
     if (it == index.end()) {
-      return Invalid("window.series", absl::StrCat("missing tag '", t.tag(), "'"));
+      return Invalid("window.series", absl::StrCat("missing tag ", Quoted(t.tag())));
     }
     const TagValues& tv = window.series(it->second);
     const std::string field = absl::StrCat("window.series[", it->second, "]");
     if (tv.values_size() != expected) {
-      return Invalid(field, absl::StrCat("tag '", t.tag(), "' needs ", expected, " values (",
+      return Invalid(field, absl::StrCat("tag ", Quoted(t.tag()), " needs ", expected, " values (",
                                          what, "), got ", tv.values_size()));
     }
     for (int j = 0; j < expected; ++j) {
-      FMPC_RETURN_IF_ERROR(CheckFinite(absl::StrCat(field, ".values[", j, "]"), tv.values(j)));
+      FMPC_RETURN_IF_ERROR(CheckTagValue(absl::StrCat(field, ".values[", j, "]"), tv.values(j), t));
       put(j, tv.values(j));
     }
     return absl::OkStatus();
@@ -131,17 +144,18 @@ absl::StatusOr<Eigen::MatrixXd> SetPointsFromProto(
     auto it = outputs.find(set_points[i].tag());
     if (it == outputs.end()) {
       return Invalid(field + ".tag",
-                     absl::StrCat("'", set_points[i].tag(), "' is not an output of this model"));
+                     absl::StrCat(Quoted(set_points[i].tag()), " is not an output of this model"));
     }
     if (!std::isnan(ys(it->second, 0))) {
-      return Invalid(field + ".tag", absl::StrCat("'", set_points[i].tag(), "' appears twice"));
+      return Invalid(field + ".tag", absl::StrCat(Quoted(set_points[i].tag()), " appears twice"));
     }
-    FMPC_RETURN_IF_ERROR(CheckFinite(field + ".value", set_points[i].value()));
+    FMPC_RETURN_IF_ERROR(
+        CheckTagValue(field + ".value", set_points[i].value(), spec.outputs(it->second)));
     ys(it->second, 0) = set_points[i].value();
   }
   for (const auto& [tag, row] : outputs) {
     if (std::isnan(ys(row, 0))) {
-      return Invalid("set_points", absl::StrCat("missing output tag '", tag, "'"));
+      return Invalid("set_points", absl::StrCat("missing output tag ", Quoted(tag)));
     }
   }
   return ys;
@@ -160,7 +174,7 @@ absl::StatusOr<Eigen::MatrixXd> SetPointsFromRequest(
   for (const auto& [tag, row] : outputs) {
     auto it = index.find(tag);
     if (it == index.end()) {
-      return Invalid("set_point_trajectory", absl::StrCat("missing output tag '", tag, "'"));
+      return Invalid("set_point_trajectory", absl::StrCat("missing output tag ", Quoted(tag)));
     }
     const TagValues& tv = trajectory[it->second];
     const std::string field = absl::StrCat("set_point_trajectory[", it->second, "].values");
@@ -170,7 +184,8 @@ absl::StatusOr<Eigen::MatrixXd> SetPointsFromRequest(
     }
     for (int j = 0; j < horizon; ++j) {
       const int src = std::min(j, tv.values_size() - 1);
-      FMPC_RETURN_IF_ERROR(CheckFinite(absl::StrCat(field, "[", src, "]"), tv.values(src)));
+      FMPC_RETURN_IF_ERROR(
+          CheckTagValue(absl::StrCat(field, "[", src, "]"), tv.values(src), spec.outputs(row)));
       ys(row, j) = tv.values(src);
     }
   }
@@ -180,6 +195,7 @@ absl::StatusOr<Eigen::MatrixXd> SetPointsFromRequest(
 absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec,
                                                  const fmpc::v1::NmpcOverrides& overrides,
                                                  int max_horizon) {
+  FMPC_RETURN_IF_ERROR(CheckOverrides(spec, overrides));
   fmpc::v1::NmpcOptions o = spec.nmpc();
   if (overrides.has_prediction_horizon()) {
     if (overrides.prediction_horizon() < 1 || overrides.prediction_horizon() > max_horizon) {
@@ -220,7 +236,14 @@ absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec
   if (overrides.has_screen_ramps()) o.set_screen_ramps(overrides.screen_ramps());
   if (o.prediction_horizon() == 0) o.set_prediction_horizon(kDefaultPredictionHorizon);
   if (o.control_horizon() == 0) o.set_control_horizon(o.prediction_horizon());
-  // Same checks as CreateModel, now on the merged options, with the overrides' field names.
+  if (overrides.has_control_horizon() &&
+      (o.control_horizon() < 1 || o.control_horizon() > o.prediction_horizon())) {
+    return Invalid("overrides.control_horizon",
+                   absl::StrCat("must be in [1, N0 = ", o.prediction_horizon(), "], got ",
+                                o.control_horizon()));
+  }
+  // The overrides were checked above under their own names and indices, the model's own
+  // options at CreateModel: this pass over the merged options is a safety net.
   if (o.prediction_horizon() > max_horizon) {
     return Invalid("overrides.prediction_horizon",
                    absl::StrCat("must be in [1, ", max_horizon, "], got ", o.prediction_horizon()));

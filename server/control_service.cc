@@ -12,6 +12,7 @@
 #include "server/control_conversion.h"
 #include "server/internal/rule_engine.h"
 #include "server/models_conversion.h"
+#include "server/quoted.h"
 #include "server/status_mapping.h"
 
 namespace fmpc {
@@ -34,17 +35,27 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> Snapshot(const ServiceContext
   std::shared_ptr<const LoadedModel> snapshot =
       version == 0 ? ctx.models->Get(model) : nullptr;
   if (version == 0 && snapshot == nullptr) {
-    return absl::NotFoundError(absl::StrCat("model: no model named '", model, "'"));
+    return absl::NotFoundError(absl::StrCat("model: no model named ", Quoted(model)));
   }
   if (version != 0) {
-    FMPC_ASSIGN_OR_RETURN(snapshot, ctx.models->LoadVersion(*ctx.repository, model, version));
+    if (ctx.models->Get(model) == nullptr) {
+      return absl::NotFoundError(absl::StrCat("model: no model named ", Quoted(model)));
+    }
+    absl::StatusOr<std::shared_ptr<const LoadedModel>> loaded =
+        ctx.models->LoadVersion(*ctx.repository, model, version);
+    // The model exists, so NOT_FOUND is the version: said with the request's field name.
+    if (absl::IsNotFound(loaded.status())) {
+      return absl::NotFoundError(absl::StrCat("rule_set_version: model ", Quoted(model),
+                                              " has no rule set version ", version));
+    }
+    FMPC_ASSIGN_OR_RETURN(snapshot, std::move(loaded));
   }
   if (snapshot->rule_set_version == 0) {
     return absl::FailedPreconditionError(
-        absl::StrCat("model '", model, "': no active rule set (run RebuildRuleSet first)"));
+        absl::StrCat("model ", Quoted(model), ": no active rule set (run RebuildRuleSet first)"));
   }
   if (snapshot->predictor == nullptr) {
-    return absl::FailedPreconditionError(absl::StrCat("model '", model, "': rule set version ",
+    return absl::FailedPreconditionError(absl::StrCat("model ", Quoted(model), ": rule set version ",
                                                       snapshot->rule_set_version,
                                                       " cannot be used: ", snapshot->load_error));
   }

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "absl/strings/str_cat.h"
+#include "server/quoted.h"
 
 namespace fmpc {
 
@@ -58,9 +59,14 @@ absl::StatusOr<SampleQuery> FromProto(const fmpc::v1::QueryRequest& request) {
   std::set<std::string> seen;
   SampleQuery query;
   for (int i = 0; i < request.tags_size(); ++i) {
+    if (request.tags(i).size() > kMaxTagBytes) {
+      // No such tag can exist (ingest refuses it): unknown, said without a trip to the store.
+      return absl::NotFoundError(
+          absl::StrCat("tags[", i, "]: unknown tag ", Quoted(request.tags(i))));
+    }
     if (!seen.insert(request.tags(i)).second) {
       return absl::InvalidArgumentError(
-          absl::StrCat("tags[", i, "]: '", request.tags(i), "' is listed twice"));
+          absl::StrCat("tags[", i, "]: ", Quoted(request.tags(i)), " is listed twice"));
     }
     query.tags.push_back(request.tags(i));
   }

@@ -6,11 +6,13 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
+#include "core/rules/model_spec.h"
+#include "server/quoted.h"
+#include "storage/sample_store.h"
 
 namespace fmpc {
 namespace {
 
-using fmpc::v1::ModelSpec;
 using fmpc::v1::TagSpec;
 
 absl::Status Invalid(absl::string_view field, absl::string_view what) {
@@ -27,15 +29,30 @@ absl::Status CheckNonNegative(absl::string_view field, double value) {
 absl::Status CheckTags(absl::string_view list, const google::protobuf::RepeatedPtrField<TagSpec>& tags,
                        bool required, std::set<std::string>* seen) {
   if (required && tags.empty()) return Invalid(absl::StrCat("spec.", list), "at least one tag");
+  // The rule core's limit per list (it sizes every rule by the tag counts).
+  if (tags.size() > ::fmpc::ModelSpec::kMaxTags) {
+    return Invalid(absl::StrCat("spec.", list), absl::StrCat("at most ", ::fmpc::ModelSpec::kMaxTags,
+                                                            " tags, got ", tags.size()));
+  }
   for (int i = 0; i < tags.size(); ++i) {
     const std::string field = absl::StrCat("spec.", list, "[", i, "]");
     const TagSpec& t = tags[i];
-    if (t.tag().empty() || t.tag().size() > 256) {
-      return Invalid(absl::StrCat(field, ".tag"), "must be 1..256 bytes");
+    if (t.tag().empty() || t.tag().size() > kMaxTagBytes) {
+      return Invalid(absl::StrCat(field, ".tag"), absl::StrCat("must be 1..", kMaxTagBytes, " bytes"));
+    }
+    // The historian's rule for tag names (ValidateSample), checked here so that the message
+    // names the spec's field rather than the store's.
+    for (char c : t.tag()) {
+      const auto byte = static_cast<unsigned char>(c);
+      if (byte < 0x20 || byte == 0x7f) {
+        return Invalid(absl::StrCat(field, ".tag"),
+                       absl::StrCat("must not contain control characters, got byte ",
+                                    static_cast<int>(byte)));
+      }
     }
     if (!seen->insert(t.tag()).second) {
       return Invalid(absl::StrCat(field, ".tag"),
-                     absl::StrCat("'", t.tag(), "' appears twice in the model"));
+                     absl::StrCat(Quoted(t.tag()), " appears twice in the model"));
     }
     if (!std::isfinite(t.range_lo()) || !std::isfinite(t.range_hi())) {
       return Invalid(absl::StrCat(field, ".range_lo"), "range must be finite");
@@ -43,6 +60,11 @@ absl::Status CheckTags(absl::string_view list, const google::protobuf::RepeatedP
     if (!(t.range_hi() > t.range_lo())) {
       return Invalid(absl::StrCat(field, ".range_hi"),
                      absl::StrCat("must be > range_lo, got ", t.range_hi(), " <= ", t.range_lo()));
+    }
+    if (!std::isfinite(t.range_hi() - t.range_lo())) {
+      return Invalid(absl::StrCat(field, ".range_hi"),
+                     absl::StrCat("range_hi - range_lo must be finite (every value is scaled by "
+                                  "it), got ", t.range_hi(), " - ", t.range_lo()));
     }
   }
   return absl::OkStatus();
@@ -63,6 +85,10 @@ absl::Status CheckFractal(const fmpc::v1::FractalOptions& f) {
   FMPC_RETURN_IF_ERROR(
       CheckNonNegative("spec.fractal.soft_min_temperature", f.soft_min_temperature()));
   FMPC_RETURN_IF_ERROR(CheckNonNegative("spec.fractal.max_hold_s", f.max_hold_s()));
+  if (f.max_hold_s() > kMaxDurationS) {
+    return Invalid("spec.fractal.max_hold_s", absl::StrCat("must be <= ", kMaxDurationS,
+                                                           " seconds, got ", f.max_hold_s()));
+  }
   if (!std::isfinite(f.context_filter()) || f.context_filter() < 0.0 ||
       f.context_filter() > 1.0) {
     return Invalid("spec.fractal.context_filter",
@@ -71,6 +97,42 @@ absl::Status CheckFractal(const fmpc::v1::FractalOptions& f) {
   if (f.neighbors() < 0 || f.neighbors() > kMaxNeighbors) {
     return Invalid("spec.fractal.neighbors", absl::StrCat("must be in [0, ", kMaxNeighbors,
                                                           "] (0 = default), got ", f.neighbors()));
+  }
+  return absl::OkStatus();
+}
+
+const TagSpec* FindTag(const google::protobuf::RepeatedPtrField<TagSpec>& tags,
+                       const std::string& name) {
+  for (const TagSpec& t : tags) {
+    if (t.tag() == name) return &t;
+  }
+  return nullptr;
+}
+
+}  // namespace
+
+absl::Status CheckModelName(absl::string_view name, absl::string_view field) {
+  if (name.empty() || name.size() > 128) {
+    return Invalid(field, absl::StrCat("must be 1..128 bytes, got ", name.size()));
+  }
+  for (char c : name) {
+    if (!absl::ascii_isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '.' &&
+        c != '-') {
+      return Invalid(field, absl::StrCat("only [A-Za-z0-9_.-] allowed, got ", Quoted(name)));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckTagValue(absl::string_view field, double value, const TagSpec& tag) {
+  const double span = tag.range_hi() - tag.range_lo();
+  const double lo = tag.range_lo() - kMaxScaledMagnitude * span;
+  const double hi = tag.range_hi() + kMaxScaledMagnitude * span;
+  if (!std::isfinite(value)) return Invalid(field, absl::StrCat("must be finite, got ", value));
+  if (value < lo || value > hi) {
+    return Invalid(field, absl::StrCat("must be within ", kMaxScaledMagnitude,
+                                       " spans of the tag's range, i.e. in [", lo, ", ", hi,
+                                       "], got ", value));
   }
   return absl::OkStatus();
 }
@@ -88,28 +150,87 @@ absl::Status CheckWeights(absl::string_view field,
   return absl::OkStatus();
 }
 
-std::set<std::string> TagSet(const google::protobuf::RepeatedPtrField<TagSpec>& tags) {
-  std::set<std::string> out;
-  for (const TagSpec& t : tags) out.insert(t.tag());
-  return out;
+absl::Status CheckSolverCaps(int max_iterations, double max_solve_time_ms,
+                             absl::string_view prefix) {
+  if (max_iterations < 0 || max_iterations > kMaxSolverIterations) {
+    return Invalid(absl::StrCat(prefix, "max_iterations"),
+                   absl::StrCat("must be in [0, ", kMaxSolverIterations,
+                                "] (0 = server default), got ", max_iterations));
+  }
+  if (!std::isfinite(max_solve_time_ms) || max_solve_time_ms < 0.0 ||
+      max_solve_time_ms > kMaxSolveTimeMs) {
+    return Invalid(absl::StrCat(prefix, "max_solve_time_ms"),
+                   absl::StrCat("must be in [0, ", kMaxSolveTimeMs,
+                                "] ms (0 = server default), got ", max_solve_time_ms));
+  }
+  return absl::OkStatus();
 }
 
-}  // namespace
-
-absl::Status CheckModelName(absl::string_view name, absl::string_view field) {
-  if (name.empty() || name.size() > 128) {
-    return Invalid(field, absl::StrCat("must be 1..128 bytes, got ", name.size()));
-  }
-  for (char c : name) {
-    if (!absl::ascii_isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '.' &&
-        c != '-') {
-      return Invalid(field, absl::StrCat("only [A-Za-z0-9_.-] allowed, got '", name, "'"));
+absl::Status CheckInputLimits(const google::protobuf::RepeatedPtrField<fmpc::v1::InputLimits>& limits,
+                              const fmpc::v1::ModelSpec& spec, absl::string_view prefix) {
+  for (int i = 0; i < limits.size(); ++i) {
+    const fmpc::v1::InputLimits& l = limits[i];
+    const std::string field = absl::StrCat(prefix, "input_limits[", i, "]");
+    const TagSpec* tag = FindTag(spec.inputs(), l.tag());
+    if (tag == nullptr) {
+      return Invalid(absl::StrCat(field, ".tag"), absl::StrCat(Quoted(l.tag()), " is not an input"));
+    }
+    if (l.has_u_min()) FMPC_RETURN_IF_ERROR(CheckTagValue(absl::StrCat(field, ".u_min"), l.u_min(), *tag));
+    if (l.has_u_max()) FMPC_RETURN_IF_ERROR(CheckTagValue(absl::StrCat(field, ".u_max"), l.u_max(), *tag));
+    // An absent bound is the tag's range end: u_min = 460 alone on a [0, 1] input is as
+    // empty a box as u_min = 460, u_max = 1.
+    const double u_min = l.has_u_min() ? l.u_min() : tag->range_lo();
+    const double u_max = l.has_u_max() ? l.u_max() : tag->range_hi();
+    if (!(u_max > u_min)) {
+      if (l.has_u_max()) {
+        return Invalid(absl::StrCat(field, ".u_max"),
+                       absl::StrCat("must be > u_min", l.has_u_min() ? "" : " (the tag's range_lo)",
+                                    ", got ", u_max, " <= ", u_min));
+      }
+      return Invalid(absl::StrCat(field, ".u_min"),
+                     absl::StrCat("must be < u_max (the tag's range_hi), got ", u_min,
+                                  " >= ", u_max));
+    }
+    const double span = tag->range_hi() - tag->range_lo();
+    if (l.has_du_max() && !(std::isfinite(l.du_max()) && l.du_max() > 0.0 &&
+                            l.du_max() <= kMaxScaledMagnitude * span)) {
+      return Invalid(absl::StrCat(field, ".du_max"),
+                     absl::StrCat("must be finite, > 0 and <= ", kMaxScaledMagnitude * span,
+                                  " (", kMaxScaledMagnitude, " spans), got ", l.du_max()));
     }
   }
   return absl::OkStatus();
 }
 
-absl::Status ValidateNmpcOptions(const fmpc::v1::NmpcOptions& o, const ModelSpec& spec,
+absl::Status CheckOutputLimits(
+    const google::protobuf::RepeatedPtrField<fmpc::v1::OutputLimits>& limits,
+    const fmpc::v1::ModelSpec& spec, absl::string_view prefix) {
+  for (int i = 0; i < limits.size(); ++i) {
+    const fmpc::v1::OutputLimits& l = limits[i];
+    const std::string field = absl::StrCat(prefix, "output_limits[", i, "]");
+    const TagSpec* tag = FindTag(spec.outputs(), l.tag());
+    if (tag == nullptr) {
+      return Invalid(absl::StrCat(field, ".tag"), absl::StrCat(Quoted(l.tag()), " is not an output"));
+    }
+    if ((l.has_y_min() && std::isnan(l.y_min())) || (l.has_y_max() && std::isnan(l.y_max()))) {
+      return Invalid(absl::StrCat(field, ".y_min"), "limits must not be NaN");
+    }
+    // ±inf is "no limit"; a finite limit must lie in the tag's envelope.
+    if (l.has_y_min() && std::isfinite(l.y_min())) {
+      FMPC_RETURN_IF_ERROR(CheckTagValue(absl::StrCat(field, ".y_min"), l.y_min(), *tag));
+    }
+    if (l.has_y_max() && std::isfinite(l.y_max())) {
+      FMPC_RETURN_IF_ERROR(CheckTagValue(absl::StrCat(field, ".y_max"), l.y_max(), *tag));
+    }
+    if (l.has_y_min() && l.has_y_max() && !(l.y_max() >= l.y_min())) {
+      return Invalid(absl::StrCat(field, ".y_max"), "must be >= y_min");
+    }
+    FMPC_RETURN_IF_ERROR(CheckNonNegative(absl::StrCat(field, ".slack_weight"), l.slack_weight()));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ValidateNmpcOptions(const fmpc::v1::NmpcOptions& o, const fmpc::v1::ModelSpec& spec,
                                  absl::string_view prefix) {
   const int n0 = o.prediction_horizon() == 0 ? kDefaultPredictionHorizon : o.prediction_horizon();
   if (o.prediction_horizon() < 0 || o.prediction_horizon() > 200) {
@@ -125,64 +246,31 @@ absl::Status ValidateNmpcOptions(const fmpc::v1::NmpcOptions& o, const ModelSpec
                                     spec.outputs_size(), "output"));
   FMPC_RETURN_IF_ERROR(CheckWeights(absl::StrCat(prefix, "move_weights"), o.move_weights(),
                                     spec.inputs_size(), "input"));
-  const std::set<std::string> inputs = TagSet(spec.inputs());
-  for (int i = 0; i < o.input_limits_size(); ++i) {
-    const auto& l = o.input_limits(i);
-    const std::string field = absl::StrCat(prefix, "input_limits[", i, "]");
-    if (inputs.count(l.tag()) == 0) {
-      return Invalid(absl::StrCat(field, ".tag"), absl::StrCat("'", l.tag(), "' is not an input"));
-    }
-    if ((l.has_u_min() && !std::isfinite(l.u_min())) ||
-        (l.has_u_max() && !std::isfinite(l.u_max()))) {
-      return Invalid(absl::StrCat(field, ".u_min"), "bounds must be finite");
-    }
-    if (l.has_u_min() && l.has_u_max() && !(l.u_max() > l.u_min())) {
-      return Invalid(absl::StrCat(field, ".u_max"),
-                     absl::StrCat("must be > u_min, got ", l.u_max(), " <= ", l.u_min()));
-    }
-    if (l.has_du_max() && !(std::isfinite(l.du_max()) && l.du_max() > 0.0)) {
-      return Invalid(absl::StrCat(field, ".du_max"),
-                     absl::StrCat("must be finite and > 0, got ", l.du_max()));
-    }
-  }
-  const std::set<std::string> outputs = TagSet(spec.outputs());
-  for (int i = 0; i < o.output_limits_size(); ++i) {
-    const auto& l = o.output_limits(i);
-    const std::string field = absl::StrCat(prefix, "output_limits[", i, "]");
-    if (outputs.count(l.tag()) == 0) {
-      return Invalid(absl::StrCat(field, ".tag"), absl::StrCat("'", l.tag(), "' is not an output"));
-    }
-    if ((l.has_y_min() && std::isnan(l.y_min())) || (l.has_y_max() && std::isnan(l.y_max()))) {
-      return Invalid(absl::StrCat(field, ".y_min"), "limits must not be NaN");
-    }
-    if (l.has_y_min() && l.has_y_max() && !(l.y_max() >= l.y_min())) {
-      return Invalid(absl::StrCat(field, ".y_max"), "must be >= y_min");
-    }
-    FMPC_RETURN_IF_ERROR(CheckNonNegative(absl::StrCat(field, ".slack_weight"), l.slack_weight()));
-  }
+  FMPC_RETURN_IF_ERROR(CheckInputLimits(o.input_limits(), spec, prefix));
+  FMPC_RETURN_IF_ERROR(CheckOutputLimits(o.output_limits(), spec, prefix));
   if (!fmpc::v1::DisturbanceHandling_IsValid(o.disturbance_handling())) {
-    return Invalid(absl::StrCat(prefix, "disturbance_handling"), "unknown value");
-  }
-  if (o.max_iterations() < 0) {
-    return Invalid(absl::StrCat(prefix, "max_iterations"),
-                   absl::StrCat("must be >= 0, got ", o.max_iterations()));
+    return Invalid(absl::StrCat(prefix, "disturbance_handling"),
+                   absl::StrCat("unknown value ", o.disturbance_handling()));
   }
   if (o.has_stall_iterations() && (o.stall_iterations() < 0 || o.stall_iterations() > 10000)) {
     return Invalid(absl::StrCat(prefix, "stall_iterations"),
                    absl::StrCat("must be in [0, 10000], got ", o.stall_iterations()));
   }
-  return CheckNonNegative(absl::StrCat(prefix, "max_solve_time_ms"), o.max_solve_time_ms());
+  return CheckSolverCaps(o.max_iterations(), o.max_solve_time_ms(), prefix);
 }
 
-absl::Status ValidateModelSpec(const ModelSpec& spec) {
+absl::Status ValidateModelSpec(const fmpc::v1::ModelSpec& spec) {
   FMPC_RETURN_IF_ERROR(CheckModelName(spec.name(), "spec.name"));
   std::set<std::string> seen;
   FMPC_RETURN_IF_ERROR(CheckTags("outputs", spec.outputs(), true, &seen));
   FMPC_RETURN_IF_ERROR(CheckTags("inputs", spec.inputs(), true, &seen));
   FMPC_RETURN_IF_ERROR(CheckTags("disturbances", spec.disturbances(), false, &seen));
-  if (!std::isfinite(spec.sample_period_s()) || spec.sample_period_s() <= 0.0) {
+  // The time grid counts whole microseconds: a shorter period would be 0 µs.
+  if (!std::isfinite(spec.sample_period_s()) || spec.sample_period_s() < kMinSamplePeriodS ||
+      spec.sample_period_s() > kMaxDurationS) {
     return Invalid("spec.sample_period_s",
-                   absl::StrCat("must be finite and > 0 seconds, got ", spec.sample_period_s()));
+                   absl::StrCat("must be in [", kMinSamplePeriodS, ", ", kMaxDurationS,
+                                "] seconds, got ", spec.sample_period_s()));
   }
   if (spec.output_order() < 1 || spec.output_order() > 20) {
     return Invalid("spec.output_order",
@@ -201,7 +289,7 @@ absl::Status ValidateModelSpec(const ModelSpec& spec) {
   return ValidateNmpcOptions(spec.nmpc(), spec, "spec.nmpc.");
 }
 
-ModelSpec WithServerDefaults(ModelSpec spec) {
+fmpc::v1::ModelSpec WithServerDefaults(fmpc::v1::ModelSpec spec) {
   auto* f = spec.mutable_fractal();
   if (f->mode() == fmpc::v1::SIMILARITY_MODE_UNSPECIFIED) f->set_mode(fmpc::v1::SIMILARITY_MODE_JOINT);
   if (f->epsilon() == 0.0) f->set_epsilon(kDefaultEpsilon);
@@ -221,7 +309,7 @@ ModelSpec WithServerDefaults(ModelSpec spec) {
   return spec;
 }
 
-std::vector<std::string> ModelTags(const ModelSpec& spec) {
+std::vector<std::string> ModelTags(const fmpc::v1::ModelSpec& spec) {
   std::vector<std::string> tags;
   for (const TagSpec& t : spec.outputs()) tags.push_back(t.tag());
   for (const TagSpec& t : spec.inputs()) tags.push_back(t.tag());
@@ -229,7 +317,7 @@ std::vector<std::string> ModelTags(const ModelSpec& spec) {
   return tags;
 }
 
-std::vector<TagUnit> ModelTagUnits(const ModelSpec& spec) {
+std::vector<TagUnit> ModelTagUnits(const fmpc::v1::ModelSpec& spec) {
   std::vector<TagUnit> out;
   for (const auto* list : {&spec.outputs(), &spec.inputs(), &spec.disturbances()}) {
     for (const TagSpec& t : *list) out.push_back(TagUnit{t.tag(), t.unit()});

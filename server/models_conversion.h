@@ -26,8 +26,44 @@ inline constexpr int kDefaultPredictionHorizon = 10;
 // local, and its cost grows with the square of the count).
 inline constexpr int kMaxNeighbors = 4096;
 
+// Durations of a spec, seconds: sample_period_s in [kMinSamplePeriodS, kMaxDurationS] (the time
+// grid counts whole µs), fractal.max_hold_s at most kMaxDurationS (about 31.7 years), so that
+// no window or rebuild span overflows the grid's int64 µs arithmetic.
+inline constexpr double kMinSamplePeriodS = 1e-6;
+inline constexpr double kMaxDurationS = 1e9;
+// Solver caps: iterations in [0, kMaxSolverIterations], time in [0, kMaxSolveTimeMs] ms, 0 =
+// server default (the bounds of core's NmpcOptions::Validate, checked here with the API's names).
+inline constexpr int kMaxSolverIterations = 10000;
+inline constexpr double kMaxSolveTimeMs = 3.6e6;
+// The finite envelope of every engineering value a call supplies for a tag (windows, planned
+// inputs, set points, limits): its scaled value (v − range_lo) / (range_hi − range_lo) within
+// ±kMaxScaledMagnitude. Far beyond it the rule predictors and the solver overflow to inf.
+inline constexpr double kMaxScaledMagnitude = 1e6;
+
 // A model name: 1..128 bytes of [A-Za-z0-9_.-]. `field` names it in errors.
 absl::Status CheckModelName(absl::string_view name, absl::string_view field);
+
+// INVALID_ARGUMENT naming `field` unless `value` is finite and within the envelope of `tag`.
+absl::Status CheckTagValue(absl::string_view field, double value, const fmpc::v1::TagSpec& tag);
+
+// Each entry of these lists checked on its own, named "<prefix>input_limits[i]…": a tag of the
+// model, values within the envelope, and bounds that leave room (u_max > u_min, where an absent
+// bound is the tag's range_lo / range_hi; y_max >= y_min).
+absl::Status CheckInputLimits(
+    const google::protobuf::RepeatedPtrField<fmpc::v1::InputLimits>& limits,
+    const fmpc::v1::ModelSpec& spec, absl::string_view prefix);
+absl::Status CheckOutputLimits(
+    const google::protobuf::RepeatedPtrField<fmpc::v1::OutputLimits>& limits,
+    const fmpc::v1::ModelSpec& spec, absl::string_view prefix);
+
+// Empty, or one finite weight >= 0 per `what` (`expected` of them), named "<field>[i]".
+absl::Status CheckWeights(absl::string_view field,
+                          const google::protobuf::RepeatedField<double>& weights, int expected,
+                          absl::string_view what);
+
+// max_iterations in [0, kMaxSolverIterations], max_solve_time_ms in [0, kMaxSolveTimeMs].
+absl::Status CheckSolverCaps(int max_iterations, double max_solve_time_ms,
+                             absl::string_view prefix);
 
 // NmpcOptions checks shared by CreateModel and OptimizeMove's merged overrides; `prefix` is
 // prepended to field names ("spec.nmpc.", "overrides.").

@@ -2,6 +2,9 @@
 
 #include <string>
 
+#include "absl/strings/str_cat.h"
+#include "server/quoted.h"
+
 namespace fmpc {
 
 grpc::Status ToGrpcStatus(const absl::Status& status) {
@@ -12,7 +15,10 @@ grpc::Status ToGrpcStatus(const absl::Status& status) {
       (code >= 0 && code <= static_cast<int>(grpc::StatusCode::UNAUTHENTICATED))
           ? static_cast<grpc::StatusCode>(code)
           : grpc::StatusCode::UNKNOWN;
-  return grpc::Status(grpc_code, std::string(status.message()));
+  const absl::string_view message = status.message();
+  const absl::string_view shown = CutAtUtf8Boundary(message, kMaxStatusMessageBytes);
+  if (shown.size() == message.size()) return grpc::Status(grpc_code, std::string(message));
+  return grpc::Status(grpc_code, absl::StrCat(shown, "… (message cut, ", message.size(), " bytes)"));
 }
 
 }  // namespace fmpc

@@ -608,6 +608,362 @@ TEST_F(Api, UnparseableMessagesAreInvalidArgument) {
   EXPECT_TRUE(testing::RawUnaryCall(*op_, "/fmpc.v1.Control/Predict", methods[0].valid).ok());
 }
 
+// A window for the first-order model (n = m = 1): y_{k−1}, y_k and u_{k−1}.
+fmpc::v1::Window WindowOf(double y_old, double y_new, double u_old) {
+  fmpc::v1::Window w;
+  auto* y = w.add_series();
+  y->set_tag("y");
+  y->add_values(y_old);
+  y->add_values(y_new);
+  auto* u = w.add_series();
+  u->set_tag("u");
+  u->add_values(u_old);
+  return w;
+}
+
+// Checks each case's code and that the message starts with the request field it names.
+void ExpectNamed(const std::vector<BadCase>& cases) {
+  for (const BadCase& c : cases) {
+    SCOPED_TRACE(c.name);
+    const grpc::Status status = c.call();
+    EXPECT_EQ(status.error_code(), c.code) << status.error_message();
+    EXPECT_THAT(status.error_message(), ::testing::StartsWith(c.field + ":"));
+  }
+}
+
+// Every message names the field as the request spells it, with the request's own list indices
+// (not the core's names, nor indices into the options merged with the model's defaults).
+TEST_F(Api, MessagesNameTheRequestField) {
+  using grpc::StatusCode;
+  // A model whose own NMPC options hold an input limit, so that an override lands second in the
+  // merged list.
+  fmpc::v1::ModelSpec limited = testing::FirstOrderModel("limited");
+  auto* own = limited.mutable_nmpc()->add_input_limits();
+  own->set_tag("u");
+  own->set_du_max(0.5);
+  ASSERT_TRUE(Create(limited).ok());
+  ASSERT_TRUE(testing::Rebuild(*admin_, "limited").ok());
+  auto move_with = [this](std::function<void(fmpc::v1::OptimizeMoveRequest*)> edit) {
+    return [this, edit] {
+      fmpc::v1::OptimizeMoveRequest r = GoodMove();
+      edit(&r);
+      return Move(r);
+    };
+  };
+  auto spec_with = [this](std::function<void(fmpc::v1::ModelSpec*)> edit) {
+    return [this, edit] {
+      fmpc::v1::ModelSpec spec = testing::FirstOrderModel("fresh");
+      edit(&spec);
+      return Create(spec);
+    };
+  };
+  ExpectNamed({
+      {"override max_iterations 2^31 - 1",
+       move_with([](auto* r) { r->mutable_overrides()->set_max_iterations(2147483647); }),
+       StatusCode::INVALID_ARGUMENT, "overrides.max_iterations"},
+      {"override max_solve_time_ms 1e12",
+       move_with([](auto* r) { r->mutable_overrides()->set_max_solve_time_ms(1e12); }),
+       StatusCode::INVALID_ARGUMENT, "overrides.max_solve_time_ms"},
+      {"override u_min above the range",
+       move_with([](auto* r) {
+         auto* l = r->mutable_overrides()->add_input_limits();
+         l->set_tag("u");
+         l->set_u_min(460.0);
+       }),
+       StatusCode::INVALID_ARGUMENT, "overrides.input_limits[0].u_min"},
+      {"override with a bad tag on a model with its own limits",
+       move_with([](auto* r) {
+         r->set_model("limited");
+         r->mutable_overrides()->add_input_limits()->set_tag("nope");
+       }),
+       StatusCode::INVALID_ARGUMENT, "overrides.input_limits[0].tag"},
+      {"override control horizon beyond N0",
+       move_with([](auto* r) {
+         r->mutable_overrides()->set_prediction_horizon(5);
+         r->mutable_overrides()->set_control_horizon(6);
+       }),
+       StatusCode::INVALID_ARGUMENT, "overrides.control_horizon"},
+      {"model tag with a control character",
+       spec_with([](auto* s) { s->mutable_outputs(0)->set_tag("y\x01"); }),
+       StatusCode::INVALID_ARGUMENT, "spec.outputs[0].tag"},
+      {"model u_min alone above the range",
+       spec_with([](auto* s) {
+         auto* l = s->mutable_nmpc()->add_input_limits();
+         l->set_tag("u");
+         l->set_u_min(460.0);
+       }),
+       StatusCode::INVALID_ARGUMENT, "spec.nmpc.input_limits[0].u_min"},
+      {"model max_iterations above the cap",
+       spec_with([](auto* s) { s->mutable_nmpc()->set_max_iterations(20000); }),
+       StatusCode::INVALID_ARGUMENT, "spec.nmpc.max_iterations"},
+      {"predict rule_set_version 999",
+       [this] {
+         fmpc::v1::PredictRequest r = GoodPredict();
+         r.set_rule_set_version(999);
+         return Predict(r);
+       },
+       StatusCode::NOT_FOUND, "rule_set_version"},
+  });
+}
+
+// A status message travels in trailing metadata: echoing a client's 1 MB tag whole made the
+// client fail with RESOURCE_EXHAUSTED instead of reading the answer. Echoed text is cut.
+TEST_F(Api, EchoedValuesAreBounded) {
+  using grpc::StatusCode;
+  const std::string huge(1000000, 'x');
+  const std::vector<BadCase> cases = {
+      {"query unknown 1 MB tag",
+       [&] {
+         fmpc::v1::QueryRequest r;
+         r.add_tags(huge);
+         return Query(r);
+       },
+       StatusCode::NOT_FOUND, "tags[0]"},
+      {"predict 1 MB input tag",
+       [&] {
+         fmpc::v1::PredictRequest r = GoodPredict();
+         r.mutable_planned_inputs(0)->set_tag(huge);
+         return Predict(r);
+       },
+       StatusCode::INVALID_ARGUMENT, "planned_inputs[0].tag"},
+      {"move 1 MB set-point tag",
+       [&] {
+         fmpc::v1::OptimizeMoveRequest r = GoodMove();
+         r.mutable_set_points(0)->set_tag(huge);
+         return Move(r);
+       },
+       StatusCode::INVALID_ARGUMENT, "set_points[0].tag"},
+      {"move 1 MB window tag",
+       [&] {
+         fmpc::v1::OptimizeMoveRequest r = GoodMove();
+         *r.mutable_window() = WindowOf(1.0, 1.0, 0.5);
+         r.mutable_window()->mutable_series(1)->set_tag(huge);
+         return Move(r);
+       },
+       StatusCode::INVALID_ARGUMENT, "window.series[1].tag"},
+      {"move 1 MB limit tag",
+       [&] {
+         fmpc::v1::OptimizeMoveRequest r = GoodMove();
+         r.mutable_overrides()->add_input_limits()->set_tag(huge);
+         return Move(r);
+       },
+       StatusCode::INVALID_ARGUMENT, "overrides.input_limits[0].tag"},
+  };
+  ExpectNamed(cases);
+  for (const BadCase& c : cases) {
+    SCOPED_TRACE(c.name);
+    const grpc::Status status = c.call();
+    EXPECT_LE(status.error_message().size(), 200u);
+    EXPECT_THAT(status.error_message(), HasSubstr("(1000000 bytes)"));
+  }
+}
+
+// Finite but absurd values (1.7e308, 1e200) once answered OK with predictions of inf or 1e196:
+// every engineering value must lie within 10^6 spans of its tag's range (y: [0, 10], u: [0, 1]).
+TEST_F(Api, ExtremeValuesAreRefused) {
+  using grpc::StatusCode;
+  auto predict_window = [this](fmpc::v1::Window w) {
+    return [this, w] {
+      fmpc::v1::PredictRequest r = GoodPredict();
+      *r.mutable_window() = w;
+      return Predict(r);
+    };
+  };
+  ExpectNamed({
+      {"predict window 1.7e308", predict_window(WindowOf(1.0, 1.7e308, 0.5)),
+       StatusCode::INVALID_ARGUMENT, "window.series[0].values[1]"},
+      {"predict window just past the envelope", predict_window(WindowOf(1.0, 10.0 + 1.01e7, 0.5)),
+       StatusCode::INVALID_ARGUMENT, "window.series[0].values[1]"},
+      {"predict window input -1e9", predict_window(WindowOf(1.0, 1.0, -1e9)),
+       StatusCode::INVALID_ARGUMENT, "window.series[1].values[0]"},
+      {"predict planned input 1e200",
+       [this] {
+         fmpc::v1::PredictRequest r = GoodPredict();
+         r.mutable_planned_inputs(0)->set_values(0, 1e200);
+         return Predict(r);
+       },
+       StatusCode::INVALID_ARGUMENT, "planned_inputs[0].values[0]"},
+      {"move window 1.7e308",
+       [this] {
+         fmpc::v1::OptimizeMoveRequest r = GoodMove();
+         *r.mutable_window() = WindowOf(1.7e308, 1.0, 0.5);
+         return Move(r);
+       },
+       StatusCode::INVALID_ARGUMENT, "window.series[0].values[0]"},
+      {"move set point 1e200",
+       [this] {
+         fmpc::v1::OptimizeMoveRequest r = GoodMove();
+         r.mutable_set_points(0)->set_value(1e200);
+         return Move(r);
+       },
+       StatusCode::INVALID_ARGUMENT, "set_points[0].value"},
+      {"move set-point trajectory -1e200",
+       [this] {
+         fmpc::v1::OptimizeMoveRequest r = GoodMove();
+         r.clear_set_points();
+         auto* t = r.add_set_point_trajectory();
+         t->set_tag("y");
+         t->add_values(5.0);
+         t->add_values(-1e200);
+         return Move(r);
+       },
+       StatusCode::INVALID_ARGUMENT, "set_point_trajectory[0].values[1]"},
+      {"move u_max 1e300",
+       [this] {
+         fmpc::v1::OptimizeMoveRequest r = GoodMove();
+         auto* l = r.mutable_overrides()->add_input_limits();
+         l->set_tag("u");
+         l->set_u_max(1e300);
+         return Move(r);
+       },
+       StatusCode::INVALID_ARGUMENT, "overrides.input_limits[0].u_max"},
+      {"move y_max 1e300",
+       [this] {
+         fmpc::v1::OptimizeMoveRequest r = GoodMove();
+         auto* l = r.mutable_overrides()->add_output_limits();
+         l->set_tag("y");
+         l->set_y_max(1e300);
+         return Move(r);
+       },
+       StatusCode::INVALID_ARGUMENT, "overrides.output_limits[0].y_max"},
+      {"model du_max 1e300",
+       [this] {
+         fmpc::v1::ModelSpec spec = testing::FirstOrderModel("fresh");
+         auto* l = spec.mutable_nmpc()->add_input_limits();
+         l->set_tag("u");
+         l->set_du_max(1e300);
+         return Create(spec);
+       },
+       StatusCode::INVALID_ARGUMENT, "spec.nmpc.input_limits[0].du_max"},
+  });
+  // Inside the envelope, far from the data, the answer is still finite.
+  fmpc::v1::PredictRequest r = GoodPredict();
+  *r.mutable_window() = WindowOf(1.0, 5e6, 0.5);
+  fmpc::v1::PredictResponse response;
+  auto context = op_->NewContext();
+  const grpc::Status status = op_->control().Predict(context.get(), r, &response);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  for (double v : response.predicted_outputs(0).values()) EXPECT_TRUE(std::isfinite(v)) << v;
+}
+
+// Enum fields holding a number the API does not define are refused naming the field; once
+// duplicate_policy = 9 was taken as REPLACE.
+TEST_F(Api, UnknownEnumValuesRefused) {
+  using grpc::StatusCode;
+  auto spec_with = [this](std::function<void(fmpc::v1::ModelSpec*)> edit) {
+    return [this, edit] {
+      fmpc::v1::ModelSpec spec = testing::FirstOrderModel("fresh");
+      edit(&spec);
+      return Create(spec);
+    };
+  };
+  ExpectNamed({
+      {"ingest duplicate_policy 9",
+       [this] {
+         fmpc::v1::IngestBatch b;
+         *b.add_samples() = S("enum-tag", 0, 1.0);
+         b.set_duplicate_policy(static_cast<fmpc::v1::DuplicatePolicy>(9));
+         absl::StatusOr<fmpc::v1::IngestResponse> r = testing::IngestBatches(*hist_, {b});
+         return r.ok() ? grpc::Status::OK
+                       : grpc::Status(static_cast<grpc::StatusCode>(r.status().code()),
+                                      std::string(r.status().message()));
+       },
+       StatusCode::INVALID_ARGUMENT, "batches[0].duplicate_policy"},
+      {"query order 7",
+       [this] {
+         fmpc::v1::QueryRequest r;
+         r.add_tags("y");
+         r.set_order(static_cast<fmpc::v1::QueryOrder>(7));
+         return Query(r);
+       },
+       StatusCode::INVALID_ARGUMENT, "order"},
+      {"spec.fractal.mode 9",
+       spec_with([](auto* s) { s->mutable_fractal()->set_mode(static_cast<fmpc::v1::SimilarityMode>(9)); }),
+       StatusCode::INVALID_ARGUMENT, "spec.fractal.mode"},
+      {"spec.predictor 99",
+       spec_with([](auto* s) { s->set_predictor(static_cast<fmpc::v1::PredictorVariant>(99)); }),
+       StatusCode::INVALID_ARGUMENT, "spec.predictor"},
+      {"spec.t_norm 9",
+       spec_with([](auto* s) { s->set_t_norm(static_cast<fmpc::v1::TNorm>(9)); }),
+       StatusCode::INVALID_ARGUMENT, "spec.t_norm"},
+      {"spec.nmpc.disturbance_handling 9",
+       spec_with([](auto* s) {
+         s->mutable_nmpc()->set_disturbance_handling(static_cast<fmpc::v1::DisturbanceHandling>(9));
+       }),
+       StatusCode::INVALID_ARGUMENT, "spec.nmpc.disturbance_handling"},
+      {"rebuild mode_override 9",
+       [this] {
+         fmpc::v1::RebuildRuleSetRequest r;
+         r.set_model("plant");
+         r.set_mode_override(static_cast<fmpc::v1::SimilarityMode>(9));
+         auto context = admin_->NewContext();
+         auto reader = admin_->models().RebuildRuleSet(context.get(), r);
+         fmpc::v1::RebuildEvent e;
+         while (reader->Read(&e)) {
+         }
+         return reader->Finish();
+       },
+       StatusCode::INVALID_ARGUMENT, "mode_override"},
+  });
+  // Nothing of the refused batch was stored.
+  fmpc::v1::QueryRequest q;
+  q.add_tags("enum-tag");
+  EXPECT_EQ(Query(q).error_code(), grpc::StatusCode::NOT_FOUND);
+  // Sample quality is checked per sample, as every sample field is: rejected and reported.
+  absl::StatusOr<fmpc::v1::IngestResponse> r = IngestOne(S("enum-tag", 0, 1.0, 7));
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->rejected(), 1);
+  ASSERT_EQ(r->errors_size(), 1);
+  EXPECT_EQ(r->errors(0).field(), "quality");
+}
+
+// Specs the rule core can never build were stored and failed only at RebuildRuleSet, naming the
+// core's fields (`ts_us: must be > 0, got 0`, `input_tags: at most 256 tags`); CreateModel now
+// refuses them naming the spec's field.
+TEST_F(Api, SpecsThatCannotBuildAreRefused) {
+  using grpc::StatusCode;
+  auto spec_with = [this](std::function<void(fmpc::v1::ModelSpec*)> edit) {
+    return [this, edit] {
+      fmpc::v1::ModelSpec spec = testing::FirstOrderModel("fresh");
+      edit(&spec);
+      return Create(spec);
+    };
+  };
+  auto add_inputs = [](fmpc::v1::ModelSpec* s, int n) {
+    for (int i = 0; i < n; ++i) {
+      auto* t = s->add_inputs();
+      t->set_tag("in-" + std::to_string(i));
+      t->set_range_lo(0.0);
+      t->set_range_hi(1.0);
+    }
+  };
+  ExpectNamed({
+      {"sample period 1e-7 s (0 µs)", spec_with([](auto* s) { s->set_sample_period_s(1e-7); }),
+       StatusCode::INVALID_ARGUMENT, "spec.sample_period_s"},
+      {"sample period 1e300 s", spec_with([](auto* s) { s->set_sample_period_s(1e300); }),
+       StatusCode::INVALID_ARGUMENT, "spec.sample_period_s"},
+      {"max hold 1e300 s", spec_with([](auto* s) { s->mutable_fractal()->set_max_hold_s(1e300); }),
+       StatusCode::INVALID_ARGUMENT, "spec.fractal.max_hold_s"},
+      {"2001 inputs", spec_with([&](auto* s) { add_inputs(s, 2000); }),
+       StatusCode::INVALID_ARGUMENT, "spec.inputs"},
+      {"range span overflows",
+       spec_with([](auto* s) {
+         s->mutable_outputs(0)->set_range_lo(-1.7e308);
+         s->mutable_outputs(0)->set_range_hi(1.7e308);
+       }),
+       StatusCode::INVALID_ARGUMENT, "spec.outputs[0].range_hi"},
+  });
+  // At the limits the spec is accepted: 1 µs, 256 inputs, the longest hold.
+  fmpc::v1::ModelSpec fast = testing::FirstOrderModel("fast");
+  fast.set_sample_period_s(1e-6);
+  fast.mutable_fractal()->set_max_hold_s(1e9);
+  EXPECT_TRUE(Create(fast).ok());
+  fmpc::v1::ModelSpec wide = testing::FirstOrderModel("wide");
+  add_inputs(&wide, 255);
+  const grpc::Status status = Create(wide);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+}
+
 TEST(Auth, RolesEnforced) {
   TempDir dir;
   TestServer server(TestConfig(dir.path(), /*with_tokens=*/true));
