@@ -106,9 +106,10 @@ absl::Status ValidateSample(const HistorianSample& sample) {
           "tag: must not contain control characters, got byte ", static_cast<int>(byte)));
     }
   }
-  if (sample.timestamp_us < 0) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("timestamp_us: must be >= 0 (µs since 1970 UTC), got ", sample.timestamp_us));
+  if (sample.timestamp_us < 0 || sample.timestamp_us > kMaxTimestampUs) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "timestamp_us: must be in [0, ", kMaxTimestampUs,
+        "] (µs UTC, 1970-01-01 to 9999-12-31T23:59:59.999999Z), got ", sample.timestamp_us));
   }
   const int quality = static_cast<int>(sample.quality);
   if (quality < 0 || quality > 2) {

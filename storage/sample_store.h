@@ -33,7 +33,7 @@ namespace fmpc {
 
 struct HistorianSample {
   std::string tag;           // 1..kMaxTagBytes bytes, no ASCII control characters.
-  int64_t timestamp_us = 0;  // Source timestamp, µs UTC, >= 0.
+  int64_t timestamp_us = 0;  // Source timestamp, µs UTC, in [0, kMaxTimestampUs].
   double value = 0.0;        // Engineering units; finite unless quality == kBad.
   Quality quality = Quality::kGood;
 };
@@ -44,6 +44,10 @@ struct SampleBatch {
 };
 
 inline constexpr size_t kMaxTagBytes = 256;
+// Latest accepted sample time, 9999-12-31T23:59:59.999999Z in µs UTC. Bounded so that every
+// stored key can be read back: a range's exclusive end (to_us, or the window's newest + 1)
+// must stay representable, which INT64_MAX itself is not.
+inline constexpr int64_t kMaxTimestampUs = 253'402'300'799'999'999;
 inline constexpr size_t kMaxBatchSamples = 100'000;
 inline constexpr size_t kMaxReportedIngestErrors = 100;
 

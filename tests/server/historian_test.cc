@@ -144,5 +144,44 @@ TEST(Ingest, CorruptMessageFailsTheStream) {
   EXPECT_EQ(PointsOf(*c, "C-ok"), 20);
 }
 
+// Timestamps are µs UTC in [0, 9999-12-31T23:59:59.999999Z]: outside, a sample is rejected by
+// index and field as every invalid sample is (INT64_MAX was once stored and could never be read
+// back); the last valid microsecond is stored and read back.
+TEST(Ingest, TimestampRangeEnforced) {
+  ::fmpc::testing::TempDir dir;
+  TestServer server(TestConfig(dir.path(), false));
+  auto c = server.Connect("");
+  constexpr int64_t kLast = 253402300799999999;  // 9999-12-31T23:59:59.999999Z
+  fmpc::v1::IngestBatch batch;
+  for (int64_t t : {std::numeric_limits<int64_t>::max(), kLast + 1, int64_t{-1},
+                    std::numeric_limits<int64_t>::min(), kLast, int64_t{0}}) {
+    fmpc::v1::Sample* s = batch.add_samples();
+    s->set_tag("T-range");
+    s->set_timestamp_us(t);
+    s->set_value(1.0);
+  }
+  absl::StatusOr<fmpc::v1::IngestResponse> r = Ingest(*c, {Batch("T-other", 0, 1, 0.0), batch});
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->accepted(), 3);
+  EXPECT_EQ(r->rejected(), 4);
+  ASSERT_EQ(r->errors_size(), 4);
+  for (int j = 0; j < 4; ++j) {
+    EXPECT_EQ(r->errors(j).batch_index(), 1);
+    EXPECT_EQ(r->errors(j).sample_index(), j);
+    EXPECT_EQ(r->errors(j).field(), "timestamp_us");
+    EXPECT_THAT(r->errors(j).message(), HasSubstr("[0, 253402300799999999]"));
+  }
+  fmpc::v1::QueryRequest q;
+  q.add_tags("T-range");
+  q.set_order(fmpc::v1::QUERY_ORDER_DESCENDING);
+  fmpc::v1::QueryResponse qr;
+  auto context = c->NewContext();
+  ASSERT_TRUE(c->historian().Query(context.get(), q, &qr).ok());
+  ASSERT_EQ(qr.series_size(), 1);
+  ASSERT_EQ(qr.series(0).points_size(), 2);
+  EXPECT_EQ(qr.series(0).points(0).timestamp_us(), kLast);
+  EXPECT_EQ(qr.series(0).points(1).timestamp_us(), 0);
+}
+
 }  // namespace
 }  // namespace fmpc
