@@ -180,7 +180,7 @@ grpc::ServerUnaryReactor* ControlService::Predict(grpc::CallbackServerContext* c
                                                   fmpc::v1::PredictResponse* response) {
   grpc::ServerUnaryReactor* reactor = call->DefaultReactor();
   absl::StatusOr<Principal> principal =
-      AuthorizeCall(*context_->authenticator, *call, Access::kOperator, "Control.Predict");
+      AuthorizeCall(*context_, *call, Access::kOperator, "Control.Predict");
   absl::Status status = principal.status();
   if (status.ok()) status = CheckCommon(request->model(), request->rule_set_version());
   if (status.ok() && (request->horizon() < 1 || request->horizon() > context_->max_horizon)) {
@@ -202,7 +202,7 @@ grpc::ServerUnaryReactor* ControlService::OptimizeMove(
     fmpc::v1::OptimizeMoveResponse* response) {
   grpc::ServerUnaryReactor* reactor = call->DefaultReactor();
   absl::StatusOr<Principal> principal =
-      AuthorizeCall(*context_->authenticator, *call, Access::kOperator, "Control.OptimizeMove");
+      AuthorizeCall(*context_, *call, Access::kOperator, "Control.OptimizeMove");
   absl::Status status = principal.status();
   if (status.ok()) status = CheckCommon(request->model(), request->rule_set_version());
   if (status.ok()) {

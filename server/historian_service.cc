@@ -55,7 +55,7 @@ class IngestReactor final : public grpc::ServerReadReactor<grpc::ByteBuffer> {
                 grpc::ByteBuffer* response)
       : context_(context), response_(response), start_(std::chrono::steady_clock::now()) {
     absl::StatusOr<Principal> principal =
-        AuthorizeCall(*context->authenticator, *call, Access::kHistorian, "Historian.Ingest");
+        AuthorizeCall(*context, *call, Access::kHistorian, "Historian.Ingest");
     if (!principal.ok()) {
       ReleaseToGrpc(this);
       Finish(ToGrpcStatus(principal.status()));

@@ -165,7 +165,7 @@ grpc::ServerWriteReactor<RebuildEvent>* StartRebuildReactor(
   auto reactor = std::make_shared<RebuildReactor>();
   reactor->Begin(reactor);
   absl::StatusOr<Principal> principal =
-      AuthorizeCall(*context.authenticator, *call, Access::kAdmin, "Models.RebuildRuleSet");
+      AuthorizeCall(context, *call, Access::kAdmin, "Models.RebuildRuleSet");
   absl::Status status = principal.ok() ? ValidateRebuild(*request) : principal.status();
   if (status.ok()) {
     const ServiceContext* ctx = &context;

@@ -2,7 +2,9 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cstring>
 #include <cstdint>
 #include <chrono>
 #include <fstream>
@@ -79,7 +81,10 @@ class CountingInterceptorFactory final
  public:
   explicit CountingInterceptorFactory(CallCounter* counter) : counter_(counter) {}
   grpc::experimental::Interceptor* CreateServerInterceptor(
-      grpc::experimental::ServerRpcInfo* /*info*/) override {
+      grpc::experimental::ServerRpcInfo* info) override {
+    // A health Watch lasts as long as its client likes and is ended by Shutdown itself: counted,
+    // it would hold every drain for the whole grace.
+    if (std::strcmp(info->method(), "/grpc.health.v1.Health/Watch") == 0) return nullptr;
     return new CountingInterceptor(counter_);
   }
 
@@ -217,22 +222,29 @@ void FmpcServer::Shutdown(absl::Duration grace) {
   s.ready.store(false);
   grpc::HealthCheckServiceInterface* health = s.server->GetHealthCheckService();
   if (health != nullptr) health->SetServingStatus(false);
+  // Lame duck first: the server still accepts calls, so a health check answers NOT_SERVING and
+  // any other new call is refused UNAVAILABLE by its handler (AuthorizeCall sees `ready` false),
+  // while the calls in flight (counted by the interceptor) finish, up to the grace. Stopping the
+  // listener at once instead made health go straight from SERVING to unreachable, and calls
+  // that arrived in the moment before the stop were cut by the cancellation below (CANCELLED).
+  const absl::Time deadline = absl::Now() + grace;
+  const bool drained = s.calls.WaitForNone(deadline);
   // grpc::Server::Shutdown stops accepting calls, sends GOAWAY and waits until every call has
   // finished AND every client has closed its connection, cancelling what is left at the
   // deadline. An idle gRPC client reads the GOAWAY only at its next poll (its backup poller runs
   // every 5 s), so an idle open channel used to hold the exit that long. So: Shutdown runs on a
-  // helper thread; this one waits only for the in-flight calls (counted by the interceptor),
-  // up to the grace, then cancels what remains and disconnects every client at once.
-  const absl::Time deadline = absl::Now() + grace;
+  // helper thread while this one cancels what remains and disconnects every client at once.
   std::atomic<bool> stopped{false};
   std::thread stopper([&s, &stopped, deadline] {
     s.server->Shutdown(absl::ToChronoTime(deadline));
     stopped.store(true);
   });
-  const bool drained = s.calls.WaitForNone(deadline);
   // Repeated until Shutdown returns: a connection accepted just before Shutdown took effect is
-  // disconnected too. Harmless after the calls have drained.
+  // disconnected too. Within the grace, a call accepted in that moment is first given time to
+  // be refused by its handler (microseconds), so that it answers UNAVAILABLE, not CANCELLED.
   while (!stopped.load()) {
+    const absl::Time now = absl::Now();
+    if (now < deadline) s.calls.WaitForNone(std::min(deadline, now + absl::Milliseconds(100)));
     grpc_server_cancel_all_calls(s.server->c_server());
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }

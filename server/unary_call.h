@@ -25,7 +25,7 @@ grpc::ServerUnaryReactor* RunUnaryOnStorage(const ServiceContext& context,
                                             Work work) {
   grpc::ServerUnaryReactor* reactor = call->DefaultReactor();
   absl::StatusOr<Principal> principal =
-      AuthorizeCall(*context.authenticator, *call, access, rpc_name);
+      AuthorizeCall(context, *call, access, rpc_name);
   if (!principal.ok()) {
     reactor->Finish(ToGrpcStatus(principal.status()));
     return reactor;

@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -161,6 +162,88 @@ TEST(Lifecycle, SigtermCancelsAStreamThatOutlivesTheDrainGrace) {
   writer->WritesDone();
   const grpc::Status finish = writer->Finish();
   EXPECT_FALSE(finish.ok()) << "a stream cut by shutdown must not look acknowledged";
+}
+
+// SIGTERM with a stream in flight: while it drains, health answers NOT_SERVING (once it went
+// straight from SERVING to unreachable) and every new call is refused UNAVAILABLE, never
+// CANCELLED; the stream itself completes and is acknowledged; then exit 0. (A call that races
+// the listener's final stop, after the drain, can still be reset by gRPC itself: the second
+// client stops calling before the stream closes.)
+TEST(Lifecycle, DrainReportsNotServing) {
+  TempDir dir;
+  ChildServer child({"--db", dir.path() + "/fmpc.db", "--drain-seconds", "20"},
+                    dir.path() + "/server.log");
+  ASSERT_TRUE(child.Start()) << child.log();
+  std::unique_ptr<Connection> c = ConnectTo(child);
+  ASSERT_NE(c, nullptr);
+  auto context = c->NewContext(std::chrono::milliseconds(30000));
+  fmpc::v1::IngestResponse response;
+  auto writer = c->historian().Ingest(context.get(), &response);
+  ASSERT_TRUE(writer->Write(testing::FaultBatch(0, 0)));
+  // Wait until the server has committed the first batch: the stream is surely in flight there.
+  auto query = [&c](std::chrono::milliseconds deadline) {
+    auto query_context = c->NewContext(deadline);
+    fmpc::v1::QueryRequest request;
+    request.add_tags(testing::kFaultTagA);
+    fmpc::v1::QueryResponse answer;
+    grpc::Status status = c->historian().Query(query_context.get(), request, &answer);
+    if (status.ok() && (answer.series_size() != 1 || answer.series(0).points_size() == 0)) {
+      status = grpc::Status(grpc::StatusCode::NOT_FOUND, "not yet committed");
+    }
+    return status;
+  };
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (!query(std::chrono::milliseconds(2000)).ok() &&
+         std::chrono::steady_clock::now() < give_up) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_TRUE(query(std::chrono::milliseconds(2000)).ok()) << child.log();
+
+  // A second client calls back to back through the drain.
+  std::atomic<bool> stop{false};
+  std::vector<grpc::StatusCode> codes;
+  std::thread caller([&] {
+    while (!stop.load()) codes.push_back(query(std::chrono::milliseconds(2000)).error_code());
+  });
+  EXPECT_TRUE(child.Signal(SIGTERM));  // EXPECT: `caller` must be joined below
+  grpc::health::v1::HealthCheckResponse::ServingStatus seen =
+      grpc::health::v1::HealthCheckResponse::SERVING;
+  grpc::Status health_status;
+  const auto health_give_up = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (seen == grpc::health::v1::HealthCheckResponse::SERVING &&
+         std::chrono::steady_clock::now() < health_give_up) {
+    grpc::health::v1::HealthCheckResponse health;
+    auto health_context = c->NewContext(std::chrono::milliseconds(2000));
+    health_status = c->health().Check(health_context.get(), {}, &health);
+    if (!health_status.ok()) break;
+    seen = health.status();
+  }
+  EXPECT_TRUE(health_status.ok()) << health_status.error_message() << "\n" << child.log();
+  EXPECT_EQ(seen, grpc::health::v1::HealthCheckResponse::NOT_SERVING);
+  // Still draining: new calls are refused UNAVAILABLE.
+  const grpc::Status during = query(std::chrono::milliseconds(2000));
+  EXPECT_EQ(during.error_code(), grpc::StatusCode::UNAVAILABLE) << during.error_message();
+
+  // Long enough for the second client to call many times during the drain.
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  stop.store(true);
+  caller.join();
+
+  // The stream in flight completes and is acknowledged, then the server exits.
+  ASSERT_TRUE(writer->Write(testing::FaultBatch(0, 1)));
+  writer->WritesDone();
+  const grpc::Status finish = writer->Finish();
+  EXPECT_TRUE(finish.ok()) << finish.error_message() << "\n" << child.log();
+  EXPECT_GT(response.accepted(), 0);
+  const int status = child.Wait(std::chrono::seconds(10));
+  ASSERT_TRUE(WIFEXITED(status)) << DescribeWaitStatus(status) << "\n" << child.log();
+  EXPECT_EQ(WEXITSTATUS(status), 0) << child.log();
+  int unavailable = 0;
+  for (grpc::StatusCode code : codes) {
+    EXPECT_NE(code, grpc::StatusCode::CANCELLED);
+    if (code == grpc::StatusCode::UNAVAILABLE) ++unavailable;
+  }
+  EXPECT_GT(unavailable, 0);
 }
 
 // kill -9 at a random moment while Ingest calls are in flight, five times on the same file, the
