@@ -13,7 +13,9 @@ fmpc_library(fmpc_server_lib
     model_cache.cc
     models_conversion.cc
     models_service.cc
+    quoted.cc
     rebuild_worker.cc
+    request_parse_interceptor.cc
     rule_set_builder.cc
     server.cc
     status_mapping.cc

@@ -13,6 +13,7 @@
 #include "core/model/model_pipeline.h"
 #include "core/model/output_range.h"
 #include "server/models_conversion.h"
+#include "server/quoted.h"
 #include "server/rule_set_builder.h"
 #include "server/status_mapping.h"
 
@@ -36,17 +37,27 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> Snapshot(const ServiceContext
   std::shared_ptr<const LoadedModel> snapshot =
       version == 0 ? ctx.models->Get(model) : nullptr;
   if (version == 0 && snapshot == nullptr) {
-    return absl::NotFoundError(absl::StrCat("model: no model named '", model, "'"));
+    return absl::NotFoundError(absl::StrCat("model: no model named ", Quoted(model)));
   }
   if (version != 0) {
-    FMPC_ASSIGN_OR_RETURN(snapshot, ctx.models->LoadVersion(*ctx.repository, model, version));
+    if (ctx.models->Get(model) == nullptr) {
+      return absl::NotFoundError(absl::StrCat("model: no model named ", Quoted(model)));
+    }
+    absl::StatusOr<std::shared_ptr<const LoadedModel>> loaded =
+        ctx.models->LoadVersion(*ctx.repository, model, version);
+    // The model exists, so NOT_FOUND is the version: said with the request's field name.
+    if (absl::IsNotFound(loaded.status())) {
+      return absl::NotFoundError(absl::StrCat("rule_set_version: model ", Quoted(model),
+                                              " has no rule set version ", version));
+    }
+    FMPC_ASSIGN_OR_RETURN(snapshot, std::move(loaded));
   }
   if (snapshot->rule_set_version == 0) {
     return absl::FailedPreconditionError(
-        absl::StrCat("model '", model, "': no active rule set (run RebuildRuleSet first)"));
+        absl::StrCat("model ", Quoted(model), ": no active rule set (run RebuildRuleSet first)"));
   }
   if (snapshot->predictor == nullptr) {
-    return absl::FailedPreconditionError(absl::StrCat("model '", model, "': rule set version ",
+    return absl::FailedPreconditionError(absl::StrCat("model ", Quoted(model), ": rule set version ",
                                                       snapshot->rule_set_version,
                                                       " cannot be used: ", snapshot->load_error));
   }
@@ -186,7 +197,7 @@ grpc::ServerUnaryReactor* ControlService::Predict(grpc::CallbackServerContext* c
                                                   fmpc::v1::PredictResponse* response) {
   grpc::ServerUnaryReactor* reactor = call->DefaultReactor();
   absl::StatusOr<Principal> principal =
-      AuthorizeCall(*context_->authenticator, *call, Access::kOperator, "Control.Predict");
+      AuthorizeCall(*context_, *call, Access::kOperator, "Control.Predict");
   absl::Status status = principal.status();
   if (status.ok()) status = CheckCommon(request->model(), request->rule_set_version());
   if (status.ok() && (request->horizon() < 1 || request->horizon() > context_->max_horizon)) {
@@ -208,7 +219,7 @@ grpc::ServerUnaryReactor* ControlService::OptimizeMove(
     fmpc::v1::OptimizeMoveResponse* response) {
   grpc::ServerUnaryReactor* reactor = call->DefaultReactor();
   absl::StatusOr<Principal> principal =
-      AuthorizeCall(*context_->authenticator, *call, Access::kOperator, "Control.OptimizeMove");
+      AuthorizeCall(*context_, *call, Access::kOperator, "Control.OptimizeMove");
   absl::Status status = principal.status();
   if (status.ok()) status = CheckCommon(request->model(), request->rule_set_version());
   if (status.ok()) {

@@ -4,8 +4,18 @@
 #include <string>
 
 #include "absl/strings/str_cat.h"
+#include "server/quoted.h"
 
 namespace fmpc {
+
+absl::Status CheckBatch(const fmpc::v1::IngestBatch& batch, int32_t batch_index) {
+  if (!fmpc::v1::DuplicatePolicy_IsValid(batch.duplicate_policy())) {
+    return absl::InvalidArgumentError(absl::StrCat("batches[", batch_index,
+                                                   "].duplicate_policy: unknown value ",
+                                                   batch.duplicate_policy()));
+  }
+  return absl::OkStatus();
+}
 
 SampleBatch FromProto(fmpc::v1::IngestBatch* batch) {
   SampleBatch out;
@@ -49,9 +59,14 @@ absl::StatusOr<SampleQuery> FromProto(const fmpc::v1::QueryRequest& request) {
   std::set<std::string> seen;
   SampleQuery query;
   for (int i = 0; i < request.tags_size(); ++i) {
+    if (request.tags(i).size() > kMaxTagBytes) {
+      // No such tag can exist (ingest refuses it): unknown, said without a trip to the store.
+      return absl::NotFoundError(
+          absl::StrCat("tags[", i, "]: unknown tag ", Quoted(request.tags(i))));
+    }
     if (!seen.insert(request.tags(i)).second) {
       return absl::InvalidArgumentError(
-          absl::StrCat("tags[", i, "]: '", request.tags(i), "' is listed twice"));
+          absl::StrCat("tags[", i, "]: ", Quoted(request.tags(i)), " is listed twice"));
     }
     query.tags.push_back(request.tags(i));
   }
