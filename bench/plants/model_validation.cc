@@ -1,0 +1,122 @@
+// The validation table of docs/MODEL.md: for each of the paper's plants, a model identified on
+// one APRBS run at the design disturbance and scored on fresh APRBS runs (another seed) at the
+// design and at an off-design disturbance — one-step, 10-step and free-run RMSE, worst output in
+// % of span — for the least-squares ARX, the raw rules R1, the paper's χ{S} (average) and the
+// local-linear χ{S} (the server's default predictor). Every model comes out of the one pipeline
+// (core/model) with the server's defaults: n = m = 3, τ joint, ε 0.05, η 1e-4, nothing held out.
+//
+//   fmpc_model_validation            prints the Markdown table to stdout
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/strings/str_format.h"
+#include "core/base/status_macros.h"
+#include "core/model/model_pipeline.h"
+#include "core/model/validation.h"
+#include "plants/closed_loop.h"
+#include "plants/plant_registry.h"
+#include "plants/scenario.h"
+
+namespace fmpc {
+namespace {
+
+struct PlantCase {
+  std::string scenario;  // identification scenario (plants/scenario.cc)
+  double design = 0.0;   // disturbance of the identification run
+  double off_design = 0.0;
+  const char* disturbance = "";
+};
+
+// One APRBS run at disturbance `d` with excitation seed `seed`, as a grid segment whose
+// columns are the outputs (measured) then the inputs (held over each period).
+absl::StatusOr<AlignedSegment> Run(const PlantCase& p, double d, uint64_t seed) {
+  FMPC_ASSIGN_OR_RETURN(Scenario s, FindScenario(p.scenario));
+  s.excitation->disturbance_values = {d};
+  s.excitation->seed = seed;
+  if (p.scenario == "ident_cstr") {  // the Fig. 7 identification design
+    s.initial_input = Eigen::VectorXd::Constant(1, 420.0);
+    s.excitation->amplitude = Eigen::VectorXd::Constant(1, 15.0);
+    s.excitation->segment_duration = 4000 * s.sample_period;
+    s.duration = s.excitation->segment_duration;
+  }
+  FMPC_ASSIGN_OR_RETURN(std::vector<Trajectory> runs, RunIdentification(s));
+  const Trajectory& tr = runs.front();
+  AlignedSegment seg;
+  seg.ts_us = static_cast<int64_t>(s.sample_period * 1e6);
+  seg.values.resize(tr.y_measured.cols(), tr.y_measured.rows() + tr.u.rows());
+  seg.values << tr.y_measured.transpose(), tr.u.transpose();
+  return seg;
+}
+
+absl::StatusOr<ModelDefinition> Definition(const PlantCase& p) {
+  FMPC_ASSIGN_OR_RETURN(Scenario s, FindScenario(p.scenario));
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> plant, MakePlantModel(s.plant));
+  ModelDefinition d;
+  for (const Tag& t : plant->outputs()) {
+    d.spec.output_tags.push_back(t.name);
+    d.spec.output_ranges.push_back({t.lo, t.hi});
+  }
+  for (const Tag& t : plant->inputs()) {
+    d.spec.input_tags.push_back(t.name);
+    d.spec.input_ranges.push_back({t.lo, t.hi});
+  }
+  d.spec.ts_us = static_cast<int64_t>(s.sample_period * 1e6);
+  d.spec.output_order = 3;
+  d.spec.input_order = 3;
+  d.max_hold_us = 3 * d.spec.ts_us;
+  d.validation.holdout_fraction = 0.0;
+  return d;
+}
+
+std::string Pct(double v) {
+  if (std::isnan(v)) return "-";
+  if (std::isinf(v)) return "diverged";
+  return absl::StrFormat("%.3g", v);
+}
+
+absl::Status Table(const PlantCase& p) {
+  FMPC_ASSIGN_OR_RETURN(ModelDefinition d, Definition(p));
+  FMPC_ASSIGN_OR_RETURN(AlignedSegment ident, Run(p, p.design, 1));
+  FMPC_ASSIGN_OR_RETURN(BuiltModel built, BuildModelFromSegments(d, {ident}));
+  std::printf("| %s | |R1| = %lld, |S| = %lld | | | | |\n", p.scenario.c_str(),
+              static_cast<long long>(built.statistics.raw_rule_count),
+              static_cast<long long>(built.statistics.fractal_rule_count));
+  for (double dist : {p.design, p.off_design}) {
+    FMPC_ASSIGN_OR_RETURN(AlignedSegment fresh, Run(p, dist, 101));
+    for (PredictorKind kind : {PredictorKind::kArx, PredictorKind::kRaw, PredictorKind::kAverage,
+                               PredictorKind::kLocalLinear}) {
+      ModelDefinition served = d;
+      served.predictor = kind;
+      FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const Predictor> predictor,
+                            MakePredictor(served, built.encodings));
+      const PredictorScore s = ScorePredictor(*predictor, {&fresh, 1}, d.spec, d.validation);
+      std::printf("| | %s = %g | %s | %s | %s | %s |\n", p.disturbance, dist,
+                  PredictorKindName(kind), Pct(s.worst_pct.one_step).c_str(),
+                  Pct(s.worst_pct.horizon).c_str(), Pct(s.worst_pct.free_run).c_str());
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+}  // namespace fmpc
+
+int main() {
+  std::printf("| plant | validation run | predictor | 1-step %% | 10-step %% | free run %% |\n");
+  std::printf("|---|---|---|---|---|---|\n");
+  const std::vector<fmpc::PlantCase> cases = {
+      {"ident_cstr", 1.0, 1.05, "A_i"},
+      {"ident_jacketed_cstr", 1.0, 1.05, "C_Af"},
+      {"ident_column", 0.3, 0.25, "x_F"},
+  };
+  for (const fmpc::PlantCase& p : cases) {
+    const absl::Status s = fmpc::Table(p);
+    if (!s.ok()) {
+      std::fprintf(stderr, "%s: %s\n", p.scenario.c_str(), std::string(s.message()).c_str());
+      return 1;
+    }
+  }
+  return 0;
+}
