@@ -99,6 +99,33 @@ absl::Status CheckFractal(const fmpc::v1::FractalOptions& f) {
     return Invalid("spec.fractal.neighbors", absl::StrCat("must be in [0, ", kMaxNeighbors,
                                                           "] (0 = default), got ", f.neighbors()));
   }
+  FMPC_RETURN_IF_ERROR(CheckNonNegative("spec.fractal.increment_noise", f.increment_noise()));
+  return absl::OkStatus();
+}
+
+// An option that the chosen predictor would ignore is an error, not a silent no-op.
+absl::Status CheckOptionsApply(const fmpc::v1::ModelSpec& spec) {
+  const fmpc::v1::PredictorVariant p = spec.predictor();
+  const fmpc::v1::FractalOptions& f = spec.fractal();
+  const std::string name = fmpc::v1::PredictorVariant_Name(p);
+  const bool context =
+      p == fmpc::v1::PREDICTOR_VARIANT_CONTEXT || p == fmpc::v1::PREDICTOR_VARIANT_SCHEDULED_LINEAR;
+  const bool local_fit = p == fmpc::v1::PREDICTOR_VARIANT_UNSPECIFIED ||
+                         p == fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR ||
+                         p == fmpc::v1::PREDICTOR_VARIANT_CONTEXT ||
+                         p == fmpc::v1::PREDICTOR_VARIANT_HYBRID;
+  auto refuse = [&name](const char* field, const char* applies) {
+    return Invalid(absl::StrCat("spec.fractal.", field),
+                   absl::StrCat("applies to ", applies, " only, not ", name));
+  };
+  if (!context && f.context_band() != 0.0) return refuse("context_band", "CONTEXT and SCHEDULED_LINEAR");
+  if (!context && f.context_filter() != 0.0) {
+    return refuse("context_filter", "CONTEXT and SCHEDULED_LINEAR");
+  }
+  if (!local_fit && f.neighbors() != 0) return refuse("neighbors", "LOCAL_LINEAR, CONTEXT and HYBRID");
+  if (!local_fit && p != fmpc::v1::PREDICTOR_VARIANT_SCHEDULED_LINEAR && f.increment_noise() != 0.0) {
+    return refuse("increment_noise", "LOCAL_LINEAR, CONTEXT, HYBRID and SCHEDULED_LINEAR");
+  }
   return absl::OkStatus();
 }
 
@@ -284,6 +311,7 @@ absl::Status ValidateModelSpec(const fmpc::v1::ModelSpec& spec) {
   if (!fmpc::v1::PredictorVariant_IsValid(spec.predictor())) {
     return Invalid("spec.predictor", absl::StrCat("unknown value ", spec.predictor()));
   }
+  FMPC_RETURN_IF_ERROR(CheckOptionsApply(spec));
   if (!fmpc::v1::TNorm_IsValid(spec.t_norm())) {
     return Invalid("spec.t_norm", absl::StrCat("unknown value ", spec.t_norm()));
   }
@@ -371,6 +399,8 @@ PredictorKind PredictorKindFromProto(fmpc::v1::PredictorVariant variant) {
       return PredictorKind::kRaw;
     case fmpc::v1::PREDICTOR_VARIANT_ARX:
       return PredictorKind::kArx;
+    case fmpc::v1::PREDICTOR_VARIANT_SCHEDULED_LINEAR:
+      return PredictorKind::kScheduledLinear;
     default:
       return PredictorKind::kLocalLinear;
   }
@@ -399,11 +429,13 @@ absl::StatusOr<ModelDefinition> ToModelDefinition(const v1::ModelSpec& spec) {
   // and controls worse (docs/CONTROL.md), so S is built unbanded.
   d.reduction.context_band = 0.0;
   d.predictor = PredictorKindFromProto(spec.predictor());
-  if (d.predictor == PredictorKind::kContext) {
+  if (d.predictor == PredictorKind::kContext ||
+      d.predictor == PredictorKind::kScheduledLinear) {
     d.chi.context_width = f.context_band() > 0.0 ? f.context_band() : kDefaultContextBand;
     d.chi.context_filter = f.context_filter();
   }
   d.chi.neighbors = f.neighbors();
+  d.chi.increment_noise = f.increment_noise();
   d.validation.holdout_fraction = spec.validation().has_holdout_fraction()
                                       ? spec.validation().holdout_fraction()
                                       : kDefaultHoldoutFraction;

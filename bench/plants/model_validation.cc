@@ -80,7 +80,7 @@ absl::Status Table(const PlantCase& p) {
   FMPC_ASSIGN_OR_RETURN(ModelDefinition d, Definition(p));
   FMPC_ASSIGN_OR_RETURN(AlignedSegment ident, Run(p, p.design, 1));
   FMPC_ASSIGN_OR_RETURN(BuiltModel built, BuildModelFromSegments(d, {ident}));
-  std::printf("| %s | |R1| = %lld, |S| = %lld | | | | |\n", p.scenario.c_str(),
+  std::printf("| %s | R1: %lld rules, S: %lld | | | | |\n", p.scenario.c_str(),
               static_cast<long long>(built.statistics.raw_rule_count),
               static_cast<long long>(built.statistics.fractal_rule_count));
   for (double dist : {p.design, p.off_design}) {

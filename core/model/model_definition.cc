@@ -19,6 +19,8 @@ const char* PredictorKindName(PredictorKind kind) {
       return "raw";
     case PredictorKind::kArx:
       return "arx";
+    case PredictorKind::kScheduledLinear:
+      return "scheduled_linear";
   }
   return "unknown";
 }
@@ -35,11 +37,29 @@ absl::Status ModelDefinition::Validate() const {
   s = validation.Validate();
   if (!s.ok()) return absl::InvalidArgumentError(absl::StrCat("validation.", s.message()));
   const bool context = predictor == PredictorKind::kContext;
-  if (context != (chi.context_width > 0.0)) {
+  const bool scheduled = predictor == PredictorKind::kScheduledLinear;
+  if (context && !(chi.context_width > 0.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("chi.context_width: the context predictor needs one > 0, got ",
+                     chi.context_width));
+  }
+  if (!context && !scheduled && (chi.context_width > 0.0 || chi.context_filter > 0.0)) {
     return absl::InvalidArgumentError(absl::StrCat(
-        "chi.context_width: ", context ? "the context predictor needs one > 0"
-                                       : "applies to the context predictor only",
-        ", got ", chi.context_width, " with predictor ", PredictorKindName(predictor)));
+        chi.context_width > 0.0 ? "chi.context_width" : "chi.context_filter",
+        ": applies to the context and scheduled_linear predictors only, not ",
+        PredictorKindName(predictor)));
+  }
+  const bool local_fit = predictor == PredictorKind::kLocalLinear || context ||
+                         predictor == PredictorKind::kHybrid;
+  if (!local_fit && chi.neighbors != 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "chi.neighbors: applies to the local_linear, context and hybrid predictors only, not ",
+        PredictorKindName(predictor)));
+  }
+  if (!local_fit && !scheduled && chi.increment_noise != 0.0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("chi.increment_noise: applies to the predictors that fit χ locally, not ",
+                     PredictorKindName(predictor)));
   }
   return absl::OkStatus();
 }

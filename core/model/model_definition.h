@@ -38,6 +38,7 @@ enum class PredictorKind : uint8_t {
   kHybrid = 3,       // R1 and χ{S} blended by R1's coverage
   kRaw = 4,          // R1 with fuzzy inference (eq. 8–9)
   kArx = 5,          // the least-squares ARX(n, m) with constant every build fits (arx.h)
+  kScheduledLinear = 6,  // χ{S}, the local-linear fit scheduled on the input-level context only
 };
 
 // Lower-case name for messages ("local_linear").
@@ -51,9 +52,10 @@ struct ModelDefinition {
   int64_t max_hold_us = 0;
   // τ{R2}.
   FractalOptions reduction;
-  // χ{S}. `chi.variant` is derived from `predictor` by MakePredictor (kAverage for kAverage,
-  // kLocalLinear otherwise); a context kernel (`chi.context_width` > 0) belongs to kContext
-  // only, and kContext needs one.
+  // χ{S}. `chi.variant` is derived from `predictor` by MakePredictor. A context kernel
+  // (`chi.context_width` > 0) belongs to kContext (which needs one) and kScheduledLinear; the
+  // local fit's options (`chi.neighbors`, `chi.increment_noise`) to the predictors that fit
+  // (kLocalLinear, kContext, kHybrid; kScheduledLinear takes increment_noise too).
   ChiOptions chi;
   PredictorKind predictor = PredictorKind::kLocalLinear;
   // The hold-out a build fits without and scores on (validation.h).

@@ -293,7 +293,9 @@ absl::StatusOr<std::shared_ptr<const Predictor>> MakePredictor(const ModelDefini
   FMPC_ASSIGN_OR_RETURN(FractalRuleSet set, DecodeFractalRuleSet(encodings.s_blob));
   ChiOptions chi = definition.chi;
   chi.variant = definition.predictor == PredictorKind::kAverage ? ChiVariant::kAverage
-                                                                : ChiVariant::kLocalLinear;
+                : definition.predictor == PredictorKind::kScheduledLinear
+                    ? ChiVariant::kScheduledLinear
+                    : ChiVariant::kLocalLinear;
   FMPC_ASSIGN_OR_RETURN(
       std::unique_ptr<FractalRulePredictor> fractal,
       FractalRulePredictor::Create(std::move(set), FractalRanges(definition.spec), chi));

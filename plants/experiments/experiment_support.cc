@@ -88,9 +88,17 @@ absl::StatusOr<fmpc::v1::ModelSpec> MakeSpec(const Scenario& scenario, const Spe
   f->set_mode(choice.mode);
   f->set_epsilon(0.05);
   f->set_eta(1e-4);
-  f->set_context_band(0.1);
-  f->set_context_filter(0.78);
-  f->set_neighbors(16);
+  // The server refuses an option its predictor would ignore.
+  const fmpc::v1::PredictorVariant p = choice.predictor;
+  if (p == fmpc::v1::PREDICTOR_VARIANT_CONTEXT ||
+      p == fmpc::v1::PREDICTOR_VARIANT_SCHEDULED_LINEAR) {
+    f->set_context_band(0.1);
+    f->set_context_filter(0.78);
+  }
+  if (p == fmpc::v1::PREDICTOR_VARIANT_CONTEXT || p == fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR ||
+      p == fmpc::v1::PREDICTOR_VARIANT_HYBRID) {
+    f->set_neighbors(16);
+  }
   auto* n = spec.mutable_nmpc();
   n->set_prediction_horizon(10);
   n->set_control_horizon(3);

@@ -455,13 +455,22 @@ TEST_F(Api, EveryPredictorVariantServesAndChiOptionsAreValidated) {
   const std::vector<fmpc::v1::PredictorVariant> variants = {
       fmpc::v1::PREDICTOR_VARIANT_AVERAGE, fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR,
       fmpc::v1::PREDICTOR_VARIANT_CONTEXT, fmpc::v1::PREDICTOR_VARIANT_HYBRID,
-      fmpc::v1::PREDICTOR_VARIANT_RAW};
+      fmpc::v1::PREDICTOR_VARIANT_RAW, fmpc::v1::PREDICTOR_VARIANT_ARX,
+      fmpc::v1::PREDICTOR_VARIANT_SCHEDULED_LINEAR};
   for (fmpc::v1::PredictorVariant v : variants) {
     const std::string name = "variant-" + std::to_string(static_cast<int>(v));
     fmpc::v1::ModelSpec spec = testing::FirstOrderModel(name);
     spec.set_predictor(v);
-    spec.mutable_fractal()->set_context_filter(0.5);
-    spec.mutable_fractal()->set_neighbors(12);
+    // Each χ option only where it applies (elsewhere it is refused, below).
+    if (v == fmpc::v1::PREDICTOR_VARIANT_CONTEXT ||
+        v == fmpc::v1::PREDICTOR_VARIANT_SCHEDULED_LINEAR) {
+      spec.mutable_fractal()->set_context_filter(0.5);
+      spec.mutable_fractal()->set_increment_noise(0.01);
+    }
+    if (v == fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR || v == fmpc::v1::PREDICTOR_VARIANT_CONTEXT ||
+        v == fmpc::v1::PREDICTOR_VARIANT_HYBRID) {
+      spec.mutable_fractal()->set_neighbors(12);
+    }
     ASSERT_TRUE(Create(spec).ok()) << name;
     absl::StatusOr<fmpc::v1::BuildStatistics> built = testing::Rebuild(*admin_, name);
     ASSERT_TRUE(built.ok()) << name << ": " << built.status();
@@ -479,6 +488,30 @@ TEST_F(Api, EveryPredictorVariantServesAndChiOptionsAreValidated) {
   grpc::Status s = Create(bad);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_THAT(s.error_message(), HasSubstr("spec.fractal.context_filter"));
+  // An option the predictor would ignore is refused, naming it.
+  bad = testing::FirstOrderModel("filter-on-raw");
+  bad.set_predictor(fmpc::v1::PREDICTOR_VARIANT_RAW);
+  bad.mutable_fractal()->set_context_filter(0.5);
+  s = Create(bad);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("spec.fractal.context_filter: applies to CONTEXT"));
+  bad = testing::FirstOrderModel("band-on-default");
+  bad.mutable_fractal()->set_context_band(0.2);
+  s = Create(bad);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("spec.fractal.context_band"));
+  bad = testing::FirstOrderModel("neighbors-on-average");
+  bad.set_predictor(fmpc::v1::PREDICTOR_VARIANT_AVERAGE);
+  bad.mutable_fractal()->set_neighbors(8);
+  s = Create(bad);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("spec.fractal.neighbors"));
+  bad = testing::FirstOrderModel("noise-on-arx");
+  bad.set_predictor(fmpc::v1::PREDICTOR_VARIANT_ARX);
+  bad.mutable_fractal()->set_increment_noise(0.01);
+  s = Create(bad);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("spec.fractal.increment_noise"));
   bad = testing::FirstOrderModel("bad-neighbors");
   bad.mutable_fractal()->set_neighbors(-1);
   s = Create(bad);
