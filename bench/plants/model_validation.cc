@@ -1,8 +1,8 @@
 // The validation table of docs/MODEL.md: for each of the paper's plants, a model identified on
 // one APRBS run at the design disturbance and scored on fresh APRBS runs (another seed) at the
 // design and at an off-design disturbance — one-step, 10-step and free-run RMSE, worst output in
-// % of span — for the least-squares ARX, the raw rules R1, the paper's χ{S} (average) and the
-// local-linear χ{S} (the server's default predictor). Every model comes out of the one pipeline
+// % of span — for the least-squares ARX, the raw rules R1, the paper's χ{S} (average), the
+// local-linear χ{S} (the server's default predictor) and the scheduled-linear χ{S}. Every model comes out of the one pipeline
 // (core/model) with the server's defaults: n = m = 3, τ joint, ε 0.05, η 1e-4, nothing held out.
 //
 //   fmpc_model_validation            prints the Markdown table to stdout
@@ -86,9 +86,11 @@ absl::Status Table(const PlantCase& p) {
   for (double dist : {p.design, p.off_design}) {
     FMPC_ASSIGN_OR_RETURN(AlignedSegment fresh, Run(p, dist, 101));
     for (PredictorKind kind : {PredictorKind::kArx, PredictorKind::kRaw, PredictorKind::kAverage,
-                               PredictorKind::kLocalLinear}) {
+                               PredictorKind::kLocalLinear, PredictorKind::kScheduledLinear}) {
       ModelDefinition served = d;
       served.predictor = kind;
+      // The server's default context for the scheduled fit.
+      if (kind == PredictorKind::kScheduledLinear) served.chi.context_width = 0.1;
       FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const Predictor> predictor,
                             MakePredictor(served, built.encodings));
       const PredictorScore s = ScorePredictor(*predictor, {&fresh, 1}, d.spec, d.validation);
