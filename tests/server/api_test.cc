@@ -489,29 +489,29 @@ TEST_F(Api, EveryPredictorVariantServesAndChiOptionsAreValidated) {
   EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_THAT(s.error_message(), HasSubstr("spec.fractal.context_filter"));
   // An option the predictor would ignore is refused, naming it.
-  bad = testing::FirstOrderModel("filter-on-raw");
-  bad.set_predictor(fmpc::v1::PREDICTOR_VARIANT_RAW);
-  bad.mutable_fractal()->set_context_filter(0.5);
-  s = Create(bad);
-  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_THAT(s.error_message(), HasSubstr("spec.fractal.context_filter: applies to CONTEXT"));
-  bad = testing::FirstOrderModel("band-on-default");
-  bad.mutable_fractal()->set_context_band(0.2);
-  s = Create(bad);
-  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_THAT(s.error_message(), HasSubstr("spec.fractal.context_band"));
-  bad = testing::FirstOrderModel("neighbors-on-average");
-  bad.set_predictor(fmpc::v1::PREDICTOR_VARIANT_AVERAGE);
-  bad.mutable_fractal()->set_neighbors(8);
-  s = Create(bad);
-  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_THAT(s.error_message(), HasSubstr("spec.fractal.neighbors"));
-  bad = testing::FirstOrderModel("noise-on-arx");
-  bad.set_predictor(fmpc::v1::PREDICTOR_VARIANT_ARX);
-  bad.mutable_fractal()->set_increment_noise(0.01);
-  s = Create(bad);
-  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_THAT(s.error_message(), HasSubstr("spec.fractal.increment_noise"));
+  struct Ignored {
+    fmpc::v1::PredictorVariant predictor;
+    std::function<void(fmpc::v1::FractalOptions*)> set;
+    std::string message;
+  };
+  const std::vector<Ignored> ignored = {
+      {fmpc::v1::PREDICTOR_VARIANT_RAW, [](auto* f) { f->set_context_filter(0.5); },
+       "spec.fractal.context_filter: applies to CONTEXT"},
+      {fmpc::v1::PREDICTOR_VARIANT_UNSPECIFIED, [](auto* f) { f->set_context_band(0.2); },
+       "spec.fractal.context_band"},
+      {fmpc::v1::PREDICTOR_VARIANT_AVERAGE, [](auto* f) { f->set_neighbors(8); },
+       "spec.fractal.neighbors"},
+      {fmpc::v1::PREDICTOR_VARIANT_ARX, [](auto* f) { f->set_increment_noise(0.01); },
+       "spec.fractal.increment_noise"},
+  };
+  for (size_t i = 0; i < ignored.size(); ++i) {
+    bad = testing::FirstOrderModel("ignored-" + std::to_string(i));
+    bad.set_predictor(ignored[i].predictor);
+    ignored[i].set(bad.mutable_fractal());
+    s = Create(bad);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << i;
+    EXPECT_THAT(s.error_message(), HasSubstr(ignored[i].message));
+  }
   bad = testing::FirstOrderModel("bad-neighbors");
   bad.mutable_fractal()->set_neighbors(-1);
   s = Create(bad);
