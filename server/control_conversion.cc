@@ -270,6 +270,8 @@ absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec
     out.move_weight[c] = w / (Span(spec.inputs(c)) * Span(spec.inputs(c)));
     out.u_min[c] = spec.inputs(c).range_lo();
     out.u_max[c] = spec.inputs(c).range_hi();
+    // No move larger than the data could have shown the model: a default rate limit.
+    out.du_max[c] = kDefaultMoveFractionOfSpan * Span(spec.inputs(c));
   }
   for (const auto& l : o.input_limits()) {
     const int c = inputs.at(l.tag());

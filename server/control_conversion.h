@@ -17,6 +17,9 @@
 
 namespace fmpc {
 
+// The rate limit of an input whose spec gives no du_max: this share of its span per sample.
+inline constexpr double kDefaultMoveFractionOfSpan = 0.1;
+
 // nu × horizon plan from planned_inputs (each input tag exactly once, 1..horizon finite values,
 // the last held to the end).
 absl::StatusOr<Eigen::MatrixXd> PlanFromProto(

@@ -1,4 +1,5 @@
 // A prediction outside the range the model was built for is flagged, and never acted on.
+#include <cmath>
 #include <memory>
 #include <string>
 
@@ -100,6 +101,21 @@ TEST_F(Safety, NoMoveFromFlaggedPrediction) {
   EXPECT_FALSE(free.range_guard_held());
   EXPECT_EQ(free.out_of_range_steps(), 0);
   EXPECT_NE(free.summary().rung(), fmpc::v1::FALLBACK_RUNG_HOLD_LAST_INPUT);
+}
+
+// A spec without du_max still gets a rate limit: 10 % of the input's span per sample.
+TEST_F(Safety, DefaultRateLimitBoundsTheMove) {
+  // Far below the set point: the optimum wants u at its top (1.0) at once.
+  const fmpc::v1::OptimizeMoveResponse r = Move(2.0, 0.2, 9.5);
+  EXPECT_FALSE(r.range_guard_held());
+  ASSERT_EQ(r.move_size(), 1);
+  EXPECT_GT(r.move(0).value(), 0.25);
+  EXPECT_LE(r.move(0).value(), 0.2 + 0.1 + 1e-9);
+  double previous = 0.2;
+  for (double v : r.plan(0).values()) {
+    EXPECT_LE(std::abs(v - previous), 0.1 + 1e-9);
+    previous = v;
+  }
 }
 
 }  // namespace
