@@ -5,7 +5,9 @@
 // local-linear χ{S} (the server's default predictor) and the scheduled-linear χ{S}. Every model comes out of the one pipeline
 // (core/model) with the server's defaults: n = m = 3, τ joint, ε 0.05, η 1e-4, nothing held out.
 //
-//   fmpc_model_validation            prints the Markdown table to stdout
+//   fmpc_model_validation            prints the Markdown table to stdout, build times to stderr
+#include <time.h>
+
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -70,6 +72,12 @@ absl::StatusOr<ModelDefinition> Definition(const PlantCase& p) {
   return d;
 }
 
+double CpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 std::string Pct(double v) {
   if (std::isnan(v)) return "-";
   if (std::isinf(v)) return "diverged";
@@ -79,7 +87,17 @@ std::string Pct(double v) {
 absl::Status Table(const PlantCase& p) {
   FMPC_ASSIGN_OR_RETURN(ModelDefinition d, Definition(p));
   FMPC_ASSIGN_OR_RETURN(AlignedSegment ident, Run(p, p.design, 1));
+  // What validation adds to a rebuild: the same build with the server's default hold-out (the
+  // fit on 80 %, the ARX, three predictors scored) against none, CPU time of this thread.
+  ModelDefinition held = d;
+  held.validation.holdout_fraction = 0.2;
+  const double c0 = CpuSeconds();
+  FMPC_RETURN_IF_ERROR(BuildModelFromSegments(held, {ident}).status());
+  const double c1 = CpuSeconds();
   FMPC_ASSIGN_OR_RETURN(BuiltModel built, BuildModelFromSegments(d, {ident}));
+  const double c2 = CpuSeconds();
+  std::fprintf(stderr, "%s: build %.3f s CPU with the 0.2 hold-out scored, %.3f s without\n",
+               p.scenario.c_str(), c1 - c0, c2 - c1);
   std::printf("| %s | R1: %lld rules, S: %lld | | | | |\n", p.scenario.c_str(),
               static_cast<long long>(built.statistics.raw_rule_count),
               static_cast<long long>(built.statistics.fractal_rule_count));
