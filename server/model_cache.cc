@@ -33,7 +33,7 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> ModelCache::Build(
   FMPC_ASSIGN_OR_RETURN(RuleSet set, repository.GetRuleSet(record.name, version));
   model->rule_set_version = set.info.version;
   // A spec the pipeline cannot read is published like a set that cannot be decoded.
-  absl::StatusOr<ModelDefinition> definition = ToModelDefinition(model->spec);
+  absl::StatusOr<ModelDefinition> definition = ToModelDefinition(model->spec, max_horizon_);
   if (!definition.ok()) {
     model->load_error = std::string(definition.status().message());
     return std::shared_ptr<const LoadedModel>(std::move(model));

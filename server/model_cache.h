@@ -43,7 +43,10 @@ using PredictorFactory = std::function<absl::StatusOr<std::shared_ptr<const Pred
 
 class ModelCache {
  public:
-  explicit ModelCache(PredictorFactory factory) : factory_(std::move(factory)) {}
+  // `max_horizon`: the server's longest plan (ServerConfig.max_horizon), given to every
+  // predictor it builds.
+  ModelCache(PredictorFactory factory, int max_horizon)
+      : factory_(std::move(factory)), max_horizon_(max_horizon) {}
 
   // nullptr when the model is unknown to the cache.
   std::shared_ptr<const LoadedModel> Get(const std::string& name) const;
@@ -73,6 +76,7 @@ class ModelCache {
                                                            int64_t version) const;
 
   PredictorFactory factory_;
+  int max_horizon_;
   mutable absl::Mutex mu_;
   std::map<std::string, std::shared_ptr<const LoadedModel>> models_ ABSL_GUARDED_BY(mu_);
 };

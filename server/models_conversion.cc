@@ -415,8 +415,10 @@ SimilarityMode SimilarityModeFromProto(int mode) {
                                                    : SimilarityMode::kJoint;
 }
 
-absl::StatusOr<ModelDefinition> ToModelDefinition(const v1::ModelSpec& spec) {
+absl::StatusOr<ModelDefinition> ToModelDefinition(const fmpc::v1::ModelSpec& spec,
+                                                  int max_horizon) {
   ModelDefinition d;
+  d.max_horizon = max_horizon;
   d.spec = ToRuleSpec(spec);
   const fmpc::v1::FractalOptions& f = spec.fractal();
   d.max_hold_us = ToMicros(f.max_hold_s() > 0.0 ? f.max_hold_s() : 3.0 * spec.sample_period_s());

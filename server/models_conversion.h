@@ -79,9 +79,11 @@ absl::Status ValidateModelSpec(const fmpc::v1::ModelSpec& spec);
 fmpc::v1::ModelSpec WithServerDefaults(fmpc::v1::ModelSpec spec);
 
 // The core model definition of a stored spec (server defaults filled in): the one place the
-// proto's options become the pipeline's. INVALID_ARGUMENT naming the core field when the spec
-// cannot be built (e.g. a sample period that rounds to 0 µs).
-absl::StatusOr<ModelDefinition> ToModelDefinition(const fmpc::v1::ModelSpec& spec);
+// proto's options become the pipeline's. `max_horizon` is the server's (ServerConfig), the
+// longest plan its predictors accept. INVALID_ARGUMENT naming the core field when the spec
+// cannot be built.
+absl::StatusOr<ModelDefinition> ToModelDefinition(const fmpc::v1::ModelSpec& spec,
+                                                  int max_horizon);
 
 // τ's similarity mode for a wire value (UNSPECIFIED and unknown values: JOINT, the default).
 SimilarityMode SimilarityModeFromProto(int mode);

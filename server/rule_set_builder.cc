@@ -70,7 +70,7 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
   const int mode = request.mode_override() != fmpc::v1::SIMILARITY_MODE_UNSPECIFIED
                        ? request.mode_override()
                        : spec.fractal().mode();
-  FMPC_ASSIGN_OR_RETURN(ModelDefinition definition, ToModelDefinition(spec));
+  FMPC_ASSIGN_OR_RETURN(ModelDefinition definition, ToModelDefinition(spec, context.max_horizon));
   definition.reduction.mode = SimilarityModeFromProto(mode);
 
   std::vector<std::string> tags = definition.spec.output_tags;

@@ -36,6 +36,10 @@ absl::Status ModelDefinition::Validate() const {
   if (!s.ok()) return absl::InvalidArgumentError(absl::StrCat("chi.", s.message()));
   s = validation.Validate();
   if (!s.ok()) return absl::InvalidArgumentError(absl::StrCat("validation.", s.message()));
+  if (max_horizon < 1 || max_horizon > kMaxPlanSteps) {
+    return absl::InvalidArgumentError(absl::StrCat("max_horizon: must be in [1, ", kMaxPlanSteps,
+                                                   "], got ", max_horizon));
+  }
   const bool context = predictor == PredictorKind::kContext;
   const bool scheduled = predictor == PredictorKind::kScheduledLinear;
   if (context && !(chi.context_width > 0.0)) {

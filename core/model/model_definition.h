@@ -60,6 +60,11 @@ struct ModelDefinition {
   PredictorKind predictor = PredictorKind::kLocalLinear;
   // The hold-out a build fits without and scores on (validation.h).
   ValidationOptions validation;
+  // Longest plan the served predictor accepts, steps, in [1, kMaxPlanSteps]: the one limit
+  // MakePredictor gives χ{S} and R1 (the ARX has none). The service sets its own
+  // (ServerConfig.max_horizon), so that it refuses longer requests itself, naming `horizon`.
+  int max_horizon = 200;
+  static constexpr int kMaxPlanSteps = 100000;
 
   int ny() const { return spec.ny(); }
   int nu() const { return spec.nu(); }

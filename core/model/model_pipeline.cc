@@ -150,7 +150,7 @@ absl::Status Validate(const ModelDefinition& definition, const HoldoutSplit& spl
   }
   report.holdout_from_us = split.held_out.front().start_us;
   ValidationOptions options = definition.validation;
-  options.max_call_horizon = std::min(options.max_call_horizon, definition.chi.max_horizon);
+  options.max_call_horizon = std::min(options.max_call_horizon, definition.max_horizon);
   const ModelSpec& spec = definition.spec;
   FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const Predictor> model,
                         MakePredictor(definition, out->encodings));
@@ -268,9 +268,12 @@ EngineeringRanges FractalRanges(const ModelSpec& spec) {
   return ranges;
 }
 
-absl::StatusOr<std::shared_ptr<const RawRulePredictor>> DecodeRaw(std::string_view r_blob) {
+absl::StatusOr<std::shared_ptr<const RawRulePredictor>> DecodeRaw(std::string_view r_blob,
+                                                                  int max_horizon) {
   FMPC_ASSIGN_OR_RETURN(RawRuleSet raw, RawRuleSet::DecodeBlob(r_blob));
-  return std::make_shared<const RawRulePredictor>(std::move(raw));
+  RawRulePredictor::Options options;
+  options.max_steps = max_horizon;
+  return std::make_shared<const RawRulePredictor>(std::move(raw), options);
 }
 
 }  // namespace
@@ -287,11 +290,12 @@ absl::StatusOr<std::shared_ptr<const Predictor>> MakePredictor(const ModelDefini
   }
   if (definition.predictor == PredictorKind::kRaw) {
     FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const RawRulePredictor> raw,
-                          DecodeRaw(encodings.r_blob));
+                          DecodeRaw(encodings.r_blob, definition.max_horizon));
     return std::shared_ptr<const Predictor>(std::move(raw));
   }
   FMPC_ASSIGN_OR_RETURN(FractalRuleSet set, DecodeFractalRuleSet(encodings.s_blob));
   ChiOptions chi = definition.chi;
+  chi.max_horizon = definition.max_horizon;
   chi.variant = definition.predictor == PredictorKind::kAverage ? ChiVariant::kAverage
                 : definition.predictor == PredictorKind::kScheduledLinear
                     ? ChiVariant::kScheduledLinear
@@ -302,7 +306,8 @@ absl::StatusOr<std::shared_ptr<const Predictor>> MakePredictor(const ModelDefini
   if (definition.predictor != PredictorKind::kHybrid) {
     return std::shared_ptr<const Predictor>(std::move(fractal));
   }
-  FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const RawRulePredictor> raw, DecodeRaw(encodings.r_blob));
+  FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const RawRulePredictor> raw,
+                        DecodeRaw(encodings.r_blob, definition.max_horizon));
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<HybridRulePredictor> hybrid,
                         HybridRulePredictor::Create(std::move(raw), std::shared_ptr<const Predictor>(
                                                                         std::move(fractal))));

@@ -118,5 +118,45 @@ TEST_F(Safety, DefaultRateLimitBoundsTheMove) {
   }
 }
 
+// One horizon limit, the server's: every predictor accepts it and a longer request is refused
+// naming `horizon`, whatever the model's variant.
+TEST(Horizon, TheServersLimitIsTheOneLimit) {
+  testing::TempDir dir;
+  ServerConfig config = testing::TestConfig(dir.path(), /*with_tokens=*/true);
+  config.max_horizon = 500;
+  testing::TestServer server(config);
+  auto admin = server.Connect(testing::kAdminToken);
+  auto op = server.Connect(testing::kOperatorToken);
+  ASSERT_TRUE(testing::IngestBatches(*server.Connect(testing::kHistorianToken),
+                                     testing::FirstOrderPlantData(600))
+                  .ok());
+  for (fmpc::v1::PredictorVariant v :
+       {fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR, fmpc::v1::PREDICTOR_VARIANT_RAW}) {
+    const std::string name = "h" + std::to_string(static_cast<int>(v));
+    fmpc::v1::ModelSpec spec = testing::FirstOrderModel(name);
+    spec.set_predictor(v);
+    ASSERT_TRUE(testing::CreateModel(*admin, spec).ok());
+    ASSERT_TRUE(testing::Rebuild(*admin, name).ok());
+    for (int horizon : {300, 500, 501}) {
+      fmpc::v1::PredictRequest r;
+      r.set_model(name);
+      r.set_horizon(horizon);
+      fmpc::v1::TagValues* u = r.add_planned_inputs();
+      u->set_tag("u");
+      u->add_values(0.5);
+      fmpc::v1::PredictResponse response;
+      auto context = op->NewContext();
+      const grpc::Status s = op->control().Predict(context.get(), r, &response);
+      if (horizon <= 500) {
+        EXPECT_TRUE(s.ok()) << name << " " << horizon << ": " << s.error_message();
+        EXPECT_EQ(response.predicted_outputs(0).values_size(), horizon);
+      } else {
+        EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+        EXPECT_THAT(s.error_message(), HasSubstr("horizon: must be in [1, 500]"));
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace fmpc
