@@ -61,10 +61,75 @@ void AppendPoints(const TagSeries& series, TagSamples* out) {
   }
 }
 
+namespace {
+
+// Every GOOD/UNCERTAIN sample of the model's outputs and inputs in the request's range, in
+// pipeline order; `newest` gets the newest timestamp read.
+absl::StatusOr<std::vector<TagSamples>> ReadHistory(const ServiceContext& context,
+                                                    const ModelDefinition& definition,
+                                                    const fmpc::v1::RebuildRuleSetRequest& request,
+                                                    RebuildProgressSink& sink, int64_t* newest) {
+  std::vector<std::string> tags = definition.spec.output_tags;
+  tags.insert(tags.end(), definition.spec.input_tags.begin(), definition.spec.input_tags.end());
+  std::vector<TagSamples> samples(tags.size());
+  *newest = 0;
+  for (std::size_t i = 0; i < tags.size(); ++i) {
+    if (sink.Cancelled()) return absl::CancelledError("rebuild: cancelled by the client");
+    sink.Report(fmpc::v1::REBUILD_PHASE_LOADING,
+                static_cast<double>(i) / static_cast<double>(tags.size()),
+                absl::StrCat("reading ", tags[i]));
+    FMPC_RETURN_IF_ERROR(
+        ReadTag(*context.samples, tags[i], request.from_us(), request.to_us(), &samples[i]));
+    if (!samples[i].timestamp_us.empty()) {
+      *newest = std::max(*newest, samples[i].timestamp_us.back());
+    }
+  }
+  sink.Report(fmpc::v1::REBUILD_PHASE_LOADING, 1.0, "samples read");
+  return samples;
+}
+
+RuleSetStats ToRuleSetStats(const ModelStatistics& st) {
+  RuleSetStats out;
+  out.raw_rule_count = st.raw_rule_count;
+  out.incremental_rule_count = st.incremental_rule_count;
+  out.fractal_rule_count = st.fractal_rule_count;
+  out.quiescent_rule_count = st.quiescent_rule_count;
+  out.fractal_dimension = st.fractal_dimension;
+  out.r_memory_bytes = st.r_memory_bytes;
+  out.s_memory_bytes = st.s_memory_bytes;
+  out.samples_used = st.samples_used;
+  out.segments = st.segments;
+  return out;
+}
+
+// Whether the new version becomes active, and the note that says why not (or that it was
+// forced past the gate).
+struct ActivationDecision {
+  bool activate = false;
+  std::string note;
+};
+
+ActivationDecision Decide(const fmpc::v1::RebuildRuleSetRequest& request,
+                          const GateVerdict& verdict) {
+  ActivationDecision d;
+  d.activate = !request.skip_activation() && (verdict.pass || request.force_activation());
+  if (!request.skip_activation() && !verdict.pass) {
+    d.note = request.force_activation()
+                 ? absl::StrCat("activated by force_activation although ", verdict.reason)
+                 : absl::StrCat("not activated: ", verdict.reason);
+  }
+  return d;
+}
+
+}  // namespace
+
 absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
     const ServiceContext& context, const fmpc::v1::RebuildRuleSetRequest& request,
     RebuildProgressSink& sink) {
   const auto start = std::chrono::steady_clock::now();
+  auto seconds = [&start] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
   FMPC_ASSIGN_OR_RETURN(ModelRecord record, context.repository->GetModel(request.model()));
   FMPC_ASSIGN_OR_RETURN(fmpc::v1::ModelSpec spec, ParseStoredSpec(record));
   const int mode = request.mode_override() != fmpc::v1::SIMILARITY_MODE_UNSPECIFIED
@@ -72,20 +137,9 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
                        : spec.fractal().mode();
   FMPC_ASSIGN_OR_RETURN(ModelDefinition definition, ToModelDefinition(spec, context.max_horizon));
   definition.reduction.mode = SimilarityModeFromProto(mode);
-
-  std::vector<std::string> tags = definition.spec.output_tags;
-  tags.insert(tags.end(), definition.spec.input_tags.begin(), definition.spec.input_tags.end());
-  std::vector<TagSamples> samples(tags.size());
   int64_t newest = 0;
-  for (std::size_t i = 0; i < tags.size(); ++i) {
-    if (sink.Cancelled()) return absl::CancelledError("rebuild: cancelled by the client");
-    sink.Report(fmpc::v1::REBUILD_PHASE_LOADING, static_cast<double>(i) / static_cast<double>(tags.size()),
-                absl::StrCat("reading ", tags[i]));
-    FMPC_RETURN_IF_ERROR(
-        ReadTag(*context.samples, tags[i], request.from_us(), request.to_us(), &samples[i]));
-    if (!samples[i].timestamp_us.empty()) newest = std::max(newest, samples[i].timestamp_us.back());
-  }
-  sink.Report(fmpc::v1::REBUILD_PHASE_LOADING, 1.0, "samples read");
+  FMPC_ASSIGN_OR_RETURN(std::vector<TagSamples> samples,
+                        ReadHistory(context, definition, request, sink, &newest));
 
   // The version active now is scored on the same held-out data: the gate's second reference.
   const std::shared_ptr<const LoadedModel> active = context.models->Get(request.model());
@@ -111,27 +165,10 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
   set.mode = mode;
   set.from_us = request.from_us();
   set.to_us = request.to_us() != 0 ? request.to_us() : newest + 1;
-  const ModelStatistics& st = built.statistics;
-  set.stats.raw_rule_count = st.raw_rule_count;
-  set.stats.incremental_rule_count = st.incremental_rule_count;
-  set.stats.fractal_rule_count = st.fractal_rule_count;
-  set.stats.quiescent_rule_count = st.quiescent_rule_count;
-  set.stats.fractal_dimension = st.fractal_dimension;
-  set.stats.r_memory_bytes = st.r_memory_bytes;
-  set.stats.s_memory_bytes = st.s_memory_bytes;
-  set.stats.samples_used = st.samples_used;
-  set.stats.segments = st.segments;
-  set.stats.build_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  const bool activate =
-      !request.skip_activation() && (verdict.pass || request.force_activation());
-  std::string activation_note;
-  if (!request.skip_activation() && !verdict.pass) {
-    activation_note = request.force_activation()
-                          ? absl::StrCat("activated by force_activation although ", verdict.reason)
-                          : absl::StrCat("not activated: ", verdict.reason);
-  }
+  set.stats = ToRuleSetStats(built.statistics);
+  set.stats.build_seconds = seconds();
   set.validation = validation.SerializeAsString();
+  const ActivationDecision decision = Decide(request, verdict);
   // Decode before storing: a set the server cannot load must not become active.
   FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const Predictor> predictor,
                         MakePredictor(definition, built.encodings));
@@ -139,8 +176,8 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
   set.s_blob = std::move(built.encodings.s_blob);
   set.arx_blob = std::move(built.encodings.arx_blob);
   FMPC_ASSIGN_OR_RETURN(RuleSetInfo info,
-                        context.repository->AddRuleSet(request.model(), set, activate));
-  if (activate) {
+                        context.repository->AddRuleSet(request.model(), set, decision.activate));
+  if (decision.activate) {
     auto model = std::make_shared<LoadedModel>();
     model->spec = spec;
     model->definition = definition;
@@ -151,10 +188,9 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
   sink.Report(fmpc::v1::REBUILD_PHASE_STORING, 1.0, absl::StrCat("version ", info.version));
   fmpc::v1::BuildStatistics stats;
   ToProto(info, &stats);
-  stats.set_activated(activate);
-  stats.set_activation_note(activation_note);
-  stats.set_build_seconds(
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  stats.set_activated(decision.activate);
+  stats.set_activation_note(decision.note);
+  stats.set_build_seconds(seconds());
   return stats;
 }
 
