@@ -299,7 +299,8 @@ absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec
                         ? DisturbanceModel::kBias
                         : DisturbanceModel::kNone;
   if (o.max_iterations() > 0) out.max_iterations = o.max_iterations();
-  if (o.max_solve_time_ms() > 0.0) out.time_budget_s = o.max_solve_time_ms() / 1000.0;
+  out.time_budget_s =
+      (o.max_solve_time_ms() > 0.0 ? o.max_solve_time_ms() : kDefaultMaxSolveTimeMs) / 1000.0;
   out.screen_ramps = o.screen_ramps();
   if (o.has_stall_iterations()) out.stall_iterations = o.stall_iterations();
   return out;

@@ -20,6 +20,11 @@ namespace fmpc {
 // The rate limit of an input whose spec gives no du_max: this share of its span per sample.
 inline constexpr double kDefaultMoveFractionOfSpan = 0.1;
 
+// The wall-time cap of one OptimizeMove when the spec gives none. Far from binding on purpose:
+// the iteration cap and the stall stop end a solve, so a loaded machine gives the same moves as
+// an idle one; the cap (and the caller's deadline) only guard against a runaway solve.
+inline constexpr double kDefaultMaxSolveTimeMs = 5000.0;
+
 // nu × horizon plan from planned_inputs (each input tag exactly once, 1..horizon finite values,
 // the last held to the end).
 absl::StatusOr<Eigen::MatrixXd> PlanFromProto(
