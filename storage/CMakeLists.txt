@@ -6,10 +6,15 @@ fmpc_library(fmpc_storage
     internal/schema.cc
     internal/sqlite.cc
     internal/writer.cc
-    memory_store.cc
     rule_set_repository.cc
     sample_store.cc
     sqlite_rule_sets.cc
     sqlite_store.cc
   DEPS fmpc_base fmpc_timeseries SQLite::SQLite3 absl::status absl::statusor absl::strings absl::synchronization
        absl::time absl::flat_hash_map absl::node_hash_map Threads::Threads)
+
+# The in-memory fake of the same contract, for tests only (tests/storage checks it against the
+# real store).
+if(FMPC_BUILD_TESTS)
+  fmpc_library(fmpc_storage_testing SOURCES testing/memory_store.cc DEPS fmpc_storage)
+endif()

@@ -1,8 +1,8 @@
 // SampleStore: the historian-facing storage interface (tags and samples).
 //
 // Implementations: SqliteStore (storage/sqlite_store.h, the real file) and MemoryStore
-// (storage/memory_store.h, an in-memory fake for server unit tests). Plain C++ types only: the
-// server converts fmpc.v1 messages to and from these in one file.
+// (storage/testing/memory_store.h, an in-memory fake for tests, in a target of its own). Plain
+// C++ types only: the server converts fmpc.v1 messages to and from these in one file.
 //
 // Semantics (DESIGN §6, proto/fmpc/v1/historian.proto):
 // - Key (tag, timestamp_us). Duplicates follow DuplicatePolicy (replace by default, or keep the

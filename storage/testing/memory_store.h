@@ -5,8 +5,8 @@
 // Open-time errors (locked, read-only, newer schema) do not apply to it.
 //
 // Thread-safety: every method may be called concurrently (one mutex).
-#ifndef FMPC_STORAGE_MEMORY_STORE_H_
-#define FMPC_STORAGE_MEMORY_STORE_H_
+#ifndef FMPC_STORAGE_TESTING_MEMORY_STORE_H_
+#define FMPC_STORAGE_TESTING_MEMORY_STORE_H_
 
 #include <cstdint>
 #include <functional>
@@ -74,4 +74,4 @@ class MemoryStore final : public SampleStore, public RuleSetRepository {
 
 }  // namespace fmpc
 
-#endif  // FMPC_STORAGE_MEMORY_STORE_H_
+#endif  // FMPC_STORAGE_TESTING_MEMORY_STORE_H_
