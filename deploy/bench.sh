@@ -42,7 +42,7 @@ loadavg() { cut -d' ' -f1 /proc/loadavg; }
 
 # --- 2. in-process Google Benchmark programs -------------------------------------------------
 for rel in bench/core/fmpc_rules_bench bench/core/fmpc_fractal_bench bench/core/fmpc_nmpc_bench \
-           bench/plants/fmpc_plants_bench tests/storage/fmpc_storage_bench; do
+           bench/plants/fmpc_plants_bench bench/storage/fmpc_storage_bench; do
   bin="$build/$rel"
   name="$(basename "$rel")"
   if [ ! -x "$bin" ]; then

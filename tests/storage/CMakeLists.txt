@@ -9,7 +9,4 @@ fmpc_test(fmpc_storage_test
 fmpc_test(fmpc_storage_durability_test
   SOURCES durability_test.cc
   DEPS fmpc_storage)
-# Ingest throughput benchmark (not a test; belongs in bench/storage/, kept here until moved).
-fmpc_benchmark(fmpc_storage_bench
-  SOURCES storage_bench.cc
-  DEPS fmpc_storage)
+
