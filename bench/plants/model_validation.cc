@@ -2,8 +2,9 @@
 // one APRBS run at the design disturbance and scored on fresh APRBS runs (another seed) at the
 // design and at an off-design disturbance — one-step, 10-step and free-run RMSE, worst output in
 // % of span — for the least-squares ARX, the raw rules R1, the paper's χ{S} (average), the
-// local-linear χ{S} (the server's default predictor) and the scheduled-linear χ{S}. Every model comes out of the one pipeline
-// (core/model) with the server's defaults: n = m = 3, τ joint, ε 0.05, η 1e-4, nothing held out.
+// local-linear χ{S} (the server's default predictor) and the scheduled-linear χ{S}. Every model
+// comes out of the one pipeline (core/model) with the server's defaults: n = m = 3, τ joint, ε
+// 0.05, η 1e-4, nothing held out.
 //
 //   fmpc_model_validation            prints the Markdown table to stdout, build times to stderr
 #include <time.h>

@@ -1,9 +1,8 @@
 #include "core/model/arx.h"
 
+#include <Eigen/QR>
 #include <utility>
 #include <vector>
-
-#include <Eigen/QR>
 
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
@@ -79,7 +78,7 @@ absl::StatusOr<LinearPredictor> FitArx(const ModelSpec& spec,
   auto fold = [&] {
     const Eigen::Index rows = first ? filled : dim + filled;
     Eigen::HouseholderQR<Eigen::MatrixXd> qr(first ? block.middleRows(dim, filled)
-                                                    : block.topRows(rows));
+                                                   : block.topRows(rows));
     Eigen::MatrixXd r = qr.matrixQR().topRows(std::min(rows, dim)).triangularView<Eigen::Upper>();
     block.topRows(dim).setZero();
     block.topRows(r.rows()) = r;
@@ -90,9 +89,8 @@ absl::StatusOr<LinearPredictor> FitArx(const ModelSpec& spec,
   int64_t windows = 0;
   for (const AlignedSegment& seg : segments) {
     if (seg.values.cols() < ny + nu) {
-      return absl::InvalidArgumentError(absl::StrCat("segments: need ", ny + nu,
-                                                     " columns (outputs, inputs), got ",
-                                                     seg.values.cols()));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "segments: need ", ny + nu, " columns (outputs, inputs), got ", seg.values.cols()));
     }
     const Eigen::MatrixXd ys = ScaleColumns(seg.values.leftCols(ny), spec.output_ranges);
     const Eigen::MatrixXd us = ScaleColumns(seg.values.middleCols(ny, nu), spec.input_ranges);
@@ -112,9 +110,9 @@ absl::StatusOr<LinearPredictor> FitArx(const ModelSpec& spec,
   // R θ = Qᵀy in the minimum-norm sense: with more lags than the data need (or an input that
   // never moved) many θ fit equally well, and the smallest is the one least sensitive to a window
   // the data never showed.
-  const Eigen::MatrixXd theta = block.topLeftCorner(dim, dim)
-                                    .completeOrthogonalDecomposition()
-                                    .solve(block.topRightCorner(dim, ny));
+  const Eigen::MatrixXd theta =
+      block.topLeftCorner(dim, dim).completeOrthogonalDecomposition().solve(
+          block.topRightCorner(dim, ny));
   if (!theta.allFinite()) {
     return absl::FailedPreconditionError("history: the ARX baseline's least-squares fit failed");
   }
@@ -142,16 +140,16 @@ absl::StatusOr<LinearPredictor> DecodeArx(std::string_view blob, const ModelSpec
   FMPC_RETURN_IF_ERROR(r.GetI32("arx.m", &m));
   if (ny != spec.ny() || nu != spec.nu() || n != spec.output_order || m != spec.input_order) {
     return absl::InvalidArgumentError(absl::StrCat(
-        "arx: stored for ny=", ny, " nu=", nu, " n=", n, " m=", m, ", the model has ny=",
-        spec.ny(), " nu=", spec.nu(), " n=", spec.output_order, " m=", spec.input_order));
+        "arx: stored for ny=", ny, " nu=", nu, " n=", n, " m=", m, ", the model has ny=", spec.ny(),
+        " nu=", spec.nu(), " n=", spec.output_order, " m=", spec.input_order));
   }
   auto read = [&r](const char* field, Eigen::Index rows,
                    Eigen::Index cols) -> absl::StatusOr<Eigen::MatrixXd> {
     std::vector<double> v;
     FMPC_RETURN_IF_ERROR(r.GetDoubles(field, kMaxArxCoefficients, &v));
     if (static_cast<Eigen::Index>(v.size()) != rows * cols) {
-      return absl::DataLossError(absl::StrCat(field, ": expected ", rows * cols, " values, got ",
-                                              v.size()));
+      return absl::DataLossError(
+          absl::StrCat(field, ": expected ", rows * cols, " values, got ", v.size()));
     }
     return Eigen::MatrixXd(Eigen::Map<const Eigen::MatrixXd>(v.data(), rows, cols));
   };

@@ -37,24 +37,23 @@ absl::Status ModelDefinition::Validate() const {
   s = validation.Validate();
   if (!s.ok()) return absl::InvalidArgumentError(absl::StrCat("validation.", s.message()));
   if (max_horizon < 1 || max_horizon > kMaxPlanSteps) {
-    return absl::InvalidArgumentError(absl::StrCat("max_horizon: must be in [1, ", kMaxPlanSteps,
-                                                   "], got ", max_horizon));
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_horizon: must be in [1, ", kMaxPlanSteps, "], got ", max_horizon));
   }
   const bool context = predictor == PredictorKind::kContext;
   const bool scheduled = predictor == PredictorKind::kScheduledLinear;
   if (context && !(chi.context_width > 0.0)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("chi.context_width: the context predictor needs one > 0, got ",
-                     chi.context_width));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "chi.context_width: the context predictor needs one > 0, got ", chi.context_width));
   }
   if (!context && !scheduled && (chi.context_width > 0.0 || chi.context_filter > 0.0)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        chi.context_width > 0.0 ? "chi.context_width" : "chi.context_filter",
-        ": applies to the context and scheduled_linear predictors only, not ",
-        PredictorKindName(predictor)));
+    return absl::InvalidArgumentError(
+        absl::StrCat(chi.context_width > 0.0 ? "chi.context_width" : "chi.context_filter",
+                     ": applies to the context and scheduled_linear predictors only, not ",
+                     PredictorKindName(predictor)));
   }
-  const bool local_fit = predictor == PredictorKind::kLocalLinear || context ||
-                         predictor == PredictorKind::kHybrid;
+  const bool local_fit =
+      predictor == PredictorKind::kLocalLinear || context || predictor == PredictorKind::kHybrid;
   if (!local_fit && chi.neighbors != 0) {
     return absl::InvalidArgumentError(absl::StrCat(
         "chi.neighbors: applies to the local_linear, context and hybrid predictors only, not ",

@@ -5,12 +5,12 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
-#include "core/model/arx.h"
 #include "core/fractal/fractal_dimension.h"
 #include "core/fractal/fractal_reducer.h"
 #include "core/fractal/fractal_rule_set.h"
 #include "core/fractal/hybrid_predictor.h"
 #include "core/fractal/incremental_rules.h"
+#include "core/model/arx.h"
 #include "core/rules/raw_rule_predictor.h"
 #include "core/rules/raw_rule_set.h"
 #include "core/timeseries/scaling.h"
@@ -136,8 +136,8 @@ absl::Status BuildArx(const ModelSpec& spec, const std::vector<AlignedSegment>& 
 }
 
 // Scores the new predictor, the ARX and the incumbent on the held-out segments.
-absl::Status Validate(const ModelDefinition& definition, const HoldoutSplit& split,
-                      const Predictor* incumbent, BuiltModel* out) {
+absl::Status ScoreHoldout(const ModelDefinition& definition, const HoldoutSplit& split,
+                          const Predictor* incumbent, BuiltModel* out) {
   ValidationReport& report = out->validation;
   report.fit_rows = Rows(split.fit);
   report.holdout_rows = Rows(split.held_out);
@@ -172,9 +172,9 @@ absl::StatusOr<BuiltModel> BuildModel(const ModelDefinition& definition,
                                       const BuildProgress& progress, const Predictor* incumbent) {
   FMPC_RETURN_IF_ERROR(definition.Validate());
   if (static_cast<int>(samples.size()) != definition.ny() + definition.nu()) {
-    return absl::InvalidArgumentError(absl::StrCat("samples: expected one entry per output and input tag (",
-                                                   definition.ny() + definition.nu(), "), got ",
-                                                   samples.size()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("samples: expected one entry per output and input tag (",
+                     definition.ny() + definition.nu(), "), got ", samples.size()));
   }
   if (!Report(progress, BuildPhase::kResampling, 0.0, "resampling onto the Ts grid")) {
     return Cancelled();
@@ -185,16 +185,15 @@ absl::StatusOr<BuiltModel> BuildModel(const ModelDefinition& definition,
                         Align(definition, samples, min_rows, &samples_used));
   TrimTrailingHold(samples, min_rows, &segments);
   if (segments.empty()) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "history: no gap-free stretch of at least ", min_rows,
-        " sample periods where every output and input tag has GOOD/UNCERTAIN data"));
+    return absl::FailedPreconditionError(
+        absl::StrCat("history: no gap-free stretch of at least ", min_rows,
+                     " sample periods where every output and input tag has GOOD/UNCERTAIN data"));
   }
   if (!Report(progress, BuildPhase::kResampling, 1.0, absl::StrCat(segments.size(), " segments"))) {
     return Cancelled();
   }
-  FMPC_ASSIGN_OR_RETURN(
-      BuiltModel built,
-      BuildModelFromSegments(definition, std::move(segments), progress, incumbent));
+  FMPC_ASSIGN_OR_RETURN(BuiltModel built, BuildModelFromSegments(definition, std::move(segments),
+                                                                 progress, incumbent));
   built.statistics.samples_used = samples_used;
   return built;
 }
@@ -211,9 +210,9 @@ absl::StatusOr<BuiltModel> BuildModelFromSegments(const ModelDefinition& definit
       std::move(segments), definition.validation.holdout_fraction, definition.lag() + 2);
   const std::vector<AlignedSegment>& fit = split.fit;
   if (fit.empty()) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "history: nothing left to fit after holding out the newest ",
-        definition.validation.holdout_fraction * 100.0, " % of the rows"));
+    return absl::FailedPreconditionError(
+        absl::StrCat("history: nothing left to fit after holding out the newest ",
+                     definition.validation.holdout_fraction * 100.0, " % of the rows"));
   }
   if (!Report(progress, BuildPhase::kRules, 0.0, "building R1")) return Cancelled();
   FMPC_RETURN_IF_ERROR(BuildRaw(spec, fit, &out));
@@ -222,8 +221,7 @@ absl::StatusOr<BuiltModel> BuildModelFromSegments(const ModelDefinition& definit
     return Cancelled();
   }
   const IncrementalLayout layout{spec.ny(), spec.nu(), spec.output_order, spec.input_order};
-  absl::StatusOr<IncrementalRules> r2 =
-      ExtractIncrementalRules(ScaleSegments(spec, fit), layout);
+  absl::StatusOr<IncrementalRules> r2 = ExtractIncrementalRules(ScaleSegments(spec, fit), layout);
   if (!r2.ok()) {
     return absl::FailedPreconditionError(
         absl::StrCat("history: cannot build R2: ", r2.status().message()));
@@ -244,7 +242,7 @@ absl::StatusOr<BuiltModel> BuildModelFromSegments(const ModelDefinition& definit
               absl::StrCat("scoring on ", Rows(split.held_out), " held-out rows"))) {
     return Cancelled();
   }
-  FMPC_RETURN_IF_ERROR(Validate(definition, split, incumbent, &out));
+  FMPC_RETURN_IF_ERROR(ScoreHoldout(definition, split, incumbent, &out));
   if (!Report(progress, BuildPhase::kValidating, 1.0, "scored")) return Cancelled();
   return out;
 }
@@ -286,7 +284,8 @@ absl::StatusOr<std::shared_ptr<const Predictor>> MakePredictor(const ModelDefini
           "arx: this rule-set version was stored without an ARX baseline (rebuild the model)");
     }
     FMPC_ASSIGN_OR_RETURN(LinearPredictor arx, DecodeArx(encodings.arx_blob, definition.spec));
-    return std::shared_ptr<const Predictor>(std::make_shared<const LinearPredictor>(std::move(arx)));
+    return std::shared_ptr<const Predictor>(
+        std::make_shared<const LinearPredictor>(std::move(arx)));
   }
   if (definition.predictor == PredictorKind::kRaw) {
     FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const RawRulePredictor> raw,
@@ -309,8 +308,8 @@ absl::StatusOr<std::shared_ptr<const Predictor>> MakePredictor(const ModelDefini
   FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const RawRulePredictor> raw,
                         DecodeRaw(encodings.r_blob, definition.max_horizon));
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<HybridRulePredictor> hybrid,
-                        HybridRulePredictor::Create(std::move(raw), std::shared_ptr<const Predictor>(
-                                                                        std::move(fractal))));
+                        HybridRulePredictor::Create(
+                            std::move(raw), std::shared_ptr<const Predictor>(std::move(fractal))));
   return std::shared_ptr<const Predictor>(std::move(hybrid));
 }
 
@@ -326,9 +325,9 @@ absl::StatusOr<History> WindowAt(const ModelDefinition& definition,
   const int n = spec.output_order;
   const int m = spec.input_order;
   if (static_cast<int>(samples.size()) != ny + nu) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "samples: expected one entry per output and input tag (", ny + nu, "), got ",
-        samples.size()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("samples: expected one entry per output and input tag (", ny + nu, "), got ",
+                     samples.size()));
   }
   for (int t = 0; t < ny + nu; ++t) {
     if (samples[static_cast<std::size_t>(t)].timestamp_us.empty()) {
@@ -342,9 +341,9 @@ absl::StatusOr<History> WindowAt(const ModelDefinition& definition,
   FMPC_ASSIGN_OR_RETURN(std::vector<AlignedSegment> segments,
                         Align(definition, samples, rows_needed, nullptr));
   if (segments.empty()) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "window: the historian holds fewer than ", rows_needed,
-        " consecutive sample periods where every output and input tag has a value"));
+    return absl::FailedPreconditionError(
+        absl::StrCat("window: the historian holds fewer than ", rows_needed,
+                     " consecutive sample periods where every output and input tag has a value"));
   }
   // Sample k is the grid instant of the newest output sample: the grid's last-value hold may
   // run past it, and those held rows are not measurements.

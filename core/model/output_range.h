@@ -7,9 +7,8 @@
 #ifndef FMPC_CORE_MODEL_OUTPUT_RANGE_H_
 #define FMPC_CORE_MODEL_OUTPUT_RANGE_H_
 
-#include <string>
-
 #include <Eigen/Core>
+#include <string>
 
 #include "core/rules/model_spec.h"
 

@@ -124,8 +124,8 @@ std::string Pct(double v) {
 }
 
 // "free-run RMSE 4.1 % of span, ARX 2.3 %" when `candidate` is worse than (1 + margin) × `ref`.
-void Compare(const char* measure, double candidate, double ref, const char* ref_name,
-             double margin, GateVerdict* verdict) {
+void Compare(const char* measure, double candidate, double ref, const char* ref_name, double margin,
+             GateVerdict* verdict) {
   if (std::isnan(candidate) || std::isnan(ref)) return;
   if (candidate <= (1.0 + margin) * ref + kGateFloorPct) return;
   verdict->pass = false;
@@ -139,8 +139,8 @@ GateVerdict JudgeActivation(const ValidationReport& report, double margin) {
   GateVerdict verdict;
   if (!report.validated) return verdict;
   const std::string horizon = absl::StrCat(report.horizon, "-step");
-  Compare("free-run", report.model.worst_pct.free_run, report.arx.worst_pct.free_run, "ARX",
-          margin, &verdict);
+  Compare("free-run", report.model.worst_pct.free_run, report.arx.worst_pct.free_run, "ARX", margin,
+          &verdict);
   Compare(horizon.c_str(), report.model.worst_pct.horizon, report.arx.worst_pct.horizon, "ARX",
           margin, &verdict);
   if (report.has_active) {
@@ -167,8 +167,7 @@ absl::Status ValidationOptions::Validate() const {
   return absl::OkStatus();
 }
 
-HoldoutSplit SplitHoldout(std::vector<AlignedSegment> segments, double fraction,
-                          int64_t min_rows) {
+HoldoutSplit SplitHoldout(std::vector<AlignedSegment> segments, double fraction, int64_t min_rows) {
   HoldoutSplit split;
   int64_t total = 0;
   for (const AlignedSegment& s : segments) total += s.rows();

@@ -91,8 +91,7 @@ struct HoldoutSplit {
 
 // Splits the newest `fraction` of the rows off; held-out pieces shorter than `min_rows` stay in
 // the fit. Segments must be in time order.
-HoldoutSplit SplitHoldout(std::vector<AlignedSegment> segments, double fraction,
-                          int64_t min_rows);
+HoldoutSplit SplitHoldout(std::vector<AlignedSegment> segments, double fraction, int64_t min_rows);
 
 // Scores `predictor` on `held_out` (columns: outputs, then inputs; engineering units).
 PredictorScore ScorePredictor(const Predictor& predictor, std::span<const AlignedSegment> held_out,

@@ -76,8 +76,7 @@ TEST_F(Validation, RebuildReportsHoldoutAgainstArx) {
   // Stored with the version and listed with it.
   const fmpc::v1::ListRuleSetsResponse list = List("plant");
   ASSERT_EQ(list.rule_sets_size(), 1);
-  EXPECT_EQ(list.rule_sets(0).statistics().validation().SerializeAsString(),
-            v.SerializeAsString());
+  EXPECT_EQ(list.rule_sets(0).statistics().validation().SerializeAsString(), v.SerializeAsString());
 }
 
 fmpc::v1::ModelSpec RawModel(const std::string& name) {
@@ -136,8 +135,7 @@ TEST_F(Validation, ForceActivatesAnyway) {
   auto context = admin_->NewContext();
   ASSERT_TRUE(admin_->models().ActivateRuleSet(context.get(), request, &activation).ok());
   EXPECT_EQ(activation.active_version(), refused->rule_set_version());
-  EXPECT_EQ(activation.validation().SerializeAsString(),
-            refused->validation().SerializeAsString());
+  EXPECT_EQ(activation.validation().SerializeAsString(), refused->validation().SerializeAsString());
 }
 
 }  // namespace

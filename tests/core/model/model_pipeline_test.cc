@@ -63,8 +63,9 @@ ModelDefinition Definition(PredictorKind predictor = PredictorKind::kLocalLinear
 TEST(ModelPipeline, BuildsEveryPredictorAndPredictsFreshData) {
   const std::vector<TagSamples> train = PlantRun(3000, 1);
   const std::vector<TagSamples> fresh = PlantRun(400, 2);
-  for (PredictorKind kind : {PredictorKind::kAverage, PredictorKind::kLocalLinear,
-                             PredictorKind::kContext, PredictorKind::kHybrid, PredictorKind::kRaw}) {
+  for (PredictorKind kind :
+       {PredictorKind::kAverage, PredictorKind::kLocalLinear, PredictorKind::kContext,
+        PredictorKind::kHybrid, PredictorKind::kRaw}) {
     SCOPED_TRACE(PredictorKindName(kind));
     const ModelDefinition d = Definition(kind);
     std::vector<int> phases;
@@ -94,7 +95,8 @@ TEST(ModelPipeline, BuildsEveryPredictorAndPredictsFreshData) {
       h.u.resize(1, 2);
       for (int j = 0; j < 3; ++j) h.y(0, j) = fresh[0].value[static_cast<size_t>(k - 2 + j)];
       for (int j = 0; j < 2; ++j) h.u(0, j) = fresh[1].value[static_cast<size_t>(k - 2 + j)];
-      const Eigen::MatrixXd plan = Eigen::MatrixXd::Constant(1, 1, fresh[1].value[static_cast<size_t>(k)]);
+      const Eigen::MatrixXd plan =
+          Eigen::MatrixXd::Constant(1, 1, fresh[1].value[static_cast<size_t>(k)]);
       ASSERT_TRUE((*p)->Predict(h, plan, &prediction, nullptr, nullptr).ok());
       const double next = fresh[0].value[static_cast<size_t>(k + 1)];
       sse += std::pow(prediction(0, 0) - next, 2);

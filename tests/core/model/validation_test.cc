@@ -22,8 +22,9 @@ ModelSpec Spec() {
 }
 
 LinearPredictor Plant(double a0, double b0) {
-  return *LinearPredictor::Create({Eigen::MatrixXd::Constant(1, 1, a0), Eigen::MatrixXd::Zero(1, 1)},
-                                  {Eigen::MatrixXd::Constant(1, 1, b0), Eigen::MatrixXd::Zero(1, 1)});
+  return *LinearPredictor::Create(
+      {Eigen::MatrixXd::Constant(1, 1, a0), Eigen::MatrixXd::Zero(1, 1)},
+      {Eigen::MatrixXd::Constant(1, 1, b0), Eigen::MatrixXd::Zero(1, 1)});
 }
 
 AlignedSegment Simulate(const LinearPredictor& plant, int rows, int64_t start_us, unsigned seed) {
