@@ -1,4 +1,4 @@
-// Workloads for the in-process OptimizeMove benchmarks (issue #4 benchmarks, issue #7 scaling):
+// Workloads for the in-process OptimizeMove benchmarks (the benchmarks and the scaling tables):
 // the rule predictors of the Fig. 7 closed-loop test, a column identification model, and the
 // NmpcRequests of a real closed-loop run, so that a benchmark times fmpc::Nmpc::OptimizeMove on
 // the windows the controller actually saw.

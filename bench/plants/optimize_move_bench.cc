@@ -1,5 +1,5 @@
-// OptimizeMove in process on the windows of real closed-loop runs (issue #4 benchmarks, issue #7
-// scaling tables; docs/PERFORMANCE.md "OptimizeMove in process").
+// OptimizeMove in process on the windows of real closed-loop runs (benchmarks and scaling tables;
+// docs/PERFORMANCE.md "OptimizeMove in process").
 //
 // Each workload first runs a closed loop with NmpcController (bench/plants/nmpc_workloads.h),
 // recording every NmpcRequest; the benchmark then replays those windows in order on a fresh
