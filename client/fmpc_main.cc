@@ -246,7 +246,8 @@ int main(int argc, char** argv) {
   create->add_option("--mode", mode, "similarity mode: joint or outputs")
       ->check(CLI::IsMember({"joint", "outputs"}));
   create->add_option("--predictor", predictor,
-                     "local_linear (default), average, context, scheduled_linear, hybrid, raw, arx");
+                     "local_linear (default), average, context, scheduled_linear, hybrid, raw, arx, "
+                     "local_model_network");
   create->callback(run([&]() -> absl::Status {
     fmpc::v1::CreateModelRequest request;
     fmpc::v1::ModelSpec& spec = *request.mutable_spec();

@@ -5,6 +5,7 @@ fmpc_library(fmpc_plants
     closed_loop.cc
     column.cc
     cstr.cc
+    heater.cc
     internal/methanol_water.cc
     jacketed_cstr.cc
     nmpc_controller.cc

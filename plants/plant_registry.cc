@@ -4,6 +4,7 @@
 #include "absl/strings/str_join.h"
 #include "plants/column.h"
 #include "plants/cstr.h"
+#include "plants/heater.h"
 #include "plants/jacketed_cstr.h"
 
 namespace fmpc {
@@ -12,11 +13,12 @@ absl::StatusOr<std::unique_ptr<PlantModel>> MakePlantModel(std::string_view name
   if (name == "cstr") return std::make_unique<CstrModel>();
   if (name == "jacketed_cstr") return std::make_unique<JacketedCstrModel>();
   if (name == "column") return std::make_unique<ColumnModel>();
+  if (name == "heater") return std::make_unique<HeaterModel>();
   return absl::NotFoundError(absl::StrCat("plant: unknown name \"", std::string(name),
                                           "\"; expected one of ",
                                           absl::StrJoin(PlantNames(), ", ")));
 }
 
-std::vector<std::string> PlantNames() { return {"cstr", "jacketed_cstr", "column"}; }
+std::vector<std::string> PlantNames() { return {"cstr", "jacketed_cstr", "column", "heater"}; }
 
 }  // namespace fmpc

@@ -114,6 +114,21 @@ std::vector<Scenario> AllScenarios() {
         Excitation{Vec({0.03 * 15128.0, 0.03 * 27610.0}), 0.2, 5, 30, 23, 0, {0.3, 0.2}, 1500.0};
     all.push_back(s);
   }
+  {
+    // A user's own plant: random steps of the heater's OP (±40 % around 50 %), 2 % noise on
+    // TI-201, at ambient 20 and 25 °C.
+    Scenario s;
+    s.name = "ident_heater";
+    s.description = "APRBS on HIC-201.OP (+-40 %) at T_amb = 20 and 25 degC, 2 % noise";
+    s.plant = "heater";
+    s.sample_period = 10.0;
+    s.noise_percent = 2.0;
+    s.seed = 24;
+    s.controlled_outputs = {0};
+    s.manipulated_inputs = {0};
+    s.excitation = Excitation{Vec({40.0}), 0.2, 3, 30, 24, 0, {20.0, 25.0}, 2000 * 10.0};
+    all.push_back(s);
+  }
   for (Scenario& s : all) {
     if (s.excitation.has_value() && s.duration == 0.0) {
       s.duration = s.excitation->segment_duration;

@@ -26,6 +26,8 @@
 //   ident_jacketed_cstr   q, q_c ± 8 L/min, C_Af ∈ {1.0, 1.05}, 2000 samples each
 //   ident_column          L, V ± 3 % around the x_D = 0.998, x_B = 0.001 point, x_F ∈ {0.3, 0.2},
 //   1500 min each
+//   ident_heater          HIC-201.OP ± 40 % around 50 %, T_amb ∈ {20, 25} °C, 2 % noise, 2000
+//                         samples each
 #ifndef FMPC_PLANTS_SCENARIO_H_
 #define FMPC_PLANTS_SCENARIO_H_
 

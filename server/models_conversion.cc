@@ -401,6 +401,8 @@ PredictorKind PredictorKindFromProto(fmpc::v1::PredictorVariant variant) {
       return PredictorKind::kArx;
     case fmpc::v1::PREDICTOR_VARIANT_SCHEDULED_LINEAR:
       return PredictorKind::kScheduledLinear;
+    case fmpc::v1::PREDICTOR_VARIANT_LOCAL_MODEL_NETWORK:
+      return PredictorKind::kLocalModelNetwork;
     default:
       return PredictorKind::kLocalLinear;
   }

@@ -175,6 +175,7 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
   set.r_blob = std::move(built.encodings.r_blob);
   set.s_blob = std::move(built.encodings.s_blob);
   set.arx_blob = std::move(built.encodings.arx_blob);
+  set.lmn_blob = std::move(built.encodings.lmn_blob);
   FMPC_ASSIGN_OR_RETURN(RuleSetInfo info,
                         context.repository->AddRuleSet(request.model(), set, decision.activate));
   if (decision.activate) {
@@ -197,7 +198,8 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
 absl::StatusOr<std::shared_ptr<const Predictor>> MakeStoredPredictor(
     const ModelDefinition& definition, const RuleSet& rule_set) {
   return MakePredictor(definition,
-                       ModelEncodings{rule_set.r_blob, rule_set.s_blob, rule_set.arx_blob});
+                       ModelEncodings{rule_set.r_blob, rule_set.s_blob, rule_set.arx_blob,
+                                      rule_set.lmn_blob});
 }
 
 }  // namespace fmpc

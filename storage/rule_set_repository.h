@@ -68,6 +68,7 @@ struct NewRuleSet {
   std::string r_blob;  // Encoded R (may be empty).
   std::string s_blob;  // Encoded S (may be empty).
   std::string arx_blob;    // Encoded ARX baseline (may be empty).
+  std::string lmn_blob;    // Encoded local model network (may be empty).
   std::string validation;  // Opaque validation report (the server's serialized message).
 };
 
@@ -91,6 +92,7 @@ struct RuleSet {
   std::string r_blob;
   std::string s_blob;
   std::string arx_blob;
+  std::string lmn_blob;
 };
 
 struct Activation {

@@ -105,7 +105,8 @@ absl::Status BindNewRuleSet(SqliteStmt& stmt, int64_t model_id, int64_t version,
   FMPC_RETURN_IF_ERROR(stmt.BindBlob(17, set.r_blob));
   FMPC_RETURN_IF_ERROR(stmt.BindBlob(18, set.s_blob));
   FMPC_RETURN_IF_ERROR(stmt.BindBlob(19, set.arx_blob));
-  return stmt.BindBlob(20, set.validation);
+  FMPC_RETURN_IF_ERROR(stmt.BindBlob(20, set.validation));
+  return stmt.BindBlob(21, set.lmn_blob);
 }
 
 constexpr std::string_view kInfoColumns =
@@ -273,8 +274,8 @@ absl::StatusOr<RuleSetInfo> SqliteStore::AddRuleSet(std::string_view model, cons
                        " raw_rule_count, incremental_rule_count, fractal_rule_count,"
                        " quiescent_rule_count, fractal_dimension, r_memory_bytes, s_memory_bytes,"
                        " build_seconds, samples_used, segments, r_blob, s_blob, arx_blob,"
-                       " validation) VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12,"
-                       " ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20)"));
+                       " validation, lmn_blob) VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10,"
+                       " ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21)"));
           ScopedReset reset(*insert);
           FMPC_RETURN_IF_ERROR(BindNewRuleSet(*insert, key.id, info.version, info.created_us, set));
           FMPC_RETURN_IF_ERROR(insert->Run());
@@ -331,7 +332,7 @@ absl::StatusOr<RuleSet> SqliteStore::GetRuleSet(std::string_view model, int64_t 
     FMPC_ASSIGN_OR_RETURN(
         SqliteStmt * stmt,
         conn->Stmt(absl::StrCat("SELECT ", internal::AbslView(kInfoColumns),
-                                ", r.r_blob, r.s_blob, r.arx_blob FROM rule_sets r JOIN models m"
+                                ", r.r_blob, r.s_blob, r.arx_blob, r.lmn_blob FROM rule_sets r JOIN models m"
                                 " ON m.id = r.model_id WHERE m.name = ?1 AND r.version = ?2")));
     ScopedReset reset(*stmt);
     FMPC_RETURN_IF_ERROR(stmt->BindText(1, model));
@@ -342,7 +343,7 @@ absl::StatusOr<RuleSet> SqliteStore::GetRuleSet(std::string_view model, int64_t 
                                               "' has no rule-set version ", wanted));
     }
     return RuleSet{ReadInfo(*stmt, model), stmt->ColumnBlob(19), stmt->ColumnBlob(20),
-                   stmt->ColumnBlob(21)};
+                   stmt->ColumnBlob(21), stmt->ColumnBlob(22)};
   }();
   (void)conn->db.Exec("COMMIT", "rule set: end read");
   return out;

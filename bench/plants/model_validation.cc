@@ -1,12 +1,13 @@
-// The validation table of docs/MODEL.md: for each of the paper's plants, a model identified on
-// one APRBS run at the design disturbance and scored on fresh APRBS runs (another seed) at the
-// design and at an off-design disturbance — one-step, 10-step and free-run RMSE, worst output in
-// % of span — for the least-squares ARX, the raw rules R1, the paper's χ{S} (average), the
-// local-linear χ{S} (the server's default predictor) and the scheduled-linear χ{S}. Every model
-// comes out of the one pipeline (core/model) with the server's defaults: n = m = 3, τ joint, ε
-// 0.05, η 1e-4, nothing held out.
+// The validation table of docs/MODEL.md: for each of the paper's plants and the heater, a model
+// identified on one APRBS run at the design disturbance and scored on fresh APRBS runs (another
+// seed) at the design and at an off-design disturbance — one-step, 10-step and free-run RMSE,
+// worst output in % of span — for the least-squares ARX, the raw rules R1, the paper's χ{S}
+// (average), the local-linear χ{S} (the server's default predictor), the scheduled-linear χ{S}
+// and the local model network. Every model comes out of the one pipeline (core/model) with the
+// server's defaults: n = m = 3, τ joint, ε 0.05, η 1e-4, nothing held out.
 //
 //   fmpc_model_validation            prints the Markdown table to stdout, build times to stderr
+//   fmpc_model_validation --sweep    the local model network's options at fixed structure
 #include <time.h>
 
 #include <cstdio>
@@ -16,6 +17,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/str_format.h"
 #include "core/base/status_macros.h"
+#include "core/model/local_model_network.h"
 #include "core/model/model_pipeline.h"
 #include "core/model/validation.h"
 #include "plants/closed_loop.h"
@@ -36,6 +38,9 @@ struct PlantCase {
 // columns are the outputs (measured) then the inputs (held over each period).
 absl::StatusOr<AlignedSegment> Run(const PlantCase& p, double d, uint64_t seed) {
   FMPC_ASSIGN_OR_RETURN(Scenario s, FindScenario(p.scenario));
+  if (!s.excitation.has_value()) {
+    return absl::FailedPreconditionError(p.scenario + ": not an identification scenario");
+  }
   s.excitation->disturbance_values = {d};
   s.excitation->seed = seed;
   if (p.scenario == "ident_cstr") {  // the Fig. 7 identification design
@@ -85,6 +90,38 @@ std::string Pct(double v) {
   return absl::StrFormat("%.3g", v);
 }
 
+// The local model network's options swept on one plant: centres × anchor × ridge (fixed
+// structure), each fitted on the identification run and scored on the fresh runs at the design
+// and off it (columns: 1-step, 10-step, free run, then the same off design).
+absl::Status Sweep(const PlantCase& p) {
+  FMPC_ASSIGN_OR_RETURN(ModelDefinition d, Definition(p));
+  FMPC_ASSIGN_OR_RETURN(AlignedSegment ident, Run(p, p.design, 1));
+  FMPC_ASSIGN_OR_RETURN(AlignedSegment on, Run(p, p.design, 101));
+  FMPC_ASSIGN_OR_RETURN(AlignedSegment off, Run(p, p.off_design, 101));
+  for (int centers : {1, 4, 8, 16}) {
+    for (double anchor : {0.0, 0.3, 1.0}) {
+      for (double ridge : {1e-4, 1e-1}) {
+        LocalModelNetworkOptions o;
+        o.centers = centers;
+        o.anchor = anchor;
+        o.ridge = ridge;
+        o.choose_structure = false;
+        o.max_horizon = 100000;
+        FMPC_ASSIGN_OR_RETURN(LocalModelNetwork lmn,
+                              LocalModelNetwork::Fit(d.spec, {&ident, 1}, o));
+        const PredictorScore a = ScorePredictor(lmn, {&on, 1}, d.spec, d.validation);
+        const PredictorScore b = ScorePredictor(lmn, {&off, 1}, d.spec, d.validation);
+        std::printf("| %s | C %d λ %g ridge %g | %s | %s | %s | %s | %s | %s |\n",
+                    p.scenario.c_str(), centers, anchor, ridge, Pct(a.worst_pct.one_step).c_str(),
+                    Pct(a.worst_pct.horizon).c_str(), Pct(a.worst_pct.free_run).c_str(),
+                    Pct(b.worst_pct.one_step).c_str(), Pct(b.worst_pct.horizon).c_str(),
+                    Pct(b.worst_pct.free_run).c_str());
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
 absl::Status Table(const PlantCase& p) {
   FMPC_ASSIGN_OR_RETURN(ModelDefinition d, Definition(p));
   FMPC_ASSIGN_OR_RETURN(AlignedSegment ident, Run(p, p.design, 1));
@@ -99,13 +136,15 @@ absl::Status Table(const PlantCase& p) {
   const double c2 = CpuSeconds();
   std::fprintf(stderr, "%s: build %.3f s CPU with the 0.2 hold-out scored, %.3f s without\n",
                p.scenario.c_str(), c1 - c0, c2 - c1);
-  std::printf("| %s | R1: %lld rules, S: %lld | | | | |\n", p.scenario.c_str(),
-              static_cast<long long>(built.statistics.raw_rule_count),
-              static_cast<long long>(built.statistics.fractal_rule_count));
+  std::printf("| %s | R1: %lld rules, S: %lld, network: %d centres, λ %g | | | | |\n",
+              p.scenario.c_str(), static_cast<long long>(built.statistics.raw_rule_count),
+              static_cast<long long>(built.statistics.fractal_rule_count),
+              built.statistics.network_centers, built.statistics.network_anchor);
   for (double dist : {p.design, p.off_design}) {
     FMPC_ASSIGN_OR_RETURN(AlignedSegment fresh, Run(p, dist, 101));
     for (PredictorKind kind : {PredictorKind::kArx, PredictorKind::kRaw, PredictorKind::kAverage,
-                               PredictorKind::kLocalLinear, PredictorKind::kScheduledLinear}) {
+                               PredictorKind::kLocalLinear, PredictorKind::kScheduledLinear,
+                               PredictorKind::kLocalModelNetwork}) {
       ModelDefinition served = d;
       served.predictor = kind;
       // The server's default context for the scheduled fit.
@@ -124,16 +163,18 @@ absl::Status Table(const PlantCase& p) {
 }  // namespace
 }  // namespace fmpc
 
-int main() {
+int main(int argc, char** argv) {
+  const bool sweep = argc > 1 && std::string(argv[1]) == "--sweep";
   std::printf("| plant | validation run | predictor | 1-step %% | 10-step %% | free run %% |\n");
   std::printf("|---|---|---|---|---|---|\n");
   const std::vector<fmpc::PlantCase> cases = {
       {"ident_cstr", 1.0, 1.05, "A_i"},
       {"ident_jacketed_cstr", 1.0, 1.05, "C_Af"},
       {"ident_column", 0.3, 0.25, "x_F"},
+      {"ident_heater", 20.0, 25.0, "T_amb"},
   };
   for (const fmpc::PlantCase& p : cases) {
-    const absl::Status s = fmpc::Table(p);
+    const absl::Status s = sweep ? fmpc::Sweep(p) : fmpc::Table(p);
     if (!s.ok()) {
       std::fprintf(stderr, "%s: %s\n", p.scenario.c_str(), std::string(s.message()).c_str());
       return 1;

@@ -21,6 +21,8 @@ const char* PredictorKindName(PredictorKind kind) {
       return "arx";
     case PredictorKind::kScheduledLinear:
       return "scheduled_linear";
+    case PredictorKind::kLocalModelNetwork:
+      return "local_model_network";
   }
   return "unknown";
 }
@@ -34,6 +36,8 @@ absl::Status ModelDefinition::Validate() const {
   if (!s.ok()) return absl::InvalidArgumentError(absl::StrCat("reduction.", s.message()));
   s = chi.Validate();
   if (!s.ok()) return absl::InvalidArgumentError(absl::StrCat("chi.", s.message()));
+  s = lmn.Validate();
+  if (!s.ok()) return s;
   s = validation.Validate();
   if (!s.ok()) return absl::InvalidArgumentError(absl::StrCat("validation.", s.message()));
   if (max_horizon < 1 || max_horizon > kMaxPlanSteps) {

@@ -25,6 +25,7 @@
 #include "absl/status/status.h"
 #include "core/fractal/fractal_options.h"
 #include "core/fractal/fractal_predictor.h"
+#include "core/model/local_model_network.h"
 #include "core/model/validation.h"
 #include "core/rules/model_spec.h"
 
@@ -38,7 +39,8 @@ enum class PredictorKind : uint8_t {
   kHybrid = 3,       // R1 and χ{S} blended by R1's coverage
   kRaw = 4,          // R1 with fuzzy inference (eq. 8–9)
   kArx = 5,          // the least-squares ARX(n, m) with constant every build fits (arx.h)
-  kScheduledLinear = 6,  // χ{S}, the local-linear fit scheduled on the input-level context only
+  kScheduledLinear = 6,    // χ{S}, the local-linear fit scheduled on the input-level context only
+  kLocalModelNetwork = 7,  // the anchored local model network (local_model_network.h)
 };
 
 // Lower-case name for messages ("local_linear").
@@ -58,6 +60,9 @@ struct ModelDefinition {
   // (kLocalLinear, kContext, kHybrid; kScheduledLinear takes increment_noise too).
   ChiOptions chi;
   PredictorKind predictor = PredictorKind::kLocalLinear;
+  // The local model network every build fits beside S and the ARX (its max_horizon is
+  // max_horizon below).
+  LocalModelNetworkOptions lmn;
   // The hold-out a build fits without and scores on (validation.h).
   ValidationOptions validation;
   // Longest plan the served predictor accepts, steps, in [1, kMaxPlanSteps]: the one limit

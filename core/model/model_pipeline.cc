@@ -1,6 +1,7 @@
 #include "core/model/model_pipeline.h"
 
 #include <algorithm>
+#include <limits>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -127,11 +128,53 @@ int64_t Rows(const std::vector<AlignedSegment>& segments) {
   return rows;
 }
 
-// The ARX baseline, fitted on the same rows as the rules, into `out`.
-absl::Status BuildArx(const ModelSpec& spec, const std::vector<AlignedSegment>& fit,
-                      BuiltModel* out) {
-  FMPC_ASSIGN_OR_RETURN(LinearPredictor arx, FitArx(spec, fit));
+// The network's centres and anchor, chosen by an inner validation: each candidate is fitted on
+// the older 75 % of the fit rows and scored on the rest (the worse of its free-run and N0-step
+// errors, worst output, % of span, the measures the gate compares); the best is refitted on all
+// of them. One candidate is a single local model fully anchored — the ARX — so the choice is
+// never worse than the baseline on the inner hold-out.
+absl::StatusOr<LocalModelNetworkOptions> ChooseNetwork(const ModelDefinition& definition,
+                                                       const std::vector<AlignedSegment>& fit) {
+  LocalModelNetworkOptions given = definition.lmn;
+  given.max_horizon = definition.max_horizon;
+  if (!given.choose_structure) return given;
+  const HoldoutSplit inner = SplitHoldout(fit, kNetworkInnerHoldout, definition.lag() + 2);
+  if (inner.held_out.empty() || inner.fit.empty()) return given;
+  ValidationOptions scoring = definition.validation;
+  scoring.max_call_horizon = given.max_horizon;
+  LocalModelNetworkOptions best = given;
+  double best_score = std::numeric_limits<double>::infinity();
+  for (int centers : {1, 4, 8, 16}) {
+    for (double anchor : {0.3, 1.0}) {
+      LocalModelNetworkOptions candidate = given;
+      candidate.centers = centers;
+      candidate.anchor = anchor;
+      absl::StatusOr<LocalModelNetwork> net =
+          LocalModelNetwork::Fit(definition.spec, inner.fit, candidate);
+      if (!net.ok()) continue;
+      const PredictorScore score = ScorePredictor(*net, inner.held_out, definition.spec, scoring);
+      const double worst = std::max(score.worst_pct.free_run, score.worst_pct.horizon);
+      if (worst < best_score) {
+        best_score = worst;
+        best = candidate;
+      }
+    }
+  }
+  return best;
+}
+
+// The ARX baseline and the local model network, fitted on the same rows as the rules, into
+// `out`.
+absl::Status BuildLinearModels(const ModelDefinition& definition,
+                               const std::vector<AlignedSegment>& fit, BuiltModel* out) {
+  FMPC_ASSIGN_OR_RETURN(LinearPredictor arx, FitArx(definition.spec, fit));
   out->encodings.arx_blob = EncodeArx(arx);
+  FMPC_ASSIGN_OR_RETURN(LocalModelNetworkOptions options, ChooseNetwork(definition, fit));
+  FMPC_ASSIGN_OR_RETURN(LocalModelNetwork lmn,
+                        LocalModelNetwork::Fit(definition.spec, fit, options));
+  out->statistics.network_centers = lmn.centers();
+  out->statistics.network_anchor = options.anchor;
+  out->encodings.lmn_blob = lmn.Encode();
   return absl::OkStatus();
 }
 
@@ -237,7 +280,7 @@ absl::StatusOr<BuiltModel> BuildModelFromSegments(const ModelDefinition& definit
               absl::StrCat(out.statistics.fractal_rule_count, " representatives"))) {
     return Cancelled();
   }
-  FMPC_RETURN_IF_ERROR(BuildArx(spec, fit, &out));
+  FMPC_RETURN_IF_ERROR(BuildLinearModels(definition, fit, &out));
   if (!Report(progress, BuildPhase::kValidating, 0.0,
               absl::StrCat("scoring on ", Rows(split.held_out), " held-out rows"))) {
     return Cancelled();
@@ -286,6 +329,18 @@ absl::StatusOr<std::shared_ptr<const Predictor>> MakePredictor(const ModelDefini
     FMPC_ASSIGN_OR_RETURN(LinearPredictor arx, DecodeArx(encodings.arx_blob, definition.spec));
     return std::shared_ptr<const Predictor>(
         std::make_shared<const LinearPredictor>(std::move(arx)));
+  }
+  if (definition.predictor == PredictorKind::kLocalModelNetwork) {
+    if (encodings.lmn_blob.empty()) {
+      return absl::FailedPreconditionError(
+          "lmn: this rule-set version was stored without a local model network (rebuild the "
+          "model)");
+    }
+    FMPC_ASSIGN_OR_RETURN(
+        LocalModelNetwork lmn,
+        LocalModelNetwork::Decode(encodings.lmn_blob, definition.spec, definition.max_horizon));
+    return std::shared_ptr<const Predictor>(
+        std::make_shared<const LocalModelNetwork>(std::move(lmn)));
   }
   if (definition.predictor == PredictorKind::kRaw) {
     FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const RawRulePredictor> raw,

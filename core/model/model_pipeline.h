@@ -39,6 +39,9 @@ struct TagSamples {
   std::vector<Quality> quality;
 };
 
+// Share of the fit rows, the newest, that the choice of the network's structure is scored on.
+inline constexpr double kNetworkInnerHoldout = 0.25;
+
 // Phases of a build, in the order they run.
 enum class BuildPhase : uint8_t { kResampling = 0, kRules = 1, kFractal = 2, kValidating = 3 };
 
@@ -57,6 +60,8 @@ struct ModelStatistics {
   int64_t s_memory_bytes = 0;      // S in memory
   int64_t samples_used = 0;        // GOOD/UNCERTAIN samples read
   int64_t segments = 0;            // gap-free grid segments (before the hold-out is split off)
+  int network_centers = 0;         // local models of the fitted network
+  double network_anchor = 0.0;     // its anchor λ
 };
 
 // The encodings a model is served from, as stored with a rule-set version.
@@ -64,6 +69,7 @@ struct ModelEncodings {
   std::string r_blob;    // RawRuleSet::EncodeBlob (R1)
   std::string s_blob;    // EncodeFractalRuleSet (S)
   std::string arx_blob;  // EncodeArx (the ARX baseline); empty for versions built without one
+  std::string lmn_blob;  // LocalModelNetwork::Encode; empty for versions built without one
 };
 
 struct BuiltModel {

@@ -76,7 +76,14 @@ ALTER TABLE rule_sets ADD COLUMN arx_blob   BLOB NOT NULL DEFAULT x'';
 ALTER TABLE rule_sets ADD COLUMN validation BLOB NOT NULL DEFAULT x'';
 )sql";
 
-constexpr std::array<std::string_view, kSchemaVersion> kMigrations = {kStep1, kStep2, kStep3};
+// Step 4: the encoded local model network, the default predictor. Versions stored before it
+// have none and serve the other variants.
+constexpr std::string_view kStep4 = R"sql(
+ALTER TABLE rule_sets ADD COLUMN lmn_blob BLOB NOT NULL DEFAULT x'';
+)sql";
+
+constexpr std::array<std::string_view, kSchemaVersion> kMigrations = {kStep1, kStep2, kStep3,
+                                                                      kStep4};
 
 absl::Status CheckApplicationId(SqliteDb& db) {
   absl::StatusOr<int64_t> app_id = db.QueryInt64("PRAGMA application_id");

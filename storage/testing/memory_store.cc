@@ -190,6 +190,7 @@ absl::StatusOr<RuleSetInfo> MemoryStore::AddRuleSet(std::string_view model, cons
   stored.r_blob = set.r_blob;
   stored.s_blob = set.s_blob;
   stored.arx_blob = set.arx_blob;
+  stored.lmn_blob = set.lmn_blob;
   info.validation = set.validation;
   const int64_t version = info.version;
   m->rule_sets.emplace(version, stored);

@@ -138,5 +138,22 @@ TEST_F(Validation, ForceActivatesAnyway) {
   EXPECT_EQ(activation.validation().SerializeAsString(), refused->validation().SerializeAsString());
 }
 
+// The local model network through the service: built and stored with the version, served, and,
+// on the linear plant where the ARX is exact, as good as the ARX, so the gate lets it through
+// unforced.
+TEST_F(Validation, LocalModelNetworkIsBuiltServedAndGated) {
+  fmpc::v1::ModelSpec spec = testing::FirstOrderModel("lmn");
+  spec.set_predictor(fmpc::v1::PREDICTOR_VARIANT_LOCAL_MODEL_NETWORK);
+  ASSERT_TRUE(testing::CreateModel(*admin_, spec).ok());
+  absl::StatusOr<fmpc::v1::BuildStatistics> built = Rebuild("lmn", /*force=*/false);
+  ASSERT_TRUE(built.ok()) << built.status();
+  EXPECT_TRUE(built->activated()) << built->activation_note();
+  ASSERT_TRUE(built->validation().validated());
+  fmpc::v1::PredictResponse response;
+  ASSERT_TRUE(Predict("lmn", &response).ok());
+  ASSERT_EQ(response.predicted_outputs_size(), 1);
+  EXPECT_EQ(response.out_of_range_steps(), 0);
+}
+
 }  // namespace
 }  // namespace fmpc

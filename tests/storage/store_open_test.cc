@@ -80,8 +80,8 @@ TEST_F(StoreOpenTest, MigratesAVersionOneFileKeepingItsSamples) {
   EXPECT_TRUE((*store)->CreateModel("m", "spec", {}).ok());
 }
 
-// A file written before validation existed keeps its rule sets; they read back with no ARX and
-// no validation report.
+// A file written before validation existed keeps its rule sets; they read back with no ARX, no
+// local model network and no validation report.
 TEST_F(StoreOpenTest, MigratesAVersionTwoFileKeepingItsRuleSets) {
   {
     absl::StatusOr<std::unique_ptr<SqliteStore>> store = SqliteStore::Open(Options());
@@ -90,7 +90,8 @@ TEST_F(StoreOpenTest, MigratesAVersionTwoFileKeepingItsRuleSets) {
   {
     SqliteDb raw = Raw();
     // Back to the version-2 layout: the file as an older binary left it.
-    ASSERT_TRUE(raw.Exec("ALTER TABLE rule_sets DROP COLUMN arx_blob;"
+    ASSERT_TRUE(raw.Exec("ALTER TABLE rule_sets DROP COLUMN lmn_blob;"
+                         "ALTER TABLE rule_sets DROP COLUMN arx_blob;"
                          "ALTER TABLE rule_sets DROP COLUMN validation;"
                          "PRAGMA user_version = 2;"
                          "INSERT INTO models(id, name, spec, created_us, updated_us, active_version)"
@@ -108,6 +109,7 @@ TEST_F(StoreOpenTest, MigratesAVersionTwoFileKeepingItsRuleSets) {
   EXPECT_EQ(set->r_blob, "\x01\x02");
   EXPECT_EQ(set->s_blob, "\x03\x04");
   EXPECT_TRUE(set->arx_blob.empty());
+  EXPECT_TRUE(set->lmn_blob.empty());
   EXPECT_TRUE(set->info.validation.empty());
   EXPECT_EQ(set->info.stats.fractal_rule_count, 3);
   EXPECT_TRUE(set->info.active);

@@ -1,0 +1,87 @@
+#include "plants/heater.h"
+
+#include "plants/internal/parameter_table.h"
+
+namespace fmpc {
+
+namespace {
+
+const internal::ParameterTable<HeaterParams>& Table() {
+  static const auto* table = new internal::ParameterTable<HeaterParams>({
+      {"gain", &HeaterParams::gain, false},
+      {"tau", &HeaterParams::tau, true},
+      {"dead_time", &HeaterParams::dead_time, true},
+  });
+  return *table;
+}
+
+std::vector<Tag> HeaterStates() {
+  std::vector<Tag> states;
+  for (int i = 1; i <= HeaterModel::kTransportStages; ++i) {
+    states.push_back({"z" + std::to_string(i), "%", 0.0, 100.0});
+  }
+  states.push_back({"T", "degC", 0.0, 150.0});
+  return states;
+}
+
+}  // namespace
+
+HeaterModel::HeaterModel(const HeaterParams& params)
+    : params_(params),
+      states_(HeaterStates()),
+      inputs_({{"HIC-201.OP", "%", 0.0, 100.0}}),
+      outputs_({{"TI-201", "degC", 20.0, 100.0}}),
+      disturbances_({{"T_amb", "degC", 10.0, 30.0}}) {}
+
+Eigen::VectorXd HeaterModel::nominal_input() const { return Eigen::VectorXd::Constant(1, 50.0); }
+
+Eigen::VectorXd HeaterModel::nominal_disturbance() const {
+  return Eigen::VectorXd::Constant(1, 20.0);
+}
+
+InputConstraints HeaterModel::input_constraints() const {
+  InputConstraints c;
+  c.u_min = Eigen::VectorXd::Constant(1, 0.0);
+  c.u_max = Eigen::VectorXd::Constant(1, 100.0);
+  c.du_max = Eigen::VectorXd::Constant(1, 100.0);  // the valve's full stroke in one sample
+  return c;
+}
+
+absl::Status HeaterModel::Rhs(const double* x, const double* u, const double* d,
+                              double* xdot) const noexcept {
+  const double rate = kTransportStages / params_.dead_time;
+  xdot[0] = (u[0] - x[0]) * rate;
+  for (int i = 1; i < kTransportStages; ++i) xdot[i] = (x[i - 1] - x[i]) * rate;
+  const double t = x[kTransportStages];
+  xdot[kTransportStages] = (d[0] + params_.gain * x[kTransportStages - 1] - t) / params_.tau;
+  return absl::OkStatus();
+}
+
+void HeaterModel::Outputs(const double* x, const double* /*u*/, const double* /*d*/,
+                          double* y) const noexcept {
+  y[0] = x[kTransportStages];
+}
+
+Eigen::VectorXd HeaterModel::InitialGuess(const Eigen::VectorXd& u,
+                                          const Eigen::VectorXd& d) const {
+  Eigen::VectorXd x(kTransportStages + 1);
+  x.head(kTransportStages).setConstant(u[0]);
+  x[kTransportStages] = d[0] + params_.gain * u[0];
+  return x;
+}
+
+std::vector<std::string> HeaterModel::parameter_names() const { return Table().Names(); }
+
+absl::StatusOr<double> HeaterModel::parameter(std::string_view name) const {
+  return Table().Get(params_, name);
+}
+
+absl::Status HeaterModel::SetParameter(std::string_view name, double value) {
+  return Table().Set(params_, name, value);
+}
+
+std::unique_ptr<PlantModel> HeaterModel::Clone() const {
+  return std::make_unique<HeaterModel>(*this);
+}
+
+}  // namespace fmpc
