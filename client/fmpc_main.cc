@@ -118,6 +118,26 @@ void PrintModels(const std::vector<const fmpc::v1::Model*>& models) {
   t.Print(std::cout);
 }
 
+// How CreateModel chose the orders: each input's dead time, then every ARX tried.
+void PrintOrdersChoice(const fmpc::v1::OrdersChoice& c) {
+  std::vector<std::string> dead;
+  for (const auto& d : c.dead_times()) {
+    dead.push_back(absl::StrCat(d.tag(), " ", d.samples(), " samples"));
+  }
+  std::cout << "orders chosen from " << c.samples_read() << " samples (fit on " << c.fit_rows()
+            << " grid rows, scored on the newest " << c.holdout_rows()
+            << "); dead time: " << absl::StrJoin(dead, ", ") << "\n";
+  auto pct = [](double v) {
+    return std::isinf(v) ? std::string("diverged") : absl::StrFormat("%.3g", v);
+  };
+  Table t({"N", "M", absl::StrCat(c.horizon(), "-STEP_%"), "FREE_RUN_%"});
+  for (const auto& x : c.candidates()) {
+    t.AddRow({absl::StrCat(x.output_order()), absl::StrCat(x.input_order()),
+              pct(x.horizon_pct()), pct(x.free_run_pct())});
+  }
+  t.Print(std::cout);
+}
+
 // "0.0123 (1.2 %)": an RMSE in engineering units with its share of the span.
 std::string Rmse(double v, double pct) {
   if (std::isnan(v)) return "-";
@@ -235,14 +255,24 @@ int main(int argc, char** argv) {
   std::string spec_path, name, mode = "joint", predictor;
   std::vector<std::string> outputs, inputs;
   double ts = 0.0;
-  int n = 3, m = 3;
+  int n = 0, m = 0;
+  std::string orders;
   create->add_option("--spec", spec_path, "TOML (.toml) or JSON model spec (fmpc.v1.ModelSpec)");
   create->add_option("--name", name, "model name (overrides the file's)");
   create->add_option("--output", outputs, "output tag TAG:LO:HI[:UNIT] (repeatable)");
   create->add_option("--input", inputs, "input tag TAG:LO:HI[:UNIT] (repeatable)");
   create->add_option("--ts", ts, "sample period, seconds");
-  create->add_option("--n", n, "output order");
-  create->add_option("--m", m, "input order");
+  CLI::Option* n_flag = create->add_option("--n", n, "output order, with --m");
+  CLI::Option* m_flag = create->add_option("--m", m, "input order, with --n");
+  create
+      ->add_option("--orders", orders,
+                   "auto: the server chooses n, m from the tags' history (each input's dead time, "
+                   "then the best ARX); the default when neither --n, --m nor --spec gives them")
+      ->check(CLI::IsMember({"auto"}))
+      ->excludes(n_flag)
+      ->excludes(m_flag);
+  n_flag->needs(m_flag);
+  m_flag->needs(n_flag);
   create->add_option("--mode", mode, "similarity mode: joint or outputs")
       ->check(CLI::IsMember({"joint", "outputs"}));
   create->add_option("--predictor", predictor,
@@ -260,6 +290,10 @@ int main(int argc, char** argv) {
       spec.set_input_order(m);
       spec.mutable_fractal()->set_mode(mode == "outputs" ? fmpc::v1::SIMILARITY_MODE_OUTPUTS
                                                          : fmpc::v1::SIMILARITY_MODE_JOINT);
+    }
+    if (!orders.empty()) {
+      spec.set_output_order(0);
+      spec.set_input_order(0);
     }
     if (!name.empty()) spec.set_name(name);
     for (const auto& o : outputs) {
@@ -285,8 +319,10 @@ int main(int argc, char** argv) {
     fmpc::v1::Model response;
     auto context = cli.c().NewContext();
     return Finish<fmpc::v1::Model>(cli.c().models().CreateModel(context.get(), request, &response),
-                                   response, cli.json(),
-                                   [](const fmpc::v1::Model& r) { PrintModels({&r}); });
+                                   response, cli.json(), [](const fmpc::v1::Model& r) {
+                                     PrintModels({&r});
+                                     if (r.has_orders_choice()) PrintOrdersChoice(r.orders_choice());
+                                   });
   }));
   model->add_subcommand("list", "every model")->callback(run([&] {
     fmpc::v1::ListModelsResponse response;
@@ -308,8 +344,10 @@ int main(int argc, char** argv) {
     fmpc::v1::Model response;
     auto context = cli.c().NewContext();
     return Finish<fmpc::v1::Model>(cli.c().models().GetModel(context.get(), request, &response),
-                                   response, cli.json(),
-                                   [](const fmpc::v1::Model& r) { PrintModels({&r}); });
+                                   response, cli.json(), [](const fmpc::v1::Model& r) {
+                                     PrintModels({&r});
+                                     if (r.has_orders_choice()) PrintOrdersChoice(r.orders_choice());
+                                   });
   }));
   CLI::App* del = model->add_subcommand("delete", "delete a model and its rule sets");
   del->add_option("NAME", model_name)->required();

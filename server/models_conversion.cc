@@ -300,12 +300,20 @@ absl::Status ValidateModelSpec(const fmpc::v1::ModelSpec& spec) {
                    absl::StrCat("must be in [", kMinSamplePeriodS, ", ", kMaxDurationS,
                                 "] seconds, got ", spec.sample_period_s()));
   }
-  if (spec.output_order() < 1 || spec.output_order() > 20) {
-    return Invalid("spec.output_order",
-                   absl::StrCat("must be in [1, 20], got ", spec.output_order()));
-  }
-  if (spec.input_order() < 1 || spec.input_order() > 20) {
-    return Invalid("spec.input_order", absl::StrCat("must be in [1, 20], got ", spec.input_order()));
+  // Both 0: CreateModel chooses them from the history.
+  if (spec.output_order() != 0 || spec.input_order() != 0) {
+    if (spec.output_order() < 1 || spec.output_order() > 20) {
+      return Invalid("spec.output_order",
+                     absl::StrCat("must be in [1, 20] (or 0 with input_order 0: chosen from the "
+                                  "history), got ",
+                                  spec.output_order()));
+    }
+    if (spec.input_order() < 1 || spec.input_order() > 20) {
+      return Invalid("spec.input_order",
+                     absl::StrCat("must be in [1, 20] (or 0 with output_order 0: chosen from the "
+                                  "history), got ",
+                                  spec.input_order()));
+    }
   }
   FMPC_RETURN_IF_ERROR(CheckFractal(spec.fractal()));
   if (!fmpc::v1::PredictorVariant_IsValid(spec.predictor())) {

@@ -9,6 +9,7 @@
 #include "server/model_cache.h"
 #include "server/models_conversion.h"
 #include "server/rebuild_worker.h"
+#include "server/rule_set_builder.h"
 #include "server/unary_call.h"
 
 namespace fmpc {
@@ -44,14 +45,23 @@ grpc::ServerUnaryReactor* ModelsService::CreateModel(grpc::CallbackServerContext
         return ValidateModelSpec(request->spec());
       },
       [ctx, request, response]() -> absl::Status {
-        const fmpc::v1::ModelSpec spec = WithServerDefaults(request->spec());
+        fmpc::v1::ModelSpec spec = WithServerDefaults(request->spec());
+        fmpc::v1::OrdersChoice orders;
+        const bool choose_orders = spec.output_order() == 0 && spec.input_order() == 0;
+        if (choose_orders) {
+          FMPC_ASSIGN_OR_RETURN(orders, ChooseSpecOrders(*ctx, &spec));
+        }
         FMPC_ASSIGN_OR_RETURN(
             ModelRecord record,
             ctx->repository->CreateModel(spec.name(), spec.SerializeAsString(), ModelTagUnits(spec)));
         FMPC_RETURN_IF_ERROR(ctx->models->Reload(*ctx->repository, spec.name()));
-        spdlog::info("event=model_created model={} ny={} nu={} ts_s={}", spec.name(),
-                     spec.outputs_size(), spec.inputs_size(), spec.sample_period_s());
-        return ToProto(record, response);
+        spdlog::info("event=model_created model={} ny={} nu={} ts_s={} n={} m={}{}", spec.name(),
+                     spec.outputs_size(), spec.inputs_size(), spec.sample_period_s(),
+                     spec.output_order(), spec.input_order(),
+                     choose_orders ? " orders=chosen_from_history" : "");
+        FMPC_RETURN_IF_ERROR(ToProto(record, response));
+        if (choose_orders) *response->mutable_orders_choice() = std::move(orders);
+        return absl::OkStatus();
       });
 }
 

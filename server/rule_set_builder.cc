@@ -1,5 +1,6 @@
 #include "server/rule_set_builder.h"
 
+#include <algorithm>
 #include <chrono>
 #include <string>
 #include <utility>
@@ -193,6 +194,60 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
   stats.set_activation_note(decision.note);
   stats.set_build_seconds(seconds());
   return stats;
+}
+
+absl::StatusOr<fmpc::v1::OrdersChoice> ChooseSpecOrders(const ServiceContext& context,
+                                                        fmpc::v1::ModelSpec* spec) {
+  FMPC_ASSIGN_OR_RETURN(ModelDefinition definition, ToModelDefinition(*spec, context.max_horizon));
+  std::vector<std::string> tags = definition.spec.output_tags;
+  tags.insert(tags.end(), definition.spec.input_tags.begin(), definition.spec.input_tags.end());
+  std::vector<TagSamples> samples(tags.size());
+  int64_t read = 0;
+  for (std::size_t i = 0; i < tags.size(); ++i) {
+    SampleQuery query;
+    query.tags = {tags[i]};
+    query.limit = kOrdersSamplesPerTag;
+    query.order = SampleOrder::kDescending;
+    query.exclude_bad = true;
+    absl::StatusOr<std::vector<TagSeries>> series = context.samples->Query(query);
+    if (absl::IsNotFound(series.status()) || (series.ok() && series->front().points.empty())) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "spec.output_order: 0 chooses the orders from the history, but tag '", tags[i],
+          "' has no samples in the historian; ingest the plant's history first or give "
+          "output_order and input_order"));
+    }
+    FMPC_RETURN_IF_ERROR(series.status());
+    TagSeries& s = series->front();
+    std::reverse(s.points.begin(), s.points.end());
+    AppendPoints(s, &samples[i]);
+    read += static_cast<int64_t>(s.points.size());
+  }
+  absl::StatusOr<OrdersChoice> choice = ChooseOrdersFromHistory(definition, samples);
+  if (!choice.ok()) {
+    return absl::Status(choice.status().code(),
+                        absl::StrCat("spec.output_order: 0 chooses the orders from the history: ",
+                                     choice.status().message()));
+  }
+  spec->set_output_order(choice->output_order);
+  spec->set_input_order(choice->input_order);
+  fmpc::v1::OrdersChoice out;
+  for (std::size_t j = 0; j < choice->input_delay.size(); ++j) {
+    auto* d = out.add_dead_times();
+    d->set_tag(definition.spec.input_tags[j]);
+    d->set_samples(choice->input_delay[j]);
+  }
+  for (const OrdersCandidate& c : choice->candidates) {
+    auto* o = out.add_candidates();
+    o->set_output_order(c.output_order);
+    o->set_input_order(c.input_order);
+    o->set_horizon_pct(c.horizon_pct);
+    o->set_free_run_pct(c.free_run_pct);
+  }
+  out.set_horizon(OrdersOptions{}.horizon);
+  out.set_fit_rows(choice->fit_rows);
+  out.set_holdout_rows(choice->holdout_rows);
+  out.set_samples_read(read);
+  return out;
 }
 
 absl::StatusOr<std::shared_ptr<const Predictor>> MakeStoredPredictor(

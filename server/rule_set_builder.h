@@ -34,6 +34,17 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
 absl::StatusOr<std::shared_ptr<const Predictor>> MakeStoredPredictor(
     const ModelDefinition& definition, const RuleSet& rule_set);
 
+// Samples per tag the orders of a new model are chosen from: the newest this many (at 1 s, more
+// than a day; enough for any identification run and a bounded read).
+inline constexpr int64_t kOrdersSamplesPerTag = 200'000;
+
+// For a spec whose orders are both 0: chooses them from the newest kOrdersSamplesPerTag
+// GOOD/UNCERTAIN samples of its outputs and inputs (ChooseOrdersFromHistory), writes them into
+// `spec` and says how. FAILED_PRECONDITION naming the tag or the shortage when the historian
+// holds too little.
+absl::StatusOr<fmpc::v1::OrdersChoice> ChooseSpecOrders(const ServiceContext& context,
+                                                        fmpc::v1::ModelSpec* spec);
+
 // Appends a historian series' points to the pipeline's per-tag samples.
 void AppendPoints(const TagSeries& series, TagSamples* out);
 

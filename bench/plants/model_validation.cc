@@ -15,10 +15,12 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/base/status_macros.h"
 #include "core/model/local_model_network.h"
 #include "core/model/model_pipeline.h"
+#include "core/model/orders.h"
 #include "core/model/validation.h"
 #include "plants/closed_loop.h"
 #include "plants/plant_registry.h"
@@ -122,6 +124,27 @@ absl::Status Sweep(const PlantCase& p) {
   return absl::OkStatus();
 }
 
+// The orders ChooseOrders picks from the identification run (what a model created without
+// orders gets): each input's dead time, then every candidate ARX(n, m) with its held-out scores.
+absl::Status Orders(const PlantCase& p) {
+  FMPC_ASSIGN_OR_RETURN(ModelDefinition d, Definition(p));
+  FMPC_ASSIGN_OR_RETURN(AlignedSegment ident, Run(p, p.design, 1));
+  const double c0 = CpuSeconds();
+  FMPC_ASSIGN_OR_RETURN(OrdersChoice choice, ChooseOrders(d.spec, {&ident, 1}));
+  std::string delays;
+  for (size_t j = 0; j < choice.input_delay.size(); ++j) {
+    absl::StrAppend(&delays, j == 0 ? "" : ", ", d.spec.input_tags[j], " ", choice.input_delay[j]);
+  }
+  std::printf("| %s | dead time (samples): %s; chosen n %d, m %d; %.2f s CPU | | |\n",
+              p.scenario.c_str(), delays.c_str(), choice.output_order, choice.input_order,
+              CpuSeconds() - c0);
+  for (const OrdersCandidate& c : choice.candidates) {
+    std::printf("| | ARX(%d, %d) | %s | %s |\n", c.output_order, c.input_order,
+                Pct(c.horizon_pct).c_str(), Pct(c.free_run_pct).c_str());
+  }
+  return absl::OkStatus();
+}
+
 absl::Status Table(const PlantCase& p) {
   FMPC_ASSIGN_OR_RETURN(ModelDefinition d, Definition(p));
   FMPC_ASSIGN_OR_RETURN(AlignedSegment ident, Run(p, p.design, 1));
@@ -164,9 +187,13 @@ absl::Status Table(const PlantCase& p) {
 }  // namespace fmpc
 
 int main(int argc, char** argv) {
-  const bool sweep = argc > 1 && std::string(argv[1]) == "--sweep";
-  std::printf("| plant | validation run | predictor | 1-step %% | 10-step %% | free run %% |\n");
-  std::printf("|---|---|---|---|---|---|\n");
+  const std::string mode = argc > 1 ? argv[1] : "";
+  if (mode == "--orders") {
+    std::printf("| plant | candidate | 10-step %% | free run %% |\n|---|---|---|---|\n");
+  } else {
+    std::printf("| plant | validation run | predictor | 1-step %% | 10-step %% | free run %% |\n");
+    std::printf("|---|---|---|---|---|---|\n");
+  }
   const std::vector<fmpc::PlantCase> cases = {
       {"ident_cstr", 1.0, 1.05, "A_i"},
       {"ident_jacketed_cstr", 1.0, 1.05, "C_Af"},
@@ -174,7 +201,9 @@ int main(int argc, char** argv) {
       {"ident_heater", 20.0, 25.0, "T_amb"},
   };
   for (const fmpc::PlantCase& p : cases) {
-    const absl::Status s = sweep ? fmpc::Sweep(p) : fmpc::Table(p);
+    const absl::Status s = mode == "--sweep"    ? fmpc::Sweep(p)
+                           : mode == "--orders" ? fmpc::Orders(p)
+                                                : fmpc::Table(p);
     if (!s.ok()) {
       std::fprintf(stderr, "%s: %s\n", p.scenario.c_str(), std::string(s.message()).c_str());
       return 1;

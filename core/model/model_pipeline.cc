@@ -12,6 +12,7 @@
 #include "core/fractal/hybrid_predictor.h"
 #include "core/fractal/incremental_rules.h"
 #include "core/model/arx.h"
+#include "core/model/orders.h"
 #include "core/rules/raw_rule_predictor.h"
 #include "core/rules/raw_rule_set.h"
 #include "core/timeseries/scaling.h"
@@ -209,6 +210,22 @@ absl::Status ScoreHoldout(const ModelDefinition& definition, const HoldoutSplit&
 }
 
 }  // namespace
+
+absl::StatusOr<OrdersChoice> ChooseOrdersFromHistory(const ModelDefinition& definition,
+                                                     std::span<const TagSamples> samples,
+                                                     const OrdersOptions& options) {
+  if (static_cast<int>(samples.size()) != definition.ny() + definition.nu()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("samples: expected one entry per output and input tag (",
+                     definition.ny() + definition.nu(), "), got ", samples.size()));
+  }
+  // A segment must hold the longest window tried and a step.
+  const int64_t min_rows = options.max_delay + options.extra_input_lags + 3;
+  FMPC_ASSIGN_OR_RETURN(std::vector<AlignedSegment> segments,
+                        Align(definition, samples, min_rows, nullptr));
+  TrimTrailingHold(samples, min_rows, &segments);
+  return ChooseOrders(definition.spec, segments, options);
+}
 
 absl::StatusOr<BuiltModel> BuildModel(const ModelDefinition& definition,
                                       std::span<const TagSamples> samples,

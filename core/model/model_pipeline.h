@@ -5,6 +5,7 @@
 //   BuildModel              samples per tag → BuiltModel (encoded R1, S and ARX; statistics;
 //                           the validation on held-out data)
 //   BuildModelFromSegments  the same from segments already on the Ts grid
+//   ChooseOrdersFromHistory samples per tag → the orders a new model should have (orders.h)
 //   MakePredictor           BuiltModel encodings → the definition's predictor
 //   WindowAt                the newest samples per tag → the History at sample k
 //
@@ -26,6 +27,7 @@
 
 #include "absl/status/statusor.h"
 #include "core/model/model_definition.h"
+#include "core/model/orders.h"
 #include "core/model/validation.h"
 #include "core/nmpc/predictor.h"
 #include "core/timeseries/time_grid.h"
@@ -94,6 +96,13 @@ absl::StatusOr<BuiltModel> BuildModelFromSegments(const ModelDefinition& definit
                                                   std::vector<AlignedSegment> segments,
                                                   const BuildProgress& progress = {},
                                                   const Predictor* incumbent = nullptr);
+
+// The orders a model of the definition's tags, ranges and Ts should have (orders.h), from the
+// samples of its outputs then inputs (the definition's own orders are not used).
+// FAILED_PRECONDITION ("history: ...") when the samples are too few.
+absl::StatusOr<OrdersChoice> ChooseOrdersFromHistory(const ModelDefinition& definition,
+                                                     std::span<const TagSamples> samples,
+                                                     const OrdersOptions& options = {});
 
 // The definition's predictor from stored encodings (RAW uses R1, HYBRID R1 and S, ARX the ARX,
 // the others S). DATA_LOSS / INVALID_ARGUMENT from the decoders; FAILED_PRECONDITION for an ARX

@@ -7,6 +7,11 @@ fmpc_test(fmpc_server_api_test
   SOURCES api_test.cc historian_test.cc validation_test.cc safety_test.cc
   DEPS fmpc_server_lib fmpc_client)
 
+# Orders chosen from the history of a simulated plant (plants/ makes the data).
+fmpc_test(fmpc_server_orders_test
+  SOURCES orders_test.cc
+  DEPS fmpc_server_lib fmpc_client fmpc_plants)
+
 # fmpc-server as a child process (SIGTERM drain, exit codes).
 fmpc_test(fmpc_server_lifecycle_test
   SOURCES lifecycle_test.cc
