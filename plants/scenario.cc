@@ -129,6 +129,24 @@ std::vector<Scenario> AllScenarios() {
     s.excitation = Excitation{Vec({40.0}), 0.2, 3, 30, 24, 0, {20.0, 25.0}, 2000 * 10.0};
     all.push_back(s);
   }
+  {
+    // The heater in closed loop: from 50 degC (OP 37.5 %) to the set point 60 degC, then the
+    // ambient rises 20 -> 25 degC; 2 % noise on TI-201 as in its identification run.
+    Scenario s;
+    s.name = "heater_setpoint";
+    s.description = "heater: set point 50 -> 60 degC at t = 0, T_amb 20 -> 25 degC at 1500 s";
+    s.plant = "heater";
+    s.duration = 3000.0;
+    s.sample_period = 10.0;
+    s.noise_percent = 2.0;
+    s.seed = 25;
+    s.initial_input = Vec({37.5});
+    s.setpoint_steps = {{0.0, 0, 60.0}};
+    s.disturbance_steps = {{1500.0, 0, 25.0}};
+    s.controlled_outputs = {0};
+    s.manipulated_inputs = {0};
+    all.push_back(s);
+  }
   for (Scenario& s : all) {
     if (s.excitation.has_value() && s.duration == 0.0) {
       s.duration = s.excitation->segment_duration;

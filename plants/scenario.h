@@ -17,6 +17,8 @@
 //   fig12  column SISO, x_F 0.3 → 0.25, 400 min
 //   fig13  column SISO, x_F 0.3 → 0.2, then set point 0.998 → 0.9975 at t = 150 min, 400 min
 //   fig14  column MIMO (x_D ↔ L, x_B ↔ V), x_F 0.3 → 0.2, 2 % noise, 400 min
+//   heater_setpoint  heater (a user's own plant), set point 50 → 60 °C at t = 0, T_amb 20 → 25 °C
+//          at 1500 s, 2 % noise, 3000 s
 // Column scenarios start at Table 1's product specification, x_D = 0.998 and x_B = 0.001 (which
 // with F x_F = D x_D + B x_B gives Table 1's D = 13 495 gmol/min): reflux and boil-up are
 // trimmed to it, see Scenario::trims.
