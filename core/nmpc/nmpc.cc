@@ -100,10 +100,59 @@ Nmpc::~Nmpc() = default;
 
 void Nmpc::Reset() {
   last_plan_.reset();
+  observed_.reset();
   plan_age_ = 0;
   past_.clear();
   applied_.clear();
   last_bias_.resize(0, 0);
+}
+
+namespace {
+
+// Whether `now` is `prev` advanced by exactly one sample.
+bool Continues(const History& prev, const History& now) {
+  const Eigen::Index n = now.y.cols() - 1;
+  const Eigen::Index m = now.u.cols();
+  return prev.y.cols() == now.y.cols() && prev.u.cols() == m &&
+         SameMatrix(prev.y.rightCols(n), now.y.leftCols(n)) &&
+         (m == 0 || SameMatrix(prev.u.rightCols(m - 1), now.u.leftCols(m - 1)));
+}
+
+}  // namespace
+
+Eigen::MatrixXd Nmpc::Observe(const Eigen::VectorXd& u_prev, NmpcRequest* request,
+                              std::string* note) {
+  const int ny = predictor_->ny();
+  const History measured = request->history;
+  const Eigen::VectorXd y_k = measured.y.col(measured.y.cols() - 1);
+  bool advanced = false;
+  if (observed_.has_value() && Continues(*observed_, measured)) {
+    History estimate{estimated_y_, observed_->u};
+    Eigen::MatrixXd one;
+    const absl::Status st =
+        predictor_->Predict(estimate, u_prev, &one, nullptr, nullptr);
+    if (st.ok() && one.rows() == ny && one.cols() == 1 && one.allFinite()) {
+      const Eigen::VectorXd e = y_k - one.col(0) - disturbance_;
+      Eigen::MatrixXd y(ny, measured.y.cols());
+      y.leftCols(y.cols() - 1) = estimated_y_.rightCols(y.cols() - 1);
+      y.col(y.cols() - 1) = one.col(0) + options_.observer.state * e;
+      estimated_y_ = std::move(y);
+      disturbance_ += options_.observer.disturbance * e;
+      advanced = true;
+    } else {
+      *note = absl::StrCat("observer: one-step prediction failed (", st.message(),
+                           "); estimate restarted from the measurements");
+    }
+  } else if (observed_.has_value()) {
+    *note = "observer: history does not continue the previous call's; estimate restarted";
+  }
+  if (!advanced) {
+    estimated_y_ = measured.y;
+    disturbance_ = Eigen::VectorXd::Zero(ny);
+  }
+  observed_ = measured;
+  request->history.y = estimated_y_;
+  return disturbance_.replicate(1, options_.horizon);
 }
 
 Eigen::MatrixXd Nmpc::ComputeBias(const NmpcRequest& request, const Eigen::VectorXd& u_prev,
@@ -112,16 +161,13 @@ Eigen::MatrixXd Nmpc::ComputeBias(const NmpcRequest& request, const Eigen::Vecto
   const int nu = predictor_->nu();
   const int n0 = options_.horizon;
   const Eigen::MatrixXd zero = Eigen::MatrixXd::Zero(ny, n0);
-  if (options_.disturbance == DisturbanceModel::kNone || past_.empty()) return zero;
-  const History& prev = past_.front();
+  if (options_.disturbance == DisturbanceModel::kNone ||
+      options_.disturbance == DisturbanceModel::kObserver || past_.empty()) {
+    return zero;
+  }
   const History& now = request.history;
   // The new window must be the previous one advanced by exactly one sample.
-  const Eigen::Index n = now.y.cols() - 1;
-  const Eigen::Index m = now.u.cols();
-  const bool contiguous = prev.y.cols() == now.y.cols() && prev.u.cols() == m &&
-                          SameMatrix(prev.y.rightCols(n), now.y.leftCols(n)) &&
-                          (m == 0 || SameMatrix(prev.u.rightCols(m - 1), now.u.leftCols(m - 1)));
-  if (!contiguous) {
+  if (!Continues(past_.front(), now)) {
     *note = "bias: history does not continue the previous call's; bias reset to 0";
     past_.clear();
     applied_.clear();
@@ -235,7 +281,7 @@ void Nmpc::FallBack(const NmpcRequest& request, const Eigen::VectorXd& u_prev,
   }
 }
 
-absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& request) {
+absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& measured) {
   const Clock::time_point start = Clock::now();
   const int ny = predictor_->ny();
   const int nu = predictor_->nu();
@@ -243,10 +289,14 @@ absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& request) {
 
   // Validates the request (sizes, finiteness) and fixes u_{k−1} before any state changes.
   FMPC_ASSIGN_OR_RETURN(MoveProblem probe,
-                        MoveProblem::Create(*predictor_, options_, request, Eigen::MatrixXd()));
+                        MoveProblem::Create(*predictor_, options_, measured, Eigen::MatrixXd()));
   const Eigen::VectorXd u_prev = probe.last_input();
   std::string bias_note;
-  result.bias = ComputeBias(request, u_prev, &bias_note);
+  // With the observer the problem is posed on the estimated window; otherwise on the measured.
+  NmpcRequest request = measured;
+  result.bias = options_.disturbance == DisturbanceModel::kObserver
+                    ? Observe(u_prev, &request, &bias_note)
+                    : ComputeBias(request, u_prev, &bias_note);
 
   const auto budget = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(options_.time_budget_s));
@@ -325,7 +375,8 @@ absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& request) {
     }
   }
 
-  if (options_.disturbance != DisturbanceModel::kNone) {
+  if (options_.disturbance == DisturbanceModel::kBias ||
+      options_.disturbance == DisturbanceModel::kStepBias) {
     past_.push_front(request.history);
     while (static_cast<int>(past_.size()) > options_.horizon) past_.pop_back();
     while (static_cast<int>(applied_.size()) > options_.horizon) applied_.pop_back();

@@ -19,7 +19,8 @@
 // when u_{k−1} itself is outside the bounds by more than one rate step, u_k moves toward them
 // at full rate (see "Reachability" in problem.h).
 //
-// State kept between calls (one Nmpc per control loop): the last plan (warm start, rung 3) and,
+// State kept between calls (one Nmpc per control loop): the last plan (warm start, rung 3), for
+// DisturbanceModel::kObserver the estimated output window and disturbance, and,
 // for DisturbanceModel::kBias / kStepBias, the past histories (up to N0) and the inputs applied
 // after them, from which ŷ_{k|k−i} is recomputed with the inputs actually applied (so an
 // operator override does not corrupt the bias). If the new history does not continue the
@@ -111,6 +112,9 @@ class Nmpc {
 
   Eigen::MatrixXd ComputeBias(const NmpcRequest& request, const Eigen::VectorXd& u_prev,
                               std::string* note);
+  // DisturbanceModel::kObserver: advances the estimate with the new measurements, replaces the
+  // request's output window by the estimated one and returns d over the horizon (ny × N0).
+  Eigen::MatrixXd Observe(const Eigen::VectorXd& u_prev, NmpcRequest* request, std::string* note);
   // Fills a result from a solved (rung 1 or 2) point; false if the plan cannot be evaluated.
   bool AcceptSolution(const MoveProblem& problem, const Eigen::VectorXd& x, Rung rung,
                       NmpcResult* result);
@@ -132,6 +136,10 @@ class Nmpc {
   std::deque<History> past_;
   std::deque<Eigen::VectorXd> applied_;
   Eigen::MatrixXd last_bias_;
+  // For the observer: the last measured history, its estimated output window and d.
+  std::optional<History> observed_;
+  Eigen::MatrixXd estimated_y_;
+  Eigen::VectorXd disturbance_;
 };
 
 }  // namespace fmpc

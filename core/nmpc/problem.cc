@@ -90,6 +90,12 @@ absl::Status NmpcOptions::Validate(int ny, int nu) const {
   if (nu < 1) return absl::InvalidArgumentError(absl::StrCat("nu: must be >= 1, got ", nu));
   FMPC_RETURN_IF_ERROR(CheckIntRange("horizon", horizon, 1, kMaxHorizon));
   FMPC_RETURN_IF_ERROR(CheckIntRange("control_horizon", control_horizon, 1, horizon));
+  if (!(observer.state >= 0.0 && observer.state <= 1.0 && observer.disturbance > 0.0 &&
+        observer.disturbance <= 1.0 && observer.state + observer.disturbance <= 1.0)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "observer: state gain in [0, 1], disturbance gain in (0, 1], sum <= 1; got state ",
+        observer.state, ", disturbance ", observer.disturbance));
+  }
   FMPC_RETURN_IF_ERROR(CheckSize("output_weight", output_weight, ny, "ny"));
   FMPC_RETURN_IF_ERROR(CheckNonNegative("output_weight", output_weight));
   FMPC_RETURN_IF_ERROR(CheckSize("move_weight", move_weight, nu, "nu"));

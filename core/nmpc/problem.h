@@ -61,6 +61,26 @@ enum class DisturbanceModel {
   // leave no offset. Costs up to N0 extra predictions per call; steps beyond the stored past
   // use the longest b available.
   kStepBias,
+  // Offset-free estimation before prediction (an output-disturbance observer in the manner of
+  // Muske & Badgwell 2002): the predictor runs on its own estimate of the output window, not on
+  // the raw measurements, and a disturbance estimate d is added to every predicted step. Each
+  // call, with e = ȳ_k − ŷ_{k|k−1} − d_{k−1} (ŷ_{k|k−1} predicted from the previous estimated
+  // window and the input applied):
+  //   ŷ_k = ŷ_{k|k−1} + L_x e        (ObserverGains::state)
+  //   d_k = d_{k−1} + L_d e          (ObserverGains::disturbance)
+  // Measurement noise reaches the prediction only through these gains, and at a steady state
+  // e → 0, so a constant disturbance or model error leaves no offset. A history that does not
+  // continue the previous call's restarts the estimate from the measurements with d = 0.
+  kObserver,
+};
+
+// Gains of DisturbanceModel::kObserver: state in [0, 1], disturbance in (0, 1], their sum ≤ 1.
+// The defaults are measured (docs/CONTROL.md): a small state gain keeps the model's own window
+// nearly a parallel simulation, so noise barely enters it, and the disturbance estimate absorbs
+// the rest with a time constant of about ten samples.
+struct ObserverGains {
+  double state = 0.05;
+  double disturbance = 0.1;
 };
 
 // Soft output limits (one slack per limited output, shared by all steps of the horizon).
@@ -109,6 +129,7 @@ struct NmpcOptions {
   Eigen::VectorXd du_max;         // nu, > 0 or +inf, per sample; empty → unlimited
   SoftOutputLimits soft_limits;
   DisturbanceModel disturbance = DisturbanceModel::kNone;
+  ObserverGains observer;  // for kObserver
 
   // Full solve (rung 1).
   HessianApproximation hessian = HessianApproximation::kGaussNewton;

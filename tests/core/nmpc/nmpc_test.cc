@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <random>
 #include <vector>
 
 #include "core/nmpc/linear_predictor.h"
@@ -366,6 +367,89 @@ TEST(Nmpc, BiasRestartsWhenTheHistoryIsNotContiguous) {
   ASSERT_TRUE(r.ok());
   EXPECT_TRUE(r->bias.isZero());
   EXPECT_THAT(r->fallback_reason, ::testing::HasSubstr("does not continue"));
+}
+
+// The plant's outputs as a DCS would measure them: the newest y plus Gaussian noise, kept in a
+// window of its own so that consecutive calls' windows continue each other.
+class NoisyWindow {
+ public:
+  NoisyWindow(const SimulatedPlant& plant, double sigma, unsigned seed)
+      : rng_(seed), noise_(0.0, sigma), y_(plant.history().y) {}
+  History Measure(const SimulatedPlant& plant) {
+    const Eigen::Index c = y_.cols();
+    if (c > 1) {
+      const Eigen::MatrixXd tail = y_.rightCols(c - 1);
+      y_.leftCols(c - 1) = tail;
+    }
+    Eigen::VectorXd y = plant.y();
+    for (Eigen::Index r = 0; r < y.size(); ++r) y[r] += noise_(rng_);
+    y_.col(c - 1) = y;
+    return History{y_, plant.history().u};
+  }
+
+ private:
+  std::mt19937 rng_;
+  std::normal_distribution<double> noise_;
+  Eigen::MatrixXd y_;
+};
+
+TEST(Nmpc, ObserverLeavesNoOffset) {
+  const LinearPredictor model = TwoByTwoArx();
+  const LinearPredictor plant_model = TwoByTwoArx(Eigen::Vector2d(0.05, -0.04));
+  const Eigen::Vector2d ys(0.5, 0.3);
+  NmpcOptions options;
+  options.horizon = 10;
+  options.control_horizon = 3;
+  options.move_weight = Eigen::Vector2d(0.01, 0.01);
+  options.disturbance = DisturbanceModel::kObserver;
+  auto nmpc = Nmpc::Create(&model, options);
+  ASSERT_TRUE(nmpc.ok());
+  SimulatedPlant plant(&plant_model, Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero());
+  for (int k = 0; k < 150; ++k) {
+    NmpcRequest request;
+    request.history = plant.history();
+    request.setpoint = ys;
+    absl::StatusOr<NmpcResult> result = (*nmpc)->OptimizeMove(request);
+    ASSERT_TRUE(result.ok());
+    EXPECT_THAT(result->fallback_reason, ::testing::Not(::testing::HasSubstr("observer")));
+    plant.Apply(result->move, Eigen::Vector2d::Zero());
+  }
+  EXPECT_LT((plant.y() - ys).cwiseAbs().maxCoeff(), 1e-4);
+}
+
+TEST(Nmpc, ObserverKeepsMeasurementNoiseOutOfTheMoves) {
+  const LinearPredictor model = SisoArx();
+  const Eigen::VectorXd ys = Eigen::VectorXd::Constant(1, 1.0);
+  double travel[2] = {0.0, 0.0};
+  double iae[2] = {0.0, 0.0};
+  const DisturbanceModel models[2] = {DisturbanceModel::kNone, DisturbanceModel::kObserver};
+  for (int d = 0; d < 2; ++d) {
+    NmpcOptions options;
+    options.horizon = 10;
+    options.control_horizon = 3;
+    options.move_weight = Eigen::VectorXd::Constant(1, 0.01);
+    options.disturbance = models[d];
+    auto nmpc = Nmpc::Create(&model, options);
+    ASSERT_TRUE(nmpc.ok());
+    SimulatedPlant plant(&model, ys, Eigen::VectorXd::Constant(1, 0.5));
+    NoisyWindow measured(plant, 0.05, 3);
+    Eigen::VectorXd u_prev = plant.last_input();
+    for (int k = 0; k < 200; ++k) {
+      NmpcRequest request;
+      request.history = measured.Measure(plant);
+      request.setpoint = ys;
+      absl::StatusOr<NmpcResult> result = (*nmpc)->OptimizeMove(request);
+      ASSERT_TRUE(result.ok());
+      travel[d] += (result->move - u_prev).cwiseAbs().sum();
+      u_prev = result->move;
+      plant.Apply(result->move, Eigen::VectorXd::Zero(1));
+      iae[d] += (plant.y() - ys).cwiseAbs().sum();
+    }
+  }
+  // The same plant at its set point: every move answers noise. The observer halves them at
+  // least, and the true output stays closer to the set point.
+  EXPECT_LT(travel[1], 0.5 * travel[0]);
+  EXPECT_LT(iae[1], iae[0]);
 }
 
 TEST(Nmpc, ManyCallsOnOneControllerKeepConverging) {
