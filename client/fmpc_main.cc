@@ -162,6 +162,7 @@ void PrintValidation(const fmpc::v1::ValidationReport& v) {
   }
   std::cout << "validation: " << v.fit_rows() << " rows fitted, " << v.holdout_rows()
             << " held out from " << Time(v.holdout_from_us()) << "\n";
+  if (!v.note().empty()) std::cout << v.note() << "\n";
   Table t({"PREDICTOR", "OUTPUT", "1-STEP", absl::StrCat(v.horizon(), "-STEP"), "FREE RUN"});
   AddScoreRows("new version", v.model(), &t);
   AddScoreRows("ARX", v.arx(), &t);
@@ -276,8 +277,9 @@ int main(int argc, char** argv) {
   create->add_option("--mode", mode, "similarity mode: joint or outputs")
       ->check(CLI::IsMember({"joint", "outputs"}));
   create->add_option("--predictor", predictor,
-                     "local_linear (default), average, context, scheduled_linear, hybrid, raw, arx, "
-                     "local_model_network");
+                     "auto (default: the best of local_model_network, local_linear and arx on "
+                     "each rebuild's hold-out), local_linear, average, context, scheduled_linear, "
+                     "hybrid, raw, arx, local_model_network");
   create->callback(run([&]() -> absl::Status {
     fmpc::v1::CreateModelRequest request;
     fmpc::v1::ModelSpec& spec = *request.mutable_spec();

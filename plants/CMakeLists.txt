@@ -6,6 +6,7 @@ fmpc_library(fmpc_plants
     column.cc
     cstr.cc
     heater.cc
+    identification.cc
     internal/methanol_water.cc
     jacketed_cstr.cc
     nmpc_controller.cc
@@ -17,7 +18,7 @@ fmpc_library(fmpc_plants
     scenario.cc
     steady_state.cc
     sundials_handles.cc
-  DEPS fmpc_base fmpc_pid fmpc_nmpc
+  DEPS fmpc_base fmpc_pid fmpc_nmpc fmpc_timeseries fmpc_rules
   SYSTEM_DEPS SUNDIALS::cvodes_shared SUNDIALS::nvecserial_shared
               SUNDIALS::sunlinsoldense_shared SUNDIALS::sunlinsolband_shared
               SUNDIALS::sunmatrixdense_shared SUNDIALS::sunmatrixband_shared)

@@ -297,6 +297,8 @@ absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec
   }
   out.disturbance = o.disturbance_handling() == fmpc::v1::DISTURBANCE_HANDLING_BIAS
                         ? DisturbanceModel::kBias
+                    : o.disturbance_handling() == fmpc::v1::DISTURBANCE_HANDLING_OBSERVER
+                        ? DisturbanceModel::kObserver
                         : DisturbanceModel::kNone;
   if (o.max_iterations() > 0) out.max_iterations = o.max_iterations();
   out.time_budget_s =

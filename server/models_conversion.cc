@@ -111,6 +111,7 @@ absl::Status CheckOptionsApply(const fmpc::v1::ModelSpec& spec) {
   const bool context =
       p == fmpc::v1::PREDICTOR_VARIANT_CONTEXT || p == fmpc::v1::PREDICTOR_VARIANT_SCHEDULED_LINEAR;
   const bool local_fit = p == fmpc::v1::PREDICTOR_VARIANT_UNSPECIFIED ||
+                         p == fmpc::v1::PREDICTOR_VARIANT_AUTO ||
                          p == fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR ||
                          p == fmpc::v1::PREDICTOR_VARIANT_CONTEXT ||
                          p == fmpc::v1::PREDICTOR_VARIANT_HYBRID;
@@ -122,9 +123,11 @@ absl::Status CheckOptionsApply(const fmpc::v1::ModelSpec& spec) {
   if (!context && f.context_filter() != 0.0) {
     return refuse("context_filter", "CONTEXT and SCHEDULED_LINEAR");
   }
-  if (!local_fit && f.neighbors() != 0) return refuse("neighbors", "LOCAL_LINEAR, CONTEXT and HYBRID");
+  if (!local_fit && f.neighbors() != 0) {
+    return refuse("neighbors", "LOCAL_LINEAR, CONTEXT, HYBRID and AUTO");
+  }
   if (!local_fit && p != fmpc::v1::PREDICTOR_VARIANT_SCHEDULED_LINEAR && f.increment_noise() != 0.0) {
-    return refuse("increment_noise", "LOCAL_LINEAR, CONTEXT, HYBRID and SCHEDULED_LINEAR");
+    return refuse("increment_noise", "LOCAL_LINEAR, CONTEXT, HYBRID, SCHEDULED_LINEAR and AUTO");
   }
   return absl::OkStatus();
 }
@@ -341,7 +344,7 @@ fmpc::v1::ModelSpec WithServerDefaults(fmpc::v1::ModelSpec spec) {
   if (f->soft_min_temperature() == 0.0) f->set_soft_min_temperature(kDefaultSoftMinTemperature);
   if (f->max_hold_s() == 0.0) f->set_max_hold_s(3.0 * spec.sample_period_s());
   if (spec.predictor() == fmpc::v1::PREDICTOR_VARIANT_UNSPECIFIED) {
-    spec.set_predictor(fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR);
+    spec.set_predictor(fmpc::v1::PREDICTOR_VARIANT_AUTO);
   }
   if (spec.t_norm() == fmpc::v1::TNORM_UNSPECIFIED) spec.set_t_norm(fmpc::v1::TNORM_MIN);
   if (!spec.validation().has_holdout_fraction()) {
@@ -351,7 +354,7 @@ fmpc::v1::ModelSpec WithServerDefaults(fmpc::v1::ModelSpec spec) {
   if (n->prediction_horizon() == 0) n->set_prediction_horizon(kDefaultPredictionHorizon);
   if (n->control_horizon() == 0) n->set_control_horizon(n->prediction_horizon());
   if (n->disturbance_handling() == fmpc::v1::DISTURBANCE_HANDLING_UNSPECIFIED) {
-    n->set_disturbance_handling(fmpc::v1::DISTURBANCE_HANDLING_NONE);
+    n->set_disturbance_handling(fmpc::v1::DISTURBANCE_HANDLING_OBSERVER);
   }
   return spec;
 }
@@ -395,6 +398,8 @@ fmpc::ModelSpec ToRuleSpec(const v1::ModelSpec& spec) {
   return core;
 }
 
+}  // namespace
+
 PredictorKind PredictorKindFromProto(fmpc::v1::PredictorVariant variant) {
   switch (variant) {
     case fmpc::v1::PREDICTOR_VARIANT_AVERAGE:
@@ -411,14 +416,39 @@ PredictorKind PredictorKindFromProto(fmpc::v1::PredictorVariant variant) {
       return PredictorKind::kScheduledLinear;
     case fmpc::v1::PREDICTOR_VARIANT_LOCAL_MODEL_NETWORK:
       return PredictorKind::kLocalModelNetwork;
+    case fmpc::v1::PREDICTOR_VARIANT_AUTO:
+      return PredictorKind::kAuto;
     default:
       return PredictorKind::kLocalLinear;
   }
 }
 
+fmpc::v1::PredictorVariant ToProtoVariant(PredictorKind kind) {
+  switch (kind) {
+    case PredictorKind::kAverage:
+      return fmpc::v1::PREDICTOR_VARIANT_AVERAGE;
+    case PredictorKind::kLocalLinear:
+      return fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR;
+    case PredictorKind::kContext:
+      return fmpc::v1::PREDICTOR_VARIANT_CONTEXT;
+    case PredictorKind::kHybrid:
+      return fmpc::v1::PREDICTOR_VARIANT_HYBRID;
+    case PredictorKind::kRaw:
+      return fmpc::v1::PREDICTOR_VARIANT_RAW;
+    case PredictorKind::kArx:
+      return fmpc::v1::PREDICTOR_VARIANT_ARX;
+    case PredictorKind::kScheduledLinear:
+      return fmpc::v1::PREDICTOR_VARIANT_SCHEDULED_LINEAR;
+    case PredictorKind::kLocalModelNetwork:
+      return fmpc::v1::PREDICTOR_VARIANT_LOCAL_MODEL_NETWORK;
+    case PredictorKind::kAuto:
+      return fmpc::v1::PREDICTOR_VARIANT_AUTO;
+  }
+  return fmpc::v1::PREDICTOR_VARIANT_UNSPECIFIED;
+}
+
 constexpr double kDefaultContextBand = 0.1;
 
-}  // namespace
 
 SimilarityMode SimilarityModeFromProto(int mode) {
   return mode == fmpc::v1::SIMILARITY_MODE_OUTPUTS ? SimilarityMode::kOutputs

@@ -87,6 +87,9 @@ absl::StatusOr<ModelDefinition> ToModelDefinition(const fmpc::v1::ModelSpec& spe
 
 // τ's similarity mode for a wire value (UNSPECIFIED and unknown values: JOINT, the default).
 SimilarityMode SimilarityModeFromProto(int mode);
+// Predictor variant ↔ core kind (UNSPECIFIED and unknown values read as LOCAL_LINEAR).
+PredictorKind PredictorKindFromProto(fmpc::v1::PredictorVariant variant);
+fmpc::v1::PredictorVariant ToProtoVariant(PredictorKind kind);
 
 // All tags of a model: outputs, then inputs, then disturbances (model order).
 std::vector<std::string> ModelTags(const fmpc::v1::ModelSpec& spec);

@@ -158,6 +158,7 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
   const GateVerdict verdict = JudgeActivation(built.validation, spec.validation().gate_margin());
   fmpc::v1::ValidationReport validation;
   ToProto(built.validation, verdict, definition, &validation);
+  validation.set_served_predictor(ToProtoVariant(ServedKind(definition, built.encodings)));
   if (has_active) validation.set_active_version(active->rule_set_version);
   if (sink.Cancelled()) return absl::CancelledError("rebuild: cancelled by the client");
 
@@ -252,9 +253,17 @@ absl::StatusOr<fmpc::v1::OrdersChoice> ChooseSpecOrders(const ServiceContext& co
 
 absl::StatusOr<std::shared_ptr<const Predictor>> MakeStoredPredictor(
     const ModelDefinition& definition, const RuleSet& rule_set) {
-  return MakePredictor(definition,
-                       ModelEncodings{rule_set.r_blob, rule_set.s_blob, rule_set.arx_blob,
-                                      rule_set.lmn_blob});
+  ModelEncodings encodings{rule_set.r_blob, rule_set.s_blob, rule_set.arx_blob,
+                           rule_set.lmn_blob};
+  // An AUTO model is served by the kind its rebuild chose, kept in the version's validation.
+  fmpc::v1::ValidationReport validation;
+  if (definition.predictor == PredictorKind::kAuto && !rule_set.info.validation.empty() &&
+      validation.ParseFromString(rule_set.info.validation) &&
+      validation.served_predictor() != fmpc::v1::PREDICTOR_VARIANT_AUTO &&
+      validation.served_predictor() != fmpc::v1::PREDICTOR_VARIANT_UNSPECIFIED) {
+    encodings.served = PredictorKindFromProto(validation.served_predictor());
+  }
+  return MakePredictor(definition, encodings);
 }
 
 }  // namespace fmpc

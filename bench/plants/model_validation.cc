@@ -23,6 +23,7 @@
 #include "core/model/orders.h"
 #include "core/model/validation.h"
 #include "plants/closed_loop.h"
+#include "plants/identification.h"
 #include "plants/plant_registry.h"
 #include "plants/scenario.h"
 
@@ -36,45 +37,23 @@ struct PlantCase {
   const char* disturbance = "";
 };
 
-// One APRBS run at disturbance `d` with excitation seed `seed`, as a grid segment whose
-// columns are the outputs (measured) then the inputs (held over each period).
+// One APRBS run at disturbance `d` with excitation seed `seed` (for the CSTR, the Fig. 7
+// identification design).
 absl::StatusOr<AlignedSegment> Run(const PlantCase& p, double d, uint64_t seed) {
   FMPC_ASSIGN_OR_RETURN(Scenario s, FindScenario(p.scenario));
-  if (!s.excitation.has_value()) {
-    return absl::FailedPreconditionError(p.scenario + ": not an identification scenario");
-  }
-  s.excitation->disturbance_values = {d};
-  s.excitation->seed = seed;
-  if (p.scenario == "ident_cstr") {  // the Fig. 7 identification design
+  if (p.scenario == "ident_cstr" && s.excitation.has_value()) {
     s.initial_input = Eigen::VectorXd::Constant(1, 420.0);
     s.excitation->amplitude = Eigen::VectorXd::Constant(1, 15.0);
     s.excitation->segment_duration = 4000 * s.sample_period;
     s.duration = s.excitation->segment_duration;
   }
-  FMPC_ASSIGN_OR_RETURN(std::vector<Trajectory> runs, RunIdentification(s));
-  const Trajectory& tr = runs.front();
-  AlignedSegment seg;
-  seg.ts_us = static_cast<int64_t>(s.sample_period * 1e6);
-  seg.values.resize(tr.y_measured.cols(), tr.y_measured.rows() + tr.u.rows());
-  seg.values << tr.y_measured.transpose(), tr.u.transpose();
-  return seg;
+  return IdentificationSegment(std::move(s), d, seed);
 }
 
 absl::StatusOr<ModelDefinition> Definition(const PlantCase& p) {
   FMPC_ASSIGN_OR_RETURN(Scenario s, FindScenario(p.scenario));
-  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> plant, MakePlantModel(s.plant));
   ModelDefinition d;
-  for (const Tag& t : plant->outputs()) {
-    d.spec.output_tags.push_back(t.name);
-    d.spec.output_ranges.push_back({t.lo, t.hi});
-  }
-  for (const Tag& t : plant->inputs()) {
-    d.spec.input_tags.push_back(t.name);
-    d.spec.input_ranges.push_back({t.lo, t.hi});
-  }
-  d.spec.ts_us = static_cast<int64_t>(s.sample_period * 1e6);
-  d.spec.output_order = 3;
-  d.spec.input_order = 3;
+  FMPC_ASSIGN_OR_RETURN(d.spec, PlantModelSpec(s, 3, 3));
   d.max_hold_us = 3 * d.spec.ts_us;
   d.validation.holdout_fraction = 0.0;
   return d;
@@ -152,8 +131,9 @@ absl::Status Table(const PlantCase& p) {
   // fit on 80 %, the ARX, three predictors scored) against none, CPU time of this thread.
   ModelDefinition held = d;
   held.validation.holdout_fraction = 0.2;
+  held.predictor = PredictorKind::kAuto;
   const double c0 = CpuSeconds();
-  FMPC_RETURN_IF_ERROR(BuildModelFromSegments(held, {ident}).status());
+  FMPC_ASSIGN_OR_RETURN(BuiltModel auto_built, BuildModelFromSegments(held, {ident}));
   const double c1 = CpuSeconds();
   FMPC_ASSIGN_OR_RETURN(BuiltModel built, BuildModelFromSegments(d, {ident}));
   const double c2 = CpuSeconds();
@@ -179,6 +159,13 @@ absl::Status Table(const PlantCase& p) {
                   PredictorKindName(kind), Pct(s.worst_pct.one_step).c_str(),
                   Pct(s.worst_pct.horizon).c_str(), Pct(s.worst_pct.free_run).c_str());
     }
+    // The server's default: the kind the build's own hold-out chose, fitted on 80 % of the run.
+    FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const Predictor> chosen,
+                          MakePredictor(held, auto_built.encodings));
+    const PredictorScore s = ScorePredictor(*chosen, {&fresh, 1}, d.spec, d.validation);
+    std::printf("| | %s = %g | auto (%s) | %s | %s | %s |\n", p.disturbance, dist,
+                PredictorKindName(auto_built.encodings.served), Pct(s.worst_pct.one_step).c_str(),
+                Pct(s.worst_pct.horizon).c_str(), Pct(s.worst_pct.free_run).c_str());
   }
   return absl::OkStatus();
 }

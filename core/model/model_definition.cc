@@ -23,6 +23,8 @@ const char* PredictorKindName(PredictorKind kind) {
       return "scheduled_linear";
     case PredictorKind::kLocalModelNetwork:
       return "local_model_network";
+    case PredictorKind::kAuto:
+      return "auto";
   }
   return "unknown";
 }

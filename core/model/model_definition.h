@@ -41,6 +41,9 @@ enum class PredictorKind : uint8_t {
   kArx = 5,          // the least-squares ARX(n, m) with constant every build fits (arx.h)
   kScheduledLinear = 6,    // χ{S}, the local-linear fit scheduled on the input-level context only
   kLocalModelNetwork = 7,  // the anchored local model network (local_model_network.h)
+  // Whichever of kLocalModelNetwork, kLocalLinear and kArx predicts the build's held-out part
+  // best (model_pipeline.h); the kind chosen is stored with the version (ModelEncodings::served).
+  kAuto = 8,
 };
 
 // Lower-case name for messages ("local_linear").

@@ -1,10 +1,12 @@
 #include "core/model/model_pipeline.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "core/base/status_macros.h"
 #include "core/fractal/fractal_dimension.h"
 #include "core/fractal/fractal_reducer.h"
@@ -179,6 +181,42 @@ absl::Status BuildLinearModels(const ModelDefinition& definition,
   return absl::OkStatus();
 }
 
+// kAuto: scores every candidate on the held-out segments and serves the best (the worse of its
+// free-run and N0-step errors, worst output); the report's model score is the chosen one's and
+// its note lists them all.
+absl::Status ChooseServed(const ModelDefinition& definition, const HoldoutSplit& split,
+                          const ValidationOptions& options, BuiltModel* out) {
+  std::vector<PredictorScore> scores;
+  std::vector<double> worst;
+  std::string listed;
+  for (PredictorKind kind : kAutoCandidates) {
+    ModelDefinition candidate = definition;
+    candidate.predictor = kind;
+    FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const Predictor> p,
+                          MakePredictor(candidate, out->encodings));
+    scores.push_back(ScorePredictor(*p, split.held_out, definition.spec, options));
+    worst.push_back(std::max(scores.back().worst_pct.free_run, scores.back().worst_pct.horizon));
+    absl::StrAppend(&listed, listed.empty() ? "" : ", ", PredictorKindName(kind), " ",
+                    std::isinf(worst.back()) ? std::string("diverged")
+                                             : absl::StrFormat("%.3g %%", worst.back()));
+  }
+  // The ARX (the last candidate) serves unless another beats it by kAutoMargin: one hold-out
+  // is a small sample, and a richer model that is only a little better on it is as likely to be
+  // worse on the next run.
+  size_t pick = scores.size() - 1;
+  for (size_t i = 0; i + 1 < scores.size(); ++i) {
+    if (worst[i] < (1.0 - kAutoMargin) * worst.back() && worst[i] + kGateFloorPct < worst[pick]) {
+      pick = i;
+    }
+  }
+  out->encodings.served = kAutoCandidates[pick];
+  out->validation.model = scores[pick];
+  out->validation.note = absl::StrCat("auto: serves ", PredictorKindName(out->encodings.served),
+                                      " (worse of free run and N0-step, worst output: ",
+                                      listed, ")");
+  return absl::OkStatus();
+}
+
 // Scores the new predictor, the ARX and the incumbent on the held-out segments.
 absl::Status ScoreHoldout(const ModelDefinition& definition, const HoldoutSplit& split,
                           const Predictor* incumbent, BuiltModel* out) {
@@ -187,6 +225,9 @@ absl::Status ScoreHoldout(const ModelDefinition& definition, const HoldoutSplit&
   report.holdout_rows = Rows(split.held_out);
   report.horizon = definition.validation.horizon;
   if (split.held_out.empty()) {
+    if (definition.predictor == PredictorKind::kAuto) {
+      out->encodings.served = PredictorKind::kLocalModelNetwork;
+    }
     report.note = definition.validation.holdout_fraction == 0.0
                       ? "not validated: holdout_fraction is 0"
                       : "not validated: too little data to hold a window out";
@@ -196,10 +237,14 @@ absl::Status ScoreHoldout(const ModelDefinition& definition, const HoldoutSplit&
   ValidationOptions options = definition.validation;
   options.max_call_horizon = std::min(options.max_call_horizon, definition.max_horizon);
   const ModelSpec& spec = definition.spec;
-  FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const Predictor> model,
-                        MakePredictor(definition, out->encodings));
+  if (definition.predictor == PredictorKind::kAuto) {
+    FMPC_RETURN_IF_ERROR(ChooseServed(definition, split, options, out));
+  } else {
+    FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const Predictor> model,
+                          MakePredictor(definition, out->encodings));
+    report.model = ScorePredictor(*model, split.held_out, spec, options);
+  }
   FMPC_ASSIGN_OR_RETURN(LinearPredictor arx, DecodeArx(out->encodings.arx_blob, spec));
-  report.model = ScorePredictor(*model, split.held_out, spec, options);
   report.arx = ScorePredictor(arx, split.held_out, spec, options);
   if (incumbent != nullptr) {
     report.has_active = true;
@@ -336,8 +381,21 @@ absl::StatusOr<std::shared_ptr<const RawRulePredictor>> DecodeRaw(std::string_vi
 
 }  // namespace
 
+PredictorKind ServedKind(const ModelDefinition& definition, const ModelEncodings& encodings) {
+  if (definition.predictor != PredictorKind::kAuto) return definition.predictor;
+  if (encodings.served != PredictorKind::kAuto) return encodings.served;
+  return encodings.lmn_blob.empty() ? PredictorKind::kLocalLinear
+                                    : PredictorKind::kLocalModelNetwork;
+}
+
 absl::StatusOr<std::shared_ptr<const Predictor>> MakePredictor(const ModelDefinition& definition,
                                                                const ModelEncodings& encodings) {
+  const PredictorKind kind = ServedKind(definition, encodings);
+  if (kind != definition.predictor) {
+    ModelDefinition served = definition;
+    served.predictor = kind;
+    return MakePredictor(served, encodings);
+  }
   if (definition.predictor == PredictorKind::kArx) {
     if (encodings.arx_blob.empty()) {
       return absl::FailedPreconditionError(

@@ -72,7 +72,21 @@ struct ModelEncodings {
   std::string s_blob;    // EncodeFractalRuleSet (S)
   std::string arx_blob;  // EncodeArx (the ARX baseline); empty for versions built without one
   std::string lmn_blob;  // LocalModelNetwork::Encode; empty for versions built without one
+  // For a kAuto definition, the kind the build chose to serve (kAuto when unknown: a version
+  // stored without the choice is served by the network when it has one, else by χ{S}).
+  PredictorKind served = PredictorKind::kAuto;
 };
+
+// The candidates of kAuto: the smooth level-anchored network, the paper's χ{S} (local linear)
+// and the ARX baseline, last. The ARX serves unless another candidate's score on the hold-out is
+// below (1 − kAutoMargin) × the ARX's; then the best of those (ties to the earlier).
+inline constexpr PredictorKind kAutoCandidates[] = {
+    PredictorKind::kLocalModelNetwork, PredictorKind::kLocalLinear, PredictorKind::kArx};
+inline constexpr double kAutoMargin = 0.1;
+
+// The kind that serves `definition` from `encodings`: the definition's, or for kAuto the one the
+// build chose.
+PredictorKind ServedKind(const ModelDefinition& definition, const ModelEncodings& encodings);
 
 struct BuiltModel {
   ModelEncodings encodings;
@@ -81,7 +95,8 @@ struct BuiltModel {
 };
 
 // Resample → hold out the newest part → R1, R2, τ and the ARX on the rest → score the new
-// predictor, the ARX and `incumbent` (may be null: the version being replaced) on the held-out
+// predictor (for kAuto: every candidate, keeping the one whose worse of free-run and N0-step
+// error, worst output, is least; the network when nothing is held out), the ARX and `incumbent` (may be null: the version being replaced) on the held-out
 // part → encode. `samples` holds one entry per model tag, outputs then inputs.
 // FAILED_PRECONDITION when the data give no rule ("history: ..."); CANCELLED when `progress`
 // returns false.

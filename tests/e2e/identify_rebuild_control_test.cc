@@ -27,8 +27,7 @@ using testing::kOperatorToken;
 using ::testing::HasSubstr;
 
 std::string Cli(testing::TestServer& server, const std::string& args) {
-  return absl::StrCat(FMPC_CLI_BINARY, " --server 127.0.0.1:", server.server()->port(), " --token ",
-                      kAdminToken, " ", args);
+  return testing::CliCommand(server.server()->port(), kAdminToken, args);
 }
 
 // Every sample of `tag` in [from_us, to_us), oldest first.

@@ -28,6 +28,12 @@ inline CommandResult RunCommand(const std::string& command) {
   return r;
 }
 
+// The command line of the `fmpc` CLI (FMPC_CLI_BINARY) against a server on loopback `port`.
+inline std::string CliCommand(int port, const std::string& token, const std::string& args) {
+  return std::string(FMPC_CLI_BINARY) + " --server 127.0.0.1:" + std::to_string(port) +
+         " --token " + token + " " + args;
+}
+
 }  // namespace fmpc::testing
 
 #endif  // FMPC_TESTS_E2E_RUN_COMMAND_H_

@@ -1,6 +1,9 @@
 fmpc_test(fmpc_plants_test
   SOURCES closed_loop_test.cc plant_models_test.cc
   DEPS fmpc_plants)
+fmpc_test(fmpc_plants_model_test
+  SOURCES free_run_test.cc
+  DEPS fmpc_plants fmpc_model)
 fmpc_test(fmpc_plants_nmpc_test
   SOURCES physical_model_predictor_test.cc closed_loop_nmpc_test.cc
   DEPS fmpc_plants fmpc_rules fmpc_fractal)

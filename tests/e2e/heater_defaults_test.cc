@@ -1,0 +1,143 @@
+// A plant of the user's own, tried as a new user would: the FOPDT heater (gain 0.8 degC per %,
+// time constant 120 s, dead time 30 s, Ts 10 s, 2 % measurement noise) identified from a
+// random-step run, its model created from tags, ranges and Ts only with the `fmpc` CLI and
+// rebuilt with every server default. Its predictions stay inside the range or are flagged, its
+// moves respect the default rate limit, and in closed loop it controls at least as well as a
+// PI tuned on the scenario.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "absl/strings/str_cat.h"
+#include "fmpc/v1/control.pb.h"
+#include "fmpc/v1/historian.pb.h"
+#include "fmpc/v1/models.pb.h"
+#include "plants/dcs/dcs_session.h"
+#include "tests/e2e/run_command.h"
+#include "tests/server/test_server.h"
+
+namespace fmpc {
+namespace {
+
+using ::testing::HasSubstr;
+using testing::kAdminToken;
+using testing::kHistorianToken;
+using testing::kOperatorToken;
+
+constexpr double kLo = 20.0, kHi = 100.0;  // TI-201, degC
+constexpr double kOpSpan = 100.0;          // HIC-201.OP, %
+
+std::string Cli(testing::TestServer& server, const std::string& args) {
+  return testing::CliCommand(server.server()->port(), kAdminToken, args);
+}
+
+TEST(Safety, HeaterDefaultsAreSafe) {
+  testing::TempDir dir;
+  testing::TestServer server(testing::TestConfig(dir.path(), /*with_tokens=*/true));
+  ASSERT_NE(server.server(), nullptr);
+  std::unique_ptr<Connection> historian = server.Connect(kHistorianToken);
+  std::unique_ptr<Connection> op = server.Connect(kOperatorToken);
+  std::unique_ptr<Connection> admin = server.Connect(kAdminToken);
+
+  IdentifyOptions id;
+  id.plant = "heater";
+  absl::StatusOr<IdentifySummary> ident = IdentifyToHistorian(*historian, id);
+  ASSERT_TRUE(ident.ok()) << ident.status();
+
+  // The model from what a user knows of the heater, nothing else.
+  testing::CommandResult created =
+      testing::RunCommand(Cli(server,
+                              "model create --name heater --output TI-201:20:100:degC "
+                              "--input HIC-201.OP:0:100:% --ts 10"));
+  ASSERT_EQ(created.exit_code, 0) << created.output;
+  EXPECT_THAT(created.output, HasSubstr("orders chosen from"));
+  std::printf("%s", created.output.c_str());
+  testing::CommandResult rebuilt = testing::RunCommand(Cli(server, "rules rebuild heater"));
+  ASSERT_EQ(rebuilt.exit_code, 0) << rebuilt.output;
+  EXPECT_THAT(rebuilt.output, HasSubstr("gate: passed"));
+  std::printf("%s", rebuilt.output.c_str());
+
+  // 1. OP = 70 % for 30 samples from the newest window: inside the range, or flagged.
+  {
+    fmpc::v1::PredictRequest request;
+    request.set_model("heater");
+    request.set_horizon(30);
+    fmpc::v1::TagValues* u = request.add_planned_inputs();
+    u->set_tag("HIC-201.OP");
+    u->add_values(70.0);
+    fmpc::v1::PredictResponse response;
+    auto context = op->NewContext();
+    const grpc::Status s = op->control().Predict(context.get(), request, &response);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    ASSERT_EQ(response.predicted_outputs_size(), 1);
+    bool outside = false;
+    for (double y : response.predicted_outputs(0).values()) {
+      outside = outside || !std::isfinite(y) || y < kLo - 8.0 || y > kHi + 8.0;
+    }
+    if (outside) {
+      EXPECT_TRUE(response.extrapolated());
+      EXPECT_GT(response.out_of_range_steps(), 0);
+    }
+    // The heater settles at 20 + 0.8 · 70 = 76 degC; after 30 samples (2.5 time constants past
+    // the dead time) it is most of the way there.
+    const double last = response.predicted_outputs(0).values(29);
+    EXPECT_GT(last, 60.0);
+    EXPECT_LT(last, 85.0);
+  }
+
+  // 2. One move to 60 degC: within the default rate limit of 10 % of the input span.
+  {
+    fmpc::v1::OptimizeMoveRequest request;
+    request.set_model("heater");
+    fmpc::v1::TagValue* sp = request.add_set_points();
+    sp->set_tag("TI-201");
+    sp->set_value(60.0);
+    fmpc::v1::OptimizeMoveResponse response;
+    auto context = op->NewContext();
+    const grpc::Status s = op->control().OptimizeMove(context.get(), request, &response);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    ASSERT_EQ(response.move_size(), 1);
+    ASSERT_EQ(response.plan_size(), 1);
+    // u_{k−1}: the newest OP in the historian, the window's last input.
+    fmpc::v1::QueryRequest query;
+    query.add_tags("HIC-201.OP");
+    query.set_order(fmpc::v1::QUERY_ORDER_DESCENDING);
+    query.set_limit(1);
+    fmpc::v1::QueryResponse newest;
+    auto qc = admin->NewContext();
+    ASSERT_TRUE(admin->historian().Query(qc.get(), query, &newest).ok());
+    ASSERT_EQ(newest.series(0).points_size(), 1);
+    const double u_prev = newest.series(0).points(0).value();
+    EXPECT_LE(std::abs(response.move(0).value() - u_prev), 0.1 * kOpSpan + 1e-9);
+    EXPECT_GE(response.move(0).value(), 0.0);
+    EXPECT_LE(response.move(0).value(), kOpSpan);
+  }
+
+  // 3. In closed loop: set point 50 -> 60 degC, then the ambient 20 -> 25 degC.
+  DcsRunOptions run;
+  run.plant = "heater";
+  run.scenario = "heater_setpoint";
+  run.controller = "nmpc";
+  run.model = "heater";
+  absl::StatusOr<DcsRunSummary> nmpc = RunThroughServer(*historian, *op, run);
+  ASSERT_TRUE(nmpc.ok()) << nmpc.status();
+  std::printf("%s\n", SummaryLine(*nmpc).c_str());
+  DcsRunOptions pi = run;
+  pi.controller = "pi";
+  pi.tune = "iae";
+  absl::StatusOr<DcsRunSummary> baseline = RunThroughServer(*historian, *op, pi);
+  ASSERT_TRUE(baseline.ok()) << baseline.status();
+  std::printf("%s\n", SummaryLine(*baseline).c_str());
+  const double nmpc_iae = nmpc->result.outputs[0].iae;
+  const double pi_iae = baseline->result.outputs[0].iae;
+  std::printf(
+      "heater_setpoint through fmpc-server, defaults: IAE NMPC %.1f, tuned PI %.1f degC s\n",
+      nmpc_iae, pi_iae);
+  EXPECT_LE(nmpc_iae, pi_iae);
+}
+
+}  // namespace
+}  // namespace fmpc
