@@ -340,7 +340,6 @@ fmpc::v1::ModelSpec WithServerDefaults(fmpc::v1::ModelSpec spec) {
   auto* f = spec.mutable_fractal();
   if (f->mode() == fmpc::v1::SIMILARITY_MODE_UNSPECIFIED) f->set_mode(fmpc::v1::SIMILARITY_MODE_JOINT);
   if (f->epsilon() == 0.0) f->set_epsilon(kDefaultEpsilon);
-  if (f->eta() == 0.0) f->set_eta(kDefaultEta);
   if (f->soft_min_temperature() == 0.0) f->set_soft_min_temperature(kDefaultSoftMinTemperature);
   if (f->max_hold_s() == 0.0) f->set_max_hold_s(3.0 * spec.sample_period_s());
   if (spec.predictor() == fmpc::v1::PREDICTOR_VARIANT_UNSPECIFIED) {
@@ -464,7 +463,9 @@ absl::StatusOr<ModelDefinition> ToModelDefinition(const fmpc::v1::ModelSpec& spe
   d.max_hold_us = ToMicros(f.max_hold_s() > 0.0 ? f.max_hold_s() : 3.0 * spec.sample_period_s());
   d.reduction.mode = SimilarityModeFromProto(f.mode());
   d.reduction.epsilon = f.epsilon();
-  d.reduction.eta = f.eta();
+  // η 0: the noise floor comes from the data (at least kDefaultEta).
+  d.reduction.eta = f.eta() > 0.0 ? f.eta() : kDefaultEta;
+  d.eta_from_noise = f.eta() == 0.0;
   d.reduction.positive_scale_only = f.positive_scale_only();
   if (f.quantization() > 0.0) d.reduction.control_quantum = f.quantization();
   // The input-level context acts in χ only: banding τ by it as well keeps more representatives

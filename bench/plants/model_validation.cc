@@ -55,6 +55,7 @@ absl::StatusOr<ModelDefinition> Definition(const PlantCase& p) {
   ModelDefinition d;
   FMPC_ASSIGN_OR_RETURN(d.spec, PlantModelSpec(s, 3, 3));
   d.max_hold_us = 3 * d.spec.ts_us;
+  d.eta_from_noise = true;  // the server's default η
   d.validation.holdout_fraction = 0.0;
   return d;
 }

@@ -57,6 +57,10 @@ struct ModelDefinition {
   int64_t max_hold_us = 0;
   // τ{R2}.
   FractalOptions reduction;
+  // When true, a build raises reduction.eta to the norm that 90 % of increment vectors made of
+  // the measurement noise estimated on the fit rows (noise.h) stay below: differences the noise
+  // alone makes are not told apart, so a noisy run is reduced instead of kept whole.
+  bool eta_from_noise = false;
   // χ{S}. `chi.variant` is derived from `predictor` by MakePredictor. A context kernel
   // (`chi.context_width` > 0) belongs to kContext (which needs one) and kScheduledLinear; the
   // local fit's options (`chi.neighbors`, `chi.increment_noise`) to the predictors that fit

@@ -14,6 +14,7 @@
 #include "core/fractal/hybrid_predictor.h"
 #include "core/fractal/incremental_rules.h"
 #include "core/model/arx.h"
+#include "core/model/noise.h"
 #include "core/model/orders.h"
 #include "core/rules/raw_rule_predictor.h"
 #include "core/rules/raw_rule_set.h"
@@ -104,6 +105,29 @@ absl::Status BuildRaw(const ModelSpec& spec, const std::vector<AlignedSegment>& 
   out->statistics.r_memory_bytes = static_cast<int64_t>(raw->MemoryBytes());
   out->encodings.r_blob = raw->EncodeBlob();
   return absl::OkStatus();
+}
+
+// For ModelDefinition::eta_from_noise: raises `definition`'s η to the norm that 90 % of
+// increment vectors h made of noise alone stay below — h holds n·ny output increments, each of
+// noise √2 σ̂ (σ̂ the largest output's, noise.h), so ‖h‖/(√2 σ̂) is χ-distributed with n·ny degrees
+// of freedom (its 90th percentile by the Wilson–Hilferty approximation). Returns what it did,
+// for the build's note ("" when off).
+std::string NoiseFloor(const std::vector<AlignedSegment>& fit, ModelDefinition* definition) {
+  if (!definition->eta_from_noise) return "";
+  const std::vector<double> sigma = EstimateOutputNoise(definition->spec, fit);
+  size_t worst = 0;
+  for (size_t r = 1; r < sigma.size(); ++r) {
+    if (sigma[r] > sigma[worst]) worst = r;
+  }
+  const double dof = std::max(1, definition->spec.output_order * definition->spec.ny());
+  constexpr double kZ90 = 1.2816;  // standard normal 90th percentile
+  const double c = 2.0 / (9.0 * dof);
+  const double chi90 = std::sqrt(dof * std::pow(1.0 - c + kZ90 * std::sqrt(c), 3.0));
+  const double eta =
+      std::max(definition->reduction.eta, std::sqrt(2.0) * sigma[worst] * chi90);
+  definition->reduction.eta = eta;
+  return absl::StrFormat("measurement noise %.3g %% of span (%s), eta %.3g", 100.0 * sigma[worst],
+                         definition->spec.output_tags[worst], eta);
 }
 
 // S = τ{R2} into `out`.
@@ -337,7 +361,9 @@ absl::StatusOr<BuiltModel> BuildModelFromSegments(const ModelDefinition& definit
     return Cancelled();
   }
   if (!Report(progress, BuildPhase::kFractal, 0.0, "tau")) return Cancelled();
-  FMPC_RETURN_IF_ERROR(BuildFractal(definition, *r2, &out));
+  ModelDefinition reducing = definition;
+  const std::string noise_note = NoiseFloor(fit, &reducing);
+  FMPC_RETURN_IF_ERROR(BuildFractal(reducing, *r2, &out));
   if (!Report(progress, BuildPhase::kFractal, 1.0,
               absl::StrCat(out.statistics.fractal_rule_count, " representatives"))) {
     return Cancelled();
@@ -348,6 +374,9 @@ absl::StatusOr<BuiltModel> BuildModelFromSegments(const ModelDefinition& definit
     return Cancelled();
   }
   FMPC_RETURN_IF_ERROR(ScoreHoldout(definition, split, incumbent, &out));
+  if (!noise_note.empty()) {
+    absl::StrAppend(&out.validation.note, out.validation.note.empty() ? "" : "; ", noise_note);
+  }
   if (!Report(progress, BuildPhase::kValidating, 1.0, "scored")) return Cancelled();
   return out;
 }
