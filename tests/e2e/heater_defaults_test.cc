@@ -16,46 +16,36 @@
 #include "fmpc/v1/historian.pb.h"
 #include "fmpc/v1/models.pb.h"
 #include "plants/dcs/dcs_session.h"
-#include "tests/e2e/run_command.h"
-#include "tests/server/test_server.h"
+#include "tests/e2e/e2e_server.h"
 
 namespace fmpc {
 namespace {
 
 using ::testing::HasSubstr;
-using testing::kAdminToken;
-using testing::kHistorianToken;
-using testing::kOperatorToken;
 
 constexpr double kLo = 20.0, kHi = 100.0;  // TI-201, degC
 constexpr double kOpSpan = 100.0;          // HIC-201.OP, %
 
-std::string Cli(testing::TestServer& server, const std::string& args) {
-  return testing::CliCommand(server.server()->port(), kAdminToken, args);
-}
-
 TEST(Safety, HeaterDefaultsAreSafe) {
-  testing::TempDir dir;
-  testing::TestServer server(testing::TestConfig(dir.path(), /*with_tokens=*/true));
-  ASSERT_NE(server.server(), nullptr);
-  std::unique_ptr<Connection> historian = server.Connect(kHistorianToken);
-  std::unique_ptr<Connection> op = server.Connect(kOperatorToken);
-  std::unique_ptr<Connection> admin = server.Connect(kAdminToken);
+  testing::E2eServer e2e;
+  ASSERT_TRUE(e2e.up());
+  Connection& historian = *e2e.historian;
+  Connection& op = *e2e.op;
+  Connection& admin = *e2e.admin;
 
   IdentifyOptions id;
   id.plant = "heater";
-  absl::StatusOr<IdentifySummary> ident = IdentifyToHistorian(*historian, id);
+  absl::StatusOr<IdentifySummary> ident = IdentifyToHistorian(historian, id);
   ASSERT_TRUE(ident.ok()) << ident.status();
 
   // The model from what a user knows of the heater, nothing else.
   testing::CommandResult created =
-      testing::RunCommand(Cli(server,
-                              "model create --name heater --output TI-201:20:100:degC "
-                              "--input HIC-201.OP:0:100:% --ts 10"));
+      testing::RunCommand(e2e.Cli("model create --name heater --output TI-201:20:100:degC "
+                                  "--input HIC-201.OP:0:100:% --ts 10"));
   ASSERT_EQ(created.exit_code, 0) << created.output;
   EXPECT_THAT(created.output, HasSubstr("orders chosen from"));
   std::printf("%s", created.output.c_str());
-  testing::CommandResult rebuilt = testing::RunCommand(Cli(server, "rules rebuild heater"));
+  testing::CommandResult rebuilt = testing::RunCommand(e2e.Cli("rules rebuild heater"));
   ASSERT_EQ(rebuilt.exit_code, 0) << rebuilt.output;
   EXPECT_THAT(rebuilt.output, HasSubstr("gate: passed"));
   std::printf("%s", rebuilt.output.c_str());
@@ -69,8 +59,8 @@ TEST(Safety, HeaterDefaultsAreSafe) {
     u->set_tag("HIC-201.OP");
     u->add_values(70.0);
     fmpc::v1::PredictResponse response;
-    auto context = op->NewContext();
-    const grpc::Status s = op->control().Predict(context.get(), request, &response);
+    auto context = op.NewContext();
+    const grpc::Status s = op.control().Predict(context.get(), request, &response);
     ASSERT_TRUE(s.ok()) << s.error_message();
     ASSERT_EQ(response.predicted_outputs_size(), 1);
     bool outside = false;
@@ -96,8 +86,8 @@ TEST(Safety, HeaterDefaultsAreSafe) {
     sp->set_tag("TI-201");
     sp->set_value(60.0);
     fmpc::v1::OptimizeMoveResponse response;
-    auto context = op->NewContext();
-    const grpc::Status s = op->control().OptimizeMove(context.get(), request, &response);
+    auto context = op.NewContext();
+    const grpc::Status s = op.control().OptimizeMove(context.get(), request, &response);
     ASSERT_TRUE(s.ok()) << s.error_message();
     ASSERT_EQ(response.move_size(), 1);
     ASSERT_EQ(response.plan_size(), 1);
@@ -107,8 +97,8 @@ TEST(Safety, HeaterDefaultsAreSafe) {
     query.set_order(fmpc::v1::QUERY_ORDER_DESCENDING);
     query.set_limit(1);
     fmpc::v1::QueryResponse newest;
-    auto qc = admin->NewContext();
-    ASSERT_TRUE(admin->historian().Query(qc.get(), query, &newest).ok());
+    auto qc = admin.NewContext();
+    ASSERT_TRUE(admin.historian().Query(qc.get(), query, &newest).ok());
     ASSERT_EQ(newest.series(0).points_size(), 1);
     const double u_prev = newest.series(0).points(0).value();
     EXPECT_LE(std::abs(response.move(0).value() - u_prev), 0.1 * kOpSpan + 1e-9);
@@ -122,13 +112,13 @@ TEST(Safety, HeaterDefaultsAreSafe) {
   run.scenario = "heater_setpoint";
   run.controller = "nmpc";
   run.model = "heater";
-  absl::StatusOr<DcsRunSummary> nmpc = RunThroughServer(*historian, *op, run);
+  absl::StatusOr<DcsRunSummary> nmpc = RunThroughServer(historian, op, run);
   ASSERT_TRUE(nmpc.ok()) << nmpc.status();
   std::printf("%s\n", SummaryLine(*nmpc).c_str());
   DcsRunOptions pi = run;
   pi.controller = "pi";
   pi.tune = "iae";
-  absl::StatusOr<DcsRunSummary> baseline = RunThroughServer(*historian, *op, pi);
+  absl::StatusOr<DcsRunSummary> baseline = RunThroughServer(historian, op, pi);
   ASSERT_TRUE(baseline.ok()) << baseline.status();
   std::printf("%s\n", SummaryLine(*baseline).c_str());
   const double nmpc_iae = nmpc->result.outputs[0].iae;

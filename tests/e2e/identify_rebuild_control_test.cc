@@ -15,20 +15,12 @@
 #include "fmpc/v1/historian.pb.h"
 #include "fmpc/v1/models.pb.h"
 #include "plants/dcs/dcs_session.h"
-#include "tests/e2e/run_command.h"
-#include "tests/server/test_server.h"
+#include "tests/e2e/e2e_server.h"
 
 namespace fmpc {
 namespace {
 
-using testing::kAdminToken;
-using testing::kHistorianToken;
-using testing::kOperatorToken;
 using ::testing::HasSubstr;
-
-std::string Cli(testing::TestServer& server, const std::string& args) {
-  return testing::CliCommand(server.server()->port(), kAdminToken, args);
-}
 
 // Every sample of `tag` in [from_us, to_us), oldest first.
 fmpc::v1::TagSeries QueryTag(const Connection& c, const std::string& tag, int64_t from_us,
@@ -45,12 +37,11 @@ fmpc::v1::TagSeries QueryTag(const Connection& c, const std::string& tag, int64_
 }
 
 TEST(EndToEnd, IdentifyRebuildControlCstr) {
-  testing::TempDir dir;
-  testing::TestServer server(testing::TestConfig(dir.path(), /*with_tokens=*/true));
-  ASSERT_NE(server.server(), nullptr);
-  std::unique_ptr<Connection> historian = server.Connect(kHistorianToken);
-  std::unique_ptr<Connection> op = server.Connect(kOperatorToken);
-  std::unique_ptr<Connection> admin = server.Connect(kAdminToken);
+  testing::E2eServer e2e;
+  ASSERT_TRUE(e2e.up());
+  Connection& historian = *e2e.historian;
+  Connection& op = *e2e.op;
+  Connection& admin = *e2e.admin;
 
   // 1. Identification as in tests/plants/closed_loop_nmpc_test.cc: APRBS on T_i, 420 ± 15 K,
   //    4000 samples at A_i = 1.00, ending now.
@@ -60,32 +51,32 @@ TEST(EndToEnd, IdentifyRebuildControlCstr) {
   id.amplitude = {15.0};
   id.samples = 4000;
   id.disturbance_values = {1.0};
-  absl::StatusOr<IdentifySummary> ident = IdentifyToHistorian(*historian, id);
+  absl::StatusOr<IdentifySummary> ident = IdentifyToHistorian(historian, id);
   ASSERT_TRUE(ident.ok()) << ident.status();
   EXPECT_EQ(ident->segments, 1);
   EXPECT_EQ(ident->samples_sent, 2 * 4001);  // R and T_i at every sample
   EXPECT_EQ(ident->to_us - ident->from_us, int64_t{4000} * 15'000'000);
-  EXPECT_EQ(QueryTag(*admin, "T_i", 0, 0).points_size(), 4001);
+  EXPECT_EQ(QueryTag(admin, "T_i", 0, 0).points_size(), 4001);
 
   // 2. The model and its rule set through the admin CLI.
   const std::string spec = absl::StrCat(FMPC_SOURCE_DIR, "/deploy/models/cstr.toml");
-  testing::CommandResult created = testing::RunCommand(Cli(server, "model create --spec " + spec));
+  testing::CommandResult created = testing::RunCommand(e2e.Cli("model create --spec " + spec));
   ASSERT_EQ(created.exit_code, 0) << created.output;
   // The paper's model drifts in free run where the ARX baseline does not, so the validation
   // gate refuses it (docs/MODEL.md); the test reproduces the paper's flow, hence --force, and
   // keeps the gate's verdict in its log.
   testing::CommandResult rebuilt =
-      testing::RunCommand(Cli(server, "rules rebuild cstr --force"));
+      testing::RunCommand(e2e.Cli("rules rebuild cstr --force"));
   ASSERT_EQ(rebuilt.exit_code, 0) << rebuilt.output;
   EXPECT_THAT(rebuilt.output, HasSubstr("validation: "));
   EXPECT_THAT(rebuilt.output, HasSubstr("ARX "));
   std::printf("%s", rebuilt.output.c_str());  // the statistics and the validation table
   {
-    auto context = admin->NewContext();
+    auto context = admin.NewContext();
     fmpc::v1::ListRuleSetsRequest request;
     request.set_model("cstr");
     fmpc::v1::ListRuleSetsResponse response;
-    ASSERT_TRUE(admin->models().ListRuleSets(context.get(), request, &response).ok());
+    ASSERT_TRUE(admin.models().ListRuleSets(context.get(), request, &response).ok());
     ASSERT_EQ(response.active_version(), 1);
     const fmpc::v1::BuildStatistics& stats = response.rule_sets(0).statistics();
     EXPECT_EQ(stats.samples_used(), 2 * 4001);
@@ -103,7 +94,7 @@ TEST(EndToEnd, IdentifyRebuildControlCstr) {
   run.scenario = "fig7";
   run.controller = "nmpc";
   run.model = "cstr";
-  absl::StatusOr<DcsRunSummary> nmpc = RunThroughServer(*historian, *op, run);
+  absl::StatusOr<DcsRunSummary> nmpc = RunThroughServer(historian, op, run);
   ASSERT_TRUE(nmpc.ok()) << nmpc.status();
   std::printf("%s\n", SummaryLine(*nmpc).c_str());
   const int samples = static_cast<int>(nmpc->result.trajectory.t.size());  // N + 1
@@ -113,14 +104,14 @@ TEST(EndToEnd, IdentifyRebuildControlCstr) {
   // Every sample reached the historian on the Ts grid: the pre-roll, then y_k and u_k at t_k.
   const int64_t ts = 15'000'000;
   const fmpc::v1::TagSeries r =
-      QueryTag(*admin, "R", nmpc->start_us, nmpc->start_us + samples * ts);
+      QueryTag(admin, "R", nmpc->start_us, nmpc->start_us + samples * ts);
   ASSERT_EQ(r.points_size(), samples);
   for (int k = 0; k < samples; ++k) {
     EXPECT_EQ(r.points(k).timestamp_us(), nmpc->start_us + k * ts);
     EXPECT_EQ(r.points(k).value(), nmpc->result.trajectory.y_measured(0, k)) << "k = " << k;
   }
   const fmpc::v1::TagSeries u =
-      QueryTag(*admin, "T_i", nmpc->start_us, nmpc->start_us + samples * ts);
+      QueryTag(admin, "T_i", nmpc->start_us, nmpc->start_us + samples * ts);
   ASSERT_EQ(u.points_size(), samples);
   for (int k = 0; k < samples; ++k) {
     EXPECT_EQ(u.points(k).value(), nmpc->result.trajectory.u(0, k)) << "k = " << k;
@@ -133,7 +124,7 @@ TEST(EndToEnd, IdentifyRebuildControlCstr) {
     DcsRunOptions p = run;
     p.controller = type;
     p.tune = "iae";
-    absl::StatusOr<DcsRunSummary> pid = RunThroughServer(*historian, *op, p);
+    absl::StatusOr<DcsRunSummary> pid = RunThroughServer(historian, op, p);
     ASSERT_TRUE(pid.ok()) << pid.status();
     EXPECT_FALSE(pid->nmpc.has_value());
     EXPECT_EQ(pid->samples_sent, 2 * (21 + samples));  // pre-roll + every sample, R and T_i

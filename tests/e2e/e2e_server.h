@@ -1,0 +1,35 @@
+// The server an end-to-end test runs against: a real fmpc-server in process on loopback with a
+// fresh SQLite file and the deployed roles — the DCS ingests with the historian token and asks
+// for moves with the operator token; the CLI uses the admin token.
+#ifndef FMPC_TESTS_E2E_E2E_SERVER_H_
+#define FMPC_TESTS_E2E_E2E_SERVER_H_
+
+#include <memory>
+#include <string>
+
+#include "tests/e2e/run_command.h"
+#include "tests/server/test_server.h"
+
+namespace fmpc::testing {
+
+struct E2eServer {
+  E2eServer() : server(TestConfig(dir.path(), /*with_tokens=*/true)) {
+    if (server.server() == nullptr) return;
+    historian = server.Connect(kHistorianToken);
+    op = server.Connect(kOperatorToken);
+    admin = server.Connect(kAdminToken);
+  }
+  bool up() { return server.server() != nullptr && historian && op && admin; }
+  // The `fmpc` command line with `args`, as the admin.
+  std::string Cli(const std::string& args) {
+    return CliCommand(server.server()->port(), kAdminToken, args);
+  }
+
+  TempDir dir;
+  TestServer server;
+  std::unique_ptr<Connection> historian, op, admin;
+};
+
+}  // namespace fmpc::testing
+
+#endif  // FMPC_TESTS_E2E_E2E_SERVER_H_
