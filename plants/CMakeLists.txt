@@ -18,6 +18,7 @@ fmpc_library(fmpc_plants
     scenario.cc
     steady_state.cc
     sundials_handles.cc
+    wiener_hammerstein.cc
   DEPS fmpc_base fmpc_pid fmpc_nmpc fmpc_timeseries fmpc_rules
   SYSTEM_DEPS SUNDIALS::cvodes_shared SUNDIALS::nvecserial_shared
               SUNDIALS::sunlinsoldense_shared SUNDIALS::sunlinsolband_shared

@@ -265,7 +265,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   fmpc::SimulateArgs sim;
   CLI::App* s = app.add_subcommand("simulate", "run a scenario in closed loop (or open loop)");
-  s->add_option("--plant", sim.plant, "cstr | jacketed_cstr | column | heater")->required();
+  s->add_option("--plant", sim.plant, "cstr | jacketed_cstr | column | heater | wiener_hammerstein")->required();
   s->add_option("--scenario", sim.scenario, "fig7 … fig14, heater_setpoint, ident_*")->required();
   s->add_option("--controller", sim.controller, "pid | pi | none");
   s->add_option("--out", sim.out, "output directory for the trajectory CSV")->required();
@@ -277,7 +277,7 @@ int main(int argc, char** argv) {
   std::string ss_plant;
   bool json = false;
   CLI::App* st = app.add_subcommand("steady-state", "print the nominal steady state");
-  st->add_option("--plant", ss_plant, "cstr | jacketed_cstr | column | heater")->required();
+  st->add_option("--plant", ss_plant, "cstr | jacketed_cstr | column | heater | wiener_hammerstein")->required();
   std::string ss_scenario;
   st->add_option("--scenario", ss_scenario, "print this scenario's (trimmed) starting point");
   st->add_flag("--json", json, "JSON output");
@@ -287,7 +287,7 @@ int main(int argc, char** argv) {
   bool id_json = false;
   CLI::App* ident =
       app.add_subcommand("identify", "stream an identification run (APRBS) to the historian");
-  ident->add_option("--plant", id.plant, "cstr | jacketed_cstr | column | heater")->required();
+  ident->add_option("--plant", id.plant, "cstr | jacketed_cstr | column | heater | wiener_hammerstein")->required();
   ident->add_option("--scenario", id.scenario, "identification scenario (default ident_PLANT)");
   fmpc::AddServerOptions(ident, &id_server);
   ident->add_option("--disturbance", id.disturbance_values,
@@ -307,7 +307,7 @@ int main(int argc, char** argv) {
   bool run_json = false;
   int deadline_ms = 10000;
   CLI::App* r = app.add_subcommand("run", "run a scenario in closed loop through fmpc-server");
-  r->add_option("--plant", run.plant, "cstr | jacketed_cstr | column | heater")->required();
+  r->add_option("--plant", run.plant, "cstr | jacketed_cstr | column | heater | wiener_hammerstein")->required();
   r->add_option("--scenario", run.scenario, "fig7 … fig14, heater_setpoint")->required();
   r->add_option("--controller", run.controller, "nmpc (Control.OptimizeMove) | pid | pi (local)");
   r->add_option("--model", run.model, "server model (required with nmpc)");

@@ -6,6 +6,7 @@
 #include "plants/cstr.h"
 #include "plants/heater.h"
 #include "plants/jacketed_cstr.h"
+#include "plants/wiener_hammerstein.h"
 
 namespace fmpc {
 
@@ -14,11 +15,14 @@ absl::StatusOr<std::unique_ptr<PlantModel>> MakePlantModel(std::string_view name
   if (name == "jacketed_cstr") return std::make_unique<JacketedCstrModel>();
   if (name == "column") return std::make_unique<ColumnModel>();
   if (name == "heater") return std::make_unique<HeaterModel>();
+  if (name == "wiener_hammerstein") return std::make_unique<WienerHammersteinModel>();
   return absl::NotFoundError(absl::StrCat("plant: unknown name \"", std::string(name),
                                           "\"; expected one of ",
                                           absl::StrJoin(PlantNames(), ", ")));
 }
 
-std::vector<std::string> PlantNames() { return {"cstr", "jacketed_cstr", "column", "heater"}; }
+std::vector<std::string> PlantNames() {
+  return {"cstr", "jacketed_cstr", "column", "heater", "wiener_hammerstein"};
+}
 
 }  // namespace fmpc

@@ -130,6 +130,21 @@ std::vector<Scenario> AllScenarios() {
     all.push_back(s);
   }
   {
+    // A saturating level (Wiener–Hammerstein): random steps of FV-301.OP (±40 % around 50 %),
+    // 1 % noise on LI-301, inflow offset 0 and +1 V (off design the level pins at 10 V).
+    Scenario s;
+    s.name = "ident_wiener_hammerstein";
+    s.description = "APRBS on FV-301.OP (+-40 %) at d = 0 and 1 V, 1 % noise";
+    s.plant = "wiener_hammerstein";
+    s.sample_period = 5.0;
+    s.noise_percent = 1.0;
+    s.seed = 26;
+    s.controlled_outputs = {0};
+    s.manipulated_inputs = {0};
+    s.excitation = Excitation{Vec({40.0}), 0.2, 3, 30, 26, 0, {0.0, 1.0}, 2000 * 5.0};
+    all.push_back(s);
+  }
+  {
     // The heater in closed loop: from 50 degC (OP 37.5 %) to the set point 60 degC, then the
     // ambient rises 20 -> 25 degC; 2 % noise on TI-201 as in its identification run.
     Scenario s;

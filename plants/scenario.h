@@ -30,6 +30,8 @@
 //   1500 min each
 //   ident_heater          HIC-201.OP ± 40 % around 50 %, T_amb ∈ {20, 25} °C, 2 % noise, 2000
 //                         samples each
+//   ident_wiener_hammerstein  FV-301.OP ± 40 % around 50 %, inflow d ∈ {0, 1} V, 1 % noise, 2000
+//                         samples each
 #ifndef FMPC_PLANTS_SCENARIO_H_
 #define FMPC_PLANTS_SCENARIO_H_
 

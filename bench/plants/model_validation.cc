@@ -187,6 +187,7 @@ int main(int argc, char** argv) {
       {"ident_jacketed_cstr", 1.0, 1.05, "C_Af"},
       {"ident_column", 0.3, 0.25, "x_F"},
       {"ident_heater", 20.0, 25.0, "T_amb"},
+      {"ident_wiener_hammerstein", 0.0, 1.0, "d"},
   };
   for (const fmpc::PlantCase& p : cases) {
     const absl::Status s = mode == "--sweep"    ? fmpc::Sweep(p)

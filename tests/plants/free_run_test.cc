@@ -69,6 +69,9 @@ void ExpectNoWorseThanArx(const FreeRunCase& c) {
 TEST(FreeRun, NoWorseThanArxCstr) { ExpectNoWorseThanArx({"ident_cstr", 1.0, 1.05}); }
 TEST(FreeRun, NoWorseThanArxHeater) { ExpectNoWorseThanArx({"ident_heater", 20.0, 25.0}); }
 TEST(FreeRun, NoWorseThanArxColumn) { ExpectNoWorseThanArx({"ident_column", 0.3, 0.25}); }
+TEST(FreeRun, NoWorseThanArxSaturatingLevel) {
+  ExpectNoWorseThanArx({"ident_wiener_hammerstein", 0.0, 1.0});
+}
 
 // The heater's run has 2 % measurement noise: the estimate finds it, and the noise floor it sets
 // reduces R2 by more than half even with n = m = 3 (with η 1e-4 noise keeps |S| near |R2|).

@@ -12,6 +12,7 @@
 #include "plants/jacketed_cstr.h"
 #include "plants/plant.h"
 #include "plants/steady_state.h"
+#include "plants/wiener_hammerstein.h"
 
 namespace fmpc {
 namespace {
@@ -59,6 +60,21 @@ TEST(CstrPlant, SimulationStaysAtSteadyStateAndRespondsToDisturbance) {
   for (int k = 0; k < 200; ++k) ASSERT_TRUE(p.Step(u, Eigen::VectorXd::Constant(1, 1.05), 15).ok());
   EXPECT_NEAR(p.TrueOutputs()[0], 0.5304, 1e-4);  // settles at the A_i = 1.05 steady state
   EXPECT_NEAR(p.time(), 220 * 15.0, 1e-9);
+}
+
+TEST(WienerHammersteinPlant, GainFallsAndTheLevelSaturatesAtTheTop) {
+  WienerHammersteinModel m;
+  auto level = [&](double op, double d) {
+    return SolveOrDie(m, Eigen::VectorXd::Constant(1, op), Eigen::VectorXd::Constant(1, d)).y[0];
+  };
+  EXPECT_NEAR(level(0.0, 0.0), 0.0, 1e-9);
+  EXPECT_NEAR(level(50.0, 0.0), 10.5 * std::tanh(50.0 / 55.0), 1e-6);
+  // The steady-state gain falls along the valve's characteristic ...
+  EXPECT_GT(level(20.0, 0.0) - level(10.0, 0.0), 4.0 * (level(90.0, 0.0) - level(80.0, 0.0)));
+  // ... and with the inflow offset the transmitter pins at 10 V.
+  EXPECT_EQ(level(80.0, 1.0), 10.0);
+  EXPECT_EQ(level(100.0, 1.0), 10.0);
+  EXPECT_LT(level(40.0, 1.0), 10.0);
 }
 
 TEST(JacketedCstr, SteadyStateMatchesReference) {

@@ -1,0 +1,85 @@
+#include "plants/wiener_hammerstein.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "plants/internal/parameter_table.h"
+
+namespace fmpc {
+
+namespace {
+
+const internal::ParameterTable<WienerHammersteinParams>& Table() {
+  static const auto* table = new internal::ParameterTable<WienerHammersteinParams>({
+      {"tau_in", &WienerHammersteinParams::tau_in, true},
+      {"gain", &WienerHammersteinParams::gain, true},
+      {"shape", &WienerHammersteinParams::shape, true},
+      {"tau_out", &WienerHammersteinParams::tau_out, true},
+      {"top", &WienerHammersteinParams::top, true},
+  });
+  return *table;
+}
+
+}  // namespace
+
+WienerHammersteinModel::WienerHammersteinModel(const WienerHammersteinParams& params)
+    : params_(params),
+      states_({{"z", "%", 0.0, 100.0}, {"h", "V", 0.0, 15.0}}),
+      inputs_({{"FV-301.OP", "%", 0.0, 100.0}}),
+      outputs_({{"LI-301", "V", 0.0, 10.0}}),
+      disturbances_({{"d", "V", -2.0, 2.0}}) {}
+
+Eigen::VectorXd WienerHammersteinModel::nominal_input() const {
+  return Eigen::VectorXd::Constant(1, 50.0);
+}
+
+Eigen::VectorXd WienerHammersteinModel::nominal_disturbance() const {
+  return Eigen::VectorXd::Zero(1);
+}
+
+InputConstraints WienerHammersteinModel::input_constraints() const {
+  InputConstraints c;
+  c.u_min = Eigen::VectorXd::Constant(1, 0.0);
+  c.u_max = Eigen::VectorXd::Constant(1, 100.0);
+  c.du_max = Eigen::VectorXd::Constant(1, 100.0);
+  return c;
+}
+
+double WienerHammersteinModel::Characteristic(double z, double d) const {
+  return params_.gain * std::tanh(z / params_.shape) + d;
+}
+
+absl::Status WienerHammersteinModel::Rhs(const double* x, const double* u, const double* d,
+                                         double* xdot) const noexcept {
+  xdot[0] = (u[0] - x[0]) / params_.tau_in;
+  xdot[1] = (Characteristic(x[0], d[0]) - x[1]) / params_.tau_out;
+  return absl::OkStatus();
+}
+
+void WienerHammersteinModel::Outputs(const double* x, const double* /*u*/, const double* /*d*/,
+                                     double* y) const noexcept {
+  y[0] = std::min(x[1], params_.top);
+}
+
+Eigen::VectorXd WienerHammersteinModel::InitialGuess(const Eigen::VectorXd& u,
+                                                     const Eigen::VectorXd& d) const {
+  Eigen::VectorXd x(2);
+  x << u[0], Characteristic(u[0], d[0]);
+  return x;
+}
+
+std::vector<std::string> WienerHammersteinModel::parameter_names() const { return Table().Names(); }
+
+absl::StatusOr<double> WienerHammersteinModel::parameter(std::string_view name) const {
+  return Table().Get(params_, name);
+}
+
+absl::Status WienerHammersteinModel::SetParameter(std::string_view name, double value) {
+  return Table().Set(params_, name, value);
+}
+
+std::unique_ptr<PlantModel> WienerHammersteinModel::Clone() const {
+  return std::make_unique<WienerHammersteinModel>(*this);
+}
+
+}  // namespace fmpc
