@@ -677,6 +677,11 @@ int main(int argc, char** argv) {
                     << fmpc::v1::SolverStatus_Name(r.summary().status()) << ", "
                     << r.summary().iterations() << " iterations, "
                     << r.summary().solve_time_us() << " us: " << r.summary().message() << "\n";
+          std::vector<std::string> d;
+          for (const auto& x : r.estimated_disturbance()) {
+            d.push_back(absl::StrCat(x.tag(), " ", Num(x.value())));
+          }
+          if (!d.empty()) std::cout << "estimated disturbance: " << absl::StrJoin(d, ", ") << "\n";
         });
   }));
 

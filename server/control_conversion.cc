@@ -350,6 +350,11 @@ void ToProto(const fmpc::v1::ModelSpec& spec, const NmpcResult& result,
   for (int j = 0; j < result.quality.coverage.size(); ++j) {
     out->add_coverage(result.quality.coverage[j]);
   }
+  for (int r = 0; r < spec.outputs_size(); ++r) {
+    fmpc::v1::TagValue* d = out->add_estimated_disturbance();
+    d->set_tag(spec.outputs(r).tag());
+    d->set_value(result.bias.rows() > r && result.bias.cols() > 0 ? result.bias(r, 0) : 0.0);
+  }
   fmpc::v1::SolverSummary* s = out->mutable_summary();
   switch (result.rung) {
     case Rung::kFullSolve:

@@ -102,6 +102,10 @@ TEST(Safety, HeaterDefaultsAreSafe) {
     ASSERT_EQ(newest.series(0).points_size(), 1);
     const double u_prev = newest.series(0).points(0).value();
     EXPECT_LE(std::abs(response.move(0).value() - u_prev), 0.1 * kOpSpan + 1e-9);
+    // The estimate the move was based on is returned (zero at the first call of a loop).
+    ASSERT_EQ(response.estimated_disturbance_size(), 1);
+    EXPECT_EQ(response.estimated_disturbance(0).tag(), "TI-201");
+    EXPECT_TRUE(std::isfinite(response.estimated_disturbance(0).value()));
     EXPECT_GE(response.move(0).value(), 0.0);
     EXPECT_LE(response.move(0).value(), kOpSpan);
   }

@@ -393,10 +393,12 @@ class NoisyWindow {
   Eigen::MatrixXd y_;
 };
 
-TEST(Nmpc, ObserverLeavesNoOffset) {
+// A constant output disturbance that starts while the loop sits at its set point: the
+// observer's estimate converges to it, the move absorbs it, and no offset remains.
+TEST(Estimator, NoOffsetUnderStepDisturbance) {
   const LinearPredictor model = TwoByTwoArx();
-  const LinearPredictor plant_model = TwoByTwoArx(Eigen::Vector2d(0.05, -0.04));
   const Eigen::Vector2d ys(0.5, 0.3);
+  const Eigen::Vector2d step(0.05, -0.04);  // added to every y_{k+1} from sample 40 on
   NmpcOptions options;
   options.horizon = 10;
   options.control_horizon = 3;
@@ -404,17 +406,30 @@ TEST(Nmpc, ObserverLeavesNoOffset) {
   options.disturbance = DisturbanceModel::kObserver;
   auto nmpc = Nmpc::Create(&model, options);
   ASSERT_TRUE(nmpc.ok());
-  SimulatedPlant plant(&plant_model, Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero());
-  for (int k = 0; k < 150; ++k) {
+  SimulatedPlant plant(&model, Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero());
+  Eigen::VectorXd d;
+  double worst_after_step = 0.0;
+  for (int k = 0; k < 200; ++k) {
+    if (k == 40) {
+      ASSERT_LT((plant.y() - ys).cwiseAbs().maxCoeff(), 1e-4);  // settled
+    }
     NmpcRequest request;
     request.history = plant.history();
     request.setpoint = ys;
     absl::StatusOr<NmpcResult> result = (*nmpc)->OptimizeMove(request);
     ASSERT_TRUE(result.ok());
     EXPECT_THAT(result->fallback_reason, ::testing::Not(::testing::HasSubstr("observer")));
-    plant.Apply(result->move, Eigen::Vector2d::Zero());
+    d = result->bias.col(0);
+    plant.Apply(result->move, k >= 40 ? Eigen::VectorXd(step) : Eigen::VectorXd::Zero(2));
+    if (k > 40) {
+      worst_after_step = std::max(worst_after_step, (plant.y() - ys).cwiseAbs().maxCoeff());
+    }
   }
-  EXPECT_LT((plant.y() - ys).cwiseAbs().maxCoeff(), 1e-4);
+  EXPECT_GT(worst_after_step, 0.01);  // the step did disturb the loop ...
+  EXPECT_LT((plant.y() - ys).cwiseAbs().maxCoeff(), 1e-4);  // ... and leaves no offset
+  // The estimate carries the disturbance, seen through the plant's dynamics (of its sign).
+  EXPECT_GT(d[0], 0.0);
+  EXPECT_LT(d[1], 0.0);
 }
 
 TEST(Nmpc, ObserverKeepsMeasurementNoiseOutOfTheMoves) {
