@@ -21,6 +21,7 @@ option(FMPC_FUZZ "Build the libFuzzer targets under fuzz/ (clang only)" OFF)
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(FmpcHelpers)
 include(FmpcDependencies)
+include(FmpcVersion)
 fmpc_sanitizers()
 if(FMPC_FUZZ)
   # libFuzzer (deploy/fuzz.sh) needs clang; all code gets its coverage instrumentation.

@@ -6,6 +6,7 @@ fmpc_library(fmpc_client
   SYSTEM_DEPS gRPC::grpc++ tomlplusplus::tomlplusplus)
 
 add_executable(fmpc fmpc_main.cc)
+target_link_libraries(fmpc PRIVATE fmpc_version)
 target_link_libraries(fmpc PRIVATE fmpc_client CLI11::CLI11)
 fmpc_warnings(fmpc)
 # GCC 12 reports a false -Wnull-dereference inside libstdc++ as inlined from CLI11's

@@ -33,6 +33,7 @@
 #include "client/progress_bar.h"
 #include "client/table.h"
 #include "client/timestamp.h"
+#include "fmpc/version.h"
 
 namespace fmpc {
 namespace {
@@ -214,6 +215,7 @@ int main(int argc, char** argv) {
   using namespace fmpc;  // NOLINT: the CLI's main only
   Globals g;
   CLI::App app{"fmpc: admin CLI of fmpc-server"};
+  app.set_version_flag("--version", std::string("fmpc ") + FMPC_VERSION);
   app.require_subcommand(1);
   app.add_option("--server", g.client.server, "host:port ($FMPC_SERVER, default 127.0.0.1:50051)");
   app.add_option("--token", g.client.token, "bearer token ($FMPC_TOKEN)");

@@ -29,6 +29,7 @@ add_subdirectory(dcs)
 
 # The executable: the only code in plants/ that writes files (result_writer.cc).
 add_executable(fmpc-plant fmpc_plant_main.cc result_writer.cc)
+target_link_libraries(fmpc-plant PRIVATE fmpc_version)
 target_link_libraries(fmpc-plant PRIVATE fmpc_plants fmpc_plants_dcs CLI11::CLI11)
 fmpc_warnings(fmpc-plant)
 

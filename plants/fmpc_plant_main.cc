@@ -36,6 +36,7 @@
 #include "plants/result_writer.h"
 #include "plants/scenario.h"
 #include "plants/steady_state.h"
+#include "fmpc/version.h"
 
 namespace fmpc {
 namespace {
@@ -261,7 +262,8 @@ void AddServerOptions(CLI::App* app, ServerArgs* a) {
 }  // namespace fmpc
 
 int main(int argc, char** argv) {
-  CLI::App app{"fmpc-plant: simulators of the paper's CSTR, jacketed CSTR and column"};
+  CLI::App app{"fmpc-plant: simulators of the paper's CSTR, jacketed CSTR and column, and of plants of a user's own (heater, wiener_hammerstein)"};
+  app.set_version_flag("--version", std::string("fmpc-plant ") + FMPC_VERSION);
   app.require_subcommand(1);
   fmpc::SimulateArgs sim;
   CLI::App* s = app.add_subcommand("simulate", "run a scenario in closed loop (or open loop)");

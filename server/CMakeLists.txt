@@ -25,5 +25,6 @@ fmpc_library(fmpc_server_lib
   SYSTEM_DEPS gRPC::grpc++ gRPC::grpc++_reflection tomlplusplus::tomlplusplus spdlog::spdlog)
 
 add_executable(fmpc-server main.cc)
+target_link_libraries(fmpc-server PRIVATE fmpc_version)
 target_link_libraries(fmpc-server PRIVATE fmpc_server_lib CLI11::CLI11)
 fmpc_warnings(fmpc-server)

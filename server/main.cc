@@ -16,9 +16,11 @@
 #include "server/config.h"
 #include "server/logging.h"
 #include "server/server.h"
+#include "fmpc/version.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"fmpc-server: fractal rule-based models and NMPC over gRPC"};
+  app.set_version_flag("--version", std::string("fmpc-server ") + FMPC_VERSION);
   std::string config_path;
   std::string db;
   std::string listen;

@@ -13,6 +13,7 @@ fmpc_library(fmpc_bench_load
   SYSTEM_DEPS gRPC::grpc++)
 
 add_executable(fmpc-bench fmpc_bench_main.cc)
+target_link_libraries(fmpc-bench PRIVATE fmpc_version)
 target_link_libraries(fmpc-bench PRIVATE fmpc_bench_load CLI11::CLI11)
 fmpc_warnings(fmpc-bench)
 # GCC 12 reports a false -Wnull-dereference inside libstdc++ as inlined from CLI11's
@@ -50,4 +51,10 @@ if(TARGET fmpc-server)
       FMPC_BENCH_BINARY="$<TARGET_FILE:fmpc-bench>")
     add_dependencies(fmpc_bench_load_mix_test fmpc-server fmpc-bench)
   endif()
+endif()
+
+if(FMPC_BUILD_TESTS AND TARGET fmpc-bench)
+  add_test(NAME Cli.VersionOf_fmpc-bench COMMAND fmpc-bench --version)
+  set_tests_properties(Cli.VersionOf_fmpc-bench PROPERTIES
+    PASS_REGULAR_EXPRESSION "^fmpc-bench ${PROJECT_VERSION} \\(git ([0-9a-f]+|unknown)\\)")
 endif()

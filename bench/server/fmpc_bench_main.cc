@@ -15,9 +15,11 @@
 #include "bench/server/bench_fixture.h"
 #include "bench/server/load_generator.h"
 #include "bench/server/load_report.h"
+#include "fmpc/version.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"fmpc-bench: closed-loop gRPC load generator for fmpc-server"};
+  app.set_version_flag("--version", std::string("fmpc-bench ") + FMPC_VERSION);
   fmpc::LoadOptions options;
   std::string rpc_name;
   std::string channels_name = "per-thread";
