@@ -217,6 +217,9 @@ int main(int argc, char** argv) {
   CLI::App app{"fmpc: admin CLI of fmpc-server"};
   app.set_version_flag("--version", std::string("fmpc ") + FMPC_VERSION);
   app.require_subcommand(1);
+  // Global options anywhere on the line (`fmpc model show cstr --json`): a subcommand passes the
+  // options it does not know up to its parent; subcommands inherit this.
+  app.fallthrough();
   app.add_option("--server", g.client.server, "host:port ($FMPC_SERVER, default 127.0.0.1:50051)");
   app.add_option("--token", g.client.token, "bearer token ($FMPC_TOKEN)");
   app.add_option("--ca-cert", g.client.ca_cert_path, "PEM CA of the server ($FMPC_CA_CERT); turns TLS on");
@@ -687,6 +690,10 @@ int main(int argc, char** argv) {
         });
   }));
 
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help and --version exit 0; a bad command line 2
+  }
   return result.ok() ? 0 : Fail(result);
 }

@@ -320,7 +320,11 @@ int main(int argc, char** argv) {
   r->add_flag("--json", run_json, "print the metrics JSON instead of the summary line");
 
   fmpc::AddExperimentCommand(app);  // `experiment`: runs from its callback (plants/experiments)
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help and --version exit 0; a bad command line 2
+  }
   absl::Status status;
   if (s->parsed()) {
     status = fmpc::Simulate(sim);

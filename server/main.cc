@@ -35,7 +35,11 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error");
   app.add_option("--drain-seconds", drain_seconds, "grace period for in-flight calls on SIGTERM")
       ->check(CLI::Range(0, 3600));
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help and --version exit 0; a bad command line 2
+  }
 
   fmpc::ServerConfig config;
   if (!config_path.empty()) {

@@ -54,7 +54,11 @@ int main(int argc, char** argv) {
   app.add_option("--prepare-model", prepare_model,
                  "first ingest a first-order plant run and build this model unless it exists "
                  "(bench/server/bench_fixture.h)");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help and --version exit 0; a bad command line 2
+  }
 
   options.client.tls = tls;
   if (std::sscanf(mix.c_str(), "%d:%d:%d", &options.mix_weights[0], &options.mix_weights[1],
