@@ -12,6 +12,7 @@
 //   fmpc move MODEL --setpoint TAG=V...
 // Connection: --server/$FMPC_SERVER, --token/$FMPC_TOKEN, --ca-cert/$FMPC_CA_CERT (see
 // client/connection.h).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -26,6 +27,8 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
 #include "absl/strings/str_split.h"
 #include "client/connection.h"
 #include "client/historian_import.h"
@@ -560,29 +563,39 @@ int main(int argc, char** argv) {
   // query / tags
   CLI::App* query = app.add_subcommand("query", "stored samples of tags");
   std::vector<std::string> tags;
-  int limit = 0;
+  int limit = 0, last = 0;
   query->add_option("TAG", tags)->required();
-  query->add_option("--from", from_text, "range start (µs or RFC 3339)");
-  query->add_option("--to", to_text, "range end (µs or RFC 3339)");
-  query->add_option("--limit", limit, "points per tag");
+  query->add_option("--from", from_text, "range start: µs, RFC 3339, now, or an age (-15m, -1h, -2d)");
+  query->add_option("--to", to_text, "range end (as --from)");
+  CLI::Option* limit_flag = query->add_option("--limit", limit, "the oldest N points per tag");
+  query->add_option("--last", last, "the newest N points per tag (printed oldest first)")
+      ->check(CLI::Range(1, 1000000))
+      ->excludes(limit_flag);
   query->callback(run([&]() -> absl::Status {
     fmpc::v1::QueryRequest request;
     for (const auto& t : tags) request.add_tags(t);
+    const int64_t now = absl::ToUnixMicros(absl::Now());
     if (!from_text.empty()) {
-      absl::StatusOr<int64_t> t = ParseTimestampUs(from_text, "--from");
+      absl::StatusOr<int64_t> t = ParseTimeArgUs(from_text, "--from", now);
       if (!t.ok()) return t.status();
       request.set_from_us(*t);
     }
     if (!to_text.empty()) {
-      absl::StatusOr<int64_t> t = ParseTimestampUs(to_text, "--to");
+      absl::StatusOr<int64_t> t = ParseTimeArgUs(to_text, "--to", now);
       if (!t.ok()) return t.status();
       request.set_to_us(*t);
     }
-    request.set_limit(limit);
+    request.set_limit(last > 0 ? last : limit);
+    if (last > 0) request.set_order(fmpc::v1::QUERY_ORDER_DESCENDING);
     fmpc::v1::QueryResponse response;
     auto context = cli.c().NewContext();
-    return Finish<fmpc::v1::QueryResponse>(
-        cli.c().historian().Query(context.get(), request, &response), response, cli.json(),
+    const grpc::Status status = cli.c().historian().Query(context.get(), request, &response);
+    if (last > 0) {  // newest first from the server; people read oldest first
+      for (auto& s : *response.mutable_series()) {
+        std::reverse(s.mutable_points()->begin(), s.mutable_points()->end());
+      }
+    }
+    return Finish<fmpc::v1::QueryResponse>(status, response, cli.json(),
         [](const fmpc::v1::QueryResponse& r) {
           Table t({"TAG", "TIME", "VALUE", "QUALITY"});
           for (const auto& s : r.series()) {

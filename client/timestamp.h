@@ -17,6 +17,11 @@ namespace fmpc {
 absl::StatusOr<std::int64_t> ParseTimestampUs(absl::string_view text,
                                               absl::string_view field = "timestamp");
 
+// As ParseTimestampUs, and also a time relative to `now_us` as people type it on a command line:
+// "now", or "-" then a positive number and a unit s, m, h or d ("-90s", "-1h", "-1.5d").
+absl::StatusOr<std::int64_t> ParseTimeArgUs(absl::string_view text, absl::string_view field,
+                                            std::int64_t now_us);
+
 // RFC 3339 in UTC with microseconds, e.g. "2026-12-14T01:00:00.000250Z".
 std::string FormatTimestampUs(std::int64_t timestamp_us);
 

@@ -108,5 +108,20 @@ TEST(Timestamp, ParsesMicrosAndRfc3339AndFormatsBack) {
   EXPECT_THAT(std::string(bad.status().message()), HasSubstr("--from: expected"));
 }
 
+TEST(Timestamp, RelativeTimesCountBackFromNow) {
+  const std::int64_t now = 1797206400000000;
+  EXPECT_EQ(*ParseTimeArgUs("now", "--from", now), now);
+  EXPECT_EQ(*ParseTimeArgUs("-90s", "--from", now), now - 90'000'000);
+  EXPECT_EQ(*ParseTimeArgUs("-15m", "--from", now), now - 900'000'000);
+  EXPECT_EQ(*ParseTimeArgUs("-1.5h", "--from", now), now - 5'400'000'000);
+  EXPECT_EQ(*ParseTimeArgUs("-2d", "--from", now), now - 172'800'000'000);
+  EXPECT_EQ(*ParseTimeArgUs("1970-01-01T00:00:01Z", "--from", now), 1'000'000);
+  for (const char* bad : {"-1w", "-h", "-0s", "--1h", "-1e12d"}) {
+    absl::StatusOr<std::int64_t> t = ParseTimeArgUs(bad, "--from", now);
+    EXPECT_FALSE(t.ok()) << bad;
+    EXPECT_THAT(std::string(t.status().message()), HasSubstr("--from: expected")) << bad;
+  }
+}
+
 }  // namespace
 }  // namespace fmpc

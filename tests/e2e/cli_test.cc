@@ -1,0 +1,63 @@
+// The `fmpc` CLI as people use it on a shell: the newest samples, ages instead of timestamps.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_split.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
+#include "client/timestamp.h"
+#include "tests/e2e/e2e_server.h"
+
+namespace fmpc {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::Not;
+
+// Table rows of `fmpc query` output (after the header and the rule).
+std::vector<std::string> Rows(const std::string& output) {
+  std::vector<std::string> lines = absl::StrSplit(output, '\n', absl::SkipEmpty());
+  return lines.size() > 2 ? std::vector<std::string>(lines.begin() + 2, lines.end())
+                          : std::vector<std::string>();
+}
+
+TEST(Cli, QueryNewestAndByAge) {
+  testing::E2eServer e2e;
+  ASSERT_TRUE(e2e.up());
+  // 20 samples of y and u, one per second, the newest 5 s ago.
+  const int64_t now = absl::ToUnixMicros(absl::Now());
+  const int64_t t0 = (now / 1'000'000 - 25) * 1'000'000;
+  ASSERT_TRUE(testing::IngestBatches(*e2e.historian, testing::FirstOrderPlantData(20, t0)).ok());
+
+  testing::CommandResult last = testing::RunCommand(e2e.Cli("query y --last 3"));
+  ASSERT_EQ(last.exit_code, 0) << last.output;
+  const std::vector<std::string> rows = Rows(last.output);
+  ASSERT_EQ(rows.size(), 3u) << last.output;
+  EXPECT_THAT(rows[2], HasSubstr(FormatTimestampUs(t0 + 19'000'000)));  // newest last
+  EXPECT_THAT(rows[0], HasSubstr(FormatTimestampUs(t0 + 17'000'000)));
+
+  testing::CommandResult oldest = testing::RunCommand(e2e.Cli("query y --limit 2"));
+  ASSERT_EQ(oldest.exit_code, 0) << oldest.output;
+  EXPECT_THAT(oldest.output, HasSubstr(FormatTimestampUs(t0)));
+
+  // Samples of the last 15 s: stamps t0 + 10 … t0 + 19 s, give or take the second the CLI starts.
+  testing::CommandResult recent = testing::RunCommand(e2e.Cli("query y --from -15s --json"));
+  ASSERT_EQ(recent.exit_code, 0) << recent.output;
+  EXPECT_THAT(recent.output, HasSubstr("\"points\""));
+  EXPECT_THAT(recent.output, Not(HasSubstr(FormatTimestampUs(t0 + 5'000'000))));
+  testing::CommandResult old = testing::RunCommand(e2e.Cli("query y --from -1h --to -10m"));
+  ASSERT_EQ(old.exit_code, 0) << old.output;
+  EXPECT_TRUE(Rows(old.output).empty()) << old.output;
+
+  testing::CommandResult bad = testing::RunCommand(e2e.Cli("query y --from -1w"));
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_THAT(bad.output, HasSubstr("--from: expected"));
+  testing::CommandResult both = testing::RunCommand(e2e.Cli("query y --last 2 --limit 2"));
+  EXPECT_EQ(both.exit_code, 2) << both.output;
+}
+
+}  // namespace
+}  // namespace fmpc
