@@ -50,6 +50,23 @@ Scenario Column(std::string name, std::string description, double x_f_after, boo
   return s;
 }
 
+// An identification run of a SISO plant: APRBS of ±40 % on its input, holds of 3–30 samples,
+// 2000 samples per disturbance value; `seed` seeds both the noise and the APRBS.
+Scenario SisoIdentification(std::string name, std::string description, std::string plant, double ts,
+                            double noise, uint64_t seed, std::vector<double> disturbances) {
+  Scenario s;
+  s.name = std::move(name);
+  s.description = std::move(description);
+  s.plant = std::move(plant);
+  s.sample_period = ts;
+  s.noise_percent = noise;
+  s.seed = seed;
+  s.controlled_outputs = {0};
+  s.manipulated_inputs = {0};
+  s.excitation = Excitation{Vec({40.0}), 0.2, 3, 30, seed, 0, std::move(disturbances), 2000 * ts};
+  return s;
+}
+
 std::vector<Scenario> AllScenarios() {
   std::vector<Scenario> all;
   all.push_back(
@@ -114,36 +131,16 @@ std::vector<Scenario> AllScenarios() {
         Excitation{Vec({0.03 * 15128.0, 0.03 * 27610.0}), 0.2, 5, 30, 23, 0, {0.3, 0.2}, 1500.0};
     all.push_back(s);
   }
-  {
-    // A user's own plant: random steps of the heater's OP (±40 % around 50 %), 2 % noise on
-    // TI-201, at ambient 20 and 25 °C.
-    Scenario s;
-    s.name = "ident_heater";
-    s.description = "APRBS on HIC-201.OP (+-40 %) at T_amb = 20 and 25 degC, 2 % noise";
-    s.plant = "heater";
-    s.sample_period = 10.0;
-    s.noise_percent = 2.0;
-    s.seed = 24;
-    s.controlled_outputs = {0};
-    s.manipulated_inputs = {0};
-    s.excitation = Excitation{Vec({40.0}), 0.2, 3, 30, 24, 0, {20.0, 25.0}, 2000 * 10.0};
-    all.push_back(s);
-  }
-  {
-    // A saturating level (Wiener–Hammerstein): random steps of FV-301.OP (±40 % around 50 %),
-    // 1 % noise on LI-301, inflow offset 0 and +1 V (off design the level pins at 10 V).
-    Scenario s;
-    s.name = "ident_wiener_hammerstein";
-    s.description = "APRBS on FV-301.OP (+-40 %) at d = 0 and 1 V, 1 % noise";
-    s.plant = "wiener_hammerstein";
-    s.sample_period = 5.0;
-    s.noise_percent = 1.0;
-    s.seed = 26;
-    s.controlled_outputs = {0};
-    s.manipulated_inputs = {0};
-    s.excitation = Excitation{Vec({40.0}), 0.2, 3, 30, 26, 0, {0.0, 1.0}, 2000 * 5.0};
-    all.push_back(s);
-  }
+  // Plants of a user's own: random steps of the one OP (±40 % around 50 %), 2000 samples at each
+  // of two disturbance values. The heater at ambient 20 and 25 °C with 2 % noise on TI-201; the
+  // saturating level (Wiener–Hammerstein) at inflow offset 0 and +1 V (where it pins at 10 V)
+  // with 1 % noise on LI-301.
+  all.push_back(SisoIdentification(
+      "ident_heater", "APRBS on HIC-201.OP (+-40 %) at T_amb = 20 and 25 degC, 2 % noise", "heater",
+      10.0, 2.0, 24, {20.0, 25.0}));
+  all.push_back(SisoIdentification("ident_wiener_hammerstein",
+                                   "APRBS on FV-301.OP (+-40 %) at d = 0 and 1 V, 1 % noise",
+                                   "wiener_hammerstein", 5.0, 1.0, 26, {0.0, 1.0}));
   {
     // The heater in closed loop: from 50 degC (OP 37.5 %) to the set point 60 degC, then the
     // ambient rises 20 -> 25 degC; 2 % noise on TI-201 as in its identification run.
