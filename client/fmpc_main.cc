@@ -223,6 +223,8 @@ int main(int argc, char** argv) {
   // Global options anywhere on the line (`fmpc model show cstr --json`): a subcommand passes the
   // options it does not know up to its parent; subcommands inherit this.
   app.fallthrough();
+  // --help shows each option's default (subcommands inherit the option defaults).
+  app.option_defaults()->always_capture_default();
   app.add_option("--server", g.client.server, "host:port ($FMPC_SERVER, default 127.0.0.1:50051)");
   app.add_option("--token", g.client.token, "bearer token ($FMPC_TOKEN)");
   app.add_option("--ca-cert", g.client.ca_cert_path, "PEM CA of the server ($FMPC_CA_CERT); turns TLS on");

@@ -23,3 +23,8 @@ if(FMPC_BUILD_TESTS AND TARGET fmpc)
   add_test(NAME Cli.GlobalOptionAfterTheSubcommand
            COMMAND sh -c "\"$<TARGET_FILE:fmpc>\" model list --json --server 127.0.0.1:1 --timeout 1; test $? -eq 1")
 endif()
+if(FMPC_BUILD_TESTS AND TARGET fmpc)
+  add_test(NAME Cli.HelpShowsDefaults COMMAND fmpc --help)
+  set_tests_properties(Cli.HelpShowsDefaults PROPERTIES
+    PASS_REGULAR_EXPRESSION "--timeout INT:INT in \\[1 - 86400\\]=30")
+endif()
