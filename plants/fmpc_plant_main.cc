@@ -264,6 +264,7 @@ void AddServerOptions(CLI::App* app, ServerArgs* a) {
 int main(int argc, char** argv) {
   CLI::App app{"fmpc-plant: simulators of the paper's CSTR, jacketed CSTR and column, and of plants of a user's own (heater, wiener_hammerstein)"};
   app.set_version_flag("--version", std::string("fmpc-plant ") + FMPC_VERSION);
+  app.option_defaults()->always_capture_default();  // --help shows the defaults
   app.require_subcommand(1);
   fmpc::SimulateArgs sim;
   CLI::App* s = app.add_subcommand("simulate", "run a scenario in closed loop (or open loop)");

@@ -21,6 +21,7 @@
 int main(int argc, char** argv) {
   CLI::App app{"fmpc-server: fractal rule-based models and NMPC over gRPC"};
   app.set_version_flag("--version", std::string("fmpc-server ") + FMPC_VERSION);
+  app.option_defaults()->always_capture_default();  // --help shows the defaults
   std::string config_path;
   std::string db;
   std::string listen;

@@ -20,6 +20,7 @@
 int main(int argc, char** argv) {
   CLI::App app{"fmpc-bench: closed-loop gRPC load generator for fmpc-server"};
   app.set_version_flag("--version", std::string("fmpc-bench ") + FMPC_VERSION);
+  app.option_defaults()->always_capture_default();  // --help shows the defaults
   fmpc::LoadOptions options;
   std::string rpc_name;
   std::string channels_name = "per-thread";
