@@ -77,6 +77,29 @@ void TrimTrailingHold(std::span<const TagSamples> samples, int64_t min_rows,
   std::erase_if(*segments, [min_rows](const AlignedSegment& s) { return s.rows() < min_rows; });
 }
 
+// INVALID_ARGUMENT unless `samples` holds one entry per output and input tag.
+absl::Status CheckSampleCount(const ModelDefinition& definition,
+                              std::span<const TagSamples> samples) {
+  if (static_cast<int>(samples.size()) == definition.ny() + definition.nu()) {
+    return absl::OkStatus();
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat("samples: expected one entry per output and input tag (",
+                   definition.ny() + definition.nu(), "), got ", samples.size()));
+}
+
+// The samples on the Ts grid as data to fit on: segments of at least `min_rows`, the trailing
+// held rows trimmed. `samples_used` (may be null) as Align's.
+absl::StatusOr<std::vector<AlignedSegment>> FitSegments(const ModelDefinition& definition,
+                                                        std::span<const TagSamples> samples,
+                                                        int64_t min_rows, int64_t* samples_used) {
+  FMPC_RETURN_IF_ERROR(CheckSampleCount(definition, samples));
+  FMPC_ASSIGN_OR_RETURN(std::vector<AlignedSegment> segments,
+                        Align(definition, samples, min_rows, samples_used));
+  TrimTrailingHold(samples, min_rows, &segments);
+  return segments;
+}
+
 // Outputs and inputs of each segment in scaled units, as R2 wants them.
 std::vector<ScaledSegment> ScaleSegments(const ModelSpec& spec,
                                          const std::vector<AlignedSegment>& segments) {
@@ -283,16 +306,10 @@ absl::Status ScoreHoldout(const ModelDefinition& definition, const HoldoutSplit&
 absl::StatusOr<OrdersChoice> ChooseOrdersFromHistory(const ModelDefinition& definition,
                                                      std::span<const TagSamples> samples,
                                                      const OrdersOptions& options) {
-  if (static_cast<int>(samples.size()) != definition.ny() + definition.nu()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("samples: expected one entry per output and input tag (",
-                     definition.ny() + definition.nu(), "), got ", samples.size()));
-  }
   // A segment must hold the longest window tried and a step.
   const int64_t min_rows = options.max_delay + options.extra_input_lags + 3;
   FMPC_ASSIGN_OR_RETURN(std::vector<AlignedSegment> segments,
-                        Align(definition, samples, min_rows, nullptr));
-  TrimTrailingHold(samples, min_rows, &segments);
+                        FitSegments(definition, samples, min_rows, nullptr));
   return ChooseOrders(definition.spec, segments, options);
 }
 
@@ -300,19 +317,14 @@ absl::StatusOr<BuiltModel> BuildModel(const ModelDefinition& definition,
                                       std::span<const TagSamples> samples,
                                       const BuildProgress& progress, const Predictor* incumbent) {
   FMPC_RETURN_IF_ERROR(definition.Validate());
-  if (static_cast<int>(samples.size()) != definition.ny() + definition.nu()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("samples: expected one entry per output and input tag (",
-                     definition.ny() + definition.nu(), "), got ", samples.size()));
-  }
+  FMPC_RETURN_IF_ERROR(CheckSampleCount(definition, samples));
   if (!Report(progress, BuildPhase::kResampling, 0.0, "resampling onto the Ts grid")) {
     return Cancelled();
   }
   const int64_t min_rows = definition.lag() + 2;
   int64_t samples_used = 0;
   FMPC_ASSIGN_OR_RETURN(std::vector<AlignedSegment> segments,
-                        Align(definition, samples, min_rows, &samples_used));
-  TrimTrailingHold(samples, min_rows, &segments);
+                        FitSegments(definition, samples, min_rows, &samples_used));
   if (segments.empty()) {
     return absl::FailedPreconditionError(
         absl::StrCat("history: no gap-free stretch of at least ", min_rows,
@@ -483,11 +495,7 @@ absl::StatusOr<History> WindowAt(const ModelDefinition& definition,
   const int nu = spec.nu();
   const int n = spec.output_order;
   const int m = spec.input_order;
-  if (static_cast<int>(samples.size()) != ny + nu) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("samples: expected one entry per output and input tag (", ny + nu, "), got ",
-                     samples.size()));
-  }
+  FMPC_RETURN_IF_ERROR(CheckSampleCount(definition, samples));
   for (int t = 0; t < ny + nu; ++t) {
     if (samples[static_cast<std::size_t>(t)].timestamp_us.empty()) {
       const std::string& tag = t < ny ? spec.output_tags[static_cast<std::size_t>(t)]
