@@ -155,6 +155,16 @@ absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig
   store_options.wal_autocheckpoint_pages = config.storage.wal_autocheckpoint_pages;
   store_options.busy_timeout_ms = config.storage.busy_timeout_ms;
   store_options.max_database_bytes = config.storage.max_database_bytes;
+  store_options.on_checkpoint = [](const absl::Status& status, int64_t failures_in_a_row) {
+    if (status.ok()) {
+      spdlog::info("event=checkpoint_recovered failures_before={}", failures_in_a_row);
+    } else {
+      spdlog::warn(
+          "event=checkpoint_failed failures_in_a_row={} message=\"{}\" (commits still succeed; "
+          "the WAL file grows until a checkpoint can write the database file)",
+          failures_in_a_row, std::string(status.message()));
+    }
+  };
   FMPC_ASSIGN_OR_RETURN(state->store, SqliteStore::Open(store_options));
   FMPC_ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials,
                         MakeCredentials(config.tls));

@@ -4,7 +4,7 @@
 // (storage/testing/memory_store.h, an in-memory fake for tests, in a target of its own). Plain
 // C++ types only: the server converts fmpc.v1 messages to and from these in one file.
 //
-// Semantics (DESIGN §6, proto/fmpc/v1/historian.proto):
+// Semantics (docs/DESIGN.md §8, proto/fmpc/v1/historian.proto):
 // - Key (tag, timestamp_us). Duplicates follow DuplicatePolicy (replace by default, or keep the
 //   first); samples of one call are applied in call order; out-of-order timestamps are accepted.
 // - BAD samples are stored (their value may be NaN, read back as NaN) but never used by windows.

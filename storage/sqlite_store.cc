@@ -167,6 +167,8 @@ absl::StatusOr<std::unique_ptr<SqliteStore>> SqliteStore::Open(const SqliteStore
   writer_options.max_queued_weight = options.max_queued_samples;
   writer_options.max_group_weight = options.max_group_samples;
   writer_options.enqueue_timeout = options.enqueue_timeout;
+  writer_options.checkpoint_pages = options.wal_autocheckpoint_pages;
+  writer_options.on_checkpoint = options.on_checkpoint;
   auto writer = std::make_unique<Writer>(*std::move(db), writer_options);
   return std::unique_ptr<SqliteStore>(
       new SqliteStore(options.path, lock_fd, std::move(writer), *std::move(readers)));
@@ -187,7 +189,8 @@ SqliteStore::~SqliteStore() {
 
 StoreStats SqliteStore::stats() const {
   const internal::WriterStats w = writer_->stats();
-  return StoreStats{w.transactions, w.operations, w.failed_commits, w.cpu_ns};
+  return StoreStats{w.transactions, w.operations,        w.failed_commits,
+                    w.checkpoints,  w.failed_checkpoints, w.cpu_ns};
 }
 
 // ---------------------------------------------------------------------------------------------

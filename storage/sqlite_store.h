@@ -60,8 +60,12 @@ struct SqliteStoreOptions {
   absl::Duration enqueue_timeout = absl::Seconds(10);
   // Samples committed per transaction at most (>= 1; one operation always fits).
   int64_t max_group_samples = 1'000'000;
-  // PRAGMA wal_autocheckpoint, pages (>= 0; 0 disables automatic checkpoints).
+  // Checkpoint after a commit that leaves this many pages in the WAL (>= 0; 0 disables automatic
+  // checkpoints; PRAGMA wal_autocheckpoint's meaning, run by the writer so failures are seen).
   int wal_autocheckpoint_pages = 4000;
+  // Told when checkpoints fail and when they succeed again (internal::WriterOptions::
+  // on_checkpoint: writer thread, rate-limited); may be empty.
+  std::function<void(const absl::Status&, int64_t failures_in_a_row)> on_checkpoint;
   // Cap on the database file, bytes (>= 0; 0 = no cap). Writes beyond it fail with
   // RESOURCE_EXHAUSTED ("database or disk is full") exactly as a full disk would.
   int64_t max_database_bytes = 0;
@@ -75,6 +79,8 @@ struct StoreStats {
   int64_t transactions = 0;  // Write transactions committed (one per group).
   int64_t operations = 0;    // Write operations run (Ingest calls, model/rule-set changes).
   int64_t failed_commits = 0;
+  int64_t checkpoints = 0;
+  int64_t failed_checkpoints = 0;  // A failed checkpoint loses nothing; the WAL keeps growing.
   int64_t writer_cpu_ns = 0;  // CPU time the writer thread spent in write transactions.
 };
 

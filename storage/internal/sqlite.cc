@@ -98,6 +98,14 @@ absl::Status SqliteError(int sqlite_code, sqlite3* db, std::string_view context)
       code = absl::StatusCode::kUnavailable;
       cause = "; the database file could not be written (I/O error)";
     }
+  } else if (primary == SQLITE_IOERR) {
+    // fsync, read, lock or another I/O failure of the disk underneath: the storage is
+    // unavailable, not the request bad; it may pass once the device recovers.
+    code = absl::StatusCode::kUnavailable;
+    cause = sqlite_code == SQLITE_IOERR_FSYNC
+                ? "; the database file could not be synced to disk (I/O error); the write was "
+                  "not acknowledged"
+                : "; the database file could not be read or written (I/O error)";
   }
   return absl::Status(code, absl::StrCat(AbslView(context), ": ", detail, " (",
                                          sqlite3_errstr(sqlite_code), ", code ", sqlite_code,

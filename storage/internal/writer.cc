@@ -56,7 +56,10 @@ absl::Status WriteContext::SetTagUnit(std::string_view tag, std::string_view uni
 }
 
 Writer::Writer(SqliteDb db, WriterOptions options)
-    : options_(options), ctx_(std::move(db)), thread_([this] { Loop(); }) {}
+    : options_(std::move(options)), ctx_(std::move(db)) {
+  if (options_.checkpoint_pages > 0) sqlite3_wal_hook(ctx_.db().get(), &Writer::WalHook, this);
+  thread_ = std::thread([this] { Loop(); });
+}
 
 Writer::~Writer() {
   {
@@ -141,6 +144,35 @@ int64_t ThreadCpuNs() {
   return int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
 }
 }  // namespace
+
+int Writer::WalHook(void* writer, sqlite3* db, const char* schema, int frames) {
+  auto* self = static_cast<Writer*>(writer);
+  if (frames >= self->options_.checkpoint_pages) self->Checkpoint(db, schema);
+  return SQLITE_OK;  // The commit stands whatever the checkpoint does.
+}
+
+void Writer::Checkpoint(sqlite3* db, const char* schema) {
+  const int rc = sqlite3_wal_checkpoint_v2(db, schema, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr);
+  const bool failed = rc != SQLITE_OK && rc != SQLITE_BUSY;
+  {
+    absl::MutexLock lock(&mu_);
+    ++stats_.checkpoints;
+    stats_.failed_checkpoints += failed ? 1 : 0;
+  }
+  if (!failed) {
+    if (checkpoint_failures_in_a_row_ > 0 && options_.on_checkpoint) {
+      options_.on_checkpoint(absl::OkStatus(), checkpoint_failures_in_a_row_);
+    }
+    checkpoint_failures_in_a_row_ = 0;
+    return;
+  }
+  int64_t n = ++checkpoint_failures_in_a_row_;
+  while (n % 10 == 0) n /= 10;
+  if (n == 1 && options_.on_checkpoint) {
+    options_.on_checkpoint(SqliteError(rc, db, "storage: WAL checkpoint"),
+                           checkpoint_failures_in_a_row_);
+  }
+}
 
 void Writer::RunGroup(std::deque<Item>& group) {
   const int64_t cpu_start = ThreadCpuNs();

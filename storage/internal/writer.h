@@ -1,5 +1,5 @@
-// The single writing connection and the thread that owns it (DESIGN §6: exactly one writer, so
-// SQLite 3.40 never sees two connections writing or checkpointing).
+// The single writing connection and the thread that owns it (docs/DESIGN.md §8: exactly one
+// writer, so SQLite 3.40 never sees two connections writing or checkpointing).
 //
 // Callers submit operations; the writer thread takes every operation queued (up to a group
 // limit), runs them in ONE transaction (BEGIN IMMEDIATE … COMMIT: group commit, one fsync for
@@ -63,6 +63,15 @@ struct WriterOptions {
   int64_t max_queued_weight = 1'000'000;               // Samples waiting, summed over operations.
   int64_t max_group_weight = 1'000'000;                // Samples per transaction (at least one op).
   absl::Duration enqueue_timeout = absl::Seconds(10);  // Blocking Submit waits this long.
+  // After a commit that leaves at least this many frames in the WAL, checkpoint it (PASSIVE) into
+  // the database file; 0: never. This replaces SQLite's automatic checkpoint, whose failures are
+  // silent, so that a checkpoint that cannot write (disk full, I/O error) is seen.
+  int checkpoint_pages = 0;
+  // Called on the writer thread when a checkpoint fails — the commit that triggered it stands,
+  // the WAL grows until one succeeds — at the 1st, 10th, 100th, … failure in a row (a full disk
+  // does not flood the log), and once with OK when one succeeds after failures. The count is the
+  // failures in a row so far.
+  std::function<void(const absl::Status&, int64_t failures_in_a_row)> on_checkpoint;
 };
 
 // Counters for tests and diagnostics.
@@ -70,6 +79,8 @@ struct WriterStats {
   int64_t transactions = 0;  // Groups committed.
   int64_t operations = 0;    // Operations run (committed or not).
   int64_t failed_commits = 0;
+  int64_t checkpoints = 0;  // Checkpoints run (PASSIVE; busy readers may leave frames behind).
+  int64_t failed_checkpoints = 0;
   int64_t cpu_ns = 0;  // CPU time of the writer thread inside transactions (capacity planning).
 };
 
@@ -103,6 +114,8 @@ class Writer {
   bool HasRoom(int64_t weight) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void Loop();
   void RunGroup(std::deque<Item>& group);
+  static int WalHook(void* writer, sqlite3* db, const char* schema, int frames);
+  void Checkpoint(sqlite3* db, const char* schema);
 
   const WriterOptions options_;
   WriteContext ctx_;  // Writer thread only (and the destructor after join).
@@ -114,6 +127,7 @@ class Writer {
   absl::CondVar work_;  // Signalled when an item is queued or shutdown begins.
   absl::CondVar room_;  // Signalled when queue weight drops or shutdown begins.
   WriterStats stats_ ABSL_GUARDED_BY(mu_);
+  int64_t checkpoint_failures_in_a_row_ = 0;  // Writer thread only.
   std::thread thread_;
 };
 
