@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Long-run fault injection (docs/RELIABILITY.md): kill -9 of fmpc-server at random points of
-# ingest, rule-set rebuild, activation and WAL checkpoint, TRIALS times each (default 20), plus
-# the disk-full, locked-file and read-only-file checks, the SIGTERM drain and the acknowledged-
-# samples-survive-kill test. Each trial checks integrity_check = ok, every acknowledged sample
-# present with its value, no half-stored batch, and that the active rule set decodes and serves.
+# ingest, rule-set rebuild, activation and WAL checkpoint, and power loss (the server over the
+# storage-fault shim, tests/server/fault_vfs.h, losing every unsynced write at the kill), TRIALS
+# times each (default 20), plus the disk-full, I/O-error, locked-file and read-only-file checks,
+# the SIGTERM drain and the acknowledged-samples-survive-kill test. Each trial checks
+# integrity_check = ok, every acknowledged sample present with its value, no half-stored batch,
+# and that the active rule set decodes and serves.
 #
 #   deploy/faults.sh [TRIALS]
 #
@@ -21,9 +23,11 @@ case "$trials" in
 esac
 
 if [ "${FMPC_FAULTS_SKIP_BUILD:-0}" != 1 ]; then
-  cmake --build "$build" -j2 --target fmpc-server fmpc_server_fault_test fmpc_server_lifecycle_test
+  cmake --build "$build" -j2 --target fmpc-server fmpc-server-fault-vfs fmpc_server_fault_test \
+    fmpc_server_lifecycle_test
 fi
-for bin in "$build/server/fmpc-server" "$build/tests/server/fmpc_server_fault_test" \
+for bin in "$build/server/fmpc-server" "$build/tests/server/fmpc-server-fault-vfs" \
+           "$build/tests/server/fmpc_server_fault_test" \
            "$build/tests/server/fmpc_server_lifecycle_test"; do
   [ -x "$bin" ] || { echo "faults.sh: $bin was not built" >&2; exit 1; }
 done

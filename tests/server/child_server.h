@@ -63,7 +63,7 @@ class ChildServer {
     port_ = 0;
     exit_status_ = -1;
     log_offset_ = ReadWholeFile(log_path_).size();
-    std::vector<std::string> argv = {ServerBinary()};
+    std::vector<std::string> argv = {binary_};
     bool has_listen = false;
     bool has_level = false;
     for (const std::string& a : args_) {
@@ -92,6 +92,7 @@ class ChildServer {
         setrlimit(RLIMIT_FSIZE, &limit);
       }
       if (run_as_nobody_ && (setgid(65534) != 0 || setuid(65534) != 0)) _exit(126);
+      for (const auto& [key, value] : environment_) setenv(key.c_str(), value.c_str(), 1);
       execv(raw[0], raw.data());
       _exit(127);
     }
@@ -148,6 +149,13 @@ class ChildServer {
     return prlimit(pid_, RLIMIT_FSIZE, &limit, nullptr) == 0;
   }
 
+  // Another server binary built from the same sources (e.g. FaultVfsServerBinary()).
+  void set_binary(std::string path) { binary_ = std::move(path); }
+  // An environment variable set in the child before exec.
+  void set_environment(std::string key, std::string value) {
+    environment_.emplace_back(std::move(key), std::move(value));
+  }
+
   // Drop root in the child before exec (root ignores file modes); uid/gid 65534.
   void set_run_as_nobody(bool on) { run_as_nobody_ = on; }
 
@@ -163,6 +171,8 @@ class ChildServer {
 
  private:
   std::vector<std::string> args_;
+  std::string binary_ = ServerBinary();
+  std::vector<std::pair<std::string, std::string>> environment_;
   std::string log_path_;
   long long fsize_limit_ = 0;
   bool run_as_nobody_ = false;

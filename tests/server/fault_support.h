@@ -143,13 +143,18 @@ inline std::string VerifyFaultSamples(const std::string& db, const std::vector<i
   if (calls_started == 0) return "";
   std::vector<std::map<int64_t, double>> stored(2);
   for (int tag = 0; tag < 2; ++tag) {
+    // Page through: a long run stores more than one query's limit per tag.
     SampleQuery query;
     query.tags = {tag == 0 ? kFaultTagA : kFaultTagB};
     query.limit = kMaxQueryLimit;
-    absl::StatusOr<std::vector<TagSeries>> series = (*store)->Query(query);
-    if (absl::IsNotFound(series.status())) continue;  // nothing ever committed
-    if (!series.ok()) return absl::StrCat("query failed: ", series.status().ToString());
-    for (const StoredPoint& p : (*series)[0].points) stored[tag][p.timestamp_us] = p.value;
+    for (bool more = true; more;) {
+      absl::StatusOr<std::vector<TagSeries>> series = (*store)->Query(query);
+      if (absl::IsNotFound(series.status())) break;  // nothing ever committed
+      if (!series.ok()) return absl::StrCat("query failed: ", series.status().ToString());
+      for (const StoredPoint& p : (*series)[0].points) stored[tag][p.timestamp_us] = p.value;
+      more = (*series)[0].truncated && !(*series)[0].points.empty();
+      if (more) query.from_us = (*series)[0].points.back().timestamp_us + 1;
+    }
   }
   if (stored_samples != nullptr) {
     *stored_samples = static_cast<int64_t>(stored[0].size() + stored[1].size());

@@ -1,6 +1,8 @@
 // kill -9 of fmpc-server at random points of ingest, rule-set rebuild, activation and WAL
-// checkpoint; the disk filling up. Each scenario runs FMPC_FAULT_TRIALS trials (default 5; the
-// long run is deploy/faults.sh, 20) on one database file, the server restarted after each kill.
+// checkpoint; the disk filling up; I/O errors and a full disk injected under SQLite, and power
+// loss (fault_vfs.h: the same server over a VFS shim). Each kill scenario runs FMPC_FAULT_TRIALS
+// trials (default 5; the long run is deploy/faults.sh, 20) on one database file, the server
+// restarted after each kill.
 // After every kill: PRAGMA integrity_check is ok, every acknowledged sample is present, and the
 // active rule set is a complete version that serves Predict (no half rule set).
 //
@@ -26,6 +28,7 @@
 #include "storage/sqlite_store.h"
 #include "tests/server/child_server.h"
 #include "tests/server/fault_support.h"
+#include "tests/server/fault_vfs.h"
 #include "tests/server/test_server.h"
 
 namespace fmpc {
@@ -56,6 +59,63 @@ class Faults : public ::testing::Test {
     random_.seed(seed_);
     std::printf("FMPC_FAULT_SEED=%u FMPC_FAULT_TRIALS=%d\n", seed_, Trials());
     db_ = dir_.path() + "/fmpc.db";
+    control_ = dir_.path() + "/fault.control";
+  }
+
+  // fmpc-server over the storage-fault shim, driven by control_; with a nonzero
+  // `power_loss_seed` a kill -9 also loses every write not yet synced.
+  std::unique_ptr<ChildServer> ShimServer(std::vector<std::string> args,
+                                          unsigned power_loss_seed = 0) {
+    auto server = std::make_unique<ChildServer>(std::move(args), log_path());
+    server->set_binary(testing::FaultVfsServerBinary());
+    server->set_environment(testing::kFaultVfsControlEnv, control_);
+    if (power_loss_seed != 0) {
+      server->set_environment(testing::kFaultVfsPowerLossEnv, std::to_string(power_loss_seed));
+    }
+    return server;
+  }
+
+  // A config file with the database and checkpoints every `checkpoint_pages` WAL pages.
+  std::string CheckpointConfig(int checkpoint_pages, const char* synchronous = "full") {
+    const std::string config = dir_.path() + "/fmpc.toml";
+    std::FILE* f = std::fopen(config.c_str(), "w");
+    EXPECT_NE(f, nullptr);
+    if (f == nullptr) return config;
+    std::fprintf(f,
+                 "db = \"%s\"\nlisten = \"127.0.0.1:0\"\n[storage]\n"
+                 "wal_autocheckpoint_pages = %d\nsynchronous = \"%s\"\n",
+                 db_.c_str(), checkpoint_pages, synchronous);
+    std::fclose(f);
+    return config;
+  }
+
+  // One Ingest call of the fault data set (fault_support.h), call index `k`.
+  static grpc::Status IngestCall(const Connection& c, int64_t k) {
+    auto context = c.NewContext();
+    fmpc::v1::IngestResponse response;
+    auto writer = c.historian().Ingest(context.get(), &response);
+    for (int j = 0; j < testing::kBatchesPerCall; ++j) writer->Write(testing::FaultBatch(k, j));
+    writer->WritesDone();
+    return writer->Finish();
+  }
+
+  // A rebuild-and-activate of "plant" on its own thread; `acked_version` is set to the version
+  // the client saw activated, if the call finished OK.
+  static std::thread StartRebuild(const Connection& c, std::atomic<int64_t>* acked_version) {
+    return std::thread([&c, acked_version] {
+      fmpc::v1::RebuildRuleSetRequest request;
+      request.set_model("plant");
+      auto context = c.NewContext();
+      auto reader = c.models().RebuildRuleSet(context.get(), request);
+      fmpc::v1::RebuildEvent event;
+      int64_t done_version = 0;
+      while (reader->Read(&event)) {
+        if (event.has_done() && event.done().activated()) {
+          done_version = event.done().rule_set_version();
+        }
+      }
+      if (reader->Finish().ok()) acked_version->store(done_version);
+    });
   }
 
   std::string log_path() const { return dir_.path() + "/server.log"; }
@@ -162,6 +222,7 @@ class Faults : public ::testing::Test {
 
   TempDir dir_;
   std::string db_;
+  std::string control_;
   unsigned seed_ = 0;
   std::mt19937 random_;
   int rebuild_us_ = 0;
@@ -197,7 +258,6 @@ TEST_F(Faults, KillDuringIngest) {
 // fourth trial right after the client saw it finish):
 // after restart the active version is the previous one, or the new one if its (atomic)
 // store-and-activate committed — and exactly the new one when the client saw it done.
-// The Rebuild.AtomicActivation: the rebuild-kill trials above.
 using Rebuild = Faults;
 TEST_F(Rebuild, AtomicActivation) {
   ASSERT_NO_FATAL_FAILURE(MakeModel(1));
@@ -212,20 +272,7 @@ TEST_F(Rebuild, AtomicActivation) {
     int64_t newest = 0;
     for (const auto& info : before.rule_sets()) newest = std::max(newest, info.version());
     std::atomic<int64_t> acked_version{0};
-    std::thread rebuild([&] {
-      fmpc::v1::RebuildRuleSetRequest request;
-      request.set_model("plant");
-      auto context = c->NewContext();
-      auto reader = c->models().RebuildRuleSet(context.get(), request);
-      fmpc::v1::RebuildEvent event;
-      int64_t done_version = 0;
-      while (reader->Read(&event)) {
-        if (event.has_done() && event.done().activated()) {
-          done_version = event.done().rule_set_version();
-        }
-      }
-      if (reader->Finish().ok()) acked_version.store(done_version);
-    });
+    std::thread rebuild = StartRebuild(*c, &acked_version);
     // Every fourth trial kills right after the client saw the build finish (the acknowledged
     // branch); the others at a random moment of the build.
     const bool after_ack = trial % 4 == 3;
@@ -304,16 +351,7 @@ TEST_F(Faults, KillDuringActivation) {
 // follows every few commits of the ingest load; half the trials kill -9 mid-load, the other half
 // send SIGTERM and kill -9 0–30 ms later, inside the drain or the final checkpoint at close.
 TEST_F(Faults, KillDuringCheckpoint) {
-  const std::string config = dir_.path() + "/fmpc.toml";
-  {
-    std::FILE* f = std::fopen(config.c_str(), "w");
-    ASSERT_NE(f, nullptr);
-    std::fprintf(f,
-                 "db = \"%s\"\nlisten = \"127.0.0.1:0\"\n[storage]\n"
-                 "wal_autocheckpoint_pages = 8\n",
-                 db_.c_str());
-    std::fclose(f);
-  }
+  const std::string config = CheckpointConfig(8);
   std::vector<int64_t> acked;
   int64_t next_call = 0;
   const int trials = Trials();
@@ -360,14 +398,7 @@ TEST_F(Faults, DiskFullIsAClearErrorAndIngestRecoversWhenSpaceReturns) {
   std::vector<int64_t> acked;
   int64_t call = 0;
   grpc::Status failure;
-  auto ingest = [&](int64_t k) {
-    auto context = c->NewContext();
-    fmpc::v1::IngestResponse response;
-    auto writer = c->historian().Ingest(context.get(), &response);
-    for (int j = 0; j < testing::kBatchesPerCall; ++j) writer->Write(testing::FaultBatch(k, j));
-    writer->WritesDone();
-    return writer->Finish();
-  };
+  auto ingest = [&](int64_t k) { return IngestCall(*c, k); };
   for (; call < 20000; ++call) {
     grpc::Status s = ingest(call);
     if (!s.ok()) {
@@ -405,6 +436,211 @@ TEST_F(Faults, DiskFullIsAClearErrorAndIngestRecoversWhenSpaceReturns) {
               "recovered_calls=%lld held=1\n",
               acked.size() - static_cast<size_t>(recovered), failure.error_message().c_str(),
               static_cast<long long>(recovered));
+}
+
+// --- faults injected under SQLite (fault_vfs.h) ----------------------------------------------
+
+grpc::Status QueryNewest(const Connection& c, const std::string& tag, int* points) {
+  fmpc::v1::QueryRequest request;
+  request.add_tags(tag);
+  request.set_limit(10);
+  request.set_order(fmpc::v1::QUERY_ORDER_DESCENDING);
+  fmpc::v1::QueryResponse response;
+  auto context = c.NewContext();
+  grpc::Status s = c.historian().Query(context.get(), request, &response);
+  *points = response.series_size() == 1 ? response.series(0).points_size() : 0;
+  return s;
+}
+
+// An I/O error while a rebuild commits its rule set, once on write (EIO) and once on fsync:
+// RebuildRuleSet answers UNAVAILABLE naming the I/O error, no half version appears, the old
+// version keeps serving, reads and health keep answering, Ingest fails the same clear way; once
+// the fault clears the next rebuild and ingest succeed, and the file's integrity is ok.
+TEST_F(Faults, IoErrorDuringCommit) {
+  ASSERT_NO_FATAL_FAILURE(MakeModel(1));
+  int64_t call = 0;
+  std::vector<int64_t> acked;
+  int64_t active = 1;
+  for (const char* fault : {"fail=write error=eio", "fail=sync"}) {
+    SCOPED_TRACE(fault);
+    ASSERT_TRUE(testing::WriteFaultControl(control_, ""));
+    std::unique_ptr<ChildServer> server = ShimServer({"--db", db_});
+    ASSERT_TRUE(server->Start()) << server->log();
+    std::unique_ptr<Connection> c = ConnectTo(*server);
+    ASSERT_TRUE(IngestCall(*c, call).ok());
+    acked.push_back(call++);
+    fmpc::v1::ListRuleSetsResponse before;
+    ASSERT_EQ(ListRuleSets(*c, &before), "");
+
+    const long hits = testing::FaultHits(control_);
+    ASSERT_TRUE(testing::WriteFaultControl(control_, fault));
+    absl::StatusOr<fmpc::v1::BuildStatistics> failed = testing::Rebuild(*c, "plant");
+    EXPECT_GT(testing::FaultHits(control_), hits) << "the shim injected nothing";
+    ASSERT_FALSE(failed.ok()) << "the rebuild committed through an I/O error";
+    EXPECT_EQ(failed.status().code(), absl::StatusCode::kUnavailable) << failed.status();
+    std::printf("FAULTS %s: rebuild: %s\n", fault, std::string(failed.status().message()).c_str());
+    EXPECT_THAT(failed.status().message(), HasSubstr("I/O error"));
+    grpc::Status during = IngestCall(*c, call++);
+    EXPECT_EQ(during.error_code(), grpc::StatusCode::UNAVAILABLE) << during.error_message();
+    EXPECT_THAT(during.error_message(), HasSubstr("I/O error"));
+    std::printf("FAULTS %s: ingest: %s\n", fault, during.error_message().c_str());
+
+    // Reads go on: the versions are the ones before, the active one serves, Query and health.
+    fmpc::v1::ListRuleSetsResponse after;
+    ASSERT_EQ(ListRuleSets(*c, &after), "");
+    EXPECT_EQ(after.rule_sets_size(), before.rule_sets_size()) << "a half version appeared";
+    ASSERT_EQ(CheckActiveServes(*server, {active}), "");
+    int points = 0;
+    EXPECT_TRUE(QueryNewest(*c, testing::kFaultTagA, &points).ok());
+    EXPECT_EQ(points, 10);
+    grpc::health::v1::HealthCheckResponse health;
+    auto hc = c->NewContext();
+    ASSERT_TRUE(c->health().Check(hc.get(), {}, &health).ok());
+    EXPECT_EQ(health.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+
+    // The device recovers: writes succeed again without a restart.
+    ASSERT_TRUE(testing::WriteFaultControl(control_, ""));
+    absl::StatusOr<fmpc::v1::BuildStatistics> built = testing::Rebuild(*c, "plant");
+    ASSERT_TRUE(built.ok()) << built.status();
+    fmpc::v1::ListRuleSetsResponse rebuilt;
+    ASSERT_EQ(ListRuleSets(*c, &rebuilt), "");
+    active = rebuilt.active_version();
+    EXPECT_EQ(rebuilt.rule_sets_size(), before.rule_sets_size() + 1);
+    ASSERT_EQ(CheckActiveServes(*server, {active}), "");
+    ASSERT_TRUE(IngestCall(*c, call).ok());
+    acked.push_back(call++);
+    server->Signal(SIGTERM);
+    const int status = server->Wait(std::chrono::seconds(30));
+    ASSERT_TRUE(WIFEXITED(status)) << DescribeWaitStatus(status);
+    EXPECT_EQ(WEXITSTATUS(status), 0) << server->log();
+    ASSERT_EQ(testing::VerifyFaultSamples(db_, acked, call), "");
+  }
+  std::printf("FAULTS scenario=io_error_during_commit trials=2 injected=%ld held=2\n",
+              testing::FaultHits(control_));
+}
+
+// The database file cannot be written while the WAL can (checkpoints fail with ENOSPC):
+// every commit still succeeds and is acknowledged, reads serve, the server logs the failing
+// checkpoint (rate-limited) and, once space returns, that checkpoints work again; nothing
+// acknowledged is lost and integrity is ok.
+TEST_F(Faults, DiskFullDuringCheckpoint) {
+  std::unique_ptr<ChildServer> server = ShimServer({"--config", CheckpointConfig(8)});
+  ASSERT_TRUE(server->Start()) << server->log();
+  std::unique_ptr<Connection> c = ConnectTo(*server);
+  int64_t call = 0;
+  std::vector<int64_t> acked;
+  ASSERT_TRUE(IngestCall(*c, call).ok());
+  acked.push_back(call++);
+  struct stat db_before {};
+  ASSERT_EQ(stat(db_.c_str(), &db_before), 0);
+
+  ASSERT_TRUE(testing::WriteFaultControl(control_, "fail=write file=main error=enospc"));
+  for (int i = 0; i < 40; ++i, ++call) {
+    grpc::Status s = IngestCall(*c, call);
+    ASSERT_TRUE(s.ok()) << "call " << call << ": " << s.error_message();
+    acked.push_back(call);
+  }
+  const long injected = testing::FaultHits(control_);
+  EXPECT_GT(injected, 0) << "no checkpoint tried to write the database file";
+  int points = 0;
+  EXPECT_TRUE(QueryNewest(*c, testing::kFaultTagB, &points).ok());
+  EXPECT_EQ(points, 10);
+  struct stat db_full {};
+  struct stat wal_full {};
+  ASSERT_EQ(stat(db_.c_str(), &db_full), 0);
+  ASSERT_EQ(stat((db_ + "-wal").c_str(), &wal_full), 0);
+  EXPECT_EQ(db_full.st_size, db_before.st_size) << "a checkpoint wrote through the full disk";
+  const std::string warned = server->log();
+  EXPECT_THAT(warned, HasSubstr("event=checkpoint_failed"));
+  EXPECT_THAT(warned, HasSubstr("out of space"));
+
+  ASSERT_TRUE(testing::WriteFaultControl(control_, ""));
+  for (int i = 0; i < 10; ++i, ++call) {
+    ASSERT_TRUE(IngestCall(*c, call).ok());
+    acked.push_back(call);
+  }
+  EXPECT_THAT(server->log(), HasSubstr("event=checkpoint_recovered"));
+  struct stat db_after {};
+  ASSERT_EQ(stat(db_.c_str(), &db_after), 0);
+  EXPECT_GT(db_after.st_size, db_full.st_size) << "checkpoints did not resume";
+  server->Signal(SIGTERM);
+  const int status = server->Wait(std::chrono::seconds(30));
+  ASSERT_TRUE(WIFEXITED(status)) << DescribeWaitStatus(status);
+  EXPECT_EQ(WEXITSTATUS(status), 0) << server->log();
+  ASSERT_EQ(testing::VerifyFaultSamples(db_, acked, call), "");
+  std::printf("FAULTS scenario=disk_full_during_checkpoint trials=1 acknowledged_calls=%zu "
+              "injected=%ld wal_bytes_while_full=%lld held=1\n",
+              acked.size(), injected, static_cast<long long>(wal_full.st_size));
+}
+
+// Power loss: the server runs over the shim's page cache (writes reach the file only when
+// synced, a random quarter earlier), ingests back to back, checkpoints every 8 pages and
+// rebuilds; kill -9 at a random moment loses everything not yet synced. After each: integrity
+// ok, every acknowledged sample present, no half batch, and the active rule set is the one
+// before or a complete new one (the acknowledged one if the client saw it).
+TEST_F(Faults, PowerLossKeepsAcknowledged) {
+  ASSERT_NO_FATAL_FAILURE(MakeModel(1));
+  const std::string config = CheckpointConfig(8);
+  std::vector<int64_t> acked;
+  int64_t next_call = 0;
+  const int trials = Trials();
+  int rebuilds_acknowledged = 0;
+  for (int trial = 0; trial < trials; ++trial) {
+    std::unique_ptr<ChildServer> server =
+        ShimServer({"--config", config}, seed_ + static_cast<unsigned>(trial) + 1);
+    ASSERT_TRUE(server->Start()) << server->log();
+    std::unique_ptr<Connection> c = ConnectTo(*server);
+    fmpc::v1::ListRuleSetsResponse before;
+    ASSERT_EQ(ListRuleSets(*c, &before), "");
+    int64_t newest = 0;
+    for (const auto& info : before.rule_sets()) newest = std::max(newest, info.version());
+    AckingIngestClient client(server->address(), "", next_call);
+    std::atomic<int64_t> acked_version{0};
+    std::thread rebuild = StartRebuild(*c, &acked_version);
+    while (client.acked_count() < 1 && !client.stopped_early()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    SleepMicros(Uniform(0, std::max(50000, rebuild_us_ * 2)));
+    server->Signal(SIGKILL);
+    server->Wait(std::chrono::seconds(10));
+    client.Stop();
+    rebuild.join();
+    ASSERT_THAT(client.unexpected(), ::testing::IsEmpty());
+    acked.insert(acked.end(), client.acked().begin(), client.acked().end());
+    next_call = client.next_call();
+    ASSERT_EQ(testing::VerifyFaultSamples(db_, acked, next_call), "") << "trial " << trial;
+    std::vector<int64_t> allowed = {before.active_version(), newest + 1};
+    if (acked_version.load() != 0) {
+      allowed = {acked_version.load()};
+      ++rebuilds_acknowledged;
+    }
+    ChildServer check({"--db", db_}, log_path());
+    ASSERT_TRUE(check.Start()) << check.log();
+    ASSERT_EQ(CheckActiveServes(check, allowed), "") << "trial " << trial;
+    check.Signal(SIGTERM);
+    ASSERT_TRUE(WIFEXITED(check.Wait(std::chrono::seconds(30))));
+  }
+  std::printf("FAULTS scenario=power_loss trials=%d acknowledged_calls=%zu "
+              "rebuilds_acknowledged=%d held=%d\n",
+              trials, acked.size(), rebuilds_acknowledged, trials);
+}
+
+// The power-loss shim is not a no-op: with synchronous = normal (the WAL is synced only at
+// checkpoints, which the default 4000 pages never reach here) a power loss loses acknowledged
+// samples — the reason synchronous = full is the default.
+TEST_F(Faults, PowerLossLosesAcknowledgedWritesUnderSynchronousNormal) {
+  std::unique_ptr<ChildServer> server =
+      ShimServer({"--config", CheckpointConfig(4000, "normal")}, seed_ + 1);
+  ASSERT_TRUE(server->Start()) << server->log();
+  std::unique_ptr<Connection> c = ConnectTo(*server);
+  std::vector<int64_t> acked;
+  for (int64_t call = 0; call < 5; ++call) {
+    ASSERT_TRUE(IngestCall(*c, call).ok());
+    acked.push_back(call);
+  }
+  server->Signal(SIGKILL);
+  server->Wait(std::chrono::seconds(10));
+  EXPECT_THAT(testing::VerifyFaultSamples(db_, acked, 5), HasSubstr("is missing"));
 }
 
 }  // namespace
