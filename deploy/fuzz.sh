@@ -21,7 +21,7 @@ case "$seconds" in
     ;;
 esac
 all=(raw_rule_set_blob fractal_rule_set_blob predict_request optimize_move_request ingest_batch
-  csv_samples)
+  csv_samples grpc_request)
 if [ $# -gt 0 ]; then names=("$@"); else names=("${all[@]}"); fi
 build="${FMPC_FUZZ_BUILD_DIR:-$root/build-fuzz}"
 jobs="${FMPC_JOBS:-$(nproc)}"

@@ -20,6 +20,7 @@
 #include "core/rules/raw_rule_set.h"
 #include "fmpc/v1/control.pb.h"
 #include "fmpc/v1/historian.pb.h"
+#include "fmpc/v1/models.pb.h"
 #include "fuzz/fuzz_model_specs.h"
 
 namespace {
@@ -201,6 +202,57 @@ void RequestSeeds(const fs::path& root) {
   Write(root / "csv_samples", "bad_line", "TI-1,1700000000000000,41.5\nTI-1,soon,abc\n");
 }
 
+// The gRPC fuzzer's seeds: a method byte (grpc_request_fuzzer.cc's order) and one valid message
+// for the models the fuzzer's server holds (fuzz_model_specs.h 0 and 1).
+void GrpcSeeds(const fs::path& dir) {
+  const fmpc::v1::ModelSpec& siso = fmpc::fuzz::SpecFor(0);
+  const fmpc::v1::ModelSpec& mimo = fmpc::fuzz::SpecFor(1);
+  auto seed = [&dir](const std::string& name, int method, const google::protobuf::Message& m) {
+    Write(dir, name, std::string(1, static_cast<char>(method)) + m.SerializeAsString());
+  };
+  fmpc::v1::PredictRequest predict;
+  predict.set_model(siso.name());
+  predict.set_horizon(10);
+  AddValues(predict.add_planned_inputs(), "FC-1", {4.0, 6.0});
+  seed("predict_from_historian", 0, predict);
+  fmpc::v1::OptimizeMoveRequest move;
+  move.set_model(mimo.name());
+  for (const auto& [tag, value] : {std::pair<const char*, double>{"TI-1", 360.0}, {"AI-2", 0.4}}) {
+    fmpc::v1::TagValue* sp = move.add_set_points();
+    sp->set_tag(tag);
+    sp->set_value(value);
+  }
+  seed("optimize_move_from_historian", 1, move);
+  fmpc::v1::QueryRequest query;
+  query.add_tags("TI-1");
+  query.set_limit(5);
+  query.set_order(fmpc::v1::QUERY_ORDER_DESCENDING);
+  seed("query", 2, query);
+  seed("list_tags", 3, fmpc::v1::ListTagsRequest());
+  fmpc::v1::CreateModelRequest create;
+  *create.mutable_spec() = siso;
+  create.mutable_spec()->set_name("fuzz-new");
+  seed("create_model", 4, create);
+  fmpc::v1::GetModelRequest get;
+  get.set_name(mimo.name());
+  seed("get_model", 5, get);
+  fmpc::v1::ListRuleSetsRequest sets;
+  sets.set_model(siso.name());
+  seed("list_rule_sets", 7, sets);
+  fmpc::v1::ActivateRuleSetRequest activate;
+  activate.set_model(siso.name());
+  activate.set_version(1);
+  seed("activate", 8, activate);
+  fmpc::v1::IngestBatch batch;
+  for (int i = 0; i < 3; ++i) {
+    fmpc::v1::Sample* s = batch.add_samples();
+    s->set_tag("TI-1");
+    s->set_timestamp_us(3'000'000'000 + i * 1'000'000);
+    s->set_value(50.0 + i);
+  }
+  Write(dir, "ingest", std::string(1, '\x0a') + std::string(1, '\0') + batch.SerializeAsString());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -212,5 +264,6 @@ int main(int argc, char** argv) {
   RawSeeds(root / "raw_rule_set_blob");
   FractalSeeds(root / "fractal_rule_set_blob");
   RequestSeeds(root);
+  GrpcSeeds(root / "grpc_request");
   return 0;
 }
