@@ -2,7 +2,7 @@
 // JSON) whose keys are the fmpc.v1.ModelSpec field names (proto3 JSON mapping; enums by name,
 // e.g. mode = "SIMILARITY_MODE_JOINT"). TOML is converted to JSON and parsed by protobuf, so
 // both accept exactly the same fields; unknown keys are errors naming the key.
-// deploy/examples/cstr.model.toml ... see docs/API.md for a complete example.
+// Example: deploy/models/cstr.toml (the quick start's CSTR model); docs/API.md explains the keys.
 #ifndef FMPC_CLIENT_MODEL_SPEC_FILE_H_
 #define FMPC_CLIENT_MODEL_SPEC_FILE_H_
 

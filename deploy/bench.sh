@@ -6,7 +6,7 @@
 #      health (1 and 8 clients), ingest (1 and 4 clients), and predict/optimize when a model with
 #      an active rule set could be prepared (CSTR identification run via fmpc-plant + fmpc);
 #   4. a summary table on stdout, also written between the markers in docs/BENCHMARKS.md, and
-#      the targets of DESIGN §7 as ratios measured in this one run, written between the markers
+#      the targets of docs/DESIGN.md §9 as ratios measured in this one run, written between the markers
 #      of docs/PERFORMANCE.md (FMPC_BENCH_NO_DOCS=1 leaves the docs alone).
 # Environment: FMPC_BUILD_DIR (default build/), FMPC_BENCH_OUT (default out/bench/),
 # FMPC_BENCH_MIN_TIME (Google Benchmark seconds per case, default 0.05),
@@ -137,10 +137,10 @@ else
 
   run_bench health_c1 --rpc health --clients 1
   if [ -n "$model" ]; then
-    # Same run as health_c1: DESIGN §7 compares predict's p50 with the empty call's.
+    # Same run as health_c1: docs/DESIGN.md §9 compares predict's p50 with the empty call's.
     run_bench predict_c1 --rpc predict --model "$model" --clients 1
     run_bench predict_window_c1 --rpc predict --model "$model" --clients 1 --window-from-request
-    # Predict throughput against clients (the scaling table of DESIGN §7).
+    # Predict throughput against clients (the scaling table of docs/DESIGN.md §9).
     for c in 4 16 64; do
       run_bench "predict_c$c" --rpc predict --model "$model" --clients "$c"
     done
@@ -222,7 +222,7 @@ if rows:
     print("|---|---|---|")
     print("\n".join(rows))
 EOF
-# The targets of DESIGN §7 as ratios, each from this one run (docs/PERFORMANCE.md).
+# The targets of docs/DESIGN.md §9 as ratios, each from this one run (docs/PERFORMANCE.md).
 python3 - "$out" >"$out/targets.md" <<'EOF2'
 import json, os, sys
 out = sys.argv[1]
@@ -321,7 +321,7 @@ for b in gbench("fmpc_plants_bench", "BM_ColumnSimulation"):
         f = b["sim_min_per_s"] * 60
         row(f"column simulation ({b['name']}, {b.get('label', '')})", "≥ 1000× real time",
             f"{f:,.0f}×", f >= 1000)
-print("| target (DESIGN §7) | target | measured in this run | status |")
+print("| target (docs/DESIGN.md §9) | target | measured in this run | status |")
 print("|---|---|---|---|")
 print("\n".join(rows))
 scaling = [(c, grpc(f"predict_c{c}")) for c in (1, 4, 16, 64)]

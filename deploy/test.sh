@@ -4,7 +4,7 @@
 #   deploy/test.sh                     normal build in build/ (or $FMPC_BUILD_DIR), whole suite
 #   deploy/test.sh --sanitize=address  ASan + UBSan build in build-asan/, whole suite
 #   deploy/test.sh --sanitize=thread   TSan build in build-tsan/, suite minus label tsan_slow
-#   deploy/test.sh --ci                what .ci/run does: the normal suite, then the ASan+UBSan one
+#   deploy/test.sh --ci                the normal suite, then the ASan+UBSan one (by hand)
 #
 # Sanitizer runs use the suppression files in deploy/sanitizers/ (third-party code only; see the
 # comment on each entry) and stop at the first report. docs/SANITIZERS_AND_FUZZING.md explains

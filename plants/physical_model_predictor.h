@@ -1,9 +1,9 @@
 // The physical-model predictor: the plant's own ODEs (plant.h's PlantModel::Rhs) integrated by
-// CVODES over the horizon, behind the NMPC's fmpc::Predictor contract (core/nmpc/predictor.h).
-// It is the Economou, Morari & Palsson (1986) baseline of the paper (DESIGN §4): an NMPC that
+// CVODES over the horizon, behind the NMPC's fmpc::Predictor contract (core/nmpc/predictor.h). It
+// is the Economou, Morari & Palsson (1986) baseline of the paper (docs/DESIGN.md §6): an NMPC that
 // knows the equations, possibly with a WRONG parameter or disturbance on purpose (Fig. 13's
-// baseline is built at x_F = 0.3 while the plant runs at 0.2; the CSTR baseline at A_i = 1.00
-// while the plant runs at 1.05), corrected by the NMPC's eq. 7 bias.
+// baseline is built at x_F = 0.3 while the plant runs at 0.2; the CSTR baseline at A_i = 1.00 while
+// the plant runs at 1.05), corrected by the NMPC's eq. 7 bias.
 //
 // Prediction. From the internal state estimate x̂_k, the planned inputs u_k … u_{k+N−1} are held
 // over one sample period each (zero-order hold, as Plant::Step does) with the model's

@@ -1,5 +1,5 @@
-// Where the server may listen. Policy (DESIGN §6): a listener reachable from beyond this host
-// needs TLS *and* bearer tokens, unless the operator says --insecure.
+// Where the server may listen. Policy (docs/DESIGN.md §8): a listener reachable from beyond this
+// host needs TLS *and* bearer tokens, unless the operator says --insecure.
 //
 // Loopback means: an IPv4 address in 127.0.0.0/8, the IPv6 address ::1 (any spelling, with or
 // without brackets), the name "localhost" (not resolved: a name is trusted only if it is that

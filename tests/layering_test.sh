@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Proves the arrows of DESIGN.md §1 point one way: core/ does no I/O and knows nothing of gRPC,
+# Proves the arrows of docs/DESIGN.md §2 point one way: core/ does no I/O and knows nothing of gRPC,
 # protobuf or SQLite; storage/ knows nothing of gRPC or protobuf; nothing below server/ includes it.
 set -u
 root="${1:?usage: layering_test.sh SOURCE_DIR}"

@@ -2,7 +2,7 @@
 fmpc_benchmark(fmpc_rules_bench
   SOURCES rules_bench.cc
   DEPS fmpc_rules)
-# core/fractal: τ and χ timings (fmpc_fractal_bench) and the DESIGN §8 accuracy table
+# core/fractal: τ and χ timings (fmpc_fractal_bench) and the docs/DESIGN.md §10 accuracy table
 # (fmpc_fractal_accuracy, a measurement program; docs/MODEL.md).
 fmpc_benchmark(fmpc_fractal_bench
   SOURCES fractal_bench.cc

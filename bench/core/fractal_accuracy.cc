@@ -1,8 +1,8 @@
-// Prints the DESIGN §8 table: 10-step prediction RMSE (scaled, span of R [0.40, 0.56]) of every
-// predictor variant on the SISO CSTR (Ts 15 s, n = m = 3), built from 2000 identification
-// samples at A_i = 1.00 (APRBS T_i in [405, 432] K) and tested on a fresh APRBS run at
-// A_i = 1.00 and at A_i = 1.05; plus |R|, |S|, D and sizes. Not a timed benchmark: a
-// measurement program whose output goes into docs/MODEL.md.
+// Prints the accuracy table in the setting of docs/DESIGN.md §10: 10-step prediction RMSE
+// (scaled, span of R [0.40, 0.56]) of every predictor variant on the SISO CSTR (Ts 15 s,
+// n = m = 3), built from 2000 identification samples at A_i = 1.00 (APRBS T_i in [405, 432] K)
+// and tested on a fresh APRBS run at A_i = 1.00 and at A_i = 1.05; plus |R|, |S|, D and sizes.
+// Not a timed benchmark: a measurement program whose output goes into docs/MODEL.md.
 //
 //   fmpc_fractal_accuracy [--noise F | --id-noise F --test-noise F] [--sweep]
 // Noise is Gaussian, F × span of R, on the measured outputs; errors are always taken against

@@ -1,4 +1,4 @@
-// Timings of τ and χ (DESIGN §7): τ on 1,000,000 SISO CSTR R2 rules (< 1 s on one core) and
+// Timings of τ and χ (docs/DESIGN.md §9): τ on 1,000,000 SISO CSTR R2 rules (< 1 s on one core) and
 // a χ{S} 10-step prediction (< 5 µs). Each benchmark checks its answer and fails (SkipWithError)
 // when it is wrong: a fast wrong answer must not pass.
 //

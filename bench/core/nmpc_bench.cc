@@ -1,4 +1,4 @@
-// OptimizeMove in process (DESIGN §7: SISO N0 = 10 p50 < 2 ms and MIMO N0 = 10, Nc = 3
+// OptimizeMove in process (docs/DESIGN.md §9: SISO N0 = 10 p50 < 2 ms and MIMO N0 = 10, Nc = 3
 // p50 < 10 ms over gRPC, so in process must be well under), with the LTI LinearPredictor.
 //
 // Each benchmark runs a closed loop: the plant is the predictor itself, the set-point switches
@@ -10,7 +10,7 @@
 // The Hessian argument compares Gauss–Newton (0, the default) with Ipopt's limited-memory
 // BFGS (1). BM_OptimizeMoveRawRules compares the raw rule predictor's t-norms (0 min,
 // 1 product, 2 soft-min) in a closed loop on a nonlinear toy plant the rules were built from:
-// iterations, objective and IAE per call are the measurement DESIGN §4 asks for.
+// iterations, objective and IAE per call are the measurement docs/DESIGN.md §6 asks for.
 //
 //   fmpc_nmpc_bench --benchmark_min_time=2
 #include <algorithm>
@@ -192,7 +192,7 @@ RawRulePredictor ToyRules(TNorm t_norm) {
   spec.input_order = 1;
   spec.rules.alpha = 0.002;
   // Wider than the data-derived β (≈ 0.003 here): with β that narrow one rule answers each
-  // query, the prediction is flat in the plan, and the optimizer never moves (DESIGN §8's
+  // query, the prediction is flat in the plan, and the optimizer never moves (docs/DESIGN.md §10's
   // "raw R1 does not move").
   spec.rules.beta = 0.05;
   spec.rules.t_norm = t_norm;

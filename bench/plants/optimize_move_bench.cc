@@ -245,7 +245,7 @@ void BM_Cstr(benchmark::State& state) {
 BENCHMARK(BM_Cstr)->Arg(0)->Iterations(300)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Cstr)->Arg(1)->Iterations(100)->Unit(benchmark::kMillisecond);
 
-// S and R1 on the same windows, alternating call by call (the ratio DESIGN §7 asks for).
+// S and R1 on the same windows, alternating call by call (the ratio docs/DESIGN.md §9 asks for).
 void BM_CstrSideBySide(benchmark::State& state) {
   const RecordedLoop* loop = Fig7LoopS();
   const RecordedLoop* raw_loop = Fig7LoopR1();

@@ -1,4 +1,4 @@
-// Plant simulation speed, in simulated minutes per wall second (DESIGN.md §7: the column must
+// Plant simulation speed, in simulated minutes per wall second (docs/DESIGN.md §9: the column must
 // run ≥ 1000× faster than real time, i.e. ≥ 16.7 simulated min/s).
 //
 //   fmpc_plants_bench --benchmark_filter=Column

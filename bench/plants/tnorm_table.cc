@@ -1,4 +1,4 @@
-// The t-norm measurement of DESIGN §4 on the Fig. 7 closed loop (docs/NMPC.md
+// The t-norm measurement of docs/DESIGN.md §6 on the Fig. 7 closed loop (docs/NMPC.md
 // "t-norms, measured"): min (the paper's eq. 8), product and soft-min (κ = 20) in the rule
 // membership of raw R1, and of R1 inside the hybrid R1/S predictor (the only place S's
 // predictions depend on a t-norm: χ{S} itself combines no per-element memberships, see below).

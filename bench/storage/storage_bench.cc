@@ -1,4 +1,4 @@
-// Ingest throughput (DESIGN §7: >= 500,000 samples/s, batched, durable).
+// Ingest throughput (docs/DESIGN.md §9: >= 500,000 samples/s, batched, durable).
 //
 //   BM_WriterIngest/<batch>/<producers>/<sync>   through SqliteStore (validation, writer queue,
 //       group commit, per-sample duplicate resolution); sync 1 = synchronous=FULL, 0 = NORMAL.

@@ -1,4 +1,4 @@
-// Options of the fractal operator S = τ{R} (Algorithm 1, eq. 10; DESIGN.md §3).
+// Options of the fractal operator S = τ{R} (Algorithm 1, eq. 10; docs/DESIGN.md §4).
 //
 // All values are dimensionless: they apply to rules in scaled units (see incremental_rules.h).
 //

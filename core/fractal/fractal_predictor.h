@@ -1,4 +1,4 @@
-// Prediction with the fractal rule set: ŷ_{k+1} = χ{S} (eq. 14, Fig. 3; DESIGN.md §3).
+// Prediction with the fractal rule set: ŷ_{k+1} = χ{S} (eq. 14, Fig. 3; docs/DESIGN.md §4).
 //
 // For the current window — h_q = [Δy_k … Δy_{k−n+1}], c_q = [Δu_k … Δu_{k−m+1}], scaled — the
 // known part is q = h_q (outputs mode) or q = [h_q | c_q] (joint mode). For every candidate

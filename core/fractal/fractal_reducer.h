@@ -1,4 +1,4 @@
-// The fractal operator S = τ{R} (Algorithm 1, eq. 10, Definition 3; DESIGN.md §3).
+// The fractal operator S = τ{R} (Algorithm 1, eq. 10, Definition 3; docs/DESIGN.md §4).
 //
 // Two rules are similar when one is a scaled copy of the other within ε (FractalOptions): the
 // sine of their angle is at most ε. Of two similar rules the larger-norm one is kept (better

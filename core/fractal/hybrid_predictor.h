@@ -1,5 +1,5 @@
-// The hybrid predictor (DESIGN §3 "variants of χ"): the raw rule set R1 and the fractal set S
-// blended step by step by R1's coverage,
+// The hybrid predictor (docs/DESIGN.md §4, the variants of χ): the raw rule set R1 and the
+// fractal set S blended step by step by R1's coverage,
 //   ŷ_{k+i} = w_i ŷ^{R1}_{k+i} + (1 − w_i) ŷ^{S}_{k+i},   w_i = coverage of R1 at step i.
 // R1 knows the operating level but not the disturbance; S is disturbance-invariant but blind
 // to the level: where R1's rules cover the window it is trusted, elsewhere S answers.

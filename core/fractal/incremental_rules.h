@@ -1,4 +1,4 @@
-// Incremental rules R2 (the paper's §2.3, Definition 1; DESIGN.md §3 "R2").
+// Incremental rules R2 (the paper's §2.3, Definition 1; docs/DESIGN.md §4 "R2").
 //
 // From scaled, sample-aligned segments of plant data, every time k with a full window gives one
 // rule X = [o | h | c]:

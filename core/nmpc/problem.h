@@ -92,7 +92,7 @@ struct SoftOutputLimits {
   Eigen::VectorXd quadratic_weight;  // ny, ≥ 0, per squared unit of slack; empty → 1e3
 };
 
-// What the second rung of the fallback ladder changes (DESIGN §4, docs/NMPC.md).
+// What the second rung of the fallback ladder changes (docs/DESIGN.md §6, docs/NMPC.md).
 struct RelaxedSolveOptions {
   bool enabled = true;
   // The relaxed problem uses min(Nc, control_horizon) moves: fewer unknowns, a better-posed
@@ -109,13 +109,13 @@ struct RelaxedSolveOptions {
 enum class HessianApproximation {
   // Gauss–Newton (the default): 2 Gᵀ Q G + 2 R (+ 2 w2 on the slacks), G = dŷ/dΔu, constraint
   // curvature ignored; passed to Ipopt as its "exact" Hessian. Exact for linear predictors
-  // without soft limits (one Newton step), a few iterations on smooth nonlinear ones. Measured
-  // (docs/NMPC.md §6): 0.6–9 Ipopt iterations per call where limited-memory needs 48–62, and
-  // with Ipopt 3.11.9 + MUMPS 5.5 each iteration costs a fixed ~0.5 ms CPU of overhead.
+  // without soft limits (one Newton step), a few iterations on smooth nonlinear ones, where
+  // limited-memory needs tens, and every Ipopt 3.11.9 iteration has a fixed CPU cost
+  // (docs/NMPC.md §4, §6).
   kGaussNewton,
-  // Ipopt's limited-memory quasi-Newton (hessian_approximation limited-memory), DESIGN §4's
-  // original choice; kept for comparison and for predictors whose Jacobian is too rough for
-  // Gauss–Newton to make progress.
+  // Ipopt's limited-memory quasi-Newton (hessian_approximation limited-memory); kept for
+  // comparison and for predictors whose Jacobian is too rough for Gauss–Newton to make progress
+  // (docs/DESIGN.md §6).
   kLimitedMemory,
 };
 

@@ -1,5 +1,5 @@
-// The one thread that runs every Ipopt solve in a process (DESIGN §4: Ipopt 3.11.9 with MUMPS
-// is not thread-safe), behind a bounded FIFO queue.
+// The one thread that runs every Ipopt solve in a process (docs/DESIGN.md §6: Ipopt 3.11.9
+// with MUMPS is not thread-safe), behind a bounded FIFO queue.
 //
 // Callers (the gRPC reactors, the plant loops) never block on a solve: Submit enqueues and
 // returns at once; the result arrives through a callback run on the solver thread, or through

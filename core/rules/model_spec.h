@@ -1,4 +1,4 @@
-// ModelSpec: what a rule-based model is built from and predicts (DESIGN §2–3).
+// ModelSpec: what a rule-based model is built from and predicts (docs/DESIGN.md §3–4).
 //
 // A model names its output tags y (ny ≥ 1), input tags u (nu ≥ 1) and optional measured
 // disturbance tags, the sample period Ts, the orders n (outputs) and m (inputs), and an

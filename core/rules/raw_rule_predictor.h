@@ -1,6 +1,6 @@
 // Multi-step prediction with the raw rule set R1 and its fmpc::Predictor (core/nmpc/predictor.h).
 //
-// Multi-step (DESIGN §3): at step i the antecedent is built from the window
+// Multi-step (docs/DESIGN.md §4): at step i the antecedent is built from the window
 //   y_{k+i} … y_{k+i−n}: measured history where the index is ≤ k, earlier predictions beyond
 //   u_{k+i} … u_{k+i−m}: the plan where the index is ≥ k, input history before
 // then eq. 8–9 gives ŷ_{k+i+1}; the window shifts by one sample and the prediction is fed back.

@@ -1,4 +1,4 @@
-// The raw rule set R1 (Peng & Jang 1994; DESIGN §3) and its fuzzy prediction (eq. 8–9).
+// The raw rule set R1 (Peng & Jang 1994; docs/DESIGN.md §4) and its fuzzy prediction (eq. 8–9).
 //
 // Rules. For every sample k of an aligned segment with a full window (k ≥ max(n, m) and k + 1
 // inside the same segment):

@@ -1,4 +1,4 @@
-// Engineering ranges and the scaling every rule works in (DESIGN §2).
+// Engineering ranges and the scaling every rule works in (docs/DESIGN.md §3).
 //
 // Each tag has an engineering range [lo, hi] in the tag's own units. All rule math works on the
 // scaled value s = (v − lo)/(hi − lo), so that s ∈ [0, 1] inside the range and every tolerance

@@ -1,4 +1,4 @@
-// Resampling historian samples onto the model's sample grid (DESIGN §2).
+// Resampling historian samples onto the model's sample grid (docs/DESIGN.md §3).
 //
 // Input: historian samples (tag index, source timestamp in µs UTC, value, OPC UA quality), in any
 // order, possibly with duplicates. Output: a list of aligned segments; each is a matrix whose

@@ -60,7 +60,7 @@ struct WrappedCondition {
 // handing it over (Wrap) and the evaluator acquires it; the evaluation reads guarded data
 // under the mutex, so it is ordered after the last holder (acquire) and before the next one
 // (release), like any critical section. Without the two release points TSan reported
-// SolverThread::ReadyLocked vs Post and the Notification in storage's writer (session 3).
+// SolverThread::ReadyLocked vs Post and the Notification in storage's writer.
 bool EvalAfterAcquire(void* arg) {
   __tsan_acquire(arg);
   auto* w = static_cast<WrappedCondition*>(arg);

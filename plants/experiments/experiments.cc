@@ -569,7 +569,8 @@ absl::StatusOr<std::string> Fig6(const ExperimentContext& ctx) {
     FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics bj,
                           BuildModel(ctx, spec, data.id.from_us, to + 1, SIMILARITY_MODE_JOINT,
                                      false));
-    // Per control pattern (DESIGN §3: Figs. 5–6 are per pattern): the largest group, in process.
+    // Per control pattern (docs/DESIGN.md §4: Figs. 5–6 are per pattern): the largest group, in
+    // process.
     FractalOptions fo;
     fo.mode = SimilarityMode::kOutputs;
     FMPC_ASSIGN_OR_RETURN(FractalRuleSet s, ReduceRules(FirstRules(data.rules, n), fo));

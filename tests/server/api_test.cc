@@ -950,9 +950,9 @@ TEST_F(Api, UnknownEnumValuesRefused) {
   EXPECT_EQ(r->errors(0).field(), "quality");
 }
 
-// Specs the rule core can never build were stored and failed only at RebuildRuleSet, naming the
-// core's fields (`ts_us: must be > 0, got 0`, `input_tags: at most 256 tags`); CreateModel now
-// refuses them naming the spec's field.
+// Specs the rule core can never build are refused at CreateModel naming the spec's field, not
+// stored to fail at RebuildRuleSet with the core's field names (`ts_us: must be > 0, got 0`,
+// `input_tags: at most 256 tags`).
 TEST_F(Api, SpecsThatCannotBuildAreRefused) {
   using grpc::StatusCode;
   auto spec_with = [this](std::function<void(fmpc::v1::ModelSpec*)> edit) {

@@ -79,8 +79,8 @@ TEST(Lifecycle, SigtermDrainsExitsZeroAndKeepsAcknowledgedSamples) {
   EXPECT_EQ((*store)->IntegrityCheck().value_or(""), "ok");
 }
 
-// Regression: with a client channel open (idle, as every DCS gateway keeps one), SIGTERM used to
-// take ~5 s to exit. The default drain grace is 30 s: exiting within a few seconds shows the
+// With a client channel open (idle, as every DCS gateway keeps one), SIGTERM must not wait on the
+// idle connection. The default drain grace is 30 s: exiting within a few seconds shows the
 // server does not wait on idle connections.
 TEST(Lifecycle, SigtermWithAnIdleOpenChannelExitsZeroPromptly) {
   TempDir dir;

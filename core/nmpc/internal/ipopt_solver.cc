@@ -486,20 +486,20 @@ IpoptOutcome IpoptSession::Solve(const MoveProblem& problem, const Eigen::Vector
     opt->SetIntegerValue("max_iter", settings.max_iterations);
     opt->SetNumericValue("tol", settings.tolerance);
     opt->SetNumericValue("acceptable_tol", settings.acceptable_tolerance);
-    // No max_cpu_time: on a re-optimized application Ipopt 3.11 measures it from the session's
-    // first solve, so it cut every later solve off at iteration 0 (measured). The wall-time cap
-    // is intermediate_callback alone.
+    // No max_cpu_time: on a re-optimized application Ipopt 3.11 counts it from the application's
+    // first solve, which cuts every later solve off at iteration 0 (docs/NMPC.md §4). The
+    // wall-time cap is intermediate_callback alone.
     opt->SetNumericValue("max_cpu_time", 1e6);
     // From a warm start the barrier can start small and the point need not be pushed far from
-    // its bounds: measured 6.8 → 3.7 iterations per call (SISO, N0 = Nc = 10, bounds and
-    // rates) and 14.5 → 9.1 (2×2, Nc = 3). Cold starts keep Ipopt's defaults.
+    // its bounds, which saves iterations (docs/NMPC.md §6). Cold starts keep Ipopt's defaults.
     opt->SetNumericValue("mu_init", settings.warm_start ? 1e-4 : 0.1);
     opt->SetNumericValue("bound_push", settings.warm_start ? 1e-6 : 1e-2);
     opt->SetNumericValue("bound_frac", settings.warm_start ? 1e-6 : 1e-2);
     opt->SetStringValue("jac_d_constant", problem.soft_rows().empty() ? "yes" : "no");
     opt->SetStringValue("mu_strategy", "monotone");
     // MUMPS' default workspace is 10× its estimate (mumps_mem_percent 1000): on problems this
-    // small the page faults of that allocation cost more than the factorization (measured 2×).
+    // small the page faults of that allocation cost more than the factorization (docs/NMPC.md
+    // §6).
     opt->SetIntegerValue("mumps_mem_percent", 10);
 
     const Ipopt::SmartPtr<Ipopt::TNLP> as_tnlp(Ipopt::GetRawPtr(s.tnlp));

@@ -346,8 +346,8 @@ TEST(Fractal, SizeSaturatesForOneControlPattern) {
   EXPECT_LT(large->size(), 2 * small->size());
 }
 
-// Hostile blobs found by fuzz/fractal_rule_set_blob_fuzzer.cc: each used to reach undefined
-// behaviour (signed overflow) before being rejected. Now each is a Status.
+// Hostile blobs found by fuzz/fractal_rule_set_blob_fuzzer.cc: decoded unchecked, each would
+// overflow a signed integer (undefined behaviour); each must be refused with a Status.
 std::string WithCrc(std::string body) {
   const uint32_t crc = Crc32(body);
   for (int i = 0; i < 4; ++i) body.push_back(static_cast<char>((crc >> (8 * i)) & 0xFFu));
@@ -377,8 +377,8 @@ TEST(FractalBlob, MatrixShapeAndCountsCannotOverflow) {
   auto s = ReduceRules(rules, FractalOptions{});
   ASSERT_TRUE(s.ok()) << s.status();
   ASSERT_GT(s->size(), 1);
-  // A column count whose product with the rows overflows int64 (UB before the fix; the
-  // sanitizer build catches a regression).
+  // A column count whose product with the rows overflows int64 (undefined behaviour if
+  // unchecked; the sanitizer build would report it).
   const std::string blob = EncodeFractalRuleSet(*s);
   // x's shape follows the header (8 bytes), the layout (16) and the options (4+8+8+1+8+8 = 37).
   const size_t cols_at = 8 + 16 + 37 + 8;

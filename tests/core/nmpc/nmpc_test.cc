@@ -150,7 +150,7 @@ TEST(Nmpc, LinearPlantMatchesUnconstrainedOptimum) {
     options.move_weight = Eigen::VectorXd::Constant(1, r);
     options.hessian = hessian;
     // Correctness, not speed: L-BFGS's ~50 iterations must not meet the 0.5 s default budget on
-    // a loaded CI machine (seen: kTimeLimit at 1.7 s for the test under load 7).
+    // a loaded CI machine, where they can take more than a second.
     options.time_budget_s = 60.0;
     auto nmpc = Nmpc::Create(&plant, options);
     ASSERT_TRUE(nmpc.ok()) << nmpc.status();

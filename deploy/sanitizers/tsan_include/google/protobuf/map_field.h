@@ -6,9 +6,9 @@
 // extra members (seq1_, seq2_: a TSan-only access checker) when __SANITIZE_THREAD__ is defined.
 // TSan-built code and the library then disagree on the layout of every message with a map
 // field: a google::protobuf::Struct filled by the library's JsonStringToMessage segfaulted when
-// test code read its fields (fmpc_bench_integration_test and fmpc_bench_load_mix_test, session
-// 4). This reads the header as the library was compiled. Its own includes come first, with the
-// macro still defined, so that only map_field.h's body sees it undefined.
+// test code read its fields (fmpc_bench_integration_test and fmpc_bench_load_mix_test). This
+// reads the header as the library was compiled. Its own includes come first, with the macro
+// still defined, so that only map_field.h's body sees it undefined.
 #ifndef FMPC_TSAN_INCLUDE_GOOGLE_PROTOBUF_MAP_FIELD_H_
 #define FMPC_TSAN_INCLUDE_GOOGLE_PROTOBUF_MAP_FIELD_H_
 
