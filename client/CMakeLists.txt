@@ -2,7 +2,7 @@
 fmpc_library(fmpc_client
   SOURCES connection.cc csv_samples.cc historian_import.cc model_spec_file.cc progress_bar.cc
           table.cc timestamp.cc
-  DEPS fmpc_proto absl::status absl::statusor absl::strings absl::time
+  DEPS fmpc_base fmpc_proto absl::status absl::statusor absl::strings absl::time
   SYSTEM_DEPS gRPC::grpc++ tomlplusplus::tomlplusplus)
 
 add_executable(fmpc fmpc_main.cc)

@@ -6,7 +6,7 @@
 //   fmpc model list | show NAME | delete NAME
 //   fmpc rules rebuild MODEL [--from T --to T] [--mode joint|outputs] [--no-activate] [--force]
 //   fmpc rules list MODEL | activate MODEL VERSION | rollback MODEL | stats MODEL [VERSION]
-//   fmpc ingest --csv FILE [--batch N] [--keep-first]
+//   fmpc ingest --csv FILE [--batch N] [--keep-first] [--time-unit U] [--tz Z] [--quality-codes C]
 //   fmpc query TAG... [--from T --to T --limit N] | fmpc tags [PREFIX]
 //   fmpc predict MODEL --horizon N --input TAG=V[,V...]...
 //   fmpc move MODEL --setpoint TAG=V...
@@ -36,6 +36,7 @@
 #include "client/progress_bar.h"
 #include "client/table.h"
 #include "client/timestamp.h"
+#include "core/base/status_macros.h"
 #include "fmpc/version.h"
 
 namespace fmpc {
@@ -534,11 +535,30 @@ int main(int argc, char** argv) {
   CLI::App* ingest = app.add_subcommand("ingest", "import historian samples from CSV");
   std::string csv_path;
   CsvImportOptions import_options;
-  ingest->add_option("--csv", csv_path, "tag,timestamp,value[,quality] file")->required();
+  ingest->add_option("--csv", csv_path,
+                     "long (tag,timestamp,value[,quality]) or wide (timestamp,TAG,...) CSV file")
+      ->required();
+  std::string time_unit = "auto";
+  std::string time_zone;
+  std::string quality_codes = "auto";
+  ingest->add_option("--time-unit", time_unit,
+                     "unit of numeric timestamps: auto (by magnitude), s, ms, us, ns");
+  ingest->add_option("--tz", time_zone,
+                     "time zone of date-times without an offset: UTC, +01:00, Europe/Berlin");
+  ingest->add_option("--quality-codes", quality_codes,
+                     "numeric qualities: auto (0/1/2, OPC DA 3-255, OPC UA >= 2^30), opc-da, "
+                     "opc-ua");
   ingest->add_option("--batch", import_options.batch_samples, "samples per batch")
       ->check(CLI::Range(1, 100000));
   ingest->add_flag("--keep-first", import_options.keep_first, "keep stored samples on duplicates");
   ingest->callback(run([&]() -> absl::Status {
+    FMPC_ASSIGN_OR_RETURN(import_options.read.time_unit,
+                          ParseCsvTimeUnit(time_unit, "--time-unit"));
+    if (!time_zone.empty()) {
+      FMPC_ASSIGN_OR_RETURN(import_options.read.time_zone, ParseCsvTimeZone(time_zone, "--tz"));
+    }
+    FMPC_ASSIGN_OR_RETURN(import_options.read.quality_codes,
+                          ParseCsvQualityCodes(quality_codes, "--quality-codes"));
     ProgressBar bar(!cli.json());
     import_options.progress = [&bar](double f, int64_t sent) {
       bar.Update(f, absl::StrCat(sent, " samples sent"));

@@ -17,7 +17,7 @@ absl::StatusOr<fmpc::v1::IngestResponse> ImportCsv(const Connection& connection,
   if (!in) return absl::NotFoundError(absl::StrCat("--csv: cannot read '", path, "'"));
   std::error_code ec;
   const double file_bytes = static_cast<double>(std::filesystem::file_size(path, ec));
-  CsvSampleReader reader(&in, path);
+  CsvSampleReader reader(&in, path, options.read);
   // An import may take long: no deadline beyond an hour.
   auto context = connection.NewContext(std::chrono::hours(1));
   fmpc::v1::IngestResponse response;

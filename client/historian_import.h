@@ -10,6 +10,7 @@
 
 #include "absl/status/statusor.h"
 #include "client/connection.h"
+#include "client/csv_samples.h"
 #include "fmpc/v1/historian.pb.h"
 
 namespace fmpc {
@@ -17,6 +18,7 @@ namespace fmpc {
 struct CsvImportOptions {
   int batch_samples = 10000;  // samples per IngestBatch, [1, 100000]
   bool keep_first = false;    // DUPLICATE_POLICY_KEEP_FIRST instead of REPLACE
+  CsvReadOptions read;        // time unit, time zone, quality codes (client/csv_samples.h)
   std::function<void(double fraction, int64_t samples)> progress;  // may be empty
 };
 

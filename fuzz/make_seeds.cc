@@ -200,6 +200,12 @@ void RequestSeeds(const fs::path& root) {
         "AI-2,2023-11-14T22:13:21.5+01:00,nan,BAD\r\n"
         "LI-1,1700000002000000,-0.5,2\n");
   Write(root / "csv_samples", "bad_line", "TI-1,1700000000000000,41.5\nTI-1,soon,abc\n");
+  Write(root / "csv_samples", "wide",
+        "\xEF\xBB\xBF"
+        "Date/Time,TI-1,FC-1,TI-1.quality\r\n"
+        "2026-12-20 15:00:00+01:00,41.5,2,192\r\n"
+        "1797775210,,2.5,0x80000000\r\n"
+        "1797775220.5,nan,3,Bad_SensorFailure\r\n");
 }
 
 // The gRPC fuzzer's seeds: a method byte (grpc_request_fuzzer.cc's order) and one valid message

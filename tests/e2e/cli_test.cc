@@ -1,7 +1,9 @@
-// The `fmpc` CLI as people use it on a shell: the newest samples, ages instead of timestamps.
+// The `fmpc` CLI as people use it on a shell: the newest samples, ages instead of timestamps;
+// importing a historian's own export.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -57,6 +59,45 @@ TEST(Cli, QueryNewestAndByAge) {
   EXPECT_THAT(bad.output, HasSubstr("--from: expected"));
   testing::CommandResult both = testing::RunCommand(e2e.Cli("query y --last 2 --limit 2"));
   EXPECT_EQ(both.exit_code, 2) << both.output;
+}
+
+// A wide export as a historian writes it (BOM, local times, OPC DA qualities) and an epoch-
+// seconds file, imported with `fmpc ingest --csv`, read back at the right instants; a file whose
+// time unit cannot be told is refused naming the line, and nothing of it is stored.
+TEST(CsvImport, CliImportsAHistorianExport) {
+  testing::E2eServer e2e;
+  ASSERT_TRUE(e2e.up());
+  const std::string wide = e2e.dir.path() + "/wide.csv";
+  std::ofstream(wide) << "\xEF\xBB\xBF"
+                         "Date/Time,TI-201,HIC-201.OP,TI-201.Quality\r\n"
+                         "2026-12-20 15:00:00,41.5,55,192\r\n"
+                         "2026-12-20 15:00:10,41.7,56,24\r\n";
+  testing::CommandResult imported =
+      testing::RunCommand(e2e.Cli("ingest --csv " + wide + " --tz Europe/Berlin"));
+  ASSERT_EQ(imported.exit_code, 0) << imported.output;
+  testing::CommandResult rows = testing::RunCommand(e2e.Cli("query TI-201"));
+  ASSERT_EQ(rows.exit_code, 0) << rows.output;
+  EXPECT_THAT(rows.output, HasSubstr("2026-12-20T14:00:00.000000Z"));  // 15:00 CET
+  EXPECT_THAT(rows.output, HasSubstr("41.5"));
+  EXPECT_THAT(rows.output, HasSubstr("BAD"));  // OPC DA 24: comm failure
+
+  const std::string seconds = e2e.dir.path() + "/seconds.csv";
+  std::ofstream(seconds) << "tag,timestamp,value\nFI-7,1797775200,3.5\n";
+  ASSERT_EQ(testing::RunCommand(e2e.Cli("ingest --csv " + seconds)).exit_code, 0);
+  testing::CommandResult fi = testing::RunCommand(e2e.Cli("query FI-7"));
+  EXPECT_THAT(fi.output, HasSubstr("2026-12-20T14:00:00.000000Z")) << fi.output;
+
+  const std::string ambiguous = e2e.dir.path() + "/ambiguous.csv";
+  std::ofstream(ambiguous) << "tag,timestamp,value\nFI-8,1000,1\n";
+  testing::CommandResult refused = testing::RunCommand(e2e.Cli("ingest --csv " + ambiguous));
+  EXPECT_EQ(refused.exit_code, 1) << refused.output;
+  EXPECT_THAT(refused.output,
+              HasSubstr("ambiguous.csv:2: timestamp: the unit of 1000 is ambiguous"));
+  EXPECT_THAT(testing::RunCommand(e2e.Cli("query FI-8")).output, HasSubstr("NOT_FOUND"));
+  ASSERT_EQ(testing::RunCommand(e2e.Cli("ingest --csv " + ambiguous + " --time-unit s")).exit_code,
+            0);
+  EXPECT_THAT(testing::RunCommand(e2e.Cli("query FI-8")).output,
+              HasSubstr("1970-01-01T00:16:40.000000Z"));
 }
 
 }  // namespace
