@@ -325,6 +325,53 @@ absl::StatusOr<CsvSample> ParseCsvSampleLine(absl::string_view line, absl::strin
   return sample;
 }
 
+absl::StatusOr<CsvColumns> ReadCsvColumns(std::istream* in, absl::string_view source_name,
+                                          const CsvReadOptions& options) {
+  CsvColumns out;
+  bool timed = false;
+  std::string line;
+  for (std::int64_t number = 1; std::getline(*in, line); ++number) {
+    if (number == 1 && absl::StartsWith(line, "\xEF\xBB\xBF")) line.erase(0, 3);
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const absl::string_view trimmed = absl::StripAsciiWhitespace(line);
+    if (trimmed.empty() || trimmed[0] == '#') continue;
+    const std::string where = absl::StrCat(source_name, ":", number);
+    FMPC_ASSIGN_OR_RETURN(std::vector<std::string> fields, SplitCsv(trimmed, where));
+    if (out.tags.empty()) {
+      timed = IsTimeColumn(fields[0]);
+      for (std::size_t j = timed ? 1 : 0; j < fields.size(); ++j) {
+        out.tags.emplace_back(absl::StripAsciiWhitespace(fields[j]));
+        if (out.tags.back().empty()) {
+          return absl::InvalidArgumentError(absl::StrCat(where, ": column ", j + 1, ": empty tag"));
+        }
+      }
+      out.values.resize(out.tags.size());
+      if (out.tags.empty()) return absl::InvalidArgumentError(absl::StrCat(where, ": no tags"));
+      continue;
+    }
+    const std::size_t first = timed ? 1 : 0;
+    if (fields.size() != out.tags.size() + first) {
+      return absl::InvalidArgumentError(absl::StrCat(where, ": expected ", out.tags.size() + first,
+                                                     " fields as in the header, got ",
+                                                     fields.size()));
+    }
+    if (timed) {
+      FMPC_ASSIGN_OR_RETURN(out.last_timestamp_us, ParseCsvTimestamp(fields[0], options, where));
+    }
+    for (std::size_t j = 0; j < out.tags.size(); ++j) {
+      if (absl::StripAsciiWhitespace(fields[j + first]).empty()) continue;
+      FMPC_ASSIGN_OR_RETURN(
+          double value, ParseValue(fields[j + first], CsvQuality::kGood, where,
+                                   absl::StrCat("column ", j + first + 1, " (", out.tags[j], ")")));
+      out.values[j].push_back(value);
+    }
+  }
+  if (out.tags.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(source_name, ": no header line with tags"));
+  }
+  return out;
+}
+
 CsvSampleReader::CsvSampleReader(std::istream* in, std::string source_name, CsvReadOptions options)
     : in_(in), source_name_(std::move(source_name)), options_(std::move(options)) {}
 

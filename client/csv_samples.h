@@ -77,6 +77,18 @@ absl::StatusOr<CsvQualityCodes> ParseCsvQualityCodes(absl::string_view text,
 absl::StatusOr<CsvSample> ParseCsvSampleLine(absl::string_view line, absl::string_view where,
                                              const CsvReadOptions& options = {});
 
+// A file of columns, as `fmpc predict --window-file` and `--plan-file` read it: a header of tag
+// names, optionally a timestamp column first (as in a wide file), then one row per sample
+// period, oldest first; an empty cell is no value, so columns may differ in length (a window's
+// inputs end one period before its outputs). Errors name the line and the column.
+struct CsvColumns {
+  std::vector<std::string> tags;
+  std::vector<std::vector<double>> values;        // per tag, oldest first
+  std::optional<std::int64_t> last_timestamp_us;  // of the last row, when there is a time column
+};
+absl::StatusOr<CsvColumns> ReadCsvColumns(std::istream* in, absl::string_view source_name,
+                                          const CsvReadOptions& options = {});
+
 class CsvSampleReader {
  public:
   // `in` must outlive the reader. `source_name` is used in error messages.

@@ -8,13 +8,14 @@
 //   fmpc rules list MODEL | activate MODEL VERSION | rollback MODEL | stats MODEL [VERSION]
 //   fmpc ingest --csv FILE [--batch N] [--keep-first] [--time-unit U] [--tz Z] [--quality-codes C]
 //   fmpc query TAG... [--from T --to T --limit N] | fmpc tags [PREFIX]
-//   fmpc predict MODEL --horizon N --input TAG=V[,V...]...
-//   fmpc move MODEL --setpoint TAG=V...
+//   fmpc predict MODEL --horizon N --input TAG=V[,V...]... | --plan-file F [--window-file F]
+//   fmpc move MODEL --setpoint TAG=V... [--window-file F]
 // Connection: --server/$FMPC_SERVER, --token/$FMPC_TOKEN, --ca-cert/$FMPC_CA_CERT (see
 // client/connection.h).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <string>
@@ -31,6 +32,7 @@
 #include "absl/time/time.h"
 #include "absl/strings/str_split.h"
 #include "client/connection.h"
+#include "client/csv_samples.h"
 #include "client/historian_import.h"
 #include "client/model_spec_file.h"
 #include "client/progress_bar.h"
@@ -84,6 +86,54 @@ absl::StatusOr<std::pair<std::string, std::vector<double>>> ParseTagValues(const
     values.push_back(v);
   }
   return std::make_pair(text.substr(0, eq), values);
+}
+
+// A columns file (client/csv_samples.h, ReadCsvColumns); `flag` names it in errors.
+absl::StatusOr<CsvColumns> ReadColumnsFile(const std::string& path, const char* flag) {
+  std::ifstream in(path);
+  if (!in) return absl::NotFoundError(absl::StrCat(flag, ": cannot read '", path, "'"));
+  return ReadCsvColumns(&in, path);
+}
+
+void AddTagValues(const CsvColumns& columns,
+                  google::protobuf::RepeatedPtrField<fmpc::v1::TagValues>* out) {
+  for (std::size_t j = 0; j < columns.tags.size(); ++j) {
+    fmpc::v1::TagValues* tv = out->Add();
+    tv->set_tag(columns.tags[j]);
+    for (double v : columns.values[j]) tv->add_values(v);
+  }
+}
+
+absl::StatusOr<fmpc::v1::Window> WindowFromFile(const std::string& path) {
+  FMPC_ASSIGN_OR_RETURN(CsvColumns columns, ReadColumnsFile(path, "--window-file"));
+  fmpc::v1::Window window;
+  AddTagValues(columns, window.mutable_series());
+  window.set_end_timestamp_us(columns.last_timestamp_us.value_or(0));
+  return window;
+}
+
+// Several tags side by side, one row per timestamp of any of them; a cell that is not GOOD says
+// its quality, a tag without a sample at that time is blank.
+void PrintAligned(const fmpc::v1::QueryResponse& r) {
+  std::vector<std::string> header = {"TIME"};
+  std::map<int64_t, std::vector<std::string>> rows;
+  for (int i = 0; i < r.series_size(); ++i) {
+    header.push_back(r.series(i).tag());
+    for (const auto& p : r.series(i).points()) {
+      std::vector<std::string>& row = rows[p.timestamp_us()];
+      row.resize(static_cast<std::size_t>(r.series_size()));
+      row[static_cast<std::size_t>(i)] =
+          p.quality() == fmpc::v1::QUALITY_GOOD
+              ? Num(p.value())
+              : absl::StrCat(Num(p.value()), " ", fmpc::v1::Quality_Name(p.quality()).substr(8));
+    }
+  }
+  Table t(header);
+  for (auto& [time, cells] : rows) {
+    cells.insert(cells.begin(), FormatTimestampUs(time));
+    t.AddRow(cells);
+  }
+  t.Print(std::cout);
 }
 
 class Cli {
@@ -619,6 +669,10 @@ int main(int argc, char** argv) {
     }
     return Finish<fmpc::v1::QueryResponse>(status, response, cli.json(),
         [](const fmpc::v1::QueryResponse& r) {
+          if (r.series_size() > 1) {
+            PrintAligned(r);
+            return;
+          }
           Table t({"TAG", "TIME", "VALUE", "QUALITY"});
           for (const auto& s : r.series()) {
             for (const auto& p : s.points()) {
@@ -655,7 +709,13 @@ int main(int argc, char** argv) {
   std::vector<std::string> planned, setpoints;
   predict->add_option("MODEL", model_name)->required();
   predict->add_option("--horizon", horizon, "steps");
-  predict->add_option("--input", planned, "planned input TAG=V[,V...] (last value held)")->required();
+  std::string window_file, plan_file;
+  predict->add_option("--input", planned, "planned input TAG=V[,V...] (last value held)");
+  predict->add_option("--plan-file", plan_file,
+                      "CSV: a header of input tags, one row per step (last value held)");
+  predict->add_option("--window-file", window_file,
+                      "CSV window: [timestamp,]TAG... header, one row per period, oldest first "
+                      "(default: from the historian)");
   predict->add_option("--version", version, "rule-set version (default: active)");
   predict->callback(run([&]() -> absl::Status {
     fmpc::v1::PredictRequest request;
@@ -668,6 +728,16 @@ int main(int argc, char** argv) {
       auto* tv = request.add_planned_inputs();
       tv->set_tag(parsed->first);
       for (double v : parsed->second) tv->add_values(v);
+    }
+    if (!plan_file.empty()) {
+      FMPC_ASSIGN_OR_RETURN(CsvColumns plan, ReadColumnsFile(plan_file, "--plan-file"));
+      AddTagValues(plan, request.mutable_planned_inputs());
+    }
+    if (planned.empty() && plan_file.empty()) {
+      return absl::InvalidArgumentError("--input or --plan-file: give the planned inputs");
+    }
+    if (!window_file.empty()) {
+      FMPC_ASSIGN_OR_RETURN(*request.mutable_window(), WindowFromFile(window_file));
     }
     fmpc::v1::PredictResponse response;
     auto context = cli.c().NewContext();
@@ -694,6 +764,7 @@ int main(int argc, char** argv) {
   move->add_option("MODEL", model_name)->required();
   move->add_option("--setpoint", setpoints, "TAG=VALUE per output")->required();
   move->add_option("--horizon", horizon, "prediction horizon N0 (default: the model's)");
+  move->add_option("--window-file", window_file, "CSV window as for predict (default: historian)");
   move->callback(run([&]() -> absl::Status {
     fmpc::v1::OptimizeMoveRequest request;
     request.set_model(model_name);
@@ -705,6 +776,9 @@ int main(int argc, char** argv) {
       sp->set_value(parsed->second.front());
     }
     if (move->count("--horizon") > 0) request.mutable_overrides()->set_prediction_horizon(horizon);
+    if (!window_file.empty()) {
+      FMPC_ASSIGN_OR_RETURN(*request.mutable_window(), WindowFromFile(window_file));
+    }
     fmpc::v1::OptimizeMoveResponse response;
     auto context = cli.c().NewContext();
     return Finish<fmpc::v1::OptimizeMoveResponse>(

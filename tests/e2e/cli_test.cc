@@ -61,6 +61,22 @@ TEST(Cli, QueryNewestAndByAge) {
   EXPECT_EQ(both.exit_code, 2) << both.output;
 }
 
+// Several tags side by side: one row per instant, one column per tag.
+TEST(Cli, QueryAlignsSeveralTags) {
+  testing::E2eServer e2e;
+  ASSERT_TRUE(e2e.up());
+  ASSERT_TRUE(testing::IngestBatches(*e2e.historian, testing::FirstOrderPlantData(4)).ok());
+  testing::CommandResult both = testing::RunCommand(e2e.Cli("query y u"));
+  ASSERT_EQ(both.exit_code, 0) << both.output;
+  const std::vector<std::string> lines = absl::StrSplit(both.output, '\n', absl::SkipEmpty());
+  ASSERT_EQ(lines.size(), 6u) << both.output;  // header, rule, 4 instants
+  EXPECT_THAT(lines[0], ::testing::MatchesRegex("TIME +y +u *"));
+  // t = 1 s: y = 0.9 · 2 + 0.8 · u0, u0 the first input level of the data set.
+  const std::vector<std::string> row = absl::StrSplit(lines[3], ' ', absl::SkipEmpty());
+  ASSERT_EQ(row.size(), 3u) << lines[3];
+  EXPECT_EQ(row[0], FormatTimestampUs(1'000'000));
+}
+
 // A wide export as a historian writes it (BOM, local times, OPC DA qualities) and an epoch-
 // seconds file, imported with `fmpc ingest --csv`, read back at the right instants; a file whose
 // time unit cannot be told is refused naming the line, and nothing of it is stored.
@@ -98,6 +114,44 @@ TEST(CsvImport, CliImportsAHistorianExport) {
             0);
   EXPECT_THAT(testing::RunCommand(e2e.Cli("query FI-8")).output,
               HasSubstr("1970-01-01T00:16:40.000000Z"));
+}
+
+// `fmpc predict --window-file --plan-file` and `fmpc move --window-file`: the window and the plan
+// come from CSV files instead of the historian and the command line.
+TEST(Cli, PredictAndMoveFromFiles) {
+  testing::E2eServer e2e;
+  ASSERT_TRUE(e2e.up());
+  ASSERT_TRUE(testing::IngestBatches(*e2e.historian, testing::FirstOrderPlantData(3000)).ok());
+  ASSERT_TRUE(testing::CreateModel(*e2e.admin, testing::FirstOrderModel("plant")).ok());
+  ASSERT_TRUE(testing::Rebuild(*e2e.admin, "plant").ok());
+  // y_{k+1} = 0.9 y_k + 0.8 u_k: from y = 5 with u = 0.5 held, 4.9, 4.81, 4.729.
+  const std::string window = e2e.dir.path() + "/window.csv";
+  std::ofstream(window) << "timestamp,y,u\n"
+                           "1970-01-01T00:00:10Z,5,0.5\n"
+                           "1970-01-01T00:00:11Z,5,\n";  // u_k is the move: no value
+  const std::string plan = e2e.dir.path() + "/plan.csv";
+  std::ofstream(plan) << "u\n0.5\n";
+  testing::CommandResult predicted = testing::RunCommand(e2e.Cli(
+      "predict plant --horizon 3 --window-file " + window + " --plan-file " + plan + " --json"));
+  ASSERT_EQ(predicted.exit_code, 0) << predicted.output;
+  EXPECT_THAT(predicted.output, HasSubstr("\"window_end_timestamp_us\": \"11000000\""));
+  const std::string values = predicted.output.substr(predicted.output.find("\"values\""));
+  const double first = std::stod(values.substr(values.find('[') + 1));
+  EXPECT_NEAR(first, 4.9, 0.15) << predicted.output;
+
+  testing::CommandResult moved =
+      testing::RunCommand(e2e.Cli("move plant --setpoint y=6 --window-file " + window + " --json"));
+  ASSERT_EQ(moved.exit_code, 0) << moved.output;
+  EXPECT_THAT(moved.output, HasSubstr("\"move\""));
+
+  std::ofstream(plan) << "u\n0.5\nopen\n";
+  testing::CommandResult bad = testing::RunCommand(
+      e2e.Cli("predict plant --horizon 3 --window-file " + window + " --plan-file " + plan));
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_THAT(bad.output, HasSubstr("plan.csv:3: column 1 (u): expected a number, got 'open'"));
+  testing::CommandResult none = testing::RunCommand(e2e.Cli("predict plant --horizon 3"));
+  EXPECT_EQ(none.exit_code, 1);
+  EXPECT_THAT(none.output, HasSubstr("--input or --plan-file"));
 }
 
 }  // namespace
