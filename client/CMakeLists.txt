@@ -12,3 +12,6 @@ fmpc_warnings(fmpc)
 # GCC 12 reports a false -Wnull-dereference inside libstdc++ as inlined from CLI11's
 # StringTools.hpp (CLI::detail::split); it is not in our code.
 target_compile_options(fmpc PRIVATE -Wno-null-dereference)
+
+# The Python client (package fmpc): stubs generated at build time, PythonClient.EndToEnd.
+add_subdirectory(python)

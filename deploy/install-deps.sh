@@ -14,6 +14,8 @@ PACKAGES=(
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   libcli11-dev libspdlog-dev libnanoflann-dev libtomlplusplus-dev
   gnuplot-nox openssl
+  python3 python3-grpcio python3-protobuf
+  python3-pip python3-setuptools python3-wheel python3-venv
   clang libclang-rt-14-dev
 )
 if [ -n "${FMPC_EXTRA_PACKAGES:-}" ]; then
