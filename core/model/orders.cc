@@ -136,10 +136,15 @@ absl::StatusOr<OrdersChoice> ChooseOrders(const ModelSpec& spec,
   for (const AlignedSegment& s : split.fit) choice.fit_rows += s.rows();
   for (const AlignedSegment& s : split.held_out) choice.holdout_rows += s.rows();
   if (split.held_out.empty() || choice.fit_rows < 10 * (longest_lag + 2)) {
+    int64_t rows = 0;
+    for (const AlignedSegment& s : segments) rows += s.rows();
     return absl::FailedPreconditionError(absl::StrCat(
-        "history: ", choice.fit_rows + choice.holdout_rows,
-        " grid rows are too few to choose the orders (hold out ", options.holdout_fraction,
-        " and fit on the rest); give output_order and input_order"));
+        "history: ", rows, " grid rows in ", segments.size(),
+        " gap-free stretches are too few to choose the orders (hold out ",
+        options.holdout_fraction,
+        " and fit on the rest); a tag without a sample for longer than fractal.max_hold_s ends a "
+        "stretch (export values at Ts, or raise max_hold_s), else give output_order and "
+        "input_order"));
   }
   ValidationOptions vo;
   vo.holdout_fraction = options.holdout_fraction;

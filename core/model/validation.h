@@ -73,8 +73,9 @@ struct ValidationReport {
 
 // Whether a validated build may replace the active version: its free-run and horizon errors
 // (worst output, % of span) must be at most (1 + margin) × the ARX baseline's and the active
-// version's. A measure that is NaN on either side is not compared; an unvalidated build passes
-// (nothing says it is worse) and the report's note says why it was not scored.
+// version's. A measure that is NaN on the reference's side is not compared; a candidate whose
+// horizon error is NaN (no held-out run long enough for it) does not pass; an unvalidated build
+// passes (nothing says it is worse) and the report's note says why it was not scored.
 // Differences below this (% of span) are rounding, not a worse model: two exact fits of the
 // same linear plant differ by about 1e-12 % and must not refuse each other.
 inline constexpr double kGateFloorPct = 1e-6;

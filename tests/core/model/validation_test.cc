@@ -120,6 +120,20 @@ TEST(Validation, GateComparesWithArxAndTheActiveVersion) {
   EXPECT_TRUE(JudgeActivation(r, 0.0).pass);
 }
 
+// Too short a hold-out for one N0-step window: the gate cannot judge the model as far as the
+// controller looks, so it does not activate it.
+TEST(Validation, AHoldOutTooShortForTheHorizonIsRefused) {
+  ValidationReport r = Report(1.0, 2.0);
+  r.holdout_rows = 13;
+  r.model.worst_pct.horizon = std::numeric_limits<double>::quiet_NaN();
+  r.arx.worst_pct.horizon = std::numeric_limits<double>::quiet_NaN();
+  const GateVerdict v = JudgeActivation(r, 0.0);
+  EXPECT_FALSE(v.pass);
+  EXPECT_EQ(v.reason,
+            "the hold-out (13 rows) is too short for a 10-step check; rebuild with more history, "
+            "or activate by hand");
+}
+
 TEST(Validation, OptionsNameTheField) {
   ValidationOptions o;
   o.holdout_fraction = 0.95;
