@@ -3,7 +3,8 @@
 //
 //   fmpc health
 //   fmpc model create --spec cstr.toml | --name N --output TAG:LO:HI --input TAG:LO:HI --ts S
-//   fmpc model list | show NAME | delete NAME
+//   fmpc model list | show NAME | delete NAME | reset NAME
+//   fmpc moves MODEL [--last N]
 //   fmpc rules rebuild MODEL [--from T --to T] [--mode joint|outputs] [--no-activate] [--force]
 //   fmpc rules list MODEL | activate MODEL VERSION | rollback MODEL | stats MODEL [VERSION]
 //   fmpc ingest --csv FILE [--batch N] [--keep-first] [--time-unit U] [--tz Z] [--quality-codes C]
@@ -132,6 +133,27 @@ void PrintAligned(const fmpc::v1::QueryResponse& r) {
   for (auto& [time, cells] : rows) {
     cells.insert(cells.begin(), FormatTimestampUs(time));
     t.AddRow(cells);
+  }
+  t.Print(std::cout);
+}
+
+// The audit trail, oldest first (the server answers newest first).
+void PrintMoves(const fmpc::v1::ListMovesResponse& r) {
+  Table t({"TIME", "VERSION", "SET POINTS", "MOVE", "RUNG", "STATUS", "CALLER"});
+  for (int i = r.moves_size() - 1; i >= 0; --i) {
+    const fmpc::v1::MoveRecord& m = r.moves(i);
+    std::vector<std::string> set_points, move;
+    for (const auto& x : m.set_points()) {
+      set_points.push_back(absl::StrCat(x.tag(), "=", Num(x.value())));
+    }
+    for (const auto& x : m.response().move()) {
+      move.push_back(absl::StrCat(x.tag(), "=", Num(x.value())));
+    }
+    t.AddRow({FormatTimestampUs(m.time_us()), absl::StrCat(m.response().rule_set_version()),
+              absl::StrJoin(set_points, " "), absl::StrJoin(move, " "),
+              fmpc::v1::FallbackRung_Name(m.response().summary().rung()).substr(14),
+              fmpc::v1::SolverStatus_Name(m.response().summary().status()).substr(14),
+              m.caller()});
   }
   t.Print(std::cout);
 }
@@ -311,7 +333,7 @@ int main(int argc, char** argv) {
   }));
 
   // model ...
-  CLI::App* model = app.add_subcommand("model", "models: create, list, show, delete");
+  CLI::App* model = app.add_subcommand("model", "models: create, list, show, delete, reset");
   model->require_subcommand(1);
   CLI::App* create = model->add_subcommand("create", "create a model from --spec FILE or flags");
   std::string spec_path, name, mode = "joint", predictor;
@@ -424,6 +446,24 @@ int main(int argc, char** argv) {
         [&](const fmpc::v1::DeleteModelResponse& r) {
           std::cout << "deleted " << model_name << " (" << r.rule_sets_deleted()
                     << " rule sets)\n";
+        });
+  }));
+
+  CLI::App* reset = model->add_subcommand(
+      "reset", "forget the server's controller state of a model (plan, observer estimates)");
+  reset->add_option("NAME", model_name)->required();
+  reset->callback(run([&] {
+    fmpc::v1::ResetControllerRequest request;
+    request.set_model(model_name);
+    fmpc::v1::ResetControllerResponse response;
+    auto context = cli.c().NewContext();
+    return Finish<fmpc::v1::ResetControllerResponse>(
+        cli.c().control().ResetController(context.get(), request, &response), response,
+        cli.json(), [&](const fmpc::v1::ResetControllerResponse& r) {
+          std::cout << model_name
+                    << (r.had_state()
+                            ? ": controller state forgotten; the next move starts fresh\n"
+                            : ": no controller state was held\n");
         });
   }));
 
@@ -757,13 +797,20 @@ int main(int argc, char** argv) {
           t.Print(std::cout);
           std::cout << "rule set " << r.rule_set_version() << ", window end "
                     << Time(r.window_end_timestamp_us()) << ", extrapolated steps "
-                    << r.extrapolated_steps() << "\n";
+                    << r.extrapolated_steps() << ", steps outside the trusted range "
+                    << r.out_of_range_steps() << "\n";
+          if (r.extrapolated()) {
+            std::cout << "warning: the model does not know this operating region (steps "
+                         "without data or outside the tags' ranges); do not act on it\n";
+          }
         });
   }));
   CLI::App* move = app.add_subcommand("move", "NMPC move u_k for set points (window from the historian)");
   move->add_option("MODEL", model_name)->required();
   move->add_option("--setpoint", setpoints, "TAG=VALUE per output")->required();
-  move->add_option("--horizon", horizon, "prediction horizon N0 (default: the model's)");
+  int move_horizon = 0;
+  move->add_option("--horizon", move_horizon, "prediction horizon N0 (0: the model's)")
+      ->check(CLI::Range(0, 10000));
   move->add_option("--window-file", window_file, "CSV window as for predict (default: historian)");
   move->callback(run([&]() -> absl::Status {
     fmpc::v1::OptimizeMoveRequest request;
@@ -775,7 +822,7 @@ int main(int argc, char** argv) {
       sp->set_tag(parsed->first);
       sp->set_value(parsed->second.front());
     }
-    if (move->count("--horizon") > 0) request.mutable_overrides()->set_prediction_horizon(horizon);
+    if (move_horizon > 0) request.mutable_overrides()->set_prediction_horizon(move_horizon);
     if (!window_file.empty()) {
       FMPC_ASSIGN_OR_RETURN(*request.mutable_window(), WindowFromFile(window_file));
     }
@@ -797,6 +844,22 @@ int main(int argc, char** argv) {
           }
           if (!d.empty()) std::cout << "estimated disturbance: " << absl::StrJoin(d, ", ") << "\n";
         });
+  }));
+
+  CLI::App* moves = app.add_subcommand("moves", "the recorded moves of a model (audit trail)");
+  int moves_last = 20;
+  moves->add_option("MODEL", model_name)->required();
+  moves->add_option("--last", moves_last, "the newest N moves (printed oldest first)")
+      ->check(CLI::Range(1, 10000));
+  moves->callback(run([&] {
+    fmpc::v1::ListMovesRequest request;
+    request.set_model(model_name);
+    request.set_limit(moves_last);
+    fmpc::v1::ListMovesResponse response;
+    auto context = cli.c().NewContext();
+    return Finish<fmpc::v1::ListMovesResponse>(
+        cli.c().control().ListMoves(context.get(), request, &response), response, cli.json(),
+        [](const fmpc::v1::ListMovesResponse& r) { PrintMoves(r); });
   }));
 
   try {

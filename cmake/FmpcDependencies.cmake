@@ -14,6 +14,14 @@ find_package(spdlog REQUIRED CONFIG)
 find_package(nanoflann REQUIRED CONFIG)
 find_package(tomlplusplus REQUIRED CONFIG)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+# civetweb (the HTTP port: /metrics). Debian's CMake package also names the civetweb
+# executable, which libcivetweb-dev does not install, so the library is found directly.
+find_path(CIVETWEB_INCLUDE_DIR civetweb.h REQUIRED)
+find_library(CIVETWEB_LIBRARY civetweb REQUIRED)
+add_library(fmpc_civetweb INTERFACE IMPORTED)
+set_target_properties(fmpc_civetweb PROPERTIES
+  INTERFACE_INCLUDE_DIRECTORIES "${CIVETWEB_INCLUDE_DIR}"
+  INTERFACE_LINK_LIBRARIES "${CIVETWEB_LIBRARY}")
 
 # Eigen, Ipopt and nanoflann headers are third-party: never let their warnings fail our build.
 foreach(tgt Eigen3::Eigen PkgConfig::IPOPT nanoflann::nanoflann)

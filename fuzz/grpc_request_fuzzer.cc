@@ -6,10 +6,6 @@
 // answers with a status that is not UNKNOWN and whose message is at most 4 KiB, and it stays
 // SERVING (checked every 64 inputs). Methods that only delete or roll back are left out: they
 // would take away the models that let the other calls reach the controller.
-#include <grpcpp/impl/client_unary_call.h>
-#include <grpcpp/impl/rpc_method.h>
-#include <grpcpp/support/byte_buffer.h>
-#include <grpcpp/support/sync_stream.h>
 #include <spdlog/spdlog.h>
 #include <stdlib.h>
 
@@ -24,6 +20,7 @@
 #include <vector>
 
 #include "client/connection.h"
+#include "client/raw_call.h"
 #include "fmpc/v1/historian.pb.h"
 #include "fmpc/v1/models.pb.h"
 #include "fuzz/fuzz_model_specs.h"
@@ -45,6 +42,7 @@ constexpr const char* kUnaryMethods[] = {
     "/fmpc.v1.Models/CreateModel",     "/fmpc.v1.Models/GetModel",
     "/fmpc.v1.Models/ListModels",      "/fmpc.v1.Models/ListRuleSets",
     "/fmpc.v1.Models/ActivateRuleSet", "/grpc.health.v1.Health/Check",
+    "/fmpc.v1.Control/ListMoves",      "/fmpc.v1.Control/ResetController",
 };
 constexpr int kUnaryCount = sizeof(kUnaryMethods) / sizeof(kUnaryMethods[0]);
 
@@ -148,41 +146,22 @@ const Fixture& TheFixture() {
   return *fixture;
 }
 
-grpc::ByteBuffer Bytes(const uint8_t* data, size_t size) {
-  grpc::Slice slice(data, size);
-  return grpc::ByteBuffer(&slice, 1);
-}
-
 grpc::Status Unary(const fmpc::Connection& c, const char* method, const uint8_t* data,
                    size_t size) {
-  auto context = c.NewContext();
-  grpc::ByteBuffer response;
-  return grpc::internal::BlockingUnaryCall<grpc::ByteBuffer, grpc::ByteBuffer>(
-      c.channel().get(), grpc::internal::RpcMethod(method, grpc::internal::RpcMethod::NORMAL_RPC),
-      context.get(), Bytes(data, size), &response);
+  return fmpc::RawUnaryCall(c, method, std::string(reinterpret_cast<const char*>(data), size));
 }
 
 grpc::Status Ingest(const fmpc::Connection& c, const uint8_t* data, size_t size) {
   if (size < 1) return grpc::Status::OK;
   const size_t parts = 1 + data[0] % 4;
-  ++data;
-  --size;
-  auto context = c.NewContext();
-  grpc::ByteBuffer answer;
-  std::unique_ptr<grpc::ClientWriter<grpc::ByteBuffer>> writer(
-      grpc::internal::ClientWriterFactory<grpc::ByteBuffer>::Create(
-          c.channel().get(),
-          grpc::internal::RpcMethod("/fmpc.v1.Historian/Ingest",
-                                    grpc::internal::RpcMethod::CLIENT_STREAMING),
-          context.get(), &answer));
-  const size_t step = size / parts;
+  const std::string bytes(reinterpret_cast<const char*>(data + 1), size - 1);
+  const size_t step = bytes.size() / parts;
+  std::vector<std::string> messages;
   for (size_t p = 0; p < parts; ++p) {
-    const size_t from = p * step;
-    const size_t to = p + 1 == parts ? size : from + step;
-    if (!writer->Write(Bytes(data + from, to - from))) break;
+    messages.push_back(bytes.substr(p * step, p + 1 == parts ? std::string::npos : step));
   }
-  writer->WritesDone();
-  return writer->Finish();
+  std::string answer;
+  return fmpc::RawClientStream(c, "/fmpc.v1.Historian/Ingest", messages, &answer);
 }
 
 }  // namespace

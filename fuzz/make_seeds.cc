@@ -249,6 +249,13 @@ void GrpcSeeds(const fs::path& dir) {
   activate.set_model(siso.name());
   activate.set_version(1);
   seed("activate", 8, activate);
+  fmpc::v1::ListMovesRequest moves;
+  moves.set_model(mimo.name());
+  moves.set_limit(5);
+  seed("list_moves", 10, moves);
+  fmpc::v1::ResetControllerRequest reset;
+  reset.set_model(siso.name());
+  seed("reset_controller", 11, reset);
   fmpc::v1::IngestBatch batch;
   for (int i = 0; i < 3; ++i) {
     fmpc::v1::Sample* s = batch.add_samples();
@@ -256,7 +263,7 @@ void GrpcSeeds(const fs::path& dir) {
     s->set_timestamp_us(3'000'000'000 + i * 1'000'000);
     s->set_value(50.0 + i);
   }
-  Write(dir, "ingest", std::string(1, '\x0a') + std::string(1, '\0') + batch.SerializeAsString());
+  Write(dir, "ingest", std::string(1, '\x0c') + std::string(1, '\0') + batch.SerializeAsString());
 }
 
 }  // namespace

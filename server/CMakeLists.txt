@@ -8,8 +8,10 @@ fmpc_library(fmpc_server_lib
     control_service.cc
     historian_conversion.cc
     historian_service.cc
+    http_endpoint.cc
     listen_policy.cc
     logging.cc
+    metrics.cc
     model_cache.cc
     models_conversion.cc
     models_service.cc
@@ -22,7 +24,8 @@ fmpc_library(fmpc_server_lib
     work_queue.cc
   DEPS fmpc_base fmpc_proto fmpc_storage fmpc_model fmpc_nmpc absl::status absl::statusor absl::strings
        absl::synchronization absl::time
-  SYSTEM_DEPS gRPC::grpc++ gRPC::grpc++_reflection tomlplusplus::tomlplusplus spdlog::spdlog)
+  SYSTEM_DEPS gRPC::grpc++ gRPC::grpc++_reflection tomlplusplus::tomlplusplus spdlog::spdlog
+              fmpc_civetweb)
 
 add_executable(fmpc-server main.cc)
 target_link_libraries(fmpc-server PRIVATE fmpc_version)

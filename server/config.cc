@@ -141,10 +141,12 @@ absl::Status ParseTokens(const toml::table& root, ServerConfig* config) {
 absl::Status ParseTable(const toml::table& root, ServerConfig* config) {
   FMPC_RETURN_IF_ERROR(RejectUnknownKeys(
       root,
-      {"listen", "db", "insecure", "max_receive_message_bytes", "max_horizon", "log_level", "tls",
-       "queues", "storage", "tokens"},
+      {"listen", "http_listen", "db", "insecure", "max_receive_message_bytes", "max_horizon",
+       "log_level", "tls",
+       "queues", "storage", "audit", "tokens"},
       ""));
   FMPC_RETURN_IF_ERROR(ReadString(root, "listen", "", &config->listen));
+  FMPC_RETURN_IF_ERROR(ReadString(root, "http_listen", "", &config->http_listen));
   FMPC_RETURN_IF_ERROR(ReadString(root, "db", "", &config->db_path));
   FMPC_RETURN_IF_ERROR(ReadBool(root, "insecure", "", &config->insecure));
   FMPC_RETURN_IF_ERROR(
@@ -184,6 +186,12 @@ absl::Status ParseTable(const toml::table& root, ServerConfig* config) {
         ReadInt(*storage, "busy_timeout_ms", "storage.", &out.busy_timeout_ms));
     FMPC_RETURN_IF_ERROR(
         ReadInt(*storage, "max_database_bytes", "storage.", &out.max_database_bytes));
+  }
+  FMPC_ASSIGN_OR_RETURN(const toml::table* audit, SubTable(root, "audit"));
+  if (audit != nullptr) {
+    FMPC_RETURN_IF_ERROR(RejectUnknownKeys(*audit, {"moves_per_model"}, "audit."));
+    FMPC_RETURN_IF_ERROR(
+        ReadInt(*audit, "moves_per_model", "audit.", &config->audit_moves_per_model));
   }
   return ParseTokens(root, config);
 }
@@ -229,6 +237,18 @@ absl::Status ServerConfig::Validate() const {
     return absl::InvalidArgumentError("db: must name the SQLite file (--db or db = \"...\")");
   }
   FMPC_RETURN_IF_ERROR(ParseListenAddress(listen).status());
+  if (!http_listen.empty()) {
+    FMPC_ASSIGN_OR_RETURN(const ListenAddress http, ParseListenAddress(http_listen, "http_listen"));
+    if (http.is_unix) {
+      return absl::InvalidArgumentError("http_listen: must be host:port, not a unix socket");
+    }
+    if (!IsLoopback(http) && !insecure) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "http_listen: '", http_listen,
+          "' is reachable beyond this host and the HTTP port has neither TLS nor tokens; listen "
+          "on loopback (a scraper on this host, or a proxy) or pass --insecure"));
+    }
+  }
   FMPC_RETURN_IF_ERROR(CheckRange("max_receive_message_bytes", max_receive_message_bytes, 4096,
                                   std::int64_t{1} << 30));
   FMPC_RETURN_IF_ERROR(CheckRange("max_horizon", max_horizon, 1, 10000));
@@ -249,6 +269,8 @@ absl::Status ServerConfig::Validate() const {
     FMPC_RETURN_IF_ERROR(CheckRange("storage.max_database_bytes", storage.max_database_bytes,
                                     65536, std::int64_t{1} << 50));
   }
+  FMPC_RETURN_IF_ERROR(
+      CheckRange("audit.moves_per_model", audit_moves_per_model, 1, 10'000'000));
   static const std::set<std::string> kLevels = {"trace", "debug", "info", "warn", "error"};
   if (kLevels.count(log_level) == 0) {
     return absl::InvalidArgumentError(absl::StrCat(
@@ -292,13 +314,15 @@ std::string ServerConfig::Describe() const {
   for (const TokenEntry& t : tokens) {
     token_names.push_back(absl::StrCat(t.name, ":", RoleName(t.role)));
   }
-  return absl::StrCat("listen=", listen, " db=", db_path, " tls=", tls.enabled() ? "on" : "off",
+  return absl::StrCat("listen=", listen, " http_listen=", http_listen.empty() ? "off" : http_listen,
+                      " db=", db_path, " tls=", tls.enabled() ? "on" : "off",
                       " insecure=", insecure ? "true" : "false", " tokens=[",
                       absl::StrJoin(token_names, ","), "] max_receive_message_bytes=",
                       max_receive_message_bytes, " queue_ingest=", queues.ingest_samples,
                       " queue_solves=", queues.solves, " queue_rebuilds=", queues.rebuilds, " queue_storage=", queues.storage,
                       " synchronous=", storage.synchronous,
-                      " wal_autocheckpoint_pages=", storage.wal_autocheckpoint_pages);
+                      " wal_autocheckpoint_pages=", storage.wal_autocheckpoint_pages,
+                      " audit_moves_per_model=", audit_moves_per_model);
 }
 
 }  // namespace fmpc

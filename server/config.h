@@ -54,6 +54,9 @@ struct StorageConfig {
 
 struct ServerConfig {
   std::string listen = "127.0.0.1:50051";  // host:port, [v6]:port, or unix:/path
+  // The HTTP port (GET /metrics): host:port, "" = off. Plain HTTP without tokens, so beyond
+  // loopback only with `insecure`.
+  std::string http_listen;
   std::string db_path;                     // SQLite file (created if missing)
   bool insecure = false;  // allow a non-loopback listener without TLS and tokens
   TlsConfig tls;
@@ -62,6 +65,9 @@ struct ServerConfig {
   std::vector<TokenEntry> tokens;  // empty = authentication off (loopback/insecure only)
   std::int64_t max_receive_message_bytes = 16 * 1024 * 1024;  // bytes, per message
   int max_horizon = 200;               // Predict/OptimizeMove: steps
+  // [audit] moves_per_model: recorded OptimizeMove answers kept per model, [1, 10,000,000]
+  // (ListMoves; the oldest go first).
+  std::int64_t audit_moves_per_model = 10'000;
   std::string log_level = "info";      // trace, debug, info, warn, error
 
   // Checks every field and the listen policy (server/listen_policy.h). Errors name the key.

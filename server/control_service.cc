@@ -7,8 +7,11 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/time/clock.h"
 #include "core/base/status_macros.h"
 #include "server/call_auth.h"
+#include "server/metrics.h"
 #include "server/control_conversion.h"
 #include "core/model/model_pipeline.h"
 #include "core/model/output_range.h"
@@ -54,7 +57,9 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> Snapshot(const ServiceContext
   }
   if (snapshot->rule_set_version == 0) {
     return absl::FailedPreconditionError(
-        absl::StrCat("model ", Quoted(model), ": no active rule set (run RebuildRuleSet first)"));
+        absl::StrCat("model ", Quoted(model),
+                     ": no active rule set (run RebuildRuleSet; a version the validation gate "
+                     "refused is listed by ListRuleSets and can be activated by hand)"));
   }
   if (snapshot->predictor == nullptr) {
     return absl::FailedPreconditionError(absl::StrCat("model ", Quoted(model), ": rule set version ",
@@ -116,16 +121,36 @@ std::chrono::steady_clock::time_point SteadyDeadline(const grpc::CallbackServerC
 // A plan whose predicted trajectory leaves the band the model was built for is never applied:
 // u_{k−1} is held instead, re-predicted so that the response shows what holding does. Returns
 // why it held (empty: it did not). The solver's own status is left as it was.
-std::string HoldIfOutOfRange(const LoadedModel& model, const History& history, NmpcResult* r) {
+// The range guard: a plan whose predicted outputs leave the band is not applied; u_{k−1} is held
+// instead (`*held` true, the note says why). When holding leaves the band too (the plant is
+// already outside it, or the dead time carries it out) and the plan strays less than holding,
+// the plan stands: it is the one that brings the output back, and holding would keep driving
+// it out (the note says so). Empty note: the plan stays inside the band.
+std::string HoldIfOutOfRange(const LoadedModel& model, const History& history, NmpcResult* r,
+                             bool* held) {
+  *held = false;
   const RangeViolation violation = CheckOutputRange(r->prediction, model.definition.spec);
   if (violation.steps == 0 || history.u.cols() == 0) return "";
-  const Eigen::VectorXd held = history.u.col(history.u.cols() - 1);
-  r->move = held;
-  r->plan = held.replicate(1, std::max<Eigen::Index>(r->plan.cols(), 1));
-  r->screened = false;
+  const Eigen::VectorXd last = history.u.col(history.u.cols() - 1);
+  const Eigen::MatrixXd hold_plan = last.replicate(1, std::max<Eigen::Index>(r->plan.cols(), 1));
   Eigen::MatrixXd prediction;
   PredictionQuality quality;
-  if (model.predictor->Predict(history, r->plan, &prediction, nullptr, &quality).ok()) {
+  const bool predicted =
+      model.predictor->Predict(history, hold_plan, &prediction, nullptr, &quality).ok();
+  if (predicted) {
+    const RangeViolation holding = CheckOutputRange(prediction, model.definition.spec);
+    if (holding.steps > 0 && violation.excursion < holding.excursion) {
+      return absl::StrCat(
+          "range guard: holding the last input predicts ", holding.Describe(model.definition.spec),
+          " too; the plan strays less (", absl::StrFormat("%.3g", violation.excursion), " against ",
+          absl::StrFormat("%.3g", holding.excursion), " span-steps) and stands");
+    }
+  }
+  *held = true;
+  r->move = last;
+  r->plan = hold_plan;
+  r->screened = false;
+  if (predicted) {
     r->prediction = std::move(prediction);
     r->quality = std::move(quality);
   }
@@ -163,6 +188,37 @@ absl::Status RunPredict(const ServiceContext& ctx, const fmpc::v1::PredictReques
   return absl::OkStatus();
 }
 
+// The audit record of an answered OptimizeMove, appended without waiting for its commit (the
+// answer must not wait for an fsync); a record the store cannot take is logged, not retried.
+void RecordMove(const ServiceContext& ctx, const fmpc::v1::OptimizeMoveRequest& request,
+                const std::string& caller, const fmpc::v1::OptimizeMoveResponse& response) {
+  if (ctx.metrics != nullptr) {
+    ctx.metrics->RecordSolve(fmpc::v1::SolverStatus_Name(response.summary().status()),
+                             fmpc::v1::FallbackRung_Name(response.summary().rung()),
+                             response.summary().iterations());
+  }
+  if (ctx.audit == nullptr) return;
+  fmpc::v1::MoveRecord record;
+  record.set_time_us(absl::ToUnixMicros(absl::Now()));
+  record.set_model(request.model());
+  record.set_caller(caller);
+  *record.mutable_set_points() = request.set_points();
+  for (const fmpc::v1::TagValues& trajectory : request.set_point_trajectory()) {
+    if (trajectory.values_size() == 0) continue;
+    fmpc::v1::TagValue* first = record.add_set_points();
+    first->set_tag(trajectory.tag());
+    first->set_value(trajectory.values(0));
+  }
+  *record.mutable_response() = response;
+  ctx.audit->AppendMoveAsync(request.model(), record.time_us(), record.SerializeAsString(),
+                             ctx.audit_moves_per_model, [model = request.model()](absl::Status s) {
+                               if (!s.ok()) {
+                                 spdlog::warn("event=move_not_audited model={} message=\"{}\"",
+                                              model, std::string(s.message()));
+                               }
+                             });
+}
+
 }  // namespace
 
 ControlEngine::ControlEngine(int queue_capacity) {
@@ -191,6 +247,8 @@ absl::StatusOr<Nmpc*> ControlEngine::ControllerFor(const std::string& model,
   }
   return e.nmpc.get();
 }
+
+bool ControlEngine::Reset(const std::string& model) { return controllers_.erase(model) > 0; }
 
 grpc::ServerUnaryReactor* ControlService::Predict(grpc::CallbackServerContext* call,
                                                   const fmpc::v1::PredictRequest* request,
@@ -225,7 +283,9 @@ grpc::ServerUnaryReactor* ControlService::OptimizeMove(
   if (status.ok()) {
     const ServiceContext* ctx = context_;
     const auto deadline = SteadyDeadline(*call);
-    status = ctx->storage_queue->TrySubmit([ctx, request, response, reactor, deadline] {
+    std::string caller = principal->name;
+    status = ctx->storage_queue->TrySubmit([ctx, request, response, reactor, deadline,
+                                            caller = std::move(caller)] {
       absl::Status s = [&]() -> absl::Status {
         FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const LoadedModel> snapshot,
                               Snapshot(*ctx, request->model(), request->rule_set_version()));
@@ -248,7 +308,7 @@ grpc::ServerUnaryReactor* ControlService::OptimizeMove(
         nmpc_request.deadline = deadline;
         const std::string key = request->overrides().SerializeAsString();
         return ctx->control->solver().Post(
-            [ctx, request, response, reactor, snapshot, options, key, end_us,
+            [ctx, request, response, reactor, snapshot, options, key, end_us, caller,
              nmpc_request = std::move(nmpc_request)](absl::Status queued) mutable {
               absl::Status result = [&]() -> absl::Status {
                 FMPC_RETURN_IF_ERROR(queued);
@@ -256,13 +316,17 @@ grpc::ServerUnaryReactor* ControlService::OptimizeMove(
                     Nmpc * nmpc,
                     ctx->control->ControllerFor(request->model(), snapshot, options, key));
                 FMPC_ASSIGN_OR_RETURN(NmpcResult r, nmpc->OptimizeMove(nmpc_request));
-                const std::string held = HoldIfOutOfRange(*snapshot, nmpc_request.history, &r);
+                bool held = false;
+                const std::string guard =
+                    HoldIfOutOfRange(*snapshot, nmpc_request.history, &r, &held);
                 ToProto(snapshot->spec, r, response);
-                if (!held.empty()) {
+                if (held) {
                   response->set_range_guard_held(true);
                   response->mutable_summary()->set_rung(fmpc::v1::FALLBACK_RUNG_HOLD_LAST_INPUT);
+                }
+                if (!guard.empty()) {
                   response->mutable_summary()->set_message(
-                      absl::StrCat(held, "; ", response->summary().message()));
+                      absl::StrCat(guard, "; ", response->summary().message()));
                 }
                 response->set_out_of_range_steps(
                     CheckOutputRange(r.prediction, snapshot->definition.spec).steps);
@@ -270,11 +334,79 @@ grpc::ServerUnaryReactor* ControlService::OptimizeMove(
                 response->set_window_end_timestamp_us(end_us);
                 return absl::OkStatus();
               }();
+              if (result.ok()) RecordMove(*ctx, *request, caller, *response);
               reactor->Finish(ToGrpcStatus(result));
             },
             deadline);
       }();
       // Post succeeded: the solver thread finishes the call. Otherwise finish here.
+      if (!s.ok()) reactor->Finish(ToGrpcStatus(s));
+    });
+  }
+  if (!status.ok()) reactor->Finish(ToGrpcStatus(status));
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* ControlService::ListMoves(grpc::CallbackServerContext* call,
+                                                    const fmpc::v1::ListMovesRequest* request,
+                                                    fmpc::v1::ListMovesResponse* response) {
+  grpc::ServerUnaryReactor* reactor = call->DefaultReactor();
+  absl::Status status =
+      AuthorizeCall(*context_, *call, Access::kOperator, "Control.ListMoves").status();
+  if (status.ok()) status = CheckModelName(request->model(), "model");
+  if (status.ok() && (request->limit() < 0 || request->limit() > kMaxListedMoves)) {
+    status = absl::InvalidArgumentError(
+        absl::StrCat("limit: must be in [0, ", kMaxListedMoves, "], got ", request->limit()));
+  }
+  if (status.ok() && request->before_id() < 0) {
+    status = absl::InvalidArgumentError(
+        absl::StrCat("before_id: must be >= 0 (0 = newest), got ", request->before_id()));
+  }
+  if (status.ok()) {
+    const ServiceContext* ctx = context_;
+    status = ctx->storage_queue->TrySubmit([ctx, request, response, reactor] {
+      absl::Status s = [&]() -> absl::Status {
+        FMPC_ASSIGN_OR_RETURN(
+            std::vector<StoredMove> moves,
+            ctx->audit->ListMoves(request->model(), request->limit() == 0 ? 100 : request->limit(),
+                                  request->before_id()));
+        for (const StoredMove& m : moves) {
+          fmpc::v1::MoveRecord* record = response->add_moves();
+          if (!record->ParseFromString(m.record)) {
+            return absl::DataLossError(absl::StrCat("moves: record ", m.id, " does not parse"));
+          }
+          record->set_id(m.id);
+        }
+        return absl::OkStatus();
+      }();
+      reactor->Finish(ToGrpcStatus(s));
+    });
+  }
+  if (!status.ok()) reactor->Finish(ToGrpcStatus(status));
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* ControlService::ResetController(
+    grpc::CallbackServerContext* call, const fmpc::v1::ResetControllerRequest* request,
+    fmpc::v1::ResetControllerResponse* response) {
+  grpc::ServerUnaryReactor* reactor = call->DefaultReactor();
+  absl::Status status =
+      AuthorizeCall(*context_, *call, Access::kOperator, "Control.ResetController").status();
+  if (status.ok()) status = CheckModelName(request->model(), "model");
+  if (status.ok()) {
+    const ServiceContext* ctx = context_;
+    const auto deadline = SteadyDeadline(*call);
+    status = ctx->storage_queue->TrySubmit([ctx, request, response, reactor, deadline] {
+      absl::Status s = ctx->repository->GetModel(request->model()).status();
+      // The controllers live on the solver thread: forget this one there.
+      if (s.ok()) {
+        s = ctx->control->solver().Post(
+            [ctx, request, response, reactor](absl::Status queued) {
+              if (queued.ok()) response->set_had_state(ctx->control->Reset(request->model()));
+              reactor->Finish(ToGrpcStatus(queued));
+            },
+            deadline);
+      }
       if (!s.ok()) reactor->Finish(ToGrpcStatus(s));
     });
   }

@@ -1,4 +1,5 @@
-// fmpc.v1.Control on the gRPC callback API: Predict and OptimizeMove.
+// fmpc.v1.Control on the gRPC callback API: Predict and OptimizeMove, the audit trail of moves
+// (ListMoves) and ResetController.
 //
 // Flow of both (validate → call → map → finish, nothing blocking in a reactor):
 //   reactor:        authorize (operator), cheap request checks, hand off to the storage queue;
@@ -39,6 +40,8 @@ class ControlEngine {
   absl::StatusOr<Nmpc*> ControllerFor(const std::string& model,
                                       std::shared_ptr<const LoadedModel> snapshot,
                                       const NmpcOptions& options, const std::string& options_key);
+  // Solver thread only: forgets the model's controller (plan, estimates); true if there was one.
+  bool Reset(const std::string& model);
   void Shutdown();
 
  private:
@@ -61,6 +64,12 @@ class ControlService final : public fmpc::v1::Control::CallbackService {
   grpc::ServerUnaryReactor* OptimizeMove(grpc::CallbackServerContext* call,
                                          const fmpc::v1::OptimizeMoveRequest* request,
                                          fmpc::v1::OptimizeMoveResponse* response) override;
+  grpc::ServerUnaryReactor* ListMoves(grpc::CallbackServerContext* call,
+                                      const fmpc::v1::ListMovesRequest* request,
+                                      fmpc::v1::ListMovesResponse* response) override;
+  grpc::ServerUnaryReactor* ResetController(grpc::CallbackServerContext* call,
+                                            const fmpc::v1::ResetControllerRequest* request,
+                                            fmpc::v1::ResetControllerResponse* response) override;
 
  private:
   const ServiceContext* context_;

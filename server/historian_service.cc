@@ -17,6 +17,7 @@
 #include "server/call_auth.h"
 #include "server/grpc_handoff.h"
 #include "server/historian_conversion.h"
+#include "server/metrics.h"
 #include "server/status_mapping.h"
 #include "server/unary_call.h"
 
@@ -181,6 +182,7 @@ class IngestReactor final : public grpc::ServerReadReactor<grpc::ByteBuffer> {
       const std::string bytes = response.SerializeAsString();
       grpc::Slice slice(bytes);
       *response_ = grpc::ByteBuffer(&slice, 1);
+      if (context_->metrics != nullptr) context_->metrics->RecordIngestedSamples(total.accepted);
       spdlog::info(
           "event=ingest_done client={} batches={} samples={} accepted={} replaced={} "
           "kept_first={} rejected={} seconds={:.3f}",

@@ -1,4 +1,5 @@
-// fmpc-server --db PATH [--listen ADDR] [--config FILE] [--insecure] [--log-level LEVEL]
+// fmpc-server --db PATH [--listen ADDR] [--http-listen ADDR] [--config FILE] [--insecure]
+//             [--log-level LEVEL]
 //
 // Exit codes: 0 after a clean drain on SIGTERM/SIGINT; 2 for a bad command line or config;
 // 1 when the server cannot start (database, port).
@@ -31,6 +32,9 @@ int main(int argc, char** argv) {
   app.add_option("--config", config_path, "TOML configuration file")->check(CLI::ExistingFile);
   app.add_option("--db", db, "SQLite database file (overrides db in the config)");
   app.add_option("--listen", listen, "host:port, [v6]:port or unix:/path (default 127.0.0.1:50051)");
+  std::string http_listen;
+  app.add_option("--http-listen", http_listen,
+                 "HTTP port for GET /metrics, host:port (default off; loopback unless --insecure)");
   app.add_flag("--insecure", insecure,
                "allow a non-loopback listener without TLS and tokens (never in production)");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error");
@@ -53,6 +57,7 @@ int main(int argc, char** argv) {
   }
   if (!db.empty()) config.db_path = db;
   if (!listen.empty()) config.listen = listen;
+  if (!http_listen.empty()) config.http_listen = http_listen;
   if (!log_level.empty()) config.log_level = log_level;
   if (insecure) config.insecure = true;
   if (absl::Status valid = config.Validate(); !valid.ok()) {

@@ -104,4 +104,12 @@ int ModelCache::size() const {
   return static_cast<int>(models_.size());
 }
 
+std::vector<std::pair<std::string, int64_t>> ModelCache::ActiveVersions() const {
+  absl::MutexLock lock(&mu_);
+  std::vector<std::pair<std::string, int64_t>> out;
+  out.reserve(models_.size());
+  for (const auto& [name, model] : models_) out.emplace_back(name, model->rule_set_version);
+  return out;
+}
+
 }  // namespace fmpc

@@ -69,6 +69,8 @@ class ModelCache {
   void Erase(const std::string& name);
 
   int size() const;
+  // Every cached model with its active rule-set version (0: none), by name.
+  std::vector<std::pair<std::string, int64_t>> ActiveVersions() const;
 
  private:
   absl::StatusOr<std::shared_ptr<const LoadedModel>> Build(RuleSetRepository& repository,

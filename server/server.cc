@@ -27,6 +27,8 @@
 #include "core/base/status_macros.h"
 #include "server/control_service.h"
 #include "server/historian_service.h"
+#include "server/http_endpoint.h"
+#include "server/metrics.h"
 #include "server/model_cache.h"
 #include "server/models_service.h"
 #include "server/rebuild_worker.h"
@@ -62,34 +64,61 @@ class CallCounter {
   int64_t calls_ ABSL_GUARDED_BY(mu_) = 0;
 };
 
+const char* StatusCodeName(grpc::StatusCode code) {
+  static constexpr const char* kNames[] = {
+      "OK",           "CANCELLED",          "UNKNOWN",   "INVALID_ARGUMENT",
+      "DEADLINE_EXCEEDED", "NOT_FOUND",     "ALREADY_EXISTS", "PERMISSION_DENIED",
+      "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION", "ABORTED", "OUT_OF_RANGE",
+      "UNIMPLEMENTED", "INTERNAL",          "UNAVAILABLE", "DATA_LOSS",
+      "UNAUTHENTICATED"};
+  const int i = static_cast<int>(code);
+  return i >= 0 && i < static_cast<int>(sizeof(kNames) / sizeof(kNames[0])) ? kNames[i] : "UNKNOWN";
+}
+
 // gRPC creates one interceptor per call and destroys it when the call is over: its lifetime is
-// the call's.
+// the call's. It counts the call in flight (for the drain) and, when the status goes out,
+// records the call's code and duration in the metrics.
 class CountingInterceptor final : public grpc::experimental::Interceptor {
  public:
-  explicit CountingInterceptor(CallCounter* counter) : counter_(counter) { counter_->Add(); }
+  CountingInterceptor(CallCounter* counter, Metrics* metrics, const char* method)
+      : counter_(counter), metrics_(metrics), method_(method) {
+    counter_->Add();
+  }
   ~CountingInterceptor() override { counter_->Remove(); }
   void Intercept(grpc::experimental::InterceptorBatchMethods* methods) override {
+    if (methods->QueryInterceptionHookPoint(
+            grpc::experimental::InterceptionHookPoints::PRE_SEND_STATUS)) {
+      const double seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+      metrics_->RecordRpc(method_, StatusCodeName(methods->GetSendStatus().error_code()),
+                          seconds);
+    }
     methods->Proceed();
   }
 
  private:
   CallCounter* counter_;
+  Metrics* metrics_;
+  const char* method_;  // gRPC's, valid for the call
+  const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
 class CountingInterceptorFactory final
     : public grpc::experimental::ServerInterceptorFactoryInterface {
  public:
-  explicit CountingInterceptorFactory(CallCounter* counter) : counter_(counter) {}
+  CountingInterceptorFactory(CallCounter* counter, Metrics* metrics)
+      : counter_(counter), metrics_(metrics) {}
   grpc::experimental::Interceptor* CreateServerInterceptor(
       grpc::experimental::ServerRpcInfo* info) override {
     // A health Watch lasts as long as its client likes and is ended by Shutdown itself: counted,
     // it would hold every drain for the whole grace.
     if (std::strcmp(info->method(), "/grpc.health.v1.Health/Watch") == 0) return nullptr;
-    return new CountingInterceptor(counter_);
+    return new CountingInterceptor(counter_, metrics_, info->method());
   }
 
  private:
   CallCounter* counter_;
+  Metrics* metrics_;
 };
 
 }  // namespace
@@ -97,6 +126,7 @@ class CountingInterceptorFactory final
 // Declaration order is destruction order in reverse: services and the gRPC server go first,
 // then the workers, the store last.
 struct FmpcServer::State {
+  Metrics metrics;    // outlives everything that records into it
   CallCounter calls;  // outlives the gRPC server, whose calls' interceptors update it
   std::unique_ptr<SqliteStore> store;
   std::unique_ptr<Authenticator> authenticator;
@@ -110,6 +140,7 @@ struct FmpcServer::State {
   std::unique_ptr<ModelsService> models_service;
   std::unique_ptr<ControlService> control;
   std::unique_ptr<grpc::Server> server;
+  std::unique_ptr<HttpEndpoint> http;  // reads the queues and the cache: goes first
 };
 
 namespace {
@@ -142,6 +173,8 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> MakeCredentials(const T
 FmpcServer::FmpcServer(std::unique_ptr<State> state) : state_(std::move(state)) {}
 
 FmpcServer::~FmpcServer() { Shutdown(absl::Seconds(5)); }
+
+int FmpcServer::http_port() const { return state_->http != nullptr ? state_->http->port() : 0; }
 
 absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig& config) {
   FMPC_RETURN_IF_ERROR(config.Validate());
@@ -179,6 +212,9 @@ absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig
   ctx.authenticator = state->authenticator.get();
   ctx.samples = state->store.get();
   ctx.repository = state->store.get();
+  ctx.audit = state->store.get();
+  ctx.metrics = &state->metrics;
+  ctx.audit_moves_per_model = config.audit_moves_per_model;
   ctx.storage_queue = state->storage_queue.get();
   ctx.models = state->models.get();
   ctx.rebuilds = state->rebuilds.get();
@@ -196,7 +232,8 @@ absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig
   builder.AddListeningPort(config.listen, credentials, &port);
   builder.SetMaxReceiveMessageSize(static_cast<int>(config.max_receive_message_bytes));
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> counting;
-  counting.push_back(std::make_unique<CountingInterceptorFactory>(&state->calls));
+  counting.push_back(
+      std::make_unique<CountingInterceptorFactory>(&state->calls, &state->metrics));
   counting.push_back(std::make_unique<RequestParseInterceptorFactory>());
   builder.experimental().SetInterceptorCreators(std::move(counting));
   builder.RegisterService(state->historian.get());
@@ -214,10 +251,20 @@ absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig
   State& s = *server->state_;
   const auto load_start = std::chrono::steady_clock::now();
   FMPC_RETURN_IF_ERROR(s.models->LoadAll(*s.store));
+  if (!config.http_listen.empty()) {
+    FMPC_ASSIGN_OR_RETURN(s.http, HttpEndpoint::Start(config.http_listen, [&s] {
+                            MetricsSnapshot snapshot;
+                            snapshot.queue_depths = {
+                                {"storage", s.storage_queue->pending()},
+                                {"solver", s.control_engine->solver().queue_depth()}};
+                            snapshot.active_rule_set_versions = s.models->ActiveVersions();
+                            return s.metrics.Render(snapshot);
+                          }));
+  }
   s.ready.store(true);
   if (health != nullptr) health->SetServingStatus(true);
-  spdlog::info("event=serving port={} models={} load_seconds={:.3f} auth={} {}", port,
-               s.models->size(),
+  spdlog::info("event=serving port={} http_port={} models={} load_seconds={:.3f} auth={} {}", port,
+               s.http != nullptr ? s.http->port() : 0, s.models->size(),
                std::chrono::duration<double>(std::chrono::steady_clock::now() - load_start)
                    .count(),
                s.authenticator->enabled() ? "tokens" : "off", config.Describe());

@@ -42,6 +42,8 @@ class FmpcServer {
 
   // The bound TCP port (the chosen one when the config said port 0).
   int port() const { return port_; }
+  // The HTTP port (GET /metrics), 0 when off.
+  int http_port() const;
   void Shutdown(absl::Duration grace);
 
  private:

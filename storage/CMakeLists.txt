@@ -8,6 +8,7 @@ fmpc_library(fmpc_storage
     internal/writer.cc
     rule_set_repository.cc
     sample_store.cc
+    sqlite_moves.cc
     sqlite_rule_sets.cc
     sqlite_store.cc
   DEPS fmpc_base fmpc_timeseries SQLite::SQLite3 absl::status absl::statusor absl::strings absl::synchronization

@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
+#include "storage/internal/model_lookup.h"
 #include "storage/internal/reader_pool.h"
 #include "storage/internal/sqlite.h"
 #include "storage/internal/writer.h"
@@ -18,21 +19,12 @@ using internal::ScopedReset;
 using internal::SqliteStmt;
 using internal::WriteContext;
 
-namespace {
-
-int64_t NowUs() { return absl::ToUnixMicros(absl::Now()); }
+namespace internal {
 
 absl::Status NoSuchModel(std::string_view name) {
-  return absl::NotFoundError(
-      absl::StrCat("model: no model named '", internal::AbslView(name), "'"));
+  return absl::NotFoundError(absl::StrCat("model: no model named '", AbslView(name), "'"));
 }
 
-struct ModelKey {
-  int64_t id = 0;
-  int64_t active_version = 0;
-};
-
-// Writer side: the model's id and active version.
 absl::StatusOr<ModelKey> FindModel(WriteContext& ctx, std::string_view name) {
   FMPC_ASSIGN_OR_RETURN(
       SqliteStmt * stmt,
@@ -43,6 +35,16 @@ absl::StatusOr<ModelKey> FindModel(WriteContext& ctx, std::string_view name) {
   if (!row) return NoSuchModel(name);
   return ModelKey{stmt->ColumnInt64(0), stmt->ColumnInt64(1)};
 }
+
+}  // namespace internal
+
+namespace {
+
+using internal::FindModel;
+using internal::ModelKey;
+using internal::NoSuchModel;
+
+int64_t NowUs() { return absl::ToUnixMicros(absl::Now()); }
 
 absl::StatusOr<bool> VersionExists(WriteContext& ctx, int64_t model_id, int64_t version) {
   FMPC_ASSIGN_OR_RETURN(SqliteStmt * stmt,
@@ -224,7 +226,8 @@ absl::StatusOr<int64_t> SqliteStore::DeleteModel(std::string_view name) {
         // Children first, explicitly: the foreign keys are a guard, not the mechanism.
         for (std::string_view sql :
              {"DELETE FROM rule_set_activations WHERE model_id = ?1",
-              "DELETE FROM rule_sets WHERE model_id = ?1", "DELETE FROM models WHERE id = ?1"}) {
+              "DELETE FROM rule_sets WHERE model_id = ?1", "DELETE FROM moves WHERE model_id = ?1",
+              "DELETE FROM models WHERE id = ?1"}) {
           FMPC_ASSIGN_OR_RETURN(SqliteStmt * stmt, ctx.Stmt(sql));
           ScopedReset reset(*stmt);
           FMPC_RETURN_IF_ERROR(stmt->BindInt64(1, key.id));

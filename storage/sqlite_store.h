@@ -29,6 +29,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
+#include "storage/move_audit.h"
 #include "storage/rule_set_repository.h"
 #include "storage/sample_store.h"
 
@@ -84,7 +85,7 @@ struct StoreStats {
   int64_t writer_cpu_ns = 0;  // CPU time the writer thread spent in write transactions.
 };
 
-class SqliteStore final : public SampleStore, public RuleSetRepository {
+class SqliteStore final : public SampleStore, public RuleSetRepository, public MoveAudit {
  public:
   // Opens (creating if allowed), configures (WAL, synchronous, foreign keys), migrates and starts
   // the writer. Errors, each naming the path:
@@ -109,6 +110,12 @@ class SqliteStore final : public SampleStore, public RuleSetRepository {
   absl::StatusOr<std::vector<TagSeries>> Query(const SampleQuery& query) override;
   absl::StatusOr<std::vector<TagInfo>> ListTags(std::string_view prefix) override;
   absl::Status SetTagUnit(std::string_view tag, std::string_view unit) override;
+
+  // MoveAudit.
+  void AppendMoveAsync(std::string_view model, int64_t time_us, std::string record,
+                       int64_t keep_per_model, std::function<void(absl::Status)> done) override;
+  absl::StatusOr<std::vector<StoredMove>> ListMoves(std::string_view model, int64_t limit,
+                                                    int64_t before_id) override;
 
   // RuleSetRepository.
   absl::StatusOr<ModelRecord> CreateModel(std::string_view name, std::string_view spec,

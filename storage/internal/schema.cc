@@ -82,8 +82,19 @@ constexpr std::string_view kStep4 = R"sql(
 ALTER TABLE rule_sets ADD COLUMN lmn_blob BLOB NOT NULL DEFAULT x'';
 )sql";
 
+// Step 5: the audit trail of control moves (storage/move_audit.h); the record is opaque bytes.
+constexpr std::string_view kStep5 = R"sql(
+CREATE TABLE moves (
+  id       INTEGER PRIMARY KEY,
+  model_id INTEGER NOT NULL REFERENCES models(id) ON DELETE CASCADE,
+  time_us  INTEGER NOT NULL,
+  record   BLOB    NOT NULL
+);
+CREATE INDEX moves_by_model ON moves(model_id, id);
+)sql";
+
 constexpr std::array<std::string_view, kSchemaVersion> kMigrations = {kStep1, kStep2, kStep3,
-                                                                      kStep4};
+                                                                      kStep4, kStep5};
 
 absl::Status CheckApplicationId(SqliteDb& db) {
   absl::StatusOr<int64_t> app_id = db.QueryInt64("PRAGMA application_id");

@@ -15,7 +15,7 @@ namespace fmpc::internal {
 
 // The version this binary writes. Append a step to kMigrations (schema.cc) to raise it; never
 // edit a released step.
-inline constexpr int kSchemaVersion = 4;
+inline constexpr int kSchemaVersion = 5;
 // 'FMPC' in ASCII.
 inline constexpr int64_t kApplicationId = 0x464D5043;
 

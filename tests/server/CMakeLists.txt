@@ -4,7 +4,8 @@ fmpc_test(fmpc_server_unit_test
 
 # Real server on loopback, real SQLite file in a temp dir: no mocks of gRPC or SQLite.
 fmpc_test(fmpc_server_api_test
-  SOURCES api_test.cc historian_test.cc validation_test.cc safety_test.cc
+  SOURCES api_test.cc audit_test.cc historian_test.cc metrics_test.cc validation_test.cc
+          safety_test.cc
   DEPS fmpc_server_lib fmpc_client)
 
 # Orders chosen from the history of a simulated plant (plants/ makes the data).

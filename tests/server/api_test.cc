@@ -632,13 +632,13 @@ TEST_F(Api, UnparseableMessagesAreInvalidArgument) {
     };
     for (const auto& [what, bytes] : bad) {
       SCOPED_TRACE(m.path + ", " + what);
-      const grpc::Status status = testing::RawUnaryCall(*m.connection, m.path, bytes);
+      const grpc::Status status = RawUnaryCall(*m.connection, m.path, bytes);
       EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
       EXPECT_EQ(status.error_message(), "request: cannot parse as " + m.request_type);
     }
   }
   // The valid bytes of the same requests still reach the handlers.
-  EXPECT_TRUE(testing::RawUnaryCall(*op_, "/fmpc.v1.Control/Predict", methods[0].valid).ok());
+  EXPECT_TRUE(RawUnaryCall(*op_, "/fmpc.v1.Control/Predict", methods[0].valid).ok());
 }
 
 // A window for the first-order model (n = m = 1): y_{k−1}, y_k and u_{k−1}.

@@ -103,6 +103,20 @@ TEST_F(Safety, NoMoveFromFlaggedPrediction) {
   EXPECT_NE(free.summary().rung(), fmpc::v1::FALLBACK_RUNG_HOLD_LAST_INPUT);
 }
 
+// Already outside the band with the input at its top: holding would keep the output out (12.5,
+// 12.05, …) while the plan, lowering the input at the default rate, brings it back sooner — so the
+// plan stands, and the answer says why.
+TEST_F(Safety, APlantAlreadyOutsideTheBandIsBroughtBack) {
+  const fmpc::v1::OptimizeMoveResponse r = Move(13.0, 1.0, 5.0);
+  EXPECT_FALSE(r.range_guard_held());
+  ASSERT_EQ(r.move_size(), 1);
+  EXPECT_LT(r.move(0).value(), 1.0);
+  EXPECT_GE(r.move(0).value(), 0.9 - 1e-9);  // the default rate limit
+  EXPECT_NE(r.summary().rung(), fmpc::v1::FALLBACK_RUNG_HOLD_LAST_INPUT);
+  EXPECT_THAT(r.summary().message(), HasSubstr("the plan strays less"));
+  EXPECT_GE(r.out_of_range_steps(), 1);  // still flagged: the model is outside its data
+}
+
 // A spec without du_max still gets a rate limit: 10 % of the input's span per sample.
 TEST_F(Safety, DefaultRateLimitBoundsTheMove) {
   // Far below the set point: the optimum wants u at its top (1.0) at once.

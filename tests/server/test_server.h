@@ -9,14 +9,11 @@
 #include <string>
 #include <vector>
 
-#include <grpcpp/impl/client_unary_call.h>
-#include <grpcpp/impl/rpc_method.h>
-#include <grpcpp/support/byte_buffer.h>
-#include <grpcpp/support/sync_stream.h>
 #include <gtest/gtest.h>
 #include <spdlog/spdlog.h>
 
 #include "client/connection.h"
+#include "client/raw_call.h"
 #include "server/config.h"
 #include "server/server.h"
 
@@ -102,45 +99,14 @@ inline absl::StatusOr<fmpc::v1::IngestResponse> IngestBatches(
   return response;
 }
 
-// Raw bytes as one request message of `method` ("/fmpc.v1.Control/Predict"), for requests a
-// generated stub could never send (truncated fields, stray bytes, invalid UTF-8). gRPC has no
-// public blocking generic call in 1.51, so this uses the one its generated stubs use.
-inline grpc::Status RawUnaryCall(const Connection& c, const std::string& method,
-                                 const std::string& bytes) {
-  auto context = c.NewContext();
-  grpc::Slice slice(bytes);
-  grpc::ByteBuffer request(&slice, 1);
-  grpc::ByteBuffer response;
-  return grpc::internal::BlockingUnaryCall<grpc::ByteBuffer, grpc::ByteBuffer>(
-      c.channel().get(),
-      grpc::internal::RpcMethod(method.c_str(), grpc::internal::RpcMethod::NORMAL_RPC),
-      context.get(), request, &response);
-}
-
-// Raw bytes as the messages of one Ingest stream (each entry one message), then half-close.
-// On OK, `response` holds the parsed IngestResponse.
+// Raw bytes as the messages of one Ingest stream (each entry one message), then half-close
+// (client/raw_call.h). On OK, `response` holds the parsed IngestResponse.
 inline grpc::Status RawIngest(const Connection& c, const std::vector<std::string>& messages,
                               fmpc::v1::IngestResponse* response) {
-  auto context = c.NewContext();
-  grpc::ByteBuffer answer;
-  std::unique_ptr<grpc::ClientWriter<grpc::ByteBuffer>> writer(
-      grpc::internal::ClientWriterFactory<grpc::ByteBuffer>::Create(
-          c.channel().get(),
-          grpc::internal::RpcMethod("/fmpc.v1.Historian/Ingest",
-                                    grpc::internal::RpcMethod::CLIENT_STREAMING),
-          context.get(), &answer));
-  for (const std::string& m : messages) {
-    grpc::Slice slice(m);
-    if (!writer->Write(grpc::ByteBuffer(&slice, 1))) break;
-  }
-  writer->WritesDone();
-  grpc::Status status = writer->Finish();
+  std::string answer;
+  grpc::Status status = RawClientStream(c, "/fmpc.v1.Historian/Ingest", messages, &answer);
   if (status.ok()) {
-    std::vector<grpc::Slice> slices;
-    EXPECT_TRUE(answer.Dump(&slices).ok());
-    std::string bytes;
-    for (const grpc::Slice& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
-    EXPECT_TRUE(response->ParseFromString(bytes));
+    EXPECT_TRUE(response->ParseFromString(answer));
   }
   return status;
 }

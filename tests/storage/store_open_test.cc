@@ -90,7 +90,8 @@ TEST_F(StoreOpenTest, MigratesAVersionTwoFileKeepingItsRuleSets) {
   {
     SqliteDb raw = Raw();
     // Back to the version-2 layout: the file as an older binary left it.
-    ASSERT_TRUE(raw.Exec("ALTER TABLE rule_sets DROP COLUMN lmn_blob;"
+    ASSERT_TRUE(raw.Exec("DROP TABLE moves;"
+                         "ALTER TABLE rule_sets DROP COLUMN lmn_blob;"
                          "ALTER TABLE rule_sets DROP COLUMN arx_blob;"
                          "ALTER TABLE rule_sets DROP COLUMN validation;"
                          "PRAGMA user_version = 2;"
