@@ -43,6 +43,8 @@ foreach(dir core proto storage server client plants tests bench)
   endif()
 endforeach()
 
+include(FmpcInstall)
+
 # fuzz/: the libFuzzer targets with FMPC_FUZZ (clang, deploy/fuzz.sh); in a normal build with
 # tests, the same targets as a bounded corpus-and-mutation run in ctest (Fuzz.*).
 if((FMPC_FUZZ OR FMPC_BUILD_TESTS) AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/CMakeLists.txt")
