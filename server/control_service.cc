@@ -237,14 +237,23 @@ absl::StatusOr<Nmpc*> ControlEngine::ControllerFor(const std::string& model,
                                                    std::shared_ptr<const LoadedModel> snapshot,
                                                    const NmpcOptions& options,
                                                    const std::string& options_key) {
-  Entry& e = controllers_[model];
-  if (e.nmpc == nullptr || e.snapshot != snapshot || e.options_key != options_key) {
+  std::map<std::string, Entry>& of_model = controllers_[model];
+  auto it = of_model.find(options_key);
+  if (it == of_model.end() && static_cast<int>(of_model.size()) >= kControllersPerModel) {
+    auto oldest = of_model.begin();
+    for (auto e = of_model.begin(); e != of_model.end(); ++e) {
+      if (e->second.last_used < oldest->second.last_used) oldest = e;
+    }
+    of_model.erase(oldest);
+  }
+  Entry& e = of_model[options_key];
+  if (e.nmpc == nullptr || e.snapshot != snapshot) {
     FMPC_ASSIGN_OR_RETURN(std::unique_ptr<Nmpc> nmpc,
                           Nmpc::Create(snapshot->predictor.get(), options));
     e.nmpc = std::move(nmpc);
     e.snapshot = std::move(snapshot);
-    e.options_key = options_key;
   }
+  e.last_used = ++uses_;
   return e.nmpc.get();
 }
 

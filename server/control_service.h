@@ -9,8 +9,9 @@
 //                   because Ingest answers only after COMMIT), then
 //                   Predict: the predictor runs there (no Ipopt) and the call finishes;
 //                   OptimizeMove: the solve is posted to the solver thread;
-//   solver thread:  the model's Nmpc (kept per model, rule-set version and options, for warm
-//                   starts and the eq. 7 bias) runs OptimizeMove and the call finishes.
+//   solver thread:  the model's Nmpc (kept per model and overrides, rebuilt with a new rule-set
+//                   version, for warm starts and the estimator) runs OptimizeMove and the call
+//                   finishes.
 // Role: operator (or admin).
 #ifndef FMPC_SERVER_CONTROL_SERVICE_H_
 #define FMPC_SERVER_CONTROL_SERVICE_H_
@@ -35,22 +36,30 @@ class ControlEngine {
   ~ControlEngine();
 
   SolverThread& solver() { return *solver_; }
-  // Solver thread only: the controller for this model snapshot and these options, reused across
-  // calls while both stay the same (warm start, bias state); rebuilt when either changes.
+  // Solver thread only: the controller for this model and these per-call overrides
+  // (`options_key`), reused across calls (warm start, observer and bias state) and rebuilt when
+  // the model's snapshot changes. Each set of overrides has its own controller, so that an
+  // ad-hoc call with other overrides does not disturb a running loop's state; a model keeps at
+  // most kControllersPerModel of them (the least recently used goes).
   absl::StatusOr<Nmpc*> ControllerFor(const std::string& model,
                                       std::shared_ptr<const LoadedModel> snapshot,
                                       const NmpcOptions& options, const std::string& options_key);
-  // Solver thread only: forgets the model's controller (plan, estimates); true if there was one.
+  // Solver thread only: forgets every controller of the model (plans, estimates); true if there
+  // was one.
   bool Reset(const std::string& model);
   void Shutdown();
+
+  static constexpr int kControllersPerModel = 8;
 
  private:
   struct Entry {
     std::shared_ptr<const LoadedModel> snapshot;  // keeps the predictor alive
-    std::string options_key;
     std::unique_ptr<Nmpc> nmpc;
+    int64_t last_used = 0;
   };
-  std::map<std::string, Entry> controllers_;  // solver thread only
+  // Solver thread only: model → overrides key → controller.
+  std::map<std::string, std::map<std::string, Entry>> controllers_;
+  int64_t uses_ = 0;
   std::unique_ptr<SolverThread> solver_;
 };
 

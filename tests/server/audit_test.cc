@@ -37,9 +37,11 @@ class Audit : public ::testing::Test {
     ASSERT_TRUE(built.ok()) << built.status();
   }
 
-  fmpc::v1::OptimizeMoveResponse Move(double set_point) const {
+  // `horizon` > 0: an override of N0 (another controller than the defaults').
+  fmpc::v1::OptimizeMoveResponse Move(double set_point, int horizon = 0) const {
     fmpc::v1::OptimizeMoveRequest r;
     r.set_model("plant");
+    if (horizon > 0) r.mutable_overrides()->set_prediction_horizon(horizon);
     fmpc::v1::TagValue* sp = r.add_set_points();
     sp->set_tag("y");
     sp->set_value(set_point);
@@ -167,6 +169,29 @@ TEST_F(Audit, ResetControllerStartsAsAFreshServer) {
   grpc::Status s = Reset("nope", &had_state);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::NOT_FOUND);
   EXPECT_THAT(s.error_message(), HasSubstr("no model named"));
+}
+
+// An ad-hoc call with other overrides (an engineer's `fmpc move --horizon 5`) gets its own
+// controller: the loop's next move is the one it would have been without it.
+TEST_F(Audit, AnAdHocMoveDoesNotDisturbTheLoop) {
+  ASSERT_NO_FATAL_FAILURE(Start(/*moves_per_model=*/100));
+  bool had_state = false;
+  const fmpc::v1::OptimizeMoveResponse a1 = Move(6.0);
+  const fmpc::v1::OptimizeMoveResponse a2 = Move(6.0);
+  ASSERT_TRUE(Reset("plant", &had_state).ok());
+  const fmpc::v1::OptimizeMoveResponse b1 = Move(6.0);
+  const fmpc::v1::OptimizeMoveResponse adhoc = Move(6.0, /*horizon=*/5);
+  const fmpc::v1::OptimizeMoveResponse b2 = Move(6.0);
+  // Everything but the solve's wall time.
+  auto same = [](fmpc::v1::OptimizeMoveResponse x, fmpc::v1::OptimizeMoveResponse y) {
+    x.mutable_summary()->clear_solve_time_us();
+    y.mutable_summary()->clear_solve_time_us();
+    return x.SerializeAsString() == y.SerializeAsString();
+  };
+  EXPECT_TRUE(same(b1, a1));
+  EXPECT_TRUE(same(b2, a2)) << "the ad-hoc call changed the loop's controller";
+  EXPECT_FALSE(same(a2, a1));  // the state did move on between the loop's calls
+  EXPECT_EQ(adhoc.plan(0).values_size(), 5);
 }
 
 }  // namespace
