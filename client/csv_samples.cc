@@ -210,15 +210,12 @@ absl::StatusOr<std::int64_t> ParseCsvTimestamp(absl::string_view text,
                                                absl::string_view where) {
   const absl::string_view t = absl::StripAsciiWhitespace(text);
   if (t.empty()) return absl::InvalidArgumentError(absl::StrCat(where, ": timestamp: empty"));
-  const bool numeric = t.find_first_not_of("0123456789.") == absl::string_view::npos &&
-                       t.find('.') == t.rfind('.') && t.front() != '.';
+  // A number (NumericTimestampUs refuses a negative one), or else a date-time.
+  const size_t digits_from = t.front() == '-' ? 1 : 0;
+  const bool numeric = t.size() > digits_from && t[digits_from] != '.' &&
+                       t.find('.') == t.rfind('.') &&
+                       t.find_first_not_of("0123456789.", digits_from) == absl::string_view::npos;
   if (numeric) return NumericTimestampUs(t, options.time_unit, where);
-  if (t.front() == '-' && t.find_first_not_of("0123456789.", 1) == absl::string_view::npos) {
-    return absl::InvalidArgumentError(absl::StrCat(where,
-                                                   ": timestamp: must be >= 0 (since "
-                                                   "1970-01-01Z), got '",
-                                                   absl::ClippedSubstr(t, 0, 64), "'"));
-  }
   return DateTimeUs(t, options.time_zone, where);
 }
 
@@ -253,6 +250,22 @@ std::string QualityColumnTag(absl::string_view name) {
     }
   }
   return "";
+}
+
+// The next line that holds data: the UTF-8 byte-order mark of the first line, the CR of CRLF,
+// surrounding blanks, blank lines and '#' comments are dropped; `*content` views into `*line`.
+// False at the end of input. `line_number` and `bytes` count every line read.
+bool NextContentLine(std::istream* in, std::int64_t* line_number, std::int64_t* bytes,
+                     std::string* line, absl::string_view* content) {
+  while (std::getline(*in, *line)) {
+    ++*line_number;
+    *bytes += static_cast<std::int64_t>(line->size()) + 1;
+    if (*line_number == 1 && absl::StartsWith(*line, "\xEF\xBB\xBF")) line->erase(0, 3);
+    if (!line->empty() && line->back() == '\r') line->pop_back();
+    *content = absl::StripAsciiWhitespace(*line);
+    if (!content->empty() && (*content)[0] != '#') return true;
+  }
+  return false;
 }
 
 }  // namespace
@@ -330,11 +343,10 @@ absl::StatusOr<CsvColumns> ReadCsvColumns(std::istream* in, absl::string_view so
   CsvColumns out;
   bool timed = false;
   std::string line;
-  for (std::int64_t number = 1; std::getline(*in, line); ++number) {
-    if (number == 1 && absl::StartsWith(line, "\xEF\xBB\xBF")) line.erase(0, 3);
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    const absl::string_view trimmed = absl::StripAsciiWhitespace(line);
-    if (trimmed.empty() || trimmed[0] == '#') continue;
+  absl::string_view trimmed;
+  std::int64_t number = 0;
+  std::int64_t bytes = 0;
+  while (NextContentLine(in, &number, &bytes, &line, &trimmed)) {
     const std::string where = absl::StrCat(source_name, ":", number);
     FMPC_ASSIGN_OR_RETURN(std::vector<std::string> fields, SplitCsv(trimmed, where));
     if (out.tags.empty()) {
@@ -452,13 +464,9 @@ absl::Status CsvSampleReader::ReadBatch(int max_samples, std::vector<CsvSample>*
   };
   drain();
   std::string line;
-  while (static_cast<int>(out->size()) < max_samples && std::getline(*in_, line)) {
-    ++line_number_;
-    bytes_read_ += static_cast<std::int64_t>(line.size()) + 1;
-    if (line_number_ == 1 && absl::StartsWith(line, "\xEF\xBB\xBF")) line.erase(0, 3);
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    const absl::string_view trimmed = absl::StripAsciiWhitespace(line);
-    if (trimmed.empty() || trimmed[0] == '#') continue;
+  absl::string_view trimmed;
+  while (static_cast<int>(out->size()) < max_samples &&
+         NextContentLine(in_, &line_number_, &bytes_read_, &line, &trimmed)) {
     const std::string where = absl::StrCat(source_name_, ":", line_number_);
     if (first_content_line_) {
       first_content_line_ = false;

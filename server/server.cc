@@ -22,6 +22,7 @@
 #include <grpcpp/support/server_interceptor.h>
 
 #include "absl/base/thread_annotations.h"
+#include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/mutex.h"
 #include "core/base/status_macros.h"
@@ -64,17 +65,6 @@ class CallCounter {
   int64_t calls_ ABSL_GUARDED_BY(mu_) = 0;
 };
 
-const char* StatusCodeName(grpc::StatusCode code) {
-  static constexpr const char* kNames[] = {
-      "OK",           "CANCELLED",          "UNKNOWN",   "INVALID_ARGUMENT",
-      "DEADLINE_EXCEEDED", "NOT_FOUND",     "ALREADY_EXISTS", "PERMISSION_DENIED",
-      "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION", "ABORTED", "OUT_OF_RANGE",
-      "UNIMPLEMENTED", "INTERNAL",          "UNAVAILABLE", "DATA_LOSS",
-      "UNAUTHENTICATED"};
-  const int i = static_cast<int>(code);
-  return i >= 0 && i < static_cast<int>(sizeof(kNames) / sizeof(kNames[0])) ? kNames[i] : "UNKNOWN";
-}
-
 // gRPC creates one interceptor per call and destroys it when the call is over: its lifetime is
 // the call's. It counts the call in flight (for the drain) and, when the status goes out,
 // records the call's code and duration in the metrics.
@@ -90,7 +80,10 @@ class CountingInterceptor final : public grpc::experimental::Interceptor {
             grpc::experimental::InterceptionHookPoints::PRE_SEND_STATUS)) {
       const double seconds =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-      metrics_->RecordRpc(method_, StatusCodeName(methods->GetSendStatus().error_code()),
+      // gRPC's codes are absl's, number for number.
+      metrics_->RecordRpc(method_,
+                          absl::StatusCodeToString(static_cast<absl::StatusCode>(
+                              methods->GetSendStatus().error_code())),
                           seconds);
     }
     methods->Proceed();
