@@ -1,6 +1,6 @@
 # client/: the C++ client library (fmpc_client) and the admin CLI fmpc.
 fmpc_library(fmpc_client
-  SOURCES connection.cc csv_samples.cc historian_import.cc model_spec_file.cc progress_bar.cc
+  SOURCES connection.cc csv_samples.cc dcs_bridge.cc historian_import.cc model_spec_file.cc progress_bar.cc
           table.cc timestamp.cc
   DEPS fmpc_base fmpc_proto absl::status absl::statusor absl::strings absl::time
   SYSTEM_DEPS gRPC::grpc++ tomlplusplus::tomlplusplus)

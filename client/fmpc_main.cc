@@ -11,6 +11,7 @@
 //   fmpc query TAG... [--from T --to T --limit N] | fmpc tags [PREFIX]
 //   fmpc predict MODEL --horizon N --input TAG=V[,V...]... | --plan-file F [--window-file F]
 //   fmpc move MODEL --setpoint TAG=V... [--window-file F]
+//   fmpc loop MODEL [--setpoint TAG=V...]   (LoopSample lines in, LoopAnswer lines out)
 // Connection: --server/$FMPC_SERVER, --token/$FMPC_TOKEN, --ca-cert/$FMPC_CA_CERT (see
 // client/connection.h).
 #include <algorithm>
@@ -34,6 +35,7 @@
 #include "absl/strings/str_split.h"
 #include "client/connection.h"
 #include "client/csv_samples.h"
+#include "client/dcs_bridge.h"
 #include "client/historian_import.h"
 #include "client/model_spec_file.h"
 #include "client/progress_bar.h"
@@ -860,6 +862,29 @@ int main(int argc, char** argv) {
     return Finish<fmpc::v1::ListMovesResponse>(
         cli.c().control().ListMoves(context.get(), request, &response), response, cli.json(),
         [](const fmpc::v1::ListMovesResponse& r) { PrintMoves(r); });
+  }));
+
+  CLI::App* loop = app.add_subcommand(
+      "loop", "DCS bridge: LoopSample JSON lines on stdin, one LoopAnswer line per sample out");
+  std::vector<std::string> loop_setpoints;
+  int loop_horizon = 0;
+  loop->add_option("MODEL", model_name)->required();
+  loop->add_option("--setpoint", loop_setpoints, "TAG=VALUE in force until a line sets its own");
+  loop->add_option("--horizon", loop_horizon, "prediction horizon N0 (0: the model's)")
+      ->check(CLI::Range(0, 10000));
+  loop->callback(run([&]() -> absl::Status {
+    BridgeOptions options;
+    options.model = model_name;
+    options.horizon = loop_horizon;
+    for (const auto& p : loop_setpoints) {
+      FMPC_ASSIGN_OR_RETURN(auto parsed, ParseTagValues(p, "--setpoint"));
+      options.set_points[parsed.first] = parsed.second.front();
+    }
+    FMPC_ASSIGN_OR_RETURN(const BridgeSummary summary,
+                          RunDcsBridge(cli.c(), options, std::cin, std::cout));
+    std::fprintf(stderr, "fmpc loop: %lld lines, %lld moves\n",
+                 static_cast<long long>(summary.lines), static_cast<long long>(summary.moves));
+    return absl::OkStatus();
   }));
 
   try {

@@ -1,5 +1,6 @@
 #include "client/historian_import.h"
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -54,6 +55,38 @@ absl::StatusOr<fmpc::v1::IngestResponse> ImportCsv(const Connection& connection,
   absl::Status status = FromGrpcStatus(stream->Finish());
   if (!status.ok()) return status;
   return response;
+}
+
+absl::Status IngestSamples(const Connection& connection,
+                           const std::vector<fmpc::v1::Sample>& samples, int batch_samples) {
+  if (samples.empty()) return absl::OkStatus();
+  const size_t batch = static_cast<size_t>(std::max(batch_samples, 1));
+  auto context = connection.NewContext();
+  fmpc::v1::IngestResponse response;
+  auto writer = connection.historian().Ingest(context.get(), &response);
+  for (size_t begin = 0; begin < samples.size(); begin += batch) {
+    fmpc::v1::IngestBatch b;
+    const size_t end = std::min(samples.size(), begin + batch);
+    for (size_t i = begin; i < end; ++i) *b.add_samples() = samples[i];
+    if (!writer->Write(b)) break;  // the call failed; Finish() says why
+  }
+  writer->WritesDone();
+  const absl::Status status = FromGrpcStatus(writer->Finish());
+  if (!status.ok()) {
+    return absl::Status(status.code(), absl::StrCat("Historian.Ingest: ", status.message()));
+  }
+  if (response.rejected() > 0) {
+    std::string first;
+    if (response.errors_size() > 0) {
+      const fmpc::v1::IngestError& e = response.errors(0);
+      first = absl::StrCat("; first: batch ", e.batch_index(), " sample ", e.sample_index(), " ",
+                           e.field(), ": ", e.message());
+    }
+    return absl::InternalError(absl::StrCat("Historian.Ingest: the server rejected ",
+                                            response.rejected(), " of ", samples.size(),
+                                            " samples", first));
+  }
+  return absl::OkStatus();
 }
 
 }  // namespace fmpc

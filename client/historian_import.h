@@ -7,6 +7,7 @@
 
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "client/connection.h"
@@ -26,6 +27,12 @@ struct CsvImportOptions {
 absl::StatusOr<fmpc::v1::IngestResponse> ImportCsv(const Connection& connection,
                                                    const std::string& path,
                                                    const CsvImportOptions& options);
+
+// `samples` in one Ingest call of batches of `batch_samples`, finished before returning (read-
+// your-writes: the next call sees them). Errors: the call's status prefixed "Historian.Ingest: ",
+// or INTERNAL naming the first sample the server rejected. No samples: no call.
+absl::Status IngestSamples(const Connection& connection,
+                           const std::vector<fmpc::v1::Sample>& samples, int batch_samples = 20000);
 
 }  // namespace fmpc
 

@@ -17,6 +17,7 @@ PACKAGES=(
   python3 python3-grpcio python3-protobuf
   python3-pip python3-setuptools python3-wheel python3-venv
   clang libclang-rt-14-dev
+  chromium
 )
 if [ -n "${FMPC_EXTRA_PACKAGES:-}" ]; then
   # shellcheck disable=SC2206

@@ -6,10 +6,16 @@
 //                       --amplitude 15 --disturbance 1.0]
 //   fmpc-plant run --plant cstr --scenario fig7 --controller nmpc|pid|pi --server ADDR
 //                  --model cstr [--token T] [--out DIR]
+//   fmpc-plant pipe --scenario heater_setpoint [--start T --preroll 10 --metrics FILE --out DIR]
 //
 // identify and run are the plant as a DCS in front of fmpc-server (plants/dcs/dcs_session.h):
 // every sample goes to Historian.Ingest; nmpc moves come from Control.OptimizeMove. run prints
 // one key=value summary line (or --json, the metrics JSON of simulate).
+//
+// pipe is the plant at the other end of `fmpc loop` (plants/dcs/loop_pipe.h): LoopSample lines on
+// stdout, LoopAnswer lines read from stdin, e.g.
+//   mkfifo answers; fmpc-plant pipe --scenario heater_setpoint < answers | fmpc loop heater > answers
+// It prints the summary line on stderr and writes the metrics JSON to --metrics.
 //
 // simulate writes DIR/<scenario>_<controller>.csv (result_writer.h) and prints the metrics and
 // the tuning used as JSON; identification scenarios (--controller none) write one CSV per
@@ -17,6 +23,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -30,6 +37,7 @@
 #include "plants/column.h"
 #include "plants/dcs/dcs_session.h"
 #include "plants/dcs/historian_stream.h"
+#include "plants/dcs/loop_pipe.h"
 #include "plants/experiments/experiment_command.h"
 #include "plants/pid_controller.h"
 #include "plants/plant_registry.h"
@@ -246,6 +254,37 @@ absl::Status RunCommand(const ServerArgs& server, const DcsRunOptions& o, const 
   return absl::OkStatus();
 }
 
+struct PipeArgs {
+  LoopPipeOptions options;
+  std::string start, metrics, out;
+};
+
+absl::Status PipeCommand(PipeArgs a) {
+  if (!a.start.empty()) {
+    FMPC_ASSIGN_OR_RETURN(a.options.start_us, ParseTimestampUs(a.start, "--start"));
+  }
+  FMPC_ASSIGN_OR_RETURN(const LoopPipeResult r, RunLoopPipe(a.options, std::cin, std::cout));
+  std::string extra = absl::StrCat("\"start_us\": ", r.start_us, ", \"lines\": ", r.lines,
+                                   ", \"moves\": ", r.moves, ", \"holds\": ", r.holds);
+  if (!a.out.empty()) {
+    FMPC_ASSIGN_OR_RETURN(const Scenario scenario, FindScenario(a.options.scenario));
+    FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(scenario.plant));
+    std::error_code ec;
+    std::filesystem::create_directories(a.out, ec);
+    const std::string path = absl::StrCat(a.out, "/", r.result.scenario, "_loop.csv");
+    FMPC_RETURN_IF_ERROR(WriteTrajectoryCsv(path, r.result.trajectory, *model));
+    absl::StrAppend(&extra, ", \"csv\": ", JsonString(path));
+  }
+  const std::string json = MetricsJson(r.result, extra);
+  if (!a.metrics.empty()) {
+    std::ofstream f(a.metrics);
+    f << json << "\n";
+    if (!f) return absl::InternalError(absl::StrCat("--metrics: cannot write ", a.metrics));
+  }
+  std::cerr << json << std::endl;
+  return absl::OkStatus();
+}
+
 void AddServerOptions(CLI::App* app, ServerArgs* a) {
   app->add_option("--server", a->server,
                   "fmpc-server host:port (default $FMPC_SERVER or "
@@ -320,6 +359,17 @@ int main(int argc, char** argv) {
   r->add_option("--deadline-ms", deadline_ms, "deadline of each OptimizeMove call");
   r->add_flag("--json", run_json, "print the metrics JSON instead of the summary line");
 
+  fmpc::PipeArgs pipe;
+  CLI::App* p = app.add_subcommand(
+      "pipe", "the plant at the other end of `fmpc loop`: LoopSample lines out, LoopAnswer lines in");
+  p->add_option("--scenario", pipe.options.scenario, "closed-loop scenario, e.g. heater_setpoint")
+      ->required();
+  p->add_option("--start", pipe.start, "t_0, µs or RFC 3339 (default now + preroll + 10 periods)");
+  p->add_option("--preroll", pipe.options.preroll, "steady-state lines before sample 0")
+      ->check(CLI::Range(0, 100000));
+  p->add_option("--metrics", pipe.metrics, "write the metrics JSON here");
+  p->add_option("--out", pipe.out, "output directory for the trajectory CSV");
+
   fmpc::AddExperimentCommand(app);  // `experiment`: runs from its callback (plants/experiments)
   try {
     app.parse(argc, argv);
@@ -336,6 +386,8 @@ int main(int argc, char** argv) {
       if (end.ok()) id.end_us = *end;
     }
     if (status.ok()) status = fmpc::IdentifyCommand(id_server, id, id_json);
+  } else if (p->parsed()) {
+    status = fmpc::PipeCommand(pipe);
   } else if (r->parsed()) {
     run.deadline = std::chrono::milliseconds(deadline_ms);
     status = fmpc::RunCommand(run_server, run, run_out, run_json);

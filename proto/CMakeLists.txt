@@ -6,6 +6,7 @@ set(FMPC_PROTO_FILES
     fmpc/v1/historian.proto
     fmpc/v1/models.proto
     fmpc/v1/control.proto
+    fmpc/v1/loop.proto
     grpc/health/v1/health.proto)
 
 set(_gen_dir "${CMAKE_CURRENT_BINARY_DIR}/gen")

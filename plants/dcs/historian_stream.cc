@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "client/historian_import.h"
 #include "core/base/status_macros.h"
 
 namespace fmpc {
@@ -107,34 +108,9 @@ void HistorianStream::AddInputs(int64_t t_us, const Eigen::VectorXd& u) {
 
 absl::Status HistorianStream::Flush() {
   if (pending_.empty()) return absl::OkStatus();
-  auto context = historian_->NewContext();
-  fmpc::v1::IngestResponse response;
-  std::unique_ptr<grpc::ClientWriter<fmpc::v1::IngestBatch>> writer =
-      historian_->historian().Ingest(context.get(), &response);
-  for (size_t begin = 0; begin < pending_.size(); begin += static_cast<size_t>(batch_size_)) {
-    fmpc::v1::IngestBatch batch;
-    const size_t end = std::min(pending_.size(), begin + static_cast<size_t>(batch_size_));
-    for (size_t i = begin; i < end; ++i) *batch.add_samples() = pending_[i];
-    if (!writer->Write(batch)) break;  // the call failed; Finish() says why
-  }
-  writer->WritesDone();
-  const grpc::Status status = writer->Finish();
+  const absl::Status status = IngestSamples(*historian_, pending_, batch_size_);
   ++ingest_calls_;
-  if (!status.ok()) {
-    const absl::Status s = FromGrpcStatus(status);
-    return absl::Status(s.code(), absl::StrCat("Historian.Ingest: ", s.message()));
-  }
-  if (response.rejected() > 0) {
-    std::string first;
-    if (response.errors_size() > 0) {
-      const fmpc::v1::IngestError& e = response.errors(0);
-      first = absl::StrCat("; first: batch ", e.batch_index(), " sample ", e.sample_index(), " ",
-                           e.field(), ": ", e.message());
-    }
-    return absl::InternalError(absl::StrCat("Historian.Ingest: the server rejected ",
-                                            response.rejected(), " of ", pending_.size(),
-                                            " samples", first));
-  }
+  if (!status.ok()) return status;
   samples_sent_ += static_cast<int64_t>(pending_.size());
   pending_.clear();
   return absl::OkStatus();
