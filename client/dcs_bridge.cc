@@ -79,9 +79,10 @@ class Bridge {
     answer->set_time_us(t);
     answer->set_time(FormatTimestampUs(t));
     if (t <= last_t_) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("time: ", FormatTimestampUs(t), " is not a sample period after the "
-                       "previous line's ", FormatTimestampUs(last_t_)));
+      return absl::InvalidArgumentError(absl::StrCat("time: ", FormatTimestampUs(t),
+                                                     " is not a sample period after the "
+                                                     "previous line's ",
+                                                     FormatTimestampUs(last_t_)));
     }
     FMPC_RETURN_IF_ERROR(CheckValues(sample));
     for (const auto& [tag, value] : sample.set_points()) {
@@ -141,8 +142,8 @@ class Bridge {
     for (const std::string& tag : tags_.outputs) {
       const auto sp = set_points_.find(tag);
       if (sp == set_points_.end()) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "set_points: no set point for output '", tag, "' (on a line or with --setpoint)"));
+        return absl::InvalidArgumentError(absl::StrCat("set_points: no set point for output '", tag,
+                                                       "' (on a line or with --setpoint)"));
       }
       fmpc::v1::TagValue* v = request.add_set_points();
       v->set_tag(tag);
@@ -154,8 +155,8 @@ class Bridge {
     FMPC_RETURN_IF_ERROR(FromGrpcStatus(c_->control().OptimizeMove(context.get(), request, &r)));
     if (r.window_end_timestamp_us() != t) {
       return absl::FailedPreconditionError(
-          absl::StrCat("the server's window ends at ", FormatTimestampUs(r.window_end_timestamp_us()),
-                       ", not at this sample"));
+          absl::StrCat("the server's window ends at ",
+                       FormatTimestampUs(r.window_end_timestamp_us()), ", not at this sample"));
     }
     for (const auto& m : r.move()) (*answer->mutable_move())[m.tag()] = m.value();
     answer->set_status(fmpc::v1::SolverStatus_Name(r.summary().status()));
@@ -197,9 +198,9 @@ absl::StatusOr<Message> FromJsonLine(const std::string& line) {
   Message m;
   const auto status = google::protobuf::util::JsonStringToMessage(line, &m);
   if (!status.ok()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("line: not a ", Message::descriptor()->name(), ": ",
-                     std::string(status.message()).substr(0, 200)));
+    return absl::InvalidArgumentError(absl::StrCat("line: not a ", Message::descriptor()->name(),
+                                                   ": ",
+                                                   std::string(status.message()).substr(0, 200)));
   }
   return m;
 }

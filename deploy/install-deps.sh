@@ -13,7 +13,7 @@ PACKAGES=(
   libsqlite3-dev sqlite3
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   libcli11-dev libspdlog-dev libnanoflann-dev libtomlplusplus-dev libcivetweb-dev
-  gnuplot-nox openssl
+  gnuplot-nox openssl curl
   python3 python3-grpcio python3-protobuf
   python3-pip python3-setuptools python3-wheel python3-venv
   clang libclang-rt-14-dev

@@ -1,4 +1,16 @@
 # server/: the gRPC service (fmpc_server_lib) and the fmpc-server executable.
+
+# The operator page, served from inside the binary (server/operator_page.h).
+set(_page_cc "${CMAKE_CURRENT_BINARY_DIR}/operator_page_html.cc")
+add_custom_command(
+  OUTPUT "${_page_cc}"
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_CURRENT_SOURCE_DIR}/web/operator_page.html
+          -DOUTPUT=${_page_cc} -DSYMBOL=kOperatorPageHtml
+          -P ${PROJECT_SOURCE_DIR}/cmake/FmpcEmbedText.cmake
+  DEPENDS web/operator_page.html ${PROJECT_SOURCE_DIR}/cmake/FmpcEmbedText.cmake
+  COMMENT "embed server/web/operator_page.html"
+  VERBATIM)
+
 fmpc_library(fmpc_server_lib
   SOURCES
     auth.cc
@@ -14,6 +26,8 @@ fmpc_library(fmpc_server_lib
     metrics.cc
     model_cache.cc
     models_conversion.cc
+    operator_page.cc
+    "${_page_cc}"
     models_service.cc
     quoted.cc
     rebuild_worker.cc

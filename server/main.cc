@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
   app.add_option("--listen", listen, "host:port, [v6]:port or unix:/path (default 127.0.0.1:50051)");
   std::string http_listen;
   app.add_option("--http-listen", http_listen,
-                 "HTTP port for GET /metrics, host:port (default off; loopback unless --insecure)");
+                 "HTTP port for GET /metrics and the operator page /, host:port (default off; loopback unless --insecure)");
   app.add_flag("--insecure", insecure,
                "allow a non-loopback listener without TLS and tokens (never in production)");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error");

@@ -30,6 +30,7 @@
 #include "server/historian_service.h"
 #include "server/http_endpoint.h"
 #include "server/metrics.h"
+#include "server/operator_page.h"
 #include "server/model_cache.h"
 #include "server/models_service.h"
 #include "server/rebuild_worker.h"
@@ -245,14 +246,18 @@ absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig
   const auto load_start = std::chrono::steady_clock::now();
   FMPC_RETURN_IF_ERROR(s.models->LoadAll(*s.store));
   if (!config.http_listen.empty()) {
-    FMPC_ASSIGN_OR_RETURN(s.http, HttpEndpoint::Start(config.http_listen, [&s] {
-                            MetricsSnapshot snapshot;
-                            snapshot.queue_depths = {
-                                {"storage", s.storage_queue->pending()},
-                                {"solver", s.control_engine->solver().queue_depth()}};
-                            snapshot.active_rule_set_versions = s.models->ActiveVersions();
-                            return s.metrics.Render(snapshot);
-                          }));
+    std::vector<HttpRoute> routes =
+        OperatorPageRoutes(s.server->InProcessChannel(grpc::ChannelArguments()));
+    routes.push_back(HttpRoute{"/metrics", {"GET"}, [&s](const HttpRequest&) {
+                                 MetricsSnapshot snapshot;
+                                 snapshot.queue_depths = {
+                                     {"storage", s.storage_queue->pending()},
+                                     {"solver", s.control_engine->solver().queue_depth()}};
+                                 snapshot.active_rule_set_versions = s.models->ActiveVersions();
+                                 return HttpAnswer{200, "text/plain; version=0.0.4; charset=utf-8",
+                                                   s.metrics.Render(snapshot)};
+                               }});
+    FMPC_ASSIGN_OR_RETURN(s.http, HttpEndpoint::Start(config.http_listen, std::move(routes)));
   }
   s.ready.store(true);
   if (health != nullptr) health->SetServingStatus(true);

@@ -19,7 +19,10 @@ class PipeController final : public Controller {
  public:
   PipeController(std::istream* answers, std::ostream* samples, int64_t start_us, int64_t ts_us,
                  int preroll)
-      : answers_(answers), samples_(samples), start_us_(start_us), ts_us_(ts_us),
+      : answers_(answers),
+        samples_(samples),
+        start_us_(start_us),
+        ts_us_(ts_us),
         preroll_(preroll) {}
 
   std::string name() const override { return "nmpc-loop"; }
@@ -32,9 +35,9 @@ class PipeController final : public Controller {
   absl::StatusOr<Eigen::VectorXd> Move(const ControllerInput& in) override {
     if (in.k == 0) {
       for (int j = -preroll_; j < 0; ++j) {
-        FMPC_RETURN_IF_ERROR(Exchange(j, context_.initial_output, context_.initial_input,
-                                      context_.initial_setpoint)
-                                 .status());
+        FMPC_RETURN_IF_ERROR(
+            Exchange(j, context_.initial_output, context_.initial_input, context_.initial_setpoint)
+                .status());
       }
     }
     FMPC_ASSIGN_OR_RETURN(const fmpc::v1::LoopAnswer answer,
@@ -86,8 +89,8 @@ class PipeController final : public Controller {
     }
     absl::StatusOr<fmpc::v1::LoopAnswer> answer = ParseLoopAnswer(line);
     if (!answer.ok()) {
-      return absl::DataLossError(absl::StrCat("answer to sample ", k, ": ",
-                                              answer.status().message()));
+      return absl::DataLossError(
+          absl::StrCat("answer to sample ", k, ": ", answer.status().message()));
     }
     return answer;
   }

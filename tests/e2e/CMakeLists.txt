@@ -3,7 +3,7 @@
 if(TARGET fmpc_server_lib AND TARGET fmpc_plants_dcs)
   fmpc_test(fmpc_e2e_test
     SOURCES identify_rebuild_control_test.cc dcs_cli_test.cc heater_defaults_test.cc cli_test.cc
-            loop_test.cc
+            loop_test.cc web_test.cc
     DEPS fmpc_server_lib fmpc_plants_dcs fmpc_client
     TIMEOUT 240
     LABELS integration)

@@ -4,6 +4,7 @@
 #ifndef FMPC_TESTS_E2E_E2E_SERVER_H_
 #define FMPC_TESTS_E2E_E2E_SERVER_H_
 
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -13,7 +14,9 @@
 namespace fmpc::testing {
 
 struct E2eServer {
-  E2eServer() : server(TestConfig(dir.path(), /*with_tokens=*/true)) {
+  // `adjust` may change the test configuration before the server starts (e.g. http_listen).
+  explicit E2eServer(const std::function<void(ServerConfig*)>& adjust = nullptr)
+      : server(Adjusted(TestConfig(dir.path(), /*with_tokens=*/true), adjust)) {
     if (server.server() == nullptr) return;
     historian = server.Connect(kHistorianToken);
     op = server.Connect(kOperatorToken);
@@ -23,6 +26,12 @@ struct E2eServer {
   // The `fmpc` command line with `args`, as the admin.
   std::string Cli(const std::string& args) {
     return CliCommand(server.server()->port(), kAdminToken, args);
+  }
+
+  static ServerConfig Adjusted(ServerConfig config,
+                               const std::function<void(ServerConfig*)>& adjust) {
+    if (adjust) adjust(&config);
+    return config;
   }
 
   TempDir dir;

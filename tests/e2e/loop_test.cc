@@ -3,6 +3,8 @@
 // loop through the bridge controls as well as the same plant through the built-in DCS client,
 // every move it answers is in the audit trail, and malformed lines are answered, not fatal.
 #include <gmock/gmock.h>
+#include <google/protobuf/struct.pb.h>
+#include <google/protobuf/util/json_util.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -12,16 +14,13 @@
 #include <string>
 #include <vector>
 
-#include <google/protobuf/struct.pb.h>
-#include <google/protobuf/util/json_util.h>
-
 #include "absl/strings/str_cat.h"
 #include "client/dcs_bridge.h"
 #include "fmpc/v1/control.pb.h"
 #include "fmpc/v1/loop.pb.h"
 #include "plants/dcs/dcs_session.h"
-#include "plants/dcs/historian_stream.h"
 #include "tests/e2e/e2e_server.h"
+#include "tests/e2e/heater_loop.h"
 
 namespace fmpc {
 namespace {
@@ -43,29 +42,9 @@ double JsonNumber(const google::protobuf::Struct& s, const std::string& key) {
 TEST(Loop, HeaterThroughTheBridge) {
   testing::E2eServer e2e;
   ASSERT_TRUE(e2e.up());
-  IdentifyOptions id;
-  id.plant = "heater";
-  ASSERT_TRUE(IdentifyToHistorian(*e2e.historian, id).ok());
-  ASSERT_EQ(testing::RunCommand(e2e.Cli("model create --name heater --output TI-201:20:100:degC "
-                                        "--input HIC-201.OP:0:100:% --ts 10"))
-                .exit_code,
-            0);
-  testing::CommandResult rebuilt = testing::RunCommand(e2e.Cli("rules rebuild heater"));
-  ASSERT_EQ(rebuilt.exit_code, 0) << rebuilt.output;
-
-  // After everything stored, on the 10 s grid.
-  const int64_t ts_us = 10'000'000;
-  absl::StatusOr<int64_t> newest = NewestTimestampUs(*e2e.historian, {"TI-201", "HIC-201.OP"});
-  ASSERT_TRUE(newest.ok());
-  const int64_t start = FloorToGrid(std::max(*newest, NowUs()), ts_us) + 30 * ts_us;
-  const std::string dir = e2e.dir.path();
-  const std::string fifo = dir + "/answers";
-  ASSERT_EQ(testing::RunCommand("mkfifo " + fifo).exit_code, 0);
-  const std::string pipeline = absl::StrCat(
-      FMPC_PLANT_BINARY, " pipe --scenario heater_setpoint --start ", start, " --metrics ", dir,
-      "/metrics.json < ", fifo, " 2> ", dir, "/plant.err | ", e2e.Cli("loop heater"), " 2> ",
-      dir, "/loop.err | tee ", dir, "/answers.log > ", fifo);
-  testing::CommandResult ran = testing::RunCommand(pipeline);
+  ASSERT_TRUE(testing::PrepareHeaterModel(e2e));
+  const std::string dir = e2e.dir.path() + "/loop";
+  testing::CommandResult ran = testing::RunHeaterLoop(e2e, dir);
   ASSERT_EQ(ran.exit_code, 0) << ran.output;
   const std::vector<std::string> loop_err = Lines(dir + "/loop.err");
   ASSERT_EQ(loop_err.size(), 1u);
