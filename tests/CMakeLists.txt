@@ -16,3 +16,10 @@ add_test(NAME Install.StagedInstallServes
                  ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_LIBDIR}
                  ${CMAKE_INSTALL_FULL_DOCDIR} ${CMAKE_INSTALL_FULL_DATADIR})
 set_tests_properties(Install.StagedInstallServes PROPERTIES TIMEOUT 300 LABELS integration)
+
+# The .deb of this build installed with dpkg -i and served as the unit's user (root only; exit 77
+# is a skip, with the reason printed).
+add_test(NAME Install.DebInstallsAndServes
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deb_install_test.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(Install.DebInstallsAndServes PROPERTIES TIMEOUT 600 LABELS integration
+                     SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
