@@ -36,8 +36,9 @@ if(FMPC_BUILD_TESTS)
   include(GoogleTest)
 endif()
 
-# Folders in dependency order: the arrows point server -> storage -> core, plants -> client, core.
-foreach(dir core proto storage server client plants tests bench)
+# Folders in dependency order: the arrows point server -> storage -> core, plants -> client, core,
+# experiments (the application that reproduces the paper) -> plants, client, and the fmpc-server binary.
+foreach(dir core proto storage server client plants experiments tests bench)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt")
     add_subdirectory(${dir})
   endif()

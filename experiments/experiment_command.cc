@@ -1,4 +1,4 @@
-#include "plants/experiments/experiment_command.h"
+#include "experiments/experiment_command.h"
 
 #include <sys/resource.h>
 #include <unistd.h>
@@ -14,9 +14,9 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/base/status_macros.h"
+#include "experiments/experiments.h"
+#include "experiments/private_server.h"
 #include "plants/dcs/historian_stream.h"
-#include "plants/experiments/experiments.h"
-#include "plants/experiments/private_server.h"
 
 namespace fmpc {
 namespace {
@@ -69,7 +69,8 @@ absl::Status RunExperimentCommand(const ExperimentArgs& args) {
   }
   std::error_code ec;
   std::filesystem::create_directories(args.out, ec);
-  if (ec) return absl::InternalError(absl::StrCat("--out: cannot create ", args.out, ": ", ec.message()));
+  if (ec)
+    return absl::InternalError(absl::StrCat("--out: cannot create ", args.out, ": ", ec.message()));
 
   PrivateServer server;
   ClientOptions o;
@@ -102,19 +103,18 @@ absl::Status RunExperimentCommand(const ExperimentArgs& args) {
                                  selected[i].name, LoadAverage())
               << std::endl;
     absl::StatusOr<std::string> line = selected[i].run(ctx);
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     // CPU of this process (plants, PID/PI, the physical-model NMPC) and of the private server
     // (historian, rebuilds, every OptimizeMove): the machine may be shared, wall time is not.
     const std::string cpu = absl::StrFormat(
-        "%.1f s wall, CPU %.1f s plant + %.1f s server, load %s", secs,
-        OwnCpuSeconds() - cpu_plant, ProcessCpuSeconds(server.pid()) - cpu_server,
-        LoadAverage());
+        "%.1f s wall, CPU %.1f s plant + %.1f s server, load %s", secs, OwnCpuSeconds() - cpu_plant,
+        ProcessCpuSeconds(server.pid()) - cpu_server, LoadAverage());
     if (!line.ok()) {
       status = absl::Status(line.status().code(),
                             absl::StrCat(selected[i].name, ": ", line.status().message()));
-      std::cerr << absl::StrFormat("[%zu/%zu] %s FAILED after %.1f s: %s", i + 1,
-                                   selected.size(), selected[i].name, secs,
-                                   line.status().message())
+      std::cerr << absl::StrFormat("[%zu/%zu] %s FAILED after %.1f s: %s", i + 1, selected.size(),
+                                   selected[i].name, secs, line.status().message())
                 << std::endl;
       if (selected.size() == 1) break;
       continue;  // `all` goes on with the next experiment and fails at the end
@@ -134,9 +134,10 @@ absl::Status RunExperimentCommand(const ExperimentArgs& args) {
 
 void AddExperimentCommand(CLI::App& app) {
   auto args = std::make_shared<ExperimentArgs>();
-  CLI::App* e = app.add_subcommand(
-      "experiment", "reproduce a figure/table of the paper through fmpc-server (fig5 … fig14, "
-                    "table3, all)");
+  CLI::App* e =
+      app.add_subcommand("experiment",
+                         "reproduce a figure/table of the paper through fmpc-server (fig5 … fig14, "
+                         "table3, all)");
   e->add_option("NAME", args->name, "fig5 … fig14, table3 or all")->required();
   e->add_option("--out", args->out, "output directory (CSV, PNG, JSON)")->required();
   e->add_option("--server", args->server,

@@ -1,4 +1,4 @@
-#include "plants/experiments/experiment_support.h"
+#include "experiments/experiment_support.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <fstream>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/base/status_macros.h"
@@ -133,9 +134,9 @@ absl::StatusOr<IdentifySummary> Identify(const ExperimentContext& ctx, const std
   const int64_t per_segment =
       run.samples > 0 ? run.samples
                       : std::llround(ident.excitation->segment_duration / ident.sample_period);
-  const int64_t segments = static_cast<int64_t>(
-      run.disturbance_values.empty() ? ident.excitation->disturbance_values.size()
-                                     : run.disturbance_values.size());
+  const int64_t segments = static_cast<int64_t>(run.disturbance_values.empty()
+                                                    ? ident.excitation->disturbance_values.size()
+                                                    : run.disturbance_values.size());
   o.end_us = std::max(FloorToGrid(NowUs(), ts_us), FloorToGrid(newest, ts_us)) +
              (segments * (per_segment + 1 + o.gap_samples) + 2 * kGapSamples) * ts_us;
   FMPC_ASSIGN_OR_RETURN(IdentifySummary s, IdentifyToHistorian(*ctx.connection, o));
@@ -198,9 +199,9 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildModel(const ExperimentContext& ct
     return absl::InternalError(absl::StrCat("RebuildRuleSet ", spec.name(), ": no done event"));
   }
   Progress(ctx, absl::StrFormat("  rebuild %s: |R1| = %d, |R2| = %d, |S| = %d, D = %.4g, %.2f s",
-                                spec.name(), done->raw_rule_count(),
-                                done->incremental_rule_count(), done->fractal_rule_count(),
-                                done->fractal_dimension(), done->build_seconds()));
+                                spec.name(), done->raw_rule_count(), done->incremental_rule_count(),
+                                done->fractal_rule_count(), done->fractal_dimension(),
+                                done->build_seconds()));
   return *done;
 }
 
@@ -259,20 +260,20 @@ absl::StatusOr<ControllerRun> RunController(const ExperimentContext& ctx, const 
     out.tuning = nmpc->tuning_description();
   }
   const OutputMetrics& y = out.result.outputs.front();
-  Progress(ctx, absl::StrFormat("  %-22s %s: IAE %.5g, max dev %.4g, settling %.0f%s", label,
-                                scenario.name, y.iae, y.max_deviation, y.settling_time,
-                                out.nmpc ? absl::StrFormat(", fallbacks %d, p50 %.1f ms",
-                                                           out.nmpc->fallbacks(),
-                                                           out.nmpc->RoundTripQuantileMs(0.5))
-                                         : std::string()));
+  Progress(ctx, absl::StrFormat(
+                    "  %-22s %s: IAE %.5g, max dev %.4g, settling %.0f%s", label, scenario.name,
+                    y.iae, y.max_deviation, y.settling_time,
+                    out.nmpc ? absl::StrFormat(", fallbacks %d, p50 %.1f ms", out.nmpc->fallbacks(),
+                                               out.nmpc->RoundTripQuantileMs(0.5))
+                             : std::string()));
   return out;
 }
 
 std::string MetricsJsonOf(const ControllerRun& run) {
   const ClosedLoopResult& r = run.result;
-  std::string s = absl::StrCat("{\"label\": ", JsonStr(run.label), ", \"controller\": ",
-                               JsonStr(r.controller), ", \"tuning\": ", JsonStr(run.tuning),
-                               ", \"outputs\": [");
+  std::string s =
+      absl::StrCat("{\"label\": ", JsonStr(run.label), ", \"controller\": ", JsonStr(r.controller),
+                   ", \"tuning\": ", JsonStr(run.tuning), ", \"outputs\": [");
   for (size_t i = 0; i < r.outputs.size(); ++i) {
     const OutputMetrics& o = r.outputs[i];
     absl::StrAppend(&s, i ? ", " : "", "{\"name\": ", JsonStr(o.name),
@@ -291,11 +292,11 @@ std::string MetricsJsonOf(const ControllerRun& run) {
     std::vector<double> solve = run.nmpc->solve_ms;
     std::sort(solve.begin(), solve.end());
     const double median = solve.empty() ? 0.0 : solve[solve.size() / 2];
-    absl::StrAppend(&s, ", \"moves\": ", run.nmpc->moves, ", \"fallbacks\": ",
-                    run.nmpc->fallbacks(), ", \"rule_set_version\": ",
-                    run.nmpc->rule_set_version, ", \"optimize_p50_ms\": ",
-                    JsonNumber(run.nmpc->RoundTripQuantileMs(0.5)), ", \"solve_median_ms\": ",
-                    JsonNumber(median));
+    absl::StrAppend(&s, ", \"moves\": ", run.nmpc->moves,
+                    ", \"fallbacks\": ", run.nmpc->fallbacks(),
+                    ", \"rule_set_version\": ", run.nmpc->rule_set_version,
+                    ", \"optimize_p50_ms\": ", JsonNumber(run.nmpc->RoundTripQuantileMs(0.5)),
+                    ", \"solve_median_ms\": ", JsonNumber(median));
   }
   return s + run.extra_json + "}";
 }
@@ -319,94 +320,152 @@ absl::Status RunGnuplot(const ExperimentContext& ctx, const std::string& name,
   return absl::OkStatus();
 }
 
+std::string ControllerColour(absl::string_view label) {
+  // By the kind of controller the label names, so that a controller keeps its colour in every
+  // panel and every figure; the most specific names first ("PID" before "PI").
+  static constexpr std::pair<const char*, const char*> kColours[] = {
+      {"fractal", "#1f77b4"},    {"raw", "#2ca02c"}, {"physical", "#9467bd"},
+      {"true-model", "#9467bd"}, {"PID", "#d62728"}, {"PI", "#ff7f0e"},
+      {"ARX", "#8c564b"}};
+  for (const auto& [key, colour] : kColours) {
+    if (absl::StrContains(label, key)) return colour;
+  }
+  return "#7f7f7f";
+}
+
+namespace {
+
+// t, set point per controlled output, y (noise-free) per run and output, u per run and
+// manipulated input, the disturbances, and with noise y as measured per run and output.
+absl::Status WriteClosedLoopCsv(const std::string& csv, const Scenario& scenario,
+                                const PlantModel& model, const std::vector<ControllerRun>& runs,
+                                bool measured) {
+  const std::vector<int>& outs = scenario.controlled_outputs;
+  const std::vector<int>& ins = scenario.manipulated_inputs;
+  auto out_name = [&](int j) { return model.outputs()[static_cast<size_t>(j)].name; };
+  std::ofstream f(csv);
+  f << "t";
+  for (int j : outs) f << ",setpoint_" << out_name(j);
+  for (const ControllerRun& r : runs) {
+    for (int j : outs) f << "," << r.label << ":" << out_name(j);
+  }
+  for (const ControllerRun& r : runs) {
+    for (int i : ins) f << "," << r.label << ":" << model.inputs()[static_cast<size_t>(i)].name;
+  }
+  for (const Tag& d : model.disturbances()) f << ",d_" << d.name;
+  if (measured) {
+    for (const ControllerRun& r : runs) {
+      for (int j : outs) f << "," << r.label << ":" << out_name(j) << " measured";
+    }
+  }
+  f << "\n";
+  auto cell = [](const Trajectory& tr, const Eigen::MatrixXd& m, Eigen::Index row, Eigen::Index k) {
+    return k < tr.t.size() ? absl::StrFormat(",%.9g", m(row, k)) : std::string(",");
+  };
+  const Trajectory& t0 = runs.front().result.trajectory;
+  for (Eigen::Index k = 0; k < t0.t.size(); ++k) {
+    f << absl::StrFormat("%.6g", t0.t[k]);
+    for (int j : outs) f << absl::StrFormat(",%.9g", t0.setpoint(j, k));
+    for (const ControllerRun& r : runs) {
+      for (int j : outs) f << cell(r.result.trajectory, r.result.trajectory.y_true, j, k);
+    }
+    for (const ControllerRun& r : runs) {
+      for (int i : ins) f << cell(r.result.trajectory, r.result.trajectory.u, i, k);
+    }
+    for (Eigen::Index d = 0; d < t0.d.rows(); ++d) f << absl::StrFormat(",%.9g", t0.d(d, k));
+    if (measured) {
+      for (const ControllerRun& r : runs) {
+        for (int j : outs) f << cell(r.result.trajectory, r.result.trajectory.y_measured, j, k);
+      }
+    }
+    f << "\n";
+  }
+  if (!f) return absl::InternalError(absl::StrCat("cannot write ", csv));
+  return absl::OkStatus();
+}
+
+// One panel per controlled output and per manipulated input; each controller in its colour
+// (ControllerColour) in every panel; with noise, each controller's measured output faintly
+// (75 % transparent) behind its noise-free one.
+std::string ClosedLoopScript(const std::string& name, const std::string& title,
+                             const Scenario& scenario, const PlantModel& model,
+                             const std::vector<ControllerRun>& runs, bool measured) {
+  const int ny = static_cast<int>(scenario.controlled_outputs.size());
+  const int nu = static_cast<int>(scenario.manipulated_inputs.size());
+  const int nr = static_cast<int>(runs.size());
+  const int nd = model.nd();
+  const int panels = ny + nu;
+  const std::string shown = measured ? title + " (faint: measured)" : title;
+  std::string gp = absl::StrFormat(
+      "set terminal pngcairo size 1000,%d font 'Sans,10'\nset output '%s.png'\n"
+      "set datafile separator ','\nset key outside right\nset grid\n"
+      "set multiplot layout %d,1 title %s\n",
+      300 * panels, name, panels, JsonStr(shown));
+  auto colour = [&](int r) { return ControllerColour(runs[static_cast<size_t>(r)].label); };
+  auto label = [&](int r) { return JsonStr(runs[static_cast<size_t>(r)].label); };
+  for (int j = 0; j < ny; ++j) {
+    const Tag& tag =
+        model.outputs()[static_cast<size_t>(scenario.controlled_outputs[static_cast<size_t>(j)])];
+    absl::StrAppend(&gp, absl::StrFormat("set xlabel 't [%s]'\nset ylabel '%s [%s]'\nplot ",
+                                         model.time_unit(), tag.name, tag.unit));
+    if (measured) {
+      for (int r = 0; r < nr; ++r) {
+        const int column = 2 + ny + nr * ny + nr * nu + nd + r * ny + j;
+        absl::StrAppend(&gp, absl::StrFormat("'%s.csv' using 1:%d with lines lw 1 lc rgb '#C0%s' "
+                                             "notitle, ",
+                                             name, column, colour(r).substr(1)));
+      }
+    }
+    absl::StrAppend(&gp, absl::StrFormat("'%s.csv' using 1:%d with lines dt 2 lc rgb 'black' "
+                                         "title 'set point'",
+                                         name, 2 + j));
+    for (int r = 0; r < nr; ++r) {
+      absl::StrAppend(&gp, absl::StrFormat(", '' using 1:%d with lines lw 2 lc rgb '%s' title %s",
+                                           2 + ny + r * ny + j, colour(r), label(r)));
+    }
+    absl::StrAppend(&gp, "\n");
+  }
+  for (int i = 0; i < nu; ++i) {
+    const Tag& tag =
+        model.inputs()[static_cast<size_t>(scenario.manipulated_inputs[static_cast<size_t>(i)])];
+    absl::StrAppend(&gp, absl::StrFormat("set ylabel '%s [%s]'\nplot ", tag.name, tag.unit));
+    for (int r = 0; r < nr; ++r) {
+      absl::StrAppend(&gp, absl::StrFormat("%s'%s.csv' using 1:%d with steps lw 1.5 lc rgb '%s' "
+                                           "title %s",
+                                           r ? ", " : "", name, 2 + ny + nr * ny + r * nu + i,
+                                           colour(r), label(r)));
+    }
+    absl::StrAppend(&gp, "\n");
+  }
+  absl::StrAppend(&gp, "unset multiplot\n");
+  return gp;
+}
+
+}  // namespace
+
 absl::StatusOr<std::string> WriteClosedLoopFigure(const ExperimentContext& ctx,
-                                                  const Scenario& scenario,
-                                                  const std::string& name,
+                                                  const Scenario& scenario, const std::string& name,
                                                   const std::string& title,
                                                   const std::vector<ControllerRun>& runs,
                                                   const std::string& extra_json) {
   if (runs.empty()) return absl::InvalidArgumentError("runs: empty");
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(scenario.plant));
-  const std::vector<int>& outs = scenario.controlled_outputs;
-  const std::vector<int>& ins = scenario.manipulated_inputs;
-  const std::string csv = absl::StrCat(ctx.out, "/", name, ".csv");
-  {
-    std::ofstream f(csv);
-    // t, setpoint per controlled output, then y (noise-free) per run and output, then u per run
-    // and manipulated input, then the disturbance.
-    f << "t";
-    for (int j : outs) f << ",setpoint_" << model->outputs()[static_cast<size_t>(j)].name;
-    for (const ControllerRun& r : runs) {
-      for (int j : outs) f << "," << r.label << ":" << model->outputs()[static_cast<size_t>(j)].name;
-    }
-    for (const ControllerRun& r : runs) {
-      for (int i : ins) f << "," << r.label << ":" << model->inputs()[static_cast<size_t>(i)].name;
-    }
-    for (const Tag& d : model->disturbances()) f << ",d_" << d.name;
-    f << "\n";
-    const Trajectory& t0 = runs.front().result.trajectory;
-    for (Eigen::Index k = 0; k < t0.t.size(); ++k) {
-      f << absl::StrFormat("%.6g", t0.t[k]);
-      for (int j : outs) f << absl::StrFormat(",%.9g", t0.setpoint(j, k));
-      for (const ControllerRun& r : runs) {
-        for (int j : outs) {
-          const Trajectory& tr = r.result.trajectory;
-          f << (k < tr.t.size() ? absl::StrFormat(",%.9g", tr.y_true(j, k)) : std::string(","));
-        }
-      }
-      for (const ControllerRun& r : runs) {
-        for (int i : ins) {
-          const Trajectory& tr = r.result.trajectory;
-          f << (k < tr.t.size() ? absl::StrFormat(",%.9g", tr.u(i, k)) : std::string(","));
-        }
-      }
-      for (Eigen::Index d = 0; d < t0.d.rows(); ++d) f << absl::StrFormat(",%.9g", t0.d(d, k));
-      f << "\n";
-    }
-    if (!f) return absl::InternalError(absl::StrCat("cannot write ", csv));
-  }
-  // One panel per controlled output and per manipulated input.
-  const int ny = static_cast<int>(outs.size());
-  const int nu = static_cast<int>(ins.size());
+  const bool measured = scenario.noise_percent > 0.0;
+  FMPC_RETURN_IF_ERROR(WriteClosedLoopCsv(absl::StrCat(ctx.out, "/", name, ".csv"), scenario,
+                                          *model, runs, measured));
+  FMPC_RETURN_IF_ERROR(
+      RunGnuplot(ctx, name, ClosedLoopScript(name, title, scenario, *model, runs, measured)));
   const int nr = static_cast<int>(runs.size());
-  const int panels = ny + nu;
-  std::string gp = absl::StrFormat(
-      "set terminal pngcairo size 1000,%d font 'Sans,10'\nset output '%s.png'\n"
-      "set datafile separator ','\nset key outside right\nset grid\n"
-      "set multiplot layout %d,1 title %s\n",
-      300 * panels, name, panels, JsonStr(title));
-  for (int j = 0; j < ny; ++j) {
-    const Tag& tag = model->outputs()[static_cast<size_t>(outs[static_cast<size_t>(j)])];
-    absl::StrAppend(&gp, absl::StrFormat("set xlabel 't [%s]'\nset ylabel '%s [%s]'\nplot ",
-                                         model->time_unit(), tag.name, tag.unit));
-    absl::StrAppend(&gp, absl::StrFormat("'%s.csv' using 1:%d with lines dt 2 lc rgb 'black' "
-                                         "title 'set point'",
-                                         name, 2 + j));
-    for (int r = 0; r < nr; ++r) {
-      absl::StrAppend(&gp, absl::StrFormat(", '' using 1:%d with lines lw 2 title %s",
-                                           2 + ny + r * ny + j, JsonStr(runs[static_cast<size_t>(r)].label)));
-    }
-    absl::StrAppend(&gp, "\n");
-  }
-  for (int i = 0; i < nu; ++i) {
-    const Tag& tag = model->inputs()[static_cast<size_t>(ins[static_cast<size_t>(i)])];
-    absl::StrAppend(&gp, absl::StrFormat("set ylabel '%s [%s]'\nplot ", tag.name, tag.unit));
-    for (int r = 0; r < nr; ++r) {
-      absl::StrAppend(&gp, absl::StrFormat("%s'%s.csv' using 1:%d with steps lw 1.5 title %s",
-                                           r ? ", " : "", name, 2 + ny + nr * ny + r * nu + i,
-                                           JsonStr(runs[static_cast<size_t>(r)].label)));
-    }
-    absl::StrAppend(&gp, "\n");
-  }
-  absl::StrAppend(&gp, "unset multiplot\n");
-  FMPC_RETURN_IF_ERROR(RunGnuplot(ctx, name, gp));
+  const int ny = static_cast<int>(scenario.controlled_outputs.size());
   // JSON of metrics.
   std::string json = absl::StrCat(
-      "{\"experiment\": ", JsonStr(name), ", \"title\": ", JsonStr(title), ", \"scenario\": ",
-      JsonStr(scenario.name), ", \"plant\": ", JsonStr(scenario.plant), ", \"sample_period\": ",
-      JsonNumber(scenario.sample_period), ", \"duration\": ", JsonNumber(scenario.duration),
-      ", \"noise_percent\": ", JsonNumber(scenario.noise_percent), ", \"noise_seed\": ",
-      scenario.seed, ", \"quick\": ", ctx.quick ? "true" : "false", ", \"controllers\": [");
+      "{\"experiment\": ", JsonStr(name), ", \"title\": ", JsonStr(title),
+      ", \"scenario\": ", JsonStr(scenario.name), ", \"plant\": ", JsonStr(scenario.plant),
+      ", \"sample_period\": ", JsonNumber(scenario.sample_period),
+      ", \"duration\": ", JsonNumber(scenario.duration),
+      ", \"noise_percent\": ", JsonNumber(scenario.noise_percent),
+      ", \"noise_seed\": ", scenario.seed, ", \"quick\": ", ctx.quick ? "true" : "false",
+      ", \"controllers\": [");
   for (int r = 0; r < nr; ++r) {
     absl::StrAppend(&json, r ? ", " : "", MetricsJsonOf(runs[static_cast<size_t>(r)]));
   }

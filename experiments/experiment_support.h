@@ -19,13 +19,14 @@
 
 #include <cstdint>
 #include <map>
-#include <optional>
 #include <memory>
+#include <optional>
 #include <ostream>
 #include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "client/connection.h"
 #include "fmpc/v1/models.pb.h"
 #include "plants/closed_loop.h"
@@ -43,7 +44,7 @@ struct ExperimentContext {
 
 // What a rule-based NMPC model is built as (the ablation axes of the figures).
 struct SpecChoice {
-  std::string name;                                            // server model name
+  std::string name;  // server model name
   fmpc::v1::PredictorVariant predictor = fmpc::v1::PREDICTOR_VARIANT_CONTEXT;
   fmpc::v1::SimilarityMode mode = fmpc::v1::SIMILARITY_MODE_JOINT;
   fmpc::v1::TNorm t_norm = fmpc::v1::TNORM_MIN;
@@ -63,15 +64,14 @@ absl::StatusOr<IdentifySummary> Identify(const ExperimentContext& ctx, const std
 // Creates (replacing) the model and builds + activates a rule set from [from_us, to_us].
 // mode_override: UNSPECIFIED = the spec's.
 absl::StatusOr<fmpc::v1::BuildStatistics> BuildModel(
-    const ExperimentContext& ctx, const fmpc::v1::ModelSpec& spec, int64_t from_us,
-    int64_t to_us,
+    const ExperimentContext& ctx, const fmpc::v1::ModelSpec& spec, int64_t from_us, int64_t to_us,
     fmpc::v1::SimilarityMode mode_override = fmpc::v1::SIMILARITY_MODE_UNSPECIFIED,
     bool create = true);
 
 struct ControllerRun {
-  std::string label;            // curve name in the figure ("fractal NMPC", "PID", …)
+  std::string label;  // curve name in the figure ("fractal NMPC", "PID", …)
   ClosedLoopResult result;
-  std::string tuning;           // controller tuning / model description
+  std::string tuning;  // controller tuning / model description
   std::optional<RemoteNmpcStats> nmpc;
   // Appended to this controller's JSON object (", \"key\": …" form; may be empty).
   std::string extra_json;
@@ -89,11 +89,14 @@ Scenario Shortened(Scenario s, bool quick, double quick_duration);
 // `extra_json` is merged into the JSON object (", \"key\": …" form, may be empty); `notes`
 // lines go into the JSON as "notes".
 absl::StatusOr<std::string> WriteClosedLoopFigure(const ExperimentContext& ctx,
-                                                  const Scenario& scenario,
-                                                  const std::string& name,
+                                                  const Scenario& scenario, const std::string& name,
                                                   const std::string& title,
                                                   const std::vector<ControllerRun>& runs,
                                                   const std::string& extra_json);
+
+// The colour ("#RRGGBB") of a controller in every figure, by the kind its label names
+// ("fractal NMPC", "raw-rule NMPC", "physical-model NMPC", "PID", "PI", "ARX"); grey otherwise.
+std::string ControllerColour(absl::string_view label);
 
 // Runs gnuplot on NAME.gp (writes NAME.png). INTERNAL when gnuplot fails or is missing.
 absl::Status RunGnuplot(const ExperimentContext& ctx, const std::string& name,

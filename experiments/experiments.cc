@@ -1,11 +1,11 @@
-#include "plants/experiments/experiments.h"
+#include "experiments/experiments.h"
+
+#include <time.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
-
-#include <time.h>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -36,13 +36,14 @@ std::string DisturbanceList(const std::vector<double>& d) {
 
 std::string BuildJson(const v1::BuildStatistics& b) {
   return absl::StrCat(
-      "{\"raw_rules\": ", b.raw_rule_count(), ", \"incremental_rules\": ",
-      b.incremental_rule_count(), ", \"fractal_rules\": ", b.fractal_rule_count(),
-      ", \"quiescent\": ", b.quiescent_rule_count(), ", \"fractal_dimension\": ",
-      JsonNumber(b.fractal_dimension()), ", \"r_memory_bytes\": ", b.r_memory_bytes(),
-      ", \"s_memory_bytes\": ", b.s_memory_bytes(), ", \"r_blob_bytes\": ", b.r_blob_bytes(),
-      ", \"s_blob_bytes\": ", b.s_blob_bytes(), ", \"build_seconds\": ",
-      JsonNumber(b.build_seconds()), "}");
+      "{\"raw_rules\": ", b.raw_rule_count(),
+      ", \"incremental_rules\": ", b.incremental_rule_count(),
+      ", \"fractal_rules\": ", b.fractal_rule_count(),
+      ", \"quiescent\": ", b.quiescent_rule_count(),
+      ", \"fractal_dimension\": ", JsonNumber(b.fractal_dimension()),
+      ", \"r_memory_bytes\": ", b.r_memory_bytes(), ", \"s_memory_bytes\": ", b.s_memory_bytes(),
+      ", \"r_blob_bytes\": ", b.r_blob_bytes(), ", \"s_blob_bytes\": ", b.s_blob_bytes(),
+      ", \"build_seconds\": ", JsonNumber(b.build_seconds()), "}");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -92,9 +93,9 @@ struct Fig {
   std::string name, title, scenario, plant;
   double quick_duration = 0.0;
   IdentifyRun ident;
-  std::vector<Variant> rule_models;     // plotted
-  std::vector<std::string> baselines;   // "pid", "pi", "physical"
-  std::vector<Variant> ablation;        // run, listed in the JSON, not plotted
+  std::vector<Variant> rule_models;    // plotted
+  std::vector<std::string> baselines;  // "pid", "pi", "physical"
+  std::vector<Variant> ablation;       // run, listed in the JSON, not plotted
 };
 
 double ProcessCpuSeconds() {
@@ -121,11 +122,11 @@ class ProgressController final : public Controller {
     const int moves = inner_->stats().moves;
     if (moves % 50 == 0) {
       const PhysicalModelCounters c = predictor_->counters();
-      Progress(*ctx_, absl::StrFormat("    physical-model NMPC: %d moves, %.2f Jacobian "
-                                      "predictions/move, %.2f Ipopt iterations/move",
-                                      moves, static_cast<double>(c.jacobian_predictions) / moves,
-                                      static_cast<double>(inner_->stats().ipopt_iterations) /
-                                          moves));
+      Progress(*ctx_,
+               absl::StrFormat("    physical-model NMPC: %d moves, %.2f Jacobian "
+                               "predictions/move, %.2f Ipopt iterations/move",
+                               moves, static_cast<double>(c.jacobian_predictions) / moves,
+                               static_cast<double>(inner_->stats().ipopt_iterations) / moves));
     }
     return u;
   }
@@ -145,10 +146,10 @@ absl::StatusOr<ControllerRun> PhysicalModelRun(const ExperimentContext& ctx,
   // The loop's channels only (x_D <- L for the SISO column): the inputs the scenario does not
   // manipulate are held at their operating values, exactly as the runner holds them, so the
   // sensitivities are w.r.t. the manipulated inputs only (physical_model_predictor.h).
-  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<ChannelSubsetModel> model,
-                        ChannelSubsetModel::Create(plant_model->Clone(),
-                                                   scenario.manipulated_inputs,
-                                                   scenario.controlled_outputs, op.u));
+  FMPC_ASSIGN_OR_RETURN(
+      std::unique_ptr<ChannelSubsetModel> model,
+      ChannelSubsetModel::Create(plant_model->Clone(), scenario.manipulated_inputs,
+                                 scenario.controlled_outputs, op.u));
   PhysicalModelPredictorOptions po;
   po.sample_period = scenario.sample_period;
   po.disturbance = op.d;
@@ -209,26 +210,25 @@ absl::StatusOr<ControllerRun> PhysicalModelRun(const ExperimentContext& ctx,
   const PhysicalModelCounters pc = raw->counters();
   const double moves = std::max(1, st.moves);
   out.extra_json = absl::StrCat(
-      ", \"moves\": ", st.moves, ", \"fallbacks\": ", st.moves - st.rung_count[0],
-      ", \"rungs\": [", st.rung_count[0], ", ", st.rung_count[1], ", ", st.rung_count[2], ", ",
-      st.rung_count[3], "], \"ipopt_iterations_per_move\": ",
-      JsonNumber(st.ipopt_iterations / moves), ", \"jacobian_predictions_per_move\": ",
+      ", \"moves\": ", st.moves, ", \"fallbacks\": ", st.moves - st.rung_count[0], ", \"rungs\": [",
+      st.rung_count[0], ", ", st.rung_count[1], ", ", st.rung_count[2], ", ", st.rung_count[3],
+      "], \"ipopt_iterations_per_move\": ", JsonNumber(st.ipopt_iterations / moves),
+      ", \"jacobian_predictions_per_move\": ",
       JsonNumber(static_cast<double>(pc.jacobian_predictions) / moves),
-      ", \"plain_predictions_per_move\": ",
-      JsonNumber(static_cast<double>(pc.predictions) / moves),
+      ", \"plain_predictions_per_move\": ", JsonNumber(static_cast<double>(pc.predictions) / moves),
       ", \"cvode_steps_per_jacobian_prediction\": ",
       JsonNumber(pc.jacobian_predictions > 0 ? static_cast<double>(pc.jacobian_steps) /
                                                    static_cast<double>(pc.jacobian_predictions)
                                              : 0.0),
       ", \"process_cpu_s\": ", JsonNumber(cpu), ", \"wall_s\": ", JsonNumber(wall),
       ", \"max_move_wall_s\": ", JsonNumber(st.max_wall_time_s));
-  Progress(ctx, absl::StrFormat("  %-22s %s: IAE %.5g, max dev %.4g, settling %.0f, fallbacks "
-                                "%d, %.2f Jacobian predictions/move, %.1f s CPU (%.3f s/move)",
-                                out.label, scenario.name, out.result.outputs[0].iae,
-                                out.result.outputs[0].max_deviation,
-                                out.result.outputs[0].settling_time, st.moves - st.rung_count[0],
-                                static_cast<double>(pc.jacobian_predictions) / moves, cpu,
-                                cpu / moves));
+  Progress(ctx,
+           absl::StrFormat("  %-22s %s: IAE %.5g, max dev %.4g, settling %.0f, fallbacks "
+                           "%d, %.2f Jacobian predictions/move, %.1f s CPU (%.3f s/move)",
+                           out.label, scenario.name, out.result.outputs[0].iae,
+                           out.result.outputs[0].max_deviation, out.result.outputs[0].settling_time,
+                           st.moves - st.rung_count[0],
+                           static_cast<double>(pc.jacobian_predictions) / moves, cpu, cpu / moves));
   return out;
 }
 
@@ -270,21 +270,22 @@ absl::StatusOr<std::string> RunFig(const ExperimentContext& ctx, const Fig& fig)
     absl::StrAppend(&ablation, "]");
   }
   absl::StrAppend(&builds, "}");
-  const std::string extra = absl::StrCat(
-      builds, ablation, ", \"identification\": {\"plant\": ", JsonStr(fig.plant),
-      ", \"disturbance_values\": ", DisturbanceList(fig.ident.disturbance_values),
-      ", \"samples_per_segment\": ", fig.ident.samples, ", \"historian_samples\": ",
-      id.samples_sent, "}");
+  const std::string extra =
+      absl::StrCat(builds, ablation, ", \"identification\": {\"plant\": ", JsonStr(fig.plant),
+                   ", \"disturbance_values\": ", DisturbanceList(fig.ident.disturbance_values),
+                   ", \"samples_per_segment\": ", fig.ident.samples,
+                   ", \"historian_samples\": ", id.samples_sent, "}");
   return WriteClosedLoopFigure(ctx, scenario, fig.name, fig.title, runs, extra);
 }
 
 Variant Fractal(const std::string& fig) {
-  return {"fractal NMPC", {"exp_" + fig + "_fractal", PREDICTOR_VARIANT_CONTEXT,
-                           SIMILARITY_MODE_JOINT, v1::TNORM_MIN}};
+  return {
+      "fractal NMPC",
+      {"exp_" + fig + "_fractal", PREDICTOR_VARIANT_CONTEXT, SIMILARITY_MODE_JOINT, v1::TNORM_MIN}};
 }
 Variant Raw(const std::string& fig) {
-  return {"raw-rule NMPC", {"exp_" + fig + "_raw", PREDICTOR_VARIANT_RAW, SIMILARITY_MODE_JOINT,
-                            v1::TNORM_MIN}};
+  return {"raw-rule NMPC",
+          {"exp_" + fig + "_raw", PREDICTOR_VARIANT_RAW, SIMILARITY_MODE_JOINT, v1::TNORM_MIN}};
 }
 // τ mode × t-norm; the plotted model is (joint, min).
 std::vector<Variant> Ablation(const std::string& fig, bool quick, bool full = true) {
@@ -308,38 +309,87 @@ std::vector<Variant> Ablation(const std::string& fig, bool quick, bool full = tr
 }
 
 absl::StatusOr<std::string> Fig7(const ExperimentContext& ctx) {
-  Fig f{"fig7", "Fig. 7: SISO CSTR regulation, A_i 1 -> 1.05", "fig7", "cstr", 300.0,
-        CstrIdent(ctx), {Fractal("fig7"), Raw("fig7")}, {"pid"}, Ablation("fig7", ctx.quick)};
+  Fig f{"fig7",
+        "Fig. 7: SISO CSTR regulation, A_i 1 -> 1.05",
+        "fig7",
+        "cstr",
+        300.0,
+        CstrIdent(ctx),
+        {Fractal("fig7"), Raw("fig7")},
+        {"pid"},
+        Ablation("fig7", ctx.quick)};
   return RunFig(ctx, f);
 }
 absl::StatusOr<std::string> Fig8(const ExperimentContext& ctx) {
-  Fig f{"fig8", "Fig. 8: SISO CSTR regulation with 8 % measurement noise", "fig8", "cstr", 300.0,
-        CstrIdent(ctx), {Fractal("fig8"), Raw("fig8")}, {"pid"}, {}};
+  Fig f{"fig8",
+        "Fig. 8: SISO CSTR regulation with 8 % measurement noise",
+        "fig8",
+        "cstr",
+        300.0,
+        CstrIdent(ctx),
+        {Fractal("fig8"), Raw("fig8")},
+        {"pid"},
+        {}};
   return RunFig(ctx, f);
 }
 absl::StatusOr<std::string> Fig9(const ExperimentContext& ctx) {
-  Fig f{"fig9", "Fig. 9: MIMO jacketed CSTR, C_Af +5 %, 8 % noise", "fig9", "jacketed_cstr", 1.0,
-        JacketedIdent(ctx), {Fractal("fig9")}, {"pid"}, {}};
+  Fig f{"fig9",
+        "Fig. 9: MIMO jacketed CSTR, C_Af +5 %, 8 % noise",
+        "fig9",
+        "jacketed_cstr",
+        1.0,
+        JacketedIdent(ctx),
+        {Fractal("fig9")},
+        {"pid"},
+        {}};
   return RunFig(ctx, f);
 }
 absl::StatusOr<std::string> Fig11(const ExperimentContext& ctx) {
-  Fig f{"fig11", "Fig. 11: column SISO regulation, x_F 0.3 -> 0.2", "fig11", "column", 12.0,
-        ColumnIdent(ctx, false), {Fractal("fig11")}, {"pi"}, Ablation("fig11", ctx.quick, false)};
+  Fig f{"fig11",
+        "Fig. 11: column SISO regulation, x_F 0.3 -> 0.2",
+        "fig11",
+        "column",
+        12.0,
+        ColumnIdent(ctx, false),
+        {Fractal("fig11")},
+        {"pi"},
+        Ablation("fig11", ctx.quick, false)};
   return RunFig(ctx, f);
 }
 absl::StatusOr<std::string> Fig12(const ExperimentContext& ctx) {
-  Fig f{"fig12", "Fig. 12: column SISO, x_F 0.3 -> 0.25, fractal vs raw rules", "fig12",
-        "column", 12.0, ColumnIdent(ctx, false), {Fractal("fig12"), Raw("fig12")}, {}, {}};
+  Fig f{"fig12",
+        "Fig. 12: column SISO, x_F 0.3 -> 0.25, fractal vs raw rules",
+        "fig12",
+        "column",
+        12.0,
+        ColumnIdent(ctx, false),
+        {Fractal("fig12"), Raw("fig12")},
+        {},
+        {}};
   return RunFig(ctx, f);
 }
 absl::StatusOr<std::string> Fig13(const ExperimentContext& ctx) {
-  Fig f{"fig13", "Fig. 13: column SISO, x_F 0.3 -> 0.2, set point 0.998 -> 0.9975 at 150 min",
-        "fig13", "column", 12.0, ColumnIdent(ctx, false), {Fractal("fig13")}, {"physical"}, {}};
+  Fig f{"fig13",
+        "Fig. 13: column SISO, x_F 0.3 -> 0.2, set point 0.998 -> 0.9975 at 150 min",
+        "fig13",
+        "column",
+        12.0,
+        ColumnIdent(ctx, false),
+        {Fractal("fig13")},
+        {"physical"},
+        {}};
   return RunFig(ctx, f);
 }
 absl::StatusOr<std::string> Fig14(const ExperimentContext& ctx) {
-  Fig f{"fig14", "Fig. 14: column MIMO, x_F 0.3 -> 0.2, 2 % noise", "fig14", "column", 12.0,
-        ColumnIdent(ctx, true), {Fractal("fig14")}, {"pi"}, Ablation("fig14", ctx.quick, false)};
+  Fig f{"fig14",
+        "Fig. 14: column MIMO, x_F 0.3 -> 0.2, 2 % noise",
+        "fig14",
+        "column",
+        12.0,
+        ColumnIdent(ctx, true),
+        {Fractal("fig14")},
+        {"pi"},
+        Ablation("fig14", ctx.quick, false)};
   return RunFig(ctx, f);
 }
 
@@ -368,8 +418,8 @@ absl::StatusOr<std::string> Fig10(const ExperimentContext& ctx) {
   const std::string ytag = model->outputs()[static_cast<size_t>(out)].name;
   const std::string utag = model->inputs()[static_cast<size_t>(in)].name;
   const Eigen::Index samples = tr.t.size();
-  std::vector<std::vector<double>> pred(2, std::vector<double>(static_cast<size_t>(samples),
-                                                               std::nan("")));
+  std::vector<std::vector<double>> pred(
+      2, std::vector<double>(static_cast<size_t>(samples), std::nan("")));
   double sq[2] = {0.0, 0.0};
   int count[2] = {0, 0};
   for (Eigen::Index k = std::max(n, m); k + horizon < samples; ++k) {
@@ -392,9 +442,9 @@ absl::StatusOr<std::string> Fig10(const ExperimentContext& ctx) {
       auto context = ctx.connection->NewContext();
       const grpc::Status s = ctx.connection->control().Predict(context.get(), request, &response);
       if (!s.ok()) {
-        return absl::Status(FromGrpcStatus(s).code(),
-                            absl::StrCat("Predict ", request.model(), " k=", k, ": ",
-                                         s.error_message()));
+        return absl::Status(
+            FromGrpcStatus(s).code(),
+            absl::StrCat("Predict ", request.model(), " k=", k, ": ", s.error_message()));
       }
       const double yhat = response.predicted_outputs(0).values(0);
       pred[static_cast<size_t>(v)][static_cast<size_t>(k + 1)] = yhat;
@@ -422,8 +472,11 @@ absl::StatusOr<std::string> Fig10(const ExperimentContext& ctx) {
       "set title 'Fig. 10: one-step prediction of x_D at x_F = 0.2, rules built at x_F = 0.3'\n"
       "set xlabel 't [min]'\nset ylabel 'x_D [mol/mol]'\n"
       "plot 'fig10.csv' using 1:2 with lines lw 2 lc rgb 'black' title 'plant', "
-      "'' using 1:3 with points pt 7 ps 0.5 title 'fractal S (Predict)', "
-      "'' using 1:4 with points pt 5 ps 0.5 title 'raw R1 (Predict)'\n";
+      "'' using 1:3 with points pt 7 ps 0.5 lc rgb '" +
+      ControllerColour("fractal") +
+      "' title 'fractal S (Predict)', "
+      "'' using 1:4 with points pt 5 ps 0.5 lc rgb '" +
+      ControllerColour("raw") + "' title 'raw R1 (Predict)'\n";
   FMPC_RETURN_IF_ERROR(RunGnuplot(ctx, "fig10", gp));
   const double rmse_f = count[0] ? std::sqrt(sq[0] / count[0]) : std::nan("");
   const double rmse_r = count[1] ? std::sqrt(sq[1] / count[1]) : std::nan("");
@@ -431,9 +484,10 @@ absl::StatusOr<std::string> Fig10(const ExperimentContext& ctx) {
   j << "{\"experiment\": \"fig10\", \"quick\": " << (ctx.quick ? "true" : "false")
     << ", \"one_step_rmse\": {\"fractal\": " << JsonNumber(rmse_f)
     << ", \"raw\": " << JsonNumber(rmse_r) << "}, \"predictions\": " << count[0]
-    << ", \"rule_sets\": {" << builds << "}, \"identification\": {\"disturbance_values\": "
-    << DisturbanceList(ir.disturbance_values) << ", \"samples_per_segment\": " << ir.samples
-    << "}, \"controllers\": [" << MetricsJsonOf(pi) << "]}\n";
+    << ", \"rule_sets\": {" << builds
+    << "}, \"identification\": {\"disturbance_values\": " << DisturbanceList(ir.disturbance_values)
+    << ", \"samples_per_segment\": " << ir.samples << "}, \"controllers\": [" << MetricsJsonOf(pi)
+    << "]}\n";
   return absl::StrFormat("fig10 | one-step RMSE of x_D: fractal %.4g, raw %.4g (%d predictions)",
                          rmse_f, rmse_r, count[0]);
 }
@@ -477,8 +531,8 @@ IncrementalRules FirstRules(const IncrementalRules& r, int count) {
 }
 
 absl::StatusOr<std::string> Fig5(const ExperimentContext& ctx) {
-  const std::vector<int> sizes = ctx.quick ? std::vector<int>{1000, 2000}
-                                           : std::vector<int>{1000, 10000};
+  const std::vector<int> sizes =
+      ctx.quick ? std::vector<int>{1000, 2000} : std::vector<int>{1000, 10000};
   FMPC_ASSIGN_OR_RETURN(CstrRuleData data, CstrRules(ctx, sizes.back() + 10));
   FMPC_ASSIGN_OR_RETURN(Scenario fig7, FindScenario("fig7"));
   SpecChoice choice{"exp_fig5", PREDICTOR_VARIANT_CONTEXT, SIMILARITY_MODE_OUTPUTS, v1::TNORM_MIN};
@@ -492,9 +546,9 @@ absl::StatusOr<std::string> Fig5(const ExperimentContext& ctx) {
     const int n = sizes[i];
     // Through the service: the rule set of the first n + 4 samples (n rules).
     const int64_t to = data.id.from_us + static_cast<int64_t>(n + 4) * data.ts_us;
-    FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics b,
-                          BuildModel(ctx, spec, data.id.from_us, to + 1,
-                                     v1::SIMILARITY_MODE_UNSPECIFIED, i == 0));
+    FMPC_ASSIGN_OR_RETURN(
+        v1::BuildStatistics b,
+        BuildModel(ctx, spec, data.id.from_us, to + 1, v1::SIMILARITY_MODE_UNSPECIFIED, i == 0));
     // In process, same data: the plot points.
     FractalOptions fo;
     fo.mode = SimilarityMode::kOutputs;
@@ -509,9 +563,9 @@ absl::StatusOr<std::string> Fig5(const ExperimentContext& ctx) {
       if (rep.per_group[g].removed > rep.per_group[best].removed) best = g;
     }
     const DimensionPlot& grp = rep.per_group.empty() ? rep.overall : rep.per_group[best];
-    for (const auto& [label, p] : {std::pair<const char*, const DimensionPlot*>{"overall",
-                                                                                 &rep.overall},
-                                   {"pattern", &grp}}) {
+    for (const auto& [label, p] :
+         {std::pair<const char*, const DimensionPlot*>{"overall", &rep.overall},
+          {"pattern", &grp}}) {
       for (size_t k = 0; k < p->ln_m.size(); ++k) {
         csv << n << "," << label << "," << absl::StrFormat("%.6g,%.6g\n", p->ln_m[k], p->ln_n[k]);
       }
@@ -522,19 +576,20 @@ absl::StatusOr<std::string> Fig5(const ExperimentContext& ctx) {
                     ", \"removed_overall\": ", rep.overall.removed,
                     ", \"dimension_largest_pattern\": ", JsonNumber(grp.dimension),
                     ", \"largest_pattern_removed\": ", grp.removed, "}}");
-    absl::StrAppend(&line, absl::StrFormat(" | %d rules: D(service) = %.4g, D(pattern) = %.4g",
-                                           n, b.fractal_dimension(), grp.dimension));
-    absl::StrAppend(&plots, i ? ", " : "",
-                    absl::StrFormat("'fig5.csv' using ($1==%d && strcol(2) eq 'overall' ? $3 : "
-                                    "1/0):4 with points pt %d title '%d rules, all patterns', "
-                                    "'' using ($1==%d && strcol(2) eq 'pattern' ? $3 : 1/0):4 "
-                                    "with points pt %d title '%d rules, one pattern'",
-                                    n, 7 + 2 * static_cast<int>(i), n, n,
-                                    6 + 2 * static_cast<int>(i), n));
+    absl::StrAppend(&line, absl::StrFormat(" | %d rules: D(service) = %.4g, D(pattern) = %.4g", n,
+                                           b.fractal_dimension(), grp.dimension));
+    absl::StrAppend(
+        &plots, i ? ", " : "",
+        absl::StrFormat("'fig5.csv' using ($1==%d && strcol(2) eq 'overall' ? $3 : "
+                        "1/0):4 with points pt %d title '%d rules, all patterns', "
+                        "'' using ($1==%d && strcol(2) eq 'pattern' ? $3 : 1/0):4 "
+                        "with points pt %d title '%d rules, one pattern'",
+                        n, 7 + 2 * static_cast<int>(i), n, n, 6 + 2 * static_cast<int>(i), n));
   }
-  absl::StrAppend(&json, "], \"identification\": {\"plant\": \"cstr\", \"disturbance_values\": "
-                         "[1], \"note\": \"D from BuildStatistics; plot points computed in "
-                         "process from the same streamed samples\"}}\n");
+  absl::StrAppend(&json,
+                  "], \"identification\": {\"plant\": \"cstr\", \"disturbance_values\": "
+                  "[1], \"note\": \"D from BuildStatistics; plot points computed in "
+                  "process from the same streamed samples\"}}\n");
   csv.close();
   std::ofstream(absl::StrCat(ctx.out, "/fig5.json")) << json;
   FMPC_RETURN_IF_ERROR(RunGnuplot(
@@ -563,12 +618,10 @@ absl::StatusOr<std::string> Fig6(const ExperimentContext& ctx) {
   for (size_t i = 0; i < sizes.size(); ++i) {
     const int n = sizes[i];
     const int64_t to = data.id.from_us + static_cast<int64_t>(n + 4) * data.ts_us;
-    FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics bo,
-                          BuildModel(ctx, spec, data.id.from_us, to + 1,
-                                     SIMILARITY_MODE_OUTPUTS, i == 0));
-    FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics bj,
-                          BuildModel(ctx, spec, data.id.from_us, to + 1, SIMILARITY_MODE_JOINT,
-                                     false));
+    FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics bo, BuildModel(ctx, spec, data.id.from_us, to + 1,
+                                                             SIMILARITY_MODE_OUTPUTS, i == 0));
+    FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics bj, BuildModel(ctx, spec, data.id.from_us, to + 1,
+                                                             SIMILARITY_MODE_JOINT, false));
     // Per control pattern (docs/DESIGN.md §4: Figs. 5–6 are per pattern): the largest group, in
     // process.
     FractalOptions fo;
@@ -587,14 +640,15 @@ absl::StatusOr<std::string> Fig6(const ExperimentContext& ctx) {
     }
     csv << bo.incremental_rule_count() << "," << bo.fractal_rule_count() << ","
         << bj.fractal_rule_count() << "," << reps[g] << "," << members[g] << "\n";
-    absl::StrAppend(&json, i ? ", " : "", "{\"R\": ", bo.incremental_rule_count(),
-                    ", \"S_outputs\": ", bo.fractal_rule_count(), ", \"S_joint\": ",
-                    bj.fractal_rule_count(), ", \"largest_pattern_R\": ", members[g],
-                    ", \"largest_pattern_S\": ", reps[g], "}");
+    absl::StrAppend(
+        &json, i ? ", " : "", "{\"R\": ", bo.incremental_rule_count(),
+        ", \"S_outputs\": ", bo.fractal_rule_count(), ", \"S_joint\": ", bj.fractal_rule_count(),
+        ", \"largest_pattern_R\": ", members[g], ", \"largest_pattern_S\": ", reps[g], "}");
     last_s = static_cast<int>(bo.fractal_rule_count());
   }
-  absl::StrAppend(&json, "], \"identification\": {\"plant\": \"cstr\", \"disturbance_values\": "
-                         "[1]}}\n");
+  absl::StrAppend(&json,
+                  "], \"identification\": {\"plant\": \"cstr\", \"disturbance_values\": "
+                  "[1]}}\n");
   csv.close();
   std::ofstream(absl::StrCat(ctx.out, "/fig6.json")) << json;
   FMPC_RETURN_IF_ERROR(RunGnuplot(
@@ -659,24 +713,25 @@ absl::StatusOr<std::string> Table3(const ExperimentContext& ctx) {
                            c.paper[0], c.paper[1], c.paper[2], c.paper[3]);
     absl::StrAppend(&gp_data, absl::StrFormat("%d \"%s\" %.6g %.6g %.6g %.6g\n", idx, c.label,
                                               mem[0], mem[1], cpu[0], cpu[1]));
-    absl::StrAppend(&json, idx ? ", " : "", "{\"case\": ", JsonStr(c.label), ", \"R_rules\": ",
-                    rules[0], ", \"S_rules\": ", rules[1], ", \"R_memory_MB\": ",
-                    JsonNumber(mem[0]), ", \"S_memory_MB\": ", JsonNumber(mem[1]),
-                    ", \"R_cpu_per_move_s\": ", JsonNumber(cpu[0]), ", \"S_cpu_per_move_s\": ",
-                    JsonNumber(cpu[1]), ", \"moves_timed\": ",
-                    static_cast<int>(s.samples()), ", \"identification_disturbance_values\": ",
-                    DisturbanceList(c.ident.disturbance_values),
-                    absl::StrFormat(", \"paper\": {\"R_MB\": %g, \"R_s\": %g, \"S_MB\": %g, "
-                                    "\"S_s\": %g}}",
-                                    c.paper[0], c.paper[1], c.paper[2], c.paper[3]));
+    absl::StrAppend(
+        &json, idx ? ", " : "", "{\"case\": ", JsonStr(c.label), ", \"R_rules\": ", rules[0],
+        ", \"S_rules\": ", rules[1], ", \"R_memory_MB\": ", JsonNumber(mem[0]),
+        ", \"S_memory_MB\": ", JsonNumber(mem[1]), ", \"R_cpu_per_move_s\": ", JsonNumber(cpu[0]),
+        ", \"S_cpu_per_move_s\": ", JsonNumber(cpu[1]),
+        ", \"moves_timed\": ", static_cast<int>(s.samples()),
+        ", \"identification_disturbance_values\": ", DisturbanceList(c.ident.disturbance_values),
+        absl::StrFormat(", \"paper\": {\"R_MB\": %g, \"R_s\": %g, \"S_MB\": %g, "
+                        "\"S_s\": %g}}",
+                        c.paper[0], c.paper[1], c.paper[2], c.paper[3]));
     absl::StrAppend(&line, absl::StrFormat(" | %s: R %.3g MB %.3g s, S %.3g MB %.3g s", c.label,
                                            mem[0], cpu[0], mem[1], cpu[1]));
     ++idx;
   }
-  absl::StrAppend(&json, "], \"cpu\": \"median server solve time per OptimizeMove "
-                         "(SolverSummary.solve_time_us)\", \"memory\": \"BuildStatistics "
-                         "r_memory_bytes of the raw model, s_memory_bytes of the fractal "
-                         "model\"}\n");
+  absl::StrAppend(&json,
+                  "], \"cpu\": \"median server solve time per OptimizeMove "
+                  "(SolverSummary.solve_time_us)\", \"memory\": \"BuildStatistics "
+                  "r_memory_bytes of the raw model, s_memory_bytes of the fractal "
+                  "model\"}\n");
   csv.close();
   std::ofstream(absl::StrCat(ctx.out, "/table3.json")) << json;
   FMPC_RETURN_IF_ERROR(RunGnuplot(

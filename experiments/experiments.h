@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "plants/experiments/experiment_support.h"
+#include "experiments/experiment_support.h"
 
 namespace fmpc {
 
@@ -21,7 +21,8 @@ struct ExperimentEntry {
   ExperimentFn run;
 };
 
-// In the order `all` runs them (headline claims first: fig7, fig5, fig6, table3, fig10, fig11, fig13).
+// In the order `all` runs them (headline claims first: fig7, fig5, fig6, table3, fig10, fig11,
+// fig13).
 const std::vector<ExperimentEntry>& Experiments();
 
 }  // namespace fmpc

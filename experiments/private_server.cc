@@ -1,4 +1,4 @@
-#include "plants/experiments/private_server.h"
+#include "experiments/private_server.h"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -33,8 +33,7 @@ std::string SelfDirectory() {
 }
 
 bool IsExecutable(const std::string& path) {
-  return !path.empty() && ::access(path.c_str(), X_OK) == 0 &&
-         !std::filesystem::is_directory(path);
+  return !path.empty() && ::access(path.c_str(), X_OK) == 0 && !std::filesystem::is_directory(path);
 }
 
 }  // namespace
@@ -63,8 +62,8 @@ absl::StatusOr<std::string> FindServerBinary(const std::string& explicit_path) {
 #endif
   std::string list;
   for (const std::string& t : tried) absl::StrAppend(&list, list.empty() ? "" : ", ", t);
-  return absl::NotFoundError(absl::StrCat(
-      "fmpc-server: not found (tried ", list, "); pass --server-binary or --server"));
+  return absl::NotFoundError(
+      absl::StrCat("fmpc-server: not found (tried ", list, "); pass --server-binary or --server"));
 }
 
 PrivateServer::~PrivateServer() { (void)Stop(); }
@@ -76,8 +75,8 @@ absl::Status PrivateServer::Start(const std::string& binary) {
   }
   dir_ = pattern;
   const std::string log = dir_ + "/server.log";
-  std::vector<std::string> args = {binary,   "--db",        dir_ + "/fmpc.db", "--listen",
-                                   "127.0.0.1:0", "--log-level", "info"};
+  std::vector<std::string> args = {
+      binary, "--db", dir_ + "/fmpc.db", "--listen", "127.0.0.1:0", "--log-level", "info"};
   std::vector<char*> argv;
   for (std::string& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
@@ -103,9 +102,9 @@ absl::Status PrivateServer::Start(const std::string& binary) {
     int status = 0;
     if (::waitpid(pid_, &status, WNOHANG) == pid_) {
       pid_ = -1;
-      return absl::UnavailableError(
-          absl::StrCat("fmpc-server (", binary, ") exited at start: ", text.substr(
-              text.size() > 2000 ? text.size() - 2000 : 0)));
+      return absl::UnavailableError(absl::StrCat(
+          "fmpc-server (", binary,
+          ") exited at start: ", text.substr(text.size() > 2000 ? text.size() - 2000 : 0)));
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }

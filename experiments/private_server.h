@@ -37,7 +37,7 @@ class PrivateServer {
   // SIGTERM, wait, remove the directory. OK also when not running.
   absl::Status Stop();
 
-  std::string address() const;  // "127.0.0.1:PORT"
+  std::string address() const;        // "127.0.0.1:PORT"
   pid_t pid() const { return pid_; }  // −1 when not running
   const std::string& directory() const { return dir_; }
 

@@ -33,5 +33,4 @@ target_link_libraries(fmpc-plant PRIVATE fmpc_version)
 target_link_libraries(fmpc-plant PRIVATE fmpc_plants fmpc_plants_dcs CLI11::CLI11)
 fmpc_warnings(fmpc-plant)
 
-# `fmpc-plant experiment`: the paper's figures through the service (links itself into fmpc-plant).
-add_subdirectory(experiments)
+# `fmpc-plant experiment` comes from experiments/, which links itself into fmpc-plant.

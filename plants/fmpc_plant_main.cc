@@ -14,7 +14,8 @@
 //
 // pipe is the plant at the other end of `fmpc loop` (plants/dcs/loop_pipe.h): LoopSample lines on
 // stdout, LoopAnswer lines read from stdin, e.g.
-//   mkfifo answers; fmpc-plant pipe --scenario heater_setpoint < answers | fmpc loop heater > answers
+//   mkfifo answers; fmpc-plant pipe --scenario heater_setpoint < answers | fmpc loop heater >
+//   answers
 // It prints the summary line on stderr and writes the metrics JSON to --metrics.
 //
 // simulate writes DIR/<scenario>_<controller>.csv (result_writer.h) and prints the metrics and
@@ -33,18 +34,18 @@
 #include "absl/strings/str_format.h"
 #include "client/timestamp.h"
 #include "core/base/status_macros.h"
+#include "experiments/experiment_command.h"
+#include "fmpc/version.h"
 #include "plants/closed_loop.h"
 #include "plants/column.h"
 #include "plants/dcs/dcs_session.h"
 #include "plants/dcs/historian_stream.h"
 #include "plants/dcs/loop_pipe.h"
-#include "plants/experiments/experiment_command.h"
 #include "plants/pid_controller.h"
 #include "plants/plant_registry.h"
 #include "plants/result_writer.h"
 #include "plants/scenario.h"
 #include "plants/steady_state.h"
-#include "fmpc/version.h"
 
 namespace fmpc {
 namespace {
@@ -301,13 +302,16 @@ void AddServerOptions(CLI::App* app, ServerArgs* a) {
 }  // namespace fmpc
 
 int main(int argc, char** argv) {
-  CLI::App app{"fmpc-plant: simulators of the paper's CSTR, jacketed CSTR and column, and of plants of a user's own (heater, wiener_hammerstein)"};
+  CLI::App app{
+      "fmpc-plant: simulators of the paper's CSTR, jacketed CSTR and column, and of plants of a "
+      "user's own (heater, wiener_hammerstein)"};
   app.set_version_flag("--version", std::string("fmpc-plant ") + FMPC_VERSION);
   app.option_defaults()->always_capture_default();  // --help shows the defaults
   app.require_subcommand(1);
   fmpc::SimulateArgs sim;
   CLI::App* s = app.add_subcommand("simulate", "run a scenario in closed loop (or open loop)");
-  s->add_option("--plant", sim.plant, "cstr | jacketed_cstr | column | heater | wiener_hammerstein")->required();
+  s->add_option("--plant", sim.plant, "cstr | jacketed_cstr | column | heater | wiener_hammerstein")
+      ->required();
   s->add_option("--scenario", sim.scenario, "fig7 … fig14, heater_setpoint, ident_*")->required();
   s->add_option("--controller", sim.controller, "pid | pi | none");
   s->add_option("--out", sim.out, "output directory for the trajectory CSV")->required();
@@ -319,7 +323,8 @@ int main(int argc, char** argv) {
   std::string ss_plant;
   bool json = false;
   CLI::App* st = app.add_subcommand("steady-state", "print the nominal steady state");
-  st->add_option("--plant", ss_plant, "cstr | jacketed_cstr | column | heater | wiener_hammerstein")->required();
+  st->add_option("--plant", ss_plant, "cstr | jacketed_cstr | column | heater | wiener_hammerstein")
+      ->required();
   std::string ss_scenario;
   st->add_option("--scenario", ss_scenario, "print this scenario's (trimmed) starting point");
   st->add_flag("--json", json, "JSON output");
@@ -329,7 +334,10 @@ int main(int argc, char** argv) {
   bool id_json = false;
   CLI::App* ident =
       app.add_subcommand("identify", "stream an identification run (APRBS) to the historian");
-  ident->add_option("--plant", id.plant, "cstr | jacketed_cstr | column | heater | wiener_hammerstein")->required();
+  ident
+      ->add_option("--plant", id.plant,
+                   "cstr | jacketed_cstr | column | heater | wiener_hammerstein")
+      ->required();
   ident->add_option("--scenario", id.scenario, "identification scenario (default ident_PLANT)");
   fmpc::AddServerOptions(ident, &id_server);
   ident->add_option("--disturbance", id.disturbance_values,
@@ -349,7 +357,8 @@ int main(int argc, char** argv) {
   bool run_json = false;
   int deadline_ms = 10000;
   CLI::App* r = app.add_subcommand("run", "run a scenario in closed loop through fmpc-server");
-  r->add_option("--plant", run.plant, "cstr | jacketed_cstr | column | heater | wiener_hammerstein")->required();
+  r->add_option("--plant", run.plant, "cstr | jacketed_cstr | column | heater | wiener_hammerstein")
+      ->required();
   r->add_option("--scenario", run.scenario, "fig7 … fig14, heater_setpoint")->required();
   r->add_option("--controller", run.controller, "nmpc (Control.OptimizeMove) | pid | pi (local)");
   r->add_option("--model", run.model, "server model (required with nmpc)");
@@ -361,7 +370,8 @@ int main(int argc, char** argv) {
 
   fmpc::PipeArgs pipe;
   CLI::App* p = app.add_subcommand(
-      "pipe", "the plant at the other end of `fmpc loop`: LoopSample lines out, LoopAnswer lines in");
+      "pipe",
+      "the plant at the other end of `fmpc loop`: LoopSample lines out, LoopAnswer lines in");
   p->add_option("--scenario", pipe.options.scenario, "closed-loop scenario, e.g. heater_setpoint")
       ->required();
   p->add_option("--start", pipe.start, "t_0, µs or RFC 3339 (default now + preroll + 10 periods)");
@@ -370,7 +380,7 @@ int main(int argc, char** argv) {
   p->add_option("--metrics", pipe.metrics, "write the metrics JSON here");
   p->add_option("--out", pipe.out, "output directory for the trajectory CSV");
 
-  fmpc::AddExperimentCommand(app);  // `experiment`: runs from its callback (plants/experiments)
+  fmpc::AddExperimentCommand(app);  // `experiment`: runs from its callback (experiments)
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -22,5 +22,17 @@ check storage '#include[[:space:]]*[<"](grpcpp/|grpc/|google/protobuf/)' 'gRPC o
 check storage '#include[[:space:]]*"(server|client|plants)/' 'server, client or plants'
 check plants '#include[[:space:]]*"(server|storage)/' 'server or storage (plants talk to the server via client/)'
 check client '#include[[:space:]]*"(server|storage|plants)/' 'server, storage or plants'
+# experiments/ is the application on top: nothing below uses it but fmpc-plant's main, which
+# hands it the `experiment` subcommand.
+for folder in core storage server client; do
+  check "$folder" '#include[[:space:]]*"experiments/' 'experiments/ (the application on top)'
+done
+hits=$(grep -rnE --include='*.h' --include='*.cc' '#include[[:space:]]*"experiments/' plants |
+       grep -v '^plants/fmpc_plant_main\.cc:')
+if [ -n "$hits" ]; then
+  echo "layering: plants/ must not include experiments/ (only fmpc_plant_main.cc may):"
+  echo "$hits"
+  fail=1
+fi
 if [ "$fail" -eq 0 ]; then echo "layering: ok"; fi
 exit "$fail"

@@ -1,5 +1,5 @@
 # Experiments.SmokeAll: `fmpc-plant experiment all --quick` against a private fmpc-server.
-if(TARGET fmpc-plant AND TARGET fmpc-server AND TARGET fmpc_plants_experiments)
+if(TARGET fmpc-plant AND TARGET fmpc-server AND TARGET fmpc_experiments)
   fmpc_test(fmpc_experiments_test
     SOURCES experiments_smoke_test.cc
     DEPS absl::strings

@@ -2,6 +2,7 @@
 // through a private fmpc-server started by the command itself; the CSV, PNG and JSON of each
 // exist and every metric in the JSON is a finite number. Bad inputs: an unknown NAME and a
 // missing server binary fail with a message and a non-zero exit code.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cmath>
@@ -12,8 +13,6 @@
 #include <regex>
 #include <sstream>
 #include <string>
-
-#include <gtest/gtest.h>
 
 namespace {
 
@@ -80,9 +79,9 @@ std::string ServerFlag() {
 TEST(Experiments, SmokeAll) {
   TempDir dir;
   const Result r = RunShell(std::string(FMPC_PLANT_BINARY) + " experiment all --quick --out " +
-                       dir.path() + ServerFlag());
+                            dir.path() + ServerFlag());
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  const char* names[] = {"fig5",  "fig6",  "table3", "fig7",  "fig8",  "fig9",
+  const char* names[] = {"fig5",  "fig6",  "table3", "fig7",  "fig8", "fig9",
                          "fig10", "fig11", "fig12",  "fig13", "fig14"};
   for (const char* name : names) {
     const std::string base = dir.path() + "/" + name;
@@ -99,14 +98,12 @@ TEST(Experiments, SmokeAll) {
     } else if (std::string(name) == "fig6") {
       EXPECT_GE(CheckFinite(json, "R|S_outputs|S_joint", file), 12);
     } else if (std::string(name) == "table3") {
-      EXPECT_EQ(CheckFinite(json, "R_memory_MB|S_memory_MB|R_cpu_per_move_s|S_cpu_per_move_s",
-                            file),
-                16);
+      EXPECT_EQ(
+          CheckFinite(json, "R_memory_MB|S_memory_MB|R_cpu_per_move_s|S_cpu_per_move_s", file), 16);
     } else if (std::string(name) == "fig10") {
       EXPECT_EQ(CheckFinite(json, "fractal|raw", file), 2);
     } else {
-      EXPECT_GE(CheckFinite(json, "iae|ise|max_deviation|settling_time|travel", file), 10)
-          << json;
+      EXPECT_GE(CheckFinite(json, "iae|ise|max_deviation|settling_time|travel", file), 10) << json;
     }
     // One summary line per experiment on stdout.
     EXPECT_NE(r.output.find(std::string(name) + " |"), std::string::npos) << name;
@@ -116,11 +113,11 @@ TEST(Experiments, SmokeAll) {
 TEST(Experiments, UnknownNameAndMissingServerFail) {
   TempDir dir;
   const Result unknown = RunShell(std::string(FMPC_PLANT_BINARY) + " experiment fig99 --out " +
-                             dir.path() + ServerFlag());
+                                  dir.path() + ServerFlag());
   EXPECT_NE(unknown.exit_code, 0);
   EXPECT_NE(unknown.output.find("fig99"), std::string::npos) << unknown.output;
   const Result missing = RunShell(std::string(FMPC_PLANT_BINARY) + " experiment fig7 --out " +
-                             dir.path() + " --server-binary /nonexistent/fmpc-server");
+                                  dir.path() + " --server-binary /nonexistent/fmpc-server");
   EXPECT_NE(missing.exit_code, 0);
   EXPECT_NE(missing.output.find("--server-binary"), std::string::npos) << missing.output;
 }

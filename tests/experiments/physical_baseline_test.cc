@@ -1,16 +1,15 @@
 // Fig. 13's physical-model baseline on the 78-state column (plants/physical_model_predictor.h),
-// with the settings of plants/experiments (rtol 1e-6, sensitivities under the error test by
+// with the settings of experiments (rtol 1e-6, sensitivities under the error test by
 // forward differences): the Jacobian by the inputs route matches central differences of a much
 // tighter state-only integration; the SISO subset model (x_D <- L, V held) is the full model's
 // restriction; the held-tail Jacobian gives exactly the column sums fmpc::MoveProblem uses, with
 // fewer CVODES steps. CPU times are printed (informational: the machine is shared).
+#include <gtest/gtest.h>
 #include <time.h>
 
 #include <cmath>
 #include <cstdio>
 #include <memory>
-
-#include <gtest/gtest.h>
 
 #include "plants/column.h"
 #include "plants/physical_model_predictor.h"
@@ -56,8 +55,8 @@ std::unique_ptr<PhysicalModelPredictor> Make(std::unique_ptr<PlantModel> model,
 
 std::unique_ptr<PlantModel> SisoColumn() {
   const ColumnModel column;
-  absl::StatusOr<std::unique_ptr<ChannelSubsetModel>> m = ChannelSubsetModel::Create(
-      std::make_unique<ColumnModel>(), {0}, {0}, column.nominal_input());
+  absl::StatusOr<std::unique_ptr<ChannelSubsetModel>> m =
+      ChannelSubsetModel::Create(std::make_unique<ColumnModel>(), {0}, {0}, column.nominal_input());
   EXPECT_TRUE(m.ok()) << m.status();
   return m.ok() ? std::move(*m) : nullptr;
 }
@@ -178,10 +177,10 @@ TEST(PhysicalBaseline, HeldTailJacobianGivesTheColumnSumsOfTheFullOne) {
   const double cpu_held = CpuSeconds() - t0;
   const int64_t steps_full = full->counters().jacobian_steps;
   const int64_t steps_held = held->counters().jacobian_steps;
-  std::printf("SISO column, N0 = 10: Jacobian prediction %.3f s CPU (%lld steps) full, %.3f s "
-              "(%lld steps) held after Nc = 3\n",
-              cpu_full, static_cast<long long>(steps_full), cpu_held,
-              static_cast<long long>(steps_held));
+  std::printf(
+      "SISO column, N0 = 10: Jacobian prediction %.3f s CPU (%lld steps) full, %.3f s "
+      "(%lld steps) held after Nc = 3\n",
+      cpu_full, static_cast<long long>(steps_full), cpu_held, static_cast<long long>(steps_held));
   EXPECT_LT((ph - pf).cwiseAbs().maxCoeff(), 1e-8);
   const double scale = jf.cwiseAbs().maxCoeff();
   ASSERT_GT(scale, 0.0);
