@@ -5,7 +5,9 @@ fmpc_library(fmpc_client
   DEPS fmpc_base fmpc_proto absl::status absl::statusor absl::strings absl::time
   SYSTEM_DEPS gRPC::grpc++ tomlplusplus::tomlplusplus)
 
-add_executable(fmpc fmpc_main.cc)
+# The CLI: its command groups in cli/ (one file per group), main in fmpc_main.cc.
+add_executable(fmpc fmpc_main.cc cli/cli.cc cli/printers.cc cli/model_commands.cc
+                    cli/historian_commands.cc cli/control_commands.cc)
 target_link_libraries(fmpc PRIVATE fmpc_version)
 target_link_libraries(fmpc PRIVATE fmpc_client CLI11::CLI11)
 fmpc_warnings(fmpc)
