@@ -45,8 +45,7 @@ void ClientOptions::ApplyEnvironment() {
 
 absl::Status FromGrpcStatus(const grpc::Status& status) {
   if (status.ok()) return absl::OkStatus();
-  return absl::Status(static_cast<absl::StatusCode>(status.error_code()),
-                      status.error_message());
+  return absl::Status(static_cast<absl::StatusCode>(status.error_code()), status.error_message());
 }
 
 absl::StatusOr<std::unique_ptr<Connection>> Connection::Connect(ClientOptions options) {
@@ -68,9 +67,9 @@ absl::StatusOr<std::unique_ptr<Connection>> Connection::Connect(ClientOptions op
     credentials = grpc::SslCredentials(ssl);
   } else {
     if (!options.token.empty() && !options.allow_insecure && !LooksLoopback(options.server)) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "--server: refusing to send a token in plaintext to '", options.server,
-          "'; use --ca-cert/--tls or --insecure"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("--server: refusing to send a token in plaintext to '", options.server,
+                       "'; use --ca-cert/--tls or --insecure"));
     }
     credentials = grpc::InsecureChannelCredentials();
   }

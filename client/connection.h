@@ -13,11 +13,11 @@
 #ifndef FMPC_CLIENT_CONNECTION_H_
 #define FMPC_CLIENT_CONNECTION_H_
 
+#include <grpcpp/grpcpp.h>
+
 #include <chrono>
 #include <memory>
 #include <string>
-
-#include <grpcpp/grpcpp.h>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -29,10 +29,10 @@
 namespace fmpc {
 
 struct ClientOptions {
-  std::string server;        // host:port; empty = $FMPC_SERVER or 127.0.0.1:50051
-  std::string token;         // empty = $FMPC_TOKEN (may stay empty: auth-off servers)
-  std::string ca_cert_path;  // empty = $FMPC_CA_CERT; non-empty turns TLS on
-  bool tls = false;          // TLS with the system roots when no CA file is given
+  std::string server;           // host:port; empty = $FMPC_SERVER or 127.0.0.1:50051
+  std::string token;            // empty = $FMPC_TOKEN (may stay empty: auth-off servers)
+  std::string ca_cert_path;     // empty = $FMPC_CA_CERT; non-empty turns TLS on
+  bool tls = false;             // TLS with the system roots when no CA file is given
   std::string tls_server_name;  // override of the name checked in the certificate (tests)
   bool allow_insecure = false;  // allow sending a token in plaintext beyond loopback
   // Deadline applied by NewContext() unless the caller passes one.

@@ -83,8 +83,8 @@ absl::Status IngestSamples(const Connection& connection,
                            e.field(), ": ", e.message());
     }
     return absl::InternalError(absl::StrCat("Historian.Ingest: the server rejected ",
-                                            response.rejected(), " of ", samples.size(),
-                                            " samples", first));
+                                            response.rejected(), " of ", samples.size(), " samples",
+                                            first));
   }
   return absl::OkStatus();
 }

@@ -1,12 +1,12 @@
 #include "client/model_spec_file.h"
 
+#include <google/protobuf/util/json_util.h>
+#include <toml++/toml.h>
+
 #include <fstream>
 #include <sstream>
 #include <string_view>
 #include <vector>
-
-#include <google/protobuf/util/json_util.h>
-#include <toml++/toml.h>
 
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
@@ -26,8 +26,8 @@ absl::StatusOr<fmpc::v1::ModelSpec> ParseModelSpec(absl::string_view text, bool 
       out << toml::json_formatter{table};
       json = out.str();
     } catch (const toml::parse_error& e) {
-      return absl::InvalidArgumentError(absl::StrCat(source, ":", e.source().begin.line, ": ",
-                                                     std::string(e.description())));
+      return absl::InvalidArgumentError(
+          absl::StrCat(source, ":", e.source().begin.line, ": ", std::string(e.description())));
     }
   }
   fmpc::v1::ModelSpec spec;

@@ -6,14 +6,14 @@
 #ifndef FMPC_CLIENT_RAW_CALL_H_
 #define FMPC_CLIENT_RAW_CALL_H_
 
-#include <memory>
-#include <string>
-#include <vector>
-
 #include <grpcpp/impl/client_unary_call.h>
 #include <grpcpp/impl/rpc_method.h>
 #include <grpcpp/support/byte_buffer.h>
 #include <grpcpp/support/sync_stream.h>
+
+#include <memory>
+#include <string>
+#include <vector>
 
 #include "client/connection.h"
 
@@ -34,8 +34,7 @@ inline grpc::Status RawUnaryCall(const Connection& c, const std::string& method,
 // Each entry of `messages` as one message of the client stream `method`, then half-close; the
 // answer's bytes go to `answer` (on OK).
 inline grpc::Status RawClientStream(const Connection& c, const std::string& method,
-                                    const std::vector<std::string>& messages,
-                                    std::string* answer) {
+                                    const std::vector<std::string>& messages, std::string* answer) {
   auto context = c.NewContext();
   grpc::ByteBuffer response;
   std::unique_ptr<grpc::ClientWriter<grpc::ByteBuffer>> writer(

@@ -40,18 +40,22 @@ absl::StatusOr<std::int64_t> ParseTimeArgUs(absl::string_view text, absl::string
                                             std::int64_t now_us) {
   const absl::string_view t = absl::StripAsciiWhitespace(text);
   if (t == "now") return now_us;
-  if (t.size() < 3 || t.front() != '-' || absl::ascii_isdigit(static_cast<unsigned char>(t.back()))) {
+  if (t.size() < 3 || t.front() != '-' ||
+      absl::ascii_isdigit(static_cast<unsigned char>(t.back()))) {
     return ParseTimestampUs(t, field);
   }
   double amount = 0.0;
   const char unit = t.back();
-  const double seconds_per = unit == 's' ? 1.0 : unit == 'm' ? 60.0 : unit == 'h' ? 3600.0
-                           : unit == 'd' ? 86400.0 : 0.0;
+  const double seconds_per = unit == 's'   ? 1.0
+                             : unit == 'm' ? 60.0
+                             : unit == 'h' ? 3600.0
+                             : unit == 'd' ? 86400.0
+                                           : 0.0;
   if (seconds_per == 0.0 || !absl::SimpleAtod(t.substr(1, t.size() - 2), &amount) ||
       !(amount > 0.0) || amount * seconds_per > 1e9) {
     return absl::InvalidArgumentError(absl::StrCat(
-        field, ": expected a time (µs, RFC 3339, now) or an age like -90s, -15m, -1h, -2d, got '", t,
-        "'"));
+        field, ": expected a time (µs, RFC 3339, now) or an age like -90s, -15m, -1h, -2d, got '",
+        t, "'"));
   }
   return now_us - static_cast<std::int64_t>(std::llround(amount * seconds_per * 1e6));
 }

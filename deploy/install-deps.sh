@@ -16,7 +16,7 @@ PACKAGES=(
   gnuplot-nox openssl curl
   python3 python3-grpcio python3-protobuf
   python3-pip python3-setuptools python3-wheel python3-venv
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev clang-format clang-tidy
   chromium
 )
 if [ -n "${FMPC_EXTRA_PACKAGES:-}" ]; then

@@ -1,6 +1,7 @@
-// Ingest request validation: bytes → fmpc.v1.IngestBatch → FromProto (server/historian_conversion.h)
-// → PrepareBatches, the validation every SampleStore runs before writing (storage/sample_store.h).
-// Must never crash; every sample is either kept (and then valid) or counted as rejected.
+// Ingest request validation: bytes → fmpc.v1.IngestBatch → FromProto
+// (server/historian_conversion.h) → PrepareBatches, the validation every SampleStore runs before
+// writing (storage/sample_store.h). Must never crash; every sample is either kept (and then valid)
+// or counted as rejected.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>

@@ -4,14 +4,13 @@
 // the right checksum so that mutations reach the decoder behind it). Request seeds start with
 // the byte that picks the model spec (fuzz_model_specs.h). Small on purpose: a few hundred bytes
 // to a few kilobytes each.
+#include <Eigen/Core>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "core/fractal/fractal_reducer.h"
 #include "core/fractal/fractal_rule_set.h"
@@ -98,7 +97,8 @@ void FractalSeeds(const fs::path& dir) {
     }
     auto set = fmpc::ReduceRules(*rules, options);
     if (set.ok()) {
-      Write(dir, variant == 0 ? "joint" : "outputs_banded", StripCrc(fmpc::EncodeFractalRuleSet(*set)));
+      Write(dir, variant == 0 ? "joint" : "outputs_banded",
+            StripCrc(fmpc::EncodeFractalRuleSet(*set)));
     }
   }
 }

@@ -2,11 +2,10 @@
 // control service does before queueing a solve (server/control_conversion.h). Input: byte 0
 // picks the spec (fuzz_model_specs.h), the rest is the serialized request. Must never crash; what
 // converts must have the model's sizes.
+#include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
-
-#include <Eigen/Core>
 
 #include "fmpc/v1/control.pb.h"
 #include "fuzz/fuzz_model_specs.h"

@@ -2,11 +2,10 @@
 // (server/control_conversion.h) against a stored model spec. Input: byte 0 picks the spec
 // (fuzz_model_specs.h), the rest is the serialized request. Must never crash; a request that
 // converts must give a plan and history of the model's sizes with finite values.
+#include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
-
-#include <Eigen/Core>
 
 #include "fmpc/v1/control.pb.h"
 #include "fuzz/fuzz_model_specs.h"

@@ -51,13 +51,13 @@ std::string NmpcController::tuning_description() const {
   const int ny = predictor_->ny(), nu = predictor_->nu();
   const Eigen::VectorXd q = o.output_weight.size() ? o.output_weight : Eigen::VectorXd::Ones(ny);
   const Eigen::VectorXd r = o.move_weight.size() ? o.move_weight : Eigen::VectorXd::Zero(nu);
-  std::string s = absl::StrCat(
-      "N0=", o.horizon, ", Nc=", o.control_horizon, ", Q=", VectorText(q), ", R=", VectorText(r));
+  std::string s = absl::StrCat("N0=", o.horizon, ", Nc=", o.control_horizon, ", Q=", VectorText(q),
+                               ", R=", VectorText(r));
   if (o.du_max.size()) absl::StrAppend(&s, ", du_max=", VectorText(o.du_max));
-  absl::StrAppend(&s, ", disturbance=", o.disturbance == DisturbanceModel::kBias ? "bias" : "none",
-                  ", hessian=",
-                  o.hessian == HessianApproximation::kGaussNewton ? "gauss-newton"
-                                                                   : "limited-memory");
+  absl::StrAppend(
+      &s, ", disturbance=", o.disturbance == DisturbanceModel::kBias ? "bias" : "none",
+      ", hessian=",
+      o.hessian == HessianApproximation::kGaussNewton ? "gauss-newton" : "limited-memory");
   if (options_.screen_ramps || options_.nmpc.screen_ramps) absl::StrAppend(&s, ", ramp screening");
   if (!options_.predictor_description.empty()) {
     absl::StrAppend(&s, "; predictor: ", options_.predictor_description);
@@ -66,7 +66,8 @@ std::string NmpcController::tuning_description() const {
 }
 
 absl::Status NmpcController::Reset(const ControllerContext& context) {
-  if (context.model == nullptr) return absl::InvalidArgumentError("context.model: must not be null");
+  if (context.model == nullptr)
+    return absl::InvalidArgumentError("context.model: must not be null");
   const int ny = predictor_->ny(), nu = predictor_->nu();
   if (ny == static_cast<int>(context.controlled_outputs.size()) &&
       nu == static_cast<int>(context.manipulated_inputs.size())) {
@@ -125,7 +126,8 @@ absl::StatusOr<Eigen::VectorXd> NmpcController::Move(const ControllerInput& inpu
   FMPC_ASSIGN_OR_RETURN(NmpcResult result, nmpc_->OptimizeMove(request));
   if (result.screened) ++stats_.screened_wins;
   Eigen::VectorXd u = input.last_u;
-  for (size_t i = 0; i < inputs_.size(); ++i) u[inputs_[i]] = result.move[static_cast<Eigen::Index>(i)];
+  for (size_t i = 0; i < inputs_.size(); ++i)
+    u[inputs_[i]] = result.move[static_cast<Eigen::Index>(i)];
   ++stats_.moves;
   ++stats_.rung_count[static_cast<int>(result.rung) - 1];
   stats_.ipopt_iterations += result.full_solve.iterations + result.relaxed_solve.iterations;

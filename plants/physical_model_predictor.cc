@@ -11,8 +11,8 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/base/status_macros.h"
-#include "plants/steady_state.h"
 #include "plants/internal/cvode_callbacks.h"
+#include "plants/steady_state.h"
 #include "plants/sundials_handles.h"
 
 namespace fmpc {
@@ -153,8 +153,8 @@ absl::Status SegmentIntegrator::Flag(int flag, const char* what) const {
   if (flag >= 0) return absl::OkStatus();
   std::string reason = data_->model_error.ok() ? "" : std::string(data_->model_error.message());
   return absl::InternalError(absl::StrCat(std::string(model_->name()), ": ", what, ": ",
-                                          std::string(CVodeGetReturnFlagName(flag)), " ", data_->solver_message,
-                                          " ", reason));
+                                          std::string(CVodeGetReturnFlagName(flag)), " ",
+                                          data_->solver_message, " ", reason));
 }
 
 int SegmentIntegrator::InitSensitivities(void* mem, int count) {
@@ -219,8 +219,7 @@ absl::Status SegmentIntegrator::Step(const Eigen::VectorXd& x, const Eigen::Vect
         v[i] = s < k ? (*carried)(i, s) : input_start != nullptr ? (*input_start)(i, s - k) : 0.0;
       }
     }
-    FMPC_RETURN_IF_ERROR(
-        Flag(CVodeSensReInit(mem, CV_STAGGERED, ys_->get()), "CVodeSensReInit"));
+    FMPC_RETURN_IF_ERROR(Flag(CVodeSensReInit(mem, CV_STAGGERED, ys_->get()), "CVodeSensReInit"));
   } else if (ns_ != 0) {
     FMPC_RETURN_IF_ERROR(Flag(CVodeSensToggleOff(mem), "CVodeSensToggleOff"));
   }
@@ -310,8 +309,8 @@ absl::Status PhysicalModelPredictorOptions::Validate(const PlantModel& model) co
         absl::StrCat("max_horizon: must be in [1, 10000], got ", max_horizon));
   }
   if (held_after < 0 || held_after > max_horizon) {
-    return absl::InvalidArgumentError(absl::StrCat("held_after: must be in [0, max_horizon = ",
-                                                   max_horizon, "], got ", held_after));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "held_after: must be in [0, max_horizon = ", max_horizon, "], got ", held_after));
   }
   if (identify.has_value()) {
     const OnlineIdentificationOptions& id = *identify;
@@ -372,13 +371,10 @@ absl::Status PhysicalModelPredictor::Simulate(const Eigen::VectorXd& x, const Ei
   return SimulateCounted(x, d, plan, outputs, jacobian, final_state, nullptr);
 }
 
-absl::Status PhysicalModelPredictor::SimulateCounted(const Eigen::VectorXd& x,
-                                                     const Eigen::VectorXd& d,
-                                                     const Eigen::MatrixXd& plan,
-                                                     Eigen::MatrixXd* outputs,
-                                                     Eigen::MatrixXd* jacobian,
-                                                     Eigen::VectorXd* final_state,
-                                                     long* cvode_steps) const {
+absl::Status PhysicalModelPredictor::SimulateCounted(
+    const Eigen::VectorXd& x, const Eigen::VectorXd& d, const Eigen::MatrixXd& plan,
+    Eigen::MatrixXd* outputs, Eigen::MatrixXd* jacobian, Eigen::VectorXd* final_state,
+    long* cvode_steps) const {
   const int nu = model_->nu(), ny = model_->ny();
   const int steps = static_cast<int>(plan.cols());
   const bool sens = jacobian != nullptr;
@@ -635,8 +631,8 @@ absl::StatusOr<std::unique_ptr<ChannelSubsetModel>> ChannelSubsetModel::Create(
     Eigen::VectorXd held) {
   if (base == nullptr) return absl::InvalidArgumentError("base: must not be null");
   if (base->nu() > kMaxBaseChannels || base->ny() > kMaxBaseChannels) {
-    return absl::InvalidArgumentError(absl::StrCat("base: at most ", kMaxBaseChannels,
-                                                   " inputs and outputs"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("base: at most ", kMaxBaseChannels, " inputs and outputs"));
   }
   auto check = [](const std::vector<int>& idx, int n, const char* name) -> absl::Status {
     if (idx.empty()) return absl::InvalidArgumentError(absl::StrCat(name, ": must not be empty"));
@@ -656,8 +652,8 @@ absl::StatusOr<std::unique_ptr<ChannelSubsetModel>> ChannelSubsetModel::Create(
   FMPC_RETURN_IF_ERROR(check(inputs, base->nu(), "inputs"));
   FMPC_RETURN_IF_ERROR(check(outputs, base->ny(), "outputs"));
   if (held.size() != base->nu() || !held.allFinite()) {
-    return absl::InvalidArgumentError(absl::StrCat("held: must have ", base->nu(),
-                                                   " finite entries, got ", held.size()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("held: must have ", base->nu(), " finite entries, got ", held.size()));
   }
   std::unique_ptr<ChannelSubsetModel> m(new ChannelSubsetModel());
   for (int i : inputs) m->input_tags_.push_back(base->inputs()[static_cast<size_t>(i)]);

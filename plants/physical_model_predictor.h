@@ -42,11 +42,11 @@
 // State. The predictor keeps x̂ (an open-loop internal model, as in internal model control):
 // Observe(history) advances x̂ by one sample with the input last applied (the last column of
 // history.u). The first Observe starts x̂ at the model's steady state for that input and
-// options.initial_disturbance (default: the model's disturbance). Predict starts from the state that belongs to the history it is given:
-// the latest observed one, or the one before it (which is what fmpc::Nmpc's eq. 7 bias needs
-// for ŷ_{k|k−1}); any other history starts from the latest state. Offsets between the model
-// and the plant are left to DisturbanceModel::kBias, or to the optional on-line identification
-// (eq. 5) below.
+// options.initial_disturbance (default: the model's disturbance). Predict starts from the state
+// that belongs to the history it is given: the latest observed one, or the one before it (which is
+// what fmpc::Nmpc's eq. 7 bias needs for ŷ_{k|k−1}); any other history starts from the latest
+// state. Offsets between the model and the plant are left to DisturbanceModel::kBias, or to the
+// optional on-line identification (eq. 5) below.
 //
 // On-line identification (eq. 5, optional). With `identify` set, Observe re-estimates one
 // disturbance entry d[identify->index] as the value that makes the model, run open loop from

@@ -10,8 +10,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
-#include "plants/steady_state.h"
 #include "plants/internal/cvode_callbacks.h"
+#include "plants/steady_state.h"
 #include "plants/sundials_handles.h"
 
 namespace fmpc {

@@ -1,4 +1,5 @@
-// The plants by name: "cstr" (cstr.h), "jacketed_cstr" (jacketed_cstr.h), "column" (column.h), "heater" (heater.h).
+// The plants by name: "cstr" (cstr.h), "jacketed_cstr" (jacketed_cstr.h), "column" (column.h),
+// "heater" (heater.h).
 #ifndef FMPC_PLANTS_PLANT_REGISTRY_H_
 #define FMPC_PLANTS_PLANT_REGISTRY_H_
 

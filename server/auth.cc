@@ -77,8 +77,7 @@ bool ConstantTimeEquals(absl::string_view a, absl::string_view b) {
 Authenticator::Authenticator(std::vector<TokenEntry> tokens) : tokens_(std::move(tokens)) {}
 
 absl::StatusOr<Principal> Authenticator::Check(absl::string_view authorization_header,
-                                               Access access,
-                                               absl::string_view rpc_name) const {
+                                               Access access, absl::string_view rpc_name) const {
   if (!enabled()) return Principal{"anonymous", Role::kAdmin};
   if (authorization_header.empty()) {
     return absl::UnauthenticatedError(
@@ -87,8 +86,7 @@ absl::StatusOr<Principal> Authenticator::Check(absl::string_view authorization_h
   constexpr absl::string_view kScheme = "bearer ";
   if (authorization_header.size() <= kScheme.size() ||
       !absl::StartsWithIgnoreCase(authorization_header, kScheme)) {
-    return absl::UnauthenticatedError(
-        "authorization: must be 'Bearer <token>'");
+    return absl::UnauthenticatedError("authorization: must be 'Bearer <token>'");
   }
   const absl::string_view presented =
       absl::StripAsciiWhitespace(authorization_header.substr(kScheme.size()));
@@ -101,9 +99,9 @@ absl::StatusOr<Principal> Authenticator::Check(absl::string_view authorization_h
     return absl::UnauthenticatedError("authorization: unknown bearer token");
   }
   if (!RoleGrants(match->role, access)) {
-    return absl::PermissionDeniedError(absl::StrCat(
-        "authorization: ", rpc_name, " needs role ", AccessName(access), " or admin; token '",
-        match->name, "' has role ", RoleName(match->role)));
+    return absl::PermissionDeniedError(
+        absl::StrCat("authorization: ", rpc_name, " needs role ", AccessName(access),
+                     " or admin; token '", match->name, "' has role ", RoleName(match->role)));
   }
   return Principal{match->name, match->role};
 }

@@ -15,11 +15,11 @@
 #define FMPC_SERVER_AUTH_H_
 
 #include <string>
-#include "absl/strings/string_view.h"
 #include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 
 namespace fmpc {
 

@@ -1,10 +1,9 @@
 #include "server/call_auth.h"
 
+#include <grpcpp/server_context.h>
 #include <spdlog/spdlog.h>
 
 #include <string>
-
-#include <grpcpp/server_context.h>
 
 namespace fmpc {
 
@@ -20,8 +19,8 @@ absl::StatusOr<Principal> AuthorizeCall(const ServiceContext& service,
   if (it != metadata.end()) header = absl::string_view(it->second.data(), it->second.size());
   absl::StatusOr<Principal> principal = service.authenticator->Check(header, access, rpc_name);
   if (!principal.ok()) {
-    spdlog::warn("event=auth_refused rpc={} peer={} code={}", std::string(rpc_name),
-                 context.peer(), absl::StatusCodeToString(principal.status().code()));
+    spdlog::warn("event=auth_refused rpc={} peer={} code={}", std::string(rpc_name), context.peer(),
+                 absl::StatusCodeToString(principal.status().code()));
   }
   return principal;
 }

@@ -1,6 +1,7 @@
 #include "server/config.h"
 
 #include <sys/stat.h>
+#include <toml++/toml.h>
 
 #include <cstdio>
 #include <fstream>
@@ -8,8 +9,6 @@
 #include <sstream>
 #include <string_view>
 #include <utility>
-
-#include <toml++/toml.h>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
@@ -24,9 +23,9 @@ absl::Status RejectUnknownKeys(const toml::table& table, const std::set<std::str
                                absl::string_view prefix) {
   for (const auto& [key, node] : table) {
     if (known.count(std::string(key.str())) == 0) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          prefix, std::string(key.str()), ": unknown key (expected one of ", absl::StrJoin(known, ", "),
-          ")"));
+      return absl::InvalidArgumentError(absl::StrCat(prefix, std::string(key.str()),
+                                                     ": unknown key (expected one of ",
+                                                     absl::StrJoin(known, ", "), ")"));
     }
   }
   return absl::OkStatus();
@@ -85,8 +84,8 @@ absl::StatusOr<std::string> ReadSecretFile(const std::string& path, absl::string
     std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(st.st_mode & 07777));
     return absl::PermissionDeniedError(absl::StrCat(
         field, ": '", path, "' has mode ", mode,
-        "; a token file must be readable by its owner only (mode 0600 or 0400: chmod 600 '",
-        path, "')"));
+        "; a token file must be readable by its owner only (mode 0600 or 0400: chmod 600 '", path,
+        "')"));
   }
   std::ifstream in(path);
   if (!in) {
@@ -111,8 +110,8 @@ absl::Status ParseTokens(const toml::table& root, ServerConfig* config) {
     if (entry == nullptr) {
       return absl::InvalidArgumentError(absl::StrCat("tokens[", i, "]: must be a table"));
     }
-    FMPC_RETURN_IF_ERROR(RejectUnknownKeys(*entry, {"name", "token", "token_file", "role"},
-                                           prefix));
+    FMPC_RETURN_IF_ERROR(
+        RejectUnknownKeys(*entry, {"name", "token", "token_file", "role"}, prefix));
     TokenEntry token;
     std::string role = "";
     std::string token_file;
@@ -139,12 +138,11 @@ absl::Status ParseTokens(const toml::table& root, ServerConfig* config) {
 }
 
 absl::Status ParseTable(const toml::table& root, ServerConfig* config) {
-  FMPC_RETURN_IF_ERROR(RejectUnknownKeys(
-      root,
-      {"listen", "http_listen", "db", "insecure", "max_receive_message_bytes", "max_horizon",
-       "log_level", "tls",
-       "queues", "storage", "audit", "tokens"},
-      ""));
+  FMPC_RETURN_IF_ERROR(
+      RejectUnknownKeys(root,
+                        {"listen", "http_listen", "db", "insecure", "max_receive_message_bytes",
+                         "max_horizon", "log_level", "tls", "queues", "storage", "audit", "tokens"},
+                        ""));
   FMPC_RETURN_IF_ERROR(ReadString(root, "listen", "", &config->listen));
   FMPC_RETURN_IF_ERROR(ReadString(root, "http_listen", "", &config->http_listen));
   FMPC_RETURN_IF_ERROR(ReadString(root, "db", "", &config->db_path));
@@ -164,8 +162,7 @@ absl::Status ParseTable(const toml::table& root, ServerConfig* config) {
   FMPC_ASSIGN_OR_RETURN(const toml::table* queues, SubTable(root, "queues"));
   if (queues != nullptr) {
     FMPC_RETURN_IF_ERROR(
-        RejectUnknownKeys(*queues, {"ingest_samples", "solves", "rebuilds", "storage"},
-                          "queues."));
+        RejectUnknownKeys(*queues, {"ingest_samples", "solves", "rebuilds", "storage"}, "queues."));
     FMPC_RETURN_IF_ERROR(
         ReadInt(*queues, "ingest_samples", "queues.", &config->queues.ingest_samples));
     FMPC_RETURN_IF_ERROR(ReadInt(*queues, "solves", "queues.", &config->queues.solves));
@@ -180,10 +177,9 @@ absl::Status ParseTable(const toml::table& root, ServerConfig* config) {
         "storage."));
     StorageConfig& out = config->storage;
     FMPC_RETURN_IF_ERROR(ReadString(*storage, "synchronous", "storage.", &out.synchronous));
-    FMPC_RETURN_IF_ERROR(ReadInt(*storage, "wal_autocheckpoint_pages", "storage.",
-                                 &out.wal_autocheckpoint_pages));
     FMPC_RETURN_IF_ERROR(
-        ReadInt(*storage, "busy_timeout_ms", "storage.", &out.busy_timeout_ms));
+        ReadInt(*storage, "wal_autocheckpoint_pages", "storage.", &out.wal_autocheckpoint_pages));
+    FMPC_RETURN_IF_ERROR(ReadInt(*storage, "busy_timeout_ms", "storage.", &out.busy_timeout_ms));
     FMPC_RETURN_IF_ERROR(
         ReadInt(*storage, "max_database_bytes", "storage.", &out.max_database_bytes));
   }
@@ -216,9 +212,8 @@ absl::StatusOr<ServerConfig> ParseServerConfig(absl::string_view toml_text,
                        std::string_view(source.data(), source.size()));
   } catch (const toml::parse_error& error) {
     const auto& begin = error.source().begin;
-    return absl::InvalidArgumentError(
-        absl::StrCat(source, ":", begin.line, ":", begin.column, ": ",
-                     std::string(error.description())));
+    return absl::InvalidArgumentError(absl::StrCat(source, ":", begin.line, ":", begin.column, ": ",
+                                                   std::string(error.description())));
   }
   FMPC_RETURN_IF_ERROR(ParseTable(root, &config));
   return config;
@@ -252,8 +247,7 @@ absl::Status ServerConfig::Validate() const {
   FMPC_RETURN_IF_ERROR(CheckRange("max_receive_message_bytes", max_receive_message_bytes, 4096,
                                   std::int64_t{1} << 30));
   FMPC_RETURN_IF_ERROR(CheckRange("max_horizon", max_horizon, 1, 10000));
-  FMPC_RETURN_IF_ERROR(
-      CheckRange("queues.ingest_samples", queues.ingest_samples, 1000, 1 << 30));
+  FMPC_RETURN_IF_ERROR(CheckRange("queues.ingest_samples", queues.ingest_samples, 1000, 1 << 30));
   FMPC_RETURN_IF_ERROR(CheckRange("queues.solves", queues.solves, 1, 1 << 20));
   FMPC_RETURN_IF_ERROR(CheckRange("queues.rebuilds", queues.rebuilds, 1, 1024));
   FMPC_RETURN_IF_ERROR(CheckRange("queues.storage", queues.storage, 1, 1 << 20));
@@ -263,23 +257,20 @@ absl::Status ServerConfig::Validate() const {
   }
   FMPC_RETURN_IF_ERROR(CheckRange("storage.wal_autocheckpoint_pages",
                                   storage.wal_autocheckpoint_pages, 0, 10'000'000));
-  FMPC_RETURN_IF_ERROR(
-      CheckRange("storage.busy_timeout_ms", storage.busy_timeout_ms, 0, 600'000));
+  FMPC_RETURN_IF_ERROR(CheckRange("storage.busy_timeout_ms", storage.busy_timeout_ms, 0, 600'000));
   if (storage.max_database_bytes != 0) {
-    FMPC_RETURN_IF_ERROR(CheckRange("storage.max_database_bytes", storage.max_database_bytes,
-                                    65536, std::int64_t{1} << 50));
+    FMPC_RETURN_IF_ERROR(CheckRange("storage.max_database_bytes", storage.max_database_bytes, 65536,
+                                    std::int64_t{1} << 50));
   }
-  FMPC_RETURN_IF_ERROR(
-      CheckRange("audit.moves_per_model", audit_moves_per_model, 1, 10'000'000));
+  FMPC_RETURN_IF_ERROR(CheckRange("audit.moves_per_model", audit_moves_per_model, 1, 10'000'000));
   static const std::set<std::string> kLevels = {"trace", "debug", "info", "warn", "error"};
   if (kLevels.count(log_level) == 0) {
     return absl::InvalidArgumentError(absl::StrCat(
         "log_level: must be one of trace, debug, info, warn, error, got '", log_level, "'"));
   }
   if (tls.enabled() != !tls.key_path.empty()) {
-    return absl::InvalidArgumentError(
-        tls.enabled() ? "tls.key: required when tls.cert is set"
-                      : "tls.cert: required when tls.key is set");
+    return absl::InvalidArgumentError(tls.enabled() ? "tls.key: required when tls.cert is set"
+                                                    : "tls.cert: required when tls.key is set");
   }
   if (!tls.client_ca_path.empty() && !tls.enabled()) {
     return absl::InvalidArgumentError("tls.client_ca: needs tls.cert and tls.key");
@@ -317,9 +308,10 @@ std::string ServerConfig::Describe() const {
   return absl::StrCat("listen=", listen, " http_listen=", http_listen.empty() ? "off" : http_listen,
                       " db=", db_path, " tls=", tls.enabled() ? "on" : "off",
                       " insecure=", insecure ? "true" : "false", " tokens=[",
-                      absl::StrJoin(token_names, ","), "] max_receive_message_bytes=",
-                      max_receive_message_bytes, " queue_ingest=", queues.ingest_samples,
-                      " queue_solves=", queues.solves, " queue_rebuilds=", queues.rebuilds, " queue_storage=", queues.storage,
+                      absl::StrJoin(token_names, ","),
+                      "] max_receive_message_bytes=", max_receive_message_bytes,
+                      " queue_ingest=", queues.ingest_samples, " queue_solves=", queues.solves,
+                      " queue_rebuilds=", queues.rebuilds, " queue_storage=", queues.storage,
                       " synchronous=", storage.synchronous,
                       " wal_autocheckpoint_pages=", storage.wal_autocheckpoint_pages,
                       " audit_moves_per_model=", audit_moves_per_model);

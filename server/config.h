@@ -15,11 +15,11 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
-#include "absl/strings/string_view.h"
 #include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "server/auth.h"
 
 namespace fmpc {
@@ -36,9 +36,9 @@ struct QueueConfig {
   // Samples waiting for the storage writer (all Ingest streams together); beyond it Ingest
   // answers RESOURCE_EXHAUSTED.
   int ingest_samples = 2000000;
-  int solves = 64;           // pending Predict/OptimizeMove jobs on the solver thread
-  int rebuilds = 4;          // pending RebuildRuleSet jobs (one runs at a time)
-  int storage = 256;         // pending storage reads / model calls (Query, ListTags, Models.*)
+  int solves = 64;    // pending Predict/OptimizeMove jobs on the solver thread
+  int rebuilds = 4;   // pending RebuildRuleSet jobs (one runs at a time)
+  int storage = 256;  // pending storage reads / model calls (Query, ListTags, Models.*)
 };
 
 struct StorageConfig {
@@ -57,18 +57,18 @@ struct ServerConfig {
   // The HTTP port (GET /metrics): host:port, "" = off. Plain HTTP without tokens, so beyond
   // loopback only with `insecure`.
   std::string http_listen;
-  std::string db_path;                     // SQLite file (created if missing)
+  std::string db_path;    // SQLite file (created if missing)
   bool insecure = false;  // allow a non-loopback listener without TLS and tokens
   TlsConfig tls;
   QueueConfig queues;
   StorageConfig storage;
   std::vector<TokenEntry> tokens;  // empty = authentication off (loopback/insecure only)
   std::int64_t max_receive_message_bytes = 16 * 1024 * 1024;  // bytes, per message
-  int max_horizon = 200;               // Predict/OptimizeMove: steps
+  int max_horizon = 200;                                      // Predict/OptimizeMove: steps
   // [audit] moves_per_model: recorded OptimizeMove answers kept per model, [1, 10,000,000]
   // (ListMoves; the oldest go first).
   std::int64_t audit_moves_per_model = 10'000;
-  std::string log_level = "info";      // trace, debug, info, warn, error
+  std::string log_level = "info";  // trace, debug, info, warn, error
 
   // Checks every field and the listen policy (server/listen_policy.h). Errors name the key.
   absl::Status Validate() const;

@@ -13,8 +13,8 @@
 namespace fmpc {
 namespace {
 
-using google::protobuf::RepeatedPtrField;
 using fmpc::v1::TagValues;
+using google::protobuf::RepeatedPtrField;
 
 absl::Status Invalid(const std::string& field, const std::string& what) {
   return absl::InvalidArgumentError(absl::StrCat(field, ": ", what));
@@ -32,7 +32,8 @@ absl::StatusOr<std::map<std::string, int>> IndexByTag(const RepeatedPtrField<Tag
                      absl::StrCat(Quoted(tag), " is not a tag of this model here"));
     }
     if (!out.emplace(tag, i).second) {
-      return Invalid(absl::StrCat(field, "[", i, "].tag"), absl::StrCat(Quoted(tag), " appears twice"));
+      return Invalid(absl::StrCat(field, "[", i, "].tag"),
+                     absl::StrCat(Quoted(tag), " appears twice"));
     }
   }
   return out;
@@ -78,8 +79,8 @@ absl::StatusOr<Eigen::MatrixXd> PlanFromProto(const fmpc::v1::ModelSpec& spec,
     const TagValues& tv = planned_inputs[it->second];
     const std::string field = absl::StrCat("planned_inputs[", it->second, "].values");
     if (tv.values().empty() || tv.values_size() > horizon) {
-      return Invalid(field, absl::StrCat("needs 1 to horizon = ", horizon, " values, got ",
-                                         tv.values_size()));
+      return Invalid(
+          field, absl::StrCat("needs 1 to horizon = ", horizon, " values, got ", tv.values_size()));
     }
     for (int j = 0; j < horizon; ++j) {
       const int src = std::min(j, tv.values_size() - 1);
@@ -120,8 +121,8 @@ absl::StatusOr<History> HistoryFromProto(const fmpc::v1::ModelSpec& spec,
     return absl::OkStatus();
   };
   for (int r = 0; r < spec.outputs_size(); ++r) {
-    FMPC_RETURN_IF_ERROR(fill(spec.outputs(r), n + 1, "output_order + 1",
-                              [&](int j, double v) { h.y(r, j) = v; }));
+    FMPC_RETURN_IF_ERROR(
+        fill(spec.outputs(r), n + 1, "output_order + 1", [&](int j, double v) { h.y(r, j) = v; }));
   }
   for (int c = 0; c < spec.inputs_size(); ++c) {
     FMPC_RETURN_IF_ERROR(
@@ -137,8 +138,8 @@ absl::StatusOr<History> HistoryFromProto(const fmpc::v1::ModelSpec& spec,
 absl::StatusOr<Eigen::MatrixXd> SetPointsFromProto(
     const fmpc::v1::ModelSpec& spec, const RepeatedPtrField<fmpc::v1::TagValue>& set_points) {
   const std::map<std::string, int> outputs = Positions(spec.outputs());
-  Eigen::MatrixXd ys = Eigen::MatrixXd::Constant(spec.outputs_size(), 1,
-                                                 std::numeric_limits<double>::quiet_NaN());
+  Eigen::MatrixXd ys =
+      Eigen::MatrixXd::Constant(spec.outputs_size(), 1, std::numeric_limits<double>::quiet_NaN());
   for (int i = 0; i < set_points.size(); ++i) {
     const std::string field = absl::StrCat("set_points[", i, "]");
     auto it = outputs.find(set_points[i].tag());
@@ -166,7 +167,8 @@ absl::StatusOr<Eigen::MatrixXd> SetPointsFromRequest(
     const RepeatedPtrField<TagValues>& trajectory, int horizon) {
   if (trajectory.empty()) return SetPointsFromProto(spec, set_points);
   if (!set_points.empty()) {
-    return Invalid("set_point_trajectory", "give either set_points or set_point_trajectory, not both");
+    return Invalid("set_point_trajectory",
+                   "give either set_points or set_point_trajectory, not both");
   }
   const std::map<std::string, int> outputs = Positions(spec.outputs());
   FMPC_ASSIGN_OR_RETURN(auto index, IndexByTag(trajectory, outputs, "set_point_trajectory"));
@@ -199,9 +201,9 @@ absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec
   fmpc::v1::NmpcOptions o = spec.nmpc();
   if (overrides.has_prediction_horizon()) {
     if (overrides.prediction_horizon() < 1 || overrides.prediction_horizon() > max_horizon) {
-      return Invalid("overrides.prediction_horizon",
-                     absl::StrCat("must be in [1, ", max_horizon, "], got ",
-                                  overrides.prediction_horizon()));
+      return Invalid(
+          "overrides.prediction_horizon",
+          absl::StrCat("must be in [1, ", max_horizon, "], got ", overrides.prediction_horizon()));
     }
     o.set_prediction_horizon(overrides.prediction_horizon());
     if (!overrides.has_control_horizon() && o.control_horizon() > o.prediction_horizon()) {

@@ -10,11 +10,11 @@
 #include "absl/strings/str_format.h"
 #include "absl/time/clock.h"
 #include "core/base/status_macros.h"
-#include "server/call_auth.h"
-#include "server/metrics.h"
-#include "server/control_conversion.h"
 #include "core/model/model_pipeline.h"
 #include "core/model/output_range.h"
+#include "server/call_auth.h"
+#include "server/control_conversion.h"
+#include "server/metrics.h"
 #include "server/models_conversion.h"
 #include "server/quoted.h"
 #include "server/rule_set_builder.h"
@@ -37,8 +37,7 @@ absl::Status CheckCommon(const std::string& model, int64_t version) {
 absl::StatusOr<std::shared_ptr<const LoadedModel>> Snapshot(const ServiceContext& ctx,
                                                             const std::string& model,
                                                             int64_t version) {
-  std::shared_ptr<const LoadedModel> snapshot =
-      version == 0 ? ctx.models->Get(model) : nullptr;
+  std::shared_ptr<const LoadedModel> snapshot = version == 0 ? ctx.models->Get(model) : nullptr;
   if (version == 0 && snapshot == nullptr) {
     return absl::NotFoundError(absl::StrCat("model: no model named ", Quoted(model)));
   }
@@ -62,9 +61,9 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> Snapshot(const ServiceContext
                      "refused is listed by ListRuleSets and can be activated by hand)"));
   }
   if (snapshot->predictor == nullptr) {
-    return absl::FailedPreconditionError(absl::StrCat("model ", Quoted(model), ": rule set version ",
-                                                      snapshot->rule_set_version,
-                                                      " cannot be used: ", snapshot->load_error));
+    return absl::FailedPreconditionError(
+        absl::StrCat("model ", Quoted(model), ": rule set version ", snapshot->rule_set_version,
+                     " cannot be used: ", snapshot->load_error));
   }
   return snapshot;
 }
@@ -99,8 +98,7 @@ absl::StatusOr<History> WindowFromHistorian(const ServiceContext& ctx, const Loa
   query.exclude_bad = true;
   absl::StatusOr<std::vector<TagSeries>> series = ctx.samples->Query(query);
   if (absl::IsNotFound(series.status())) {
-    return absl::FailedPreconditionError(
-        absl::StrCat("window: ", series.status().message()));
+    return absl::FailedPreconditionError(absl::StrCat("window: ", series.status().message()));
   }
   FMPC_RETURN_IF_ERROR(series.status());
   std::vector<TagSamples> samples(series->size());
@@ -140,10 +138,10 @@ std::string HoldIfOutOfRange(const LoadedModel& model, const History& history, N
   if (predicted) {
     const RangeViolation holding = CheckOutputRange(prediction, model.definition.spec);
     if (holding.steps > 0 && violation.excursion < holding.excursion) {
-      return absl::StrCat(
-          "range guard: holding the last input predicts ", holding.Describe(model.definition.spec),
-          " too; the plan strays less (", absl::StrFormat("%.3g", violation.excursion), " against ",
-          absl::StrFormat("%.3g", holding.excursion), " span-steps) and stands");
+      return absl::StrCat("range guard: holding the last input predicts ",
+                          holding.Describe(model.definition.spec), " too; the plan strays less (",
+                          absl::StrFormat("%.3g", violation.excursion), " against ",
+                          absl::StrFormat("%.3g", holding.excursion), " span-steps) and stands");
     }
   }
   *held = true;
@@ -175,8 +173,7 @@ absl::Status RunPredict(const ServiceContext& ctx, const fmpc::v1::PredictReques
   }
   Eigen::MatrixXd prediction;
   PredictionQuality quality;
-  FMPC_RETURN_IF_ERROR(
-      snapshot->predictor->Predict(history, plan, &prediction, nullptr, &quality));
+  FMPC_RETURN_IF_ERROR(snapshot->predictor->Predict(history, plan, &prediction, nullptr, &quality));
   OutputsToProto(spec, prediction, response->mutable_predicted_outputs());
   for (int j = 0; j < quality.coverage.size(); ++j) response->add_coverage(quality.coverage[j]);
   const int out_of_range = CheckOutputRange(prediction, snapshot->definition.spec).steps;
@@ -281,9 +278,9 @@ grpc::ServerUnaryReactor* ControlService::Predict(grpc::CallbackServerContext* c
   return reactor;
 }
 
-grpc::ServerUnaryReactor* ControlService::OptimizeMove(
-    grpc::CallbackServerContext* call, const fmpc::v1::OptimizeMoveRequest* request,
-    fmpc::v1::OptimizeMoveResponse* response) {
+grpc::ServerUnaryReactor* ControlService::OptimizeMove(grpc::CallbackServerContext* call,
+                                                       const fmpc::v1::OptimizeMoveRequest* request,
+                                                       fmpc::v1::OptimizeMoveResponse* response) {
   grpc::ServerUnaryReactor* reactor = call->DefaultReactor();
   absl::StatusOr<Principal> principal =
       AuthorizeCall(*context_, *call, Access::kOperator, "Control.OptimizeMove");
@@ -321,9 +318,8 @@ grpc::ServerUnaryReactor* ControlService::OptimizeMove(
              nmpc_request = std::move(nmpc_request)](absl::Status queued) mutable {
               absl::Status result = [&]() -> absl::Status {
                 FMPC_RETURN_IF_ERROR(queued);
-                FMPC_ASSIGN_OR_RETURN(
-                    Nmpc * nmpc,
-                    ctx->control->ControllerFor(request->model(), snapshot, options, key));
+                FMPC_ASSIGN_OR_RETURN(Nmpc * nmpc, ctx->control->ControllerFor(
+                                                       request->model(), snapshot, options, key));
                 FMPC_ASSIGN_OR_RETURN(NmpcResult r, nmpc->OptimizeMove(nmpc_request));
                 bool held = false;
                 const std::string guard =

@@ -10,9 +10,8 @@ namespace fmpc {
 
 absl::Status CheckBatch(const fmpc::v1::IngestBatch& batch, int32_t batch_index) {
   if (!fmpc::v1::DuplicatePolicy_IsValid(batch.duplicate_policy())) {
-    return absl::InvalidArgumentError(absl::StrCat("batches[", batch_index,
-                                                   "].duplicate_policy: unknown value ",
-                                                   batch.duplicate_policy()));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "batches[", batch_index, "].duplicate_policy: unknown value ", batch.duplicate_policy()));
   }
   return absl::OkStatus();
 }
@@ -71,9 +70,9 @@ absl::StatusOr<SampleQuery> FromProto(const fmpc::v1::QueryRequest& request) {
     query.tags.push_back(request.tags(i));
   }
   if (request.to_us() != 0 && request.to_us() <= request.from_us()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "to_us: must be > from_us (or 0 = no bound), got ", request.to_us(), " <= ",
-        request.from_us()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("to_us: must be > from_us (or 0 = no bound), got ", request.to_us(),
+                     " <= ", request.from_us()));
   }
   if (request.limit() < 0 || request.limit() > kMaxQueryLimit) {
     return absl::InvalidArgumentError(absl::StrCat("limit: must be in [0, ", kMaxQueryLimit,
@@ -86,7 +85,7 @@ absl::StatusOr<SampleQuery> FromProto(const fmpc::v1::QueryRequest& request) {
   query.to_us = request.to_us();
   query.limit = request.limit();
   query.order = request.order() == fmpc::v1::QUERY_ORDER_DESCENDING ? SampleOrder::kDescending
-                                                                     : SampleOrder::kAscending;
+                                                                    : SampleOrder::kAscending;
   query.exclude_bad = request.exclude_bad();
   return query;
 }

@@ -1,5 +1,6 @@
 #include "server/historian_service.h"
 
+#include <grpcpp/support/proto_buffer_reader.h>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
@@ -7,8 +8,6 @@
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <grpcpp/support/proto_buffer_reader.h>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/strings/str_cat.h"
@@ -36,10 +35,11 @@ absl::StatusOr<SampleBatch> ParseBatch(grpc::ByteBuffer* bytes, int32_t index) {
   }
   bytes->Clear();
   if (!parsed) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "batches[", index, "]: cannot parse as ", fmpc::v1::IngestBatch::descriptor()->full_name(),
-        " (", size, " bytes); the batches before it are committed, it and every later one are "
-        "not"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("batches[", index, "]: cannot parse as ",
+                     fmpc::v1::IngestBatch::descriptor()->full_name(), " (", size,
+                     " bytes); the batches before it are committed, it and every later one are "
+                     "not"));
   }
   FMPC_RETURN_IF_ERROR(CheckBatch(batch, index));
   return FromProto(&batch);
@@ -100,8 +100,8 @@ class IngestReactor final : public grpc::ServerReadReactor<grpc::ByteBuffer> {
     bool read_more;
     {
       absl::MutexLock lock(&mu_);
-      read_more = !finished_ && error_.ok() &&
-                  in_flight_ < context_->ingest_batches_in_flight_per_stream;
+      read_more =
+          !finished_ && error_.ok() && in_flight_ < context_->ingest_batches_in_flight_per_stream;
       if (!read_more && !finished_ && error_.ok()) waiting_for_room_ = true;
     }
     if (read_more) {
@@ -245,8 +245,7 @@ grpc::ServerUnaryReactor* HistorianService::ListTags(grpc::CallbackServerContext
                                                      fmpc::v1::ListTagsResponse* response) {
   SampleStore* store = context_->samples;
   return RunUnaryOnStorage(
-      *context_, context, Access::kHistorian, "Historian.ListTags",
-      [] { return absl::OkStatus(); },
+      *context_, context, Access::kHistorian, "Historian.ListTags", [] { return absl::OkStatus(); },
       [store, request, response]() -> absl::Status {
         absl::StatusOr<std::vector<TagInfo>> tags = store->ListTags(request->prefix());
         if (tags.ok()) ToProto(*tags, response);

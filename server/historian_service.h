@@ -18,8 +18,8 @@
 
 namespace fmpc {
 
-using HistorianServiceBase = fmpc::v1::Historian::WithRawCallbackMethod_Ingest<
-    fmpc::v1::Historian::WithCallbackMethod_Query<
+using HistorianServiceBase =
+    fmpc::v1::Historian::WithRawCallbackMethod_Ingest<fmpc::v1::Historian::WithCallbackMethod_Query<
         fmpc::v1::Historian::WithCallbackMethod_ListTags<fmpc::v1::Historian::Service>>>;
 
 class HistorianService final : public HistorianServiceBase {
@@ -30,7 +30,7 @@ class HistorianService final : public HistorianServiceBase {
   // Each message read is a serialized fmpc.v1.IngestBatch; `response` receives a serialized
   // fmpc.v1.IngestResponse.
   grpc::ServerReadReactor<grpc::ByteBuffer>* Ingest(grpc::CallbackServerContext* context,
-                                                   grpc::ByteBuffer* response) override;
+                                                    grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* Query(grpc::CallbackServerContext* context,
                                   const fmpc::v1::QueryRequest* request,
                                   fmpc::v1::QueryResponse* response) override;

@@ -9,10 +9,10 @@
 #define FMPC_SERVER_LISTEN_POLICY_H_
 
 #include <string>
-#include "absl/strings/string_view.h"
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 
 namespace fmpc {
 

@@ -5,19 +5,17 @@
 // 1 when the server cannot start (database, port).
 #include <pthread.h>
 #include <signal.h>
+#include <spdlog/spdlog.h>
 #include <unistd.h>
 
-#include <spdlog/spdlog.h>
-
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <string>
 
-#include <CLI/CLI.hpp>
-
+#include "fmpc/version.h"
 #include "server/config.h"
 #include "server/logging.h"
 #include "server/server.h"
-#include "fmpc/version.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"fmpc-server: fractal rule-based models and NMPC over gRPC"};
@@ -31,10 +29,12 @@ int main(int argc, char** argv) {
   int drain_seconds = 30;
   app.add_option("--config", config_path, "TOML configuration file")->check(CLI::ExistingFile);
   app.add_option("--db", db, "SQLite database file (overrides db in the config)");
-  app.add_option("--listen", listen, "host:port, [v6]:port or unix:/path (default 127.0.0.1:50051)");
+  app.add_option("--listen", listen,
+                 "host:port, [v6]:port or unix:/path (default 127.0.0.1:50051)");
   std::string http_listen;
   app.add_option("--http-listen", http_listen,
-                 "HTTP port for GET /metrics and the operator page /, host:port (default off; loopback unless --insecure)");
+                 "HTTP port for GET /metrics and the operator page /, host:port (default off; "
+                 "loopback unless --insecure)");
   app.add_flag("--insecure", insecure,
                "allow a non-loopback listener without TLS and tokens (never in production)");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error");

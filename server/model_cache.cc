@@ -25,8 +25,9 @@ std::shared_ptr<const LoadedModel> ModelCache::Get(const std::string& name) cons
   return it == models_.end() ? nullptr : it->second;
 }
 
-absl::StatusOr<std::shared_ptr<const LoadedModel>> ModelCache::Build(
-    RuleSetRepository& repository, const ModelRecord& record, int64_t version) const {
+absl::StatusOr<std::shared_ptr<const LoadedModel>> ModelCache::Build(RuleSetRepository& repository,
+                                                                     const ModelRecord& record,
+                                                                     int64_t version) const {
   auto model = std::make_shared<LoadedModel>();
   FMPC_ASSIGN_OR_RETURN(model->spec, ParseStoredSpec(record));
   if (version == 0) return std::shared_ptr<const LoadedModel>(std::move(model));

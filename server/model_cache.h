@@ -28,8 +28,8 @@ namespace fmpc {
 
 // One model with the rule set that answers for it. Immutable once published.
 struct LoadedModel {
-  fmpc::v1::ModelSpec spec;   // with server defaults filled in
-  ModelDefinition definition;  // the spec in the model pipeline's terms (ToModelDefinition)
+  fmpc::v1::ModelSpec spec;      // with server defaults filled in
+  ModelDefinition definition;    // the spec in the model pipeline's terms (ToModelDefinition)
   int64_t rule_set_version = 0;  // 0: no active rule set
   // The predictor of the active rule set (the model's variant); null when version is 0 or
   // when the set could not be loaded (then `load_error` says why).

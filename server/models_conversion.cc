@@ -27,28 +27,31 @@ absl::Status CheckNonNegative(absl::string_view field, double value) {
   return absl::OkStatus();
 }
 
-absl::Status CheckTags(absl::string_view list, const google::protobuf::RepeatedPtrField<TagSpec>& tags,
-                       bool required, std::set<std::string>* seen) {
+absl::Status CheckTags(absl::string_view list,
+                       const google::protobuf::RepeatedPtrField<TagSpec>& tags, bool required,
+                       std::set<std::string>* seen) {
   if (required && tags.empty()) return Invalid(absl::StrCat("spec.", list), "at least one tag");
   // The rule core's limit per list (it sizes every rule by the tag counts).
   if (tags.size() > ::fmpc::ModelSpec::kMaxTags) {
-    return Invalid(absl::StrCat("spec.", list), absl::StrCat("at most ", ::fmpc::ModelSpec::kMaxTags,
-                                                            " tags, got ", tags.size()));
+    return Invalid(
+        absl::StrCat("spec.", list),
+        absl::StrCat("at most ", ::fmpc::ModelSpec::kMaxTags, " tags, got ", tags.size()));
   }
   for (int i = 0; i < tags.size(); ++i) {
     const std::string field = absl::StrCat("spec.", list, "[", i, "]");
     const TagSpec& t = tags[i];
     if (t.tag().empty() || t.tag().size() > kMaxTagBytes) {
-      return Invalid(absl::StrCat(field, ".tag"), absl::StrCat("must be 1..", kMaxTagBytes, " bytes"));
+      return Invalid(absl::StrCat(field, ".tag"),
+                     absl::StrCat("must be 1..", kMaxTagBytes, " bytes"));
     }
     // The historian's rule for tag names (ValidateSample), checked here so that the message
     // names the spec's field rather than the store's.
     for (char c : t.tag()) {
       const auto byte = static_cast<unsigned char>(c);
       if (byte < 0x20 || byte == 0x7f) {
-        return Invalid(absl::StrCat(field, ".tag"),
-                       absl::StrCat("must not contain control characters, got byte ",
-                                    static_cast<int>(byte)));
+        return Invalid(
+            absl::StrCat(field, ".tag"),
+            absl::StrCat("must not contain control characters, got byte ", static_cast<int>(byte)));
       }
     }
     if (!seen->insert(t.tag()).second) {
@@ -65,7 +68,8 @@ absl::Status CheckTags(absl::string_view list, const google::protobuf::RepeatedP
     if (!std::isfinite(t.range_hi() - t.range_lo())) {
       return Invalid(absl::StrCat(field, ".range_hi"),
                      absl::StrCat("range_hi - range_lo must be finite (every value is scaled by "
-                                  "it), got ", t.range_hi(), " - ", t.range_lo()));
+                                  "it), got ",
+                                  t.range_hi(), " - ", t.range_lo()));
     }
   }
   return absl::OkStatus();
@@ -87,11 +91,10 @@ absl::Status CheckFractal(const fmpc::v1::FractalOptions& f) {
       CheckNonNegative("spec.fractal.soft_min_temperature", f.soft_min_temperature()));
   FMPC_RETURN_IF_ERROR(CheckNonNegative("spec.fractal.max_hold_s", f.max_hold_s()));
   if (f.max_hold_s() > kMaxDurationS) {
-    return Invalid("spec.fractal.max_hold_s", absl::StrCat("must be <= ", kMaxDurationS,
-                                                           " seconds, got ", f.max_hold_s()));
+    return Invalid("spec.fractal.max_hold_s",
+                   absl::StrCat("must be <= ", kMaxDurationS, " seconds, got ", f.max_hold_s()));
   }
-  if (!std::isfinite(f.context_filter()) || f.context_filter() < 0.0 ||
-      f.context_filter() > 1.0) {
+  if (!std::isfinite(f.context_filter()) || f.context_filter() < 0.0 || f.context_filter() > 1.0) {
     return Invalid("spec.fractal.context_filter",
                    absl::StrCat("must be in [0, 1], got ", f.context_filter()));
   }
@@ -110,23 +113,24 @@ absl::Status CheckOptionsApply(const fmpc::v1::ModelSpec& spec) {
   const std::string name = fmpc::v1::PredictorVariant_Name(p);
   const bool context =
       p == fmpc::v1::PREDICTOR_VARIANT_CONTEXT || p == fmpc::v1::PREDICTOR_VARIANT_SCHEDULED_LINEAR;
-  const bool local_fit = p == fmpc::v1::PREDICTOR_VARIANT_UNSPECIFIED ||
-                         p == fmpc::v1::PREDICTOR_VARIANT_AUTO ||
-                         p == fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR ||
-                         p == fmpc::v1::PREDICTOR_VARIANT_CONTEXT ||
-                         p == fmpc::v1::PREDICTOR_VARIANT_HYBRID;
+  const bool local_fit =
+      p == fmpc::v1::PREDICTOR_VARIANT_UNSPECIFIED || p == fmpc::v1::PREDICTOR_VARIANT_AUTO ||
+      p == fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR || p == fmpc::v1::PREDICTOR_VARIANT_CONTEXT ||
+      p == fmpc::v1::PREDICTOR_VARIANT_HYBRID;
   auto refuse = [&name](const char* field, const char* applies) {
     return Invalid(absl::StrCat("spec.fractal.", field),
                    absl::StrCat("applies to ", applies, " only, not ", name));
   };
-  if (!context && f.context_band() != 0.0) return refuse("context_band", "CONTEXT and SCHEDULED_LINEAR");
+  if (!context && f.context_band() != 0.0)
+    return refuse("context_band", "CONTEXT and SCHEDULED_LINEAR");
   if (!context && f.context_filter() != 0.0) {
     return refuse("context_filter", "CONTEXT and SCHEDULED_LINEAR");
   }
   if (!local_fit && f.neighbors() != 0) {
     return refuse("neighbors", "LOCAL_LINEAR, CONTEXT, HYBRID and AUTO");
   }
-  if (!local_fit && p != fmpc::v1::PREDICTOR_VARIANT_SCHEDULED_LINEAR && f.increment_noise() != 0.0) {
+  if (!local_fit && p != fmpc::v1::PREDICTOR_VARIANT_SCHEDULED_LINEAR &&
+      f.increment_noise() != 0.0) {
     return refuse("increment_noise", "LOCAL_LINEAR, CONTEXT, HYBRID, SCHEDULED_LINEAR and AUTO");
   }
   return absl::OkStatus();
@@ -147,8 +151,7 @@ absl::Status CheckModelName(absl::string_view name, absl::string_view field) {
     return Invalid(field, absl::StrCat("must be 1..128 bytes, got ", name.size()));
   }
   for (char c : name) {
-    if (!absl::ascii_isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '.' &&
-        c != '-') {
+    if (!absl::ascii_isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '.' && c != '-') {
       return Invalid(field, absl::StrCat("only [A-Za-z0-9_.-] allowed, got ", Quoted(name)));
     }
   }
@@ -197,17 +200,21 @@ absl::Status CheckSolverCaps(int max_iterations, double max_solve_time_ms,
   return absl::OkStatus();
 }
 
-absl::Status CheckInputLimits(const google::protobuf::RepeatedPtrField<fmpc::v1::InputLimits>& limits,
-                              const fmpc::v1::ModelSpec& spec, absl::string_view prefix) {
+absl::Status CheckInputLimits(
+    const google::protobuf::RepeatedPtrField<fmpc::v1::InputLimits>& limits,
+    const fmpc::v1::ModelSpec& spec, absl::string_view prefix) {
   for (int i = 0; i < limits.size(); ++i) {
     const fmpc::v1::InputLimits& l = limits[i];
     const std::string field = absl::StrCat(prefix, "input_limits[", i, "]");
     const TagSpec* tag = FindTag(spec.inputs(), l.tag());
     if (tag == nullptr) {
-      return Invalid(absl::StrCat(field, ".tag"), absl::StrCat(Quoted(l.tag()), " is not an input"));
+      return Invalid(absl::StrCat(field, ".tag"),
+                     absl::StrCat(Quoted(l.tag()), " is not an input"));
     }
-    if (l.has_u_min()) FMPC_RETURN_IF_ERROR(CheckTagValue(absl::StrCat(field, ".u_min"), l.u_min(), *tag));
-    if (l.has_u_max()) FMPC_RETURN_IF_ERROR(CheckTagValue(absl::StrCat(field, ".u_max"), l.u_max(), *tag));
+    if (l.has_u_min())
+      FMPC_RETURN_IF_ERROR(CheckTagValue(absl::StrCat(field, ".u_min"), l.u_min(), *tag));
+    if (l.has_u_max())
+      FMPC_RETURN_IF_ERROR(CheckTagValue(absl::StrCat(field, ".u_max"), l.u_max(), *tag));
     // An absent bound is the tag's range end: u_min = 460 alone on a [0, 1] input is as
     // empty a box as u_min = 460, u_max = 1.
     const double u_min = l.has_u_min() ? l.u_min() : tag->range_lo();
@@ -218,16 +225,16 @@ absl::Status CheckInputLimits(const google::protobuf::RepeatedPtrField<fmpc::v1:
                        absl::StrCat("must be > u_min", l.has_u_min() ? "" : " (the tag's range_lo)",
                                     ", got ", u_max, " <= ", u_min));
       }
-      return Invalid(absl::StrCat(field, ".u_min"),
-                     absl::StrCat("must be < u_max (the tag's range_hi), got ", u_min,
-                                  " >= ", u_max));
+      return Invalid(
+          absl::StrCat(field, ".u_min"),
+          absl::StrCat("must be < u_max (the tag's range_hi), got ", u_min, " >= ", u_max));
     }
     const double span = tag->range_hi() - tag->range_lo();
     if (l.has_du_max() && !(std::isfinite(l.du_max()) && l.du_max() > 0.0 &&
                             l.du_max() <= kMaxScaledMagnitude * span)) {
       return Invalid(absl::StrCat(field, ".du_max"),
-                     absl::StrCat("must be finite, > 0 and <= ", kMaxScaledMagnitude * span,
-                                  " (", kMaxScaledMagnitude, " spans), got ", l.du_max()));
+                     absl::StrCat("must be finite, > 0 and <= ", kMaxScaledMagnitude * span, " (",
+                                  kMaxScaledMagnitude, " spans), got ", l.du_max()));
     }
   }
   return absl::OkStatus();
@@ -241,7 +248,8 @@ absl::Status CheckOutputLimits(
     const std::string field = absl::StrCat(prefix, "output_limits[", i, "]");
     const TagSpec* tag = FindTag(spec.outputs(), l.tag());
     if (tag == nullptr) {
-      return Invalid(absl::StrCat(field, ".tag"), absl::StrCat(Quoted(l.tag()), " is not an output"));
+      return Invalid(absl::StrCat(field, ".tag"),
+                     absl::StrCat(Quoted(l.tag()), " is not an output"));
     }
     if ((l.has_y_min() && std::isnan(l.y_min())) || (l.has_y_max() && std::isnan(l.y_max()))) {
       return Invalid(absl::StrCat(field, ".y_min"), "limits must not be NaN");
@@ -266,8 +274,7 @@ absl::Status ValidateNmpcOptions(const fmpc::v1::NmpcOptions& o, const fmpc::v1:
   const int n0 = o.prediction_horizon() == 0 ? kDefaultPredictionHorizon : o.prediction_horizon();
   if (o.prediction_horizon() < 0 || o.prediction_horizon() > 200) {
     return Invalid(absl::StrCat(prefix, "prediction_horizon"),
-                   absl::StrCat("must be in [1, 200] (0 = default), got ",
-                                o.prediction_horizon()));
+                   absl::StrCat("must be in [1, 200] (0 = default), got ", o.prediction_horizon()));
   }
   if (o.control_horizon() < 0 || o.control_horizon() > n0) {
     return Invalid(absl::StrCat(prefix, "control_horizon"),
@@ -327,8 +334,7 @@ absl::Status ValidateModelSpec(const fmpc::v1::ModelSpec& spec) {
     return Invalid("spec.t_norm", absl::StrCat("unknown value ", spec.t_norm()));
   }
   const fmpc::v1::ValidationOptions& v = spec.validation();
-  if (v.has_holdout_fraction() &&
-      !(v.holdout_fraction() >= 0.0 && v.holdout_fraction() <= 0.9)) {
+  if (v.has_holdout_fraction() && !(v.holdout_fraction() >= 0.0 && v.holdout_fraction() <= 0.9)) {
     return Invalid("spec.validation.holdout_fraction",
                    absl::StrCat("must be in [0, 0.9], got ", v.holdout_fraction()));
   }
@@ -338,7 +344,8 @@ absl::Status ValidateModelSpec(const fmpc::v1::ModelSpec& spec) {
 
 fmpc::v1::ModelSpec WithServerDefaults(fmpc::v1::ModelSpec spec) {
   auto* f = spec.mutable_fractal();
-  if (f->mode() == fmpc::v1::SIMILARITY_MODE_UNSPECIFIED) f->set_mode(fmpc::v1::SIMILARITY_MODE_JOINT);
+  if (f->mode() == fmpc::v1::SIMILARITY_MODE_UNSPECIFIED)
+    f->set_mode(fmpc::v1::SIMILARITY_MODE_JOINT);
   if (f->epsilon() == 0.0) f->set_epsilon(kDefaultEpsilon);
   if (f->soft_min_temperature() == 0.0) f->set_soft_min_temperature(kDefaultSoftMinTemperature);
   if (f->max_hold_s() == 0.0) f->set_max_hold_s(3.0 * spec.sample_period_s());
@@ -448,7 +455,6 @@ fmpc::v1::PredictorVariant ToProtoVariant(PredictorKind kind) {
 
 constexpr double kDefaultContextBand = 0.1;
 
-
 SimilarityMode SimilarityModeFromProto(int mode) {
   return mode == fmpc::v1::SIMILARITY_MODE_OUTPUTS ? SimilarityMode::kOutputs
                                                    : SimilarityMode::kJoint;
@@ -472,8 +478,7 @@ absl::StatusOr<ModelDefinition> ToModelDefinition(const fmpc::v1::ModelSpec& spe
   // and controls worse (docs/CONTROL.md), so S is built unbanded.
   d.reduction.context_band = 0.0;
   d.predictor = PredictorKindFromProto(spec.predictor());
-  if (d.predictor == PredictorKind::kContext ||
-      d.predictor == PredictorKind::kScheduledLinear) {
+  if (d.predictor == PredictorKind::kContext || d.predictor == PredictorKind::kScheduledLinear) {
     d.chi.context_width = f.context_band() > 0.0 ? f.context_band() : kDefaultContextBand;
     d.chi.context_filter = f.context_filter();
   }

@@ -11,8 +11,8 @@
 #include <vector>
 
 #include "absl/status/status.h"
-#include "absl/strings/string_view.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "core/model/model_definition.h"
 #include "fmpc/v1/models.pb.h"
 #include "storage/rule_set_repository.h"
@@ -82,8 +82,7 @@ fmpc::v1::ModelSpec WithServerDefaults(fmpc::v1::ModelSpec spec);
 // proto's options become the pipeline's. `max_horizon` is the server's (ServerConfig), the
 // longest plan its predictors accept. INVALID_ARGUMENT naming the core field when the spec
 // cannot be built.
-absl::StatusOr<ModelDefinition> ToModelDefinition(const fmpc::v1::ModelSpec& spec,
-                                                  int max_horizon);
+absl::StatusOr<ModelDefinition> ToModelDefinition(const fmpc::v1::ModelSpec& spec, int max_horizon);
 
 // τ's similarity mode for a wire value (UNSPECIFIED and unknown values: JOINT, the default).
 SimilarityMode SimilarityModeFromProto(int mode);

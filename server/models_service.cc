@@ -51,9 +51,9 @@ grpc::ServerUnaryReactor* ModelsService::CreateModel(grpc::CallbackServerContext
         if (choose_orders) {
           FMPC_ASSIGN_OR_RETURN(orders, ChooseSpecOrders(*ctx, &spec));
         }
-        FMPC_ASSIGN_OR_RETURN(
-            ModelRecord record,
-            ctx->repository->CreateModel(spec.name(), spec.SerializeAsString(), ModelTagUnits(spec)));
+        FMPC_ASSIGN_OR_RETURN(ModelRecord record,
+                              ctx->repository->CreateModel(spec.name(), spec.SerializeAsString(),
+                                                           ModelTagUnits(spec)));
         FMPC_RETURN_IF_ERROR(ctx->models->Reload(*ctx->repository, spec.name()));
         spdlog::info("event=model_created model={} ny={} nu={} ts_s={} n={} m={}{}", spec.name(),
                      spec.outputs_size(), spec.inputs_size(), spec.sample_period_s(),
@@ -142,13 +142,14 @@ grpc::ServerUnaryReactor* ModelsService::ActivateRuleSet(
         return absl::OkStatus();
       },
       [ctx, request, response]() -> absl::Status {
-        FMPC_ASSIGN_OR_RETURN(Activation a, ctx->repository->ActivateRuleSet(request->model(),
-                                                                            request->version()));
+        FMPC_ASSIGN_OR_RETURN(
+            Activation a, ctx->repository->ActivateRuleSet(request->model(), request->version()));
         // The swap happens after the commit: a crash in between leaves the file authoritative.
         FMPC_RETURN_IF_ERROR(ctx->models->Reload(*ctx->repository, request->model()));
         response->set_active_version(a.active_version);
         response->set_previous_version(a.previous_version);
-        FMPC_RETURN_IF_ERROR(SetActiveValidation(*ctx, request->model(), a.active_version, response));
+        FMPC_RETURN_IF_ERROR(
+            SetActiveValidation(*ctx, request->model(), a.active_version, response));
         spdlog::info("event=rule_set_activated model={} version={} previous={}", request->model(),
                      a.active_version, a.previous_version);
         return absl::OkStatus();
@@ -167,9 +168,10 @@ grpc::ServerUnaryReactor* ModelsService::RollbackRuleSet(
         FMPC_RETURN_IF_ERROR(ctx->models->Reload(*ctx->repository, request->model()));
         response->set_active_version(a.active_version);
         response->set_previous_version(a.previous_version);
-        FMPC_RETURN_IF_ERROR(SetActiveValidation(*ctx, request->model(), a.active_version, response));
-        spdlog::info("event=rule_set_rolled_back model={} version={} previous={}",
-                     request->model(), a.active_version, a.previous_version);
+        FMPC_RETURN_IF_ERROR(
+            SetActiveValidation(*ctx, request->model(), a.active_version, response));
+        spdlog::info("event=rule_set_rolled_back model={} version={} previous={}", request->model(),
+                     a.active_version, a.previous_version);
         return absl::OkStatus();
       });
 }

@@ -146,9 +146,9 @@ absl::Status ValidateRebuild(const fmpc::v1::RebuildRuleSetRequest& r) {
     return absl::InvalidArgumentError(absl::StrCat("from_us: must be >= 0, got ", r.from_us()));
   }
   if (r.to_us() != 0 && r.to_us() <= r.from_us()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "to_us: must be > from_us (or 0 = up to the newest sample), got ", r.to_us(),
-        " <= ", r.from_us()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("to_us: must be > from_us (or 0 = up to the newest sample), got ", r.to_us(),
+                     " <= ", r.from_us()));
   }
   if (!fmpc::v1::SimilarityMode_IsValid(r.mode_override())) {
     return absl::InvalidArgumentError(
@@ -169,14 +169,13 @@ grpc::ServerWriteReactor<RebuildEvent>* StartRebuildReactor(
   absl::Status status = principal.ok() ? ValidateRebuild(*request) : principal.status();
   if (status.ok()) {
     const ServiceContext* ctx = &context;
-    status = context.rebuilds->TrySubmit([ctx, reactor, req = *request,
-                                          who = principal->name] {
+    status = context.rebuilds->TrySubmit([ctx, reactor, req = *request, who = principal->name] {
       if (reactor->Cancelled()) {
         reactor->Complete(absl::CancelledError("rebuild: cancelled before it started"));
         return;
       }
-      spdlog::info("event=rebuild_started model={} client={} from_us={} to_us={}", req.model(),
-                   who, req.from_us(), req.to_us());
+      spdlog::info("event=rebuild_started model={} client={} from_us={} to_us={}", req.model(), who,
+                   req.from_us(), req.to_us());
       absl::StatusOr<fmpc::v1::BuildStatistics> result =
           ctx->rebuilds->builder()(*ctx, req, *reactor);
       if (result.ok()) {

@@ -15,12 +15,12 @@
 #ifndef FMPC_SERVER_REBUILD_WORKER_H_
 #define FMPC_SERVER_REBUILD_WORKER_H_
 
+#include <grpcpp/support/server_callback.h>
+
 #include <atomic>
 #include <functional>
 #include <memory>
 #include <string>
-
-#include <grpcpp/support/server_callback.h>
 
 #include "absl/status/statusor.h"
 #include "fmpc/v1/models.pb.h"
@@ -34,7 +34,8 @@ class RebuildProgressSink {
  public:
   virtual ~RebuildProgressSink() = default;
   // fraction in [0, 1] within `phase`.
-  virtual void Report(fmpc::v1::RebuildPhase phase, double fraction, const std::string& message) = 0;
+  virtual void Report(fmpc::v1::RebuildPhase phase, double fraction,
+                      const std::string& message) = 0;
   // True once the client has gone away: stop, write nothing, return CANCELLED.
   virtual bool Cancelled() const = 0;
 };

@@ -22,8 +22,7 @@ class RequestParseInterceptor final : public grpc::experimental::Interceptor {
       unparsed_ = true;
     }
     // Only gRPC's own answer to the failed parse is rewritten (the handler never ran).
-    if (unparsed_ &&
-        methods->QueryInterceptionHookPoint(InterceptionHookPoints::PRE_SEND_STATUS) &&
+    if (unparsed_ && methods->QueryInterceptionHookPoint(InterceptionHookPoints::PRE_SEND_STATUS) &&
         methods->GetSendStatus().error_code() == grpc::StatusCode::UNIMPLEMENTED) {
       methods->ModifySendStatus(
           grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, UnparseableRequestMessage(method_)));

@@ -10,9 +10,9 @@
 #ifndef FMPC_SERVER_REQUEST_PARSE_INTERCEPTOR_H_
 #define FMPC_SERVER_REQUEST_PARSE_INTERCEPTOR_H_
 
-#include <string>
-
 #include <grpcpp/support/server_interceptor.h>
+
+#include <string>
 
 namespace fmpc {
 

@@ -146,15 +146,14 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
   const std::shared_ptr<const LoadedModel> active = context.models->Get(request.model());
   const bool has_active =
       active != nullptr && active->rule_set_version > 0 && active->predictor != nullptr;
-  FMPC_ASSIGN_OR_RETURN(
-      BuiltModel built,
-      BuildModel(
-          definition, samples,
-          [&sink](BuildPhase phase, double fraction, const std::string& message) {
-            sink.Report(ToProtoPhase(phase), fraction, message);
-            return !sink.Cancelled();
-          },
-          has_active ? active->predictor.get() : nullptr));
+  FMPC_ASSIGN_OR_RETURN(BuiltModel built,
+                        BuildModel(
+                            definition, samples,
+                            [&sink](BuildPhase phase, double fraction, const std::string& message) {
+                              sink.Report(ToProtoPhase(phase), fraction, message);
+                              return !sink.Cancelled();
+                            },
+                            has_active ? active->predictor.get() : nullptr));
   const GateVerdict verdict = JudgeActivation(built.validation, spec.validation().gate_margin());
   fmpc::v1::ValidationReport validation;
   ToProto(built.validation, verdict, definition, &validation);
@@ -253,8 +252,7 @@ absl::StatusOr<fmpc::v1::OrdersChoice> ChooseSpecOrders(const ServiceContext& co
 
 absl::StatusOr<std::shared_ptr<const Predictor>> MakeStoredPredictor(
     const ModelDefinition& definition, const RuleSet& rule_set) {
-  ModelEncodings encodings{rule_set.r_blob, rule_set.s_blob, rule_set.arx_blob,
-                           rule_set.lmn_blob};
+  ModelEncodings encodings{rule_set.r_blob, rule_set.s_blob, rule_set.arx_blob, rule_set.lmn_blob};
   // An AUTO model is served by the kind its rebuild chose, kept in the version's validation.
   fmpc::v1::ValidationReport validation;
   if (definition.predictor == PredictorKind::kAuto && !rule_set.info.validation.empty() &&

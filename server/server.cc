@@ -1,25 +1,23 @@
 #include "server/server.h"
 
-#include <spdlog/spdlog.h>
-
-#include <algorithm>
-#include <atomic>
-#include <cstring>
-#include <cstdint>
-#include <chrono>
-#include <fstream>
-#include <sstream>
-#include <thread>
-#include <utility>
-#include <vector>
-
 #include <grpc/grpc.h>
-
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <grpcpp/security/server_credentials.h>
 #include <grpcpp/server_builder.h>
 #include <grpcpp/support/server_interceptor.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <thread>
+#include <utility>
+#include <vector>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
@@ -30,9 +28,9 @@
 #include "server/historian_service.h"
 #include "server/http_endpoint.h"
 #include "server/metrics.h"
-#include "server/operator_page.h"
 #include "server/model_cache.h"
 #include "server/models_service.h"
+#include "server/operator_page.h"
 #include "server/rebuild_worker.h"
 #include "server/request_parse_interceptor.h"
 #include "server/rule_set_builder.h"
@@ -83,8 +81,8 @@ class CountingInterceptor final : public grpc::experimental::Interceptor {
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
       // gRPC's codes are absl's, number for number.
       metrics_->RecordRpc(method_,
-                          absl::StatusCodeToString(static_cast<absl::StatusCode>(
-                              methods->GetSendStatus().error_code())),
+                          absl::StatusCodeToString(
+                              static_cast<absl::StatusCode>(methods->GetSendStatus().error_code())),
                           seconds);
     }
     methods->Proceed();
@@ -156,8 +154,7 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> MakeCredentials(const T
   options.pem_key_cert_pairs.push_back(std::move(pair));
   if (!tls.client_ca_path.empty()) {
     FMPC_ASSIGN_OR_RETURN(options.pem_root_certs, ReadPem(tls.client_ca_path, "tls.client_ca"));
-    options.client_certificate_request =
-        GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
+    options.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
   }
   return grpc::SslServerCredentials(options);
 }
@@ -226,8 +223,7 @@ absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig
   builder.AddListeningPort(config.listen, credentials, &port);
   builder.SetMaxReceiveMessageSize(static_cast<int>(config.max_receive_message_bytes));
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> counting;
-  counting.push_back(
-      std::make_unique<CountingInterceptorFactory>(&state->calls, &state->metrics));
+  counting.push_back(std::make_unique<CountingInterceptorFactory>(&state->calls, &state->metrics));
   counting.push_back(std::make_unique<RequestParseInterceptorFactory>());
   builder.experimental().SetInterceptorCreators(std::move(counting));
   builder.RegisterService(state->historian.get());
@@ -263,8 +259,7 @@ absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig
   if (health != nullptr) health->SetServingStatus(true);
   spdlog::info("event=serving port={} http_port={} models={} load_seconds={:.3f} auth={} {}", port,
                s.http != nullptr ? s.http->port() : 0, s.models->size(),
-               std::chrono::duration<double>(std::chrono::steady_clock::now() - load_start)
-                   .count(),
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - load_start).count(),
                s.authenticator->enabled() ? "tokens" : "off", config.Describe());
   return server;
 }
@@ -305,7 +300,8 @@ void FmpcServer::Shutdown(absl::Duration grace) {
   }
   stopper.join();
   s.server->Wait();
-  if (!drained) spdlog::warn("event=drain_grace_expired grace_ms={}", absl::ToInt64Milliseconds(grace));
+  if (!drained)
+    spdlog::warn("event=drain_grace_expired grace_ms={}", absl::ToInt64Milliseconds(grace));
   s.rebuilds->Shutdown();
   s.storage_queue->Shutdown();
   s.control_engine->Shutdown();

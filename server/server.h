@@ -21,10 +21,10 @@
 #ifndef FMPC_SERVER_SERVER_H_
 #define FMPC_SERVER_SERVER_H_
 
+#include <grpcpp/server.h>
+
 #include <atomic>
 #include <memory>
-
-#include <grpcpp/server.h>
 
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"

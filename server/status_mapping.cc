@@ -18,7 +18,8 @@ grpc::Status ToGrpcStatus(const absl::Status& status) {
   const absl::string_view message = status.message();
   const absl::string_view shown = CutAtUtf8Boundary(message, kMaxStatusMessageBytes);
   if (shown.size() == message.size()) return grpc::Status(grpc_code, std::string(message));
-  return grpc::Status(grpc_code, absl::StrCat(shown, "… (message cut, ", message.size(), " bytes)"));
+  return grpc::Status(grpc_code,
+                      absl::StrCat(shown, "… (message cut, ", message.size(), " bytes)"));
 }
 
 }  // namespace fmpc

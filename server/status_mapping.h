@@ -9,9 +9,9 @@
 #ifndef FMPC_SERVER_STATUS_MAPPING_H_
 #define FMPC_SERVER_STATUS_MAPPING_H_
 
-#include <cstddef>
-
 #include <grpcpp/support/status.h>
+
+#include <cstddef>
 
 #include "absl/status/status.h"
 

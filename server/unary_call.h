@@ -4,9 +4,9 @@
 #ifndef FMPC_SERVER_UNARY_CALL_H_
 #define FMPC_SERVER_UNARY_CALL_H_
 
-#include <utility>
-
 #include <grpcpp/support/server_callback.h>
+
+#include <utility>
 
 #include "absl/status/status.h"
 #include "absl/strings/string_view.h"
@@ -24,8 +24,7 @@ grpc::ServerUnaryReactor* RunUnaryOnStorage(const ServiceContext& context,
                                             absl::string_view rpc_name, Validate validate,
                                             Work work) {
   grpc::ServerUnaryReactor* reactor = call->DefaultReactor();
-  absl::StatusOr<Principal> principal =
-      AuthorizeCall(context, *call, access, rpc_name);
+  absl::StatusOr<Principal> principal = AuthorizeCall(context, *call, access, rpc_name);
   if (!principal.ok()) {
     reactor->Finish(ToGrpcStatus(principal.status()));
     return reactor;

@@ -65,8 +65,8 @@ struct NewRuleSet {
   int64_t from_us = 0;  // Historian range the set was built from, µs UTC.
   int64_t to_us = 0;
   RuleSetStats stats;
-  std::string r_blob;  // Encoded R (may be empty).
-  std::string s_blob;  // Encoded S (may be empty).
+  std::string r_blob;      // Encoded R (may be empty).
+  std::string s_blob;      // Encoded S (may be empty).
   std::string arx_blob;    // Encoded ARX baseline (may be empty).
   std::string lmn_blob;    // Encoded local model network (may be empty).
   std::string validation;  // Opaque validation report (the server's serialized message).

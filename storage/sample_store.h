@@ -39,7 +39,8 @@ struct HistorianSample {
 };
 
 struct SampleBatch {
-  std::vector<HistorianSample> samples;  // At most kMaxBatchSamples, else the whole batch is rejected.
+  std::vector<HistorianSample>
+      samples;  // At most kMaxBatchSamples, else the whole batch is rejected.
   DuplicatePolicy duplicate_policy = DuplicatePolicy::kReplace;
 };
 

@@ -334,9 +334,10 @@ absl::StatusOr<RuleSet> SqliteStore::GetRuleSet(std::string_view model, int64_t 
     }
     FMPC_ASSIGN_OR_RETURN(
         SqliteStmt * stmt,
-        conn->Stmt(absl::StrCat("SELECT ", internal::AbslView(kInfoColumns),
-                                ", r.r_blob, r.s_blob, r.arx_blob, r.lmn_blob FROM rule_sets r JOIN models m"
-                                " ON m.id = r.model_id WHERE m.name = ?1 AND r.version = ?2")));
+        conn->Stmt(absl::StrCat(
+            "SELECT ", internal::AbslView(kInfoColumns),
+            ", r.r_blob, r.s_blob, r.arx_blob, r.lmn_blob FROM rule_sets r JOIN models m"
+            " ON m.id = r.model_id WHERE m.name = ?1 AND r.version = ?2")));
     ScopedReset reset(*stmt);
     FMPC_RETURN_IF_ERROR(stmt->BindText(1, model));
     FMPC_RETURN_IF_ERROR(stmt->BindInt64(2, wanted));

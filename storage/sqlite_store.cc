@@ -189,7 +189,7 @@ SqliteStore::~SqliteStore() {
 
 StoreStats SqliteStore::stats() const {
   const internal::WriterStats w = writer_->stats();
-  return StoreStats{w.transactions, w.operations,        w.failed_commits,
+  return StoreStats{w.transactions, w.operations,         w.failed_commits,
                     w.checkpoints,  w.failed_checkpoints, w.cpu_ns};
 }
 

@@ -82,7 +82,7 @@ struct StoreStats {
   int64_t failed_commits = 0;
   int64_t checkpoints = 0;
   int64_t failed_checkpoints = 0;  // A failed checkpoint loses nothing; the WAL keeps growing.
-  int64_t writer_cpu_ns = 0;  // CPU time the writer thread spent in write transactions.
+  int64_t writer_cpu_ns = 0;       // CPU time the writer thread spent in write transactions.
 };
 
 class SqliteStore final : public SampleStore, public RuleSetRepository, public MoveAudit {

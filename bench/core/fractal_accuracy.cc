@@ -29,8 +29,8 @@ namespace {
 constexpr int kN = 3, kM = 3, kHorizon = 10;
 
 struct Data {
-  testing::CstrRun id;         // scaled identification run
-  testing::CstrRun test[2];    // scaled test runs at A_i = 1.00, 1.05
+  testing::CstrRun id;       // scaled identification run
+  testing::CstrRun test[2];  // scaled test runs at A_i = 1.00, 1.05
 };
 
 Data MakeData(double id_noise, double test_noise) {
@@ -79,7 +79,8 @@ int Main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--noise") == 0 && i + 1 < argc) noise = std::atof(argv[++i]);
     if (std::strcmp(argv[i], "--id-noise") == 0 && i + 1 < argc) id_noise = std::atof(argv[++i]);
-    if (std::strcmp(argv[i], "--test-noise") == 0 && i + 1 < argc) test_noise = std::atof(argv[++i]);
+    if (std::strcmp(argv[i], "--test-noise") == 0 && i + 1 < argc)
+      test_noise = std::atof(argv[++i]);
     if (std::strcmp(argv[i], "--sweep") == 0) sweep = true;
   }
   if (id_noise < 0.0) id_noise = noise;
@@ -92,8 +93,10 @@ int Main(int argc, char** argv) {
   ModelSpec spec;
   spec.output_tags = {"R"};
   spec.input_tags = {"Ti"};
-  spec.output_ranges = {EngineeringRange{testing::CstrTestPlant::kRLo, testing::CstrTestPlant::kRHi}};
-  spec.input_ranges = {EngineeringRange{testing::CstrTestPlant::kTiLo, testing::CstrTestPlant::kTiHi}};
+  spec.output_ranges = {
+      EngineeringRange{testing::CstrTestPlant::kRLo, testing::CstrTestPlant::kRHi}};
+  spec.input_ranges = {
+      EngineeringRange{testing::CstrTestPlant::kTiLo, testing::CstrTestPlant::kTiHi}};
   spec.ts_us = 15'000'000;
   spec.output_order = kN;
   spec.input_order = kM;
@@ -116,7 +119,8 @@ int Main(int argc, char** argv) {
   if (const char* hw = std::getenv("FMPC_SMOOTH"); hw != nullptr) {
     const int w = std::atoi(hw);
     for (Eigen::Index k = 0; k < ys.rows(); ++k) {
-      const Eigen::Index a = std::max<Eigen::Index>(0, k - w), b = std::min<Eigen::Index>(ys.rows() - 1, k + w);
+      const Eigen::Index a = std::max<Eigen::Index>(0, k - w),
+                         b = std::min<Eigen::Index>(ys.rows() - 1, k + w);
       ys(k, 0) = data.id.y.middleRows(a, b - a + 1).mean();
     }
   }
@@ -124,9 +128,11 @@ int Main(int argc, char** argv) {
   if (!rules.ok()) return 1;
 
   std::vector<Row> rows;
-  rows.push_back({"raw R1, fuzzy eq. 8-9",
-                  {Rmse(r1_sim, data.test[0], clean.test[0]), Rmse(r1_sim, data.test[1], clean.test[1])},
-                  r1->size(), static_cast<long long>(r1->MemoryBytes())});
+  rows.push_back(
+      {"raw R1, fuzzy eq. 8-9",
+       {Rmse(r1_sim, data.test[0], clean.test[0]), Rmse(r1_sim, data.test[1], clean.test[1])},
+       r1->size(),
+       static_cast<long long>(r1->MemoryBytes())});
 
   struct Variant {
     std::string name;
@@ -145,7 +151,7 @@ int Main(int argc, char** argv) {
   ChiOptions avg, ll, llc, avgc, llf, avgf;
   ll.variant = ChiVariant::kLocalLinear;
   llc = ll;
-  llc.context_width = 0.1;   // kernel on u_k alone
+  llc.context_width = 0.1;  // kernel on u_k alone
   avgc.context_width = 0.1;
   llf = llc;
   llf.context_filter = 0.78;  // ū_k: e^{−Ts/τ}, the residence-time pole (15 s / 60 s)
@@ -154,22 +160,27 @@ int Main(int argc, char** argv) {
   avgf.context_filter = 0.78;
   const SimilarityMode joint = SimilarityMode::kJoint;
   variants.push_back({"S outputs (paper), average", fo_of(SimilarityMode::kOutputs, 0.05, 0), avg});
-  variants.push_back({"S outputs (paper), local_linear", fo_of(SimilarityMode::kOutputs, 0.05, 0), ll});
+  variants.push_back(
+      {"S outputs (paper), local_linear", fo_of(SimilarityMode::kOutputs, 0.05, 0), ll});
   variants.push_back({"S joint, average", fo_of(joint, 0.05, 0), avg});
   variants.push_back({"S joint, local_linear", fo_of(joint, 0.05, 0), ll});
   variants.push_back({"S joint, average, context u_k", fo_of(joint, 0.05, 0), avgc});
   variants.push_back({"S joint, local_linear, context u_k", fo_of(joint, 0.05, 0), llc});
   variants.push_back({"S joint, average, filtered context", fo_of(joint, 0.05, 0), avgf});
   variants.push_back({"S joint, local_linear, filtered context", fo_of(joint, 0.05, 0), llf});
-  variants.push_back({"S joint eps 0.02, local_linear, filtered context", fo_of(joint, 0.02, 0), llf});
-  variants.push_back({"S joint eps 0.05 band 0.1, local_linear, filtered context", fo_of(joint, 0.05, 0.1), llf});
+  variants.push_back(
+      {"S joint eps 0.02, local_linear, filtered context", fo_of(joint, 0.02, 0), llf});
+  variants.push_back(
+      {"S joint eps 0.05 band 0.1, local_linear, filtered context", fo_of(joint, 0.05, 0.1), llf});
   ChiOptions sch;
   sch.variant = ChiVariant::kScheduledLinear;
   sch.context_width = 0.15;
   sch.context_filter = 0.85;
   variants.push_back({"S joint, scheduled_linear, filtered context", fo_of(joint, 0.05, 0), sch});
-  variants.push_back({"S joint eps 0.02, scheduled_linear, filtered context", fo_of(joint, 0.02, 0), sch});
-  variants.push_back({"S joint eps 0.1, scheduled_linear, filtered context", fo_of(joint, 0.1, 0), sch});
+  variants.push_back(
+      {"S joint eps 0.02, scheduled_linear, filtered context", fo_of(joint, 0.02, 0), sch});
+  variants.push_back(
+      {"S joint eps 0.1, scheduled_linear, filtered context", fo_of(joint, 0.1, 0), sch});
   if (std::getenv("FMPC_SCHED") != nullptr) {
     for (double eps : {0.02, 0.05, 0.1}) {
       for (double w : {0.05, 0.1, 0.15, 0.2, 0.3}) {
@@ -192,10 +203,10 @@ int Main(int argc, char** argv) {
     // Noise-aware fits: σ of an increment = √2 × the output noise.
     ChiOptions schn = sch, llfn = llf;
     schn.increment_noise = llfn.increment_noise = std::sqrt(2.0) * noise;
-    variants.push_back({"S joint, scheduled_linear, filtered context, noise-aware",
-                        fo_of(joint, 0.05, 0), schn});
-    variants.push_back({"S joint, local_linear, filtered context, noise-aware",
-                        fo_of(joint, 0.05, 0), llfn});
+    variants.push_back(
+        {"S joint, scheduled_linear, filtered context, noise-aware", fo_of(joint, 0.05, 0), schn});
+    variants.push_back(
+        {"S joint, local_linear, filtered context, noise-aware", fo_of(joint, 0.05, 0), llfn});
   }
   const std::string kBest = "S joint, local_linear, filtered context";
 
@@ -228,8 +239,8 @@ int Main(int argc, char** argv) {
               c.neighbors = nb;
               c.ridge = ridge;
               char name[128];
-              std::snprintf(name, sizeof(name), "ll eps %.2f band %.2f w %.2f K %d ridge %g",
-                            eps, band, w, nb, ridge);
+              std::snprintf(name, sizeof(name), "ll eps %.2f band %.2f w %.2f K %d ridge %g", eps,
+                            band, w, nb, ridge);
               variants.push_back({name, fo_of(SimilarityMode::kJoint, eps, band), c});
             }
           }
@@ -254,9 +265,11 @@ int Main(int argc, char** argv) {
     const FractalChi& c = chis.back();
     const Sim sim = [&](const double* yh, const double* uh, const double* plan, int steps,
                         double* out) { c.Predict(yh, uh, plan, steps, out, nullptr); };
-    rows.push_back({v.name,
-                    {Rmse(sim, data.test[0], clean.test[0]), Rmse(sim, data.test[1], clean.test[1])},
-                    s->size(), s->bytes()});
+    rows.push_back(
+        {v.name,
+         {Rmse(sim, data.test[0], clean.test[0]), Rmse(sim, data.test[1], clean.test[1])},
+         s->size(),
+         s->bytes()});
     if (v.name == kBest) best = &c;
   }
 
@@ -272,19 +285,23 @@ int Main(int argc, char** argv) {
         out[i] = w * o1[static_cast<size_t>(i)] + (1.0 - w) * o2[static_cast<size_t>(i)];
       }
     };
-    rows.push_back({"hybrid: R1 and S (joint, local_linear, filtered context) by R1 coverage",
-                    {Rmse(hybrid, data.test[0], clean.test[0]), Rmse(hybrid, data.test[1], clean.test[1])},
-                    r1->size() + best->set().size(), 0});
+    rows.push_back(
+        {"hybrid: R1 and S (joint, local_linear, filtered context) by R1 coverage",
+         {Rmse(hybrid, data.test[0], clean.test[0]), Rmse(hybrid, data.test[1], clean.test[1])},
+         r1->size() + best->set().size(),
+         0});
   }
 
-  std::printf("SISO CSTR, Ts 15 s, n = m = 3, %ld identification samples (APRBS seed 1, T_i in "
-              "[405, 432] K, A_i = 1.00), test: APRBS seed 2, 600 samples; noise %.3f of span\n",
-              static_cast<long>(data.id.y.rows()), noise);
+  std::printf(
+      "SISO CSTR, Ts 15 s, n = m = 3, %ld identification samples (APRBS seed 1, T_i in "
+      "[405, 432] K, A_i = 1.00), test: APRBS seed 2, 600 samples; noise %.3f of span\n",
+      static_cast<long>(data.id.y.rows()), noise);
   std::printf("|R| (R2 rules) = %d\n", rules->size());
   {
     auto s = ReduceRules(*rules, fo_of(SimilarityMode::kJoint, 0.05, 0));
     auto so = ReduceRules(*rules, fo_of(SimilarityMode::kOutputs, 0.05, 0));
-    const FractalDimensionReport dj = ComputeFractalDimension(*s), dout = ComputeFractalDimension(*so);
+    const FractalDimensionReport dj = ComputeFractalDimension(*s),
+                                 dout = ComputeFractalDimension(*so);
     std::printf("D (joint, eps 0.05) = %.4f over %lld removals; D (outputs) = %.4f, %d groups\n",
                 dj.overall.dimension, static_cast<long long>(dj.overall.removed),
                 dout.overall.dimension, so->group_count());

@@ -3,14 +3,14 @@
 // when it is wrong: a fast wrong answer must not pass.
 //
 //   fmpc_fractal_bench [--benchmark_filter=...]
+#include <benchmark/benchmark.h>
+
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <benchmark/benchmark.h>
 
 #include "core/fractal/fractal_predictor.h"
 #include "core/fractal/fractal_reducer.h"

@@ -13,6 +13,9 @@
 // iterations, objective and IAE per call are the measurement docs/DESIGN.md §6 asks for.
 //
 //   fmpc_nmpc_bench --benchmark_min_time=2
+#include <benchmark/benchmark.h>
+
+#include <Eigen/Core>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -20,9 +23,6 @@
 #include <span>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
-#include <benchmark/benchmark.h>
 
 #include "core/nmpc/linear_predictor.h"
 #include "core/nmpc/nmpc.h"
@@ -285,8 +285,12 @@ void BM_OptimizeMoveRawRules(benchmark::State& state) {
   state.counters["iae_per_step"] = iae / n;
   state.counters["solved_fraction"] = static_cast<double>(solved) / n;
 }
-BENCHMARK(BM_OptimizeMoveRawRules)->Arg(0)->Arg(1)->Arg(2)->Iterations(200)->Unit(
-    benchmark::kMicrosecond);
+BENCHMARK(BM_OptimizeMoveRawRules)
+    ->Arg(0)
+    ->Arg(1)
+    ->Arg(2)
+    ->Iterations(200)
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace fmpc

@@ -86,9 +86,8 @@ int main(int argc, char** argv) {
   if (!prepare_model.empty()) {
     absl::StatusOr<std::unique_ptr<fmpc::Connection>> connection =
         fmpc::Connection::Connect(options.client);
-    absl::Status prepared = connection.ok()
-                                ? fmpc::PrepareBenchModel(**connection, prepare_model)
-                                : connection.status();
+    absl::Status prepared = connection.ok() ? fmpc::PrepareBenchModel(**connection, prepare_model)
+                                            : connection.status();
     if (!prepared.ok()) {
       std::fprintf(stderr, "fmpc-bench: %s: %s\n",
                    absl::StatusCodeToString(prepared.code()).c_str(),

@@ -263,9 +263,9 @@ absl::Status ConnectAll(const std::vector<std::shared_ptr<grpc::Channel>>& chann
     if (t > 0 && channels[t] == channels[t - 1]) continue;  // shared: one connection
     const auto deadline = std::chrono::system_clock::now() + timeout;
     if (!channels[t]->WaitForConnected(deadline)) {
-      return absl::UnavailableError(absl::StrCat(
-          "client ", t, ": channel did not connect within ", timeout.count(),
-          " ms (state ", static_cast<int>(channels[t]->GetState(false)), ")"));
+      return absl::UnavailableError(
+          absl::StrCat("client ", t, ": channel did not connect within ", timeout.count(),
+                       " ms (state ", static_cast<int>(channels[t]->GetState(false)), ")"));
     }
   }
   return absl::OkStatus();
@@ -540,7 +540,8 @@ absl::StatusOr<LoadResult> LoadGenerator::Run() {
   if (o.rpc == BenchRpc::kMix) {
     std::vector<std::unique_ptr<CallMaker>> parts;
     parts.push_back(std::make_unique<IngestCall>(connection.channel(), o, 0, base_us - 1));
-    parts.push_back(std::make_unique<PredictCall>(connection.channel(), MakePredictRequest(o, spec)));
+    parts.push_back(
+        std::make_unique<PredictCall>(connection.channel(), MakePredictRequest(o, spec)));
     parts.push_back(
         std::make_unique<OptimizeCall>(connection.channel(), MakeOptimizeRequest(o, spec)));
     auto mix = std::make_unique<MixCall>(std::move(parts), o.mix_weights, 0);
@@ -560,10 +561,9 @@ absl::StatusOr<LoadResult> LoadGenerator::Run() {
           mapped = static_cast<absl::StatusCode>(c);
         }
       }
-      return absl::Status(
-          mapped, absl::StrCat("--rpc ", BenchRpcName(o.rpc), ": probe call (",
-                               BenchRpcName(probe.rpc), ") failed: ", probe.code, ": ",
-                               probe.message));
+      return absl::Status(mapped, absl::StrCat("--rpc ", BenchRpcName(o.rpc), ": probe call (",
+                                               BenchRpcName(probe.rpc), ") failed: ", probe.code,
+                                               ": ", probe.message));
     }
   }
 
@@ -576,8 +576,8 @@ absl::StatusOr<LoadResult> LoadGenerator::Run() {
     threads.reserve(static_cast<std::size_t>(o.clients));
     for (std::size_t t = 0; t < tallies.size(); ++t) {
       threads.emplace_back([&, t] {
-        RunThread(*makers[t], connection, o.call_timeout, o.rpc == BenchRpc::kMix,
-                  measure_start, measure_end, tallies[t]);
+        RunThread(*makers[t], connection, o.call_timeout, o.rpc == BenchRpc::kMix, measure_start,
+                  measure_end, tallies[t]);
       });
     }
   }  // jthreads join here

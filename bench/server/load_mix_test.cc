@@ -5,17 +5,16 @@
 //   - overload (queues of one job, 16 clients): the only error is RESOURCE_EXHAUSTED, calls still
 //     succeed, nothing outlives its deadline (no hang), the server is healthy afterwards;
 //   - a deadline shorter than any solve: DEADLINE_EXCEEDED, and the server keeps serving.
+#include <gmock/gmock.h>
+#include <google/protobuf/struct.pb.h>
+#include <google/protobuf/util/json_util.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 
 #include <array>
 #include <cstdio>
 #include <string>
-
-#include <gmock/gmock.h>
-#include <google/protobuf/struct.pb.h>
-#include <google/protobuf/util/json_util.h>
-#include <gtest/gtest.h>
 
 #include "tests/server/child_server.h"
 #include "tests/server/test_server.h"

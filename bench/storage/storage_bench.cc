@@ -60,7 +60,7 @@ SampleBatch MakeBatch(int64_t samples, int64_t* next_ts) {
     const int64_t ts = (*next_ts)++;
     for (int t = 0; t < kTags && static_cast<int64_t>(batch.samples.size()) < samples; ++t) {
       batch.samples.push_back(HistorianSample{kNames[static_cast<size_t>(t)], ts * 1000,
-                                     static_cast<double>(ts % 1000) + t, Quality::kGood});
+                                              static_cast<double>(ts % 1000) + t, Quality::kGood});
     }
   }
   return batch;

@@ -13,9 +13,8 @@
 #ifndef FMPC_CORE_AUTODIFF_JET_H_
 #define FMPC_CORE_AUTODIFF_JET_H_
 
-#include <cmath>
-
 #include <Eigen/Core>
+#include <cmath>
 
 namespace fmpc {
 

@@ -9,10 +9,10 @@
 #include "absl/status/statusor.h"
 
 // Evaluates `expr` (an absl::Status); returns it from the enclosing function unless it is OK.
-#define FMPC_RETURN_IF_ERROR(expr)                 \
-  do {                                             \
-    ::absl::Status fmpc_status_ = (expr);          \
-    if (!fmpc_status_.ok()) return fmpc_status_;   \
+#define FMPC_RETURN_IF_ERROR(expr)               \
+  do {                                           \
+    ::absl::Status fmpc_status_ = (expr);        \
+    if (!fmpc_status_.ok()) return fmpc_status_; \
   } while (false)
 
 #define FMPC_STATUS_CONCAT_INNER_(a, b) a##b
@@ -23,8 +23,8 @@
 #define FMPC_ASSIGN_OR_RETURN(lhs, expr) \
   FMPC_ASSIGN_OR_RETURN_IMPL_(FMPC_STATUS_CONCAT_(fmpc_statusor_, __LINE__), lhs, expr)
 
-#define FMPC_ASSIGN_OR_RETURN_IMPL_(statusor, lhs, expr) \
-  auto statusor = (expr);                                \
+#define FMPC_ASSIGN_OR_RETURN_IMPL_(statusor, lhs, expr)   \
+  auto statusor = (expr);                                  \
   if (!statusor.ok()) return std::move(statusor).status(); \
   lhs = std::move(statusor).value()
 

@@ -19,9 +19,9 @@ namespace fmpc {
 struct DimensionPlot {
   // D of eq. 12; NaN when fewer than two distinct magnifications exist (no slope).
   double dimension = 0.0;
-  int64_t removed = 0;         // rules removed (scales considered)
-  std::vector<double> ln_m;    // ln M at each distinct magnification, ascending
-  std::vector<double> ln_n;    // ln N(M) there
+  int64_t removed = 0;       // rules removed (scales considered)
+  std::vector<double> ln_m;  // ln M at each distinct magnification, ascending
+  std::vector<double> ln_n;  // ln N(M) there
 };
 
 struct FractalDimensionReport {

@@ -1,13 +1,12 @@
 #include "core/fractal/fractal_predictor.h"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cassert>
 #include <cmath>
 #include <limits>
 #include <numeric>
 #include <utility>
-
-#include <Eigen/Cholesky>
 
 #include "absl/strings/str_cat.h"
 #include "core/autodiff/jet.h"
@@ -63,25 +62,29 @@ bool CholeskySolve(std::vector<T>& a, std::vector<T>& b, int dim, int rhs) {
   using std::sqrt;
   for (int j = 0; j < dim; ++j) {
     T d = a[static_cast<size_t>(j * dim + j)];
-    for (int k = 0; k < j; ++k) d -= a[static_cast<size_t>(j * dim + k)] * a[static_cast<size_t>(j * dim + k)];
+    for (int k = 0; k < j; ++k)
+      d -= a[static_cast<size_t>(j * dim + k)] * a[static_cast<size_t>(j * dim + k)];
     if (!(d > 0.0)) return false;
     const T l = sqrt(d);
     a[static_cast<size_t>(j * dim + j)] = l;
     for (int i = j + 1; i < dim; ++i) {
       T s = a[static_cast<size_t>(i * dim + j)];
-      for (int k = 0; k < j; ++k) s -= a[static_cast<size_t>(i * dim + k)] * a[static_cast<size_t>(j * dim + k)];
+      for (int k = 0; k < j; ++k)
+        s -= a[static_cast<size_t>(i * dim + k)] * a[static_cast<size_t>(j * dim + k)];
       a[static_cast<size_t>(i * dim + j)] = s / l;
     }
   }
   for (int r = 0; r < rhs; ++r) {
     for (int i = 0; i < dim; ++i) {  // forward: L y = b
       T s = b[static_cast<size_t>(i * rhs + r)];
-      for (int k = 0; k < i; ++k) s -= a[static_cast<size_t>(i * dim + k)] * b[static_cast<size_t>(k * rhs + r)];
+      for (int k = 0; k < i; ++k)
+        s -= a[static_cast<size_t>(i * dim + k)] * b[static_cast<size_t>(k * rhs + r)];
       b[static_cast<size_t>(i * rhs + r)] = s / a[static_cast<size_t>(i * dim + i)];
     }
     for (int i = dim - 1; i >= 0; --i) {  // backward: Lᵀ x = y
       T s = b[static_cast<size_t>(i * rhs + r)];
-      for (int k = i + 1; k < dim; ++k) s -= a[static_cast<size_t>(k * dim + i)] * b[static_cast<size_t>(k * rhs + r)];
+      for (int k = i + 1; k < dim; ++k)
+        s -= a[static_cast<size_t>(k * dim + i)] * b[static_cast<size_t>(k * rhs + r)];
       b[static_cast<size_t>(i * rhs + r)] = s / a[static_cast<size_t>(i * dim + i)];
     }
   }
@@ -227,7 +230,8 @@ absl::StatusOr<FractalChi> FractalChi::Create(FractalRuleSet set_in, const ChiOp
       for (size_t i = 0; i < pu; ++i) pt[i] = flip * chi.unit_(static_cast<Eigen::Index>(i), j);
       for (size_t i = 0; i < nctx; ++i) pt[pu + i] = chi.level_(static_cast<Eigen::Index>(i), j);
     }
-    chi.index_ = internal::DirectionTree<double>(std::move(pts), static_cast<int>(row), kChiLeafSize);
+    chi.index_ =
+        internal::DirectionTree<double>(std::move(pts), static_cast<int>(row), kChiLeafSize);
     // sin θ < support ⇔ |cos θ| > √(1 − support²) ⇔ folded chord² < 2 − 2√(1 − support²);
     // inflated for rounding (the candidates are re-tested on their cosines).
     const double support = o.support;
@@ -277,7 +281,8 @@ void FractalChi::BuildCaps() {
   for (size_t j = 0; j < a; ++j) {
     const Eigen::Index jj = static_cast<Eigen::Index>(j);
     const double flip = unit_(0, jj) < 0.0 ? -1.0 : 1.0;
-    for (size_t i = 0; i < pu; ++i) pts[j * pu + i] = flip * unit_(static_cast<Eigen::Index>(i), jj);
+    for (size_t i = 0; i < pu; ++i)
+      pts[j * pu + i] = flip * unit_(static_cast<Eigen::Index>(i), jj);
   }
   const internal::DirectionTree<double> groups(pts, p_, kCapLeafSize);
   std::vector<std::pair<uint32_t, uint32_t>> leaves;
@@ -319,7 +324,8 @@ void FractalChi::BuildCaps() {
       c /= cn;
       double r = 0.0;
       for (uint32_t slot = leaves[g].first; slot < leaves[g].second; ++slot) {
-        const double cs = std::abs(c.dot(Eigen::Map<const Eigen::VectorXd>(groups.point(slot), p_)));
+        const double cs =
+            std::abs(c.dot(Eigen::Map<const Eigen::VectorXd>(groups.point(slot), p_)));
         r = std::max(r, std::acos(std::min(1.0, cs)));
       }
       reach = r + theta + 1e-3;
@@ -375,7 +381,8 @@ void FractalChi::ScanCapsFixed(const float* q, float min_cos2, std::vector<uint3
   for (int i = 0; i < p; ++i) q4[i] = internal::Broadcast4(q[i]);
   auto cos4 = [&](const float* u, size_t stride, size_t s) {
     Float4 acc = q4[0] * internal::Load4(u + s);
-    for (int i = 1; i < p; ++i) acc += q4[i] * internal::Load4(u + static_cast<size_t>(i) * stride + s);
+    for (int i = 1; i < p; ++i)
+      acc += q4[i] * internal::Load4(u + static_cast<size_t>(i) * stride + s);
     return acc * acc;
   };
   const Float4 member_min = internal::Broadcast4(min_cos2);
@@ -419,13 +426,20 @@ void FractalChi::AllCos2(const float* q, float* cos2_by_rep) const {
 void FractalChi::ScanCaps(const float* q, float min_cos2, std::vector<uint32_t>* ids,
                           std::vector<float>* cos2) const {
   switch (p_) {
-    case 3: return ScanCapsFixed<3>(q, min_cos2, ids, cos2);
-    case 4: return ScanCapsFixed<4>(q, min_cos2, ids, cos2);
-    case 5: return ScanCapsFixed<5>(q, min_cos2, ids, cos2);
-    case 6: return ScanCapsFixed<6>(q, min_cos2, ids, cos2);
-    case 7: return ScanCapsFixed<7>(q, min_cos2, ids, cos2);
-    case 8: return ScanCapsFixed<8>(q, min_cos2, ids, cos2);
-    default: return ScanCapsFixed<0>(q, min_cos2, ids, cos2);
+    case 3:
+      return ScanCapsFixed<3>(q, min_cos2, ids, cos2);
+    case 4:
+      return ScanCapsFixed<4>(q, min_cos2, ids, cos2);
+    case 5:
+      return ScanCapsFixed<5>(q, min_cos2, ids, cos2);
+    case 6:
+      return ScanCapsFixed<6>(q, min_cos2, ids, cos2);
+    case 7:
+      return ScanCapsFixed<7>(q, min_cos2, ids, cos2);
+    case 8:
+      return ScanCapsFixed<8>(q, min_cos2, ids, cos2);
+    default:
+      return ScanCapsFixed<0>(q, min_cos2, ids, cos2);
   }
 }
 
@@ -499,8 +513,7 @@ void FractalChi::Candidates(const double* qhat, double radius_sq, const double* 
   // (x_0 = 0); with radius < 1 the two queries cannot return the same representative.
   if (!all && fold_ && qf[0] * qf[0] < r2) {
     for (int i = 0; i < p_; ++i) qf[i] = -qf[i];
-    index_.ForEachLeafInSlab(qf, r2, p_, slab ? slab_lo : nullptr, slab ? slab_hi : nullptr,
-                             leaf);
+    index_.ForEachLeafInSlab(qf, r2, p_, slab ? slab_lo : nullptr, slab ? slab_hi : nullptr, leaf);
   }
   std::sort(ids->begin(), ids->end());
   cos2->assign(ids->size(), std::numeric_limits<float>::quiet_NaN());
@@ -704,8 +717,8 @@ ChiStepInfo FractalChi::Increment(const T* h, const T* c, const T* u_now, T* o) 
       admissible = Value(ContextKernel(u_level, &level_(0, s), l.nu, options_.context_width)) > 0.0;
     }
     if (admissible && outputs_) {
-      admissible = Value(ControlMembership(c, &ctrl_(0, s), l.c_size(),
-                                           set_.options.control_quantum)) > 0.0;
+      admissible =
+          Value(ControlMembership(c, &ctrl_(0, s), l.c_size(), set_.options.control_quantum)) > 0.0;
     }
     if (admissible) {
       best_abs_cos = c2;
@@ -888,7 +901,8 @@ ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, co
     mu_sum += Trapezoid(std::sqrt(cand[j].first), options_.core, options_.support);
     const double inv = 1.0 / std::sqrt(norm2_[s]);
     if (sigma2 > 0.0) {
-      for (int r = 0; r < l.h_size(); ++r) a[static_cast<size_t>(r * p + r)] += w * (sigma2 / norm2_[s]);
+      for (int r = 0; r < l.h_size(); ++r)
+        a[static_cast<size_t>(r * p + r)] += w * (sigma2 / norm2_[s]);
     }
     for (int r = 0; r < p; ++r) {
       const T wz = w * unit_(r, s);
@@ -903,7 +917,8 @@ ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, co
   for (int r = 0; r < p; ++r) {
     a[static_cast<size_t>(r * p + r)] += lambda;
     for (int i = 0; i < ny; ++i) rhs[static_cast<size_t>(r * ny + i)] += lambda * prior_(r, i);
-    for (int cc = r + 1; cc < p; ++cc) a[static_cast<size_t>(r * p + cc)] = a[static_cast<size_t>(cc * p + r)];
+    for (int cc = r + 1; cc < p; ++cc)
+      a[static_cast<size_t>(r * p + cc)] = a[static_cast<size_t>(cc * p + r)];
   }
   if (!CholeskySolve(a, rhs, p, ny)) return ChiStepInfo{-1.0, false};
   for (int i = 0; i < ny; ++i) {
@@ -929,8 +944,7 @@ void FractalChi::Predict(const T* y_hist, const T* u_hist, const T* plan, int st
   for (int i = 0; i < ny; ++i) y[i] = y_hist[ny * n + i];
   for (int j = 0; j < n; ++j) {
     for (int i = 0; i < ny; ++i) {
-      h[static_cast<size_t>(j * ny + i)] =
-          y_hist[(n - j) * ny + i] - y_hist[(n - j - 1) * ny + i];
+      h[static_cast<size_t>(j * ny + i)] = y_hist[(n - j) * ny + i] - y_hist[(n - j - 1) * ny + i];
     }
   }
   // u_{k+t} for t in [−m, steps): hist columns first, then the plan.
@@ -958,10 +972,9 @@ void FractalChi::Predict(const T* y_hist, const T* u_hist, const T* plan, int st
   }
 }
 
-#define FMPC_INSTANTIATE_CHI(T)                                                              \
-  template ChiStepInfo FractalChi::Increment<T>(const T*, const T*, const T*, T*) const;     \
-  template void FractalChi::Predict<T>(const T*, const T*, const T*, int, T*, ChiStepInfo*) \
-      const;
+#define FMPC_INSTANTIATE_CHI(T)                                                          \
+  template ChiStepInfo FractalChi::Increment<T>(const T*, const T*, const T*, T*) const; \
+  template void FractalChi::Predict<T>(const T*, const T*, const T*, int, T*, ChiStepInfo*) const;
 FMPC_INSTANTIATE_CHI(double)
 FMPC_INSTANTIATE_CHI(Jet<>)
 FMPC_INSTANTIATE_CHI(SmallJet)
@@ -976,9 +989,8 @@ absl::Status EngineeringRanges::Validate(int ny, int nu) const {
     }
     for (int i = 0; i < size; ++i) {
       if (!std::isfinite(lo[i]) || !std::isfinite(hi[i]) || !(hi[i] > lo[i])) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("ranges.", name, "[", i, "]: need finite lo < hi, got [", lo[i], ", ",
-                         hi[i], "]"));
+        return absl::InvalidArgumentError(absl::StrCat(
+            "ranges.", name, "[", i, "]: need finite lo < hi, got [", lo[i], ", ", hi[i], "]"));
       }
     }
     return absl::OkStatus();
@@ -1079,7 +1091,8 @@ absl::Status FractalRulePredictor::Predict(const History& history, const Eigen::
         (plan.colwise() - rg.u_lo).array().colwise() / (rg.u_hi - rg.u_lo).array();
     Eigen::MatrixXd out(ny(), steps);
     chi_.Predict(ys.data(), us.data(), ps.data(), steps, out.data(), info.data());
-    *prediction = (out.array().colwise() * (rg.y_hi - rg.y_lo).array()).matrix().colwise() + rg.y_lo;
+    *prediction =
+        (out.array().colwise() * (rg.y_hi - rg.y_lo).array()).matrix().colwise() + rg.y_lo;
   }
   if (quality != nullptr) {
     quality->coverage.resize(steps);

@@ -36,10 +36,9 @@
 #ifndef FMPC_CORE_FRACTAL_FRACTAL_PREDICTOR_H_
 #define FMPC_CORE_FRACTAL_FRACTAL_PREDICTOR_H_
 
+#include <Eigen/Core>
 #include <memory>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -60,9 +59,9 @@ struct ChiOptions {
   // kLocalLinear: representatives used as local data (0: 4·p + 4, p the known dimension).
   // Fewer than p + 1 candidates fall back to kAverage for that step.
   int neighbors = 0;
-  // kLocalLinear, kScheduledLinear: Tikhonov term ridge · Σw · ‖θ − θ0‖² with θ0 the global least-squares fit
-  // over all representatives (so a sparse neighbourhood leans on the global incremental
-  // model). Must be > 0.
+  // kLocalLinear, kScheduledLinear: Tikhonov term ridge · Σw · ‖θ − θ0‖² with θ0 the global
+  // least-squares fit over all representatives (so a sparse neighbourhood leans on the global
+  // incremental model). Must be > 0.
   double ridge = 1e-3;
   // > 0: input-level context kernel half-width w on ‖ū_k − ū_s‖ (scaled units). 0: off.
   double context_width = 0.0;
@@ -157,13 +156,13 @@ class FractalChi {
   bool outputs_ = false;  // outputs mode
   double eta_ = 0.0;
   // Non-quiescent representatives (columns).
-  Eigen::MatrixXd known_;   // p × A, k_s
-  Eigen::MatrixXd unit_;    // p × A, k_s / ‖k_s‖
-  Eigen::VectorXd norm2_;   // A, ‖k_s‖²
-  Eigen::MatrixXd out_;     // ny × A, o_s
-  Eigen::MatrixXd ctrl_;    // nu·m × A, c_s (outputs mode)
-  Eigen::MatrixXd level_;   // nu × A, u_s
-  Eigen::MatrixXd prior_;   // p × ny, θ0: global fit, the ridge target of kLocalLinear
+  Eigen::MatrixXd known_;  // p × A, k_s
+  Eigen::MatrixXd unit_;   // p × A, k_s / ‖k_s‖
+  Eigen::VectorXd norm2_;  // A, ‖k_s‖²
+  Eigen::MatrixXd out_;    // ny × A, o_s
+  Eigen::MatrixXd ctrl_;   // nu·m × A, c_s (outputs mode)
+  Eigen::MatrixXd level_;  // nu × A, u_s
+  Eigen::MatrixXd prior_;  // p × ny, θ0: global fit, the ridge target of kLocalLinear
   // kScheduledLinear (nu = 1): θ at grid levels lo + g·step, p·ny per level (column-major θ),
   // and the context kernel mass Σκ there (coverage).
   double grid_lo_ = 0.0, grid_step_ = 1.0;
@@ -188,11 +187,11 @@ class FractalChi {
   std::vector<float> scan_unit_;          // p × scan_stride_
   std::vector<uint32_t> scan_id_;         // scan_stride_: representative, or UINT32_MAX (pad)
   size_t scan_stride_ = 0;
-  std::vector<float> cap_centre_;         // p × cap_stride_
-  std::vector<float> cap_min_cos2_;       // cap_stride_: visit if ⟨q̂, c_g⟩² ≥ it (pads: 4)
-  std::vector<uint32_t> cap_begin_;       // groups + 1: member range [begin, next begin)
+  std::vector<float> cap_centre_;    // p × cap_stride_
+  std::vector<float> cap_min_cos2_;  // cap_stride_: visit if ⟨q̂, c_g⟩² ≥ it (pads: 4)
+  std::vector<uint32_t> cap_begin_;  // groups + 1: member range [begin, next begin)
   size_t cap_stride_ = 0;
-  double cap_chord_sq_ = -1.0;            // the candidate radius the bounds were made for
+  double cap_chord_sq_ = -1.0;  // the candidate radius the bounds were made for
 
   // Context on one input (kLocalLinear's scan): representatives sorted by level, their levels
   // and unit directions in that order.

@@ -20,7 +20,6 @@ namespace {
 // Leaf size of the direction tree: a leaf is a contiguous block scanned linearly.
 constexpr int kLeafSize = 32;
 
-
 // Sort key of a segment's rule at position `pos` of the segment's ascending rule list.
 struct SortKey {
   double norm;
@@ -39,8 +38,8 @@ struct SortKey {
 // found. `taken` is scratch of at least `count` zeros (left dirty).
 template <typename VecFn>
 void LeaderCluster(size_t count, const uint32_t* asc, const SortKey* keys, int dim, VecFn vec,
-                   bool scaled, bool both_signs, double epsilon, double radius,
-                   uint8_t* taken, std::vector<uint32_t>* leaders, std::vector<int64_t>* absorbed,
+                   bool scaled, bool both_signs, double epsilon, double radius, uint8_t* taken,
+                   std::vector<uint32_t>* leaders, std::vector<int64_t>* absorbed,
                    std::vector<double>* scales) {
   const size_t udim = static_cast<size_t>(dim);
   if (count == 0) return;
@@ -194,7 +193,8 @@ absl::Status FractalOptions::Validate() const {
   if (!(eta >= 0.0) || !std::isfinite(eta)) {
     return absl::InvalidArgumentError(absl::StrCat("eta: must be finite and >= 0, got ", eta));
   }
-  if (mode == SimilarityMode::kOutputs && !(control_quantum > 0.0 && std::isfinite(control_quantum))) {
+  if (mode == SimilarityMode::kOutputs &&
+      !(control_quantum > 0.0 && std::isfinite(control_quantum))) {
     return absl::InvalidArgumentError(
         absl::StrCat("control_quantum: must be > 0 in outputs mode, got ", control_quantum));
   }

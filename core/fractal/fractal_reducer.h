@@ -42,11 +42,11 @@ struct ReductionSummary {
   int64_t quiescent_rules = 0;            // rules of R that were quiescent
   int64_t quiescent_representatives = 0;  // of |S|
   int64_t groups = 0;
-  double seconds = 0.0;                   // wall time
+  double seconds = 0.0;  // wall time
   // Overall D of eq. 12 (fractal_dimension.h); computed only when options.keep_scales is false
   // (otherwise call ComputeFractalDimension on S), NaN if undefined or not computed.
   double dimension = std::numeric_limits<double>::quiet_NaN();
-  std::string message;                    // one human-readable line
+  std::string message;  // one human-readable line
 };
 
 // S = τ{R}. Errors (INVALID_ARGUMENT, naming the field): invalid options; an empty rule set

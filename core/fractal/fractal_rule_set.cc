@@ -28,14 +28,16 @@ absl::Status GetMatrix(BlobReader& r, std::string_view field, Eigen::Index rows,
   FMPC_RETURN_IF_ERROR(r.GetI64(field, &got_rows));
   FMPC_RETURN_IF_ERROR(r.GetI64(field, &cols));
   if (got_rows != rows || cols < 0) {
-    return absl::InvalidArgumentError(absl::StrCat(std::string(field), ": expected ", rows, " rows, got ",
-                                                   got_rows, " × ", cols));
+    return absl::InvalidArgumentError(absl::StrCat(std::string(field), ": expected ", rows,
+                                                   " rows, got ", got_rows, " × ", cols));
   }
   std::vector<double> v;
   FMPC_RETURN_IF_ERROR(r.GetDoubles(field, kMaxCount, &v));
   // cols comes from the blob: compare by division so that rows × cols cannot overflow.
-  if (cols > static_cast<int64_t>(v.size()) / rows || v.size() != static_cast<size_t>(rows * cols)) {
-    return absl::InvalidArgumentError(absl::StrCat(std::string(field), ": element count does not match shape"));
+  if (cols > static_cast<int64_t>(v.size()) / rows ||
+      v.size() != static_cast<size_t>(rows * cols)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(std::string(field), ": element count does not match shape"));
   }
   *m = Eigen::Map<const Eigen::MatrixXd>(v.data(), rows, cols);
   return absl::OkStatus();
@@ -86,7 +88,8 @@ absl::Status FractalRuleSet::CheckConsistent() const {
   if (absl::Status s = options.Validate(); !s.ok()) return s;
   const Eigen::Index s_count = x.cols();
   const size_t us = static_cast<size_t>(s_count);
-  if (x.rows() != layout.dim()) return absl::InvalidArgumentError("x: rows differ from layout.dim()");
+  if (x.rows() != layout.dim())
+    return absl::InvalidArgumentError("x: rows differ from layout.dim()");
   if (u_level.rows() != layout.nu || u_level.cols() != s_count) {
     return absl::InvalidArgumentError("u_level: must be nu × size()");
   }
@@ -98,7 +101,8 @@ absl::Status FractalRuleSet::CheckConsistent() const {
   }
   if (scale_offsets.size() != us + 1 || scale_offsets.front() != 0 ||
       scale_offsets.back() != static_cast<int64_t>(scales.size())) {
-    return absl::InvalidArgumentError("scale_offsets: must have size() + 1 entries from 0 to |scales|");
+    return absl::InvalidArgumentError(
+        "scale_offsets: must have size() + 1 entries from 0 to |scales|");
   }
   for (size_t s = 0; s < us; ++s) {
     if (scale_offsets[s + 1] < scale_offsets[s]) {
@@ -109,7 +113,8 @@ absl::Status FractalRuleSet::CheckConsistent() const {
       return absl::InvalidArgumentError("count: entries must be in [1, 2^31]");
     }
   }
-  if (group_key_size < 0 || (group_key_size > 0 && group_keys.size() % static_cast<size_t>(group_key_size) != 0)) {
+  if (group_key_size < 0 ||
+      (group_key_size > 0 && group_keys.size() % static_cast<size_t>(group_key_size) != 0)) {
     return absl::InvalidArgumentError("group_keys: size must be a multiple of group_key_size");
   }
   const int groups = group_count();

@@ -13,12 +13,11 @@
 #ifndef FMPC_CORE_FRACTAL_FRACTAL_RULE_SET_H_
 #define FMPC_CORE_FRACTAL_FRACTAL_RULE_SET_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "absl/status/statusor.h"
 #include "core/fractal/fractal_options.h"
@@ -30,10 +29,10 @@ struct FractalRuleSet {
   IncrementalLayout layout;
   FractalOptions options;  // the options τ ran with (χ reads ε, η, the mode and the quantum)
 
-  Eigen::MatrixXd x;        // dim × S: representative X = [o | h | c]
-  Eigen::MatrixXd u_level;  // nu × S: its u_k (scaled), the input-level context
-  Eigen::MatrixXd y_level;  // ny × S: its y_k (scaled)
-  std::vector<int64_t> count;     // S: rules represented, itself included (≥ 1)
+  Eigen::MatrixXd x;               // dim × S: representative X = [o | h | c]
+  Eigen::MatrixXd u_level;         // nu × S: its u_k (scaled), the input-level context
+  Eigen::MatrixXd y_level;         // ny × S: its y_k (scaled)
+  std::vector<int64_t> count;      // S: rules represented, itself included (≥ 1)
   std::vector<uint8_t> quiescent;  // S: 1 if quiescent
   std::vector<int32_t> group;      // S: group index into group_keys
   // Group keys, group_key_size integers per group (outputs mode: the quantized control pattern,

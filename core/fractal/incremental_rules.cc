@@ -34,8 +34,8 @@ long long IncrementalRules::bytes() const {
          static_cast<long long>(sizeof(double)) * (x.size() + u_level.size() + y_level.size());
 }
 
-absl::StatusOr<IncrementalRules> ExtractIncrementalRules(
-    const std::vector<ScaledSegment>& segments, const IncrementalLayout& layout) {
+absl::StatusOr<IncrementalRules> ExtractIncrementalRules(const std::vector<ScaledSegment>& segments,
+                                                         const IncrementalLayout& layout) {
   if (absl::Status s = layout.Validate(); !s.ok()) return s;
   const int lag = layout.lag();
   long long total = 0;
@@ -43,16 +43,16 @@ absl::StatusOr<IncrementalRules> ExtractIncrementalRules(
     const ScaledSegment& seg = segments[i];
     const std::string name = absl::StrCat("segments[", i, "]");
     if (seg.y.cols() != layout.ny) {
-      return absl::InvalidArgumentError(absl::StrCat(name, ".y: expected ", layout.ny,
-                                                     " columns (ny), got ", seg.y.cols()));
+      return absl::InvalidArgumentError(
+          absl::StrCat(name, ".y: expected ", layout.ny, " columns (ny), got ", seg.y.cols()));
     }
     if (seg.u.cols() != layout.nu) {
-      return absl::InvalidArgumentError(absl::StrCat(name, ".u: expected ", layout.nu,
-                                                     " columns (nu), got ", seg.u.cols()));
+      return absl::InvalidArgumentError(
+          absl::StrCat(name, ".u: expected ", layout.nu, " columns (nu), got ", seg.u.cols()));
     }
     if (seg.y.rows() != seg.u.rows()) {
-      return absl::InvalidArgumentError(absl::StrCat(name, ": y has ", seg.y.rows(),
-                                                     " rows but u has ", seg.u.rows()));
+      return absl::InvalidArgumentError(
+          absl::StrCat(name, ": y has ", seg.y.rows(), " rows but u has ", seg.u.rows()));
     }
     if (!seg.y.allFinite() || !seg.u.allFinite()) {
       return absl::InvalidArgumentError(absl::StrCat(name, ": contains NaN or Inf"));

@@ -18,9 +18,8 @@
 #ifndef FMPC_CORE_FRACTAL_INCREMENTAL_RULES_H_
 #define FMPC_CORE_FRACTAL_INCREMENTAL_RULES_H_
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -76,8 +75,8 @@ struct IncrementalRules {
 // Errors (INVALID_ARGUMENT, message names the field): invalid layout; a segment whose y/u column
 // counts differ from ny/nu or whose y and u row counts differ; NaN/Inf in any value; no segment
 // long enough to give a single rule ("segments: need at least lag + 2 = … samples").
-absl::StatusOr<IncrementalRules> ExtractIncrementalRules(
-    const std::vector<ScaledSegment>& segments, const IncrementalLayout& layout);
+absl::StatusOr<IncrementalRules> ExtractIncrementalRules(const std::vector<ScaledSegment>& segments,
+                                                         const IncrementalLayout& layout);
 
 }  // namespace fmpc
 

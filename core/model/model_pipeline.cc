@@ -146,8 +146,7 @@ std::string NoiseFloor(const std::vector<AlignedSegment>& fit, ModelDefinition* 
   constexpr double kZ90 = 1.2816;  // standard normal 90th percentile
   const double c = 2.0 / (9.0 * dof);
   const double chi90 = std::sqrt(dof * std::pow(1.0 - c + kZ90 * std::sqrt(c), 3.0));
-  const double eta =
-      std::max(definition->reduction.eta, std::sqrt(2.0) * sigma[worst] * chi90);
+  const double eta = std::max(definition->reduction.eta, std::sqrt(2.0) * sigma[worst] * chi90);
   definition->reduction.eta = eta;
   return absl::StrFormat("measurement noise %.3g %% of span (%s), eta %.3g", 100.0 * sigma[worst],
                          definition->spec.output_tags[worst], eta);
@@ -258,9 +257,9 @@ absl::Status ChooseServed(const ModelDefinition& definition, const HoldoutSplit&
   }
   out->encodings.served = kAutoCandidates[pick];
   out->validation.model = scores[pick];
-  out->validation.note = absl::StrCat("auto: serves ", PredictorKindName(out->encodings.served),
-                                      " (worse of free run and N0-step, worst output: ",
-                                      listed, ")");
+  out->validation.note =
+      absl::StrCat("auto: serves ", PredictorKindName(out->encodings.served),
+                   " (worse of free run and N0-step, worst output: ", listed, ")");
   return absl::OkStatus();
 }
 

@@ -96,10 +96,10 @@ struct BuiltModel {
 
 // Resample → hold out the newest part → R1, R2, τ and the ARX on the rest → score the new
 // predictor (for kAuto: every candidate, keeping the one whose worse of free-run and N0-step
-// error, worst output, is least; the network when nothing is held out), the ARX and `incumbent` (may be null: the version being replaced) on the held-out
-// part → encode. `samples` holds one entry per model tag, outputs then inputs.
-// FAILED_PRECONDITION when the data give no rule ("history: ..."); CANCELLED when `progress`
-// returns false.
+// error, worst output, is least; the network when nothing is held out), the ARX and `incumbent`
+// (may be null: the version being replaced) on the held-out part → encode. `samples` holds one
+// entry per model tag, outputs then inputs. FAILED_PRECONDITION when the data give no rule
+// ("history: ..."); CANCELLED when `progress` returns false.
 absl::StatusOr<BuiltModel> BuildModel(const ModelDefinition& definition,
                                       std::span<const TagSamples> samples,
                                       const BuildProgress& progress,

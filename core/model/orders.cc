@@ -140,8 +140,7 @@ absl::StatusOr<OrdersChoice> ChooseOrders(const ModelSpec& spec,
     for (const AlignedSegment& s : segments) rows += s.rows();
     return absl::FailedPreconditionError(absl::StrCat(
         "history: ", rows, " grid rows in ", segments.size(),
-        " gap-free stretches are too few to choose the orders (hold out ",
-        options.holdout_fraction,
+        " gap-free stretches are too few to choose the orders (hold out ", options.holdout_fraction,
         " and fit on the rest); a tag without a sample for longer than fractal.max_hold_s ends a "
         "stretch (export values at Ts, or raise max_hold_s), else give output_order and "
         "input_order"));

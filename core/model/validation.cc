@@ -143,9 +143,9 @@ GateVerdict JudgeActivation(const ValidationReport& report, double margin) {
     // No held-out run is long enough for one N0-step window: what is held out cannot show
     // whether the model predicts as far as the controller looks.
     verdict.pass = false;
-    verdict.reason = absl::StrCat("the hold-out (", report.holdout_rows,
-                                  " rows) is too short for a ", horizon,
-                                  " check; rebuild with more history, or activate by hand");
+    verdict.reason =
+        absl::StrCat("the hold-out (", report.holdout_rows, " rows) is too short for a ", horizon,
+                     " check; rebuild with more history, or activate by hand");
     return verdict;
   }
   Compare("free-run", report.model.worst_pct.free_run, report.arx.worst_pct.free_run, "ARX", margin,

@@ -129,8 +129,7 @@ Eigen::MatrixXd Nmpc::Observe(const Eigen::VectorXd& u_prev, NmpcRequest* reques
   if (observed_.has_value() && Continues(*observed_, measured)) {
     History estimate{estimated_y_, observed_->u};
     Eigen::MatrixXd one;
-    const absl::Status st =
-        predictor_->Predict(estimate, u_prev, &one, nullptr, nullptr);
+    const absl::Status st = predictor_->Predict(estimate, u_prev, &one, nullptr, nullptr);
     if (st.ok() && one.rows() == ny && one.cols() == 1 && one.allFinite()) {
       const Eigen::VectorXd e = y_k - one.col(0) - disturbance_;
       Eigen::MatrixXd y(ny, measured.y.cols());

@@ -22,7 +22,8 @@ enum class SolveTermination {
   // solve can overrun by one iteration). Usable, as kIterationLimit.
   kTimeLimit,
   // No progress for stall_iterations consecutive Ipopt iterations (NmpcOptions): the best merit
-  // gained no more than the tolerance and the dual infeasibility did not halve. Seen where a rule predictor's kinks keep the
+  // gained no more than the tolerance and the dual infeasibility did not halve. Seen where a rule
+  // predictor's kinks keep the
   // dual infeasibility above tol forever, so Ipopt would spend its whole iteration cap (or fail
   // in restoration) at a point it already had. Usable, as kIterationLimit.
   kStalled,

@@ -40,8 +40,8 @@ inline int CvodeRhsTrampoline(sunrealtype /*t*/, N_Vector x, N_Vector xdot,
 }
 
 // CVErrHandlerFn: keeps CVODES' message for the Status the integrator returns.
-inline void CvodeErrorTrampoline(int /*code*/, const char* module, const char* function,
-                                 char* msg, void* user_data) noexcept {
+inline void CvodeErrorTrampoline(int /*code*/, const char* module, const char* function, char* msg,
+                                 void* user_data) noexcept {
   auto* data = static_cast<CvodeCallbackData*>(user_data);
   data->solver_message = absl::StrCat(module, "/", function, ": ", msg);
 }

@@ -4,9 +4,9 @@
 #include <sys/stat.h>
 #include <sys/statvfs.h>
 
-#include <string>
 #include <limits>
 #include <mutex>
+#include <string>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -18,9 +18,8 @@ namespace {
 // its WAL at the process's RLIMIT_FSIZE.
 std::string DescribeSpaceShortage(const std::string& path) {
   constexpr unsigned long long kSlack = 1 << 20;  // a failed write may have wanted this much
-  const std::string dir = path.substr(0, path.find_last_of('/') == std::string::npos
-                                             ? 0
-                                             : path.find_last_of('/') + 1);
+  const std::string dir =
+      path.substr(0, path.find_last_of('/') == std::string::npos ? 0 : path.find_last_of('/') + 1);
   struct statvfs fs {};
   if (::statvfs(dir.empty() ? "." : dir.c_str(), &fs) == 0) {
     const unsigned long long free_bytes =
@@ -34,9 +33,8 @@ std::string DescribeSpaceShortage(const std::string& path) {
   if (::getrlimit(RLIMIT_FSIZE, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY) {
     for (const std::string& f : {path, path + "-wal"}) {
       struct stat st {};
-      if (::stat(f.c_str(), &st) == 0 &&
-          static_cast<unsigned long long>(st.st_size) + kSlack >
-              static_cast<unsigned long long>(limit.rlim_cur)) {
+      if (::stat(f.c_str(), &st) == 0 && static_cast<unsigned long long>(st.st_size) + kSlack >
+                                             static_cast<unsigned long long>(limit.rlim_cur)) {
         return absl::StrCat("'", f, "' reached the process's file size limit (RLIMIT_FSIZE ",
                             static_cast<unsigned long long>(limit.rlim_cur), " bytes)");
       }
@@ -107,9 +105,9 @@ absl::Status SqliteError(int sqlite_code, sqlite3* db, std::string_view context)
                   "not acknowledged"
                 : "; the database file could not be read or written (I/O error)";
   }
-  return absl::Status(code, absl::StrCat(AbslView(context), ": ", detail, " (",
-                                         sqlite3_errstr(sqlite_code), ", code ", sqlite_code,
-                                         ")", cause));
+  return absl::Status(
+      code, absl::StrCat(AbslView(context), ": ", detail, " (", sqlite3_errstr(sqlite_code),
+                         ", code ", sqlite_code, ")", cause));
 }
 
 SqliteStmt::~SqliteStmt() { sqlite3_finalize(stmt_); }

@@ -1,10 +1,10 @@
 #include "client/csv_samples.h"
 
-#include <cmath>
-#include <sstream>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <sstream>
 
 #include "client/timestamp.h"
 
@@ -81,23 +81,19 @@ TEST_P(CsvSamplesBad, MalformedLineIsRejectedWithLineNumberAndField) {
 
 INSTANTIATE_TEST_SUITE_P(
     Cases, CsvSamplesBad,
-    ::testing::Values(BadLine{"a,1", "expected 3 or 4 fields"},
-                      BadLine{"a,1,2,GOOD,extra", "expected 3 or 4 fields"},
-                      BadLine{",1,2", "tag: empty"},
-                      BadLine{"a,,2", "timestamp: empty"},
-                      BadLine{"a,yesterday,2", "timestamp: expected"},
-                      BadLine{"a,2026-12-14T00:00:00,2", "timestamp: '2026-12-14T00:00:00' has no UTC offset; give --tz"},
-                      BadLine{"a,1.5,2", "timestamp: decimals only with s or ms"},
-                      BadLine{"a,-5,2", "timestamp: must be >= 0"},
-                      BadLine{"a,1,2,300", "quality: expected"},
-                      BadLine{"a,1,abc", "value: expected a number"},
-                      BadLine{"a,1,", "value: expected a number"},
-                      BadLine{"a,1,nan", "value: must be finite unless quality is BAD"},
-                      BadLine{"a,1,inf,GOOD", "value: must be finite"},
-                      BadLine{"a,1,2,SUPERB", "quality: expected"},
-                      BadLine{"\"a,1,2", "unterminated"},
-                      BadLine{"\"a\"x,1,2", "text after closing"},
-                      BadLine{"a\"b,1,2", "stray"}));
+    ::testing::Values(
+        BadLine{"a,1", "expected 3 or 4 fields"},
+        BadLine{"a,1,2,GOOD,extra", "expected 3 or 4 fields"}, BadLine{",1,2", "tag: empty"},
+        BadLine{"a,,2", "timestamp: empty"}, BadLine{"a,yesterday,2", "timestamp: expected"},
+        BadLine{"a,2026-12-14T00:00:00,2",
+                "timestamp: '2026-12-14T00:00:00' has no UTC offset; give --tz"},
+        BadLine{"a,1.5,2", "timestamp: decimals only with s or ms"},
+        BadLine{"a,-5,2", "timestamp: must be >= 0"}, BadLine{"a,1,2,300", "quality: expected"},
+        BadLine{"a,1,abc", "value: expected a number"}, BadLine{"a,1,", "value: expected a number"},
+        BadLine{"a,1,nan", "value: must be finite unless quality is BAD"},
+        BadLine{"a,1,inf,GOOD", "value: must be finite"},
+        BadLine{"a,1,2,SUPERB", "quality: expected"}, BadLine{"\"a,1,2", "unterminated"},
+        BadLine{"\"a\"x,1,2", "text after closing"}, BadLine{"a\"b,1,2", "stray"}));
 
 TEST(CsvSamples, HeaderOnlyOnFirstLine) {
   std::istringstream in("a,1,1\ntag,timestamp,value\n");
@@ -128,7 +124,7 @@ TEST(CsvImport, WideFileWithHeaderAndQualityColumns) {
   absl::StatusOr<std::vector<CsvSample>> got = ReadAll(
       "Timestamp,TI-201,HIC-201.OP,TI-201 Quality\n"
       "2026-12-20T14:00:00Z,41.5,55,192\n"
-      "2026-12-20T14:00:10Z,,56,\n"           // an empty cell is no sample
+      "2026-12-20T14:00:10Z,,56,\n"  // an empty cell is no sample
       "2026-12-20T14:00:20Z,nan,57,Bad\n");
   ASSERT_TRUE(got.ok()) << got.status();
   ASSERT_EQ(got->size(), 5u);
@@ -144,8 +140,7 @@ TEST(CsvImport, WideFileWithHeaderAndQualityColumns) {
   EXPECT_TRUE(std::isnan((*got)[3].value));
   EXPECT_EQ((*got)[3].quality, CsvQuality::kBad);
 
-  absl::StatusOr<std::vector<CsvSample>> short_row =
-      ReadAll("time,a,b\n2026-12-20T14:00:00Z,1\n");
+  absl::StatusOr<std::vector<CsvSample>> short_row = ReadAll("time,a,b\n2026-12-20T14:00:00Z,1\n");
   EXPECT_THAT(std::string(short_row.status().message()),
               HasSubstr("export.csv:2: expected 3 fields as in the header, got 2"));
   absl::StatusOr<std::vector<CsvSample>> bad_cell =
@@ -182,23 +177,22 @@ TEST(CsvImport, LocalTimesNeedATimeZone) {
   EXPECT_EQ((*ReadAll(file, options))[0].timestamp_us, k20261220T140000Z - 3'600'000'000);
   options.time_zone = *ParseCsvTimeZone("Europe/Berlin", "--tz");  // CET in December
   EXPECT_EQ((*ReadAll(file, options))[0].timestamp_us, k20261220T140000Z - 3'600'000'000);
-  EXPECT_EQ((*ReadAll("tag,timestamp,value\nT,2026-12-20 14:00:00.25,1\n", options))[0]
-                .timestamp_us,
-            k20261220T140000Z - 3'600'000'000 + 250'000);
+  EXPECT_EQ(
+      (*ReadAll("tag,timestamp,value\nT,2026-12-20 14:00:00.25,1\n", options))[0].timestamp_us,
+      k20261220T140000Z - 3'600'000'000 + 250'000);
   // An offset in the file wins over --tz.
-  EXPECT_EQ((*ReadAll("tag,timestamp,value\nT,2026-12-20 14:00:00Z,1\n", options))[0]
-                .timestamp_us,
+  EXPECT_EQ((*ReadAll("tag,timestamp,value\nT,2026-12-20 14:00:00Z,1\n", options))[0].timestamp_us,
             k20261220T140000Z);
   // Europe/Berlin skips 02:00–03:00 on 2026-03-29 and repeats 02:00–03:00 on 2026-10-25.
-  EXPECT_THAT(std::string(ReadAll("tag,timestamp,value\nT,2026-03-29 02:30:00,1\n", options)
-                              .status()
-                              .message()),
-              HasSubstr("export.csv:2: timestamp: '2026-03-29 02:30:00' is skipped by a "
-                        "daylight-saving change in Europe/Berlin"));
-  EXPECT_THAT(std::string(ReadAll("tag,timestamp,value\nT,2026-10-25 02:30:00,1\n", options)
-                              .status()
-                              .message()),
-              HasSubstr("is repeated by a daylight-saving change"));
+  EXPECT_THAT(
+      std::string(
+          ReadAll("tag,timestamp,value\nT,2026-03-29 02:30:00,1\n", options).status().message()),
+      HasSubstr("export.csv:2: timestamp: '2026-03-29 02:30:00' is skipped by a "
+                "daylight-saving change in Europe/Berlin"));
+  EXPECT_THAT(
+      std::string(
+          ReadAll("tag,timestamp,value\nT,2026-10-25 02:30:00,1\n", options).status().message()),
+      HasSubstr("is repeated by a daylight-saving change"));
   EXPECT_THAT(std::string(ParseCsvTimeZone("Mars/Olympus", "--tz").status().message()),
               HasSubstr("--tz: expected UTC, an offset like +01:00 or a zone"));
 }
@@ -206,11 +200,11 @@ TEST(CsvImport, LocalTimesNeedATimeZone) {
 TEST(CsvImport, AmbiguousTimeUnitIsRefusedUnlessGiven) {
   // By magnitude the units do not overlap for dates in 1990–2100.
   const std::int64_t s = k20261220T140000Z / 1'000'000;
-  for (const auto& [text, unit] :
-       std::vector<std::pair<std::string, const char*>>{{std::to_string(s), "s"},
-                                                        {std::to_string(s * 1000), "ms"},
-                                                        {std::to_string(s * 1'000'000), "us"},
-                                                        {std::to_string(s * 1'000'000'000), "ns"}}) {
+  for (const auto& [text, unit] : std::vector<std::pair<std::string, const char*>>{
+           {std::to_string(s), "s"},
+           {std::to_string(s * 1000), "ms"},
+           {std::to_string(s * 1'000'000), "us"},
+           {std::to_string(s * 1'000'000'000), "ns"}}) {
     absl::StatusOr<std::vector<CsvSample>> got = ReadAll("T," + text + ",1\n");
     ASSERT_TRUE(got.ok()) << unit << ": " << got.status();
     EXPECT_EQ((*got)[0].timestamp_us, k20261220T140000Z) << unit;
@@ -241,11 +235,11 @@ TEST(CsvImport, OpcQualityCodes) {
     EXPECT_TRUE(got.ok()) << q << ": " << got.status();
     return got.ok() && !got->empty() ? (*got)[0].quality : CsvQuality::kGood;
   };
-  EXPECT_EQ(quality("192"), CsvQuality::kGood);       // OPC DA good
-  EXPECT_EQ(quality("216"), CsvQuality::kGood);       // OPC DA good, local override
-  EXPECT_EQ(quality("84"), CsvQuality::kUncertain);   // OPC DA uncertain, EU exceeded
-  EXPECT_EQ(quality("24"), CsvQuality::kBad);         // OPC DA bad, comm failure
-  EXPECT_EQ(quality("0"), CsvQuality::kGood);         // this format's own 0/1/2
+  EXPECT_EQ(quality("192"), CsvQuality::kGood);      // OPC DA good
+  EXPECT_EQ(quality("216"), CsvQuality::kGood);      // OPC DA good, local override
+  EXPECT_EQ(quality("84"), CsvQuality::kUncertain);  // OPC DA uncertain, EU exceeded
+  EXPECT_EQ(quality("24"), CsvQuality::kBad);        // OPC DA bad, comm failure
+  EXPECT_EQ(quality("0"), CsvQuality::kGood);        // this format's own 0/1/2
   EXPECT_EQ(quality("0", CsvQualityCodes::kOpcDa), CsvQuality::kBad);
   EXPECT_EQ(quality("0x80000000"), CsvQuality::kBad);  // OPC UA Bad
   EXPECT_EQ(quality("0x408F0000"), CsvQuality::kUncertain);
@@ -255,7 +249,8 @@ TEST(CsvImport, OpcQualityCodes) {
   EXPECT_EQ(quality("GoodLocalOverride"), CsvQuality::kGood);
   EXPECT_EQ(quality("uncertain_lastusablevalue"), CsvQuality::kUncertain);
   absl::StatusOr<std::vector<CsvSample>> neither = ReadAll("T,2026-12-20T14:00:00Z,1,300\n");
-  EXPECT_THAT(std::string(neither.status().message()), HasSubstr("export.csv:1: quality: expected"));
+  EXPECT_THAT(std::string(neither.status().message()),
+              HasSubstr("export.csv:1: quality: expected"));
 }
 
 TEST(Timestamp, ParsesMicrosAndRfc3339AndFormatsBack) {

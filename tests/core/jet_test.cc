@@ -1,8 +1,8 @@
 #include "core/autodiff/jet.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 namespace fmpc {
 namespace {

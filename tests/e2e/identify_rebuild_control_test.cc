@@ -65,8 +65,7 @@ TEST(EndToEnd, IdentifyRebuildControlCstr) {
   // The paper's model drifts in free run where the ARX baseline does not, so the validation
   // gate refuses it (docs/MODEL.md); the test reproduces the paper's flow, hence --force, and
   // keeps the gate's verdict in its log.
-  testing::CommandResult rebuilt =
-      testing::RunCommand(e2e.Cli("rules rebuild cstr --force"));
+  testing::CommandResult rebuilt = testing::RunCommand(e2e.Cli("rules rebuild cstr --force"));
   ASSERT_EQ(rebuilt.exit_code, 0) << rebuilt.output;
   EXPECT_THAT(rebuilt.output, HasSubstr("validation: "));
   EXPECT_THAT(rebuilt.output, HasSubstr("ARX "));
@@ -103,8 +102,7 @@ TEST(EndToEnd, IdentifyRebuildControlCstr) {
   EXPECT_GT(nmpc->start_us, ident->to_us);  // stamped after the identification data
   // Every sample reached the historian on the Ts grid: the pre-roll, then y_k and u_k at t_k.
   const int64_t ts = 15'000'000;
-  const fmpc::v1::TagSeries r =
-      QueryTag(admin, "R", nmpc->start_us, nmpc->start_us + samples * ts);
+  const fmpc::v1::TagSeries r = QueryTag(admin, "R", nmpc->start_us, nmpc->start_us + samples * ts);
   ASSERT_EQ(r.points_size(), samples);
   for (int k = 0; k < samples; ++k) {
     EXPECT_EQ(r.points(k).timestamp_us(), nmpc->start_us + k * ts);

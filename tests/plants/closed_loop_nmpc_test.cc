@@ -156,9 +156,9 @@ ModelSpec CstrSpec(const CstrModel& model, double ts) {
 absl::StatusOr<Row> RawRuleNmpc(const Scenario& fig7, const IdentificationData& id) {
   Eigen::MatrixXd seg(id.segment.y.rows(), 2);
   seg << id.segment.y, id.segment.u;
-  FMPC_ASSIGN_OR_RETURN(RawRuleSet r1, RawRuleSet::BuildFromScaled(
-                                           CstrSpec(id.model, fig7.sample_period),
-                                           std::span<const Eigen::MatrixXd>(&seg, 1)));
+  FMPC_ASSIGN_OR_RETURN(RawRuleSet r1,
+                        RawRuleSet::BuildFromScaled(CstrSpec(id.model, fig7.sample_period),
+                                                    std::span<const Eigen::MatrixXd>(&seg, 1)));
   const std::string description =
       absl::StrCat("raw R1 (", r1.size(), " rules, n = m = 3, fuzzy eq. 8-9, min t-norm)");
   RawRulePredictor predictor(std::move(r1));
@@ -215,8 +215,9 @@ absl::StatusOr<Row> FractalNmpc(const Scenario& fig7, const IdentificationData& 
 
 void PrintTable(const std::vector<Row>& rows) {
   std::printf("\nFig. 7, SISO CSTR (A_i 1 -> 1.05 at t = 0, R_s = 0.505, Ts = 15 s, 1500 s)\n");
-  std::printf("| controller | IAE (mol/L)s | ISE (mol/L)^2 s | max dev mol/L | settling s | "
-              "T_i travel K | fallbacks | tuning |\n|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| controller | IAE (mol/L)s | ISE (mol/L)^2 s | max dev mol/L | settling s | "
+      "T_i travel K | fallbacks | tuning |\n|---|---|---|---|---|---|---|---|\n");
   for (const Row& r : rows) {
     std::printf("| %s | %.4f | %.3e | %.4f | %.0f | %.1f | %d | %s |\n", r.controller.c_str(),
                 r.y.iae, r.y.ise, r.y.max_deviation, r.y.settling_time, r.u.travel, r.fallbacks,

@@ -1,16 +1,16 @@
 // The service's answers to malformed input and to callers without the right token, on a real
 // server (loopback port, SQLite file in a temp dir).
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <thread>
 #include <functional>
 #include <limits>
 #include <string>
+#include <thread>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "tests/server/test_server.h"
 
@@ -145,17 +145,19 @@ TEST_F(Api, BadInputs) {
        StatusCode::INVALID_ARGUMENT, "horizon"},
       {"predict horizon 10^6", predict_with([](auto* r) { r->set_horizon(1000000); }),
        StatusCode::INVALID_ARGUMENT, "horizon"},
-      {"predict NaN plan", predict_with([](auto* r) { r->mutable_planned_inputs(0)->set_values(0, kNaN); }),
+      {"predict NaN plan",
+       predict_with([](auto* r) { r->mutable_planned_inputs(0)->set_values(0, kNaN); }),
        StatusCode::INVALID_ARGUMENT, "planned_inputs[0].values[0]"},
-      {"predict plan longer than horizon",
-       predict_with([](auto* r) { for (int i = 0; i < 9; ++i) r->mutable_planned_inputs(0)->add_values(0.5); }),
+      {"predict plan longer than horizon", predict_with([](auto* r) {
+         for (int i = 0; i < 9; ++i) r->mutable_planned_inputs(0)->add_values(0.5);
+       }),
        StatusCode::INVALID_ARGUMENT, "planned_inputs[0].values"},
       {"predict missing input", predict_with([](auto* r) { r->clear_planned_inputs(); }),
        StatusCode::INVALID_ARGUMENT, "planned_inputs"},
-      {"predict unknown input tag", predict_with([](auto* r) { r->mutable_planned_inputs(0)->set_tag("v"); }),
+      {"predict unknown input tag",
+       predict_with([](auto* r) { r->mutable_planned_inputs(0)->set_tag("v"); }),
        StatusCode::INVALID_ARGUMENT, "planned_inputs[0].tag"},
-      {"predict window wrong size",
-       predict_with([](auto* r) {
+      {"predict window wrong size", predict_with([](auto* r) {
          auto* w = r->mutable_window();
          auto* y = w->add_series();
          y->set_tag("y");
@@ -165,8 +167,7 @@ TEST_F(Api, BadInputs) {
          u->add_values(0.5);
        }),
        StatusCode::INVALID_ARGUMENT, "window.series[0]"},
-      {"predict window NaN",
-       predict_with([](auto* r) {
+      {"predict window NaN", predict_with([](auto* r) {
          auto* w = r->mutable_window();
          auto* y = w->add_series();
          y->set_tag("y");
@@ -190,8 +191,7 @@ TEST_F(Api, BadInputs) {
       {"move horizon 0",
        move_with([](auto* r) { r->mutable_overrides()->set_prediction_horizon(0); }),
        StatusCode::INVALID_ARGUMENT, "overrides.prediction_horizon"},
-      {"move negative rate limit",
-       move_with([](auto* r) {
+      {"move negative rate limit", move_with([](auto* r) {
          auto* l = r->mutable_overrides()->add_input_limits();
          l->set_tag("u");
          l->set_du_max(-1.0);
@@ -204,7 +204,8 @@ TEST_F(Api, BadInputs) {
          return admin_->models().CreateModel(context.get(), {}, &m);
        },
        StatusCode::INVALID_ARGUMENT, "spec"},
-      {"create range hi <= lo", spec_with([](auto* s) { s->mutable_outputs(0)->set_range_hi(0.0); }),
+      {"create range hi <= lo",
+       spec_with([](auto* s) { s->mutable_outputs(0)->set_range_hi(0.0); }),
        StatusCode::INVALID_ARGUMENT, "spec.outputs[0].range_hi"},
       {"create NaN sample period", spec_with([](auto* s) { s->set_sample_period_s(kNaN); }),
        StatusCode::INVALID_ARGUMENT, "spec.sample_period_s"},
@@ -278,8 +279,7 @@ TEST_F(Api, BadInputs) {
        StatusCode::FAILED_PRECONDITION, "history"},
       {"query no tags", query_with([](auto* r) { r->clear_tags(); }), StatusCode::INVALID_ARGUMENT,
        "tags"},
-      {"query to <= from",
-       query_with([](auto* r) {
+      {"query to <= from", query_with([](auto* r) {
          r->set_from_us(10);
          r->set_to_us(5);
        }),
@@ -331,12 +331,12 @@ TEST_F(Api, BadInputs) {
   {
     fmpc::v1::IngestBatch b;
     *b.add_samples() = S("z", 3000, 1.0);
-    *b.add_samples() = S("z", 1000, 2.0);  // out of order: accepted
-    *b.add_samples() = S("z", 3000, 3.0);  // duplicate: replaced
-    *b.add_samples() = S("z", 4000, kNaN);  // NaN GOOD: rejected
-    *b.add_samples() = S("", 5000, 1.0);    // empty tag
-    *b.add_samples() = S("z", -1, 1.0);     // negative timestamp
-    *b.add_samples() = S("z", 6000, 1.0, 7);  // unknown quality
+    *b.add_samples() = S("z", 1000, 2.0);      // out of order: accepted
+    *b.add_samples() = S("z", 3000, 3.0);      // duplicate: replaced
+    *b.add_samples() = S("z", 4000, kNaN);     // NaN GOOD: rejected
+    *b.add_samples() = S("", 5000, 1.0);       // empty tag
+    *b.add_samples() = S("z", -1, 1.0);        // negative timestamp
+    *b.add_samples() = S("z", 6000, 1.0, 7);   // unknown quality
     *b.add_samples() = S("z", 7000, kNaN, 2);  // NaN BAD: stored
     absl::StatusOr<fmpc::v1::IngestResponse> r = testing::IngestBatches(*hist_, {b});
     ASSERT_TRUE(r.ok()) << r.status();
@@ -453,9 +453,12 @@ TEST_F(Api, OptimizeMoveTakesASetPointTrajectoryAndRampScreening) {
 // χ options are validated naming the field.
 TEST_F(Api, EveryPredictorVariantServesAndChiOptionsAreValidated) {
   const std::vector<fmpc::v1::PredictorVariant> variants = {
-      fmpc::v1::PREDICTOR_VARIANT_AVERAGE, fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR,
-      fmpc::v1::PREDICTOR_VARIANT_CONTEXT, fmpc::v1::PREDICTOR_VARIANT_HYBRID,
-      fmpc::v1::PREDICTOR_VARIANT_RAW, fmpc::v1::PREDICTOR_VARIANT_ARX,
+      fmpc::v1::PREDICTOR_VARIANT_AVERAGE,
+      fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR,
+      fmpc::v1::PREDICTOR_VARIANT_CONTEXT,
+      fmpc::v1::PREDICTOR_VARIANT_HYBRID,
+      fmpc::v1::PREDICTOR_VARIANT_RAW,
+      fmpc::v1::PREDICTOR_VARIANT_ARX,
       fmpc::v1::PREDICTOR_VARIANT_SCHEDULED_LINEAR};
   for (fmpc::v1::PredictorVariant v : variants) {
     const std::string name = "variant-" + std::to_string(static_cast<int>(v));
@@ -697,21 +700,18 @@ TEST_F(Api, MessagesNameTheRequestField) {
       {"override max_solve_time_ms 1e12",
        move_with([](auto* r) { r->mutable_overrides()->set_max_solve_time_ms(1e12); }),
        StatusCode::INVALID_ARGUMENT, "overrides.max_solve_time_ms"},
-      {"override u_min above the range",
-       move_with([](auto* r) {
+      {"override u_min above the range", move_with([](auto* r) {
          auto* l = r->mutable_overrides()->add_input_limits();
          l->set_tag("u");
          l->set_u_min(460.0);
        }),
        StatusCode::INVALID_ARGUMENT, "overrides.input_limits[0].u_min"},
-      {"override with a bad tag on a model with its own limits",
-       move_with([](auto* r) {
+      {"override with a bad tag on a model with its own limits", move_with([](auto* r) {
          r->set_model("limited");
          r->mutable_overrides()->add_input_limits()->set_tag("nope");
        }),
        StatusCode::INVALID_ARGUMENT, "overrides.input_limits[0].tag"},
-      {"override control horizon beyond N0",
-       move_with([](auto* r) {
+      {"override control horizon beyond N0", move_with([](auto* r) {
          r->mutable_overrides()->set_prediction_horizon(5);
          r->mutable_overrides()->set_control_horizon(6);
        }),
@@ -719,8 +719,7 @@ TEST_F(Api, MessagesNameTheRequestField) {
       {"model tag with a control character",
        spec_with([](auto* s) { s->mutable_outputs(0)->set_tag("y\x01"); }),
        StatusCode::INVALID_ARGUMENT, "spec.outputs[0].tag"},
-      {"model u_min alone above the range",
-       spec_with([](auto* s) {
+      {"model u_min alone above the range", spec_with([](auto* s) {
          auto* l = s->mutable_nmpc()->add_input_limits();
          l->set_tag("u");
          l->set_u_min(460.0);
@@ -910,17 +909,16 @@ TEST_F(Api, UnknownEnumValuesRefused) {
          return Query(r);
        },
        StatusCode::INVALID_ARGUMENT, "order"},
-      {"spec.fractal.mode 9",
-       spec_with([](auto* s) { s->mutable_fractal()->set_mode(static_cast<fmpc::v1::SimilarityMode>(9)); }),
+      {"spec.fractal.mode 9", spec_with([](auto* s) {
+         s->mutable_fractal()->set_mode(static_cast<fmpc::v1::SimilarityMode>(9));
+       }),
        StatusCode::INVALID_ARGUMENT, "spec.fractal.mode"},
       {"spec.predictor 99",
        spec_with([](auto* s) { s->set_predictor(static_cast<fmpc::v1::PredictorVariant>(99)); }),
        StatusCode::INVALID_ARGUMENT, "spec.predictor"},
-      {"spec.t_norm 9",
-       spec_with([](auto* s) { s->set_t_norm(static_cast<fmpc::v1::TNorm>(9)); }),
+      {"spec.t_norm 9", spec_with([](auto* s) { s->set_t_norm(static_cast<fmpc::v1::TNorm>(9)); }),
        StatusCode::INVALID_ARGUMENT, "spec.t_norm"},
-      {"spec.nmpc.disturbance_handling 9",
-       spec_with([](auto* s) {
+      {"spec.nmpc.disturbance_handling 9", spec_with([](auto* s) {
          s->mutable_nmpc()->set_disturbance_handling(static_cast<fmpc::v1::DisturbanceHandling>(9));
        }),
        StatusCode::INVALID_ARGUMENT, "spec.nmpc.disturbance_handling"},
@@ -979,8 +977,7 @@ TEST_F(Api, SpecsThatCannotBuildAreRefused) {
        StatusCode::INVALID_ARGUMENT, "spec.fractal.max_hold_s"},
       {"2001 inputs", spec_with([&](auto* s) { add_inputs(s, 2000); }),
        StatusCode::INVALID_ARGUMENT, "spec.inputs"},
-      {"range span overflows",
-       spec_with([](auto* s) {
+      {"range span overflows", spec_with([](auto* s) {
          s->mutable_outputs(0)->set_range_lo(-1.7e308);
          s->mutable_outputs(0)->set_range_hi(1.7e308);
        }),
@@ -1091,8 +1088,7 @@ TEST(Auth, RolesEnforced) {
              fmpc::v1::PredictRequest(), fmpc::v1::PredictResponse()),
        hist.get(), op.get()},
       {"OptimizeMove",
-       unary([](const Connection& c, grpc::ClientContext* x,
-                const fmpc::v1::OptimizeMoveRequest& q,
+       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::OptimizeMoveRequest& q,
                 fmpc::v1::OptimizeMoveResponse* r) { return c.control().OptimizeMove(x, q, r); },
              fmpc::v1::OptimizeMoveRequest(), fmpc::v1::OptimizeMoveResponse()),
        hist.get(), op.get()},
@@ -1105,7 +1101,8 @@ TEST(Auth, RolesEnforced) {
     const grpc::Status wrong = rpc.call(*rpc.wrong_role);
     EXPECT_EQ(wrong.error_code(), grpc::StatusCode::PERMISSION_DENIED);
     EXPECT_THAT(wrong.error_message(), HasSubstr(rpc.name));
-    for (const Connection* allowed : {rpc.right_role, static_cast<const Connection*>(admin.get())}) {
+    for (const Connection* allowed :
+         {rpc.right_role, static_cast<const Connection*>(admin.get())}) {
       const grpc::Status ok = rpc.call(*allowed);
       EXPECT_NE(ok.error_code(), grpc::StatusCode::UNAUTHENTICATED) << ok.error_message();
       EXPECT_NE(ok.error_code(), grpc::StatusCode::PERMISSION_DENIED) << ok.error_message();

@@ -45,14 +45,12 @@ TEST(Authenticator, WrongRoleIsPermissionDeniedAndNamesRolesNotToken) {
   ASSERT_EQ(p.status().code(), absl::StatusCode::kPermissionDenied);
   EXPECT_THAT(std::string(p.status().message()), HasSubstr("Predict needs role operator"));
   EXPECT_THAT(std::string(p.status().message()), Not(HasSubstr("historian-token")));
-  EXPECT_EQ(auth.Check("Bearer operator-token-0123456789", Access::kHistorian, "Ingest")
-                .status()
-                .code(),
-            absl::StatusCode::kPermissionDenied);
-  EXPECT_EQ(auth.Check("Bearer operator-token-0123456789", Access::kAdmin, "CreateModel")
-                .status()
-                .code(),
-            absl::StatusCode::kPermissionDenied);
+  EXPECT_EQ(
+      auth.Check("Bearer operator-token-0123456789", Access::kHistorian, "Ingest").status().code(),
+      absl::StatusCode::kPermissionDenied);
+  EXPECT_EQ(
+      auth.Check("Bearer operator-token-0123456789", Access::kAdmin, "CreateModel").status().code(),
+      absl::StatusCode::kPermissionDenied);
   EXPECT_EQ(auth.Check("Bearer historian-token-0123456789", Access::kModelRead, "GetModel")
                 .status()
                 .code(),

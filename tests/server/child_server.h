@@ -45,8 +45,7 @@ class ChildServer {
  public:
   // `args` follow the binary name; "--listen 127.0.0.1:0" is added unless args name --listen or
   // --config; "--log-level info" unless they name --log-level. `log_path` receives stdout+stderr.
-  ChildServer(std::vector<std::string> args, std::string log_path,
-              long long fsize_limit_bytes = 0)
+  ChildServer(std::vector<std::string> args, std::string log_path, long long fsize_limit_bytes = 0)
       : args_(std::move(args)), log_path_(std::move(log_path)), fsize_limit_(fsize_limit_bytes) {}
   ~ChildServer() {
     if (running()) {

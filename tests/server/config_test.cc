@@ -1,5 +1,7 @@
 #include "server/config.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -7,9 +9,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <string>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 namespace fmpc {
 namespace {
@@ -151,8 +150,7 @@ TEST(ServerConfig, StorageTableSetsDurabilityAndLimits) {
 }
 
 TEST(ServerConfig, NonLoopbackWithoutTlsIsRefusedUnlessInsecure) {
-  absl::StatusOr<ServerConfig> config =
-      ParseServerConfig("db = \"a\"\nlisten = \"0.0.0.0:50051\"");
+  absl::StatusOr<ServerConfig> config = ParseServerConfig("db = \"a\"\nlisten = \"0.0.0.0:50051\"");
   ASSERT_TRUE(config.ok());
   absl::Status status = config->Validate();
   EXPECT_EQ(status.code(), absl::StatusCode::kFailedPrecondition);

@@ -105,9 +105,8 @@ class AckingIngestClient {
         return;
       }
       if (response.accepted() + response.replaced() != 2 * kBatchesPerCall * kSamplesPerBatch) {
-        unexpected_ = absl::StrCat("call ", call, ": accepted ", response.accepted(),
-                                   " replaced ", response.replaced(), " rejected ",
-                                   response.rejected());
+        unexpected_ = absl::StrCat("call ", call, ": accepted ", response.accepted(), " replaced ",
+                                   response.replaced(), " rejected ", response.rejected());
         stopped_early_.store(true);
         return;
       }
@@ -138,7 +137,8 @@ inline std::string VerifyFaultSamples(const std::string& db, const std::vector<i
   absl::StatusOr<std::unique_ptr<SqliteStore>> store = SqliteStore::Open(options);
   if (!store.ok()) return absl::StrCat("reopen failed: ", store.status().ToString());
   absl::StatusOr<std::string> integrity = (*store)->IntegrityCheck();
-  if (!integrity.ok()) return absl::StrCat("integrity_check failed: ", integrity.status().ToString());
+  if (!integrity.ok())
+    return absl::StrCat("integrity_check failed: ", integrity.status().ToString());
   if (*integrity != "ok") return absl::StrCat("integrity_check: ", *integrity);
   if (calls_started == 0) return "";
   std::vector<std::map<int64_t, double>> stored(2);
@@ -186,8 +186,8 @@ inline std::string VerifyFaultSamples(const std::string& db, const std::vector<i
       for (int i = 0; i < kSamplesPerBatch; ++i) {
         const int64_t t = FaultTimestamp(call, j, i);
         if (stored[0].count(t) == 0 || stored[1].count(t) == 0) {
-          return absl::StrCat("acknowledged call ", call, " batch ", j, " sample ", i,
-                              " (t = ", t, " us) is missing");
+          return absl::StrCat("acknowledged call ", call, " batch ", j, " sample ", i, " (t = ", t,
+                              " us) is missing");
         }
       }
     }

@@ -8,6 +8,8 @@
 //
 // Randomness: FMPC_FAULT_SEED (default: the clock) seeds the kill moments; the seed is printed
 // so a failure can be replayed. Each scenario prints one "FAULTS ..." line for the script.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -21,9 +23,6 @@
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "storage/sqlite_store.h"
 #include "tests/server/child_server.h"
@@ -48,7 +47,8 @@ int Trials() {
 
 unsigned Seed() {
   const char* text = std::getenv("FMPC_FAULT_SEED");
-  if (text != nullptr && *text != '\0') return static_cast<unsigned>(std::strtoul(text, nullptr, 10));
+  if (text != nullptr && *text != '\0')
+    return static_cast<unsigned>(std::strtoul(text, nullptr, 10));
   return static_cast<unsigned>(std::chrono::steady_clock::now().time_since_epoch().count());
 }
 
@@ -338,8 +338,7 @@ TEST_F(Faults, KillDuringActivation) {
     activations += count.load();
     ASSERT_EQ(integrity, "") << "trial " << trial;
     ASSERT_TRUE(server.Start()) << server.log();
-    ASSERT_EQ(CheckActiveServes(server, {acked.load(), in_flight.load()}), "")
-        << "trial " << trial;
+    ASSERT_EQ(CheckActiveServes(server, {acked.load(), in_flight.load()}), "") << "trial " << trial;
     server.Signal(SIGKILL);
     server.Wait(std::chrono::seconds(10));
   }
@@ -408,8 +407,7 @@ TEST_F(Faults, DiskFullIsAClearErrorAndIngestRecoversWhenSpaceReturns) {
     acked.push_back(call);
   }
   ASSERT_FALSE(failure.ok()) << "3 MiB never filled up";
-  EXPECT_EQ(failure.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED)
-      << failure.error_message();
+  EXPECT_EQ(failure.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << failure.error_message();
   EXPECT_THAT(failure.error_message(), HasSubstr("out of space"));
   // Still full: the next call fails the same way, and the server is alive and healthy.
   grpc::Status again = ingest(++call);
@@ -432,10 +430,11 @@ TEST_F(Faults, DiskFullIsAClearErrorAndIngestRecoversWhenSpaceReturns) {
   ASSERT_TRUE(WIFEXITED(status)) << DescribeWaitStatus(status);
   EXPECT_EQ(WEXITSTATUS(status), 0) << server.log();
   EXPECT_EQ(testing::VerifyFaultSamples(db_, acked, call + 1), "");
-  std::printf("FAULTS scenario=disk_full trials=1 acknowledged_before_full=%zu error=\"%s\" "
-              "recovered_calls=%lld held=1\n",
-              acked.size() - static_cast<size_t>(recovered), failure.error_message().c_str(),
-              static_cast<long long>(recovered));
+  std::printf(
+      "FAULTS scenario=disk_full trials=1 acknowledged_before_full=%zu error=\"%s\" "
+      "recovered_calls=%lld held=1\n",
+      acked.size() - static_cast<size_t>(recovered), failure.error_message().c_str(),
+      static_cast<long long>(recovered));
 }
 
 // --- faults injected under SQLite (fault_vfs.h) ----------------------------------------------
@@ -568,9 +567,10 @@ TEST_F(Faults, DiskFullDuringCheckpoint) {
   ASSERT_TRUE(WIFEXITED(status)) << DescribeWaitStatus(status);
   EXPECT_EQ(WEXITSTATUS(status), 0) << server->log();
   ASSERT_EQ(testing::VerifyFaultSamples(db_, acked, call), "");
-  std::printf("FAULTS scenario=disk_full_during_checkpoint trials=1 acknowledged_calls=%zu "
-              "injected=%ld wal_bytes_while_full=%lld held=1\n",
-              acked.size(), injected, static_cast<long long>(wal_full.st_size));
+  std::printf(
+      "FAULTS scenario=disk_full_during_checkpoint trials=1 acknowledged_calls=%zu "
+      "injected=%ld wal_bytes_while_full=%lld held=1\n",
+      acked.size(), injected, static_cast<long long>(wal_full.st_size));
 }
 
 // Power loss: the server runs over the shim's page cache (writes reach the file only when
@@ -620,9 +620,10 @@ TEST_F(Faults, PowerLossKeepsAcknowledged) {
     check.Signal(SIGTERM);
     ASSERT_TRUE(WIFEXITED(check.Wait(std::chrono::seconds(30))));
   }
-  std::printf("FAULTS scenario=power_loss trials=%d acknowledged_calls=%zu "
-              "rebuilds_acknowledged=%d held=%d\n",
-              trials, acked.size(), rebuilds_acknowledged, trials);
+  std::printf(
+      "FAULTS scenario=power_loss trials=%d acknowledged_calls=%zu "
+      "rebuilds_acknowledged=%d held=%d\n",
+      trials, acked.size(), rebuilds_acknowledged, trials);
 }
 
 // The power-loss shim is not a no-op: with synchronous = normal (the WAL is synced only at

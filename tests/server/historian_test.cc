@@ -1,10 +1,10 @@
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <limits>
 #include <string>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "tests/server/test_server.h"
 
@@ -123,21 +123,24 @@ TEST(Ingest, CorruptMessageFailsTheStream) {
     SCOPED_TRACE(corrupt[k].first);
     const std::string tag = "C-" + std::to_string(k);
     fmpc::v1::IngestResponse response;
-    const grpc::Status status = ::fmpc::testing::RawIngest(
-        *c,
-        {Batch(tag, 0, 10, 0.0).SerializeAsString(), corrupt[k].second,
-         Batch(tag, 1000000, 10, 0.0).SerializeAsString()},
-        &response);
+    const grpc::Status status =
+        ::fmpc::testing::RawIngest(*c,
+                                   {Batch(tag, 0, 10, 0.0).SerializeAsString(), corrupt[k].second,
+                                    Batch(tag, 1000000, 10, 0.0).SerializeAsString()},
+                                   &response);
     EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
-    EXPECT_THAT(status.error_message(), HasSubstr("batches[1]: cannot parse as fmpc.v1.IngestBatch"));
-    EXPECT_EQ(PointsOf(*c, tag), 10) << "the batch before the corrupt one is committed, no later one";
+    EXPECT_THAT(status.error_message(),
+                HasSubstr("batches[1]: cannot parse as fmpc.v1.IngestBatch"));
+    EXPECT_EQ(PointsOf(*c, tag), 10)
+        << "the batch before the corrupt one is committed, no later one";
   }
   // The same three messages without the corrupt one are an ordinary stream.
   fmpc::v1::IngestResponse response;
-  const grpc::Status ok = ::fmpc::testing::RawIngest(
-      *c, {Batch("C-ok", 0, 10, 0.0).SerializeAsString(),
-           Batch("C-ok", 1000000, 10, 0.0).SerializeAsString()},
-      &response);
+  const grpc::Status ok =
+      ::fmpc::testing::RawIngest(*c,
+                                 {Batch("C-ok", 0, 10, 0.0).SerializeAsString(),
+                                  Batch("C-ok", 1000000, 10, 0.0).SerializeAsString()},
+                                 &response);
   ASSERT_TRUE(ok.ok()) << ok.error_message();
   EXPECT_EQ(response.batches(), 2);
   EXPECT_EQ(response.accepted(), 20);

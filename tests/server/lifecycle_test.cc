@@ -1,6 +1,8 @@
 // fmpc-server as a separate process: it drains on SIGTERM and exits 0 promptly, every sample it
 // acknowledged is in the SQLite file after a SIGTERM or a kill -9 at any moment, and a database
 // it cannot own (read-only, locked by another process) stops it at start with a clear error.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -14,9 +16,6 @@
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "storage/internal/sqlite.h"
 #include "storage/sqlite_store.h"
@@ -277,8 +276,7 @@ TEST(Ingest, AcknowledgedSamplesSurviveKill) {
     acked.insert(acked.end(), client.acked().begin(), client.acked().end());
     next_call = client.next_call();
     int64_t stored = 0;
-    ASSERT_EQ(testing::VerifyFaultSamples(db, acked, next_call, &stored), "")
-        << "round " << round;
+    ASSERT_EQ(testing::VerifyFaultSamples(db, acked, next_call, &stored), "") << "round " << round;
     EXPECT_GE(stored, static_cast<int64_t>(acked.size()) * 2 * testing::kBatchesPerCall *
                           testing::kSamplesPerBatch);
   }
@@ -313,8 +311,7 @@ TEST(Lifecycle, DatabaseLockedByAnotherProcessIsAClearErrorAtStart) {
   EXPECT_THAT(child.log(), HasSubstr("already open for writing"));
   EXPECT_THAT(child.log(), HasSubstr(db));
   owner->reset();
-  EXPECT_TRUE(child.Start()) << "the file is usable once the other owner is gone:\n"
-                             << child.log();
+  EXPECT_TRUE(child.Start()) << "the file is usable once the other owner is gone:\n" << child.log();
 }
 
 // A process holding an SQLite lock on the file without the flock (e.g. the sqlite3 shell in

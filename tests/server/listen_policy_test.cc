@@ -36,8 +36,8 @@ TEST(ListenPolicy, WildcardsAndOtherHostsAreNotLoopback) {
 }
 
 TEST(ListenPolicy, MalformedAddressesNameTheField) {
-  for (const char* bad : {"", "50051", "host:", ":50051", "::1:50051", "[::1]50051",
-                          "[::1]:x", "h:-1", "h:65536", "unix:"}) {
+  for (const char* bad : {"", "50051", "host:", ":50051", "::1:50051", "[::1]50051", "[::1]:x",
+                          "h:-1", "h:65536", "unix:"}) {
     absl::StatusOr<ListenAddress> parsed = ParseListenAddress(bad);
     EXPECT_EQ(parsed.status().code(), absl::StatusCode::kInvalidArgument) << bad;
     EXPECT_THAT(std::string(parsed.status().message()), ::testing::StartsWith("listen:")) << bad;

@@ -1,6 +1,8 @@
 // Security properties of the service, each shown on the real thing: tokens never reach the log,
 // oversized messages are refused with RESOURCE_EXHAUSTED and a message, and SQL is only ever
 // parameterised (a scan of storage/'s sources plus hostile tag names round-tripping).
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 
@@ -9,9 +11,6 @@
 #include <regex>
 #include <string>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "tests/server/child_server.h"
 #include "tests/server/test_server.h"

@@ -3,14 +3,14 @@
 #ifndef FMPC_TESTS_SERVER_TEST_SERVER_H_
 #define FMPC_TESTS_SERVER_TEST_SERVER_H_
 
+#include <gtest/gtest.h>
+#include <spdlog/spdlog.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
-#include <spdlog/spdlog.h>
 
 #include "client/connection.h"
 #include "client/raw_call.h"
@@ -183,8 +183,8 @@ class FirstOrderPlantServer : public ::testing::Test {
     server_ = std::make_unique<TestServer>(TestConfig(dir_.path(), /*with_tokens=*/true));
     admin_ = server_->Connect(kAdminToken);
     op_ = server_->Connect(kOperatorToken);
-    ASSERT_TRUE(IngestBatches(*server_->Connect(kHistorianToken), FirstOrderPlantData(samples))
-                    .ok());
+    ASSERT_TRUE(
+        IngestBatches(*server_->Connect(kHistorianToken), FirstOrderPlantData(samples)).ok());
   }
 
   TempDir dir_;
@@ -197,7 +197,7 @@ class FirstOrderPlantServer : public ::testing::Test {
 // predictor variants that only approximate it (RAW, AVERAGE; the gate is tested in
 // validation_test.cc).
 inline absl::StatusOr<fmpc::v1::BuildStatistics> Rebuild(const Connection& c,
-                                                          const std::string& model) {
+                                                         const std::string& model) {
   fmpc::v1::RebuildRuleSetRequest request;
   request.set_model(model);
   request.set_force_activation(true);

@@ -2,14 +2,13 @@
 // a server certificate it signs (SAN localhost and 127.0.0.1), and an unrelated second CA.
 // fmpc-server runs as a child process listening on 0.0.0.0 — allowed only because TLS and
 // tokens are both on.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdio>
 #include <cstdlib>
 #include <string>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "tests/server/child_server.h"
 #include "tests/server/test_server.h"
@@ -25,7 +24,9 @@ using ::fmpc::testing::kOperatorToken;
 using ::fmpc::testing::TempDir;
 using ::testing::HasSubstr;
 
-bool Run(const std::string& command) { return std::system((command + " >/dev/null 2>&1").c_str()) == 0; }
+bool Run(const std::string& command) {
+  return std::system((command + " >/dev/null 2>&1").c_str()) == 0;
+}
 
 // Writes ca.crt/ca.key, server.crt/server.key (signed by ca) and other-ca.crt into `dir`.
 bool MakeCertificates(const std::string& dir) {
@@ -130,9 +131,9 @@ TEST_F(Tls, ClientTrustingAnotherCaIsRefused) {
 TEST_F(Tls, NonLoopbackListenerNeedsTokensAsWellAsTls) {
   // The fixture's server listens on 0.0.0.0 with TLS and tokens; the same TLS config without
   // tokens is refused at start (exit 2, naming --insecure).
-  ChildServer refused({"--config", WriteConfig(dir_.path(), false), "--db",
-                       dir_.path() + "/other.db"},
-                      dir_.path() + "/refused.log");
+  ChildServer refused(
+      {"--config", WriteConfig(dir_.path(), false), "--db", dir_.path() + "/other.db"},
+      dir_.path() + "/refused.log");
   EXPECT_FALSE(refused.Start());
   const int status = refused.exit_status();
   ASSERT_TRUE(WIFEXITED(status)) << DescribeWaitStatus(status);

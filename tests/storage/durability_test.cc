@@ -116,9 +116,9 @@ void IngestForever(const std::string& path, int round, int fd) {
         const int64_t batch_id = (static_cast<int64_t>(round) * 10 + t) * 1'000'000 + k;
         std::vector<SampleBatch> batches(1);
         for (int i = 0; i < kSamplesPerBatch; ++i) {
-          batches[0].samples.push_back(HistorianSample{"dur" + std::to_string(t),
-                                              batch_id * kSamplesPerBatch + i, ValueOf(batch_id, i),
-                                              i % 7 == 0 ? Quality::kBad : Quality::kGood});
+          batches[0].samples.push_back(
+              HistorianSample{"dur" + std::to_string(t), batch_id * kSamplesPerBatch + i,
+                              ValueOf(batch_id, i), i % 7 == 0 ? Quality::kBad : Quality::kGood});
         }
         absl::StatusOr<IngestResult> r = store->Ingest(std::move(batches));
         if (!r.ok() || r->accepted != kSamplesPerBatch) ::_exit(3);

@@ -8,8 +8,8 @@
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
-#include "storage/testing/memory_store.h"
 #include "storage/sqlite_store.h"
+#include "storage/testing/memory_store.h"
 #include "tests/storage/temp_dir.h"
 
 namespace fmpc {

@@ -90,17 +90,18 @@ TEST_F(StoreOpenTest, MigratesAVersionTwoFileKeepingItsRuleSets) {
   {
     SqliteDb raw = Raw();
     // Back to the version-2 layout: the file as an older binary left it.
-    ASSERT_TRUE(raw.Exec("DROP TABLE moves;"
-                         "ALTER TABLE rule_sets DROP COLUMN lmn_blob;"
-                         "ALTER TABLE rule_sets DROP COLUMN arx_blob;"
-                         "ALTER TABLE rule_sets DROP COLUMN validation;"
-                         "PRAGMA user_version = 2;"
-                         "INSERT INTO models(id, name, spec, created_us, updated_us, active_version)"
-                         " VALUES(1, 'm', x'00', 1, 1, 1);"
-                         "INSERT INTO rule_sets VALUES(1, 1, 2, 2, 0, 10, 5, 5, 3, 0, 1.5, 100, 50,"
-                         " 0.1, 10, 1, x'0102', x'0304');",
-                         "seed v2")
-                    .ok());
+    ASSERT_TRUE(
+        raw.Exec("DROP TABLE moves;"
+                 "ALTER TABLE rule_sets DROP COLUMN lmn_blob;"
+                 "ALTER TABLE rule_sets DROP COLUMN arx_blob;"
+                 "ALTER TABLE rule_sets DROP COLUMN validation;"
+                 "PRAGMA user_version = 2;"
+                 "INSERT INTO models(id, name, spec, created_us, updated_us, active_version)"
+                 " VALUES(1, 'm', x'00', 1, 1, 1);"
+                 "INSERT INTO rule_sets VALUES(1, 1, 2, 2, 0, 10, 5, 5, 3, 0, 1.5, 100, 50,"
+                 " 0.1, 10, 1, x'0102', x'0304');",
+                 "seed v2")
+            .ok());
   }
   absl::StatusOr<std::unique_ptr<SqliteStore>> store = SqliteStore::Open(Options());
   ASSERT_TRUE(store.ok()) << store.status();

@@ -35,15 +35,24 @@ void BoxFixed(const Real* p, uint32_t count, Real* box) {
 template <typename Real>
 void BoundingBox(const Real* p, uint32_t count, int dim, Real* box) {
   switch (dim) {
-    case 1: return BoxFixed<1>(p, count, box);
-    case 2: return BoxFixed<2>(p, count, box);
-    case 3: return BoxFixed<3>(p, count, box);
-    case 4: return BoxFixed<4>(p, count, box);
-    case 5: return BoxFixed<5>(p, count, box);
-    case 6: return BoxFixed<6>(p, count, box);
-    case 7: return BoxFixed<7>(p, count, box);
-    case 8: return BoxFixed<8>(p, count, box);
-    default: break;
+    case 1:
+      return BoxFixed<1>(p, count, box);
+    case 2:
+      return BoxFixed<2>(p, count, box);
+    case 3:
+      return BoxFixed<3>(p, count, box);
+    case 4:
+      return BoxFixed<4>(p, count, box);
+    case 5:
+      return BoxFixed<5>(p, count, box);
+    case 6:
+      return BoxFixed<6>(p, count, box);
+    case 7:
+      return BoxFixed<7>(p, count, box);
+    case 8:
+      return BoxFixed<8>(p, count, box);
+    default:
+      break;
   }
   const size_t udim = static_cast<size_t>(dim);
   Real* lo = box;
@@ -63,9 +72,9 @@ void BoundingBox(const Real* p, uint32_t count, int dim, Real* box) {
 // exact boxes of both sides are accumulated on the way, in registers: a row is two overlapping
 // four-float loads, [0, 4) and [dim − 4, dim). Returns the first row of the right side; writes
 // lo[dim], hi[dim] of each side to left_box / right_box.
-uint32_t PartitionFloatRows(float* coords, uint32_t* ids, double* payload, int dim,
-                            uint32_t begin, uint32_t end, size_t axis, float cut,
-                            float* left_box, float* right_box) {
+uint32_t PartitionFloatRows(float* coords, uint32_t* ids, double* payload, int dim, uint32_t begin,
+                            uint32_t end, size_t axis, float cut, float* left_box,
+                            float* right_box) {
   const size_t udim = static_cast<size_t>(dim);
   const size_t tail = udim - 4;
   const float inf = std::numeric_limits<float>::infinity();
@@ -168,9 +177,9 @@ void DirectionTree<Real>::Build(int32_t n, int leaf_size, int depth) {
   if constexpr (std::is_same_v<Real, float>) {
     if (dim >= 4 && dim <= 8) {
       float lb[16], rb[16];
-      const uint32_t mid =
-          PartitionFloatRows(coords_.data(), ids_.data(), payload_.empty() ? nullptr : payload_.data(),
-                             dim_, begin, end, axis, cut, lb, rb);
+      const uint32_t mid = PartitionFloatRows(coords_.data(), ids_.data(),
+                                              payload_.empty() ? nullptr : payload_.data(), dim_,
+                                              begin, end, axis, cut, lb, rb);
       if (mid == begin || mid == end) return;  // all equal up to rounding: keep as a leaf
       Split(n, mid, lb, rb, leaf_size, depth);
       return;

@@ -26,8 +26,8 @@ class DirectionTree {
   // points: count × dim, row-major (taken over); point i gets id i. leaf_size >= 1.
   // payload (empty or one value per point, taken over) travels with its point: payload(slot).
   // track_slots = false saves 4 bytes a point (τ's 10⁶-point trees): slot_of is then unusable.
-  DirectionTree(std::vector<Real> points, int dim, int leaf_size,
-                std::vector<double> payload = {}, bool track_slots = true);
+  DirectionTree(std::vector<Real> points, int dim, int leaf_size, std::vector<double> payload = {},
+                bool track_slots = true);
 
   int dim() const { return dim_; }
   size_t size() const { return ids_.size(); }
@@ -82,8 +82,8 @@ class DirectionTree {
   void Build(int32_t node, int leaf_size, int depth);
   // Makes the children [begin, mid) and [mid, end) of `node` with the given boxes (lo, hi each;
   // null: computed here) and builds them.
-  void Split(int32_t node, uint32_t mid, const Real* left_box, const Real* right_box,
-             int leaf_size, int depth);
+  void Split(int32_t node, uint32_t mid, const Real* left_box, const Real* right_box, int leaf_size,
+             int depth);
   void SwapSlots(uint32_t a, uint32_t b);
   Real BoxDistance(int32_t node, const Real* q, int dims) const;
   bool BoxMissesSlab(int32_t node, int near_dims, const Real* slab_lo, const Real* slab_hi) const;
@@ -94,7 +94,7 @@ class DirectionTree {
   std::vector<uint32_t> slots_;  // empty unless track_slots
   std::vector<double> payload_;
   std::vector<Node> nodes_;
-  std::vector<Real> box_;     // per node: lo[dim], hi[dim]
+  std::vector<Real> box_;  // per node: lo[dim], hi[dim]
 };
 
 template <typename Real>

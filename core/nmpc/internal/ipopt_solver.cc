@@ -282,7 +282,8 @@ class MoveTnlp : public Ipopt::TNLP {
       if (merit_gain) progress_merit_ = best_merit_;
       progress_inf_du_ = std::min(progress_inf_du_, inf_du);
       progress_iteration_ = iter;
-    } else if (stall_iterations_ > 0 && has_best() && iter - progress_iteration_ >= stall_iterations_) {
+    } else if (stall_iterations_ > 0 && has_best() &&
+               iter - progress_iteration_ >= stall_iterations_) {
       stalled_ = true;
       return false;
     }
@@ -357,7 +358,7 @@ class MoveTnlp : public Ipopt::TNLP {
   Clock::time_point deadline_;
   int stall_iterations_ = 0;
   double stall_tolerance_ = 0.0;
-  double progress_merit_ = std::numeric_limits<double>::infinity();  // best merit at last gain
+  double progress_merit_ = std::numeric_limits<double>::infinity();   // best merit at last gain
   double progress_inf_du_ = std::numeric_limits<double>::infinity();  // least inf_du at a gain
   int progress_iteration_ = 0;
   bool stalled_ = false;

@@ -1,8 +1,8 @@
 #include "tests/core/testing/cstr_test_plant.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 namespace fmpc::testing {
 namespace {

@@ -1,12 +1,12 @@
 // The direction index of τ and χ (core/fractal/internal/direction_tree.h) against brute force.
 #include "core/fractal/internal/direction_tree.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace fmpc::internal {
 namespace {

@@ -1,9 +1,9 @@
 #include "core/fractal/fractal_dimension.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace fmpc {
 namespace {

@@ -1,12 +1,12 @@
 #include "core/fractal/fractal_predictor.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <limits>
-#include <span>
 #include <random>
+#include <span>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "core/fractal/fractal_reducer.h"
 #include "core/rules/raw_rule_predictor.h"
@@ -165,7 +165,8 @@ TEST(Prediction, JacobianMatchesCentralDifferencesAverage) {
 }
 
 TEST(Prediction, BadInputIsInvalidArgument) {
-  auto pred = FractalRulePredictor::Create(CstrSet(FractalOptions{}, 500), CstrRanges(), ChiOptions{});
+  auto pred =
+      FractalRulePredictor::Create(CstrSet(FractalOptions{}, 500), CstrRanges(), ChiOptions{});
   ASSERT_TRUE(pred.ok());
   History h{Eigen::MatrixXd::Constant(1, 4, 0.5), Eigen::MatrixXd::Constant(1, 3, 427.0)};
   Eigen::MatrixXd plan = Eigen::MatrixXd::Constant(1, 10, 427.0), p;
@@ -204,10 +205,9 @@ TEST(Prediction, BadInputIsInvalidArgument) {
   }
   EngineeringRanges r = CstrRanges();
   r.u_hi[0] = r.u_lo[0];
-  EXPECT_EQ(FractalRulePredictor::Create(CstrSet(FractalOptions{}, 300), r, ChiOptions{})
-                .status()
-                .code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(
+      FractalRulePredictor::Create(CstrSet(FractalOptions{}, 300), r, ChiOptions{}).status().code(),
+      absl::StatusCode::kInvalidArgument);
 }
 
 }  // namespace
@@ -371,8 +371,9 @@ FractalRuleSet ClusteredSet(int size, uint64_t seed) {
   for (Eigen::Index i = 0; i < centres.size(); ++i) centres.data()[i] = g(rng);
   s.x.resize(dim, size);
   for (int j = 0; j < size; ++j) {
-    s.x.col(j) = (centres.col(j % 40) + 0.08 * Eigen::VectorXd::NullaryExpr(dim, [&] { return g(rng); })) *
-                 (0.05 + 0.01 * std::abs(g(rng)));
+    s.x.col(j) =
+        (centres.col(j % 40) + 0.08 * Eigen::VectorXd::NullaryExpr(dim, [&] { return g(rng); })) *
+        (0.05 + 0.01 * std::abs(g(rng)));
   }
   s.u_level = Eigen::MatrixXd::Constant(1, size, 0.5);
   s.y_level = Eigen::MatrixXd::Constant(1, size, 0.5);

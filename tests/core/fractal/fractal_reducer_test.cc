@@ -1,13 +1,13 @@
 #include "core/fractal/fractal_reducer.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "core/fractal/fractal_dimension.h"
 #include "core/fractal/fractal_predictor.h"
@@ -43,8 +43,8 @@ std::vector<Rep> Reps(const FractalRuleSet& s) {
 
 // True when every representative of a has one of b with the same key within sine eps.
 bool Covered(const FractalRuleSet& a, const FractalRuleSet& b, double eps) {
-  const int cmp = a.options.mode == SimilarityMode::kOutputs ? a.layout.ny + a.layout.h_size()
-                                                             : a.layout.dim();
+  const int cmp =
+      a.options.mode == SimilarityMode::kOutputs ? a.layout.ny + a.layout.h_size() : a.layout.dim();
   for (const Rep& ra : Reps(a)) {
     if (ra.quiescent) continue;
     bool found = false;
@@ -230,15 +230,15 @@ TEST(Fractal, RepresentativeIsLargerNormAndScalesAreBounded) {
     EXPECT_LE(std::abs(m), 1.0 + 1e-12);
     EXPECT_GT(std::abs(m), 0.0);
   }
-  EXPECT_EQ(static_cast<int64_t>(s->scales.size()) + s->size() -
-                std::count(s->quiescent.begin(), s->quiescent.end(), 1),
-            s->rules_represented() -
-                [&] {
-                  int64_t q = 0;
-                  for (int i = 0; i < s->size(); ++i)
-                    if (s->quiescent[static_cast<size_t>(i)]) q += s->count[static_cast<size_t>(i)];
-                  return q;
-                }());
+  EXPECT_EQ(
+      static_cast<int64_t>(s->scales.size()) + s->size() -
+          std::count(s->quiescent.begin(), s->quiescent.end(), 1),
+      s->rules_represented() - [&] {
+        int64_t q = 0;
+        for (int i = 0; i < s->size(); ++i)
+          if (s->quiescent[static_cast<size_t>(i)]) q += s->count[static_cast<size_t>(i)];
+        return q;
+      }());
 }
 
 TEST(Fractal, DroppingScalesKeepsRepresentativesAndReportsDimension) {
@@ -356,12 +356,12 @@ std::string WithCrc(std::string body) {
 
 TEST(FractalBlob, HugeLayoutIsRejectedWithoutOverflow) {
   // The fuzzer's input (layout ny = 0x3b00, n = 0x1f0 << 16, ...): layout.dim() overflowed int.
-  const unsigned char crash[] = {
-      0x46, 0x52, 0x53, 0x00, 0x01, 0x00, 0x00, 0x00, 0x00, 0x52, 0x53, 0x00, 0x01, 0x00, 0x00,
-      0x00, 0x00, 0x00, 0x3b, 0x00, 0x00, 0x00, 0xf0, 0x10, 0x01, 0x00, 0x00, 0x00, 0x00, 0x01,
-      0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x3b, 0x00, 0x00, 0x00, 0x3b, 0x00, 0x3b, 0x04, 0x00,
-      0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x10, 0xef, 0xfe, 0xff, 0xff, 0x00, 0x00, 0x00, 0x00,
-      0x29, 0x00, 0x3b};
+  const unsigned char crash[] = {0x46, 0x52, 0x53, 0x00, 0x01, 0x00, 0x00, 0x00, 0x00, 0x52, 0x53,
+                                 0x00, 0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x3b, 0x00, 0x00, 0x00,
+                                 0xf0, 0x10, 0x01, 0x00, 0x00, 0x00, 0x00, 0x01, 0x00, 0x00, 0x00,
+                                 0x00, 0x00, 0x00, 0x3b, 0x00, 0x00, 0x00, 0x3b, 0x00, 0x3b, 0x04,
+                                 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x10, 0xef, 0xfe, 0xff,
+                                 0xff, 0x00, 0x00, 0x00, 0x00, 0x29, 0x00, 0x3b};
   const std::string body(reinterpret_cast<const char*>(crash), sizeof(crash));
   EXPECT_FALSE(DecodeFractalRuleSet(WithCrc(body)).ok());
 

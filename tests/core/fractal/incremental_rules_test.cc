@@ -1,9 +1,9 @@
 #include "core/fractal/incremental_rules.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <limits>
-
-#include <gtest/gtest.h>
 
 namespace fmpc {
 namespace {
@@ -14,9 +14,9 @@ TEST(IncrementalRules, MimoLayoutHoldsIncrementsNewestFirst) {
   seg.y.resize(5, 2);
   seg.u.resize(5, 1);
   for (int k = 0; k < 5; ++k) {
-    seg.y(k, 0) = k * k;        // Δ: 1 3 5 7
-    seg.y(k, 1) = 10.0 * k;     // Δ: 10
-    seg.u(k, 0) = k * k * k;    // Δ: 1 7 19 37
+    seg.y(k, 0) = k * k;      // Δ: 1 3 5 7
+    seg.y(k, 1) = 10.0 * k;   // Δ: 10
+    seg.u(k, 0) = k * k * k;  // Δ: 1 7 19 37
   }
   auto rules = ExtractIncrementalRules({seg}, l);
   ASSERT_TRUE(rules.ok()) << rules.status();
@@ -24,13 +24,13 @@ TEST(IncrementalRules, MimoLayoutHoldsIncrementsNewestFirst) {
   ASSERT_EQ(rules->size(), 2);
   ASSERT_EQ(rules->x.rows(), l.dim());
   const Eigen::VectorXd x = rules->x.col(0);  // k = 2
-  EXPECT_DOUBLE_EQ(x[0], 5.0);    // Δy_3[0]
-  EXPECT_DOUBLE_EQ(x[1], 10.0);   // Δy_3[1]
-  EXPECT_DOUBLE_EQ(x[2], 3.0);    // Δy_2[0]
+  EXPECT_DOUBLE_EQ(x[0], 5.0);                // Δy_3[0]
+  EXPECT_DOUBLE_EQ(x[1], 10.0);               // Δy_3[1]
+  EXPECT_DOUBLE_EQ(x[2], 3.0);                // Δy_2[0]
   EXPECT_DOUBLE_EQ(x[3], 10.0);
-  EXPECT_DOUBLE_EQ(x[4], 1.0);    // Δy_1[0]
+  EXPECT_DOUBLE_EQ(x[4], 1.0);  // Δy_1[0]
   EXPECT_DOUBLE_EQ(x[5], 10.0);
-  EXPECT_DOUBLE_EQ(x[6], 7.0);    // Δu_2
+  EXPECT_DOUBLE_EQ(x[6], 7.0);  // Δu_2
   EXPECT_DOUBLE_EQ(rules->u_level(0, 0), 8.0);
   EXPECT_DOUBLE_EQ(rules->y_level(1, 0), 20.0);
 }
@@ -44,8 +44,8 @@ TEST(IncrementalRules, RulesNeverSpanSegments) {
   b.u = Eigen::MatrixXd::Constant(4, 1, 5.0);
   auto rules = ExtractIncrementalRules({a, b}, l);
   ASSERT_TRUE(rules.ok());
-  EXPECT_EQ(rules->size(), 4);         // 2 per segment
-  EXPECT_EQ(rules->x.norm(), 0.0);     // a jump between segments would show up here
+  EXPECT_EQ(rules->size(), 4);      // 2 per segment
+  EXPECT_EQ(rules->x.norm(), 0.0);  // a jump between segments would show up here
 }
 
 TEST(IncrementalRules, BadInputIsInvalidArgument) {

@@ -425,7 +425,7 @@ TEST(Estimator, NoOffsetUnderStepDisturbance) {
       worst_after_step = std::max(worst_after_step, (plant.y() - ys).cwiseAbs().maxCoeff());
     }
   }
-  EXPECT_GT(worst_after_step, 0.01);  // the step did disturb the loop ...
+  EXPECT_GT(worst_after_step, 0.01);                        // the step did disturb the loop ...
   EXPECT_LT((plant.y() - ys).cwiseAbs().maxCoeff(), 1e-4);  // ... and leaves no offset
   // The estimate carries the disturbance, seen through the plant's dynamics (of its sign).
   EXPECT_GT(d[0], 0.0);

@@ -7,14 +7,14 @@
 namespace fmpc::testing {
 namespace {
 
-constexpr double kC1 = 5.0e3;     // 1/s
-constexpr double kCm1 = 1.0e6;    // 1/s
-constexpr double kQ1 = 1.0e4;     // cal/mol
-constexpr double kQm1 = 1.5e4;    // cal/mol
-constexpr double kRg = 1.987;     // cal/(mol K)
-constexpr double kHeat = 5.0;     // (−ΔH)/(ρ C_p), K L/mol
-constexpr double kTau = 60.0;     // s
-constexpr double kRi = 0.0;       // mol/L
+constexpr double kC1 = 5.0e3;   // 1/s
+constexpr double kCm1 = 1.0e6;  // 1/s
+constexpr double kQ1 = 1.0e4;   // cal/mol
+constexpr double kQm1 = 1.5e4;  // cal/mol
+constexpr double kRg = 1.987;   // cal/(mol K)
+constexpr double kHeat = 5.0;   // (−ΔH)/(ρ C_p), K L/mol
+constexpr double kTau = 60.0;   // s
+constexpr double kRi = 0.0;     // mol/L
 
 }  // namespace
 
@@ -65,8 +65,8 @@ std::vector<double> Aprbs(int length, const AprbsOptions& options) {
       left = hold(rng) - 1;
     }
     const double step = target - current;
-    current += options.max_rate > 0.0 ? std::clamp(step, -options.max_rate, options.max_rate)
-                                      : step;
+    current +=
+        options.max_rate > 0.0 ? std::clamp(step, -options.max_rate, options.max_rate) : step;
     v = current;
   }
   return u;
@@ -82,8 +82,8 @@ CstrRun SimulateCstr(const std::vector<double>& u, double a_i, double noise_frac
   CstrTestPlant plant(a_i);
   plant.SettleAt(u[0]);
   std::mt19937_64 rng(noise_seed);
-  std::normal_distribution<double> noise(0.0, noise_fraction * (CstrTestPlant::kRHi -
-                                                                CstrTestPlant::kRLo));
+  std::normal_distribution<double> noise(
+      0.0, noise_fraction * (CstrTestPlant::kRHi - CstrTestPlant::kRLo));
   double y = plant.output();
   for (int k = 0; k < t; ++k) {
     run.y(k, 0) = y + (noise_fraction > 0.0 ? noise(rng) : 0.0);

@@ -13,25 +13,24 @@
 #ifndef FMPC_TESTS_CORE_TESTING_CSTR_TEST_PLANT_H_
 #define FMPC_TESTS_CORE_TESTING_CSTR_TEST_PLANT_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace fmpc::testing {
 
 struct CstrState {
-  double a = 0.4949;   // mol/L
-  double r = 0.5051;   // mol/L
-  double t = 429.53;   // K
+  double a = 0.4949;  // mol/L
+  double r = 0.5051;  // mol/L
+  double t = 429.53;  // K
 };
 
 class CstrTestPlant {
  public:
-  static constexpr double kTs = 15.0;       // s, sample period
-  static constexpr double kTiLo = 400.0;    // K, engineering range of the input
+  static constexpr double kTs = 15.0;     // s, sample period
+  static constexpr double kTiLo = 400.0;  // K, engineering range of the input
   static constexpr double kTiHi = 450.0;
-  static constexpr double kRLo = 0.40;      // mol/L, engineering range of the output
+  static constexpr double kRLo = 0.40;  // mol/L, engineering range of the output
   static constexpr double kRHi = 0.56;
 
   explicit CstrTestPlant(double a_i = 1.0, int substeps = 30);

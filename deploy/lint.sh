@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# The tree's style checks. CI runs the format check before the suite (.ci/run); by hand:
+#
+#   deploy/lint.sh            clang-format (.clang-format) in check mode over every tracked C++
+#                             file: exit 1 listing the files it would change (seconds, no build)
+#   deploy/lint.sh --fix      rewrite those files in place
+#   deploy/lint.sh --tidy     also clang-tidy (.clang-tidy: bugprone-*, performance-*, the
+#                             function-size rule) over the production sources of
+#                             build/compile_commands.json; minutes per core, so not in CI
+#
+# Excepted: deploy/sanitizers/tsan_include/ (a copy of a system header's layout, kept as the
+# library has it).
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+fix=0 tidy=0
+for arg in "$@"; do
+  case "$arg" in
+    --fix) fix=1 ;;
+    --tidy) tidy=1 ;;
+    *) echo "usage: deploy/lint.sh [--fix] [--tidy]" >&2; exit 2 ;;
+  esac
+done
+format="$(command -v clang-format-14 || command -v clang-format || true)"
+[ -n "$format" ] || { echo "lint: no clang-format (deploy/install-deps.sh installs it)" >&2; exit 1; }
+
+mapfile -t files < <(git ls-files '*.cc' '*.h' | grep -v '^deploy/sanitizers/tsan_include/')
+if [ "$fix" -eq 1 ]; then
+  "$format" -i "${files[@]}"
+  echo "lint: formatted ${#files[@]} files"
+fi
+bad=()
+for f in "${files[@]}"; do
+  "$format" --dry-run -Werror "$f" > /dev/null 2>&1 || bad+=("$f")
+done
+if [ ${#bad[@]} -gt 0 ]; then
+  echo "lint: ${#bad[@]} of ${#files[@]} files are not clang-formatted (deploy/lint.sh --fix):"
+  printf '  %s\n' "${bad[@]}"
+  exit 1
+fi
+echo "lint: clang-format ok (${#files[@]} files)"
+
+if [ "$tidy" -eq 1 ]; then
+  tidy_bin="$(command -v clang-tidy-14 || command -v clang-tidy || true)"
+  [ -n "$tidy_bin" ] || { echo "lint: no clang-tidy" >&2; exit 1; }
+  db="${FMPC_BUILD_DIR:-$root/build}"
+  [ -f "$db/compile_commands.json" ] || { echo "lint: no $db/compile_commands.json (build first)" >&2; exit 1; }
+  mapfile -t sources < <(git ls-files 'core/*.cc' 'storage/*.cc' 'server/*.cc' 'client/*.cc' \
+                           'plants/*.cc' | grep -v '_test\.cc$')
+  printf '%s\n' "${sources[@]}" |
+    xargs -P "${FMPC_JOBS:-$(nproc)}" -n 4 "$tidy_bin" -p "$db" --quiet > "$db/clang-tidy.log" 2>&1 || true
+  if grep -q ': warning: \|: error: ' "$db/clang-tidy.log"; then
+    grep ': warning: \|: error: ' "$db/clang-tidy.log" | sort -u
+    echo "lint: clang-tidy findings above (full log: $db/clang-tidy.log)"
+    exit 1
+  fi
+  echo "lint: clang-tidy ok (${#sources[@]} files)"
+fi
