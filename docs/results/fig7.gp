@@ -6,7 +6,7 @@ set grid
 set multiplot layout 2,1 title "Fig. 7: SISO CSTR regulation, A_i 1 -> 1.05"
 set xlabel 't [s]'
 set ylabel 'R [mol/L]'
-plot 'fig7.csv' using 1:2 with lines dt 2 lc rgb 'black' title 'set point', '' using 1:3 with lines lw 2 title "fractal NMPC", '' using 1:4 with lines lw 2 title "raw-rule NMPC", '' using 1:5 with lines lw 2 title "PID"
+plot 'fig7.csv' using 1:2 with lines dt 2 lc rgb 'black' title 'set point', '' using 1:3 with lines lw 2 lc rgb '#1f77b4' title "fractal NMPC", '' using 1:4 with lines lw 2 lc rgb '#2ca02c' title "raw-rule NMPC", '' using 1:5 with lines lw 2 lc rgb '#d62728' title "PID"
 set ylabel 'T_i [K]'
-plot 'fig7.csv' using 1:6 with steps lw 1.5 title "fractal NMPC", 'fig7.csv' using 1:7 with steps lw 1.5 title "raw-rule NMPC", 'fig7.csv' using 1:8 with steps lw 1.5 title "PID"
+plot 'fig7.csv' using 1:6 with steps lw 1.5 lc rgb '#1f77b4' title "fractal NMPC", 'fig7.csv' using 1:7 with steps lw 1.5 lc rgb '#2ca02c' title "raw-rule NMPC", 'fig7.csv' using 1:8 with steps lw 1.5 lc rgb '#d62728' title "PID"
 unset multiplot

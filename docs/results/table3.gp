@@ -1,10 +1,10 @@
 set terminal pngcairo size 1000,450 font 'Sans,10'
 set output 'table3.png'
 $d << EOD
-0 "SISO CSTR" 0.438486 0.119732 0.005794 0.051681
-1 "MIMO CSTR" 0.707012 0.368518 0.012299 0.849703
-2 "column SISO" 0.191854 0.02235 0.004952 0.015218
-3 "column MIMO" 0.355108 0.16874 0.006611 0.453287
+0 "SISO CSTR" 0.435534 0.094415 0.013172 0.024949
+1 "MIMO CSTR" 0.706892 0.263548 0.016337 0.07768
+2 "column SISO" 0.191782 0.01976 0.008898 0.01046
+3 "column MIMO" 0.354988 0.158918 0.011764 0.064306
 EOD
 set multiplot layout 1,2 title 'Table 3: memory and CPU time per move, R (raw) vs S (fractal)'
 set style data histogram
