@@ -15,6 +15,7 @@
 #include "core/base/status_macros.h"
 #include "fmpc/v1/control.grpc.pb.h"
 #include "fmpc/v1/models.grpc.pb.h"
+#include "proto/proto_json.h"
 
 namespace fmpc {
 namespace {
@@ -181,15 +182,6 @@ class Bridge {
   int64_t last_t_ = std::numeric_limits<int64_t>::min();
 };
 
-std::string ToJsonLine(const google::protobuf::Message& m) {
-  google::protobuf::util::JsonPrintOptions options;
-  options.preserve_proto_field_names = true;
-  options.always_print_primitive_fields = true;
-  std::string out;
-  (void)google::protobuf::util::MessageToJsonString(m, &out, options);
-  return out;
-}
-
 template <typename Message>
 absl::StatusOr<Message> FromJsonLine(const std::string& line) {
   if (line.find_first_not_of(" \t\r") == std::string::npos) {
@@ -207,8 +199,8 @@ absl::StatusOr<Message> FromJsonLine(const std::string& line) {
 
 }  // namespace
 
-std::string LoopAnswerLine(const fmpc::v1::LoopAnswer& answer) { return ToJsonLine(answer); }
-std::string LoopSampleLine(const fmpc::v1::LoopSample& sample) { return ToJsonLine(sample); }
+std::string LoopAnswerLine(const fmpc::v1::LoopAnswer& answer) { return ToProtoJson(answer); }
+std::string LoopSampleLine(const fmpc::v1::LoopSample& sample) { return ToProtoJson(sample); }
 
 absl::StatusOr<fmpc::v1::LoopSample> ParseLoopSample(const std::string& line) {
   return FromJsonLine<fmpc::v1::LoopSample>(line);

@@ -1,5 +1,5 @@
 # The only target that runs protoc: fmpc_proto holds the generated messages and gRPC stubs of
-# fmpc.v1 (and grpc.health.v1 client stubs). Generated code lands in the build tree and is
+# fmpc.v1 (and grpc.health.v1 client stubs), and the JSON printer of proto_json.h. Generated code lands in the build tree and is
 # included as SYSTEM, so it is compiled without the project's -Werror warnings.
 set(FMPC_PROTO_FILES
     fmpc/v1/common.proto
@@ -37,8 +37,10 @@ foreach(_p ${FMPC_PROTO_FILES})
   list(APPEND _gen_hdrs "${_gen_dir}/${_base}.pb.h" "${_gen_dir}/${_base}.grpc.pb.h")
 endforeach()
 
-add_library(fmpc_proto STATIC ${_gen_srcs} ${_gen_hdrs})
+# proto_json.cc: the one JSON printer of the project's messages (proto_json.h).
+add_library(fmpc_proto STATIC ${_gen_srcs} ${_gen_hdrs} proto_json.cc)
 # SYSTEM: users of the generated headers do not get our warnings on them either.
 target_include_directories(fmpc_proto SYSTEM PUBLIC "${_gen_dir}")
+target_include_directories(fmpc_proto PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(fmpc_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 set_target_properties(fmpc_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)

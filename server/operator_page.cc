@@ -15,6 +15,7 @@
 #include "fmpc/v1/historian.grpc.pb.h"
 #include "fmpc/v1/models.grpc.pb.h"
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "proto/proto_json.h"
 
 namespace fmpc {
 
@@ -24,15 +25,6 @@ extern const char kOperatorPageHtml[];
 namespace {
 
 constexpr char kJson[] = "application/json; charset=utf-8";
-
-std::string ToJson(const google::protobuf::Message& m) {
-  google::protobuf::util::JsonPrintOptions options;
-  options.preserve_proto_field_names = true;
-  options.always_print_primitive_fields = true;
-  std::string out;
-  (void)google::protobuf::util::MessageToJsonString(m, &out, options);
-  return out;
-}
 
 int HttpCode(grpc::StatusCode code) {
   switch (code) {
@@ -60,7 +52,7 @@ HttpAnswer ErrorAnswer(int http_code, absl::StatusCode code, const std::string& 
   google::protobuf::Struct body;
   (*body.mutable_fields())["code"].set_string_value(absl::StatusCodeToString(code));
   (*body.mutable_fields())["message"].set_string_value(message);
-  return HttpAnswer{http_code, kJson, ToJson(body)};
+  return HttpAnswer{http_code, kJson, ToProtoJson(body)};
 }
 
 template <typename Request, typename Response>
@@ -90,7 +82,7 @@ HttpRoute Gateway(const std::string& method, StubCall<Request, Response> call) {
           return ErrorAnswer(HttpCode(s.error_code()),
                              static_cast<absl::StatusCode>(s.error_code()), s.error_message());
         }
-        return HttpAnswer{200, kJson, ToJson(response)};
+        return HttpAnswer{200, kJson, ToProtoJson(response)};
       }};
 }
 

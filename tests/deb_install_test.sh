@@ -11,6 +11,8 @@
 set -euo pipefail
 build="$1"
 skip() { echo "deb_install_test: skipped: $*"; exit 77; }
+# shellcheck source=tests/installed_server.sh
+source "$(dirname "${BASH_SOURCE[0]}")/installed_server.sh"
 fail() { echo "deb_install_test: $*" >&2; exit 1; }
 [ "$(id -u)" -eq 0 ] || skip "dpkg -i needs root; this test runs as $(id -un)"
 command -v dpkg-shlibdeps > /dev/null || skip "no dpkg-shlibdeps (dpkg-dev)"
@@ -73,21 +75,12 @@ sed -i 's#^listen = .*#listen = "127.0.0.1:0"#' /etc/fmpc/fmpc-server.toml
 # setpriv execs the server itself (no parent that would answer SIGTERM in its place).
 setpriv --reuid="$user" --regid="$user" --init-groups -- $exec_start > "$stage/server.log" 2>&1 &
 server_pid=$!
-for _ in $(seq 1 300); do
-  grep -q 'event=serving port=' "$stage/server.log" && break
-  kill -0 "$server_pid" 2> /dev/null || fail "the installed server exited: $(tail -3 "$stage/server.log")"
-  sleep 0.1
-done
-port="$(sed -n 's/.*event=serving port=\([0-9]*\).*/\1/p' "$stage/server.log" | head -1)"
-[ -n "$port" ] || fail "the installed server did not start: $(tail -3 "$stage/server.log")"
+port="$(wait_until_serving)"  # a failure there ends this script too (set -e)
+[ -n "$port" ] || fail "no port in the serving line: $(tail -3 "$stage/server.log")"
 grep -q 'auth=tokens' "$stage/server.log" || fail "the configuration's tokens are not in force"
 admin_token="$(cat /etc/fmpc/tokens/engineer)"
 /usr/bin/fmpc --server "127.0.0.1:$port" --token "$admin_token" health | grep -q SERVING ||
   fail "the installed server does not answer health"
 [ "$(stat -c %U /var/lib/fmpc/fmpc.db)" = fmpc ] || fail "the database is not the unit user's"
-kill -TERM "$server_pid"
-status=0
-wait "$server_pid" || status=$?
-server_pid=""
-[ "$status" -eq 0 ] || fail "SIGTERM: exit $status, not 0: $(tail -3 "$stage/server.log")"
+drain_server
 echo "deb_install_test: $(basename "$deb") ($(du -h "$deb" | cut -f1)) installed, served as $user, drained"

@@ -15,6 +15,8 @@ cleanup() {
   rm -rf "$stage"
 }
 trap cleanup EXIT
+# shellcheck source=tests/installed_server.sh
+source "$(dirname "${BASH_SOURCE[0]}")/installed_server.sh"
 fail() { echo "install_test: $*" >&2; exit 1; }
 
 DESTDIR="$stage/root" cmake --install "$build" > "$stage/install.log" || fail "cmake --install failed: $(tail -5 "$stage/install.log")"
@@ -56,16 +58,7 @@ args="${args//\/etc\/fmpc\/fmpc-server.toml/$stage/fmpc-server.toml}"
 # shellcheck disable=SC2086  # the unit's arguments, split as systemd splits them
 "$root$binary" $args > "$stage/server.log" 2>&1 &
 server_pid=$!
-for _ in $(seq 1 300); do
-  grep -q 'event=serving port=' "$stage/server.log" && break
-  kill -0 "$server_pid" 2>/dev/null || fail "the installed server exited: $(tail -3 "$stage/server.log")"
-  sleep 0.1
-done
-grep -q 'event=serving port=' "$stage/server.log" || fail "the installed server did not start"
+wait_until_serving > /dev/null
 grep -q 'auth=tokens' "$stage/server.log" || fail "the example configuration's tokens are not in force"
-kill -TERM "$server_pid"
-status=0
-wait "$server_pid" || status=$?
-server_pid=""
-[ "$status" -eq 0 ] || fail "SIGTERM: exit $status, not 0: $(tail -3 "$stage/server.log")"
+drain_server
 echo "install_test: staged install ok ($(du -sh "$root" | cut -f1)), the installed server served and drained"

@@ -1,7 +1,5 @@
 #include "client/cli/cli.h"
 
-#include <google/protobuf/util/json_util.h>
-
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -13,17 +11,12 @@
 #include "absl/strings/str_split.h"
 #include "client/timestamp.h"
 #include "core/base/status_macros.h"
+#include "proto/proto_json.h"
 
 namespace fmpc::cli {
 
 void PrintJson(const google::protobuf::Message& message) {
-  google::protobuf::util::JsonPrintOptions options;
-  options.add_whitespace = true;
-  options.preserve_proto_field_names = true;
-  options.always_print_primitive_fields = true;
-  std::string out;
-  (void)google::protobuf::util::MessageToJsonString(message, &out, options);
-  std::cout << out;
+  std::cout << ToProtoJson(message, JsonLayout::kIndented);
 }
 
 std::string Num(double v) { return absl::StrFormat("%.6g", v); }
