@@ -42,6 +42,11 @@ function(fmpc_warnings target)
                                            -Wnon-virtual-dtor -Wold-style-cast -Wcast-align
                                            -Wunused -Woverloaded-virtual -Wnull-dereference
                                            -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough)
+  # clang checks absl's lock annotations (ABSL_GUARDED_BY, ABSL_EXCLUSIVE_LOCKS_REQUIRED …);
+  # GCC ignores them. deploy/lint.sh --thread-safety builds the annotated targets with clang.
+  if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    target_compile_options(${target} PRIVATE -Wthread-safety)
+  endif()
   if(FMPC_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()

@@ -4,21 +4,25 @@
 #   deploy/lint.sh            clang-format (.clang-format) in check mode over every tracked C++
 #                             file: exit 1 listing the files it would change (seconds, no build)
 #   deploy/lint.sh --fix      rewrite those files in place
+#   deploy/lint.sh --thread-safety
+#                             also a clang build (build-tsa/) of the targets that use absl's lock
+#                             annotations with -Wthread-safety -Werror (about 4 min on 2 cores)
 #   deploy/lint.sh --tidy     also clang-tidy (.clang-tidy: bugprone-*, performance-*, the
 #                             function-size rule) over the production sources of
-#                             build/compile_commands.json; minutes per core, so not in CI
+#                             build/compile_commands.json; about 20 s per file, so by hand only
 #
 # Excepted: deploy/sanitizers/tsan_include/ (a copy of a system header's layout, kept as the
 # library has it).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
-fix=0 tidy=0
+fix=0 tidy=0 tsa=0
 for arg in "$@"; do
   case "$arg" in
     --fix) fix=1 ;;
     --tidy) tidy=1 ;;
-    *) echo "usage: deploy/lint.sh [--fix] [--tidy]" >&2; exit 2 ;;
+    --thread-safety) tsa=1 ;;
+    *) echo "usage: deploy/lint.sh [--fix] [--thread-safety] [--tidy]" >&2; exit 2 ;;
   esac
 done
 format="$(command -v clang-format-14 || command -v clang-format || true)"
@@ -39,6 +43,22 @@ if [ ${#bad[@]} -gt 0 ]; then
   exit 1
 fi
 echo "lint: clang-format ok (${#files[@]} files)"
+
+if [ "$tsa" -eq 1 ]; then
+  # The targets whose classes carry ABSL_GUARDED_BY and friends (fmpc_warnings adds
+  # -Wthread-safety under clang; FMPC_WERROR makes a finding an error).
+  tsa_build="$root/build-tsa"
+  CC=clang CXX=clang++ cmake -S "$root" -B "$tsa_build" -G Ninja -DCMAKE_BUILD_TYPE=Debug \
+    -DFMPC_BUILD_TESTS=OFF -DFMPC_BUILD_BENCH=OFF > "$tsa_build.log" 2>&1 ||
+    { tail -20 "$tsa_build.log"; echo "lint: cmake for the thread-safety build failed" >&2; exit 1; }
+  if ! cmake --build "$tsa_build" -j "${FMPC_JOBS:-$(nproc)}" \
+      --target fmpc_storage fmpc_server_lib fmpc_nmpc >> "$tsa_build.log" 2>&1; then
+    grep -E 'warning:|error:' "$tsa_build.log" | sort -u | head -40
+    echo "lint: the clang -Wthread-safety build failed (log: $tsa_build.log)" >&2
+    exit 1
+  fi
+  echo "lint: clang -Wthread-safety ok (fmpc_storage, fmpc_server_lib, fmpc_nmpc)"
+fi
 
 if [ "$tidy" -eq 1 ]; then
   tidy_bin="$(command -v clang-tidy-14 || command -v clang-tidy || true)"
