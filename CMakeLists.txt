@@ -37,8 +37,9 @@ if(FMPC_BUILD_TESTS)
 endif()
 
 # Folders in dependency order: the arrows point server -> storage -> core, plants -> client, core,
-# experiments (the application that reproduces the paper) -> plants, client, and the fmpc-server binary.
-foreach(dir core proto storage server client plants experiments tests bench)
+# experiments (the application that reproduces the paper) -> plants, client, and the fmpc-server
+# binary; testing/ (helpers shared by tests and benchmarks) comes before both.
+foreach(dir core proto storage server client plants experiments testing tests bench)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt")
     add_subdirectory(${dir})
   endif()

@@ -27,6 +27,10 @@ check client '#include[[:space:]]*"(server|storage|plants)/' 'server, storage or
 for folder in core storage server client; do
   check "$folder" '#include[[:space:]]*"experiments/' 'experiments/ (the application on top)'
 done
+# testing/ serves the tests and the benchmarks only.
+for folder in core storage server client plants experiments; do
+  check "$folder" '#include[[:space:]]*"testing/' 'testing/ (helpers of the tests and benchmarks)'
+done
 hits=$(grep -rnE --include='*.h' --include='*.cc' '#include[[:space:]]*"experiments/' plants |
        grep -v '^plants/fmpc_plant_main\.cc:')
 if [ -n "$hits" ]; then

@@ -6,10 +6,10 @@ fmpc_benchmark(fmpc_rules_bench
 # (fmpc_fractal_accuracy, a measurement program; docs/MODEL.md).
 fmpc_benchmark(fmpc_fractal_bench
   SOURCES fractal_bench.cc
-  DEPS fmpc_fractal fmpc_core_testing)
+  DEPS fmpc_fractal fmpc_testing)
 if(FMPC_BUILD_BENCH)
   add_executable(fmpc_fractal_accuracy fractal_accuracy.cc)
-  target_link_libraries(fmpc_fractal_accuracy PRIVATE fmpc_fractal fmpc_rules fmpc_core_testing)
+  target_link_libraries(fmpc_fractal_accuracy PRIVATE fmpc_fractal fmpc_rules fmpc_testing)
   fmpc_warnings(fmpc_fractal_accuracy)
 endif()
 # core/nmpc: OptimizeMove in process, closed loop on the LTI predictor (docs/NMPC.md).

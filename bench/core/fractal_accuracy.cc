@@ -21,7 +21,7 @@
 #include "core/fractal/fractal_reducer.h"
 #include "core/rules/raw_rule_predictor.h"
 #include "core/rules/raw_rule_set.h"
-#include "tests/core/testing/cstr_test_plant.h"
+#include "testing/cstr_test_plant.h"
 
 namespace fmpc {
 namespace {

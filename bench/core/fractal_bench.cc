@@ -14,7 +14,7 @@
 
 #include "core/fractal/fractal_predictor.h"
 #include "core/fractal/fractal_reducer.h"
-#include "tests/core/testing/cstr_test_plant.h"
+#include "testing/cstr_test_plant.h"
 
 namespace fmpc {
 namespace {

@@ -13,7 +13,7 @@
 #include "core/fractal/fractal_predictor.h"
 #include "core/fractal/fractal_rule_set.h"
 #include "core/rules/binary_io.h"
-#include "tests/core/testing/cstr_test_plant.h"
+#include "testing/cstr_test_plant.h"
 
 namespace fmpc {
 namespace {

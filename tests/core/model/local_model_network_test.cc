@@ -12,7 +12,7 @@
 #include "core/model/model_pipeline.h"
 #include "core/model/validation.h"
 #include "gtest/gtest.h"
-#include "tests/core/testing/cstr_test_plant.h"
+#include "testing/cstr_test_plant.h"
 
 namespace fmpc {
 namespace {

@@ -4,12 +4,9 @@ fmpc_test(fmpc_nmpc_test
   DEPS fmpc_nmpc absl::synchronization)
 
 # The NMPC on the rule predictors of core/rules and core/fractal (built by other folders; the
-# test is added once they exist). The shared CSTR helper comes from tests/core/testing.
+# test is added once they exist). The shared CSTR helper comes from testing/.
 if(TARGET fmpc_rules AND TARGET fmpc_fractal AND FMPC_BUILD_TESTS)
-  if(NOT TARGET fmpc_core_testing)
-    add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../testing ${CMAKE_CURRENT_BINARY_DIR}/testing)
-  endif()
   fmpc_test(fmpc_nmpc_rules_test
     SOURCES rule_predictors_test.cc
-    DEPS fmpc_nmpc fmpc_rules fmpc_fractal fmpc_core_testing)
+    DEPS fmpc_nmpc fmpc_rules fmpc_fractal fmpc_testing)
 endif()

@@ -13,8 +13,8 @@
 
 #include "core/nmpc/linear_predictor.h"
 #include "core/nmpc/problem.h"
+#include "testing/sanitizer_time_scale.h"
 #include "tests/core/nmpc/test_models.h"
-#include "tests/testing/sanitizer_time_scale.h"
 
 namespace fmpc {
 namespace {

@@ -16,7 +16,7 @@
 #include "core/nmpc/problem.h"
 #include "core/rules/raw_rule_predictor.h"
 #include "core/rules/raw_rule_set.h"
-#include "tests/core/testing/cstr_test_plant.h"
+#include "testing/cstr_test_plant.h"
 
 namespace fmpc {
 namespace {

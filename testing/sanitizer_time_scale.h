@@ -6,8 +6,8 @@
 // 14x the normal build at the same load). A budget that only exists so that a test cannot
 // hang, or that must be generous relative to one solve, is multiplied by kSanitizerTimeScale;
 // budgets that a test checks on purpose (a deadline that must be honoured) are not.
-#ifndef FMPC_TESTS_TESTING_SANITIZER_TIME_SCALE_H_
-#define FMPC_TESTS_TESTING_SANITIZER_TIME_SCALE_H_
+#ifndef FMPC_TESTING_SANITIZER_TIME_SCALE_H_
+#define FMPC_TESTING_SANITIZER_TIME_SCALE_H_
 
 namespace fmpc::testing {
 
@@ -19,4 +19,4 @@ inline constexpr double kSanitizerTimeScale = 1.0;
 
 }  // namespace fmpc::testing
 
-#endif  // FMPC_TESTS_TESTING_SANITIZER_TIME_SCALE_H_
+#endif  // FMPC_TESTING_SANITIZER_TIME_SCALE_H_

@@ -10,8 +10,8 @@
 // of substeps per sample (zero-order hold on T_i), accurate to ~1e-10 at the default 30 substeps.
 //
 // Not thread-safe per object (it holds the state); objects are independent.
-#ifndef FMPC_TESTS_CORE_TESTING_CSTR_TEST_PLANT_H_
-#define FMPC_TESTS_CORE_TESTING_CSTR_TEST_PLANT_H_
+#ifndef FMPC_TESTING_CSTR_TEST_PLANT_H_
+#define FMPC_TESTING_CSTR_TEST_PLANT_H_
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -81,4 +81,4 @@ CstrRun ScaleCstrRun(const CstrRun& run);
 
 }  // namespace fmpc::testing
 
-#endif  // FMPC_TESTS_CORE_TESTING_CSTR_TEST_PLANT_H_
+#endif  // FMPC_TESTING_CSTR_TEST_PLANT_H_

@@ -1,4 +1,4 @@
-#include "tests/core/testing/cstr_test_plant.h"
+#include "testing/cstr_test_plant.h"
 
 #include <algorithm>
 #include <cmath>

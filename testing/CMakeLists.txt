@@ -1,0 +1,4 @@
+# testing/: helpers shared by the tests and the benchmarks — a small RK4 CSTR with its PRBS for
+# the core suites that need identification data without the CVODES plants, and the sanitizer
+# time scale. Built when tests or benchmarks are.
+fmpc_library(fmpc_testing SOURCES cstr_test_plant.cc DEPS Eigen3::Eigen)
