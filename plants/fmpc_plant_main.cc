@@ -298,6 +298,108 @@ void AddServerOptions(CLI::App* app, ServerArgs* a) {
   app->add_option("--ca-cert", a->ca_cert, "PEM CA file: TLS (default $FMPC_CA_CERT)");
 }
 
+constexpr char kPlants[] = "cstr | jacketed_cstr | column | heater | wiener_hammerstein";
+
+// The subcommands: each Add* registers one whose callback runs it and keeps its status for
+// main's exit code. The object holds the options and outlives the parse.
+struct PlantCommands {
+  absl::Status status;
+  SimulateArgs sim;
+  std::string ss_plant, ss_scenario;
+  bool ss_json = false;
+  ServerArgs id_server;
+  IdentifyOptions id;
+  std::string id_end;
+  bool id_json = false;
+  ServerArgs run_server;
+  DcsRunOptions run;
+  std::string run_out;
+  bool run_json = false;
+  int deadline_ms = 10000;
+  PipeArgs pipe;
+
+  void AddSimulate(CLI::App& app) {
+    CLI::App* s = app.add_subcommand("simulate", "run a scenario in closed loop (or open loop)");
+    s->add_option("--plant", sim.plant, kPlants)->required();
+    s->add_option("--scenario", sim.scenario, "fig7 … fig14, heater_setpoint, ident_*")->required();
+    s->add_option("--controller", sim.controller, "pid | pi | none");
+    s->add_option("--out", sim.out, "output directory for the trajectory CSV")->required();
+    s->add_option("--tune", sim.tune,
+                  "simc (step test + SIMC) | iae (SIMC refined on the scenario)");
+    s->add_option("--tau-c-factor", sim.tau_c_factor, "SIMC tau_c as a multiple of the delay");
+    s->add_option("--max-evaluations", sim.max_evaluations, "IAE tuner budget");
+    s->add_option("--travel-weight", sim.travel_weight,
+                  "IAE tuning: add this weight x (input travel / span) to the cost");
+    s->callback([this] { status = Simulate(sim); });
+  }
+
+  void AddSteadyState(CLI::App& app) {
+    CLI::App* st = app.add_subcommand("steady-state", "print the nominal steady state");
+    st->add_option("--plant", ss_plant, kPlants)->required();
+    st->add_option("--scenario", ss_scenario, "print this scenario's (trimmed) starting point");
+    st->add_flag("--json", ss_json, "JSON output");
+    st->callback([this] { status = SteadyState(ss_plant, ss_scenario, ss_json); });
+  }
+
+  void AddIdentify(CLI::App& app) {
+    CLI::App* ident =
+        app.add_subcommand("identify", "stream an identification run (APRBS) to the historian");
+    ident->add_option("--plant", id.plant, kPlants)->required();
+    ident->add_option("--scenario", id.scenario, "identification scenario (default ident_PLANT)");
+    AddServerOptions(ident, &id_server);
+    ident->add_option("--disturbance", id.disturbance_values,
+                      "disturbance value of each segment (repeatable; default the scenario's)");
+    ident->add_option("--samples", id.samples, "samples per segment (default the scenario's)");
+    ident->add_option("--center", id.center,
+                      "operating point of each manipulated input, engineering units");
+    ident->add_option("--amplitude", id.amplitude, "APRBS amplitude of each manipulated input");
+    ident->add_option("--seed", id.seed, "APRBS seed (default the scenario's)");
+    ident->add_option("--end", id_end, "stamp of the last sample, µs or RFC 3339 (default now)");
+    ident->add_flag("--json", id_json, "JSON output");
+    ident->callback([this] {
+      if (!id_end.empty()) {
+        absl::StatusOr<int64_t> end = ParseTimestampUs(id_end, "--end");
+        status = end.status();
+        if (!end.ok()) return;
+        id.end_us = *end;
+      }
+      status = IdentifyCommand(id_server, id, id_json);
+    });
+  }
+
+  void AddRun(CLI::App& app) {
+    CLI::App* r = app.add_subcommand("run", "run a scenario in closed loop through fmpc-server");
+    r->add_option("--plant", run.plant, kPlants)->required();
+    r->add_option("--scenario", run.scenario, "fig7 … fig14, heater_setpoint")->required();
+    r->add_option("--controller", run.controller, "nmpc (Control.OptimizeMove) | pid | pi (local)");
+    r->add_option("--model", run.model, "server model (required with nmpc)");
+    AddServerOptions(r, &run_server);
+    r->add_option("--out", run_out, "output directory for the trajectory CSV");
+    r->add_option("--tune", run.tune, "pid/pi: simc | iae (SIMC refined on the scenario, default)");
+    r->add_option("--deadline-ms", deadline_ms, "deadline of each OptimizeMove call");
+    r->add_flag("--json", run_json, "print the metrics JSON instead of the summary line");
+    r->callback([this] {
+      run.deadline = std::chrono::milliseconds(deadline_ms);
+      status = RunCommand(run_server, run, run_out, run_json);
+    });
+  }
+
+  void AddPipe(CLI::App& app) {
+    CLI::App* p = app.add_subcommand(
+        "pipe",
+        "the plant at the other end of `fmpc loop`: LoopSample lines out, LoopAnswer lines in");
+    p->add_option("--scenario", pipe.options.scenario, "closed-loop scenario, e.g. heater_setpoint")
+        ->required();
+    p->add_option("--start", pipe.start,
+                  "t_0, µs or RFC 3339 (default now + preroll + 10 periods)");
+    p->add_option("--preroll", pipe.options.preroll, "steady-state lines before sample 0")
+        ->check(CLI::Range(0, 100000));
+    p->add_option("--metrics", pipe.metrics, "write the metrics JSON here");
+    p->add_option("--out", pipe.out, "output directory for the trajectory CSV");
+    p->callback([this] { status = PipeCommand(pipe); });
+  }
+};
+
 }  // namespace
 }  // namespace fmpc
 
@@ -308,104 +410,20 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("fmpc-plant ") + FMPC_VERSION);
   app.option_defaults()->always_capture_default();  // --help shows the defaults
   app.require_subcommand(1);
-  fmpc::SimulateArgs sim;
-  CLI::App* s = app.add_subcommand("simulate", "run a scenario in closed loop (or open loop)");
-  s->add_option("--plant", sim.plant, "cstr | jacketed_cstr | column | heater | wiener_hammerstein")
-      ->required();
-  s->add_option("--scenario", sim.scenario, "fig7 … fig14, heater_setpoint, ident_*")->required();
-  s->add_option("--controller", sim.controller, "pid | pi | none");
-  s->add_option("--out", sim.out, "output directory for the trajectory CSV")->required();
-  s->add_option("--tune", sim.tune, "simc (step test + SIMC) | iae (SIMC refined on the scenario)");
-  s->add_option("--tau-c-factor", sim.tau_c_factor, "SIMC tau_c as a multiple of the delay");
-  s->add_option("--max-evaluations", sim.max_evaluations, "IAE tuner budget");
-  s->add_option("--travel-weight", sim.travel_weight,
-                "IAE tuning: add this weight x (input travel / span) to the cost");
-  std::string ss_plant;
-  bool json = false;
-  CLI::App* st = app.add_subcommand("steady-state", "print the nominal steady state");
-  st->add_option("--plant", ss_plant, "cstr | jacketed_cstr | column | heater | wiener_hammerstein")
-      ->required();
-  std::string ss_scenario;
-  st->add_option("--scenario", ss_scenario, "print this scenario's (trimmed) starting point");
-  st->add_flag("--json", json, "JSON output");
-
-  fmpc::ServerArgs id_server;
-  fmpc::IdentifyOptions id;
-  bool id_json = false;
-  CLI::App* ident =
-      app.add_subcommand("identify", "stream an identification run (APRBS) to the historian");
-  ident
-      ->add_option("--plant", id.plant,
-                   "cstr | jacketed_cstr | column | heater | wiener_hammerstein")
-      ->required();
-  ident->add_option("--scenario", id.scenario, "identification scenario (default ident_PLANT)");
-  fmpc::AddServerOptions(ident, &id_server);
-  ident->add_option("--disturbance", id.disturbance_values,
-                    "disturbance value of each segment (repeatable; default the scenario's)");
-  ident->add_option("--samples", id.samples, "samples per segment (default the scenario's)");
-  ident->add_option("--center", id.center,
-                    "operating point of each manipulated input, engineering units");
-  ident->add_option("--amplitude", id.amplitude, "APRBS amplitude of each manipulated input");
-  ident->add_option("--seed", id.seed, "APRBS seed (default the scenario's)");
-  std::string id_end;
-  ident->add_option("--end", id_end, "stamp of the last sample, µs or RFC 3339 (default now)");
-  ident->add_flag("--json", id_json, "JSON output");
-
-  fmpc::ServerArgs run_server;
-  fmpc::DcsRunOptions run;
-  std::string run_out;
-  bool run_json = false;
-  int deadline_ms = 10000;
-  CLI::App* r = app.add_subcommand("run", "run a scenario in closed loop through fmpc-server");
-  r->add_option("--plant", run.plant, "cstr | jacketed_cstr | column | heater | wiener_hammerstein")
-      ->required();
-  r->add_option("--scenario", run.scenario, "fig7 … fig14, heater_setpoint")->required();
-  r->add_option("--controller", run.controller, "nmpc (Control.OptimizeMove) | pid | pi (local)");
-  r->add_option("--model", run.model, "server model (required with nmpc)");
-  fmpc::AddServerOptions(r, &run_server);
-  r->add_option("--out", run_out, "output directory for the trajectory CSV");
-  r->add_option("--tune", run.tune, "pid/pi: simc | iae (SIMC refined on the scenario, default)");
-  r->add_option("--deadline-ms", deadline_ms, "deadline of each OptimizeMove call");
-  r->add_flag("--json", run_json, "print the metrics JSON instead of the summary line");
-
-  fmpc::PipeArgs pipe;
-  CLI::App* p = app.add_subcommand(
-      "pipe",
-      "the plant at the other end of `fmpc loop`: LoopSample lines out, LoopAnswer lines in");
-  p->add_option("--scenario", pipe.options.scenario, "closed-loop scenario, e.g. heater_setpoint")
-      ->required();
-  p->add_option("--start", pipe.start, "t_0, µs or RFC 3339 (default now + preroll + 10 periods)");
-  p->add_option("--preroll", pipe.options.preroll, "steady-state lines before sample 0")
-      ->check(CLI::Range(0, 100000));
-  p->add_option("--metrics", pipe.metrics, "write the metrics JSON here");
-  p->add_option("--out", pipe.out, "output directory for the trajectory CSV");
-
-  fmpc::AddExperimentCommand(app);  // `experiment`: runs from its callback (experiments)
+  fmpc::PlantCommands commands;
+  commands.AddSimulate(app);
+  commands.AddSteadyState(app);
+  commands.AddIdentify(app);
+  commands.AddRun(app);
+  commands.AddPipe(app);
+  fmpc::AddExperimentCommand(app);  // `experiment`: runs from its callback (experiments/)
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;  // --help and --version exit 0; a bad command line 2
   }
-  absl::Status status;
-  if (s->parsed()) {
-    status = fmpc::Simulate(sim);
-  } else if (ident->parsed()) {
-    if (!id_end.empty()) {
-      absl::StatusOr<int64_t> end = fmpc::ParseTimestampUs(id_end, "--end");
-      status = end.status();
-      if (end.ok()) id.end_us = *end;
-    }
-    if (status.ok()) status = fmpc::IdentifyCommand(id_server, id, id_json);
-  } else if (p->parsed()) {
-    status = fmpc::PipeCommand(pipe);
-  } else if (r->parsed()) {
-    run.deadline = std::chrono::milliseconds(deadline_ms);
-    status = fmpc::RunCommand(run_server, run, run_out, run_json);
-  } else {
-    status = fmpc::SteadyState(ss_plant, ss_scenario, json);
-  }
-  if (!status.ok()) {
-    std::cerr << "fmpc-plant: " << status.message() << std::endl;
+  if (!commands.status.ok()) {
+    std::cerr << "fmpc-plant: " << commands.status.message() << std::endl;
     return 1;
   }
   return 0;

@@ -167,19 +167,18 @@ FmpcServer::~FmpcServer() { Shutdown(absl::Seconds(5)); }
 
 int FmpcServer::http_port() const { return state_->http != nullptr ? state_->http->port() : 0; }
 
-absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig& config) {
-  FMPC_RETURN_IF_ERROR(config.Validate());
-  auto state = std::make_unique<State>();
-  SqliteStoreOptions store_options;
-  store_options.path = config.db_path;
-  store_options.max_queued_samples = config.queues.ingest_samples;
-  store_options.synchronous = config.storage.synchronous == "normal"
-                                  ? SqliteStoreOptions::Synchronous::kNormal
-                                  : SqliteStoreOptions::Synchronous::kFull;
-  store_options.wal_autocheckpoint_pages = config.storage.wal_autocheckpoint_pages;
-  store_options.busy_timeout_ms = config.storage.busy_timeout_ms;
-  store_options.max_database_bytes = config.storage.max_database_bytes;
-  store_options.on_checkpoint = [](const absl::Status& status, int64_t failures_in_a_row) {
+namespace {
+
+SqliteStoreOptions StoreOptions(const ServerConfig& config) {
+  SqliteStoreOptions o;
+  o.path = config.db_path;
+  o.max_queued_samples = config.queues.ingest_samples;
+  o.synchronous = config.storage.synchronous == "normal" ? SqliteStoreOptions::Synchronous::kNormal
+                                                         : SqliteStoreOptions::Synchronous::kFull;
+  o.wal_autocheckpoint_pages = config.storage.wal_autocheckpoint_pages;
+  o.busy_timeout_ms = config.storage.busy_timeout_ms;
+  o.max_database_bytes = config.storage.max_database_bytes;
+  o.on_checkpoint = [](const absl::Status& status, int64_t failures_in_a_row) {
     if (status.ok()) {
       spdlog::info("event=checkpoint_recovered failures_before={}", failures_in_a_row);
     } else {
@@ -189,16 +188,18 @@ absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig
           failures_in_a_row, std::string(status.message()));
     }
   };
-  FMPC_ASSIGN_OR_RETURN(state->store, SqliteStore::Open(store_options));
-  FMPC_ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials,
-                        MakeCredentials(config.tls));
+  return o;
+}
 
+}  // namespace
+
+// The workers, the cache and the context every service shares, then the services.
+void FmpcServer::MakeServices(const ServerConfig& config, State* state) {
   state->authenticator = std::make_unique<Authenticator>(config.tokens);
   state->storage_queue = std::make_unique<WorkQueue>("storage", 2, config.queues.storage);
   state->rebuilds = std::make_unique<RebuildWorker>(config.queues.rebuilds, BuildRuleSet);
   state->models = std::make_unique<ModelCache>(MakeStoredPredictor, config.max_horizon);
   state->control_engine = std::make_unique<ControlEngine>(config.queues.solves);
-
   ServiceContext& ctx = state->context;
   ctx.authenticator = state->authenticator.get();
   ctx.samples = state->store.get();
@@ -215,12 +216,17 @@ absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig
   state->historian = std::make_unique<HistorianService>(&ctx);
   state->models_service = std::make_unique<ModelsService>(&ctx);
   state->control = std::make_unique<ControlService>(&ctx);
+}
 
+// The gRPC server on config.listen with the services, the interceptors, health and reflection;
+// the bound port goes to `port`.
+absl::Status FmpcServer::StartGrpc(const ServerConfig& config, State* state, int* port) {
+  FMPC_ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials,
+                        MakeCredentials(config.tls));
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  int port = 0;
-  builder.AddListeningPort(config.listen, credentials, &port);
+  builder.AddListeningPort(config.listen, credentials, port);
   builder.SetMaxReceiveMessageSize(static_cast<int>(config.max_receive_message_bytes));
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> counting;
   counting.push_back(std::make_unique<CountingInterceptorFactory>(&state->calls, &state->metrics));
@@ -230,9 +236,37 @@ absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig
   builder.RegisterService(state->models_service.get());
   builder.RegisterService(state->control.get());
   state->server = builder.BuildAndStart();
-  if (state->server == nullptr || port == 0) {
+  if (state->server == nullptr || *port == 0) {
     return absl::UnavailableError(absl::StrCat("listen: cannot bind '", config.listen, "'"));
   }
+  return absl::OkStatus();
+}
+
+// GET /metrics and the operator page (server/operator_page.h) on config.http_listen.
+absl::Status FmpcServer::StartHttp(const ServerConfig& config, State* state) {
+  State& s = *state;
+  std::vector<HttpRoute> routes =
+      OperatorPageRoutes(s.server->InProcessChannel(grpc::ChannelArguments()));
+  routes.push_back(HttpRoute{"/metrics", {"GET"}, [&s](const HttpRequest&) {
+                               MetricsSnapshot snapshot;
+                               snapshot.queue_depths = {
+                                   {"storage", s.storage_queue->pending()},
+                                   {"solver", s.control_engine->solver().queue_depth()}};
+                               snapshot.active_rule_set_versions = s.models->ActiveVersions();
+                               return HttpAnswer{200, "text/plain; version=0.0.4; charset=utf-8",
+                                                 s.metrics.Render(snapshot)};
+                             }});
+  FMPC_ASSIGN_OR_RETURN(s.http, HttpEndpoint::Start(config.http_listen, std::move(routes)));
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig& config) {
+  FMPC_RETURN_IF_ERROR(config.Validate());
+  auto state = std::make_unique<State>();
+  FMPC_ASSIGN_OR_RETURN(state->store, SqliteStore::Open(StoreOptions(config)));
+  MakeServices(config, state.get());
+  int port = 0;
+  FMPC_RETURN_IF_ERROR(StartGrpc(config, state.get(), &port));
   grpc::HealthCheckServiceInterface* health = state->server->GetHealthCheckService();
   if (health != nullptr) health->SetServingStatus(false);
 
@@ -241,20 +275,7 @@ absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig
   State& s = *server->state_;
   const auto load_start = std::chrono::steady_clock::now();
   FMPC_RETURN_IF_ERROR(s.models->LoadAll(*s.store));
-  if (!config.http_listen.empty()) {
-    std::vector<HttpRoute> routes =
-        OperatorPageRoutes(s.server->InProcessChannel(grpc::ChannelArguments()));
-    routes.push_back(HttpRoute{"/metrics", {"GET"}, [&s](const HttpRequest&) {
-                                 MetricsSnapshot snapshot;
-                                 snapshot.queue_depths = {
-                                     {"storage", s.storage_queue->pending()},
-                                     {"solver", s.control_engine->solver().queue_depth()}};
-                                 snapshot.active_rule_set_versions = s.models->ActiveVersions();
-                                 return HttpAnswer{200, "text/plain; version=0.0.4; charset=utf-8",
-                                                   s.metrics.Render(snapshot)};
-                               }});
-    FMPC_ASSIGN_OR_RETURN(s.http, HttpEndpoint::Start(config.http_listen, std::move(routes)));
-  }
+  if (!config.http_listen.empty()) FMPC_RETURN_IF_ERROR(StartHttp(config, &s));
   s.ready.store(true);
   if (health != nullptr) health->SetServingStatus(true);
   spdlog::info("event=serving port={} http_port={} models={} load_seconds={:.3f} auth={} {}", port,

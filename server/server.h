@@ -49,6 +49,10 @@ class FmpcServer {
  private:
   struct State;
   explicit FmpcServer(std::unique_ptr<State> state);
+  // The steps of Start, in order.
+  static void MakeServices(const ServerConfig& config, State* state);
+  static absl::Status StartGrpc(const ServerConfig& config, State* state, int* port);
+  static absl::Status StartHttp(const ServerConfig& config, State* state);
 
   std::unique_ptr<State> state_;
   int port_ = 0;
