@@ -2,7 +2,6 @@
 
 #include <google/protobuf/util/json_util.h>
 
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -10,6 +9,8 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
 #include "client/historian_import.h"
 #include "client/timestamp.h"
 #include "core/base/status_macros.h"
@@ -41,12 +42,6 @@ absl::StatusOr<ModelTags> ReadModelTags(const Connection& c, const std::string& 
   for (const auto& t : model.spec().inputs()) tags.inputs.push_back(t.tag());
   for (const auto& t : model.spec().disturbances()) tags.disturbances.push_back(t.tag());
   return tags;
-}
-
-int64_t WallClockUs() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
 }
 
 bool IsIn(const std::vector<std::string>& v, const std::string& s) {
@@ -104,7 +99,7 @@ class Bridge {
     if (t == 0 && !sample.time().empty()) {
       FMPC_ASSIGN_OR_RETURN(t, ParseTimestampUs(sample.time(), "time"));
     }
-    if (t == 0) t = o_->now_us ? o_->now_us() : WallClockUs();
+    if (t == 0) t = absl::ToUnixMicros(absl::Now());
     if (t < tags_.ts_us) return absl::InvalidArgumentError("time_us: before the first sample");
     return (t + tags_.ts_us / 2) / tags_.ts_us * tags_.ts_us;
   }

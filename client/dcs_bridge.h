@@ -19,7 +19,6 @@
 #define FMPC_CLIENT_DCS_BRIDGE_H_
 
 #include <cstdint>
-#include <functional>
 #include <istream>
 #include <map>
 #include <ostream>
@@ -35,7 +34,6 @@ struct BridgeOptions {
   std::string model;
   std::map<std::string, double> set_points;  // in force until a line gives its own
   int horizon = 0;                           // prediction horizon override (0: the model's)
-  std::function<int64_t()> now_us;           // the clock for lines without a time (empty: wall)
 };
 
 struct BridgeSummary {

@@ -140,9 +140,8 @@ absl::StatusOr<DcsRunSummary> RunThroughServer(const Connection& historian,
     FMPC_ASSIGN_OR_RETURN(const int64_t newest, NewestTimestampUs(historian, tags));
     start = std::max(FloorToGrid(NowUs(), ts_us), FloorToGrid(newest, ts_us)) +
             (options.gap_samples + kPreroll) * ts_us;
-  } else if (FloorToGrid(start, ts_us) != start) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "start_us: must be a multiple of the sample period (", ts_us, " µs), got ", start));
+  } else {
+    FMPC_RETURN_IF_ERROR(CheckStartOnGrid(start, ts_us));
   }
   RunRecorder recorder(&stream, start, ts_us, kPreroll);
 

@@ -44,6 +44,12 @@ int64_t FloorToGrid(int64_t t_us, int64_t ts_us) {
   return q * ts_us;
 }
 
+absl::Status CheckStartOnGrid(int64_t start_us, int64_t ts_us) {
+  if (FloorToGrid(start_us, ts_us) == start_us) return absl::OkStatus();
+  return absl::InvalidArgumentError(absl::StrCat(
+      "start_us: must be a multiple of the sample period (", ts_us, " µs), got ", start_us));
+}
+
 absl::Status CheckReachable(const Connection& connection, std::chrono::milliseconds timeout) {
   auto context = connection.NewContext(timeout);
   grpc::health::v1::HealthCheckRequest request;

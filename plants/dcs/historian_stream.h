@@ -43,6 +43,9 @@ int64_t NowUs();
 // The newest grid instant at or before t_us (floor to a multiple of ts_us).
 int64_t FloorToGrid(int64_t t_us, int64_t ts_us);
 
+// INVALID_ARGUMENT naming start_us unless it is a grid instant (a multiple of ts_us).
+absl::Status CheckStartOnGrid(int64_t start_us, int64_t ts_us);
+
 // One Health.Check with a short deadline: UNAVAILABLE "server X: unreachable (...)" when the
 // server cannot be reached, FAILED_PRECONDITION when it answers NOT_SERVING.
 absl::Status CheckReachable(const Connection& connection,

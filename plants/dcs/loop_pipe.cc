@@ -116,9 +116,8 @@ absl::StatusOr<LoopPipeResult> RunLoopPipe(const LoopPipeOptions& options, std::
   int64_t start = options.start_us;
   if (start == 0) {
     start = FloorToGrid(NowUs(), ts_us) + (options.preroll + 10) * ts_us;
-  } else if (FloorToGrid(start, ts_us) != start) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "start_us: must be a multiple of the sample period (", ts_us, " µs), got ", start));
+  } else {
+    FMPC_RETURN_IF_ERROR(CheckStartOnGrid(start, ts_us));
   }
   PipeController controller(&answers, &samples, start, ts_us, options.preroll);
   LoopPipeResult out;
