@@ -286,6 +286,9 @@ absl::Status ValidateNmpcOptions(const fmpc::v1::NmpcOptions& o, const fmpc::v1:
                                     spec.inputs_size(), "input"));
   FMPC_RETURN_IF_ERROR(CheckInputLimits(o.input_limits(), spec, prefix));
   FMPC_RETURN_IF_ERROR(CheckOutputLimits(o.output_limits(), spec, prefix));
+  if (!fmpc::v1::MoveSolver_IsValid(o.solver())) {
+    return Invalid(absl::StrCat(prefix, "solver"), absl::StrCat("unknown value ", o.solver()));
+  }
   if (!fmpc::v1::DisturbanceHandling_IsValid(o.disturbance_handling())) {
     return Invalid(absl::StrCat(prefix, "disturbance_handling"),
                    absl::StrCat("unknown value ", o.disturbance_handling()));
@@ -362,6 +365,7 @@ fmpc::v1::ModelSpec WithServerDefaults(fmpc::v1::ModelSpec spec) {
   if (n->disturbance_handling() == fmpc::v1::DISTURBANCE_HANDLING_UNSPECIFIED) {
     n->set_disturbance_handling(fmpc::v1::DISTURBANCE_HANDLING_OBSERVER);
   }
+  if (n->solver() == fmpc::v1::MOVE_SOLVER_UNSPECIFIED) n->set_solver(fmpc::v1::MOVE_SOLVER_SQP);
   return spec;
 }
 

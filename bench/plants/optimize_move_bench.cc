@@ -15,6 +15,8 @@
 // violation fails the benchmark (SkipWithError) and the program exits with status 1.
 //
 //   BM_Cstr/S, BM_Cstr/R1        Fig. 7 CSTR, N0 = 10, Nc = 3, S resp. R1, each on its own loop
+//   BM_CstrSqp/0, /1             S with the SQP solver on its own Fig. 7 loop / on BM_Cstr/S's
+//   windows BM_ColumnSqp                 BM_Column with the SQP solver, on its own loop
 //   BM_CstrSideBySide            S and R1 alternating on the same (S loop's) windows; ratio
 //   BM_CstrTolerance/k           S on the Fig. 7 windows with Ipopt tol 10^−k (k = 8 default)
 //   BM_Predict/{S,R1}/{0,1}      one 10-step Predict on the Fig. 7 windows, without / with Jacobian
@@ -115,6 +117,20 @@ const RecordedLoop* Fig7LoopS() {
   return p;
 }
 
+NmpcControllerOptions WithSqp(NmpcControllerOptions o) {
+  o.nmpc.solver = MoveSolver::kSqp;
+  return o;
+}
+
+const RecordedLoop* Fig7LoopSqp() {
+  static const absl::StatusOr<RecordedLoop> l = []() -> absl::StatusOr<RecordedLoop> {
+    const FractalBuild* s = CstrS();
+    if (s == nullptr) return absl::InternalError("no S");
+    return RecordClosedLoop(Fig("fig7"), s->predictor.get(), WithSqp(CstrFractalController()));
+  }();
+  return Must(l, "fig7 loop with S, SQP");
+}
+
 const RecordedLoop* Fig7LoopR1() {
   static const absl::StatusOr<RecordedLoop> l = []() -> absl::StatusOr<RecordedLoop> {
     RawRulePredictor* r = CstrR1();
@@ -133,14 +149,23 @@ const FractalBuild* ColumnS() {
   return Must(s, "column S");
 }
 
+absl::StatusOr<RecordedLoop> RecordFig14(MoveSolver solver) {
+  const FractalBuild* s = ColumnS();
+  if (s == nullptr) return absl::InternalError("no column S");
+  Scenario sc = Fig("fig14");
+  sc.noise_percent = 0.0;
+  NmpcControllerOptions o = ColumnFractalController();
+  o.nmpc.solver = solver;
+  return RecordClosedLoop(sc, s->predictor.get(), o);
+}
+
+const RecordedLoop* Fig14LoopSqp() {
+  static const absl::StatusOr<RecordedLoop> l = RecordFig14(MoveSolver::kSqp);
+  return Must(l, "fig14 loop with S, SQP");
+}
+
 const RecordedLoop* Fig14Loop() {
-  static const absl::StatusOr<RecordedLoop> l = []() -> absl::StatusOr<RecordedLoop> {
-    const FractalBuild* s = ColumnS();
-    if (s == nullptr) return absl::InternalError("no column S");
-    Scenario sc = Fig("fig14");
-    sc.noise_percent = 0.0;
-    return RecordClosedLoop(sc, s->predictor.get(), ColumnFractalController());
-  }();
+  static const absl::StatusOr<RecordedLoop> l = RecordFig14(MoveSolver::kIpopt);
   const RecordedLoop* p = Must(l, "fig14 loop with S");
   if (p != nullptr) {
     static bool printed = false;
@@ -162,7 +187,7 @@ struct ReplayCounters {
   double iterations = 0.0;
   int max_iterations = 0;
   double function_evaluations = 0.0, gradient_evaluations = 0.0;
-  int64_t calls = 0, full = 0;
+  int64_t calls = 0, full = 0, converged = 0;
 };
 
 // One OptimizeMove on window `i` (Reset at the start of each pass); false after a failure.
@@ -194,6 +219,7 @@ bool TimedCall(benchmark::State& state, Nmpc& nmpc, const NmpcOptions& options,
   c->gradient_evaluations +=
       result->full_solve.gradient_evaluations + result->relaxed_solve.gradient_evaluations;
   if (result->rung == Rung::kFullSolve) ++c->full;
+  if (result->full_solve.termination == SolveTermination::kConverged) ++c->converged;
   ++c->calls;
   return true;
 }
@@ -212,6 +238,7 @@ void Report(benchmark::State& state, const ReplayCounters& c, const std::string&
   state.counters[prefix + "f_evals"] = c.function_evaluations / n;
   state.counters[prefix + "g_evals"] = c.gradient_evaluations / n;
   state.counters[prefix + "full_solve_fraction"] = static_cast<double>(c.full) / n;
+  state.counters[prefix + "converged_fraction"] = static_cast<double>(c.converged) / n;
 }
 
 void Replay(benchmark::State& state, const Predictor& predictor, const NmpcOptions& options,
@@ -244,6 +271,64 @@ void BM_Cstr(benchmark::State& state) {
 }
 BENCHMARK(BM_Cstr)->Arg(0)->Iterations(300)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Cstr)->Arg(1)->Iterations(100)->Unit(benchmark::kMillisecond);
+
+// S with the SQP solver: on its own Fig. 7 loop (loop_iae is that loop's), and on the Ipopt
+// loop's windows (BM_CstrSqp/1), the same windows BM_Cstr/0 times.
+void BM_CstrSqp(benchmark::State& state) {
+  const RecordedLoop* own = Fig7LoopSqp();
+  const RecordedLoop* ipopt = Fig7LoopS();
+  if (own == nullptr || ipopt == nullptr) return Fail(state, "workload failed");
+  const RecordedLoop* windows = state.range(0) == 0 ? own : ipopt;
+  Replay(state, *CstrS()->predictor, own->options, windows->requests);
+  state.counters["rules"] = CstrS()->representatives;
+  state.counters["loop_iae"] = own->result.outputs.at(0).iae;
+  state.SetLabel(state.range(0) == 0 ? "S, sqp loop" : "S, ipopt loop's windows");
+}
+BENCHMARK(BM_CstrSqp)->Arg(0)->Arg(1)->Iterations(300)->Unit(benchmark::kMillisecond);
+
+// SQP against Ipopt on the same windows, each from a cold start on a fresh Nmpc (no warm start,
+// no screening), so that only the solvers differ: how often the SQP's merit is higher beyond
+// 1e-6 relative (sqp_worse) or lower (sqp_better), the median and 90th-percentile merit ratio,
+// the ratio of the merits summed over the windows (steady-state windows have merits near 0,
+// where ratios say little), the largest move difference in K.
+void BM_CstrSolverAgreement(benchmark::State& state) {
+  const RecordedLoop* loop = Fig7LoopS();
+  if (loop == nullptr) return Fail(state, "workload failed");
+  NmpcOptions ipopt = loop->options;
+  ipopt.screen_ramps = false;
+  NmpcOptions sqp = ipopt;
+  sqp.solver = MoveSolver::kSqp;
+  std::vector<double> ratios;
+  int worse = 0, better = 0;
+  double sqp_sum = 0.0, ipopt_sum = 0.0;
+  double max_move_difference = 0.0;
+  for (auto _ : state) {
+    for (const NmpcRequest& request : loop->requests) {
+      auto a = Nmpc::Create(CstrS()->predictor.get(), ipopt);
+      auto b = Nmpc::Create(CstrS()->predictor.get(), sqp);
+      if (!a.ok() || !b.ok()) return Fail(state, "Nmpc::Create failed");
+      absl::StatusOr<NmpcResult> ra = (*a)->OptimizeMove(request);
+      absl::StatusOr<NmpcResult> rb = (*b)->OptimizeMove(request);
+      if (!ra.ok() || !rb.ok()) return Fail(state, "OptimizeMove failed");
+      const double ratio = rb->objective / std::max(1e-300, ra->objective);
+      sqp_sum += rb->objective;
+      ipopt_sum += ra->objective;
+      ratios.push_back(ratio);
+      if (ratio > 1.0 + 1e-6) ++worse;
+      if (ratio < 1.0 - 1e-6) ++better;
+      max_move_difference =
+          std::max(max_move_difference, (rb->move - ra->move).cwiseAbs().maxCoeff());
+    }
+  }
+  const double n = static_cast<double>(std::max<size_t>(1, ratios.size()));
+  state.counters["sqp_worse"] = worse / n;
+  state.counters["sqp_better"] = better / n;
+  state.counters["median_merit_ratio"] = Percentile(ratios, 0.5);
+  state.counters["p90_merit_ratio"] = Percentile(ratios, 0.9);
+  state.counters["max_move_difference"] = max_move_difference;
+  state.counters["merit_sum_ratio"] = sqp_sum / std::max(1e-300, ipopt_sum);
+}
+BENCHMARK(BM_CstrSolverAgreement)->Iterations(1)->Unit(benchmark::kMillisecond);
 
 // S and R1 on the same windows, alternating call by call (the ratio docs/DESIGN.md §9 asks for).
 void BM_CstrSideBySide(benchmark::State& state) {
@@ -281,6 +366,17 @@ void BM_Column(benchmark::State& state) {
   state.SetLabel("S");
 }
 BENCHMARK(BM_Column)->Iterations(400)->Unit(benchmark::kMillisecond);
+
+void BM_ColumnSqp(benchmark::State& state) {
+  const RecordedLoop* loop = Fig14LoopSqp();
+  if (loop == nullptr) return Fail(state, "workload failed");
+  Replay(state, *ColumnS()->predictor, loop->options, loop->requests);
+  state.counters["rules"] = ColumnS()->representatives;
+  state.counters["loop_iae_xD"] = loop->result.outputs.at(0).iae;
+  state.counters["loop_iae_xB"] = loop->result.outputs.at(1).iae;
+  state.SetLabel("S, sqp");
+}
+BENCHMARK(BM_ColumnSqp)->Iterations(400)->Unit(benchmark::kMillisecond);
 
 // The solver tolerance as a lever: S on the Fig. 7 windows with tol = 10^−arg (acceptable_tol
 // 100× looser, as the defaults 1e-8 / 1e-6).

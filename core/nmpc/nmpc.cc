@@ -5,10 +5,12 @@
 #include <cmath>
 #include <limits>
 #include <utility>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
 #include "core/nmpc/internal/ipopt_solver.h"
+#include "core/nmpc/internal/sqp_solver.h"
 
 namespace fmpc {
 namespace {
@@ -65,6 +67,25 @@ Eigen::MatrixXd Shift(const Eigen::MatrixXd& plan) {
 
 std::string Describe(const char* rung, const SolveSummary& s) {
   return absl::StrCat(rung, ": ", SolveTerminationName(s.termination), " (", s.message, ")");
+}
+
+// The ramp plans of NmpcOptions::screen_ramps: every input at a·Δu_max for the Nc moves, or for
+// the first move then held, a ∈ {±1, ±0.5, 0}, projected onto the hard constraints. Empty when
+// a rate limit is infinite.
+std::vector<Eigen::VectorXd> RampPlans(const MoveProblem& problem, const Eigen::VectorXd& du_max) {
+  std::vector<Eigen::VectorXd> plans;
+  if (!du_max.allFinite()) return plans;
+  const int nu = problem.nu();
+  const int nc = problem.control_horizon();
+  for (double a : {-1.0, -0.5, 0.0, 0.5, 1.0}) {
+    for (bool held : {false, true}) {
+      if (held && (a == 0.0 || nc == 1)) continue;
+      Eigen::VectorXd x = Eigen::VectorXd::Zero(problem.num_variables());
+      for (int j = 0; j < (held ? 1 : nc); ++j) x.segment(nu * j, nu) = a * du_max;
+      plans.push_back(problem.Project(x));
+    }
+  }
+  return plans;
 }
 
 }  // namespace
@@ -201,6 +222,17 @@ Eigen::MatrixXd Nmpc::ComputeBias(const NmpcRequest& request, const Eigen::Vecto
   return bias;
 }
 
+internal::MoveSolution Nmpc::Solve(internal::IpoptSession* session, const MoveProblem& problem,
+                                   const Eigen::VectorXd& x0,
+                                   const internal::SolverSettings& settings) {
+  if (options_.solver == MoveSolver::kIpopt) return session->Solve(problem, x0, settings);
+  // A rule predictor's kinks and local minima can stop the SQP far from the best plan: the ramp
+  // plans, one prediction each, are compared with the point reached and the best one is a
+  // second start.
+  return internal::SolveBySqp(
+      problem, x0, RampPlans(problem, OrDefault(options_.du_max, problem.nu(), kInf)), settings);
+}
+
 bool Nmpc::AcceptSolution(const MoveProblem& problem, const Eigen::VectorXd& x, Rung rung,
                           NmpcResult* result) {
   MoveProblem::Evaluation ev;
@@ -217,26 +249,16 @@ bool Nmpc::AcceptSolution(const MoveProblem& problem, const Eigen::VectorXd& x, 
 }
 
 void Nmpc::ScreenRamps(const MoveProblem& problem, NmpcResult* result) const {
-  const Eigen::VectorXd du_max = OrDefault(options_.du_max, problem.nu(), kInf);
-  if (!du_max.allFinite()) return;
-  const int nu = problem.nu();
-  const int nc = problem.control_horizon();
   double best = std::isfinite(result->objective) ? result->objective : kInf;
   std::optional<Eigen::VectorXd> winner;
   MoveProblem::Evaluation winner_ev;
-  for (double a : {-1.0, -0.5, 0.0, 0.5, 1.0}) {
-    for (bool held : {false, true}) {
-      if (held && (a == 0.0 || nc == 1)) continue;
-      Eigen::VectorXd x = Eigen::VectorXd::Zero(problem.num_variables());
-      for (int j = 0; j < (held ? 1 : nc); ++j) x.segment(nu * j, nu) = a * du_max;
-      x = problem.Project(x);
-      MoveProblem::Evaluation ev;
-      if (!problem.Evaluate(x, false, &ev).ok() || !std::isfinite(ev.merit)) continue;
-      if (ev.merit < best) {
-        best = ev.merit;
-        winner = std::move(x);
-        winner_ev = std::move(ev);
-      }
+  for (Eigen::VectorXd& x : RampPlans(problem, OrDefault(options_.du_max, problem.nu(), kInf))) {
+    MoveProblem::Evaluation ev;
+    if (!problem.Evaluate(x, false, &ev).ok() || !std::isfinite(ev.merit)) continue;
+    if (ev.merit < best) {
+      best = ev.merit;
+      winner = std::move(x);
+      winner_ev = std::move(ev);
     }
   }
   if (!winner.has_value()) return;
@@ -310,7 +332,7 @@ absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& measured) {
                         MoveProblem::Create(*predictor_, options_, request, result.bias));
   const std::optional<Eigen::MatrixXd> warm =
       last_plan_.has_value() ? std::optional<Eigen::MatrixXd>(Shift(*last_plan_)) : std::nullopt;
-  internal::IpoptSettings settings;
+  internal::SolverSettings settings;
   settings.max_iterations = options_.max_iterations;
   settings.stall_iterations = options_.stall_iterations;
   settings.tolerance = options_.tolerance;
@@ -321,7 +343,7 @@ absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& measured) {
   const Eigen::VectorXd x0_full =
       warm ? full.MovesFromPlan(*warm)
            : Eigen::VectorXd(Eigen::VectorXd::Zero(full.num_variables()));
-  internal::IpoptOutcome out = full_session_->Solve(full, x0_full, settings);
+  internal::MoveSolution out = Solve(full_session_.get(), full, x0_full, settings);
   result.full_solve = out.summary;
   bool done =
       IsUsable(out.summary.termination) && AcceptSolution(full, out.x, Rung::kFullSolve, &result);
@@ -344,7 +366,7 @@ absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& measured) {
     const Eigen::VectorXd x0_relaxed =
         warm ? relaxed.MovesFromPlan(*warm)
              : Eigen::VectorXd(Eigen::VectorXd::Zero(relaxed.num_variables()));
-    out = relaxed_session_->Solve(relaxed, x0_relaxed, settings);
+    out = Solve(relaxed_session_.get(), relaxed, x0_relaxed, settings);
     result.relaxed_solve = out.summary;
     done = IsUsable(out.summary.termination) &&
            AcceptSolution(relaxed, out.x, Rung::kRelaxedSolve, &result);

@@ -52,6 +52,8 @@
 namespace fmpc {
 namespace internal {
 class IpoptSession;
+struct MoveSolution;
+struct SolverSettings;
 }  // namespace internal
 
 enum class Rung {
@@ -116,6 +118,9 @@ class Nmpc {
   // DisturbanceModel::kObserver: advances the estimate with the new measurements, replaces the
   // request's output window by the estimated one and returns d over the horizon (ny × N0).
   Eigen::MatrixXd Observe(const Eigen::VectorXd& u_prev, NmpcRequest* request, std::string* note);
+  // Rung 1 or 2 with the configured solver (Ipopt in `session`, or SQP).
+  internal::MoveSolution Solve(internal::IpoptSession* session, const MoveProblem& problem,
+                               const Eigen::VectorXd& x0, const internal::SolverSettings& settings);
   // Fills a result from a solved (rung 1 or 2) point; false if the plan cannot be evaluated.
   bool AcceptSolution(const MoveProblem& problem, const Eigen::VectorXd& x, Rung rung,
                       NmpcResult* result);

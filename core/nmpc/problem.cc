@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
@@ -128,6 +129,10 @@ absl::Status NmpcOptions::Validate(int ny, int nu) const {
   FMPC_RETURN_IF_ERROR(CheckSize("soft_limits.quadratic_weight", s.quadratic_weight, ny, "ny"));
   FMPC_RETURN_IF_ERROR(CheckNonNegative("soft_limits.quadratic_weight", s.quadratic_weight));
   FMPC_RETURN_IF_ERROR(CheckIntRange("max_iterations", max_iterations, 1, 10000));
+  if (solver == MoveSolver::kSqp && hessian != HessianApproximation::kGaussNewton) {
+    return absl::InvalidArgumentError(
+        "hessian: the SQP solver uses the Gauss-Newton Hessian; limited-memory needs Ipopt");
+  }
   FMPC_RETURN_IF_ERROR(CheckIntRange("stall_iterations", stall_iterations, 0, 10000));
   FMPC_RETURN_IF_ERROR(CheckRange("tolerance", tolerance, 0.0, 1.0, true));
   FMPC_RETURN_IF_ERROR(
@@ -360,6 +365,7 @@ absl::Status MoveProblem::Evaluate(const Eigen::VectorXd& x, bool with_derivativ
     needed[row.slack] = std::max(needed[row.slack], violation);
   }
   ev->merit = tracking + moves + penalty(needed);
+  ev->minimal_slack = std::move(needed);
   if (!with_derivatives) return absl::OkStatus();
 
   // dŷ/dΔu_l = Σ_{j ≥ l} ∂ŷ/∂u_{k+j}: u_{k+j} depends on Δu_l for every j ≥ l (held after Nc).
@@ -369,6 +375,36 @@ absl::Status MoveProblem::Evaluate(const Eigen::VectorXd& x, bool with_derivativ
     acc += jac.middleCols(nu_ * j, nu_);
     if (j < nc_) g.middleCols(nu_ * j, nu_) = acc;
   }
+  FillDerivatives(x, g, ev);
+  return absl::OkStatus();
+}
+
+absl::Status MoveProblem::EvaluateSecant(const Eigen::VectorXd& x, const Eigen::VectorXd& step,
+                                         Evaluation* ev) const {
+  FMPC_RETURN_IF_ERROR(Evaluate(x, false, ev));
+  const int nm = num_moves();
+  Eigen::MatrixXd g(ny_ * n0_, nm);
+  for (int l = 0; l < nm; ++l) {
+    Eigen::VectorXd up = x, down = x;
+    up[l] += step[l];
+    down[l] -= step[l];
+    Evaluation at_up, at_down;
+    FMPC_RETURN_IF_ERROR(Evaluate(up, false, &at_up));
+    FMPC_RETURN_IF_ERROR(Evaluate(down, false, &at_down));
+    const Eigen::MatrixXd difference = (at_up.prediction - at_down.prediction) / (2.0 * step[l]);
+    g.col(l) = difference.reshaped();
+  }
+  FillDerivatives(x, g, ev);
+  return absl::OkStatus();
+}
+
+void MoveProblem::FillDerivatives(const Eigen::VectorXd& x, const Eigen::MatrixXd& g,
+                                  Evaluation* ev) const {
+  const int nm = num_moves();
+  const Eigen::MatrixXd err = ev->prediction - setpoint_;
+  const Eigen::VectorXd du = x.head(nm);
+  const Eigen::VectorXd eps = x.tail(num_slacks());
+  ev->max_sensitivity = g.size() > 0 ? g.cwiseAbs().maxCoeff() : 0.0;
   Eigen::VectorXd weighted(ny_ * n0_);
   for (int i = 0; i < n0_; ++i) {
     weighted.segment(ny_ * i, ny_) = 2.0 * q_.cwiseProduct(err.col(i));
@@ -405,7 +441,6 @@ absl::Status MoveProblem::Evaluate(const Eigen::VectorXd& x, bool with_derivativ
     ev->constraint_jacobian.row(gr).head(nm) = g.row(ny_ * row.step + row.output);
     ev->constraint_jacobian(gr, nm + row.slack) = row.upper ? -1.0 : 1.0;
   }
-  return absl::OkStatus();
 }
 
 bool MoveProblem::IsHardFeasible(const Eigen::VectorXd& x, double tolerance) const {

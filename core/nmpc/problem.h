@@ -119,6 +119,17 @@ enum class HessianApproximation {
   kLimitedMemory,
 };
 
+// The solver of rungs 1 and 2 (docs/NMPC.md, "Solvers").
+enum class MoveSolver {
+  // Ipopt 3.11.9 (interior point, MUMPS): the solver of record for the general problem. Its
+  // fixed cost per iteration is about half a millisecond on this project's machines.
+  kIpopt,
+  // Sequential quadratic programming on the Gauss–Newton model with a dense dual active-set QP
+  // per iteration (core/nmpc/internal/sqp_solver.h): the same problem and optimum for the move
+  // problems NMPC poses, at microseconds per iteration. Uses the Gauss–Newton Hessian only.
+  kSqp,
+};
+
 struct NmpcOptions {
   int horizon = 10;               // N0, prediction horizon in samples, [1, kMaxHorizon]
   int control_horizon = 10;       // Nc, moves planned, [1, N0]; inputs are held after Nc
@@ -132,6 +143,7 @@ struct NmpcOptions {
   ObserverGains observer;  // for kObserver
 
   // Full solve (rung 1).
+  MoveSolver solver = MoveSolver::kIpopt;
   HessianApproximation hessian = HessianApproximation::kGaussNewton;
   int max_iterations = 100;            // Ipopt max_iter, [1, 10000]
   double tolerance = 1e-8;             // Ipopt tol (scaled NLP), (0, 1)
@@ -192,6 +204,11 @@ class MoveProblem {
     // The plan's true cost: the objective with each slack replaced by the smallest slack that
     // satisfies the soft limits; what "best point found" compares.
     double merit = 0.0;
+    // Those smallest slacks, one per slack variable (what x's slacks would be at the merit).
+    Eigen::VectorXd minimal_slack;
+    // max |dŷ/dΔu| over the horizon (with derivatives only): 0 on a plateau of the predictor,
+    // where no derivative-based step can see a descent.
+    double max_sensitivity = 0.0;
     Eigen::VectorXd constraints;  // num_constraints()
     Eigen::MatrixXd prediction;   // ny × N0, ŷ + b (engineering units)
     PredictionQuality quality;
@@ -250,6 +267,12 @@ class MoveProblem {
   absl::Status Evaluate(const Eigen::VectorXd& x, bool with_derivatives,
                         Evaluation* evaluation) const;
 
+  // As Evaluate with derivatives, but dŷ/dΔu by central differences of the predictions with
+  // `step` (one entry per move, > 0): the model of the prediction at the scale of the step,
+  // which sees past a plateau or a kink smaller than it. Costs 2·num_moves() + 1 predictions.
+  absl::Status EvaluateSecant(const Eigen::VectorXd& x, const Eigen::VectorXd& step,
+                              Evaluation* evaluation) const;
+
   // True if x satisfies the hard constraints (rates and input bounds) within `tolerance`
   // (absolute, scaled by max(1, |bound|)).
   bool IsHardFeasible(const Eigen::VectorXd& x, double tolerance) const;
@@ -261,6 +284,10 @@ class MoveProblem {
 
  private:
   MoveProblem() = default;
+  // The derivative fields of `evaluation` (its prediction already filled at x) from
+  // g = dŷ/dΔu (ny·N0 × num_moves(), rows step-major as the predictor's Jacobian).
+  void FillDerivatives(const Eigen::VectorXd& x, const Eigen::MatrixXd& g,
+                       Evaluation* evaluation) const;
 
   const Predictor* predictor_ = nullptr;
   int ny_ = 0;

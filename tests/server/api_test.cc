@@ -221,6 +221,10 @@ TEST_F(Api, BadInputs) {
       {"create stall_iterations above 10000",
        spec_with([](auto* s) { s->mutable_nmpc()->set_stall_iterations(10001); }),
        StatusCode::INVALID_ARGUMENT, "stall_iterations"},
+      {"create unknown solver", spec_with([](auto* s) {
+         s->mutable_nmpc()->set_solver(static_cast<fmpc::v1::MoveSolver>(7));
+       }),
+       StatusCode::INVALID_ARGUMENT, "spec.nmpc.solver"},
       {"create existing name", spec_with([](auto* s) { s->set_name("plant"); }),
        StatusCode::ALREADY_EXISTS, "plant"},
       {"get unknown model",
@@ -396,6 +400,43 @@ TEST_F(Api, OptimizeMoveReturnsAMoveWithinTheInputRange) {
   EXPECT_LE(response.move(0).value(), 1.0);
   EXPECT_NE(response.summary().rung(), fmpc::v1::FALLBACK_RUNG_UNSPECIFIED);
   EXPECT_EQ(response.rule_set_version(), 1);
+}
+
+// A model created without a solver stores the server default, SQP; one created with IPOPT keeps
+// it; both answer the same request with the same move (the same problem, solved to tolerance).
+TEST_F(Api, NewModelsStoreTheSqpSolverAndBothSolversAgree) {
+  fmpc::v1::GetModelRequest get;
+  get.set_name("plant");
+  fmpc::v1::Model stored;
+  auto context = admin_->NewContext();
+  ASSERT_TRUE(admin_->models().GetModel(context.get(), get, &stored).ok());
+  EXPECT_EQ(stored.spec().nmpc().solver(), fmpc::v1::MOVE_SOLVER_SQP);
+
+  fmpc::v1::ModelSpec ipopt = testing::FirstOrderModel("plant_ipopt");
+  ipopt.mutable_nmpc()->set_solver(fmpc::v1::MOVE_SOLVER_IPOPT);
+  ASSERT_TRUE(Create(ipopt).ok());
+  ASSERT_TRUE(testing::Rebuild(*admin_, "plant_ipopt").ok());
+  get.set_name("plant_ipopt");
+  context = admin_->NewContext();
+  ASSERT_TRUE(admin_->models().GetModel(context.get(), get, &stored).ok());
+  EXPECT_EQ(stored.spec().nmpc().solver(), fmpc::v1::MOVE_SOLVER_IPOPT);
+
+  std::vector<double> moves;
+  for (const char* model : {"plant", "plant_ipopt"}) {
+    fmpc::v1::OptimizeMoveRequest r = GoodMove();
+    r.set_model(model);
+    auto* sp = r.mutable_set_points(0);
+    sp->set_value(0.6);  // reachable: the solve, not a bound, decides the move
+    fmpc::v1::OptimizeMoveResponse response;
+    auto move_context = op_->NewContext();
+    grpc::Status status = op_->control().OptimizeMove(move_context.get(), r, &response);
+    ASSERT_TRUE(status.ok()) << model << ": " << status.error_message();
+    EXPECT_EQ(response.summary().rung(), fmpc::v1::FALLBACK_RUNG_FULL_SOLVE) << model;
+    EXPECT_EQ(response.summary().status(), fmpc::v1::SOLVER_STATUS_CONVERGED)
+        << model << ": " << response.summary().message();
+    moves.push_back(response.move(0).value());
+  }
+  EXPECT_NEAR(moves[0], moves[1], 1e-4);  // u's span is 1; its default rate limit 0.1
 }
 
 // A known set-point schedule and ramp screening reach the solver; malformed schedules are

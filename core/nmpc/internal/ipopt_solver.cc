@@ -103,7 +103,7 @@ class MoveTnlp : public Ipopt::TNLP {
 
   // Points the adapter at a new problem of the same structure (ReOptimizeTNLP needs the same
   // TNLP object) and clears everything the previous solve left.
-  void Reset(const MoveProblem* problem, Eigen::VectorXd x0, const IpoptSettings& settings) {
+  void Reset(const MoveProblem* problem, Eigen::VectorXd x0, const SolverSettings& settings) {
     problem_ = problem;
     x0_ = std::move(x0);
     deadline_ = settings.deadline;
@@ -389,7 +389,7 @@ std::mutex& IpoptMutex() {
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 
-void Classify(const MoveTnlp& tnlp, const MoveProblem& problem, IpoptOutcome* out) {
+void Classify(const MoveTnlp& tnlp, const MoveProblem& problem, MoveSolution* out) {
   SolveSummary& s = out->summary;
   const Ipopt::SolverReturn st = tnlp.status();
   s.ipopt_status = static_cast<int>(st);
@@ -445,9 +445,9 @@ IpoptSession::~IpoptSession() {
   impl_.reset();
 }
 
-IpoptOutcome IpoptSession::Solve(const MoveProblem& problem, const Eigen::VectorXd& x0,
-                                 const IpoptSettings& settings) noexcept {
-  IpoptOutcome out;
+MoveSolution IpoptSession::Solve(const MoveProblem& problem, const Eigen::VectorXd& x0,
+                                 const SolverSettings& settings) noexcept {
+  MoveSolution out;
   out.summary.num_variables = problem.num_variables();
   out.summary.num_constraints = problem.num_constraints();
   out.summary.objective = std::numeric_limits<double>::infinity();
@@ -534,8 +534,8 @@ IpoptOutcome IpoptSession::Solve(const MoveProblem& problem, const Eigen::Vector
   return out;
 }
 
-IpoptOutcome SolveMoveProblem(const MoveProblem& problem, const Eigen::VectorXd& x0,
-                              const IpoptSettings& settings) noexcept {
+MoveSolution SolveMoveProblem(const MoveProblem& problem, const Eigen::VectorXd& x0,
+                              const SolverSettings& settings) noexcept {
   IpoptSession session;
   return session.Solve(problem, x0, settings);
 }

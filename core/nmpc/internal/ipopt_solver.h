@@ -10,30 +10,10 @@
 #include <chrono>
 #include <memory>
 
+#include "core/nmpc/internal/move_solver.h"
 #include "core/nmpc/problem.h"
-#include "core/nmpc/solve_summary.h"
 
 namespace fmpc::internal {
-
-struct IpoptSettings {
-  int max_iterations = 100;
-  double tolerance = 1e-8;
-  double acceptable_tolerance = 1e-6;
-  HessianApproximation hessian = HessianApproximation::kGaussNewton;
-  // x0 is the previous plan shifted (near the answer): start with a small barrier parameter.
-  bool warm_start = false;
-  // Stop at the best point once, over this many iterations, its merit has gained no more than
-  // tolerance·max(1, |merit|) and inf_du has not halved (0 = never): SolveTermination::kStalled.
-  int stall_iterations = 0;
-  std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
-};
-
-struct IpoptOutcome {
-  SolveSummary summary;
-  // The returned point, projected onto the hard constraints (MoveProblem::Project). Meaningful
-  // only if IsUsable(summary.termination).
-  Eigen::VectorXd x;
-};
 
 // An IpoptApplication kept across solves. When a problem has the structure of the previous one
 // (variables, constraints, Hessian mode), the solve goes through ReOptimizeTNLP, which keeps
@@ -48,8 +28,8 @@ class IpoptSession {
 
   // Solves from x0 (projected onto the bounds first). Never throws. `problem` must stay alive
   // for the duration of the call only.
-  IpoptOutcome Solve(const MoveProblem& problem, const Eigen::VectorXd& x0,
-                     const IpoptSettings& settings) noexcept;
+  MoveSolution Solve(const MoveProblem& problem, const Eigen::VectorXd& x0,
+                     const SolverSettings& settings) noexcept;
 
  private:
   struct Impl;
@@ -57,8 +37,8 @@ class IpoptSession {
 };
 
 // A one-off solve in a fresh session.
-IpoptOutcome SolveMoveProblem(const MoveProblem& problem, const Eigen::VectorXd& x0,
-                              const IpoptSettings& settings) noexcept;
+MoveSolution SolveMoveProblem(const MoveProblem& problem, const Eigen::VectorXd& x0,
+                              const SolverSettings& settings) noexcept;
 
 }  // namespace fmpc::internal
 

@@ -211,7 +211,8 @@ struct LoopCase {
 };
 
 // Runs a closed loop and checks every move against the bounds and rate limits.
-void RunAndCheckLoop(const LoopCase& c, int* full_solves, Eigen::VectorXd* final_error) {
+void RunAndCheckLoop(const LoopCase& c, int* full_solves, Eigen::VectorXd* final_error,
+                     std::vector<NmpcRequest>* requests = nullptr) {
   auto nmpc = Nmpc::Create(c.model, c.options);
   ASSERT_TRUE(nmpc.ok()) << nmpc.status();
   const int nu = c.model->nu();
@@ -224,6 +225,7 @@ void RunAndCheckLoop(const LoopCase& c, int* full_solves, Eigen::VectorXd* final
     request.history = plant.history();
     request.last_input = plant.last_input();
     request.setpoint = c.setpoints[k / c.period];
+    if (requests != nullptr) requests->push_back(request);
     absl::StatusOr<NmpcResult> result = (*nmpc)->OptimizeMove(request);
     ASSERT_TRUE(result.ok()) << result.status();
     if (result->rung == Rung::kFullSolve) ++*full_solves;
@@ -249,10 +251,9 @@ void RunAndCheckLoop(const LoopCase& c, int* full_solves, Eigen::VectorXd* final
   *final_error = plant.y() - c.setpoints.back();
 }
 
-TEST(Nmpc, RespectsBoundsAndRates) {
-  // Nonlinear SISO toy: the first and third set-points need more input than the bounds allow.
-  const ToyNonlinearPredictor toy;
-  LoopCase siso{&toy, {}, {}, 15};
+// A nonlinear SISO toy whose first and third set-points need more input than the bounds allow.
+LoopCase ToyLoop(const ToyNonlinearPredictor* toy) {
+  LoopCase siso{toy, {}, {}, 15};
   siso.options.horizon = 10;
   siso.options.control_horizon = 4;
   siso.options.move_weight = Eigen::VectorXd::Constant(1, 0.01);
@@ -261,15 +262,12 @@ TEST(Nmpc, RespectsBoundsAndRates) {
   siso.options.du_max = Eigen::VectorXd::Constant(1, 0.08);
   for (double ys : {3.0, -1.0, 2.5, 0.5})
     siso.setpoints.push_back(Eigen::VectorXd::Constant(1, ys));
-  int full = 0;
-  Eigen::VectorXd err;
-  RunAndCheckLoop(siso, &full, &err);
-  EXPECT_GE(full, 55);                // the solver, not the ladder, did the work
-  EXPECT_LT(std::abs(err[0]), 0.05);  // the last, reachable set-point is tracked
+  return siso;
+}
 
-  // 2×2 LTI plant with tight bounds and rates, and soft output limits.
-  const LinearPredictor mimo = TwoByTwoArx();
-  LoopCase two{&mimo, {}, {}, 12};
+// A 2×2 LTI plant with tight bounds and rates, and soft output limits.
+LoopCase TwoByTwoLoop(const LinearPredictor* mimo) {
+  LoopCase two{mimo, {}, {}, 12};
   two.options.horizon = 10;
   two.options.control_horizon = 3;
   two.options.move_weight = Eigen::Vector2d(0.01, 0.01);
@@ -279,8 +277,95 @@ TEST(Nmpc, RespectsBoundsAndRates) {
   two.options.soft_limits.y_max = Eigen::Vector2d(1.5, 1.5);
   two.setpoints = {Eigen::Vector2d(2.0, -1.0), Eigen::Vector2d(-1.0, 1.0),
                    Eigen::Vector2d(0.6, 0.5)};
-  RunAndCheckLoop(two, &full, &err);
-  EXPECT_GE(full, 30);
+  return two;
+}
+
+TEST(Nmpc, RespectsBoundsAndRates) {
+  for (MoveSolver solver : {MoveSolver::kIpopt, MoveSolver::kSqp}) {
+    SCOPED_TRACE(solver == MoveSolver::kSqp ? "sqp" : "ipopt");
+    const ToyNonlinearPredictor toy;
+    LoopCase siso = ToyLoop(&toy);
+    siso.options.solver = solver;
+    int full = 0;
+    Eigen::VectorXd err;
+    RunAndCheckLoop(siso, &full, &err);
+    EXPECT_GE(full, 55);                // the solver, not the ladder, did the work
+    EXPECT_LT(std::abs(err[0]), 0.05);  // the last, reachable set-point is tracked
+
+    const LinearPredictor mimo = TwoByTwoArx();
+    LoopCase two = TwoByTwoLoop(&mimo);
+    two.options.solver = solver;
+    RunAndCheckLoop(two, &full, &err);
+    EXPECT_GE(full, 30);
+  }
+}
+
+// The SQP solver and Ipopt on the same problems, each from the same (cold) start: every window of
+// two closed loops, with bounds and rates binding, soft output limits, a nonlinear predictor.
+TEST(Nmpc, SqpMatchesIpoptOnLoopWindows) {
+  const ToyNonlinearPredictor toy;
+  const LinearPredictor mimo = TwoByTwoArx();
+  for (LoopCase c : {ToyLoop(&toy), TwoByTwoLoop(&mimo)}) {
+    std::vector<NmpcRequest> windows;
+    int full = 0;
+    Eigen::VectorXd err;
+    RunAndCheckLoop(c, &full, &err, &windows);
+    ASSERT_GT(windows.size(), 30u);
+    int converged = 0;
+    for (size_t w = 0; w < windows.size(); ++w) {
+      SCOPED_TRACE(w);
+      NmpcOptions ipopt = c.options;
+      ipopt.time_budget_s = 60.0;
+      NmpcOptions sqp = ipopt;
+      sqp.solver = MoveSolver::kSqp;
+      auto a = Nmpc::Create(c.model, ipopt);
+      auto b = Nmpc::Create(c.model, sqp);
+      ASSERT_TRUE(a.ok() && b.ok());
+      absl::StatusOr<NmpcResult> ra = (*a)->OptimizeMove(windows[w]);
+      absl::StatusOr<NmpcResult> rb = (*b)->OptimizeMove(windows[w]);
+      ASSERT_TRUE(ra.ok() && rb.ok());
+      ASSERT_EQ(ra->rung, Rung::kFullSolve) << ra->fallback_reason;
+      ASSERT_EQ(rb->rung, Rung::kFullSolve) << rb->fallback_reason;
+      if (rb->full_solve.termination == SolveTermination::kConverged) ++converged;
+      // The same optimum: the SQP objective no higher than Ipopt's (beyond its tolerance) and
+      // the moves within a thousandth of the rate limit.
+      EXPECT_LE(rb->objective, ra->objective + 1e-7 * std::max(1.0, ra->objective));
+      for (Eigen::Index i = 0; i < rb->move.size(); ++i) {
+        EXPECT_NEAR(rb->move[i], ra->move[i], 1e-3 * c.options.du_max[i]);
+      }
+      EXPECT_LT(rb->full_solve.iterations, ra->full_solve.iterations + 5);
+    }
+    EXPECT_EQ(converged, static_cast<int>(windows.size()));
+  }
+}
+
+TEST(Nmpc, SqpSolvesALinearUnconstrainedProblemInOneStep) {
+  const LinearPredictor plant = SisoArx();
+  NmpcOptions options;
+  options.horizon = 10;
+  options.control_horizon = 4;
+  options.output_weight = Eigen::VectorXd::Constant(1, 2.0);
+  options.move_weight = Eigen::VectorXd::Constant(1, 0.1);
+  options.solver = MoveSolver::kSqp;
+  auto nmpc = Nmpc::Create(&plant, options);
+  ASSERT_TRUE(nmpc.ok()) << nmpc.status();
+  NmpcRequest request;
+  request.history.y = Eigen::RowVector2d(0.3, 0.5);
+  request.history.u = Eigen::MatrixXd::Constant(1, 1, 0.2);
+  request.setpoint = Eigen::MatrixXd::Constant(1, 1, 1.0);
+  absl::StatusOr<NmpcResult> result = (*nmpc)->OptimizeMove(request);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->full_solve.termination, SolveTermination::kConverged)
+      << result->full_solve.message;
+  // One step to the optimum, a second iteration to see that it is one.
+  EXPECT_LE(result->full_solve.iterations, 2);
+  EXPECT_EQ(result->full_solve.gradient_evaluations, 2);
+
+  options.hessian = HessianApproximation::kLimitedMemory;
+  const absl::StatusOr<std::unique_ptr<Nmpc>> refused = Nmpc::Create(&plant, options);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(refused.status().message()), ::testing::HasSubstr("hessian"));
 }
 
 TEST(Nmpc, BiasIsTheOneStepPredictionErrorAndShrinksOffset) {
