@@ -126,7 +126,7 @@ class ProgressController final : public Controller {
                absl::StrFormat("    physical-model NMPC: %d moves, %.2f Jacobian "
                                "predictions/move, %.2f Ipopt iterations/move",
                                moves, static_cast<double>(c.jacobian_predictions) / moves,
-                               static_cast<double>(inner_->stats().ipopt_iterations) / moves));
+                               static_cast<double>(inner_->stats().solver_iterations) / moves));
     }
     return u;
   }
@@ -212,7 +212,7 @@ absl::StatusOr<ControllerRun> PhysicalModelRun(const ExperimentContext& ctx,
   out.extra_json = absl::StrCat(
       ", \"moves\": ", st.moves, ", \"fallbacks\": ", st.moves - st.rung_count[0], ", \"rungs\": [",
       st.rung_count[0], ", ", st.rung_count[1], ", ", st.rung_count[2], ", ", st.rung_count[3],
-      "], \"ipopt_iterations_per_move\": ", JsonNumber(st.ipopt_iterations / moves),
+      "], \"solver_iterations_per_move\": ", JsonNumber(st.solver_iterations / moves),
       ", \"jacobian_predictions_per_move\": ",
       JsonNumber(static_cast<double>(pc.jacobian_predictions) / moves),
       ", \"plain_predictions_per_move\": ", JsonNumber(static_cast<double>(pc.predictions) / moves),

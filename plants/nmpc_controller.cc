@@ -130,7 +130,10 @@ absl::StatusOr<Eigen::VectorXd> NmpcController::Move(const ControllerInput& inpu
     u[inputs_[i]] = result.move[static_cast<Eigen::Index>(i)];
   ++stats_.moves;
   ++stats_.rung_count[static_cast<int>(result.rung) - 1];
-  stats_.ipopt_iterations += result.full_solve.iterations + result.relaxed_solve.iterations;
+  if (result.full_solve.termination == SolveTermination::kConverged) {
+    ++stats_.converged_full_solves;
+  }
+  stats_.solver_iterations += result.full_solve.iterations + result.relaxed_solve.iterations;
   stats_.max_wall_time_s = std::max(stats_.max_wall_time_s, result.wall_time_s);
   last_ = std::move(result);
   return u;

@@ -52,8 +52,10 @@ struct NmpcControllerOptions {
 struct NmpcControllerStats {
   int moves = 0;
   int rung_count[4] = {0, 0, 0, 0};  // kFullSolve … kHoldLastInput
-  int ipopt_iterations = 0;
+  int solver_iterations = 0;
   int screened_wins = 0;  // samples where a screened ramp beat the solver's plan
+  // Moves whose full solve ended CONVERGED (to tol or acceptable_tol; not stalled, not capped).
+  int converged_full_solves = 0;
   double max_wall_time_s = 0.0;
 };
 

@@ -66,7 +66,7 @@ bool Row(const std::string& predictor, const std::string& t_norm, Predictor* p,
   const double moves = s.moves > 0 ? s.moves : 1;
   std::printf("| %s | %s | %.4f | %.1f | %.2f | %.2f | %.2f | %.2f | %d | %.1f |\n",
               predictor.c_str(), t_norm.c_str(), loop->result.outputs.at(0).iae,
-              s.ipopt_iterations / moves, Percentile(loop->move_cpu_us, 0.5) / 1e3,
+              s.solver_iterations / moves, Percentile(loop->move_cpu_us, 0.5) / 1e3,
               Percentile(loop->move_cpu_us, 0.99) / 1e3, sum / moves / 1e3,
               Percentile(loop->move_us, 0.5) / 1e3, s.moves - s.rung_count[0],
               loop->result.inputs.at(0).travel);

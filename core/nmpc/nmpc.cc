@@ -88,6 +88,21 @@ std::vector<Eigen::VectorXd> RampPlans(const MoveProblem& problem, const Eigen::
   return plans;
 }
 
+// The slack the plan's predictions (ny × N0, may be empty) need, per output (0 where none).
+Eigen::VectorXd NeededSlack(const SoftOutputLimits& limits, int ny,
+                            const Eigen::MatrixXd& prediction) {
+  Eigen::VectorXd slack = Eigen::VectorXd::Zero(ny);
+  if (prediction.size() == 0) return slack;
+  const Eigen::VectorXd y_min = OrDefault(limits.y_min, ny, -kInf);
+  const Eigen::VectorXd y_max = OrDefault(limits.y_max, ny, kInf);
+  for (int r = 0; r < ny; ++r) {
+    const double over = prediction.row(r).maxCoeff() - y_max[r];
+    const double under = y_min[r] - prediction.row(r).minCoeff();
+    slack[r] = std::max({0.0, over, under});
+  }
+  return slack;
+}
+
 }  // namespace
 
 const char* RungName(Rung rung) {
@@ -302,10 +317,38 @@ void Nmpc::FallBack(const NmpcRequest& request, const Eigen::VectorXd& u_prev,
   }
 }
 
+absl::StatusOr<bool> Nmpc::SolveRelaxed(const NmpcRequest& request,
+                                        const std::optional<Eigen::MatrixXd>& warm,
+                                        Clock::time_point deadline,
+                                        internal::SolverSettings settings, NmpcResult* result) {
+  MoveProblem::Variant variant;
+  variant.control_horizon = std::min(options_.control_horizon, options_.relaxed.control_horizon);
+  variant.move_weight = OrDefault(options_.move_weight, predictor_->nu(), 0.0)
+                            .cwiseMax(options_.relaxed.move_weight_floor) *
+                        options_.relaxed.move_weight_factor;
+  FMPC_ASSIGN_OR_RETURN(MoveProblem relaxed,
+                        MoveProblem::Create(*predictor_, options_, request, result->bias, variant));
+  settings.max_iterations = options_.relaxed.max_iterations;
+  settings.tolerance = options_.relaxed.tolerance;
+  settings.acceptable_tolerance = std::max(options_.relaxed.tolerance, 1e-4);
+  settings.deadline = deadline;
+  const Eigen::VectorXd x0 = warm ? relaxed.MovesFromPlan(*warm)
+                                  : Eigen::VectorXd(Eigen::VectorXd::Zero(relaxed.num_variables()));
+  const internal::MoveSolution out = Solve(relaxed_session_.get(), relaxed, x0, settings);
+  result->relaxed_solve = out.summary;
+  const bool done = IsUsable(out.summary.termination) &&
+                    AcceptSolution(relaxed, out.x, Rung::kRelaxedSolve, result);
+  if (done) result->relaxed_solve.objective = result->objective;
+  if (!done) {
+    absl::StrAppend(&result->fallback_reason, "; ",
+                    Describe("relaxed_solve", result->relaxed_solve));
+  }
+  return done;
+}
+
 absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& measured) {
   const Clock::time_point start = Clock::now();
   const int ny = predictor_->ny();
-  const int nu = predictor_->nu();
   NmpcResult result;
 
   // Validates the request (sizes, finiteness) and fixes u_{k−1} before any state changes.
@@ -352,29 +395,7 @@ absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& measured) {
 
   // Rung 2.
   if (!done && options_.relaxed.enabled) {
-    MoveProblem::Variant variant;
-    variant.control_horizon = std::min(options_.control_horizon, options_.relaxed.control_horizon);
-    variant.move_weight =
-        OrDefault(options_.move_weight, nu, 0.0).cwiseMax(options_.relaxed.move_weight_floor) *
-        options_.relaxed.move_weight_factor;
-    FMPC_ASSIGN_OR_RETURN(MoveProblem relaxed, MoveProblem::Create(*predictor_, options_, request,
-                                                                   result.bias, variant));
-    settings.max_iterations = options_.relaxed.max_iterations;
-    settings.tolerance = options_.relaxed.tolerance;
-    settings.acceptable_tolerance = std::max(options_.relaxed.tolerance, 1e-4);
-    settings.deadline = deadline;
-    const Eigen::VectorXd x0_relaxed =
-        warm ? relaxed.MovesFromPlan(*warm)
-             : Eigen::VectorXd(Eigen::VectorXd::Zero(relaxed.num_variables()));
-    out = Solve(relaxed_session_.get(), relaxed, x0_relaxed, settings);
-    result.relaxed_solve = out.summary;
-    done = IsUsable(out.summary.termination) &&
-           AcceptSolution(relaxed, out.x, Rung::kRelaxedSolve, &result);
-    if (done) result.relaxed_solve.objective = result.objective;
-    if (!done) {
-      absl::StrAppend(&result.fallback_reason, "; ",
-                      Describe("relaxed_solve", result.relaxed_solve));
-    }
+    FMPC_ASSIGN_OR_RETURN(done, SolveRelaxed(request, warm, deadline, settings, &result));
   }
 
   // Rungs 3 and 4.
@@ -384,17 +405,7 @@ absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& measured) {
     absl::StrAppend(&result.fallback_reason, result.fallback_reason.empty() ? "" : "; ", bias_note);
   }
 
-  // Slack actually needed by the returned plan's predictions, per output.
-  result.slack = Eigen::VectorXd::Zero(ny);
-  if (result.prediction.size() > 0) {
-    const Eigen::VectorXd y_min = OrDefault(options_.soft_limits.y_min, ny, -kInf);
-    const Eigen::VectorXd y_max = OrDefault(options_.soft_limits.y_max, ny, kInf);
-    for (int r = 0; r < ny; ++r) {
-      const double over = result.prediction.row(r).maxCoeff() - y_max[r];
-      const double under = y_min[r] - result.prediction.row(r).minCoeff();
-      result.slack[r] = std::max({0.0, over, under});
-    }
-  }
+  result.slack = NeededSlack(options_.soft_limits, ny, result.prediction);
 
   if (options_.disturbance == DisturbanceModel::kBias ||
       options_.disturbance == DisturbanceModel::kStepBias) {

@@ -38,6 +38,7 @@
 #define FMPC_CORE_NMPC_NMPC_H_
 
 #include <Eigen/Core>
+#include <chrono>
 #include <deque>
 #include <memory>
 #include <optional>
@@ -121,6 +122,12 @@ class Nmpc {
   // Rung 1 or 2 with the configured solver (Ipopt in `session`, or SQP).
   internal::MoveSolution Solve(internal::IpoptSession* session, const MoveProblem& problem,
                                const Eigen::VectorXd& x0, const internal::SolverSettings& settings);
+  // Rung 2 (NmpcOptions::relaxed) from the shifted plan `warm`, within `deadline`; true when it
+  // produced the result's plan. Errors: as MoveProblem::Create.
+  absl::StatusOr<bool> SolveRelaxed(const NmpcRequest& request,
+                                    const std::optional<Eigen::MatrixXd>& warm,
+                                    std::chrono::steady_clock::time_point deadline,
+                                    internal::SolverSettings settings, NmpcResult* result);
   // Fills a result from a solved (rung 1 or 2) point; false if the plan cannot be evaluated.
   bool AcceptSolution(const MoveProblem& problem, const Eigen::VectorXd& x, Rung rung,
                       NmpcResult* result);

@@ -87,7 +87,8 @@ NmpcOptions BaseNmpc(int nc, double move_weight, DisturbanceModel disturbance) {
 
 absl::StatusOr<Row> RunNmpc(const Scenario& fig7, Predictor* predictor, const std::string& name,
                             const std::string& description, NmpcOptions options,
-                            std::function<void()> on_reset = nullptr, bool screen = false) {
+                            std::function<void()> on_reset = nullptr, bool screen = false,
+                            NmpcControllerStats* stats = nullptr) {
   NmpcControllerOptions co;
   co.screen_ramps = screen;
   co.name = name;
@@ -97,6 +98,7 @@ absl::StatusOr<Row> RunNmpc(const Scenario& fig7, Predictor* predictor, const st
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<NmpcController> c,
                         NmpcController::Create(predictor, std::move(co)));
   FMPC_ASSIGN_OR_RETURN(ClosedLoopResult r, RunClosedLoop(fig7, *c));
+  if (stats != nullptr) *stats = c->stats();
   return ToRow(r, c->stats().moves - c->stats().rung_count[0]);
 }
 
@@ -192,7 +194,7 @@ FractalTuning BestFractalTuning() {
 }
 
 absl::StatusOr<Row> FractalNmpc(const Scenario& fig7, const IdentificationData& id,
-                                const FractalTuning& t) {
+                                const FractalTuning& t, NmpcControllerStats* stats = nullptr) {
   IncrementalLayout layout;  // ny = nu = 1, n = m = 3
   FMPC_ASSIGN_OR_RETURN(IncrementalRules rules, ExtractIncrementalRules({id.segment}, layout));
   ReductionSummary summary;
@@ -210,7 +212,7 @@ absl::StatusOr<Row> FractalNmpc(const Scenario& fig7, const IdentificationData& 
       rules.size(), size, t.reduce.epsilon,
       t.chi.variant == ChiVariant::kLocalLinear ? "local_linear" : "average", t.chi.context_width,
       t.chi.context_filter, t.chi.neighbors);
-  return RunNmpc(fig7, p.get(), "nmpc-fractal", description, t.nmpc, nullptr, t.screen);
+  return RunNmpc(fig7, p.get(), "nmpc-fractal", description, t.nmpc, nullptr, t.screen, stats);
 }
 
 void PrintTable(const std::vector<Row>& rows) {
@@ -235,6 +237,25 @@ TEST(ClosedLoop, FractalNmpcBeatsPidOnCstr) {
   PrintTable({pid, *fractal});
   EXPECT_LT(fractal->y.iae, pid.y.iae);
   EXPECT_GE(fractal->y.settling_time, 0.0) << "fractal NMPC did not settle";
+}
+
+// The solver converges on the fractal χ{S} of Fig. 7, kinks and plateaus included: at least 95 %
+// of the moves come from a full solve that ended CONVERGED (not stalled, capped or a fallback
+// rung), with the SQP solver the server serves (Ipopt, the core's default, stalls on 8 of the
+// 100: docs/NMPC.md §4).
+TEST(Nmpc, ConvergesOnFig7Windows) {
+  const Scenario fig7 = Get("fig7");
+  const IdentificationData id = Identify();
+  FractalTuning t = BestFractalTuning();
+  t.nmpc.solver = MoveSolver::kSqp;
+  t.nmpc.time_budget_s = 60.0;  // iteration caps and convergence end the solves, not the clock
+  NmpcControllerStats stats;
+  absl::StatusOr<Row> fractal = FractalNmpc(fig7, id, t, &stats);
+  ASSERT_TRUE(fractal.ok()) << fractal.status();
+  ASSERT_GT(stats.moves, 90);
+  EXPECT_EQ(stats.rung_count[0], stats.moves);
+  EXPECT_GE(stats.converged_full_solves, 0.95 * stats.moves)
+      << stats.converged_full_solves << " of " << stats.moves;
 }
 
 TEST(ClosedLoop, TrueModelNmpcBeatsPidOnCstr) {

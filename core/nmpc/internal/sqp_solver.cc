@@ -39,8 +39,7 @@ class SqpRun {
   MoveSolution Run(const Eigen::VectorXd& x0);
 
  private:
-  bool Evaluate(const Eigen::VectorXd& x, bool with_derivatives,
-                MoveProblem::Evaluation* ev) {
+  bool Evaluate(const Eigen::VectorXd& x, bool with_derivatives, MoveProblem::Evaluation* ev) {
     const absl::Status st = problem_.Evaluate(x, with_derivatives, ev);
     ++(with_derivatives ? gradient_evaluations_ : function_evaluations_);
     if (!st.ok() && first_error_.empty()) first_error_ = std::string(st.message());
@@ -208,8 +207,7 @@ MoveSolution SolveBySqp(const MoveProblem& problem, const Eigen::VectorXd& x0,
                         const std::vector<Eigen::VectorXd>& alternatives,
                         const SolverSettings& settings) noexcept {
   MoveSolution first = SqpRun(problem, settings).Run(x0);
-  const double reached =
-      IsUsable(first.summary.termination) ? first.summary.objective : kInfinity;
+  const double reached = IsUsable(first.summary.termination) ? first.summary.objective : kInfinity;
   // The alternative with the lowest merit, if it beats the point reached.
   const Eigen::VectorXd* better = nullptr;
   double lowest = reached - settings.tolerance * std::max(1.0, std::abs(reached));
@@ -223,9 +221,8 @@ MoveSolution SolveBySqp(const MoveProblem& problem, const Eigen::VectorXd& x0,
   }
   if (better == nullptr) return first;
   MoveSolution second = SqpRun(problem, settings).Run(*better);
-  MoveSolution& kept = IsUsable(second.summary.termination) && second.summary.objective < reached
-                           ? second
-                           : first;
+  MoveSolution& kept =
+      IsUsable(second.summary.termination) && second.summary.objective < reached ? second : first;
   const MoveSolution& other = &kept == &first ? second : first;
   kept.summary.iterations += other.summary.iterations;
   kept.summary.function_evaluations += other.summary.function_evaluations;

@@ -33,8 +33,9 @@ namespace fmpc::internal {
 // Solves from x0 (projected onto the hard constraints first); then, if one of `alternatives`
 // has a lower merit than the point reached, solves again from the lowest of them and returns
 // the better result (multi-start by screening: a guard against the local minima of
-// piecewise-smooth rule predictors; the counts in the summary are both solves'). Never throws; ignores settings.hessian and
-// settings.warm_start (it always uses the Gauss–Newton model, and every start is a warm start).
+// piecewise-smooth rule predictors; the counts in the summary are both solves'). Never throws;
+// ignores settings.hessian and settings.warm_start (it always uses the Gauss–Newton model, and
+// every start is a warm start).
 MoveSolution SolveBySqp(const MoveProblem& problem, const Eigen::VectorXd& x0,
                         const std::vector<Eigen::VectorXd>& alternatives,
                         const SolverSettings& settings) noexcept;

@@ -51,8 +51,7 @@ void ExpectKkt(const DenseQp& qp, const Eigen::VectorXd& x) {
   }
   Eigen::MatrixXd normals(n, static_cast<Eigen::Index>(active.size()));
   for (size_t k = 0; k < active.size(); ++k) normals.col(static_cast<Eigen::Index>(k)) = active[k];
-  const Eigen::VectorXd lambda =
-      normals.completeOrthogonalDecomposition().solve(stationarity);
+  const Eigen::VectorXd lambda = normals.completeOrthogonalDecomposition().solve(stationarity);
   EXPECT_LT((normals * lambda - stationarity).norm(), 1e-7 * (1.0 + qp.gradient.norm()));
   EXPECT_GE(lambda.minCoeff(), -1e-7 * (1.0 + lambda.cwiseAbs().maxCoeff()));
 }
@@ -72,9 +71,9 @@ TEST(DenseQp, DiagonalBoxIsTheClippedNewtonPoint) {
   qp.x_hi = Eigen::Vector3d(1, 1, 1);
   const DenseQpSolution s = SolveDenseQp(qp);
   ASSERT_EQ(s.status, DenseQpStatus::kOptimal);
-  EXPECT_NEAR(s.x[0], 1.0, 1e-12);    // −(−10)/2 = 5 clipped
-  EXPECT_NEAR(s.x[1], -1.0, 1e-12);   // −3 clipped
-  EXPECT_NEAR(s.x[2], -0.1, 1e-12);   // inside
+  EXPECT_NEAR(s.x[0], 1.0, 1e-12);   // −(−10)/2 = 5 clipped
+  EXPECT_NEAR(s.x[1], -1.0, 1e-12);  // −3 clipped
+  EXPECT_NEAR(s.x[2], -0.1, 1e-12);  // inside
 }
 
 TEST(DenseQp, EqualityRowAndOppositeSidesHold) {
@@ -115,9 +114,9 @@ TEST(DenseQp, RandomMoveShapedProblemsMeetKkt) {
     const int n = size(rng);
     Eigen::MatrixXd g_factor(n + 3, n);
     for (int i = 0; i < g_factor.size(); ++i) g_factor.data()[i] = normal(rng);
-    DenseQp qp = Unconstrained(
-        g_factor.transpose() * g_factor + 1e-3 * Eigen::MatrixXd::Identity(n, n),
-        Eigen::VectorXd::NullaryExpr(n, [&] { return 3.0 * normal(rng); }));
+    DenseQp qp =
+        Unconstrained(g_factor.transpose() * g_factor + 1e-3 * Eigen::MatrixXd::Identity(n, n),
+                      Eigen::VectorXd::NullaryExpr(n, [&] { return 3.0 * normal(rng); }));
     qp.x_lo = Eigen::VectorXd::Constant(n, -1.0);
     qp.x_hi = Eigen::VectorXd::Constant(n, 1.0);
     const int cumulative = n;
@@ -133,7 +132,8 @@ TEST(DenseQp, RandomMoveShapedProblemsMeetKkt) {
     for (int i = cumulative; i < cumulative + soft; ++i) {
       for (int j = 0; j < n; ++j) qp.rows(i, j) = normal(rng);
       // Every soft row holds at x = 0 so the problem is feasible.
-      (i % 2 == 0 ? qp.row_hi[i] : qp.row_lo[i]) = (i % 2 == 0 ? 1.0 : -1.0) * std::abs(normal(rng));
+      (i % 2 == 0 ? qp.row_hi[i] : qp.row_lo[i]) =
+          (i % 2 == 0 ? 1.0 : -1.0) * std::abs(normal(rng));
     }
     const DenseQpSolution s = SolveDenseQp(qp);
     ASSERT_EQ(s.status, DenseQpStatus::kOptimal) << "trial " << trial;
