@@ -152,6 +152,7 @@ class PhysicalModelPredictor final : public Predictor {
   int nu() const override { return model_->nu(); }
   int output_order() const override { return 0; }
   int input_order() const override { return 1; }
+  bool IsSmooth() const override { return true; }
 
   // See predictor.h and the contract above. quality->coverage is all ones.
   absl::Status Predict(const History& history, const Eigen::MatrixXd& plan,

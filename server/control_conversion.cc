@@ -307,8 +307,9 @@ absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec
       (o.max_solve_time_ms() > 0.0 ? o.max_solve_time_ms() : kDefaultMaxSolveTimeMs) / 1000.0;
   out.screen_ramps = o.screen_ramps();
   if (o.has_stall_iterations()) out.stall_iterations = o.stall_iterations();
-  // UNSPECIFIED only in a spec stored before the field existed: the solver it was created with.
-  out.solver = o.solver() == fmpc::v1::MOVE_SOLVER_SQP ? MoveSolver::kSqp : MoveSolver::kIpopt;
+  out.solver = o.solver() == fmpc::v1::MOVE_SOLVER_SQP     ? MoveSolver::kSqp
+               : o.solver() == fmpc::v1::MOVE_SOLVER_IPOPT ? MoveSolver::kIpopt
+                                                           : MoveSolver::kAuto;
   return out;
 }
 

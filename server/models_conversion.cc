@@ -365,7 +365,6 @@ fmpc::v1::ModelSpec WithServerDefaults(fmpc::v1::ModelSpec spec) {
   if (n->disturbance_handling() == fmpc::v1::DISTURBANCE_HANDLING_UNSPECIFIED) {
     n->set_disturbance_handling(fmpc::v1::DISTURBANCE_HANDLING_OBSERVER);
   }
-  if (n->solver() == fmpc::v1::MOVE_SOLVER_UNSPECIFIED) n->set_solver(fmpc::v1::MOVE_SOLVER_SQP);
   return spec;
 }
 

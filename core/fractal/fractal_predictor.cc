@@ -1032,36 +1032,39 @@ absl::StatusOr<std::unique_ptr<FractalRulePredictor>> FractalRulePredictor::Crea
 
 namespace {
 
+// The prediction and its derivative along `directions` ((nu·steps) × k, engineering units), by
+// running χ on dual numbers with k components seeded from the directions.
 template <typename J>
-void PredictWithJacobian(const FractalChi& chi, const EngineeringRanges& rg,
-                         const Eigen::MatrixXd& ys, const Eigen::MatrixXd& us,
-                         const Eigen::MatrixXd& plan, Eigen::MatrixXd* prediction,
-                         Eigen::MatrixXd* jacobian, ChiStepInfo* info) {
+void PredictWithDerivative(const FractalChi& chi, const EngineeringRanges& rg,
+                           const Eigen::MatrixXd& ys, const Eigen::MatrixXd& us,
+                           const Eigen::MatrixXd& plan, const Eigen::MatrixXd& directions,
+                           Eigen::MatrixXd* prediction, Eigen::MatrixXd* derivative,
+                           ChiStepInfo* info) {
   const int ny = static_cast<int>(ys.rows()), nu = static_cast<int>(us.rows());
   const int steps = static_cast<int>(plan.cols());
-  const int nvar = nu * steps;
+  const Eigen::Index k = directions.cols();
   std::vector<J> yj(static_cast<size_t>(ys.size())), uj(static_cast<size_t>(us.size()));
   for (Eigen::Index i = 0; i < ys.size(); ++i) yj[static_cast<size_t>(i)] = J(ys.data()[i]);
   for (Eigen::Index i = 0; i < us.size(); ++i) uj[static_cast<size_t>(i)] = J(us.data()[i]);
-  std::vector<J> pj(static_cast<size_t>(nvar));
+  std::vector<J> pj(static_cast<size_t>(nu * steps));
   for (int j = 0; j < steps; ++j) {
     for (int c = 0; c < nu; ++c) {
       const double span = rg.u_hi[c] - rg.u_lo[c];
-      J v = J::Variable((plan(c, j) - rg.u_lo[c]) / span, nu * j + c, nvar);
-      v.v /= span;  // d(scaled u)/d(engineering u)
+      J v((plan(c, j) - rg.u_lo[c]) / span);
+      v.v = directions.row(nu * j + c).transpose() / span;  // d(scaled u)/d(engineering u)
       pj[static_cast<size_t>(nu * j + c)] = v;
     }
   }
   std::vector<J> out(static_cast<size_t>(ny * steps));
   chi.Predict(yj.data(), uj.data(), pj.data(), steps, out.data(), info);
   prediction->resize(ny, steps);
-  jacobian->setZero(ny * steps, nvar);
+  derivative->setZero(ny * steps, k);
   for (int s = 0; s < steps; ++s) {
     for (int r = 0; r < ny; ++r) {
       const double span = rg.y_hi[r] - rg.y_lo[r];
       const J& o = out[static_cast<size_t>(s * ny + r)];
       (*prediction)(r, s) = rg.y_lo[r] + span * o.a;
-      if (o.v.size() == nvar) jacobian->row(ny * s + r) = span * o.v.transpose();
+      if (o.v.size() == k) derivative->row(ny * s + r) = span * o.v.transpose();
     }
   }
 }
@@ -1071,6 +1074,29 @@ void PredictWithJacobian(const FractalChi& chi, const EngineeringRanges& rg,
 absl::Status FractalRulePredictor::Predict(const History& history, const Eigen::MatrixXd& plan,
                                            Eigen::MatrixXd* prediction, Eigen::MatrixXd* jacobian,
                                            PredictionQuality* quality) const {
+  if (jacobian == nullptr) return Evaluate(history, plan, nullptr, prediction, nullptr, quality);
+  const Eigen::MatrixXd identity =
+      Eigen::MatrixXd::Identity(nu() * plan.cols(), nu() * plan.cols());
+  return Evaluate(history, plan, &identity, prediction, jacobian, quality);
+}
+
+absl::Status FractalRulePredictor::PredictAlong(const History& history, const Eigen::MatrixXd& plan,
+                                                const Eigen::MatrixXd& directions,
+                                                Eigen::MatrixXd* prediction,
+                                                Eigen::MatrixXd* sensitivity,
+                                                PredictionQuality* quality) const {
+  if (sensitivity == nullptr) return absl::InvalidArgumentError("sensitivity: must not be null");
+  if (directions.rows() != nu() * plan.cols() || !directions.allFinite()) {
+    return absl::InvalidArgumentError("directions: must be finite with nu * plan.cols() rows");
+  }
+  return Evaluate(history, plan, &directions, prediction, sensitivity, quality);
+}
+
+absl::Status FractalRulePredictor::Evaluate(const History& history, const Eigen::MatrixXd& plan,
+                                            const Eigen::MatrixXd* directions,
+                                            Eigen::MatrixXd* prediction,
+                                            Eigen::MatrixXd* derivative,
+                                            PredictionQuality* quality) const {
   FMPC_RETURN_IF_ERROR(CheckPredictorArguments(*this, history, plan, chi_.options().max_horizon));
   if (prediction == nullptr) return absl::InvalidArgumentError("prediction: must not be null");
   const EngineeringRanges& rg = ranges_;
@@ -1080,11 +1106,13 @@ absl::Status FractalRulePredictor::Predict(const History& history, const Eigen::
       (history.u.colwise() - rg.u_lo).array().colwise() / (rg.u_hi - rg.u_lo).array();
   const int steps = static_cast<int>(plan.cols());
   std::vector<ChiStepInfo> info(static_cast<size_t>(steps));
-  if (jacobian != nullptr) {
-    if (nu() * steps <= 64) {
-      PredictWithJacobian<SmallJet>(chi_, rg, ys, us, plan, prediction, jacobian, info.data());
+  if (directions != nullptr) {
+    if (directions->cols() <= 64) {
+      PredictWithDerivative<SmallJet>(chi_, rg, ys, us, plan, *directions, prediction, derivative,
+                                      info.data());
     } else {
-      PredictWithJacobian<Jet<>>(chi_, rg, ys, us, plan, prediction, jacobian, info.data());
+      PredictWithDerivative<Jet<>>(chi_, rg, ys, us, plan, *directions, prediction, derivative,
+                                   info.data());
     }
   } else {
     const Eigen::MatrixXd ps =

@@ -227,11 +227,20 @@ class FractalRulePredictor : public Predictor {
   absl::Status Predict(const History& history, const Eigen::MatrixXd& plan,
                        Eigen::MatrixXd* prediction, Eigen::MatrixXd* jacobian,
                        PredictionQuality* quality) const override;
+  // Dual numbers seeded with the directions (see Predictor::PredictAlong).
+  absl::Status PredictAlong(const History& history, const Eigen::MatrixXd& plan,
+                            const Eigen::MatrixXd& directions, Eigen::MatrixXd* prediction,
+                            Eigen::MatrixXd* sensitivity,
+                            PredictionQuality* quality) const override;
 
   const FractalChi& chi() const { return chi_; }
   const EngineeringRanges& ranges() const { return ranges_; }
 
  private:
+  // Predict and PredictAlong: the derivative along `directions` (null: prediction only).
+  absl::Status Evaluate(const History& history, const Eigen::MatrixXd& plan,
+                        const Eigen::MatrixXd* directions, Eigen::MatrixXd* prediction,
+                        Eigen::MatrixXd* derivative, PredictionQuality* quality) const;
   FractalRulePredictor(FractalChi chi, EngineeringRanges ranges)
       : chi_(std::move(chi)), ranges_(std::move(ranges)) {}
   FractalChi chi_;

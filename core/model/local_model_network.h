@@ -91,6 +91,7 @@ class LocalModelNetwork final : public Predictor {
   int nu() const override { return nu_; }
   int output_order() const override { return n_; }
   int input_order() const override { return m_; }
+  bool IsSmooth() const override { return true; }
 
   // Errors: INVALID_ARGUMENT for wrong sizes or non-finite values (naming the argument), or a
   // plan longer than max_horizon. extrapolated_steps counts steps with coverage below 0.2.

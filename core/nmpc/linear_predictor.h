@@ -37,6 +37,7 @@ class LinearPredictor final : public Predictor {
   int nu() const override { return nu_; }
   int output_order() const override { return static_cast<int>(a_.size()) - 1; }
   int input_order() const override { return static_cast<int>(b_.size()) - 1; }
+  bool IsSmooth() const override { return true; }
 
   // Errors: INVALID_ARGUMENT if history.y is not ny × (n+1), history.u not nu × m (any size
   // when m = 0), plan not nu × (≥ 1), or any value non-finite. Coverage is 1 at every step.

@@ -122,6 +122,9 @@ const char* RungName(Rung rung) {
 absl::StatusOr<std::unique_ptr<Nmpc>> Nmpc::Create(const Predictor* predictor,
                                                    NmpcOptions options) {
   if (predictor == nullptr) return absl::InvalidArgumentError("predictor: must not be null");
+  if (options.solver == MoveSolver::kAuto) {
+    options.solver = predictor->IsSmooth() ? MoveSolver::kSqp : MoveSolver::kIpopt;
+  }
   FMPC_RETURN_IF_ERROR(options.Validate(predictor->ny(), predictor->nu()));
   return std::unique_ptr<Nmpc>(new Nmpc(predictor, std::move(options)));
 }
@@ -400,7 +403,9 @@ absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& measured) {
 
   // Rungs 3 and 4.
   if (!done) FallBack(request, u_prev, result.bias, &result);
-  if (options_.screen_ramps) ScreenRamps(full, &result);
+  // The SQP solver screens the same ramps itself, as starting points (Solve): a ramp that beat
+  // its point would have been solved from, so screening again could not win.
+  if (options_.screen_ramps && options_.solver == MoveSolver::kIpopt) ScreenRamps(full, &result);
   if (!bias_note.empty()) {
     absl::StrAppend(&result.fallback_reason, result.fallback_reason.empty() ? "" : "; ", bias_note);
   }

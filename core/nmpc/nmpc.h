@@ -92,7 +92,8 @@ struct NmpcResult {
 class Nmpc {
  public:
   // Errors: INVALID_ARGUMENT if the options fail NmpcOptions::Validate against the predictor's
-  // ny and nu (the message names the field).
+  // ny and nu (the message names the field). MoveSolver::kAuto is resolved here, from the
+  // predictor: options() then names the solver in use.
   static absl::StatusOr<std::unique_ptr<Nmpc>> Create(const Predictor* predictor,
                                                       NmpcOptions options);
 

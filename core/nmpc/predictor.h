@@ -60,6 +60,31 @@ class Predictor {
                                Eigen::MatrixXd* prediction, Eigen::MatrixXd* jacobian,
                                PredictionQuality* quality) const = 0;
 
+  // The prediction and its sensitivity along `directions` ((nu·N0) × k, rows indexed as the
+  // Jacobian's columns): sensitivity = jacobian · directions, (ny·N0) × k. A move problem needs
+  // only nu·Nc such directions (one per move Δu), not the nu·N0 columns of the Jacobian. The
+  // default computes the Jacobian and multiplies; a predictor that differentiates on dual
+  // numbers overrides it and seeds them with the k directions, which costs k instead of nu·N0
+  // derivative components per operation. `quality` may be null; errors as Predict's.
+  virtual absl::Status PredictAlong(const History& history, const Eigen::MatrixXd& plan,
+                                    const Eigen::MatrixXd& directions, Eigen::MatrixXd* prediction,
+                                    Eigen::MatrixXd* sensitivity,
+                                    PredictionQuality* quality) const {
+    Eigen::MatrixXd jacobian;
+    const absl::Status status = Predict(history, plan, prediction, &jacobian, quality);
+    if (!status.ok()) return status;
+    if (jacobian.cols() != directions.rows()) {
+      return absl::InvalidArgumentError("directions: must have nu * plan.cols() rows");
+    }
+    *sensitivity = jacobian * directions;
+    return absl::OkStatus();
+  }
+
+  // True when the prediction is continuously differentiable in the plan and the window (no
+  // neighbour set or rule firing that switches): what a derivative-based local solver needs to
+  // find the optimum the problem has (NmpcOptions::solver, MoveSolver::kAuto). Default: false.
+  virtual bool IsSmooth() const { return false; }
+
   // Called once per sample period with the newest measurement, for predictors that keep state
   // (the physical model's internal state, eq. 5's on-line identification). Default: nothing.
   virtual absl::Status Observe(const History& /*history*/) { return absl::OkStatus(); }
@@ -67,8 +92,9 @@ class Predictor {
 
 // A predictor that wraps another and forwards its dimensions and Predict to it: the base of
 // decorators that change one aspect (count calls, inject failures, flatten the Jacobian) and
-// keep the rest. `inner` is not owned, must outlive this object, and is held const, so Observe
-// is not forwarded: wrap stateless predictors only.
+// keep the rest. PredictAlong is not forwarded: it stays the default over this object's Predict,
+// so a decorator's change reaches the solver's derivatives too. `inner` is not owned, must outlive
+// this object, and is held const, so Observe is not forwarded: wrap stateless predictors only.
 class ForwardingPredictor : public Predictor {
  public:
   explicit ForwardingPredictor(const Predictor* inner) : inner_(inner) {}
@@ -82,6 +108,7 @@ class ForwardingPredictor : public Predictor {
                        PredictionQuality* quality) const override {
     return inner_->Predict(history, plan, prediction, jacobian, quality);
   }
+  bool IsSmooth() const override { return inner_->IsSmooth(); }
 
  private:
   const Predictor* inner_;

@@ -129,7 +129,7 @@ absl::Status NmpcOptions::Validate(int ny, int nu) const {
   FMPC_RETURN_IF_ERROR(CheckSize("soft_limits.quadratic_weight", s.quadratic_weight, ny, "ny"));
   FMPC_RETURN_IF_ERROR(CheckNonNegative("soft_limits.quadratic_weight", s.quadratic_weight));
   FMPC_RETURN_IF_ERROR(CheckIntRange("max_iterations", max_iterations, 1, 10000));
-  if (solver == MoveSolver::kSqp && hessian != HessianApproximation::kGaussNewton) {
+  if (solver != MoveSolver::kIpopt && hessian != HessianApproximation::kGaussNewton) {
     return absl::InvalidArgumentError(
         "hessian: the SQP solver uses the Gauss-Newton Hessian; limited-memory needs Ipopt");
   }
@@ -265,6 +265,14 @@ absl::StatusOr<MoveProblem> MoveProblem::Create(const Predictor& predictor,
       }
     }
   }
+  // u_{k+j} depends on Δu_l for every l ≤ j (and is held after Nc): row nu·j + c of the plan,
+  // column nu·l + c of the moves.
+  p.move_directions_.setZero(nu * p.n0_, p.num_moves());
+  for (int j = 0; j < p.n0_; ++j) {
+    for (int l = 0; l <= std::min(j, p.nc_ - 1); ++l) {
+      for (int c = 0; c < nu; ++c) p.move_directions_(nu * j + c, nu * l + c) = 1.0;
+    }
+  }
   return p;
 }
 
@@ -325,14 +333,17 @@ absl::Status MoveProblem::Evaluate(const Eigen::VectorXd& x, bool with_derivativ
                                    Evaluation* ev) const {
   const int nm = num_moves();
   const Eigen::MatrixXd plan = Plan(x);
-  Eigen::MatrixXd jac;
-  FMPC_RETURN_IF_ERROR(predictor_->Predict(history_, plan, &ev->prediction,
-                                           with_derivatives ? &jac : nullptr, &ev->quality));
+  // dŷ/dΔu directly: the predictor's derivative along the plan's response to each move.
+  Eigen::MatrixXd g;
+  FMPC_RETURN_IF_ERROR(
+      with_derivatives
+          ? predictor_->PredictAlong(history_, plan, move_directions_, &ev->prediction, &g,
+                                     &ev->quality)
+          : predictor_->Predict(history_, plan, &ev->prediction, nullptr, &ev->quality));
   if (ev->prediction.rows() != ny_ || ev->prediction.cols() != n0_ || !ev->prediction.allFinite()) {
     return absl::InternalError("predictor: returned a non-finite or mis-sized prediction");
   }
-  if (with_derivatives &&
-      (jac.rows() != ny_ * n0_ || jac.cols() != nu_ * n0_ || !jac.allFinite())) {
+  if (with_derivatives && (g.rows() != ny_ * n0_ || g.cols() != nm || !g.allFinite())) {
     return absl::InternalError("predictor: returned a non-finite or mis-sized jacobian");
   }
   ev->prediction += bias_;
@@ -368,13 +379,6 @@ absl::Status MoveProblem::Evaluate(const Eigen::VectorXd& x, bool with_derivativ
   ev->minimal_slack = std::move(needed);
   if (!with_derivatives) return absl::OkStatus();
 
-  // dŷ/dΔu_l = Σ_{j ≥ l} ∂ŷ/∂u_{k+j}: u_{k+j} depends on Δu_l for every j ≥ l (held after Nc).
-  Eigen::MatrixXd g(ny_ * n0_, nm);
-  Eigen::MatrixXd acc = Eigen::MatrixXd::Zero(ny_ * n0_, nu_);
-  for (int j = n0_ - 1; j >= 0; --j) {
-    acc += jac.middleCols(nu_ * j, nu_);
-    if (j < nc_) g.middleCols(nu_ * j, nu_) = acc;
-  }
   FillDerivatives(x, g, ev);
   return absl::OkStatus();
 }

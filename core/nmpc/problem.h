@@ -128,6 +128,10 @@ enum class MoveSolver {
   // per iteration (core/nmpc/internal/sqp_solver.h): the same problem and optimum for the move
   // problems NMPC poses, at microseconds per iteration. Uses the Gauss–Newton Hessian only.
   kSqp,
+  // kSqp when the predictor is smooth (Predictor::IsSmooth: the ARX, the local model network,
+  // the physical model), kIpopt for the rule predictors, whose kinks Ipopt's interior path
+  // handles better (measured on the paper's figures, docs/NMPC.md §4). The server's default.
+  kAuto,
 };
 
 struct NmpcOptions {
@@ -167,7 +171,9 @@ struct NmpcOptions {
   // for the Nc moves, and a·Δu_max for the first move then held, a ∈ {±1, ±0.5, 0} — is
   // compared with the returned plan's, and the best one's first move is applied. Costs 9
   // predictions per call; needs finite du_max (otherwise it is skipped). The warm start of the
-  // next call stays the solver's plan.
+  // next call stays the solver's plan. With MoveSolver::kSqp the solver itself compares these
+  // ramps with the point it reached and solves again from the best (always, whatever this flag
+  // says), so the screening after the ladder is skipped.
   bool screen_ramps = false;
 
   // Checks every field against the predictor's dimensions. INVALID_ARGUMENT names the field:
@@ -309,6 +315,7 @@ class MoveProblem {
   Eigen::VectorXd w1_;             // per slack
   Eigen::VectorXd w2_;             // per slack
   std::vector<SoftRow> soft_rows_;
+  Eigen::MatrixXd move_directions_;  // (nu·N0) × num_moves(): d plan / d moves
 };
 
 }  // namespace fmpc

@@ -402,27 +402,27 @@ TEST_F(Api, OptimizeMoveReturnsAMoveWithinTheInputRange) {
   EXPECT_EQ(response.rule_set_version(), 1);
 }
 
-// A model created without a solver stores the server default, SQP; one created with IPOPT keeps
-// it; both answer the same request with the same move (the same problem, solved to tolerance).
-TEST_F(Api, NewModelsStoreTheSqpSolverAndBothSolversAgree) {
-  fmpc::v1::GetModelRequest get;
-  get.set_name("plant");
-  fmpc::v1::Model stored;
-  auto context = admin_->NewContext();
-  ASSERT_TRUE(admin_->models().GetModel(context.get(), get, &stored).ok());
-  EXPECT_EQ(stored.spec().nmpc().solver(), fmpc::v1::MOVE_SOLVER_SQP);
-
-  fmpc::v1::ModelSpec ipopt = testing::FirstOrderModel("plant_ipopt");
-  ipopt.mutable_nmpc()->set_solver(fmpc::v1::MOVE_SOLVER_IPOPT);
-  ASSERT_TRUE(Create(ipopt).ok());
-  ASSERT_TRUE(testing::Rebuild(*admin_, "plant_ipopt").ok());
-  get.set_name("plant_ipopt");
-  context = admin_->NewContext();
-  ASSERT_TRUE(admin_->models().GetModel(context.get(), get, &stored).ok());
-  EXPECT_EQ(stored.spec().nmpc().solver(), fmpc::v1::MOVE_SOLVER_IPOPT);
+// A model keeps the solver it was created with (none: the server chooses per served predictor);
+// the SQP and Ipopt answer the same request with the same move (the same problem, solved to
+// tolerance).
+TEST_F(Api, ModelsKeepTheirSolverAndBothSolversAgree) {
+  for (auto [name, solver] : {std::pair{"plant_sqp", fmpc::v1::MOVE_SOLVER_SQP},
+                              std::pair{"plant_ipopt", fmpc::v1::MOVE_SOLVER_IPOPT}}) {
+    fmpc::v1::ModelSpec spec = testing::FirstOrderModel(name);
+    spec.set_predictor(fmpc::v1::PREDICTOR_VARIANT_ARX);
+    spec.mutable_nmpc()->set_solver(solver);
+    ASSERT_TRUE(Create(spec).ok());
+    ASSERT_TRUE(testing::Rebuild(*admin_, name).ok());
+    fmpc::v1::GetModelRequest get;
+    get.set_name(name);
+    fmpc::v1::Model stored;
+    auto context = admin_->NewContext();
+    ASSERT_TRUE(admin_->models().GetModel(context.get(), get, &stored).ok());
+    EXPECT_EQ(stored.spec().nmpc().solver(), solver);
+  }
 
   std::vector<double> moves;
-  for (const char* model : {"plant", "plant_ipopt"}) {
+  for (const char* model : {"plant_sqp", "plant_ipopt"}) {
     fmpc::v1::OptimizeMoveRequest r = GoodMove();
     r.set_model(model);
     auto* sp = r.mutable_set_points(0);

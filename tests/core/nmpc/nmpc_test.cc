@@ -339,6 +339,25 @@ TEST(Nmpc, SqpMatchesIpoptOnLoopWindows) {
   }
 }
 
+// kAuto is resolved at Create from the predictor: SQP for a smooth one (forwarded through a
+// decorator), Ipopt for one that does not say it is smooth.
+TEST(Nmpc, AutoSolverFollowsThePredictor) {
+  const LinearPredictor linear = SisoArx();
+  const ForwardingPredictor wrapped(&linear);
+  const ToyNonlinearPredictor toy;  // smooth, but does not declare it
+  NmpcOptions options;
+  options.solver = MoveSolver::kAuto;
+  for (const Predictor* p :
+       {static_cast<const Predictor*>(&linear), static_cast<const Predictor*>(&wrapped)}) {
+    auto nmpc = Nmpc::Create(p, options);
+    ASSERT_TRUE(nmpc.ok()) << nmpc.status();
+    EXPECT_EQ((*nmpc)->options().solver, MoveSolver::kSqp);
+  }
+  auto rule_like = Nmpc::Create(&toy, options);
+  ASSERT_TRUE(rule_like.ok()) << rule_like.status();
+  EXPECT_EQ((*rule_like)->options().solver, MoveSolver::kIpopt);
+}
+
 TEST(Nmpc, SqpSolvesALinearUnconstrainedProblemInOneStep) {
   const LinearPredictor plant = SisoArx();
   NmpcOptions options;
