@@ -241,21 +241,23 @@ TEST(ClosedLoop, FractalNmpcBeatsPidOnCstr) {
 
 // The solver converges on the fractal χ{S} of Fig. 7, kinks and plateaus included: at least 95 %
 // of the moves come from a full solve that ended CONVERGED (not stalled, capped or a fallback
-// rung), with the SQP solver the server serves (Ipopt, the core's default, stalls on 8 of the
-// 100: docs/NMPC.md §4).
+// rung), with Ipopt (what the server uses for χ{S}) and with the SQP.
 TEST(Nmpc, ConvergesOnFig7Windows) {
   const Scenario fig7 = Get("fig7");
   const IdentificationData id = Identify();
-  FractalTuning t = BestFractalTuning();
-  t.nmpc.solver = MoveSolver::kSqp;
-  t.nmpc.time_budget_s = 60.0;  // iteration caps and convergence end the solves, not the clock
-  NmpcControllerStats stats;
-  absl::StatusOr<Row> fractal = FractalNmpc(fig7, id, t, &stats);
-  ASSERT_TRUE(fractal.ok()) << fractal.status();
-  ASSERT_GT(stats.moves, 90);
-  EXPECT_EQ(stats.rung_count[0], stats.moves);
-  EXPECT_GE(stats.converged_full_solves, 0.95 * stats.moves)
-      << stats.converged_full_solves << " of " << stats.moves;
+  for (MoveSolver solver : {MoveSolver::kIpopt, MoveSolver::kSqp}) {
+    SCOPED_TRACE(solver == MoveSolver::kSqp ? "sqp" : "ipopt");
+    FractalTuning t = BestFractalTuning();
+    t.nmpc.solver = solver;
+    t.nmpc.time_budget_s = 60.0;  // iteration caps and convergence end the solves, not the clock
+    NmpcControllerStats stats;
+    absl::StatusOr<Row> fractal = FractalNmpc(fig7, id, t, &stats);
+    ASSERT_TRUE(fractal.ok()) << fractal.status();
+    ASSERT_GT(stats.moves, 90);
+    EXPECT_EQ(stats.rung_count[0], stats.moves);
+    EXPECT_GE(stats.converged_full_solves, 0.95 * stats.moves)
+        << stats.converged_full_solves << " of " << stats.moves;
+  }
 }
 
 TEST(ClosedLoop, TrueModelNmpcBeatsPidOnCstr) {
