@@ -1,10 +1,10 @@
 // The nonlinear model predictive controller (eq. 4, 7; docs/DESIGN.md §6). Start here.
 //
 // Nmpc decides the move u_k at each sample from a fmpc::Predictor: it builds the MoveProblem of
-// problem.h, solves it with Ipopt (exact first derivatives from the predictor's Jacobian, a
-// Gauss–Newton Hessian by default, warm start from the previous plan shifted by one step,
-// iteration and wall-time caps, the stall stop) and walks a fallback ladder so that a move is
-// always returned:
+// problem.h, solves it with Ipopt or the SQP solver (NmpcOptions::solver; exact first derivatives
+// along the moves from the predictor, a Gauss–Newton Hessian by default, warm start from the
+// previous plan shifted by one step, iteration and wall-time caps, the stall stop) and walks a
+// fallback ladder so that a move is always returned:
 //
 //   rung 1  kFullSolve       the problem as configured
 //   rung 2  kRelaxedSolve    min(Nc, relaxed.control_horizon) moves, heavier move suppression,

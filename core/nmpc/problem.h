@@ -149,10 +149,12 @@ struct NmpcOptions {
   // Full solve (rung 1).
   MoveSolver solver = MoveSolver::kIpopt;
   HessianApproximation hessian = HessianApproximation::kGaussNewton;
-  int max_iterations = 100;            // Ipopt max_iter, [1, 10000]
-  double tolerance = 1e-8;             // Ipopt tol (scaled NLP), (0, 1)
-  double acceptable_tolerance = 1e-6;  // Ipopt acceptable_tol, ≥ tolerance
-  // Both solves stop at their best point once, over this many Ipopt iterations, its merit has
+  // Ipopt's max_iter, tol (scaled NLP) and acceptable_tol; for the SQP the iteration cap and the
+  // relative predicted decrease at which it stops (docs/NMPC.md §4).
+  int max_iterations = 100;            // [1, 10000]
+  double tolerance = 1e-8;             // (0, 1)
+  double acceptable_tolerance = 1e-6;  // ≥ tolerance
+  // Both solves stop at their best point once, over this many iterations, its merit has
   // not improved by more than tolerance·max(1, |merit|) and Ipopt's dual infeasibility has not
   // halved, [0, 10000], 0 = never. A rule predictor's kinks can keep inf_du above tol at a point
   // Ipopt reached early: on a served first-order model the best merit was final at iteration 21
