@@ -114,8 +114,10 @@ else
   cli_bin="$build/client/fmpc"
   spec="$root/deploy/models/cstr.toml"
   if [ -x "$plant_bin" ] && [ -x "$cli_bin" ] && [ -f "$spec" ]; then
+    # The raw rules take no context options (the server refuses them there).
     sed -e 's/^name = "cstr"/name = "cstr_r1"/' \
-        -e 's/^predictor = .*/predictor = "PREDICTOR_VARIANT_RAW"/' "$spec" >"$tmp/cstr_r1.toml"
+        -e 's/^predictor = .*/predictor = "PREDICTOR_VARIANT_RAW"/' \
+        -e '/^context_band = /d' -e '/^context_filter = /d' "$spec" >"$tmp/cstr_r1.toml"
     if "$plant_bin" identify --plant cstr --server "$addr" --disturbance 1.0 --samples 4000 \
           --center 420 --amplitude 15 >"$out/prepare_model.log" 2>&1 &&
        "$cli_bin" --server "$addr" model create --spec "$spec" >>"$out/prepare_model.log" 2>&1 &&

@@ -171,10 +171,11 @@ absl::Status ParseTable(const toml::table& root, ServerConfig* config) {
   }
   FMPC_ASSIGN_OR_RETURN(const toml::table* storage, SubTable(root, "storage"));
   if (storage != nullptr) {
-    FMPC_RETURN_IF_ERROR(RejectUnknownKeys(
-        *storage,
-        {"synchronous", "wal_autocheckpoint_pages", "busy_timeout_ms", "max_database_bytes"},
-        "storage."));
+    FMPC_RETURN_IF_ERROR(
+        RejectUnknownKeys(*storage,
+                          {"synchronous", "wal_autocheckpoint_pages", "busy_timeout_ms",
+                           "max_database_bytes", "tail_points_per_tag", "tail_max_tags"},
+                          "storage."));
     StorageConfig& out = config->storage;
     FMPC_RETURN_IF_ERROR(ReadString(*storage, "synchronous", "storage.", &out.synchronous));
     FMPC_RETURN_IF_ERROR(
@@ -182,6 +183,9 @@ absl::Status ParseTable(const toml::table& root, ServerConfig* config) {
     FMPC_RETURN_IF_ERROR(ReadInt(*storage, "busy_timeout_ms", "storage.", &out.busy_timeout_ms));
     FMPC_RETURN_IF_ERROR(
         ReadInt(*storage, "max_database_bytes", "storage.", &out.max_database_bytes));
+    FMPC_RETURN_IF_ERROR(
+        ReadInt(*storage, "tail_points_per_tag", "storage.", &out.tail_points_per_tag));
+    FMPC_RETURN_IF_ERROR(ReadInt(*storage, "tail_max_tags", "storage.", &out.tail_max_tags));
   }
   FMPC_ASSIGN_OR_RETURN(const toml::table* audit, SubTable(root, "audit"));
   if (audit != nullptr) {
@@ -258,6 +262,9 @@ absl::Status ServerConfig::Validate() const {
   FMPC_RETURN_IF_ERROR(CheckRange("storage.wal_autocheckpoint_pages",
                                   storage.wal_autocheckpoint_pages, 0, 10'000'000));
   FMPC_RETURN_IF_ERROR(CheckRange("storage.busy_timeout_ms", storage.busy_timeout_ms, 0, 600'000));
+  FMPC_RETURN_IF_ERROR(
+      CheckRange("storage.tail_points_per_tag", storage.tail_points_per_tag, 0, 1'000'000));
+  FMPC_RETURN_IF_ERROR(CheckRange("storage.tail_max_tags", storage.tail_max_tags, 0, 1'000'000));
   if (storage.max_database_bytes != 0) {
     FMPC_RETURN_IF_ERROR(CheckRange("storage.max_database_bytes", storage.max_database_bytes, 65536,
                                     std::int64_t{1} << 50));
@@ -314,6 +321,7 @@ std::string ServerConfig::Describe() const {
                       " queue_rebuilds=", queues.rebuilds, " queue_storage=", queues.storage,
                       " synchronous=", storage.synchronous,
                       " wal_autocheckpoint_pages=", storage.wal_autocheckpoint_pages,
+                      " tail_points_per_tag=", storage.tail_points_per_tag,
                       " audit_moves_per_model=", audit_moves_per_model);
 }
 

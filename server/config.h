@@ -50,6 +50,10 @@ struct StorageConfig {
   // Cap on the database file, bytes (0 = none, else >= 65536): writes beyond it fail with
   // RESOURCE_EXHAUSTED as a full disk would.
   std::int64_t max_database_bytes = 0;
+  // The in-memory tail of each read tag's newest samples (storage/sqlite_store.h): points per
+  // tag [0, 1e6] (0 = off) and tags [0, 1e6]; about 24 bytes per point.
+  int tail_points_per_tag = 512;
+  int tail_max_tags = 4096;
 };
 
 struct ServerConfig {

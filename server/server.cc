@@ -178,6 +178,8 @@ SqliteStoreOptions StoreOptions(const ServerConfig& config) {
   o.wal_autocheckpoint_pages = config.storage.wal_autocheckpoint_pages;
   o.busy_timeout_ms = config.storage.busy_timeout_ms;
   o.max_database_bytes = config.storage.max_database_bytes;
+  o.tail_points_per_tag = config.storage.tail_points_per_tag;
+  o.tail_max_tags = config.storage.tail_max_tags;
   o.on_checkpoint = [](const absl::Status& status, int64_t failures_in_a_row) {
     if (status.ok()) {
       spdlog::info("event=checkpoint_recovered failures_before={}", failures_in_a_row);

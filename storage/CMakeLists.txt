@@ -3,6 +3,7 @@
 fmpc_library(fmpc_storage
   SOURCES
     internal/reader_pool.cc
+    internal/sample_tail.cc
     internal/schema.cc
     internal/sqlite.cc
     internal/writer.cc

@@ -12,6 +12,7 @@
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <utility>
 
 #include "absl/strings/match.h"
@@ -19,6 +20,7 @@
 #include "absl/synchronization/notification.h"
 #include "core/base/status_macros.h"
 #include "storage/internal/reader_pool.h"
+#include "storage/internal/sample_tail.h"
 #include "storage/internal/schema.h"
 #include "storage/internal/sqlite.h"
 #include "storage/internal/writer.h"
@@ -56,6 +58,14 @@ absl::Status SqliteStoreOptions::Validate() const {
   if (max_database_bytes < 0) {
     return absl::InvalidArgumentError(
         absl::StrCat("max_database_bytes: must be >= 0, got ", max_database_bytes));
+  }
+  if (tail_points_per_tag < 0 || tail_points_per_tag > 1'000'000) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("tail_points_per_tag: must be in [0, 1000000], got ", tail_points_per_tag));
+  }
+  if (tail_max_tags < 0 || tail_max_tags > 1'000'000) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("tail_max_tags: must be in [0, 1000000], got ", tail_max_tags));
   }
   if (wal_autocheckpoint_pages < 0) {
     return absl::InvalidArgumentError(
@@ -170,16 +180,23 @@ absl::StatusOr<std::unique_ptr<SqliteStore>> SqliteStore::Open(const SqliteStore
   writer_options.checkpoint_pages = options.wal_autocheckpoint_pages;
   writer_options.on_checkpoint = options.on_checkpoint;
   auto writer = std::make_unique<Writer>(*std::move(db), writer_options);
-  return std::unique_ptr<SqliteStore>(
-      new SqliteStore(options.path, lock_fd, std::move(writer), *std::move(readers)));
+  std::unique_ptr<internal::SampleTail> tail;
+  if (options.tail_points_per_tag > 0 && options.tail_max_tags > 0) {
+    tail =
+        std::make_unique<internal::SampleTail>(options.tail_points_per_tag, options.tail_max_tags);
+  }
+  return std::unique_ptr<SqliteStore>(new SqliteStore(options.path, lock_fd, std::move(writer),
+                                                      *std::move(readers), std::move(tail)));
 }
 
 SqliteStore::SqliteStore(std::string path, int lock_fd, std::unique_ptr<Writer> writer,
-                         std::unique_ptr<ReaderPool> readers)
+                         std::unique_ptr<ReaderPool> readers,
+                         std::unique_ptr<internal::SampleTail> tail)
     : path_(std::move(path)),
       lock_fd_(lock_fd),
       writer_(std::move(writer)),
-      readers_(std::move(readers)) {}
+      readers_(std::move(readers)),
+      tail_(std::move(tail)) {}
 
 SqliteStore::~SqliteStore() {
   readers_.reset();
@@ -189,8 +206,13 @@ SqliteStore::~SqliteStore() {
 
 StoreStats SqliteStore::stats() const {
   const internal::WriterStats w = writer_->stats();
-  return StoreStats{w.transactions, w.operations,         w.failed_commits,
-                    w.checkpoints,  w.failed_checkpoints, w.cpu_ns};
+  StoreStats stats{w.transactions, w.operations,         w.failed_commits,
+                   w.checkpoints,  w.failed_checkpoints, w.cpu_ns};
+  if (tail_ != nullptr) {
+    stats.tail_tags = tail_->tracked_tags();
+    stats.tail_answers = tail_->answered();
+  }
+  return stats;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -301,43 +323,58 @@ absl::Status ApplyIngest(WriteContext& ctx, PendingIngest& pending) {
   return absl::OkStatus();
 }
 
+std::shared_ptr<PendingIngest> PrepareIngest(std::vector<SampleBatch> batches) {
+  auto pending = std::make_shared<PendingIngest>();
+  pending->result = PrepareBatches(batches);
+  pending->batches = std::move(batches);
+  for (const SampleBatch& b : pending->batches) {
+    pending->valid_samples += static_cast<int64_t>(b.samples.size());
+  }
+  return pending;
+}
+
+// Queues the write; `done` runs on the writer thread after COMMIT. The tail takes the samples
+// there, in commit order and before the acknowledgement, so reads it answers see every
+// acknowledged sample.
+void SubmitIngest(Writer& writer, internal::SampleTail* tail,
+                  std::shared_ptr<PendingIngest> pending, absl::Duration wait,
+                  std::function<void(absl::StatusOr<IngestResult>)> done) {
+  const int64_t weight = pending->valid_samples;
+  writer.Submit([pending](WriteContext& ctx) { return ApplyIngest(ctx, *pending); }, weight, wait,
+                [pending, tail, done = std::move(done)](absl::Status s) {
+                  if (!s.ok()) {
+                    done(std::move(s));
+                    return;
+                  }
+                  if (tail != nullptr) tail->Apply(pending->batches);
+                  done(std::move(pending->result));
+                });
+}
+
 }  // namespace
 
 void SqliteStore::IngestAsync(std::vector<SampleBatch> batches,
                               std::function<void(absl::StatusOr<IngestResult>)> done) {
-  auto pending = std::make_shared<PendingIngest>();
-  pending->result = PrepareBatches(batches);
-  pending->batches = std::move(batches);
-  for (const SampleBatch& b : pending->batches) {
-    pending->valid_samples += static_cast<int64_t>(b.samples.size());
-  }
+  std::shared_ptr<PendingIngest> pending = PrepareIngest(std::move(batches));
   if (pending->valid_samples == 0) {
     done(std::move(pending->result));  // Nothing to write: no need to wait for a commit.
     return;
   }
-  writer_->Submit([pending](WriteContext& ctx) { return ApplyIngest(ctx, *pending); },
-                  pending->valid_samples, absl::ZeroDuration(),
-                  [pending, done = std::move(done)](absl::Status s) {
-                    if (s.ok()) {
-                      done(std::move(pending->result));
-                    } else {
-                      done(std::move(s));
-                    }
-                  });
+  SubmitIngest(*writer_, tail_.get(), std::move(pending), absl::ZeroDuration(), std::move(done));
 }
 
 absl::StatusOr<IngestResult> SqliteStore::Ingest(std::vector<SampleBatch> batches) {
-  auto pending = std::make_shared<PendingIngest>();
-  pending->result = PrepareBatches(batches);
-  pending->batches = std::move(batches);
-  for (const SampleBatch& b : pending->batches) {
-    pending->valid_samples += static_cast<int64_t>(b.samples.size());
-  }
+  std::shared_ptr<PendingIngest> pending = PrepareIngest(std::move(batches));
   if (pending->valid_samples == 0) return std::move(pending->result);
-  const absl::Status write_status = writer_->Run(
-      [pending](WriteContext& ctx) { return ApplyIngest(ctx, *pending); }, pending->valid_samples);
-  if (!write_status.ok()) return write_status;
-  return std::move(pending->result);
+  absl::Notification finished;
+  absl::StatusOr<IngestResult> result;
+  SubmitIngest(*writer_, tail_.get(), std::move(pending), writer_->enqueue_timeout(),
+               [&](absl::StatusOr<IngestResult> r) {
+                 result = std::move(r);
+                 finished.Notify();
+               });
+  finished.WaitForNotification();
+  return result;
 }
 
 absl::Status SqliteStore::SetTagUnit(std::string_view tag, std::string_view unit) {
@@ -410,6 +447,35 @@ absl::StatusOr<TagSeries> ReadSeries(internal::ReaderConnection& conn, const Sam
 
 absl::StatusOr<std::vector<TagSeries>> SqliteStore::Query(const SampleQuery& query) {
   FMPC_RETURN_IF_ERROR(ValidateQuery(query));
+  if (tail_ != nullptr) {
+    if (std::optional<std::vector<TagSeries>> answer = tail_->TryAnswer(query)) return *answer;
+  }
+  absl::StatusOr<std::vector<TagSeries>> out = QueryFile(query);
+  // Every tag exists (the read succeeded): from now on memory can answer for it.
+  if (out.ok() && tail_ != nullptr) LoadTail(query.tags);
+  return out;
+}
+
+void SqliteStore::LoadTail(const std::vector<std::string>& tags) {
+  for (const std::string& tag : tags) {
+    if (!tail_->BeginLoad(tag)) continue;
+    // A read begun after BeginLoad: it sees every commit the tail was not told of.
+    SampleQuery newest;
+    newest.tags = {tag};
+    newest.limit = tail_->points_per_tag();
+    newest.order = SampleOrder::kDescending;
+    absl::StatusOr<std::vector<TagSeries>> read = QueryFile(newest);
+    if (!read.ok()) {
+      tail_->AbandonLoad(tag);
+      continue;
+    }
+    TagSeries& series = read->front();
+    std::reverse(series.points.begin(), series.points.end());
+    tail_->FinishLoad(tag, std::move(series.points), !series.truncated);
+  }
+}
+
+absl::StatusOr<std::vector<TagSeries>> SqliteStore::QueryFile(const SampleQuery& query) {
   ReaderPool::Lease conn = readers_->Acquire();
   // One read transaction: every tag is read from the same snapshot.
   FMPC_RETURN_IF_ERROR(conn->db.Exec("BEGIN", "query: begin read"));

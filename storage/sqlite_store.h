@@ -13,6 +13,10 @@
 // may have a file open at a time, in any process: Open takes an exclusive advisory lock on
 // "<path>.lock" (released automatically when the process dies, even by kill -9).
 //
+// Reads of recent samples are answered from an in-memory tail of each tag's newest samples
+// (SqliteStoreOptions::tail_points_per_tag) when it holds the whole answer, else from the file;
+// both give the same answer, and an acknowledged sample is in both.
+//
 // Destruction closes the readers, then commits everything already queued (every pending `done`
 // runs) and closes the writer: the writer is the last connection, so it alone runs the final
 // checkpoint. No method may be called during or after destruction.
@@ -38,6 +42,7 @@ namespace fmpc {
 namespace internal {
 class Writer;
 class ReaderPool;
+class SampleTail;
 }  // namespace internal
 
 struct SqliteStoreOptions {
@@ -71,6 +76,13 @@ struct SqliteStoreOptions {
   // RESOURCE_EXHAUSTED ("database or disk is full") exactly as a full disk would.
   int64_t max_database_bytes = 0;
 
+  // The in-memory tail (storage/internal/sample_tail.h): the newest `tail_points_per_tag` samples
+  // of each tag read so far, at most `tail_max_tags` tags, answer the latest-window reads without
+  // a read of the file; an acknowledged sample is in it before the acknowledgement. Each point
+  // costs about 24 bytes. 0 points turns the tail off. Both in [0, 1'000'000].
+  int tail_points_per_tag = 512;
+  int tail_max_tags = 4096;
+
   // INVALID_ARGUMENT naming the field, e.g. "reader_connections: must be in [1, 64], got 0".
   absl::Status Validate() const;
 };
@@ -83,6 +95,8 @@ struct StoreStats {
   int64_t checkpoints = 0;
   int64_t failed_checkpoints = 0;  // A failed checkpoint loses nothing; the WAL keeps growing.
   int64_t writer_cpu_ns = 0;       // CPU time the writer thread spent in write transactions.
+  int64_t tail_tags = 0;           // Tags whose newest samples are held in memory.
+  int64_t tail_answers = 0;        // Queries answered from memory, without a read of the file.
 };
 
 class SqliteStore final : public SampleStore, public RuleSetRepository, public MoveAudit {
@@ -145,13 +159,19 @@ class SqliteStore final : public SampleStore, public RuleSetRepository, public M
 
  private:
   SqliteStore(std::string path, int lock_fd, std::unique_ptr<internal::Writer> writer,
-              std::unique_ptr<internal::ReaderPool> readers);
+              std::unique_ptr<internal::ReaderPool> readers,
+              std::unique_ptr<internal::SampleTail> tail);
+  // The samples from the file, in one read transaction.
+  absl::StatusOr<std::vector<TagSeries>> QueryFile(const SampleQuery& query);
+  // Starts tracking each tag of `tags` (all known) that the tail does not hold yet.
+  void LoadTail(const std::vector<std::string>& tags);
 
   std::string path_;
   int lock_fd_;  // Advisory lock on "<path>.lock"; closed last.
   // Declared before readers_ so that it is destroyed after them: the writer closes last.
   std::unique_ptr<internal::Writer> writer_;
   std::unique_ptr<internal::ReaderPool> readers_;
+  std::unique_ptr<internal::SampleTail> tail_;  // Null when turned off.
 };
 
 }  // namespace fmpc

@@ -104,6 +104,7 @@ class Writer {
   absl::Status Run(Op op, int64_t weight);
 
   WriterStats stats() const;
+  absl::Duration enqueue_timeout() const { return options_.enqueue_timeout; }
 
  private:
   struct Item {

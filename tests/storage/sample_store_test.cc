@@ -1,5 +1,7 @@
 // Historian storage on a real SQLite file: round trips, duplicate policies, out-of-order and BAD
 // samples, latest-window reads, validation errors, read-your-writes across threads.
+#include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -360,6 +362,147 @@ TEST_F(SampleStoreTest, ConcurrentWritersAreAllCommittedAndReadYourWrites) {
   EXPECT_EQ(stats.operations, kThreads * kCalls);
   EXPECT_LE(stats.transactions, stats.operations);
   EXPECT_EQ(stats.failed_commits, 0);
+  EXPECT_EQ(stats.tail_tags, kThreads);  // After each tag's first read, memory answered.
+  EXPECT_GT(stats.tail_answers, kThreads * (kCalls - 2));
+}
+
+// Points equal as the file stores them: NaN (BAD only) equals NaN.
+bool SamePoints(const std::vector<TagSeries>& a, const std::vector<TagSeries>& b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (a[i].tag != b[i].tag || a[i].truncated != b[i].truncated ||
+        a[i].points.size() != b[i].points.size()) {
+      return false;
+    }
+    for (size_t k = 0; k < a[i].points.size(); ++k) {
+      const StoredPoint& p = a[i].points[k];
+      const StoredPoint& q = b[i].points[k];
+      const bool same_value = p.value == q.value || (std::isnan(p.value) && std::isnan(q.value));
+      if (p.timestamp_us != q.timestamp_us || p.quality != q.quality || !same_value) return false;
+    }
+  }
+  return true;
+}
+
+// The in-memory tail against the file alone: the same writes (new, out of order, duplicates
+// under both policies, BAD with NaN) and the same reads (latest, recent windows, old ranges)
+// give the same answers, with a tail small enough that it trims and must hand reads back.
+TEST_F(SampleStoreTest, TailAnswersLikeTheFile) {
+  SqliteStoreOptions small = options_;
+  small.path = dir_.File("tail.db");
+  small.tail_points_per_tag = 16;
+  SqliteStoreOptions none = options_;
+  none.path = dir_.File("file_only.db");
+  none.tail_points_per_tag = 0;
+  absl::StatusOr<std::unique_ptr<SqliteStore>> tailed = SqliteStore::Open(small);
+  absl::StatusOr<std::unique_ptr<SqliteStore>> file_only = SqliteStore::Open(none);
+  ASSERT_TRUE(tailed.ok() && file_only.ok());
+  std::mt19937 rng(7);
+  const std::vector<std::string> tags = {"a", "b", "c"};
+  int64_t newest = 0;
+  int mismatches = 0;
+  for (int step = 0; step < 400; ++step) {
+    std::vector<SampleBatch> batches(1);
+    batches[0].duplicate_policy =
+        rng() % 3 == 0 ? DuplicatePolicy::kKeepFirst : DuplicatePolicy::kReplace;
+    const int count = 1 + static_cast<int>(rng() % 6);
+    for (int i = 0; i < count; ++i) {
+      // Mostly new samples; some rewrite or fill in the recent past, some go far back.
+      const int kind = static_cast<int>(rng() % 10);
+      int64_t ts = kind < 6   ? ++newest
+                   : kind < 9 ? newest - static_cast<int64_t>(rng() % 20)
+                              : static_cast<int64_t>(rng() % 50);
+      ts = std::max<int64_t>(ts, 0);
+      const bool bad = rng() % 8 == 0;
+      batches[0].samples.push_back(S(tags[rng() % tags.size()], ts,
+                                     bad && rng() % 2 == 0 ? std::nan("") : ts * 0.5 + step,
+                                     bad ? Quality::kBad : Quality::kGood));
+    }
+    ASSERT_TRUE((*tailed)->Ingest(batches).ok());
+    ASSERT_TRUE((*file_only)->Ingest(batches).ok());
+    SampleQuery q;
+    q.tags = {tags[rng() % tags.size()]};
+    if (rng() % 2 == 0) q.tags.push_back(tags[rng() % tags.size()] == q.tags[0] ? "c" : "a");
+    if (q.tags.size() == 2 && q.tags[0] == q.tags[1]) q.tags.pop_back();
+    q.exclude_bad = rng() % 2 == 0;
+    switch (rng() % 4) {
+      case 0:  // The latest sample.
+        q.order = SampleOrder::kDescending;
+        q.limit = 1;
+        break;
+      case 1:  // A recent window.
+        q.from_us = std::max<int64_t>(0, newest - static_cast<int64_t>(rng() % 30));
+        q.to_us = rng() % 2 == 0 ? 0 : newest + 1;
+        q.limit = rng() % 2 == 0 ? 0 : 1 + static_cast<int64_t>(rng() % 8);
+        break;
+      case 2:  // The latest few before a time.
+        q.order = SampleOrder::kDescending;
+        q.to_us = std::max<int64_t>(1, newest - static_cast<int64_t>(rng() % 10));
+        q.limit = 1 + static_cast<int64_t>(rng() % 20);
+        break;
+      default:  // Old history.
+        q.from_us = static_cast<int64_t>(rng() % 40);
+        q.to_us = q.from_us + 1 + static_cast<int64_t>(rng() % 60);
+        break;
+    }
+    absl::StatusOr<std::vector<TagSeries>> got = (*tailed)->Query(q);
+    absl::StatusOr<std::vector<TagSeries>> want = (*file_only)->Query(q);
+    ASSERT_EQ(got.ok(), want.ok()) << step;
+    if (got.ok() && !SamePoints(*got, *want)) ++mismatches;
+  }
+  EXPECT_EQ(mismatches, 0);
+  // The comparison meant something: memory answered many reads.
+  const StoreStats stats = (*tailed)->stats();
+  EXPECT_EQ(stats.tail_tags, 3);
+  EXPECT_GT(stats.tail_answers, 100);
+  EXPECT_EQ((*file_only)->stats().tail_answers, 0);
+}
+
+// A tag whose tail is loaded while another thread keeps writing it misses nothing, and every
+// read sees every sample acknowledged before it began.
+TEST_F(SampleStoreTest, TailLoadedDuringWritesMissesNothing) {
+  constexpr int kSamples = 1500;
+  std::atomic<int64_t> acknowledged{-1};
+  std::atomic<int> stale_reads{0};
+  std::atomic<bool> writing{true};
+  std::thread writer([&] {
+    for (int i = 0; i < kSamples; ++i) {
+      std::vector<SampleBatch> b(1);
+      b[0].samples = {S("r", i, i)};
+      if (store_->Ingest(std::move(b)).ok()) acknowledged.store(i);
+    }
+    writing.store(false);
+  });
+  std::thread reader([&] {
+    SampleQuery q;
+    q.tags = {"r"};
+    q.order = SampleOrder::kDescending;
+    q.limit = 1;
+    while (writing.load()) {
+      const int64_t before = acknowledged.load();
+      absl::StatusOr<std::vector<TagSeries>> latest = store_->Query(q);
+      if (before < 0) continue;  // The tag may not exist yet.
+      if (!latest.ok() || (*latest)[0].points.empty() ||
+          (*latest)[0].points[0].timestamp_us < before) {
+        stale_reads.fetch_add(1);
+      }
+    }
+  });
+  writer.join();
+  reader.join();
+  EXPECT_EQ(stale_reads.load(), 0);
+  EXPECT_EQ(acknowledged.load(), kSamples - 1);
+  SampleQuery recent;
+  recent.tags = {"r"};
+  recent.from_us = kSamples - 300;
+  const int64_t answers_before = store_->stats().tail_answers;
+  absl::StatusOr<std::vector<TagSeries>> window = store_->Query(recent);
+  ASSERT_TRUE(window.ok()) << window.status();
+  EXPECT_EQ(store_->stats().tail_answers, answers_before + 1);  // From memory ...
+  ASSERT_EQ((*window)[0].points.size(), 300u);                  // ... and complete.
+  for (int k = 0; k < 300; ++k) {
+    EXPECT_EQ((*window)[0].points[static_cast<size_t>(k)].timestamp_us, kSamples - 300 + k);
+  }
 }
 
 TEST_F(SampleStoreTest, FullQueueRefusesAsyncIngestWithResourceExhausted) {
