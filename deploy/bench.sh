@@ -3,8 +3,9 @@
 #   1. builds (deploy/build.sh) unless FMPC_BENCH_SKIP_BUILD=1;
 #   2. the in-process Google Benchmark programs that exist, each with a short --benchmark_min_time;
 #   3. fmpc-server on a temporary SQLite file on a loopback port, and fmpc-bench against it:
-#      health (1 and 8 clients), ingest (1 and 4 clients), and predict/optimize when a model with
-#      an active rule set could be prepared (CSTR identification run via fmpc-plant + fmpc);
+#      health (1 and 8 clients), ingest (1 and 4 clients), predict/optimize when a model with
+#      an active rule set could be prepared (CSTR identification run via fmpc-plant + fmpc), and
+#      FMPC_BENCH_LOOPS (200) closed loops for FMPC_BENCH_LOOPS_SECONDS (60);
 #   4. a summary table on stdout, also written between the markers in docs/BENCHMARKS.md, and
 #      the targets of docs/DESIGN.md §9 as ratios measured in this one run, written between the markers
 #      of docs/PERFORMANCE.md (FMPC_BENCH_NO_DOCS=1 leaves the docs alone).
@@ -25,7 +26,7 @@ if [ "${FMPC_BENCH_SKIP_BUILD:-0}" != 1 ]; then
   FMPC_BUILD_DIR="$build" "$root/deploy/build.sh"
 fi
 mkdir -p "$out"
-rm -f "$out"/*.json "$out"/*.txt "$out"/*.log "$out"/*.server_cpu "$out"/summary.md
+rm -f "$out"/*.json "$out"/*.txt "$out"/*.log "$out"/*.out "$out"/*.server_cpu "$out"/summary.md
 tmp="$(mktemp -d /tmp/fmpc_bench.XXXXXX)"
 server_pid=""
 cleanup() {
@@ -160,6 +161,16 @@ else
       fi
     done
   fi
+  # Plant scale: M closed loops, one model each, one Ingest and one OptimizeMove per second.
+  loops_models="${FMPC_BENCH_LOOPS:-200}"
+  loops_seconds="${FMPC_BENCH_LOOPS_SECONDS:-60}"
+  echo "bench.sh: fmpc-bench --rpc loops --models $loops_models --period-ms 1000 --seconds" \
+    "$loops_seconds (load $(loadavg))" >&2
+  if ! "$bench_bin" --server "$addr" --rpc loops --models "$loops_models" --period-ms 1000 \
+      --seconds "$loops_seconds" --warmup 5 >"$out/loops.out" 2>"$out/loops.log"; then
+    note "FAIL fmpc-bench loops: $(tail -1 "$out/loops.log")"
+    failures=$((failures + 1))
+  fi
   run_bench health_c8 --rpc health --clients 8
   run_bench health_c8_shared --rpc health --clients 8 --channels shared
   run_bench ingest_c1 --rpc ingest --clients 1
@@ -287,16 +298,31 @@ if cs and cr and cs.get("optimize_p50_ms", 0) > 0 and "optimize_p50_ms" in cr:
         f"{cr['optimize_p50_ms']:.2f} ms / {cs['optimize_p50_ms']:.2f} ms = {r:.1f}× "
         f"(R1 loop IAE {cr.get('iae', float('nan')):.2f})", r >= 10)
 ing = grpc("ingest_c4") or grpc("ingest_c1")
-raw = [b for b in gbench("fmpc_storage_bench", "BM_RawInsert") if "items_per_second" in b]
+# The raw baseline is the same schema (WITHOUT ROWID), batched multi-row INSERTs, same disk.
+raw = [b for b in gbench("fmpc_storage_bench", "BM_RawInsert") if "items_per_second" in b
+       and "without_rowid:1" in b["name"]]
 if ing and "samples_per_s" in ing:
     best_raw = max(raw, key=lambda b: b["items_per_second"]) if raw else None
     text = f"{ing['samples_per_s']:,.0f} samples/s over gRPC ({ing['clients']} cl.)"
+    ratio = None
     if best_raw:
+        ratio = ing["samples_per_s"] / best_raw["items_per_second"]
         text += (f"; raw batched INSERT into the same schema, same disk: "
-                 f"{best_raw['items_per_second']:,.0f}/s ({best_raw['name']}) = "
-                 f"{ing['samples_per_s'] / best_raw['items_per_second']:.2f}× of raw")
-    row("Ingest, batched stream, durable", "≥ 500,000 samples/s", text,
-        ing["samples_per_s"] >= 500000)
+                 f"{best_raw['items_per_second']:,.0f}/s ({best_raw['name']}) = {ratio:.2f}×")
+    row("Ingest, batched stream, durable (synchronous = FULL)", "≥ 0.6× raw batched INSERT",
+        text, None if ratio is None else ratio >= 0.6)
+try:
+    with open(os.path.join(out, "loops.out")) as f:
+        lp = json.loads(f.readline())
+    limit_ms = lp["p99_limit_fraction"] * lp["period_ms"]
+    row(f"closed loops on one server, {lp['models']} models, one move per {lp['period_ms']} ms each "
+        f"(fmpc-bench --rpc loops, {lp['seconds']:.0f} s)",
+        f"≥ 200 loops, p99 move ≤ {limit_ms:.0f} ms, no missed period",
+        f"move p50 {lp['move_p50_us'] / 1000:.2f} ms, p99 {lp['move_p99_us'] / 1000:.1f} ms; "
+        f"{lp['missed']} of {lp['samples']} periods missed",
+        lp["held"] and lp["models"] >= 200)
+except (OSError, ValueError, KeyError):
+    pass
 try:
     with open(os.path.join(out, "rules_stats.json")) as f:
         st = json.load(f)

@@ -7,7 +7,7 @@ if(NOT FMPC_BUILD_BENCH AND NOT FMPC_BUILD_TESTS)
 endif()
 
 fmpc_library(fmpc_bench_load
-  SOURCES bench_fixture.cc latency_histogram.cc load_generator.cc load_report.cc
+  SOURCES bench_fixture.cc latency_histogram.cc load_generator.cc load_report.cc plant_loops.cc
   DEPS fmpc_client fmpc_proto absl::status absl::statusor absl::strings absl::str_format
        absl::time
   SYSTEM_DEPS gRPC::grpc++)

@@ -24,6 +24,7 @@
 #include <string>
 #include <thread>
 
+#include "fmpc/v1/control.grpc.pb.h"
 #include "fmpc/v1/historian.grpc.pb.h"
 
 namespace fmpc {
@@ -187,6 +188,53 @@ TEST_F(BenchAgainstServer, MissingModelFlagIsUsageError) {
       Bench("--server " + Address() + " --rpc optimize --clients 1 --seconds 1");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.err, HasSubstr("--model: required"));
+}
+
+// Three loops, each on its own model (prepared by the bench), one Ingest and one OptimizeMove
+// per 500 ms period: every sample due in the window is answered in time, and the server holds
+// each loop's samples and moves.
+TEST_F(BenchAgainstServer, LoopsRunEveryLoopOnItsOwnModel) {
+  const CommandResult r = Bench("--server " + Address() +
+                                " --rpc loops --models 3 --period-ms 500 --seconds 2 --warmup 0.5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const google::protobuf::Struct json = ParseJsonLine(r.out);
+  EXPECT_EQ(json.fields().at("rpc").string_value(), "loops");
+  EXPECT_EQ(Number(json, "models"), 3.0);
+  EXPECT_EQ(Number(json, "samples"), 12.0);  // 2 s / 500 ms per loop
+  EXPECT_EQ(Number(json, "missed"), 0.0);
+  EXPECT_GT(Number(json, "move_p50_us"), 0.0);
+  EXPECT_LE(Number(json, "move_p50_us"), Number(json, "move_p99_us"));
+
+  auto channel = grpc::CreateChannel(Address(), grpc::InsecureChannelCredentials());
+  auto control = fmpc::v1::Control::NewStub(channel);
+  auto historian = fmpc::v1::Historian::NewStub(channel);
+  for (int i = 0; i < 3; ++i) {
+    const std::string model = "fmpc_bench.loop." + std::to_string(i);
+    grpc::ClientContext moves_context;
+    fmpc::v1::ListMovesRequest moves_request;
+    moves_request.set_model(model);
+    fmpc::v1::ListMovesResponse moves;
+    ASSERT_TRUE(control->ListMoves(&moves_context, moves_request, &moves).ok()) << model;
+    EXPECT_GE(moves.moves_size(), 4) << model;  // window and warm-up
+    grpc::ClientContext query_context;
+    fmpc::v1::QueryRequest query;
+    query.add_tags(model + ".y");
+    query.set_order(fmpc::v1::QUERY_ORDER_DESCENDING);
+    query.set_limit(1);
+    fmpc::v1::QueryResponse latest;
+    ASSERT_TRUE(historian->Query(&query_context, query, &latest).ok()) << model;
+    ASSERT_EQ(latest.series_size(), 1);
+    ASSERT_EQ(latest.series(0).points_size(), 1);
+    // The loop's samples are stamped from the run's wall clock on, after the bench's history.
+    EXPECT_GT(latest.series(0).points(0).timestamp_us(), 2000 * 1'000'000LL) << model;
+  }
+}
+
+TEST_F(BenchAgainstServer, LoopsNeedAtLeastOneModel) {
+  const CommandResult r =
+      Bench("--server " + Address() + " --rpc loops --models 0 --period-ms 500 --seconds 1");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--models: must be in [1, 2000], got 0"));
 }
 
 TEST(BenchWithoutServer, UnreachableServerFailsWithClearMessage) {

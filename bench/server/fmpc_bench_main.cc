@@ -3,6 +3,9 @@
 //   fmpc-bench --server ADDR [--token T] [--ca-cert F] --rpc health|predict|optimize|ingest|mix
 //              [--model NAME] --clients N --seconds S [--warmup S] [--batch N] [--json]
 //              [--mix I:P:O] [--prepare-model NAME]
+//   fmpc-bench --server ADDR --rpc loops --models M --period-ms P --seconds S [--warmup S]
+//              (bench/server/plant_loops.h: M closed loops, one Ingest and one OptimizeMove per
+//              period each; prints one JSON line)
 //
 // Exit codes: 0 when the run finished and no call failed; 1 when the run could not start
 // (unreachable server, unknown model, probe call failed) or some calls failed; 2 for a bad
@@ -15,7 +18,32 @@
 #include "bench/server/bench_fixture.h"
 #include "bench/server/load_generator.h"
 #include "bench/server/load_report.h"
+#include "bench/server/plant_loops.h"
 #include "fmpc/version.h"
+
+namespace {
+
+// --rpc loops: its own run and report (one JSON line either way).
+int RunLoops(fmpc::PlantLoopsOptions options) {
+  absl::StatusOr<fmpc::PlantLoopsResult> result = fmpc::RunPlantLoops(options);
+  if (!result.ok()) {
+    std::fprintf(stderr, "fmpc-bench: %s: %s\n",
+                 absl::StatusCodeToString(result.status().code()).c_str(),
+                 std::string(result.status().message()).c_str());
+    return result.status().code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
+  }
+  std::printf("%s\n", result->Json(options.p99_fraction).c_str());
+  std::int64_t failed = 0;
+  for (const auto& [code, n] : result->errors_by_code) failed += n;
+  if (failed > 0) {
+    std::fprintf(stderr, "fmpc-bench: %lld call(s) failed; first: %s\n",
+                 static_cast<long long>(failed), result->first_error.c_str());
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"fmpc-bench: closed-loop gRPC load generator for fmpc-server"};
@@ -35,11 +63,16 @@ int main(int argc, char** argv) {
   app.add_flag("--tls", tls, "TLS with the system roots");
   app.add_option("--tls-server-name", options.client.tls_server_name,
                  "name checked in the server certificate");
-  app.add_option("--rpc", rpc_name, "health | predict | optimize | ingest | mix")->required();
+  app.add_option("--rpc", rpc_name, "health | predict | optimize | ingest | mix | loops")
+      ->required();
+  fmpc::PlantLoopsOptions loops;
+  int period_ms = 1000;
+  app.add_option("--models", loops.models, "loops: closed loops, one model each (default 10)");
+  app.add_option("--period-ms", period_ms, "loops: sample period of every loop, ms (default 1000)");
   std::string mix = "1:1:1";
   app.add_option("--mix", mix, "mix: weights ingest:predict:optimize (default 1:1:1)");
   app.add_option("--model", options.model, "model name (predict, optimize)");
-  app.add_option("--clients", options.clients, "client threads, closed loop")->required();
+  app.add_option("--clients", options.clients, "client threads, closed loop (not for loops)");
   app.add_option("--seconds", options.seconds, "measured window, s")->required();
   app.add_option("--warmup", options.warmup_seconds, "unrecorded warm-up, s (default 1)");
   app.add_option("--batch", options.batch, "ingest: samples per call (default 10000)");
@@ -70,6 +103,14 @@ int main(int argc, char** argv) {
   }
   options.client.ApplyEnvironment();
   options.call_timeout = std::chrono::milliseconds(timeout_ms);
+  if (rpc_name == "loops") {
+    loops.client = options.client;
+    loops.period = std::chrono::milliseconds(period_ms);
+    loops.seconds = options.seconds;
+    loops.warmup_seconds = options.warmup_seconds;
+    loops.call_timeout = options.call_timeout;
+    return RunLoops(loops);
+  }
   absl::StatusOr<fmpc::BenchRpc> rpc = fmpc::ParseBenchRpc(rpc_name);
   absl::StatusOr<fmpc::ChannelMode> channels = fmpc::ParseChannelMode(channels_name);
   absl::Status valid = !rpc.ok() ? rpc.status() : channels.status();

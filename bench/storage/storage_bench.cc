@@ -8,7 +8,6 @@
 //
 // Every run checks its answer: the rows in the file must equal the samples sent.
 // Files go to $FMPC_BENCH_DIR (default /tmp). Not run by ctest.
-// Lives in tests/storage/ for now; it belongs in bench/storage/ (move when that folder exists).
 #include <stdlib.h>
 
 #include <algorithm>

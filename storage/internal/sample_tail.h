@@ -66,7 +66,7 @@ class SampleTail {
   };
   struct Track {
     bool loading = true;
-    std::vector<Write> pending;     // Commits seen while loading, replayed by FinishLoad.
+    std::vector<Write> pending;      // Commits seen while loading, replayed by FinishLoad.
     std::deque<StoredPoint> points;  // Ascending timestamps.
     int64_t complete_from_us = 0;    // Every stored sample with timestamp >= this is in points.
   };
