@@ -298,19 +298,24 @@ if cs and cr and cs.get("optimize_p50_ms", 0) > 0 and "optimize_p50_ms" in cr:
         f"{cr['optimize_p50_ms']:.2f} ms / {cs['optimize_p50_ms']:.2f} ms = {r:.1f}× "
         f"(R1 loop IAE {cr.get('iae', float('nan')):.2f})", r >= 10)
 ing = grpc("ingest_c4") or grpc("ingest_c1")
-# The raw baseline is the same schema (WITHOUT ROWID), batched multi-row INSERTs, same disk.
-raw = [b for b in gbench("fmpc_storage_bench", "BM_RawInsert") if "items_per_second" in b
-       and "without_rowid:1" in b["name"]]
+# The raw baseline: batched multi-row INSERTs into the same schema (WITHOUT ROWID), the same
+# batch per transaction as fmpc-bench's (10,000 samples), the same disk, this run.
+raw = {b["name"]: b for b in gbench("fmpc_storage_bench", "BM_RawInsert")
+       if "items_per_second" in b and "without_rowid:1" in b["name"]}
 if ing and "samples_per_s" in ing:
-    best_raw = max(raw, key=lambda b: b["items_per_second"]) if raw else None
-    text = f"{ing['samples_per_s']:,.0f} samples/s over gRPC ({ing['clients']} cl.)"
+    same = raw.get("BM_RawInsert/batch:10000/without_rowid:1/rows_per_stmt:64/process_time/real_time")
+    text = f"{ing['samples_per_s']:,.0f} samples/s over gRPC ({ing['clients']} cl., 10,000 per call)"
     ratio = None
-    if best_raw:
-        ratio = ing["samples_per_s"] / best_raw["items_per_second"]
-        text += (f"; raw batched INSERT into the same schema, same disk: "
-                 f"{best_raw['items_per_second']:,.0f}/s ({best_raw['name']}) = {ratio:.2f}×")
-    row("Ingest, batched stream, durable (synchronous = FULL)", "≥ 0.6× raw batched INSERT",
-        text, None if ratio is None else ratio >= 0.6)
+    if same:
+        ratio = ing["samples_per_s"] / same["items_per_second"]
+        text += (f"; raw 64-row INSERT, same schema, 10,000 per transaction: "
+                 f"{same['items_per_second']:,.0f}/s = {ratio:.2f}×")
+    if raw:
+        best = max(raw.values(), key=lambda b: b["items_per_second"])
+        text += f" (raw best, {best['name'].split('/process_time')[0]}: {best['items_per_second']:,.0f}/s)"
+    row("Ingest, batched stream, durable (synchronous = FULL)",
+        "≥ 0.6× raw batched INSERT, same schema and batch", text,
+        None if ratio is None else ratio >= 0.6)
 try:
     with open(os.path.join(out, "loops.out")) as f:
         lp = json.loads(f.readline())

@@ -235,25 +235,34 @@ constexpr std::string_view kReplaceSample =
 // 1 rows for the tail. 4 parameters per row, well under SQLite's limit.
 constexpr std::array<int, 4> kChunkRows = {64, 16, 4, 1};
 
+// The two INSERT forms of a chunk: plain (fails whole, undoing itself, if any key exists) and
+// skipping existing keys. SQLite checks each row's key before inserting it in the second form, a
+// second B-tree search per row (about 30 % more insert time here), so new keys — nearly every
+// sample of a historian — go in with the plain form, and a chunk that meets an existing key is
+// applied again with the second.
+enum class InsertForm { kPlain, kSkipExisting };
+
 // The INSERT text for `rows` rows (one of kChunkRows).
-std::string_view ChunkInsertSql(int rows) {
-  static const std::array<std::string, kChunkRows.size()>* const texts = [] {
-    auto* out = new std::array<std::string, kChunkRows.size()>();
+std::string_view ChunkInsertSql(int rows, InsertForm form) {
+  using Texts = std::array<std::array<std::string, kChunkRows.size()>, 2>;
+  static const Texts* const texts = [] {
+    auto* out = new Texts();
     for (size_t k = 0; k < kChunkRows.size(); ++k) {
-      std::string& text = (*out)[k];
-      text = "INSERT INTO samples(tag_id, ts_us, value, quality) VALUES ";
+      std::string text = "INSERT INTO samples(tag_id, ts_us, value, quality) VALUES ";
       for (int r = 0; r < kChunkRows[k]; ++r) {
         absl::StrAppend(&text, r == 0 ? "" : ", ", "(?", 4 * r + 1, ", ?", 4 * r + 2, ", ?",
                         4 * r + 3, ", ?", 4 * r + 4, ")");
       }
-      absl::StrAppend(&text, " ON CONFLICT(tag_id, ts_us) DO NOTHING");
+      (*out)[0][k] = text;
+      (*out)[1][k] = absl::StrCat(text, " ON CONFLICT(tag_id, ts_us) DO NOTHING");
     }
     return out;
   }();
+  const auto& of_form = (*texts)[form == InsertForm::kPlain ? 0 : 1];
   for (size_t k = 0; k < kChunkRows.size(); ++k) {
-    if (kChunkRows[k] == rows) return (*texts)[k];
+    if (kChunkRows[k] == rows) return of_form[k];
   }
-  return (*texts).back();  // Not reached: callers pass a kChunkRows value.
+  return of_form.back();  // Not reached: callers pass a kChunkRows value.
 }
 
 absl::Status BindSampleAt(SqliteStmt& stmt, int first, int64_t tag_id, const HistorianSample& s) {
@@ -264,21 +273,38 @@ absl::Status BindSampleAt(SqliteStmt& stmt, int first, int64_t tag_id, const His
   return stmt.BindInt64(first + 3, static_cast<int64_t>(s.quality));
 }
 
-// Applies samples[begin, begin + count) with one INSERT that skips existing keys. The counts
-// follow from the number of rows inserted: every skipped row met an existing key (stored
-// before, or earlier in this same chunk). Under kReplace those rows are then overwritten in
-// sample order, so the last occurrence of a key wins, exactly as one-by-one application would.
-absl::Status ApplyRows(WriteContext& ctx, const SampleBatch& batch, size_t begin, int count,
-                       const std::vector<int64_t>& tag_ids, IngestResult& result) {
-  FMPC_ASSIGN_OR_RETURN(SqliteStmt * insert, ctx.Stmt(ChunkInsertSql(count)));
-  {
-    ScopedReset reset(*insert);
-    for (int r = 0; r < count; ++r) {
-      const size_t i = begin + static_cast<size_t>(r);
-      FMPC_RETURN_IF_ERROR(BindSampleAt(*insert, 4 * r + 1, tag_ids[i], batch.samples[i]));
-    }
-    FMPC_RETURN_IF_ERROR(insert->Run());
+// Runs one INSERT of samples[begin, begin + count).
+absl::Status InsertChunk(WriteContext& ctx, const SampleBatch& batch, size_t begin, int count,
+                         const std::vector<int64_t>& tag_ids, InsertForm form) {
+  FMPC_ASSIGN_OR_RETURN(SqliteStmt * insert, ctx.Stmt(ChunkInsertSql(count, form)));
+  ScopedReset reset(*insert);
+  for (int r = 0; r < count; ++r) {
+    const size_t i = begin + static_cast<size_t>(r);
+    FMPC_RETURN_IF_ERROR(BindSampleAt(*insert, 4 * r + 1, tag_ids[i], batch.samples[i]));
   }
+  return insert->Run();
+}
+
+// Applies samples[begin, begin + count). The counts follow from the number of rows inserted:
+// every skipped row met an existing key (stored before, or earlier in this same chunk). Under
+// kReplace those rows are then overwritten in sample order, so the last occurrence of a key
+// wins, exactly as one-by-one application would. `*met_existing` turns on at the first chunk
+// that meets a stored key, after which the batch skips the plain form (a batch sent again
+// would otherwise pay for every chunk twice).
+absl::Status ApplyRows(WriteContext& ctx, const SampleBatch& batch, size_t begin, int count,
+                       const std::vector<int64_t>& tag_ids, bool* met_existing,
+                       IngestResult& result) {
+  if (!*met_existing) {
+    const absl::Status plain = InsertChunk(ctx, batch, begin, count, tag_ids, InsertForm::kPlain);
+    if (plain.ok()) {
+      result.accepted += count;
+      return absl::OkStatus();
+    }
+    // A key exists: the statement undid itself (ON CONFLICT ABORT); anything else is an error.
+    if (!absl::IsAlreadyExists(plain)) return plain;
+    *met_existing = true;
+  }
+  FMPC_RETURN_IF_ERROR(InsertChunk(ctx, batch, begin, count, tag_ids, InsertForm::kSkipExisting));
   const int inserted = sqlite3_changes(ctx.db().get());
   result.accepted += inserted;
   const int existing = count - inserted;
@@ -314,9 +340,11 @@ absl::Status ApplyIngest(WriteContext& ctx, PendingIngest& pending) {
       FMPC_ASSIGN_OR_RETURN(tag_ids[i], ctx.TagId(batch.samples[i].tag, now_us));
     }
     size_t i = 0;
+    bool met_existing = false;
     for (const int rows : kChunkRows) {
       for (; i + static_cast<size_t>(rows) <= n; i += static_cast<size_t>(rows)) {
-        FMPC_RETURN_IF_ERROR(ApplyRows(ctx, batch, i, rows, tag_ids, pending.result));
+        FMPC_RETURN_IF_ERROR(
+            ApplyRows(ctx, batch, i, rows, tag_ids, &met_existing, pending.result));
       }
     }
   }
