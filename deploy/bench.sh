@@ -118,7 +118,8 @@ else
     # The raw rules take no context options (the server refuses them there).
     sed -e 's/^name = "cstr"/name = "cstr_r1"/' \
         -e 's/^predictor = .*/predictor = "PREDICTOR_VARIANT_RAW"/' \
-        -e '/^context_band = /d' -e '/^context_filter = /d' "$spec" >"$tmp/cstr_r1.toml"
+        -e '/^context_band = /d' -e '/^context_filter = /d' -e '/^neighbors = /d' \
+        "$spec" >"$tmp/cstr_r1.toml"
     if "$plant_bin" identify --plant cstr --server "$addr" --disturbance 1.0 --samples 4000 \
           --center 420 --amplitude 15 >"$out/prepare_model.log" 2>&1 &&
        "$cli_bin" --server "$addr" model create --spec "$spec" >>"$out/prepare_model.log" 2>&1 &&
