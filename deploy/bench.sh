@@ -120,6 +120,10 @@ else
         -e 's/^predictor = .*/predictor = "PREDICTOR_VARIANT_RAW"/' \
         -e '/^context_band = /d' -e '/^context_filter = /d' -e '/^neighbors = /d' \
         "$spec" >"$tmp/cstr_r1.toml"
+    # "cstr_sqp": the same spec solved by the SQP solver instead of the served default.
+    sed -e 's/^name = "cstr"/name = "cstr_sqp"/' \
+        -e 's/^screen_ramps = true/screen_ramps = true\nsolver = "MOVE_SOLVER_SQP"/' \
+        "$spec" >"$tmp/cstr_sqp.toml"
     if "$plant_bin" identify --plant cstr --server "$addr" --disturbance 1.0 --samples 4000 \
           --center 420 --amplitude 15 >"$out/prepare_model.log" 2>&1 &&
        "$cli_bin" --server "$addr" model create --spec "$spec" >>"$out/prepare_model.log" 2>&1 &&
@@ -127,6 +131,10 @@ else
           >>"$out/prepare_model.log" 2>&1 &&
        "$cli_bin" --server "$addr" --timeout 600 rules rebuild cstr --force >>"$out/prepare_model.log" 2>&1 &&
        "$cli_bin" --server "$addr" --timeout 600 rules rebuild cstr_r1 --force \
+          >>"$out/prepare_model.log" 2>&1 &&
+       "$cli_bin" --server "$addr" model create --spec "$tmp/cstr_sqp.toml" \
+          >>"$out/prepare_model.log" 2>&1 &&
+       "$cli_bin" --server "$addr" --timeout 600 rules rebuild cstr_sqp --force \
           >>"$out/prepare_model.log" 2>&1; then
       model=cstr
       raw_model=cstr_r1
@@ -150,10 +158,11 @@ else
     done
     run_bench optimize_c1 --rpc optimize --model "$model" --clients 1
     run_bench optimize_r1_c1 --rpc optimize --model "$raw_model" --clients 1
+    run_bench optimize_sqp_c1 --rpc optimize --model cstr_sqp --clients 1
     # fmpc-bench repeats one window and one set point, which is not what a controller asks:
     # the Fig. 7 closed loop through the server (fmpc-plant run as the DCS) gives the round
     # trips of real windows, for S and for R1, each on its own loop.
-    for m in "$model" "$raw_model"; do
+    for m in "$model" "$raw_model" cstr_sqp; do
       echo "bench.sh: fmpc-plant run fig7 nmpc --model $m (load $(loadavg))" >&2
       if ! "$plant_bin" run --plant cstr --scenario fig7 --controller nmpc --model "$m" \
           --server "$addr" >"$out/closed_loop_$m.txt" 2>&1; then
@@ -172,6 +181,10 @@ else
     note "FAIL fmpc-bench loops: $(tail -1 "$out/loops.log")"
     failures=$((failures + 1))
   fi
+  # Predict on a model with the server's defaults (one the loops prepared), beside the CSTR's
+  # fractal χ: how much of a Predict is the predictor's own arithmetic.
+  run_bench health_c1_again --rpc health --clients 1
+  run_bench predict_default_c1 --rpc predict --model fmpc_bench.loop.0 --clients 1
   run_bench health_c8 --rpc health --clients 8
   run_bench health_c8_shared --rpc health --clients 8 --channels shared
   run_bench ingest_c1 --rpc ingest --clients 1
@@ -270,8 +283,13 @@ def row(what, target, measured, ok):
 h, p = grpc("health_c1"), grpc("predict_c1")
 if h and p and h["p50_us"] > 0:
     r = p["p50_us"] / h["p50_us"]
-    row("Predict p50 / empty unary call p50 (1 client)", "≤ 1.5×",
+    row("Predict p50 / empty unary call p50, SISO CSTR with the fractal χ (1 client)", "≤ 1.5×",
         f"{p['p50_us']} µs / {h['p50_us']} µs = {r:.2f}×", r <= 1.5)
+h2, pd = grpc("health_c1_again"), grpc("predict_default_c1")
+if h2 and pd and h2["p50_us"] > 0:
+    r = pd["p50_us"] / h2["p50_us"]
+    row("Predict p50 / empty unary call p50, a model with the server's defaults (first-order "
+        "plant, 1 client)", "≤ 1.5×", f"{pd['p50_us']} µs / {h2['p50_us']} µs = {r:.2f}×", r <= 1.5)
 o, o1 = grpc("optimize_c1"), grpc("optimize_r1_c1")
 if o:
     row("OptimizeMove SISO CSTR, N0 = 10, S, over gRPC, fmpc-bench (one window repeated)", "p50 < 2 ms",
@@ -298,6 +316,20 @@ if cs and cr and cs.get("optimize_p50_ms", 0) > 0 and "optimize_p50_ms" in cr:
     row("OptimizeMove with R1 / with S over gRPC, each on its own Fig. 7 loop", "≥ 10×",
         f"{cr['optimize_p50_ms']:.2f} ms / {cs['optimize_p50_ms']:.2f} ms = {r:.1f}× "
         f"(R1 loop IAE {cr.get('iae', float('nan')):.2f})", r >= 10)
+cq = closed_loop("cstr_sqp")
+if cq and "optimize_p50_ms" in cq:
+    row("OptimizeMove SISO CSTR, S with the SQP solver (nmpc.solver), over gRPC, Fig. 7 closed loop",
+        "p50 < 2 ms", f"p50 {cq['optimize_p50_ms']:.2f} ms, max {cq.get('optimize_max_ms', 0):.1f} ms, "
+        f"loop IAE {cq.get('iae', float('nan')):.3f}", cq["optimize_p50_ms"] < 2)
+    if cr and "optimize_p50_ms" in cr and cq["optimize_p50_ms"] > 0:
+        r = cr["optimize_p50_ms"] / cq["optimize_p50_ms"]
+        row("OptimizeMove with R1 / with S (SQP) over gRPC, each on its own Fig. 7 loop", "≥ 10×",
+            f"{cr['optimize_p50_ms']:.2f} ms / {cq['optimize_p50_ms']:.2f} ms = {r:.1f}×", r >= 10)
+oq = grpc("optimize_sqp_c1")
+if oq:
+    row("OptimizeMove SISO CSTR, S with the SQP solver, fmpc-bench (one window repeated)",
+        "p50 < 2 ms", f"p50 {oq['p50_us'] / 1000:.2f} ms, p99 {oq['p99_us'] / 1000:.2f} ms",
+        oq["p50_us"] < 2000)
 ing = grpc("ingest_c4") or grpc("ingest_c1")
 # The raw baseline: batched multi-row INSERTs into the same schema (WITHOUT ROWID), the same
 # batch per transaction as fmpc-bench's (10,000 samples), the same disk, this run.
