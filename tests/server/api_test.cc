@@ -387,6 +387,19 @@ TEST_F(Api, PredictSeesSamplesAcknowledgedByIngest) {
   ASSERT_EQ(after.predicted_outputs_size(), 1);
   EXPECT_EQ(after.predicted_outputs(0).values_size(), 5);
   EXPECT_EQ(after.rule_set_version(), 1);
+  // As a loop asks, one sample per period: every answer's window ends at the sample just
+  // acknowledged (the server's in-memory tail holds these tags now).
+  for (int k = 2; k < 22; ++k) {
+    fmpc::v1::IngestBatch next;
+    const int64_t t = 400000000 + int64_t{k} * 1000000;
+    *next.add_samples() = S("y", t, 3.0);
+    *next.add_samples() = S("u", t, 0.5);
+    ASSERT_TRUE(testing::IngestBatches(*hist_, {next}).ok());
+    fmpc::v1::PredictResponse latest;
+    auto c = op_->NewContext();
+    ASSERT_TRUE(op_->control().Predict(c.get(), r, &latest).ok());
+    EXPECT_EQ(latest.window_end_timestamp_us(), t) << k;
+  }
 }
 
 TEST_F(Api, OptimizeMoveReturnsAMoveWithinTheInputRange) {
