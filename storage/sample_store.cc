@@ -73,6 +73,17 @@ IngestResult PrepareBatches(std::vector<SampleBatch>& batches) {
   return result;
 }
 
+bool AppendQueryPoint(const SampleQuery& query, const StoredPoint& point, TagSeries& series) {
+  if (query.exclude_bad && point.quality == Quality::kBad) return true;
+  const int64_t limit = query.limit == 0 ? kDefaultQueryLimit : query.limit;
+  if (static_cast<int64_t>(series.points.size()) == limit) {
+    series.truncated = true;
+    return false;
+  }
+  series.points.push_back(point);
+  return true;
+}
+
 absl::Status ValidateQuery(const SampleQuery& q) {
   if (q.tags.empty()) return absl::InvalidArgumentError("tags: must name at least one tag");
   for (size_t i = 0; i < q.tags.size(); ++i) {

@@ -125,6 +125,10 @@ absl::Status ValidateSample(const HistorianSample& sample);
 IngestResult PrepareBatches(std::vector<SampleBatch>& batches);
 // INVALID_ARGUMENT naming "tags", "tags[i]", "to_us" or "limit".
 absl::Status ValidateQuery(const SampleQuery& query);
+// Adds `point`, the next in the query's order, to its answer `series` as every implementation
+// does: BAD points left out when the query says so, at most the query's limit (0 = the default),
+// `truncated` set at the first point beyond it. False once the answer is complete.
+bool AppendQueryPoint(const SampleQuery& query, const StoredPoint& point, TagSeries& series);
 
 class SampleStore {
  public:

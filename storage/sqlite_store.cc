@@ -461,12 +461,9 @@ absl::StatusOr<TagSeries> ReadSeries(internal::ReaderConnection& conn, const Sam
   for (;;) {
     FMPC_ASSIGN_OR_RETURN(const bool row, select->Step());
     if (!row) break;
-    if (static_cast<int64_t>(series.points.size()) == limit) {
-      series.truncated = true;
-      break;
-    }
-    series.points.push_back(StoredPoint{select->ColumnInt64(0), select->ColumnDouble(1),
-                                        static_cast<Quality>(select->ColumnInt64(2))});
+    const StoredPoint point{select->ColumnInt64(0), select->ColumnDouble(1),
+                            static_cast<Quality>(select->ColumnInt64(2))};
+    if (!AppendQueryPoint(q, point, series)) break;
   }
   return series;
 }

@@ -23,14 +23,109 @@
 
 namespace {
 
+// The command line, as parsed; converted into the options of one mode.
+struct Flags {
+  fmpc::LoadOptions load;
+  fmpc::PlantLoopsOptions loops;
+  std::string rpc;
+  std::string channels = "per-thread";
+  std::string mix = "1:1:1";
+  std::string prepare_model;
+  bool tls = false;
+  bool json = false;
+  int timeout_ms = 10000;
+  int period_ms = 1000;
+};
+
+void AddFlags(CLI::App& app, Flags& f) {
+  fmpc::LoadOptions& o = f.load;
+  app.add_option("--server", o.client.server,
+                 "host:port (default $FMPC_SERVER or 127.0.0.1:50051)");
+  app.add_option("--token", o.client.token, "bearer token (default $FMPC_TOKEN)");
+  app.add_option("--ca-cert", o.client.ca_cert_path,
+                 "PEM CA file; turns TLS on (default $FMPC_CA_CERT)");
+  app.add_flag("--tls", f.tls, "TLS with the system roots");
+  app.add_option("--tls-server-name", o.client.tls_server_name,
+                 "name checked in the server certificate");
+  app.add_option("--rpc", f.rpc, "health | predict | optimize | ingest | mix | loops")->required();
+  app.add_option("--models", f.loops.models, "loops: closed loops, one model each (default 10)");
+  app.add_option("--period-ms", f.period_ms,
+                 "loops: sample period of every loop, ms (default 1000)");
+  app.add_option("--mix", f.mix, "mix: weights ingest:predict:optimize (default 1:1:1)");
+  app.add_option("--model", o.model, "model name (predict, optimize)");
+  app.add_option("--clients", o.clients, "client threads, closed loop (not for loops)");
+  app.add_option("--seconds", o.seconds, "measured window, s")->required();
+  app.add_option("--warmup", o.warmup_seconds, "unrecorded warm-up, s (default 1)");
+  app.add_option("--batch", o.batch, "ingest: samples per call (default 10000)");
+  app.add_option("--ingest-tags", o.ingest_tags,
+                 "ingest: tags the samples are spread over (default 4)");
+  app.add_option("--horizon", o.horizon, "predict: steps (default 10)");
+  app.add_flag("--window-from-request", o.window_from_request,
+               "predict/optimize: send a synthetic window instead of reading the historian");
+  app.add_option("--channels", f.channels, "per-thread (default) | shared");
+  app.add_option("--timeout-ms", f.timeout_ms, "deadline of every call, ms (default 10000)");
+  app.add_flag("--json", f.json, "print one JSON line");
+  app.add_option("--prepare-model", f.prepare_model,
+                 "first ingest a first-order plant run and build this model unless it exists "
+                 "(bench/server/bench_fixture.h)");
+}
+
+int Fail(int code, const absl::Status& status) {
+  std::fprintf(stderr, "fmpc-bench: %s: %s\n", absl::StatusCodeToString(status.code()).c_str(),
+               std::string(status.message()).c_str());
+  return code;
+}
+
+// Every --rpc but loops: the closed-loop load, after --prepare-model if asked.
+int RunLoad(Flags& f) {
+  fmpc::LoadOptions& options = f.load;
+  if (std::sscanf(f.mix.c_str(), "%d:%d:%d", &options.mix_weights[0], &options.mix_weights[1],
+                  &options.mix_weights[2]) != 3) {
+    std::fprintf(stderr, "fmpc-bench: --mix: expected I:P:O weights like 2:1:1, got '%s'\n",
+                 f.mix.c_str());
+    return 2;
+  }
+  absl::StatusOr<fmpc::BenchRpc> rpc = fmpc::ParseBenchRpc(f.rpc);
+  absl::StatusOr<fmpc::ChannelMode> channels = fmpc::ParseChannelMode(f.channels);
+  absl::Status valid = !rpc.ok() ? rpc.status() : channels.status();
+  if (valid.ok()) {
+    options.rpc = *rpc;
+    options.channels = *channels;
+    valid = options.Validate();
+  }
+  if (!valid.ok()) {
+    std::fprintf(stderr, "fmpc-bench: %s\n", std::string(valid.message()).c_str());
+    return 2;
+  }
+  if (!f.prepare_model.empty()) {
+    absl::StatusOr<std::unique_ptr<fmpc::Connection>> connection =
+        fmpc::Connection::Connect(options.client);
+    absl::Status prepared = connection.ok() ? fmpc::PrepareBenchModel(**connection, f.prepare_model)
+                                            : connection.status();
+    if (!prepared.ok()) return Fail(1, prepared);
+  }
+  absl::StatusOr<fmpc::LoadResult> result = fmpc::LoadGenerator(options).Run();
+  if (!result.ok()) return Fail(1, result.status());
+  const double load = fmpc::OneMinuteLoadAverage();
+  if (f.json) {
+    std::printf("%s\n", fmpc::FormatJsonReport(*result, load).c_str());
+  } else {
+    std::printf("%s", fmpc::FormatTextReport(*result, load).c_str());
+  }
+  if (result->errors > 0) {
+    std::fprintf(stderr, "fmpc-bench: %lld call(s) failed; first: %s\n",
+                 static_cast<long long>(result->errors), result->first_error.c_str());
+    return 1;
+  }
+  return 0;
+}
+
 // --rpc loops: its own run and report (one JSON line either way).
 int RunLoops(fmpc::PlantLoopsOptions options) {
   absl::StatusOr<fmpc::PlantLoopsResult> result = fmpc::RunPlantLoops(options);
   if (!result.ok()) {
-    std::fprintf(stderr, "fmpc-bench: %s: %s\n",
-                 absl::StatusCodeToString(result.status().code()).c_str(),
-                 std::string(result.status().message()).c_str());
-    return result.status().code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
+    return Fail(result.status().code() == absl::StatusCode::kInvalidArgument ? 2 : 1,
+                result.status());
   }
   std::printf("%s\n", result->Json(options.p99_fraction).c_str());
   std::int64_t failed = 0;
@@ -49,110 +144,23 @@ int main(int argc, char** argv) {
   CLI::App app{"fmpc-bench: closed-loop gRPC load generator for fmpc-server"};
   app.set_version_flag("--version", std::string("fmpc-bench ") + FMPC_VERSION);
   app.option_defaults()->always_capture_default();  // --help shows the defaults
-  fmpc::LoadOptions options;
-  std::string rpc_name;
-  std::string channels_name = "per-thread";
-  bool tls = false;
-  bool json = false;
-  int timeout_ms = 10000;
-  app.add_option("--server", options.client.server,
-                 "host:port (default $FMPC_SERVER or 127.0.0.1:50051)");
-  app.add_option("--token", options.client.token, "bearer token (default $FMPC_TOKEN)");
-  app.add_option("--ca-cert", options.client.ca_cert_path,
-                 "PEM CA file; turns TLS on (default $FMPC_CA_CERT)");
-  app.add_flag("--tls", tls, "TLS with the system roots");
-  app.add_option("--tls-server-name", options.client.tls_server_name,
-                 "name checked in the server certificate");
-  app.add_option("--rpc", rpc_name, "health | predict | optimize | ingest | mix | loops")
-      ->required();
-  fmpc::PlantLoopsOptions loops;
-  int period_ms = 1000;
-  app.add_option("--models", loops.models, "loops: closed loops, one model each (default 10)");
-  app.add_option("--period-ms", period_ms, "loops: sample period of every loop, ms (default 1000)");
-  std::string mix = "1:1:1";
-  app.add_option("--mix", mix, "mix: weights ingest:predict:optimize (default 1:1:1)");
-  app.add_option("--model", options.model, "model name (predict, optimize)");
-  app.add_option("--clients", options.clients, "client threads, closed loop (not for loops)");
-  app.add_option("--seconds", options.seconds, "measured window, s")->required();
-  app.add_option("--warmup", options.warmup_seconds, "unrecorded warm-up, s (default 1)");
-  app.add_option("--batch", options.batch, "ingest: samples per call (default 10000)");
-  app.add_option("--ingest-tags", options.ingest_tags,
-                 "ingest: tags the samples are spread over (default 4)");
-  app.add_option("--horizon", options.horizon, "predict: steps (default 10)");
-  app.add_flag("--window-from-request", options.window_from_request,
-               "predict/optimize: send a synthetic window instead of reading the historian");
-  app.add_option("--channels", channels_name, "per-thread (default) | shared");
-  app.add_option("--timeout-ms", timeout_ms, "deadline of every call, ms (default 10000)");
-  app.add_flag("--json", json, "print one JSON line");
-  std::string prepare_model;
-  app.add_option("--prepare-model", prepare_model,
-                 "first ingest a first-order plant run and build this model unless it exists "
-                 "(bench/server/bench_fixture.h)");
+  Flags flags;
+  AddFlags(app, flags);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;  // --help and --version exit 0; a bad command line 2
   }
-
-  options.client.tls = tls;
-  if (std::sscanf(mix.c_str(), "%d:%d:%d", &options.mix_weights[0], &options.mix_weights[1],
-                  &options.mix_weights[2]) != 3) {
-    std::fprintf(stderr, "fmpc-bench: --mix: expected I:P:O weights like 2:1:1, got '%s'\n",
-                 mix.c_str());
-    return 2;
-  }
+  fmpc::LoadOptions& options = flags.load;
+  options.client.tls = flags.tls;
   options.client.ApplyEnvironment();
-  options.call_timeout = std::chrono::milliseconds(timeout_ms);
-  if (rpc_name == "loops") {
-    loops.client = options.client;
-    loops.period = std::chrono::milliseconds(period_ms);
-    loops.seconds = options.seconds;
-    loops.warmup_seconds = options.warmup_seconds;
-    loops.call_timeout = options.call_timeout;
-    return RunLoops(loops);
-  }
-  absl::StatusOr<fmpc::BenchRpc> rpc = fmpc::ParseBenchRpc(rpc_name);
-  absl::StatusOr<fmpc::ChannelMode> channels = fmpc::ParseChannelMode(channels_name);
-  absl::Status valid = !rpc.ok() ? rpc.status() : channels.status();
-  if (valid.ok()) {
-    options.rpc = *rpc;
-    options.channels = *channels;
-    valid = options.Validate();
-  }
-  if (!valid.ok()) {
-    std::fprintf(stderr, "fmpc-bench: %s\n", std::string(valid.message()).c_str());
-    return 2;
-  }
-
-  if (!prepare_model.empty()) {
-    absl::StatusOr<std::unique_ptr<fmpc::Connection>> connection =
-        fmpc::Connection::Connect(options.client);
-    absl::Status prepared = connection.ok() ? fmpc::PrepareBenchModel(**connection, prepare_model)
-                                            : connection.status();
-    if (!prepared.ok()) {
-      std::fprintf(stderr, "fmpc-bench: %s: %s\n",
-                   absl::StatusCodeToString(prepared.code()).c_str(),
-                   std::string(prepared.message()).c_str());
-      return 1;
-    }
-  }
-  absl::StatusOr<fmpc::LoadResult> result = fmpc::LoadGenerator(options).Run();
-  if (!result.ok()) {
-    std::fprintf(stderr, "fmpc-bench: %s: %s\n",
-                 absl::StatusCodeToString(result.status().code()).c_str(),
-                 std::string(result.status().message()).c_str());
-    return 1;
-  }
-  const double load = fmpc::OneMinuteLoadAverage();
-  if (json) {
-    std::printf("%s\n", fmpc::FormatJsonReport(*result, load).c_str());
-  } else {
-    std::printf("%s", fmpc::FormatTextReport(*result, load).c_str());
-  }
-  if (result->errors > 0) {
-    std::fprintf(stderr, "fmpc-bench: %lld call(s) failed; first: %s\n",
-                 static_cast<long long>(result->errors), result->first_error.c_str());
-    return 1;
-  }
-  return 0;
+  options.call_timeout = std::chrono::milliseconds(flags.timeout_ms);
+  if (flags.rpc != "loops") return RunLoad(flags);
+  fmpc::PlantLoopsOptions& loops = flags.loops;
+  loops.client = options.client;
+  loops.period = std::chrono::milliseconds(flags.period_ms);
+  loops.seconds = options.seconds;
+  loops.warmup_seconds = options.warmup_seconds;
+  loops.call_timeout = options.call_timeout;
+  return RunLoops(loops);
 }

@@ -409,12 +409,7 @@ absl::string_view ChannelModeName(ChannelMode mode) {
   return mode == ChannelMode::kShared ? "shared" : "per-thread";
 }
 
-absl::Status LoadOptions::Validate() const {
-  if (client.server.empty()) return absl::InvalidArgumentError("--server: must not be empty");
-  if (clients < 1 || clients > 256) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("--clients: must be in [1, 256], got ", clients));
-  }
+absl::Status ValidateRunLength(double seconds, double warmup_seconds) {
   if (!(seconds > 0.0 && seconds <= 3600.0)) {
     return absl::InvalidArgumentError(
         absl::StrCat("--seconds: must be in (0, 3600], got ", seconds));
@@ -423,6 +418,16 @@ absl::Status LoadOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("--warmup: must be in [0, 600], got ", warmup_seconds));
   }
+  return absl::OkStatus();
+}
+
+absl::Status LoadOptions::Validate() const {
+  if (client.server.empty()) return absl::InvalidArgumentError("--server: must not be empty");
+  if (clients < 1 || clients > 256) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--clients: must be in [1, 256], got ", clients));
+  }
+  if (absl::Status s = ValidateRunLength(seconds, warmup_seconds); !s.ok()) return s;
   if (batch < 1 || batch > 100000) {
     return absl::InvalidArgumentError(absl::StrCat("--batch: must be in [1, 100000], got ", batch));
   }

@@ -73,6 +73,10 @@ absl::string_view BenchRpcName(BenchRpc rpc);
 absl::StatusOr<ChannelMode> ParseChannelMode(absl::string_view name);
 absl::string_view ChannelModeName(ChannelMode mode);
 
+// The measured window and the warm-up of a run, as fmpc-bench's flags: seconds in (0, 3600],
+// warm-up in [0, 600]; INVALID_ARGUMENT naming --seconds or --warmup.
+absl::Status ValidateRunLength(double seconds, double warmup_seconds);
+
 struct LoadOptions {
   ClientOptions client;  // server, token, TLS; ApplyEnvironment() is the caller's choice
   BenchRpc rpc = BenchRpc::kHealth;

@@ -12,6 +12,7 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/clock.h"
 #include "bench/server/bench_fixture.h"
+#include "bench/server/load_generator.h"
 #include "bench/server/load_report.h"
 #include "core/base/status_macros.h"
 
@@ -191,14 +192,7 @@ absl::Status PlantLoopsOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("--period-ms: must be in [10, 60000], got ", period.count()));
   }
-  if (!(seconds > 0.0 && seconds <= 3600.0)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("--seconds: must be in (0, 3600], got ", seconds));
-  }
-  if (!(warmup_seconds >= 0.0 && warmup_seconds <= 600.0)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("--warmup: must be in [0, 600], got ", warmup_seconds));
-  }
+  FMPC_RETURN_IF_ERROR(ValidateRunLength(seconds, warmup_seconds));
   if (channels < 1 || channels > 256) {
     return absl::InvalidArgumentError(
         absl::StrCat("--channels: must be in [1, 256] for loops, got ", channels));

@@ -88,7 +88,6 @@ void SampleTail::AbandonLoad(const std::string& tag) {
 std::optional<TagSeries> SampleTail::Series(const Track& track, const SampleQuery& query,
                                             const std::string& tag) {
   if (track.loading) return std::nullopt;
-  const int64_t limit = query.limit == 0 ? kDefaultQueryLimit : query.limit;
   const int64_t to_us = query.to_us == 0 ? std::numeric_limits<int64_t>::max() : query.to_us;
   const auto& points = track.points;
   const auto first = std::lower_bound(points.begin(), points.end(), query.from_us, Before);
@@ -99,15 +98,7 @@ std::optional<TagSeries> SampleTail::Series(const Track& track, const SampleQuer
   if (query.order == SampleOrder::kAscending && !range_in_memory) return std::nullopt;
   TagSeries series;
   series.tag = tag;
-  auto take = [&](const StoredPoint& p) {
-    if (query.exclude_bad && p.quality == Quality::kBad) return true;
-    if (static_cast<int64_t>(series.points.size()) == limit) {
-      series.truncated = true;
-      return false;
-    }
-    series.points.push_back(p);
-    return true;
-  };
+  auto take = [&](const StoredPoint& p) { return AppendQueryPoint(query, p, series); };
   if (query.order == SampleOrder::kAscending) {
     for (auto it = first; it != last && take(*it); ++it) {
     }

@@ -57,7 +57,6 @@ void MemoryStore::IngestAsync(std::vector<SampleBatch> batches,
 absl::StatusOr<std::vector<TagSeries>> MemoryStore::Query(const SampleQuery& query) {
   FMPC_RETURN_IF_ERROR(ValidateQuery(query));
   absl::MutexLock lock(&mu_);
-  const int64_t limit = query.limit == 0 ? kDefaultQueryLimit : query.limit;
   std::vector<TagSeries> out;
   for (size_t i = 0; i < query.tags.size(); ++i) {
     auto it = tags_.find(query.tags[i]);
@@ -69,15 +68,7 @@ absl::StatusOr<std::vector<TagSeries>> MemoryStore::Query(const SampleQuery& que
     const auto& points = it->second.points;
     auto lo = points.lower_bound(query.from_us);
     auto hi = query.to_us == 0 ? points.end() : points.lower_bound(query.to_us);
-    auto take = [&](const StoredPoint& p) {
-      if (query.exclude_bad && p.quality == Quality::kBad) return true;
-      if (static_cast<int64_t>(series.points.size()) == limit) {
-        series.truncated = true;
-        return false;
-      }
-      series.points.push_back(p);
-      return true;
-    };
+    auto take = [&](const StoredPoint& p) { return AppendQueryPoint(query, p, series); };
     if (query.order == SampleOrder::kAscending) {
       for (auto p = lo; p != hi && take(p->second); ++p) {
       }
