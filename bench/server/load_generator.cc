@@ -475,6 +475,117 @@ double LoadResult::SamplesPerSecond() const {
   return elapsed_seconds > 0.0 ? static_cast<double>(samples) / elapsed_seconds : 0.0;
 }
 
+namespace {
+
+// One call maker per client thread, on that thread's channel.
+std::vector<std::unique_ptr<CallMaker>> MakeCallers(
+    const LoadOptions& o, const fmpc::v1::ModelSpec& spec,
+    const std::vector<std::shared_ptr<grpc::Channel>>& channels, std::int64_t base_us) {
+  std::vector<std::unique_ptr<CallMaker>> makers;
+  for (int t = 0; t < o.clients; ++t) {
+    const std::shared_ptr<grpc::Channel>& channel = channels[static_cast<std::size_t>(t)];
+    switch (o.rpc) {
+      case BenchRpc::kHealth:
+        makers.push_back(std::make_unique<HealthCall>(channel));
+        break;
+      case BenchRpc::kIngest:
+        makers.push_back(std::make_unique<IngestCall>(channel, o, t, base_us));
+        break;
+      case BenchRpc::kPredict:
+        makers.push_back(std::make_unique<PredictCall>(channel, MakePredictRequest(o, spec)));
+        break;
+      case BenchRpc::kOptimize:
+        makers.push_back(std::make_unique<OptimizeCall>(channel, MakeOptimizeRequest(o, spec)));
+        break;
+      case BenchRpc::kMix: {
+        std::vector<std::unique_ptr<CallMaker>> parts;
+        parts.push_back(std::make_unique<IngestCall>(channel, o, t, base_us));
+        parts.push_back(std::make_unique<PredictCall>(channel, MakePredictRequest(o, spec)));
+        parts.push_back(std::make_unique<OptimizeCall>(channel, MakeOptimizeRequest(o, spec)));
+        makers.push_back(std::make_unique<MixCall>(std::move(parts), o.mix_weights, t));
+        break;
+      }
+    }
+  }
+
+  return makers;
+}
+
+// One probe call of the measured RPC: a run that could only produce errors fails here, with
+// the server's own message (e.g. FAILED_PRECONDITION: not enough history for the window).
+// A mix probes every RPC of its cycle (on a maker of its own, so thread 0's cycle is intact).
+absl::Status Probe(const LoadOptions& o, const fmpc::v1::ModelSpec& spec,
+                   const Connection& connection, CallMaker& first, std::int64_t base_us) {
+  std::size_t probes = 1;
+  std::unique_ptr<CallMaker> mix_prober;
+  CallMaker* prober = &first;
+  if (o.rpc == BenchRpc::kMix) {
+    std::vector<std::unique_ptr<CallMaker>> parts;
+    parts.push_back(std::make_unique<IngestCall>(connection.channel(), o, 0, base_us - 1));
+    parts.push_back(
+        std::make_unique<PredictCall>(connection.channel(), MakePredictRequest(o, spec)));
+    parts.push_back(
+        std::make_unique<OptimizeCall>(connection.channel(), MakeOptimizeRequest(o, spec)));
+    auto mix = std::make_unique<MixCall>(std::move(parts), o.mix_weights, 0);
+    probes = mix->cycle_length();
+    mix_prober = std::move(mix);
+    prober = mix_prober.get();
+  }
+  for (std::size_t p = 0; p < probes; ++p) {
+    std::unique_ptr<grpc::ClientContext> context = connection.NewContext(o.call_timeout);
+    const CallOutcome probe = prober->Call(context.get());
+    if (!probe.ok) {
+      // Map the code name back: gRPC codes keep their number; NOT_SERVING / REJECTED are the
+      // server refusing the work, a failed precondition of the run.
+      absl::StatusCode mapped = absl::StatusCode::kFailedPrecondition;
+      for (int c = 1; c <= 16; ++c) {
+        if (CodeName(static_cast<grpc::StatusCode>(c)) == probe.code) {
+          mapped = static_cast<absl::StatusCode>(c);
+        }
+      }
+      return absl::Status(mapped, absl::StrCat("--rpc ", BenchRpcName(o.rpc), ": probe call (",
+                                               BenchRpcName(probe.rpc), ") failed: ", probe.code,
+                                               ": ", probe.message));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// The threads' tallies as one result. The window runs from the first recorded call's start to
+// the last one's end: a warm-up call that overlaps measure_start would otherwise count as idle
+// measured time.
+LoadResult Merge(const LoadOptions& o, const std::vector<ThreadTally>& tallies,
+                 Clock::time_point measure_start) {
+  LoadResult result;
+  result.rpc = o.rpc;
+  result.clients = o.clients;
+  result.channels = o.channels;
+  Clock::time_point first_start = Clock::time_point::max();
+  Clock::time_point last_end = measure_start;
+  Clock::time_point first_error_time = Clock::time_point::max();
+  for (const ThreadTally& tally : tallies) {
+    result.latency.Merge(tally.latency);
+    result.ok_calls += tally.ok_calls;
+    result.errors += tally.errors;
+    result.samples += tally.samples;
+    for (const auto& [code, count] : tally.errors_by_code) result.errors_by_code[code] += count;
+    for (const auto& [rpc, part] : tally.by_rpc) result.by_rpc[rpc].Merge(part);
+    result.late_calls += tally.late_calls;
+    if (!tally.first_error.empty() && tally.first_error_time < first_error_time) {
+      first_error_time = tally.first_error_time;
+      result.first_error = tally.first_error;
+    }
+    first_start = std::min(first_start, tally.first_start);
+    last_end = std::max(last_end, tally.last_end);
+  }
+  if (first_start < last_end) {
+    result.elapsed_seconds = std::chrono::duration<double>(last_end - first_start).count();
+  }
+  return result;
+}
+
+}  // namespace
+
 absl::StatusOr<LoadResult> LoadGenerator::Run() {
   const LoadOptions& o = options_;
   if (absl::Status valid = o.Validate(); !valid.ok()) return valid;
@@ -509,67 +620,9 @@ absl::StatusOr<LoadResult> LoadGenerator::Run() {
       !up.ok()) {
     return up;
   }
-  std::vector<std::unique_ptr<CallMaker>> makers;
-  for (int t = 0; t < o.clients; ++t) {
-    const std::shared_ptr<grpc::Channel>& channel = channels[static_cast<std::size_t>(t)];
-    switch (o.rpc) {
-      case BenchRpc::kHealth:
-        makers.push_back(std::make_unique<HealthCall>(channel));
-        break;
-      case BenchRpc::kIngest:
-        makers.push_back(std::make_unique<IngestCall>(channel, o, t, base_us));
-        break;
-      case BenchRpc::kPredict:
-        makers.push_back(std::make_unique<PredictCall>(channel, MakePredictRequest(o, spec)));
-        break;
-      case BenchRpc::kOptimize:
-        makers.push_back(std::make_unique<OptimizeCall>(channel, MakeOptimizeRequest(o, spec)));
-        break;
-      case BenchRpc::kMix: {
-        std::vector<std::unique_ptr<CallMaker>> parts;
-        parts.push_back(std::make_unique<IngestCall>(channel, o, t, base_us));
-        parts.push_back(std::make_unique<PredictCall>(channel, MakePredictRequest(o, spec)));
-        parts.push_back(std::make_unique<OptimizeCall>(channel, MakeOptimizeRequest(o, spec)));
-        makers.push_back(std::make_unique<MixCall>(std::move(parts), o.mix_weights, t));
-        break;
-      }
-    }
-  }
-
-  // One probe call of the measured RPC: a run that could only produce errors fails here, with
-  // the server's own message (e.g. FAILED_PRECONDITION: not enough history for the window).
-  // A mix probes every RPC of its cycle (on a maker of its own, so thread 0's cycle is intact).
-  std::size_t probes = 1;
-  std::unique_ptr<CallMaker> mix_prober;
-  CallMaker* prober = makers[0].get();
-  if (o.rpc == BenchRpc::kMix) {
-    std::vector<std::unique_ptr<CallMaker>> parts;
-    parts.push_back(std::make_unique<IngestCall>(connection.channel(), o, 0, base_us - 1));
-    parts.push_back(
-        std::make_unique<PredictCall>(connection.channel(), MakePredictRequest(o, spec)));
-    parts.push_back(
-        std::make_unique<OptimizeCall>(connection.channel(), MakeOptimizeRequest(o, spec)));
-    auto mix = std::make_unique<MixCall>(std::move(parts), o.mix_weights, 0);
-    probes = mix->cycle_length();
-    mix_prober = std::move(mix);
-    prober = mix_prober.get();
-  }
-  for (std::size_t p = 0; p < probes; ++p) {
-    std::unique_ptr<grpc::ClientContext> context = connection.NewContext(o.call_timeout);
-    const CallOutcome probe = prober->Call(context.get());
-    if (!probe.ok) {
-      // Map the code name back: gRPC codes keep their number; NOT_SERVING / REJECTED are the
-      // server refusing the work, a failed precondition of the run.
-      absl::StatusCode mapped = absl::StatusCode::kFailedPrecondition;
-      for (int c = 1; c <= 16; ++c) {
-        if (CodeName(static_cast<grpc::StatusCode>(c)) == probe.code) {
-          mapped = static_cast<absl::StatusCode>(c);
-        }
-      }
-      return absl::Status(mapped, absl::StrCat("--rpc ", BenchRpcName(o.rpc), ": probe call (",
-                                               BenchRpcName(probe.rpc), ") failed: ", probe.code,
-                                               ": ", probe.message));
-    }
+  std::vector<std::unique_ptr<CallMaker>> makers = MakeCallers(o, spec, channels, base_us);
+  if (absl::Status probed = Probe(o, spec, connection, *makers[0], base_us); !probed.ok()) {
+    return probed;
   }
 
   std::vector<ThreadTally> tallies(static_cast<std::size_t>(o.clients));
@@ -587,34 +640,7 @@ absl::StatusOr<LoadResult> LoadGenerator::Run() {
     }
   }  // jthreads join here
 
-  LoadResult result;
-  result.rpc = o.rpc;
-  result.clients = o.clients;
-  result.channels = o.channels;
-  // The window runs from the first recorded call's start to the last one's end: a warm-up call
-  // that overlaps measure_start would otherwise count as idle measured time.
-  Clock::time_point first_start = Clock::time_point::max();
-  Clock::time_point last_end = measure_start;
-  Clock::time_point first_error_time = Clock::time_point::max();
-  for (const ThreadTally& tally : tallies) {
-    result.latency.Merge(tally.latency);
-    result.ok_calls += tally.ok_calls;
-    result.errors += tally.errors;
-    result.samples += tally.samples;
-    for (const auto& [code, count] : tally.errors_by_code) result.errors_by_code[code] += count;
-    for (const auto& [rpc, part] : tally.by_rpc) result.by_rpc[rpc].Merge(part);
-    result.late_calls += tally.late_calls;
-    if (!tally.first_error.empty() && tally.first_error_time < first_error_time) {
-      first_error_time = tally.first_error_time;
-      result.first_error = tally.first_error;
-    }
-    first_start = std::min(first_start, tally.first_start);
-    last_end = std::max(last_end, tally.last_end);
-  }
-  if (first_start < last_end) {
-    result.elapsed_seconds = std::chrono::duration<double>(last_end - first_start).count();
-  }
-  return result;
+  return Merge(o, tallies, measure_start);
 }
 
 }  // namespace fmpc
