@@ -194,9 +194,28 @@ absl::StatusOr<Eigen::MatrixXd> SetPointsFromRequest(
   return ys;
 }
 
-absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec,
-                                                 const fmpc::v1::NmpcOverrides& overrides,
-                                                 int max_horizon) {
+namespace {
+
+// Each limit of `overrides` replaces the model's limit of the same tag, or is added.
+template <typename Limit>
+void ReplaceByTag(const RepeatedPtrField<Limit>& overrides, RepeatedPtrField<Limit>* limits) {
+  for (const Limit& l : overrides) {
+    bool replaced = false;
+    for (Limit& existing : *limits) {
+      if (existing.tag() == l.tag()) {
+        existing = l;
+        replaced = true;
+      }
+    }
+    if (!replaced) *limits->Add() = l;
+  }
+}
+
+// The model's options with the call's overrides applied and the defaults filled in; errors name
+// the override.
+absl::StatusOr<fmpc::v1::NmpcOptions> MergedOptions(const fmpc::v1::ModelSpec& spec,
+                                                    const fmpc::v1::NmpcOverrides& overrides,
+                                                    int max_horizon) {
   FMPC_RETURN_IF_ERROR(CheckOverrides(spec, overrides));
   fmpc::v1::NmpcOptions o = spec.nmpc();
   if (overrides.has_prediction_horizon()) {
@@ -213,26 +232,8 @@ absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec
   if (overrides.has_control_horizon()) o.set_control_horizon(overrides.control_horizon());
   if (!overrides.output_weights().empty()) *o.mutable_output_weights() = overrides.output_weights();
   if (!overrides.move_weights().empty()) *o.mutable_move_weights() = overrides.move_weights();
-  for (const auto& l : overrides.input_limits()) {
-    bool replaced = false;
-    for (auto& existing : *o.mutable_input_limits()) {
-      if (existing.tag() == l.tag()) {
-        existing = l;
-        replaced = true;
-      }
-    }
-    if (!replaced) *o.add_input_limits() = l;
-  }
-  for (const auto& l : overrides.output_limits()) {
-    bool replaced = false;
-    for (auto& existing : *o.mutable_output_limits()) {
-      if (existing.tag() == l.tag()) {
-        existing = l;
-        replaced = true;
-      }
-    }
-    if (!replaced) *o.add_output_limits() = l;
-  }
+  ReplaceByTag(overrides.input_limits(), o.mutable_input_limits());
+  ReplaceByTag(overrides.output_limits(), o.mutable_output_limits());
   if (overrides.has_max_iterations()) o.set_max_iterations(overrides.max_iterations());
   if (overrides.has_max_solve_time_ms()) o.set_max_solve_time_ms(overrides.max_solve_time_ms());
   if (overrides.has_screen_ramps()) o.set_screen_ramps(overrides.screen_ramps());
@@ -251,52 +252,73 @@ absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec
                    absl::StrCat("must be in [1, ", max_horizon, "], got ", o.prediction_horizon()));
   }
   FMPC_RETURN_IF_ERROR(ValidateNmpcOptions(o, spec, "overrides."));
+  return o;
+}
 
+// Soft output limits in engineering units; slack weights per scaled unit² like the other weights.
+SoftOutputLimits SoftLimitsFromProto(const fmpc::v1::NmpcOptions& o,
+                                     const fmpc::v1::ModelSpec& spec) {
+  const int ny = spec.outputs_size();
+  const double inf = std::numeric_limits<double>::infinity();
+  SoftOutputLimits s;
+  s.y_min = Eigen::VectorXd::Constant(ny, -inf);
+  s.y_max = Eigen::VectorXd::Constant(ny, inf);
+  s.linear_weight = Eigen::VectorXd::Zero(ny);
+  s.quadratic_weight = Eigen::VectorXd::Constant(ny, 1e3);
+  const std::map<std::string, int> outputs = Positions(spec.outputs());
+  for (const auto& l : o.output_limits()) {
+    const int r = outputs.at(l.tag());
+    if (l.has_y_min()) s.y_min[r] = l.y_min();
+    if (l.has_y_max()) s.y_max[r] = l.y_max();
+    const double span = Span(spec.outputs(r));
+    if (l.slack_weight() > 0.0) s.quadratic_weight[r] = l.slack_weight() / (span * span);
+  }
+  return s;
+}
+
+// Weights divided by span² (the proto's are per scaled unit), input bounds from the ranges and
+// the limits, the default rate limit where none is given.
+void WeightsAndInputLimits(const fmpc::v1::NmpcOptions& o, const fmpc::v1::ModelSpec& spec,
+                           NmpcOptions* out) {
   const int ny = spec.outputs_size();
   const int nu = spec.inputs_size();
+  out->output_weight.resize(ny);
+  for (int r = 0; r < ny; ++r) {
+    const double w = o.output_weights().empty() ? 1.0 : o.output_weights(r);
+    out->output_weight[r] = w / (Span(spec.outputs(r)) * Span(spec.outputs(r)));
+  }
+  out->move_weight.resize(nu);
+  out->u_min.resize(nu);
+  out->u_max.resize(nu);
+  out->du_max = Eigen::VectorXd::Constant(nu, std::numeric_limits<double>::infinity());
+  for (int c = 0; c < nu; ++c) {
+    const double w = o.move_weights().empty() ? 0.0 : o.move_weights(c);
+    out->move_weight[c] = w / (Span(spec.inputs(c)) * Span(spec.inputs(c)));
+    out->u_min[c] = spec.inputs(c).range_lo();
+    out->u_max[c] = spec.inputs(c).range_hi();
+    // No move larger than the data could have shown the model: a default rate limit.
+    out->du_max[c] = kDefaultMoveFractionOfSpan * Span(spec.inputs(c));
+  }
+  const std::map<std::string, int> inputs = Positions(spec.inputs());
+  for (const auto& l : o.input_limits()) {
+    const int c = inputs.at(l.tag());
+    if (l.has_u_min()) out->u_min[c] = l.u_min();
+    if (l.has_u_max()) out->u_max[c] = l.u_max();
+    if (l.has_du_max()) out->du_max[c] = l.du_max();
+  }
+}
+
+}  // namespace
+
+absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec,
+                                                 const fmpc::v1::NmpcOverrides& overrides,
+                                                 int max_horizon) {
+  FMPC_ASSIGN_OR_RETURN(const fmpc::v1::NmpcOptions o, MergedOptions(spec, overrides, max_horizon));
   NmpcOptions out;
   out.horizon = o.prediction_horizon();
   out.control_horizon = o.control_horizon();
-  out.output_weight.resize(ny);
-  for (int r = 0; r < ny; ++r) {
-    const double w = o.output_weights().empty() ? 1.0 : o.output_weights(r);
-    out.output_weight[r] = w / (Span(spec.outputs(r)) * Span(spec.outputs(r)));
-  }
-  out.move_weight.resize(nu);
-  out.u_min.resize(nu);
-  out.u_max.resize(nu);
-  out.du_max = Eigen::VectorXd::Constant(nu, std::numeric_limits<double>::infinity());
-  const std::map<std::string, int> inputs = Positions(spec.inputs());
-  for (int c = 0; c < nu; ++c) {
-    const double w = o.move_weights().empty() ? 0.0 : o.move_weights(c);
-    out.move_weight[c] = w / (Span(spec.inputs(c)) * Span(spec.inputs(c)));
-    out.u_min[c] = spec.inputs(c).range_lo();
-    out.u_max[c] = spec.inputs(c).range_hi();
-    // No move larger than the data could have shown the model: a default rate limit.
-    out.du_max[c] = kDefaultMoveFractionOfSpan * Span(spec.inputs(c));
-  }
-  for (const auto& l : o.input_limits()) {
-    const int c = inputs.at(l.tag());
-    if (l.has_u_min()) out.u_min[c] = l.u_min();
-    if (l.has_u_max()) out.u_max[c] = l.u_max();
-    if (l.has_du_max()) out.du_max[c] = l.du_max();
-  }
-  if (!o.output_limits().empty()) {
-    const double inf = std::numeric_limits<double>::infinity();
-    SoftOutputLimits& s = out.soft_limits;
-    s.y_min = Eigen::VectorXd::Constant(ny, -inf);
-    s.y_max = Eigen::VectorXd::Constant(ny, inf);
-    s.linear_weight = Eigen::VectorXd::Zero(ny);
-    s.quadratic_weight = Eigen::VectorXd::Constant(ny, 1e3);
-    const std::map<std::string, int> outputs = Positions(spec.outputs());
-    for (const auto& l : o.output_limits()) {
-      const int r = outputs.at(l.tag());
-      if (l.has_y_min()) s.y_min[r] = l.y_min();
-      if (l.has_y_max()) s.y_max[r] = l.y_max();
-      const double span = Span(spec.outputs(r));
-      if (l.slack_weight() > 0.0) s.quadratic_weight[r] = l.slack_weight() / (span * span);
-    }
-  }
+  WeightsAndInputLimits(o, spec, &out);
+  if (!o.output_limits().empty()) out.soft_limits = SoftLimitsFromProto(o, spec);
   out.disturbance = o.disturbance_handling() == fmpc::v1::DISTURBANCE_HANDLING_BIAS
                         ? DisturbanceModel::kBias
                     : o.disturbance_handling() == fmpc::v1::DISTURBANCE_HANDLING_OBSERVER
