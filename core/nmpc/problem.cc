@@ -156,18 +156,24 @@ absl::StatusOr<MoveProblem> MoveProblem::Create(const Predictor& predictor,
                                                 const NmpcRequest& request,
                                                 const Eigen::MatrixXd& bias,
                                                 const Variant& variant) {
-  const int ny = predictor.ny();
-  const int nu = predictor.nu();
-  FMPC_RETURN_IF_ERROR(options.Validate(ny, nu));
+  FMPC_RETURN_IF_ERROR(options.Validate(predictor.ny(), predictor.nu()));
   MoveProblem p;
   p.predictor_ = &predictor;
-  p.ny_ = ny;
-  p.nu_ = nu;
+  p.ny_ = predictor.ny();
+  p.nu_ = predictor.nu();
   p.n0_ = options.horizon;
   p.nc_ = variant.control_horizon > 0 ? std::min(variant.control_horizon, options.horizon)
                                       : options.control_horizon;
+  FMPC_RETURN_IF_ERROR(p.TakeRequest(request, bias));
+  p.SetInputBounds(options, variant);
+  p.SetSoftLimits(options.soft_limits);
+  p.SetMoveDirections();
+  return p;
+}
 
-  // Request.
+absl::Status MoveProblem::TakeRequest(const NmpcRequest& request, const Eigen::MatrixXd& bias) {
+  const int ny = ny_;
+  const int nu = nu_;
   const History& h = request.history;
   if (h.y.rows() != ny) {
     return absl::InvalidArgumentError(
@@ -186,94 +192,103 @@ absl::StatusOr<MoveProblem> MoveProblem::Create(const Predictor& predictor,
           "last_input: must have ", nu, " elements (nu), got ", request.last_input.size()));
     }
     FMPC_RETURN_IF_ERROR(CheckFiniteMatrix("last_input", request.last_input));
-    p.u_prev_ = request.last_input;
+    u_prev_ = request.last_input;
   } else {
     if (h.u.cols() < 1) {
       return absl::InvalidArgumentError(
           "last_input: required when history.u has no columns (input order 0)");
     }
-    p.u_prev_ = h.u.col(h.u.cols() - 1);
+    u_prev_ = h.u.col(h.u.cols() - 1);
   }
   const Eigen::MatrixXd& ys = request.setpoint;
-  if (ys.rows() != ny || (ys.cols() != 1 && ys.cols() != p.n0_)) {
-    return absl::InvalidArgumentError(absl::StrCat("setpoint: must be ", ny, " x ", p.n0_,
+  if (ys.rows() != ny || (ys.cols() != 1 && ys.cols() != n0_)) {
+    return absl::InvalidArgumentError(absl::StrCat("setpoint: must be ", ny, " x ", n0_,
                                                    " (ny x horizon) or ", ny, " x 1, got ",
                                                    ys.rows(), " x ", ys.cols()));
   }
   FMPC_RETURN_IF_ERROR(CheckFiniteMatrix("setpoint", ys));
-  p.setpoint_ = ys.cols() == 1 ? Eigen::MatrixXd(ys.replicate(1, p.n0_)) : ys;
-  if (bias.size() != 0 && (bias.rows() != ny || (bias.cols() != 1 && bias.cols() != p.n0_))) {
-    return absl::InvalidArgumentError(absl::StrCat("bias: must be ", ny, " x 1 or ", ny, " x ",
-                                                   p.n0_, ", got ", bias.rows(), " x ",
-                                                   bias.cols()));
+  setpoint_ = ys.cols() == 1 ? Eigen::MatrixXd(ys.replicate(1, n0_)) : ys;
+  if (bias.size() != 0 && (bias.rows() != ny || (bias.cols() != 1 && bias.cols() != n0_))) {
+    return absl::InvalidArgumentError(absl::StrCat("bias: must be ", ny, " x 1 or ", ny, " x ", n0_,
+                                                   ", got ", bias.rows(), " x ", bias.cols()));
   }
   FMPC_RETURN_IF_ERROR(CheckFiniteMatrix("bias", bias));
   if (bias.size() == 0) {
-    p.bias_ = Eigen::MatrixXd::Zero(ny, p.n0_);
+    bias_ = Eigen::MatrixXd::Zero(ny, n0_);
   } else if (bias.cols() == 1) {
-    p.bias_ = bias.replicate(1, p.n0_);
+    bias_ = bias.replicate(1, n0_);
   } else {
-    p.bias_ = bias;
+    bias_ = bias;
   }
-  p.history_ = h;
+  history_ = h;
+  return absl::OkStatus();
+}
 
-  // Weights and bounds with their documented defaults.
-  p.q_ = OrDefault(options.output_weight, ny, 1.0);
-  p.r_ = variant.move_weight.size() == nu ? variant.move_weight
-                                          : OrDefault(options.move_weight, nu, 0.0);
-  p.du_max_ = OrDefault(options.du_max, nu, kInf);
+// Weights and bounds with their documented defaults.
+void MoveProblem::SetInputBounds(const NmpcOptions& options, const Variant& variant) {
+  const int ny = ny_;
+  const int nu = nu_;
+  q_ = OrDefault(options.output_weight, ny, 1.0);
+  r_ = variant.move_weight.size() == nu ? variant.move_weight
+                                        : OrDefault(options.move_weight, nu, 0.0);
+  du_max_ = OrDefault(options.du_max, nu, kInf);
   const Eigen::VectorXd u_min = OrDefault(options.u_min, nu, -kInf);
   const Eigen::VectorXd u_max = OrDefault(options.u_max, nu, kInf);
-  p.u_lo_.resize(nu, p.nc_);
-  p.u_hi_.resize(nu, p.nc_);
-  for (int j = 0; j < p.nc_; ++j) {
+  u_lo_.resize(nu, nc_);
+  u_hi_.resize(nu, nc_);
+  for (int j = 0; j < nc_; ++j) {
     for (int c = 0; c < nu; ++c) {
-      const double reach = (j + 1) * p.du_max_[c];  // inf when unlimited
+      const double reach = (j + 1) * du_max_[c];  // inf when unlimited
       double lo = u_min[c];
       double hi = u_max[c];
-      if (p.u_prev_[c] < lo) lo = std::min(lo, p.u_prev_[c] + reach);
-      if (p.u_prev_[c] > hi) hi = std::max(hi, p.u_prev_[c] - reach);
-      p.u_lo_(c, j) = lo;
-      p.u_hi_(c, j) = hi;
+      if (u_prev_[c] < lo) lo = std::min(lo, u_prev_[c] + reach);
+      if (u_prev_[c] > hi) hi = std::max(hi, u_prev_[c] - reach);
+      u_lo_(c, j) = lo;
+      u_hi_(c, j) = hi;
     }
   }
+}
 
-  // Soft output limits: one slack per output with any finite limit.
-  const SoftOutputLimits& s = options.soft_limits;
-  p.y_min_ = OrDefault(s.y_min, ny, -kInf);
-  p.y_max_ = OrDefault(s.y_max, ny, kInf);
+// One slack per output with any finite limit.
+void MoveProblem::SetSoftLimits(const SoftOutputLimits& s) {
+  const int ny = ny_;
+  y_min_ = OrDefault(s.y_min, ny, -kInf);
+  y_max_ = OrDefault(s.y_max, ny, kInf);
   const Eigen::VectorXd w1 = OrDefault(s.linear_weight, ny, 0.0);
   const Eigen::VectorXd w2 = OrDefault(s.quadratic_weight, ny, kDefaultSlackQuadraticWeight);
   std::vector<int> slack_of(ny, -1);
   for (int r = 0; r < ny; ++r) {
-    if (std::isfinite(p.y_min_[r]) || std::isfinite(p.y_max_[r])) {
-      slack_of[r] = static_cast<int>(p.slack_output_.size());
-      p.slack_output_.push_back(r);
+    if (std::isfinite(y_min_[r]) || std::isfinite(y_max_[r])) {
+      slack_of[r] = static_cast<int>(slack_output_.size());
+      slack_output_.push_back(r);
     }
   }
-  p.w1_.resize(p.num_slacks());
-  p.w2_.resize(p.num_slacks());
-  for (int e = 0; e < p.num_slacks(); ++e) {
-    p.w1_[e] = w1[p.slack_output_[e]];
-    p.w2_[e] = w2[p.slack_output_[e]];
+  w1_.resize(num_slacks());
+  w2_.resize(num_slacks());
+  for (int e = 0; e < num_slacks(); ++e) {
+    w1_[e] = w1[slack_output_[e]];
+    w2_[e] = w2[slack_output_[e]];
   }
   for (int upper = 1; upper >= 0; --upper) {
-    for (int i = 0; i < p.n0_; ++i) {
+    for (int i = 0; i < n0_; ++i) {
       for (int r = 0; r < ny; ++r) {
-        const double limit = upper ? p.y_max_[r] : p.y_min_[r];
-        if (std::isfinite(limit)) p.soft_rows_.push_back({i, r, slack_of[r], upper == 1});
+        const double limit = upper ? y_max_[r] : y_min_[r];
+        if (std::isfinite(limit)) soft_rows_.push_back({i, r, slack_of[r], upper == 1});
       }
     }
   }
+}
+
+void MoveProblem::SetMoveDirections() {
+  const int nu = nu_;
   // u_{k+j} depends on Δu_l for every l ≤ j (and is held after Nc): row nu·j + c of the plan,
   // column nu·l + c of the moves.
-  p.move_directions_.setZero(nu * p.n0_, p.num_moves());
-  for (int j = 0; j < p.n0_; ++j) {
-    for (int l = 0; l <= std::min(j, p.nc_ - 1); ++l) {
-      for (int c = 0; c < nu; ++c) p.move_directions_(nu * j + c, nu * l + c) = 1.0;
+  move_directions_.setZero(nu * n0_, num_moves());
+  for (int j = 0; j < n0_; ++j) {
+    for (int l = 0; l <= std::min(j, nc_ - 1); ++l) {
+      for (int c = 0; c < nu; ++c) move_directions_(nu * j + c, nu * l + c) = 1.0;
     }
   }
-  return p;
 }
 
 int MoveProblem::num_constraints() const {

@@ -292,6 +292,13 @@ class MoveProblem {
 
  private:
   MoveProblem() = default;
+  // Create's steps: the request checked and taken (history, u_{k−1}, set points, bias); the
+  // input bounds of every move; the slacks and rows of the soft output limits; the plan's
+  // dependence on the moves.
+  absl::Status TakeRequest(const NmpcRequest& request, const Eigen::MatrixXd& bias);
+  void SetInputBounds(const NmpcOptions& options, const Variant& variant);
+  void SetSoftLimits(const SoftOutputLimits& limits);
+  void SetMoveDirections();
   // The derivative fields of `evaluation` (its prediction already filled at x) from
   // g = dŷ/dΔu (ny·N0 × num_moves(), rows step-major as the predictor's Jacobian).
   void FillDerivatives(const Eigen::VectorXd& x, const Eigen::MatrixXd& g,
