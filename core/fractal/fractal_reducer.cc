@@ -208,60 +208,81 @@ absl::Status FractalOptions::Validate() const {
   return absl::OkStatus();
 }
 
-absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
-                                           const FractalOptions& options,
-                                           ReductionSummary* summary) {
-  const auto start = std::chrono::steady_clock::now();
-  if (absl::Status s = options.Validate(); !s.ok()) return s;
-  if (absl::Status s = CheckRules(rules); !s.ok()) return s;
+namespace {
+
+// The rules' segments: one group per key (control pattern in outputs mode, input level band
+// with a context), split into non-quiescent and quiescent rules; segment 2 · group + quiescent.
+struct Segmentation {
+  int key_size = 0;
+  // Ordered map, so group indices follow the keys, not the order of R.
+  std::map<std::vector<int64_t>, int32_t> group_of_key;
+  std::vector<uint32_t> segment;  // per rule
+};
+
+Segmentation SegmentRules(const IncrementalRules& rules, const FractalOptions& options) {
   const IncrementalLayout& l = rules.layout;
   const bool outputs = options.mode == SimilarityMode::kOutputs;
-  const int cmp_dim = outputs ? l.ny + l.h_size() : l.dim();
   const int64_t count = rules.size();
-
-  // Group keys: ordered map, so group indices follow the keys, not the order of R.
+  Segmentation out;
   const int key_size = (outputs ? l.c_size() : 0) + (options.context_band > 0.0 ? l.nu : 0);
-  std::map<std::vector<int64_t>, int32_t> group_of_key;
-  // Segment of each rule: 2 · group + quiescent (non-quiescent first inside a group).
-  std::vector<uint32_t> seg(static_cast<size_t>(count));
-  if (key_size == 0) group_of_key.emplace(std::vector<int64_t>{}, 0);
-  {
-    std::vector<int64_t> keys(static_cast<size_t>(count) * static_cast<size_t>(key_size));
-    for (int64_t r = 0; key_size > 0 && r < count; ++r) {
-      int64_t* key = keys.data() + r * key_size;
-      int at = 0;
-      if (outputs) {
-        for (int i = 0; i < l.c_size(); ++i) {
-          key[at++] = std::llround(rules.x(l.c_offset() + i, r) / options.control_quantum);
-        }
-      }
-      if (options.context_band > 0.0) {
-        for (int i = 0; i < l.nu; ++i) {
-          key[at++] = static_cast<int64_t>(std::floor(rules.u_level(i, r) / options.context_band));
-        }
+  out.key_size = key_size;
+  out.segment.resize(static_cast<size_t>(count));
+  if (key_size == 0) out.group_of_key.emplace(std::vector<int64_t>{}, 0);
+  std::vector<int64_t> keys(static_cast<size_t>(count) * static_cast<size_t>(key_size));
+  for (int64_t r = 0; key_size > 0 && r < count; ++r) {
+    int64_t* key = keys.data() + r * key_size;
+    int at = 0;
+    if (outputs) {
+      for (int i = 0; i < l.c_size(); ++i) {
+        key[at++] = std::llround(rules.x(l.c_offset() + i, r) / options.control_quantum);
       }
     }
-    for (int64_t r = 0; key_size > 0 && r < count; ++r) {
-      std::vector<int64_t> key(keys.begin() + r * key_size, keys.begin() + (r + 1) * key_size);
-      group_of_key.emplace(std::move(key), 0);
-    }
-    int32_t g = 0;
-    for (auto& [key, id] : group_of_key) id = g++;
-    for (int64_t r = 0; r < count; ++r) {
-      int32_t group = 0;
-      if (key_size > 0) {
-        std::vector<int64_t> key(keys.begin() + r * key_size, keys.begin() + (r + 1) * key_size);
-        group = group_of_key[key];
+    if (options.context_band > 0.0) {
+      for (int i = 0; i < l.nu; ++i) {
+        key[at++] = static_cast<int64_t>(std::floor(rules.u_level(i, r) / options.context_band));
       }
-      const double hn = rules.x.col(r).segment(l.h_offset(), l.h_size()).norm();
-      const double cn = rules.x.col(r).segment(l.c_offset(), l.c_size()).norm();
-      const bool quiet = hn < options.eta && (outputs || cn < options.eta);
-      seg[static_cast<size_t>(r)] = 2 * static_cast<uint32_t>(group) + (quiet ? 1 : 0);
     }
   }
-  const int32_t group_count = static_cast<int32_t>(group_of_key.size());
-  const size_t seg_count = 2 * static_cast<size_t>(group_count);
+  for (int64_t r = 0; key_size > 0 && r < count; ++r) {
+    std::vector<int64_t> key(keys.begin() + r * key_size, keys.begin() + (r + 1) * key_size);
+    out.group_of_key.emplace(std::move(key), 0);
+  }
+  int32_t g = 0;
+  for (auto& [key, id] : out.group_of_key) id = g++;
+  for (int64_t r = 0; r < count; ++r) {
+    int32_t group = 0;
+    if (key_size > 0) {
+      std::vector<int64_t> key(keys.begin() + r * key_size, keys.begin() + (r + 1) * key_size);
+      group = out.group_of_key[key];
+    }
+    const double hn = rules.x.col(r).segment(l.h_offset(), l.h_size()).norm();
+    const double cn = rules.x.col(r).segment(l.c_offset(), l.c_size()).norm();
+    const bool quiet = hn < options.eta && (outputs || cn < options.eta);
+    out.segment[static_cast<size_t>(r)] = 2 * static_cast<uint32_t>(group) + (quiet ? 1 : 0);
+  }
+  return out;
+}
 
+// The clusters of every segment in order (group, kind, leader position), their absorbed scales
+// concatenated in the same order (sorted per representative if kept).
+struct Clusters {
+  std::vector<int64_t> representative, represented;
+  std::vector<uint8_t> quiet;
+  std::vector<int32_t> group;
+  std::vector<double> scales;
+  std::vector<int64_t> scale_offsets = std::vector<int64_t>(1, 0);
+  int64_t quiescent_rules = 0;
+};
+
+// Leader clustering of each segment. `segmentation.segment`'s memory (already touched) becomes
+// the clustering's `taken` flags.
+Clusters ClusterSegments(const IncrementalRules& rules, const FractalOptions& options,
+                         Segmentation& segmentation) {
+  const IncrementalLayout& l = rules.layout;
+  const int cmp_dim = options.mode == SimilarityMode::kOutputs ? l.ny + l.h_size() : l.dim();
+  const int64_t count = rules.size();
+  std::vector<uint32_t>& seg = segmentation.segment;
+  const size_t seg_count = 2 * segmentation.group_of_key.size();
   // Each segment's rules in ascending order (a counting sort by segment): asc.
   std::vector<size_t> seg_begin(seg_count + 1, 0);
   for (int64_t r = 0; r < count; ++r) ++seg_begin[seg[static_cast<size_t>(r)] + 1];
@@ -273,19 +294,10 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
       asc[next[seg[static_cast<size_t>(r)]]++] = static_cast<uint32_t>(r);
     }
   }
-  // seg's memory (already touched) becomes the clustering's `taken` flags.
   uint8_t* taken = reinterpret_cast<uint8_t*>(seg.data());
-
   auto vec = [&](int64_t r) { return rules.x.col(r).head(cmp_dim); };
-  // Clusters in order (group, kind, leader position), their absorbed scales concatenated in
-  // the same order (sorted per representative if kept).
-  std::vector<int64_t> representative, represented;
-  std::vector<uint8_t> cluster_quiet;
-  std::vector<int32_t> cluster_group;
-  std::vector<double> scales;
-  std::vector<int64_t> scale_offsets(1, 0);
-  scales.reserve(static_cast<size_t>(count));
-  int64_t quiescent_rules = 0;
+  Clusters out;
+  out.scales.reserve(static_cast<size_t>(count));
   std::vector<SortKey> keyed;
   std::vector<uint32_t> leaders;
   std::vector<int64_t> absorbed;
@@ -295,7 +307,7 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
     const size_t n = end - begin;
     const uint32_t* members = asc.data() + begin;
     const bool q = (sg & 1) != 0;
-    if (q) quiescent_rules += static_cast<int64_t>(n);
+    if (q) out.quiescent_rules += static_cast<int64_t>(n);
     // Sorted by decreasing norm, ties lexicographic on X (decreasing), then by index (exact
     // duplicates: interchangeable, but the choice is fixed).
     keyed.clear();
@@ -315,51 +327,73 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
     std::fill(taken, taken + n, uint8_t{0});
     leaders.clear();
     absorbed.clear();
-    const size_t scales_before = scales.size();
+    const size_t scales_before = out.scales.size();
     LeaderCluster(n, members, keyed.data(), cmp_dim, vec, /*scaled=*/!q,
                   !options.positive_scale_only, options.epsilon, options.eta, taken, &leaders,
-                  &absorbed, &scales);
+                  &absorbed, &out.scales);
     size_t at = scales_before;
     for (size_t c = 0; c < leaders.size(); ++c) {
-      representative.push_back(members[keyed[leaders[c]].pos]);
-      represented.push_back(1 + absorbed[c]);
-      cluster_quiet.push_back(q ? 1 : 0);
-      cluster_group.push_back(static_cast<int32_t>(sg / 2));
+      out.representative.push_back(members[keyed[leaders[c]].pos]);
+      out.represented.push_back(1 + absorbed[c]);
+      out.quiet.push_back(q ? 1 : 0);
+      out.group.push_back(static_cast<int32_t>(sg / 2));
       if (!q) {
-        const auto first = scales.begin() + static_cast<std::ptrdiff_t>(at);
+        const auto first = out.scales.begin() + static_cast<std::ptrdiff_t>(at);
         at += static_cast<size_t>(absorbed[c]);
-        if (options.keep_scales) std::sort(first, scales.begin() + static_cast<std::ptrdiff_t>(at));
+        if (options.keep_scales) {
+          std::sort(first, out.scales.begin() + static_cast<std::ptrdiff_t>(at));
+        }
       }
-      scale_offsets.push_back(static_cast<int64_t>(at));
+      out.scale_offsets.push_back(static_cast<int64_t>(at));
     }
   }
-  keyed = {};
+  return out;
+}
 
+// S from the clusters: each representative's rule, counts, kinds, groups and scales.
+FractalRuleSet AssembleSet(const IncrementalRules& rules, const FractalOptions& options,
+                           const Segmentation& segmentation, Clusters clusters) {
+  const IncrementalLayout& l = rules.layout;
   FractalRuleSet set;
   set.layout = l;
   set.options = options;
-  const Eigen::Index s_count = static_cast<Eigen::Index>(representative.size());
+  const Eigen::Index s_count = static_cast<Eigen::Index>(clusters.representative.size());
   set.x.resize(l.dim(), s_count);
   set.u_level.resize(l.nu, s_count);
   set.y_level.resize(l.ny, s_count);
-  set.count = std::move(represented);
-  set.quiescent = std::move(cluster_quiet);
-  set.group = std::move(cluster_group);
-  set.group_key_size = key_size;
-  set.group_keys.reserve(static_cast<size_t>(group_count) * static_cast<size_t>(key_size));
-  for (const auto& [key, id] : group_of_key) {
+  set.count = std::move(clusters.represented);
+  set.quiescent = std::move(clusters.quiet);
+  set.group = std::move(clusters.group);
+  set.group_key_size = segmentation.key_size;
+  set.group_keys.reserve(segmentation.group_of_key.size() *
+                         static_cast<size_t>(segmentation.key_size));
+  for (const auto& [key, id] : segmentation.group_of_key) {
     set.group_keys.insert(set.group_keys.end(), key.begin(), key.end());
   }
-  int64_t quiescent_reps = 0;
   for (Eigen::Index s = 0; s < s_count; ++s) {
-    const int64_t r = representative[static_cast<size_t>(s)];
+    const int64_t r = clusters.representative[static_cast<size_t>(s)];
     set.x.col(s) = rules.x.col(r);
     set.u_level.col(s) = rules.u_level.col(r);
     set.y_level.col(s) = rules.y_level.col(r);
-    if (set.quiescent[static_cast<size_t>(s)]) ++quiescent_reps;
   }
-  set.scales = std::move(scales);
-  set.scale_offsets = std::move(scale_offsets);
+  set.scales = std::move(clusters.scales);
+  set.scale_offsets = std::move(clusters.scale_offsets);
+  return set;
+}
+
+}  // namespace
+
+absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
+                                           const FractalOptions& options,
+                                           ReductionSummary* summary) {
+  const auto start = std::chrono::steady_clock::now();
+  if (absl::Status s = options.Validate(); !s.ok()) return s;
+  if (absl::Status s = CheckRules(rules); !s.ok()) return s;
+  Segmentation segmentation = SegmentRules(rules, options);
+  Clusters clusters = ClusterSegments(rules, options, segmentation);
+  const int64_t quiescent_rules = clusters.quiescent_rules;
+  FractalRuleSet set = AssembleSet(rules, options, segmentation, std::move(clusters));
+  const int64_t quiescent_reps = std::count(set.quiescent.begin(), set.quiescent.end(), 1);
   double dimension = std::numeric_limits<double>::quiet_NaN();
   if (!options.keep_scales) {
     dimension = DimensionOfScalesInPlace(&set.scales);
@@ -367,6 +401,9 @@ absl::StatusOr<FractalRuleSet> ReduceRules(const IncrementalRules& rules,
     std::fill(set.scale_offsets.begin(), set.scale_offsets.end(), 0);
   }
   if (summary != nullptr) {
+    const int64_t count = rules.size();
+    const int64_t s_count = set.x.cols();
+    const int64_t group_count = static_cast<int64_t>(segmentation.group_of_key.size());
     summary->dimension = dimension;
     summary->rules_in = count;
     summary->representatives = s_count;
