@@ -103,6 +103,19 @@ CandidateScratch& Scratch() {
   thread_local CandidateScratch scratch;
   return scratch;
 }
+// The values of x[0, n) (the Jets' value parts), in `small` when they fit (kSmall entries),
+// else in `heap`.
+template <typename T, size_t kSmall>
+const double* ValuesOf(const T* x, int n, double (&small)[kSmall], std::vector<double>* heap) {
+  double* out = small;
+  if (n > static_cast<int>(kSmall)) {
+    heap->resize(static_cast<size_t>(n));
+    out = heap->data();
+  }
+  for (int i = 0; i < n; ++i) out[i] = Value(x[i]);
+  return out;
+}
+
 template <typename T>
 std::vector<T>& ScalarScratch(int which) {
   thread_local std::vector<T> buffers[3];
@@ -774,34 +787,17 @@ ChiStepInfo FractalChi::Scheduled(const T* q, const T* u_level, T* o) const {
   return ChiStepInfo{std::min(1.0, mass), !(mass > 0.0)};
 }
 
-template <typename T>
-ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, const T& nq2,
-                                    const double* qhat, T* o) const {
-  const IncrementalLayout& l = set_.layout;
-  const bool positive = set_.options.positive_scale_only;
-  // Admissibility (context, control pattern) only depends on values.
-  double ubuf[16], cbuf[64];
-  std::vector<double> uheap, cheap;
-  double* uv = ubuf;
-  double* cv = cbuf;
-  if (l.nu > 16) {
-    uheap.resize(static_cast<size_t>(l.nu));
-    uv = uheap.data();
-  }
-  if (l.c_size() > 64) {
-    cheap.resize(static_cast<size_t>(l.c_size()));
-    cv = cheap.data();
-  }
-  for (int i = 0; i < l.nu; ++i) uv[i] = Value(u_level[i]);
-  for (int i = 0; i < l.c_size(); ++i) cv[i] = Value(c[i]);
+size_t FractalChi::RankNeighbours(const double* uv, const double* cv, const double* qhat,
+                                  std::vector<std::pair<double, Eigen::Index>>* ranked) const {
   // The admissible representatives of smallest residual ρ² = 1 − cos² (ties by index, i.e.
   // the order of (ρ², s) pairs): the K + 1 smallest are kept in `best`, ascending, as they are
   // found. With a context on one input the admissible ones are a contiguous run of the
   // representatives sorted by level (the kernel is monotone in |u − u_s|): only that run is
   // scanned, its cosines in one matrix-vector product. Otherwise all are.
+  const IncrementalLayout& l = set_.layout;
+  const bool positive = set_.options.positive_scale_only;
   const size_t k = static_cast<size_t>(options_.neighbors);
-  CandidateScratch& scratch = Scratch();
-  std::vector<std::pair<double, Eigen::Index>>& best = scratch.ranked;
+  std::vector<std::pair<double, Eigen::Index>>& best = *ranked;
   best.clear();
   size_t admissible = 0;
   const Eigen::Map<const Eigen::VectorXd> qv(qhat, p_);
@@ -829,7 +825,7 @@ ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, co
     best[at] = key;
     if (best.size() == k + 1) worst = best.back().first;
   };
-  std::vector<double>& cosines = scratch.cosines;
+  std::vector<double>& cosines = Scratch().cosines;
   if (!by_level_.empty()) {
     const double u = uv[0];
     const double w2 = options_.context_width * options_.context_width;
@@ -861,6 +857,21 @@ ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, co
       consider(s, cosines[static_cast<size_t>(s)]);
     }
   }
+  return admissible;
+}
+
+template <typename T>
+ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, const T& nq2,
+                                    const double* qhat, T* o) const {
+  const IncrementalLayout& l = set_.layout;
+  // Admissibility (context, control pattern) only depends on values.
+  double ubuf[16], cbuf[64];
+  std::vector<double> uheap, cheap;
+  const double* uv = ValuesOf(u_level, l.nu, ubuf, &uheap);
+  const double* cv = ValuesOf(c, l.c_size(), cbuf, &cheap);
+  std::vector<std::pair<double, Eigen::Index>>& best = Scratch().ranked;
+  const size_t k = static_cast<size_t>(options_.neighbors);
+  const size_t admissible = RankNeighbours(uv, cv, qhat, &best);
   if (admissible < static_cast<size_t>(p_ + 1)) return ChiStepInfo{-1.0, false};
   // `best` holds min(K + 1, admissible) pairs: the first `used` are the neighbourhood, the next
   // one sets the bandwidth, so that weights vanish continuously as representatives enter or

@@ -128,6 +128,11 @@ class FractalChi {
   template <typename T>
   ChiStepInfo LocalLinear(const T* q, const T* c, const T* u_level, const T& nq2,
                           const double* qhat, T* o) const;
+  // kLocalLinear's neighbourhood: of the representatives admissible at input level `uv` and
+  // control pattern `cv` (values), the K + 1 of smallest residual 1 − cos² to qhat, ascending
+  // (ties by index), in `ranked`; returns how many were admissible.
+  size_t RankNeighbours(const double* uv, const double* cv, const double* qhat,
+                        std::vector<std::pair<double, Eigen::Index>>* ranked) const;
   // cos θ_s = ⟨q̂, k̂_s⟩ of representative s.
   double Cosine(const double* qhat, Eigen::Index s) const;
   // Sets `ids` to every representative whose direction (or, unless positive_scale_only, its
