@@ -105,6 +105,10 @@ CandidateScratch& Scratch() {
 }
 // The values of x[0, n) (the Jets' value parts), in `small` when they fit (kSmall entries),
 // else in `heap`.
+// A margin far above the float cap scan's error on cos² (< 1e-5): beyond it the float value
+// decides a comparison, within it the exact cosine is computed.
+constexpr double kDecide = 1e-4;
+
 template <typename T, size_t kSmall>
 const double* ValuesOf(const T* x, int n, double (&small)[kSmall], std::vector<double>* heap) {
   double* out = small;
@@ -643,6 +647,18 @@ ChiStepInfo FractalChi::Increment(const T* h, const T* c, const T* u_now, T* o) 
     const ChiStepInfo info = LocalLinear(q, c, u_level, nq2, qhat, o);
     if (info.coverage >= 0.0) return info;  // negative: too few candidates, use the average
   }
+  const ChiStepInfo averaged = Average(q, c, u_level, nq2, qhat, o);
+  if (averaged.coverage >= 0.0) return averaged;
+  return Nearest(q, c, u_level, qhat, o);
+}
+
+// kAverage's weighted average over the representatives within the support of q̂; coverage −1
+// when none fires.
+template <typename T>
+ChiStepInfo FractalChi::Average(const T* q, const T* c, const T* u_level, const T& nq2,
+                                const double* qhat, T* o) const {
+  using std::sqrt;
+  const IncrementalLayout& l = set_.layout;
   const bool positive = set_.options.positive_scale_only;
   const double core = options_.core, support = options_.support;
   const double cos_support2 = 1.0 - support * support;
@@ -663,7 +679,6 @@ ChiStepInfo FractalChi::Increment(const T* h, const T* c, const T* u_now, T* o) 
   Candidates(qhat, support_chord_sq_, level_v, &ids, &cos2f);
   // c2 only decides (in the support? in the core?): the scan's float value decides when it is
   // clearly away from both thresholds (float error ≪ kDecide), the exact cosine otherwise.
-  constexpr double kDecide = 1e-4;
   const double core2 = core * core;
   for (size_t n = 0; n < ids.size(); ++n) {
     const Eigen::Index s = static_cast<Eigen::Index>(ids[n]);
@@ -700,13 +715,19 @@ ChiStepInfo FractalChi::Increment(const T* h, const T* c, const T* u_now, T* o) 
     const T w = mu * scale;
     for (int i = 0; i < l.ny; ++i) o[i] += w * out_(i, s);
   }
-  if (den > 0.0) {
-    for (int i = 0; i < l.ny; ++i) o[i] /= den;
-    return ChiStepInfo{std::min(1.0, mu_sum), false};
-  }
-  // Nothing fired (an extrapolation): the best-aligned admissible representative of all. With
-  // the cap scan's data, float cos² of all first: a representative whose float value is below
-  // the best exact one so far by more than the float error cannot win, and is skipped.
+  if (!(den > 0.0)) return ChiStepInfo{-1.0, true};
+  for (int i = 0; i < l.ny; ++i) o[i] /= den;
+  return ChiStepInfo{std::min(1.0, mu_sum), false};
+}
+
+// Nothing fired (an extrapolation): the best-aligned admissible representative of all. With the
+// cap scan's data, float cos² of all first: a representative whose float value is below the best
+// exact one so far by more than the float error cannot win, and is skipped.
+template <typename T>
+ChiStepInfo FractalChi::Nearest(const T* q, const T* c, const T* u_level, const double* qhat,
+                                T* o) const {
+  const IncrementalLayout& l = set_.layout;
+  const bool positive = set_.options.positive_scale_only;
   Eigen::Index best = -1;
   double best_abs_cos = -1.0;
   std::vector<float>& all_c2 = Scratch().cos2;

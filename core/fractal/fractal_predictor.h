@@ -128,6 +128,11 @@ class FractalChi {
   template <typename T>
   ChiStepInfo LocalLinear(const T* q, const T* c, const T* u_level, const T& nq2,
                           const double* qhat, T* o) const;
+  template <typename T>
+  ChiStepInfo Average(const T* q, const T* c, const T* u_level, const T& nq2, const double* qhat,
+                      T* o) const;
+  template <typename T>
+  ChiStepInfo Nearest(const T* q, const T* c, const T* u_level, const double* qhat, T* o) const;
   // kLocalLinear's neighbourhood: of the representatives admissible at input level `uv` and
   // control pattern `cv` (values), the K + 1 of smallest residual 1 − cos² to qhat, ascending
   // (ties by index), in `ranked`; returns how many were admissible.
