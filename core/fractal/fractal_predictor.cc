@@ -193,12 +193,27 @@ absl::StatusOr<FractalChi> FractalChi::Create(FractalRuleSet set_in, const ChiOp
   chi.p_ = chi.outputs_ ? l.h_size() : l.h_size() + l.c_size();
   if (o.neighbors == 0) o.neighbors = 4 * chi.p_ + 4;
   chi.eta_ = set.options.eta;
+  FMPC_RETURN_IF_ERROR(chi.GatherRepresentatives());
+  chi.FitPrior();
+  chi.BuildIndex();
+  if (chi.unit_.cols() <= kScanMax && chi.p_ <= kScanMaxDim) chi.BuildCaps();
+  chi.SortByLevel();
+  chi.level_lo_ = chi.level_.minCoeff();
+  chi.level_hi_ = chi.level_.maxCoeff();
+  chi.BuildSchedule();
+  return chi;
+}
+
+// The non-quiescent and the quiescent representatives' known parts, outputs, control patterns
+// and context levels, column by column.
+absl::Status FractalChi::GatherRepresentatives() {
+  const IncrementalLayout& l = set_.layout;
   std::vector<int> active, quiet;
-  for (int s = 0; s < set.size(); ++s) {
-    const double kn = set.x.col(s).segment(l.h_offset(), chi.p_).norm();
+  for (int s = 0; s < set_.size(); ++s) {
+    const double kn = set_.x.col(s).segment(l.h_offset(), p_).norm();
     // A representative with a zero known part cannot be scaled onto anything: treat it as
     // quiescent even if τ ran with η = 0.
-    (set.quiescent[static_cast<size_t>(s)] || kn == 0.0 ? quiet : active).push_back(s);
+    (set_.quiescent[static_cast<size_t>(s)] || kn == 0.0 ? quiet : active).push_back(s);
   }
   if (active.empty()) {
     return absl::FailedPreconditionError("set: has no non-quiescent representative");
@@ -206,88 +221,99 @@ absl::StatusOr<FractalChi> FractalChi::Create(FractalRuleSet set_in, const ChiOp
   auto gather = [&](const std::vector<int>& idx, Eigen::MatrixXd* known, Eigen::MatrixXd* out,
                     Eigen::MatrixXd* ctrl, Eigen::MatrixXd* level) {
     const Eigen::Index a = static_cast<Eigen::Index>(idx.size());
-    known->resize(chi.p_, a);
+    known->resize(p_, a);
     out->resize(l.ny, a);
     ctrl->resize(l.c_size(), a);
     level->resize(l.nu, a);
     for (Eigen::Index j = 0; j < a; ++j) {
       const int s = idx[static_cast<size_t>(j)];
-      known->col(j) = set.x.col(s).segment(l.h_offset(), chi.p_);
-      out->col(j) = set.x.col(s).segment(l.o_offset(), l.ny);
-      ctrl->col(j) = set.x.col(s).segment(l.c_offset(), l.c_size());
+      known->col(j) = set_.x.col(s).segment(l.h_offset(), p_);
+      out->col(j) = set_.x.col(s).segment(l.o_offset(), l.ny);
+      ctrl->col(j) = set_.x.col(s).segment(l.c_offset(), l.c_size());
       Eigen::VectorXd lev(l.nu);
-      chi.ContextLevel(set.u_level.col(s).data(), ctrl->col(j).data(), lev.data());
+      ContextLevel(set_.u_level.col(s).data(), ctrl->col(j).data(), lev.data());
       level->col(j) = lev;
     }
   };
-  gather(active, &chi.known_, &chi.out_, &chi.ctrl_, &chi.level_);
-  gather(quiet, &chi.q_known_, &chi.q_out_, &chi.q_ctrl_, &chi.q_level_);
-  chi.norm2_ = chi.known_.colwise().squaredNorm().transpose();
-  chi.unit_ = chi.known_;
-  for (Eigen::Index j = 0; j < chi.unit_.cols(); ++j) chi.unit_.col(j) /= std::sqrt(chi.norm2_[j]);
-  // Global homogeneous fit o/‖k‖ ≈ θ0ᵀ k/‖k‖ over all representatives: the prior of
-  // kLocalLinear's ridge. A tiny relative ridge keeps it defined when R does not excite every
-  // direction.
-  {
-    Eigen::MatrixXd t = chi.out_;
-    for (Eigen::Index j = 0; j < t.cols(); ++j) t.col(j) /= std::sqrt(chi.norm2_[j]);
-    Eigen::MatrixXd a = chi.unit_ * chi.unit_.transpose();
-    a.diagonal().array() += 1e-9 * a.trace() + 1e-300;
-    chi.prior_ = a.ldlt().solve(chi.unit_ * t.transpose());
+  gather(active, &known_, &out_, &ctrl_, &level_);
+  gather(quiet, &q_known_, &q_out_, &q_ctrl_, &q_level_);
+  return absl::OkStatus();
+}
+
+// Norms and unit directions, and the global homogeneous fit o/‖k‖ ≈ θ0ᵀ k/‖k‖ over all
+// representatives: the prior of kLocalLinear's ridge. A tiny relative ridge keeps it defined
+// when R does not excite every direction.
+void FractalChi::FitPrior() {
+  norm2_ = known_.colwise().squaredNorm().transpose();
+  unit_ = known_;
+  for (Eigen::Index j = 0; j < unit_.cols(); ++j) unit_.col(j) /= std::sqrt(norm2_[j]);
+  Eigen::MatrixXd t = out_;
+  for (Eigen::Index j = 0; j < t.cols(); ++j) t.col(j) /= std::sqrt(norm2_[j]);
+  Eigen::MatrixXd a = unit_ * unit_.transpose();
+  a.diagonal().array() += 1e-9 * a.trace() + 1e-300;
+  prior_ = a.ldlt().solve(unit_ * t.transpose());
+}
+
+// The direction index over k̂_s (folded unless positive_scale_only), with the context levels
+// as extra coordinates when there is a context kernel.
+void FractalChi::BuildIndex() {
+  const IncrementalLayout& l = set_.layout;
+  fold_ = !set_.options.positive_scale_only;
+  const size_t pu = static_cast<size_t>(p_);
+  const size_t nctx = options_.context_width > 0.0 ? static_cast<size_t>(l.nu) : 0;
+  const size_t row = pu + nctx;
+  std::vector<double> pts(static_cast<size_t>(unit_.cols()) * row);
+  for (Eigen::Index j = 0; j < unit_.cols(); ++j) {
+    const double flip = fold_ && unit_(0, j) < 0.0 ? -1.0 : 1.0;
+    double* pt = &pts[static_cast<size_t>(j) * row];
+    for (size_t i = 0; i < pu; ++i) pt[i] = flip * unit_(static_cast<Eigen::Index>(i), j);
+    for (size_t i = 0; i < nctx; ++i) pt[pu + i] = level_(static_cast<Eigen::Index>(i), j);
   }
-  {
-    chi.fold_ = !set.options.positive_scale_only;
-    const size_t pu = static_cast<size_t>(chi.p_);
-    const size_t nctx = o.context_width > 0.0 ? static_cast<size_t>(l.nu) : 0;
-    const size_t row = pu + nctx;
-    std::vector<double> pts(static_cast<size_t>(chi.unit_.cols()) * row);
-    for (Eigen::Index j = 0; j < chi.unit_.cols(); ++j) {
-      const double flip = chi.fold_ && chi.unit_(0, j) < 0.0 ? -1.0 : 1.0;
-      double* pt = &pts[static_cast<size_t>(j) * row];
-      for (size_t i = 0; i < pu; ++i) pt[i] = flip * chi.unit_(static_cast<Eigen::Index>(i), j);
-      for (size_t i = 0; i < nctx; ++i) pt[pu + i] = chi.level_(static_cast<Eigen::Index>(i), j);
-    }
-    chi.index_ =
-        internal::DirectionTree<double>(std::move(pts), static_cast<int>(row), kChiLeafSize);
-    // sin θ < support ⇔ |cos θ| > √(1 − support²) ⇔ folded chord² < 2 − 2√(1 − support²);
-    // inflated for rounding (the candidates are re-tested on their cosines).
-    const double support = o.support;
-    chi.support_chord_sq_ = (2.0 - 2.0 * std::sqrt(1.0 - support * support)) * (1.0 + 1e-6) + 1e-12;
-  }
-  if (chi.unit_.cols() <= kScanMax && chi.p_ <= kScanMaxDim) chi.BuildCaps();
-  if (o.context_width > 0.0 && l.nu == 1) {
-    const Eigen::Index a = chi.level_.cols();
-    chi.by_level_.resize(static_cast<size_t>(a));
-    std::iota(chi.by_level_.begin(), chi.by_level_.end(), 0u);
-    std::sort(chi.by_level_.begin(), chi.by_level_.end(), [&](uint32_t x, uint32_t y) {
-      const double lx = chi.level_(0, x), ly = chi.level_(0, y);
+  index_ = internal::DirectionTree<double>(std::move(pts), static_cast<int>(row), kChiLeafSize);
+  // sin θ < support ⇔ |cos θ| > √(1 − support²) ⇔ folded chord² < 2 − 2√(1 − support²);
+  // inflated for rounding (the candidates are re-tested on their cosines).
+  const double support = options_.support;
+  support_chord_sq_ = (2.0 - 2.0 * std::sqrt(1.0 - support * support)) * (1.0 + 1e-6) + 1e-12;
+}
+
+// Context on one input: the representatives sorted by level, for kLocalLinear's run scan.
+void FractalChi::SortByLevel() {
+  const IncrementalLayout& l = set_.layout;
+  if (options_.context_width > 0.0 && l.nu == 1) {
+    const Eigen::Index a = level_.cols();
+    by_level_.resize(static_cast<size_t>(a));
+    std::iota(by_level_.begin(), by_level_.end(), 0u);
+    std::sort(by_level_.begin(), by_level_.end(), [&](uint32_t x, uint32_t y) {
+      const double lx = level_(0, x), ly = level_(0, y);
       return lx != ly ? lx < ly : x < y;
     });
-    chi.sorted_level_.resize(static_cast<size_t>(a));
-    chi.sorted_unit_.resize(chi.p_, a);
+    sorted_level_.resize(static_cast<size_t>(a));
+    sorted_unit_.resize(p_, a);
     for (Eigen::Index i = 0; i < a; ++i) {
-      const Eigen::Index s = static_cast<Eigen::Index>(chi.by_level_[static_cast<size_t>(i)]);
-      chi.sorted_level_[static_cast<size_t>(i)] = chi.level_(0, s);
-      chi.sorted_unit_.col(i) = chi.unit_.col(s);
+      const Eigen::Index s = static_cast<Eigen::Index>(by_level_[static_cast<size_t>(i)]);
+      sorted_level_[static_cast<size_t>(i)] = level_(0, s);
+      sorted_unit_.col(i) = unit_.col(s);
     }
   }
-  chi.level_lo_ = chi.level_.minCoeff();
-  chi.level_hi_ = chi.level_.maxCoeff();
-  if (o.variant == ChiVariant::kScheduledLinear && l.nu == 1) {
+}
+
+// kScheduledLinear on one input: θ and the kernel mass on the level grid.
+void FractalChi::BuildSchedule() {
+  const IncrementalLayout& l = set_.layout;
+  if (options_.variant == ChiVariant::kScheduledLinear && l.nu == 1) {
     const int g = kScheduleGrid;
-    const double pad = o.context_width > 0.0 ? o.context_width : 0.0;
-    chi.grid_lo_ = chi.level_lo_ - pad;
-    chi.grid_step_ = std::max(1e-12, (chi.level_hi_ + pad - chi.grid_lo_) / (g - 1));
-    const size_t block = static_cast<size_t>(chi.p_ * l.ny);
-    chi.grid_theta_.resize(block * static_cast<size_t>(g));
-    chi.grid_mass_.resize(static_cast<size_t>(g));
+    const double pad = options_.context_width > 0.0 ? options_.context_width : 0.0;
+    grid_lo_ = level_lo_ - pad;
+    grid_step_ = std::max(1e-12, (level_hi_ + pad - grid_lo_) / (g - 1));
+    const size_t block = static_cast<size_t>(p_ * l.ny);
+    grid_theta_.resize(block * static_cast<size_t>(g));
+    grid_mass_.resize(static_cast<size_t>(g));
     for (int i = 0; i < g; ++i) {
-      const double level = chi.grid_lo_ + i * chi.grid_step_;
-      chi.FitAtLevel(&level, &chi.grid_theta_[block * static_cast<size_t>(i)],
-                     &chi.grid_mass_[static_cast<size_t>(i)]);
+      const double level = grid_lo_ + i * grid_step_;
+      FitAtLevel(&level, &grid_theta_[block * static_cast<size_t>(i)],
+                 &grid_mass_[static_cast<size_t>(i)]);
     }
   }
-  return chi;
 }
 
 void FractalChi::BuildCaps() {

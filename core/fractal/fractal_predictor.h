@@ -117,6 +117,12 @@ class FractalChi {
 
  private:
   FractalChi() = default;
+  // Create's steps, in order (each needs the ones before).
+  absl::Status GatherRepresentatives();
+  void FitPrior();
+  void BuildIndex();
+  void SortByLevel();
+  void BuildSchedule();
   template <typename T>
   void ContextLevel(const T* u_level, const T* c, T* out) const;
   template <typename T>
