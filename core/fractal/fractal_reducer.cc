@@ -36,6 +36,10 @@ struct SortKey {
 // Appends, per cluster in order: its leader's sorted position to `leaders`, the number of rules
 // it absorbed to `absorbed` and (scaled mode only) their scales M to `scales`, in the order
 // found. `taken` is scratch of at least `count` zeros (left dirty).
+// One function of about 120 lines on purpose: the leaf callback and the leader loop share the
+// tree, the query, the fold and the current leader's norm and sign, and this loop is τ's whole
+// cost on 10⁶ rules; split, all of that would travel through parameters or a state object in
+// the innermost loop.
 template <typename VecFn>
 void LeaderCluster(size_t count, const uint32_t* asc, const SortKey* keys, int dim, VecFn vec,
                    bool scaled, bool both_signs, double epsilon, double radius, uint8_t* taken,
