@@ -254,7 +254,8 @@ std::string_view ChunkInsertSql(int rows, InsertForm form) {
                         4 * r + 3, ", ?", 4 * r + 4, ")");
       }
       (*out)[0][k] = text;
-      (*out)[1][k] = absl::StrCat(text, " ON CONFLICT(tag_id, ts_us) DO NOTHING");
+      absl::StrAppend(&text, " ON CONFLICT(tag_id, ts_us) DO NOTHING");
+      (*out)[1][k] = std::move(text);
     }
     return out;
   }();
