@@ -36,7 +36,10 @@ struct QueueConfig {
   // Samples waiting for the storage writer (all Ingest streams together); beyond it Ingest
   // answers RESOURCE_EXHAUSTED.
   int ingest_samples = 2000000;
-  int solves = 64;    // pending Predict/OptimizeMove jobs on the solver thread
+  // OptimizeMove jobs waiting for the solver thread: room for one period's moves of a few
+  // hundred loops, so that a short stall of the thread delays moves instead of refusing them
+  // (each job is a small request; its deadline still ends it).
+  int solves = 256;
   int rebuilds = 4;   // pending RebuildRuleSet jobs (one runs at a time)
   int storage = 256;  // pending storage reads / model calls (Query, ListTags, Models.*)
 };
