@@ -53,9 +53,51 @@ absl::Status TunerOptions::Validate() const {
   return absl::OkStatus();
 }
 
-absl::StatusOr<TunerSummary> TuneLoops(const std::vector<PidTuning>& initial, const LoopCost& cost,
-                                       const TunerOptions& options) {
-  FMPC_RETURN_IF_ERROR(options.Validate());
+namespace {
+
+// One Nelder–Mead step on the simplex: reflect the worst vertex through the others' centroid,
+// then expand, accept, contract or shrink towards the best (indices of the ranked vertices).
+template <typename Eval>
+void NelderMeadStep(std::vector<Eigen::VectorXd>& simplex, std::vector<double>& f, int best,
+                    int second, int worst, Eval& eval) {
+  const int n = static_cast<int>(simplex.size()) - 1;
+  Eigen::VectorXd centroid = Eigen::VectorXd::Zero(n);
+  for (int i = 0; i <= n; ++i) {
+    if (i != worst) centroid += simplex[i];
+  }
+  centroid /= n;
+  const Eigen::VectorXd xr = centroid + (centroid - simplex[worst]);
+  const double fr = eval(xr);
+  if (fr < f[best]) {
+    const Eigen::VectorXd xe = centroid + 2.0 * (centroid - simplex[worst]);
+    const double fe = eval(xe);
+    if (fe < fr) {
+      simplex[worst] = xe, f[worst] = fe;
+    } else {
+      simplex[worst] = xr, f[worst] = fr;
+    }
+  } else if (fr < f[second]) {
+    simplex[worst] = xr, f[worst] = fr;
+  } else {
+    const bool outside = fr < f[worst];
+    const Eigen::VectorXd xc = outside
+                                   ? Eigen::VectorXd(centroid + 0.5 * (xr - centroid))
+                                   : Eigen::VectorXd(centroid + 0.5 * (simplex[worst] - centroid));
+    const double fc = eval(xc);
+    if (fc < std::min(fr, f[worst])) {
+      simplex[worst] = xc, f[worst] = fc;
+    } else {
+      for (int i = 0; i <= n; ++i) {
+        if (i == best) continue;
+        simplex[i] = simplex[best] + 0.5 * (simplex[i] - simplex[best]);
+        f[i] = eval(simplex[i]);
+      }
+    }
+  }
+}
+
+// The tuner's inputs: every initial tuning valid, with a non-zero gain.
+absl::Status CheckTunerInputs(const std::vector<PidTuning>& initial, const LoopCost& cost) {
   if (initial.empty()) return absl::InvalidArgumentError("initial: need at least one loop");
   if (!cost) return absl::InvalidArgumentError("cost: must be callable");
   for (size_t i = 0; i < initial.size(); ++i) {
@@ -64,6 +106,15 @@ absl::StatusOr<TunerSummary> TuneLoops(const std::vector<PidTuning>& initial, co
       return absl::InvalidArgumentError(absl::StrCat("initial[", i, "].kc: must be non-zero"));
     }
   }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<TunerSummary> TuneLoops(const std::vector<PidTuning>& initial, const LoopCost& cost,
+                                       const TunerOptions& options) {
+  FMPC_RETURN_IF_ERROR(options.Validate());
+  FMPC_RETURN_IF_ERROR(CheckTunerInputs(initial, cost));
   const auto start = std::chrono::steady_clock::now();
   TunerSummary s;
   const Packing packing(initial);
@@ -105,39 +156,7 @@ absl::StatusOr<TunerSummary> TuneLoops(const std::vector<PidTuning>& initial, co
       s.termination = TunerSummary::Termination::kConverged;
       break;
     }
-    Eigen::VectorXd centroid = Eigen::VectorXd::Zero(n);
-    for (int i = 0; i <= n; ++i) {
-      if (i != worst) centroid += simplex[i];
-    }
-    centroid /= n;
-    const Eigen::VectorXd xr = centroid + (centroid - simplex[worst]);
-    const double fr = eval(xr);
-    if (fr < f[best]) {
-      const Eigen::VectorXd xe = centroid + 2.0 * (centroid - simplex[worst]);
-      const double fe = eval(xe);
-      if (fe < fr) {
-        simplex[worst] = xe, f[worst] = fe;
-      } else {
-        simplex[worst] = xr, f[worst] = fr;
-      }
-    } else if (fr < f[second]) {
-      simplex[worst] = xr, f[worst] = fr;
-    } else {
-      const bool outside = fr < f[worst];
-      const Eigen::VectorXd xc =
-          outside ? Eigen::VectorXd(centroid + 0.5 * (xr - centroid))
-                  : Eigen::VectorXd(centroid + 0.5 * (simplex[worst] - centroid));
-      const double fc = eval(xc);
-      if (fc < std::min(fr, f[worst])) {
-        simplex[worst] = xc, f[worst] = fc;
-      } else {
-        for (int i = 0; i <= n; ++i) {
-          if (i == best) continue;
-          simplex[i] = simplex[best] + 0.5 * (simplex[i] - simplex[best]);
-          f[i] = eval(simplex[i]);
-        }
-      }
-    }
+    NelderMeadStep(simplex, f, best, second, worst, eval);
   }
   const int best = static_cast<int>(std::min_element(f.begin(), f.end()) - f.begin());
   if (f[best] < s.best_cost) {
