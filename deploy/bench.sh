@@ -122,7 +122,7 @@ else
         "$spec" >"$tmp/cstr_r1.toml"
     # "cstr_sqp": the same spec solved by the SQP solver instead of the served default.
     sed -e 's/^name = "cstr"/name = "cstr_sqp"/' \
-        -e 's/^screen_ramps = true/screen_ramps = true\nsolver = "MOVE_SOLVER_SQP"/' \
+        -e '/^\[nmpc\]$/a solver = "MOVE_SOLVER_SQP"' \
         "$spec" >"$tmp/cstr_sqp.toml"
     if "$plant_bin" identify --plant cstr --server "$addr" --disturbance 1.0 --samples 4000 \
           --center 420 --amplitude 15 >"$out/prepare_model.log" 2>&1 &&

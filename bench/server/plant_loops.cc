@@ -195,7 +195,7 @@ absl::Status PlantLoopsOptions::Validate() const {
   FMPC_RETURN_IF_ERROR(ValidateRunLength(seconds, warmup_seconds));
   if (channels < 1 || channels > 256) {
     return absl::InvalidArgumentError(
-        absl::StrCat("--channels: must be in [1, 256] for loops, got ", channels));
+        absl::StrCat("channels: must be in [1, 256], got ", channels));
   }
   return absl::OkStatus();
 }

@@ -695,12 +695,7 @@ ChiStepInfo FractalChi::Average(const T* q, const T* c, const T* u_level, const 
   std::vector<uint32_t>& ids = Scratch().ids;
   double lv[16];
   std::vector<double> lheap_v;
-  double* level_v = lv;
-  if (l.nu > 16) {
-    lheap_v.resize(static_cast<size_t>(l.nu));
-    level_v = lheap_v.data();
-  }
-  for (int i = 0; i < l.nu; ++i) level_v[i] = Value(u_level[i]);
+  const double* level_v = ValuesOf(u_level, l.nu, lv, &lheap_v);
   std::vector<float>& cos2f = Scratch().cos2;
   Candidates(qhat, support_chord_sq_, level_v, &ids, &cos2f);
   // c2 only decides (in the support? in the core?): the scan's float value decides when it is
