@@ -324,6 +324,8 @@ absl::StatusOr<NmpcOptions> NmpcOptionsFromProto(const fmpc::v1::ModelSpec& spec
                     : o.disturbance_handling() == fmpc::v1::DISTURBANCE_HANDLING_OBSERVER
                         ? DisturbanceModel::kObserver
                         : DisturbanceModel::kNone;
+  if (o.has_observer_state_gain()) out.observer.state = o.observer_state_gain();
+  if (o.has_observer_disturbance_gain()) out.observer.disturbance = o.observer_disturbance_gain();
   if (o.max_iterations() > 0) out.max_iterations = o.max_iterations();
   out.time_budget_s =
       (o.max_solve_time_ms() > 0.0 ? o.max_solve_time_ms() : kDefaultMaxSolveTimeMs) / 1000.0;

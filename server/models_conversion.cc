@@ -7,6 +7,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
+#include "core/nmpc/problem.h"
 #include "core/rules/model_spec.h"
 #include "server/quoted.h"
 #include "storage/sample_store.h"
@@ -269,6 +270,38 @@ absl::Status CheckOutputLimits(
   return absl::OkStatus();
 }
 
+// The observer's gains apply to OBSERVER only (the server default when unset); ranges as
+// NmpcOptions::Validate's, checked here so that the message names the request field.
+absl::Status CheckObserverGains(const fmpc::v1::NmpcOptions& o, absl::string_view prefix) {
+  if (!o.has_observer_state_gain() && !o.has_observer_disturbance_gain()) return absl::OkStatus();
+  const std::string field = absl::StrCat(
+      prefix, o.has_observer_state_gain() ? "observer_state_gain" : "observer_disturbance_gain");
+  if (o.disturbance_handling() != fmpc::v1::DISTURBANCE_HANDLING_UNSPECIFIED &&
+      o.disturbance_handling() != fmpc::v1::DISTURBANCE_HANDLING_OBSERVER) {
+    return Invalid(field,
+                   absl::StrCat("applies to DISTURBANCE_HANDLING_OBSERVER only, not ",
+                                fmpc::v1::DisturbanceHandling_Name(o.disturbance_handling())));
+  }
+  const ObserverGains defaults;
+  const double state = o.has_observer_state_gain() ? o.observer_state_gain() : defaults.state;
+  const double disturbance =
+      o.has_observer_disturbance_gain() ? o.observer_disturbance_gain() : defaults.disturbance;
+  if (!(state >= 0.0 && state <= 1.0)) {
+    return Invalid(absl::StrCat(prefix, "observer_state_gain"),
+                   absl::StrCat("must be in [0, 1], got ", state));
+  }
+  if (!(disturbance > 0.0 && disturbance <= 1.0)) {
+    return Invalid(absl::StrCat(prefix, "observer_disturbance_gain"),
+                   absl::StrCat("must be in (0, 1], got ", disturbance));
+  }
+  if (state + disturbance > 1.0) {
+    return Invalid(field, absl::StrCat("observer_state_gain + observer_disturbance_gain must be "
+                                       "<= 1, got ",
+                                       state, " + ", disturbance));
+  }
+  return absl::OkStatus();
+}
+
 absl::Status ValidateNmpcOptions(const fmpc::v1::NmpcOptions& o, const fmpc::v1::ModelSpec& spec,
                                  absl::string_view prefix) {
   const int n0 = o.prediction_horizon() == 0 ? kDefaultPredictionHorizon : o.prediction_horizon();
@@ -297,6 +330,7 @@ absl::Status ValidateNmpcOptions(const fmpc::v1::NmpcOptions& o, const fmpc::v1:
     return Invalid(absl::StrCat(prefix, "stall_iterations"),
                    absl::StrCat("must be in [0, 10000], got ", o.stall_iterations()));
   }
+  FMPC_RETURN_IF_ERROR(CheckObserverGains(o, prefix));
   return CheckSolverCaps(o.max_iterations(), o.max_solve_time_ms(), prefix);
 }
 

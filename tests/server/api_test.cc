@@ -221,6 +221,22 @@ TEST_F(Api, BadInputs) {
       {"create stall_iterations above 10000",
        spec_with([](auto* s) { s->mutable_nmpc()->set_stall_iterations(10001); }),
        StatusCode::INVALID_ARGUMENT, "stall_iterations"},
+      {"create observer gain with BIAS", spec_with([](auto* s) {
+         s->mutable_nmpc()->set_disturbance_handling(fmpc::v1::DISTURBANCE_HANDLING_BIAS);
+         s->mutable_nmpc()->set_observer_state_gain(0.2);
+       }),
+       StatusCode::INVALID_ARGUMENT, "spec.nmpc.observer_state_gain"},
+      {"create observer state gain above 1",
+       spec_with([](auto* s) { s->mutable_nmpc()->set_observer_state_gain(1.5); }),
+       StatusCode::INVALID_ARGUMENT, "spec.nmpc.observer_state_gain"},
+      {"create observer disturbance gain 0",
+       spec_with([](auto* s) { s->mutable_nmpc()->set_observer_disturbance_gain(0.0); }),
+       StatusCode::INVALID_ARGUMENT, "spec.nmpc.observer_disturbance_gain"},
+      {"create observer gains summing above 1", spec_with([](auto* s) {
+         s->mutable_nmpc()->set_observer_state_gain(0.7);
+         s->mutable_nmpc()->set_observer_disturbance_gain(0.5);
+       }),
+       StatusCode::INVALID_ARGUMENT, "spec.nmpc.observer_state_gain"},
       {"create unknown solver", spec_with([](auto* s) {
          s->mutable_nmpc()->set_solver(static_cast<fmpc::v1::MoveSolver>(7));
        }),
@@ -450,6 +466,48 @@ TEST_F(Api, ModelsKeepTheirSolverAndBothSolversAgree) {
     moves.push_back(response.move(0).value());
   }
   EXPECT_NEAR(moves[0], moves[1], 1e-4);  // u's span is 1; its default rate limit 0.1
+}
+
+// The observer's gains come from the model spec: after a window that restarts the estimate
+// and one that continues it with a measurement 1.0 above the (exact) model's prediction, the
+// estimated disturbance is L_d times that innovation.
+TEST_F(Api, ObserverGainsComeFromTheSpec) {
+  auto window = [](double y_prev, double y, double u) {
+    fmpc::v1::Window w;
+    fmpc::v1::TagValues* ys = w.add_series();
+    ys->set_tag("y");
+    ys->add_values(y_prev);
+    ys->add_values(y);
+    fmpc::v1::TagValues* us = w.add_series();
+    us->set_tag("u");
+    us->add_values(u);
+    return w;
+  };
+  const double u = 0.5;
+  const double y1 = 0.9 * 3.0 + 0.8 * u;       // the plant held u since y = 3
+  const double y2 = 0.9 * y1 + 0.8 * u + 1.0;  // and a step disturbance of 1.0
+  std::vector<double> estimated;
+  for (auto [name, gain] : {std::pair{"obs_default", -1.0}, std::pair{"obs_fast", 0.6}}) {
+    fmpc::v1::ModelSpec spec = testing::FirstOrderModel(name);
+    spec.set_predictor(fmpc::v1::PREDICTOR_VARIANT_ARX);
+    spec.mutable_nmpc()->set_disturbance_handling(fmpc::v1::DISTURBANCE_HANDLING_OBSERVER);
+    if (gain > 0.0) spec.mutable_nmpc()->set_observer_disturbance_gain(gain);
+    ASSERT_TRUE(Create(spec).ok());
+    ASSERT_TRUE(testing::Rebuild(*admin_, name).ok());
+    fmpc::v1::OptimizeMoveResponse response;
+    for (const fmpc::v1::Window& w : {window(3.0, y1, u), window(y1, y2, u)}) {
+      fmpc::v1::OptimizeMoveRequest r = GoodMove();
+      r.set_model(name);
+      *r.mutable_window() = w;
+      auto context = op_->NewContext();
+      const grpc::Status status = op_->control().OptimizeMove(context.get(), r, &response);
+      ASSERT_TRUE(status.ok()) << name << ": " << status.error_message();
+    }
+    ASSERT_EQ(response.estimated_disturbance_size(), 1) << name;
+    estimated.push_back(response.estimated_disturbance(0).value());
+  }
+  EXPECT_NEAR(estimated[0], 0.1, 1e-6);  // the default L_d
+  EXPECT_NEAR(estimated[1], 0.6, 1e-6);
 }
 
 // A known set-point schedule and ramp screening reach the solver; malformed schedules are
