@@ -3,6 +3,7 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -14,6 +15,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/base/status_macros.h"
+#include "experiments/experiment_support.h"
 #include "experiments/experiments.h"
 #include "experiments/private_server.h"
 #include "plants/dcs/historian_stream.h"
@@ -54,6 +56,96 @@ std::string LoadAverage() {
   return absl::StrFormat("%.1f", one);
 }
 
+// Runs one experiment in ctx.out; prints its summary line with the CPU it took.
+absl::Status RunOne(const ExperimentContext& ctx, const ExperimentEntry& entry, pid_t server) {
+  const auto start = std::chrono::steady_clock::now();
+  const double cpu_plant = OwnCpuSeconds(), cpu_server = ProcessCpuSeconds(server);
+  absl::StatusOr<std::string> line = entry.run(ctx);
+  if (!line.ok()) return line.status();
+  // CPU of this process (plants, PID/PI, the physical-model NMPC) and of the private server
+  // (historian, rebuilds, every OptimizeMove): the machine may be shared, wall time is not.
+  const double secs =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::cout << *line
+            << absl::StrFormat(" (%.1f s wall, CPU %.1f s plant + %.1f s server, load %s)", secs,
+                               OwnCpuSeconds() - cpu_plant, ProcessCpuSeconds(server) - cpu_server,
+                               LoadAverage())
+            << std::endl;
+  return absl::OkStatus();
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// The IAE of controller `label`, output j, in one seed's runs; seed 0's when that seed did not
+// run it (a controller that does not use the identification data runs once).
+double SeedIae(const std::vector<ControllerIae>& seed, const ControllerIae& first, size_t j) {
+  for (const ControllerIae& c : seed) {
+    if (c.label == first.label) return c.iae[j];
+  }
+  return first.iae[j];
+}
+
+// NAME_seeds.json: per controller and output, the IAE of every seed, the median and the worst
+// (the largest); one line per controller and output on stdout.
+absl::Status WriteSeedSummary(const std::string& path, const std::string& name,
+                              const std::vector<std::vector<ControllerIae>>& seeds) {
+  const int n = static_cast<int>(seeds.size());
+  std::string json = absl::StrCat("{\"experiment\": ", JsonStr(name), ", \"seed_offsets\": [");
+  for (int s = 0; s < n; ++s) absl::StrAppend(&json, s ? ", " : "", s);
+  absl::StrAppend(&json, "], \"controllers\": [");
+  for (size_t c = 0; c < seeds[0].size(); ++c) {
+    const ControllerIae& first = seeds[0][c];
+    absl::StrAppend(&json, c ? ", " : "", "{\"label\": ", JsonStr(first.label), ", \"outputs\": [");
+    for (size_t j = 0; j < first.outputs.size(); ++j) {
+      std::vector<double> iae;
+      for (const std::vector<ControllerIae>& seed : seeds) iae.push_back(SeedIae(seed, first, j));
+      const double median = Median(iae);
+      const double worst = *std::max_element(iae.begin(), iae.end());
+      std::string list;
+      for (double v : iae) absl::StrAppend(&list, list.empty() ? "" : ", ", JsonNumber(v));
+      absl::StrAppend(&json, j ? ", " : "", "{\"name\": ", JsonStr(first.outputs[j]),
+                      ", \"iae\": [", list, "], \"median\": ", JsonNumber(median),
+                      ", \"worst\": ", JsonNumber(worst), "}");
+      std::cout << absl::StrFormat("%s %d seeds | %s %s IAE median %.4g, worst %.4g", name, n,
+                                   first.label, first.outputs[j], median, worst)
+                << std::endl;
+    }
+    absl::StrAppend(&json, "]}");
+  }
+  absl::StrAppend(&json, "]}\n");
+  std::ofstream f(path);
+  f << json;
+  if (!f) return absl::InternalError(absl::StrCat("cannot write ", path));
+  return absl::OkStatus();
+}
+
+// The experiment once per seed offset 0 … seeds−1: offset 0 in ctx.out, the others in
+// ctx.out/seeds/<offset>/; then the summary.
+absl::Status RunSeeds(const ExperimentContext& base, const ExperimentEntry& entry, int seeds,
+                      pid_t server) {
+  std::vector<std::vector<ControllerIae>> runs(static_cast<size_t>(seeds));
+  for (int s = 0; s < seeds; ++s) {
+    ExperimentContext ctx = base;
+    ctx.seed_offset = static_cast<uint64_t>(s);
+    ctx.iae = &runs[static_cast<size_t>(s)];
+    if (s > 0) {
+      ctx.out = absl::StrCat(base.out, "/seeds/", s);
+      std::error_code ec;
+      std::filesystem::create_directories(ctx.out, ec);
+      if (ec) {
+        return absl::InternalError(absl::StrCat("cannot create ", ctx.out, ": ", ec.message()));
+      }
+    }
+    FMPC_RETURN_IF_ERROR(RunOne(ctx, entry, server));
+    if (ctx.iae->empty()) return absl::InternalError("--seeds: a seed ran no closed loop");
+  }
+  return WriteSeedSummary(absl::StrCat(base.out, "/", entry.name, "_seeds.json"), entry.name, runs);
+}
+
 }  // namespace
 
 absl::Status RunExperimentCommand(const ExperimentArgs& args) {
@@ -66,6 +158,15 @@ absl::Status RunExperimentCommand(const ExperimentArgs& args) {
   if (selected.empty()) {
     return absl::InvalidArgumentError(
         absl::StrCat("NAME: expected one of ", names, " or all, got \"", args.name, "\""));
+  }
+  if (args.seeds > 1) {
+    // `all --seeds N` repeats the closed-loop figures only; a named one must be one.
+    std::erase_if(selected, [](const ExperimentEntry& e) { return !e.closed_loop; });
+    if (selected.empty()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--seeds: ", args.name,
+                       " is not a closed-loop figure (fig7, fig8, fig9, fig11 … fig14)"));
+    }
   }
   std::error_code ec;
   std::filesystem::create_directories(args.out, ec);
@@ -97,29 +198,19 @@ absl::Status RunExperimentCommand(const ExperimentArgs& args) {
   const double cpu_plant0 = OwnCpuSeconds(), cpu_server0 = ProcessCpuSeconds(server.pid());
   absl::Status status;
   for (size_t i = 0; i < selected.size(); ++i) {
-    const auto start = std::chrono::steady_clock::now();
-    const double cpu_plant = OwnCpuSeconds(), cpu_server = ProcessCpuSeconds(server.pid());
     std::cerr << absl::StrFormat("[%zu/%zu] %s ... (load %s)", i + 1, selected.size(),
                                  selected[i].name, LoadAverage())
               << std::endl;
-    absl::StatusOr<std::string> line = selected[i].run(ctx);
-    const double secs =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    // CPU of this process (plants, PID/PI, the physical-model NMPC) and of the private server
-    // (historian, rebuilds, every OptimizeMove): the machine may be shared, wall time is not.
-    const std::string cpu = absl::StrFormat(
-        "%.1f s wall, CPU %.1f s plant + %.1f s server, load %s", secs, OwnCpuSeconds() - cpu_plant,
-        ProcessCpuSeconds(server.pid()) - cpu_server, LoadAverage());
-    if (!line.ok()) {
-      status = absl::Status(line.status().code(),
-                            absl::StrCat(selected[i].name, ": ", line.status().message()));
-      std::cerr << absl::StrFormat("[%zu/%zu] %s FAILED after %.1f s: %s", i + 1, selected.size(),
-                                   selected[i].name, secs, line.status().message())
+    absl::Status one = args.seeds > 1 ? RunSeeds(ctx, selected[i], args.seeds, server.pid())
+                                      : RunOne(ctx, selected[i], server.pid());
+    if (!one.ok()) {
+      status = absl::Status(one.code(), absl::StrCat(selected[i].name, ": ", one.message()));
+      std::cerr << absl::StrFormat("[%zu/%zu] %s FAILED: %s", i + 1, selected.size(),
+                                   selected[i].name, one.message())
                 << std::endl;
       if (selected.size() == 1) break;
       continue;  // `all` goes on with the next experiment and fails at the end
     }
-    std::cout << *line << " (" << cpu << ")" << std::endl;
   }
   std::cerr << absl::StrFormat(
                    "done in %.1f s wall, CPU %.1f s plant + %.1f s server, load %s",
@@ -147,6 +238,11 @@ void AddExperimentCommand(CLI::App& app) {
                 "fmpc-server executable for the private server (default $FMPC_SERVER_BINARY, "
                 "then next to fmpc-plant)");
   e->add_flag("--quick", args->quick, "reduced lengths (the smoke test)");
+  e->add_option("--seeds", args->seeds,
+                "run each closed-loop figure with N identification seeds (offsets 0 … N-1), "
+                "report the median and the worst IAE in NAME_seeds.json")
+      ->check(CLI::Range(1, 50))
+      ->capture_default_str();
   e->callback([args] {
     const absl::Status s = RunExperimentCommand(*args);
     if (!s.ok()) std::cerr << "fmpc-plant experiment: " << s.message() << std::endl;

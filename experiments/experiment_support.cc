@@ -126,6 +126,9 @@ absl::StatusOr<IdentifySummary> Identify(const ExperimentContext& ctx, const std
   // stored (earlier identifications and closed loops, which run ahead of the wall clock).
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(plant));
   FMPC_ASSIGN_OR_RETURN(Scenario ident, FindScenario("ident_" + plant));
+  if (ctx.seed_offset != 0) {
+    o.seed = (run.seed != 0 ? run.seed : ident.excitation->seed) + ctx.seed_offset;
+  }
   FMPC_ASSIGN_OR_RETURN(const int64_t ts_us, SamplePeriodUs(*model, ident.sample_period));
   HistorianStream tags_of(ctx.connection, *model);
   std::vector<std::string> tags = tags_of.output_tags();
@@ -142,8 +145,10 @@ absl::StatusOr<IdentifySummary> Identify(const ExperimentContext& ctx, const std
   FMPC_ASSIGN_OR_RETURN(IdentifySummary s, IdentifyToHistorian(*ctx.connection, o));
   std::string d;
   for (double v : run.disturbance_values) absl::StrAppend(&d, d.empty() ? "" : ",", v);
-  Progress(ctx, absl::StrFormat("  identify %s: %d segment(s) at d = {%s}, %d historian samples",
-                                plant, s.segments, d, s.samples_sent));
+  Progress(ctx, absl::StrFormat("  identify %s: %d segment(s) at d = {%s}, APRBS seed %d, %d "
+                                "historian samples",
+                                plant, s.segments, d, o.seed != 0 ? o.seed : ident.excitation->seed,
+                                s.samples_sent));
   return s;
 }
 
@@ -468,6 +473,17 @@ absl::StatusOr<std::string> WriteClosedLoopFigure(const ExperimentContext& ctx,
       ", \"controllers\": [");
   for (int r = 0; r < nr; ++r) {
     absl::StrAppend(&json, r ? ", " : "", MetricsJsonOf(runs[static_cast<size_t>(r)]));
+  }
+  if (ctx.iae != nullptr) {
+    for (const ControllerRun& run : runs) {
+      ControllerIae c{run.label, {}, {}};
+      for (int j = 0; j < ny; ++j) {
+        const int o = scenario.controlled_outputs[static_cast<size_t>(j)];
+        c.outputs.push_back(model->outputs()[static_cast<size_t>(o)].name);
+        c.iae.push_back(run.result.outputs[static_cast<size_t>(j)].iae);
+      }
+      ctx.iae->push_back(std::move(c));
+    }
   }
   absl::StrAppend(&json, "]", extra_json, "}\n");
   const std::string jpath = absl::StrCat(ctx.out, "/", name, ".json");

@@ -35,11 +35,23 @@
 
 namespace fmpc {
 
+// One controller's IAE per controlled output in one closed-loop figure.
+struct ControllerIae {
+  std::string label;                 // curve name ("fractal NMPC", "PID", …)
+  std::vector<std::string> outputs;  // controlled output tags, scenario order
+  std::vector<double> iae;           // per output
+};
+
 struct ExperimentContext {
   const Connection* connection = nullptr;  // historian + operator + admin (or auth off)
   std::string out;                         // output directory (exists)
   bool quick = false;                      // reduced lengths (the smoke test)
   std::ostream* log = nullptr;             // progress lines; may be null
+  // Added to every identification run's APRBS seed (the scenario's or the figure's): the
+  // same design excited afresh (`--seeds`). 0 = the published run.
+  uint64_t seed_offset = 0;
+  // When set, every closed-loop figure appends its controllers' IAE here.
+  std::vector<ControllerIae>* iae = nullptr;
 };
 
 // What a rule-based NMPC model is built as (the ablation axes of the figures).

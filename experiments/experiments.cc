@@ -252,6 +252,8 @@ absl::StatusOr<std::string> RunFig(const ExperimentContext& ctx, const Fig& fig)
   }
   for (const std::string& b : fig.baselines) {
     if (b == "physical") {
+      // The plant's own equations use no identification data: one run serves every seed.
+      if (ctx.seed_offset != 0) continue;
       FMPC_ASSIGN_OR_RETURN(ControllerRun r, PhysicalModelRun(ctx, scenario));
       runs.push_back(std::move(r));
     } else {
@@ -270,11 +272,11 @@ absl::StatusOr<std::string> RunFig(const ExperimentContext& ctx, const Fig& fig)
     absl::StrAppend(&ablation, "]");
   }
   absl::StrAppend(&builds, "}");
-  const std::string extra =
-      absl::StrCat(builds, ablation, ", \"identification\": {\"plant\": ", JsonStr(fig.plant),
-                   ", \"disturbance_values\": ", DisturbanceList(fig.ident.disturbance_values),
-                   ", \"samples_per_segment\": ", fig.ident.samples,
-                   ", \"historian_samples\": ", id.samples_sent, "}");
+  const std::string extra = absl::StrCat(
+      builds, ablation, ", \"identification\": {\"plant\": ", JsonStr(fig.plant),
+      ", \"disturbance_values\": ", DisturbanceList(fig.ident.disturbance_values),
+      ", \"seed_offset\": ", ctx.seed_offset, ", \"samples_per_segment\": ", fig.ident.samples,
+      ", \"historian_samples\": ", id.samples_sent, "}");
   return WriteClosedLoopFigure(ctx, scenario, fig.name, fig.title, runs, extra);
 }
 
@@ -755,9 +757,9 @@ absl::StatusOr<std::string> Table3(const ExperimentContext& ctx) {
 const std::vector<ExperimentEntry>& Experiments() {
   static const std::vector<ExperimentEntry> kAll = {
       // Priority order (the headline claims first), so that a cut-short `all` has them.
-      {"fig7", Fig7},   {"fig5", Fig5},   {"fig6", Fig6},   {"table3", Table3},
-      {"fig10", Fig10}, {"fig11", Fig11}, {"fig13", Fig13}, {"fig8", Fig8},
-      {"fig9", Fig9},   {"fig12", Fig12}, {"fig14", Fig14},
+      {"fig7", Fig7, true}, {"fig5", Fig5},         {"fig6", Fig6},         {"table3", Table3},
+      {"fig10", Fig10},     {"fig11", Fig11, true}, {"fig13", Fig13, true}, {"fig8", Fig8, true},
+      {"fig9", Fig9, true}, {"fig12", Fig12, true}, {"fig14", Fig14, true},
   };
   return kAll;
 }

@@ -19,6 +19,7 @@ using ExperimentFn = absl::StatusOr<std::string> (*)(const ExperimentContext&);
 struct ExperimentEntry {
   const char* name;
   ExperimentFn run;
+  bool closed_loop = false;  // a closed-loop figure (what --seeds repeats)
 };
 
 // In the order `all` runs them (headline claims first: fig7, fig5, fig6, table3, fig10, fig11,

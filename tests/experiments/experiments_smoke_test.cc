@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -108,6 +109,41 @@ TEST(Experiments, SmokeAll) {
     // One summary line per experiment on stdout.
     EXPECT_NE(r.output.find(std::string(name) + " |"), std::string::npos) << name;
   }
+}
+
+// --seeds N repeats a closed-loop figure with the identification excited afresh: offset 0 as
+// without the option, offset 1 in seeds/1/, and NAME_seeds.json with every controller's IAE per
+// seed, the median and the worst. A figure that is not a closed loop is refused.
+TEST(Experiments, SeedsReportMedianAndWorst) {
+  TempDir dir;
+  const Result r =
+      RunShell(std::string(FMPC_PLANT_BINARY) + " experiment fig12 --quick --seeds 2 " + "--out " +
+               dir.path() + ServerFlag());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(std::filesystem::exists(dir.path() + "/fig12.json"));
+  const std::string second = ReadAll(dir.path() + "/seeds/1/fig12.json");
+  EXPECT_NE(second.find("\"seed_offset\": 1"), std::string::npos) << second;
+  const std::string summary = ReadAll(dir.path() + "/fig12_seeds.json");
+  // Two controllers (fractal and raw), one output each: two IAE lists of two values.
+  const std::regex list(
+      "\"iae\": \\[([^,\\]]+), ([^\\]]+)\\], \"median\": ([^,]+), \"worst\": ([^}]+)");
+  int lists = 0;
+  for (auto it = std::sregex_iterator(summary.begin(), summary.end(), list);
+       it != std::sregex_iterator(); ++it, ++lists) {
+    const double a = std::stod((*it)[1].str()), b = std::stod((*it)[2].str());
+    EXPECT_NEAR(std::stod((*it)[3].str()), 0.5 * (a + b), 1e-5 * std::abs(a + b)) << summary;
+    EXPECT_DOUBLE_EQ(std::stod((*it)[4].str()), std::max(a, b)) << summary;
+    if (lists == 0) {
+      EXPECT_NE(a, b) << "the second seed identified the same model: " << summary;
+    }
+  }
+  EXPECT_EQ(lists, 2) << summary;
+  EXPECT_NE(r.output.find("fig12 2 seeds | fractal NMPC"), std::string::npos) << r.output;
+
+  const Result refused = RunShell(std::string(FMPC_PLANT_BINARY) + " experiment fig5 --seeds 2 " +
+                                  "--out " + dir.path() + ServerFlag());
+  EXPECT_NE(refused.exit_code, 0);
+  EXPECT_NE(refused.output.find("--seeds"), std::string::npos) << refused.output;
 }
 
 TEST(Experiments, UnknownNameAndMissingServerFail) {
