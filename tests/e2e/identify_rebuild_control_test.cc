@@ -8,10 +8,15 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "fmpc/v1/control.pb.h"
 #include "fmpc/v1/historian.pb.h"
 #include "fmpc/v1/models.pb.h"
 #include "plants/dcs/dcs_session.h"
@@ -137,6 +142,68 @@ TEST(EndToEnd, IdentifyRebuildControlCstr) {
               nmpc_iae, best_pid);
   EXPECT_LT(nmpc_iae, best_pid);
   EXPECT_GE(nmpc->result.outputs[0].settling_time, 0.0) << "the NMPC did not settle";
+}
+
+// The solver's caps that can bind are iteration caps, and the default time cap is far from
+// binding, so a loaded machine gives the same moves: the Fig. 7 loop of the paper's model
+// (deploy/models/cstr.toml, no time cap of its own) through the server, once alone and once
+// with eight busy threads beside it on this machine, the controller reset before each run.
+TEST(ClosedLoop, SameMovesAtLoad1AndLoad8) {
+  testing::E2eServer e2e;
+  ASSERT_TRUE(e2e.up());
+  IdentifyOptions id;
+  id.plant = "cstr";
+  id.center = {420.0};
+  id.amplitude = {15.0};
+  id.samples = 4000;
+  id.disturbance_values = {1.0};
+  ASSERT_TRUE(IdentifyToHistorian(*e2e.historian, id).ok());
+  const std::string spec = absl::StrCat(FMPC_SOURCE_DIR, "/deploy/models/cstr.toml");
+  ASSERT_EQ(testing::RunCommand(e2e.Cli("model create --spec " + spec)).exit_code, 0);
+  ASSERT_EQ(testing::RunCommand(e2e.Cli("rules rebuild cstr --force")).exit_code, 0);
+
+  DcsRunOptions run;
+  run.plant = "cstr";
+  run.scenario = "fig7";
+  run.controller = "nmpc";
+  run.model = "cstr";
+  run.deadline = std::chrono::milliseconds(60000);  // the call's deadline must not bind either
+  auto reset_and_run = [&]() -> absl::StatusOr<DcsRunSummary> {
+    auto context = e2e.op->NewContext();
+    fmpc::v1::ResetControllerRequest request;
+    request.set_model("cstr");
+    fmpc::v1::ResetControllerResponse response;
+    const grpc::Status s = e2e.op->control().ResetController(context.get(), request, &response);
+    if (!s.ok()) return absl::InternalError(s.error_message());
+    return RunThroughServer(*e2e.historian, *e2e.op, run);
+  };
+  absl::StatusOr<DcsRunSummary> alone = reset_and_run();
+  ASSERT_TRUE(alone.ok()) << alone.status();
+
+  std::atomic<bool> stop{false};
+  std::vector<std::thread> load;
+  for (int i = 0; i < 8; ++i) {
+    load.emplace_back([&stop] {
+      volatile double x = 1.0;
+      while (!stop.load(std::memory_order_relaxed)) x = x * 1.0000001 + 1e-9;
+    });
+  }
+  absl::StatusOr<DcsRunSummary> loaded = reset_and_run();
+  stop = true;
+  for (std::thread& t : load) t.join();
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+
+  std::printf("alone:  %s\nloaded: %s\n", SummaryLine(*alone).c_str(),
+              SummaryLine(*loaded).c_str());
+  const Eigen::MatrixXd& u0 = alone->result.trajectory.u;
+  const Eigen::MatrixXd& u8 = loaded->result.trajectory.u;
+  ASSERT_EQ(u0.cols(), u8.cols());
+  ASSERT_GT(u0.cols(), 50);
+  for (Eigen::Index k = 0; k < u0.cols(); ++k) {
+    ASSERT_EQ(u0(0, k), u8(0, k)) << "sample " << k;
+  }
+  ASSERT_TRUE(alone->nmpc.has_value() && loaded->nmpc.has_value());
+  EXPECT_EQ(alone->nmpc->fallbacks(), loaded->nmpc->fallbacks());
 }
 
 }  // namespace
