@@ -17,7 +17,13 @@ constexpr int kN = ColumnParams::kTrays;
 constexpr int kFeed = ColumnParams::kFeedTray;
 constexpr int kXd = ColumnParams::kStates - 1;
 
-const internal::ParameterTable<ColumnParams>& Table() {
+// Logit interpolation: high-purity profiles are nearly straight in ln(x/(1−x)).
+double Logit(double x) { return std::log(x / (1.0 - x)); }
+double Logistic(double s) { return 1.0 / (1.0 + std::exp(-s)); }
+
+}  // namespace
+
+const internal::ParameterTable<ColumnParams>& ColumnModel::Parameters() {
   using P = ColumnParams;
   static const auto* table = new internal::ParameterTable<P>({
       {"feed_flow", &P::feed_flow, true},
@@ -34,24 +40,27 @@ const internal::ParameterTable<ColumnParams>& Table() {
   return *table;
 }
 
-// Logit interpolation: high-purity profiles are nearly straight in ln(x/(1−x)).
-double Logit(double x) { return std::log(x / (1.0 - x)); }
-double Logistic(double s) { return 1.0 / (1.0 + std::exp(-s)); }
+namespace {
+
+// x_B, then M_n and x_n of every tray n, then x_D.
+std::vector<Tag> ColumnStates() {
+  std::vector<Tag> states = {{"x_B", "mol/mol", 0.0, 1.0}};
+  for (int n = 1; n <= kN; ++n) {
+    states.push_back({absl::StrCat("M_", n), "gmol", 0.0, 1.0e5});
+    states.push_back({absl::StrCat("x_", n), "mol/mol", 0.0, 1.0});
+  }
+  states.push_back({"x_D", "mol/mol", 0.0, 1.0});
+  return states;
+}
 
 }  // namespace
 
-ColumnModel::ColumnModel(const ColumnParams& params) : params_(params) {
-  states_.push_back({"x_B", "mol/mol", 0.0, 1.0});
-  for (int n = 1; n <= kN; ++n) {
-    states_.push_back({absl::StrCat("M_", n), "gmol", 0.0, 1.0e5});
-    states_.push_back({absl::StrCat("x_", n), "mol/mol", 0.0, 1.0});
-  }
-  states_.push_back({"x_D", "mol/mol", 0.0, 1.0});
-  inputs_ = {{"L", "gmol/min", 0.7 * kNominalReflux, 1.3 * kNominalReflux},
-             {"V", "gmol/min", 0.7 * kNominalBoilup, 1.3 * kNominalBoilup}};
-  outputs_ = {{"x_D", "mol/mol", 0.99, 1.0}, {"x_B", "mol/mol", 0.0, 0.005}};
-  disturbances_ = {{"x_F", "mol/mol", 0.15, 0.35}};
-}
+ColumnModel::ColumnModel(const ColumnParams& params)
+    : TaggedPlant(params, ColumnStates(),
+                  {{"L", "gmol/min", 0.7 * kNominalReflux, 1.3 * kNominalReflux},
+                   {"V", "gmol/min", 0.7 * kNominalBoilup, 1.3 * kNominalBoilup}},
+                  {{"x_D", "mol/mol", 0.99, 1.0}, {"x_B", "mol/mol", 0.0, 0.005}},
+                  {{"x_F", "mol/mol", 0.15, 0.35}}) {}
 
 Eigen::VectorXd ColumnModel::nominal_input() const {
   Eigen::VectorXd u(2);
@@ -227,20 +236,6 @@ Eigen::VectorXd ColumnModel::InitialGuess(const Eigen::VectorXd& u,
   }
   x[kXd] = comp(kN + 1);
   return x;
-}
-
-std::vector<std::string> ColumnModel::parameter_names() const { return Table().Names(); }
-
-absl::StatusOr<double> ColumnModel::parameter(std::string_view name) const {
-  return Table().Get(params_, name);
-}
-
-absl::Status ColumnModel::SetParameter(std::string_view name, double value) {
-  return Table().Set(params_, name, value);
-}
-
-std::unique_ptr<PlantModel> ColumnModel::Clone() const {
-  return std::make_unique<ColumnModel>(*this);
 }
 
 }  // namespace fmpc

@@ -30,6 +30,7 @@
 #include <string_view>
 #include <vector>
 
+#include "plants/internal/tagged_plant.h"
 #include "plants/plant.h"
 
 namespace fmpc {
@@ -70,16 +71,14 @@ struct ColumnProfile {
   double condenser_temperature = 0.0;  // K, bubble point of x_D
 };
 
-class ColumnModel final : public PlantModel {
+class ColumnModel final : public internal::TaggedPlant<ColumnModel, ColumnParams> {
  public:
   explicit ColumnModel(const ColumnParams& params = {});
+  // The named constants of parameter(), SetParameter().
+  static const internal::ParameterTable<ColumnParams>& Parameters();
 
   std::string_view name() const override { return "column"; }
   std::string_view time_unit() const override { return "min"; }
-  const std::vector<Tag>& states() const override { return states_; }
-  const std::vector<Tag>& inputs() const override { return inputs_; }
-  const std::vector<Tag>& outputs() const override { return outputs_; }
-  const std::vector<Tag>& disturbances() const override { return disturbances_; }
   // L = 15 128 gmol/min (Table 1); V = kNominalBoilup (calibrated so that D = 13 495 gmol/min
   // at x_F = 0.3, docs/PLANTS.md); x_F = 0.3.
   Eigen::VectorXd nominal_input() const override;
@@ -93,10 +92,6 @@ class ColumnModel final : public PlantModel {
   void Outputs(const double* x, const double* u, const double* d,
                double* y) const noexcept override;
   Eigen::VectorXd InitialGuess(const Eigen::VectorXd& u, const Eigen::VectorXd& d) const override;
-  std::vector<std::string> parameter_names() const override;
-  absl::StatusOr<double> parameter(std::string_view name) const override;
-  absl::Status SetParameter(std::string_view name, double value) override;
-  std::unique_ptr<PlantModel> Clone() const override;
 
   // Algebraic profile at state x (sizes checked: INVALID_ARGUMENT).
   absl::StatusOr<ColumnProfile> Profile(const Eigen::VectorXd& x, const Eigen::VectorXd& u,
@@ -106,8 +101,6 @@ class ColumnModel final : public PlantModel {
   // The holdup at which the weir passes liquid flow l (inverse of WeirFlow).
   double HoldupForFlow(double l, double x) const;
 
-  const ColumnParams& params() const { return params_; }
-
   static constexpr double kNominalReflux = 15128.0;
   static constexpr double kNominalBoilup = 27610.0;
 
@@ -115,9 +108,6 @@ class ColumnModel final : public PlantModel {
   // Fills the profile and, if xdot is non-null, the derivatives. Never throws.
   absl::Status Evaluate(const double* x, const double* u, const double* d, ColumnProfile* p,
                         double* xdot) const noexcept;
-
-  ColumnParams params_;
-  std::vector<Tag> states_, inputs_, outputs_, disturbances_;
 };
 
 }  // namespace fmpc

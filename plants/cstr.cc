@@ -6,9 +6,7 @@
 
 namespace fmpc {
 
-namespace {
-
-const internal::ParameterTable<CstrParams>& Table() {
+const internal::ParameterTable<CstrParams>& CstrModel::Parameters() {
   static const auto* table = new internal::ParameterTable<CstrParams>({
       {"c1", &CstrParams::c1, true},
       {"c_minus1", &CstrParams::c_minus1, true},
@@ -22,14 +20,11 @@ const internal::ParameterTable<CstrParams>& Table() {
   return *table;
 }
 
-}  // namespace
-
 CstrModel::CstrModel(const CstrParams& params)
-    : params_(params),
-      states_({{"A", "mol/L", 0.0, 1.2}, {"R", "mol/L", 0.0, 1.2}, {"T", "K", 380.0, 480.0}}),
-      inputs_({{"T_i", "K", 400.0, 450.0}}),
-      outputs_({{"R", "mol/L", 0.40, 0.56}}),
-      disturbances_({{"A_i", "mol/L", 0.9, 1.1}}) {}
+    : TaggedPlant(params,
+                  {{"A", "mol/L", 0.0, 1.2}, {"R", "mol/L", 0.0, 1.2}, {"T", "K", 380.0, 480.0}},
+                  {{"T_i", "K", 400.0, 450.0}}, {{"R", "mol/L", 0.40, 0.56}},
+                  {{"A_i", "mol/L", 0.9, 1.1}}) {}
 
 Eigen::VectorXd CstrModel::nominal_input() const { return Eigen::VectorXd::Constant(1, 427.0); }
 
@@ -62,17 +57,5 @@ Eigen::VectorXd CstrModel::InitialGuess(const Eigen::VectorXd& u, const Eigen::V
   x << 0.5 * d[0], 0.5 * d[0], u[0] + 2.5;
   return x;
 }
-
-std::vector<std::string> CstrModel::parameter_names() const { return Table().Names(); }
-
-absl::StatusOr<double> CstrModel::parameter(std::string_view name) const {
-  return Table().Get(params_, name);
-}
-
-absl::Status CstrModel::SetParameter(std::string_view name, double value) {
-  return Table().Set(params_, name, value);
-}
-
-std::unique_ptr<PlantModel> CstrModel::Clone() const { return std::make_unique<CstrModel>(*this); }
 
 }  // namespace fmpc

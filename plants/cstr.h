@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "plants/internal/parameter_table.h"
+#include "plants/internal/tagged_plant.h"
 #include "plants/plant.h"
 
 namespace fmpc {
@@ -51,16 +52,14 @@ void CstrRhs(const CstrParams& p, const T* x, const T* u, const T* d, T* xdot) {
   xdot[2] = (u[0] - temp) / p.tau + p.heat_rise * rate;
 }
 
-class CstrModel final : public PlantModel {
+class CstrModel final : public internal::TaggedPlant<CstrModel, CstrParams> {
  public:
   explicit CstrModel(const CstrParams& params = {});
+  // The named constants of parameter(), SetParameter().
+  static const internal::ParameterTable<CstrParams>& Parameters();
 
   std::string_view name() const override { return "cstr"; }
   std::string_view time_unit() const override { return "s"; }
-  const std::vector<Tag>& states() const override { return states_; }
-  const std::vector<Tag>& inputs() const override { return inputs_; }
-  const std::vector<Tag>& outputs() const override { return outputs_; }
-  const std::vector<Tag>& disturbances() const override { return disturbances_; }
   // T_i = 427 K; A_i = 1.0 mol/L.
   Eigen::VectorXd nominal_input() const override;
   Eigen::VectorXd nominal_disturbance() const override;
@@ -72,16 +71,8 @@ class CstrModel final : public PlantModel {
   void Outputs(const double* x, const double* u, const double* d,
                double* y) const noexcept override;
   Eigen::VectorXd InitialGuess(const Eigen::VectorXd& u, const Eigen::VectorXd& d) const override;
-  std::vector<std::string> parameter_names() const override;
-  absl::StatusOr<double> parameter(std::string_view name) const override;
-  absl::Status SetParameter(std::string_view name, double value) override;
-  std::unique_ptr<PlantModel> Clone() const override;
-
-  const CstrParams& params() const { return params_; }
 
  private:
-  CstrParams params_;
-  std::vector<Tag> states_, inputs_, outputs_, disturbances_;
 };
 
 }  // namespace fmpc

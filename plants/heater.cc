@@ -6,15 +6,6 @@ namespace fmpc {
 
 namespace {
 
-const internal::ParameterTable<HeaterParams>& Table() {
-  static const auto* table = new internal::ParameterTable<HeaterParams>({
-      {"gain", &HeaterParams::gain, false},
-      {"tau", &HeaterParams::tau, true},
-      {"dead_time", &HeaterParams::dead_time, true},
-  });
-  return *table;
-}
-
 std::vector<Tag> HeaterStates() {
   std::vector<Tag> states;
   for (int i = 1; i <= HeaterModel::kTransportStages; ++i) {
@@ -26,12 +17,18 @@ std::vector<Tag> HeaterStates() {
 
 }  // namespace
 
+const internal::ParameterTable<HeaterParams>& HeaterModel::Parameters() {
+  static const auto* table = new internal::ParameterTable<HeaterParams>({
+      {"gain", &HeaterParams::gain, false},
+      {"tau", &HeaterParams::tau, true},
+      {"dead_time", &HeaterParams::dead_time, true},
+  });
+  return *table;
+}
+
 HeaterModel::HeaterModel(const HeaterParams& params)
-    : params_(params),
-      states_(HeaterStates()),
-      inputs_({{"HIC-201.OP", "%", 0.0, 100.0}}),
-      outputs_({{"TI-201", "degC", 20.0, 100.0}}),
-      disturbances_({{"T_amb", "degC", 10.0, 30.0}}) {}
+    : TaggedPlant(params, HeaterStates(), {{"HIC-201.OP", "%", 0.0, 100.0}},
+                  {{"TI-201", "degC", 20.0, 100.0}}, {{"T_amb", "degC", 10.0, 30.0}}) {}
 
 Eigen::VectorXd HeaterModel::nominal_input() const { return Eigen::VectorXd::Constant(1, 50.0); }
 
@@ -68,20 +65,6 @@ Eigen::VectorXd HeaterModel::InitialGuess(const Eigen::VectorXd& u,
   x.head(kTransportStages).setConstant(u[0]);
   x[kTransportStages] = d[0] + params_.gain * u[0];
   return x;
-}
-
-std::vector<std::string> HeaterModel::parameter_names() const { return Table().Names(); }
-
-absl::StatusOr<double> HeaterModel::parameter(std::string_view name) const {
-  return Table().Get(params_, name);
-}
-
-absl::Status HeaterModel::SetParameter(std::string_view name, double value) {
-  return Table().Set(params_, name, value);
-}
-
-std::unique_ptr<PlantModel> HeaterModel::Clone() const {
-  return std::make_unique<HeaterModel>(*this);
 }
 
 }  // namespace fmpc

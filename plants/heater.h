@@ -17,6 +17,7 @@
 #include <string_view>
 #include <vector>
 
+#include "plants/internal/tagged_plant.h"
 #include "plants/plant.h"
 
 namespace fmpc {
@@ -27,18 +28,16 @@ struct HeaterParams {
   double dead_time = 30.0;  // s
 };
 
-class HeaterModel final : public PlantModel {
+class HeaterModel final : public internal::TaggedPlant<HeaterModel, HeaterParams> {
  public:
   static constexpr int kTransportStages = 12;
 
   explicit HeaterModel(const HeaterParams& params = {});
+  // The named constants of parameter(), SetParameter().
+  static const internal::ParameterTable<HeaterParams>& Parameters();
 
   std::string_view name() const override { return "heater"; }
   std::string_view time_unit() const override { return "s"; }
-  const std::vector<Tag>& states() const override { return states_; }
-  const std::vector<Tag>& inputs() const override { return inputs_; }
-  const std::vector<Tag>& outputs() const override { return outputs_; }
-  const std::vector<Tag>& disturbances() const override { return disturbances_; }
   // OP = 50 %; T_amb = 20 °C.
   Eigen::VectorXd nominal_input() const override;
   Eigen::VectorXd nominal_disturbance() const override;
@@ -50,14 +49,8 @@ class HeaterModel final : public PlantModel {
   void Outputs(const double* x, const double* u, const double* d,
                double* y) const noexcept override;
   Eigen::VectorXd InitialGuess(const Eigen::VectorXd& u, const Eigen::VectorXd& d) const override;
-  std::vector<std::string> parameter_names() const override;
-  absl::StatusOr<double> parameter(std::string_view name) const override;
-  absl::Status SetParameter(std::string_view name, double value) override;
-  std::unique_ptr<PlantModel> Clone() const override;
 
  private:
-  HeaterParams params_;
-  std::vector<Tag> states_, inputs_, outputs_, disturbances_;
 };
 
 }  // namespace fmpc

@@ -7,9 +7,7 @@
 
 namespace fmpc {
 
-namespace {
-
-const internal::ParameterTable<JacketedCstrParams>& Table() {
+const internal::ParameterTable<JacketedCstrParams>& JacketedCstrModel::Parameters() {
   using P = JacketedCstrParams;
   static const auto* table = new internal::ParameterTable<P>({
       {"volume", &P::volume, true},
@@ -26,15 +24,11 @@ const internal::ParameterTable<JacketedCstrParams>& Table() {
   return *table;
 }
 
-}  // namespace
-
 JacketedCstrModel::JacketedCstrModel(const JacketedCstrParams& params)
-    : params_(params),
-      states_({{"C_A", "mol/L", 0.0, 1.0}, {"T", "K", 300.0, 550.0}}),
-      outputs_({{"C_A", "mol/L", 0.05, 0.15}, {"T", "K", 425.0, 455.0}}),
-      disturbances_({{"C_Af", "mol/L", 0.9, 1.1}, {"T_f", "K", 340.0, 360.0}}) {
-  inputs_ = {{"q", "L/min", 80.0, 120.0}, {"q_c", "L/min", 85.0, 115.0}};
-}
+    : TaggedPlant(params, {{"C_A", "mol/L", 0.0, 1.0}, {"T", "K", 300.0, 550.0}},
+                  {{"q", "L/min", 80.0, 120.0}, {"q_c", "L/min", 85.0, 115.0}},
+                  {{"C_A", "mol/L", 0.05, 0.15}, {"T", "K", 425.0, 455.0}},
+                  {{"C_Af", "mol/L", 0.9, 1.1}, {"T_f", "K", 340.0, 360.0}}) {}
 
 Eigen::VectorXd JacketedCstrModel::nominal_input() const {
   Eigen::VectorXd u(2);
@@ -81,20 +75,6 @@ Eigen::VectorXd JacketedCstrModel::InitialGuess(const Eigen::VectorXd& /*u*/,
   Eigen::VectorXd x(2);
   x << 0.1 * d[0], 438.5;
   return x;
-}
-
-std::vector<std::string> JacketedCstrModel::parameter_names() const { return Table().Names(); }
-
-absl::StatusOr<double> JacketedCstrModel::parameter(std::string_view name) const {
-  return Table().Get(params_, name);
-}
-
-absl::Status JacketedCstrModel::SetParameter(std::string_view name, double value) {
-  return Table().Set(params_, name, value);
-}
-
-std::unique_ptr<PlantModel> JacketedCstrModel::Clone() const {
-  return std::make_unique<JacketedCstrModel>(*this);
 }
 
 }  // namespace fmpc

@@ -16,6 +16,7 @@
 #include <string_view>
 #include <vector>
 
+#include "plants/internal/tagged_plant.h"
 #include "plants/plant.h"
 
 namespace fmpc {
@@ -48,16 +49,15 @@ void JacketedCstrRhs(const JacketedCstrParams& p, const T* x, const T* u, const 
   xdot[1] = q / p.volume * (d[1] - temp) + p.minus_dh * rate / (p.rho * p.cp) + jacket;
 }
 
-class JacketedCstrModel final : public PlantModel {
+class JacketedCstrModel final
+    : public internal::TaggedPlant<JacketedCstrModel, JacketedCstrParams> {
  public:
   explicit JacketedCstrModel(const JacketedCstrParams& params = {});
+  // The named constants of parameter(), SetParameter().
+  static const internal::ParameterTable<JacketedCstrParams>& Parameters();
 
   std::string_view name() const override { return "jacketed_cstr"; }
   std::string_view time_unit() const override { return "min"; }
-  const std::vector<Tag>& states() const override { return states_; }
-  const std::vector<Tag>& inputs() const override { return inputs_; }
-  const std::vector<Tag>& outputs() const override { return outputs_; }
-  const std::vector<Tag>& disturbances() const override { return disturbances_; }
   // q = 100, q_c = 103.41 L/min; C_Af = 1 mol/L, T_f = 350 K.
   Eigen::VectorXd nominal_input() const override;
   Eigen::VectorXd nominal_disturbance() const override;
@@ -69,16 +69,8 @@ class JacketedCstrModel final : public PlantModel {
   void Outputs(const double* x, const double* u, const double* d,
                double* y) const noexcept override;
   Eigen::VectorXd InitialGuess(const Eigen::VectorXd& u, const Eigen::VectorXd& d) const override;
-  std::vector<std::string> parameter_names() const override;
-  absl::StatusOr<double> parameter(std::string_view name) const override;
-  absl::Status SetParameter(std::string_view name, double value) override;
-  std::unique_ptr<PlantModel> Clone() const override;
-
-  const JacketedCstrParams& params() const { return params_; }
 
  private:
-  JacketedCstrParams params_;
-  std::vector<Tag> states_, inputs_, outputs_, disturbances_;
 };
 
 }  // namespace fmpc

@@ -7,9 +7,7 @@
 
 namespace fmpc {
 
-namespace {
-
-const internal::ParameterTable<WienerHammersteinParams>& Table() {
+const internal::ParameterTable<WienerHammersteinParams>& WienerHammersteinModel::Parameters() {
   static const auto* table = new internal::ParameterTable<WienerHammersteinParams>({
       {"tau_in", &WienerHammersteinParams::tau_in, true},
       {"gain", &WienerHammersteinParams::gain, true},
@@ -20,14 +18,10 @@ const internal::ParameterTable<WienerHammersteinParams>& Table() {
   return *table;
 }
 
-}  // namespace
-
 WienerHammersteinModel::WienerHammersteinModel(const WienerHammersteinParams& params)
-    : params_(params),
-      states_({{"z", "%", 0.0, 100.0}, {"h", "V", 0.0, 15.0}}),
-      inputs_({{"FV-301.OP", "%", 0.0, 100.0}}),
-      outputs_({{"LI-301", "V", 0.0, 10.0}}),
-      disturbances_({{"d", "V", -2.0, 2.0}}) {}
+    : TaggedPlant(params, {{"z", "%", 0.0, 100.0}, {"h", "V", 0.0, 15.0}},
+                  {{"FV-301.OP", "%", 0.0, 100.0}}, {{"LI-301", "V", 0.0, 10.0}},
+                  {{"d", "V", -2.0, 2.0}}) {}
 
 Eigen::VectorXd WienerHammersteinModel::nominal_input() const {
   return Eigen::VectorXd::Constant(1, 50.0);
@@ -66,20 +60,6 @@ Eigen::VectorXd WienerHammersteinModel::InitialGuess(const Eigen::VectorXd& u,
   Eigen::VectorXd x(2);
   x << u[0], Characteristic(u[0], d[0]);
   return x;
-}
-
-std::vector<std::string> WienerHammersteinModel::parameter_names() const { return Table().Names(); }
-
-absl::StatusOr<double> WienerHammersteinModel::parameter(std::string_view name) const {
-  return Table().Get(params_, name);
-}
-
-absl::Status WienerHammersteinModel::SetParameter(std::string_view name, double value) {
-  return Table().Set(params_, name, value);
-}
-
-std::unique_ptr<PlantModel> WienerHammersteinModel::Clone() const {
-  return std::make_unique<WienerHammersteinModel>(*this);
 }
 
 }  // namespace fmpc

@@ -18,6 +18,7 @@
 #include <string_view>
 #include <vector>
 
+#include "plants/internal/tagged_plant.h"
 #include "plants/plant.h"
 
 namespace fmpc {
@@ -30,16 +31,15 @@ struct WienerHammersteinParams {
   double top = 10.0;      // V, where the transmitter saturates
 };
 
-class WienerHammersteinModel final : public PlantModel {
+class WienerHammersteinModel final
+    : public internal::TaggedPlant<WienerHammersteinModel, WienerHammersteinParams> {
  public:
   explicit WienerHammersteinModel(const WienerHammersteinParams& params = {});
+  // The named constants of parameter(), SetParameter().
+  static const internal::ParameterTable<WienerHammersteinParams>& Parameters();
 
   std::string_view name() const override { return "wiener_hammerstein"; }
   std::string_view time_unit() const override { return "s"; }
-  const std::vector<Tag>& states() const override { return states_; }
-  const std::vector<Tag>& inputs() const override { return inputs_; }
-  const std::vector<Tag>& outputs() const override { return outputs_; }
-  const std::vector<Tag>& disturbances() const override { return disturbances_; }
   // OP = 50 %; d = 0 V.
   Eigen::VectorXd nominal_input() const override;
   Eigen::VectorXd nominal_disturbance() const override;
@@ -51,16 +51,9 @@ class WienerHammersteinModel final : public PlantModel {
   void Outputs(const double* x, const double* u, const double* d,
                double* y) const noexcept override;
   Eigen::VectorXd InitialGuess(const Eigen::VectorXd& u, const Eigen::VectorXd& d) const override;
-  std::vector<std::string> parameter_names() const override;
-  absl::StatusOr<double> parameter(std::string_view name) const override;
-  absl::Status SetParameter(std::string_view name, double value) override;
-  std::unique_ptr<PlantModel> Clone() const override;
 
  private:
   double Characteristic(double z, double d) const;
-
-  WienerHammersteinParams params_;
-  std::vector<Tag> states_, inputs_, outputs_, disturbances_;
 };
 
 }  // namespace fmpc

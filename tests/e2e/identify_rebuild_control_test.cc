@@ -41,6 +41,18 @@ fmpc::v1::TagSeries QueryTag(const Connection& c, const std::string& tag, int64_
   return response.series_size() ? response.series(0) : fmpc::v1::TagSeries();
 }
 
+// As in tests/plants/closed_loop_nmpc_test.cc: APRBS on T_i, 420 ± 15 K, 4000 samples at
+// A_i = 1.00, ending now.
+IdentifyOptions CstrIdentification() {
+  IdentifyOptions id;
+  id.plant = "cstr";
+  id.center = {420.0};
+  id.amplitude = {15.0};
+  id.samples = 4000;
+  id.disturbance_values = {1.0};
+  return id;
+}
+
 TEST(EndToEnd, IdentifyRebuildControlCstr) {
   testing::E2eServer e2e;
   ASSERT_TRUE(e2e.up());
@@ -48,15 +60,8 @@ TEST(EndToEnd, IdentifyRebuildControlCstr) {
   Connection& op = *e2e.op;
   Connection& admin = *e2e.admin;
 
-  // 1. Identification as in tests/plants/closed_loop_nmpc_test.cc: APRBS on T_i, 420 ± 15 K,
-  //    4000 samples at A_i = 1.00, ending now.
-  IdentifyOptions id;
-  id.plant = "cstr";
-  id.center = {420.0};
-  id.amplitude = {15.0};
-  id.samples = 4000;
-  id.disturbance_values = {1.0};
-  absl::StatusOr<IdentifySummary> ident = IdentifyToHistorian(historian, id);
+  // 1. Identification.
+  absl::StatusOr<IdentifySummary> ident = IdentifyToHistorian(historian, CstrIdentification());
   ASSERT_TRUE(ident.ok()) << ident.status();
   EXPECT_EQ(ident->segments, 1);
   EXPECT_EQ(ident->samples_sent, 2 * 4001);  // R and T_i at every sample
@@ -151,13 +156,7 @@ TEST(EndToEnd, IdentifyRebuildControlCstr) {
 TEST(ClosedLoop, SameMovesAtLoad1AndLoad8) {
   testing::E2eServer e2e;
   ASSERT_TRUE(e2e.up());
-  IdentifyOptions id;
-  id.plant = "cstr";
-  id.center = {420.0};
-  id.amplitude = {15.0};
-  id.samples = 4000;
-  id.disturbance_values = {1.0};
-  ASSERT_TRUE(IdentifyToHistorian(*e2e.historian, id).ok());
+  ASSERT_TRUE(IdentifyToHistorian(*e2e.historian, CstrIdentification()).ok());
   const std::string spec = absl::StrCat(FMPC_SOURCE_DIR, "/deploy/models/cstr.toml");
   ASSERT_EQ(testing::RunCommand(e2e.Cli("model create --spec " + spec)).exit_code, 0);
   ASSERT_EQ(testing::RunCommand(e2e.Cli("rules rebuild cstr --force")).exit_code, 0);
