@@ -321,6 +321,21 @@ double LocalModelNetwork::Coverage(const Eigen::VectorXd& z_scaled) const {
   return std::min(1.0, Density(z_scaled.data()) / density_ref_);
 }
 
+void LocalModelNetwork::CoverageAlong(const History& history, const Eigen::MatrixXd& plan,
+                                      const Eigen::MatrixXd& prediction,
+                                      PredictionQuality* quality) const {
+  const Eigen::Index steps = plan.cols();
+  quality->coverage.resize(steps);
+  quality->extrapolated_steps = 0;
+  Eigen::VectorXd z(ny_ + nu_);
+  for (Eigen::Index t = 0; t < steps; ++t) {
+    const Eigen::VectorXd y = t == 0 ? history.y.col(history.y.cols() - 1) : prediction.col(t - 1);
+    z << (y - y_lo_).cwiseQuotient(y_span_), (plan.col(t) - u_lo_).cwiseQuotient(u_span_);
+    quality->coverage[t] = Coverage(z);
+    if (quality->coverage[t] < kExtrapolatedCoverage) ++quality->extrapolated_steps;
+  }
+}
+
 void LocalModelNetwork::Regressor(const Eigen::MatrixXd& yb, const Eigen::MatrixXd& ub,
                                   Eigen::Index y_col, Eigen::Index u_col,
                                   Eigen::VectorXd* phi) const {
@@ -373,21 +388,12 @@ absl::Status LocalModelNetwork::Predict(const History& history, const Eigen::Mat
   // Sensitivities of the scaled predictions to the scaled plan, one ny × nu·N block per step.
   std::vector<Eigen::MatrixXd> sens;
   if (jacobian != nullptr) sens.reserve(static_cast<size_t>(steps));
-  if (quality != nullptr) {
-    quality->coverage.resize(steps);
-    quality->extrapolated_steps = 0;
-  }
   for (int t = 0; t < steps; ++t) {
     Regressor(yb, ub, n + t, m + t, &phi);
     bias *= carry_;
     const Eigen::VectorXd y_next =
         Step(phi, &z, &valid, &local, jacobian != nullptr ? &grad : nullptr) + bias;
     yb.col(n + 1 + t) = y_lo_ + y_span_.cwiseProduct(y_next);
-    if (quality != nullptr) {
-      const double cov = std::min(1.0, Density(z.data()) / density_ref_);
-      quality->coverage[t] = cov;
-      if (cov < kExtrapolatedCoverage) ++quality->extrapolated_steps;
-    }
     if (jacobian == nullptr) continue;
     // ∂ŷ/∂φ = Σ Φ_i β_iᵀ, plus the validity's dependence on the operating point.
     Eigen::MatrixXd jphi = Eigen::MatrixXd::Zero(ny, d);
@@ -407,6 +413,7 @@ absl::Status LocalModelNetwork::Predict(const History& history, const Eigen::Mat
     sens.push_back(std::move(s));
   }
   *prediction = yb.rightCols(steps);
+  if (quality != nullptr) CoverageAlong(history, plan, *prediction, quality);
   if (jacobian != nullptr) {
     jacobian->resize(ny * steps, nu * steps);
     const Eigen::VectorXd u_inv = u_span_.cwiseInverse();

@@ -102,6 +102,11 @@ class LocalModelNetwork final : public Predictor {
   int centers() const { return static_cast<int>(centers_.cols()); }
   // Coverage of the operating point z = [y; u] (scaled), in [0, 1].
   double Coverage(const Eigen::VectorXd& z_scaled) const;
+  // The coverage of a trajectory over this network's data, step t from (y_{k+t}, u_{k+t}) as in
+  // Predict: `prediction` (ny × N, engineering units) is any predictor's answer to `plan` from
+  // `history` (sizes as Predict's, unchecked). Fills both fields of `quality`.
+  void CoverageAlong(const History& history, const Eigen::MatrixXd& plan,
+                     const Eigen::MatrixXd& prediction, PredictionQuality* quality) const;
 
  private:
   LocalModelNetwork() = default;

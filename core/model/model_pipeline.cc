@@ -16,6 +16,7 @@
 #include "core/model/arx.h"
 #include "core/model/noise.h"
 #include "core/model/orders.h"
+#include "core/model/supported_predictor.h"
 #include "core/rules/raw_rule_predictor.h"
 #include "core/rules/raw_rule_set.h"
 #include "core/timeseries/scaling.h"
@@ -442,8 +443,15 @@ absl::StatusOr<std::shared_ptr<const Predictor>> MakePredictor(const ModelDefini
           "arx: this rule-set version was stored without an ARX baseline (rebuild the model)");
     }
     FMPC_ASSIGN_OR_RETURN(LinearPredictor arx, DecodeArx(encodings.arx_blob, definition.spec));
-    return std::shared_ptr<const Predictor>(
-        std::make_shared<const LinearPredictor>(std::move(arx)));
+    auto linear = std::make_shared<const LinearPredictor>(std::move(arx));
+    // Versions stored before the network was built with every version have no data density:
+    // their ARX keeps a coverage of 1.
+    if (encodings.lmn_blob.empty()) return std::shared_ptr<const Predictor>(std::move(linear));
+    FMPC_ASSIGN_OR_RETURN(
+        LocalModelNetwork support,
+        LocalModelNetwork::Decode(encodings.lmn_blob, definition.spec, definition.max_horizon));
+    return std::shared_ptr<const Predictor>(std::make_shared<const SupportedPredictor>(
+        std::move(linear), std::make_shared<const LocalModelNetwork>(std::move(support))));
   }
   if (definition.predictor == PredictorKind::kLocalModelNetwork) {
     if (encodings.lmn_blob.empty()) {

@@ -1,7 +1,9 @@
 // A prediction outside the range the model was built for is flagged, and never acted on.
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -73,13 +75,62 @@ TEST_F(Coverage, OutOfRangePredictionIsFlagged) {
   EXPECT_NEAR(response.predicted_outputs(0).values(0), 11.6, 1e-6);
   EXPECT_EQ(response.out_of_range_steps(), 2);
   EXPECT_TRUE(response.extrapolated());
-  EXPECT_EQ(response.extrapolated_steps(), 0);  // the ARX has no rule to miss
+  EXPECT_EQ(response.extrapolated_steps(), 3);  // y and u beyond anything in the data
 
   *r.mutable_window() = WindowAt(5.0, 0.5);
+  r.mutable_planned_inputs(0)->set_values(0, 0.5);
   context = op_->NewContext();
   ASSERT_TRUE(op_->control().Predict(context.get(), r, &response).ok());
   EXPECT_EQ(response.out_of_range_steps(), 0);
   EXPECT_FALSE(response.extrapolated());
+}
+
+// The served ARX's coverage is the data density of the network fitted on the same rows: windows
+// the identification data hold (the fitted 80 %, the plan the input the data applied next) are
+// covered; operating points 20 % of span beyond anything the data showed are not.
+TEST_F(Coverage, ServedArxKnowsWhereItsDataAre) {
+  const fmpc::v1::IngestBatch data = testing::FirstOrderPlantData(600)[0];
+  auto value = [&](int k, int tag) { return data.samples(2 * k + tag).value(); };  // 0 y, 1 u
+  // Coverage of the first step from the window (y_{k-1}, y_k; u_{k-1}) with u_k planned.
+  auto coverage = [&](double y_prev, double y, double u_prev, double u) {
+    fmpc::v1::PredictRequest r;
+    r.set_model("arx");
+    r.set_horizon(1);
+    fmpc::v1::TagValues* ys = r.mutable_window()->add_series();
+    ys->set_tag("y");
+    ys->add_values(y_prev);
+    ys->add_values(y);
+    fmpc::v1::TagValues* us = r.mutable_window()->add_series();
+    us->set_tag("u");
+    us->add_values(u_prev);
+    fmpc::v1::TagValues* plan = r.add_planned_inputs();
+    plan->set_tag("u");
+    plan->add_values(u);
+    fmpc::v1::PredictResponse response;
+    auto context = op_->NewContext();
+    const grpc::Status status = op_->control().Predict(context.get(), r, &response);
+    EXPECT_TRUE(status.ok()) << status.error_message();
+    return response.coverage_size() == 1 ? response.coverage(0) : -1.0;
+  };
+  std::vector<double> inside;
+  double y_top = -1e300, y_bottom = 1e300, u_top = -1e300, u_bottom = 1e300;
+  for (int k = 1; k < 480; ++k) {
+    y_top = std::max(y_top, value(k, 0));
+    y_bottom = std::min(y_bottom, value(k, 0));
+    u_top = std::max(u_top, value(k, 1));
+    u_bottom = std::min(u_bottom, value(k, 1));
+    if (k % 23 == 10) {
+      inside.push_back(coverage(value(k - 1, 0), value(k, 0), value(k - 1, 1), value(k, 1)));
+    }
+  }
+  ASSERT_EQ(inside.size(), 21u);
+  std::sort(inside.begin(), inside.end());
+  EXPECT_GE(inside[inside.size() / 2], 0.8);
+  // y spans 10, u spans 1: above the data in the input, below it in the output, both at once.
+  for (const auto& [y, u] : {std::pair{y_top, u_top + 0.2}, std::pair{y_bottom - 2.0, u_bottom},
+                             std::pair{y_top + 2.0, u_top + 0.2}}) {
+    EXPECT_LE(coverage(y, y, u, u), 0.2) << "y " << y << " u " << u;
+  }
 }
 
 TEST_F(Safety, NoMoveFromFlaggedPrediction) {
