@@ -301,7 +301,8 @@ std::string MetricsJsonOf(const ControllerRun& run) {
                     ", \"fallbacks\": ", run.nmpc->fallbacks(),
                     ", \"rule_set_version\": ", run.nmpc->rule_set_version,
                     ", \"optimize_p50_ms\": ", JsonNumber(run.nmpc->RoundTripQuantileMs(0.5)),
-                    ", \"solve_median_ms\": ", JsonNumber(median));
+                    ", \"solve_median_ms\": ", JsonNumber(median),
+                    ", \"solve_max_ms\": ", JsonNumber(solve.empty() ? 0.0 : solve.back()));
   }
   return s + run.extra_json + "}";
 }

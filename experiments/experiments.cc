@@ -188,9 +188,10 @@ absl::StatusOr<ControllerRun> PhysicalModelRun(const ExperimentContext& ctx,
   }
   co.nmpc.disturbance = DisturbanceModel::kBias;
   // Ipopt's iteration cap decides, not the wall clock (the machine is shared): the budget is a
-  // safety net that a move under normal load never reaches, so the run is reproducible.
+  // safety net far above the longest move (tens of seconds on a loaded 2-core machine), so the
+  // run is reproducible.
   co.nmpc.max_iterations = 30;
-  co.nmpc.time_budget_s = 20.0;
+  co.nmpc.time_budget_s = 600.0;
   Scenario run = scenario;
   if (ctx.quick) run.duration = std::min(run.duration, 5.0 * run.sample_period);
   co.on_reset = [raw] { raw->ResetState(); };
