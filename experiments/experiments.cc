@@ -188,8 +188,8 @@ absl::StatusOr<ControllerRun> PhysicalModelRun(const ExperimentContext& ctx,
   }
   co.nmpc.disturbance = DisturbanceModel::kBias;
   // Ipopt's iteration cap decides, not the wall clock (the machine is shared): the budget is a
-  // safety net far above the longest move (tens of seconds on a loaded 2-core machine), so the
-  // run is reproducible.
+  // safety net far above the longest move (docs/RESULTS.md, Fig. 13), so the run does not
+  // depend on the machine's load.
   co.nmpc.max_iterations = 30;
   co.nmpc.time_budget_s = 600.0;
   Scenario run = scenario;
