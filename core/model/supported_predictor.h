@@ -16,24 +16,19 @@
 
 namespace fmpc {
 
-class SupportedPredictor final : public Predictor {
+class SupportedPredictor final : public ForwardingPredictor {
  public:
   // `support` must have the inner predictor's tags (the same spec).
   SupportedPredictor(std::shared_ptr<const Predictor> inner,
                      std::shared_ptr<const LocalModelNetwork> support)
-      : inner_(std::move(inner)), support_(std::move(support)) {}
+      : ForwardingPredictor(inner.get()), inner_(std::move(inner)), support_(std::move(support)) {}
 
-  int ny() const override { return inner_->ny(); }
-  int nu() const override { return inner_->nu(); }
-  int output_order() const override { return inner_->output_order(); }
-  int input_order() const override { return inner_->input_order(); }
-  bool IsSmooth() const override { return inner_->IsSmooth(); }
   absl::Status Predict(const History& history, const Eigen::MatrixXd& plan,
                        Eigen::MatrixXd* prediction, Eigen::MatrixXd* jacobian,
                        PredictionQuality* quality) const override;
 
  private:
-  std::shared_ptr<const Predictor> inner_;
+  std::shared_ptr<const Predictor> inner_;  // owned here, forwarded to by the base
   std::shared_ptr<const LocalModelNetwork> support_;
 };
 
