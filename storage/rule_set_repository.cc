@@ -1,6 +1,7 @@
 #include "storage/rule_set_repository.h"
 
 #include "absl/strings/str_cat.h"
+#include "storage/sample_store.h"
 
 namespace fmpc {
 
@@ -15,6 +16,18 @@ absl::Status ValidateModelName(std::string_view name, std::string_view field) {
     if (!ok) {
       return absl::InvalidArgumentError(absl::StrCat(
           std::string(field), ": must use only [A-Za-z0-9_.-], got '", std::string(name), "'"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ValidateNewModel(std::string_view name, const std::vector<TagUnit>& tags) {
+  if (absl::Status s = ValidateModelName(name); !s.ok()) return s;
+  for (size_t i = 0; i < tags.size(); ++i) {
+    HistorianSample probe;
+    probe.tag = tags[i].tag;
+    if (absl::Status s = ValidateSample(probe); !s.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat("tags[", i, "].", s.message()));
     }
   }
   return absl::OkStatus();

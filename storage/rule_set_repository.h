@@ -103,6 +103,10 @@ struct Activation {
 // Validates a model name; INVALID_ARGUMENT naming `field`.
 absl::Status ValidateModelName(std::string_view name, std::string_view field = "name");
 
+// What CreateModel checks before it stores anything, in every store: the name, and each tag as
+// a sample's tag would be checked (INVALID_ARGUMENT naming "tags[i]").
+absl::Status ValidateNewModel(std::string_view name, const std::vector<TagUnit>& tags);
+
 class RuleSetRepository {
  public:
   virtual ~RuleSetRepository() = default;

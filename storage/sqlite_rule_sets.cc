@@ -160,14 +160,7 @@ absl::StatusOr<ModelRecord> ReadModel(ReaderConnection& conn, std::string_view n
 
 absl::StatusOr<ModelRecord> SqliteStore::CreateModel(std::string_view name, std::string_view spec,
                                                      const std::vector<TagUnit>& tags) {
-  FMPC_RETURN_IF_ERROR(ValidateModelName(name));
-  for (size_t i = 0; i < tags.size(); ++i) {
-    HistorianSample probe;
-    probe.tag = tags[i].tag;
-    if (absl::Status s = ValidateSample(probe); !s.ok()) {
-      return absl::InvalidArgumentError(absl::StrCat("tags[", i, "].", s.message()));
-    }
-  }
+  FMPC_RETURN_IF_ERROR(ValidateNewModel(name, tags));
   ModelRecord record{std::string(name), std::string(spec), NowUs(), 0, 0};
   record.updated_us = record.created_us;
   const absl::Status write_status = writer_->Run(

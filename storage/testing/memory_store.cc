@@ -117,14 +117,7 @@ absl::StatusOr<MemoryStore::Model*> MemoryStore::FindModel(std::string_view name
 
 absl::StatusOr<ModelRecord> MemoryStore::CreateModel(std::string_view name, std::string_view spec,
                                                      const std::vector<TagUnit>& tags) {
-  FMPC_RETURN_IF_ERROR(ValidateModelName(name));
-  for (size_t i = 0; i < tags.size(); ++i) {
-    HistorianSample probe;
-    probe.tag = tags[i].tag;
-    if (absl::Status s = ValidateSample(probe); !s.ok()) {
-      return absl::InvalidArgumentError(absl::StrCat("tags[", i, "].", s.message()));
-    }
-  }
+  FMPC_RETURN_IF_ERROR(ValidateNewModel(name, tags));
   absl::MutexLock lock(&mu_);
   FMPC_RETURN_IF_ERROR(fail_writes_);
   if (models_.find(name) != models_.end()) {
