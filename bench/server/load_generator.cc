@@ -126,37 +126,31 @@ class IngestCall final : public CallMaker {
   std::vector<std::int64_t> next_index_;  // per tag: samples written so far by this thread
 };
 
-class PredictCall final : public CallMaker {
+// One unary Control call repeated with the same request.
+template <typename Request, typename Response,
+          grpc::Status (fmpc::v1::Control::Stub::*kMethod)(grpc::ClientContext*, const Request&,
+                                                           Response*),
+          BenchRpc kRpc>
+class ControlCall final : public CallMaker {
  public:
-  PredictCall(std::shared_ptr<grpc::Channel> channel, fmpc::v1::PredictRequest request)
+  ControlCall(std::shared_ptr<grpc::Channel> channel, Request request)
       : stub_(fmpc::v1::Control::NewStub(channel)), request_(std::move(request)) {}
   CallOutcome Call(grpc::ClientContext* context) override {
-    fmpc::v1::PredictResponse response;
-    CallOutcome out = FromGrpc(stub_->Predict(context, request_, &response));
-    out.rpc = BenchRpc::kPredict;
+    Response response;
+    CallOutcome out = FromGrpc(((*stub_).*kMethod)(context, request_, &response));
+    out.rpc = kRpc;
     return out;
   }
 
  private:
   std::unique_ptr<fmpc::v1::Control::Stub> stub_;
-  fmpc::v1::PredictRequest request_;
+  Request request_;
 };
 
-class OptimizeCall final : public CallMaker {
- public:
-  OptimizeCall(std::shared_ptr<grpc::Channel> channel, fmpc::v1::OptimizeMoveRequest request)
-      : stub_(fmpc::v1::Control::NewStub(channel)), request_(std::move(request)) {}
-  CallOutcome Call(grpc::ClientContext* context) override {
-    fmpc::v1::OptimizeMoveResponse response;
-    CallOutcome out = FromGrpc(stub_->OptimizeMove(context, request_, &response));
-    out.rpc = BenchRpc::kOptimize;
-    return out;
-  }
-
- private:
-  std::unique_ptr<fmpc::v1::Control::Stub> stub_;
-  fmpc::v1::OptimizeMoveRequest request_;
-};
+using PredictCall = ControlCall<fmpc::v1::PredictRequest, fmpc::v1::PredictResponse,
+                                &fmpc::v1::Control::Stub::Predict, BenchRpc::kPredict>;
+using OptimizeCall = ControlCall<fmpc::v1::OptimizeMoveRequest, fmpc::v1::OptimizeMoveResponse,
+                                 &fmpc::v1::Control::Stub::OptimizeMove, BenchRpc::kOptimize>;
 
 // Ingest, Predict and OptimizeMove on one channel, in a fixed cycle of the weights.
 class MixCall final : public CallMaker {
