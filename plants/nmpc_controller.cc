@@ -19,18 +19,6 @@ std::string VectorText(const Eigen::VectorXd& v) {
   return absl::StrCat("[", absl::StrJoin(parts, ", "), "]");
 }
 
-Eigen::MatrixXd Rows(const Eigen::MatrixXd& m, const std::vector<int>& rows) {
-  Eigen::MatrixXd out(static_cast<Eigen::Index>(rows.size()), m.cols());
-  for (size_t i = 0; i < rows.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = m.row(rows[i]);
-  return out;
-}
-
-Eigen::VectorXd Entries(const Eigen::VectorXd& v, const std::vector<int>& idx) {
-  Eigen::VectorXd out(static_cast<Eigen::Index>(idx.size()));
-  for (size_t i = 0; i < idx.size(); ++i) out[static_cast<Eigen::Index>(i)] = v[idx[i]];
-  return out;
-}
-
 std::vector<int> Iota(int n) {
   std::vector<int> v(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) v[static_cast<size_t>(i)] = i;
@@ -38,6 +26,27 @@ std::vector<int> Iota(int n) {
 }
 
 }  // namespace
+
+NmpcRequest ChannelRequest(const ControllerInput& input, const std::vector<int>& outputs,
+                           const std::vector<int>& inputs, int horizon) {
+  NmpcRequest request;
+  request.history.y = input.history.y(outputs, Eigen::all);
+  request.history.u = input.history.u(inputs, Eigen::all);
+  request.last_input = input.last_u(inputs);
+  if (input.setpoint_preview.cols() == horizon) {
+    request.setpoint = input.setpoint_preview(outputs, Eigen::all);
+  } else {
+    request.setpoint = Eigen::MatrixXd(input.setpoint(outputs));
+  }
+  return request;
+}
+
+void FillInputBounds(const InputConstraints& constraints, const std::vector<int>& inputs,
+                     NmpcOptions* options) {
+  if (options->u_min.size() == 0) options->u_min = constraints.u_min(inputs);
+  if (options->u_max.size() == 0) options->u_max = constraints.u_max(inputs);
+  if (options->du_max.size() == 0) options->du_max = constraints.du_max(inputs);
+}
 
 absl::StatusOr<std::unique_ptr<NmpcController>> NmpcController::Create(
     Predictor* predictor, NmpcControllerOptions options) {
@@ -92,9 +101,7 @@ absl::Status NmpcController::Reset(const ControllerContext& context) {
     return absl::InvalidArgumentError(absl::StrCat(
         "context: constraints and initial_input must have the plant's ", plant_nu, " inputs"));
   }
-  if (o.u_min.size() == 0) o.u_min = Entries(c.u_min, inputs_);
-  if (o.u_max.size() == 0) o.u_max = Entries(c.u_max, inputs_);
-  if (o.du_max.size() == 0) o.du_max = Entries(c.du_max, inputs_);
+  FillInputBounds(c, inputs_, &o);
   // A whole-plant model: inputs the scenario does not manipulate stay where they started.
   for (size_t i = 0; i < inputs_.size(); ++i) {
     const int plant_input = inputs_[i];
@@ -113,15 +120,7 @@ absl::Status NmpcController::Reset(const ControllerContext& context) {
 
 absl::StatusOr<Eigen::VectorXd> NmpcController::Move(const ControllerInput& input) {
   if (nmpc_ == nullptr) return absl::FailedPreconditionError("Move: Reset was not called");
-  NmpcRequest request;
-  request.history.y = Rows(input.history.y, outputs_);
-  request.history.u = Rows(input.history.u, inputs_);
-  request.last_input = Entries(input.last_u, inputs_);
-  if (input.setpoint_preview.cols() == nmpc_->options().horizon) {
-    request.setpoint = Rows(input.setpoint_preview, outputs_);
-  } else {
-    request.setpoint = Rows(Eigen::MatrixXd(input.setpoint), outputs_);
-  }
+  NmpcRequest request = ChannelRequest(input, outputs_, inputs_, nmpc_->options().horizon);
   FMPC_RETURN_IF_ERROR(predictor_->Observe(request.history));
   FMPC_ASSIGN_OR_RETURN(NmpcResult result, nmpc_->OptimizeMove(request));
   if (result.screened) ++stats_.screened_wins;

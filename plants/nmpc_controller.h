@@ -59,6 +59,17 @@ struct NmpcControllerStats {
   double max_wall_time_s = 0.0;
 };
 
+// One sample's NMPC request: the runner's `input` cut to the predictor's channels (`outputs`,
+// `inputs`: the plant index of each), the set point previewed over `horizon` when the runner
+// gives that many columns, else held.
+NmpcRequest ChannelRequest(const ControllerInput& input, const std::vector<int>& outputs,
+                           const std::vector<int>& inputs, int horizon);
+
+// Fills the empty u_min / u_max / du_max of `options` from the plant's constraints, cut to
+// `inputs`.
+void FillInputBounds(const InputConstraints& constraints, const std::vector<int>& inputs,
+                     NmpcOptions* options);
+
 class NmpcController final : public Controller {
  public:
   // `predictor` must not be null. Errors: INVALID_ARGUMENT if the NMPC options fail Validate for

@@ -455,14 +455,7 @@ absl::Status PhysicalModelPredictor::SimulateCounted(
 absl::Status PhysicalModelPredictor::Predict(const History& history, const Eigen::MatrixXd& plan,
                                              Eigen::MatrixXd* prediction, Eigen::MatrixXd* jacobian,
                                              PredictionQuality* quality) const {
-  FMPC_RETURN_IF_ERROR(CheckShape(history.y, ny(), 1, "history.y"));
-  FMPC_RETURN_IF_ERROR(CheckShape(history.u, nu(), 1, "history.u"));
-  if (plan.rows() != nu() || plan.cols() < 1 || plan.cols() > options_.max_horizon) {
-    return absl::InvalidArgumentError(absl::StrCat("plan: must be ", nu(), " × N with 1 ≤ N ≤ ",
-                                                   options_.max_horizon, ", got ", plan.rows(),
-                                                   " × ", plan.cols()));
-  }
-  FMPC_RETURN_IF_ERROR(CheckFinite(plan, "plan"));
+  FMPC_RETURN_IF_ERROR(CheckPredictorArguments(*this, history, plan, options_.max_horizon));
   if (prediction == nullptr) return absl::InvalidArgumentError("prediction: must not be null");
   if (!h_now_.has_value()) {
     return absl::FailedPreconditionError(

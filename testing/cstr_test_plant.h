@@ -17,6 +17,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/timeseries/scaling.h"
+
 namespace fmpc::testing {
 
 struct CstrState {
@@ -32,6 +34,8 @@ class CstrTestPlant {
   static constexpr double kTiHi = 450.0;
   static constexpr double kRLo = 0.40;  // mol/L, engineering range of the output
   static constexpr double kRHi = 0.56;
+  static constexpr EngineeringRange kOutputRange{kRLo, kRHi};
+  static constexpr EngineeringRange kInputRange{kTiLo, kTiHi};
 
   explicit CstrTestPlant(double a_i = 1.0, int substeps = 30);
 

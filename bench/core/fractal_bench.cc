@@ -145,12 +145,8 @@ void BM_PredictorWithJacobian(benchmark::State& state) {
   co.context_width = co.variant == ChiVariant::kScheduledLinear ? 0.15 : 0.1;
   co.context_filter = co.variant == ChiVariant::kScheduledLinear ? 0.85 : 0.78;
   co.neighbors = 16;
-  EngineeringRanges r;
-  r.y_lo = Eigen::VectorXd::Constant(1, testing::CstrTestPlant::kRLo);
-  r.y_hi = Eigen::VectorXd::Constant(1, testing::CstrTestPlant::kRHi);
-  r.u_lo = Eigen::VectorXd::Constant(1, testing::CstrTestPlant::kTiLo);
-  r.u_hi = Eigen::VectorXd::Constant(1, testing::CstrTestPlant::kTiHi);
-  auto pred = FractalRulePredictor::Create(*s, r, co);
+  auto pred = FractalRulePredictor::Create(*s, {testing::CstrTestPlant::kOutputRange},
+                                           {testing::CstrTestPlant::kInputRange}, co);
   testing::AprbsOptions a;
   a.seed = 3;
   const testing::CstrRun run = testing::SimulateCstr(testing::Aprbs(60, a), 1.0);

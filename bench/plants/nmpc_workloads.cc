@@ -11,43 +11,21 @@
 #include "core/base/status_macros.h"
 #include "core/fractal/fractal_reducer.h"
 #include "core/rules/raw_rule_set.h"
+#include "core/timeseries/scaling.h"
 #include "plants/column.h"
 #include "plants/cstr.h"
 
 namespace fmpc {
 namespace {
 
-Eigen::MatrixXd Rows(const Eigen::MatrixXd& m, const std::vector<int>& rows) {
-  Eigen::MatrixXd out(static_cast<Eigen::Index>(rows.size()), m.cols());
-  for (size_t i = 0; i < rows.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = m.row(rows[i]);
-  return out;
-}
-
-Eigen::VectorXd Entries(const Eigen::VectorXd& v, const std::vector<int>& idx) {
-  Eigen::VectorXd out(static_cast<Eigen::Index>(idx.size()));
-  for (size_t i = 0; i < idx.size(); ++i) out[static_cast<Eigen::Index>(i)] = v[idx[i]];
-  return out;
-}
-
 // Scales trajectories by the model's tag ranges and fills the spec and ranges.
 IdentifiedData Scale(const PlantModel& model, const std::vector<Trajectory>& runs, double ts) {
   IdentifiedData data;
-  const int ny = model.ny(), nu = model.nu();
-  data.ranges.y_lo.resize(ny);
-  data.ranges.y_hi.resize(ny);
-  data.ranges.u_lo.resize(nu);
-  data.ranges.u_hi.resize(nu);
-  for (int r = 0; r < ny; ++r) {
-    const Tag& t = model.outputs()[static_cast<size_t>(r)];
-    data.ranges.y_lo[r] = t.lo;
-    data.ranges.y_hi[r] = t.hi;
+  for (const Tag& t : model.outputs()) {
     data.spec.output_tags.push_back(t.name);
     data.spec.output_ranges.push_back(EngineeringRange{t.lo, t.hi});
   }
-  for (int c = 0; c < nu; ++c) {
-    const Tag& t = model.inputs()[static_cast<size_t>(c)];
-    data.ranges.u_lo[c] = t.lo;
-    data.ranges.u_hi[c] = t.hi;
+  for (const Tag& t : model.inputs()) {
     data.spec.input_tags.push_back(t.name);
     data.spec.input_ranges.push_back(EngineeringRange{t.lo, t.hi});
   }
@@ -55,21 +33,9 @@ IdentifiedData Scale(const PlantModel& model, const std::vector<Trajectory>& run
   data.spec.output_order = 3;
   data.spec.input_order = 3;
   for (const Trajectory& tr : runs) {
-    ScaledSegment seg;
-    const Eigen::Index len = tr.y_measured.cols();
-    seg.y.resize(len, ny);
-    seg.u.resize(len, nu);
-    for (int r = 0; r < ny; ++r) {
-      seg.y.col(r) = ((tr.y_measured.row(r).transpose().array() - data.ranges.y_lo[r]) /
-                      (data.ranges.y_hi[r] - data.ranges.y_lo[r]))
-                         .matrix();
-    }
-    for (int c = 0; c < nu; ++c) {
-      seg.u.col(c) = ((tr.u.row(c).transpose().array() - data.ranges.u_lo[c]) /
-                      (data.ranges.u_hi[c] - data.ranges.u_lo[c]))
-                         .matrix();
-    }
-    data.segments.push_back(std::move(seg));
+    data.segments.push_back(
+        ScaledSegment{ScaleColumns(tr.y_measured.transpose(), data.spec.output_ranges),
+                      ScaleColumns(tr.u.transpose(), data.spec.input_ranges)});
   }
   return data;
 }
@@ -101,24 +67,12 @@ class RecordingController final : public Controller {
     FMPC_RETURN_IF_ERROR(inner_->Reset(context));
     outputs_ = context.controlled_outputs;
     inputs_ = context.manipulated_inputs;
-    NmpcOptions& o = out_->options;
-    if (o.u_min.size() == 0) o.u_min = Entries(context.constraints.u_min, inputs_);
-    if (o.u_max.size() == 0) o.u_max = Entries(context.constraints.u_max, inputs_);
-    if (o.du_max.size() == 0) o.du_max = Entries(context.constraints.du_max, inputs_);
+    FillInputBounds(context.constraints, inputs_, &out_->options);
     return absl::OkStatus();
   }
 
   absl::StatusOr<Eigen::VectorXd> Move(const ControllerInput& input) override {
-    NmpcRequest request;
-    request.history.y = Rows(input.history.y, outputs_);
-    request.history.u = Rows(input.history.u, inputs_);
-    request.last_input = Entries(input.last_u, inputs_);
-    if (input.setpoint_preview.cols() == out_->options.horizon) {
-      request.setpoint = Rows(input.setpoint_preview, outputs_);
-    } else {
-      request.setpoint = Rows(Eigen::MatrixXd(input.setpoint), outputs_);
-    }
-    out_->requests.push_back(std::move(request));
+    out_->requests.push_back(ChannelRequest(input, outputs_, inputs_, out_->options.horizon));
     const double c0 = ThreadCpuUs();
     const auto t0 = std::chrono::steady_clock::now();
     absl::StatusOr<Eigen::VectorXd> u = inner_->Move(input);
@@ -159,15 +113,16 @@ absl::StatusOr<IdentifiedData> IdentifyColumn(double minutes) {
 absl::StatusOr<FractalBuild> BuildFractal(const IdentifiedData& data, const FractalOptions& reduce,
                                           const ChiOptions& chi) {
   IncrementalLayout layout;
-  layout.ny = static_cast<int>(data.ranges.y_lo.size());
-  layout.nu = static_cast<int>(data.ranges.u_lo.size());
+  layout.ny = data.spec.ny();
+  layout.nu = data.spec.nu();
   FMPC_ASSIGN_OR_RETURN(IncrementalRules rules, ExtractIncrementalRules(data.segments, layout));
   FMPC_ASSIGN_OR_RETURN(FractalRuleSet s, ReduceRules(rules, reduce));
   FractalBuild out;
   out.rules = rules.size();
   out.representatives = s.size();
   FMPC_ASSIGN_OR_RETURN(out.predictor,
-                        FractalRulePredictor::Create(std::move(s), data.ranges, chi));
+                        FractalRulePredictor::Create(std::move(s), data.spec.output_ranges,
+                                                     data.spec.input_ranges, chi));
   return out;
 }
 
@@ -176,8 +131,8 @@ absl::StatusOr<std::unique_ptr<RawRulePredictor>> BuildRaw(const IdentifiedData&
   ModelSpec spec = data.spec;
   spec.rules.t_norm = t_norm;
   if (beta > 0.0) spec.rules.beta = beta;
-  const int ny = static_cast<int>(data.ranges.y_lo.size());
-  const int nu = static_cast<int>(data.ranges.u_lo.size());
+  const int ny = data.spec.ny();
+  const int nu = data.spec.nu();
   std::vector<Eigen::MatrixXd> segs;
   for (const ScaledSegment& s : data.segments) {
     Eigen::MatrixXd m(s.y.rows(), ny + nu);

@@ -35,10 +35,9 @@
 
 namespace fmpc {
 
-// Scaled identification data of a plant and the ranges that scale it.
+// Scaled identification data of a plant, scaled by the ranges of its spec.
 struct IdentifiedData {
   std::vector<ScaledSegment> segments;
-  EngineeringRanges ranges;
   ModelSpec spec;  // tags, ranges, Ts, n = m = 3 (for R1)
 };
 

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <span>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -1033,54 +1034,30 @@ FMPC_INSTANTIATE_CHI(Jet<>)
 FMPC_INSTANTIATE_CHI(SmallJet)
 #undef FMPC_INSTANTIATE_CHI
 
-absl::Status EngineeringRanges::Validate(int ny, int nu) const {
-  auto check = [](const Eigen::VectorXd& lo, const Eigen::VectorXd& hi, int size,
-                  const char* name) -> absl::Status {
-    if (lo.size() != size || hi.size() != size) {
-      return absl::InvalidArgumentError(absl::StrCat("ranges.", name, "_lo/hi: expected ", size,
-                                                     " entries, got ", lo.size(), "/", hi.size()));
-    }
-    for (int i = 0; i < size; ++i) {
-      if (!std::isfinite(lo[i]) || !std::isfinite(hi[i]) || !(hi[i] > lo[i])) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "ranges.", name, "[", i, "]: need finite lo < hi, got [", lo[i], ", ", hi[i], "]"));
-      }
-    }
-    return absl::OkStatus();
-  };
-  FMPC_RETURN_IF_ERROR(check(y_lo, y_hi, ny, "y"));
-  return check(u_lo, u_hi, nu, "u");
-}
+namespace {
 
-absl::Status CheckPredictorArguments(const Predictor& p, const History& history,
-                                     const Eigen::MatrixXd& plan, int max_horizon) {
-  const int ny = p.ny(), nu = p.nu(), n = p.output_order(), m = p.input_order();
-  if (history.y.rows() != ny || history.y.cols() != n + 1) {
-    return absl::InvalidArgumentError(absl::StrCat("history.y: expected ", ny, " × ", n + 1,
-                                                   " (ny × (n+1)), got ", history.y.rows(), " × ",
-                                                   history.y.cols()));
+// INVALID_ARGUMENT unless `ranges` has `size` entries, each a valid range ("output_ranges[i]").
+absl::Status CheckRanges(const std::vector<EngineeringRange>& ranges, int size, const char* name) {
+  if (static_cast<int>(ranges.size()) != size) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(name, ": expected ", size, " ranges, got ", ranges.size()));
   }
-  if (history.u.rows() != nu || history.u.cols() != m) {
-    return absl::InvalidArgumentError(absl::StrCat("history.u: expected ", nu, " × ", m,
-                                                   " (nu × m), got ", history.u.rows(), " × ",
-                                                   history.u.cols()));
+  for (size_t i = 0; i < ranges.size(); ++i) {
+    FMPC_RETURN_IF_ERROR(ValidateRange(absl::StrCat(name, "[", i, "]"), ranges[i]));
   }
-  if (plan.rows() != nu || plan.cols() < 1 || plan.cols() > max_horizon) {
-    return absl::InvalidArgumentError(absl::StrCat("plan: expected ", nu, " × N with N in [1, ",
-                                                   max_horizon, "], got ", plan.rows(), " × ",
-                                                   plan.cols()));
-  }
-  if (!history.y.allFinite()) return absl::InvalidArgumentError("history.y: contains NaN or Inf");
-  if (!history.u.allFinite()) return absl::InvalidArgumentError("history.u: contains NaN or Inf");
-  if (!plan.allFinite()) return absl::InvalidArgumentError("plan: contains NaN or Inf");
   return absl::OkStatus();
 }
 
+}  // namespace
+
 absl::StatusOr<std::unique_ptr<FractalRulePredictor>> FractalRulePredictor::Create(
-    FractalRuleSet set, const EngineeringRanges& ranges, const ChiOptions& options) {
-  FMPC_RETURN_IF_ERROR(ranges.Validate(set.layout.ny, set.layout.nu));
+    FractalRuleSet set, std::vector<EngineeringRange> output_ranges,
+    std::vector<EngineeringRange> input_ranges, const ChiOptions& options) {
+  FMPC_RETURN_IF_ERROR(CheckRanges(output_ranges, set.layout.ny, "output_ranges"));
+  FMPC_RETURN_IF_ERROR(CheckRanges(input_ranges, set.layout.nu, "input_ranges"));
   FMPC_ASSIGN_OR_RETURN(FractalChi chi, FractalChi::Create(std::move(set), options));
-  return std::unique_ptr<FractalRulePredictor>(new FractalRulePredictor(std::move(chi), ranges));
+  return std::unique_ptr<FractalRulePredictor>(
+      new FractalRulePredictor(std::move(chi), std::move(output_ranges), std::move(input_ranges)));
 }
 
 namespace {
@@ -1088,11 +1065,11 @@ namespace {
 // The prediction and its derivative along `directions` ((nu·steps) × k, engineering units), by
 // running χ on dual numbers with k components seeded from the directions.
 template <typename J>
-void PredictWithDerivative(const FractalChi& chi, const EngineeringRanges& rg,
-                           const Eigen::MatrixXd& ys, const Eigen::MatrixXd& us,
-                           const Eigen::MatrixXd& plan, const Eigen::MatrixXd& directions,
-                           Eigen::MatrixXd* prediction, Eigen::MatrixXd* derivative,
-                           ChiStepInfo* info) {
+void PredictWithDerivative(const FractalChi& chi, std::span<const EngineeringRange> y_ranges,
+                           std::span<const EngineeringRange> u_ranges, const Eigen::MatrixXd& ys,
+                           const Eigen::MatrixXd& us, const Eigen::MatrixXd& plan,
+                           const Eigen::MatrixXd& directions, Eigen::MatrixXd* prediction,
+                           Eigen::MatrixXd* derivative, ChiStepInfo* info) {
   const int ny = static_cast<int>(ys.rows()), nu = static_cast<int>(us.rows());
   const int steps = static_cast<int>(plan.cols());
   const Eigen::Index k = directions.cols();
@@ -1102,8 +1079,9 @@ void PredictWithDerivative(const FractalChi& chi, const EngineeringRanges& rg,
   std::vector<J> pj(static_cast<size_t>(nu * steps));
   for (int j = 0; j < steps; ++j) {
     for (int c = 0; c < nu; ++c) {
-      const double span = rg.u_hi[c] - rg.u_lo[c];
-      J v((plan(c, j) - rg.u_lo[c]) / span);
+      const EngineeringRange& range = u_ranges[static_cast<size_t>(c)];
+      const double span = range.span();
+      J v((plan(c, j) - range.lo) / span);
       v.v = directions.row(nu * j + c).transpose() / span;  // d(scaled u)/d(engineering u)
       pj[static_cast<size_t>(nu * j + c)] = v;
     }
@@ -1114,9 +1092,10 @@ void PredictWithDerivative(const FractalChi& chi, const EngineeringRanges& rg,
   derivative->setZero(ny * steps, k);
   for (int s = 0; s < steps; ++s) {
     for (int r = 0; r < ny; ++r) {
-      const double span = rg.y_hi[r] - rg.y_lo[r];
+      const EngineeringRange& range = y_ranges[static_cast<size_t>(r)];
+      const double span = range.span();
       const J& o = out[static_cast<size_t>(s * ny + r)];
-      (*prediction)(r, s) = rg.y_lo[r] + span * o.a;
+      (*prediction)(r, s) = range.lo + span * o.a;
       if (o.v.size() == k) derivative->row(ny * s + r) = span * o.v.transpose();
     }
   }
@@ -1152,28 +1131,23 @@ absl::Status FractalRulePredictor::Evaluate(const History& history, const Eigen:
                                             PredictionQuality* quality) const {
   FMPC_RETURN_IF_ERROR(CheckPredictorArguments(*this, history, plan, chi_.options().max_horizon));
   if (prediction == nullptr) return absl::InvalidArgumentError("prediction: must not be null");
-  const EngineeringRanges& rg = ranges_;
-  const Eigen::MatrixXd ys =
-      (history.y.colwise() - rg.y_lo).array().colwise() / (rg.y_hi - rg.y_lo).array();
-  const Eigen::MatrixXd us =
-      (history.u.colwise() - rg.u_lo).array().colwise() / (rg.u_hi - rg.u_lo).array();
+  const Eigen::MatrixXd ys = ScaleRows(history.y, output_ranges_);
+  const Eigen::MatrixXd us = ScaleRows(history.u, input_ranges_);
   const int steps = static_cast<int>(plan.cols());
   std::vector<ChiStepInfo> info(static_cast<size_t>(steps));
   if (directions != nullptr) {
     if (directions->cols() <= 64) {
-      PredictWithDerivative<SmallJet>(chi_, rg, ys, us, plan, *directions, prediction, derivative,
-                                      info.data());
+      PredictWithDerivative<SmallJet>(chi_, output_ranges_, input_ranges_, ys, us, plan,
+                                      *directions, prediction, derivative, info.data());
     } else {
-      PredictWithDerivative<Jet<>>(chi_, rg, ys, us, plan, *directions, prediction, derivative,
-                                   info.data());
+      PredictWithDerivative<Jet<>>(chi_, output_ranges_, input_ranges_, ys, us, plan, *directions,
+                                   prediction, derivative, info.data());
     }
   } else {
-    const Eigen::MatrixXd ps =
-        (plan.colwise() - rg.u_lo).array().colwise() / (rg.u_hi - rg.u_lo).array();
+    const Eigen::MatrixXd ps = ScaleRows(plan, input_ranges_);
     Eigen::MatrixXd out(ny(), steps);
     chi_.Predict(ys.data(), us.data(), ps.data(), steps, out.data(), info.data());
-    *prediction =
-        (out.array().colwise() * (rg.y_hi - rg.y_lo).array()).matrix().colwise() + rg.y_lo;
+    *prediction = UnscaleRows(out, output_ranges_);
   }
   if (quality != nullptr) {
     quality->coverage.resize(steps);

@@ -45,6 +45,7 @@
 #include "core/fractal/fractal_rule_set.h"
 #include "core/fractal/internal/direction_tree.h"
 #include "core/nmpc/predictor.h"
+#include "core/timeseries/scaling.h"
 
 namespace fmpc {
 
@@ -218,20 +219,16 @@ class FractalChi {
   double support_chord_sq_ = 0.0;
 };
 
-// Engineering ranges [lo, hi] per tag; scaled = (v − lo)/(hi − lo).
-struct EngineeringRanges {
-  Eigen::VectorXd y_lo, y_hi;  // ny each
-  Eigen::VectorXd u_lo, u_hi;  // nu each
-  // INVALID_ARGUMENT unless sizes are ny / nu, values finite and hi > lo.
-  absl::Status Validate(int ny, int nu) const;
-};
-
 // χ{S} behind the NMPC's Predictor interface (core/nmpc/predictor.h): engineering units in and
-// out, scaled internally by `ranges`; the Jacobian comes from running χ on jets.
+// out, scaled internally by the tags' ranges (scaled = (v − lo)/(hi − lo)); the Jacobian comes
+// from running χ on jets.
 class FractalRulePredictor : public Predictor {
  public:
+  // INVALID_ARGUMENT unless there are ny output and nu input ranges, each finite with hi > lo,
+  // or when χ's options are invalid.
   static absl::StatusOr<std::unique_ptr<FractalRulePredictor>> Create(
-      FractalRuleSet set, const EngineeringRanges& ranges, const ChiOptions& options);
+      FractalRuleSet set, std::vector<EngineeringRange> output_ranges,
+      std::vector<EngineeringRange> input_ranges, const ChiOptions& options);
 
   int ny() const override { return chi_.layout().ny; }
   int nu() const override { return chi_.layout().nu; }
@@ -250,22 +247,21 @@ class FractalRulePredictor : public Predictor {
                             PredictionQuality* quality) const override;
 
   const FractalChi& chi() const { return chi_; }
-  const EngineeringRanges& ranges() const { return ranges_; }
 
  private:
   // Predict and PredictAlong: the derivative along `directions` (null: prediction only).
   absl::Status Evaluate(const History& history, const Eigen::MatrixXd& plan,
                         const Eigen::MatrixXd* directions, Eigen::MatrixXd* prediction,
                         Eigen::MatrixXd* derivative, PredictionQuality* quality) const;
-  FractalRulePredictor(FractalChi chi, EngineeringRanges ranges)
-      : chi_(std::move(chi)), ranges_(std::move(ranges)) {}
+  FractalRulePredictor(FractalChi chi, std::vector<EngineeringRange> output_ranges,
+                       std::vector<EngineeringRange> input_ranges)
+      : chi_(std::move(chi)),
+        output_ranges_(std::move(output_ranges)),
+        input_ranges_(std::move(input_ranges)) {}
   FractalChi chi_;
-  EngineeringRanges ranges_;
+  std::vector<EngineeringRange> output_ranges_;  // ny
+  std::vector<EngineeringRange> input_ranges_;   // nu
 };
-
-// Checks a History and plan against a predictor's dimensions (shared by the rule predictors).
-absl::Status CheckPredictorArguments(const Predictor& p, const History& history,
-                                     const Eigen::MatrixXd& plan, int max_horizon);
 
 }  // namespace fmpc
 

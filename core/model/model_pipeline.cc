@@ -395,23 +395,6 @@ absl::StatusOr<BuiltModel> BuildModelFromSegments(const ModelDefinition& definit
 
 namespace {
 
-EngineeringRanges FractalRanges(const ModelSpec& spec) {
-  EngineeringRanges ranges;
-  ranges.y_lo.resize(spec.ny());
-  ranges.y_hi.resize(spec.ny());
-  ranges.u_lo.resize(spec.nu());
-  ranges.u_hi.resize(spec.nu());
-  for (int i = 0; i < spec.ny(); ++i) {
-    ranges.y_lo[i] = spec.output_ranges[static_cast<std::size_t>(i)].lo;
-    ranges.y_hi[i] = spec.output_ranges[static_cast<std::size_t>(i)].hi;
-  }
-  for (int i = 0; i < spec.nu(); ++i) {
-    ranges.u_lo[i] = spec.input_ranges[static_cast<std::size_t>(i)].lo;
-    ranges.u_hi[i] = spec.input_ranges[static_cast<std::size_t>(i)].hi;
-  }
-  return ranges;
-}
-
 absl::StatusOr<std::shared_ptr<const RawRulePredictor>> DecodeRaw(std::string_view r_blob,
                                                                   int max_horizon) {
   FMPC_ASSIGN_OR_RETURN(RawRuleSet raw, RawRuleSet::DecodeBlob(r_blob));
@@ -477,9 +460,9 @@ absl::StatusOr<std::shared_ptr<const Predictor>> MakePredictor(const ModelDefini
                 : definition.predictor == PredictorKind::kScheduledLinear
                     ? ChiVariant::kScheduledLinear
                     : ChiVariant::kLocalLinear;
-  FMPC_ASSIGN_OR_RETURN(
-      std::unique_ptr<FractalRulePredictor> fractal,
-      FractalRulePredictor::Create(std::move(set), FractalRanges(definition.spec), chi));
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<FractalRulePredictor> fractal,
+                        FractalRulePredictor::Create(std::move(set), definition.spec.output_ranges,
+                                                     definition.spec.input_ranges, chi));
   if (definition.predictor != PredictorKind::kHybrid) {
     return std::shared_ptr<const Predictor>(std::move(fractal));
   }

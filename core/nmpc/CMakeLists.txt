@@ -1,6 +1,7 @@
 # The Predictor interface (predictor.h), the contract between the NMPC and every model family,
-# in a target of its own so that rules, fractal and model depend on it without the solver.
-fmpc_library(fmpc_predictor INTERFACE DEPS fmpc_base)
+# and the one check of its arguments, in a target of its own so that rules, fractal and model
+# depend on it without the solver.
+fmpc_library(fmpc_predictor SOURCES predictor.cc DEPS fmpc_base absl::strings absl::status)
 # The LTI ARX predictor: the linear baseline the model pipeline fits, and the NMPC tests' model.
 fmpc_library(fmpc_linear_predictor SOURCES linear_predictor.cc DEPS fmpc_predictor absl::strings)
 # NMPC (eq. 4, 7): the problem, its solvers (Ipopt; SQP over a dense QP), the fallback ladder, the solver

@@ -3,6 +3,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "core/base/status_macros.h"
 
 namespace fmpc {
 
@@ -66,23 +67,7 @@ absl::Status LinearPredictor::Predict(const History& history, const Eigen::Matri
                                       PredictionQuality* quality) const {
   const int n = output_order();
   const int m = input_order();
-  if (history.y.rows() != ny_ || history.y.cols() != n + 1) {
-    return absl::InvalidArgumentError(absl::StrCat("history.y: must be ", ny_, " x ", n + 1,
-                                                   ", got ", history.y.rows(), " x ",
-                                                   history.y.cols()));
-  }
-  if (m > 0 && (history.u.rows() != nu_ || history.u.cols() != m)) {
-    return absl::InvalidArgumentError(absl::StrCat("history.u: must be ", nu_, " x ", m, ", got ",
-                                                   history.u.rows(), " x ", history.u.cols()));
-  }
-  if (plan.rows() != nu_ || plan.cols() < 1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("plan: must be ", nu_, " x (>= 1), got ", plan.rows(), " x ", plan.cols()));
-  }
-  if (!history.y.allFinite() || !history.u.allFinite()) {
-    return absl::InvalidArgumentError("history: must be finite");
-  }
-  if (!plan.allFinite()) return absl::InvalidArgumentError("plan: must be finite");
+  FMPC_RETURN_IF_ERROR(CheckPredictorArguments(*this, history, plan));
   const int steps = static_cast<int>(plan.cols());
 
   // A rolling window [y_{k−n} … y_k | predicted] and [u_{k−m} … u_{k−1} | plan].

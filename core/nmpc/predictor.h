@@ -24,6 +24,7 @@
 #define FMPC_CORE_NMPC_PREDICTOR_H_
 
 #include <Eigen/Core>
+#include <limits>
 
 #include "absl/status/status.h"
 
@@ -113,6 +114,12 @@ class ForwardingPredictor : public Predictor {
  private:
   const Predictor* inner_;
 };
+
+// The argument check of every Predictor::Predict: history.y ny × (n+1), history.u nu × m,
+// plan nu × N with 1 ≤ N ≤ max_horizon, all finite. INVALID_ARGUMENT naming the argument.
+absl::Status CheckPredictorArguments(const Predictor& p, const History& history,
+                                     const Eigen::MatrixXd& plan,
+                                     int max_horizon = std::numeric_limits<int>::max());
 
 }  // namespace fmpc
 

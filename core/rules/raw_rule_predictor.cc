@@ -5,27 +5,11 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/autodiff/jet.h"
+#include "core/base/status_macros.h"
 #include "core/timeseries/scaling.h"
 
 namespace fmpc {
 namespace {
-
-absl::Status CheckMatrix(const char* name, const Eigen::MatrixXd& x, Eigen::Index rows,
-                         Eigen::Index cols) {
-  if (x.rows() != rows || x.cols() != cols) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(name, ": must be ", rows, " × ", cols, ", got ", x.rows(), " × ", x.cols()));
-  }
-  for (Eigen::Index c = 0; c < x.cols(); ++c) {
-    for (Eigen::Index r = 0; r < x.rows(); ++r) {
-      if (!std::isfinite(x(r, c))) {
-        return absl::InvalidArgumentError(
-            absl::StrCat(name, "(", r, ", ", c, "): must be finite, got ", x(r, c)));
-      }
-    }
-  }
-  return absl::OkStatus();
-}
 
 // Runs the scaled simulation on jets of type J (one variable per plan element) and writes the
 // engineering-unit prediction and Jacobian.
@@ -69,15 +53,8 @@ absl::Status RawRulePredictor::Predict(const History& history, const Eigen::Matr
   if (prediction == nullptr) return absl::InvalidArgumentError("prediction: must not be null");
   const ModelSpec& spec = rules_.spec();
   const int ny = spec.ny(), nu = spec.nu();
-  const int n = spec.output_order, m = spec.input_order;
-  if (plan.cols() < 1 || plan.cols() > options_.max_steps) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("plan: needs 1 to ", options_.max_steps, " columns, got ", plan.cols()));
-  }
+  FMPC_RETURN_IF_ERROR(CheckPredictorArguments(*this, history, plan, options_.max_steps));
   const int steps = static_cast<int>(plan.cols());
-  if (absl::Status s = CheckMatrix("history.y", history.y, ny, n + 1); !s.ok()) return s;
-  if (absl::Status s = CheckMatrix("history.u", history.u, nu, m); !s.ok()) return s;
-  if (absl::Status s = CheckMatrix("plan", plan, nu, steps); !s.ok()) return s;
 
   // Scaled, column-major copies (the layout SimulateRawRules expects).
   const Eigen::MatrixXd ys = ScaleRows(history.y, spec.output_ranges);

@@ -30,6 +30,7 @@
 #include "plants/physical_model_predictor.h"
 #include "plants/pid_controller.h"
 #include "plants/scenario.h"
+#include "testing/model_specs.h"
 
 namespace fmpc {
 namespace {
@@ -144,15 +145,10 @@ IdentificationData Identify(double center = 420.0, double amplitude = 15.0, int 
 }
 
 ModelSpec CstrSpec(const CstrModel& model, double ts) {
-  ModelSpec spec;
-  spec.output_tags = {model.outputs()[0].name};
-  spec.input_tags = {model.inputs()[0].name};
-  spec.output_ranges = {EngineeringRange{model.outputs()[0].lo, model.outputs()[0].hi}};
-  spec.input_ranges = {EngineeringRange{model.inputs()[0].lo, model.inputs()[0].hi}};
-  spec.ts_us = static_cast<int64_t>(ts * 1e6);
-  spec.output_order = 3;
-  spec.input_order = 3;
-  return spec;
+  const Tag& y = model.outputs()[0];
+  const Tag& u = model.inputs()[0];
+  return testing::SpecOf({{y.name, {y.lo, y.hi}}}, {{u.name, {u.lo, u.hi}}},
+                         static_cast<int64_t>(ts * 1e6), 3, 3);
 }
 
 absl::StatusOr<Row> RawRuleNmpc(const Scenario& fig7, const IdentificationData& id) {
@@ -199,14 +195,11 @@ absl::StatusOr<Row> FractalNmpc(const Scenario& fig7, const IdentificationData& 
   FMPC_ASSIGN_OR_RETURN(IncrementalRules rules, ExtractIncrementalRules({id.segment}, layout));
   ReductionSummary summary;
   FMPC_ASSIGN_OR_RETURN(FractalRuleSet s, ReduceRules(rules, t.reduce, &summary));
-  EngineeringRanges ranges;
-  ranges.y_lo = Eigen::VectorXd::Constant(1, id.model.outputs()[0].lo);
-  ranges.y_hi = Eigen::VectorXd::Constant(1, id.model.outputs()[0].hi);
-  ranges.u_lo = Eigen::VectorXd::Constant(1, id.model.inputs()[0].lo);
-  ranges.u_hi = Eigen::VectorXd::Constant(1, id.model.inputs()[0].hi);
   const int size = s.size();
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<FractalRulePredictor> p,
-                        FractalRulePredictor::Create(std::move(s), ranges, t.chi));
+                        FractalRulePredictor::Create(
+                            std::move(s), {{id.model.outputs()[0].lo, id.model.outputs()[0].hi}},
+                            {{id.model.inputs()[0].lo, id.model.inputs()[0].hi}}, t.chi));
   const std::string description = absl::StrFormat(
       "fractal S (|R| = %d → |S| = %d, joint, eps %.2g), %s, context w %.2g λ %.2g, K %d",
       rules.size(), size, t.reduce.epsilon,

@@ -18,14 +18,9 @@ namespace {
 
 using testing::CstrTestPlant;
 
-EngineeringRanges CstrRanges() {
-  EngineeringRanges r;
-  r.y_lo = Eigen::VectorXd::Constant(1, CstrTestPlant::kRLo);
-  r.y_hi = Eigen::VectorXd::Constant(1, CstrTestPlant::kRHi);
-  r.u_lo = Eigen::VectorXd::Constant(1, CstrTestPlant::kTiLo);
-  r.u_hi = Eigen::VectorXd::Constant(1, CstrTestPlant::kTiHi);
-  return r;
-}
+// The CSTR's output and input ranges, in the argument order of FractalRulePredictor::Create.
+std::vector<EngineeringRange> OutputRanges() { return {CstrTestPlant::kOutputRange}; }
+std::vector<EngineeringRange> InputRanges() { return {CstrTestPlant::kInputRange}; }
 
 FractalRuleSet CstrSet(const FractalOptions& o, int samples = 2000, uint64_t seed = 1) {
   testing::AprbsOptions a;
@@ -110,7 +105,7 @@ TEST(Prediction, MultiStepMatchesLinearPlant) {
 
 // The NMPC's gradients: Jacobian against central differences where χ is smooth.
 void CheckJacobian(const ChiOptions& co, const FractalOptions& fo) {
-  auto pred = FractalRulePredictor::Create(CstrSet(fo), CstrRanges(), co);
+  auto pred = FractalRulePredictor::Create(CstrSet(fo), OutputRanges(), InputRanges(), co);
   ASSERT_TRUE(pred.ok()) << pred.status();
   testing::AprbsOptions a;
   a.seed = 99;
@@ -165,8 +160,8 @@ TEST(Prediction, JacobianMatchesCentralDifferencesAverage) {
 }
 
 TEST(Prediction, BadInputIsInvalidArgument) {
-  auto pred =
-      FractalRulePredictor::Create(CstrSet(FractalOptions{}, 500), CstrRanges(), ChiOptions{});
+  auto pred = FractalRulePredictor::Create(CstrSet(FractalOptions{}, 500), OutputRanges(),
+                                           InputRanges(), ChiOptions{});
   ASSERT_TRUE(pred.ok());
   History h{Eigen::MatrixXd::Constant(1, 4, 0.5), Eigen::MatrixXd::Constant(1, 3, 427.0)};
   Eigen::MatrixXd plan = Eigen::MatrixXd::Constant(1, 10, 427.0), p;
@@ -197,17 +192,21 @@ TEST(Prediction, BadInputIsInvalidArgument) {
     if (field == 1) co.increment_noise = -1.0;
     if (field == 2) co.context_filter = 1.5;
     if (field == 3) co.core = 0.3, co.support = 0.2;
-    EXPECT_EQ(FractalRulePredictor::Create(CstrSet(FractalOptions{}, 300), CstrRanges(), co)
+    EXPECT_EQ(FractalRulePredictor::Create(CstrSet(FractalOptions{}, 300), OutputRanges(),
+                                           InputRanges(), co)
                   .status()
                   .code(),
               absl::StatusCode::kInvalidArgument)
         << field;
   }
-  EngineeringRanges r = CstrRanges();
-  r.u_hi[0] = r.u_lo[0];
-  EXPECT_EQ(
-      FractalRulePredictor::Create(CstrSet(FractalOptions{}, 300), r, ChiOptions{}).status().code(),
-      absl::StatusCode::kInvalidArgument);
+  std::vector<EngineeringRange> empty_span = InputRanges();
+  empty_span[0].hi = empty_span[0].lo;
+  const absl::Status refused =
+      FractalRulePredictor::Create(CstrSet(FractalOptions{}, 300), OutputRanges(), empty_span,
+                                   ChiOptions{})
+          .status();
+  EXPECT_EQ(refused.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(refused.message().find("input_ranges[0]"), absl::string_view::npos) << refused;
 }
 
 }  // namespace

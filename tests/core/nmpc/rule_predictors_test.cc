@@ -17,6 +17,7 @@
 #include "core/rules/raw_rule_predictor.h"
 #include "core/rules/raw_rule_set.h"
 #include "testing/cstr_test_plant.h"
+#include "testing/model_specs.h"
 
 namespace fmpc {
 namespace {
@@ -30,14 +31,8 @@ testing::CstrRun IdentificationRun(int samples, uint64_t seed) {
 }
 
 ModelSpec CstrSpec(TNorm t_norm) {
-  ModelSpec s;
-  s.output_tags = {"R"};
-  s.input_tags = {"Ti"};
-  s.output_ranges = {{CstrTestPlant::kRLo, CstrTestPlant::kRHi}};
-  s.input_ranges = {{CstrTestPlant::kTiLo, CstrTestPlant::kTiHi}};
-  s.ts_us = 15'000'000;
-  s.output_order = 3;
-  s.input_order = 3;
+  ModelSpec s = testing::SpecOf({{"R", CstrTestPlant::kOutputRange}},
+                                {{"Ti", CstrTestPlant::kInputRange}}, 15'000'000, 3, 3);
   s.rules.alpha = 0.005;
   s.rules.t_norm = t_norm;
   return s;
@@ -65,12 +60,8 @@ std::unique_ptr<Predictor> FractalPredictor(const ChiOptions& chi) {
   auto set = ReduceRules(*rules, FractalOptions{});
   EXPECT_TRUE(set.ok()) << set.status();
   if (!set.ok()) return nullptr;
-  EngineeringRanges r;
-  r.y_lo = Eigen::VectorXd::Constant(1, CstrTestPlant::kRLo);
-  r.y_hi = Eigen::VectorXd::Constant(1, CstrTestPlant::kRHi);
-  r.u_lo = Eigen::VectorXd::Constant(1, CstrTestPlant::kTiLo);
-  r.u_hi = Eigen::VectorXd::Constant(1, CstrTestPlant::kTiHi);
-  auto p = FractalRulePredictor::Create(*std::move(set), r, chi);
+  auto p = FractalRulePredictor::Create(*std::move(set), {CstrTestPlant::kOutputRange},
+                                        {CstrTestPlant::kInputRange}, chi);
   EXPECT_TRUE(p.ok()) << p.status();
   if (!p.ok()) return nullptr;
   return std::move(*p);

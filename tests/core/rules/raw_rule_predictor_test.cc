@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "gtest/gtest.h"
+#include "testing/model_specs.h"
 
 namespace fmpc {
 namespace {
@@ -39,18 +40,7 @@ AlignedSegment PlantData(int ny, int nu, int rows, unsigned seed) {
 }
 
 ModelSpec Spec(int ny, int nu, int n, int m) {
-  ModelSpec s;
-  for (int i = 0; i < ny; ++i) {
-    s.output_tags.push_back("y" + std::to_string(i));
-    s.output_ranges.push_back({-0.5, 1.5});
-  }
-  for (int i = 0; i < nu; ++i) {
-    s.input_tags.push_back("u" + std::to_string(i));
-    s.input_ranges.push_back({0.0, 2.0});
-  }
-  s.ts_us = 1'000'000;
-  s.output_order = n;
-  s.input_order = m;
+  ModelSpec s = testing::NumberedSpec(ny, nu, n, m, {-0.5, 1.5}, {0.0, 2.0});
   s.rules.alpha = 0.005;
   s.rules.beta = 0.12;
   return s;
@@ -228,7 +218,8 @@ TEST(RawRulePredictor, BadInputNamesTheArgument) {
   History inf_y = h;
   inf_y.y(0, 1) = std::numeric_limits<double>::infinity();
   EXPECT_NE(message(inf_y, plan).find("history.y(0, 1)"), std::string::npos);
-  EXPECT_NE(message(h, Eigen::MatrixXd(1, 0)).find("plan: needs 1 to 1000"), std::string::npos);
+  EXPECT_NE(message(h, Eigen::MatrixXd(1, 0)).find("plan: must be 1 × N with N in [1, 1000]"),
+            std::string::npos);
   EXPECT_EQ(p.Predict(h, plan, nullptr, nullptr, nullptr).code(),
             absl::StatusCode::kInvalidArgument);
   const RawRulePredictor empty{RawRuleSet()};
