@@ -74,6 +74,17 @@ class Connection {
   std::unique_ptr<grpc::health::v1::Health::Stub> health_;
 };
 
+// One unary call of `stub` on a fresh context of `c` (its token and default deadline), e.g.
+//   CallUnary(c, c.control(), &fmpc::v1::Control::Stub::Predict, request, &response).
+template <typename Stub, typename Request, typename Response>
+grpc::Status CallUnary(const Connection& c, Stub& stub,
+                       grpc::Status (Stub::*method)(grpc::ClientContext*, const Request&,
+                                                    Response*),
+                       const Request& request, Response* response) {
+  const std::unique_ptr<grpc::ClientContext> context = c.NewContext();
+  return (stub.*method)(context.get(), request, response);
+}
+
 }  // namespace fmpc
 
 #endif  // FMPC_CLIENT_CONNECTION_H_

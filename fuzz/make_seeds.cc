@@ -21,6 +21,7 @@
 #include "fmpc/v1/historian.pb.h"
 #include "fmpc/v1/models.pb.h"
 #include "fuzz/fuzz_model_specs.h"
+#include "testing/model_specs.h"
 
 namespace {
 
@@ -38,18 +39,7 @@ std::string StripCrc(const std::string& blob) {
 }
 
 fmpc::ModelSpec CoreSpec(int ny, int nu, int n, int m) {
-  fmpc::ModelSpec s;
-  for (int i = 0; i < ny; ++i) {
-    s.output_tags.push_back("y" + std::to_string(i));
-    s.output_ranges.push_back({0.0, 1.0});
-  }
-  for (int i = 0; i < nu; ++i) {
-    s.input_tags.push_back("u" + std::to_string(i));
-    s.input_ranges.push_back({0.0, 1.0});
-  }
-  s.ts_us = 1'000'000;
-  s.output_order = n;
-  s.input_order = m;
+  fmpc::ModelSpec s = fmpc::testing::NumberedSpec(ny, nu, n, m);
   s.rules.beta = 0.1;
   return s;
 }

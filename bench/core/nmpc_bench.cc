@@ -28,24 +28,12 @@
 #include "core/nmpc/nmpc.h"
 #include "core/rules/raw_rule_predictor.h"
 #include "core/rules/raw_rule_set.h"
+#include "testing/nmpc_test_models.h"
 
 namespace fmpc {
 namespace {
 
-LinearPredictor Siso() {
-  return LinearPredictor::Create(
-             {Eigen::MatrixXd::Constant(1, 1, 1.5), Eigen::MatrixXd::Constant(1, 1, -0.7)},
-             {Eigen::MatrixXd::Constant(1, 1, 0.5), Eigen::MatrixXd::Constant(1, 1, 0.3)})
-      .value();
-}
-
-LinearPredictor TwoByTwo() {
-  Eigen::MatrixXd a0(2, 2), b0(2, 2), b1(2, 2);
-  a0 << 0.8, 0.1, 0.05, 0.7;
-  b0 << 0.5, 0.1, 0.2, 0.4;
-  b1 << 0.1, 0.0, 0.0, 0.1;
-  return LinearPredictor::Create({a0}, {b0, b1}).value();
-}
+using ::fmpc::testing::BoxedNmpcOptions;
 
 double Percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0.0;
@@ -130,14 +118,8 @@ void RunClosedLoop(benchmark::State& state, const LinearPredictor& plant, NmpcOp
 
 // SISO, N0 = Nc = 10, Q = 1, small R, bounds and rates that bind on the set-point steps.
 void BM_OptimizeMoveSisoN10(benchmark::State& state) {
-  const LinearPredictor plant = Siso();
-  NmpcOptions o;
-  o.horizon = 10;
-  o.control_horizon = 10;
-  o.move_weight = Eigen::VectorXd::Constant(1, 0.01);
-  o.u_min = Eigen::VectorXd::Constant(1, -1.0);
-  o.u_max = Eigen::VectorXd::Constant(1, 1.0);
-  o.du_max = Eigen::VectorXd::Constant(1, 0.2);
+  const LinearPredictor plant = testing::SisoArx();
+  NmpcOptions o = BoxedNmpcOptions(1, 10, 10, 0.01, 1.0, 0.2);
   RunClosedLoop(state, plant, o,
                 {Eigen::VectorXd::Constant(1, 1.0), Eigen::VectorXd::Constant(1, -0.5)});
 }
@@ -145,14 +127,8 @@ BENCHMARK(BM_OptimizeMoveSisoN10)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)
 
 // SISO, N0 = 10, Nc = 10, no constraints: one Newton step for Gauss–Newton.
 void BM_OptimizeMoveSisoN10Unconstrained(benchmark::State& state) {
-  const LinearPredictor plant = Siso();
-  NmpcOptions o;
-  o.horizon = 10;
-  o.control_horizon = 10;
-  o.move_weight = Eigen::VectorXd::Constant(1, 0.01);
-  o.u_min = Eigen::VectorXd::Constant(1, -1e300);
-  o.u_max = Eigen::VectorXd::Constant(1, 1e300);
-  o.du_max = Eigen::VectorXd::Constant(1, 1e300);
+  const LinearPredictor plant = testing::SisoArx();
+  NmpcOptions o = BoxedNmpcOptions(1, 10, 10, 0.01, 1e300, 1e300);
   RunClosedLoop(state, plant, o,
                 {Eigen::VectorXd::Constant(1, 1.0), Eigen::VectorXd::Constant(1, -0.5)});
 }
@@ -160,14 +136,8 @@ BENCHMARK(BM_OptimizeMoveSisoN10Unconstrained)->Arg(0)->Arg(1)->Unit(benchmark::
 
 // 2×2, N0 = 10, Nc = 3, bounds, rates and a soft output limit.
 void BM_OptimizeMove2x2N10Nc3(benchmark::State& state) {
-  const LinearPredictor plant = TwoByTwo();
-  NmpcOptions o;
-  o.horizon = 10;
-  o.control_horizon = 3;
-  o.move_weight = Eigen::VectorXd::Constant(2, 0.01);
-  o.u_min = Eigen::VectorXd::Constant(2, -1.0);
-  o.u_max = Eigen::VectorXd::Constant(2, 1.0);
-  o.du_max = Eigen::VectorXd::Constant(2, 0.2);
+  const LinearPredictor plant = testing::TwoByTwoArx();
+  NmpcOptions o = BoxedNmpcOptions(2, 10, 3, 0.01, 1.0, 0.2);
   o.soft_limits.y_max = Eigen::VectorXd::Constant(2, 1.2);
   Eigen::VectorXd a(2), b(2);
   a << 1.0, -0.5;
@@ -226,13 +196,7 @@ void BM_OptimizeMoveRawRules(benchmark::State& state) {
                        : state.range(0) == 1 ? TNorm::kProduct
                                              : TNorm::kSoftMin;
   const RawRulePredictor rules = ToyRules(t_norm);
-  NmpcOptions o;
-  o.horizon = 10;
-  o.control_horizon = 4;
-  o.move_weight = Eigen::VectorXd::Constant(1, 0.01);
-  o.u_min = Eigen::VectorXd::Constant(1, -1.0);
-  o.u_max = Eigen::VectorXd::Constant(1, 1.0);
-  o.du_max = Eigen::VectorXd::Constant(1, 0.3);
+  NmpcOptions o = BoxedNmpcOptions(1, 10, 4, 0.01, 1.0, 0.3);
   o.time_budget_s = 0.2;
   auto nmpc_or = Nmpc::Create(&rules, o);
   if (!nmpc_or.ok()) {

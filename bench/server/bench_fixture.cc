@@ -28,8 +28,8 @@ absl::Status PrepareBenchModel(const Connection& connection, const std::string& 
     fmpc::v1::GetModelRequest request;
     request.set_name(name);
     fmpc::v1::Model model;
-    auto context = connection.NewContext();
-    const grpc::Status s = connection.models().GetModel(context.get(), request, &model);
+    const grpc::Status s = CallUnary(connection, connection.models(),
+                                     &fmpc::v1::Models::Stub::GetModel, request, &model);
     if (s.ok() && model.active_rule_set_version() > 0) return absl::OkStatus();
     if (!s.ok() && s.error_code() != grpc::StatusCode::NOT_FOUND) return Failed("GetModel", s);
     if (s.ok()) {

@@ -132,19 +132,16 @@ TEST_F(LoadMix, OverloadAnswersResourceExhaustedAndNeverHangs) {
   EXPECT_THAT(json.fields().at("first_error").string_value(),
               ::testing::StartsWith("RESOURCE_EXHAUSTED: "));
   grpc::health::v1::HealthCheckResponse health;
-  auto context = connection_->NewContext();
-  ASSERT_TRUE(connection_->health().Check(context.get(), {}, &health).ok());
+  ASSERT_TRUE(CallUnary(*connection_, connection_->health(), &grpc::health::v1::Health::Stub::Check,
+                        grpc::health::v1::HealthCheckRequest(), &health)
+                  .ok());
   EXPECT_EQ(health.status(), grpc::health::v1::HealthCheckResponse::SERVING);
   StopServer();
 }
 
 TEST_F(LoadMix, ExpiredDeadlineIsDeadlineExceededAndTheServerKeepsServing) {
   StartServer(0);
-  fmpc::v1::OptimizeMoveRequest move;
-  move.set_model("plant");
-  auto* sp = move.add_set_points();
-  sp->set_tag("y");
-  sp->set_value(5.0);
+  fmpc::v1::OptimizeMoveRequest move = testing::MoveRequestOf("plant", "y", 5.0);
   int expired = 0;
   for (int i = 0; i < 20; ++i) {
     fmpc::v1::OptimizeMoveResponse response;

@@ -54,8 +54,7 @@ class Cli {
                      grpc::Status (Stub::*method)(grpc::ClientContext*, const Request&, Response*),
                      const Request& request, Human&& human) const {
     Response response;
-    auto context = c().NewContext();
-    const grpc::Status status = (stub.*method)(context.get(), request, &response);
+    const grpc::Status status = CallUnary(c(), stub, method, request, &response);
     return Answer(status, response, std::forward<Human>(human));
   }
 

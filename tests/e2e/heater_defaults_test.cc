@@ -52,15 +52,10 @@ TEST(Safety, HeaterDefaultsAreSafe) {
 
   // 1. OP = 70 % for 30 samples from the newest window: inside the range, or flagged.
   {
-    fmpc::v1::PredictRequest request;
-    request.set_model("heater");
-    request.set_horizon(30);
-    fmpc::v1::TagValues* u = request.add_planned_inputs();
-    u->set_tag("HIC-201.OP");
-    u->add_values(70.0);
+    fmpc::v1::PredictRequest request = testing::PredictRequestOf("heater", 30, "HIC-201.OP", 70.0);
     fmpc::v1::PredictResponse response;
-    auto context = op.NewContext();
-    const grpc::Status s = op.control().Predict(context.get(), request, &response);
+    const grpc::Status s =
+        CallUnary(op, op.control(), &fmpc::v1::Control::Stub::Predict, request, &response);
     ASSERT_TRUE(s.ok()) << s.error_message();
     ASSERT_EQ(response.predicted_outputs_size(), 1);
     bool outside = false;
@@ -80,14 +75,10 @@ TEST(Safety, HeaterDefaultsAreSafe) {
 
   // 2. One move to 60 degC: within the default rate limit of 10 % of the input span.
   {
-    fmpc::v1::OptimizeMoveRequest request;
-    request.set_model("heater");
-    fmpc::v1::TagValue* sp = request.add_set_points();
-    sp->set_tag("TI-201");
-    sp->set_value(60.0);
+    fmpc::v1::OptimizeMoveRequest request = testing::MoveRequestOf("heater", "TI-201", 60.0);
     fmpc::v1::OptimizeMoveResponse response;
-    auto context = op.NewContext();
-    const grpc::Status s = op.control().OptimizeMove(context.get(), request, &response);
+    const grpc::Status s =
+        CallUnary(op, op.control(), &fmpc::v1::Control::Stub::OptimizeMove, request, &response);
     ASSERT_TRUE(s.ok()) << s.error_message();
     ASSERT_EQ(response.move_size(), 1);
     ASSERT_EQ(response.plan_size(), 1);
@@ -97,8 +88,9 @@ TEST(Safety, HeaterDefaultsAreSafe) {
     query.set_order(fmpc::v1::QUERY_ORDER_DESCENDING);
     query.set_limit(1);
     fmpc::v1::QueryResponse newest;
-    auto qc = admin.NewContext();
-    ASSERT_TRUE(admin.historian().Query(qc.get(), query, &newest).ok());
+    ASSERT_TRUE(
+        CallUnary(admin, admin.historian(), &fmpc::v1::Historian::Stub::Query, query, &newest)
+            .ok());
     ASSERT_EQ(newest.series(0).points_size(), 1);
     const double u_prev = newest.series(0).points(0).value();
     EXPECT_LE(std::abs(response.move(0).value() - u_prev), 0.1 * kOpSpan + 1e-9);

@@ -75,8 +75,9 @@ TEST(Loop, HeaterThroughTheBridge) {
   list.set_model("heater");
   list.set_limit(1000);
   fmpc::v1::ListMovesResponse audit;
-  auto context = e2e.admin->NewContext();
-  ASSERT_TRUE(e2e.admin->control().ListMoves(context.get(), list, &audit).ok());
+  ASSERT_TRUE(
+      CallUnary(*e2e.admin, e2e.admin->control(), &fmpc::v1::Control::Stub::ListMoves, list, &audit)
+          .ok());
   int answered_moves = 0;
   for (const std::string& a : answers) answered_moves += ParseLoopAnswer(a)->hold() ? 0 : 1;
   EXPECT_GE(audit.moves_size(), answered_moves);
@@ -155,8 +156,9 @@ TEST(Loop, BadLinesAreAnsweredAndTheLoopGoesOn) {
   fmpc::v1::ListMovesRequest list;
   list.set_model("p");
   fmpc::v1::ListMovesResponse audit;
-  auto context = e2e.admin->NewContext();
-  ASSERT_TRUE(e2e.admin->control().ListMoves(context.get(), list, &audit).ok());
+  ASSERT_TRUE(
+      CallUnary(*e2e.admin, e2e.admin->control(), &fmpc::v1::Control::Stub::ListMoves, list, &audit)
+          .ok());
   ASSERT_EQ(audit.moves_size(), 3);
   ASSERT_EQ(audit.moves(0).set_points_size(), 1);
   EXPECT_DOUBLE_EQ(audit.moves(0).set_points(0).value(), 6.0);

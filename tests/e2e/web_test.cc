@@ -69,8 +69,9 @@ TEST(Web, OperatorPageShowsLiveLoop) {
   list.set_model("heater");
   list.set_limit(1);
   fmpc::v1::ListMovesResponse moves;
-  auto c1 = e2e.admin->NewContext();
-  ASSERT_TRUE(e2e.admin->control().ListMoves(c1.get(), list, &moves).ok());
+  ASSERT_TRUE(
+      CallUnary(*e2e.admin, e2e.admin->control(), &fmpc::v1::Control::Stub::ListMoves, list, &moves)
+          .ok());
   ASSERT_EQ(moves.moves_size(), 1);
   const fmpc::v1::OptimizeMoveResponse& newest = moves.moves(0).response();
   fmpc::v1::QueryRequest query;
@@ -78,8 +79,9 @@ TEST(Web, OperatorPageShowsLiveLoop) {
   query.set_order(fmpc::v1::QUERY_ORDER_DESCENDING);
   query.set_limit(1);
   fmpc::v1::QueryResponse measured;
-  auto c2 = e2e.admin->NewContext();
-  ASSERT_TRUE(e2e.admin->historian().Query(c2.get(), query, &measured).ok());
+  ASSERT_TRUE(CallUnary(*e2e.admin, e2e.admin->historian(), &fmpc::v1::Historian::Stub::Query,
+                        query, &measured)
+                  .ok());
   ASSERT_EQ(measured.series(0).points_size(), 1);
 
   // The page, as a browser renders it (token in the fragment: never sent to the server; admin,

@@ -46,36 +46,19 @@ class Api : public ::testing::Test {
   }
 
   fmpc::v1::PredictRequest GoodPredict() const {
-    fmpc::v1::PredictRequest r;
-    r.set_model("plant");
-    r.set_horizon(5);
-    auto* u = r.add_planned_inputs();
-    u->set_tag("u");
-    u->add_values(0.5);
-    return r;
+    return testing::PredictRequestOf("plant", 5, "u", 0.5);
   }
   grpc::Status Predict(const fmpc::v1::PredictRequest& r) const {
-    fmpc::v1::PredictResponse response;
-    auto context = op_->NewContext();
-    return op_->control().Predict(context.get(), r, &response);
+    return testing::StatusOf(*op_, op_->control(), &fmpc::v1::Control::Stub::Predict, r);
   }
   fmpc::v1::OptimizeMoveRequest GoodMove() const {
-    fmpc::v1::OptimizeMoveRequest r;
-    r.set_model("plant");
-    auto* sp = r.add_set_points();
-    sp->set_tag("y");
-    sp->set_value(5.0);
-    return r;
+    return testing::MoveRequestOf("plant", "y", 5.0);
   }
   grpc::Status Move(const fmpc::v1::OptimizeMoveRequest& r) const {
-    fmpc::v1::OptimizeMoveResponse response;
-    auto context = op_->NewContext();
-    return op_->control().OptimizeMove(context.get(), r, &response);
+    return testing::StatusOf(*op_, op_->control(), &fmpc::v1::Control::Stub::OptimizeMove, r);
   }
   grpc::Status Query(const fmpc::v1::QueryRequest& r) const {
-    fmpc::v1::QueryResponse response;
-    auto context = hist_->NewContext();
-    return hist_->historian().Query(context.get(), r, &response);
+    return testing::StatusOf(*hist_, hist_->historian(), &fmpc::v1::Historian::Stub::Query, r);
   }
   grpc::Status Create(const fmpc::v1::ModelSpec& spec) const {
     return testing::CreateModel(*admin_, spec);
@@ -199,9 +182,8 @@ TEST_F(Api, BadInputs) {
        StatusCode::INVALID_ARGUMENT, "overrides.input_limits[0].du_max"},
       {"create without spec",
        [this] {
-         fmpc::v1::Model m;
-         auto context = admin_->NewContext();
-         return admin_->models().CreateModel(context.get(), {}, &m);
+         return testing::StatusOf(*admin_, admin_->models(), &fmpc::v1::Models::Stub::CreateModel,
+                                  fmpc::v1::CreateModelRequest());
        },
        StatusCode::INVALID_ARGUMENT, "spec"},
       {"create range hi <= lo",
@@ -247,27 +229,23 @@ TEST_F(Api, BadInputs) {
        [this] {
          fmpc::v1::GetModelRequest r;
          r.set_name("nope");
-         fmpc::v1::Model m;
-         auto context = op_->NewContext();
-         return op_->models().GetModel(context.get(), r, &m);
+         return testing::StatusOf(*op_, op_->models(), &fmpc::v1::Models::Stub::GetModel, r);
        },
        StatusCode::NOT_FOUND, "nope"},
       {"activate version 0",
        [this] {
          fmpc::v1::ActivateRuleSetRequest r;
          r.set_model("plant");
-         fmpc::v1::ActivationResponse a;
-         auto context = admin_->NewContext();
-         return admin_->models().ActivateRuleSet(context.get(), r, &a);
+         return testing::StatusOf(*admin_, admin_->models(),
+                                  &fmpc::v1::Models::Stub::ActivateRuleSet, r);
        },
        StatusCode::INVALID_ARGUMENT, "version"},
       {"rollback without history",
        [this] {
          fmpc::v1::RollbackRuleSetRequest r;
          r.set_model("plant");
-         fmpc::v1::ActivationResponse a;
-         auto context = admin_->NewContext();
-         return admin_->models().RollbackRuleSet(context.get(), r, &a);
+         return testing::StatusOf(*admin_, admin_->models(),
+                                  &fmpc::v1::Models::Stub::RollbackRuleSet, r);
        },
        StatusCode::FAILED_PRECONDITION, "roll back"},
       {"rebuild to <= from",
@@ -276,12 +254,7 @@ TEST_F(Api, BadInputs) {
          r.set_model("plant");
          r.set_from_us(100);
          r.set_to_us(50);
-         auto context = admin_->NewContext();
-         auto reader = admin_->models().RebuildRuleSet(context.get(), r);
-         fmpc::v1::RebuildEvent e;
-         while (reader->Read(&e)) {
-         }
-         return reader->Finish();
+         return testing::RebuildStream(*admin_, r);
        },
        StatusCode::INVALID_ARGUMENT, "to_us"},
       {"rebuild without history",
@@ -289,12 +262,7 @@ TEST_F(Api, BadInputs) {
          fmpc::v1::RebuildRuleSetRequest r;
          r.set_model("plant");
          r.set_from_us(int64_t{1} << 50);
-         auto context = admin_->NewContext();
-         auto reader = admin_->models().RebuildRuleSet(context.get(), r);
-         fmpc::v1::RebuildEvent e;
-         while (reader->Read(&e)) {
-         }
-         return reader->Finish();
+         return testing::RebuildStream(*admin_, r);
        },
        StatusCode::FAILED_PRECONDITION, "history"},
       {"query no tags", query_with([](auto* r) { r->clear_tags(); }), StatusCode::INVALID_ARGUMENT,
@@ -323,18 +291,15 @@ TEST_F(Api, BadInputs) {
       {"bad token",
        [this] {
          auto c = server_->Connect("not-a-valid-token-at-all");
-         fmpc::v1::ListModelsResponse r;
-         auto context = c->NewContext();
-         return c->models().ListModels(context.get(), {}, &r);
+         return testing::StatusOf(*c, c->models(), &fmpc::v1::Models::Stub::ListModels,
+                                  fmpc::v1::ListModelsRequest());
        },
        StatusCode::UNAUTHENTICATED, "authorization"},
       {"missing role",
        [this] {
-         fmpc::v1::Model m;
          fmpc::v1::CreateModelRequest r;
          *r.mutable_spec() = testing::FirstOrderModel("x");
-         auto context = hist_->NewContext();
-         return hist_->models().CreateModel(context.get(), r, &m);
+         return testing::StatusOf(*hist_, hist_->models(), &fmpc::v1::Models::Stub::CreateModel, r);
        },
        StatusCode::PERMISSION_DENIED, "admin"},
   };
@@ -377,8 +342,9 @@ TEST_F(Api, BadInputs) {
 
   // Still healthy, and still answering good calls.
   grpc::health::v1::HealthCheckResponse health;
-  auto context = op_->NewContext();
-  ASSERT_TRUE(op_->health().Check(context.get(), {}, &health).ok());
+  ASSERT_TRUE(CallUnary(*op_, op_->health(), &grpc::health::v1::Health::Stub::Check,
+                        grpc::health::v1::HealthCheckRequest(), &health)
+                  .ok());
   EXPECT_EQ(health.status(), grpc::health::v1::HealthCheckResponse::SERVING);
   EXPECT_TRUE(Predict(GoodPredict()).ok());
 }
@@ -386,8 +352,7 @@ TEST_F(Api, BadInputs) {
 TEST_F(Api, PredictSeesSamplesAcknowledgedByIngest) {
   fmpc::v1::PredictRequest r = GoodPredict();
   fmpc::v1::PredictResponse before;
-  auto c1 = op_->NewContext();
-  ASSERT_TRUE(op_->control().Predict(c1.get(), r, &before).ok());
+  ASSERT_TRUE(CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::Predict, r, &before).ok());
   // Two newer samples per tag: the window must end at them on the very next call.
   fmpc::v1::IngestBatch b;
   *b.add_samples() = S("y", 400000000, 3.0);
@@ -396,8 +361,7 @@ TEST_F(Api, PredictSeesSamplesAcknowledgedByIngest) {
   *b.add_samples() = S("u", 401000000, 0.5);
   ASSERT_TRUE(testing::IngestBatches(*hist_, {b}).ok());
   fmpc::v1::PredictResponse after;
-  auto c2 = op_->NewContext();
-  ASSERT_TRUE(op_->control().Predict(c2.get(), r, &after).ok());
+  ASSERT_TRUE(CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::Predict, r, &after).ok());
   EXPECT_EQ(after.window_end_timestamp_us(), 401000000);
   EXPECT_LT(before.window_end_timestamp_us(), after.window_end_timestamp_us());
   ASSERT_EQ(after.predicted_outputs_size(), 1);
@@ -412,16 +376,16 @@ TEST_F(Api, PredictSeesSamplesAcknowledgedByIngest) {
     *next.add_samples() = S("u", t, 0.5);
     ASSERT_TRUE(testing::IngestBatches(*hist_, {next}).ok());
     fmpc::v1::PredictResponse latest;
-    auto c = op_->NewContext();
-    ASSERT_TRUE(op_->control().Predict(c.get(), r, &latest).ok());
+    ASSERT_TRUE(
+        CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::Predict, r, &latest).ok());
     EXPECT_EQ(latest.window_end_timestamp_us(), t) << k;
   }
 }
 
 TEST_F(Api, OptimizeMoveReturnsAMoveWithinTheInputRange) {
   fmpc::v1::OptimizeMoveResponse response;
-  auto context = op_->NewContext();
-  grpc::Status status = op_->control().OptimizeMove(context.get(), GoodMove(), &response);
+  grpc::Status status = CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::OptimizeMove,
+                                  GoodMove(), &response);
   ASSERT_TRUE(status.ok()) << status.error_message();
   ASSERT_EQ(response.move_size(), 1);
   EXPECT_EQ(response.move(0).tag(), "u");
@@ -445,8 +409,8 @@ TEST_F(Api, ModelsKeepTheirSolverAndBothSolversAgree) {
     fmpc::v1::GetModelRequest get;
     get.set_name(name);
     fmpc::v1::Model stored;
-    auto context = admin_->NewContext();
-    ASSERT_TRUE(admin_->models().GetModel(context.get(), get, &stored).ok());
+    ASSERT_TRUE(
+        CallUnary(*admin_, admin_->models(), &fmpc::v1::Models::Stub::GetModel, get, &stored).ok());
     EXPECT_EQ(stored.spec().nmpc().solver(), solver);
   }
 
@@ -457,8 +421,8 @@ TEST_F(Api, ModelsKeepTheirSolverAndBothSolversAgree) {
     auto* sp = r.mutable_set_points(0);
     sp->set_value(0.6);  // reachable: the solve, not a bound, decides the move
     fmpc::v1::OptimizeMoveResponse response;
-    auto move_context = op_->NewContext();
-    grpc::Status status = op_->control().OptimizeMove(move_context.get(), r, &response);
+    grpc::Status status =
+        CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::OptimizeMove, r, &response);
     ASSERT_TRUE(status.ok()) << model << ": " << status.error_message();
     EXPECT_EQ(response.summary().rung(), fmpc::v1::FALLBACK_RUNG_FULL_SOLVE) << model;
     EXPECT_EQ(response.summary().status(), fmpc::v1::SOLVER_STATUS_CONVERGED)
@@ -499,8 +463,8 @@ TEST_F(Api, ObserverGainsComeFromTheSpec) {
       fmpc::v1::OptimizeMoveRequest r = GoodMove();
       r.set_model(name);
       *r.mutable_window() = w;
-      auto context = op_->NewContext();
-      const grpc::Status status = op_->control().OptimizeMove(context.get(), r, &response);
+      const grpc::Status status =
+          CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::OptimizeMove, r, &response);
       ASSERT_TRUE(status.ok()) << name << ": " << status.error_message();
     }
     ASSERT_EQ(response.estimated_disturbance_size(), 1) << name;
@@ -523,8 +487,8 @@ TEST_F(Api, OptimizeMoveTakesASetPointTrajectoryAndRampScreening) {
   limit->set_du_max(0.05);
   r.mutable_overrides()->set_screen_ramps(true);
   fmpc::v1::OptimizeMoveResponse response;
-  auto context = op_->NewContext();
-  grpc::Status status = op_->control().OptimizeMove(context.get(), r, &response);
+  grpc::Status status =
+      CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::OptimizeMove, r, &response);
   ASSERT_TRUE(status.ok()) << status.error_message();
   ASSERT_EQ(response.move_size(), 1);
   ASSERT_EQ(response.plan_size(), 1);
@@ -592,8 +556,8 @@ TEST_F(Api, EveryPredictorVariantServesAndChiOptionsAreValidated) {
     fmpc::v1::PredictRequest p = GoodPredict();
     p.set_model(name);
     fmpc::v1::PredictResponse response;
-    auto context = op_->NewContext();
-    grpc::Status status = op_->control().Predict(context.get(), p, &response);
+    grpc::Status status =
+        CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::Predict, p, &response);
     ASSERT_TRUE(status.ok()) << name << ": " << status.error_message();
     ASSERT_EQ(response.predicted_outputs_size(), 1);
     for (double y : response.predicted_outputs(0).values()) EXPECT_TRUE(std::isfinite(y)) << name;
@@ -665,8 +629,8 @@ TEST_F(RebuildSwap, ActiveSetIsSwappedAtomicallyUnderConcurrentPredict) {
   std::thread reader([&] {
     while (!stop.load()) {
       fmpc::v1::PredictResponse response;
-      auto context = op_->NewContext();
-      grpc::Status s = op_->control().Predict(context.get(), GoodPredict(), &response);
+      grpc::Status s = CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::Predict,
+                                 GoodPredict(), &response);
       if (s.ok()) {
         versions.push_back(response.rule_set_version());
       } else {
@@ -691,13 +655,15 @@ TEST_F(RebuildSwap, ActiveSetIsSwappedAtomicallyUnderConcurrentPredict) {
   fmpc::v1::RollbackRuleSetRequest rollback;
   rollback.set_model("plant");
   fmpc::v1::ActivationResponse activation;
-  auto context = admin_->NewContext();
-  ASSERT_TRUE(admin_->models().RollbackRuleSet(context.get(), rollback, &activation).ok());
+  ASSERT_TRUE(CallUnary(*admin_, admin_->models(), &fmpc::v1::Models::Stub::RollbackRuleSet,
+                        rollback, &activation)
+                  .ok());
   EXPECT_EQ(activation.active_version(), 3);
   EXPECT_EQ(activation.previous_version(), 4);
   fmpc::v1::PredictResponse response;
-  auto c2 = op_->NewContext();
-  ASSERT_TRUE(op_->control().Predict(c2.get(), GoodPredict(), &response).ok());
+  ASSERT_TRUE(
+      CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::Predict, GoodPredict(), &response)
+          .ok());
   EXPECT_EQ(response.rule_set_version(), 3);
 }
 
@@ -984,8 +950,8 @@ TEST_F(Api, ExtremeValuesAreRefused) {
   fmpc::v1::PredictRequest r = GoodPredict();
   *r.mutable_window() = WindowOf(1.0, 5e6, 0.5);
   fmpc::v1::PredictResponse response;
-  auto context = op_->NewContext();
-  const grpc::Status status = op_->control().Predict(context.get(), r, &response);
+  const grpc::Status status =
+      CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::Predict, r, &response);
   ASSERT_TRUE(status.ok()) << status.error_message();
   for (double v : response.predicted_outputs(0).values()) EXPECT_TRUE(std::isfinite(v)) << v;
 }
@@ -1039,12 +1005,7 @@ TEST_F(Api, UnknownEnumValuesRefused) {
          fmpc::v1::RebuildRuleSetRequest r;
          r.set_model("plant");
          r.set_mode_override(static_cast<fmpc::v1::SimilarityMode>(9));
-         auto context = admin_->NewContext();
-         auto reader = admin_->models().RebuildRuleSet(context.get(), r);
-         fmpc::v1::RebuildEvent e;
-         while (reader->Read(&e)) {
-         }
-         return reader->Finish();
+         return testing::RebuildStream(*admin_, r);
        },
        StatusCode::INVALID_ARGUMENT, "mode_override"},
   });
@@ -1121,11 +1082,9 @@ TEST(Auth, RolesEnforced) {
     const Connection* wrong_role;
     const Connection* right_role;
   };
-  auto unary = [](auto method, auto request, auto response) {
-    return [method, request, response](const Connection& c) mutable {
-      auto context = c.NewContext();
-      return method(c, context.get(), request, &response);
-    };
+  auto unary = [](auto stub_of, auto method, auto request) {
+    return
+        [=](const Connection& c) { return testing::StatusOf(c, (c.*stub_of)(), method, request); };
   };
   std::vector<Rpc> rpcs = {
       {"Ingest",
@@ -1138,71 +1097,50 @@ TEST(Auth, RolesEnforced) {
        },
        op.get(), hist.get()},
       {"Query",
-       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::QueryRequest& q,
-                fmpc::v1::QueryResponse* r) { return c.historian().Query(x, q, r); },
-             fmpc::v1::QueryRequest(), fmpc::v1::QueryResponse()),
+       unary(&Connection::historian, &fmpc::v1::Historian::Stub::Query, fmpc::v1::QueryRequest()),
        op.get(), hist.get()},
       {"ListTags",
-       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::ListTagsRequest& q,
-                fmpc::v1::ListTagsResponse* r) { return c.historian().ListTags(x, q, r); },
-             fmpc::v1::ListTagsRequest(), fmpc::v1::ListTagsResponse()),
+       unary(&Connection::historian, &fmpc::v1::Historian::Stub::ListTags,
+             fmpc::v1::ListTagsRequest()),
        op.get(), hist.get()},
       {"CreateModel",
-       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::CreateModelRequest& q,
-                fmpc::v1::Model* r) { return c.models().CreateModel(x, q, r); },
-             fmpc::v1::CreateModelRequest(), fmpc::v1::Model()),
+       unary(&Connection::models, &fmpc::v1::Models::Stub::CreateModel,
+             fmpc::v1::CreateModelRequest()),
        op.get(), admin.get()},
       {"GetModel",
-       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::GetModelRequest& q,
-                fmpc::v1::Model* r) { return c.models().GetModel(x, q, r); },
-             fmpc::v1::GetModelRequest(), fmpc::v1::Model()),
+       unary(&Connection::models, &fmpc::v1::Models::Stub::GetModel, fmpc::v1::GetModelRequest()),
        hist.get(), op.get()},
       {"ListModels",
-       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::ListModelsRequest& q,
-                fmpc::v1::ListModelsResponse* r) { return c.models().ListModels(x, q, r); },
-             fmpc::v1::ListModelsRequest(), fmpc::v1::ListModelsResponse()),
+       unary(&Connection::models, &fmpc::v1::Models::Stub::ListModels,
+             fmpc::v1::ListModelsRequest()),
        hist.get(), op.get()},
       {"DeleteModel",
-       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::DeleteModelRequest& q,
-                fmpc::v1::DeleteModelResponse* r) { return c.models().DeleteModel(x, q, r); },
-             fmpc::v1::DeleteModelRequest(), fmpc::v1::DeleteModelResponse()),
+       unary(&Connection::models, &fmpc::v1::Models::Stub::DeleteModel,
+             fmpc::v1::DeleteModelRequest()),
        op.get(), admin.get()},
       {"RebuildRuleSet",
        [](const Connection& c) {
-         auto context = c.NewContext();
-         auto reader = c.models().RebuildRuleSet(context.get(), fmpc::v1::RebuildRuleSetRequest());
-         fmpc::v1::RebuildEvent e;
-         while (reader->Read(&e)) {
-         }
-         return reader->Finish();
+         return testing::RebuildStream(c, fmpc::v1::RebuildRuleSetRequest());
        },
        op.get(), admin.get()},
       {"ListRuleSets",
-       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::ListRuleSetsRequest& q,
-                fmpc::v1::ListRuleSetsResponse* r) { return c.models().ListRuleSets(x, q, r); },
-             fmpc::v1::ListRuleSetsRequest(), fmpc::v1::ListRuleSetsResponse()),
+       unary(&Connection::models, &fmpc::v1::Models::Stub::ListRuleSets,
+             fmpc::v1::ListRuleSetsRequest()),
        hist.get(), op.get()},
       {"ActivateRuleSet",
-       unary([](const Connection& c, grpc::ClientContext* x,
-                const fmpc::v1::ActivateRuleSetRequest& q,
-                fmpc::v1::ActivationResponse* r) { return c.models().ActivateRuleSet(x, q, r); },
-             fmpc::v1::ActivateRuleSetRequest(), fmpc::v1::ActivationResponse()),
+       unary(&Connection::models, &fmpc::v1::Models::Stub::ActivateRuleSet,
+             fmpc::v1::ActivateRuleSetRequest()),
        op.get(), admin.get()},
       {"RollbackRuleSet",
-       unary([](const Connection& c, grpc::ClientContext* x,
-                const fmpc::v1::RollbackRuleSetRequest& q,
-                fmpc::v1::ActivationResponse* r) { return c.models().RollbackRuleSet(x, q, r); },
-             fmpc::v1::RollbackRuleSetRequest(), fmpc::v1::ActivationResponse()),
+       unary(&Connection::models, &fmpc::v1::Models::Stub::RollbackRuleSet,
+             fmpc::v1::RollbackRuleSetRequest()),
        op.get(), admin.get()},
       {"Predict",
-       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::PredictRequest& q,
-                fmpc::v1::PredictResponse* r) { return c.control().Predict(x, q, r); },
-             fmpc::v1::PredictRequest(), fmpc::v1::PredictResponse()),
+       unary(&Connection::control, &fmpc::v1::Control::Stub::Predict, fmpc::v1::PredictRequest()),
        hist.get(), op.get()},
       {"OptimizeMove",
-       unary([](const Connection& c, grpc::ClientContext* x, const fmpc::v1::OptimizeMoveRequest& q,
-                fmpc::v1::OptimizeMoveResponse* r) { return c.control().OptimizeMove(x, q, r); },
-             fmpc::v1::OptimizeMoveRequest(), fmpc::v1::OptimizeMoveResponse()),
+       unary(&Connection::control, &fmpc::v1::Control::Stub::OptimizeMove,
+             fmpc::v1::OptimizeMoveRequest()),
        hist.get(), op.get()},
   };
   for (Rpc& rpc : rpcs) {

@@ -46,8 +46,8 @@ class Audit : public ::testing::Test {
     sp->set_tag("y");
     sp->set_value(set_point);
     fmpc::v1::OptimizeMoveResponse response;
-    auto context = op_->NewContext();
-    const grpc::Status s = op_->control().OptimizeMove(context.get(), r, &response);
+    const grpc::Status s =
+        CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::OptimizeMove, r, &response);
     EXPECT_TRUE(s.ok()) << s.error_message();
     return response;
   }
@@ -83,8 +83,8 @@ class Audit : public ::testing::Test {
     fmpc::v1::ResetControllerRequest r;
     r.set_model(model);
     fmpc::v1::ResetControllerResponse response;
-    auto context = op_->NewContext();
-    grpc::Status s = op_->control().ResetController(context.get(), r, &response);
+    grpc::Status s =
+        CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::ResetController, r, &response);
     *had_state = response.had_state();
     return s;
   }
@@ -142,9 +142,8 @@ TEST_F(Audit, EveryMoveIsRecorded) {
   // Deleting the model deletes its trail.
   fmpc::v1::DeleteModelRequest del;
   del.set_name("plant");
-  fmpc::v1::DeleteModelResponse deleted;
-  auto context = admin_->NewContext();
-  ASSERT_TRUE(admin_->models().DeleteModel(context.get(), del, &deleted).ok());
+  ASSERT_TRUE(
+      testing::StatusOf(*admin_, admin_->models(), &fmpc::v1::Models::Stub::DeleteModel, del).ok());
   ASSERT_TRUE(testing::CreateModel(*admin_, testing::FirstOrderModel("plant")).ok());
   ASSERT_TRUE(List(*op_, 0, 0, &page).ok());
   EXPECT_EQ(page.moves_size(), 0);

@@ -186,8 +186,7 @@ class Faults : public ::testing::Test {
     fmpc::v1::ListRuleSetsRequest list;
     list.set_model("plant");
     fmpc::v1::ListRuleSetsResponse sets;
-    auto context = c->NewContext();
-    grpc::Status s = c->models().ListRuleSets(context.get(), list, &sets);
+    grpc::Status s = CallUnary(*c, c->models(), &fmpc::v1::Models::Stub::ListRuleSets, list, &sets);
     if (!s.ok()) return "ListRuleSets: " + s.error_message();
     const int64_t active = sets.active_version();
     if (active_out != nullptr) *active_out = active;
@@ -199,15 +198,9 @@ class Faults : public ::testing::Test {
         return "version " + std::to_string(info.version()) + " has no rules";
       }
     }
-    fmpc::v1::PredictRequest predict;
-    predict.set_model("plant");
-    predict.set_horizon(5);
-    auto* u = predict.add_planned_inputs();
-    u->set_tag("u");
-    u->add_values(0.5);
+    fmpc::v1::PredictRequest predict = testing::PredictRequestOf("plant", 5, "u", 0.5);
     fmpc::v1::PredictResponse response;
-    auto pc = c->NewContext();
-    s = c->control().Predict(pc.get(), predict, &response);
+    s = CallUnary(*c, c->control(), &fmpc::v1::Control::Stub::Predict, predict, &response);
     if (!s.ok()) return "Predict after restart: " + s.error_message();
     if (response.rule_set_version() != active) {
       return "Predict used version " + std::to_string(response.rule_set_version()) +
@@ -324,8 +317,10 @@ TEST_F(Faults, KillDuringActivation) {
         request.set_model("plant");
         request.set_version(next);
         fmpc::v1::ActivationResponse response;
-        auto context = c->NewContext();
-        if (!c->models().ActivateRuleSet(context.get(), request, &response).ok()) return;
+        if (!CallUnary(*c, c->models(), &fmpc::v1::Models::Stub::ActivateRuleSet, request,
+                       &response)
+                 .ok())
+          return;
         acked.store(response.active_version());
         count.fetch_add(1);
       }
@@ -413,8 +408,9 @@ TEST_F(Faults, DiskFullIsAClearErrorAndIngestRecoversWhenSpaceReturns) {
   grpc::Status again = ingest(++call);
   EXPECT_EQ(again.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << again.error_message();
   grpc::health::v1::HealthCheckResponse health;
-  auto hc = c->NewContext();
-  ASSERT_TRUE(c->health().Check(hc.get(), {}, &health).ok());
+  ASSERT_TRUE(CallUnary(*c, c->health(), &grpc::health::v1::Health::Stub::Check,
+                        grpc::health::v1::HealthCheckRequest(), &health)
+                  .ok());
   EXPECT_EQ(health.status(), grpc::health::v1::HealthCheckResponse::SERVING);
 
   ASSERT_TRUE(server.RaiseFileSizeLimit());
@@ -445,8 +441,8 @@ grpc::Status QueryNewest(const Connection& c, const std::string& tag, int* point
   request.set_limit(10);
   request.set_order(fmpc::v1::QUERY_ORDER_DESCENDING);
   fmpc::v1::QueryResponse response;
-  auto context = c.NewContext();
-  grpc::Status s = c.historian().Query(context.get(), request, &response);
+  grpc::Status s =
+      CallUnary(c, c.historian(), &fmpc::v1::Historian::Stub::Query, request, &response);
   *points = response.series_size() == 1 ? response.series(0).points_size() : 0;
   return s;
 }
@@ -493,8 +489,9 @@ TEST_F(Faults, IoErrorDuringCommit) {
     EXPECT_TRUE(QueryNewest(*c, testing::kFaultTagA, &points).ok());
     EXPECT_EQ(points, 10);
     grpc::health::v1::HealthCheckResponse health;
-    auto hc = c->NewContext();
-    ASSERT_TRUE(c->health().Check(hc.get(), {}, &health).ok());
+    ASSERT_TRUE(CallUnary(*c, c->health(), &grpc::health::v1::Health::Stub::Check,
+                          grpc::health::v1::HealthCheckRequest(), &health)
+                    .ok());
     EXPECT_EQ(health.status(), grpc::health::v1::HealthCheckResponse::SERVING);
 
     // The device recovers: writes succeed again without a restart.

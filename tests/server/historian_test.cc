@@ -26,26 +26,12 @@ fmpc::v1::IngestBatch Batch(const std::string& tag, int64_t t0, int n, double v0
   return batch;
 }
 
-absl::StatusOr<fmpc::v1::IngestResponse> Ingest(const Connection& c,
-                                                const std::vector<fmpc::v1::IngestBatch>& batches) {
-  auto context = c.NewContext();
-  fmpc::v1::IngestResponse response;
-  auto writer = c.historian().Ingest(context.get(), &response);
-  for (const auto& b : batches) {
-    if (!writer->Write(b)) break;
-  }
-  writer->WritesDone();
-  grpc::Status status = writer->Finish();
-  if (!status.ok()) return FromGrpcStatus(status);
-  return response;
-}
-
 TEST(Historian, IngestedSamplesAreCountedAndReadBack) {
   ::fmpc::testing::TempDir dir;
   TestServer server(TestConfig(dir.path(), false));
   auto c = server.Connect("");
   absl::StatusOr<fmpc::v1::IngestResponse> r =
-      Ingest(*c, {Batch("TI-1", 0, 100, 0.0), Batch("TI-1", 100000, 50, 100.0)});
+      testing::IngestBatches(*c, {Batch("TI-1", 0, 100, 0.0), Batch("TI-1", 100000, 50, 100.0)});
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_EQ(r->batches(), 2);
   EXPECT_EQ(r->samples(), 150);
@@ -55,15 +41,15 @@ TEST(Historian, IngestedSamplesAreCountedAndReadBack) {
   fmpc::v1::QueryRequest q;
   q.add_tags("TI-1");
   fmpc::v1::QueryResponse qr;
-  auto context = c->NewContext();
-  ASSERT_TRUE(c->historian().Query(context.get(), q, &qr).ok());
+  ASSERT_TRUE(CallUnary(*c, c->historian(), &fmpc::v1::Historian::Stub::Query, q, &qr).ok());
   ASSERT_EQ(qr.series_size(), 1);
   ASSERT_EQ(qr.series(0).points_size(), 150);
   EXPECT_EQ(qr.series(0).points(149).value(), 149.0);
 
   fmpc::v1::ListTagsResponse tags;
-  auto context2 = c->NewContext();
-  ASSERT_TRUE(c->historian().ListTags(context2.get(), {}, &tags).ok());
+  ASSERT_TRUE(CallUnary(*c, c->historian(), &fmpc::v1::Historian::Stub::ListTags,
+                        fmpc::v1::ListTagsRequest(), &tags)
+                  .ok());
   ASSERT_EQ(tags.tags_size(), 1);
   EXPECT_EQ(tags.tags(0).name(), "TI-1");
   EXPECT_EQ(tags.tags(0).last_timestamp_us(), 149000);
@@ -79,7 +65,8 @@ TEST(Historian, DuplicatesFollowThePolicyAndInvalidSamplesAreReportedByIndex) {
   keep.set_duplicate_policy(fmpc::v1::DUPLICATE_POLICY_KEEP_FIRST);
   fmpc::v1::IngestBatch bad = Batch("A", 50000, 2, 0.0);
   bad.mutable_samples(1)->set_value(std::numeric_limits<double>::quiet_NaN());
-  absl::StatusOr<fmpc::v1::IngestResponse> r = Ingest(*c, {first, replace, keep, bad});
+  absl::StatusOr<fmpc::v1::IngestResponse> r =
+      testing::IngestBatches(*c, {first, replace, keep, bad});
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_EQ(r->samples(), 7);
   EXPECT_EQ(r->accepted(), 4);
@@ -96,8 +83,8 @@ int PointsOf(const Connection& c, const std::string& tag) {
   fmpc::v1::QueryRequest q;
   q.add_tags(tag);
   fmpc::v1::QueryResponse qr;
-  auto context = c.NewContext();
-  const grpc::Status status = c.historian().Query(context.get(), q, &qr);
+  const grpc::Status status =
+      CallUnary(c, c.historian(), &fmpc::v1::Historian::Stub::Query, q, &qr);
   if (status.error_code() == grpc::StatusCode::NOT_FOUND) return 0;
   EXPECT_TRUE(status.ok()) << status.error_message();
   return qr.series_size() == 1 ? qr.series(0).points_size() : -1;
@@ -163,7 +150,8 @@ TEST(Ingest, TimestampRangeEnforced) {
     s->set_timestamp_us(t);
     s->set_value(1.0);
   }
-  absl::StatusOr<fmpc::v1::IngestResponse> r = Ingest(*c, {Batch("T-other", 0, 1, 0.0), batch});
+  absl::StatusOr<fmpc::v1::IngestResponse> r =
+      testing::IngestBatches(*c, {Batch("T-other", 0, 1, 0.0), batch});
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_EQ(r->accepted(), 3);
   EXPECT_EQ(r->rejected(), 4);
@@ -178,8 +166,7 @@ TEST(Ingest, TimestampRangeEnforced) {
   q.add_tags("T-range");
   q.set_order(fmpc::v1::QUERY_ORDER_DESCENDING);
   fmpc::v1::QueryResponse qr;
-  auto context = c->NewContext();
-  ASSERT_TRUE(c->historian().Query(context.get(), q, &qr).ok());
+  ASSERT_TRUE(CallUnary(*c, c->historian(), &fmpc::v1::Historian::Stub::Query, q, &qr).ok());
   ASSERT_EQ(qr.series_size(), 1);
   ASSERT_EQ(qr.series(0).points_size(), 2);
   EXPECT_EQ(qr.series(0).points(0).timestamp_us(), kLast);

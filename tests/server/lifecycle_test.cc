@@ -49,8 +49,9 @@ TEST(Lifecycle, SigtermDrainsExitsZeroAndKeepsAcknowledgedSamples) {
   std::unique_ptr<Connection> c = ConnectTo(child);
   ASSERT_NE(c, nullptr);
   grpc::health::v1::HealthCheckResponse health;
-  auto context = c->NewContext();
-  ASSERT_TRUE(c->health().Check(context.get(), {}, &health).ok());
+  ASSERT_TRUE(CallUnary(*c, c->health(), &grpc::health::v1::Health::Stub::Check,
+                        grpc::health::v1::HealthCheckRequest(), &health)
+                  .ok());
   EXPECT_EQ(health.status(), grpc::health::v1::HealthCheckResponse::SERVING);
 
   absl::StatusOr<fmpc::v1::IngestResponse> r =
@@ -88,9 +89,9 @@ TEST(Lifecycle, SigtermWithAnIdleOpenChannelExitsZeroPromptly) {
   std::unique_ptr<Connection> c = ConnectTo(child);
   ASSERT_NE(c, nullptr);
   ASSERT_TRUE(testing::IngestBatches(*c, testing::FirstOrderPlantData(10)).ok());
-  grpc::health::v1::HealthCheckResponse health;
-  auto context = c->NewContext();
-  ASSERT_TRUE(c->health().Check(context.get(), {}, &health).ok());
+  ASSERT_TRUE(testing::StatusOf(*c, c->health(), &grpc::health::v1::Health::Stub::Check,
+                                grpc::health::v1::HealthCheckRequest())
+                  .ok());
 
   const auto start = std::chrono::steady_clock::now();
   ASSERT_TRUE(child.Signal(SIGTERM));

@@ -99,25 +99,13 @@ TEST(Metrics, ScrapeParsesAndCounts) {
   ASSERT_TRUE(testing::CreateModel(*admin, testing::FirstOrderModel("plant")).ok());
   ASSERT_TRUE(testing::Rebuild(*admin, "plant").ok());
   for (int horizon : {5, 6, 0}) {  // two good, one INVALID_ARGUMENT
-    fmpc::v1::PredictRequest r;
-    r.set_model("plant");
-    r.set_horizon(horizon);
-    fmpc::v1::TagValues* u = r.add_planned_inputs();
-    u->set_tag("u");
-    u->add_values(0.5);
-    fmpc::v1::PredictResponse response;
-    auto context = op->NewContext();
-    (void)op->control().Predict(context.get(), r, &response);
+    fmpc::v1::PredictRequest r = testing::PredictRequestOf("plant", horizon, "u", 0.5);
+    (void)testing::StatusOf(*op, op->control(), &fmpc::v1::Control::Stub::Predict, r);
   }
   for (double y : {5.0, 6.0}) {
-    fmpc::v1::OptimizeMoveRequest r;
-    r.set_model("plant");
-    fmpc::v1::TagValue* sp = r.add_set_points();
-    sp->set_tag("y");
-    sp->set_value(y);
-    fmpc::v1::OptimizeMoveResponse response;
-    auto context = op->NewContext();
-    ASSERT_TRUE(op->control().OptimizeMove(context.get(), r, &response).ok());
+    fmpc::v1::OptimizeMoveRequest r = testing::MoveRequestOf("plant", "y", y);
+    ASSERT_TRUE(
+        testing::StatusOf(*op, op->control(), &fmpc::v1::Control::Stub::OptimizeMove, r).ok());
   }
 
   const std::string answer = Http(http_port, "GET", "/metrics");

@@ -101,8 +101,8 @@ TEST_F(Orders, AutoFindsDeadTime) {
   fmpc::v1::GetModelRequest get;
   get.set_name("heater");
   fmpc::v1::Model stored;
-  auto context = admin_->NewContext();
-  ASSERT_TRUE(admin_->models().GetModel(context.get(), get, &stored).ok());
+  ASSERT_TRUE(
+      CallUnary(*admin_, admin_->models(), &fmpc::v1::Models::Stub::GetModel, get, &stored).ok());
   EXPECT_EQ(stored.spec().input_order(), model.spec().input_order());
   EXPECT_EQ(stored.spec().output_order(), model.spec().output_order());
   EXPECT_FALSE(stored.has_orders_choice());
@@ -119,8 +119,8 @@ TEST_F(Orders, AutoWithoutHistoryNamesTheTagAndCreatesNothing) {
   EXPECT_THAT(s.error_message(), AllOf(HasSubstr("spec.output_order"), HasSubstr("TI-201")));
   fmpc::v1::GetModelRequest get;
   get.set_name("heater");
-  auto context = admin_->NewContext();
-  EXPECT_EQ(admin_->models().GetModel(context.get(), get, &model).error_code(),
+  EXPECT_EQ(CallUnary(*admin_, admin_->models(), &fmpc::v1::Models::Stub::GetModel, get, &model)
+                .error_code(),
             grpc::StatusCode::NOT_FOUND);
 }
 

@@ -49,8 +49,8 @@ class RangeGuard : public testing::FirstOrderPlantServer {
     sp->set_tag("y");
     sp->set_value(set_point);
     fmpc::v1::OptimizeMoveResponse response;
-    auto context = op_->NewContext();
-    const grpc::Status s = op_->control().OptimizeMove(context.get(), r, &response);
+    const grpc::Status s =
+        CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::OptimizeMove, r, &response);
     EXPECT_TRUE(s.ok()) << s.error_message();
     return response;
   }
@@ -107,8 +107,8 @@ TEST_F(Coverage, ServedArxKnowsWhereItsDataAre) {
     plan->set_tag("u");
     plan->add_values(u);
     fmpc::v1::PredictResponse response;
-    auto context = op_->NewContext();
-    const grpc::Status status = op_->control().Predict(context.get(), r, &response);
+    const grpc::Status status =
+        CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::Predict, r, &response);
     EXPECT_TRUE(status.ok()) << status.error_message();
     return response.coverage_size() == 1 ? response.coverage(0) : -1.0;
   };
@@ -203,15 +203,10 @@ TEST(Horizon, TheServersLimitIsTheOneLimit) {
     ASSERT_TRUE(testing::CreateModel(*admin, spec).ok());
     ASSERT_TRUE(testing::Rebuild(*admin, name).ok());
     for (int horizon : {300, 500, 501}) {
-      fmpc::v1::PredictRequest r;
-      r.set_model(name);
-      r.set_horizon(horizon);
-      fmpc::v1::TagValues* u = r.add_planned_inputs();
-      u->set_tag("u");
-      u->add_values(0.5);
+      fmpc::v1::PredictRequest r = testing::PredictRequestOf(name, horizon, "u", 0.5);
       fmpc::v1::PredictResponse response;
-      auto context = op->NewContext();
-      const grpc::Status s = op->control().Predict(context.get(), r, &response);
+      const grpc::Status s =
+          CallUnary(*op, op->control(), &fmpc::v1::Control::Stub::Predict, r, &response);
       if (horizon <= 500) {
         EXPECT_TRUE(s.ok()) << name << " " << horizon << ": " << s.error_message();
         EXPECT_EQ(response.predicted_outputs(0).values_size(), horizon);

@@ -112,16 +112,16 @@ TEST(Security, OversizedMessagesAreRefusedWithResourceExhausted) {
     u->set_tag("u");
     for (int i = 0; i < 20000; ++i) u->add_values(0.5);
     fmpc::v1::PredictResponse response;
-    auto context = admin->NewContext();
-    answers.push_back(admin->control().Predict(context.get(), predict, &response));
+    answers.push_back(
+        CallUnary(*admin, admin->control(), &fmpc::v1::Control::Stub::Predict, predict, &response));
   }
   {
     fmpc::v1::CreateModelRequest create;
     *create.mutable_spec() = testing::FirstOrderModel("big");
     create.mutable_spec()->set_description(std::string(100 * 1024, 'x'));
     fmpc::v1::Model response;
-    auto context = admin->NewContext();
-    answers.push_back(admin->models().CreateModel(context.get(), create, &response));
+    answers.push_back(CallUnary(*admin, admin->models(), &fmpc::v1::Models::Stub::CreateModel,
+                                create, &response));
   }
   for (const grpc::Status& s : answers) {
     EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << s.error_message();
@@ -131,8 +131,9 @@ TEST(Security, OversizedMessagesAreRefusedWithResourceExhausted) {
   EXPECT_TRUE(testing::IngestBatches(*admin, testing::FirstOrderPlantData(100)).ok());
   EXPECT_TRUE(testing::CreateModel(*admin, testing::FirstOrderModel("small")).ok());
   grpc::health::v1::HealthCheckResponse health;
-  auto context = admin->NewContext();
-  ASSERT_TRUE(admin->health().Check(context.get(), {}, &health).ok());
+  ASSERT_TRUE(CallUnary(*admin, admin->health(), &grpc::health::v1::Health::Stub::Check,
+                        grpc::health::v1::HealthCheckRequest(), &health)
+                  .ok());
   EXPECT_EQ(health.status(), grpc::health::v1::HealthCheckResponse::SERVING);
 }
 
@@ -159,8 +160,8 @@ TEST(Security, SqlMetacharactersInNamesAreStoredAsData) {
   for (const std::string& t : tags) query.add_tags(t);
   query.add_tags("y");
   fmpc::v1::QueryResponse response;
-  auto context = c->NewContext();
-  grpc::Status s = c->historian().Query(context.get(), query, &response);
+  grpc::Status s =
+      CallUnary(*c, c->historian(), &fmpc::v1::Historian::Stub::Query, query, &response);
   ASSERT_TRUE(s.ok()) << s.error_message();
   ASSERT_EQ(response.series_size(), 4);
   for (size_t i = 0; i < tags.size(); ++i) {

@@ -6,8 +6,6 @@
 #include <gtest/gtest.h>
 #include <spdlog/spdlog.h>
 
-#include <cstdlib>
-#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
@@ -16,32 +14,13 @@
 #include "client/raw_call.h"
 #include "server/config.h"
 #include "server/server.h"
+#include "testing/temp_dir.h"
 
 namespace fmpc::testing {
 
 inline constexpr char kHistorianToken[] = "historian-token-0123456789";
 inline constexpr char kOperatorToken[] = "operator-token-0123456789";
 inline constexpr char kAdminToken[] = "admin-token-0123456789abcd";
-
-// A fresh directory, removed with everything in it when the object goes away.
-class TempDir {
- public:
-  TempDir() {
-    std::string pattern = (std::filesystem::temp_directory_path() / "fmpc-test-XXXXXX").string();
-    EXPECT_NE(mkdtemp(pattern.data()), nullptr);
-    path_ = pattern;
-  }
-  ~TempDir() {
-    std::error_code ignored;
-    std::filesystem::remove_all(path_, ignored);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-};
 
 inline ServerConfig TestConfig(const std::string& dir, bool with_tokens) {
   ServerConfig config;
@@ -160,19 +139,59 @@ inline grpc::Status CreateModel(const Connection& c, const fmpc::v1::ModelSpec& 
   return c.models().CreateModel(context.get(), request, &response);
 }
 
-// Runs RebuildRuleSet to the end; returns the final statistics.
-inline absl::StatusOr<fmpc::v1::BuildStatistics> RebuildWith(
-    const Connection& c, const fmpc::v1::RebuildRuleSetRequest& request) {
+// The status of one unary call, its answer dropped (for the tests of refusals).
+template <typename Stub, typename Request, typename Response>
+grpc::Status StatusOf(const Connection& c, Stub& stub,
+                      grpc::Status (Stub::*method)(grpc::ClientContext*, const Request&, Response*),
+                      const Request& request) {
+  Response ignored;
+  return CallUnary(c, stub, method, request, &ignored);
+}
+
+// Runs RebuildRuleSet to the end; the stream's status, and the final statistics in `done`
+// (may be null).
+inline grpc::Status RebuildStream(const Connection& c,
+                                  const fmpc::v1::RebuildRuleSetRequest& request,
+                                  fmpc::v1::BuildStatistics* done = nullptr) {
   auto context = c.NewContext();
   auto reader = c.models().RebuildRuleSet(context.get(), request);
   fmpc::v1::RebuildEvent event;
-  fmpc::v1::BuildStatistics done;
   while (reader->Read(&event)) {
-    if (event.has_done()) done = event.done();
+    if (event.has_done() && done != nullptr) *done = event.done();
   }
-  grpc::Status status = reader->Finish();
+  return reader->Finish();
+}
+
+// Runs RebuildRuleSet to the end; returns the final statistics.
+inline absl::StatusOr<fmpc::v1::BuildStatistics> RebuildWith(
+    const Connection& c, const fmpc::v1::RebuildRuleSetRequest& request) {
+  fmpc::v1::BuildStatistics done;
+  grpc::Status status = RebuildStream(c, request, &done);
   if (!status.ok()) return FromGrpcStatus(status);
   return done;
+}
+
+// Predict of `model` over `horizon` steps with one planned input `tag` held at `value`.
+inline fmpc::v1::PredictRequest PredictRequestOf(const std::string& model, int horizon,
+                                                 const std::string& tag, double value) {
+  fmpc::v1::PredictRequest r;
+  r.set_model(model);
+  r.set_horizon(horizon);
+  fmpc::v1::TagValues* u = r.add_planned_inputs();
+  u->set_tag(tag);
+  u->add_values(value);
+  return r;
+}
+
+// OptimizeMove of `model` to one set point `tag` = `value`.
+inline fmpc::v1::OptimizeMoveRequest MoveRequestOf(const std::string& model, const std::string& tag,
+                                                   double value) {
+  fmpc::v1::OptimizeMoveRequest r;
+  r.set_model(model);
+  fmpc::v1::TagValue* sp = r.add_set_points();
+  sp->set_tag(tag);
+  sp->set_value(value);
+  return r;
 }
 
 // A server with tokens, admin and operator connections, and `samples` of FirstOrderPlantData

@@ -82,9 +82,8 @@ class Tls : public ::testing::Test {
     options.default_timeout = std::chrono::milliseconds(5000);
     absl::StatusOr<std::unique_ptr<Connection>> c = Connection::Connect(options);
     if (!c.ok()) return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, c.status().ToString());
-    fmpc::v1::ListModelsResponse response;
-    auto context = (*c)->NewContext();
-    return (*c)->models().ListModels(context.get(), {}, &response);
+    return testing::StatusOf(*(*c), (*c)->models(), &fmpc::v1::Models::Stub::ListModels,
+                             fmpc::v1::ListModelsRequest());
   }
 
   TempDir dir_;

@@ -30,17 +30,13 @@ class Validation : public testing::FirstOrderPlantServer {
     fmpc::v1::ListRuleSetsRequest request;
     request.set_model(model);
     fmpc::v1::ListRuleSetsResponse response;
-    auto context = admin_->NewContext();
-    EXPECT_TRUE(admin_->models().ListRuleSets(context.get(), request, &response).ok());
+    EXPECT_TRUE(CallUnary(*admin_, admin_->models(), &fmpc::v1::Models::Stub::ListRuleSets, request,
+                          &response)
+                    .ok());
     return response;
   }
   grpc::Status Predict(const std::string& model, fmpc::v1::PredictResponse* response) {
-    fmpc::v1::PredictRequest r;
-    r.set_model(model);
-    r.set_horizon(3);
-    auto* u = r.add_planned_inputs();
-    u->set_tag("u");
-    u->add_values(0.5);
+    fmpc::v1::PredictRequest r = testing::PredictRequestOf(model, 3, "u", 0.5);
     auto context = op_->NewContext();
     return op_->control().Predict(context.get(), r, response);
   }
@@ -132,8 +128,9 @@ TEST_F(Validation, ForceActivatesAnyway) {
   request.set_model("forced");
   request.set_version(refused->rule_set_version());
   fmpc::v1::ActivationResponse activation;
-  auto context = admin_->NewContext();
-  ASSERT_TRUE(admin_->models().ActivateRuleSet(context.get(), request, &activation).ok());
+  ASSERT_TRUE(CallUnary(*admin_, admin_->models(), &fmpc::v1::Models::Stub::ActivateRuleSet,
+                        request, &activation)
+                  .ok());
   EXPECT_EQ(activation.active_version(), refused->rule_set_version());
   EXPECT_EQ(activation.validation().SerializeAsString(), refused->validation().SerializeAsString());
 }

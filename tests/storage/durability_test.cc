@@ -22,7 +22,7 @@
 
 #include "gtest/gtest.h"
 #include "storage/sqlite_store.h"
-#include "tests/storage/temp_dir.h"
+#include "testing/temp_dir.h"
 
 namespace fmpc {
 namespace {
@@ -130,7 +130,7 @@ void IngestForever(const std::string& path, int round, int fd) {
 }
 
 TEST(StorageDurability, AcknowledgedBatchesSurviveKill) {
-  testing_internal::TempDir dir;
+  testing::TempDir dir;
   const std::string path = dir.File("durable.db");
   std::mt19937 rng(20261214);
   std::set<int64_t> acknowledged;
@@ -203,7 +203,7 @@ void RebuildForever(const std::string& path, int fd) {
 }
 
 TEST(StorageDurability, RuleSetActivationIsAtomicUnderKill) {
-  testing_internal::TempDir dir;
+  testing::TempDir dir;
   const std::string path = dir.File("rules.db");
   {
     std::unique_ptr<SqliteStore> store = OpenOrDie(path);

@@ -8,7 +8,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "storage/sqlite_store.h"
-#include "tests/storage/temp_dir.h"
+#include "testing/temp_dir.h"
 
 namespace fmpc {
 namespace {
@@ -40,7 +40,7 @@ class MoveAuditTest : public ::testing::Test {
     return result;
   }
 
-  testing_internal::TempDir dir_;
+  testing::TempDir dir_;
   std::unique_ptr<SqliteStore> store_;
 };
 

@@ -7,7 +7,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "storage/sqlite_store.h"
-#include "tests/storage/temp_dir.h"
+#include "testing/temp_dir.h"
 
 namespace fmpc {
 namespace {
@@ -67,7 +67,7 @@ class RuleSetRepositoryTest : public ::testing::Test {
     return m.ok() ? m->active_version : -1;
   }
 
-  testing_internal::TempDir dir_;
+  testing::TempDir dir_;
   SqliteStoreOptions options_;
   std::unique_ptr<SqliteStore> store_;
 };

@@ -16,7 +16,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "storage/sqlite_store.h"
-#include "tests/storage/temp_dir.h"
+#include "testing/temp_dir.h"
 
 namespace fmpc {
 namespace {
@@ -56,7 +56,7 @@ class SampleStoreTest : public ::testing::Test {
     return (*series)[0].points;
   }
 
-  testing_internal::TempDir dir_;
+  testing::TempDir dir_;
   SqliteStoreOptions options_;
   std::unique_ptr<SqliteStore> store_;
 };

@@ -10,7 +10,7 @@
 #include "gtest/gtest.h"
 #include "storage/sqlite_store.h"
 #include "storage/testing/memory_store.h"
-#include "tests/storage/temp_dir.h"
+#include "testing/temp_dir.h"
 
 namespace fmpc {
 namespace {
@@ -46,7 +46,7 @@ class StoreContractTest : public ::testing::TestWithParam<std::string> {
     return r.ok() ? *r : IngestResult{};
   }
 
-  testing_internal::TempDir dir_;
+  testing::TempDir dir_;
   std::shared_ptr<void> owner_;
   SampleStore* samples_ = nullptr;
   RuleSetRepository* repo_ = nullptr;

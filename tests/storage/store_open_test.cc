@@ -14,7 +14,7 @@
 #include "storage/internal/schema.h"
 #include "storage/internal/sqlite.h"
 #include "storage/sqlite_store.h"
-#include "tests/storage/temp_dir.h"
+#include "testing/temp_dir.h"
 
 namespace fmpc {
 namespace {
@@ -40,7 +40,7 @@ class StoreOpenTest : public ::testing::Test {
     ASSERT_TRUE(store.ok()) << store.status();
   }
 
-  testing_internal::TempDir dir_;
+  testing::TempDir dir_;
 };
 
 TEST_F(StoreOpenTest, NewFileGetsCurrentSchemaInWalMode) {

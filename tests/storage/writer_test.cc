@@ -13,7 +13,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "storage/internal/sqlite.h"
-#include "tests/storage/temp_dir.h"
+#include "testing/temp_dir.h"
 
 namespace fmpc::internal {
 namespace {
@@ -33,7 +33,7 @@ SqliteDb OpenDb(const std::string& path) {
 }
 
 TEST(SqliteWrapper, BoundValuesRoundTripIncludingNaNAndBinaryText) {
-  testing_internal::TempDir dir;
+  testing::TempDir dir;
   SqliteDb db = OpenDb(dir.File("w.db"));
   ASSERT_TRUE(db.Exec("CREATE TABLE t(i INTEGER, d REAL, s TEXT, b BLOB)", "create").ok());
   absl::StatusOr<SqliteStmt> insert = db.Prepare("INSERT INTO t VALUES(?1, ?2, ?3, ?4)");
@@ -58,7 +58,7 @@ TEST(SqliteWrapper, BoundValuesRoundTripIncludingNaNAndBinaryText) {
 }
 
 TEST(SqliteWrapper, ErrorsNameTheContextAndMapCodes) {
-  testing_internal::TempDir dir;
+  testing::TempDir dir;
   SqliteDb db = OpenDb(dir.File("w.db"));
   absl::StatusOr<SqliteStmt> bad = db.Prepare("SELECT * FROM missing_table");
   ASSERT_FALSE(bad.ok());
@@ -75,7 +75,7 @@ TEST(SqliteWrapper, ErrorsNameTheContextAndMapCodes) {
 }
 
 TEST(SqliteWrapper, MovedFromHandlesAreEmptyAndSafeToDestroy) {
-  testing_internal::TempDir dir;
+  testing::TempDir dir;
   SqliteDb db = OpenDb(dir.File("w.db"));
   absl::StatusOr<SqliteStmt> stmt = db.Prepare("SELECT 1");
   ASSERT_TRUE(stmt.ok());
@@ -91,7 +91,7 @@ TEST(SqliteWrapper, MovedFromHandlesAreEmptyAndSafeToDestroy) {
 }
 
 TEST(Writer, FailingOperationRollsBackAloneAndOthersCommit) {
-  testing_internal::TempDir dir;
+  testing::TempDir dir;
   const std::string path = dir.File("w.db");
   {
     SqliteDb db = OpenDb(path);
@@ -136,7 +136,7 @@ TEST(Writer, FailingOperationRollsBackAloneAndOthersCommit) {
 }
 
 TEST(Writer, RunReturnsOnlyAfterCommitVisibleToAnotherConnection) {
-  testing_internal::TempDir dir;
+  testing::TempDir dir;
   const std::string path = dir.File("w.db");
   {
     SqliteDb db = OpenDb(path);

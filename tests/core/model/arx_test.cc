@@ -3,20 +3,14 @@
 #include <random>
 
 #include "gtest/gtest.h"
+#include "testing/model_specs.h"
 
 namespace fmpc {
 namespace {
 
 ModelSpec Spec() {
-  ModelSpec s;
-  s.output_tags = {"y0", "y1"};
-  s.input_tags = {"u0"};
-  s.output_ranges = {{10.0, 30.0}, {-5.0, 5.0}};
-  s.input_ranges = {{0.0, 100.0}};
-  s.ts_us = 1'000'000;
-  s.output_order = 1;
-  s.input_order = 2;
-  return s;
+  return testing::SpecOf({{"y0", {10.0, 30.0}}, {"y1", {-5.0, 5.0}}}, {{"u0", {0.0, 100.0}}},
+                         1'000'000, 1, 2);
 }
 
 // A stable 2×1 ARX(1, 2) with an offset, simulated in engineering units.

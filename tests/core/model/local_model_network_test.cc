@@ -13,6 +13,7 @@
 #include "core/model/validation.h"
 #include "gtest/gtest.h"
 #include "testing/cstr_test_plant.h"
+#include "testing/model_specs.h"
 
 namespace fmpc {
 namespace {
@@ -20,15 +21,9 @@ namespace {
 using testing::CstrTestPlant;
 
 ModelSpec CstrSpec() {
-  ModelSpec spec;
-  spec.output_tags = {"R"};
-  spec.input_tags = {"T_i"};
-  spec.output_ranges = {{CstrTestPlant::kRLo, CstrTestPlant::kRHi}};
-  spec.input_ranges = {{CstrTestPlant::kTiLo, CstrTestPlant::kTiHi}};
-  spec.ts_us = static_cast<int64_t>(CstrTestPlant::kTs * 1e6);
-  spec.output_order = 3;
-  spec.input_order = 3;
-  return spec;
+  return testing::SpecOf({{"R", CstrTestPlant::kOutputRange}},
+                         {{"T_i", CstrTestPlant::kInputRange}},
+                         static_cast<int64_t>(CstrTestPlant::kTs * 1e6), 3, 3);
 }
 
 // An APRBS run of the RK4 CSTR at disturbance a_i, as one grid segment (outputs, inputs).

@@ -7,40 +7,26 @@
 #include <vector>
 
 #include "gtest/gtest.h"
+#include "testing/staircase_plant.h"
 
 namespace fmpc {
 namespace {
 
 constexpr int64_t kTs = 2'000'000;  // 2 s
 
-// A nonlinear first-order plant, engineering units: y in K (about 400–440), u in % (0–100).
-double Next(double y, double u) {
-  const double target = 400.0 + 40.0 * (1.0 - std::exp(-u / 40.0));
-  return y + 0.25 * (target - y);
-}
-
-// Samples of y (tag 0) and u (tag 1) on the grid for `rows` periods from `start_row`; u is a
-// random staircase. u stamped at t_k is the input applied during [t_k, t_{k+1}).
+// Samples of y (tag 0) and u (tag 1) of the staircase plant on the grid for `rows` periods from
+// `start_row`. u stamped at t_k is the input applied during [t_k, t_{k+1}).
 std::vector<TagSamples> PlantRun(int rows, unsigned seed, int64_t start_row = 0) {
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> level(0.0, 100.0);
-  std::uniform_int_distribution<int> hold(1, 6);
+  const testing::StaircaseRun run = testing::RunStaircasePlant(rows, &rng);
   std::vector<TagSamples> tags(2);
-  double y = 410.0, u = 30.0;
-  int left = 0;
   for (int k = 0; k < rows; ++k) {
-    if (left-- <= 0) {
-      u = level(rng);
-      left = hold(rng);
-    }
     const int64_t t = (start_row + k) * kTs;
-    tags[0].timestamp_us.push_back(t);
-    tags[0].value.push_back(y);
-    tags[0].quality.push_back(Quality::kGood);
-    tags[1].timestamp_us.push_back(t);
-    tags[1].value.push_back(u);
-    tags[1].quality.push_back(Quality::kGood);
-    y = Next(y, u);
+    for (int tag = 0; tag < 2; ++tag) {
+      tags[tag].timestamp_us.push_back(t);
+      tags[tag].value.push_back(tag == 0 ? run.y[k] : run.u[k]);
+      tags[tag].quality.push_back(Quality::kGood);
+    }
   }
   return tags;
 }

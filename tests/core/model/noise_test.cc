@@ -4,6 +4,7 @@
 #include <random>
 
 #include "gtest/gtest.h"
+#include "testing/model_specs.h"
 
 namespace fmpc {
 namespace {
@@ -25,13 +26,7 @@ AlignedSegment SlowPlantWithNoise(double sigma, unsigned seed) {
 }
 
 ModelSpec Spec() {
-  ModelSpec s;
-  s.output_tags = {"y"};
-  s.input_tags = {"u"};
-  s.output_ranges = {{0.0, 100.0}};
-  s.input_ranges = {{0.0, 100.0}};
-  s.ts_us = 1'000'000;
-  return s;
+  return testing::SpecOf({{"y", {0.0, 100.0}}}, {{"u", {0.0, 100.0}}}, 1'000'000, 0, 0);
 }
 
 TEST(Noise, EstimateFindsTheMeasurementNoise) {

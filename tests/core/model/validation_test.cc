@@ -5,20 +5,13 @@
 
 #include "core/nmpc/linear_predictor.h"
 #include "gtest/gtest.h"
+#include "testing/model_specs.h"
 
 namespace fmpc {
 namespace {
 
 ModelSpec Spec() {
-  ModelSpec s;
-  s.output_tags = {"y"};
-  s.input_tags = {"u"};
-  s.output_ranges = {{0.0, 10.0}};
-  s.input_ranges = {{0.0, 1.0}};
-  s.ts_us = 1'000'000;
-  s.output_order = 1;
-  s.input_order = 1;
-  return s;
+  return testing::SpecOf({{"y", {0.0, 10.0}}}, {{"u", {0.0, 1.0}}}, 1'000'000, 1, 1);
 }
 
 LinearPredictor Plant(double a0, double b0) {

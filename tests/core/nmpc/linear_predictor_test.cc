@@ -5,7 +5,7 @@
 
 #include <cmath>
 
-#include "tests/core/nmpc/test_models.h"
+#include "testing/nmpc_test_models.h"
 
 namespace fmpc {
 namespace {

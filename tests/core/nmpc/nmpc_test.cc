@@ -13,8 +13,8 @@
 
 #include "core/nmpc/linear_predictor.h"
 #include "core/nmpc/problem.h"
+#include "testing/nmpc_test_models.h"
 #include "testing/sanitizer_time_scale.h"
-#include "tests/core/nmpc/test_models.h"
 
 namespace fmpc {
 namespace {
@@ -575,13 +575,7 @@ TEST(Nmpc, ManyCallsOnOneControllerKeepConverging) {
   // Solves on one controller reuse its Ipopt application; no state of earlier solves (such as a
   // CPU clock started at the first one) may cut later solves short.
   const ToyNonlinearPredictor toy;
-  NmpcOptions options;
-  options.horizon = 10;
-  options.control_horizon = 4;
-  options.move_weight = Eigen::VectorXd::Constant(1, 0.01);
-  options.u_min = Eigen::VectorXd::Constant(1, -1.0);
-  options.u_max = Eigen::VectorXd::Constant(1, 1.0);
-  options.du_max = Eigen::VectorXd::Constant(1, 0.1);
+  NmpcOptions options = testing::BoxedNmpcOptions(1, 10, 4, 0.01, 1.0, 0.1);
   // Far more than one solve needs, less than all of them (both scale alike under a sanitizer).
   options.time_budget_s = 0.2 * ::fmpc::testing::kSanitizerTimeScale;
   auto nmpc = Nmpc::Create(&toy, options);

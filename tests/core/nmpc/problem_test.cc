@@ -7,7 +7,7 @@
 #include <limits>
 
 #include "core/nmpc/nmpc.h"
-#include "tests/core/nmpc/test_models.h"
+#include "testing/nmpc_test_models.h"
 
 namespace fmpc {
 namespace {

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "absl/synchronization/notification.h"
-#include "tests/core/nmpc/test_models.h"
+#include "testing/nmpc_test_models.h"
 
 namespace fmpc {
 namespace {

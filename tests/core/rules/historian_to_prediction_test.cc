@@ -9,38 +9,26 @@
 #include "core/rules/raw_rule_set.h"
 #include "core/timeseries/time_grid.h"
 #include "gtest/gtest.h"
+#include "testing/staircase_plant.h"
 
 namespace fmpc {
 namespace {
 
 constexpr int64_t kTs = 2'000'000;  // 2 s
 
-// A nonlinear first-order plant, engineering units: y in K (about 400–440), u in % (0–100).
-double Next(double y, double u) {
-  const double target = 400.0 + 40.0 * (1.0 - std::exp(-u / 40.0));
-  return y + 0.25 * (target - y);
-}
-
-// Historian samples of the plant on the 2 s grid, shuffled, with occasional BAD samples.
+// Historian samples of the staircase plant on the 2 s grid, shuffled, with occasional BAD
+// samples.
 std::vector<Sample> PlantSamples(int n, unsigned seed, std::vector<double>* y_out,
                                  std::vector<double>* u_out) {
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> level(0.0, 100.0);
-  std::uniform_int_distribution<int> hold(1, 6);
+  const testing::StaircaseRun run = testing::RunStaircasePlant(n, &rng);
   std::vector<Sample> s;
-  double y = 410.0, u = 30.0;
-  int left = 0;
   for (int k = 0; k < n; ++k) {
-    if (left-- <= 0) {
-      u = level(rng);
-      left = hold(rng);
-    }
-    y_out->push_back(y);
-    u_out->push_back(u);
+    y_out->push_back(run.y[k]);
+    u_out->push_back(run.u[k]);
     const Quality q = (k % 397 == 200) ? Quality::kBad : Quality::kGood;
-    s.push_back({0, k * kTs, y, q});
-    s.push_back({1, k * kTs, u, Quality::kGood});
-    y = Next(y, u);
+    s.push_back({0, k * kTs, run.y[k], q});
+    s.push_back({1, k * kTs, run.u[k], Quality::kGood});
   }
   std::shuffle(s.begin(), s.end(), rng);
   return s;

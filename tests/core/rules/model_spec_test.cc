@@ -3,20 +3,13 @@
 #include <limits>
 
 #include "gtest/gtest.h"
+#include "testing/model_specs.h"
 
 namespace fmpc {
 namespace {
 
 ModelSpec Siso() {
-  ModelSpec s;
-  s.output_tags = {"T"};
-  s.input_tags = {"Ti"};
-  s.output_ranges = {{0.0, 1.0}};
-  s.input_ranges = {{400.0, 440.0}};
-  s.ts_us = 15'000'000;
-  s.output_order = 3;
-  s.input_order = 3;
-  return s;
+  return testing::SpecOf({{"T", {0.0, 1.0}}}, {{"Ti", {400.0, 440.0}}}, 15'000'000, 3, 3);
 }
 
 void ExpectInvalid(const ModelSpec& s, absl::string_view field) {

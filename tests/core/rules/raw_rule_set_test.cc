@@ -10,23 +10,13 @@
 #include "core/autodiff/jet.h"
 #include "core/rules/fuzzy.h"
 #include "gtest/gtest.h"
+#include "testing/model_specs.h"
 
 namespace fmpc {
 namespace {
 
 ModelSpec Spec(int ny, int nu, int n, int m) {
-  ModelSpec s;
-  for (int i = 0; i < ny; ++i) {
-    s.output_tags.push_back("y" + std::to_string(i));
-    s.output_ranges.push_back({0.0, 1.0});
-  }
-  for (int i = 0; i < nu; ++i) {
-    s.input_tags.push_back("u" + std::to_string(i));
-    s.input_ranges.push_back({0.0, 1.0});
-  }
-  s.ts_us = 1'000'000;
-  s.output_order = n;
-  s.input_order = m;
+  ModelSpec s = testing::NumberedSpec(ny, nu, n, m);
   s.rules.alpha = 0.0;
   s.rules.beta = 0.1;
   return s;

@@ -1,6 +1,6 @@
-// Plants and predictors shared by the NMPC tests.
-#ifndef FMPC_TESTS_CORE_NMPC_TEST_MODELS_H_
-#define FMPC_TESTS_CORE_NMPC_TEST_MODELS_H_
+// Plants and predictors shared by the NMPC tests and benchmarks.
+#ifndef FMPC_TESTING_NMPC_TEST_MODELS_H_
+#define FMPC_TESTING_NMPC_TEST_MODELS_H_
 
 #include <Eigen/Core>
 #include <atomic>
@@ -11,6 +11,7 @@
 #include "absl/status/status.h"
 #include "core/autodiff/jet.h"
 #include "core/nmpc/linear_predictor.h"
+#include "core/nmpc/nmpc.h"
 #include "core/nmpc/predictor.h"
 
 namespace fmpc::testing {
@@ -138,6 +139,20 @@ class SimulatedPlant {
   Eigen::VectorXd last_u_;
 };
 
+// N0 = `horizon`, Nc = `control_horizon`, move weight `move_weight` on each of `nu` inputs,
+// |u| <= `u_bound` and |Δu| <= `du_max`.
+inline NmpcOptions BoxedNmpcOptions(int nu, int horizon, int control_horizon, double move_weight,
+                                    double u_bound, double du_max) {
+  NmpcOptions o;
+  o.horizon = horizon;
+  o.control_horizon = control_horizon;
+  o.move_weight = Eigen::VectorXd::Constant(nu, move_weight);
+  o.u_min = Eigen::VectorXd::Constant(nu, -u_bound);
+  o.u_max = Eigen::VectorXd::Constant(nu, u_bound);
+  o.du_max = Eigen::VectorXd::Constant(nu, du_max);
+  return o;
+}
+
 }  // namespace fmpc::testing
 
-#endif  // FMPC_TESTS_CORE_NMPC_TEST_MODELS_H_
+#endif  // FMPC_TESTING_NMPC_TEST_MODELS_H_

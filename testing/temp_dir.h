@@ -1,22 +1,21 @@
-// A fresh directory per test, removed (with its files) at the end.
-#ifndef FMPC_TESTS_STORAGE_TEMP_DIR_H_
-#define FMPC_TESTS_STORAGE_TEMP_DIR_H_
+// A fresh directory for one test, removed with everything in it when the object goes away.
+#ifndef FMPC_TESTING_TEMP_DIR_H_
+#define FMPC_TESTING_TEMP_DIR_H_
 
+#include <gtest/gtest.h>
 #include <stdlib.h>
 
 #include <filesystem>
 #include <string>
+#include <system_error>
 
-#include "gtest/gtest.h"
-
-namespace fmpc::testing_internal {
+namespace fmpc::testing {
 
 class TempDir {
  public:
   TempDir() {
-    std::string pattern = ::testing::TempDir() + "fmpc_storage_XXXXXX";
-    char* made = ::mkdtemp(pattern.data());
-    EXPECT_NE(made, nullptr) << "mkdtemp failed";
+    std::string pattern = (std::filesystem::temp_directory_path() / "fmpc-test-XXXXXX").string();
+    EXPECT_NE(::mkdtemp(pattern.data()), nullptr) << "mkdtemp failed";
     path_ = pattern;
   }
   ~TempDir() {
@@ -33,6 +32,6 @@ class TempDir {
   std::string path_;
 };
 
-}  // namespace fmpc::testing_internal
+}  // namespace fmpc::testing
 
-#endif  // FMPC_TESTS_STORAGE_TEMP_DIR_H_
+#endif  // FMPC_TESTING_TEMP_DIR_H_
