@@ -371,6 +371,35 @@ absl::Status PhysicalModelPredictor::Simulate(const Eigen::VectorXd& x, const Ei
   return SimulateCounted(x, d, plan, outputs, jacobian, final_state, nullptr);
 }
 
+namespace {
+
+// One segment's sensitivities (the routes of SimulateCounted): from the integrator's vectors
+// `se`, the carried dx and the held tail at the segment's start become those at its end.
+// `tail_started`: the segment began inside the held tail, so the tail's sensitivity enters.
+void CarrySensitivities(const Eigen::MatrixXd& se, bool input_route, bool in_tail,
+                        bool tail_started, Eigen::MatrixXd* dx, Eigen::MatrixXd* tail) {
+  const Eigen::Index nx = dx->rows(), nu = tail->cols(), carried = dx->cols();
+  Eigen::MatrixXd dx_next, gamma;
+  if (input_route) {
+    dx_next = se.leftCols(carried);
+    gamma = se.rightCols(nu);  // includes the tail's start when it started
+  } else {
+    dx_next = se.leftCols(nx) * *dx;
+    gamma = se.rightCols(nu);
+    if (tail_started) gamma += se.leftCols(nx) * *tail;
+  }
+  if (in_tail) {
+    *tail = std::move(gamma);
+    *dx = std::move(dx_next);
+  } else {
+    dx->resize(nx, carried + nu);
+    dx->leftCols(carried) = dx_next;
+    dx->rightCols(nu) = gamma;
+  }
+}
+
+}  // namespace
+
 absl::Status PhysicalModelPredictor::SimulateCounted(
     const Eigen::VectorXd& x, const Eigen::VectorXd& d, const Eigen::MatrixXd& plan,
     Eigen::MatrixXd* outputs, Eigen::MatrixXd* jacobian, Eigen::VectorXd* final_state,
@@ -419,23 +448,7 @@ absl::Status PhysicalModelPredictor::SimulateCounted(
     model_->Outputs(xn.data(), u.data(), d.data(), y.data());
     outputs->col(j) = y;
     if (sens) {
-      Eigen::MatrixXd dx_next, gamma;
-      if (input_route) {
-        dx_next = se.leftCols(carried);
-        gamma = se.rightCols(nu);  // includes the tail's start when j > free_cols
-      } else {
-        dx_next = se.leftCols(nx) * dx;
-        gamma = se.rightCols(nu);
-        if (start != nullptr) gamma += se.leftCols(nx) * tail;
-      }
-      if (in_tail) {
-        tail = std::move(gamma);
-        dx = std::move(dx_next);
-      } else {
-        dx.resize(nx, carried + nu);
-        dx.leftCols(carried) = dx_next;
-        dx.rightCols(nu) = gamma;
-      }
+      CarrySensitivities(se, input_route, in_tail, start != nullptr, &dx, &tail);
       OutputDerivatives(*model_, xn, u, d, &cx, &du);
       const int cols = static_cast<int>(dx.cols());
       if (cols > 0) jacobian->block(ny * j, 0, ny, cols) = cx * dx;

@@ -17,55 +17,57 @@
 #include "server/logging.h"
 #include "server/server.h"
 
-int main(int argc, char** argv) {
-  CLI::App app{"fmpc-server: fractal rule-based models and NMPC over gRPC"};
-  app.set_version_flag("--version", std::string("fmpc-server ") + FMPC_VERSION);
-  app.option_defaults()->always_capture_default();  // --help shows the defaults
+namespace {
+
+// What the command line gives; empty strings leave the config file's value (or the default).
+struct CommandLine {
   std::string config_path;
   std::string db;
   std::string listen;
+  std::string http_listen;
   std::string log_level;
   bool insecure = false;
   int drain_seconds = 30;
-  app.add_option("--config", config_path, "TOML configuration file")->check(CLI::ExistingFile);
-  app.add_option("--db", db, "SQLite database file (overrides db in the config)");
-  app.add_option("--listen", listen,
-                 "host:port, [v6]:port or unix:/path (default 127.0.0.1:50051)");
-  std::string http_listen;
-  app.add_option("--http-listen", http_listen,
-                 "HTTP port for GET /metrics and the operator page /, host:port (default off; "
-                 "loopback unless --insecure)");
-  app.add_flag("--insecure", insecure,
-               "allow a non-loopback listener without TLS and tokens (never in production)");
-  app.add_option("--log-level", log_level, "trace, debug, info, warn, error");
-  app.add_option("--drain-seconds", drain_seconds, "grace period for in-flight calls on SIGTERM")
-      ->check(CLI::Range(0, 3600));
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;  // --help and --version exit 0; a bad command line 2
-  }
+};
 
+void AddOptions(CLI::App* app, CommandLine* cl) {
+  app->set_version_flag("--version", std::string("fmpc-server ") + FMPC_VERSION);
+  app->option_defaults()->always_capture_default();  // --help shows the defaults
+  app->add_option("--config", cl->config_path, "TOML configuration file")->check(CLI::ExistingFile);
+  app->add_option("--db", cl->db, "SQLite database file (overrides db in the config)");
+  app->add_option("--listen", cl->listen,
+                  "host:port, [v6]:port or unix:/path (default 127.0.0.1:50051)");
+  app->add_option("--http-listen", cl->http_listen,
+                  "HTTP port for GET /metrics and the operator page /, host:port (default off; "
+                  "loopback unless --insecure)");
+  app->add_flag("--insecure", cl->insecure,
+                "allow a non-loopback listener without TLS and tokens (never in production)");
+  app->add_option("--log-level", cl->log_level, "trace, debug, info, warn, error");
+  app->add_option("--drain-seconds", cl->drain_seconds,
+                  "grace period for in-flight calls on SIGTERM")
+      ->check(CLI::Range(0, 3600));
+}
+
+// The config file (if any) with the command line's overrides, validated.
+absl::StatusOr<fmpc::ServerConfig> ConfigFrom(const CommandLine& cl) {
   fmpc::ServerConfig config;
-  if (!config_path.empty()) {
-    absl::StatusOr<fmpc::ServerConfig> loaded = fmpc::LoadServerConfig(config_path);
-    if (!loaded.ok()) {
-      std::fprintf(stderr, "fmpc-server: %s\n", std::string(loaded.status().message()).c_str());
-      return 2;
-    }
+  if (!cl.config_path.empty()) {
+    absl::StatusOr<fmpc::ServerConfig> loaded = fmpc::LoadServerConfig(cl.config_path);
+    if (!loaded.ok()) return loaded.status();
     config = *std::move(loaded);
   }
-  if (!db.empty()) config.db_path = db;
-  if (!listen.empty()) config.listen = listen;
-  if (!http_listen.empty()) config.http_listen = http_listen;
-  if (!log_level.empty()) config.log_level = log_level;
-  if (insecure) config.insecure = true;
-  if (absl::Status valid = config.Validate(); !valid.ok()) {
-    std::fprintf(stderr, "fmpc-server: %s\n", std::string(valid.message()).c_str());
-    return 2;
-  }
-  fmpc::InitLogging(config.log_level);
+  if (!cl.db.empty()) config.db_path = cl.db;
+  if (!cl.listen.empty()) config.listen = cl.listen;
+  if (!cl.http_listen.empty()) config.http_listen = cl.http_listen;
+  if (!cl.log_level.empty()) config.log_level = cl.log_level;
+  if (cl.insecure) config.insecure = true;
+  if (absl::Status valid = config.Validate(); !valid.ok()) return valid;
+  return config;
+}
 
+// Serves until SIGTERM or SIGINT, then drains for `drain_seconds`. Returns 1 when the server
+// cannot start; after a clean drain the process ends here with exit code 0.
+int ServeUntilStopped(const fmpc::ServerConfig& config, int drain_seconds) {
   // Block the stop signals in every thread (gRPC's and the store's inherit this mask), and wait
   // for them synchronously below: no work in an async signal handler.
   sigset_t stop_signals;
@@ -94,4 +96,24 @@ int main(int argc, char** argv) {
   // gRPC's library teardown at exit (timer and executor threads winding down), which took 2-5 s
   // with a client channel still open and protects nothing: skip it.
   _exit(0);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"fmpc-server: fractal rule-based models and NMPC over gRPC"};
+  CommandLine cl;
+  AddOptions(&app, &cl);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help and --version exit 0; a bad command line 2
+  }
+  absl::StatusOr<fmpc::ServerConfig> config = ConfigFrom(cl);
+  if (!config.ok()) {
+    std::fprintf(stderr, "fmpc-server: %s\n", std::string(config.status().message()).c_str());
+    return 2;
+  }
+  fmpc::InitLogging(config->log_level);
+  return ServeUntilStopped(*config, cl.drain_seconds);
 }

@@ -149,7 +149,6 @@ TEST_F(DcsAgainstServer, ModelWithoutRuleSetOrWithOtherTagsIsRefused) {
   DcsRunOptions o;
   o.plant = "cstr";
   o.scenario = "fig7";
-  o.controller = "nmpc";
   o.model = "first_order";
   // No rule set yet: refused before the run starts.
   absl::Status s = RunThroughServer(*admin, *admin, o).status();

@@ -106,7 +106,6 @@ TEST(Safety, HeaterDefaultsAreSafe) {
   DcsRunOptions run;
   run.plant = "heater";
   run.scenario = "heater_setpoint";
-  run.controller = "nmpc";
   run.model = "heater";
   absl::StatusOr<DcsRunSummary> nmpc = RunThroughServer(historian, op, run);
   ASSERT_TRUE(nmpc.ok()) << nmpc.status();

@@ -101,7 +101,6 @@ TEST(EndToEnd, IdentifyRebuildControlCstr) {
   DcsRunOptions run;
   run.plant = "cstr";
   run.scenario = "fig7";
-  run.controller = "nmpc";
   run.model = "cstr";
   absl::StatusOr<DcsRunSummary> nmpc = RunThroughServer(historian, op, run);
   ASSERT_TRUE(nmpc.ok()) << nmpc.status();
@@ -162,9 +161,11 @@ TEST(ClosedLoop, SameMovesAtLoad1AndLoad8) {
   ASSERT_EQ(testing::RunCommand(e2e.Cli("rules rebuild cstr --force")).exit_code, 0);
 
   DcsRunOptions run;
+
   run.plant = "cstr";
+
   run.scenario = "fig7";
-  run.controller = "nmpc";
+
   run.model = "cstr";
   run.deadline = std::chrono::milliseconds(60000);  // the call's deadline must not bind either
   auto reset_and_run = [&]() -> absl::StatusOr<DcsRunSummary> {

@@ -90,7 +90,6 @@ TEST(Loop, HeaterThroughTheBridge) {
   DcsRunOptions run;
   run.plant = "heater";
   run.scenario = "heater_setpoint";
-  run.controller = "nmpc";
   run.model = "heater";
   absl::StatusOr<DcsRunSummary> direct = RunThroughServer(*e2e.historian, *e2e.op, run);
   ASSERT_TRUE(direct.ok()) << direct.status();

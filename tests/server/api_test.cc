@@ -63,6 +63,36 @@ class Api : public ::testing::Test {
   grpc::Status Create(const fmpc::v1::ModelSpec& spec) const {
     return testing::CreateModel(*admin_, spec);
   }
+  // A call of the good request edited by `edit`, for the tables of refused requests.
+  std::function<grpc::Status()> PredictWith(std::function<void(fmpc::v1::PredictRequest*)> edit) {
+    return [this, edit] {
+      fmpc::v1::PredictRequest r = GoodPredict();
+      edit(&r);
+      return Predict(r);
+    };
+  }
+  std::function<grpc::Status()> MoveWith(std::function<void(fmpc::v1::OptimizeMoveRequest*)> edit) {
+    return [this, edit] {
+      fmpc::v1::OptimizeMoveRequest r = GoodMove();
+      edit(&r);
+      return Move(r);
+    };
+  }
+  std::function<grpc::Status()> SpecWith(std::function<void(fmpc::v1::ModelSpec*)> edit) {
+    return [this, edit] {
+      fmpc::v1::ModelSpec spec = testing::FirstOrderModel("fresh");
+      edit(&spec);
+      return Create(spec);
+    };
+  }
+  std::function<grpc::Status()> QueryWith(std::function<void(fmpc::v1::QueryRequest*)> edit) {
+    return [this, edit] {
+      fmpc::v1::QueryRequest r;
+      r.add_tags("y");
+      edit(&r);
+      return Query(r);
+    };
+  }
   absl::StatusOr<fmpc::v1::IngestResponse> IngestOne(const fmpc::v1::Sample& s) const {
     fmpc::v1::IngestBatch b;
     *b.add_samples() = s;
@@ -92,55 +122,26 @@ fmpc::v1::Sample S(const std::string& tag, int64_t t, double v, int quality = 0)
 
 TEST_F(Api, BadInputs) {
   using grpc::StatusCode;
-  auto predict_with = [this](std::function<void(fmpc::v1::PredictRequest*)> edit) {
-    return [this, edit] {
-      fmpc::v1::PredictRequest r = GoodPredict();
-      edit(&r);
-      return Predict(r);
-    };
-  };
-  auto move_with = [this](std::function<void(fmpc::v1::OptimizeMoveRequest*)> edit) {
-    return [this, edit] {
-      fmpc::v1::OptimizeMoveRequest r = GoodMove();
-      edit(&r);
-      return Move(r);
-    };
-  };
-  auto spec_with = [this](std::function<void(fmpc::v1::ModelSpec*)> edit) {
-    return [this, edit] {
-      fmpc::v1::ModelSpec spec = testing::FirstOrderModel("fresh");
-      edit(&spec);
-      return Create(spec);
-    };
-  };
-  auto query_with = [this](std::function<void(fmpc::v1::QueryRequest*)> edit) {
-    return [this, edit] {
-      fmpc::v1::QueryRequest r;
-      r.add_tags("y");
-      edit(&r);
-      return Query(r);
-    };
-  };
   const std::vector<BadCase> cases = {
-      {"predict unknown model", predict_with([](auto* r) { r->set_model("nope"); }),
+      {"predict unknown model", PredictWith([](auto* r) { r->set_model("nope"); }),
        StatusCode::NOT_FOUND, "model"},
-      {"predict horizon 0", predict_with([](auto* r) { r->set_horizon(0); }),
+      {"predict horizon 0", PredictWith([](auto* r) { r->set_horizon(0); }),
        StatusCode::INVALID_ARGUMENT, "horizon"},
-      {"predict horizon 10^6", predict_with([](auto* r) { r->set_horizon(1000000); }),
+      {"predict horizon 10^6", PredictWith([](auto* r) { r->set_horizon(1000000); }),
        StatusCode::INVALID_ARGUMENT, "horizon"},
       {"predict NaN plan",
-       predict_with([](auto* r) { r->mutable_planned_inputs(0)->set_values(0, kNaN); }),
+       PredictWith([](auto* r) { r->mutable_planned_inputs(0)->set_values(0, kNaN); }),
        StatusCode::INVALID_ARGUMENT, "planned_inputs[0].values[0]"},
-      {"predict plan longer than horizon", predict_with([](auto* r) {
+      {"predict plan longer than horizon", PredictWith([](auto* r) {
          for (int i = 0; i < 9; ++i) r->mutable_planned_inputs(0)->add_values(0.5);
        }),
        StatusCode::INVALID_ARGUMENT, "planned_inputs[0].values"},
-      {"predict missing input", predict_with([](auto* r) { r->clear_planned_inputs(); }),
+      {"predict missing input", PredictWith([](auto* r) { r->clear_planned_inputs(); }),
        StatusCode::INVALID_ARGUMENT, "planned_inputs"},
       {"predict unknown input tag",
-       predict_with([](auto* r) { r->mutable_planned_inputs(0)->set_tag("v"); }),
+       PredictWith([](auto* r) { r->mutable_planned_inputs(0)->set_tag("v"); }),
        StatusCode::INVALID_ARGUMENT, "planned_inputs[0].tag"},
-      {"predict window wrong size", predict_with([](auto* r) {
+      {"predict window wrong size", PredictWith([](auto* r) {
          auto* w = r->mutable_window();
          auto* y = w->add_series();
          y->set_tag("y");
@@ -150,7 +151,7 @@ TEST_F(Api, BadInputs) {
          u->add_values(0.5);
        }),
        StatusCode::INVALID_ARGUMENT, "window.series[0]"},
-      {"predict window NaN", predict_with([](auto* r) {
+      {"predict window NaN", PredictWith([](auto* r) {
          auto* w = r->mutable_window();
          auto* y = w->add_series();
          y->set_tag("y");
@@ -161,20 +162,20 @@ TEST_F(Api, BadInputs) {
          u->add_values(0.5);
        }),
        StatusCode::INVALID_ARGUMENT, "window.series[0].values[1]"},
-      {"predict negative version", predict_with([](auto* r) { r->set_rule_set_version(-1); }),
+      {"predict negative version", PredictWith([](auto* r) { r->set_rule_set_version(-1); }),
        StatusCode::INVALID_ARGUMENT, "rule_set_version"},
-      {"predict absent version", predict_with([](auto* r) { r->set_rule_set_version(99); }),
+      {"predict absent version", PredictWith([](auto* r) { r->set_rule_set_version(99); }),
        StatusCode::NOT_FOUND, "version"},
-      {"predict without rule set", predict_with([](auto* r) { r->set_model("empty"); }),
+      {"predict without rule set", PredictWith([](auto* r) { r->set_model("empty"); }),
        StatusCode::FAILED_PRECONDITION, "no active rule set"},
-      {"move NaN set point", move_with([](auto* r) { r->mutable_set_points(0)->set_value(kNaN); }),
+      {"move NaN set point", MoveWith([](auto* r) { r->mutable_set_points(0)->set_value(kNaN); }),
        StatusCode::INVALID_ARGUMENT, "set_points[0].value"},
-      {"move missing set point", move_with([](auto* r) { r->clear_set_points(); }),
+      {"move missing set point", MoveWith([](auto* r) { r->clear_set_points(); }),
        StatusCode::INVALID_ARGUMENT, "set_points"},
       {"move horizon 0",
-       move_with([](auto* r) { r->mutable_overrides()->set_prediction_horizon(0); }),
+       MoveWith([](auto* r) { r->mutable_overrides()->set_prediction_horizon(0); }),
        StatusCode::INVALID_ARGUMENT, "overrides.prediction_horizon"},
-      {"move negative rate limit", move_with([](auto* r) {
+      {"move negative rate limit", MoveWith([](auto* r) {
          auto* l = r->mutable_overrides()->add_input_limits();
          l->set_tag("u");
          l->set_du_max(-1.0);
@@ -186,44 +187,43 @@ TEST_F(Api, BadInputs) {
                                   fmpc::v1::CreateModelRequest());
        },
        StatusCode::INVALID_ARGUMENT, "spec"},
-      {"create range hi <= lo",
-       spec_with([](auto* s) { s->mutable_outputs(0)->set_range_hi(0.0); }),
+      {"create range hi <= lo", SpecWith([](auto* s) { s->mutable_outputs(0)->set_range_hi(0.0); }),
        StatusCode::INVALID_ARGUMENT, "spec.outputs[0].range_hi"},
-      {"create NaN sample period", spec_with([](auto* s) { s->set_sample_period_s(kNaN); }),
+      {"create NaN sample period", SpecWith([](auto* s) { s->set_sample_period_s(kNaN); }),
        StatusCode::INVALID_ARGUMENT, "spec.sample_period_s"},
-      {"create order 0", spec_with([](auto* s) { s->set_output_order(0); }),
+      {"create order 0", SpecWith([](auto* s) { s->set_output_order(0); }),
        StatusCode::INVALID_ARGUMENT, "spec.output_order"},
-      {"create bad name", spec_with([](auto* s) { s->set_name("a b"); }),
+      {"create bad name", SpecWith([](auto* s) { s->set_name("a b"); }),
        StatusCode::INVALID_ARGUMENT, "spec.name"},
-      {"create duplicate tag", spec_with([](auto* s) { s->mutable_inputs(0)->set_tag("y"); }),
+      {"create duplicate tag", SpecWith([](auto* s) { s->mutable_inputs(0)->set_tag("y"); }),
        StatusCode::INVALID_ARGUMENT, "spec.inputs[0].tag"},
       {"create negative stall_iterations",
-       spec_with([](auto* s) { s->mutable_nmpc()->set_stall_iterations(-1); }),
+       SpecWith([](auto* s) { s->mutable_nmpc()->set_stall_iterations(-1); }),
        StatusCode::INVALID_ARGUMENT, "stall_iterations"},
       {"create stall_iterations above 10000",
-       spec_with([](auto* s) { s->mutable_nmpc()->set_stall_iterations(10001); }),
+       SpecWith([](auto* s) { s->mutable_nmpc()->set_stall_iterations(10001); }),
        StatusCode::INVALID_ARGUMENT, "stall_iterations"},
-      {"create observer gain with BIAS", spec_with([](auto* s) {
+      {"create observer gain with BIAS", SpecWith([](auto* s) {
          s->mutable_nmpc()->set_disturbance_handling(fmpc::v1::DISTURBANCE_HANDLING_BIAS);
          s->mutable_nmpc()->set_observer_state_gain(0.2);
        }),
        StatusCode::INVALID_ARGUMENT, "spec.nmpc.observer_state_gain"},
       {"create observer state gain above 1",
-       spec_with([](auto* s) { s->mutable_nmpc()->set_observer_state_gain(1.5); }),
+       SpecWith([](auto* s) { s->mutable_nmpc()->set_observer_state_gain(1.5); }),
        StatusCode::INVALID_ARGUMENT, "spec.nmpc.observer_state_gain"},
       {"create observer disturbance gain 0",
-       spec_with([](auto* s) { s->mutable_nmpc()->set_observer_disturbance_gain(0.0); }),
+       SpecWith([](auto* s) { s->mutable_nmpc()->set_observer_disturbance_gain(0.0); }),
        StatusCode::INVALID_ARGUMENT, "spec.nmpc.observer_disturbance_gain"},
-      {"create observer gains summing above 1", spec_with([](auto* s) {
+      {"create observer gains summing above 1", SpecWith([](auto* s) {
          s->mutable_nmpc()->set_observer_state_gain(0.7);
          s->mutable_nmpc()->set_observer_disturbance_gain(0.5);
        }),
        StatusCode::INVALID_ARGUMENT, "spec.nmpc.observer_state_gain"},
-      {"create unknown solver", spec_with([](auto* s) {
+      {"create unknown solver", SpecWith([](auto* s) {
          s->mutable_nmpc()->set_solver(static_cast<fmpc::v1::MoveSolver>(7));
        }),
        StatusCode::INVALID_ARGUMENT, "spec.nmpc.solver"},
-      {"create existing name", spec_with([](auto* s) { s->set_name("plant"); }),
+      {"create existing name", SpecWith([](auto* s) { s->set_name("plant"); }),
        StatusCode::ALREADY_EXISTS, "plant"},
       {"get unknown model",
        [this] {
@@ -265,16 +265,16 @@ TEST_F(Api, BadInputs) {
          return testing::RebuildStream(*admin_, r);
        },
        StatusCode::FAILED_PRECONDITION, "history"},
-      {"query no tags", query_with([](auto* r) { r->clear_tags(); }), StatusCode::INVALID_ARGUMENT,
+      {"query no tags", QueryWith([](auto* r) { r->clear_tags(); }), StatusCode::INVALID_ARGUMENT,
        "tags"},
-      {"query to <= from", query_with([](auto* r) {
+      {"query to <= from", QueryWith([](auto* r) {
          r->set_from_us(10);
          r->set_to_us(5);
        }),
        StatusCode::INVALID_ARGUMENT, "to_us"},
-      {"query negative limit", query_with([](auto* r) { r->set_limit(-1); }),
+      {"query negative limit", QueryWith([](auto* r) { r->set_limit(-1); }),
        StatusCode::INVALID_ARGUMENT, "limit"},
-      {"query unknown tag", query_with([](auto* r) { r->set_tags(0, "nope"); }),
+      {"query unknown tag", QueryWith([](auto* r) { r->set_tags(0, "nope"); }),
        StatusCode::NOT_FOUND, "nope"},
       {"ingest oversized message",
        [this] {
@@ -757,61 +757,42 @@ TEST_F(Api, MessagesNameTheRequestField) {
   own->set_du_max(0.5);
   ASSERT_TRUE(Create(limited).ok());
   ASSERT_TRUE(testing::Rebuild(*admin_, "limited").ok());
-  auto move_with = [this](std::function<void(fmpc::v1::OptimizeMoveRequest*)> edit) {
-    return [this, edit] {
-      fmpc::v1::OptimizeMoveRequest r = GoodMove();
-      edit(&r);
-      return Move(r);
-    };
-  };
-  auto spec_with = [this](std::function<void(fmpc::v1::ModelSpec*)> edit) {
-    return [this, edit] {
-      fmpc::v1::ModelSpec spec = testing::FirstOrderModel("fresh");
-      edit(&spec);
-      return Create(spec);
-    };
-  };
   ExpectNamed({
       {"override max_iterations 2^31 - 1",
-       move_with([](auto* r) { r->mutable_overrides()->set_max_iterations(2147483647); }),
+       MoveWith([](auto* r) { r->mutable_overrides()->set_max_iterations(2147483647); }),
        StatusCode::INVALID_ARGUMENT, "overrides.max_iterations"},
       {"override max_solve_time_ms 1e12",
-       move_with([](auto* r) { r->mutable_overrides()->set_max_solve_time_ms(1e12); }),
+       MoveWith([](auto* r) { r->mutable_overrides()->set_max_solve_time_ms(1e12); }),
        StatusCode::INVALID_ARGUMENT, "overrides.max_solve_time_ms"},
-      {"override u_min above the range", move_with([](auto* r) {
+      {"override u_min above the range", MoveWith([](auto* r) {
          auto* l = r->mutable_overrides()->add_input_limits();
          l->set_tag("u");
          l->set_u_min(460.0);
        }),
        StatusCode::INVALID_ARGUMENT, "overrides.input_limits[0].u_min"},
-      {"override with a bad tag on a model with its own limits", move_with([](auto* r) {
+      {"override with a bad tag on a model with its own limits", MoveWith([](auto* r) {
          r->set_model("limited");
          r->mutable_overrides()->add_input_limits()->set_tag("nope");
        }),
        StatusCode::INVALID_ARGUMENT, "overrides.input_limits[0].tag"},
-      {"override control horizon beyond N0", move_with([](auto* r) {
+      {"override control horizon beyond N0", MoveWith([](auto* r) {
          r->mutable_overrides()->set_prediction_horizon(5);
          r->mutable_overrides()->set_control_horizon(6);
        }),
        StatusCode::INVALID_ARGUMENT, "overrides.control_horizon"},
       {"model tag with a control character",
-       spec_with([](auto* s) { s->mutable_outputs(0)->set_tag("y\x01"); }),
+       SpecWith([](auto* s) { s->mutable_outputs(0)->set_tag("y\x01"); }),
        StatusCode::INVALID_ARGUMENT, "spec.outputs[0].tag"},
-      {"model u_min alone above the range", spec_with([](auto* s) {
+      {"model u_min alone above the range", SpecWith([](auto* s) {
          auto* l = s->mutable_nmpc()->add_input_limits();
          l->set_tag("u");
          l->set_u_min(460.0);
        }),
        StatusCode::INVALID_ARGUMENT, "spec.nmpc.input_limits[0].u_min"},
       {"model max_iterations above the cap",
-       spec_with([](auto* s) { s->mutable_nmpc()->set_max_iterations(20000); }),
+       SpecWith([](auto* s) { s->mutable_nmpc()->set_max_iterations(20000); }),
        StatusCode::INVALID_ARGUMENT, "spec.nmpc.max_iterations"},
-      {"predict rule_set_version 999",
-       [this] {
-         fmpc::v1::PredictRequest r = GoodPredict();
-         r.set_rule_set_version(999);
-         return Predict(r);
-       },
+      {"predict rule_set_version 999", PredictWith([](auto* r) { r->set_rule_set_version(999); }),
        StatusCode::NOT_FOUND, "rule_set_version"},
   });
 }
@@ -830,33 +811,18 @@ TEST_F(Api, EchoedValuesAreBounded) {
        },
        StatusCode::NOT_FOUND, "tags[0]"},
       {"predict 1 MB input tag",
-       [&] {
-         fmpc::v1::PredictRequest r = GoodPredict();
-         r.mutable_planned_inputs(0)->set_tag(huge);
-         return Predict(r);
-       },
+       PredictWith([&](auto* r) { r->mutable_planned_inputs(0)->set_tag(huge); }),
        StatusCode::INVALID_ARGUMENT, "planned_inputs[0].tag"},
       {"move 1 MB set-point tag",
-       [&] {
-         fmpc::v1::OptimizeMoveRequest r = GoodMove();
-         r.mutable_set_points(0)->set_tag(huge);
-         return Move(r);
-       },
+       MoveWith([&](auto* r) { r->mutable_set_points(0)->set_tag(huge); }),
        StatusCode::INVALID_ARGUMENT, "set_points[0].tag"},
-      {"move 1 MB window tag",
-       [&] {
-         fmpc::v1::OptimizeMoveRequest r = GoodMove();
-         *r.mutable_window() = WindowOf(1.0, 1.0, 0.5);
-         r.mutable_window()->mutable_series(1)->set_tag(huge);
-         return Move(r);
-       },
+      {"move 1 MB window tag", MoveWith([&](auto* r) {
+         *r->mutable_window() = WindowOf(1.0, 1.0, 0.5);
+         r->mutable_window()->mutable_series(1)->set_tag(huge);
+       }),
        StatusCode::INVALID_ARGUMENT, "window.series[1].tag"},
       {"move 1 MB limit tag",
-       [&] {
-         fmpc::v1::OptimizeMoveRequest r = GoodMove();
-         r.mutable_overrides()->add_input_limits()->set_tag(huge);
-         return Move(r);
-       },
+       MoveWith([&](auto* r) { r->mutable_overrides()->add_input_limits()->set_tag(huge); }),
        StatusCode::INVALID_ARGUMENT, "overrides.input_limits[0].tag"},
   };
   ExpectNamed(cases);
@@ -887,63 +853,39 @@ TEST_F(Api, ExtremeValuesAreRefused) {
       {"predict window input -1e9", predict_window(WindowOf(1.0, 1.0, -1e9)),
        StatusCode::INVALID_ARGUMENT, "window.series[1].values[0]"},
       {"predict planned input 1e200",
-       [this] {
-         fmpc::v1::PredictRequest r = GoodPredict();
-         r.mutable_planned_inputs(0)->set_values(0, 1e200);
-         return Predict(r);
-       },
+       PredictWith([](auto* r) { r->mutable_planned_inputs(0)->set_values(0, 1e200); }),
        StatusCode::INVALID_ARGUMENT, "planned_inputs[0].values[0]"},
       {"move window 1.7e308",
-       [this] {
-         fmpc::v1::OptimizeMoveRequest r = GoodMove();
-         *r.mutable_window() = WindowOf(1.7e308, 1.0, 0.5);
-         return Move(r);
-       },
+       MoveWith([](auto* r) { *r->mutable_window() = WindowOf(1.7e308, 1.0, 0.5); }),
        StatusCode::INVALID_ARGUMENT, "window.series[0].values[0]"},
       {"move set point 1e200",
-       [this] {
-         fmpc::v1::OptimizeMoveRequest r = GoodMove();
-         r.mutable_set_points(0)->set_value(1e200);
-         return Move(r);
-       },
+       MoveWith([](auto* r) { r->mutable_set_points(0)->set_value(1e200); }),
        StatusCode::INVALID_ARGUMENT, "set_points[0].value"},
-      {"move set-point trajectory -1e200",
-       [this] {
-         fmpc::v1::OptimizeMoveRequest r = GoodMove();
-         r.clear_set_points();
-         auto* t = r.add_set_point_trajectory();
+      {"move set-point trajectory -1e200", MoveWith([](auto* r) {
+         r->clear_set_points();
+         auto* t = r->add_set_point_trajectory();
          t->set_tag("y");
          t->add_values(5.0);
          t->add_values(-1e200);
-         return Move(r);
-       },
+       }),
        StatusCode::INVALID_ARGUMENT, "set_point_trajectory[0].values[1]"},
-      {"move u_max 1e300",
-       [this] {
-         fmpc::v1::OptimizeMoveRequest r = GoodMove();
-         auto* l = r.mutable_overrides()->add_input_limits();
+      {"move u_max 1e300", MoveWith([](auto* r) {
+         auto* l = r->mutable_overrides()->add_input_limits();
          l->set_tag("u");
          l->set_u_max(1e300);
-         return Move(r);
-       },
+       }),
        StatusCode::INVALID_ARGUMENT, "overrides.input_limits[0].u_max"},
-      {"move y_max 1e300",
-       [this] {
-         fmpc::v1::OptimizeMoveRequest r = GoodMove();
-         auto* l = r.mutable_overrides()->add_output_limits();
+      {"move y_max 1e300", MoveWith([](auto* r) {
+         auto* l = r->mutable_overrides()->add_output_limits();
          l->set_tag("y");
          l->set_y_max(1e300);
-         return Move(r);
-       },
+       }),
        StatusCode::INVALID_ARGUMENT, "overrides.output_limits[0].y_max"},
-      {"model du_max 1e300",
-       [this] {
-         fmpc::v1::ModelSpec spec = testing::FirstOrderModel("fresh");
-         auto* l = spec.mutable_nmpc()->add_input_limits();
+      {"model du_max 1e300", SpecWith([](auto* s) {
+         auto* l = s->mutable_nmpc()->add_input_limits();
          l->set_tag("u");
          l->set_du_max(1e300);
-         return Create(spec);
-       },
+       }),
        StatusCode::INVALID_ARGUMENT, "spec.nmpc.input_limits[0].du_max"},
   });
   // Inside the envelope, far from the data, the answer is still finite.
@@ -960,13 +902,6 @@ TEST_F(Api, ExtremeValuesAreRefused) {
 // duplicate_policy = 9 was taken as REPLACE.
 TEST_F(Api, UnknownEnumValuesRefused) {
   using grpc::StatusCode;
-  auto spec_with = [this](std::function<void(fmpc::v1::ModelSpec*)> edit) {
-    return [this, edit] {
-      fmpc::v1::ModelSpec spec = testing::FirstOrderModel("fresh");
-      edit(&spec);
-      return Create(spec);
-    };
-  };
   ExpectNamed({
       {"ingest duplicate_policy 9",
        [this] {
@@ -987,16 +922,16 @@ TEST_F(Api, UnknownEnumValuesRefused) {
          return Query(r);
        },
        StatusCode::INVALID_ARGUMENT, "order"},
-      {"spec.fractal.mode 9", spec_with([](auto* s) {
+      {"spec.fractal.mode 9", SpecWith([](auto* s) {
          s->mutable_fractal()->set_mode(static_cast<fmpc::v1::SimilarityMode>(9));
        }),
        StatusCode::INVALID_ARGUMENT, "spec.fractal.mode"},
       {"spec.predictor 99",
-       spec_with([](auto* s) { s->set_predictor(static_cast<fmpc::v1::PredictorVariant>(99)); }),
+       SpecWith([](auto* s) { s->set_predictor(static_cast<fmpc::v1::PredictorVariant>(99)); }),
        StatusCode::INVALID_ARGUMENT, "spec.predictor"},
-      {"spec.t_norm 9", spec_with([](auto* s) { s->set_t_norm(static_cast<fmpc::v1::TNorm>(9)); }),
+      {"spec.t_norm 9", SpecWith([](auto* s) { s->set_t_norm(static_cast<fmpc::v1::TNorm>(9)); }),
        StatusCode::INVALID_ARGUMENT, "spec.t_norm"},
-      {"spec.nmpc.disturbance_handling 9", spec_with([](auto* s) {
+      {"spec.nmpc.disturbance_handling 9", SpecWith([](auto* s) {
          s->mutable_nmpc()->set_disturbance_handling(static_cast<fmpc::v1::DisturbanceHandling>(9));
        }),
        StatusCode::INVALID_ARGUMENT, "spec.nmpc.disturbance_handling"},
@@ -1026,13 +961,6 @@ TEST_F(Api, UnknownEnumValuesRefused) {
 // `input_tags: at most 256 tags`).
 TEST_F(Api, SpecsThatCannotBuildAreRefused) {
   using grpc::StatusCode;
-  auto spec_with = [this](std::function<void(fmpc::v1::ModelSpec*)> edit) {
-    return [this, edit] {
-      fmpc::v1::ModelSpec spec = testing::FirstOrderModel("fresh");
-      edit(&spec);
-      return Create(spec);
-    };
-  };
   auto add_inputs = [](fmpc::v1::ModelSpec* s, int n) {
     for (int i = 0; i < n; ++i) {
       auto* t = s->add_inputs();
@@ -1042,15 +970,15 @@ TEST_F(Api, SpecsThatCannotBuildAreRefused) {
     }
   };
   ExpectNamed({
-      {"sample period 1e-7 s (0 µs)", spec_with([](auto* s) { s->set_sample_period_s(1e-7); }),
+      {"sample period 1e-7 s (0 µs)", SpecWith([](auto* s) { s->set_sample_period_s(1e-7); }),
        StatusCode::INVALID_ARGUMENT, "spec.sample_period_s"},
-      {"sample period 1e300 s", spec_with([](auto* s) { s->set_sample_period_s(1e300); }),
+      {"sample period 1e300 s", SpecWith([](auto* s) { s->set_sample_period_s(1e300); }),
        StatusCode::INVALID_ARGUMENT, "spec.sample_period_s"},
-      {"max hold 1e300 s", spec_with([](auto* s) { s->mutable_fractal()->set_max_hold_s(1e300); }),
+      {"max hold 1e300 s", SpecWith([](auto* s) { s->mutable_fractal()->set_max_hold_s(1e300); }),
        StatusCode::INVALID_ARGUMENT, "spec.fractal.max_hold_s"},
-      {"2001 inputs", spec_with([&](auto* s) { add_inputs(s, 2000); }),
-       StatusCode::INVALID_ARGUMENT, "spec.inputs"},
-      {"range span overflows", spec_with([](auto* s) {
+      {"2001 inputs", SpecWith([&](auto* s) { add_inputs(s, 2000); }), StatusCode::INVALID_ARGUMENT,
+       "spec.inputs"},
+      {"range span overflows", SpecWith([](auto* s) {
          s->mutable_outputs(0)->set_range_lo(-1.7e308);
          s->mutable_outputs(0)->set_range_hi(1.7e308);
        }),

@@ -39,12 +39,8 @@ class Audit : public ::testing::Test {
 
   // `horizon` > 0: an override of N0 (another controller than the defaults').
   fmpc::v1::OptimizeMoveResponse Move(double set_point, int horizon = 0) const {
-    fmpc::v1::OptimizeMoveRequest r;
-    r.set_model("plant");
+    fmpc::v1::OptimizeMoveRequest r = testing::MoveRequestOf("plant", "y", set_point);
     if (horizon > 0) r.mutable_overrides()->set_prediction_horizon(horizon);
-    fmpc::v1::TagValue* sp = r.add_set_points();
-    sp->set_tag("y");
-    sp->set_value(set_point);
     fmpc::v1::OptimizeMoveResponse response;
     const grpc::Status s =
         CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::OptimizeMove, r, &response);

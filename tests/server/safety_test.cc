@@ -42,12 +42,8 @@ class RangeGuard : public testing::FirstOrderPlantServer {
     return w;
   }
   fmpc::v1::OptimizeMoveResponse Move(double y, double u, double set_point) {
-    fmpc::v1::OptimizeMoveRequest r;
-    r.set_model("arx");
+    fmpc::v1::OptimizeMoveRequest r = testing::MoveRequestOf("arx", "y", set_point);
     *r.mutable_window() = WindowAt(y, u);
-    fmpc::v1::TagValue* sp = r.add_set_points();
-    sp->set_tag("y");
-    sp->set_value(set_point);
     fmpc::v1::OptimizeMoveResponse response;
     const grpc::Status s =
         CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::OptimizeMove, r, &response);

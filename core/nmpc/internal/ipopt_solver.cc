@@ -427,6 +427,47 @@ void Classify(const MoveTnlp& tnlp, const MoveProblem& problem, MoveSolution* ou
   s.termination = SolveTermination::kFailed;
 }
 
+// Creates the session's application on its first solve: no console journal (nothing Ipopt
+// writes can reach stdout) and no options file. False when Ipopt's Initialize fails.
+bool EnsureApplication(Ipopt::SmartPtr<Ipopt::IpoptApplication>* app) {
+  if (Ipopt::IsValid(*app)) return true;
+  *app = new Ipopt::IpoptApplication(/*create_console_out=*/false);
+  (*app)->Options()->SetIntegerValue("print_level", 0);
+  (*app)->Options()->SetStringValue("sb", "yes");
+  std::istringstream no_options_file;  // never read ./ipopt.opt
+  if ((*app)->Initialize(no_options_file) != Ipopt::Solve_Succeeded) {
+    *app = nullptr;
+    return false;
+  }
+  return true;
+}
+
+// The options of one solve, set again before every solve of a reused application.
+void SetSolveOptions(const MoveProblem& problem, const SolverSettings& settings, bool gauss_newton,
+                     const Ipopt::SmartPtr<Ipopt::OptionsList>& opt) {
+  opt->SetIntegerValue("print_level", 0);
+  opt->SetStringValue("sb", "yes");
+  opt->SetStringValue("hessian_approximation", gauss_newton ? "exact" : "limited-memory");
+  opt->SetIntegerValue("max_iter", settings.max_iterations);
+  opt->SetNumericValue("tol", settings.tolerance);
+  opt->SetNumericValue("acceptable_tol", settings.acceptable_tolerance);
+  // No max_cpu_time: on a re-optimized application Ipopt 3.11 counts it from the application's
+  // first solve, which cuts every later solve off at iteration 0 (docs/NMPC.md §4). The
+  // wall-time cap is intermediate_callback alone.
+  opt->SetNumericValue("max_cpu_time", 1e6);
+  // From a warm start the barrier can start small and the point need not be pushed far from
+  // its bounds, which saves iterations (docs/NMPC.md §6). Cold starts keep Ipopt's defaults.
+  opt->SetNumericValue("mu_init", settings.warm_start ? 1e-4 : 0.1);
+  opt->SetNumericValue("bound_push", settings.warm_start ? 1e-6 : 1e-2);
+  opt->SetNumericValue("bound_frac", settings.warm_start ? 1e-6 : 1e-2);
+  opt->SetStringValue("jac_d_constant", problem.soft_rows().empty() ? "yes" : "no");
+  opt->SetStringValue("mu_strategy", "monotone");
+  // MUMPS' default workspace is 10× its estimate (mumps_mem_percent 1000): on problems this
+  // small the page faults of that allocation cost more than the factorization (docs/NMPC.md
+  // §6).
+  opt->SetIntegerValue("mumps_mem_percent", 10);
+}
+
 }  // namespace
 
 struct IpoptSession::Impl {
@@ -463,45 +504,16 @@ MoveSolution IpoptSession::Solve(const MoveProblem& problem, const Eigen::Vector
 
     std::lock_guard<std::mutex> lock(IpoptMutex());
     Impl& s = *impl_;
-    if (Ipopt::IsNull(s.app)) {
-      // No console journal: nothing Ipopt writes can reach stdout.
-      s.app = new Ipopt::IpoptApplication(/*create_console_out=*/false);
-      s.app->Options()->SetIntegerValue("print_level", 0);
-      s.app->Options()->SetStringValue("sb", "yes");
-      std::istringstream no_options_file;  // never read ./ipopt.opt
-      if (s.app->Initialize(no_options_file) != Ipopt::Solve_Succeeded) {
-        s.app = nullptr;
-        out.summary.termination = SolveTermination::kFailed;
-        out.summary.message = "ipopt: Initialize failed";
-        return out;
-      }
+    if (!EnsureApplication(&s.app)) {
+      out.summary.termination = SolveTermination::kFailed;
+      out.summary.message = "ipopt: Initialize failed";
+      return out;
     }
     const bool reuse = s.solved_once && structure == s.structure && Ipopt::IsValid(s.tnlp);
     if (!reuse) s.tnlp = new MoveTnlp(gauss_newton);
     s.tnlp->Reset(&problem, start_x, settings);
 
-    Ipopt::SmartPtr<Ipopt::OptionsList> opt = s.app->Options();
-    opt->SetIntegerValue("print_level", 0);
-    opt->SetStringValue("sb", "yes");
-    opt->SetStringValue("hessian_approximation", gauss_newton ? "exact" : "limited-memory");
-    opt->SetIntegerValue("max_iter", settings.max_iterations);
-    opt->SetNumericValue("tol", settings.tolerance);
-    opt->SetNumericValue("acceptable_tol", settings.acceptable_tolerance);
-    // No max_cpu_time: on a re-optimized application Ipopt 3.11 counts it from the application's
-    // first solve, which cuts every later solve off at iteration 0 (docs/NMPC.md §4). The
-    // wall-time cap is intermediate_callback alone.
-    opt->SetNumericValue("max_cpu_time", 1e6);
-    // From a warm start the barrier can start small and the point need not be pushed far from
-    // its bounds, which saves iterations (docs/NMPC.md §6). Cold starts keep Ipopt's defaults.
-    opt->SetNumericValue("mu_init", settings.warm_start ? 1e-4 : 0.1);
-    opt->SetNumericValue("bound_push", settings.warm_start ? 1e-6 : 1e-2);
-    opt->SetNumericValue("bound_frac", settings.warm_start ? 1e-6 : 1e-2);
-    opt->SetStringValue("jac_d_constant", problem.soft_rows().empty() ? "yes" : "no");
-    opt->SetStringValue("mu_strategy", "monotone");
-    // MUMPS' default workspace is 10× its estimate (mumps_mem_percent 1000): on problems this
-    // small the page faults of that allocation cost more than the factorization (docs/NMPC.md
-    // §6).
-    opt->SetIntegerValue("mumps_mem_percent", 10);
+    SetSolveOptions(problem, settings, gauss_newton, s.app->Options());
 
     const Ipopt::SmartPtr<Ipopt::TNLP> as_tnlp(Ipopt::GetRawPtr(s.tnlp));
     // Same structure as last time: keep the algorithm objects and MUMPS' symbolic analysis.
