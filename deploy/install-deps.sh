@@ -13,6 +13,7 @@ PACKAGES=(
   libsqlite3-dev sqlite3
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   libcli11-dev libspdlog-dev libnanoflann-dev libtomlplusplus-dev libcivetweb-dev
+  nlohmann-json3-dev
   gnuplot-nox openssl curl
   python3 python3-grpcio python3-protobuf
   python3-pip python3-setuptools python3-wheel python3-venv

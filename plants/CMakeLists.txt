@@ -30,7 +30,8 @@ add_subdirectory(dcs)
 # The executable: the only code in plants/ that writes files (result_writer.cc).
 add_executable(fmpc-plant fmpc_plant_main.cc result_writer.cc)
 target_link_libraries(fmpc-plant PRIVATE fmpc_version)
-target_link_libraries(fmpc-plant PRIVATE fmpc_plants fmpc_plants_dcs CLI11::CLI11)
+target_link_libraries(fmpc-plant PRIVATE fmpc_plants fmpc_plants_dcs CLI11::CLI11
+                                         nlohmann_json::nlohmann_json)
 fmpc_warnings(fmpc-plant)
 
 # `fmpc-plant experiment` comes from experiments/, which links itself into fmpc-plant.

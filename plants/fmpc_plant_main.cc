@@ -91,18 +91,19 @@ absl::Status Simulate(const SimulateArgs& a) {
           "--controller: ", a.scenario, " is an open-loop identification run; use none"));
     }
     FMPC_ASSIGN_OR_RETURN(std::vector<Trajectory> segs, RunIdentification(scenario));
-    std::string files;
+    nlohmann::ordered_json files = nlohmann::ordered_json::array();
     for (size_t i = 0; i < segs.size(); ++i) {
       const std::string path = absl::StrCat(a.out, "/", a.scenario, "_segment", i, ".csv");
       FMPC_RETURN_IF_ERROR(WriteTrajectoryCsv(path, segs[i], *model));
-      files += absl::StrCat(i ? ", " : "", JsonString(path));
+      files.push_back(path);
     }
-    std::cout << "{\"scenario\": " << JsonString(a.scenario) << ", \"segments\": " << segs.size()
-              << ", \"files\": [" << files << "]}" << std::endl;
+    const nlohmann::ordered_json summary = {
+        {"scenario", a.scenario}, {"segments", segs.size()}, {"files", std::move(files)}};
+    std::cout << JsonLine(summary) << std::endl;
     return absl::OkStatus();
   }
   std::unique_ptr<Controller> controller;
-  std::string extra;
+  nlohmann::ordered_json extra = nlohmann::ordered_json::object();
   if (a.controller == "none") {
     controller = std::make_unique<HoldController>();
   } else {
@@ -113,15 +114,17 @@ absl::Status Simulate(const SimulateArgs& a) {
     o.travel_weight = a.travel_weight;
     o.tuner.max_evaluations = a.max_evaluations;
     FMPC_ASSIGN_OR_RETURN(PidDesign design, DesignPid(scenario, o));
-    extra = absl::StrCat("\"design\": ", JsonString(design.ToString(*model)));
-    if (o.tune_by_iae) extra += absl::StrCat(", \"tuner\": ", JsonString(design.tuner.message));
+    extra["design"] = design.ToString(*model);
+    if (o.tune_by_iae) extra["tuner"] = design.tuner.message;
     controller = std::make_unique<MultiLoopPid>(a.controller, design.loops);
   }
   FMPC_ASSIGN_OR_RETURN(ClosedLoopResult r, RunClosedLoop(scenario, *controller));
   const std::string path = absl::StrCat(a.out, "/", a.scenario, "_", a.controller, ".csv");
   FMPC_RETURN_IF_ERROR(WriteTrajectoryCsv(path, r.trajectory, *model));
-  extra += absl::StrCat(extra.empty() ? "" : ", ", "\"csv\": ", JsonString(path));
-  std::cout << MetricsJson(r, extra) << std::endl;
+  extra["csv"] = path;
+  nlohmann::ordered_json metrics = MetricsJson(r);
+  metrics.update(extra);
+  std::cout << JsonLine(metrics) << std::endl;
   return absl::OkStatus();
 }
 
@@ -150,7 +153,7 @@ absl::Status SteadyState(const std::string& plant, const std::string& scenario_n
     const auto& col = static_cast<const ColumnModel&>(*model);
     FMPC_ASSIGN_OR_RETURN(ColumnProfile p, col.Profile(ss.x, u, d));
     if (json) {
-      std::cout << ColumnSteadyStateJson(p) << std::endl;
+      std::cout << JsonLine(ColumnSteadyStateJson(p)) << std::endl;
     } else {
       std::cout << absl::StrFormat(
           "L %.2f  V %.2f  x_F %.4f  ->  x_D %.6f  x_B %.6f  D %.1f  "
@@ -165,7 +168,7 @@ absl::Status SteadyState(const std::string& plant, const std::string& scenario_n
     return absl::OkStatus();
   }
   if (json) {
-    std::cout << SteadyStateJson(*model, u, d, ss) << std::endl;
+    std::cout << JsonLine(SteadyStateJson(*model, u, d, ss)) << std::endl;
   } else {
     for (int i = 0; i < model->nx(); ++i) {
       std::cout << absl::StrFormat("%-6s %12.6f %s\n", model->states()[i].name, ss.x[i],
@@ -206,11 +209,12 @@ absl::Status IdentifyCommand(const ServerArgs& server, const IdentifyOptions& o,
   FMPC_ASSIGN_OR_RETURN(Connections c, ConnectToServer(server));
   FMPC_ASSIGN_OR_RETURN(IdentifySummary s, IdentifyToHistorian(*c.historian, o));
   if (json) {
-    std::cout << absl::StrFormat(
-                     "{\"scenario\": %s, \"segments\": %d, \"samples_sent\": %d, "
-                     "\"from_us\": %d, \"to_us\": %d}",
-                     JsonString(s.scenario), s.segments, s.samples_sent, s.from_us, s.to_us)
-              << std::endl;
+    const nlohmann::ordered_json summary = {{"scenario", s.scenario},
+                                            {"segments", s.segments},
+                                            {"samples_sent", s.samples_sent},
+                                            {"from_us", s.from_us},
+                                            {"to_us", s.to_us}};
+    std::cout << JsonLine(summary) << std::endl;
   } else {
     std::cout << absl::StrFormat(
                      "%s segments=%d samples_sent=%d from=%s to=%s from_us=%d "
@@ -239,16 +243,17 @@ absl::Status RunCommand(const ServerArgs& server, const DcsRunOptions& o, const 
   }
   FMPC_ASSIGN_OR_RETURN(Connections c, ConnectToServer(server));
   FMPC_ASSIGN_OR_RETURN(DcsRunSummary s, RunThroughServer(*c.historian, *c.control, o));
-  std::string extra =
-      absl::StrCat("\"start_us\": ", s.start_us, ", \"samples_sent\": ", s.samples_sent);
-  if (!s.design.empty()) absl::StrAppend(&extra, ", \"design\": ", JsonString(s.design));
+  nlohmann::ordered_json metrics = MetricsJson(s.result);
+  metrics["start_us"] = s.start_us;
+  metrics["samples_sent"] = s.samples_sent;
+  if (!s.design.empty()) metrics["design"] = s.design;
   if (!out.empty()) {
     const std::string path = absl::StrCat(out, "/", o.scenario, "_", o.controller, ".csv");
     FMPC_RETURN_IF_ERROR(WriteTrajectoryCsv(path, s.result.trajectory, *model));
-    absl::StrAppend(&extra, ", \"csv\": ", JsonString(path));
+    metrics["csv"] = path;
   }
   if (json) {
-    std::cout << MetricsJson(s.result, extra) << std::endl;
+    std::cout << JsonLine(metrics) << std::endl;
   } else {
     std::cout << SummaryLine(s) << std::endl;
   }
@@ -265,8 +270,11 @@ absl::Status PipeCommand(PipeArgs a) {
     FMPC_ASSIGN_OR_RETURN(a.options.start_us, ParseTimestampUs(a.start, "--start"));
   }
   FMPC_ASSIGN_OR_RETURN(const LoopPipeResult r, RunLoopPipe(a.options, std::cin, std::cout));
-  std::string extra = absl::StrCat("\"start_us\": ", r.start_us, ", \"lines\": ", r.lines,
-                                   ", \"moves\": ", r.moves, ", \"holds\": ", r.holds);
+  nlohmann::ordered_json metrics = MetricsJson(r.result);
+  metrics["start_us"] = r.start_us;
+  metrics["lines"] = r.lines;
+  metrics["moves"] = r.moves;
+  metrics["holds"] = r.holds;
   if (!a.out.empty()) {
     FMPC_ASSIGN_OR_RETURN(const Scenario scenario, FindScenario(a.options.scenario));
     FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(scenario.plant));
@@ -274,9 +282,9 @@ absl::Status PipeCommand(PipeArgs a) {
     std::filesystem::create_directories(a.out, ec);
     const std::string path = absl::StrCat(a.out, "/", r.result.scenario, "_loop.csv");
     FMPC_RETURN_IF_ERROR(WriteTrajectoryCsv(path, r.result.trajectory, *model));
-    absl::StrAppend(&extra, ", \"csv\": ", JsonString(path));
+    metrics["csv"] = path;
   }
-  const std::string json = MetricsJson(r.result, extra);
+  const std::string json = JsonLine(metrics);
   if (!a.metrics.empty()) {
     std::ofstream f(a.metrics);
     f << json << "\n";

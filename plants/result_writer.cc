@@ -18,42 +18,13 @@ std::string Num(double v) {
   return absl::StrFormat("%.10g", v);
 }
 
-std::string Object(const std::vector<Tag>& tags, const Eigen::VectorXd& v) {
-  std::vector<std::string> parts;
-  for (size_t i = 0; i < tags.size(); ++i) {
-    parts.push_back(absl::StrCat(JsonString(tags[i].name), ": ", Num(v[static_cast<int>(i)])));
-  }
-  return absl::StrCat("{", absl::StrJoin(parts, ", "), "}");
+nlohmann::ordered_json Object(const std::vector<Tag>& tags, const Eigen::VectorXd& v) {
+  nlohmann::ordered_json out = nlohmann::ordered_json::object();
+  for (size_t i = 0; i < tags.size(); ++i) out[tags[i].name] = v[static_cast<Eigen::Index>(i)];
+  return out;
 }
 
 }  // namespace
-
-std::string JsonString(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          out += absl::StrFormat("\\u%04x", static_cast<unsigned char>(c));
-        } else {
-          out += c;
-        }
-    }
-  }
-  return out + "\"";
-}
 
 absl::Status WriteTrajectoryCsv(const std::string& path, const Trajectory& tr,
                                 const PlantModel& model) {
@@ -84,45 +55,56 @@ absl::Status WriteTrajectoryCsv(const std::string& path, const Trajectory& tr,
   return absl::OkStatus();
 }
 
-std::string MetricsJson(const ClosedLoopResult& r, const std::string& extra) {
-  std::vector<std::string> outs, ins;
+nlohmann::ordered_json MetricsJson(const ClosedLoopResult& r) {
+  nlohmann::ordered_json outputs = nlohmann::ordered_json::array();
   for (const OutputMetrics& m : r.outputs) {
-    outs.push_back(absl::StrCat(
-        "{\"name\": ", JsonString(m.name), ", \"iae\": ", Num(m.iae), ", \"ise\": ", Num(m.ise),
-        ", \"itae\": ", Num(m.itae), ", \"max_deviation\": ", Num(m.max_deviation),
-        ", \"settling_time\": ", m.settling_time < 0.0 ? "null" : Num(m.settling_time), "}"));
+    const nlohmann::ordered_json settling =
+        m.settling_time < 0.0 ? nlohmann::ordered_json() : nlohmann::ordered_json(m.settling_time);
+    outputs.push_back({{"name", m.name},
+                       {"iae", m.iae},
+                       {"ise", m.ise},
+                       {"itae", m.itae},
+                       {"max_deviation", m.max_deviation},
+                       {"settling_time", settling}});
   }
+  nlohmann::ordered_json inputs = nlohmann::ordered_json::array();
   for (const InputMetrics& m : r.inputs) {
-    ins.push_back(absl::StrCat("{\"name\": ", JsonString(m.name), ", \"travel\": ", Num(m.travel),
-                               ", \"clamped_samples\": ", m.clamped_samples, "}"));
+    inputs.push_back(
+        {{"name", m.name}, {"travel", m.travel}, {"clamped_samples", m.clamped_samples}});
   }
-  return absl::StrCat(
-      "{\"scenario\": ", JsonString(r.scenario), ", \"controller\": ", JsonString(r.controller),
-      ", \"tuning\": ", JsonString(r.tuning), ", \"outputs\": [", absl::StrJoin(outs, ", "),
-      "], \"inputs\": [", absl::StrJoin(ins, ", "),
-      "], \"controller_seconds\": ", Num(r.controller_seconds),
-      ", \"plant_seconds\": ", Num(r.plant_seconds), extra.empty() ? "" : ", ", extra, "}");
+  return {{"scenario", r.scenario},
+          {"controller", r.controller},
+          {"tuning", r.tuning},
+          {"outputs", std::move(outputs)},
+          {"inputs", std::move(inputs)},
+          {"controller_seconds", r.controller_seconds},
+          {"plant_seconds", r.plant_seconds}};
 }
 
-std::string ColumnSteadyStateJson(const ColumnProfile& p) {
-  std::vector<std::string> trays;
+nlohmann::ordered_json ColumnSteadyStateJson(const ColumnProfile& p) {
+  nlohmann::ordered_json trays = nlohmann::ordered_json::array();
   for (size_t n = 1; n < p.x.size(); ++n) {
-    trays.push_back(
-        absl::StrCat("{\"tray\": ", n, ", \"x\": ", Num(p.x[n]), ", \"y\": ", Num(p.y[n]),
-                     ", \"T_C\": ", Num(p.temperature[n] - 273.15), ", \"L\": ", Num(p.liquid[n]),
-                     ", \"V\": ", Num(p.vapour[n]), "}"));
+    trays.push_back({{"tray", n},
+                     {"x", p.x[n]},
+                     {"y", p.y[n]},
+                     {"T_C", p.temperature[n] - 273.15},
+                     {"L", p.liquid[n]},
+                     {"V", p.vapour[n]}});
   }
-  return absl::StrCat("{\"x_D\": ", Num(p.x_d), ", \"x_B\": ", Num(p.x[0]), ", \"trays\": [",
-                      absl::StrJoin(trays, ", "), "]}");
+  return {{"x_D", p.x_d}, {"x_B", p.x[0]}, {"trays", std::move(trays)}};
 }
 
-std::string SteadyStateJson(const PlantModel& model, const Eigen::VectorXd& u,
-                            const Eigen::VectorXd& d, const SteadyStateSummary& ss) {
-  return absl::StrCat("{\"plant\": ", JsonString(std::string(model.name())),
-                      ", \"states\": ", Object(model.states(), ss.x),
-                      ", \"outputs\": ", Object(model.outputs(), ss.y),
-                      ", \"inputs\": ", Object(model.inputs(), u),
-                      ", \"disturbances\": ", Object(model.disturbances(), d), "}");
+nlohmann::ordered_json SteadyStateJson(const PlantModel& model, const Eigen::VectorXd& u,
+                                       const Eigen::VectorXd& d, const SteadyStateSummary& ss) {
+  return {{"plant", std::string(model.name())},
+          {"states", Object(model.states(), ss.x)},
+          {"outputs", Object(model.outputs(), ss.y)},
+          {"inputs", Object(model.inputs(), u)},
+          {"disturbances", Object(model.disturbances(), d)}};
+}
+
+std::string JsonLine(const nlohmann::ordered_json& json) {
+  return json.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
 }
 
 }  // namespace fmpc

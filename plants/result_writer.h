@@ -10,6 +10,7 @@
 #include <string>
 
 #include "absl/status/status.h"
+#include "nlohmann/json.hpp"
 #include "plants/closed_loop.h"
 #include "plants/column.h"
 #include "plants/plant.h"
@@ -21,19 +22,21 @@ namespace fmpc {
 absl::Status WriteTrajectoryCsv(const std::string& path, const Trajectory& tr,
                                 const PlantModel& model);
 
-// {"scenario":…, "controller":…, "tuning":…, "outputs":[{"name":…, "iae":…, …}], "inputs":[…]}
-// plus `extra` (already JSON members, without braces; may be empty).
-std::string MetricsJson(const ClosedLoopResult& result, const std::string& extra);
+// JSON is written by nlohmann::json, keys in the order below; a non-finite number is null.
+//
+// {"scenario":…, "controller":…, "tuning":…, "outputs":[{"name":…, "iae":…, …}], "inputs":[…],
+//  "controller_seconds":…, "plant_seconds":…}; callers append their own members.
+nlohmann::ordered_json MetricsJson(const ClosedLoopResult& result);
 
 // {"x_D": …, "x_B": …, "trays": [{"tray": 1, "x": …, "y": …, "T_C": …, "L": …, "V": …}, …]}
 // with tray 1 at the bottom, flows in gmol/min, temperatures in °C.
-std::string ColumnSteadyStateJson(const ColumnProfile& profile);
+nlohmann::ordered_json ColumnSteadyStateJson(const ColumnProfile& profile);
 // {"plant": …, "states": {name: value, …}, "outputs": {…}, "inputs": {…}, "disturbances": {…}}
-std::string SteadyStateJson(const PlantModel& model, const Eigen::VectorXd& u,
-                            const Eigen::VectorXd& d, const SteadyStateSummary& ss);
+nlohmann::ordered_json SteadyStateJson(const PlantModel& model, const Eigen::VectorXd& u,
+                                       const Eigen::VectorXd& d, const SteadyStateSummary& ss);
 
-// A JSON string literal with the necessary escapes.
-std::string JsonString(const std::string& s);
+// `json` on one line (invalid UTF-8 in a string is replaced, never thrown on).
+std::string JsonLine(const nlohmann::ordered_json& json);
 
 }  // namespace fmpc
 

@@ -10,7 +10,7 @@ fmpc_library(fmpc_bench_load
   SOURCES bench_fixture.cc latency_histogram.cc load_generator.cc load_report.cc plant_loops.cc
   DEPS fmpc_client fmpc_proto absl::status absl::statusor absl::strings absl::str_format
        absl::time
-  SYSTEM_DEPS gRPC::grpc++)
+  SYSTEM_DEPS gRPC::grpc++ nlohmann_json::nlohmann_json)
 
 add_executable(fmpc-bench fmpc_bench_main.cc)
 target_link_libraries(fmpc-bench PRIVATE fmpc_version)

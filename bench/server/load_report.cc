@@ -4,39 +4,10 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/base/round.h"
+#include "nlohmann/json.hpp"
 
 namespace fmpc {
-
-std::string JsonQuote(absl::string_view text) {
-  std::string out = "\"";
-  for (const char c : text) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      case '\r':
-        out += "\\r";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          out += absl::StrFormat("\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
-        } else {
-          out.push_back(c);
-        }
-    }
-  }
-  out.push_back('"');
-  return out;
-}
 
 double OneMinuteLoadAverage() {
   double load[1] = {0.0};
@@ -44,42 +15,40 @@ double OneMinuteLoadAverage() {
 }
 
 std::string FormatJsonReport(const LoadResult& r, double load_average) {
-  std::string out = absl::StrFormat(
-      "{\"rpc\":%s,\"clients\":%d,\"p50_us\":%d,\"p90_us\":%d,\"p99_us\":%d,\"rps\":%.1f,"
-      "\"errors\":%d",
-      JsonQuote(BenchRpcName(r.rpc)), r.clients, r.latency.Percentile(0.50),
-      r.latency.Percentile(0.90), r.latency.Percentile(0.99), r.CallsPerSecond(), r.errors);
+  nlohmann::ordered_json out;
+  out["rpc"] = BenchRpcName(r.rpc);
+  out["clients"] = r.clients;
+  out["p50_us"] = r.latency.Percentile(0.50);
+  out["p90_us"] = r.latency.Percentile(0.90);
+  out["p99_us"] = r.latency.Percentile(0.99);
+  out["rps"] = RoundTo(r.CallsPerSecond(), 1);
+  out["errors"] = r.errors;
   if (r.rpc == BenchRpc::kIngest || r.rpc == BenchRpc::kMix) {
-    absl::StrAppendFormat(&out, ",\"samples_per_s\":%.0f,\"samples\":%d", r.SamplesPerSecond(),
-                          r.samples);
+    out["samples_per_s"] = std::llround(r.SamplesPerSecond());
+    out["samples"] = r.samples;
   }
-  absl::StrAppendFormat(&out,
-                        ",\"calls\":%d,\"seconds\":%.3f,\"mean_us\":%.1f,\"max_us\":%d,"
-                        "\"channels\":%s,\"load_avg_1m\":%.2f,\"errors_by_code\":{",
-                        r.ok_calls, r.elapsed_seconds, r.latency.mean(), r.latency.max(),
-                        JsonQuote(ChannelModeName(r.channels)), load_average);
-  bool first = true;
-  for (const auto& [code, count] : r.errors_by_code) {
-    absl::StrAppend(&out, first ? "" : ",", JsonQuote(code), ":", count);
-    first = false;
-  }
-  absl::StrAppend(&out, "},\"late_calls\":", r.late_calls);
+  out["calls"] = r.ok_calls;
+  out["seconds"] = RoundTo(r.elapsed_seconds, 3);
+  out["mean_us"] = RoundTo(r.latency.mean(), 1);
+  out["max_us"] = r.latency.max();
+  out["channels"] = ChannelModeName(r.channels);
+  out["load_avg_1m"] = RoundTo(load_average, 2);
+  out["errors_by_code"] = nlohmann::ordered_json::object();
+  for (const auto& [code, count] : r.errors_by_code) out["errors_by_code"][code] = count;
+  out["late_calls"] = r.late_calls;
   if (r.rpc == BenchRpc::kMix) {
-    absl::StrAppend(&out, ",\"by_rpc\":{");
-    first = true;
+    nlohmann::ordered_json& by_rpc = out["by_rpc"] = nlohmann::ordered_json::object();
     for (const auto& [rpc, part] : r.by_rpc) {
-      absl::StrAppendFormat(&out,
-                            "%s%s:{\"calls\":%d,\"errors\":%d,\"p50_us\":%d,\"p99_us\":%d,"
-                            "\"max_us\":%d}",
-                            first ? "" : ",", JsonQuote(rpc), part.ok_calls, part.errors,
-                            part.latency.Percentile(0.50), part.latency.Percentile(0.99),
-                            part.latency.max());
-      first = false;
+      by_rpc[rpc] = {{"calls", part.ok_calls},
+                     {"errors", part.errors},
+                     {"p50_us", part.latency.Percentile(0.50)},
+                     {"p99_us", part.latency.Percentile(0.99)},
+                     {"max_us", part.latency.max()}};
     }
-    absl::StrAppend(&out, "}");
   }
-  absl::StrAppend(&out, ",\"first_error\":", JsonQuote(r.first_error), "}");
-  return out;
+  out["first_error"] = r.first_error;
+  // Replace, not throw, on invalid UTF-8: an error text may carry any bytes.
+  return out.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
 }
 
 std::string FormatTextReport(const LoadResult& r, double load_average) {

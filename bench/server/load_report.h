@@ -16,7 +16,6 @@
 
 #include <string>
 
-#include "absl/strings/string_view.h"
 #include "bench/server/load_generator.h"
 
 namespace fmpc {
@@ -25,8 +24,6 @@ namespace fmpc {
 std::string FormatJsonReport(const LoadResult& result, double load_average);
 // Several lines for a terminal, ending in a newline.
 std::string FormatTextReport(const LoadResult& result, double load_average);
-// `text` as a JSON string literal, quotes included (control characters as \u00XX).
-std::string JsonQuote(absl::string_view text);
 // The 1-minute load average from getloadavg(), or -1 when unavailable.
 double OneMinuteLoadAverage();
 

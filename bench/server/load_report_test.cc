@@ -126,7 +126,7 @@ TEST(LoadReport, JsonStartsWithTheContractKeysInOrder) {
                                "\"p99_us\":99,\"rps\":200.0,\"errors\":0,"));
   EXPECT_EQ(json.find('\n'), std::string::npos);
   EXPECT_EQ(json.find("samples_per_s"), std::string::npos);  // ingest only
-  EXPECT_THAT(json, HasSubstr("\"load_avg_1m\":1.50"));
+  EXPECT_THAT(json, HasSubstr("\"load_avg_1m\":1.5"));
   EXPECT_EQ(json.back(), '}');
 }
 
@@ -145,12 +145,15 @@ TEST(LoadReport, IngestJsonCarriesSamplesAndErrorCodes) {
   EXPECT_THAT(json, HasSubstr("\"first_error\":\"UNAVAILABLE: \\\"down\\\"\\n\""));
 }
 
-TEST(JsonQuote, EscapesControlCharacters) {
-  EXPECT_EQ(JsonQuote(std::string("a\x01"
-                                  "b",
-                                  3)),
-            "\"a\\u0001b\"");
-  EXPECT_EQ(JsonQuote("back\\slash"), "\"back\\\\slash\"");
+TEST(LoadReport, ErrorTextIsEscaped) {
+  LoadResult r;
+  r.rpc = BenchRpc::kHealth;
+  r.first_error = std::string(
+      "a\x01"
+      "b\\c",
+      5);
+  const std::string json = FormatJsonReport(r, 0.0);
+  EXPECT_THAT(json, HasSubstr("\"first_error\":\"a\\u0001b\\\\c\""));
 }
 
 }  // namespace

@@ -14,7 +14,9 @@
 #include "bench/server/bench_fixture.h"
 #include "bench/server/load_generator.h"
 #include "bench/server/load_report.h"
+#include "core/base/round.h"
 #include "core/base/status_macros.h"
+#include "nlohmann/json.hpp"
 
 namespace fmpc {
 namespace {
@@ -207,21 +209,28 @@ bool PlantLoopsResult::Held(double p99_fraction) const {
 }
 
 std::string PlantLoopsResult::Json(double p99_fraction) const {
-  std::string codes;
-  for (const auto& [code, n] : errors_by_code) {
-    absl::StrAppend(&codes, codes.empty() ? "" : ",", JsonQuote(code), ":", n);
-  }
-  return absl::StrFormat(
-      "{\"rpc\":\"loops\",\"models\":%d,\"period_ms\":%d,\"samples\":%d,\"missed\":%d,"
-      "\"move_p50_us\":%d,\"move_p99_us\":%d,\"move_max_us\":%d,\"ingest_p50_us\":%d,"
-      "\"ingest_p99_us\":%d,\"moves_per_s\":%.1f,\"held\":%s,\"p99_limit_fraction\":%.3f,"
-      "\"seconds\":%.3f,\"prepare_seconds\":%.1f,\"errors_by_code\":{%s},\"first_error\":%s}",
-      models, static_cast<int>(period.count()), samples, missed, move_latency.Percentile(0.5),
-      move_latency.Percentile(0.99), move_latency.max(), ingest_latency.Percentile(0.5),
-      ingest_latency.Percentile(0.99),
-      elapsed_seconds > 0 ? static_cast<double>(move_latency.count()) / elapsed_seconds : 0.0,
-      Held(p99_fraction) ? "true" : "false", p99_fraction, elapsed_seconds, prepare_seconds, codes,
-      JsonQuote(first_error));
+  nlohmann::ordered_json out;
+  out["rpc"] = "loops";
+  out["models"] = models;
+  out["period_ms"] = static_cast<int>(period.count());
+  out["samples"] = samples;
+  out["missed"] = missed;
+  out["move_p50_us"] = move_latency.Percentile(0.5);
+  out["move_p99_us"] = move_latency.Percentile(0.99);
+  out["move_max_us"] = move_latency.max();
+  out["ingest_p50_us"] = ingest_latency.Percentile(0.5);
+  out["ingest_p99_us"] = ingest_latency.Percentile(0.99);
+  out["moves_per_s"] = RoundTo(
+      elapsed_seconds > 0 ? static_cast<double>(move_latency.count()) / elapsed_seconds : 0.0, 1);
+  out["held"] = Held(p99_fraction);
+  out["p99_limit_fraction"] = RoundTo(p99_fraction, 3);
+  out["seconds"] = RoundTo(elapsed_seconds, 3);
+  out["prepare_seconds"] = RoundTo(prepare_seconds, 1);
+  out["errors_by_code"] = nlohmann::ordered_json::object();
+  for (const auto& [code, n] : errors_by_code) out["errors_by_code"][code] = n;
+  out["first_error"] = first_error;
+  // Replace, not throw, on invalid UTF-8: an error text may carry any bytes.
+  return out.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
 }
 
 absl::StatusOr<PlantLoopsResult> RunPlantLoops(const PlantLoopsOptions& options) {

@@ -13,7 +13,7 @@ if(FMPC_BUILD_TESTS AND TARGET fmpc-plant)
   add_test(NAME FmpcPlant.ColumnSteadyStateJson
            COMMAND fmpc-plant steady-state --plant column --json)
   set_tests_properties(FmpcPlant.ColumnSteadyStateJson PROPERTIES
-    PASS_REGULAR_EXPRESSION "^\\{\"x_D\": 0\\.9987[0-9]*, \"x_B\": 0\\.000[0-9]*, \"trays\": \\[\\{\"tray\": 1, \"x\": [0-9.e-]+, \"y\": [0-9.e-]+, \"T_C\": 99\\.[0-9]+, \"L\": [0-9.]+, \"V\": [0-9.]+\\}")
+    PASS_REGULAR_EXPRESSION "^\\{\"x_D\":0\\.9987[0-9]*,\"x_B\":0\\.000[0-9]*,\"trays\":\\[\\{\"tray\":1,\"x\":[0-9.e-]+,\"y\":[0-9.e-]+,\"T_C\":99\\.[0-9]+,\"L\":[0-9.]+,\"V\":[0-9.]+\\}")
   add_test(NAME FmpcPlant.UnknownPlantIsAnError
            COMMAND fmpc-plant steady-state --plant boiler)
   set_tests_properties(FmpcPlant.UnknownPlantIsAnError PROPERTIES WILL_FAIL TRUE)
@@ -23,5 +23,5 @@ if(FMPC_BUILD_TESTS AND TARGET fmpc-plant)
   add_test(NAME FmpcPlant.SimulateFig7PrintsMetricsAndTuning
            COMMAND fmpc-plant simulate --plant cstr --scenario fig7 --controller pid --out ${CMAKE_CURRENT_BINARY_DIR}/cli_out)
   set_tests_properties(FmpcPlant.SimulateFig7PrintsMetricsAndTuning PROPERTIES
-    PASS_REGULAR_EXPRESSION "\"tuning\": \"R<-T_i: Kc=[0-9.e+]+, tauI=[0-9.e+]+, tauD=[0-9.e+]+, N=10\".*\"iae\": 0\\.[0-9]+")
+    PASS_REGULAR_EXPRESSION "\"tuning\":\"R<-T_i: Kc=[0-9.e+]+, tauI=[0-9.e+]+, tauD=[0-9.e+]+, N=10\".*\"iae\":0\\.[0-9]+")
 endif()
