@@ -131,11 +131,7 @@ TEST_F(LoadMix, OverloadAnswersResourceExhaustedAndNeverHangs) {
   EXPECT_EQ(Number(json, "late_calls"), 0);
   EXPECT_THAT(json.fields().at("first_error").string_value(),
               ::testing::StartsWith("RESOURCE_EXHAUSTED: "));
-  grpc::health::v1::HealthCheckResponse health;
-  ASSERT_TRUE(CallUnary(*connection_, connection_->health(), &grpc::health::v1::Health::Stub::Check,
-                        grpc::health::v1::HealthCheckRequest(), &health)
-                  .ok());
-  EXPECT_EQ(health.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+  EXPECT_TRUE(testing::IsServing(*connection_));
   StopServer();
 }
 

@@ -341,11 +341,7 @@ TEST_F(Api, BadInputs) {
   }
 
   // Still healthy, and still answering good calls.
-  grpc::health::v1::HealthCheckResponse health;
-  ASSERT_TRUE(CallUnary(*op_, op_->health(), &grpc::health::v1::Health::Stub::Check,
-                        grpc::health::v1::HealthCheckRequest(), &health)
-                  .ok());
-  EXPECT_EQ(health.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+  EXPECT_TRUE(testing::IsServing(*op_));
   EXPECT_TRUE(Predict(GoodPredict()).ok());
 }
 

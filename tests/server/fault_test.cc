@@ -407,11 +407,7 @@ TEST_F(Faults, DiskFullIsAClearErrorAndIngestRecoversWhenSpaceReturns) {
   // Still full: the next call fails the same way, and the server is alive and healthy.
   grpc::Status again = ingest(++call);
   EXPECT_EQ(again.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << again.error_message();
-  grpc::health::v1::HealthCheckResponse health;
-  ASSERT_TRUE(CallUnary(*c, c->health(), &grpc::health::v1::Health::Stub::Check,
-                        grpc::health::v1::HealthCheckRequest(), &health)
-                  .ok());
-  EXPECT_EQ(health.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+  EXPECT_TRUE(testing::IsServing(*c));
 
   ASSERT_TRUE(server.RaiseFileSizeLimit());
   int64_t recovered = 0;
@@ -488,11 +484,7 @@ TEST_F(Faults, IoErrorDuringCommit) {
     int points = 0;
     EXPECT_TRUE(QueryNewest(*c, testing::kFaultTagA, &points).ok());
     EXPECT_EQ(points, 10);
-    grpc::health::v1::HealthCheckResponse health;
-    ASSERT_TRUE(CallUnary(*c, c->health(), &grpc::health::v1::Health::Stub::Check,
-                          grpc::health::v1::HealthCheckRequest(), &health)
-                    .ok());
-    EXPECT_EQ(health.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+    EXPECT_TRUE(testing::IsServing(*c));
 
     // The device recovers: writes succeed again without a restart.
     ASSERT_TRUE(testing::WriteFaultControl(control_, ""));

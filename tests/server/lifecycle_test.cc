@@ -48,11 +48,7 @@ TEST(Lifecycle, SigtermDrainsExitsZeroAndKeepsAcknowledgedSamples) {
 
   std::unique_ptr<Connection> c = ConnectTo(child);
   ASSERT_NE(c, nullptr);
-  grpc::health::v1::HealthCheckResponse health;
-  ASSERT_TRUE(CallUnary(*c, c->health(), &grpc::health::v1::Health::Stub::Check,
-                        grpc::health::v1::HealthCheckRequest(), &health)
-                  .ok());
-  EXPECT_EQ(health.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+  EXPECT_TRUE(testing::IsServing(*c));
 
   absl::StatusOr<fmpc::v1::IngestResponse> r =
       testing::IngestBatches(*c, testing::FirstOrderPlantData(500));

@@ -130,11 +130,7 @@ TEST(Security, OversizedMessagesAreRefusedWithResourceExhausted) {
   // Healthy afterwards: a normal call of each kind works.
   EXPECT_TRUE(testing::IngestBatches(*admin, testing::FirstOrderPlantData(100)).ok());
   EXPECT_TRUE(testing::CreateModel(*admin, testing::FirstOrderModel("small")).ok());
-  grpc::health::v1::HealthCheckResponse health;
-  ASSERT_TRUE(CallUnary(*admin, admin->health(), &grpc::health::v1::Health::Stub::Check,
-                        grpc::health::v1::HealthCheckRequest(), &health)
-                  .ok());
-  EXPECT_EQ(health.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+  EXPECT_TRUE(testing::IsServing(*admin));
 }
 
 // Tag names made of SQL are data: stored and read back exactly, and the schema is untouched.

@@ -148,6 +148,14 @@ grpc::Status StatusOf(const Connection& c, Stub& stub,
   return CallUnary(c, stub, method, request, &ignored);
 }
 
+// True when the server's health service answers SERVING.
+inline bool IsServing(const Connection& c) {
+  grpc::health::v1::HealthCheckResponse health;
+  const grpc::Status s = CallUnary(c, c.health(), &grpc::health::v1::Health::Stub::Check,
+                                   grpc::health::v1::HealthCheckRequest(), &health);
+  return s.ok() && health.status() == grpc::health::v1::HealthCheckResponse::SERVING;
+}
+
 // Runs RebuildRuleSet to the end; the stream's status, and the final statistics in `done`
 // (may be null).
 inline grpc::Status RebuildStream(const Connection& c,
