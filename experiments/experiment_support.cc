@@ -11,14 +11,12 @@
 #include "absl/strings/str_format.h"
 #include "core/base/status_macros.h"
 #include "plants/dcs/historian_stream.h"
-#include "plants/dcs/remote_nmpc_controller.h"
 #include "plants/pid_controller.h"
 #include "plants/plant_registry.h"
 
 namespace fmpc {
 namespace {
 
-constexpr int kPreroll = 21;  // as plants/dcs: covers any n, m <= 20
 constexpr int kGapSamples = 10;
 
 }  // namespace
@@ -130,18 +128,16 @@ absl::StatusOr<IdentifySummary> Identify(const ExperimentContext& ctx, const std
     o.seed = (run.seed != 0 ? run.seed : ident.excitation->seed) + ctx.seed_offset;
   }
   FMPC_ASSIGN_OR_RETURN(const int64_t ts_us, SamplePeriodUs(*model, ident.sample_period));
-  HistorianStream tags_of(ctx.connection, *model);
-  std::vector<std::string> tags = tags_of.output_tags();
-  tags.insert(tags.end(), tags_of.input_tags().begin(), tags_of.input_tags().end());
-  FMPC_ASSIGN_OR_RETURN(const int64_t newest, NewestTimestampUs(*ctx.connection, tags));
+  FMPC_ASSIGN_OR_RETURN(const int64_t stored_or_now,
+                        StoredOrNowGridUs(*ctx.connection, *model, ts_us));
   const int64_t per_segment =
       run.samples > 0 ? run.samples
                       : std::llround(ident.excitation->segment_duration / ident.sample_period);
   const int64_t segments = static_cast<int64_t>(run.disturbance_values.empty()
                                                     ? ident.excitation->disturbance_values.size()
                                                     : run.disturbance_values.size());
-  o.end_us = std::max(FloorToGrid(NowUs(), ts_us), FloorToGrid(newest, ts_us)) +
-             (segments * (per_segment + 1 + o.gap_samples) + 2 * kGapSamples) * ts_us;
+  o.end_us =
+      stored_or_now + (segments * (per_segment + 1 + o.gap_samples) + 2 * kGapSamples) * ts_us;
   FMPC_ASSIGN_OR_RETURN(IdentifySummary s, IdentifyToHistorian(*ctx.connection, o));
   std::string d;
   for (double v : run.disturbance_values) absl::StrAppend(&d, d.empty() ? "" : ",", v);
@@ -219,51 +215,28 @@ absl::StatusOr<ControllerRun> RunController(const ExperimentContext& ctx, const 
                                             const std::string& label, const std::string& kind,
                                             const std::string& model_name,
                                             const std::string& tune) {
-  const Connection& c = *ctx.connection;
-  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(scenario.plant));
-  FMPC_ASSIGN_OR_RETURN(const int64_t ts_us, SamplePeriodUs(*model, scenario.sample_period));
-  HistorianStream stream(&c, *model);
-  std::vector<std::string> tags = stream.output_tags();
-  tags.insert(tags.end(), stream.input_tags().begin(), stream.input_tags().end());
-  FMPC_ASSIGN_OR_RETURN(const int64_t newest, NewestTimestampUs(c, tags));
-  const int64_t start = std::max(FloorToGrid(NowUs(), ts_us), FloorToGrid(newest, ts_us)) +
-                        (kGapSamples + kPreroll) * ts_us;
-  RunRecorder recorder(&stream, start, ts_us, kPreroll);
-  ControllerRun out;
-  out.label = label;
-  std::unique_ptr<RemoteNmpcController> nmpc;
-  std::unique_ptr<MultiLoopPid> pid;
-  std::unique_ptr<StreamingController> streaming;
-  Controller* controller = nullptr;
-  if (kind == "nmpc") {
-    RemoteNmpcOptions ro;
-    ro.model = model_name;
-    ro.control = &c;
-    ro.recorder = &recorder;
-    FMPC_ASSIGN_OR_RETURN(nmpc, RemoteNmpcController::Create(std::move(ro)));
-    controller = nmpc.get();
-  } else if (kind == "pid" || kind == "pi") {
-    PidDesignOptions o;
-    o.type = kind == "pi" ? PidType::kPi : PidType::kPid;
-    o.tune_by_iae = tune == "iae";
-    if (scenario.plant == "column") {
-      o.travel_weight = 0.5;         // docs/PLANTS.md §6: pure IAE chatters on the rate limit
-      o.tuner.max_evaluations = 30;  // 400-sample column runs: bounds `all`'s time
-    }
-    FMPC_ASSIGN_OR_RETURN(PidDesign design, DesignPid(scenario, o));
-    out.tuning = design.ToString(*model);
-    pid = std::make_unique<MultiLoopPid>(kind, design.loops);
-    streaming = std::make_unique<StreamingController>(pid.get(), &recorder);
-    controller = streaming.get();
-  } else {
+  if (kind != "nmpc" && kind != "pid" && kind != "pi") {
     return absl::InvalidArgumentError(absl::StrCat("kind: expected nmpc, pid or pi, got ", kind));
   }
-  FMPC_ASSIGN_OR_RETURN(out.result, RunClosedLoop(scenario, *controller));
-  FMPC_RETURN_IF_ERROR(recorder.Finish(out.result.trajectory));
-  if (nmpc != nullptr) {
-    out.nmpc = nmpc->stats();
-    out.tuning = nmpc->tuning_description();
+  const Connection& c = *ctx.connection;
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(scenario.plant));
+  PidDesignOptions pid;
+  if (scenario.plant == "column") {
+    pid.travel_weight = 0.5;         // docs/PLANTS.md §6: pure IAE chatters on the rate limit
+    pid.tuner.max_evaluations = 30;  // 400-sample column runs: bounds `all`'s time
   }
+  DcsRunOptions o;
+  o.controller = kind;
+  o.model = model_name;
+  o.tune = tune;
+  o.gap_samples = kGapSamples;
+  FMPC_ASSIGN_OR_RETURN(DcsRunSummary run,
+                        RunScenarioThroughServer(c, c, *model, scenario, o, std::move(pid)));
+  ControllerRun out;
+  out.label = label;
+  out.result = std::move(run.result);
+  out.tuning = run.nmpc.has_value() ? run.nmpc_tuning : run.design;
+  out.nmpc = std::move(run.nmpc);
   const OutputMetrics& y = out.result.outputs.front();
   Progress(ctx, absl::StrFormat(
                     "  %-22s %s: IAE %.5g, max dev %.4g, settling %.0f%s", label, scenario.name,

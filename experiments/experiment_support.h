@@ -6,7 +6,7 @@
 //   RunController a closed-loop scenario with every NMPC move from Control.OptimizeMove
 //                 (RemoteNmpcController, no window: the server reads the historian) or the local
 //                 PID/PI (DesignPid, SIMC or SIMC refined on the scenario's IAE), every sample
-//                 streamed — plants/dcs's RunThroughServer, but on a Scenario value so that
+//                 streamed — plants/dcs's RunScenarioThroughServer, on a Scenario value so that
 //                 --quick can shorten it and every controller of a figure gets the same one;
 //   FigureWriter  CSV (one row per sample, columns per controller), gnuplot PNG (pngcairo),
 //                 JSON of metrics, one summary line.

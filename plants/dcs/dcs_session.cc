@@ -130,16 +130,19 @@ absl::StatusOr<DcsRunSummary> RunThroughServer(const Connection& historian,
     return absl::InvalidArgumentError(absl::StrCat(
         "gap_samples: must be > 3 (the server's default hold), got ", options.gap_samples));
   }
-  FMPC_ASSIGN_OR_RETURN(const int64_t ts_us, SamplePeriodUs(*model, scenario.sample_period));
+  return RunScenarioThroughServer(historian, control, *model, scenario, options);
+}
 
-  HistorianStream stream(&historian, *model);
+absl::StatusOr<DcsRunSummary> RunScenarioThroughServer(
+    const Connection& historian, const Connection& control, const PlantModel& model,
+    const Scenario& scenario, const DcsRunOptions& options, PidDesignOptions pid) {
+  FMPC_ASSIGN_OR_RETURN(const int64_t ts_us, SamplePeriodUs(model, scenario.sample_period));
+
+  HistorianStream stream(&historian, model);
   int64_t start = options.start_us;
   if (start == 0) {
-    std::vector<std::string> tags = stream.output_tags();
-    tags.insert(tags.end(), stream.input_tags().begin(), stream.input_tags().end());
-    FMPC_ASSIGN_OR_RETURN(const int64_t newest, NewestTimestampUs(historian, tags));
-    start = std::max(FloorToGrid(NowUs(), ts_us), FloorToGrid(newest, ts_us)) +
-            (options.gap_samples + kPreroll) * ts_us;
+    FMPC_ASSIGN_OR_RETURN(const int64_t stored_or_now, StoredOrNowGridUs(historian, model, ts_us));
+    start = stored_or_now + (options.gap_samples + kPreroll) * ts_us;
   } else {
     FMPC_RETURN_IF_ERROR(CheckStartOnGrid(start, ts_us));
   }
@@ -148,7 +151,7 @@ absl::StatusOr<DcsRunSummary> RunThroughServer(const Connection& historian,
   DcsRunSummary out;
   out.start_us = start;
   std::unique_ptr<RemoteNmpcController> nmpc;
-  std::unique_ptr<MultiLoopPid> pid;
+  std::unique_ptr<MultiLoopPid> loops;
   std::unique_ptr<StreamingController> streaming;
   Controller* controller = nullptr;
   if (options.controller == "nmpc") {
@@ -160,20 +163,22 @@ absl::StatusOr<DcsRunSummary> RunThroughServer(const Connection& historian,
     FMPC_ASSIGN_OR_RETURN(nmpc, RemoteNmpcController::Create(std::move(ro)));
     controller = nmpc.get();
   } else {
-    PidDesignOptions o;
-    o.type = options.controller == "pi" ? PidType::kPi : PidType::kPid;
-    o.tune_by_iae = options.tune == "iae";
-    FMPC_ASSIGN_OR_RETURN(PidDesign design, DesignPid(scenario, o));
-    out.design = design.ToString(*model);
-    pid = std::make_unique<MultiLoopPid>(options.controller, design.loops);
-    streaming = std::make_unique<StreamingController>(pid.get(), &recorder);
+    pid.type = options.controller == "pi" ? PidType::kPi : PidType::kPid;
+    pid.tune_by_iae = options.tune == "iae";
+    FMPC_ASSIGN_OR_RETURN(PidDesign design, DesignPid(scenario, pid));
+    out.design = design.ToString(model);
+    loops = std::make_unique<MultiLoopPid>(options.controller, design.loops);
+    streaming = std::make_unique<StreamingController>(loops.get(), &recorder);
     controller = streaming.get();
   }
   FMPC_ASSIGN_OR_RETURN(out.result, RunClosedLoop(scenario, *controller));
   FMPC_RETURN_IF_ERROR(recorder.Finish(out.result.trajectory));
   out.samples_sent = stream.samples_sent();
   out.ingest_calls = stream.ingest_calls();
-  if (nmpc != nullptr) out.nmpc = nmpc->stats();
+  if (nmpc != nullptr) {
+    out.nmpc = nmpc->stats();
+    out.nmpc_tuning = nmpc->tuning_description();
+  }
   return out;
 }
 

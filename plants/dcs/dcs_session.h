@@ -30,6 +30,9 @@
 #include "client/connection.h"
 #include "plants/closed_loop.h"
 #include "plants/dcs/remote_nmpc_controller.h"
+#include "plants/pid_controller.h"
+#include "plants/plant.h"
+#include "plants/scenario.h"
 
 namespace fmpc {
 
@@ -81,6 +84,7 @@ struct DcsRunSummary {
   int64_t ingest_calls = 0;
   std::string design;                   // pid/pi: DesignPid's description
   std::optional<RemoteNmpcStats> nmpc;  // nmpc only
+  std::string nmpc_tuning;              // nmpc only: the controller's tuning_description()
 };
 
 // Errors: NOT_FOUND (unknown plant, scenario or model), INVALID_ARGUMENT naming the option,
@@ -89,6 +93,14 @@ struct DcsRunSummary {
 absl::StatusOr<DcsRunSummary> RunThroughServer(const Connection& historian,
                                                const Connection& control,
                                                const DcsRunOptions& options);
+
+// RunThroughServer's closed loop on a Scenario value of `model`'s plant (the caller's, e.g.
+// shortened): options.plant and options.scenario are not read and the other options are not
+// checked (RunThroughServer checks them), apart from start_us. pid/pi are designed with `pid`,
+// its type and tune_by_iae set from options.controller and options.tune.
+absl::StatusOr<DcsRunSummary> RunScenarioThroughServer(
+    const Connection& historian, const Connection& control, const PlantModel& model,
+    const Scenario& scenario, const DcsRunOptions& options, PidDesignOptions pid = {});
 
 // "fig7 nmpc output=R iae=0.6172 ise=… max_dev=… settling_s=… input=T_i travel=… clamped=…
 //  samples_sent=… ingest_calls=…" plus, for nmpc, "moves=… fallbacks=… screened=… rule_set=…

@@ -86,6 +86,15 @@ absl::StatusOr<int64_t> NewestTimestampUs(const Connection& historian,
   return newest;
 }
 
+absl::StatusOr<int64_t> StoredOrNowGridUs(const Connection& historian, const PlantModel& model,
+                                          int64_t ts_us) {
+  std::vector<std::string> tags;
+  for (const Tag& t : model.outputs()) tags.push_back(t.name);
+  for (const Tag& t : model.inputs()) tags.push_back(t.name);
+  FMPC_ASSIGN_OR_RETURN(const int64_t newest, NewestTimestampUs(historian, tags));
+  return std::max(FloorToGrid(NowUs(), ts_us), FloorToGrid(newest, ts_us));
+}
+
 HistorianStream::HistorianStream(const Connection* historian, const PlantModel& model,
                                  int batch_size)
     : historian_(historian), batch_size_(std::max(batch_size, 1)) {

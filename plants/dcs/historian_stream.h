@@ -55,6 +55,12 @@ absl::Status CheckReachable(const Connection& connection,
 absl::StatusOr<int64_t> NewestTimestampUs(const Connection& historian,
                                           const std::vector<std::string>& tags);
 
+// The later of the wall clock and the newest stored sample of the plant's tags (every output and
+// input), floored to the ts_us grid: a run stamped after it overlaps nothing stored, and the
+// server's window of its first sample reaches back into no older run.
+absl::StatusOr<int64_t> StoredOrNowGridUs(const Connection& historian, const PlantModel& model,
+                                          int64_t ts_us);
+
 class HistorianStream {
  public:
   // `historian` needs the historian (or admin) role. batch_size: samples per IngestBatch.
