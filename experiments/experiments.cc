@@ -3,6 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <iterator>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -85,6 +90,17 @@ struct Variant {
   SpecChoice choice;
 };
 
+// Creates the variant's model and builds its rule set over the identification run; appends
+// `"label": BuildStatistics` to the JSON members in `rule_sets`.
+absl::StatusOr<v1::ModelSpec> BuildVariant(const ExperimentContext& ctx, const Scenario& scenario,
+                                           const IdentifySummary& id, const Variant& v,
+                                           std::string* rule_sets) {
+  FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, MakeSpec(scenario, v.choice));
+  FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics b, BuildModel(ctx, spec, id.from_us, id.to_us + 1));
+  absl::StrAppend(rule_sets, rule_sets->empty() ? "" : ", ", JsonStr(v.label), ": ", BuildJson(b));
+  return spec;
+}
+
 struct Fig {
   std::string name, title, scenario, plant;
   double quick_duration = 0.0;
@@ -99,13 +115,9 @@ absl::StatusOr<std::string> RunFig(const ExperimentContext& ctx, const Fig& fig)
   const Scenario scenario = Shortened(base, ctx.quick, fig.quick_duration);
   FMPC_ASSIGN_OR_RETURN(IdentifySummary id, Identify(ctx, fig.plant, fig.ident));
   std::vector<ControllerRun> runs;
-  std::string builds = ", \"rule_sets\": {";
-  bool first = true;
+  std::string rule_sets;
   auto build_and_run = [&](const Variant& v) -> absl::StatusOr<ControllerRun> {
-    FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, MakeSpec(scenario, v.choice));
-    FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics b, BuildModel(ctx, spec, id.from_us, id.to_us + 1));
-    absl::StrAppend(&builds, first ? "" : ", ", JsonStr(v.label), ": ", BuildJson(b));
-    first = false;
+    FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, BuildVariant(ctx, scenario, id, v, &rule_sets));
     return RunController(ctx, scenario, v.label, "nmpc", spec.name(), "");
   };
   for (const Variant& v : fig.rule_models) {
@@ -133,9 +145,9 @@ absl::StatusOr<std::string> RunFig(const ExperimentContext& ctx, const Fig& fig)
     }
     absl::StrAppend(&ablation, "]");
   }
-  absl::StrAppend(&builds, "}");
   const std::string extra = absl::StrCat(
-      builds, ablation, ", \"identification\": {\"plant\": ", JsonStr(fig.plant),
+      ", \"rule_sets\": {", rule_sets, "}", ablation,
+      ", \"identification\": {\"plant\": ", JsonStr(fig.plant),
       ", \"disturbance_values\": ", DisturbanceList(fig.ident.disturbance_values),
       ", \"seed_offset\": ", ctx.seed_offset, ", \"samples_per_segment\": ", fig.ident.samples,
       ", \"historian_samples\": ", id.samples_sent, "}");
@@ -260,100 +272,155 @@ absl::StatusOr<std::string> Fig14(const ExperimentContext& ctx) {
 // ---------------------------------------------------------------------------------------------
 // Fig. 10: on-line tracking of x_D at x_F = 0.2 by Control.Predict with rule sets built at 0.3.
 
+// The SISO loop the predictions follow, under the plant's tag names.
+struct TrackedLoop {
+  int out = 0;  // controlled output
+  int in = 0;   // manipulated input
+  std::string ytag, utag;
+};
+
+absl::StatusOr<TrackedLoop> LoopOf(const Scenario& scenario) {
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(scenario.plant));
+  TrackedLoop loop;
+  loop.out = scenario.controlled_outputs[0];
+  loop.in = scenario.manipulated_inputs[0];
+  loop.ytag = model->outputs()[static_cast<size_t>(loop.out)].name;
+  loop.utag = model->inputs()[static_cast<size_t>(loop.in)].name;
+  return loop;
+}
+
+// The models' orders (MakeSpec) and the prediction's horizon.
+constexpr int kTrackOutputOrder = 3, kTrackInputOrder = 3, kTrackHorizon = 1;
+
+// The window at sample k: y_{k−n} … y_k (as measured) and u_{k−m} … u_{k−1}.
+v1::Window WindowAt(const Trajectory& tr, const TrackedLoop& loop, Eigen::Index k) {
+  v1::Window w;
+  auto* ys = w.add_series();
+  ys->set_tag(loop.ytag);
+  for (Eigen::Index j = k - kTrackOutputOrder; j <= k; ++j) {
+    ys->add_values(tr.y_measured(loop.out, j));
+  }
+  auto* us = w.add_series();
+  us->set_tag(loop.utag);
+  for (Eigen::Index j = k - kTrackInputOrder; j < k; ++j) us->add_values(tr.u(loop.in, j));
+  return w;
+}
+
+// Control.Predict of y_{k+1} by `model` from window `w` with u_k as the plan.
+absl::StatusOr<double> PredictNext(const ExperimentContext& ctx, const std::string& model,
+                                   const v1::Window& w, const TrackedLoop& loop, double u_k,
+                                   Eigen::Index k) {
+  v1::PredictRequest request;
+  request.set_model(model);
+  request.set_horizon(kTrackHorizon);
+  auto* plan = request.add_planned_inputs();
+  plan->set_tag(loop.utag);
+  plan->add_values(u_k);
+  *request.mutable_window() = w;
+  v1::PredictResponse response;
+  auto context = ctx.connection->NewContext();
+  const grpc::Status s = ctx.connection->control().Predict(context.get(), request, &response);
+  if (!s.ok()) {
+    return absl::Status(FromGrpcStatus(s).code(), absl::StrCat("Predict ", request.model(),
+                                                               " k=", k, ": ", s.error_message()));
+  }
+  return response.predicted_outputs(0).values(0);
+}
+
+// Per model: the one-step prediction of every sample (NaN where none was made) and the squared
+// errors against the plant's true output.
+struct OneStepTrack {
+  std::vector<std::vector<double>> prediction;
+  std::vector<double> sq;
+  std::vector<int> count;
+
+  double Rmse(size_t v) const { return count[v] ? std::sqrt(sq[v] / count[v]) : std::nan(""); }
+};
+
+// Every sample with a full window and a next sample, each model in turn.
+absl::StatusOr<OneStepTrack> TrackOneStep(const ExperimentContext& ctx, const Trajectory& tr,
+                                          const TrackedLoop& loop,
+                                          const std::vector<Variant>& models) {
+  const Eigen::Index samples = tr.t.size();
+  OneStepTrack track;
+  track.prediction.assign(models.size(),
+                          std::vector<double>(static_cast<size_t>(samples), std::nan("")));
+  track.sq.assign(models.size(), 0.0);
+  track.count.assign(models.size(), 0);
+  for (Eigen::Index k = std::max(kTrackOutputOrder, kTrackInputOrder); k + kTrackHorizon < samples;
+       ++k) {
+    const v1::Window w = WindowAt(tr, loop, k);
+    for (size_t v = 0; v < models.size(); ++v) {
+      FMPC_ASSIGN_OR_RETURN(const double yhat,
+                            PredictNext(ctx, models[v].choice.name, w, loop, tr.u(loop.in, k), k));
+      track.prediction[v][static_cast<size_t>(k + 1)] = yhat;
+      const double e = yhat - tr.y_true(loop.out, k + 1);
+      track.sq[v] += e * e;
+      ++track.count[v];
+    }
+  }
+  return track;
+}
+
+void WriteFig10Csv(const std::string& path, const Trajectory& tr, int out,
+                   const OneStepTrack& track) {
+  std::ofstream f(path);
+  f << "t,x_D_plant,fractal_prediction,raw_prediction,x_F\n";
+  for (Eigen::Index k = 0; k < tr.t.size(); ++k) {
+    f << absl::StrFormat("%.6g,%.9g", tr.t[k], tr.y_true(out, k));
+    for (const std::vector<double>& prediction : track.prediction) {
+      const double p = prediction[static_cast<size_t>(k)];
+      f << (std::isfinite(p) ? absl::StrFormat(",%.9g", p) : std::string(","));
+    }
+    f << absl::StrFormat(",%.6g\n", tr.d(0, k));
+  }
+}
+
+std::string Fig10Script() {
+  return "set terminal pngcairo size 1000,500 font 'Sans,10'\nset output 'fig10.png'\n"
+         "set datafile separator ','\nset key outside right\nset grid\n"
+         "set title 'Fig. 10: one-step prediction of x_D at x_F = 0.2, rules built at x_F = 0.3'\n"
+         "set xlabel 't [min]'\nset ylabel 'x_D [mol/mol]'\n"
+         "plot 'fig10.csv' using 1:2 with lines lw 2 lc rgb 'black' title 'plant', "
+         "'' using 1:3 with points pt 7 ps 0.5 lc rgb '" +
+         ControllerColour("fractal") +
+         "' title 'fractal S (Predict)', "
+         "'' using 1:4 with points pt 5 ps 0.5 lc rgb '" +
+         ControllerColour("raw") + "' title 'raw R1 (Predict)'\n";
+}
+
+void WriteFig10Json(const ExperimentContext& ctx, const OneStepTrack& track,
+                    const std::string& rule_sets, const IdentifyRun& ir, const ControllerRun& pi) {
+  std::ofstream j(absl::StrCat(ctx.out, "/fig10.json"));
+  j << "{\"experiment\": \"fig10\", \"quick\": " << (ctx.quick ? "true" : "false")
+    << ", \"one_step_rmse\": {\"fractal\": " << JsonNumber(track.Rmse(0))
+    << ", \"raw\": " << JsonNumber(track.Rmse(1)) << "}, \"predictions\": " << track.count[0]
+    << ", \"rule_sets\": {" << rule_sets
+    << "}, \"identification\": {\"disturbance_values\": " << DisturbanceList(ir.disturbance_values)
+    << ", \"samples_per_segment\": " << ir.samples << "}, \"controllers\": [" << MetricsJsonOf(pi)
+    << "]}\n";
+}
+
 absl::StatusOr<std::string> Fig10(const ExperimentContext& ctx) {
   FMPC_ASSIGN_OR_RETURN(Scenario base, FindScenario("fig10"));
   const Scenario scenario = Shortened(base, ctx.quick, 12.0);
   const IdentifyRun ir = ColumnIdent(ctx, false);
   FMPC_ASSIGN_OR_RETURN(IdentifySummary id, Identify(ctx, "column", ir));
-  const Variant models[] = {Fractal("fig10"), Raw("fig10")};
-  std::string builds;
+  const std::vector<Variant> models = {Fractal("fig10"), Raw("fig10")};
+  std::string rule_sets;
   for (const Variant& v : models) {
-    FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, MakeSpec(scenario, v.choice));
-    FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics b, BuildModel(ctx, spec, id.from_us, id.to_us + 1));
-    absl::StrAppend(&builds, builds.empty() ? "" : ", ", JsonStr(v.label), ": ", BuildJson(b));
+    FMPC_RETURN_IF_ERROR(BuildVariant(ctx, scenario, id, v, &rule_sets).status());
   }
   // The run the predictors track: the plant under PI (tuned by SIMC) through x_F 0.3 -> 0.2.
   FMPC_ASSIGN_OR_RETURN(ControllerRun pi, RunController(ctx, scenario, "PI", "pi", "", "simc"));
   const Trajectory& tr = pi.result.trajectory;
-  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel("column"));
-  const int n = 3, m = 3, horizon = 1;
-  const int out = scenario.controlled_outputs[0];
-  const int in = scenario.manipulated_inputs[0];
-  const std::string ytag = model->outputs()[static_cast<size_t>(out)].name;
-  const std::string utag = model->inputs()[static_cast<size_t>(in)].name;
-  const Eigen::Index samples = tr.t.size();
-  std::vector<std::vector<double>> pred(
-      2, std::vector<double>(static_cast<size_t>(samples), std::nan("")));
-  double sq[2] = {0.0, 0.0};
-  int count[2] = {0, 0};
-  for (Eigen::Index k = std::max(n, m); k + horizon < samples; ++k) {
-    v1::Window w;
-    auto* ys = w.add_series();
-    ys->set_tag(ytag);
-    for (Eigen::Index j = k - n; j <= k; ++j) ys->add_values(tr.y_measured(out, j));
-    auto* us = w.add_series();
-    us->set_tag(utag);
-    for (Eigen::Index j = k - m; j < k; ++j) us->add_values(tr.u(in, j));
-    for (int v = 0; v < 2; ++v) {
-      v1::PredictRequest request;
-      request.set_model(models[v].choice.name);
-      request.set_horizon(horizon);
-      auto* plan = request.add_planned_inputs();
-      plan->set_tag(utag);
-      plan->add_values(tr.u(in, k));
-      *request.mutable_window() = w;
-      v1::PredictResponse response;
-      auto context = ctx.connection->NewContext();
-      const grpc::Status s = ctx.connection->control().Predict(context.get(), request, &response);
-      if (!s.ok()) {
-        return absl::Status(
-            FromGrpcStatus(s).code(),
-            absl::StrCat("Predict ", request.model(), " k=", k, ": ", s.error_message()));
-      }
-      const double yhat = response.predicted_outputs(0).values(0);
-      pred[static_cast<size_t>(v)][static_cast<size_t>(k + 1)] = yhat;
-      const double e = yhat - tr.y_true(out, k + 1);
-      sq[v] += e * e;
-      ++count[v];
-    }
-  }
-  const std::string csv = absl::StrCat(ctx.out, "/fig10.csv");
-  {
-    std::ofstream f(csv);
-    f << "t,x_D_plant,fractal_prediction,raw_prediction,x_F\n";
-    for (Eigen::Index k = 0; k < samples; ++k) {
-      f << absl::StrFormat("%.6g,%.9g", tr.t[k], tr.y_true(out, k));
-      for (int v = 0; v < 2; ++v) {
-        const double p = pred[static_cast<size_t>(v)][static_cast<size_t>(k)];
-        f << (std::isfinite(p) ? absl::StrFormat(",%.9g", p) : std::string(","));
-      }
-      f << absl::StrFormat(",%.6g\n", tr.d(0, k));
-    }
-  }
-  const std::string gp =
-      "set terminal pngcairo size 1000,500 font 'Sans,10'\nset output 'fig10.png'\n"
-      "set datafile separator ','\nset key outside right\nset grid\n"
-      "set title 'Fig. 10: one-step prediction of x_D at x_F = 0.2, rules built at x_F = 0.3'\n"
-      "set xlabel 't [min]'\nset ylabel 'x_D [mol/mol]'\n"
-      "plot 'fig10.csv' using 1:2 with lines lw 2 lc rgb 'black' title 'plant', "
-      "'' using 1:3 with points pt 7 ps 0.5 lc rgb '" +
-      ControllerColour("fractal") +
-      "' title 'fractal S (Predict)', "
-      "'' using 1:4 with points pt 5 ps 0.5 lc rgb '" +
-      ControllerColour("raw") + "' title 'raw R1 (Predict)'\n";
-  FMPC_RETURN_IF_ERROR(RunGnuplot(ctx, "fig10", gp));
-  const double rmse_f = count[0] ? std::sqrt(sq[0] / count[0]) : std::nan("");
-  const double rmse_r = count[1] ? std::sqrt(sq[1] / count[1]) : std::nan("");
-  std::ofstream j(absl::StrCat(ctx.out, "/fig10.json"));
-  j << "{\"experiment\": \"fig10\", \"quick\": " << (ctx.quick ? "true" : "false")
-    << ", \"one_step_rmse\": {\"fractal\": " << JsonNumber(rmse_f)
-    << ", \"raw\": " << JsonNumber(rmse_r) << "}, \"predictions\": " << count[0]
-    << ", \"rule_sets\": {" << builds
-    << "}, \"identification\": {\"disturbance_values\": " << DisturbanceList(ir.disturbance_values)
-    << ", \"samples_per_segment\": " << ir.samples << "}, \"controllers\": [" << MetricsJsonOf(pi)
-    << "]}\n";
+  FMPC_ASSIGN_OR_RETURN(const TrackedLoop loop, LoopOf(scenario));
+  FMPC_ASSIGN_OR_RETURN(const OneStepTrack track, TrackOneStep(ctx, tr, loop, models));
+  WriteFig10Csv(absl::StrCat(ctx.out, "/fig10.csv"), tr, loop.out, track);
+  FMPC_RETURN_IF_ERROR(RunGnuplot(ctx, "fig10", Fig10Script()));
+  WriteFig10Json(ctx, track, rule_sets, ir, pi);
   return absl::StrFormat("fig10 | one-step RMSE of x_D: fractal %.4g, raw %.4g (%d predictions)",
-                         rmse_f, rmse_r, count[0]);
+                         track.Rmse(0), track.Rmse(1), track.count[0]);
 }
 
 // ---------------------------------------------------------------------------------------------
