@@ -598,87 +598,127 @@ absl::StatusOr<std::string> Fig6(const ExperimentContext& ctx) {
 // ---------------------------------------------------------------------------------------------
 // Table 3: memory of R and S and CPU time per move with each, four cases, through the service.
 
+struct Table3Case {
+  const char* label;
+  const char* scenario;
+  const char* plant;
+  IdentifyRun ident;
+  double paper[4];  // MB R, s R, MB S, s S
+};
+
+// Index 0: the raw model R, 1: the fractal model S.
+struct Table3Row {
+  double mem[2] = {0, 0};  // MB
+  double cpu[2] = {0, 0};  // median server solve time per move, s
+  int64_t rules[2] = {0, 0};
+  int moves_timed = 0;
+};
+
+// Builds both models of case `idx` over its identification run and times a short closed loop
+// with each.
+absl::StatusOr<Table3Row> MeasureTable3Case(const ExperimentContext& ctx, const Table3Case& c,
+                                            int idx) {
+  FMPC_ASSIGN_OR_RETURN(Scenario base, FindScenario(c.scenario));
+  const Scenario s = Shortened(base, true, (ctx.quick ? 4 : 30) * base.sample_period);
+  FMPC_ASSIGN_OR_RETURN(IdentifySummary id, Identify(ctx, c.plant, c.ident));
+  Table3Row row;
+  row.moves_timed = static_cast<int>(s.samples());
+  for (int v = 0; v < 2; ++v) {
+    const std::string tag = absl::StrCat("exp_table3_", idx, v == 0 ? "_raw" : "_fractal");
+    SpecChoice choice{tag, v == 0 ? PREDICTOR_VARIANT_RAW : PREDICTOR_VARIANT_CONTEXT,
+                      SIMILARITY_MODE_JOINT, v1::TNORM_MIN};
+    FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, MakeSpec(s, choice));
+    FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics b, BuildModel(ctx, spec, id.from_us, id.to_us + 1));
+    FMPC_ASSIGN_OR_RETURN(ControllerRun run,
+                          RunController(ctx, s, v == 0 ? "R" : "S", "nmpc", tag, ""));
+    std::vector<double> solve = run.nmpc->solve_ms;
+    std::sort(solve.begin(), solve.end());
+    row.cpu[v] = solve.empty() ? 0.0 : solve[solve.size() / 2] * 1e-3;
+    row.mem[v] = static_cast<double>(v == 0 ? b.r_memory_bytes() : b.s_memory_bytes()) / 1e6;
+    row.rules[v] = v == 0 ? b.raw_rule_count() : b.fractal_rule_count();
+  }
+  return row;
+}
+
+// table3.csv row by row as the cases are measured; the JSON, the gnuplot data and the summary
+// line at the end.
+class Table3Output {
+ public:
+  explicit Table3Output(const ExperimentContext* ctx)
+      : ctx_(ctx), csv_(absl::StrCat(ctx->out, "/table3.csv")) {
+    csv_ << "case,R_rules,S_rules,R_memory_MB,S_memory_MB,R_cpu_per_move_s,S_cpu_per_move_s,"
+            "paper_R_MB,paper_R_s,paper_S_MB,paper_S_s\n";
+  }
+
+  void Add(const Table3Case& c, const Table3Row& r) {
+    csv_ << '"' << c.label << '"' << "," << r.rules[0] << "," << r.rules[1]
+         << absl::StrFormat(",%.6g,%.6g,%.6g,%.6g,%g,%g,%g,%g\n", r.mem[0], r.mem[1], r.cpu[0],
+                            r.cpu[1], c.paper[0], c.paper[1], c.paper[2], c.paper[3]);
+    absl::StrAppend(&gp_data_, absl::StrFormat("%d \"%s\" %.6g %.6g %.6g %.6g\n", rows_, c.label,
+                                               r.mem[0], r.mem[1], r.cpu[0], r.cpu[1]));
+    absl::StrAppend(
+        &json_, rows_ ? ", " : "", "{\"case\": ", JsonStr(c.label), ", \"R_rules\": ", r.rules[0],
+        ", \"S_rules\": ", r.rules[1], ", \"R_memory_MB\": ", JsonNumber(r.mem[0]),
+        ", \"S_memory_MB\": ", JsonNumber(r.mem[1]),
+        ", \"R_cpu_per_move_s\": ", JsonNumber(r.cpu[0]),
+        ", \"S_cpu_per_move_s\": ", JsonNumber(r.cpu[1]), ", \"moves_timed\": ", r.moves_timed,
+        ", \"identification_disturbance_values\": ", DisturbanceList(c.ident.disturbance_values),
+        absl::StrFormat(", \"paper\": {\"R_MB\": %g, \"R_s\": %g, \"S_MB\": %g, "
+                        "\"S_s\": %g}}",
+                        c.paper[0], c.paper[1], c.paper[2], c.paper[3]));
+    absl::StrAppend(&line_, absl::StrFormat(" | %s: R %.3g MB %.3g s, S %.3g MB %.3g s", c.label,
+                                            r.mem[0], r.cpu[0], r.mem[1], r.cpu[1]));
+    ++rows_;
+  }
+
+  // Writes table3.json and table3.png; returns the summary line.
+  absl::StatusOr<std::string> Finish() {
+    absl::StrAppend(&json_,
+                    "], \"cpu\": \"median server solve time per OptimizeMove "
+                    "(SolverSummary.solve_time_us)\", \"memory\": \"BuildStatistics "
+                    "r_memory_bytes of the raw model, s_memory_bytes of the fractal "
+                    "model\"}\n");
+    csv_.close();
+    std::ofstream(absl::StrCat(ctx_->out, "/table3.json")) << json_;
+    FMPC_RETURN_IF_ERROR(RunGnuplot(
+        *ctx_, "table3",
+        absl::StrCat("set terminal pngcairo size 1000,450 font 'Sans,10'\nset output "
+                     "'table3.png'\n$d << EOD\n",
+                     gp_data_,
+                     "EOD\nset multiplot layout 1,2 title 'Table 3: memory and CPU time per move, "
+                     "R (raw) vs S (fractal)'\nset style data histogram\nset style histogram "
+                     "cluster gap 1\nset style fill solid 0.7\nset logscale y\nset grid y\n"
+                     "set xtics rotate by -20\nset ylabel 'memory [MB]'\n"
+                     "plot $d using 3:xtic(2) title 'R', '' using 4 title 'S'\n"
+                     "set ylabel 'CPU per move [s]'\n"
+                     "plot $d using 5:xtic(2) title 'R', '' using 6 title 'S'\n"
+                     "unset multiplot\n")));
+    return line_;
+  }
+
+ private:
+  const ExperimentContext* ctx_;
+  std::ofstream csv_;
+  std::string json_ = "{\"experiment\": \"table3\", \"cases\": [";
+  std::string line_ = "table3";
+  std::string gp_data_;
+  int rows_ = 0;
+};
+
 absl::StatusOr<std::string> Table3(const ExperimentContext& ctx) {
-  struct Case {
-    const char* label;
-    const char* scenario;
-    const char* plant;
-    IdentifyRun ident;
-    double paper[4];  // MB R, s R, MB S, s S
-  };
-  const Case cases[] = {
+  const Table3Case cases[] = {
       {"SISO CSTR", "fig7", "cstr", CstrIdent(ctx), {88, 1.1, 1.3, 0.21}},
       {"MIMO CSTR", "fig9", "jacketed_cstr", JacketedIdent(ctx), {465, 0.65, 0.7, 0.01}},
       {"column SISO", "fig11", "column", ColumnIdent(ctx, false), {21, 0.08, 3, 0.1}},
       {"column MIMO", "fig14", "column", ColumnIdent(ctx, true), {80, 0.2, 3.1, 0.08}},
   };
-  std::ofstream csv(absl::StrCat(ctx.out, "/table3.csv"));
-  csv << "case,R_rules,S_rules,R_memory_MB,S_memory_MB,R_cpu_per_move_s,S_cpu_per_move_s,"
-         "paper_R_MB,paper_R_s,paper_S_MB,paper_S_s\n";
-  std::string json = "{\"experiment\": \"table3\", \"cases\": [";
-  std::string line = "table3";
-  std::string gp_data;
-  int idx = 0;
-  for (const Case& c : cases) {
-    FMPC_ASSIGN_OR_RETURN(Scenario base, FindScenario(c.scenario));
-    const Scenario s = Shortened(base, true, (ctx.quick ? 4 : 30) * base.sample_period);
-    FMPC_ASSIGN_OR_RETURN(IdentifySummary id, Identify(ctx, c.plant, c.ident));
-    double mem[2] = {0, 0}, cpu[2] = {0, 0};
-    int64_t rules[2] = {0, 0};
-    for (int v = 0; v < 2; ++v) {
-      const std::string tag = absl::StrCat("exp_table3_", idx, v == 0 ? "_raw" : "_fractal");
-      SpecChoice choice{tag, v == 0 ? PREDICTOR_VARIANT_RAW : PREDICTOR_VARIANT_CONTEXT,
-                        SIMILARITY_MODE_JOINT, v1::TNORM_MIN};
-      FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, MakeSpec(s, choice));
-      FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics b, BuildModel(ctx, spec, id.from_us, id.to_us + 1));
-      FMPC_ASSIGN_OR_RETURN(ControllerRun run,
-                            RunController(ctx, s, v == 0 ? "R" : "S", "nmpc", tag, ""));
-      std::vector<double> solve = run.nmpc->solve_ms;
-      std::sort(solve.begin(), solve.end());
-      cpu[v] = solve.empty() ? 0.0 : solve[solve.size() / 2] * 1e-3;
-      mem[v] = static_cast<double>(v == 0 ? b.r_memory_bytes() : b.s_memory_bytes()) / 1e6;
-      rules[v] = v == 0 ? b.raw_rule_count() : b.fractal_rule_count();
-    }
-    csv << '"' << c.label << '"' << "," << rules[0] << "," << rules[1]
-        << absl::StrFormat(",%.6g,%.6g,%.6g,%.6g,%g,%g,%g,%g\n", mem[0], mem[1], cpu[0], cpu[1],
-                           c.paper[0], c.paper[1], c.paper[2], c.paper[3]);
-    absl::StrAppend(&gp_data, absl::StrFormat("%d \"%s\" %.6g %.6g %.6g %.6g\n", idx, c.label,
-                                              mem[0], mem[1], cpu[0], cpu[1]));
-    absl::StrAppend(
-        &json, idx ? ", " : "", "{\"case\": ", JsonStr(c.label), ", \"R_rules\": ", rules[0],
-        ", \"S_rules\": ", rules[1], ", \"R_memory_MB\": ", JsonNumber(mem[0]),
-        ", \"S_memory_MB\": ", JsonNumber(mem[1]), ", \"R_cpu_per_move_s\": ", JsonNumber(cpu[0]),
-        ", \"S_cpu_per_move_s\": ", JsonNumber(cpu[1]),
-        ", \"moves_timed\": ", static_cast<int>(s.samples()),
-        ", \"identification_disturbance_values\": ", DisturbanceList(c.ident.disturbance_values),
-        absl::StrFormat(", \"paper\": {\"R_MB\": %g, \"R_s\": %g, \"S_MB\": %g, "
-                        "\"S_s\": %g}}",
-                        c.paper[0], c.paper[1], c.paper[2], c.paper[3]));
-    absl::StrAppend(&line, absl::StrFormat(" | %s: R %.3g MB %.3g s, S %.3g MB %.3g s", c.label,
-                                           mem[0], cpu[0], mem[1], cpu[1]));
-    ++idx;
+  Table3Output out(&ctx);
+  for (size_t i = 0; i < std::size(cases); ++i) {
+    FMPC_ASSIGN_OR_RETURN(const Table3Row row,
+                          MeasureTable3Case(ctx, cases[i], static_cast<int>(i)));
+    out.Add(cases[i], row);
   }
-  absl::StrAppend(&json,
-                  "], \"cpu\": \"median server solve time per OptimizeMove "
-                  "(SolverSummary.solve_time_us)\", \"memory\": \"BuildStatistics "
-                  "r_memory_bytes of the raw model, s_memory_bytes of the fractal "
-                  "model\"}\n");
-  csv.close();
-  std::ofstream(absl::StrCat(ctx.out, "/table3.json")) << json;
-  FMPC_RETURN_IF_ERROR(RunGnuplot(
-      ctx, "table3",
-      absl::StrCat("set terminal pngcairo size 1000,450 font 'Sans,10'\nset output "
-                   "'table3.png'\n$d << EOD\n",
-                   gp_data,
-                   "EOD\nset multiplot layout 1,2 title 'Table 3: memory and CPU time per move, "
-                   "R (raw) vs S (fractal)'\nset style data histogram\nset style histogram "
-                   "cluster gap 1\nset style fill solid 0.7\nset logscale y\nset grid y\n"
-                   "set xtics rotate by -20\nset ylabel 'memory [MB]'\n"
-                   "plot $d using 3:xtic(2) title 'R', '' using 4 title 'S'\n"
-                   "set ylabel 'CPU per move [s]'\n"
-                   "plot $d using 5:xtic(2) title 'R', '' using 6 title 'S'\n"
-                   "unset multiplot\n")));
-  return line;
+  return out.Finish();
 }
 
 }  // namespace
