@@ -81,6 +81,29 @@ IdentifyRun ColumnIdent(const ExperimentContext& ctx, bool mimo) {
   return r;
 }
 
+// The loops the figures and Table 3 run on.
+enum class Loop { kCstr, kJacketedCstr, kColumnSiso, kColumnMimo };
+
+struct LoopSetup {
+  std::string plant;
+  double quick_duration;  // the closed loop's length with --quick
+  IdentifyRun ident;
+};
+
+LoopSetup SetupOf(const ExperimentContext& ctx, Loop loop) {
+  switch (loop) {
+    case Loop::kCstr:
+      return {"cstr", 300.0, CstrIdent(ctx)};
+    case Loop::kJacketedCstr:
+      return {"jacketed_cstr", 1.0, JacketedIdent(ctx)};
+    case Loop::kColumnSiso:
+      return {"column", 12.0, ColumnIdent(ctx, false)};
+    case Loop::kColumnMimo:
+      break;
+  }
+  return {"column", 12.0, ColumnIdent(ctx, true)};
+}
+
 // ---------------------------------------------------------------------------------------------
 // Rule-based NMPC on one scenario: identify, build fractal (and raw) models, run them and the
 // baselines, write the figure.
@@ -99,59 +122,6 @@ absl::StatusOr<v1::ModelSpec> BuildVariant(const ExperimentContext& ctx, const S
   FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics b, BuildModel(ctx, spec, id.from_us, id.to_us + 1));
   absl::StrAppend(rule_sets, rule_sets->empty() ? "" : ", ", JsonStr(v.label), ": ", BuildJson(b));
   return spec;
-}
-
-struct Fig {
-  std::string name, title, scenario, plant;
-  double quick_duration = 0.0;
-  IdentifyRun ident;
-  std::vector<Variant> rule_models;    // plotted
-  std::vector<std::string> baselines;  // "pid", "pi", "physical"
-  std::vector<Variant> ablation;       // run, listed in the JSON, not plotted
-};
-
-absl::StatusOr<std::string> RunFig(const ExperimentContext& ctx, const Fig& fig) {
-  FMPC_ASSIGN_OR_RETURN(Scenario base, FindScenario(fig.scenario));
-  const Scenario scenario = Shortened(base, ctx.quick, fig.quick_duration);
-  FMPC_ASSIGN_OR_RETURN(IdentifySummary id, Identify(ctx, fig.plant, fig.ident));
-  std::vector<ControllerRun> runs;
-  std::string rule_sets;
-  auto build_and_run = [&](const Variant& v) -> absl::StatusOr<ControllerRun> {
-    FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, BuildVariant(ctx, scenario, id, v, &rule_sets));
-    return RunController(ctx, scenario, v.label, "nmpc", spec.name(), "");
-  };
-  for (const Variant& v : fig.rule_models) {
-    FMPC_ASSIGN_OR_RETURN(ControllerRun r, build_and_run(v));
-    runs.push_back(std::move(r));
-  }
-  for (const std::string& b : fig.baselines) {
-    if (b == "physical") {
-      // The plant's own equations use no identification data: one run serves every seed.
-      if (ctx.seed_offset != 0) continue;
-      FMPC_ASSIGN_OR_RETURN(ControllerRun r, PhysicalModelRun(ctx, scenario));
-      runs.push_back(std::move(r));
-    } else {
-      FMPC_ASSIGN_OR_RETURN(ControllerRun r, RunController(ctx, scenario, b == "pid" ? "PID" : "PI",
-                                                           b, "", Tune(ctx)));
-      runs.push_back(std::move(r));
-    }
-  }
-  std::string ablation;
-  if (!fig.ablation.empty()) {
-    ablation = ", \"ablation\": [";
-    for (size_t i = 0; i < fig.ablation.size(); ++i) {
-      FMPC_ASSIGN_OR_RETURN(ControllerRun r, build_and_run(fig.ablation[i]));
-      absl::StrAppend(&ablation, i ? ", " : "", MetricsJsonOf(r));
-    }
-    absl::StrAppend(&ablation, "]");
-  }
-  const std::string extra = absl::StrCat(
-      ", \"rule_sets\": {", rule_sets, "}", ablation,
-      ", \"identification\": {\"plant\": ", JsonStr(fig.plant),
-      ", \"disturbance_values\": ", DisturbanceList(fig.ident.disturbance_values),
-      ", \"seed_offset\": ", ctx.seed_offset, ", \"samples_per_segment\": ", fig.ident.samples,
-      ", \"historian_samples\": ", id.samples_sent, "}");
-  return WriteClosedLoopFigure(ctx, scenario, fig.name, fig.title, runs, extra);
 }
 
 Variant Fractal(const std::string& fig) {
@@ -184,89 +154,75 @@ std::vector<Variant> Ablation(const std::string& fig, bool quick, bool full = tr
   return v;
 }
 
-absl::StatusOr<std::string> Fig7(const ExperimentContext& ctx) {
-  Fig f{"fig7",
-        "Fig. 7: SISO CSTR regulation, A_i 1 -> 1.05",
-        "fig7",
-        "cstr",
-        300.0,
-        CstrIdent(ctx),
-        {Fractal("fig7"), Raw("fig7")},
-        {"pid"},
-        Ablation("fig7", ctx.quick)};
-  return RunFig(ctx, f);
+enum class RuleModels { kFractal, kFractalAndRaw };  // the plotted ones
+// Ablation's runs: none, all (full) or the column figures' three (reduced).
+enum class AblationRuns { kNone, kFull, kReduced };
+
+// A closed-loop figure on the scenario of its name: the rule models against the baseline; the
+// ablation runs are listed in the JSON, not plotted.
+struct Fig {
+  const char* name;
+  const char* title;
+  Loop loop;
+  RuleModels models;
+  const char* baseline;  // "pid", "pi", "physical"; "" = none
+  AblationRuns ablation;
+};
+
+absl::StatusOr<ControllerRun> RunBaseline(const ExperimentContext& ctx, const Scenario& scenario,
+                                          const std::string& b) {
+  if (b == "physical") return PhysicalModelRun(ctx, scenario);
+  return RunController(ctx, scenario, b == "pid" ? "PID" : "PI", b, "", Tune(ctx));
 }
-absl::StatusOr<std::string> Fig8(const ExperimentContext& ctx) {
-  Fig f{"fig8",
-        "Fig. 8: SISO CSTR regulation with 8 % measurement noise",
-        "fig8",
-        "cstr",
-        300.0,
-        CstrIdent(ctx),
-        {Fractal("fig8"), Raw("fig8")},
-        {"pid"},
-        {}};
-  return RunFig(ctx, f);
+
+absl::StatusOr<std::string> RunFig(const ExperimentContext& ctx, const Fig& fig) {
+  const LoopSetup loop = SetupOf(ctx, fig.loop);
+  FMPC_ASSIGN_OR_RETURN(Scenario base, FindScenario(fig.name));
+  const Scenario scenario = Shortened(base, ctx.quick, loop.quick_duration);
+  FMPC_ASSIGN_OR_RETURN(IdentifySummary id, Identify(ctx, loop.plant, loop.ident));
+  std::vector<ControllerRun> runs;
+  std::string rule_sets;
+  auto build_and_run = [&](const Variant& v) -> absl::StatusOr<ControllerRun> {
+    FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, BuildVariant(ctx, scenario, id, v, &rule_sets));
+    return RunController(ctx, scenario, v.label, "nmpc", spec.name(), "");
+  };
+  std::vector<Variant> rule_models = {Fractal(fig.name)};
+  if (fig.models == RuleModels::kFractalAndRaw) rule_models.push_back(Raw(fig.name));
+  for (const Variant& v : rule_models) {
+    FMPC_ASSIGN_OR_RETURN(ControllerRun r, build_and_run(v));
+    runs.push_back(std::move(r));
+  }
+  // The plant's own equations use no identification data: one run serves every seed.
+  const std::string baseline = fig.baseline;
+  if (!baseline.empty() && !(baseline == "physical" && ctx.seed_offset != 0)) {
+    FMPC_ASSIGN_OR_RETURN(ControllerRun r, RunBaseline(ctx, scenario, baseline));
+    runs.push_back(std::move(r));
+  }
+  const std::vector<Variant> ablation_runs =
+      fig.ablation == AblationRuns::kNone
+          ? std::vector<Variant>{}
+          : Ablation(fig.name, ctx.quick, fig.ablation == AblationRuns::kFull);
+  std::string ablation;
+  if (!ablation_runs.empty()) {
+    ablation = ", \"ablation\": [";
+    for (size_t i = 0; i < ablation_runs.size(); ++i) {
+      FMPC_ASSIGN_OR_RETURN(ControllerRun r, build_and_run(ablation_runs[i]));
+      absl::StrAppend(&ablation, i ? ", " : "", MetricsJsonOf(r));
+    }
+    absl::StrAppend(&ablation, "]");
+  }
+  const std::string extra = absl::StrCat(
+      ", \"rule_sets\": {", rule_sets, "}", ablation,
+      ", \"identification\": {\"plant\": ", JsonStr(loop.plant),
+      ", \"disturbance_values\": ", DisturbanceList(loop.ident.disturbance_values),
+      ", \"seed_offset\": ", ctx.seed_offset, ", \"samples_per_segment\": ", loop.ident.samples,
+      ", \"historian_samples\": ", id.samples_sent, "}");
+  return WriteClosedLoopFigure(ctx, scenario, fig.name, fig.title, runs, extra);
 }
-absl::StatusOr<std::string> Fig9(const ExperimentContext& ctx) {
-  Fig f{"fig9",
-        "Fig. 9: MIMO jacketed CSTR, C_Af +5 %, 8 % noise",
-        "fig9",
-        "jacketed_cstr",
-        1.0,
-        JacketedIdent(ctx),
-        {Fractal("fig9")},
-        {"pid"},
-        {}};
-  return RunFig(ctx, f);
-}
-absl::StatusOr<std::string> Fig11(const ExperimentContext& ctx) {
-  Fig f{"fig11",
-        "Fig. 11: column SISO regulation, x_F 0.3 -> 0.2",
-        "fig11",
-        "column",
-        12.0,
-        ColumnIdent(ctx, false),
-        {Fractal("fig11")},
-        {"pi"},
-        Ablation("fig11", ctx.quick, false)};
-  return RunFig(ctx, f);
-}
-absl::StatusOr<std::string> Fig12(const ExperimentContext& ctx) {
-  Fig f{"fig12",
-        "Fig. 12: column SISO, x_F 0.3 -> 0.25, fractal vs raw rules",
-        "fig12",
-        "column",
-        12.0,
-        ColumnIdent(ctx, false),
-        {Fractal("fig12"), Raw("fig12")},
-        {},
-        {}};
-  return RunFig(ctx, f);
-}
-absl::StatusOr<std::string> Fig13(const ExperimentContext& ctx) {
-  Fig f{"fig13",
-        "Fig. 13: column SISO, x_F 0.3 -> 0.2, set point 0.998 -> 0.9975 at 150 min",
-        "fig13",
-        "column",
-        12.0,
-        ColumnIdent(ctx, false),
-        {Fractal("fig13")},
-        {"physical"},
-        {}};
-  return RunFig(ctx, f);
-}
-absl::StatusOr<std::string> Fig14(const ExperimentContext& ctx) {
-  Fig f{"fig14",
-        "Fig. 14: column MIMO, x_F 0.3 -> 0.2, 2 % noise",
-        "fig14",
-        "column",
-        12.0,
-        ColumnIdent(ctx, true),
-        {Fractal("fig14")},
-        {"pi"},
-        Ablation("fig14", ctx.quick, false)};
-  return RunFig(ctx, f);
+
+// The registry's entry of a closed-loop figure (what --seeds repeats).
+ExperimentEntry ClosedLoop(const Fig& fig) {
+  return {fig.name, [fig](const ExperimentContext& ctx) { return RunFig(ctx, fig); }, true};
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -402,10 +358,10 @@ void WriteFig10Json(const ExperimentContext& ctx, const OneStepTrack& track,
 }
 
 absl::StatusOr<std::string> Fig10(const ExperimentContext& ctx) {
+  const LoopSetup setup = SetupOf(ctx, Loop::kColumnSiso);
   FMPC_ASSIGN_OR_RETURN(Scenario base, FindScenario("fig10"));
-  const Scenario scenario = Shortened(base, ctx.quick, 12.0);
-  const IdentifyRun ir = ColumnIdent(ctx, false);
-  FMPC_ASSIGN_OR_RETURN(IdentifySummary id, Identify(ctx, "column", ir));
+  const Scenario scenario = Shortened(base, ctx.quick, setup.quick_duration);
+  FMPC_ASSIGN_OR_RETURN(IdentifySummary id, Identify(ctx, setup.plant, setup.ident));
   const std::vector<Variant> models = {Fractal("fig10"), Raw("fig10")};
   std::string rule_sets;
   for (const Variant& v : models) {
@@ -418,7 +374,7 @@ absl::StatusOr<std::string> Fig10(const ExperimentContext& ctx) {
   FMPC_ASSIGN_OR_RETURN(const OneStepTrack track, TrackOneStep(ctx, tr, loop, models));
   WriteFig10Csv(absl::StrCat(ctx.out, "/fig10.csv"), tr, loop.out, track);
   FMPC_RETURN_IF_ERROR(RunGnuplot(ctx, "fig10", Fig10Script()));
-  WriteFig10Json(ctx, track, rule_sets, ir, pi);
+  WriteFig10Json(ctx, track, rule_sets, setup.ident, pi);
   return absl::StrFormat("fig10 | one-step RMSE of x_D: fractal %.4g, raw %.4g (%d predictions)",
                          track.Rmse(0), track.Rmse(1), track.count[0]);
 }
@@ -431,9 +387,11 @@ struct CstrRuleData {
   IdentifySummary id;
   IncrementalRules rules;
   int64_t ts_us = 15'000'000;
+  v1::ModelSpec spec;  // the figure's model on fig7's loop: τ outputs mode, min t-norm
 };
 
-absl::StatusOr<CstrRuleData> CstrRules(const ExperimentContext& ctx, int samples) {
+absl::StatusOr<CstrRuleData> CstrRules(const ExperimentContext& ctx, const std::string& fig,
+                                       int samples) {
   CstrRuleData d;
   IdentifyRun r = CstrIdent(ctx, samples);
   r.samples = samples;
@@ -448,6 +406,10 @@ absl::StatusOr<CstrRuleData> CstrRules(const ExperimentContext& ctx, int samples
     seg.u(k, 0) = (tr.u(0, k) - model->inputs()[0].lo) / model->inputs()[0].span();
   }
   FMPC_ASSIGN_OR_RETURN(d.rules, ExtractIncrementalRules({seg}, IncrementalLayout{1, 1, 3, 3}));
+  FMPC_ASSIGN_OR_RETURN(Scenario fig7, FindScenario("fig7"));
+  const SpecChoice choice{absl::StrCat("exp_", fig), PREDICTOR_VARIANT_CONTEXT,
+                          SIMILARITY_MODE_OUTPUTS, v1::TNORM_MIN};
+  FMPC_ASSIGN_OR_RETURN(d.spec, MakeSpec(fig7, choice));
   return d;
 }
 
@@ -464,10 +426,8 @@ IncrementalRules FirstRules(const IncrementalRules& r, int count) {
 absl::StatusOr<std::string> Fig5(const ExperimentContext& ctx) {
   const std::vector<int> sizes =
       ctx.quick ? std::vector<int>{1000, 2000} : std::vector<int>{1000, 10000};
-  FMPC_ASSIGN_OR_RETURN(CstrRuleData data, CstrRules(ctx, sizes.back() + 10));
-  FMPC_ASSIGN_OR_RETURN(Scenario fig7, FindScenario("fig7"));
-  SpecChoice choice{"exp_fig5", PREDICTOR_VARIANT_CONTEXT, SIMILARITY_MODE_OUTPUTS, v1::TNORM_MIN};
-  FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, MakeSpec(fig7, choice));
+  FMPC_ASSIGN_OR_RETURN(CstrRuleData data, CstrRules(ctx, "fig5", sizes.back() + 10));
+  const v1::ModelSpec& spec = data.spec;
   std::ofstream csv(absl::StrCat(ctx.out, "/fig5.csv"));
   csv << "rules,set,ln_M,ln_N\n";
   std::string json = "{\"experiment\": \"fig5\", \"mode\": \"outputs\", \"cases\": [";
@@ -538,10 +498,8 @@ absl::StatusOr<std::string> Fig6(const ExperimentContext& ctx) {
   const std::vector<int> sizes =
       ctx.quick ? std::vector<int>{250, 500, 1000, 2000}
                 : std::vector<int>{500, 1000, 2000, 3000, 5000, 7500, 10000, 15000, 20000};
-  FMPC_ASSIGN_OR_RETURN(CstrRuleData data, CstrRules(ctx, sizes.back() + 10));
-  FMPC_ASSIGN_OR_RETURN(Scenario fig7, FindScenario("fig7"));
-  SpecChoice choice{"exp_fig6", PREDICTOR_VARIANT_CONTEXT, SIMILARITY_MODE_OUTPUTS, v1::TNORM_MIN};
-  FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, MakeSpec(fig7, choice));
+  FMPC_ASSIGN_OR_RETURN(CstrRuleData data, CstrRules(ctx, "fig6", sizes.back() + 10));
+  const v1::ModelSpec& spec = data.spec;
   std::ofstream csv(absl::StrCat(ctx.out, "/fig6.csv"));
   csv << "R,S_outputs,S_joint,S_largest_pattern,R_largest_pattern\n";
   std::string json = "{\"experiment\": \"fig6\", \"points\": [";
@@ -601,8 +559,7 @@ absl::StatusOr<std::string> Fig6(const ExperimentContext& ctx) {
 struct Table3Case {
   const char* label;
   const char* scenario;
-  const char* plant;
-  IdentifyRun ident;
+  Loop loop;
   double paper[4];  // MB R, s R, MB S, s S
 };
 
@@ -612,17 +569,20 @@ struct Table3Row {
   double cpu[2] = {0, 0};  // median server solve time per move, s
   int64_t rules[2] = {0, 0};
   int moves_timed = 0;
+  std::vector<double> disturbance_values;  // of the identification run
 };
 
 // Builds both models of case `idx` over its identification run and times a short closed loop
 // with each.
 absl::StatusOr<Table3Row> MeasureTable3Case(const ExperimentContext& ctx, const Table3Case& c,
                                             int idx) {
+  const LoopSetup setup = SetupOf(ctx, c.loop);
   FMPC_ASSIGN_OR_RETURN(Scenario base, FindScenario(c.scenario));
   const Scenario s = Shortened(base, true, (ctx.quick ? 4 : 30) * base.sample_period);
-  FMPC_ASSIGN_OR_RETURN(IdentifySummary id, Identify(ctx, c.plant, c.ident));
+  FMPC_ASSIGN_OR_RETURN(IdentifySummary id, Identify(ctx, setup.plant, setup.ident));
   Table3Row row;
   row.moves_timed = static_cast<int>(s.samples());
+  row.disturbance_values = setup.ident.disturbance_values;
   for (int v = 0; v < 2; ++v) {
     const std::string tag = absl::StrCat("exp_table3_", idx, v == 0 ? "_raw" : "_fractal");
     SpecChoice choice{tag, v == 0 ? PREDICTOR_VARIANT_RAW : PREDICTOR_VARIANT_CONTEXT,
@@ -662,7 +622,7 @@ class Table3Output {
         ", \"S_memory_MB\": ", JsonNumber(r.mem[1]),
         ", \"R_cpu_per_move_s\": ", JsonNumber(r.cpu[0]),
         ", \"S_cpu_per_move_s\": ", JsonNumber(r.cpu[1]), ", \"moves_timed\": ", r.moves_timed,
-        ", \"identification_disturbance_values\": ", DisturbanceList(c.ident.disturbance_values),
+        ", \"identification_disturbance_values\": ", DisturbanceList(r.disturbance_values),
         absl::StrFormat(", \"paper\": {\"R_MB\": %g, \"R_s\": %g, \"S_MB\": %g, "
                         "\"S_s\": %g}}",
                         c.paper[0], c.paper[1], c.paper[2], c.paper[3]));
@@ -706,11 +666,11 @@ class Table3Output {
 };
 
 absl::StatusOr<std::string> Table3(const ExperimentContext& ctx) {
-  const Table3Case cases[] = {
-      {"SISO CSTR", "fig7", "cstr", CstrIdent(ctx), {88, 1.1, 1.3, 0.21}},
-      {"MIMO CSTR", "fig9", "jacketed_cstr", JacketedIdent(ctx), {465, 0.65, 0.7, 0.01}},
-      {"column SISO", "fig11", "column", ColumnIdent(ctx, false), {21, 0.08, 3, 0.1}},
-      {"column MIMO", "fig14", "column", ColumnIdent(ctx, true), {80, 0.2, 3.1, 0.08}},
+  constexpr Table3Case cases[] = {
+      {"SISO CSTR", "fig7", Loop::kCstr, {88, 1.1, 1.3, 0.21}},
+      {"MIMO CSTR", "fig9", Loop::kJacketedCstr, {465, 0.65, 0.7, 0.01}},
+      {"column SISO", "fig11", Loop::kColumnSiso, {21, 0.08, 3, 0.1}},
+      {"column MIMO", "fig14", Loop::kColumnMimo, {80, 0.2, 3.1, 0.08}},
   };
   Table3Output out(&ctx);
   for (size_t i = 0; i < std::size(cases); ++i) {
@@ -726,9 +686,25 @@ absl::StatusOr<std::string> Table3(const ExperimentContext& ctx) {
 const std::vector<ExperimentEntry>& Experiments() {
   static const std::vector<ExperimentEntry> kAll = {
       // Priority order (the headline claims first), so that a cut-short `all` has them.
-      {"fig7", Fig7, true}, {"fig5", Fig5},         {"fig6", Fig6},         {"table3", Table3},
-      {"fig10", Fig10},     {"fig11", Fig11, true}, {"fig13", Fig13, true}, {"fig8", Fig8, true},
-      {"fig9", Fig9, true}, {"fig12", Fig12, true}, {"fig14", Fig14, true},
+      ClosedLoop({"fig7", "Fig. 7: SISO CSTR regulation, A_i 1 -> 1.05", Loop::kCstr,
+                  RuleModels::kFractalAndRaw, "pid", AblationRuns::kFull}),
+      {"fig5", Fig5},
+      {"fig6", Fig6},
+      {"table3", Table3},
+      {"fig10", Fig10},
+      ClosedLoop({"fig11", "Fig. 11: column SISO regulation, x_F 0.3 -> 0.2", Loop::kColumnSiso,
+                  RuleModels::kFractal, "pi", AblationRuns::kReduced}),
+      ClosedLoop({"fig13",
+                  "Fig. 13: column SISO, x_F 0.3 -> 0.2, set point 0.998 -> 0.9975 at 150 min",
+                  Loop::kColumnSiso, RuleModels::kFractal, "physical", AblationRuns::kNone}),
+      ClosedLoop({"fig8", "Fig. 8: SISO CSTR regulation with 8 % measurement noise", Loop::kCstr,
+                  RuleModels::kFractalAndRaw, "pid", AblationRuns::kNone}),
+      ClosedLoop({"fig9", "Fig. 9: MIMO jacketed CSTR, C_Af +5 %, 8 % noise", Loop::kJacketedCstr,
+                  RuleModels::kFractal, "pid", AblationRuns::kNone}),
+      ClosedLoop({"fig12", "Fig. 12: column SISO, x_F 0.3 -> 0.25, fractal vs raw rules",
+                  Loop::kColumnSiso, RuleModels::kFractalAndRaw, "", AblationRuns::kNone}),
+      ClosedLoop({"fig14", "Fig. 14: column MIMO, x_F 0.3 -> 0.2, 2 % noise", Loop::kColumnMimo,
+                  RuleModels::kFractal, "pi", AblationRuns::kReduced}),
   };
   return kAll;
 }

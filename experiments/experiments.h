@@ -6,6 +6,7 @@
 #ifndef FMPC_PLANTS_EXPERIMENTS_EXPERIMENTS_H_
 #define FMPC_PLANTS_EXPERIMENTS_EXPERIMENTS_H_
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -14,7 +15,7 @@
 
 namespace fmpc {
 
-using ExperimentFn = absl::StatusOr<std::string> (*)(const ExperimentContext&);
+using ExperimentFn = std::function<absl::StatusOr<std::string>(const ExperimentContext&)>;
 
 struct ExperimentEntry {
   const char* name;
