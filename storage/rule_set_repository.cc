@@ -21,6 +21,20 @@ absl::Status ValidateModelName(std::string_view name, std::string_view field) {
   return absl::OkStatus();
 }
 
+RuleSetInfo InfoOfNewRuleSet(std::string_view model, const NewRuleSet& set, int64_t created_us) {
+  RuleSetInfo info;
+  info.model = std::string(model);
+  info.created_us = created_us;
+  info.mode = set.mode;
+  info.from_us = set.from_us;
+  info.to_us = set.to_us;
+  info.stats = set.stats;
+  info.r_blob_bytes = static_cast<int64_t>(set.r_blob.size());
+  info.s_blob_bytes = static_cast<int64_t>(set.s_blob.size());
+  info.validation = set.validation;
+  return info;
+}
+
 absl::Status ValidateNewModel(std::string_view name, const std::vector<TagUnit>& tags) {
   if (absl::Status s = ValidateModelName(name); !s.ok()) return s;
   for (size_t i = 0; i < tags.size(); ++i) {

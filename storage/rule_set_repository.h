@@ -103,6 +103,10 @@ struct Activation {
 // Validates a model name; INVALID_ARGUMENT naming `field`.
 absl::Status ValidateModelName(std::string_view name, std::string_view field = "name");
 
+// The RuleSetInfo of `set` as AddRuleSet stores it for `model` at `created_us`: everything but
+// the version and whether it is active, which the store decides.
+RuleSetInfo InfoOfNewRuleSet(std::string_view model, const NewRuleSet& set, int64_t created_us);
+
 // What CreateModel checks before it stores anything, in every store: the name, and each tag as
 // a sample's tag would be checked (INVALID_ARGUMENT naming "tags[i]").
 absl::Status ValidateNewModel(std::string_view name, const std::vector<TagUnit>& tags);

@@ -238,16 +238,7 @@ absl::StatusOr<int64_t> SqliteStore::DeleteModel(std::string_view name) {
 
 absl::StatusOr<RuleSetInfo> SqliteStore::AddRuleSet(std::string_view model, const NewRuleSet& set,
                                                     bool activate) {
-  RuleSetInfo info;
-  info.model = std::string(model);
-  info.created_us = NowUs();
-  info.mode = set.mode;
-  info.from_us = set.from_us;
-  info.to_us = set.to_us;
-  info.stats = set.stats;
-  info.r_blob_bytes = static_cast<int64_t>(set.r_blob.size());
-  info.s_blob_bytes = static_cast<int64_t>(set.s_blob.size());
-  info.validation = set.validation;
+  RuleSetInfo info = InfoOfNewRuleSet(model, set, NowUs());
   info.active = activate;
   // Weight the queue by blob size so that huge rule sets count like many samples.
   const int64_t weight = 1 + info.r_blob_bytes / 64 + info.s_blob_bytes / 64;

@@ -162,20 +162,12 @@ absl::StatusOr<RuleSetInfo> MemoryStore::AddRuleSet(std::string_view model, cons
   FMPC_ASSIGN_OR_RETURN(Model * m, FindModel(model));
   RuleSet stored;
   RuleSetInfo& info = stored.info;
-  info.model = std::string(model);
+  info = InfoOfNewRuleSet(model, set, NowUs());
   info.version = m->rule_sets.empty() ? 1 : m->rule_sets.rbegin()->first + 1;
-  info.created_us = NowUs();
-  info.mode = set.mode;
-  info.from_us = set.from_us;
-  info.to_us = set.to_us;
-  info.stats = set.stats;
-  info.r_blob_bytes = static_cast<int64_t>(set.r_blob.size());
-  info.s_blob_bytes = static_cast<int64_t>(set.s_blob.size());
   stored.r_blob = set.r_blob;
   stored.s_blob = set.s_blob;
   stored.arx_blob = set.arx_blob;
   stored.lmn_blob = set.lmn_blob;
-  info.validation = set.validation;
   const int64_t version = info.version;
   m->rule_sets.emplace(version, stored);
   if (activate) {
