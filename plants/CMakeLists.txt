@@ -8,6 +8,7 @@ fmpc_library(fmpc_plants
     heater.cc
     identification.cc
     internal/methanol_water.cc
+    internal/tagged_plant.cc
     jacketed_cstr.cc
     nmpc_controller.cc
     physical_model_predictor.cc

@@ -53,29 +53,26 @@ std::vector<Tag> ColumnStates() {
   return states;
 }
 
+Eigen::Vector2d NominalInput() {
+  return {ColumnModel::kNominalReflux, ColumnModel::kNominalBoilup};
+}
+
 }  // namespace
 
 ColumnModel::ColumnModel(const ColumnParams& params)
-    : TaggedPlant(params, ColumnStates(),
-                  {{"L", "gmol/min", 0.7 * kNominalReflux, 1.3 * kNominalReflux},
-                   {"V", "gmol/min", 0.7 * kNominalBoilup, 1.3 * kNominalBoilup}},
-                  {{"x_D", "mol/mol", 0.99, 1.0}, {"x_B", "mol/mol", 0.0, 0.005}},
-                  {{"x_F", "mol/mol", 0.15, 0.35}}) {}
-
-Eigen::VectorXd ColumnModel::nominal_input() const {
-  Eigen::VectorXd u(2);
-  u << kNominalReflux, kNominalBoilup;
-  return u;
-}
-
-Eigen::VectorXd ColumnModel::nominal_disturbance() const {
-  return Eigen::VectorXd::Constant(1, 0.3);
-}
-
-InputConstraints ColumnModel::input_constraints() const {
-  const Eigen::VectorXd u0 = nominal_input();
-  return {0.7 * u0, 1.3 * u0, 0.02 * u0};
-}
+    : TaggedPlant(
+          params,
+          {.name = "column",
+           .time_unit = "min",
+           .states = ColumnStates(),
+           .inputs = {{"L", "gmol/min", 0.7 * kNominalReflux, 1.3 * kNominalReflux},
+                      {"V", "gmol/min", 0.7 * kNominalBoilup, 1.3 * kNominalBoilup}},
+           .outputs = {{"x_D", "mol/mol", 0.99, 1.0}, {"x_B", "mol/mol", 0.0, 0.005}},
+           .disturbances = {{"x_F", "mol/mol", 0.15, 0.35}},
+           .nominal_input = NominalInput(),
+           .nominal_disturbance = Eigen::VectorXd::Constant(1, 0.3),
+           .input_constraints = {0.7 * NominalInput(), 1.3 * NominalInput(), 0.02 * NominalInput()},
+           .default_sample_period = 1.0}) {}
 
 JacobianStructure ColumnModel::jacobian_structure() const {
   return {JacobianStructure::Kind::kBanded, 3, 3};

@@ -73,19 +73,13 @@ struct ColumnProfile {
 
 class ColumnModel final : public internal::TaggedPlant<ColumnModel, ColumnParams> {
  public:
+  // "column", in min. Nominal L = 15 128 gmol/min (Table 1), V = kNominalBoilup (calibrated so
+  // that D = 13 495 gmol/min at x_F = 0.3, docs/PLANTS.md), x_F = 0.3; inputs within ±30 % of
+  // nominal, rate 2 % of nominal per sample (chosen, PLANTS.md §3); Ts = 1 min.
   explicit ColumnModel(const ColumnParams& params = {});
   // The named constants of parameter(), SetParameter().
   static const internal::ParameterTable<ColumnParams>& Parameters();
 
-  std::string_view name() const override { return "column"; }
-  std::string_view time_unit() const override { return "min"; }
-  // L = 15 128 gmol/min (Table 1); V = kNominalBoilup (calibrated so that D = 13 495 gmol/min
-  // at x_F = 0.3, docs/PLANTS.md); x_F = 0.3.
-  Eigen::VectorXd nominal_input() const override;
-  Eigen::VectorXd nominal_disturbance() const override;
-  // ±30 % of nominal, rate 2 % of nominal per sample (chosen, PLANTS.md §3).
-  InputConstraints input_constraints() const override;
-  double default_sample_period() const override { return 1.0; }
   JacobianStructure jacobian_structure() const override;
   absl::Status Rhs(const double* x, const double* u, const double* d,
                    double* xdot) const noexcept override;

@@ -21,22 +21,20 @@ const internal::ParameterTable<CstrParams>& CstrModel::Parameters() {
 }
 
 CstrModel::CstrModel(const CstrParams& params)
-    : TaggedPlant(params,
-                  {{"A", "mol/L", 0.0, 1.2}, {"R", "mol/L", 0.0, 1.2}, {"T", "K", 380.0, 480.0}},
-                  {{"T_i", "K", 400.0, 450.0}}, {{"R", "mol/L", 0.40, 0.56}},
-                  {{"A_i", "mol/L", 0.9, 1.1}}) {}
-
-Eigen::VectorXd CstrModel::nominal_input() const { return Eigen::VectorXd::Constant(1, 427.0); }
-
-Eigen::VectorXd CstrModel::nominal_disturbance() const { return Eigen::VectorXd::Constant(1, 1.0); }
-
-InputConstraints CstrModel::input_constraints() const {
-  InputConstraints c;
-  c.u_min = Eigen::VectorXd::Constant(1, 400.0);
-  c.u_max = Eigen::VectorXd::Constant(1, 450.0);
-  c.du_max = Eigen::VectorXd::Constant(1, 5.0);
-  return c;
-}
+    : TaggedPlant(
+          params,
+          {.name = "cstr",
+           .time_unit = "s",
+           .states = {{"A", "mol/L", 0.0, 1.2}, {"R", "mol/L", 0.0, 1.2}, {"T", "K", 380.0, 480.0}},
+           .inputs = {{"T_i", "K", 400.0, 450.0}},
+           .outputs = {{"R", "mol/L", 0.40, 0.56}},
+           .disturbances = {{"A_i", "mol/L", 0.9, 1.1}},
+           .nominal_input = Eigen::VectorXd::Constant(1, 427.0),
+           .nominal_disturbance = Eigen::VectorXd::Constant(1, 1.0),
+           .input_constraints = {Eigen::VectorXd::Constant(1, 400.0),
+                                 Eigen::VectorXd::Constant(1, 450.0),
+                                 Eigen::VectorXd::Constant(1, 5.0)},
+           .default_sample_period = 15.0}) {}
 
 absl::Status CstrModel::Rhs(const double* x, const double* u, const double* d,
                             double* xdot) const noexcept {

@@ -54,25 +54,17 @@ void CstrRhs(const CstrParams& p, const T* x, const T* u, const T* d, T* xdot) {
 
 class CstrModel final : public internal::TaggedPlant<CstrModel, CstrParams> {
  public:
+  // "cstr", in s. Nominal T_i = 427 K, A_i = 1.0 mol/L; T_i ∈ [400, 450] K, |ΔT_i| ≤ 5 K per
+  // sample (chosen, PLANTS.md §1); Ts = 15 s.
   explicit CstrModel(const CstrParams& params = {});
   // The named constants of parameter(), SetParameter().
   static const internal::ParameterTable<CstrParams>& Parameters();
 
-  std::string_view name() const override { return "cstr"; }
-  std::string_view time_unit() const override { return "s"; }
-  // T_i = 427 K; A_i = 1.0 mol/L.
-  Eigen::VectorXd nominal_input() const override;
-  Eigen::VectorXd nominal_disturbance() const override;
-  // T_i ∈ [400, 450] K, |ΔT_i| ≤ 5 K per sample (chosen, PLANTS.md §1).
-  InputConstraints input_constraints() const override;
-  double default_sample_period() const override { return 15.0; }
   absl::Status Rhs(const double* x, const double* u, const double* d,
                    double* xdot) const noexcept override;
   void Outputs(const double* x, const double* u, const double* d,
                double* y) const noexcept override;
   Eigen::VectorXd InitialGuess(const Eigen::VectorXd& u, const Eigen::VectorXd& d) const override;
-
- private:
 };
 
 }  // namespace fmpc

@@ -27,22 +27,19 @@ const internal::ParameterTable<HeaterParams>& HeaterModel::Parameters() {
 }
 
 HeaterModel::HeaterModel(const HeaterParams& params)
-    : TaggedPlant(params, HeaterStates(), {{"HIC-201.OP", "%", 0.0, 100.0}},
-                  {{"TI-201", "degC", 20.0, 100.0}}, {{"T_amb", "degC", 10.0, 30.0}}) {}
-
-Eigen::VectorXd HeaterModel::nominal_input() const { return Eigen::VectorXd::Constant(1, 50.0); }
-
-Eigen::VectorXd HeaterModel::nominal_disturbance() const {
-  return Eigen::VectorXd::Constant(1, 20.0);
-}
-
-InputConstraints HeaterModel::input_constraints() const {
-  InputConstraints c;
-  c.u_min = Eigen::VectorXd::Constant(1, 0.0);
-  c.u_max = Eigen::VectorXd::Constant(1, 100.0);
-  c.du_max = Eigen::VectorXd::Constant(1, 100.0);  // the valve's full stroke in one sample
-  return c;
-}
+    : TaggedPlant(params, {.name = "heater",
+                           .time_unit = "s",
+                           .states = HeaterStates(),
+                           .inputs = {{"HIC-201.OP", "%", 0.0, 100.0}},
+                           .outputs = {{"TI-201", "degC", 20.0, 100.0}},
+                           .disturbances = {{"T_amb", "degC", 10.0, 30.0}},
+                           .nominal_input = Eigen::VectorXd::Constant(1, 50.0),
+                           .nominal_disturbance = Eigen::VectorXd::Constant(1, 20.0),
+                           // The rate limit is the valve's full stroke in one sample.
+                           .input_constraints = {Eigen::VectorXd::Constant(1, 0.0),
+                                                 Eigen::VectorXd::Constant(1, 100.0),
+                                                 Eigen::VectorXd::Constant(1, 100.0)},
+                           .default_sample_period = 10.0}) {}
 
 absl::Status HeaterModel::Rhs(const double* x, const double* u, const double* d,
                               double* xdot) const noexcept {

@@ -32,25 +32,17 @@ class HeaterModel final : public internal::TaggedPlant<HeaterModel, HeaterParams
  public:
   static constexpr int kTransportStages = 12;
 
+  // "heater", in s. Nominal OP = 50 %, T_amb = 20 °C; OP ∈ [0, 100] %, |ΔOP| ≤ 100 % per
+  // sample (no rate limit of its own); Ts = 10 s.
   explicit HeaterModel(const HeaterParams& params = {});
   // The named constants of parameter(), SetParameter().
   static const internal::ParameterTable<HeaterParams>& Parameters();
 
-  std::string_view name() const override { return "heater"; }
-  std::string_view time_unit() const override { return "s"; }
-  // OP = 50 %; T_amb = 20 °C.
-  Eigen::VectorXd nominal_input() const override;
-  Eigen::VectorXd nominal_disturbance() const override;
-  // OP ∈ [0, 100] %; |ΔOP| ≤ 100 % per sample (no rate limit of its own).
-  InputConstraints input_constraints() const override;
-  double default_sample_period() const override { return 10.0; }
   absl::Status Rhs(const double* x, const double* u, const double* d,
                    double* xdot) const noexcept override;
   void Outputs(const double* x, const double* u, const double* d,
                double* y) const noexcept override;
   Eigen::VectorXd InitialGuess(const Eigen::VectorXd& u, const Eigen::VectorXd& d) const override;
-
- private:
 };
 
 }  // namespace fmpc

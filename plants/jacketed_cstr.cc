@@ -25,32 +25,18 @@ const internal::ParameterTable<JacketedCstrParams>& JacketedCstrModel::Parameter
 }
 
 JacketedCstrModel::JacketedCstrModel(const JacketedCstrParams& params)
-    : TaggedPlant(params, {{"C_A", "mol/L", 0.0, 1.0}, {"T", "K", 300.0, 550.0}},
-                  {{"q", "L/min", 80.0, 120.0}, {"q_c", "L/min", 85.0, 115.0}},
-                  {{"C_A", "mol/L", 0.05, 0.15}, {"T", "K", 425.0, 455.0}},
-                  {{"C_Af", "mol/L", 0.9, 1.1}, {"T_f", "K", 340.0, 360.0}}) {}
-
-Eigen::VectorXd JacketedCstrModel::nominal_input() const {
-  Eigen::VectorXd u(2);
-  u << 100.0, 103.41;
-  return u;
-}
-
-Eigen::VectorXd JacketedCstrModel::nominal_disturbance() const {
-  Eigen::VectorXd d(2);
-  d << 1.0, 350.0;
-  return d;
-}
-
-InputConstraints JacketedCstrModel::input_constraints() const {
-  InputConstraints c;
-  c.u_min.resize(2);
-  c.u_max.resize(2);
-  c.u_min << 80.0, 85.0;
-  c.u_max << 120.0, 115.0;
-  c.du_max = Eigen::VectorXd::Constant(2, 2.0);
-  return c;
-}
+    : TaggedPlant(params,
+                  {.name = "jacketed_cstr",
+                   .time_unit = "min",
+                   .states = {{"C_A", "mol/L", 0.0, 1.0}, {"T", "K", 300.0, 550.0}},
+                   .inputs = {{"q", "L/min", 80.0, 120.0}, {"q_c", "L/min", 85.0, 115.0}},
+                   .outputs = {{"C_A", "mol/L", 0.05, 0.15}, {"T", "K", 425.0, 455.0}},
+                   .disturbances = {{"C_Af", "mol/L", 0.9, 1.1}, {"T_f", "K", 340.0, 360.0}},
+                   .nominal_input = Eigen::Vector2d(100.0, 103.41),
+                   .nominal_disturbance = Eigen::Vector2d(1.0, 350.0),
+                   .input_constraints = {Eigen::Vector2d(80.0, 85.0), Eigen::Vector2d(120.0, 115.0),
+                                         Eigen::VectorXd::Constant(2, 2.0)},
+                   .default_sample_period = 0.1}) {}
 
 absl::Status JacketedCstrModel::Rhs(const double* x, const double* u, const double* d,
                                     double* xdot) const noexcept {

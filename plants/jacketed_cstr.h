@@ -52,25 +52,18 @@ void JacketedCstrRhs(const JacketedCstrParams& p, const T* x, const T* u, const 
 class JacketedCstrModel final
     : public internal::TaggedPlant<JacketedCstrModel, JacketedCstrParams> {
  public:
+  // "jacketed_cstr", in min. Nominal q = 100, q_c = 103.41 L/min; C_Af = 1 mol/L, T_f = 350 K;
+  // q ∈ [80, 120], q_c ∈ [85, 115] L/min, ±2 L/min per sample (chosen, PLANTS.md §2);
+  // Ts = 0.1 min.
   explicit JacketedCstrModel(const JacketedCstrParams& params = {});
   // The named constants of parameter(), SetParameter().
   static const internal::ParameterTable<JacketedCstrParams>& Parameters();
 
-  std::string_view name() const override { return "jacketed_cstr"; }
-  std::string_view time_unit() const override { return "min"; }
-  // q = 100, q_c = 103.41 L/min; C_Af = 1 mol/L, T_f = 350 K.
-  Eigen::VectorXd nominal_input() const override;
-  Eigen::VectorXd nominal_disturbance() const override;
-  // q ∈ [80, 120], q_c ∈ [85, 115] L/min, ±2 L/min per sample (chosen, PLANTS.md §2).
-  InputConstraints input_constraints() const override;
-  double default_sample_period() const override { return 0.1; }
   absl::Status Rhs(const double* x, const double* u, const double* d,
                    double* xdot) const noexcept override;
   void Outputs(const double* x, const double* u, const double* d,
                double* y) const noexcept override;
   Eigen::VectorXd InitialGuess(const Eigen::VectorXd& u, const Eigen::VectorXd& d) const override;
-
- private:
 };
 
 }  // namespace fmpc

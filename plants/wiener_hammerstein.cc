@@ -19,25 +19,18 @@ const internal::ParameterTable<WienerHammersteinParams>& WienerHammersteinModel:
 }
 
 WienerHammersteinModel::WienerHammersteinModel(const WienerHammersteinParams& params)
-    : TaggedPlant(params, {{"z", "%", 0.0, 100.0}, {"h", "V", 0.0, 15.0}},
-                  {{"FV-301.OP", "%", 0.0, 100.0}}, {{"LI-301", "V", 0.0, 10.0}},
-                  {{"d", "V", -2.0, 2.0}}) {}
-
-Eigen::VectorXd WienerHammersteinModel::nominal_input() const {
-  return Eigen::VectorXd::Constant(1, 50.0);
-}
-
-Eigen::VectorXd WienerHammersteinModel::nominal_disturbance() const {
-  return Eigen::VectorXd::Zero(1);
-}
-
-InputConstraints WienerHammersteinModel::input_constraints() const {
-  InputConstraints c;
-  c.u_min = Eigen::VectorXd::Constant(1, 0.0);
-  c.u_max = Eigen::VectorXd::Constant(1, 100.0);
-  c.du_max = Eigen::VectorXd::Constant(1, 100.0);
-  return c;
-}
+    : TaggedPlant(params, {.name = "wiener_hammerstein",
+                           .time_unit = "s",
+                           .states = {{"z", "%", 0.0, 100.0}, {"h", "V", 0.0, 15.0}},
+                           .inputs = {{"FV-301.OP", "%", 0.0, 100.0}},
+                           .outputs = {{"LI-301", "V", 0.0, 10.0}},
+                           .disturbances = {{"d", "V", -2.0, 2.0}},
+                           .nominal_input = Eigen::VectorXd::Constant(1, 50.0),
+                           .nominal_disturbance = Eigen::VectorXd::Zero(1),
+                           .input_constraints = {Eigen::VectorXd::Constant(1, 0.0),
+                                                 Eigen::VectorXd::Constant(1, 100.0),
+                                                 Eigen::VectorXd::Constant(1, 100.0)},
+                           .default_sample_period = 5.0}) {}
 
 double WienerHammersteinModel::Characteristic(double z, double d) const {
   return params_.gain * std::tanh(z / params_.shape) + d;

@@ -34,18 +34,12 @@ struct WienerHammersteinParams {
 class WienerHammersteinModel final
     : public internal::TaggedPlant<WienerHammersteinModel, WienerHammersteinParams> {
  public:
+  // "wiener_hammerstein", in s. Nominal OP = 50 %, d = 0 V; OP ∈ [0, 100] %, full stroke in
+  // one sample; Ts = 5 s.
   explicit WienerHammersteinModel(const WienerHammersteinParams& params = {});
   // The named constants of parameter(), SetParameter().
   static const internal::ParameterTable<WienerHammersteinParams>& Parameters();
 
-  std::string_view name() const override { return "wiener_hammerstein"; }
-  std::string_view time_unit() const override { return "s"; }
-  // OP = 50 %; d = 0 V.
-  Eigen::VectorXd nominal_input() const override;
-  Eigen::VectorXd nominal_disturbance() const override;
-  // OP ∈ [0, 100] %, full stroke in one sample.
-  InputConstraints input_constraints() const override;
-  double default_sample_period() const override { return 5.0; }
   absl::Status Rhs(const double* x, const double* u, const double* d,
                    double* xdot) const noexcept override;
   void Outputs(const double* x, const double* u, const double* d,
