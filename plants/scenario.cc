@@ -17,36 +17,37 @@ Eigen::VectorXd Vec(std::initializer_list<double> v) {
   return out;
 }
 
-Scenario Cstr(std::string name, std::string description, double noise, uint64_t seed) {
+// The fields every scenario sets; output i is paired with input i for i < loops.
+Scenario Basic(std::string name, std::string description, std::string plant, double duration,
+               double sample_period, double noise_percent, uint64_t seed, int loops) {
   Scenario s;
   s.name = std::move(name);
   s.description = std::move(description);
-  s.plant = "cstr";
-  s.duration = 1500.0;
-  s.sample_period = 15.0;
-  s.noise_percent = noise;
+  s.plant = std::move(plant);
+  s.duration = duration;
+  s.sample_period = sample_period;
+  s.noise_percent = noise_percent;
   s.seed = seed;
+  for (int i = 0; i < loops; ++i) {
+    s.controlled_outputs.push_back(i);
+    s.manipulated_inputs.push_back(i);
+  }
+  return s;
+}
+
+Scenario Cstr(std::string name, std::string description, double noise, uint64_t seed) {
+  Scenario s = Basic(std::move(name), std::move(description), "cstr", 1500.0, 15.0, noise, seed, 1);
   s.initial_setpoint = Vec({0.505});
   s.disturbance_steps = {{0.0, 0, 1.05}};
-  s.controlled_outputs = {0};
-  s.manipulated_inputs = {0};
   return s;
 }
 
 Scenario Column(std::string name, std::string description, double x_f_after, bool mimo,
                 double noise) {
-  Scenario s;
-  s.name = std::move(name);
-  s.description = std::move(description);
-  s.plant = "column";
-  s.duration = 400.0;
-  s.sample_period = 1.0;
-  s.noise_percent = noise;
-  s.seed = 14;
+  Scenario s =
+      Basic(std::move(name), std::move(description), "column", 400.0, 1.0, noise, 14, mimo ? 2 : 1);
   s.trims = {Trim{0, 0, 0.998}, Trim{1, 1, 0.001}};
   s.disturbance_steps = {{0.0, 0, x_f_after}};
-  s.controlled_outputs = mimo ? std::vector<int>{0, 1} : std::vector<int>{0};
-  s.manipulated_inputs = mimo ? std::vector<int>{0, 1} : std::vector<int>{0};
   return s;
 }
 
@@ -54,38 +55,23 @@ Scenario Column(std::string name, std::string description, double x_f_after, boo
 // 2000 samples per disturbance value; `seed` seeds both the noise and the APRBS.
 Scenario SisoIdentification(std::string name, std::string description, std::string plant, double ts,
                             double noise, uint64_t seed, std::vector<double> disturbances) {
-  Scenario s;
-  s.name = std::move(name);
-  s.description = std::move(description);
-  s.plant = std::move(plant);
-  s.sample_period = ts;
-  s.noise_percent = noise;
-  s.seed = seed;
-  s.controlled_outputs = {0};
-  s.manipulated_inputs = {0};
+  Scenario s =
+      Basic(std::move(name), std::move(description), std::move(plant), 0.0, ts, noise, seed, 1);
   s.excitation = Excitation{Vec({40.0}), 0.2, 3, 30, seed, 0, std::move(disturbances), 2000 * ts};
   return s;
 }
 
-std::vector<Scenario> AllScenarios() {
+// Figs. 7-14 of the paper, in order.
+std::vector<Scenario> FigureScenarios() {
   std::vector<Scenario> all;
   all.push_back(
       Cstr("fig7", "SISO CSTR regulation: A_i 1 -> 1.05 at t = 0, set point R = 0.505", 0.0, 7));
   all.push_back(Cstr("fig8", "fig7 with 8 % Gaussian measurement noise", 8.0, 8));
-  {
-    Scenario s;
-    s.name = "fig9";
-    s.description = "MIMO jacketed CSTR regulation: C_Af 1 -> 1.05 (+5 %) at t = 0, 8 % noise";
-    s.plant = "jacketed_cstr";
-    s.duration = 10.0;
-    s.sample_period = 0.1;
-    s.noise_percent = 8.0;
-    s.seed = 9;
-    s.disturbance_steps = {{0.0, 0, 1.05}};
-    s.controlled_outputs = {0, 1};
-    s.manipulated_inputs = {0, 1};
-    all.push_back(s);
-  }
+  Scenario fig9 =
+      Basic("fig9", "MIMO jacketed CSTR regulation: C_Af 1 -> 1.05 (+5 %) at t = 0, 8 % noise",
+            "jacketed_cstr", 10.0, 0.1, 8.0, 9, 2);
+  fig9.disturbance_steps = {{0.0, 0, 1.05}};
+  all.push_back(fig9);
   all.push_back(Column("fig10",
                        "column SISO (x_D <- L), x_F 0.3 -> 0.2: on-line tracking of predictors "
                        "built at x_F = 0.3",
@@ -94,43 +80,36 @@ std::vector<Scenario> AllScenarios() {
       Column("fig11", "column SISO (x_D <- L) regulation: x_F 0.3 -> 0.2", 0.2, false, 0.0));
   all.push_back(
       Column("fig12", "column SISO (x_D <- L) regulation: x_F 0.3 -> 0.25", 0.25, false, 0.0));
-  {
-    Scenario s = Column("fig13",
-                        "column SISO: x_F 0.3 -> 0.2, then set point x_D 0.998 -> 0.9975 at "
-                        "t = 150 min",
-                        0.2, false, 0.0);
-    s.setpoint_steps = {{150.0, 0, 0.9975}};
-    all.push_back(s);
-  }
+  Scenario fig13 = Column("fig13",
+                          "column SISO: x_F 0.3 -> 0.2, then set point x_D 0.998 -> 0.9975 at "
+                          "t = 150 min",
+                          0.2, false, 0.0);
+  fig13.setpoint_steps = {{150.0, 0, 0.9975}};
+  all.push_back(fig13);
   all.push_back(Column("fig14",
                        "column MIMO (x_D <- L, x_B <- V) regulation: x_F 0.3 -> 0.2, 2 % noise",
                        0.2, true, 2.0));
-  {
-    Scenario s = Cstr("ident_cstr", "APRBS on T_i (+-12 K) at A_i = 1.0 and 1.05", 0.0, 21);
-    s.disturbance_steps.clear();
-    s.excitation = Excitation{Vec({12.0}), 0.2, 2, 12, 21, 0, {1.0, 1.05}, 2000 * 15.0};
-    all.push_back(s);
-  }
-  {
-    Scenario s;
-    s.name = "ident_jacketed_cstr";
-    s.description = "APRBS on q and q_c (+-8 L/min) at C_Af = 1.0 and 1.05";
-    s.plant = "jacketed_cstr";
-    s.sample_period = 0.1;
-    s.seed = 22;
-    s.controlled_outputs = {0, 1};
-    s.manipulated_inputs = {0, 1};
-    s.excitation = Excitation{Vec({8.0, 8.0}), 0.2, 3, 15, 22, 0, {1.0, 1.05}, 2000 * 0.1};
-    all.push_back(s);
-  }
-  {
-    Scenario s =
-        Column("ident_column", "APRBS on L and V (+-3 %) at x_F = 0.3 and 0.2", 0.3, true, 0.0);
-    s.disturbance_steps.clear();
-    s.excitation =
-        Excitation{Vec({0.03 * 15128.0, 0.03 * 27610.0}), 0.2, 5, 30, 23, 0, {0.3, 0.2}, 1500.0};
-    all.push_back(s);
-  }
+  return all;
+}
+
+// The open-loop runs that identification tools and tests draw their data from.
+std::vector<Scenario> IdentificationScenarios() {
+  std::vector<Scenario> all;
+  Scenario cstr = Cstr("ident_cstr", "APRBS on T_i (+-12 K) at A_i = 1.0 and 1.05", 0.0, 21);
+  cstr.disturbance_steps.clear();
+  cstr.excitation = Excitation{Vec({12.0}), 0.2, 2, 12, 21, 0, {1.0, 1.05}, 2000 * 15.0};
+  all.push_back(cstr);
+  Scenario jacketed =
+      Basic("ident_jacketed_cstr", "APRBS on q and q_c (+-8 L/min) at C_Af = 1.0 and 1.05",
+            "jacketed_cstr", 0.0, 0.1, 0.0, 22, 2);
+  jacketed.excitation = Excitation{Vec({8.0, 8.0}), 0.2, 3, 15, 22, 0, {1.0, 1.05}, 2000 * 0.1};
+  all.push_back(jacketed);
+  Scenario column =
+      Column("ident_column", "APRBS on L and V (+-3 %) at x_F = 0.3 and 0.2", 0.3, true, 0.0);
+  column.disturbance_steps.clear();
+  column.excitation =
+      Excitation{Vec({0.03 * 15128.0, 0.03 * 27610.0}), 0.2, 5, 30, 23, 0, {0.3, 0.2}, 1500.0};
+  all.push_back(column);
   // Plants of a user's own: random steps of the one OP (±40 % around 50 %), 2000 samples at each
   // of two disturbance values. The heater at ambient 20 and 25 °C with 2 % noise on TI-201; the
   // saturating level (Wiener–Hammerstein) at inflow offset 0 and +1 V (where it pins at 10 V)
@@ -141,24 +120,27 @@ std::vector<Scenario> AllScenarios() {
   all.push_back(SisoIdentification("ident_wiener_hammerstein",
                                    "APRBS on FV-301.OP (+-40 %) at d = 0 and 1 V, 1 % noise",
                                    "wiener_hammerstein", 5.0, 1.0, 26, {0.0, 1.0}));
-  {
-    // The heater in closed loop: from 50 degC (OP 37.5 %) to the set point 60 degC, then the
-    // ambient rises 20 -> 25 degC; 2 % noise on TI-201 as in its identification run.
-    Scenario s;
-    s.name = "heater_setpoint";
-    s.description = "heater: set point 50 -> 60 degC at t = 0, T_amb 20 -> 25 degC at 1500 s";
-    s.plant = "heater";
-    s.duration = 3000.0;
-    s.sample_period = 10.0;
-    s.noise_percent = 2.0;
-    s.seed = 25;
-    s.initial_input = Vec({37.5});
-    s.setpoint_steps = {{0.0, 0, 60.0}};
-    s.disturbance_steps = {{1500.0, 0, 25.0}};
-    s.controlled_outputs = {0};
-    s.manipulated_inputs = {0};
-    all.push_back(s);
-  }
+  return all;
+}
+
+// The heater in closed loop: from 50 degC (OP 37.5 %) to the set point 60 degC, then the
+// ambient rises 20 -> 25 degC; 2 % noise on TI-201 as in its identification run.
+Scenario HeaterSetpoint() {
+  Scenario s = Basic("heater_setpoint",
+                     "heater: set point 50 -> 60 degC at t = 0, T_amb 20 -> 25 degC at 1500 s",
+                     "heater", 3000.0, 10.0, 2.0, 25, 1);
+  s.initial_input = Vec({37.5});
+  s.setpoint_steps = {{0.0, 0, 60.0}};
+  s.disturbance_steps = {{1500.0, 0, 25.0}};
+  return s;
+}
+
+// Every scenario, in the order ScenarioNames() lists them.
+std::vector<Scenario> AllScenarios() {
+  std::vector<Scenario> all = FigureScenarios();
+  for (Scenario& s : IdentificationScenarios()) all.push_back(std::move(s));
+  all.push_back(HeaterSetpoint());
+  // An identification run lasts as long as its excitation segment unless it says otherwise.
   for (Scenario& s : all) {
     if (s.excitation.has_value() && s.duration == 0.0) {
       s.duration = s.excitation->segment_duration;
