@@ -156,6 +156,164 @@ absl::StatusOr<std::unique_ptr<Plant>> MakePlant(const Scenario& s, const Operat
   return plant;
 }
 
+// One run of the sample loop of the header comment, steps 1–4 per sample. The state threaded
+// from one sample to the next (history, last input, clamping counts, timers) lives here.
+class SampleLoop {
+ public:
+  // `plant` starts at `start`; the scenario has been validated against its model.
+  SampleLoop(const Scenario& scenario, Controller& controller, const OperatingPoint& start,
+             Plant& plant)
+      : scenario_(scenario),
+        controller_(controller),
+        start_(start),
+        plant_(plant),
+        model_(plant.model()),
+        samples_(scenario.samples()),
+        constraints_(model_.input_constraints()),
+        clamped_(model_.nu(), 0),
+        u_(start.u) {}
+
+  // Resets the controller and pads the history with the initial steady state.
+  absl::Status Start();
+  // Sample k: steps 1–4, or only 1–2 at the last sample (k = samples()).
+  absl::Status Sample(int k);
+  // The result with the metrics of the controlled outputs and the manipulated inputs.
+  ClosedLoopResult Finish() &&;
+
+ private:
+  // Steps 1–2: records sample k in the trajectory; returns the measured y_k.
+  Eigen::VectorXd Measure(int k, double t, const Eigen::VectorXd& d, const Eigen::VectorXd& r);
+  // Step 3: the controller's move at sample k, clamped, with inputs not manipulated held.
+  absl::StatusOr<Eigen::VectorXd> Move(int k, double t, const Eigen::VectorXd& y,
+                                       const Eigen::VectorXd& r);
+  // The move the controller wants, within bounds and rate limit; counts the clamped inputs.
+  Eigen::VectorXd Clamp(const Eigen::VectorXd& move);
+
+  const Scenario& scenario_;
+  Controller& controller_;
+  const OperatingPoint& start_;
+  Plant& plant_;
+  const PlantModel& model_;
+  const int samples_;
+  const InputConstraints constraints_;
+  ClosedLoopResult result_;
+  ControllerInput in_;
+  std::vector<int> clamped_;
+  Eigen::VectorXd u_;
+};
+
+absl::Status SampleLoop::Start() {
+  ControllerContext ctx;
+  ctx.model = &model_;
+  ctx.sample_period = scenario_.sample_period;
+  ctx.controlled_outputs = scenario_.controlled_outputs;
+  ctx.manipulated_inputs = scenario_.manipulated_inputs;
+  ctx.constraints = constraints_;
+  ctx.initial_input = start_.u;
+  ctx.initial_output = start_.y;
+  ctx.initial_setpoint = start_.setpoint;
+  FMPC_RETURN_IF_ERROR(controller_.Reset(ctx));
+
+  result_.scenario = scenario_.name;
+  result_.controller = controller_.name();
+  result_.tuning = controller_.tuning_description();
+  Allocate(&result_.trajectory, samples_, model_);
+
+  in_.sample_period = scenario_.sample_period;
+  in_.last_u = start_.u;
+  const int hn = std::max(controller_.output_order(), 0);
+  const int hm = std::max(controller_.input_order(), 0);
+  in_.history.y = start_.y.replicate(1, hn + 1);
+  in_.history.u = start_.u.replicate(1, hm);
+  return absl::OkStatus();
+}
+
+absl::Status SampleLoop::Sample(int k) {
+  const double ts = scenario_.sample_period;
+  const double t = k * ts;
+  const Eigen::VectorXd d = ValueAt(scenario_.disturbance_steps, start_.d, t);
+  const Eigen::VectorXd r = ValueAt(scenario_.setpoint_steps, start_.setpoint, t);
+  const Eigen::VectorXd y = Measure(k, t, d, r);
+  Trajectory& tr = result_.trajectory;
+  if (k == samples_) {
+    tr.u.col(k) = u_;
+    return absl::OkStatus();
+  }
+  FMPC_ASSIGN_OR_RETURN(u_, Move(k, t, y, r));
+  tr.u.col(k) = u_;
+  const auto t0 = Clock::now();
+  FMPC_RETURN_IF_ERROR(plant_.Step(u_, d, ts));
+  result_.plant_seconds += Seconds(t0);
+  PushColumn(&in_.history.u, u_);
+  in_.last_u = u_;
+  return absl::OkStatus();
+}
+
+Eigen::VectorXd SampleLoop::Measure(int k, double t, const Eigen::VectorXd& d,
+                                    const Eigen::VectorXd& r) {
+  const auto t0 = Clock::now();
+  Trajectory& tr = result_.trajectory;
+  const Eigen::VectorXd y = plant_.Measure();
+  tr.t[k] = t;
+  tr.y_true.col(k) = plant_.TrueOutputs();
+  tr.y_measured.col(k) = y;
+  tr.setpoint.col(k) = r;
+  tr.d.col(k) = d;
+  result_.plant_seconds += Seconds(t0);
+  return y;
+}
+
+absl::StatusOr<Eigen::VectorXd> SampleLoop::Move(int k, double t, const Eigen::VectorXd& y,
+                                                 const Eigen::VectorXd& r) {
+  const double ts = scenario_.sample_period;
+  in_.k = k;
+  in_.time = t;
+  in_.y = y;
+  in_.setpoint = r;
+  const int p = std::max(controller_.setpoint_preview(), 0);
+  in_.setpoint_preview.resize(model_.ny(), p);
+  for (int j = 0; j < p; ++j) {
+    in_.setpoint_preview.col(j) =
+        ValueAt(scenario_.setpoint_steps, start_.setpoint, t + (j + 1) * ts);
+  }
+  PushColumn(&in_.history.y, y);
+  const auto t0 = Clock::now();
+  absl::StatusOr<Eigen::VectorXd> move = controller_.Move(in_);
+  result_.controller_seconds += Seconds(t0);
+  if (!move.ok()) return move.status();
+  if (move->size() != model_.nu() || !move->allFinite()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "controller ", controller_.name(), " at sample ", k, ": expected ", model_.nu(),
+        " finite inputs, got ", move->size(), move->allFinite() ? "" : " (non-finite)"));
+  }
+  return Clamp(*move);
+}
+
+Eigen::VectorXd SampleLoop::Clamp(const Eigen::VectorXd& move) {
+  Eigen::VectorXd wanted = in_.last_u;
+  for (int i : scenario_.manipulated_inputs) wanted[i] = move[i];
+  Eigen::VectorXd u = constraints_.Apply(wanted, in_.last_u);
+  for (int i = 0; i < model_.nu(); ++i) {
+    if (std::abs(u[i] - wanted[i]) > 1e-12 * (1.0 + std::abs(wanted[i]))) ++clamped_[i];
+  }
+  return u;
+}
+
+ClosedLoopResult SampleLoop::Finish() && {
+  const Trajectory& tr = result_.trajectory;
+  const double event = LastEventTime(scenario_);
+  for (int o : scenario_.controlled_outputs) {
+    result_.outputs.push_back(ComputeOutputMetrics(tr, o, model_.outputs()[o].span(), event));
+    result_.outputs.back().name = model_.outputs()[o].name;
+  }
+  for (int i : scenario_.manipulated_inputs) {
+    result_.inputs.push_back(ComputeInputMetrics(tr, i));
+    result_.inputs.back().name = model_.inputs()[i].name;
+    result_.inputs.back().clamped_samples = clamped_[i];
+  }
+  return std::move(result_);
+}
+
 }  // namespace
 
 absl::StatusOr<OperatingPoint> InitialOperatingPoint(const Scenario& scenario,
@@ -172,104 +330,14 @@ absl::StatusOr<ClosedLoopResult> RunClosedLoop(const Scenario& scenario, Control
   return RunClosedLoop(scenario, controller, op);
 }
 
-// Longer than most functions here: it is the sample loop of the header comment, steps 1–4 in
-// order, and splitting it would scatter the state (history, clamping counts, timers) it threads.
 absl::StatusOr<ClosedLoopResult> RunClosedLoop(const Scenario& scenario, Controller& controller,
                                                const OperatingPoint& start) {
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<Plant> plant, MakePlant(scenario, start));
-  const PlantModel& model = plant->model();
-  FMPC_RETURN_IF_ERROR(scenario.Validate(model));
-  const int n = scenario.samples();
-  const double ts = scenario.sample_period;
-  const InputConstraints c = model.input_constraints();
-
-  ControllerContext ctx;
-  ctx.model = &model;
-  ctx.sample_period = ts;
-  ctx.controlled_outputs = scenario.controlled_outputs;
-  ctx.manipulated_inputs = scenario.manipulated_inputs;
-  ctx.constraints = c;
-  ctx.initial_input = start.u;
-  ctx.initial_output = start.y;
-  ctx.initial_setpoint = start.setpoint;
-  FMPC_RETURN_IF_ERROR(controller.Reset(ctx));
-
-  ClosedLoopResult res;
-  res.scenario = scenario.name;
-  res.controller = controller.name();
-  res.tuning = controller.tuning_description();
-  Trajectory& tr = res.trajectory;
-  Allocate(&tr, n, model);
-  std::vector<int> clamped(model.nu(), 0);
-
-  ControllerInput in;
-  in.sample_period = ts;
-  in.last_u = start.u;
-  const int hn = std::max(controller.output_order(), 0);
-  const int hm = std::max(controller.input_order(), 0);
-  in.history.y = start.y.replicate(1, hn + 1);
-  in.history.u = start.u.replicate(1, hm);
-  Eigen::VectorXd u = start.u;
-  for (int k = 0; k <= n; ++k) {
-    const double t = k * ts;
-    const Eigen::VectorXd d = ValueAt(scenario.disturbance_steps, start.d, t);
-    const Eigen::VectorXd r = ValueAt(scenario.setpoint_steps, start.setpoint, t);
-    auto t0 = Clock::now();
-    const Eigen::VectorXd y = plant->Measure();
-    tr.t[k] = t;
-    tr.y_true.col(k) = plant->TrueOutputs();
-    tr.y_measured.col(k) = y;
-    tr.setpoint.col(k) = r;
-    tr.d.col(k) = d;
-    res.plant_seconds += Seconds(t0);
-    if (k == n) {
-      tr.u.col(k) = u;
-      break;
-    }
-    in.k = k;
-    in.time = t;
-    in.y = y;
-    in.setpoint = r;
-    const int p = std::max(controller.setpoint_preview(), 0);
-    in.setpoint_preview.resize(model.ny(), p);
-    for (int j = 0; j < p; ++j) {
-      in.setpoint_preview.col(j) =
-          ValueAt(scenario.setpoint_steps, start.setpoint, t + (j + 1) * ts);
-    }
-    PushColumn(&in.history.y, y);
-    t0 = Clock::now();
-    absl::StatusOr<Eigen::VectorXd> move = controller.Move(in);
-    res.controller_seconds += Seconds(t0);
-    if (!move.ok()) return move.status();
-    if (move->size() != model.nu() || !move->allFinite()) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "controller ", controller.name(), " at sample ", k, ": expected ", model.nu(),
-          " finite inputs, got ", move->size(), move->allFinite() ? "" : " (non-finite)"));
-    }
-    Eigen::VectorXd wanted = in.last_u;
-    for (int i : scenario.manipulated_inputs) wanted[i] = (*move)[i];
-    u = c.Apply(wanted, in.last_u);
-    for (int i = 0; i < model.nu(); ++i) {
-      if (std::abs(u[i] - wanted[i]) > 1e-12 * (1.0 + std::abs(wanted[i]))) ++clamped[i];
-    }
-    tr.u.col(k) = u;
-    t0 = Clock::now();
-    FMPC_RETURN_IF_ERROR(plant->Step(u, d, ts));
-    res.plant_seconds += Seconds(t0);
-    PushColumn(&in.history.u, u);
-    in.last_u = u;
-  }
-  const double event = LastEventTime(scenario);
-  for (int o : scenario.controlled_outputs) {
-    res.outputs.push_back(ComputeOutputMetrics(tr, o, model.outputs()[o].span(), event));
-    res.outputs.back().name = model.outputs()[o].name;
-  }
-  for (int i : scenario.manipulated_inputs) {
-    res.inputs.push_back(ComputeInputMetrics(tr, i));
-    res.inputs.back().name = model.inputs()[i].name;
-    res.inputs.back().clamped_samples = clamped[i];
-  }
-  return res;
+  FMPC_RETURN_IF_ERROR(scenario.Validate(plant->model()));
+  SampleLoop loop(scenario, controller, start, *plant);
+  FMPC_RETURN_IF_ERROR(loop.Start());
+  for (int k = 0; k <= scenario.samples(); ++k) FMPC_RETURN_IF_ERROR(loop.Sample(k));
+  return std::move(loop).Finish();
 }
 
 absl::StatusOr<std::vector<Trajectory>> RunIdentification(const Scenario& scenario) {
