@@ -94,95 +94,136 @@ double ColumnModel::HoldupForFlow(double l, double x) const {
   return (params_.weir_height + how) * params_.active_area / vm;
 }
 
-// One bottom-up pass over the stages. It is long because the vapour flows are a recursion
-// through the energy balances that needs every stage's temperature and enthalpies first; it
-// stays one function so that the right-hand side allocates nothing (fixed-size arrays).
-absl::Status ColumnModel::Evaluate(const double* x, const double* u, const double* d,
-                                   ColumnProfile* prof, double* xdot) const noexcept {
-  // Stage arrays, index 0 = reboiler, 1…38 = trays, 39 = the reflux entering tray 38.
+namespace {
+
+// The stage arrays of one evaluation: index 0 = reboiler, 1…38 = trays, 39 = the reflux
+// entering tray 38. Fixed-size, so that the right-hand side allocates nothing.
+struct Stages {
   std::array<double, kN + 2> xs{}, ys{}, temp{}, liq{}, vap{}, hl{}, hv{}, hold{};
-  const double x_d = x[kXd];
-  const double x_f = d[0];
+};
+
+// What leaves the column once the energy balances are closed, gmol/min.
+struct ProductFlows {
+  double bottoms = 0.0;
+  double reflux = 0.0;  // actually returned (≤ V_38)
+  double distillate = 0.0;
+};
+
+// The compositions and holdups of state x, checked against the model's domain.
+absl::Status LoadStages(const double* x, double reboiler_holdup, Stages* s) {
   for (int i = 0; i < ColumnParams::kStates; ++i) {
     if (!std::isfinite(x[i])) return absl::InvalidArgumentError("column: non-finite state");
   }
-  if (x_d < -0.05 || x_d > 1.05 || x[0] < -0.05 || x[0] > 1.05) {
+  if (x[kXd] < -0.05 || x[kXd] > 1.05 || x[0] < -0.05 || x[0] > 1.05) {
     return absl::OutOfRangeError("column: x_D or x_B outside [−0.05, 1.05]");
   }
-  xs[0] = x[0];
-  hold[0] = params_.reboiler_holdup;
+  s->xs[0] = x[0];
+  s->hold[0] = reboiler_holdup;
   for (int n = 1; n <= kN; ++n) {
-    hold[n] = x[2 * n - 1];
-    xs[n] = x[2 * n];
-    if (!(hold[n] > 1.0) || xs[n] < -0.05 || xs[n] > 1.05) {
-      return absl::OutOfRangeError(absl::StrCat("column: tray ", n, " holdup ", hold[n],
-                                                " or composition ", xs[n], " out of range"));
+    s->hold[n] = x[2 * n - 1];
+    s->xs[n] = x[2 * n];
+    if (!(s->hold[n] > 1.0) || s->xs[n] < -0.05 || s->xs[n] > 1.05) {
+      return absl::OutOfRangeError(absl::StrCat("column: tray ", n, " holdup ", s->hold[n],
+                                                " or composition ", s->xs[n], " out of range"));
     }
   }
-  const double e = params_.murphree_efficiency;
-  const double p = params_.pressure;
+  return absl::OkStatus();
+}
+
+// Per stage: bubble-point temperature, Murphree vapour composition, both enthalpies and the
+// liquid leaving over the weir.
+void StageEquilibria(const ColumnModel& model, Stages* s) {
+  const double e = model.params().murphree_efficiency;
+  const double p = model.params().pressure;
   for (int n = 0; n <= kN; ++n) {
     double y_eq = 0.0;
-    temp[n] = MethanolWater::BubblePoint(xs[n], p, &y_eq);
-    const double xc = std::clamp(xs[n], 0.0, 1.0);
-    ys[n] = n == 0 ? y_eq : ys[n - 1] + e * (y_eq - ys[n - 1]);
-    hl[n] = MethanolWater::LiquidEnthalpy(xc, temp[n]);
-    hv[n] = MethanolWater::VapourEnthalpy(std::clamp(ys[n], 0.0, 1.0), temp[n]);
-    if (n > 0) liq[n] = WeirFlow(hold[n], xs[n]);
+    s->temp[n] = MethanolWater::BubblePoint(s->xs[n], p, &y_eq);
+    const double xc = std::clamp(s->xs[n], 0.0, 1.0);
+    s->ys[n] = n == 0 ? y_eq : s->ys[n - 1] + e * (y_eq - s->ys[n - 1]);
+    s->hl[n] = MethanolWater::LiquidEnthalpy(xc, s->temp[n]);
+    s->hv[n] = MethanolWater::VapourEnthalpy(std::clamp(s->ys[n], 0.0, 1.0), s->temp[n]);
+    if (n > 0) s->liq[n] = model.WeirFlow(s->hold[n], s->xs[n]);
   }
-  const double t_d = MethanolWater::BubblePoint(x_d, p, nullptr);
-  xs[kN + 1] = x_d;
-  hl[kN + 1] = MethanolWater::LiquidEnthalpy(std::clamp(x_d, 0.0, 1.0), t_d);
-  const double h_feed =
-      MethanolWater::LiquidEnthalpy(std::clamp(x_f, 0.0, 1.0), params_.feed_temperature);
+}
+
+// The vapour flows from the energy balances, bottom-up, for reflux u[0] and boil-up u[1]; the
+// reflux is known only after V_38, but it enters only tray 38, whose balance uses the reflux
+// actually returned.
+ProductFlows BalanceFlows(const ColumnParams& params, const double* u, double h_feed, Stages* s) {
+  ProductFlows f;
   // The sump cannot boil more than it receives (perfect level control keeps B ≥ 0).
-  vap[0] = std::clamp(u[1], 0.0, liq[1]);
-  const double bottoms = liq[1] - vap[0];
-  // Vapour flows from the energy balances, bottom-up; the reflux is known only after V_38, but
-  // it enters only tray 38, whose balance uses the reflux actually returned.
-  double reflux = std::max(u[0], 0.0);
+  s->vap[0] = std::clamp(u[1], 0.0, s->liq[1]);
+  f.bottoms = s->liq[1] - s->vap[0];
+  f.reflux = std::max(u[0], 0.0);
   for (int n = 1; n <= kN; ++n) {
-    const double feed = n == kFeed ? params_.feed_flow : 0.0;
-    const double l_above = n == kN ? reflux : liq[n + 1];
-    const double num =
-        feed * (h_feed - hl[n]) + l_above * (hl[n + 1] - hl[n]) + vap[n - 1] * (hv[n - 1] - hl[n]);
-    vap[n] = std::max(num / (hv[n] - hl[n]), 0.0);
+    const double feed = n == kFeed ? params.feed_flow : 0.0;
+    const double l_above = n == kN ? f.reflux : s->liq[n + 1];
+    const double num = feed * (h_feed - s->hl[n]) + l_above * (s->hl[n + 1] - s->hl[n]) +
+                       s->vap[n - 1] * (s->hv[n - 1] - s->hl[n]);
+    s->vap[n] = std::max(num / (s->hv[n] - s->hl[n]), 0.0);
   }
-  if (reflux > vap[kN]) {
+  if (f.reflux > s->vap[kN]) {
     // The accumulator would run dry: return all the condensate, D = 0. Recompute V_38 with
     // the reduced reflux (one fixed-point pass is exact: V_38 is affine in the reflux).
-    const double a = (hl[kN + 1] - hl[kN]) / (hv[kN] - hl[kN]);
-    const double v0 = vap[kN] - reflux * a;
-    reflux = std::max(v0 / (1.0 - a), 0.0);
-    vap[kN] = reflux;
+    const double a = (s->hl[kN + 1] - s->hl[kN]) / (s->hv[kN] - s->hl[kN]);
+    const double v0 = s->vap[kN] - f.reflux * a;
+    f.reflux = std::max(v0 / (1.0 - a), 0.0);
+    s->vap[kN] = f.reflux;
   }
-  const double distillate = vap[kN] - reflux;
-  liq[kN + 1] = reflux;
-  liq[0] = bottoms;
-  if (xdot != nullptr) {
-    xdot[0] = (liq[1] * (xs[1] - xs[0]) - vap[0] * (ys[0] - xs[0])) / hold[0];
-    for (int n = 1; n <= kN; ++n) {
-      const double feed = n == kFeed ? params_.feed_flow : 0.0;
-      xdot[2 * n - 1] = feed + liq[n + 1] + vap[n - 1] - liq[n] - vap[n];
-      xdot[2 * n] = (liq[n + 1] * (xs[n + 1] - xs[n]) + vap[n - 1] * (ys[n - 1] - xs[n]) +
-                     feed * (x_f - xs[n]) - vap[n] * (ys[n] - xs[n])) /
-                    hold[n];
-    }
-    xdot[kXd] = vap[kN] * (ys[kN] - x_d) / params_.condenser_holdup;
+  f.distillate = s->vap[kN] - f.reflux;
+  s->liq[kN + 1] = f.reflux;
+  s->liq[0] = f.bottoms;
+  return f;
+}
+
+// The component and total material balances of every stage.
+void MaterialBalances(const ColumnParams& params, const Stages& s, double x_f, double x_d,
+                      double* xdot) {
+  xdot[0] = (s.liq[1] * (s.xs[1] - s.xs[0]) - s.vap[0] * (s.ys[0] - s.xs[0])) / s.hold[0];
+  for (int n = 1; n <= kN; ++n) {
+    const double feed = n == kFeed ? params.feed_flow : 0.0;
+    xdot[2 * n - 1] = feed + s.liq[n + 1] + s.vap[n - 1] - s.liq[n] - s.vap[n];
+    xdot[2 * n] = (s.liq[n + 1] * (s.xs[n + 1] - s.xs[n]) + s.vap[n - 1] * (s.ys[n - 1] - s.xs[n]) +
+                   feed * (x_f - s.xs[n]) - s.vap[n] * (s.ys[n] - s.xs[n])) /
+                  s.hold[n];
   }
-  if (prof != nullptr) {
-    prof->x.assign(xs.begin(), xs.begin() + kN + 1);
-    prof->y.assign(ys.begin(), ys.begin() + kN + 1);
-    prof->temperature.assign(temp.begin(), temp.begin() + kN + 1);
-    prof->liquid.assign(liq.begin(), liq.begin() + kN + 1);
-    prof->vapour.assign(vap.begin(), vap.begin() + kN + 1);
-    prof->holdup.assign(hold.begin(), hold.begin() + kN + 1);
-    prof->distillate = distillate;
-    prof->bottoms = bottoms;
-    prof->reflux = reflux;
-    prof->x_d = x_d;
-    prof->condenser_temperature = t_d;
-  }
+  xdot[kXd] = s.vap[kN] * (s.ys[kN] - x_d) / params.condenser_holdup;
+}
+
+void FillProfile(const Stages& s, const ProductFlows& f, double x_d, double t_d,
+                 ColumnProfile* prof) {
+  prof->x.assign(s.xs.begin(), s.xs.begin() + kN + 1);
+  prof->y.assign(s.ys.begin(), s.ys.begin() + kN + 1);
+  prof->temperature.assign(s.temp.begin(), s.temp.begin() + kN + 1);
+  prof->liquid.assign(s.liq.begin(), s.liq.begin() + kN + 1);
+  prof->vapour.assign(s.vap.begin(), s.vap.begin() + kN + 1);
+  prof->holdup.assign(s.hold.begin(), s.hold.begin() + kN + 1);
+  prof->distillate = f.distillate;
+  prof->bottoms = f.bottoms;
+  prof->reflux = f.reflux;
+  prof->x_d = x_d;
+  prof->condenser_temperature = t_d;
+}
+
+}  // namespace
+
+// One bottom-up pass over the stages: the vapour flows are a recursion through the energy
+// balances that needs every stage's temperature and enthalpies first.
+absl::Status ColumnModel::Evaluate(const double* x, const double* u, const double* d,
+                                   ColumnProfile* prof, double* xdot) const noexcept {
+  Stages s;
+  if (absl::Status st = LoadStages(x, params_.reboiler_holdup, &s); !st.ok()) return st;
+  StageEquilibria(*this, &s);
+  const double x_d = x[kXd];
+  const double x_f = d[0];
+  const double t_d = MethanolWater::BubblePoint(x_d, params_.pressure, nullptr);
+  s.xs[kN + 1] = x_d;
+  s.hl[kN + 1] = MethanolWater::LiquidEnthalpy(std::clamp(x_d, 0.0, 1.0), t_d);
+  const double h_feed =
+      MethanolWater::LiquidEnthalpy(std::clamp(x_f, 0.0, 1.0), params_.feed_temperature);
+  const ProductFlows flows = BalanceFlows(params_, u, h_feed, &s);
+  if (xdot != nullptr) MaterialBalances(params_, s, x_f, x_d, xdot);
+  if (prof != nullptr) FillProfile(s, flows, x_d, t_d, prof);
   return absl::OkStatus();
 }
 
