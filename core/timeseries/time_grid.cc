@@ -145,9 +145,15 @@ absl::Status GridOptions::Validate() const {
   return absl::OkStatus();
 }
 
-absl::StatusOr<std::vector<AlignedSegment>> AlignToGrid(std::span<const Sample> samples,
-                                                        int num_tags, const GridOptions& options,
-                                                        AlignmentSummary* summary) {
+namespace {
+
+// A maximal run of grid indices [g0, g1] at which every tag holds a value.
+struct GridRun {
+  int64_t g0;
+  int64_t g1;
+};
+
+absl::Status CheckCall(std::span<const Sample> samples, int num_tags, const GridOptions& options) {
   if (absl::Status s = options.Validate(); !s.ok()) return s;
   if (num_tags < 1 || num_tags > kMaxGridTags) {
     return absl::InvalidArgumentError(
@@ -158,23 +164,27 @@ absl::StatusOr<std::vector<AlignedSegment>> AlignToGrid(std::span<const Sample> 
     return absl::InvalidArgumentError(
         absl::StrCat("samples: at most ", UINT32_MAX, " per call, got ", samples.size()));
   }
-  AlignmentSummary local;
-  AlignmentSummary* sum = summary != nullptr ? summary : &local;
-  *sum = AlignmentSummary{};
-  sum->samples_in = static_cast<int64_t>(samples.size());
+  return absl::OkStatus();
+}
 
+// Checks every sample and counts those older than the previous sample of their tag.
+absl::Status CheckSamples(std::span<const Sample> samples, int num_tags, const GridOptions& options,
+                          AlignmentSummary* summary) {
   std::vector<int64_t> last_seen(static_cast<size_t>(num_tags), INT64_MIN);
   for (size_t i = 0; i < samples.size(); ++i) {
     if (absl::Status s = CheckSample(samples[i], i, num_tags, options); !s.ok()) return s;
     int64_t& last = last_seen[static_cast<size_t>(samples[i].tag)];
-    if (samples[i].timestamp_us < last) ++sum->out_of_order;
+    if (samples[i].timestamp_us < last) ++summary->out_of_order;
     last = std::max(last, samples[i].timestamp_us);
   }
+  return absl::OkStatus();
+}
 
-  const std::vector<std::vector<Entry>> per_tag = SortedEntries(samples, num_tags, options, sum);
-
+// The intervals during which every tag holds a value.
+absl::StatusOr<std::vector<Interval>> CommonIntervals(
+    const std::vector<std::vector<Entry>>& per_tag, const GridOptions& options) {
   std::vector<Interval> common;
-  for (int tag = 0; tag < num_tags; ++tag) {
+  for (int tag = 0; tag < static_cast<int>(per_tag.size()); ++tag) {
     std::vector<Interval> iv =
         HoldIntervals(per_tag[static_cast<size_t>(tag)], options.max_hold_us);
     if (iv.empty()) {
@@ -184,28 +194,60 @@ absl::StatusOr<std::vector<AlignedSegment>> AlignToGrid(std::span<const Sample> 
     }
     common = tag == 0 ? std::move(iv) : Intersect(common, iv);
   }
+  return common;
+}
 
-  // Grid-index runs [g0, g1]; instants one period apart join even when a sub-period gap lies
-  // between them, because the grid never looks inside it.
-  std::vector<std::pair<int64_t, int64_t>> runs;
+// The grid-index runs of the intervals; instants one period apart join even when a sub-period
+// gap lies between them, because the grid never looks inside it.
+std::vector<GridRun> GridRuns(const std::vector<Interval>& common, const GridOptions& options) {
+  std::vector<GridRun> runs;
   for (const Interval& iv : common) {
     const int64_t g0 = CeilDiv(iv.a - options.origin_us, options.ts_us);
     const int64_t g1 = FloorDiv(iv.b - options.origin_us, options.ts_us);
     if (g0 > g1) continue;
-    if (!runs.empty() && g0 == runs.back().second + 1) {
-      runs.back().second = g1;
+    if (!runs.empty() && g0 == runs.back().g1 + 1) {
+      runs.back().g1 = g1;
     } else {
-      runs.emplace_back(g0, g1);
+      runs.push_back({g0, g1});
     }
   }
+  return runs;
+}
 
+// The segment of `rows` grid instants from index g0: each tag's last value held. `cursor` is
+// each tag's position in its entries, advanced monotonically over the segments in order.
+AlignedSegment FillSegment(const std::vector<std::vector<Entry>>& per_tag, int64_t g0, int64_t rows,
+                           const GridOptions& options, std::vector<size_t>* cursor) {
+  const int num_tags = static_cast<int>(per_tag.size());
+  AlignedSegment seg;
+  seg.ts_us = options.ts_us;
+  seg.start_us = options.origin_us + g0 * options.ts_us;
+  seg.values.resize(rows, num_tags);
+  for (int tag = 0; tag < num_tags; ++tag) {
+    const std::vector<Entry>& e = per_tag[static_cast<size_t>(tag)];
+    size_t& p = (*cursor)[static_cast<size_t>(tag)];
+    for (int64_t r = 0; r < rows; ++r) {
+      const int64_t t = seg.time_us(r);
+      while (p + 1 < e.size() && e[p + 1].t <= t) ++p;
+      assert(e[p].usable && e[p].t <= t && t - e[p].t <= options.max_hold_us);
+      seg.values(r, tag) = e[p].value;
+    }
+  }
+  return seg;
+}
+
+// The segments of the runs long enough to keep, within max_rows in total.
+absl::StatusOr<std::vector<AlignedSegment>> Segments(const std::vector<GridRun>& runs,
+                                                     const std::vector<std::vector<Entry>>& per_tag,
+                                                     const GridOptions& options,
+                                                     AlignmentSummary* summary) {
   std::vector<AlignedSegment> out;
   int64_t total_rows = 0;
-  std::vector<size_t> cursor(static_cast<size_t>(num_tags), 0);
-  for (const auto& [g0, g1] : runs) {
-    const int64_t rows = g1 - g0 + 1;
+  std::vector<size_t> cursor(per_tag.size(), 0);
+  for (const GridRun& run : runs) {
+    const int64_t rows = run.g1 - run.g0 + 1;
     if (rows < options.min_segment_rows) {
-      ++sum->short_segments_dropped;
+      ++summary->short_segments_dropped;
       continue;
     }
     total_rows += rows;
@@ -213,25 +255,28 @@ absl::StatusOr<std::vector<AlignedSegment>> AlignToGrid(std::span<const Sample> 
       return absl::ResourceExhaustedError(
           absl::StrCat("max_rows: the aligned output needs more than ", options.max_rows, " rows"));
     }
-    AlignedSegment seg;
-    seg.ts_us = options.ts_us;
-    seg.start_us = options.origin_us + g0 * options.ts_us;
-    seg.values.resize(rows, num_tags);
-    for (int tag = 0; tag < num_tags; ++tag) {
-      const std::vector<Entry>& e = per_tag[static_cast<size_t>(tag)];
-      size_t& p = cursor[static_cast<size_t>(tag)];
-      for (int64_t r = 0; r < rows; ++r) {
-        const int64_t t = seg.time_us(r);
-        while (p + 1 < e.size() && e[p + 1].t <= t) ++p;
-        assert(e[p].usable && e[p].t <= t && t - e[p].t <= options.max_hold_us);
-        seg.values(r, tag) = e[p].value;
-      }
-    }
-    out.push_back(std::move(seg));
+    out.push_back(FillSegment(per_tag, run.g0, rows, options, &cursor));
   }
-  sum->segments = static_cast<int64_t>(out.size());
-  sum->rows = total_rows;
+  summary->segments = static_cast<int64_t>(out.size());
+  summary->rows = total_rows;
   return out;
+}
+
+}  // namespace
+
+absl::StatusOr<std::vector<AlignedSegment>> AlignToGrid(std::span<const Sample> samples,
+                                                        int num_tags, const GridOptions& options,
+                                                        AlignmentSummary* summary) {
+  if (absl::Status s = CheckCall(samples, num_tags, options); !s.ok()) return s;
+  AlignmentSummary local;
+  AlignmentSummary* sum = summary != nullptr ? summary : &local;
+  *sum = AlignmentSummary{};
+  sum->samples_in = static_cast<int64_t>(samples.size());
+  if (absl::Status s = CheckSamples(samples, num_tags, options, sum); !s.ok()) return s;
+  const std::vector<std::vector<Entry>> per_tag = SortedEntries(samples, num_tags, options, sum);
+  absl::StatusOr<std::vector<Interval>> common = CommonIntervals(per_tag, options);
+  if (!common.ok()) return common.status();
+  return Segments(GridRuns(*common, options), per_tag, options, sum);
 }
 
 }  // namespace fmpc
