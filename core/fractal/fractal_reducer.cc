@@ -26,141 +26,204 @@ struct SortKey {
   uint32_t pos;
 };
 
+// How one segment's rules are compared. In scaled mode points are compared by direction
+// (sin θ ≤ ε, optionally both signs); otherwise by plain distance ‖x − x′‖ ≤ radius.
+struct Similarity {
+  bool scaled;
+  bool both_signs;
+  // With both signs allowed, directions are folded onto the half-sphere x_0 ≥ 0, so that one
+  // query finds both x and −x; only a query within the cone's chord of the fold needs its
+  // mirror image too.
+  bool fold;
+  // Exact test in double: cos θ ≥ cos_min (scaled) or ‖x − x′‖² ≤ radius² (unscaled).
+  double cos_min;
+  // The chord² of the cone on the unit sphere (scaled) or radius² (unscaled).
+  double chord_sq;
+  // chord_sq inflated for float rounding, the radius² of the tree queries; hits are re-checked.
+  double query_sq;
+};
+
+Similarity MakeSimilarity(bool scaled, bool both_signs, double epsilon, double radius) {
+  Similarity s;
+  s.scaled = scaled;
+  s.both_signs = both_signs;
+  s.fold = scaled && both_signs;
+  s.cos_min = std::sqrt(1.0 - epsilon * epsilon);
+  s.chord_sq = scaled ? 2.0 - 2.0 * s.cos_min : radius * radius;
+  s.query_sq = static_cast<double>(static_cast<float>(s.chord_sq * 1.0001 + 1e-6));
+  return s;
+}
+
+// The point of rule `rule` with norm n as the tree sees it, written to out[0 … dim): its unit
+// direction (scaled) or its raw vector, folded if so. Returns the fold's sign. A leader's query
+// is computed by the same expression, hence bit-identical to its stored point.
+template <typename VecFn>
+double PointOf(const VecFn& vec, uint32_t rule, double n, const Similarity& sim, size_t dim,
+               float* out) {
+  const double* v = vec(rule).data();
+  double inv = sim.scaled ? 1.0 / n : 1.0;
+  double sign = 1.0;
+  if (sim.fold && v[0] < 0.0) {
+    inv = -inv;
+    sign = -1.0;
+  }
+  for (size_t d = 0; d < dim; ++d) out[d] = static_cast<float>(v[d] * inv);
+  return sign;
+}
+
+// The tree of one segment's points, gathered in ascending (asc) order so that the gathering
+// reads R in one sequential pass. Each point carries sign · norm (the fold's sign, its norm).
+template <typename VecFn>
+internal::DirectionTree<float> PointTree(size_t count, const uint32_t* asc, const SortKey* keys,
+                                         int dim, const VecFn& vec, const Similarity& sim) {
+  const size_t udim = static_cast<size_t>(dim);
+  std::vector<float> pts;
+  pts.reserve(count * udim);
+  std::vector<double> signed_norm(count);
+  std::vector<float> point(udim);
+  // keys are in sorted order; the points are gathered in ascending (asc) order.
+  for (size_t i = 0; i < count; ++i) signed_norm[keys[i].pos] = keys[i].norm;
+  for (size_t k = 0; k < count; ++k) {
+    signed_norm[k] *= PointOf(vec, asc[k], signed_norm[k], sim, udim, point.data());
+    pts.insert(pts.end(), point.begin(), point.end());
+  }
+  return internal::DirectionTree<float>(std::move(pts), dim, kLeafSize, std::move(signed_norm),
+                                        /*track_slots=*/false);
+}
+
+// The queries of the leaders of one segment against its tree. Absorbed points leave the tree,
+// so each is tested again only while it is still free. This is τ's whole cost on 10⁶ rules:
+// the leaf visit is the innermost loop.
+template <typename VecFn>
+class LeaderQueries {
+ public:
+  // `taken` and `scales` as in LeaderCluster.
+  LeaderQueries(const uint32_t* asc, int dim, VecFn vec, const Similarity& sim,
+                internal::DirectionTree<float>* tree, uint8_t* taken, std::vector<double>* scales)
+      : asc_(asc),
+        udim_(static_cast<size_t>(dim)),
+        vec_(vec),
+        sim_(sim),
+        tree_(tree),
+        taken_(taken),
+        scales_(scales),
+        query_(udim_) {}
+
+  // Rule asc[a] with norm `norm` leads a cluster: it leaves the tree with every free point in
+  // its cone / ball. Returns the number of rules it absorbed.
+  int64_t Lead(uint32_t a, double norm) {
+    leader_ = a;
+    leader_norm_ = norm;
+    leader_sign_ = PointOf(vec_, asc_[a], norm, sim_, udim_, query_.data());
+    mirror_ = 1.0;
+    found_ = 0;
+    auto visit = [this](uint32_t begin, uint32_t end, uint32_t leaf) {
+      VisitLeaf(begin, end, leaf);
+    };
+    tree_->ForEachLeafNear(query_.data(), static_cast<float>(sim_.query_sq), visit);
+    const double q0 = static_cast<double>(query_[0]);
+    if (sim_.fold && q0 * q0 < 1.0001 * sim_.chord_sq + 1e-6) {
+      for (size_t d = 0; d < udim_; ++d) query_[d] = -query_[d];
+      mirror_ = -1.0;
+      tree_->ForEachLeafNear(query_.data(), static_cast<float>(sim_.query_sq), visit);
+    }
+    return found_;
+  }
+
+ private:
+  // Removes from the leaf slots [begin, end) the leader and the points it absorbs.
+  void VisitLeaf(uint32_t begin, uint32_t end, uint32_t leaf) {
+    const float* q = query_.data();
+    const uint32_t live_before = end - begin;
+    for (uint32_t slot = begin; slot < end;) {
+      const uint32_t j = tree_->id(slot);
+      const float* pj = tree_->point(slot);
+      double d2 = 0.0;
+      for (size_t d = 0; d < udim_; ++d) {
+        const double diff = static_cast<double>(pj[d]) - static_cast<double>(q[d]);
+        d2 += diff * diff;
+      }
+      if (j == leader_) {  // the leader itself: leaves the tree, owns its cluster
+        tree_->RemoveInLeafDeferred(slot, leaf);
+        --end;
+        continue;
+      }
+      double scale = 1.0;
+      if (!(d2 < sim_.query_sq) || !Absorbs(slot, j, d2, &scale)) {
+        ++slot;
+        continue;
+      }
+      taken_[j] = 1;
+      ++found_;
+      if (sim_.scaled) scales_->push_back(scale);
+      tree_->RemoveInLeafDeferred(slot, leaf);
+      --end;
+    }
+    tree_->PropagateRemovals(leaf, live_before - (end - begin));
+  }
+
+  // Whether the leader absorbs the point in `slot` (rule asc[j], float distance² d2 from the
+  // query), and its scale M. Hits clearly inside the cone (by a margin far above float
+  // rounding) are accepted from the float distance, cos θ = 1 − d²/2 on unit vectors, without
+  // touching the rules again; only hits near the boundary get the exact double test. Same
+  // decisions as testing all in double.
+  bool Absorbs(uint32_t slot, uint32_t j, double d2, double* scale) const {
+    constexpr double kMargin = 1e-5;
+    const double sn = tree_->payload(slot);
+    const double sign_j = sn < 0.0 ? -1.0 : 1.0;
+    const double norm_j = sn < 0.0 ? -sn : sn;
+    if (sim_.scaled && d2 <= sim_.chord_sq - kMargin) {
+      *scale = mirror_ * sign_j * leader_sign_ * (1.0 - 0.5 * d2) * norm_j / leader_norm_;
+      return true;
+    }
+    const auto xj = vec_(asc_[j]);
+    const auto xl = vec_(asc_[leader_]);
+    if (!sim_.scaled) return !((xj - xl).squaredNorm() > sim_.chord_sq);
+    const double dot = xj.dot(xl);
+    const bool in =
+        !(std::abs(dot) < sim_.cos_min * norm_j * leader_norm_) && (sim_.both_signs || dot > 0.0);
+    if (in) *scale = dot / (leader_norm_ * leader_norm_);
+    return in;
+  }
+
+  const uint32_t* asc_;
+  const size_t udim_;
+  VecFn vec_;
+  const Similarity sim_;
+  internal::DirectionTree<float>* tree_;
+  uint8_t* taken_;
+  std::vector<double>* scales_;
+  std::vector<float> query_;
+  // The current leader: its position in asc, its norm, its fold's sign, and whether the query
+  // is its mirror image (-1).
+  uint32_t leader_ = 0;
+  double leader_norm_ = 1.0, leader_sign_ = 1.0;
+  double mirror_ = 1.0;
+  int64_t found_ = 0;
+};
+
 // Leader clustering of one segment's `count` rules in their sorted order: the first unabsorbed
-// one becomes a leader and absorbs every unabsorbed rule within the cone / ball. The rules are
-// asc[0 … count) (indices into R, ascending, so that gathering the points reads R in one
-// sequential pass); keys[i] is the i-th in sorted order (its norm and its position in asc).
-// `vec(r)` is the compared vector of rule r. In scaled mode points are compared by direction
-// (sin θ ≤ ε, optionally both signs); otherwise by plain distance ‖x − x′‖ ≤ radius. Absorbed
-// points leave the tree, so each is tested again only while it is still free.
+// one becomes a leader and absorbs every unabsorbed rule within the cone / ball (Similarity).
+// The rules are asc[0 … count) (indices into R, ascending); keys[i] is the i-th in sorted order
+// (its norm and its position in asc). `vec(r)` is the compared vector of rule r.
 // Appends, per cluster in order: its leader's sorted position to `leaders`, the number of rules
 // it absorbed to `absorbed` and (scaled mode only) their scales M to `scales`, in the order
 // found. `taken` is scratch of at least `count` zeros (left dirty).
-// One function of about 120 lines on purpose: the leaf callback and the leader loop share the
-// tree, the query, the fold and the current leader's norm and sign, and this loop is τ's whole
-// cost on 10⁶ rules; split, all of that would travel through parameters or a state object in
-// the innermost loop.
 template <typename VecFn>
 void LeaderCluster(size_t count, const uint32_t* asc, const SortKey* keys, int dim, VecFn vec,
                    bool scaled, bool both_signs, double epsilon, double radius, uint8_t* taken,
                    std::vector<uint32_t>* leaders, std::vector<int64_t>* absorbed,
                    std::vector<double>* scales) {
-  const size_t udim = static_cast<size_t>(dim);
   if (count == 0) return;
-  // Exact test in double: cos θ ≥ cos_min (scaled) or ‖x − x′‖² ≤ radius² (unscaled).
-  const double cos_min = std::sqrt(1.0 - epsilon * epsilon);
-  // Points as seen by the tree: unit directions (scaled) or raw vectors. With both signs
-  // allowed, directions are folded onto the half-sphere x_0 ≥ 0, so that one query finds both
-  // x and −x; only a query within the cone's chord of the fold needs its mirror image too.
-  // Each point carries sign · norm (the fold's sign, its norm) through the tree.
-  const bool fold = scaled && both_signs;
-  // The point of rule asc[k] with norm n, and the fold's sign; the leader's query is computed
-  // by the same expression, hence bit-identical to its stored point.
-  auto direction = [&](size_t k, double n, float* out) {
-    const double* v = vec(asc[k]).data();
-    double inv = scaled ? 1.0 / n : 1.0;
-    double sign = 1.0;
-    if (fold && v[0] < 0.0) {
-      inv = -inv;
-      sign = -1.0;
-    }
-    for (size_t d = 0; d < udim; ++d) out[d] = static_cast<float>(v[d] * inv);
-    return sign;
-  };
-  std::vector<float> pts;
-  pts.reserve(count * udim);
-  std::vector<double> signed_norm(count);
-  std::vector<float> query(udim);
-  {
-    // keys are in sorted order; the points are gathered in ascending (asc) order.
-    for (size_t i = 0; i < count; ++i) signed_norm[keys[i].pos] = keys[i].norm;
-    for (size_t k = 0; k < count; ++k) {
-      signed_norm[k] *= direction(k, signed_norm[k], query.data());
-      pts.insert(pts.end(), query.begin(), query.end());
-    }
-  }
-  // The chord of the cone on the unit sphere, inflated for float rounding; hits are re-checked.
-  const double chord_sq = scaled ? 2.0 - 2.0 * cos_min : radius * radius;
-  const double query_sq = static_cast<double>(static_cast<float>(chord_sq * 1.0001 + 1e-6));
-  internal::DirectionTree<float> tree(std::move(pts), dim, kLeafSize, std::move(signed_norm),
-                                      /*track_slots=*/false);
-  // Hits clearly inside the cone (by a margin far above float rounding) are accepted from the
-  // float distance, cos θ = 1 − d²/2 on unit vectors, without touching the rules again; only
-  // hits near the boundary get the exact double test. Same decisions as testing all in double.
-  const double margin = 1e-5;
-  size_t leader = 0;
-  double leader_norm = 1.0, leader_sign = 1.0;
-  double mirror = 1.0;
-  int64_t found = 0;
-  auto leaf_fn = [&](uint32_t begin, uint32_t end, uint32_t leaf) {
-    const float* q = query.data();
-    const uint32_t live_before = end - begin;
-    for (uint32_t slot = begin; slot < end;) {
-      const uint32_t j = tree.id(slot);
-      const float* pj = tree.point(slot);
-      double d2 = 0.0;
-      for (size_t d = 0; d < udim; ++d) {
-        const double diff = static_cast<double>(pj[d]) - static_cast<double>(q[d]);
-        d2 += diff * diff;
-      }
-      if (j == leader) {  // the leader itself: leaves the tree, owns its cluster
-        tree.RemoveInLeafDeferred(slot, leaf);
-        --end;
-        continue;
-      }
-      if (!(d2 < query_sq)) {
-        ++slot;
-        continue;
-      }
-      const double sn = tree.payload(slot);
-      const double sign_j = sn < 0.0 ? -1.0 : 1.0;
-      const double norm_j = sn < 0.0 ? -sn : sn;
-      double scale = 1.0;
-      bool in = false;
-      if (scaled && d2 <= chord_sq - margin) {
-        scale = mirror * sign_j * leader_sign * (1.0 - 0.5 * d2) * norm_j / leader_norm;
-        in = true;
-      } else {
-        const auto xj = vec(asc[j]);
-        const auto xl = vec(asc[leader]);
-        if (scaled) {
-          const double dot = xj.dot(xl);
-          in = !(std::abs(dot) < cos_min * norm_j * leader_norm) && (both_signs || dot > 0.0);
-          if (in) scale = dot / (leader_norm * leader_norm);
-        } else {
-          in = !((xj - xl).squaredNorm() > chord_sq);
-        }
-      }
-      if (!in) {
-        ++slot;
-        continue;
-      }
-      taken[j] = 1;
-      ++found;
-      if (scaled) scales->push_back(scale);
-      tree.RemoveInLeafDeferred(slot, leaf);
-      --end;
-    }
-    tree.PropagateRemovals(leaf, live_before - (end - begin));
-  };
+  const Similarity sim = MakeSimilarity(scaled, both_signs, epsilon, radius);
+  internal::DirectionTree<float> tree = PointTree(count, asc, keys, dim, vec, sim);
+  LeaderQueries<VecFn> queries(asc, dim, vec, sim, &tree, taken, scales);
   for (size_t i = 0; i < count; ++i) {
     const uint32_t a = keys[i].pos;
     if (taken[a]) continue;
     leaders->push_back(static_cast<uint32_t>(i));
     taken[a] = 1;
-    leader = a;
-    leader_norm = keys[i].norm;
-    leader_sign = direction(a, leader_norm, query.data());
-    mirror = 1.0;
-    found = 0;
-    tree.ForEachLeafNear(query.data(), static_cast<float>(query_sq), leaf_fn);
-    const double q0 = static_cast<double>(query[0]);
-    if (fold && q0 * q0 < 1.0001 * chord_sq + 1e-6) {
-      for (size_t d = 0; d < udim; ++d) query[d] = -query[d];
-      mirror = -1.0;
-      tree.ForEachLeafNear(query.data(), static_cast<float>(query_sq), leaf_fn);
-    }
-    absorbed->push_back(found);
+    absorbed->push_back(queries.Lead(a, keys[i].norm));
   }
 }
 
