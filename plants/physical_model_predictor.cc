@@ -36,27 +36,6 @@ class VectorArray {
   N_Vector* v_ = nullptr;
 };
 
-absl::Status CheckFinite(const Eigen::MatrixXd& m, const char* name) {
-  for (Eigen::Index c = 0; c < m.cols(); ++c) {
-    for (Eigen::Index r = 0; r < m.rows(); ++r) {
-      if (!std::isfinite(m(r, c))) {
-        return absl::InvalidArgumentError(
-            absl::StrCat(name, "(", r, ", ", c, "): must be finite, got ", m(r, c)));
-      }
-    }
-  }
-  return absl::OkStatus();
-}
-
-absl::Status CheckShape(const Eigen::MatrixXd& m, Eigen::Index rows, Eigen::Index cols,
-                        const char* name) {
-  if (m.rows() != rows || m.cols() != cols) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(name, ": must be ", rows, " × ", cols, ", got ", m.rows(), " × ", m.cols()));
-  }
-  return CheckFinite(m, name);
-}
-
 bool SameHistory(const History& a, const History& b) {
   return a.y.rows() == b.y.rows() && a.y.cols() == b.y.cols() && a.u.rows() == b.u.rows() &&
          a.u.cols() == b.u.cols() && a.y == b.y && a.u == b.u;
@@ -515,8 +494,7 @@ absl::Status PhysicalModelPredictor::SetState(const Eigen::VectorXd& x, const Hi
     return absl::InvalidArgumentError(
         absl::StrCat("x: must have ", model_->nx(), " finite entries, got ", x.size()));
   }
-  FMPC_RETURN_IF_ERROR(CheckShape(history.y, ny(), 1, "history.y"));
-  FMPC_RETURN_IF_ERROR(CheckShape(history.u, nu(), 1, "history.u"));
+  FMPC_RETURN_IF_ERROR(CheckHistory(*this, history));
   x_now_ = x;
   h_now_ = history;
   h_prev_.reset();
@@ -534,8 +512,7 @@ void PhysicalModelPredictor::ResetState() {
 }
 
 absl::Status PhysicalModelPredictor::Observe(const History& history) {
-  FMPC_RETURN_IF_ERROR(CheckShape(history.y, ny(), 1, "history.y"));
-  FMPC_RETURN_IF_ERROR(CheckShape(history.u, nu(), 1, "history.u"));
+  FMPC_RETURN_IF_ERROR(CheckHistory(*this, history));
   const Eigen::VectorXd u = history.u.col(0);
   if (!h_now_.has_value()) {
     const Eigen::VectorXd& d0 =

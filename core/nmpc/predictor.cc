@@ -25,8 +25,7 @@ absl::Status CheckFinite(const char* name, const Eigen::MatrixXd& x) {
 
 }  // namespace
 
-absl::Status CheckPredictorArguments(const Predictor& p, const History& history,
-                                     const Eigen::MatrixXd& plan, int max_horizon) {
+absl::Status CheckHistory(const Predictor& p, const History& history) {
   const int ny = p.ny(), nu = p.nu(), n = p.output_order(), m = p.input_order();
   if (history.y.rows() != ny || history.y.cols() != n + 1) {
     return absl::InvalidArgumentError(absl::StrCat("history.y: must be ", ny, " × ", n + 1,
@@ -39,6 +38,14 @@ absl::Status CheckPredictorArguments(const Predictor& p, const History& history,
                                                    " (nu × m), got ", history.u.rows(), " × ",
                                                    history.u.cols()));
   }
+  FMPC_RETURN_IF_ERROR(CheckFinite("history.y", history.y));
+  return CheckFinite("history.u", history.u);
+}
+
+absl::Status CheckPredictorArguments(const Predictor& p, const History& history,
+                                     const Eigen::MatrixXd& plan, int max_horizon) {
+  FMPC_RETURN_IF_ERROR(CheckHistory(p, history));
+  const int nu = p.nu();
   if (plan.rows() != nu || plan.cols() < 1 || plan.cols() > max_horizon) {
     const std::string steps = max_horizon == std::numeric_limits<int>::max()
                                   ? std::string("N >= 1")
@@ -46,8 +53,6 @@ absl::Status CheckPredictorArguments(const Predictor& p, const History& history,
     return absl::InvalidArgumentError(absl::StrCat("plan: must be ", nu, " × N with ", steps,
                                                    ", got ", plan.rows(), " × ", plan.cols()));
   }
-  FMPC_RETURN_IF_ERROR(CheckFinite("history.y", history.y));
-  FMPC_RETURN_IF_ERROR(CheckFinite("history.u", history.u));
   return CheckFinite("plan", plan);
 }
 

@@ -115,6 +115,10 @@ class ForwardingPredictor : public Predictor {
   const Predictor* inner_;
 };
 
+// The history half of CheckPredictorArguments, for the calls that take a History alone
+// (Observe, a state set from a window).
+absl::Status CheckHistory(const Predictor& p, const History& history);
+
 // The argument check of every Predictor::Predict: history.y ny × (n+1), history.u nu × m,
 // plan nu × N with 1 ≤ N ≤ max_horizon, all finite. INVALID_ARGUMENT naming the argument.
 absl::Status CheckPredictorArguments(const Predictor& p, const History& history,

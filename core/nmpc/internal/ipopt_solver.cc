@@ -427,7 +427,7 @@ void Classify(const MoveTnlp& tnlp, const MoveProblem& problem, MoveSolution* ou
   s.termination = SolveTermination::kFailed;
 }
 
-// Creates the session's application on its first solve: no console journal (nothing Ipopt
+// Creates the Ipopt application on the first solve: no console journal (nothing Ipopt
 // writes can reach stdout) and no options file. False when Ipopt's Initialize fails.
 bool EnsureApplication(Ipopt::SmartPtr<Ipopt::IpoptApplication>* app) {
   if (Ipopt::IsValid(*app)) return true;
