@@ -2,7 +2,7 @@
 if(TARGET fmpc-plant AND TARGET fmpc-server AND TARGET fmpc_experiments)
   fmpc_test(fmpc_experiments_test
     SOURCES experiments_smoke_test.cc
-    DEPS absl::strings
+    DEPS absl::strings nlohmann_json::nlohmann_json
     TIMEOUT 400
     LABELS integration)
   if(TARGET fmpc_experiments_test)

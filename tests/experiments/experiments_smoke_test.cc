@@ -11,9 +11,11 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <regex>
+#include <set>
 #include <sstream>
 #include <string>
+
+#include "nlohmann/json.hpp"
 
 namespace {
 
@@ -53,18 +55,28 @@ class TempDir {
   std::string path_;
 };
 
-// Every value of the named keys in `json`; fails on null (a non-finite metric).
-int CheckFinite(const std::string& json, const std::string& keys, const std::string& file) {
-  const std::regex re("\"(" + keys + ")\": ([^,}\\]]+)");
+nlohmann::json ParseFile(const std::string& path) {
+  nlohmann::json json = nlohmann::json::parse(ReadAll(path), nullptr, /*allow_exceptions=*/false);
+  EXPECT_FALSE(json.is_discarded()) << path << " is not JSON";
+  return json;
+}
+
+// Counts the members named in `keys` at any depth of `json`; fails on a value that is not a
+// finite number (null: a non-finite metric).
+int CheckFinite(const nlohmann::json& json, const std::set<std::string>& keys,
+                const std::string& file) {
   int found = 0;
-  for (auto it = std::sregex_iterator(json.begin(), json.end(), re); it != std::sregex_iterator();
-       ++it) {
-    const std::string value = (*it)[2].str();
-    char* end = nullptr;
-    const double v = std::strtod(value.c_str(), &end);
-    EXPECT_TRUE(end != value.c_str() && std::isfinite(v))
-        << file << ": " << (*it)[1].str() << " = " << value;
-    ++found;
+  if (json.is_object()) {
+    for (const auto& [key, value] : json.items()) {
+      if (keys.count(key) != 0) {
+        EXPECT_TRUE(value.is_number() && std::isfinite(value.get<double>()))
+            << file << ": " << key << " = " << value.dump();
+        ++found;
+      }
+      found += CheckFinite(value, keys, file);
+    }
+  } else if (json.is_array()) {
+    for (const nlohmann::json& element : json) found += CheckFinite(element, keys, file);
   }
   return found;
 }
@@ -92,19 +104,24 @@ TEST(Experiments, SmokeAll) {
         EXPECT_GT(std::filesystem::file_size(base + ext), 0u) << base + ext;
       }
     }
-    const std::string json = ReadAll(base + ".json");
+    const nlohmann::json json = ParseFile(base + ".json");
     const std::string file = std::string(name) + ".json";
     if (std::string(name) == "fig5") {
-      EXPECT_GE(CheckFinite(json, "fractal_rules|incremental_rules|removed_overall", file), 4);
+      EXPECT_GE(CheckFinite(json, {"fractal_rules", "incremental_rules", "removed_overall"}, file),
+                4);
     } else if (std::string(name) == "fig6") {
-      EXPECT_GE(CheckFinite(json, "R|S_outputs|S_joint", file), 12);
+      EXPECT_GE(CheckFinite(json, {"R", "S_outputs", "S_joint"}, file), 12);
     } else if (std::string(name) == "table3") {
       EXPECT_EQ(
-          CheckFinite(json, "R_memory_MB|S_memory_MB|R_cpu_per_move_s|S_cpu_per_move_s", file), 16);
+          CheckFinite(json, {"R_memory_MB", "S_memory_MB", "R_cpu_per_move_s", "S_cpu_per_move_s"},
+                      file),
+          16);
     } else if (std::string(name) == "fig10") {
-      EXPECT_EQ(CheckFinite(json, "fractal|raw", file), 2);
+      EXPECT_EQ(CheckFinite(json, {"fractal", "raw"}, file), 2);
     } else {
-      EXPECT_GE(CheckFinite(json, "iae|ise|max_deviation|settling_time|travel", file), 10) << json;
+      EXPECT_GE(CheckFinite(json, {"iae", "ise", "max_deviation", "settling_time", "travel"}, file),
+                10)
+          << json.dump();
     }
     // One summary line per experiment on stdout.
     EXPECT_NE(r.output.find(std::string(name) + " |"), std::string::npos) << name;
@@ -121,23 +138,27 @@ TEST(Experiments, SeedsReportMedianAndWorst) {
                dir.path() + ServerFlag());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_TRUE(std::filesystem::exists(dir.path() + "/fig12.json"));
-  const std::string second = ReadAll(dir.path() + "/seeds/1/fig12.json");
-  EXPECT_NE(second.find("\"seed_offset\": 1"), std::string::npos) << second;
-  const std::string summary = ReadAll(dir.path() + "/fig12_seeds.json");
+  const nlohmann::json second = ParseFile(dir.path() + "/seeds/1/fig12.json");
+  EXPECT_EQ(second.value(nlohmann::json::json_pointer("/identification/seed_offset"), -1), 1)
+      << second.dump();
+  const nlohmann::json summary = ParseFile(dir.path() + "/fig12_seeds.json");
   // Two controllers (fractal and raw), one output each: two IAE lists of two values.
-  const std::regex list(
-      "\"iae\": \\[([^,\\]]+), ([^\\]]+)\\], \"median\": ([^,]+), \"worst\": ([^}]+)");
   int lists = 0;
-  for (auto it = std::sregex_iterator(summary.begin(), summary.end(), list);
-       it != std::sregex_iterator(); ++it, ++lists) {
-    const double a = std::stod((*it)[1].str()), b = std::stod((*it)[2].str());
-    EXPECT_NEAR(std::stod((*it)[3].str()), 0.5 * (a + b), 1e-5 * std::abs(a + b)) << summary;
-    EXPECT_DOUBLE_EQ(std::stod((*it)[4].str()), std::max(a, b)) << summary;
-    if (lists == 0) {
-      EXPECT_NE(a, b) << "the second seed identified the same model: " << summary;
+  for (const nlohmann::json& controller : summary.value("controllers", nlohmann::json::array())) {
+    for (const nlohmann::json& output : controller.value("outputs", nlohmann::json::array())) {
+      const nlohmann::json iae = output.value("iae", nlohmann::json::array());
+      ASSERT_EQ(iae.size(), 2u) << summary.dump();
+      const double a = iae[0].get<double>(), b = iae[1].get<double>();
+      EXPECT_NEAR(output.value("median", 0.0), 0.5 * (a + b), 1e-5 * std::abs(a + b))
+          << summary.dump();
+      EXPECT_DOUBLE_EQ(output.value("worst", 0.0), std::max(a, b)) << summary.dump();
+      if (lists == 0) {
+        EXPECT_NE(a, b) << "the second seed identified the same model: " << summary.dump();
+      }
+      ++lists;
     }
   }
-  EXPECT_EQ(lists, 2) << summary;
+  EXPECT_EQ(lists, 2) << summary.dump();
   EXPECT_NE(r.output.find("fig12 2 seeds | fractal NMPC"), std::string::npos) << r.output;
 
   const Result refused = RunShell(std::string(FMPC_PLANT_BINARY) + " experiment fig5 --seeds 2 " +
