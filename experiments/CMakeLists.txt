@@ -5,7 +5,7 @@ fmpc_library(fmpc_experiments
           private_server.cc
   DEPS fmpc_plants_dcs fmpc_plants fmpc_client fmpc_fractal fmpc_proto absl::status
        absl::statusor absl::strings absl::str_format
-  SYSTEM_DEPS CLI11::CLI11)
+  SYSTEM_DEPS CLI11::CLI11 nlohmann_json::nlohmann_json)
 if(TARGET fmpc-server)
   target_compile_definitions(fmpc_experiments PRIVATE
     FMPC_DEFAULT_SERVER_BINARY="$<TARGET_FILE:fmpc-server>")

@@ -18,6 +18,7 @@
 #include "experiments/experiment_support.h"
 #include "experiments/experiments.h"
 #include "experiments/private_server.h"
+#include "nlohmann/json.hpp"
 #include "plants/dcs/historian_stream.h"
 
 namespace fmpc {
@@ -94,33 +95,27 @@ double SeedIae(const std::vector<ControllerIae>& seed, const ControllerIae& firs
 absl::Status WriteSeedSummary(const std::string& path, const std::string& name,
                               const std::vector<std::vector<ControllerIae>>& seeds) {
   const int n = static_cast<int>(seeds.size());
-  std::string json = absl::StrCat("{\"experiment\": ", JsonStr(name), ", \"seed_offsets\": [");
-  for (int s = 0; s < n; ++s) absl::StrAppend(&json, s ? ", " : "", s);
-  absl::StrAppend(&json, "], \"controllers\": [");
-  for (size_t c = 0; c < seeds[0].size(); ++c) {
-    const ControllerIae& first = seeds[0][c];
-    absl::StrAppend(&json, c ? ", " : "", "{\"label\": ", JsonStr(first.label), ", \"outputs\": [");
+  nlohmann::ordered_json offsets = nlohmann::ordered_json::array();
+  for (int s = 0; s < n; ++s) offsets.push_back(s);
+  nlohmann::ordered_json controllers = nlohmann::ordered_json::array();
+  for (const ControllerIae& first : seeds[0]) {
+    nlohmann::ordered_json outputs = nlohmann::ordered_json::array();
     for (size_t j = 0; j < first.outputs.size(); ++j) {
       std::vector<double> iae;
       for (const std::vector<ControllerIae>& seed : seeds) iae.push_back(SeedIae(seed, first, j));
       const double median = Median(iae);
       const double worst = *std::max_element(iae.begin(), iae.end());
-      std::string list;
-      for (double v : iae) absl::StrAppend(&list, list.empty() ? "" : ", ", JsonNumber(v));
-      absl::StrAppend(&json, j ? ", " : "", "{\"name\": ", JsonStr(first.outputs[j]),
-                      ", \"iae\": [", list, "], \"median\": ", JsonNumber(median),
-                      ", \"worst\": ", JsonNumber(worst), "}");
+      outputs.push_back(
+          {{"name", first.outputs[j]}, {"iae", iae}, {"median", median}, {"worst", worst}});
       std::cout << absl::StrFormat("%s %d seeds | %s %s IAE median %.4g, worst %.4g", name, n,
                                    first.label, first.outputs[j], median, worst)
                 << std::endl;
     }
-    absl::StrAppend(&json, "]}");
+    controllers.push_back({{"label", first.label}, {"outputs", std::move(outputs)}});
   }
-  absl::StrAppend(&json, "]}\n");
-  std::ofstream f(path);
-  f << json;
-  if (!f) return absl::InternalError(absl::StrCat("cannot write ", path));
-  return absl::OkStatus();
+  return WriteJsonFile(path, {{"experiment", name},
+                              {"seed_offsets", std::move(offsets)},
+                              {"controllers", std::move(controllers)}});
 }
 
 // The experiment once per seed offset 0 … seeds−1: offset 0 in ctx.out, the others in

@@ -19,13 +19,9 @@ namespace {
 
 constexpr int kGapSamples = 10;
 
-}  // namespace
-
-std::string JsonNumber(double v) {
-  return std::isfinite(v) ? absl::StrFormat("%.6g", v) : std::string("null");
-}
-
-std::string JsonStr(const std::string& s) {
+// `s` as a gnuplot double-quoted string (gnuplot's escapes: `"` and `\` with a backslash, a
+// newline as \n); other control characters, which a title cannot show, as spaces.
+std::string GnuplotString(const std::string& s) {
   std::string out = "\"";
   for (char c : s) {
     if (c == '"' || c == '\\') {
@@ -41,6 +37,8 @@ std::string JsonStr(const std::string& s) {
   }
   return out + "\"";
 }
+
+}  // namespace
 
 void Progress(const ExperimentContext& ctx, const std::string& line) {
   if (ctx.log != nullptr) *ctx.log << line << std::endl;
@@ -247,37 +245,57 @@ absl::StatusOr<ControllerRun> RunController(const ExperimentContext& ctx, const 
   return out;
 }
 
-std::string MetricsJsonOf(const ControllerRun& run) {
+namespace {
+
+nlohmann::ordered_json OutputJson(const OutputMetrics& o) {
+  return {{"name", o.name},
+          {"iae", o.iae},
+          {"ise", o.ise},
+          {"max_deviation", o.max_deviation},
+          {"settling_time", o.settling_time}};
+}
+
+nlohmann::ordered_json InputJson(const InputMetrics& i) {
+  return {{"name", i.name}, {"travel", i.travel}, {"clamped_samples", i.clamped_samples}};
+}
+
+// The NMPC's moves and times: the round trip's median and the server's solve times.
+void AppendNmpcJson(const RemoteNmpcStats& nmpc, nlohmann::ordered_json* json) {
+  std::vector<double> solve = nmpc.solve_ms;
+  std::sort(solve.begin(), solve.end());
+  nlohmann::ordered_json& j = *json;
+  j["moves"] = nmpc.moves;
+  j["fallbacks"] = nmpc.fallbacks();
+  j["rule_set_version"] = nmpc.rule_set_version;
+  j["optimize_p50_ms"] = nmpc.RoundTripQuantileMs(0.5);
+  j["solve_median_ms"] = solve.empty() ? 0.0 : solve[solve.size() / 2];
+  j["solve_max_ms"] = solve.empty() ? 0.0 : solve.back();
+}
+
+}  // namespace
+
+nlohmann::ordered_json MetricsJsonOf(const ControllerRun& run) {
   const ClosedLoopResult& r = run.result;
-  std::string s =
-      absl::StrCat("{\"label\": ", JsonStr(run.label), ", \"controller\": ", JsonStr(r.controller),
-                   ", \"tuning\": ", JsonStr(run.tuning), ", \"outputs\": [");
-  for (size_t i = 0; i < r.outputs.size(); ++i) {
-    const OutputMetrics& o = r.outputs[i];
-    absl::StrAppend(&s, i ? ", " : "", "{\"name\": ", JsonStr(o.name),
-                    ", \"iae\": ", JsonNumber(o.iae), ", \"ise\": ", JsonNumber(o.ise),
-                    ", \"max_deviation\": ", JsonNumber(o.max_deviation),
-                    ", \"settling_time\": ", JsonNumber(o.settling_time), "}");
-  }
-  absl::StrAppend(&s, "], \"inputs\": [");
-  for (size_t i = 0; i < r.inputs.size(); ++i) {
-    absl::StrAppend(&s, i ? ", " : "", "{\"name\": ", JsonStr(r.inputs[i].name),
-                    ", \"travel\": ", JsonNumber(r.inputs[i].travel),
-                    ", \"clamped_samples\": ", r.inputs[i].clamped_samples, "}");
-  }
-  absl::StrAppend(&s, "]");
-  if (run.nmpc.has_value()) {
-    std::vector<double> solve = run.nmpc->solve_ms;
-    std::sort(solve.begin(), solve.end());
-    const double median = solve.empty() ? 0.0 : solve[solve.size() / 2];
-    absl::StrAppend(&s, ", \"moves\": ", run.nmpc->moves,
-                    ", \"fallbacks\": ", run.nmpc->fallbacks(),
-                    ", \"rule_set_version\": ", run.nmpc->rule_set_version,
-                    ", \"optimize_p50_ms\": ", JsonNumber(run.nmpc->RoundTripQuantileMs(0.5)),
-                    ", \"solve_median_ms\": ", JsonNumber(median),
-                    ", \"solve_max_ms\": ", JsonNumber(solve.empty() ? 0.0 : solve.back()));
-  }
-  return s + run.extra_json + "}";
+  nlohmann::ordered_json outputs = nlohmann::ordered_json::array();
+  for (const OutputMetrics& o : r.outputs) outputs.push_back(OutputJson(o));
+  nlohmann::ordered_json inputs = nlohmann::ordered_json::array();
+  for (const InputMetrics& i : r.inputs) inputs.push_back(InputJson(i));
+  nlohmann::ordered_json json = {{"label", run.label},
+                                 {"controller", r.controller},
+                                 {"tuning", run.tuning},
+                                 {"outputs", std::move(outputs)},
+                                 {"inputs", std::move(inputs)}};
+  if (run.nmpc.has_value()) AppendNmpcJson(*run.nmpc, &json);
+  json.update(run.extra_json);
+  return json;
+}
+
+absl::Status WriteJsonFile(const std::string& path, const nlohmann::ordered_json& json) {
+  std::ofstream f(path);
+  f << json.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace) << "\n";
+  f.close();
+  if (!f) return absl::InternalError(absl::StrCat("cannot write ", path));
+  return absl::OkStatus();
 }
 
 absl::Status RunGnuplot(const ExperimentContext& ctx, const std::string& name,
@@ -379,9 +397,9 @@ std::string ClosedLoopScript(const std::string& name, const std::string& title,
       "set terminal pngcairo size 1000,%d font 'Sans,10'\nset output '%s.png'\n"
       "set datafile separator ','\nset key outside right\nset grid\n"
       "set multiplot layout %d,1 title %s\n",
-      300 * panels, name, panels, JsonStr(shown));
+      300 * panels, name, panels, GnuplotString(shown));
   auto colour = [&](int r) { return ControllerColour(runs[static_cast<size_t>(r)].label); };
-  auto label = [&](int r) { return JsonStr(runs[static_cast<size_t>(r)].label); };
+  auto label = [&](int r) { return GnuplotString(runs[static_cast<size_t>(r)].label); };
   for (int j = 0; j < ny; ++j) {
     const Tag& tag =
         model.outputs()[static_cast<size_t>(scenario.controlled_outputs[static_cast<size_t>(j)])];
@@ -420,13 +438,45 @@ std::string ClosedLoopScript(const std::string& name, const std::string& title,
   return gp;
 }
 
+// The figure's own members of NAME.json: what ran (the scenario) and every controller's metrics.
+nlohmann::ordered_json FigureJson(const ExperimentContext& ctx, const Scenario& scenario,
+                                  const std::string& name, const std::string& title,
+                                  const std::vector<ControllerRun>& runs) {
+  nlohmann::ordered_json controllers = nlohmann::ordered_json::array();
+  for (const ControllerRun& run : runs) controllers.push_back(MetricsJsonOf(run));
+  return {{"experiment", name},
+          {"title", title},
+          {"scenario", scenario.name},
+          {"plant", scenario.plant},
+          {"sample_period", scenario.sample_period},
+          {"duration", scenario.duration},
+          {"noise_percent", scenario.noise_percent},
+          {"noise_seed", scenario.seed},
+          {"quick", ctx.quick},
+          {"controllers", std::move(controllers)}};
+}
+
+// Every run's IAE per controlled output, under the output's tag, appended to *iae.
+void CollectIae(const Scenario& scenario, const PlantModel& model,
+                const std::vector<ControllerRun>& runs, std::vector<ControllerIae>* iae) {
+  for (const ControllerRun& run : runs) {
+    ControllerIae c{run.label, {}, {}};
+    for (size_t j = 0; j < scenario.controlled_outputs.size(); ++j) {
+      const int o = scenario.controlled_outputs[j];
+      c.outputs.push_back(model.outputs()[static_cast<size_t>(o)].name);
+      c.iae.push_back(run.result.outputs[j].iae);
+    }
+    iae->push_back(std::move(c));
+  }
+}
+
 }  // namespace
 
 absl::StatusOr<std::string> WriteClosedLoopFigure(const ExperimentContext& ctx,
                                                   const Scenario& scenario, const std::string& name,
                                                   const std::string& title,
                                                   const std::vector<ControllerRun>& runs,
-                                                  const std::string& extra_json) {
+                                                  const nlohmann::ordered_json& extra_json) {
   if (runs.empty()) return absl::InvalidArgumentError("runs: empty");
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel(scenario.plant));
   const bool measured = scenario.noise_percent > 0.0;
@@ -434,40 +484,16 @@ absl::StatusOr<std::string> WriteClosedLoopFigure(const ExperimentContext& ctx,
                                           *model, runs, measured));
   FMPC_RETURN_IF_ERROR(
       RunGnuplot(ctx, name, ClosedLoopScript(name, title, scenario, *model, runs, measured)));
-  const int nr = static_cast<int>(runs.size());
-  const int ny = static_cast<int>(scenario.controlled_outputs.size());
-  // JSON of metrics.
-  std::string json = absl::StrCat(
-      "{\"experiment\": ", JsonStr(name), ", \"title\": ", JsonStr(title),
-      ", \"scenario\": ", JsonStr(scenario.name), ", \"plant\": ", JsonStr(scenario.plant),
-      ", \"sample_period\": ", JsonNumber(scenario.sample_period),
-      ", \"duration\": ", JsonNumber(scenario.duration),
-      ", \"noise_percent\": ", JsonNumber(scenario.noise_percent),
-      ", \"noise_seed\": ", scenario.seed, ", \"quick\": ", ctx.quick ? "true" : "false",
-      ", \"controllers\": [");
-  for (int r = 0; r < nr; ++r) {
-    absl::StrAppend(&json, r ? ", " : "", MetricsJsonOf(runs[static_cast<size_t>(r)]));
-  }
-  if (ctx.iae != nullptr) {
-    for (const ControllerRun& run : runs) {
-      ControllerIae c{run.label, {}, {}};
-      for (int j = 0; j < ny; ++j) {
-        const int o = scenario.controlled_outputs[static_cast<size_t>(j)];
-        c.outputs.push_back(model->outputs()[static_cast<size_t>(o)].name);
-        c.iae.push_back(run.result.outputs[static_cast<size_t>(j)].iae);
-      }
-      ctx.iae->push_back(std::move(c));
-    }
-  }
-  absl::StrAppend(&json, "]", extra_json, "}\n");
-  const std::string jpath = absl::StrCat(ctx.out, "/", name, ".json");
-  std::ofstream jf(jpath);
-  jf << json;
-  if (!jf) return absl::InternalError(absl::StrCat("cannot write ", jpath));
+  if (ctx.iae != nullptr) CollectIae(scenario, *model, runs, ctx.iae);
+  nlohmann::ordered_json json = FigureJson(ctx, scenario, name, title, runs);
+  json.update(extra_json);
+  FMPC_RETURN_IF_ERROR(WriteJsonFile(absl::StrCat(ctx.out, "/", name, ".json"), json));
   std::string line = name;
   for (const ControllerRun& r : runs) {
     absl::StrAppend(&line, absl::StrFormat(" | %s IAE=%.4g", r.label, r.result.outputs[0].iae));
-    if (ny > 1) absl::StrAppend(&line, absl::StrFormat("/%.4g", r.result.outputs[1].iae));
+    if (scenario.controlled_outputs.size() > 1) {
+      absl::StrAppend(&line, absl::StrFormat("/%.4g", r.result.outputs[1].iae));
+    }
   }
   return line;
 }

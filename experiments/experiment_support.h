@@ -10,6 +10,8 @@
 //                 --quick can shorten it and every controller of a figure gets the same one;
 //   FigureWriter  CSV (one row per sample, columns per controller), gnuplot PNG (pngcairo),
 //                 JSON of metrics, one summary line.
+// JSON is built as nlohmann::ordered_json (members in the order written) and written on one
+// line by WriteJsonFile; a non-finite number is written as null.
 // Model specs (MakeSpec) are derived from the plant's tags and ranges and the scenario's
 // pairing; the CSTR tuning is deploy/models/cstr.toml's (docs/CONTROL.md).
 //
@@ -25,10 +27,12 @@
 #include <string>
 #include <vector>
 
+#include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "client/connection.h"
 #include "fmpc/v1/models.pb.h"
+#include "nlohmann/json.hpp"
 #include "plants/closed_loop.h"
 #include "plants/dcs/dcs_session.h"
 #include "plants/scenario.h"
@@ -85,8 +89,8 @@ struct ControllerRun {
   ClosedLoopResult result;
   std::string tuning;  // controller tuning / model description
   std::optional<RemoteNmpcStats> nmpc;
-  // Appended to this controller's JSON object (", \"key\": …" form; may be empty).
-  std::string extra_json;
+  // Members appended to this controller's JSON object (an object; may be empty).
+  nlohmann::ordered_json extra_json = nlohmann::ordered_json::object();
 };
 
 // kind: "nmpc" (model required), "pid", "pi"; tune: "simc" | "iae" (pid/pi).
@@ -98,13 +102,12 @@ absl::StatusOr<ControllerRun> RunController(const ExperimentContext& ctx, const 
 Scenario Shortened(Scenario s, bool quick, double quick_duration);
 
 // Writes NAME.csv, NAME.gp, NAME.png, NAME.json under ctx.out and returns the summary line.
-// `extra_json` is merged into the JSON object (", \"key\": …" form, may be empty); `notes`
-// lines go into the JSON as "notes".
+// The members of `extra_json` (an object, may be empty) follow the figure's own in NAME.json.
 absl::StatusOr<std::string> WriteClosedLoopFigure(const ExperimentContext& ctx,
                                                   const Scenario& scenario, const std::string& name,
                                                   const std::string& title,
                                                   const std::vector<ControllerRun>& runs,
-                                                  const std::string& extra_json);
+                                                  const nlohmann::ordered_json& extra_json);
 
 // The colour ("#RRGGBB") of a controller in every figure, by the kind its label names
 // ("fractal NMPC", "raw-rule NMPC", "physical-model NMPC", "PID", "PI", "ARX"); grey otherwise.
@@ -114,9 +117,16 @@ std::string ControllerColour(absl::string_view label);
 absl::Status RunGnuplot(const ExperimentContext& ctx, const std::string& name,
                         const std::string& script);
 
-std::string JsonNumber(double v);  // finite → %.6g, else null
-std::string JsonStr(const std::string& s);
-std::string MetricsJsonOf(const ControllerRun& run);
+// {"label", "controller", "tuning", "outputs": [{"name", "iae", "ise", "max_deviation",
+// "settling_time"}], "inputs": [{"name", "travel", "clamped_samples"}]}, for the NMPC then
+// "moves", "fallbacks", "rule_set_version", "optimize_p50_ms", "solve_median_ms",
+// "solve_max_ms"; then run.extra_json's members.
+nlohmann::ordered_json MetricsJsonOf(const ControllerRun& run);
+
+// Writes `json` to `path` (overwriting) on one line and a newline; invalid UTF-8 in a string is
+// replaced, never thrown on. INTERNAL if the file cannot be written.
+absl::Status WriteJsonFile(const std::string& path, const nlohmann::ordered_json& json);
+
 void Progress(const ExperimentContext& ctx, const std::string& line);
 
 }  // namespace fmpc

@@ -16,6 +16,7 @@
 #include "core/fractal/fractal_reducer.h"
 #include "core/fractal/incremental_rules.h"
 #include "experiments/physical_baseline.h"
+#include "nlohmann/json.hpp"
 #include "plants/dcs/historian_stream.h"
 #include "plants/plant_registry.h"
 
@@ -29,22 +30,17 @@ using v1::SIMILARITY_MODE_OUTPUTS;
 
 std::string Tune(const ExperimentContext& ctx) { return ctx.quick ? "simc" : "iae"; }
 
-std::string DisturbanceList(const std::vector<double>& d) {
-  std::string s = "[";
-  for (size_t i = 0; i < d.size(); ++i) absl::StrAppend(&s, i ? ", " : "", JsonNumber(d[i]));
-  return s + "]";
-}
-
-std::string BuildJson(const v1::BuildStatistics& b) {
-  return absl::StrCat(
-      "{\"raw_rules\": ", b.raw_rule_count(),
-      ", \"incremental_rules\": ", b.incremental_rule_count(),
-      ", \"fractal_rules\": ", b.fractal_rule_count(),
-      ", \"quiescent\": ", b.quiescent_rule_count(),
-      ", \"fractal_dimension\": ", JsonNumber(b.fractal_dimension()),
-      ", \"r_memory_bytes\": ", b.r_memory_bytes(), ", \"s_memory_bytes\": ", b.s_memory_bytes(),
-      ", \"r_blob_bytes\": ", b.r_blob_bytes(), ", \"s_blob_bytes\": ", b.s_blob_bytes(),
-      ", \"build_seconds\": ", JsonNumber(b.build_seconds()), "}");
+nlohmann::ordered_json BuildJson(const v1::BuildStatistics& b) {
+  return {{"raw_rules", b.raw_rule_count()},
+          {"incremental_rules", b.incremental_rule_count()},
+          {"fractal_rules", b.fractal_rule_count()},
+          {"quiescent", b.quiescent_rule_count()},
+          {"fractal_dimension", b.fractal_dimension()},
+          {"r_memory_bytes", b.r_memory_bytes()},
+          {"s_memory_bytes", b.s_memory_bytes()},
+          {"r_blob_bytes", b.r_blob_bytes()},
+          {"s_blob_bytes", b.s_blob_bytes()},
+          {"build_seconds", b.build_seconds()}};
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -113,14 +109,14 @@ struct Variant {
   SpecChoice choice;
 };
 
-// Creates the variant's model and builds its rule set over the identification run; appends
-// `"label": BuildStatistics` to the JSON members in `rule_sets`.
+// Creates the variant's model and builds its rule set over the identification run; sets
+// `"label": BuildStatistics` in the JSON object `rule_sets`.
 absl::StatusOr<v1::ModelSpec> BuildVariant(const ExperimentContext& ctx, const Scenario& scenario,
                                            const IdentifySummary& id, const Variant& v,
-                                           std::string* rule_sets) {
+                                           nlohmann::ordered_json* rule_sets) {
   FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, MakeSpec(scenario, v.choice));
   FMPC_ASSIGN_OR_RETURN(v1::BuildStatistics b, BuildModel(ctx, spec, id.from_us, id.to_us + 1));
-  absl::StrAppend(rule_sets, rule_sets->empty() ? "" : ", ", JsonStr(v.label), ": ", BuildJson(b));
+  (*rule_sets)[v.label] = BuildJson(b);
   return spec;
 }
 
@@ -175,13 +171,23 @@ absl::StatusOr<ControllerRun> RunBaseline(const ExperimentContext& ctx, const Sc
   return RunController(ctx, scenario, b == "pid" ? "PID" : "PI", b, "", Tune(ctx));
 }
 
+// The identification a closed-loop figure's rule models were built from.
+nlohmann::ordered_json IdentificationJson(const ExperimentContext& ctx, const LoopSetup& loop,
+                                          const IdentifySummary& id) {
+  return {{"plant", loop.plant},
+          {"disturbance_values", loop.ident.disturbance_values},
+          {"seed_offset", ctx.seed_offset},
+          {"samples_per_segment", loop.ident.samples},
+          {"historian_samples", id.samples_sent}};
+}
+
 absl::StatusOr<std::string> RunFig(const ExperimentContext& ctx, const Fig& fig) {
   const LoopSetup loop = SetupOf(ctx, fig.loop);
   FMPC_ASSIGN_OR_RETURN(Scenario base, FindScenario(fig.name));
   const Scenario scenario = Shortened(base, ctx.quick, loop.quick_duration);
   FMPC_ASSIGN_OR_RETURN(IdentifySummary id, Identify(ctx, loop.plant, loop.ident));
   std::vector<ControllerRun> runs;
-  std::string rule_sets;
+  nlohmann::ordered_json rule_sets = nlohmann::ordered_json::object();
   auto build_and_run = [&](const Variant& v) -> absl::StatusOr<ControllerRun> {
     FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, BuildVariant(ctx, scenario, id, v, &rule_sets));
     return RunController(ctx, scenario, v.label, "nmpc", spec.name(), "");
@@ -202,21 +208,15 @@ absl::StatusOr<std::string> RunFig(const ExperimentContext& ctx, const Fig& fig)
       fig.ablation == AblationRuns::kNone
           ? std::vector<Variant>{}
           : Ablation(fig.name, ctx.quick, fig.ablation == AblationRuns::kFull);
-  std::string ablation;
-  if (!ablation_runs.empty()) {
-    ablation = ", \"ablation\": [";
-    for (size_t i = 0; i < ablation_runs.size(); ++i) {
-      FMPC_ASSIGN_OR_RETURN(ControllerRun r, build_and_run(ablation_runs[i]));
-      absl::StrAppend(&ablation, i ? ", " : "", MetricsJsonOf(r));
-    }
-    absl::StrAppend(&ablation, "]");
+  nlohmann::ordered_json ablation = nlohmann::ordered_json::array();
+  for (const Variant& v : ablation_runs) {
+    FMPC_ASSIGN_OR_RETURN(ControllerRun r, build_and_run(v));
+    ablation.push_back(MetricsJsonOf(r));
   }
-  const std::string extra = absl::StrCat(
-      ", \"rule_sets\": {", rule_sets, "}", ablation,
-      ", \"identification\": {\"plant\": ", JsonStr(loop.plant),
-      ", \"disturbance_values\": ", DisturbanceList(loop.ident.disturbance_values),
-      ", \"seed_offset\": ", ctx.seed_offset, ", \"samples_per_segment\": ", loop.ident.samples,
-      ", \"historian_samples\": ", id.samples_sent, "}");
+  nlohmann::ordered_json extra = nlohmann::ordered_json::object();
+  extra["rule_sets"] = std::move(rule_sets);
+  if (!ablation.empty()) extra["ablation"] = std::move(ablation);
+  extra["identification"] = IdentificationJson(ctx, loop, id);
   return WriteClosedLoopFigure(ctx, scenario, fig.name, fig.title, runs, extra);
 }
 
@@ -345,16 +345,19 @@ std::string Fig10Script() {
          ControllerColour("raw") + "' title 'raw R1 (Predict)'\n";
 }
 
-void WriteFig10Json(const ExperimentContext& ctx, const OneStepTrack& track,
-                    const std::string& rule_sets, const IdentifyRun& ir, const ControllerRun& pi) {
-  std::ofstream j(absl::StrCat(ctx.out, "/fig10.json"));
-  j << "{\"experiment\": \"fig10\", \"quick\": " << (ctx.quick ? "true" : "false")
-    << ", \"one_step_rmse\": {\"fractal\": " << JsonNumber(track.Rmse(0))
-    << ", \"raw\": " << JsonNumber(track.Rmse(1)) << "}, \"predictions\": " << track.count[0]
-    << ", \"rule_sets\": {" << rule_sets
-    << "}, \"identification\": {\"disturbance_values\": " << DisturbanceList(ir.disturbance_values)
-    << ", \"samples_per_segment\": " << ir.samples << "}, \"controllers\": [" << MetricsJsonOf(pi)
-    << "]}\n";
+absl::Status WriteFig10Json(const ExperimentContext& ctx, const OneStepTrack& track,
+                            const nlohmann::ordered_json& rule_sets, const IdentifyRun& ir,
+                            const ControllerRun& pi) {
+  const nlohmann::ordered_json json = {
+      {"experiment", "fig10"},
+      {"quick", ctx.quick},
+      {"one_step_rmse", {{"fractal", track.Rmse(0)}, {"raw", track.Rmse(1)}}},
+      {"predictions", track.count[0]},
+      {"rule_sets", rule_sets},
+      {"identification",
+       {{"disturbance_values", ir.disturbance_values}, {"samples_per_segment", ir.samples}}},
+      {"controllers", nlohmann::ordered_json::array({MetricsJsonOf(pi)})}};
+  return WriteJsonFile(absl::StrCat(ctx.out, "/fig10.json"), json);
 }
 
 absl::StatusOr<std::string> Fig10(const ExperimentContext& ctx) {
@@ -363,7 +366,7 @@ absl::StatusOr<std::string> Fig10(const ExperimentContext& ctx) {
   const Scenario scenario = Shortened(base, ctx.quick, setup.quick_duration);
   FMPC_ASSIGN_OR_RETURN(IdentifySummary id, Identify(ctx, setup.plant, setup.ident));
   const std::vector<Variant> models = {Fractal("fig10"), Raw("fig10")};
-  std::string rule_sets;
+  nlohmann::ordered_json rule_sets = nlohmann::ordered_json::object();
   for (const Variant& v : models) {
     FMPC_RETURN_IF_ERROR(BuildVariant(ctx, scenario, id, v, &rule_sets).status());
   }
@@ -374,7 +377,7 @@ absl::StatusOr<std::string> Fig10(const ExperimentContext& ctx) {
   FMPC_ASSIGN_OR_RETURN(const OneStepTrack track, TrackOneStep(ctx, tr, loop, models));
   WriteFig10Csv(absl::StrCat(ctx.out, "/fig10.csv"), tr, loop.out, track);
   FMPC_RETURN_IF_ERROR(RunGnuplot(ctx, "fig10", Fig10Script()));
-  WriteFig10Json(ctx, track, rule_sets, setup.ident, pi);
+  FMPC_RETURN_IF_ERROR(WriteFig10Json(ctx, track, rule_sets, setup.ident, pi));
   return absl::StrFormat("fig10 | one-step RMSE of x_D: fractal %.4g, raw %.4g (%d predictions)",
                          track.Rmse(0), track.Rmse(1), track.count[0]);
 }
@@ -388,7 +391,16 @@ struct CstrRuleData {
   IncrementalRules rules;
   int64_t ts_us = 15'000'000;
   v1::ModelSpec spec;  // the figure's model on fig7's loop: τ outputs mode, min t-norm
+  std::vector<double> disturbance_values;  // of the identification run
 };
+
+// The identification of Figs. 5 and 6; `note` (may be empty) says where the numbers come from.
+nlohmann::ordered_json CstrIdentificationJson(const CstrRuleData& data, const std::string& note) {
+  nlohmann::ordered_json json = {{"plant", "cstr"},
+                                 {"disturbance_values", data.disturbance_values}};
+  if (!note.empty()) json["note"] = note;
+  return json;
+}
 
 absl::StatusOr<CstrRuleData> CstrRules(const ExperimentContext& ctx, const std::string& fig,
                                        int samples) {
@@ -396,6 +408,7 @@ absl::StatusOr<CstrRuleData> CstrRules(const ExperimentContext& ctx, const std::
   IdentifyRun r = CstrIdent(ctx, samples);
   r.samples = samples;
   FMPC_ASSIGN_OR_RETURN(d.id, Identify(ctx, "cstr", r));
+  d.disturbance_values = r.disturbance_values;
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> model, MakePlantModel("cstr"));
   const Trajectory& tr = d.id.trajectories.at(0);
   ScaledSegment seg;
@@ -423,6 +436,19 @@ IncrementalRules FirstRules(const IncrementalRules& r, int count) {
   return out;
 }
 
+// One rule count of Fig. 5: the service's BuildStatistics and the in-process reduction's D.
+nlohmann::ordered_json Fig5CaseJson(int rules, const v1::BuildStatistics& service,
+                                    const FractalRuleSet& s, const FractalDimensionReport& rep,
+                                    const DimensionPlot& largest_pattern) {
+  const nlohmann::ordered_json in_process = {
+      {"fractal_rules", s.size()},
+      {"dimension_overall", rep.overall.dimension},
+      {"removed_overall", rep.overall.removed},
+      {"dimension_largest_pattern", largest_pattern.dimension},
+      {"largest_pattern_removed", largest_pattern.removed}};
+  return {{"rules", rules}, {"service", BuildJson(service)}, {"in_process", in_process}};
+}
+
 absl::StatusOr<std::string> Fig5(const ExperimentContext& ctx) {
   const std::vector<int> sizes =
       ctx.quick ? std::vector<int>{1000, 2000} : std::vector<int>{1000, 10000};
@@ -430,7 +456,7 @@ absl::StatusOr<std::string> Fig5(const ExperimentContext& ctx) {
   const v1::ModelSpec& spec = data.spec;
   std::ofstream csv(absl::StrCat(ctx.out, "/fig5.csv"));
   csv << "rules,set,ln_M,ln_N\n";
-  std::string json = "{\"experiment\": \"fig5\", \"mode\": \"outputs\", \"cases\": [";
+  nlohmann::ordered_json cases = nlohmann::ordered_json::array();
   std::string line = "fig5";
   std::string plots;
   for (size_t i = 0; i < sizes.size(); ++i) {
@@ -461,12 +487,7 @@ absl::StatusOr<std::string> Fig5(const ExperimentContext& ctx) {
         csv << n << "," << label << "," << absl::StrFormat("%.6g,%.6g\n", p->ln_m[k], p->ln_n[k]);
       }
     }
-    absl::StrAppend(&json, i ? ", " : "", "{\"rules\": ", n, ", \"service\": ", BuildJson(b),
-                    ", \"in_process\": {\"fractal_rules\": ", s.size(),
-                    ", \"dimension_overall\": ", JsonNumber(rep.overall.dimension),
-                    ", \"removed_overall\": ", rep.overall.removed,
-                    ", \"dimension_largest_pattern\": ", JsonNumber(grp.dimension),
-                    ", \"largest_pattern_removed\": ", grp.removed, "}}");
+    cases.push_back(Fig5CaseJson(n, b, s, rep, grp));
     absl::StrAppend(&line, absl::StrFormat(" | %d rules: D(service) = %.4g, D(pattern) = %.4g", n,
                                            b.fractal_dimension(), grp.dimension));
     absl::StrAppend(
@@ -477,12 +498,16 @@ absl::StatusOr<std::string> Fig5(const ExperimentContext& ctx) {
                         "with points pt %d title '%d rules, one pattern'",
                         n, 7 + 2 * static_cast<int>(i), n, n, 6 + 2 * static_cast<int>(i), n));
   }
-  absl::StrAppend(&json,
-                  "], \"identification\": {\"plant\": \"cstr\", \"disturbance_values\": "
-                  "[1], \"note\": \"D from BuildStatistics; plot points computed in "
-                  "process from the same streamed samples\"}}\n");
   csv.close();
-  std::ofstream(absl::StrCat(ctx.out, "/fig5.json")) << json;
+  const nlohmann::ordered_json json = {
+      {"experiment", "fig5"},
+      {"mode", "outputs"},
+      {"cases", std::move(cases)},
+      {"identification",
+       CstrIdentificationJson(data,
+                              "D from BuildStatistics; plot points computed in process "
+                              "from the same streamed samples")}};
+  FMPC_RETURN_IF_ERROR(WriteJsonFile(absl::StrCat(ctx.out, "/fig5.json"), json));
   FMPC_RETURN_IF_ERROR(RunGnuplot(
       ctx, "fig5",
       absl::StrCat("set terminal pngcairo size 900,600 font 'Sans,10'\nset output 'fig5.png'\n"
@@ -502,7 +527,7 @@ absl::StatusOr<std::string> Fig6(const ExperimentContext& ctx) {
   const v1::ModelSpec& spec = data.spec;
   std::ofstream csv(absl::StrCat(ctx.out, "/fig6.csv"));
   csv << "R,S_outputs,S_joint,S_largest_pattern,R_largest_pattern\n";
-  std::string json = "{\"experiment\": \"fig6\", \"points\": [";
+  nlohmann::ordered_json points = nlohmann::ordered_json::array();
   int last_s = 0;
   for (size_t i = 0; i < sizes.size(); ++i) {
     const int n = sizes[i];
@@ -529,17 +554,18 @@ absl::StatusOr<std::string> Fig6(const ExperimentContext& ctx) {
     }
     csv << bo.incremental_rule_count() << "," << bo.fractal_rule_count() << ","
         << bj.fractal_rule_count() << "," << reps[g] << "," << members[g] << "\n";
-    absl::StrAppend(
-        &json, i ? ", " : "", "{\"R\": ", bo.incremental_rule_count(),
-        ", \"S_outputs\": ", bo.fractal_rule_count(), ", \"S_joint\": ", bj.fractal_rule_count(),
-        ", \"largest_pattern_R\": ", members[g], ", \"largest_pattern_S\": ", reps[g], "}");
+    points.push_back({{"R", bo.incremental_rule_count()},
+                      {"S_outputs", bo.fractal_rule_count()},
+                      {"S_joint", bj.fractal_rule_count()},
+                      {"largest_pattern_R", members[g]},
+                      {"largest_pattern_S", reps[g]}});
     last_s = static_cast<int>(bo.fractal_rule_count());
   }
-  absl::StrAppend(&json,
-                  "], \"identification\": {\"plant\": \"cstr\", \"disturbance_values\": "
-                  "[1]}}\n");
   csv.close();
-  std::ofstream(absl::StrCat(ctx.out, "/fig6.json")) << json;
+  const nlohmann::ordered_json json = {{"experiment", "fig6"},
+                                       {"points", std::move(points)},
+                                       {"identification", CstrIdentificationJson(data, "")}};
+  FMPC_RETURN_IF_ERROR(WriteJsonFile(absl::StrCat(ctx.out, "/fig6.json"), json));
   FMPC_RETURN_IF_ERROR(RunGnuplot(
       ctx, "fig6",
       "set terminal pngcairo size 900,600 font 'Sans,10'\nset output 'fig6.png'\n"
@@ -600,6 +626,21 @@ absl::StatusOr<Table3Row> MeasureTable3Case(const ExperimentContext& ctx, const 
   return row;
 }
 
+// One case of table3.json: the measured row and the paper's numbers.
+nlohmann::ordered_json Table3RowJson(const Table3Case& c, const Table3Row& r) {
+  return {{"case", c.label},
+          {"R_rules", r.rules[0]},
+          {"S_rules", r.rules[1]},
+          {"R_memory_MB", r.mem[0]},
+          {"S_memory_MB", r.mem[1]},
+          {"R_cpu_per_move_s", r.cpu[0]},
+          {"S_cpu_per_move_s", r.cpu[1]},
+          {"moves_timed", r.moves_timed},
+          {"identification_disturbance_values", r.disturbance_values},
+          {"paper",
+           {{"R_MB", c.paper[0]}, {"R_s", c.paper[1]}, {"S_MB", c.paper[2]}, {"S_s", c.paper[3]}}}};
+}
+
 // table3.csv row by row as the cases are measured; the JSON, the gnuplot data and the summary
 // line at the end.
 class Table3Output {
@@ -616,16 +657,7 @@ class Table3Output {
                             r.cpu[1], c.paper[0], c.paper[1], c.paper[2], c.paper[3]);
     absl::StrAppend(&gp_data_, absl::StrFormat("%d \"%s\" %.6g %.6g %.6g %.6g\n", rows_, c.label,
                                                r.mem[0], r.mem[1], r.cpu[0], r.cpu[1]));
-    absl::StrAppend(
-        &json_, rows_ ? ", " : "", "{\"case\": ", JsonStr(c.label), ", \"R_rules\": ", r.rules[0],
-        ", \"S_rules\": ", r.rules[1], ", \"R_memory_MB\": ", JsonNumber(r.mem[0]),
-        ", \"S_memory_MB\": ", JsonNumber(r.mem[1]),
-        ", \"R_cpu_per_move_s\": ", JsonNumber(r.cpu[0]),
-        ", \"S_cpu_per_move_s\": ", JsonNumber(r.cpu[1]), ", \"moves_timed\": ", r.moves_timed,
-        ", \"identification_disturbance_values\": ", DisturbanceList(r.disturbance_values),
-        absl::StrFormat(", \"paper\": {\"R_MB\": %g, \"R_s\": %g, \"S_MB\": %g, "
-                        "\"S_s\": %g}}",
-                        c.paper[0], c.paper[1], c.paper[2], c.paper[3]));
+    cases_.push_back(Table3RowJson(c, r));
     absl::StrAppend(&line_, absl::StrFormat(" | %s: R %.3g MB %.3g s, S %.3g MB %.3g s", c.label,
                                             r.mem[0], r.cpu[0], r.mem[1], r.cpu[1]));
     ++rows_;
@@ -633,13 +665,14 @@ class Table3Output {
 
   // Writes table3.json and table3.png; returns the summary line.
   absl::StatusOr<std::string> Finish() {
-    absl::StrAppend(&json_,
-                    "], \"cpu\": \"median server solve time per OptimizeMove "
-                    "(SolverSummary.solve_time_us)\", \"memory\": \"BuildStatistics "
-                    "r_memory_bytes of the raw model, s_memory_bytes of the fractal "
-                    "model\"}\n");
     csv_.close();
-    std::ofstream(absl::StrCat(ctx_->out, "/table3.json")) << json_;
+    const nlohmann::ordered_json json = {
+        {"experiment", "table3"},
+        {"cases", cases_},
+        {"cpu", "median server solve time per OptimizeMove (SolverSummary.solve_time_us)"},
+        {"memory",
+         "BuildStatistics r_memory_bytes of the raw model, s_memory_bytes of the fractal model"}};
+    FMPC_RETURN_IF_ERROR(WriteJsonFile(absl::StrCat(ctx_->out, "/table3.json"), json));
     FMPC_RETURN_IF_ERROR(RunGnuplot(
         *ctx_, "table3",
         absl::StrCat("set terminal pngcairo size 1000,450 font 'Sans,10'\nset output "
@@ -659,7 +692,7 @@ class Table3Output {
  private:
   const ExperimentContext* ctx_;
   std::ofstream csv_;
-  std::string json_ = "{\"experiment\": \"table3\", \"cases\": [";
+  nlohmann::ordered_json cases_ = nlohmann::ordered_json::array();
   std::string line_ = "table3";
   std::string gp_data_;
   int rows_ = 0;

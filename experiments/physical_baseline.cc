@@ -12,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/base/status_macros.h"
+#include "nlohmann/json.hpp"
 #include "plants/closed_loop.h"
 #include "plants/nmpc_controller.h"
 #include "plants/physical_model_predictor.h"
@@ -108,23 +109,25 @@ NmpcControllerOptions ControllerOptions(const PlantModel& model,
   return co;
 }
 
-// The run's cost for its JSON object (", \"key\": …" form).
-std::string CostJson(const NmpcControllerStats& st, const PhysicalModelCounters& pc, double cpu,
-                     double wall) {
+// The run's cost: the members appended to its JSON object.
+nlohmann::ordered_json CostJson(const NmpcControllerStats& st, const PhysicalModelCounters& pc,
+                                double cpu, double wall) {
   const double moves = std::max(1, st.moves);
-  return absl::StrCat(
-      ", \"moves\": ", st.moves, ", \"fallbacks\": ", st.moves - st.rung_count[0], ", \"rungs\": [",
-      st.rung_count[0], ", ", st.rung_count[1], ", ", st.rung_count[2], ", ", st.rung_count[3],
-      "], \"solver_iterations_per_move\": ", JsonNumber(st.solver_iterations / moves),
-      ", \"jacobian_predictions_per_move\": ",
-      JsonNumber(static_cast<double>(pc.jacobian_predictions) / moves),
-      ", \"plain_predictions_per_move\": ", JsonNumber(static_cast<double>(pc.predictions) / moves),
-      ", \"cvode_steps_per_jacobian_prediction\": ",
-      JsonNumber(pc.jacobian_predictions > 0 ? static_cast<double>(pc.jacobian_steps) /
-                                                   static_cast<double>(pc.jacobian_predictions)
-                                             : 0.0),
-      ", \"process_cpu_s\": ", JsonNumber(cpu), ", \"wall_s\": ", JsonNumber(wall),
-      ", \"max_move_wall_s\": ", JsonNumber(st.max_wall_time_s));
+  const double steps_per_jacobian =
+      pc.jacobian_predictions > 0
+          ? static_cast<double>(pc.jacobian_steps) / static_cast<double>(pc.jacobian_predictions)
+          : 0.0;
+  return {{"moves", st.moves},
+          {"fallbacks", st.moves - st.rung_count[0]},
+          {"rungs", nlohmann::ordered_json::array(
+                        {st.rung_count[0], st.rung_count[1], st.rung_count[2], st.rung_count[3]})},
+          {"solver_iterations_per_move", st.solver_iterations / moves},
+          {"jacobian_predictions_per_move", static_cast<double>(pc.jacobian_predictions) / moves},
+          {"plain_predictions_per_move", static_cast<double>(pc.predictions) / moves},
+          {"cvode_steps_per_jacobian_prediction", steps_per_jacobian},
+          {"process_cpu_s", cpu},
+          {"wall_s", wall},
+          {"max_move_wall_s", st.max_wall_time_s}};
 }
 
 std::string SummaryLine(const ControllerRun& run, const Scenario& scenario,

@@ -149,8 +149,7 @@ TEST(Experiments, SeedsReportMedianAndWorst) {
       const nlohmann::json iae = output.value("iae", nlohmann::json::array());
       ASSERT_EQ(iae.size(), 2u) << summary.dump();
       const double a = iae[0].get<double>(), b = iae[1].get<double>();
-      EXPECT_NEAR(output.value("median", 0.0), 0.5 * (a + b), 1e-5 * std::abs(a + b))
-          << summary.dump();
+      EXPECT_DOUBLE_EQ(output.value("median", 0.0), 0.5 * (a + b)) << summary.dump();
       EXPECT_DOUBLE_EQ(output.value("worst", 0.0), std::max(a, b)) << summary.dump();
       if (lists == 0) {
         EXPECT_NE(a, b) << "the second seed identified the same model: " << summary.dump();
