@@ -172,8 +172,8 @@ class Faults : public ::testing::Test {
   std::string ListRuleSets(const Connection& c, fmpc::v1::ListRuleSetsResponse* out) {
     fmpc::v1::ListRuleSetsRequest list;
     list.set_model("plant");
-    auto context = c.NewContext();
-    grpc::Status s = c.models().ListRuleSets(context.get(), list, out);
+    const grpc::Status s =
+        CallUnary(c, c.models(), &fmpc::v1::Models::Stub::ListRuleSets, list, out);
     return s.ok() ? "" : "ListRuleSets: " + s.error_message();
   }
 
@@ -183,11 +183,8 @@ class Faults : public ::testing::Test {
                                 int64_t* active_out = nullptr) {
     std::unique_ptr<Connection> c = ConnectTo(server);
     if (c == nullptr) return "no connection";
-    fmpc::v1::ListRuleSetsRequest list;
-    list.set_model("plant");
     fmpc::v1::ListRuleSetsResponse sets;
-    grpc::Status s = CallUnary(*c, c->models(), &fmpc::v1::Models::Stub::ListRuleSets, list, &sets);
-    if (!s.ok()) return "ListRuleSets: " + s.error_message();
+    if (std::string listed = ListRuleSets(*c, &sets); !listed.empty()) return listed;
     const int64_t active = sets.active_version();
     if (active_out != nullptr) *active_out = active;
     if (std::find(expected.begin(), expected.end(), active) == expected.end()) {
@@ -200,7 +197,8 @@ class Faults : public ::testing::Test {
     }
     fmpc::v1::PredictRequest predict = testing::PredictRequestOf("plant", 5, "u", 0.5);
     fmpc::v1::PredictResponse response;
-    s = CallUnary(*c, c->control(), &fmpc::v1::Control::Stub::Predict, predict, &response);
+    const grpc::Status s =
+        CallUnary(*c, c->control(), &fmpc::v1::Control::Stub::Predict, predict, &response);
     if (!s.ok()) return "Predict after restart: " + s.error_message();
     if (response.rule_set_version() != active) {
       return "Predict used version " + std::to_string(response.rule_set_version()) +
@@ -317,10 +315,9 @@ TEST_F(Faults, KillDuringActivation) {
         request.set_model("plant");
         request.set_version(next);
         fmpc::v1::ActivationResponse response;
-        if (!CallUnary(*c, c->models(), &fmpc::v1::Models::Stub::ActivateRuleSet, request,
-                       &response)
-                 .ok())
-          return;
+        const grpc::Status s = CallUnary(*c, c->models(), &fmpc::v1::Models::Stub::ActivateRuleSet,
+                                         request, &response);
+        if (!s.ok()) return;
         acked.store(response.active_version());
         count.fetch_add(1);
       }
