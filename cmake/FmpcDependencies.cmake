@@ -15,6 +15,7 @@ find_package(nanoflann REQUIRED CONFIG)
 find_package(tomlplusplus REQUIRED CONFIG)
 find_package(nlohmann_json 3.11 REQUIRED CONFIG)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 # civetweb (the HTTP port: /metrics). Debian's CMake package also names the civetweb
 # executable, which libcivetweb-dev does not install, so the library is found directly.
 find_path(CIVETWEB_INCLUDE_DIR civetweb.h REQUIRED)

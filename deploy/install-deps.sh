@@ -11,6 +11,7 @@ PACKAGES=(
   coinor-libipopt-dev
   libsundials-dev
   libsqlite3-dev sqlite3
+  libpq-dev postgresql
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   libcli11-dev libspdlog-dev libnanoflann-dev libtomlplusplus-dev libcivetweb-dev
   nlohmann-json3-dev

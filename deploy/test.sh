@@ -87,7 +87,24 @@ children_cpu_s() {
   echo $(((f[15] + f[16]) / $(getconf CLK_TCK)))
 }
 
+# start_postgres: a private PostgreSQL cluster for the PostgreSQL suites (PgStore.*, Replicas.*),
+# stopped and removed when this script exits. Without PostgreSQL those suites skip, saying so.
+start_postgres() {
+  local dir url
+  dir="$(mktemp -d /tmp/fmpc-pg.XXXXXX)"
+  if url="$("$root/deploy/pg_cluster.sh" start "$dir")"; then
+    export FMPC_TEST_POSTGRES_URL="$url"
+    export FMPC_TEST_POSTGRES_RESTART="$root/deploy/pg_cluster.sh restart $dir"
+    trap '"$root/deploy/pg_cluster.sh" stop "'"$dir"'" || true; rm -rf "'"$dir"'"' EXIT
+    echo "deploy/test.sh: PostgreSQL test cluster at $url"
+  else
+    rm -rf "$dir"
+    echo "deploy/test.sh: no PostgreSQL cluster could be started: the PostgreSQL suites will skip"
+  fi
+}
+
 "$root/deploy/install-deps.sh"
+if [ -z "${FMPC_TEST_POSTGRES_URL:-}" ]; then start_postgres; fi
 if [ "$ci" -eq 1 ]; then
   run_suite normal
   run_suite address

@@ -7,6 +7,7 @@ fmpc_library(fmpc_storage
     internal/schema.cc
     internal/sqlite.cc
     internal/writer.cc
+    rebuild_locks.cc
     rule_set_repository.cc
     sample_store.cc
     sqlite_moves.cc

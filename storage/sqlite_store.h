@@ -33,9 +33,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
-#include "storage/move_audit.h"
-#include "storage/rule_set_repository.h"
-#include "storage/sample_store.h"
+#include "storage/store.h"
 
 namespace fmpc {
 
@@ -99,7 +97,7 @@ struct StoreStats {
   int64_t tail_answers = 0;        // Queries answered from memory, without a read of the file.
 };
 
-class SqliteStore final : public SampleStore, public RuleSetRepository, public MoveAudit {
+class SqliteStore final : public Store {
  public:
   // Opens (creating if allowed), configures (WAL, synchronous, foreign keys), migrates and starts
   // the writer. Errors, each naming the path:
@@ -144,6 +142,11 @@ class SqliteStore final : public SampleStore, public RuleSetRepository, public M
   absl::StatusOr<Activation> ActivateRuleSet(std::string_view model, int64_t version) override;
   absl::StatusOr<Activation> RollbackRuleSet(std::string_view model) override;
 
+  // RebuildLocks: in this process only, since no other process can open the file.
+  absl::StatusOr<std::unique_ptr<RebuildLease>> TryLockRebuild(std::string_view model) override {
+    return rebuild_locks_.TryLockRebuild(model);
+  }
+
   // Online backup: copies one consistent snapshot of the database (everything committed when the
   // copy starts) to `dest_path`, which must not exist, using SQLite's backup API from a reader
   // connection — writes go on meanwhile. The copy opens as an ordinary store. Errors:
@@ -172,6 +175,7 @@ class SqliteStore final : public SampleStore, public RuleSetRepository, public M
   std::unique_ptr<internal::Writer> writer_;
   std::unique_ptr<internal::ReaderPool> readers_;
   std::unique_ptr<internal::SampleTail> tail_;  // Null when turned off.
+  LocalRebuildLocks rebuild_locks_{"this server"};
 };
 
 }  // namespace fmpc

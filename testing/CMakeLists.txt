@@ -2,3 +2,6 @@
 # the core suites that need identification data without the CVODES plants, and the sanitizer
 # time scale. Built when tests or benchmarks are.
 fmpc_library(fmpc_testing SOURCES cstr_test_plant.cc DEPS Eigen3::Eigen)
+
+# The PostgreSQL test cluster's databases (testing/postgres.h).
+fmpc_library(fmpc_testing_postgres SOURCES postgres.cc DEPS PkgConfig::LIBPQ absl::status absl::strings)

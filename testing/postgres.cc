@@ -1,0 +1,69 @@
+#include "testing/postgres.h"
+
+#include <libpq-fe.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+
+#include "absl/strings/str_cat.h"
+
+namespace fmpc::testing {
+namespace {
+
+// `url` with its database name replaced by `dbname`, as a keyword=value connection string.
+std::string WithDatabase(const std::string& url, const std::string& dbname) {
+  char* error = nullptr;
+  PQconninfoOption* options = PQconninfoParse(url.c_str(), &error);
+  if (options == nullptr) {
+    std::fprintf(stderr, "FMPC_TEST_POSTGRES_URL does not parse: %s\n", error ? error : "");
+    std::abort();
+  }
+  std::string out;
+  for (PQconninfoOption* o = options; o->keyword != nullptr; ++o) {
+    const bool is_db = std::string(o->keyword) == "dbname";
+    if (!is_db && (o->val == nullptr || o->val[0] == '\0')) continue;
+    absl::StrAppend(&out, out.empty() ? "" : " ", o->keyword, "='", is_db ? dbname : o->val, "'");
+  }
+  PQconninfoFree(options);
+  return out;
+}
+
+}  // namespace
+
+std::optional<std::string> FreshPostgresDatabase() {
+  const char* base = std::getenv("FMPC_TEST_POSTGRES_URL");
+  if (base == nullptr || base[0] == '\0') return std::nullopt;
+  static std::atomic<int> counter{0};
+  const std::string name = absl::StrCat("fmpc_t", getpid(), "_", counter.fetch_add(1));
+  std::unique_ptr<PGconn, decltype(&PQfinish)> conn(PQconnectdb(base), &PQfinish);
+  if (PQstatus(conn.get()) != CONNECTION_OK) {
+    std::fprintf(stderr, "test PostgreSQL unreachable at FMPC_TEST_POSTGRES_URL: %s\n",
+                 PQerrorMessage(conn.get()));
+    std::abort();
+  }
+  std::unique_ptr<PGresult, decltype(&PQclear)> made(
+      PQexec(conn.get(), absl::StrCat("DROP DATABASE IF EXISTS ", name, "; ").c_str()), &PQclear);
+  made.reset(PQexec(conn.get(), absl::StrCat("CREATE DATABASE ", name).c_str()));
+  if (PQresultStatus(made.get()) != PGRES_COMMAND_OK) {
+    std::fprintf(stderr, "CREATE DATABASE %s failed: %s\n", name.c_str(),
+                 PQerrorMessage(conn.get()));
+    std::abort();
+  }
+  return WithDatabase(base, name);
+}
+
+absl::Status RestartPostgres() {
+  const char* command = std::getenv("FMPC_TEST_POSTGRES_RESTART");
+  if (command == nullptr || command[0] == '\0') {
+    return absl::FailedPreconditionError("FMPC_TEST_POSTGRES_RESTART is not set");
+  }
+  if (std::system(command) != 0) {
+    return absl::InternalError(absl::StrCat("'", command, "' failed"));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace fmpc::testing
