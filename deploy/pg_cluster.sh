@@ -46,10 +46,14 @@ case "$action" in
       as_owner "$bindir/initdb" -D "$dir/data" --auth=trust --username=postgres \
         --encoding=UTF8 --no-instructions >"$dir/initdb.log"
     fi
-    # Small and quick: the tests need correctness and crash safety (fsync stays on), not size.
+    # Small and quick. fsync=off: a restart in immediate mode kills the server's processes, not
+    # the machine, so what they wrote survives in the OS either way; without it the end-of-recovery
+    # checkpoint syncs every test database's files (seconds, or a minute on a busy disk). Power-loss
+    # durability is PostgreSQL's own (fsync and synchronous_commit on, its defaults), not the
+    # tests' subject. Commits still wait for their WAL write (synchronous_commit stays on).
     as_owner "$bindir/pg_ctl" -D "$dir/data" -l "$dir/server.log" -w -t 60 \
       -o "-c listen_addresses=127.0.0.1 -c port=$port -c unix_socket_directories=$dir/data \
-          -c max_connections=200 -c shared_buffers=64MB" start >/dev/null
+          -c max_connections=300 -c shared_buffers=64MB -c fsync=off" start >/dev/null
     echo "$port" >"$dir/port"
     echo "postgresql://postgres@127.0.0.1:$port/postgres"
     ;;

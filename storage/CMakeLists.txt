@@ -21,3 +21,6 @@ fmpc_library(fmpc_storage
 if(FMPC_BUILD_TESTS)
   fmpc_library(fmpc_storage_testing SOURCES testing/memory_store.cc DEPS fmpc_storage)
 endif()
+
+# The same contract on PostgreSQL (storage/postgres/pg_store.h).
+add_subdirectory(postgres)

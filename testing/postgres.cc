@@ -45,7 +45,8 @@ std::optional<std::string> FreshPostgresDatabase() {
     std::abort();
   }
   std::unique_ptr<PGresult, decltype(&PQclear)> made(
-      PQexec(conn.get(), absl::StrCat("DROP DATABASE IF EXISTS ", name, "; ").c_str()), &PQclear);
+      PQexec(conn.get(), "SET client_min_messages TO warning"), &PQclear);
+  made.reset(PQexec(conn.get(), absl::StrCat("DROP DATABASE IF EXISTS ", name).c_str()));
   made.reset(PQexec(conn.get(), absl::StrCat("CREATE DATABASE ", name).c_str()));
   if (PQresultStatus(made.get()) != PGRES_COMMAND_OK) {
     std::fprintf(stderr, "CREATE DATABASE %s failed: %s\n", name.c_str(),

@@ -2,6 +2,7 @@
 
 #include <time.h>
 
+#include <algorithm>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -56,48 +57,22 @@ absl::Status WriteContext::SetTagUnit(std::string_view tag, std::string_view uni
 }
 
 Writer::Writer(SqliteDb db, WriterOptions options)
-    : options_(std::move(options)), ctx_(std::move(db)) {
+    : options_(std::move(options)),
+      ctx_(std::move(db)),
+      queue_(options_.max_queued_weight, options_.max_group_weight) {
   if (options_.checkpoint_pages > 0) sqlite3_wal_hook(ctx_.db().get(), &Writer::WalHook, this);
   thread_ = std::thread([this] { Loop(); });
 }
 
 Writer::~Writer() {
-  {
-    absl::MutexLock lock(&mu_);
-    stopping_ = true;
-    work_.Signal();
-    room_.SignalAll();
-  }
+  queue_.Stop();
   thread_.join();
   ctx_.FinalizeStatements();
 }
 
 void Writer::Submit(Op op, int64_t weight, absl::Duration wait, Done done) {
-  if (weight < 1) weight = 1;
-  absl::Status refused;
-  {
-    absl::MutexLock lock(&mu_);
-    const absl::Time deadline = absl::Now() + wait;
-    while (!HasRoom(weight) && !room_.WaitWithDeadline(&mu_, deadline)) {
-    }
-    if (stopping_) {
-      refused = absl::UnavailableError("storage: the store is shutting down");
-    } else if (!HasRoom(weight)) {
-      refused = absl::ResourceExhaustedError(
-          "storage: writer queue full (" + std::to_string(queued_weight_) + " samples waiting, " +
-          "limit " + std::to_string(options_.max_queued_weight) + ")");
-    } else {
-      queue_.push_back(Item{std::move(op), weight, std::move(done)});
-      queued_weight_ += weight;
-      work_.Signal();
-      return;
-    }
-  }
-  done(refused);
-}
-
-bool Writer::HasRoom(int64_t weight) const {
-  return stopping_ || queue_.empty() || queued_weight_ + weight <= options_.max_queued_weight;
+  Item item{std::move(op), std::max<int64_t>(weight, 1), std::move(done)};
+  if (absl::Status refused = queue_.Push(item, wait); !refused.ok()) item.done(refused);
 }
 
 absl::Status Writer::Run(Op op, int64_t weight) {
@@ -118,20 +93,10 @@ WriterStats Writer::stats() const {
 
 void Writer::Loop() {
   for (;;) {
-    std::deque<Item> group;
-    {
-      absl::MutexLock lock(&mu_);
-      while (!stopping_ && queue_.empty()) work_.Wait(&mu_);
-      if (queue_.empty()) return;  // Stopping and drained.
-      int64_t weight = 0;
-      while (!queue_.empty() &&
-             (group.empty() || weight + queue_.front().weight <= options_.max_group_weight)) {
-        weight += queue_.front().weight;
-        group.push_back(std::move(queue_.front()));
-        queue_.pop_front();
-      }
-      queued_weight_ -= weight;  // Waiting submitters may enqueue while this group commits.
-      room_.SignalAll();
+    std::deque<Item> group = queue_.NextGroup();
+    if (group.empty()) {
+      if (queue_.drained_and_stopped()) return;
+      continue;
     }
     RunGroup(group);
   }

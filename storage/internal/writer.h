@@ -30,6 +30,7 @@
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
+#include "storage/internal/group_queue.h"
 #include "storage/internal/sqlite.h"
 
 namespace fmpc::internal {
@@ -112,7 +113,6 @@ class Writer {
     int64_t weight;
     Done done;
   };
-  bool HasRoom(int64_t weight) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void Loop();
   void RunGroup(std::deque<Item>& group);
   static int WalHook(void* writer, sqlite3* db, const char* schema, int frames);
@@ -120,13 +120,9 @@ class Writer {
 
   const WriterOptions options_;
   WriteContext ctx_;  // Writer thread only (and the destructor after join).
+  GroupQueue<Item> queue_;
 
   mutable absl::Mutex mu_;
-  std::deque<Item> queue_ ABSL_GUARDED_BY(mu_);
-  int64_t queued_weight_ ABSL_GUARDED_BY(mu_) = 0;
-  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
-  absl::CondVar work_;  // Signalled when an item is queued or shutdown begins.
-  absl::CondVar room_;  // Signalled when queue weight drops or shutdown begins.
   WriterStats stats_ ABSL_GUARDED_BY(mu_);
   int64_t checkpoint_failures_in_a_row_ = 0;  // Writer thread only.
   std::thread thread_;

@@ -36,6 +36,7 @@ namespace fmpc {
 
 namespace internal {
 class PgPool;
+class PgSamples;
 class PgWriter;
 }  // namespace internal
 
@@ -116,10 +117,14 @@ class PgStore final : public Store {
 
  private:
   PgStore(PgStoreOptions options, std::unique_ptr<internal::PgPool> pool,
-          std::unique_ptr<internal::PgWriter> writer);
+          std::unique_ptr<internal::PgSamples> samples, std::unique_ptr<internal::PgWriter> writer);
+  // Queues the ingest (after the partitions it needs); `done` runs after COMMIT.
+  void SubmitIngest(std::vector<SampleBatch> batches, absl::Duration wait,
+                    std::function<void(absl::StatusOr<IngestResult>)> done);
 
   PgStoreOptions options_;
   std::unique_ptr<internal::PgPool> pool_;
+  std::unique_ptr<internal::PgSamples> samples_;
   std::unique_ptr<internal::PgWriter> writer_;
 };
 

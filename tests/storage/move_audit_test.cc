@@ -1,6 +1,7 @@
 // The audit trail of moves on a real SQLite file: append without blocking, list newest first
 // with paging, retention per model, and the trail goes with its model.
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -8,6 +9,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "storage/sqlite_store.h"
+#include "testing/store_backends.h"
 #include "testing/temp_dir.h"
 
 namespace fmpc {
@@ -15,16 +17,25 @@ namespace {
 
 using ::testing::HasSubstr;
 
-class MoveAuditTest : public ::testing::Test {
+class MoveAuditTestBase : public ::testing::Test {
  protected:
+  virtual std::string Backend() const = 0;
+
   void SetUp() override {
-    SqliteStoreOptions options;
-    options.path = dir_.File("moves.db");
-    absl::StatusOr<std::unique_ptr<SqliteStore>> store = SqliteStore::Open(options);
-    ASSERT_TRUE(store.ok()) << store.status();
-    store_ = *std::move(store);
+    std::optional<std::string> where = testing::NewStoreLocation(Backend(), dir_, "moves.db");
+    if (!where) GTEST_SKIP() << testing::kNoPostgres;
+    where_ = *where;
+    ASSERT_NO_FATAL_FAILURE(Reopen());
     ASSERT_TRUE(store_->CreateModel("a", "spec", {}).ok());
     ASSERT_TRUE(store_->CreateModel("b", "spec", {}).ok());
+  }
+
+  // Closes the store and opens it again on the same file or database.
+  void Reopen() {
+    store_.reset();
+    absl::StatusOr<std::unique_ptr<Store>> store = testing::OpenStore(Backend(), where_);
+    ASSERT_TRUE(store.ok()) << store.status();
+    store_ = *std::move(store);
   }
 
   // Appends and waits for the commit; returns its status.
@@ -41,10 +52,17 @@ class MoveAuditTest : public ::testing::Test {
   }
 
   testing::TempDir dir_;
-  std::unique_ptr<SqliteStore> store_;
+  std::string where_;
+  std::unique_ptr<Store> store_;
 };
 
-TEST_F(MoveAuditTest, NewestFirstWithRetentionPerModel) {
+// Every test below runs on both stores (PgStore/MoveAuditTest.*/sqlite and /postgresql).
+class MoveAuditTest : public MoveAuditTestBase, public ::testing::WithParamInterface<std::string> {
+ protected:
+  std::string Backend() const override { return GetParam(); }
+};
+
+TEST_P(MoveAuditTest, NewestFirstWithRetentionPerModel) {
   for (int64_t t = 1; t <= 10; ++t) ASSERT_TRUE(Append("a", t, /*keep=*/4).ok());
   ASSERT_TRUE(Append("b", 100, /*keep=*/4).ok());
   absl::StatusOr<std::vector<StoredMove>> a = store_->ListMoves("a", 100, 0);
@@ -65,7 +83,7 @@ TEST_F(MoveAuditTest, NewestFirstWithRetentionPerModel) {
   EXPECT_EQ(store_->ListMoves("b", 100, 0)->size(), 1u);
 }
 
-TEST_F(MoveAuditTest, UnknownModelsAndBadLimitsAreErrors) {
+TEST_P(MoveAuditTest, UnknownModelsAndBadLimitsAreErrors) {
   EXPECT_EQ(Append("nope", 1, 10).code(), absl::StatusCode::kNotFound);
   absl::StatusOr<std::vector<StoredMove>> none = store_->ListMoves("nope", 10, 0);
   EXPECT_EQ(none.status().code(), absl::StatusCode::kNotFound);
@@ -75,7 +93,7 @@ TEST_F(MoveAuditTest, UnknownModelsAndBadLimitsAreErrors) {
             absl::StatusCode::kInvalidArgument);
 }
 
-TEST_F(MoveAuditTest, DeletingTheModelDeletesItsTrail) {
+TEST_P(MoveAuditTest, DeletingTheModelDeletesItsTrail) {
   ASSERT_TRUE(Append("a", 1, 10).ok());
   ASSERT_TRUE(store_->DeleteModel("a").ok());
   ASSERT_TRUE(store_->CreateModel("a", "spec", {}).ok());
@@ -83,6 +101,9 @@ TEST_F(MoveAuditTest, DeletingTheModelDeletesItsTrail) {
   ASSERT_TRUE(a.ok());
   EXPECT_TRUE(a->empty());
 }
+
+INSTANTIATE_TEST_SUITE_P(PgStore, MoveAuditTest, ::testing::ValuesIn(testing::kStoreBackends),
+                         testing::BackendName);
 
 }  // namespace
 }  // namespace fmpc

@@ -1,12 +1,14 @@
 // Models and versioned rule sets on a real SQLite file: round trips, activation, rollback.
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "storage/sqlite_store.h"
+#include "testing/store_backends.h"
 #include "testing/temp_dir.h"
 
 namespace fmpc {
@@ -14,11 +16,21 @@ namespace {
 
 using ::testing::HasSubstr;
 
-class RuleSetRepositoryTest : public ::testing::Test {
+class RuleSetRepositoryTestBase : public ::testing::Test {
  protected:
+  virtual std::string Backend() const = 0;
+
   void SetUp() override {
-    options_.path = dir_.File("models.db");
-    absl::StatusOr<std::unique_ptr<SqliteStore>> store = SqliteStore::Open(options_);
+    std::optional<std::string> where = testing::NewStoreLocation(Backend(), dir_, "models.db");
+    if (!where) GTEST_SKIP() << testing::kNoPostgres;
+    where_ = *where;
+    ASSERT_NO_FATAL_FAILURE(Reopen());
+  }
+
+  // Closes the store and opens it again on the same file or database.
+  void Reopen() {
+    store_.reset();
+    absl::StatusOr<std::unique_ptr<Store>> store = testing::OpenStore(Backend(), where_);
     ASSERT_TRUE(store.ok()) << store.status();
     store_ = *std::move(store);
   }
@@ -68,11 +80,30 @@ class RuleSetRepositoryTest : public ::testing::Test {
   }
 
   testing::TempDir dir_;
-  SqliteStoreOptions options_;
-  std::unique_ptr<SqliteStore> store_;
+  std::string where_;
+  std::unique_ptr<Store> store_;
 };
 
-TEST_F(RuleSetRepositoryTest, ModelRoundTripsWithBinarySpec) {
+// Every test below runs on both stores (PgStore/RuleSetRepositoryTest.*/sqlite and /postgresql).
+class RuleSetRepositoryTest : public RuleSetRepositoryTestBase,
+                              public ::testing::WithParamInterface<std::string> {
+ protected:
+  std::string Backend() const override { return GetParam(); }
+};
+
+// What only the SQLite file has (its options, its tail, its backup).
+class SqliteRuleSetRepositoryTest : public RuleSetRepositoryTestBase {
+ protected:
+  std::string Backend() const override { return "sqlite"; }
+  SqliteStore& sqlite() { return static_cast<SqliteStore&>(*store_); }
+  SqliteStoreOptions FileOptions() const {
+    SqliteStoreOptions options;
+    options.path = where_;
+    return options;
+  }
+};
+
+TEST_P(RuleSetRepositoryTest, ModelRoundTripsWithBinarySpec) {
   const std::string spec("\x00\x01\xff binary", 10);
   absl::StatusOr<ModelRecord> created =
       store_->CreateModel("cstr.siso", spec, {{"T", "K"}, {"Ti", ""}});
@@ -90,7 +121,7 @@ TEST_F(RuleSetRepositoryTest, ModelRoundTripsWithBinarySpec) {
   EXPECT_EQ((*tags)[0].unit, "K");
 }
 
-TEST_F(RuleSetRepositoryTest, DuplicateOrMalformedModelNamesAreRefused) {
+TEST_P(RuleSetRepositoryTest, DuplicateOrMalformedModelNamesAreRefused) {
   MustCreate("m");
   absl::Status dup = store_->CreateModel("m", "x", {}).status();
   EXPECT_EQ(dup.code(), absl::StatusCode::kAlreadyExists);
@@ -104,7 +135,7 @@ TEST_F(RuleSetRepositoryTest, DuplicateOrMalformedModelNamesAreRefused) {
   EXPECT_EQ(store_->GetModel("n").status().code(), absl::StatusCode::kNotFound);
 }
 
-TEST_F(RuleSetRepositoryTest, ListModelsIsSortedByName) {
+TEST_P(RuleSetRepositoryTest, ListModelsIsSortedByName) {
   MustCreate("b");
   MustCreate("a");
   absl::StatusOr<std::vector<ModelRecord>> models = store_->ListModels();
@@ -114,7 +145,7 @@ TEST_F(RuleSetRepositoryTest, ListModelsIsSortedByName) {
   EXPECT_EQ((*models)[1].name, "b");
 }
 
-TEST_F(RuleSetRepositoryTest, RuleSetRoundTripsStatsAndBlobs) {
+TEST_P(RuleSetRepositoryTest, RuleSetRoundTripsStatsAndBlobs) {
   MustCreate("m");
   const NewRuleSet set = MakeSet(3, 100'000);
   absl::StatusOr<RuleSetInfo> added = store_->AddRuleSet("m", set, /*activate=*/true);
@@ -134,7 +165,7 @@ TEST_F(RuleSetRepositoryTest, RuleSetRoundTripsStatsAndBlobs) {
   EXPECT_EQ(got->info.created_us, added->created_us);
 }
 
-TEST_F(RuleSetRepositoryTest, NaNFractalDimensionAndEmptyBlobsRoundTrip) {
+TEST_P(RuleSetRepositoryTest, NaNFractalDimensionAndEmptyBlobsRoundTrip) {
   MustCreate("m");
   NewRuleSet set;
   set.stats.fractal_dimension = std::nan("");
@@ -146,7 +177,7 @@ TEST_F(RuleSetRepositoryTest, NaNFractalDimensionAndEmptyBlobsRoundTrip) {
   EXPECT_FALSE(got->info.active);
 }
 
-TEST_F(RuleSetRepositoryTest, VersionsIncreaseAndListNewestFirst) {
+TEST_P(RuleSetRepositoryTest, VersionsIncreaseAndListNewestFirst) {
   MustCreate("m");
   MustCreate("other");
   EXPECT_EQ(MustAdd("m", 1, false), 1);
@@ -165,7 +196,7 @@ TEST_F(RuleSetRepositoryTest, VersionsIncreaseAndListNewestFirst) {
   EXPECT_EQ(store_->ListRuleSets("nope").status().code(), absl::StatusCode::kNotFound);
 }
 
-TEST_F(RuleSetRepositoryTest, GetActiveWithoutActiveSetIsFailedPrecondition) {
+TEST_P(RuleSetRepositoryTest, GetActiveWithoutActiveSetIsFailedPrecondition) {
   MustCreate("m");
   MustAdd("m", 1, false);
   absl::Status s = store_->GetRuleSet("m", 0).status();
@@ -177,7 +208,7 @@ TEST_F(RuleSetRepositoryTest, GetActiveWithoutActiveSetIsFailedPrecondition) {
             absl::StatusCode::kNotFound);
 }
 
-TEST_F(RuleSetRepositoryTest, ActivateSwitchesThePointerAndReportsPrevious) {
+TEST_P(RuleSetRepositoryTest, ActivateSwitchesThePointerAndReportsPrevious) {
   MustCreate("m");
   MustAdd("m", 1, true);
   MustAdd("m", 2, false);
@@ -199,7 +230,7 @@ TEST_F(RuleSetRepositoryTest, ActivateSwitchesThePointerAndReportsPrevious) {
   EXPECT_EQ(back->active_version, 1);
 }
 
-TEST_F(RuleSetRepositoryTest, ActivateRefusesMissingVersionOrModel) {
+TEST_P(RuleSetRepositoryTest, ActivateRefusesMissingVersionOrModel) {
   MustCreate("m");
   MustAdd("m", 1, true);
   absl::Status missing = store_->ActivateRuleSet("m", 5).status();
@@ -211,7 +242,7 @@ TEST_F(RuleSetRepositoryTest, ActivateRefusesMissingVersionOrModel) {
   EXPECT_EQ(Active("m"), 1);
 }
 
-TEST_F(RuleSetRepositoryTest, RollbackWalksBackThroughTheActivationHistory) {
+TEST_P(RuleSetRepositoryTest, RollbackWalksBackThroughTheActivationHistory) {
   MustCreate("m");
   MustAdd("m", 1, true);
   MustAdd("m", 2, true);
@@ -228,20 +259,17 @@ TEST_F(RuleSetRepositoryTest, RollbackWalksBackThroughTheActivationHistory) {
   EXPECT_THAT(std::string(none.message()), HasSubstr("no earlier activation"));
   EXPECT_EQ(Active("m"), 1);
   // The pointer survives a reopen.
-  store_.reset();
-  absl::StatusOr<std::unique_ptr<SqliteStore>> again = SqliteStore::Open(options_);
-  ASSERT_TRUE(again.ok()) << again.status();
-  store_ = *std::move(again);
+  ASSERT_NO_FATAL_FAILURE(Reopen());
   EXPECT_EQ(Active("m"), 1);
 }
 
-TEST_F(RuleSetRepositoryTest, RollbackWithoutHistoryIsFailedPrecondition) {
+TEST_P(RuleSetRepositoryTest, RollbackWithoutHistoryIsFailedPrecondition) {
   MustCreate("m");
   EXPECT_EQ(store_->RollbackRuleSet("m").status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_EQ(store_->RollbackRuleSet("x").status().code(), absl::StatusCode::kNotFound);
 }
 
-TEST_F(RuleSetRepositoryTest, DeleteModelRemovesItsRuleSetsAndNameCanBeReused) {
+TEST_P(RuleSetRepositoryTest, DeleteModelRemovesItsRuleSetsAndNameCanBeReused) {
   MustCreate("m");
   MustAdd("m", 1, true);
   MustAdd("m", 2, true);
@@ -255,20 +283,21 @@ TEST_F(RuleSetRepositoryTest, DeleteModelRemovesItsRuleSetsAndNameCanBeReused) {
   MustCreate("m");
   EXPECT_EQ(MustAdd("m", 5, true), 1);
   EXPECT_EQ(Active("keep"), 1);
-  absl::StatusOr<std::string> integrity = store_->IntegrityCheck();
+  if (GetParam() != "sqlite") return;
+  absl::StatusOr<std::string> integrity = static_cast<SqliteStore&>(*store_).IntegrityCheck();
   ASSERT_TRUE(integrity.ok());
   EXPECT_EQ(*integrity, "ok");
 }
 
-TEST_F(RuleSetRepositoryTest, OnlineBackupOpensAsAStoreWithTheSameContent) {
+TEST_F(SqliteRuleSetRepositoryTest, OnlineBackupOpensAsAStoreWithTheSameContent) {
   MustCreate("m");
   MustAdd("m", 1, true);
   std::vector<SampleBatch> b(1);
   b[0].samples = {{"y", 5, 1.5, Quality::kGood}};
   ASSERT_TRUE(store_->Ingest(b).ok());
   const std::string copy = dir_.File("backup.db");
-  ASSERT_TRUE(store_->BackupTo(copy).ok());
-  EXPECT_EQ(store_->BackupTo(copy).code(), absl::StatusCode::kAlreadyExists);
+  ASSERT_TRUE(sqlite().BackupTo(copy).ok());
+  EXPECT_EQ(sqlite().BackupTo(copy).code(), absl::StatusCode::kAlreadyExists);
   MustAdd("m", 2, true);  // After the snapshot: not in the copy.
   SqliteStoreOptions copy_options;
   copy_options.path = copy;
@@ -281,6 +310,9 @@ TEST_F(RuleSetRepositoryTest, OnlineBackupOpensAsAStoreWithTheSameContent) {
   EXPECT_EQ((*restored)->Query(q)->at(0).points.size(), 1u);
   EXPECT_EQ((*restored)->IntegrityCheck().value(), "ok");
 }
+
+INSTANTIATE_TEST_SUITE_P(PgStore, RuleSetRepositoryTest,
+                         ::testing::ValuesIn(testing::kStoreBackends), testing::BackendName);
 
 }  // namespace
 }  // namespace fmpc

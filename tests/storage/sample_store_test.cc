@@ -6,6 +6,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <thread>
@@ -16,6 +17,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "storage/sqlite_store.h"
+#include "testing/store_backends.h"
 #include "testing/temp_dir.h"
 
 namespace fmpc {
@@ -24,11 +26,21 @@ namespace {
 using ::testing::ElementsAre;
 using ::testing::HasSubstr;
 
-class SampleStoreTest : public ::testing::Test {
+class SampleStoreTestBase : public ::testing::Test {
  protected:
+  virtual std::string Backend() const = 0;
+
   void SetUp() override {
-    options_.path = dir_.File("historian.db");
-    absl::StatusOr<std::unique_ptr<SqliteStore>> store = SqliteStore::Open(options_);
+    std::optional<std::string> where = testing::NewStoreLocation(Backend(), dir_, "historian.db");
+    if (!where) GTEST_SKIP() << testing::kNoPostgres;
+    where_ = *where;
+    ASSERT_NO_FATAL_FAILURE(Reopen());
+  }
+
+  // Closes the store and opens it again on the same file or database.
+  void Reopen() {
+    store_.reset();
+    absl::StatusOr<std::unique_ptr<Store>> store = testing::OpenStore(Backend(), where_);
     ASSERT_TRUE(store.ok()) << store.status();
     store_ = *std::move(store);
   }
@@ -57,11 +69,30 @@ class SampleStoreTest : public ::testing::Test {
   }
 
   testing::TempDir dir_;
-  SqliteStoreOptions options_;
-  std::unique_ptr<SqliteStore> store_;
+  std::string where_;
+  std::unique_ptr<Store> store_;
 };
 
-TEST_F(SampleStoreTest, IngestedSamplesReadBackExactly) {
+// Every test below runs on both stores (PgStore/SampleStoreTest.*/sqlite and /postgresql).
+class SampleStoreTest : public SampleStoreTestBase,
+                        public ::testing::WithParamInterface<std::string> {
+ protected:
+  std::string Backend() const override { return GetParam(); }
+};
+
+// What only the SQLite file has (its options, its tail, its backup).
+class SqliteSampleStoreTest : public SampleStoreTestBase {
+ protected:
+  std::string Backend() const override { return "sqlite"; }
+  SqliteStore& sqlite() { return static_cast<SqliteStore&>(*store_); }
+  SqliteStoreOptions FileOptions() const {
+    SqliteStoreOptions options;
+    options.path = where_;
+    return options;
+  }
+};
+
+TEST_P(SampleStoreTest, IngestedSamplesReadBackExactly) {
   IngestResult r = MustIngest({S("TI-101", 1000, 412.5), S("TI-101", 2000, 413.25),
                                S("FI-7", 1500, -0.125, Quality::kUncertain)});
   EXPECT_EQ(r.batches, 1);
@@ -73,17 +104,14 @@ TEST_F(SampleStoreTest, IngestedSamplesReadBackExactly) {
   EXPECT_THAT(All("FI-7"), ElementsAre(StoredPoint{1500, -0.125, Quality::kUncertain}));
 }
 
-TEST_F(SampleStoreTest, SamplesSurviveReopen) {
+TEST_P(SampleStoreTest, SamplesSurviveReopen) {
   MustIngest({S("y", 10, 1.0), S("y", 20, 2.0)});
-  store_.reset();
-  absl::StatusOr<std::unique_ptr<SqliteStore>> again = SqliteStore::Open(options_);
-  ASSERT_TRUE(again.ok()) << again.status();
-  store_ = *std::move(again);
+  ASSERT_NO_FATAL_FAILURE(Reopen());
   EXPECT_THAT(All("y"), ElementsAre(StoredPoint{10, 1.0, Quality::kGood},
                                     StoredPoint{20, 2.0, Quality::kGood}));
 }
 
-TEST_F(SampleStoreTest, ReplacePolicyOverwritesAndCountsReplaced) {
+TEST_P(SampleStoreTest, ReplacePolicyOverwritesAndCountsReplaced) {
   MustIngest({S("y", 10, 1.0)});
   IngestResult r = MustIngest({S("y", 10, 5.0, Quality::kUncertain), S("y", 20, 2.0)});
   EXPECT_EQ(r.accepted, 1);
@@ -93,7 +121,7 @@ TEST_F(SampleStoreTest, ReplacePolicyOverwritesAndCountsReplaced) {
                                     StoredPoint{20, 2.0, Quality::kGood}));
 }
 
-TEST_F(SampleStoreTest, KeepFirstPolicyKeepsStoredSample) {
+TEST_P(SampleStoreTest, KeepFirstPolicyKeepsStoredSample) {
   MustIngest({S("y", 10, 1.0)});
   IngestResult r = MustIngest({S("y", 10, 5.0), S("y", 20, 2.0)}, DuplicatePolicy::kKeepFirst);
   EXPECT_EQ(r.accepted, 1);
@@ -103,7 +131,7 @@ TEST_F(SampleStoreTest, KeepFirstPolicyKeepsStoredSample) {
                                     StoredPoint{20, 2.0, Quality::kGood}));
 }
 
-TEST_F(SampleStoreTest, DuplicatesWithinOneBatchApplyInOrder) {
+TEST_P(SampleStoreTest, DuplicatesWithinOneBatchApplyInOrder) {
   IngestResult replace = MustIngest({S("a", 1, 1.0), S("a", 1, 2.0), S("a", 1, 3.0)});
   EXPECT_EQ(replace.accepted, 1);
   EXPECT_EQ(replace.replaced, 2);
@@ -114,7 +142,7 @@ TEST_F(SampleStoreTest, DuplicatesWithinOneBatchApplyInOrder) {
   EXPECT_THAT(All("b"), ElementsAre(StoredPoint{1, 1.0, Quality::kGood}));
 }
 
-TEST_F(SampleStoreTest, OutOfOrderSamplesAreAcceptedAndReadSorted) {
+TEST_P(SampleStoreTest, OutOfOrderSamplesAreAcceptedAndReadSorted) {
   IngestResult r = MustIngest({S("y", 30, 3.0), S("y", 10, 1.0)});
   EXPECT_EQ(r.accepted, 2);
   MustIngest({S("y", 20, 2.0)});
@@ -123,7 +151,7 @@ TEST_F(SampleStoreTest, OutOfOrderSamplesAreAcceptedAndReadSorted) {
                                     StoredPoint{30, 3.0, Quality::kGood}));
 }
 
-TEST_F(SampleStoreTest, BadSamplesAreStoredIncludingNaNAndCanBeExcluded) {
+TEST_P(SampleStoreTest, BadSamplesAreStoredIncludingNaNAndCanBeExcluded) {
   IngestResult r = MustIngest(
       {S("y", 10, 1.0), S("y", 20, std::nan(""), Quality::kBad), S("y", 30, 7.0, Quality::kBad)});
   EXPECT_EQ(r.accepted, 3);
@@ -143,7 +171,7 @@ TEST_F(SampleStoreTest, BadSamplesAreStoredIncludingNaNAndCanBeExcluded) {
 // Large random batches (which take the multi-row insert path) with many duplicate keys, inside
 // and across batches, under both policies: counts and contents must equal applying every
 // sample one by one in order, as a std::map does.
-TEST_F(SampleStoreTest, LargeBatchesMatchOneByOneReference) {
+TEST_P(SampleStoreTest, LargeBatchesMatchOneByOneReference) {
   std::mt19937 rng(42);
   std::uniform_int_distribution<int> tag(0, 2), ts(0, 400), policy(0, 1);
   std::map<std::pair<std::string, int64_t>, double> reference;
@@ -188,7 +216,7 @@ TEST_F(SampleStoreTest, LargeBatchesMatchOneByOneReference) {
   EXPECT_EQ(stored, reference);
 }
 
-TEST_F(SampleStoreTest, InvalidSamplesAreRejectedByIndexAndTheRestStored) {
+TEST_P(SampleStoreTest, InvalidSamplesAreRejectedByIndexAndTheRestStored) {
   std::vector<SampleBatch> batches(2);
   batches[0].samples = {S("ok", 1, 1.0), S("", 2, 1.0), S("ok", -5, 1.0)};
   batches[1].samples = {S("ok", 3, std::numeric_limits<double>::infinity()), S("bad\ttag", 4, 1.0),
@@ -213,7 +241,7 @@ TEST_F(SampleStoreTest, InvalidSamplesAreRejectedByIndexAndTheRestStored) {
                                      StoredPoint{5, 5.0, Quality::kGood}));
 }
 
-TEST_F(SampleStoreTest, OversizedBatchIsRejectedWhole) {
+TEST_P(SampleStoreTest, OversizedBatchIsRejectedWhole) {
   std::vector<SampleBatch> batches(1);
   batches[0].samples.assign(kMaxBatchSamples + 1, S("y", 1, 1.0));
   absl::StatusOr<IngestResult> r = store_->Ingest(std::move(batches));
@@ -224,14 +252,14 @@ TEST_F(SampleStoreTest, OversizedBatchIsRejectedWhole) {
   EXPECT_EQ(r->errors[0].field, "samples");
 }
 
-TEST_F(SampleStoreTest, ErrorListIsCappedButCountsAreNot) {
+TEST_P(SampleStoreTest, ErrorListIsCappedButCountsAreNot) {
   std::vector<HistorianSample> bad(250, S("", 1, 1.0));
   IngestResult r = MustIngest(bad);
   EXPECT_EQ(r.rejected, 250);
   EXPECT_EQ(r.errors.size(), kMaxReportedIngestErrors);
 }
 
-TEST_F(SampleStoreTest, LatestWindowReadsNewestFirstWithTruncation) {
+TEST_P(SampleStoreTest, LatestWindowReadsNewestFirstWithTruncation) {
   std::vector<HistorianSample> samples;
   for (int i = 0; i < 50; ++i) samples.push_back(S("y", 100 * i, i));
   samples.push_back(S("y", 5000, -1.0, Quality::kBad));
@@ -254,7 +282,7 @@ TEST_F(SampleStoreTest, LatestWindowReadsNewestFirstWithTruncation) {
   EXPECT_EQ((*latest)[0].points.front().timestamp_us, 4600);
 }
 
-TEST_F(SampleStoreTest, RangeQueryIsHalfOpenAndPerTagInRequestOrder) {
+TEST_P(SampleStoreTest, RangeQueryIsHalfOpenAndPerTagInRequestOrder) {
   MustIngest({S("a", 10, 1), S("a", 20, 2), S("a", 30, 3), S("b", 20, 9)});
   SampleQuery q;
   q.tags = {"b", "a"};
@@ -269,7 +297,7 @@ TEST_F(SampleStoreTest, RangeQueryIsHalfOpenAndPerTagInRequestOrder) {
   EXPECT_FALSE((*series)[1].truncated);
 }
 
-TEST_F(SampleStoreTest, BadQueriesNameTheField) {
+TEST_P(SampleStoreTest, BadQueriesNameTheField) {
   MustIngest({S("a", 10, 1)});
   SampleQuery q;
   EXPECT_THAT(std::string(store_->Query(q).status().message()), HasSubstr("tags"));
@@ -290,7 +318,7 @@ TEST_F(SampleStoreTest, BadQueriesNameTheField) {
   EXPECT_THAT(std::string(missing.message()), HasSubstr("tags[1]: unknown tag 'nope'"));
 }
 
-TEST_F(SampleStoreTest, ListTagsReportsRangeAndUnitsSortedByPrefix) {
+TEST_P(SampleStoreTest, ListTagsReportsRangeAndUnitsSortedByPrefix) {
   MustIngest({S("T2", 50, 1), S("T1", 10, 1), S("T1", 90, 1), S("F1", 5, 1)});
   ASSERT_TRUE(store_->SetTagUnit("T1", "K").ok());
   ASSERT_TRUE(store_->SetTagUnit("T9", "K").ok());  // A tag without samples.
@@ -312,7 +340,7 @@ TEST_F(SampleStoreTest, ListTagsReportsRangeAndUnitsSortedByPrefix) {
   EXPECT_EQ(store_->SetTagUnit("", "K").code(), absl::StatusCode::kInvalidArgument);
 }
 
-TEST_F(SampleStoreTest, AsyncIngestAcknowledgesAfterCommitAndIsVisible) {
+TEST_P(SampleStoreTest, AsyncIngestAcknowledgesAfterCommitAndIsVisible) {
   absl::Notification done;
   absl::StatusOr<IngestResult> got;
   std::vector<SampleBatch> batches(1);
@@ -328,7 +356,7 @@ TEST_F(SampleStoreTest, AsyncIngestAcknowledgesAfterCommitAndIsVisible) {
   EXPECT_THAT(All("y"), ElementsAre(StoredPoint{1, 1.0, Quality::kGood}));
 }
 
-TEST_F(SampleStoreTest, ConcurrentWritersAreAllCommittedAndReadYourWrites) {
+TEST_P(SampleStoreTest, ConcurrentWritersAreAllCommittedAndReadYourWrites) {
   constexpr int kThreads = 4;
   constexpr int kCalls = 50;
   std::vector<std::thread> threads;
@@ -358,7 +386,8 @@ TEST_F(SampleStoreTest, ConcurrentWritersAreAllCommittedAndReadYourWrites) {
   for (int t = 0; t < kThreads; ++t) {
     EXPECT_EQ(All("w" + std::to_string(t)).size(), static_cast<size_t>(kCalls * 10));
   }
-  const StoreStats stats = store_->stats();
+  if (GetParam() != "sqlite") return;  // The writer's counters are the file's.
+  const StoreStats stats = static_cast<SqliteStore&>(*store_).stats();
   EXPECT_EQ(stats.operations, kThreads * kCalls);
   EXPECT_LE(stats.transactions, stats.operations);
   EXPECT_EQ(stats.failed_commits, 0);
@@ -387,11 +416,11 @@ bool SamePoints(const std::vector<TagSeries>& a, const std::vector<TagSeries>& b
 // The in-memory tail against the file alone: the same writes (new, out of order, duplicates
 // under both policies, BAD with NaN) and the same reads (latest, recent windows, old ranges)
 // give the same answers, with a tail small enough that it trims and must hand reads back.
-TEST_F(SampleStoreTest, TailAnswersLikeTheFile) {
-  SqliteStoreOptions small = options_;
+TEST_F(SqliteSampleStoreTest, TailAnswersLikeTheFile) {
+  SqliteStoreOptions small = FileOptions();
   small.path = dir_.File("tail.db");
   small.tail_points_per_tag = 16;
-  SqliteStoreOptions none = options_;
+  SqliteStoreOptions none = FileOptions();
   none.path = dir_.File("file_only.db");
   none.tail_points_per_tag = 0;
   absl::StatusOr<std::unique_ptr<SqliteStore>> tailed = SqliteStore::Open(small);
@@ -460,7 +489,7 @@ TEST_F(SampleStoreTest, TailAnswersLikeTheFile) {
 
 // A tag whose tail is loaded while another thread keeps writing it misses nothing, and every
 // read sees every sample acknowledged before it began.
-TEST_F(SampleStoreTest, TailLoadedDuringWritesMissesNothing) {
+TEST_F(SqliteSampleStoreTest, TailLoadedDuringWritesMissesNothing) {
   constexpr int kSamples = 1500;
   std::atomic<int64_t> acknowledged{-1};
   std::atomic<int> stale_reads{0};
@@ -495,20 +524,21 @@ TEST_F(SampleStoreTest, TailLoadedDuringWritesMissesNothing) {
   SampleQuery recent;
   recent.tags = {"r"};
   recent.from_us = kSamples - 300;
-  const int64_t answers_before = store_->stats().tail_answers;
+  const int64_t answers_before = sqlite().stats().tail_answers;
   absl::StatusOr<std::vector<TagSeries>> window = store_->Query(recent);
   ASSERT_TRUE(window.ok()) << window.status();
-  EXPECT_EQ(store_->stats().tail_answers, answers_before + 1);  // From memory ...
-  ASSERT_EQ((*window)[0].points.size(), 300u);                  // ... and complete.
+  EXPECT_EQ(sqlite().stats().tail_answers, answers_before + 1);  // From memory ...
+  ASSERT_EQ((*window)[0].points.size(), 300u);                   // ... and complete.
   for (int k = 0; k < 300; ++k) {
     EXPECT_EQ((*window)[0].points[static_cast<size_t>(k)].timestamp_us, kSamples - 300 + k);
   }
 }
 
-TEST_F(SampleStoreTest, FullQueueRefusesAsyncIngestWithResourceExhausted) {
+TEST_F(SqliteSampleStoreTest, FullQueueRefusesAsyncIngestWithResourceExhausted) {
   store_.reset();
-  options_.max_queued_samples = 1;
-  absl::StatusOr<std::unique_ptr<SqliteStore>> small = SqliteStore::Open(options_);
+  SqliteStoreOptions options = FileOptions();
+  options.max_queued_samples = 1;
+  absl::StatusOr<std::unique_ptr<SqliteStore>> small = SqliteStore::Open(options);
   ASSERT_TRUE(small.ok()) << small.status();
   store_ = *std::move(small);
   // Flood the queue faster than one writer can commit: some submissions must be refused, and
@@ -536,10 +566,11 @@ TEST_F(SampleStoreTest, FullQueueRefusesAsyncIngestWithResourceExhausted) {
   EXPECT_EQ(All("q").size(), static_cast<size_t>(2 * ok.load()));
 }
 
-TEST_F(SampleStoreTest, FullDatabaseFailsTheWriteAndKeepsEarlierData) {
+TEST_F(SqliteSampleStoreTest, FullDatabaseFailsTheWriteAndKeepsEarlierData) {
   store_.reset();
-  options_.max_database_bytes = 256 * 1024;
-  absl::StatusOr<std::unique_ptr<SqliteStore>> small = SqliteStore::Open(options_);
+  SqliteStoreOptions options = FileOptions();
+  options.max_database_bytes = 256 * 1024;
+  absl::StatusOr<std::unique_ptr<SqliteStore>> small = SqliteStore::Open(options);
   ASSERT_TRUE(small.ok()) << small.status();
   store_ = *std::move(small);
   MustIngest({S("kept", 1, 1.0)});
@@ -555,10 +586,13 @@ TEST_F(SampleStoreTest, FullDatabaseFailsTheWriteAndKeepsEarlierData) {
   // The failed call left nothing behind, the store still answers, and earlier data is intact.
   EXPECT_THAT(All("kept"), ElementsAre(StoredPoint{1, 1.0, Quality::kGood}));
   EXPECT_EQ(All("fill").size() % 2000, 0u);
-  absl::StatusOr<std::string> integrity = store_->IntegrityCheck();
+  absl::StatusOr<std::string> integrity = sqlite().IntegrityCheck();
   ASSERT_TRUE(integrity.ok());
   EXPECT_EQ(*integrity, "ok");
 }
+
+INSTANTIATE_TEST_SUITE_P(PgStore, SampleStoreTest, ::testing::ValuesIn(testing::kStoreBackends),
+                         testing::BackendName);
 
 }  // namespace
 }  // namespace fmpc

@@ -1,8 +1,9 @@
-// The contract of SampleStore and RuleSetRepository, run against both implementations: the real
-// SQLite file and the in-memory fake the server's unit tests use. A behaviour that differs
-// between them fails here.
+// The contract of SampleStore and RuleSetRepository, run against every implementation: the real
+// SQLite file, PostgreSQL and the in-memory fake the server's unit tests use. A behaviour that
+// differs between them fails here.
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -10,6 +11,7 @@
 #include "gtest/gtest.h"
 #include "storage/sqlite_store.h"
 #include "storage/testing/memory_store.h"
+#include "testing/store_backends.h"
 #include "testing/temp_dir.h"
 
 namespace fmpc {
@@ -27,9 +29,9 @@ class StoreContractTest : public ::testing::TestWithParam<std::string> {
       repo_ = memory.get();
       owner_ = std::move(memory);
     } else {
-      SqliteStoreOptions options;
-      options.path = dir_.File("contract.db");
-      absl::StatusOr<std::unique_ptr<SqliteStore>> store = SqliteStore::Open(options);
+      std::optional<std::string> where = testing::NewStoreLocation(GetParam(), dir_, "contract.db");
+      if (!where) GTEST_SKIP() << testing::kNoPostgres;
+      absl::StatusOr<std::unique_ptr<Store>> store = testing::OpenStore(GetParam(), *where);
       ASSERT_TRUE(store.ok()) << store.status();
       samples_ = store->get();
       repo_ = store->get();
@@ -140,7 +142,8 @@ TEST_P(StoreContractTest, RuleSetLifecycleAlike) {
   EXPECT_EQ((*tags)[0].unit, "K");
 }
 
-INSTANTIATE_TEST_SUITE_P(BothStores, StoreContractTest, ::testing::Values("sqlite", "memory"),
+INSTANTIATE_TEST_SUITE_P(BothStores, StoreContractTest,
+                         ::testing::Values("sqlite", "postgresql", "memory"),
                          [](const ::testing::TestParamInfo<std::string>& param) {
                            return param.param;
                          });

@@ -1,0 +1,108 @@
+#include "storage/postgres/internal/pg_writer.h"
+
+#include <algorithm>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/synchronization/notification.h"
+
+namespace fmpc::internal {
+
+PgWriter::PgWriter(std::unique_ptr<PgConn> conn, PgWriterOptions options)
+    : options_(std::move(options)),
+      conn_(std::move(conn)),
+      queue_(options_.max_queued_weight, options_.max_group_weight) {
+  thread_ = std::thread([this] { Loop(); });
+}
+
+PgWriter::~PgWriter() {
+  queue_.Stop();
+  thread_.join();
+}
+
+void PgWriter::Submit(Op op, int64_t weight, absl::Duration wait, Done done, Kind kind) {
+  Item item{std::move(op), std::max<int64_t>(weight, 1), std::move(done), kind};
+  if (absl::Status refused = queue_.Push(item, wait); !refused.ok()) item.done(refused);
+}
+
+absl::Status PgWriter::Run(Op op, int64_t weight, Kind kind) {
+  absl::Notification finished;
+  absl::Status result;
+  Submit(
+      std::move(op), weight, options_.enqueue_timeout,
+      [&](absl::Status s) {
+        result = std::move(s);
+        finished.Notify();
+      },
+      kind);
+  finished.WaitForNotification();
+  return result;
+}
+
+void PgWriter::Loop() {
+  absl::Time next_chore = absl::Now();
+  for (;;) {
+    if (options_.chore && absl::Now() >= next_chore) {
+      if (conn_->ok() || conn_->Reconnect().ok()) options_.chore(*conn_);
+      next_chore = absl::Now() + options_.chore_period;
+    }
+    std::deque<Item> group = queue_.NextGroup(options_.chore ? next_chore : absl::InfiniteFuture());
+    if (group.empty()) {
+      if (queue_.drained_and_stopped()) return;
+      continue;
+    }
+    // Schema items first, each committed alone; then the data as one transaction.
+    std::deque<Item> data;
+    for (Item& item : group) {
+      if (item.kind == Kind::kData) {
+        data.push_back(std::move(item));
+        continue;
+      }
+      std::deque<Item> alone;
+      alone.push_back(std::move(item));
+      std::vector<absl::Status> status = RunTransaction(alone);
+      alone.front().done(std::move(status.front()));
+    }
+    if (data.empty()) continue;
+    std::vector<absl::Status> statuses = RunTransaction(data);
+    for (size_t i = 0; i < data.size(); ++i) data[i].done(std::move(statuses[i]));
+  }
+}
+
+std::vector<absl::Status> PgWriter::RunTransaction(std::deque<Item>& items) {
+  std::vector<absl::Status> results(items.size());
+  absl::Status txn = conn_->ok() ? absl::OkStatus() : conn_->Reconnect();
+  if (txn.ok()) txn = conn_->Exec("BEGIN", "storage: begin write transaction");
+  // A connection the database dropped while idle (a restart) is only seen at its next use; no
+  // statement of the group has run yet, so one fresh try is safe.
+  if (!txn.ok() && !conn_->ok() && conn_->Reconnect().ok()) {
+    txn = conn_->Exec("BEGIN", "storage: begin write transaction");
+  }
+  for (size_t i = 0; i < items.size() && txn.ok(); ++i) {
+    absl::Status s = conn_->Exec("SAVEPOINT op", "storage: savepoint");
+    if (s.ok()) s = items[i].op(*conn_);
+    if (s.ok()) {
+      s = conn_->Exec("RELEASE SAVEPOINT op", "storage: release savepoint");
+    } else if (!conn_->ok()) {
+      txn = s;  // The connection is gone, and the transaction with it.
+    } else {
+      // Undo this operation only; the rest of the group still commits.
+      (void)conn_->Exec("ROLLBACK TO SAVEPOINT op; RELEASE SAVEPOINT op",
+                        "storage: rollback savepoint");
+    }
+    results[i] = std::move(s);
+  }
+  if (txn.ok()) {
+    txn = conn_->Exec("COMMIT", "storage: commit");
+  } else if (conn_->ok()) {
+    (void)conn_->Exec("ROLLBACK", "storage: rollback");
+  }
+  if (!txn.ok()) {
+    const absl::Status failed(txn.code(),
+                              absl::StrCat("storage: transaction not committed: ", txn.message()));
+    std::fill(results.begin(), results.end(), failed);
+  }
+  return results;
+}
+
+}  // namespace fmpc::internal

@@ -1,0 +1,31 @@
+#include "testing/store_backends.h"
+
+#include "storage/postgres/pg_store.h"
+#include "storage/sqlite_store.h"
+
+namespace fmpc::testing {
+
+std::optional<std::string> NewStoreLocation(const std::string& backend, const TempDir& dir,
+                                            const std::string& file) {
+  if (backend == "postgresql") return FreshPostgresDatabase();
+  return dir.File(file);
+}
+
+absl::StatusOr<std::unique_ptr<Store>> OpenStore(const std::string& backend,
+                                                 const std::string& where) {
+  if (backend == "postgresql") {
+    PgStoreOptions options;
+    options.url = where;
+    options.replica_name = "test";
+    absl::StatusOr<std::unique_ptr<PgStore>> store = PgStore::Open(options);
+    if (!store.ok()) return store.status();
+    return std::unique_ptr<Store>(*std::move(store));
+  }
+  SqliteStoreOptions options;
+  options.path = where;
+  absl::StatusOr<std::unique_ptr<SqliteStore>> store = SqliteStore::Open(options);
+  if (!store.ok()) return store.status();
+  return std::unique_ptr<Store>(*std::move(store));
+}
+
+}  // namespace fmpc::testing
