@@ -14,8 +14,19 @@
 # FMPC_BENCH_SECONDS (fmpc-bench measured seconds per run, default 3), FMPC_BENCH_WARMUP (1).
 # Exit status: non-zero when the server cannot start or a run reports errors; skipped steps
 # (a program that was not built, no model) are reported, not failures.
+# `deploy/bench.sh --store postgresql` runs instead the stores side by side (deploy/bench_stores.sh).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+if [ "${1:-}" = "--store" ]; then
+  case "${2:-}" in
+    postgresql)
+      if [ "${FMPC_BENCH_SKIP_BUILD:-0}" != 1 ]; then "$root/deploy/build.sh"; fi
+      exec "$root/deploy/bench_stores.sh"
+      ;;
+    sqlite) shift 2 ;;
+    *) echo "usage: deploy/bench.sh [--store sqlite|postgresql]" >&2; exit 2 ;;
+  esac
+fi
 build="${FMPC_BUILD_DIR:-$root/build}"
 out="${FMPC_BENCH_OUT:-$root/out/bench}"
 min_time="${FMPC_BENCH_MIN_TIME:-0.05}"

@@ -7,6 +7,7 @@
 #   deploy/pg_cluster.sh restart DIR       immediate restart (as after a crash: WAL recovery)
 #   deploy/pg_cluster.sh stop DIR          stops it (the folder stays; remove it yourself)
 #
+# FMPC_PG_FSYNC=on starts it with PostgreSQL's durable default instead (benchmarks).
 # Exit status 3 from start: PostgreSQL is not installed (deploy/install-deps.sh installs it).
 set -euo pipefail
 
@@ -53,7 +54,7 @@ case "$action" in
     # tests' subject. Commits still wait for their WAL write (synchronous_commit stays on).
     as_owner "$bindir/pg_ctl" -D "$dir/data" -l "$dir/server.log" -w -t 60 \
       -o "-c listen_addresses=127.0.0.1 -c port=$port -c unix_socket_directories=$dir/data \
-          -c max_connections=300 -c shared_buffers=64MB -c fsync=off" start >/dev/null
+          -c max_connections=300 -c shared_buffers=64MB -c fsync=${FMPC_PG_FSYNC:-off}" start >/dev/null
     echo "$port" >"$dir/port"
     echo "postgresql://postgres@127.0.0.1:$port/postgres"
     ;;
