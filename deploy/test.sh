@@ -94,7 +94,6 @@ start_postgres() {
   dir="$(mktemp -d /tmp/fmpc-pg.XXXXXX)"
   if url="$("$root/deploy/pg_cluster.sh" start "$dir")"; then
     export FMPC_TEST_POSTGRES_URL="$url"
-    export FMPC_TEST_POSTGRES_RESTART="$root/deploy/pg_cluster.sh restart $dir"
     trap '"$root/deploy/pg_cluster.sh" stop "'"$dir"'" || true; rm -rf "'"$dir"'"' EXIT
     echo "deploy/test.sh: PostgreSQL test cluster at $url"
   else

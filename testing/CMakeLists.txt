@@ -5,6 +5,7 @@ fmpc_library(fmpc_testing SOURCES cstr_test_plant.cc DEPS Eigen3::Eigen)
 
 # The PostgreSQL test cluster's databases (testing/postgres.h).
 fmpc_library(fmpc_testing_postgres SOURCES postgres.cc DEPS PkgConfig::LIBPQ absl::status absl::strings)
+target_compile_definitions(fmpc_testing_postgres PRIVATE FMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Both stores by name, for the storage suites parameterized over them (testing/store_backends.h).
 if(FMPC_BUILD_TESTS)

@@ -1,6 +1,7 @@
 #include "testing/postgres.h"
 
 #include <libpq-fe.h>
+#include <stdlib.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -56,13 +57,48 @@ std::optional<std::string> FreshPostgresDatabase() {
   return WithDatabase(base, name);
 }
 
-absl::Status RestartPostgres() {
-  const char* command = std::getenv("FMPC_TEST_POSTGRES_RESTART");
-  if (command == nullptr || command[0] == '\0') {
-    return absl::FailedPreconditionError("FMPC_TEST_POSTGRES_RESTART is not set");
+namespace {
+
+std::string ClusterScript() { return std::string(FMPC_SOURCE_DIR) + "/deploy/pg_cluster.sh"; }
+
+// Runs `command`, returning its status and standard output.
+int RunCapturing(const std::string& command, std::string* output) {
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) return -1;
+  char buffer[512];
+  while (std::fgets(buffer, sizeof buffer, pipe) != nullptr) output->append(buffer);
+  return pclose(pipe);
+}
+
+}  // namespace
+
+std::unique_ptr<OwnPostgres> OwnPostgres::Start() {
+  const char* shared = std::getenv("FMPC_TEST_POSTGRES_URL");
+  if (shared == nullptr || shared[0] == '\0') return nullptr;
+  char dir[] = "/tmp/fmpc-own-pg.XXXXXX";
+  if (mkdtemp(dir) == nullptr) std::abort();
+  std::string url;
+  for (int attempt = 0; attempt < 3; ++attempt) {  // a random port may be taken
+    url.clear();
+    if (RunCapturing(ClusterScript() + " start " + dir + " 2>&1", &url) == 0) {
+      while (!url.empty() && (url.back() == '\n' || url.back() == ' ')) url.pop_back();
+      return std::unique_ptr<OwnPostgres>(new OwnPostgres(dir, url));
+    }
   }
-  if (std::system(command) != 0) {
-    return absl::InternalError(absl::StrCat("'", command, "' failed"));
+  std::fprintf(stderr, "deploy/pg_cluster.sh start %s failed: %s\n", dir, url.c_str());
+  std::abort();
+}
+
+OwnPostgres::~OwnPostgres() {
+  std::string ignored;
+  (void)RunCapturing(ClusterScript() + " stop " + dir_ + " 2>&1", &ignored);
+  (void)RunCapturing("rm -rf " + dir_, &ignored);
+}
+
+absl::Status OwnPostgres::Restart() {
+  std::string output;
+  if (RunCapturing(ClusterScript() + " restart " + dir_ + " 2>&1", &output) != 0) {
+    return absl::InternalError("deploy/pg_cluster.sh restart failed: " + output);
   }
   return absl::OkStatus();
 }

@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/base/status_macros.h"
 #include "storage/internal/model_lookup.h"
+#include "storage/internal/sqlite.h"
 #include "storage/postgres/internal/pg.h"
 #include "storage/postgres/internal/pg_pool.h"
 #include "storage/postgres/internal/pg_samples.h"
@@ -55,7 +56,7 @@ ModelRecord ModelAt(const PgResult& r, int row) {
 
 absl::StatusOr<ModelRecord> ReadModel(PgConn& conn, std::string_view name) {
   FMPC_ASSIGN_OR_RETURN(PgResult r,
-                        conn.Query(absl::StrCat(std::string(kModelColumns), " WHERE name = $1"),
+                        conn.Query(absl::StrCat(internal::AbslView(kModelColumns), " WHERE name = $1"),
                                    {PgText(name)}, "models: read"));
   if (r.rows() == 0) return NoSuchModel(name);
   return ModelAt(r, 0);
@@ -177,7 +178,7 @@ absl::StatusOr<ModelRecord> PgStore::GetModel(std::string_view name) {
 
 absl::StatusOr<std::vector<ModelRecord>> PgStore::ListModels() {
   return WithConnection(*pool_, [&](PgConn& conn) -> absl::StatusOr<std::vector<ModelRecord>> {
-    FMPC_ASSIGN_OR_RETURN(PgResult r, conn.Query(absl::StrCat(std::string(kModelColumns),
+    FMPC_ASSIGN_OR_RETURN(PgResult r, conn.Query(absl::StrCat(internal::AbslView(kModelColumns),
                                                               " ORDER BY name COLLATE \"C\""),
                                                  {}, "models: list"));
     std::vector<ModelRecord> out;
@@ -241,7 +242,7 @@ absl::StatusOr<std::vector<RuleSetInfo>> PgStore::ListRuleSets(std::string_view 
         conn, "rule sets: list", [&]() -> absl::StatusOr<std::vector<RuleSetInfo>> {
           FMPC_RETURN_IF_ERROR(ReadModel(conn, model).status());
           FMPC_ASSIGN_OR_RETURN(PgResult r,
-                                conn.Query(absl::StrCat("SELECT ", std::string(kInfoColumns),
+                                conn.Query(absl::StrCat("SELECT ", internal::AbslView(kInfoColumns),
                                                         " FROM rule_sets r JOIN models m ON m.id ="
                                                         " r.model_id WHERE m.name = $1"
                                                         " ORDER BY r.version DESC"),
@@ -271,7 +272,7 @@ absl::StatusOr<RuleSet> PgStore::GetRuleSet(std::string_view model, int64_t vers
       }
       FMPC_ASSIGN_OR_RETURN(
           PgResult r,
-          conn.Query(absl::StrCat("SELECT ", std::string(kInfoColumns),
+          conn.Query(absl::StrCat("SELECT ", internal::AbslView(kInfoColumns),
                                   ", r.r_blob, r.s_blob, r.arx_blob, r.lmn_blob FROM rule_sets r"
                                   " JOIN models m ON m.id = r.model_id WHERE m.name = $1 AND"
                                   " r.version = $2"),

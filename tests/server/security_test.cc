@@ -242,10 +242,10 @@ std::string Trim(const std::string& s) {
 TEST(Security, StorageBuildsSqlOnlyFromConstantsAndBindsEveryValue) {
   const std::regex sql_keyword(
       R"(\b(SELECT|INSERT|UPDATE|DELETE|PRAGMA|CREATE|DROP|ALTER|VALUES|WHERE|FROM|BEGIN|COMMIT|ON CONFLICT)\b)");
-  // Reviewed non-constant pieces: integers (page counts, schema versions, parameter numbers)
-  // and constants.
+  // Reviewed non-constant pieces: integers (page counts, schema versions, parameter numbers,
+  // PostgreSQL partition numbers and their bounds) and constants.
   const std::regex allowed(
-      R"(^(internal::AbslView\(k[A-Z]\w*\)|k[A-Z]\w*|pages|sync|v|options\.wal_autocheckpoint_pages|&text|r == 0 \? "" : ", "|4 \* r \+ [1-4])$)");
+      R"(^(internal::AbslView\(k[A-Z]\w*\)|k[A-Z]\w*|pages|sync|v|options\.wal_autocheckpoint_pages|&text|r == 0 \? "" : ", "|4 \* r \+ [1-4]|partition|lower_us|upper_us)$)");
   const std::regex builder(R"((absl::)?(StrCat|StrAppend|StrFormat|Substitute)\()");
   const std::regex printf_sql(R"((s?n?printf|sqlite3_mprintf|sqlite3_snprintf)\s*\()");
   const std::regex plus_sql(

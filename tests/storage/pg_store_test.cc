@@ -53,9 +53,10 @@ size_t CountOf(SampleStore& store, const std::string& tag) {
 }
 
 TEST(PgStore, AcknowledgedSurvivePostgresRestart) {
-  std::optional<std::string> url = testing::FreshPostgresDatabase();
-  if (!url) GTEST_SKIP() << testing::kNoPostgres;
-  std::unique_ptr<PgStore> store = MustOpen(*url, "a");
+  std::unique_ptr<testing::OwnPostgres> cluster = testing::OwnPostgres::Start();
+  if (cluster == nullptr) GTEST_SKIP() << testing::kNoPostgres;
+  const std::string url = cluster->url();
+  std::unique_ptr<PgStore> store = MustOpen(url, "a");
   ASSERT_NE(store, nullptr);
   ASSERT_TRUE(store->CreateModel("m", "spec", {}).ok());
   int acknowledged = 0;
@@ -65,7 +66,7 @@ TEST(PgStore, AcknowledgedSurvivePostgresRestart) {
     acknowledged += static_cast<int>(r->accepted);
   }
   // Immediate mode: no shutdown checkpoint, recovery replays the WAL as after a power cut.
-  ASSERT_TRUE(testing::RestartPostgres().ok());
+  ASSERT_TRUE(cluster->Restart().ok());
   // The same store, its connections broken by the restart, reconnects and reads everything.
   EXPECT_EQ(CountOf(*store, "y"), static_cast<size_t>(acknowledged));
   absl::StatusOr<IngestResult> after = store->Ingest(Batch("y", 5000, 10));
@@ -74,7 +75,7 @@ TEST(PgStore, AcknowledgedSurvivePostgresRestart) {
   EXPECT_TRUE(store->GetModel("m").ok());
   // And a new store (a restarted replica) sees the same.
   store.reset();
-  std::unique_ptr<PgStore> again = MustOpen(*url, "a");
+  std::unique_ptr<PgStore> again = MustOpen(url, "a");
   ASSERT_NE(again, nullptr);
   EXPECT_EQ(CountOf(*again, "y"), static_cast<size_t>(acknowledged + 10));
 }

@@ -1,7 +1,7 @@
 #include "storage/postgres/internal/pg.h"
 
 #include <cmath>
-#include <cstdio>
+#include <charconv>
 #include <cstdlib>
 #include <utility>
 
@@ -36,9 +36,10 @@ PgParam PgInt(int64_t v) { return PgParam{absl::StrCat(v)}; }
 PgParam PgFloat(double v) {
   if (std::isnan(v)) return PgParam{"", true};
   if (std::isinf(v)) return PgParam{v > 0 ? "Infinity" : "-Infinity"};
+  // Shortest text that reads back to the same double.
   char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.17g", v);
-  return PgParam{buffer};
+  const std::to_chars_result end = std::to_chars(buffer, buffer + sizeof buffer, v);
+  return PgParam{std::string(buffer, end.ptr)};
 }
 
 PgParam PgText(std::string_view v) { return PgParam{std::string(v)}; }

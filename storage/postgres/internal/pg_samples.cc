@@ -84,12 +84,15 @@ absl::Status PgSamples::CreatePartitions(PgConn& conn, const std::vector<int64_t
                                   {PgInt(kPgLockSpace), PgInt(kPgPartitionLock)},
                                   "samples: lock partitions")
                            .status());
-  for (int64_t p : partitions) {
-    // DDL takes no parameters; the text holds only our own integers.
-    FMPC_RETURN_IF_ERROR(conn.Exec(
-        absl::StrCat("CREATE TABLE IF NOT EXISTS samples_p", p, " PARTITION OF samples FOR VALUES ",
-                     "FROM (", p * partition_us_, ") TO (", (p + 1) * partition_us_, ")"),
-        "samples: create partition"));
+  for (const int64_t partition : partitions) {
+    // DDL takes no parameters; the text holds only integers of ours.
+    const int64_t lower_us = partition * partition_us_;
+    const int64_t upper_us = lower_us + partition_us_;
+    FMPC_RETURN_IF_ERROR(
+        conn.Exec(absl::StrCat("CREATE TABLE IF NOT EXISTS samples_p", partition,
+                               " PARTITION OF samples FOR VALUES FROM (", lower_us, ") TO (",
+                               upper_us, ")"),
+                  "samples: create partition"));
   }
   return absl::OkStatus();
 }
@@ -204,14 +207,16 @@ absl::StatusOr<int64_t> PgSamples::DropExpired(PgConn& conn, int retention_days)
                                    {}, "retention: list partitions"));
   int64_t dropped = 0;
   for (int row = 0; row < r.rows(); ++row) {
-    int64_t p = 0;
+    int64_t partition = 0;
     const std::string name = r.Text(row, 0);
-    if (!absl::SimpleAtoi(absl::StripPrefix(name, "samples_p"), &p)) continue;
-    if ((p + 1) * partition_us_ > cutoff_us) continue;
-    FMPC_RETURN_IF_ERROR(conn.Exec(absl::StrCat("DROP TABLE samples_p", p), "retention: drop"));
+    if (!absl::SimpleAtoi(absl::StripPrefix(name, "samples_p"), &partition)) continue;
+    if ((partition + 1) * partition_us_ > cutoff_us) continue;
+    // The name is rebuilt from the parsed integer, never passed on from the catalog.
+    FMPC_RETURN_IF_ERROR(
+        conn.Exec(absl::StrCat("DROP TABLE samples_p", partition), "retention: drop"));
     ++dropped;
     absl::MutexLock lock(&mu_);
-    partitions_.erase(p);
+    partitions_.erase(partition);
   }
   return dropped;
 }
