@@ -36,7 +36,7 @@ fmpc_library(fmpc_server_lib
     server.cc
     status_mapping.cc
     work_queue.cc
-  DEPS fmpc_base fmpc_proto fmpc_storage fmpc_model fmpc_nmpc absl::status absl::statusor absl::strings
+  DEPS fmpc_base fmpc_proto fmpc_storage fmpc_storage_postgres fmpc_model fmpc_nmpc absl::status absl::statusor absl::strings
        absl::synchronization absl::time
   SYSTEM_DEPS gRPC::grpc++ gRPC::grpc++_reflection tomlplusplus::tomlplusplus spdlog::spdlog
               fmpc_civetweb)

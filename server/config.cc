@@ -2,7 +2,9 @@
 
 #include <sys/stat.h>
 #include <toml++/toml.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <set>
@@ -11,6 +13,7 @@
 #include <utility>
 
 #include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "core/base/status_macros.h"
@@ -137,12 +140,38 @@ absl::Status ParseTokens(const toml::table& root, ServerConfig* config) {
   return absl::OkStatus();
 }
 
-absl::Status ParseTable(const toml::table& root, ServerConfig* config) {
+constexpr char kBothDatabases[] =
+    "storage.url: give either db (a SQLite file) or storage.url (PostgreSQL), not both";
+
+absl::Status ParseStorage(const toml::table& storage, ServerConfig* config) {
   FMPC_RETURN_IF_ERROR(
-      RejectUnknownKeys(root,
-                        {"listen", "http_listen", "db", "insecure", "max_receive_message_bytes",
-                         "max_horizon", "log_level", "tls", "queues", "storage", "audit", "tokens"},
-                        ""));
+      RejectUnknownKeys(storage,
+                        {"url", "connections", "partition_days", "retention_days", "refresh_ms",
+                         "synchronous", "wal_autocheckpoint_pages", "busy_timeout_ms",
+                         "max_database_bytes", "tail_points_per_tag", "tail_max_tags"},
+                        "storage."));
+  StorageConfig& out = config->storage;
+  FMPC_RETURN_IF_ERROR(ReadString(storage, "url", "storage.", &out.url));
+  FMPC_RETURN_IF_ERROR(ReadInt(storage, "connections", "storage.", &out.connections));
+  FMPC_RETURN_IF_ERROR(ReadInt(storage, "partition_days", "storage.", &out.partition_days));
+  FMPC_RETURN_IF_ERROR(ReadInt(storage, "retention_days", "storage.", &out.retention_days));
+  FMPC_RETURN_IF_ERROR(ReadInt(storage, "refresh_ms", "storage.", &out.refresh_ms));
+  FMPC_RETURN_IF_ERROR(ReadString(storage, "synchronous", "storage.", &out.synchronous));
+  FMPC_RETURN_IF_ERROR(
+      ReadInt(storage, "wal_autocheckpoint_pages", "storage.", &out.wal_autocheckpoint_pages));
+  FMPC_RETURN_IF_ERROR(ReadInt(storage, "busy_timeout_ms", "storage.", &out.busy_timeout_ms));
+  FMPC_RETURN_IF_ERROR(ReadInt(storage, "max_database_bytes", "storage.", &out.max_database_bytes));
+  FMPC_RETURN_IF_ERROR(
+      ReadInt(storage, "tail_points_per_tag", "storage.", &out.tail_points_per_tag));
+  return ReadInt(storage, "tail_max_tags", "storage.", &out.tail_max_tags);
+}
+
+absl::Status ParseTable(const toml::table& root, ServerConfig* config) {
+  FMPC_RETURN_IF_ERROR(RejectUnknownKeys(
+      root,
+      {"listen", "http_listen", "db", "insecure", "max_receive_message_bytes", "max_horizon",
+       "log_level", "replica_name", "tls", "queues", "storage", "audit", "tokens"},
+      ""));
   FMPC_RETURN_IF_ERROR(ReadString(root, "listen", "", &config->listen));
   FMPC_RETURN_IF_ERROR(ReadString(root, "http_listen", "", &config->http_listen));
   FMPC_RETURN_IF_ERROR(ReadString(root, "db", "", &config->db_path));
@@ -151,6 +180,7 @@ absl::Status ParseTable(const toml::table& root, ServerConfig* config) {
       ReadInt(root, "max_receive_message_bytes", "", &config->max_receive_message_bytes));
   FMPC_RETURN_IF_ERROR(ReadInt(root, "max_horizon", "", &config->max_horizon));
   FMPC_RETURN_IF_ERROR(ReadString(root, "log_level", "", &config->log_level));
+  FMPC_RETURN_IF_ERROR(ReadString(root, "replica_name", "", &config->replica_name));
 
   FMPC_ASSIGN_OR_RETURN(const toml::table* tls, SubTable(root, "tls"));
   if (tls != nullptr) {
@@ -170,22 +200,9 @@ absl::Status ParseTable(const toml::table& root, ServerConfig* config) {
     FMPC_RETURN_IF_ERROR(ReadInt(*queues, "storage", "queues.", &config->queues.storage));
   }
   FMPC_ASSIGN_OR_RETURN(const toml::table* storage, SubTable(root, "storage"));
-  if (storage != nullptr) {
-    FMPC_RETURN_IF_ERROR(
-        RejectUnknownKeys(*storage,
-                          {"synchronous", "wal_autocheckpoint_pages", "busy_timeout_ms",
-                           "max_database_bytes", "tail_points_per_tag", "tail_max_tags"},
-                          "storage."));
-    StorageConfig& out = config->storage;
-    FMPC_RETURN_IF_ERROR(ReadString(*storage, "synchronous", "storage.", &out.synchronous));
-    FMPC_RETURN_IF_ERROR(
-        ReadInt(*storage, "wal_autocheckpoint_pages", "storage.", &out.wal_autocheckpoint_pages));
-    FMPC_RETURN_IF_ERROR(ReadInt(*storage, "busy_timeout_ms", "storage.", &out.busy_timeout_ms));
-    FMPC_RETURN_IF_ERROR(
-        ReadInt(*storage, "max_database_bytes", "storage.", &out.max_database_bytes));
-    FMPC_RETURN_IF_ERROR(
-        ReadInt(*storage, "tail_points_per_tag", "storage.", &out.tail_points_per_tag));
-    FMPC_RETURN_IF_ERROR(ReadInt(*storage, "tail_max_tags", "storage.", &out.tail_max_tags));
+  if (storage != nullptr) FMPC_RETURN_IF_ERROR(ParseStorage(*storage, config));
+  if (root.get("db") != nullptr && !config->storage.url.empty()) {
+    return absl::InvalidArgumentError(kBothDatabases);
   }
   FMPC_ASSIGN_OR_RETURN(const toml::table* audit, SubTable(root, "audit"));
   if (audit != nullptr) {
@@ -201,6 +218,50 @@ absl::Status CheckRange(absl::string_view key, std::int64_t value, std::int64_t 
   if (value < lo || value > hi) {
     return absl::InvalidArgumentError(
         absl::StrCat(key, ": must be in [", lo, ", ", hi, "], got ", value));
+  }
+  return absl::OkStatus();
+}
+
+constexpr std::size_t kMaxReplicaNameBytes = 63;
+
+bool IsReplicaNameByte(char c) {
+  return absl::ascii_isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == ':' ||
+         c == '-';
+}
+
+// Exactly one database, and the keys of the one chosen.
+absl::Status ValidateDatabase(const ServerConfig& config) {
+  const StorageConfig& storage = config.storage;
+  if (config.db_path.empty() && storage.url.empty()) {
+    return absl::InvalidArgumentError(
+        "db: must name the SQLite file or a PostgreSQL URL (--db, db = \"...\" or [storage] "
+        "url = \"postgresql://...\")");
+  }
+  if (!config.db_path.empty() && !storage.url.empty()) {
+    return absl::InvalidArgumentError(kBothDatabases);
+  }
+  if (IsPostgresUrl(config.db_path)) {
+    return absl::InvalidArgumentError(
+        "db: names the SQLite file; a PostgreSQL URL goes in [storage] url (or --db)");
+  }
+  if (!storage.url.empty() && !IsPostgresUrl(storage.url)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("storage.url: must start with postgresql:// or postgres://, got '",
+                     MaskedUrl(storage.url), "'"));
+  }
+  FMPC_RETURN_IF_ERROR(CheckRange("storage.connections", storage.connections, 1, 64));
+  FMPC_RETURN_IF_ERROR(CheckRange("storage.partition_days", storage.partition_days, 1, 3660));
+  if (storage.retention_days < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("storage.retention_days: must be >= 0 (0 keeps every sample), got ",
+                     storage.retention_days));
+  }
+  FMPC_RETURN_IF_ERROR(CheckRange("storage.refresh_ms", storage.refresh_ms, 50, 60'000));
+  const std::string& name = config.replica_name;
+  if (name.empty() || name.size() > kMaxReplicaNameBytes ||
+      !std::all_of(name.begin(), name.end(), IsReplicaNameByte)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("replica_name: must be 1..63 bytes of [A-Za-z0-9_.:-], got '", name, "'"));
   }
   return absl::OkStatus();
 }
@@ -231,10 +292,61 @@ absl::StatusOr<ServerConfig> LoadServerConfig(const std::string& path) {
   return ParseServerConfig(buffer.str(), path);
 }
 
-absl::Status ServerConfig::Validate() const {
-  if (db_path.empty()) {
-    return absl::InvalidArgumentError("db: must name the SQLite file (--db or db = \"...\")");
+std::string DefaultReplicaName() {
+  char host[256] = {};
+  if (::gethostname(host, sizeof host - 1) != 0 || host[0] == '\0') {
+    std::snprintf(host, sizeof host, "fmpc-server");
   }
+  const std::string pid = absl::StrCat(":", ::getpid());
+  std::string name(host);
+  // Only the allowed bytes: a hostname is [A-Za-z0-9.-] already, but nothing enforces it.
+  for (char& c : name) {
+    if (!IsReplicaNameByte(c)) c = '-';
+  }
+  name.resize(std::min(name.size(), kMaxReplicaNameBytes - pid.size()));
+  return name + pid;
+}
+
+bool IsPostgresUrl(absl::string_view db) {
+  return absl::StartsWith(db, "postgresql://") || absl::StartsWith(db, "postgres://");
+}
+
+void SetDatabase(const std::string& db_or_url, ServerConfig* config) {
+  if (IsPostgresUrl(db_or_url)) {
+    config->storage.url = db_or_url;
+    config->db_path.clear();
+  } else {
+    config->db_path = db_or_url;
+    config->storage.url.clear();
+  }
+}
+
+std::string MaskedUrl(absl::string_view url) {
+  std::string out(url);
+  const std::size_t scheme = out.find("://");
+  if (scheme != std::string::npos) {
+    const std::size_t start = scheme + 3;
+    const std::size_t end = std::min(out.find_first_of("/?", start), out.size());
+    const std::size_t at = out.rfind('@', end);
+    if (at != std::string::npos && at >= start) {
+      const std::size_t colon = out.find(':', start);
+      if (colon < at) out.replace(colon + 1, at - colon - 1, "***");
+    }
+  }
+  // A password= parameter in the query, up to the next '&'.
+  const std::size_t query = out.find('?');
+  for (std::size_t p = query; p != std::string::npos && p < out.size(); p = out.find('&', p + 1)) {
+    constexpr absl::string_view kKey = "password=";
+    if (absl::string_view(out).substr(p + 1, kKey.size()) != kKey) continue;
+    const std::size_t value = p + 1 + kKey.size();
+    const std::size_t value_end = std::min(out.find('&', value), out.size());
+    out.replace(value, value_end - value, "***");
+  }
+  return out;
+}
+
+absl::Status ServerConfig::Validate() const {
+  FMPC_RETURN_IF_ERROR(ValidateDatabase(*this));
   FMPC_RETURN_IF_ERROR(ParseListenAddress(listen).status());
   if (!http_listen.empty()) {
     FMPC_ASSIGN_OR_RETURN(const ListenAddress http, ParseListenAddress(http_listen, "http_listen"));
@@ -312,17 +424,17 @@ std::string ServerConfig::Describe() const {
   for (const TokenEntry& t : tokens) {
     token_names.push_back(absl::StrCat(t.name, ":", RoleName(t.role)));
   }
-  return absl::StrCat("listen=", listen, " http_listen=", http_listen.empty() ? "off" : http_listen,
-                      " db=", db_path, " tls=", tls.enabled() ? "on" : "off",
-                      " insecure=", insecure ? "true" : "false", " tokens=[",
-                      absl::StrJoin(token_names, ","),
-                      "] max_receive_message_bytes=", max_receive_message_bytes,
-                      " queue_ingest=", queues.ingest_samples, " queue_solves=", queues.solves,
-                      " queue_rebuilds=", queues.rebuilds, " queue_storage=", queues.storage,
-                      " synchronous=", storage.synchronous,
-                      " wal_autocheckpoint_pages=", storage.wal_autocheckpoint_pages,
-                      " tail_points_per_tag=", storage.tail_points_per_tag,
-                      " audit_moves_per_model=", audit_moves_per_model);
+  return absl::StrCat(
+      "listen=", listen, " http_listen=", http_listen.empty() ? "off" : http_listen,
+      " db=", uses_postgres() ? MaskedUrl(storage.url) : db_path, " replica_name=", replica_name,
+      " tls=", tls.enabled() ? "on" : "off", " insecure=", insecure ? "true" : "false", " tokens=[",
+      absl::StrJoin(token_names, ","), "] max_receive_message_bytes=", max_receive_message_bytes,
+      " queue_ingest=", queues.ingest_samples, " queue_solves=", queues.solves,
+      " queue_rebuilds=", queues.rebuilds, " queue_storage=", queues.storage,
+      " synchronous=", storage.synchronous,
+      " wal_autocheckpoint_pages=", storage.wal_autocheckpoint_pages,
+      " tail_points_per_tag=", storage.tail_points_per_tag, " connections=", storage.connections,
+      " refresh_ms=", storage.refresh_ms, " audit_moves_per_model=", audit_moves_per_model);
 }
 
 }  // namespace fmpc

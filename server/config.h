@@ -2,10 +2,14 @@
 // is the annotated reference). Start here when adding an option.
 //
 // Precedence: built-in defaults < the TOML file < command-line flags (--db, --listen,
-// --insecure), applied by the caller before Validate().
+// --insecure, --replica-name), applied by the caller before Validate().
+//
+// The database is either one SQLite file (`db`) or a PostgreSQL database shared by several
+// replicas (`[storage] url`); exactly one of them. `--db` takes either (SetDatabase).
 //
 // Secrets: tokens are held in memory only; nothing in this file logs or prints them.
-// ServerConfig::Describe() prints token names and roles, never the tokens.
+// ServerConfig::Describe() prints token names and roles, never the tokens, and a database URL
+// with its password masked.
 //
 // Errors: every error names the TOML key ("tokens[2].role: must be one of historian, operator,
 // admin, got 'root'") and is INVALID_ARGUMENT (bad content) or NOT_FOUND (file missing).
@@ -45,6 +49,18 @@ struct QueueConfig {
 };
 
 struct StorageConfig {
+  // PostgreSQL (storage/postgres/pg_store.h): "postgresql://user:password@host:port/db?..." or
+  // "postgres://..."; "" = the SQLite file `db`. The keys below up to refresh_ms apply to
+  // PostgreSQL only.
+  std::string url;
+  int connections = 4;      // pooled connections for reads and model changes, [1, 64]
+  int partition_days = 30;  // width of one sample partition, days, [1, 3660]
+  int retention_days = 0;   // drop sample partitions older than this, days, >= 0 (0 = keep all)
+  // How often this replica reads the model list for other replicas' changes (new, rebuilt,
+  // activated, rolled back or deleted models), ms, [50, 60000].
+  int refresh_ms = 200;
+
+  // The keys below apply to the SQLite file only.
   // PRAGMA synchronous: "full" (default; an acknowledged sample survives power loss) or
   // "normal" (survives kill -9 only). storage/sqlite_store.h.
   std::string synchronous = "full";
@@ -59,12 +75,15 @@ struct StorageConfig {
   int tail_max_tags = 4096;
 };
 
+// "<hostname>:<pid>", the hostname cut so that the whole fits in 63 bytes.
+std::string DefaultReplicaName();
+
 struct ServerConfig {
   std::string listen = "127.0.0.1:50051";  // host:port, [v6]:port, or unix:/path
   // The HTTP port (GET /metrics): host:port, "" = off. Plain HTTP without tokens, so beyond
   // loopback only with `insecure`.
   std::string http_listen;
-  std::string db_path;    // SQLite file (created if missing)
+  std::string db_path;    // SQLite file (created if missing); "" when storage.url is set
   bool insecure = false;  // allow a non-loopback listener without TLS and tokens
   TlsConfig tls;
   QueueConfig queues;
@@ -76,12 +95,27 @@ struct ServerConfig {
   // (ListMoves; the oldest go first).
   std::int64_t audit_moves_per_model = 10'000;
   std::string log_level = "info";  // trace, debug, info, warn, error
+  // This server's name among the replicas on one database: a refused rebuild names the replica
+  // that holds the model. 1..63 bytes of [A-Za-z0-9_.:-]; default "<hostname>:<pid>".
+  std::string replica_name = DefaultReplicaName();
 
+  bool uses_postgres() const { return !storage.url.empty(); }
   // Checks every field and the listen policy (server/listen_policy.h). Errors name the key.
   absl::Status Validate() const;
   // One line, key=value, safe to log (token names and roles only).
   std::string Describe() const;
 };
+
+// True for a URL of the PostgreSQL store ("postgresql://" or "postgres://").
+bool IsPostgresUrl(absl::string_view db);
+
+// `db_or_url` (the --db flag) as the database: a PostgreSQL URL sets storage.url, anything else
+// the SQLite path; the other one is cleared, so the flag overrides the file's choice.
+void SetDatabase(const std::string& db_or_url, ServerConfig* config);
+
+// The URL with its password (in the user info or a password= parameter) replaced by "***", for
+// logs and error messages: "postgresql://fmpc:***@db1/fmpc".
+std::string MaskedUrl(absl::string_view url);
 
 // Parses TOML text. `source` names the file in error messages. Unknown keys are errors (a typo
 // must not silently fall back to a default). Does not call Validate().

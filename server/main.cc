@@ -1,5 +1,5 @@
-// fmpc-server --db PATH [--listen ADDR] [--http-listen ADDR] [--config FILE] [--insecure]
-//             [--log-level LEVEL]
+// fmpc-server --db PATH|URL [--listen ADDR] [--http-listen ADDR] [--config FILE] [--insecure]
+//             [--log-level LEVEL] [--replica-name NAME]
 //
 // Exit codes: 0 after a clean drain on SIGTERM/SIGINT; 2 for a bad command line or config;
 // 1 when the server cannot start (database, port).
@@ -26,6 +26,7 @@ struct CommandLine {
   std::string listen;
   std::string http_listen;
   std::string log_level;
+  std::string replica_name;
   bool insecure = false;
   int drain_seconds = 30;
 };
@@ -34,7 +35,9 @@ void AddOptions(CLI::App* app, CommandLine* cl) {
   app->set_version_flag("--version", std::string("fmpc-server ") + FMPC_VERSION);
   app->option_defaults()->always_capture_default();  // --help shows the defaults
   app->add_option("--config", cl->config_path, "TOML configuration file")->check(CLI::ExistingFile);
-  app->add_option("--db", cl->db, "SQLite database file (overrides db in the config)");
+  app->add_option("--db", cl->db,
+                  "SQLite database file, or a postgresql:// URL shared by replicas (overrides db "
+                  "and [storage] url in the config)");
   app->add_option("--listen", cl->listen,
                   "host:port, [v6]:port or unix:/path (default 127.0.0.1:50051)");
   app->add_option("--http-listen", cl->http_listen,
@@ -43,6 +46,9 @@ void AddOptions(CLI::App* app, CommandLine* cl) {
   app->add_flag("--insecure", cl->insecure,
                 "allow a non-loopback listener without TLS and tokens (never in production)");
   app->add_option("--log-level", cl->log_level, "trace, debug, info, warn, error");
+  app->add_option("--replica-name", cl->replica_name,
+                  "this server's name among the replicas on one database (default "
+                  "hostname:pid)");
   app->add_option("--drain-seconds", cl->drain_seconds,
                   "grace period for in-flight calls on SIGTERM")
       ->check(CLI::Range(0, 3600));
@@ -56,10 +62,11 @@ absl::StatusOr<fmpc::ServerConfig> ConfigFrom(const CommandLine& cl) {
     if (!loaded.ok()) return loaded.status();
     config = *std::move(loaded);
   }
-  if (!cl.db.empty()) config.db_path = cl.db;
+  if (!cl.db.empty()) fmpc::SetDatabase(cl.db, &config);
   if (!cl.listen.empty()) config.listen = cl.listen;
   if (!cl.http_listen.empty()) config.http_listen = cl.http_listen;
   if (!cl.log_level.empty()) config.log_level = cl.log_level;
+  if (!cl.replica_name.empty()) config.replica_name = cl.replica_name;
   if (cl.insecure) config.insecure = true;
   if (absl::Status valid = config.Validate(); !valid.ok()) return valid;
   return config;

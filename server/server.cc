@@ -36,7 +36,9 @@
 #include "server/rule_set_builder.h"
 #include "server/service_context.h"
 #include "server/work_queue.h"
+#include "storage/postgres/pg_store.h"
 #include "storage/sqlite_store.h"
+#include "storage/store.h"
 
 namespace fmpc {
 namespace {
@@ -120,7 +122,7 @@ class CountingInterceptorFactory final
 struct FmpcServer::State {
   Metrics metrics;    // outlives everything that records into it
   CallCounter calls;  // outlives the gRPC server, whose calls' interceptors update it
-  std::unique_ptr<SqliteStore> store;
+  std::unique_ptr<Store> store;
   std::unique_ptr<Authenticator> authenticator;
   std::unique_ptr<WorkQueue> storage_queue;
   std::unique_ptr<RebuildWorker> rebuilds;
@@ -193,6 +195,28 @@ SqliteStoreOptions StoreOptions(const ServerConfig& config) {
   return o;
 }
 
+PgStoreOptions PostgresOptions(const ServerConfig& config) {
+  PgStoreOptions o;
+  o.url = config.storage.url;
+  o.replica_name = config.replica_name;
+  o.connections = config.storage.connections;
+  o.max_queued_samples = config.queues.ingest_samples;
+  o.partition_days = config.storage.partition_days;
+  o.retention_days = config.storage.retention_days;
+  return o;
+}
+
+// The PostgreSQL store when the config names a URL, else the SQLite file.
+absl::StatusOr<std::unique_ptr<Store>> OpenStore(const ServerConfig& config) {
+  if (config.uses_postgres()) {
+    FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PgStore> store, PgStore::Open(PostgresOptions(config)));
+    return std::unique_ptr<Store>(std::move(store));
+  }
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<SqliteStore> store,
+                        SqliteStore::Open(StoreOptions(config)));
+  return std::unique_ptr<Store>(std::move(store));
+}
+
 }  // namespace
 
 // The workers, the cache and the context every service shares, then the services.
@@ -207,6 +231,7 @@ void FmpcServer::MakeServices(const ServerConfig& config, State* state) {
   ctx.samples = state->store.get();
   ctx.repository = state->store.get();
   ctx.audit = state->store.get();
+  ctx.rebuild_locks = state->store.get();
   ctx.metrics = &state->metrics;
   ctx.audit_moves_per_model = config.audit_moves_per_model;
   ctx.storage_queue = state->storage_queue.get();
@@ -265,7 +290,7 @@ absl::Status FmpcServer::StartHttp(const ServerConfig& config, State* state) {
 absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig& config) {
   FMPC_RETURN_IF_ERROR(config.Validate());
   auto state = std::make_unique<State>();
-  FMPC_ASSIGN_OR_RETURN(state->store, SqliteStore::Open(StoreOptions(config)));
+  FMPC_ASSIGN_OR_RETURN(state->store, OpenStore(config));
   MakeServices(config, state.get());
   int port = 0;
   FMPC_RETURN_IF_ERROR(StartGrpc(config, state.get(), &port));

@@ -1,7 +1,8 @@
-// FmpcServer: the whole service in one object — start here. It opens the SQLite file
-// (storage/sqlite_store.h), loads every model and its active rule set into the ModelCache,
-// and serves fmpc.v1.Historian, fmpc.v1.Models, fmpc.v1.Control, grpc.health.v1.Health and
-// server reflection on one port.
+// FmpcServer: the whole service in one object — start here. It opens the store — the SQLite
+// file (storage/sqlite_store.h) or a PostgreSQL database that several replicas share
+// (storage/postgres/pg_store.h) — loads every model and its active rule set into the
+// ModelCache, and serves fmpc.v1.Historian, fmpc.v1.Models, fmpc.v1.Control,
+// grpc.health.v1.Health and server reflection on one port.
 //
 // Lifecycle:
 //   Start      validate config → open store → listen (health NOT_SERVING) → load models →

@@ -9,6 +9,7 @@
 #include "server/auth.h"
 #include "server/work_queue.h"
 #include "storage/move_audit.h"
+#include "storage/rebuild_locks.h"
 #include "storage/rule_set_repository.h"
 #include "storage/sample_store.h"
 
@@ -24,6 +25,8 @@ struct ServiceContext {
   SampleStore* samples = nullptr;
   RuleSetRepository* repository = nullptr;
   MoveAudit* audit = nullptr;
+  // One rebuild of a model at a time, across every replica on the database.
+  RebuildLocks* rebuild_locks = nullptr;
   std::int64_t audit_moves_per_model = 10'000;
   // SQLite reads and repository calls (which block) run here, never in a reactor.
   WorkQueue* storage_queue = nullptr;

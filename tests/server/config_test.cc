@@ -131,7 +131,101 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"db = \"a\"\n[storage]\nbusy_timeout_ms = -1", "storage.busy_timeout_ms"},
         BadCase{"db = \"a\"\n[storage]\nmax_database_bytes = 10",
                 "storage.max_database_bytes: must be in"},
-        BadCase{"db = \"a\"\n[storage]\nwal = 1", "storage.wal: unknown key"}));
+        BadCase{"db = \"a\"\n[storage]\nwal = 1", "storage.wal: unknown key"},
+        BadCase{"db = \"a\"\n[storage]\nurl = \"postgresql://h/d\"", "storage.url: give either db"},
+        BadCase{"[storage]\nurl = \"mysql://h/d\"", "storage.url: must start with postgresql://"},
+        BadCase{"[storage]\nurl = 5", "storage.url: must be a string"},
+        BadCase{"db = \"postgresql://h/d\"", "db: names the SQLite file"},
+        BadCase{"[storage]\nurl = \"postgres://h/d\"\nconnections = 0",
+                "storage.connections: must be in [1, 64], got 0"},
+        BadCase{"[storage]\nurl = \"postgres://h/d\"\nconnections = 65",
+                "storage.connections: must be in [1, 64], got 65"},
+        BadCase{"[storage]\nurl = \"postgres://h/d\"\npartition_days = 0",
+                "storage.partition_days: must be in [1, 3660]"},
+        BadCase{"[storage]\nurl = \"postgres://h/d\"\npartition_days = 3661",
+                "storage.partition_days: must be in [1, 3660]"},
+        BadCase{"[storage]\nurl = \"postgres://h/d\"\nretention_days = -1",
+                "storage.retention_days: must be >= 0"},
+        BadCase{"[storage]\nurl = \"postgres://h/d\"\nrefresh_ms = 49",
+                "storage.refresh_ms: must be in [50, 60000], got 49"},
+        BadCase{"[storage]\nurl = \"postgres://h/d\"\nrefresh_ms = 60001",
+                "storage.refresh_ms: must be in [50, 60000]"},
+        BadCase{"db = \"a\"\nreplica_name = \"\"", "replica_name: must be 1..63 bytes"},
+        BadCase{"db = \"a\"\nreplica_name = \"fmpc a\"", "replica_name: must be 1..63 bytes"},
+        BadCase{"db = \"a\"\nreplica_name = "
+                "\"0123456789012345678901234567890123456789012345678901234567890123\"",
+                "replica_name: must be 1..63 bytes"},
+        BadCase{"db = \"a\"\nreplica_name = 7", "replica_name: must be a string"}));
+
+TEST(ServerConfig, StorageUrlSelectsPostgreSqlWithItsKeys) {
+  absl::StatusOr<ServerConfig> config = ParseServerConfig(
+      "replica_name = \"fmpc-a.site_1:2\"\n[storage]\nurl = \"postgresql://fmpc@db1/fmpc\"\n"
+      "connections = 8\npartition_days = 7\nretention_days = 365\nrefresh_ms = 500\n");
+  ASSERT_TRUE(config.ok()) << config.status();
+  EXPECT_TRUE(config->uses_postgres());
+  EXPECT_EQ(config->db_path, "");
+  EXPECT_EQ(config->storage.url, "postgresql://fmpc@db1/fmpc");
+  EXPECT_EQ(config->storage.connections, 8);
+  EXPECT_EQ(config->storage.partition_days, 7);
+  EXPECT_EQ(config->storage.retention_days, 365);
+  EXPECT_EQ(config->storage.refresh_ms, 500);
+  EXPECT_EQ(config->replica_name, "fmpc-a.site_1:2");
+  EXPECT_TRUE(config->Validate().ok()) << config->Validate();
+}
+
+TEST(ServerConfig, PostgreSqlDefaultsAndReplicaNameIsHostAndPid) {
+  absl::StatusOr<ServerConfig> config = ParseServerConfig("db = \"a.db\"");
+  ASSERT_TRUE(config.ok()) << config.status();
+  EXPECT_FALSE(config->uses_postgres());
+  EXPECT_EQ(config->storage.connections, 4);
+  EXPECT_EQ(config->storage.partition_days, 30);
+  EXPECT_EQ(config->storage.retention_days, 0);
+  EXPECT_EQ(config->storage.refresh_ms, 200);
+  char host[256] = {};
+  ASSERT_EQ(gethostname(host, sizeof host - 1), 0);
+  const std::string pid = ":" + std::to_string(getpid());
+  EXPECT_THAT(config->replica_name, ::testing::EndsWith(pid));
+  EXPECT_EQ(config->replica_name.substr(0, config->replica_name.size() - pid.size()),
+            std::string(host).substr(0, 63 - pid.size()));
+  EXPECT_TRUE(config->Validate().ok()) << config->Validate();
+}
+
+TEST(ServerConfig, DbFlagTakesAPathOrAUrlAndOverridesTheFile) {
+  absl::StatusOr<ServerConfig> config = ParseServerConfig("db = \"a.db\"");
+  ASSERT_TRUE(config.ok());
+  SetDatabase("postgres://fmpc@db1/fmpc", &*config);
+  EXPECT_EQ(config->storage.url, "postgres://fmpc@db1/fmpc");
+  EXPECT_EQ(config->db_path, "");
+  EXPECT_TRUE(config->Validate().ok()) << config->Validate();
+  SetDatabase("/var/lib/fmpc/b.db", &*config);
+  EXPECT_EQ(config->db_path, "/var/lib/fmpc/b.db");
+  EXPECT_EQ(config->storage.url, "");
+  EXPECT_TRUE(config->Validate().ok()) << config->Validate();
+}
+
+TEST(ServerConfig, DescribeMasksTheDatabasePassword) {
+  absl::StatusOr<ServerConfig> config = ParseServerConfig(
+      "[storage]\nurl = \"postgresql://fmpc:s3cret-pw@db1:5432/fmpc?sslmode=require\"\n");
+  ASSERT_TRUE(config.ok()) << config.status();
+  const std::string text = config->Describe();
+  EXPECT_THAT(text, HasSubstr("db=postgresql://fmpc:***@db1:5432/fmpc?sslmode=require"));
+  EXPECT_THAT(text, ::testing::Not(HasSubstr("s3cret")));
+  EXPECT_THAT(text, HasSubstr("replica_name=" + config->replica_name));
+}
+
+TEST(MaskedUrl, HidesThePasswordWhereverTheUrlCarriesIt) {
+  EXPECT_EQ(MaskedUrl("postgresql://user:pw@host/db"), "postgresql://user:***@host/db");
+  EXPECT_EQ(MaskedUrl("postgres://user@host:5432/db"), "postgres://user@host:5432/db");
+  EXPECT_EQ(MaskedUrl("postgresql://host:5432"), "postgresql://host:5432");
+  EXPECT_EQ(MaskedUrl("postgresql://user:pw@host"), "postgresql://user:***@host");
+  EXPECT_EQ(MaskedUrl("postgresql://host/db?user=u&password=pw&sslmode=require"),
+            "postgresql://host/db?user=u&password=***&sslmode=require");
+  EXPECT_EQ(MaskedUrl("postgresql://host/db?password=pw"), "postgresql://host/db?password=***");
+  // An error message must not carry the password of a URL that is refused, either.
+  absl::StatusOr<ServerConfig> config = ParseServerConfig("[storage]\nurl = \"pg://u:pw@h/d\"");
+  ASSERT_TRUE(config.ok());
+  EXPECT_THAT(std::string(config->Validate().message()), ::testing::Not(HasSubstr("pw@")));
+}
 
 TEST(ServerConfig, StorageTableSetsDurabilityAndLimits) {
   absl::StatusOr<ServerConfig> config = ParseServerConfig(
