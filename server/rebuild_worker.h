@@ -41,7 +41,8 @@ class RebuildProgressSink {
 };
 
 // Runs one build on the worker thread (blocking is fine there). Returns the statistics of the
-// stored version, or FAILED_PRECONDITION (too little history), NOT_FOUND (model), CANCELLED,
+// stored version, or FAILED_PRECONDITION (too little history, or the model's rebuild lock is
+// held by a rebuild elsewhere, named in the message), NOT_FOUND (model), CANCELLED,
 // UNIMPLEMENTED (engine not wired), INTERNAL.
 using RuleSetBuilder = std::function<absl::StatusOr<fmpc::v1::BuildStatistics>(
     const ServiceContext& context, const fmpc::v1::RebuildRuleSetRequest& request,

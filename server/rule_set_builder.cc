@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -10,6 +11,7 @@
 #include "core/base/status_macros.h"
 #include "server/model_cache.h"
 #include "server/models_conversion.h"
+#include "storage/rebuild_locks.h"
 
 namespace fmpc {
 namespace {
@@ -122,6 +124,18 @@ ActivationDecision Decide(const fmpc::v1::RebuildRuleSetRequest& request,
   return d;
 }
 
+// The cached snapshot of the model, reloaded first when it is not the version the record says
+// is active (another replica activated one since this replica last looked).
+absl::StatusOr<std::shared_ptr<const LoadedModel>> ActiveSnapshot(const ServiceContext& context,
+                                                                  const ModelRecord& record) {
+  std::shared_ptr<const LoadedModel> active = context.models->Get(record.name);
+  if (active == nullptr || active->rule_set_version != record.active_version) {
+    FMPC_RETURN_IF_ERROR(context.models->Reload(*context.repository, record.name));
+    active = context.models->Get(record.name);
+  }
+  return active;
+}
+
 }  // namespace
 
 absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
@@ -131,6 +145,11 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
   auto seconds = [&start] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   };
+  // Held until the new version is stored and activated, or the build ends otherwise: a second
+  // rebuild of the model, on this replica or another, is refused at once instead of racing this
+  // one to a version that would silently replace the other's.
+  FMPC_ASSIGN_OR_RETURN(std::unique_ptr<RebuildLease> lease,
+                        context.rebuild_locks->TryLockRebuild(request.model()));
   FMPC_ASSIGN_OR_RETURN(ModelRecord record, context.repository->GetModel(request.model()));
   FMPC_ASSIGN_OR_RETURN(fmpc::v1::ModelSpec spec, ParseStoredSpec(record));
   const int mode = request.mode_override() != fmpc::v1::SIMILARITY_MODE_UNSPECIFIED
@@ -143,7 +162,8 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
                         ReadHistory(context, definition, request, sink, &newest));
 
   // The version active now is scored on the same held-out data: the gate's second reference.
-  const std::shared_ptr<const LoadedModel> active = context.models->Get(request.model());
+  FMPC_ASSIGN_OR_RETURN(const std::shared_ptr<const LoadedModel> active,
+                        ActiveSnapshot(context, record));
   const bool has_active =
       active != nullptr && active->rule_set_version > 0 && active->predictor != nullptr;
   FMPC_ASSIGN_OR_RETURN(BuiltModel built,

@@ -2,6 +2,9 @@
 // cache: the server's wiring of the model pipeline (core/model) to the historian and storage.
 //
 // BuildRuleSet (runs on the rebuild worker):
+//   0.             the model's rebuild lock (ServiceContext::rebuild_locks), held to the end: a
+//                  second rebuild of the model, on this replica or another on the same
+//                  database, fails FAILED_PRECONDITION naming the replica that holds it
 //   1. LOADING     historian samples of every model tag in [from_us, to_us), BAD left out
 //   2. RESAMPLING  onto the Ts grid (last value held up to max_hold_s, gaps split segments)
 //   3. RULES       R1 (raw) and R2 (incremental) from the segments

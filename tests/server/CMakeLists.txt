@@ -2,6 +2,12 @@ fmpc_test(fmpc_server_unit_test
   SOURCES auth_test.cc config_test.cc listen_policy_test.cc
   DEPS fmpc_server_lib)
 
+# The rebuild lock and the model cache over the in-memory store (memory_context.h): the real
+# build and cache, the store changed behind their back.
+fmpc_test(fmpc_server_store_test
+  SOURCES rebuild_lock_test.cc
+  DEPS fmpc_server_lib fmpc_client fmpc_storage_testing)
+
 # Real server on loopback, real SQLite file in a temp dir: no mocks of gRPC or SQLite.
 fmpc_test(fmpc_server_api_test
   SOURCES api_test.cc audit_test.cc historian_test.cc metrics_test.cc validation_test.cc
