@@ -25,6 +25,7 @@ fmpc_library(fmpc_server_lib
     logging.cc
     metrics.cc
     model_cache.cc
+    model_refresher.cc
     models_conversion.cc
     operator_page.cc
     "${_page_cc}"

@@ -32,19 +32,29 @@ absl::Status CheckCommon(const std::string& model, int64_t version) {
   return absl::OkStatus();
 }
 
-// The snapshot that answers: the cached active one, or an explicit version from SQLite.
-// Storage queue only (may read SQLite).
+// The model's cached snapshot. A miss reads the repository once before answering NOT_FOUND:
+// a model created a moment ago through another replica is served before this replica's next
+// refresh. Storage queue only (may read the store).
+absl::StatusOr<std::shared_ptr<const LoadedModel>> CachedModel(const ServiceContext& ctx,
+                                                               const std::string& model) {
+  std::shared_ptr<const LoadedModel> cached = ctx.models->Get(model);
+  if (cached == nullptr) {
+    FMPC_RETURN_IF_ERROR(ctx.models->Reload(*ctx.repository, model));
+    cached = ctx.models->Get(model);
+  }
+  if (cached == nullptr) {
+    return absl::NotFoundError(absl::StrCat("model: no model named ", Quoted(model)));
+  }
+  return cached;
+}
+
+// The snapshot that answers: the cached active one, or an explicit version from the store.
+// Storage queue only (may read the store).
 absl::StatusOr<std::shared_ptr<const LoadedModel>> Snapshot(const ServiceContext& ctx,
                                                             const std::string& model,
                                                             int64_t version) {
-  std::shared_ptr<const LoadedModel> snapshot = version == 0 ? ctx.models->Get(model) : nullptr;
-  if (version == 0 && snapshot == nullptr) {
-    return absl::NotFoundError(absl::StrCat("model: no model named ", Quoted(model)));
-  }
+  FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const LoadedModel> snapshot, CachedModel(ctx, model));
   if (version != 0) {
-    if (ctx.models->Get(model) == nullptr) {
-      return absl::NotFoundError(absl::StrCat("model: no model named ", Quoted(model)));
-    }
     absl::StatusOr<std::shared_ptr<const LoadedModel>> loaded =
         ctx.models->LoadVersion(*ctx.repository, model, version);
     // The model exists, so NOT_FOUND is the version: said with the request's field name.

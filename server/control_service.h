@@ -3,10 +3,11 @@
 //
 // Flow of both (validate → call → map → finish, nothing blocking in a reactor):
 //   reactor:        authorize (operator), cheap request checks, hand off to the storage queue;
-//   storage queue:  the model's snapshot (ModelCache, or an explicit version from SQLite), the
-//                   request checked against the spec, the window (from the request, or the
-//                   historian's latest samples resampled onto the Ts grid — read-your-writes,
-//                   because Ingest answers only after COMMIT), then
+//   storage queue:  the model's snapshot (ModelCache, read from the store on a miss, or an
+//                   explicit version from the store), the request checked against the spec,
+//                   the window (from the request, or the historian's latest samples resampled
+//                   onto the Ts grid — read-your-writes, because Ingest answers only after
+//                   COMMIT), then
 //                   Predict: the predictor runs there (no Ipopt) and the call finishes;
 //                   OptimizeMove: the solve is posted to the solver thread;
 //   solver thread:  the model's Nmpc (kept per model and overrides, rebuilt with a new rule-set

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <set>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -30,6 +31,7 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> ModelCache::Build(RuleSetRepo
                                                                      int64_t version) const {
   auto model = std::make_shared<LoadedModel>();
   FMPC_ASSIGN_OR_RETURN(model->spec, ParseStoredSpec(record));
+  model->updated_us = record.updated_us;
   if (version == 0) return std::shared_ptr<const LoadedModel>(std::move(model));
   FMPC_ASSIGN_OR_RETURN(RuleSet set, repository.GetRuleSet(record.name, version));
   model->rule_set_version = set.info.version;
@@ -74,6 +76,44 @@ absl::Status ModelCache::LoadAll(RuleSetRepository& repository) {
   return absl::OkStatus();
 }
 
+absl::Status ModelCache::Refresh(RuleSetRepository& repository) {
+  // Taken before the list is read: whatever is published after this point is at least as new as
+  // the list, and Replace leaves it alone.
+  const std::map<std::string, std::shared_ptr<const LoadedModel>> before = Snapshots();
+  FMPC_ASSIGN_OR_RETURN(std::vector<ModelRecord> records, repository.ListModels());
+  absl::Status first_error;
+  std::set<std::string> listed;
+  for (const ModelRecord& record : records) {
+    listed.insert(record.name);
+    const auto it = before.find(record.name);
+    const std::shared_ptr<const LoadedModel> cached = it == before.end() ? nullptr : it->second;
+    if (cached != nullptr && cached->rule_set_version == record.active_version &&
+        cached->updated_us == record.updated_us) {
+      continue;
+    }
+    absl::StatusOr<std::shared_ptr<const LoadedModel>> model =
+        Build(repository, record, record.active_version);
+    if (!model.ok()) {
+      // NOT_FOUND: deleted since the list was read; the next Refresh erases it.
+      if (!absl::IsNotFound(model.status()) && first_error.ok()) first_error = model.status();
+      continue;
+    }
+    if (!(*model)->load_error.empty()) {
+      spdlog::warn("event=rule_set_load_failed model={} version={} reason=\"{}\"", record.name,
+                   (*model)->rule_set_version, (*model)->load_error);
+    }
+    if (Replace(record.name, cached, *std::move(model))) {
+      spdlog::info("event=model_refreshed model={} version={}", record.name, record.active_version);
+    }
+  }
+  for (const auto& [name, cached] : before) {
+    if (listed.count(name) == 0 && Replace(name, cached, nullptr)) {
+      spdlog::info("event=model_refreshed model={} deleted=true", name);
+    }
+  }
+  return first_error;
+}
+
 absl::StatusOr<std::shared_ptr<const LoadedModel>> ModelCache::LoadVersion(
     RuleSetRepository& repository, const std::string& name, int64_t version) const {
   FMPC_ASSIGN_OR_RETURN(ModelRecord record, repository.GetModel(name));
@@ -98,6 +138,31 @@ void ModelCache::Erase(const std::string& name) {
     old = std::move(it->second);
     models_.erase(it);
   }
+}
+
+bool ModelCache::Replace(const std::string& name,
+                         const std::shared_ptr<const LoadedModel>& expected,
+                         std::shared_ptr<const LoadedModel> model) {
+  std::shared_ptr<const LoadedModel> old;
+  {
+    absl::MutexLock lock(&mu_);
+    auto it = models_.find(name);
+    const LoadedModel* current = it == models_.end() ? nullptr : it->second.get();
+    if (current != expected.get()) return false;
+    if (model == nullptr) {
+      if (it == models_.end()) return false;
+      old = std::move(it->second);
+      models_.erase(it);
+    } else {
+      old = std::exchange(models_[name], std::move(model));
+    }
+  }
+  return true;
+}
+
+std::map<std::string, std::shared_ptr<const LoadedModel>> ModelCache::Snapshots() const {
+  absl::MutexLock lock(&mu_);
+  return models_;
 }
 
 int ModelCache::size() const {

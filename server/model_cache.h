@@ -6,6 +6,11 @@
 //
 // Loading (decoding BLOBs into predictors) happens outside the mutex, on a worker; only the
 // pointer swap is under it. Thread-safety: every method may be called from any thread.
+//
+// Replicas: with several servers on one database, each keeps its own cache. A change made
+// through this server is swapped in at once (Put, Reload, Erase); one made through another is
+// picked up by Refresh, which the server runs every [storage] refresh_ms
+// (server/model_refresher.h).
 #ifndef FMPC_SERVER_MODEL_CACHE_H_
 #define FMPC_SERVER_MODEL_CACHE_H_
 
@@ -31,6 +36,9 @@ struct LoadedModel {
   fmpc::v1::ModelSpec spec;      // with server defaults filled in
   ModelDefinition definition;    // the spec in the model pipeline's terms (ToModelDefinition)
   int64_t rule_set_version = 0;  // 0: no active rule set
+  // The ModelRecord's updated_us this snapshot was built from (0: unknown, so the next Refresh
+  // reloads it).
+  int64_t updated_us = 0;
   // The predictor of the active rule set (the model's variant); null when version is 0 or
   // when the set could not be loaded (then `load_error` says why).
   std::shared_ptr<const Predictor> predictor;
@@ -59,6 +67,15 @@ class ModelCache {
   // Reload for every stored model (server start).
   absl::Status LoadAll(RuleSetRepository& repository);
 
+  // Brings the cache in line with the repository's model list: a model whose active version or
+  // updated_us differs from its snapshot is reloaded, a new one is loaded, one no longer listed
+  // is erased. An unchanged model keeps its snapshot, so its controllers keep their state. A
+  // snapshot this process publishes while Refresh runs (Put, Reload, Erase) is newer than the
+  // list and is left as it is. Blocking: call from a worker. Errors: ListModels'; a model that
+  // cannot be read is skipped (retried at the next Refresh) and the first such error returned
+  // after the others are done.
+  absl::Status Refresh(RuleSetRepository& repository);
+
   // Builds a snapshot for an explicit (possibly inactive) version, without caching it.
   absl::StatusOr<std::shared_ptr<const LoadedModel>> LoadVersion(RuleSetRepository& repository,
                                                                  const std::string& name,
@@ -76,6 +93,11 @@ class ModelCache {
   absl::StatusOr<std::shared_ptr<const LoadedModel>> Build(RuleSetRepository& repository,
                                                            const ModelRecord& record,
                                                            int64_t version) const;
+  // Publishes `model` (erases the entry when null) if the entry is still `expected` (null:
+  // absent); false, changing nothing, when someone swapped it since.
+  bool Replace(const std::string& name, const std::shared_ptr<const LoadedModel>& expected,
+               std::shared_ptr<const LoadedModel> model);
+  std::map<std::string, std::shared_ptr<const LoadedModel>> Snapshots() const;
 
   PredictorFactory factory_;
   int max_horizon_;

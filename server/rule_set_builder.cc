@@ -136,6 +136,13 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> ActiveSnapshot(const ServiceC
   return active;
 }
 
+// The model's updated_us after this build's activation, so that the cache's next refresh takes
+// the snapshot for current; 0 (reloaded once more) when it cannot be read.
+int64_t UpdatedUs(const ServiceContext& context, const std::string& model) {
+  absl::StatusOr<ModelRecord> record = context.repository->GetModel(model);
+  return record.ok() ? record->updated_us : 0;
+}
+
 }  // namespace
 
 absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
@@ -204,6 +211,7 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
     model->spec = spec;
     model->definition = definition;
     model->rule_set_version = info.version;
+    model->updated_us = UpdatedUs(context, request.model());
     model->predictor = std::move(predictor);
     context.models->Put(request.model(), std::move(model));
   }

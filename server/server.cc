@@ -29,6 +29,7 @@
 #include "server/http_endpoint.h"
 #include "server/metrics.h"
 #include "server/model_cache.h"
+#include "server/model_refresher.h"
 #include "server/models_service.h"
 #include "server/operator_page.h"
 #include "server/rebuild_worker.h"
@@ -127,6 +128,8 @@ struct FmpcServer::State {
   std::unique_ptr<WorkQueue> storage_queue;
   std::unique_ptr<RebuildWorker> rebuilds;
   std::unique_ptr<ModelCache> models;
+  // PostgreSQL only: the other replicas' model changes into `models`.
+  std::unique_ptr<ModelRefresher> refresher;
   std::unique_ptr<ControlEngine> control_engine;
   std::atomic<bool> ready{false};
   ServiceContext context;
@@ -302,6 +305,10 @@ absl::StatusOr<std::unique_ptr<FmpcServer>> FmpcServer::Start(const ServerConfig
   State& s = *server->state_;
   const auto load_start = std::chrono::steady_clock::now();
   FMPC_RETURN_IF_ERROR(s.models->LoadAll(*s.store));
+  if (config.uses_postgres()) {
+    s.refresher = std::make_unique<ModelRefresher>(s.models.get(), s.store.get(),
+                                                   absl::Milliseconds(config.storage.refresh_ms));
+  }
   if (!config.http_listen.empty()) FMPC_RETURN_IF_ERROR(StartHttp(config, &s));
   s.ready.store(true);
   if (health != nullptr) health->SetServingStatus(true);
@@ -350,6 +357,7 @@ void FmpcServer::Shutdown(absl::Duration grace) {
   s.server->Wait();
   if (!drained)
     spdlog::warn("event=drain_grace_expired grace_ms={}", absl::ToInt64Milliseconds(grace));
+  s.refresher.reset();  // reads the store
   s.rebuilds->Shutdown();
   s.storage_queue->Shutdown();
   s.control_engine->Shutdown();

@@ -6,18 +6,19 @@
 //
 // Lifecycle:
 //   Start      validate config → open store → listen (health NOT_SERVING) → load models →
-//              health SERVING. Errors: the config's INVALID_ARGUMENT / FAILED_PRECONDITION
-//              (listen policy), the store's Open errors, UNAVAILABLE when the port cannot be
-//              bound.
+//              (PostgreSQL) start the model refresher → health SERVING. Errors: the config's
+//              INVALID_ARGUMENT / FAILED_PRECONDITION (listen policy), the store's Open errors,
+//              UNAVAILABLE when the port cannot be bound.
 //   Shutdown   health NOT_SERVING → stop accepting calls and let in-flight ones finish (up to
-//              `grace`, then cancel them) → stop the rebuild worker (a running build sees the
-//              cancel and writes nothing), the storage queue and the solver thread → close the
-//              store, which commits everything queued and checkpoints. Idempotent.
+//              `grace`, then cancel them) → stop the model refresher, the rebuild worker (a running
+//              build sees the cancel and writes nothing), the storage queue and the solver thread →
+//              close the store, which commits everything queued and checkpoints. Idempotent.
 // Tests run it in-process on "127.0.0.1:0" and read port().
 //
 // Threads: gRPC's callback threads run the reactors, which never block; one storage work
-// queue (2 threads) for SQLite reads and repository calls; one rebuild thread; one solver
-// thread (all Ipopt solves); the store's own writer thread.
+// queue (2 threads) for store reads and repository calls; one rebuild thread; one solver
+// thread (all Ipopt solves); the store's own writer thread; with PostgreSQL, one thread that
+// reads the other replicas' model changes every [storage] refresh_ms (model_refresher.h).
 // Thread-safety: port() any time; Shutdown from one thread (the signal handler thread).
 #ifndef FMPC_SERVER_SERVER_H_
 #define FMPC_SERVER_SERVER_H_

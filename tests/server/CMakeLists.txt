@@ -5,7 +5,7 @@ fmpc_test(fmpc_server_unit_test
 # The rebuild lock and the model cache over the in-memory store (memory_context.h): the real
 # build and cache, the store changed behind their back.
 fmpc_test(fmpc_server_store_test
-  SOURCES rebuild_lock_test.cc
+  SOURCES model_cache_test.cc rebuild_lock_test.cc
   DEPS fmpc_server_lib fmpc_client fmpc_storage_testing)
 
 # Real server on loopback, real SQLite file in a temp dir: no mocks of gRPC or SQLite.
