@@ -52,3 +52,12 @@ fmpc_test(fmpc_server_security_test
 if(TARGET fmpc_server_security_test)
   add_dependencies(fmpc_server_security_test fmpc-server)
 endif()
+
+# Two fmpc-server replicas on one PostgreSQL database (testing/postgres.h; every test skips
+# without the test cluster), killed with SIGKILL mid-rebuild and under a control loop.
+fmpc_test(fmpc_server_replicas_test
+  SOURCES replicas_test.cc
+  DEPS fmpc_server_lib fmpc_client fmpc_testing_postgres)
+if(TARGET fmpc_server_replicas_test)
+  add_dependencies(fmpc_server_replicas_test fmpc-server)
+endif()
