@@ -14,7 +14,8 @@
 namespace fmpc::testing {
 namespace {
 
-// `url` with its database name replaced by `dbname`, as a keyword=value connection string.
+// `url` with its database name replaced by `dbname`, as a postgresql:// URI (what fmpc-server's
+// --db recognizes as PostgreSQL).
 std::string WithDatabase(const std::string& url, const std::string& dbname) {
   char* error = nullptr;
   PQconninfoOption* options = PQconninfoParse(url.c_str(), &error);
@@ -22,14 +23,18 @@ std::string WithDatabase(const std::string& url, const std::string& dbname) {
     std::fprintf(stderr, "FMPC_TEST_POSTGRES_URL does not parse: %s\n", error ? error : "");
     std::abort();
   }
-  std::string out;
+  std::string user, password, host = "127.0.0.1", port = "5432";
   for (PQconninfoOption* o = options; o->keyword != nullptr; ++o) {
-    const bool is_db = std::string(o->keyword) == "dbname";
-    if (!is_db && (o->val == nullptr || o->val[0] == '\0')) continue;
-    absl::StrAppend(&out, out.empty() ? "" : " ", o->keyword, "='", is_db ? dbname : o->val, "'");
+    if (o->val == nullptr || o->val[0] == '\0') continue;
+    const std::string key = o->keyword;
+    if (key == "user") user = o->val;
+    if (key == "password") password = o->val;
+    if (key == "host" || key == "hostaddr") host = o->val;
+    if (key == "port") port = o->val;
   }
   PQconninfoFree(options);
-  return out;
+  return absl::StrCat("postgresql://", user, password.empty() ? "" : ":", password,
+                      user.empty() ? "" : "@", host, ":", port, "/", dbname);
 }
 
 }  // namespace
