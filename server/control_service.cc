@@ -32,13 +32,14 @@ absl::Status CheckCommon(const std::string& model, int64_t version) {
   return absl::OkStatus();
 }
 
-// The model's cached snapshot. A miss reads the repository once before answering NOT_FOUND:
-// a model created a moment ago through another replica is served before this replica's next
-// refresh. Storage queue only (may read the store).
+// The model's cached snapshot. A miss, or a model cached without an active rule set, reads the
+// repository once before answering NOT_FOUND or "no active rule set": a model created, or its
+// first rule set activated, a moment ago through another replica is served before this
+// replica's next refresh. Storage queue only (may read the store).
 absl::StatusOr<std::shared_ptr<const LoadedModel>> CachedModel(const ServiceContext& ctx,
                                                                const std::string& model) {
   std::shared_ptr<const LoadedModel> cached = ctx.models->Get(model);
-  if (cached == nullptr) {
+  if (cached == nullptr || cached->rule_set_version == 0) {
     FMPC_RETURN_IF_ERROR(ctx.models->Reload(*ctx.repository, model));
     cached = ctx.models->Get(model);
   }
