@@ -20,15 +20,16 @@ done
 mkdir -p "$out"
 rm -f "$out"/*.json "$out"/*.log
 tmp="$(mktemp -d /tmp/fmpc_bench_stores.XXXXXX)"
+pg="$(mktemp -d /tmp/fmpc_bench_pg.XXXXXX)"  # its own folder: the cluster's owner must enter it
 pids=()
 cleanup() {
   for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; wait "$p" 2>/dev/null || true; done
-  if [ -f "$tmp/pg/port" ]; then FMPC_PG_FSYNC=on "$root/deploy/pg_cluster.sh" stop "$tmp/pg" || true; fi
-  rm -rf "$tmp"
+  if [ -f "$pg/port" ]; then "$root/deploy/pg_cluster.sh" stop "$pg" || true; fi
+  rm -rf "$tmp" "$pg"
 }
 trap cleanup EXIT
 
-url="$(FMPC_PG_FSYNC=on "$root/deploy/pg_cluster.sh" start "$tmp/pg")"
+url="$(FMPC_PG_FSYNC=on "$root/deploy/pg_cluster.sh" start "$pg")"
 base="${url%/postgres}"
 for db in one two; do psql -q "$url" -c "CREATE DATABASE bench_$db"; done
 

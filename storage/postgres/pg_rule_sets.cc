@@ -55,9 +55,9 @@ ModelRecord ModelAt(const PgResult& r, int row) {
 }
 
 absl::StatusOr<ModelRecord> ReadModel(PgConn& conn, std::string_view name) {
-  FMPC_ASSIGN_OR_RETURN(PgResult r,
-                        conn.Query(absl::StrCat(internal::AbslView(kModelColumns), " WHERE name = $1"),
-                                   {PgText(name)}, "models: read"));
+  FMPC_ASSIGN_OR_RETURN(
+      PgResult r, conn.Query(absl::StrCat(internal::AbslView(kModelColumns), " WHERE name = $1"),
+                             {PgText(name)}, "models: read"));
   if (r.rows() == 0) return NoSuchModel(name);
   return ModelAt(r, 0);
 }

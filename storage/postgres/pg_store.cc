@@ -182,18 +182,8 @@ absl::Status PgStore::SetTagUnit(std::string_view tag, std::string_view unit) {
 
 absl::StatusOr<std::vector<TagSeries>> PgStore::Query(const SampleQuery& query) {
   FMPC_RETURN_IF_ERROR(ValidateQuery(query));
-  return internal::WithConnection(*pool_, [&](PgConn& conn) {
-    // One snapshot for every tag of the query.
-    return internal::InSnapshot<std::vector<TagSeries>>(
-        conn, "query", [&]() -> absl::StatusOr<std::vector<TagSeries>> {
-          std::vector<TagSeries> out;
-          for (size_t i = 0; i < query.tags.size(); ++i) {
-            FMPC_ASSIGN_OR_RETURN(TagSeries series, internal::ReadSeries(conn, query, i));
-            out.push_back(std::move(series));
-          }
-          return out;
-        });
-  });
+  return internal::WithConnection(*pool_,
+                                  [&](PgConn& conn) { return samples_->Read(conn, query); });
 }
 
 absl::StatusOr<std::vector<TagInfo>> PgStore::ListTags(std::string_view prefix) {

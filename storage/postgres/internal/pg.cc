@@ -1,7 +1,7 @@
 #include "storage/postgres/internal/pg.h"
 
-#include <cmath>
 #include <charconv>
+#include <cmath>
 #include <cstdlib>
 #include <utility>
 

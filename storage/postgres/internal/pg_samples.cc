@@ -88,11 +88,10 @@ absl::Status PgSamples::CreatePartitions(PgConn& conn, const std::vector<int64_t
     // DDL takes no parameters; the text holds only integers of ours.
     const int64_t lower_us = partition * partition_us_;
     const int64_t upper_us = lower_us + partition_us_;
-    FMPC_RETURN_IF_ERROR(
-        conn.Exec(absl::StrCat("CREATE TABLE IF NOT EXISTS samples_p", partition,
-                               " PARTITION OF samples FOR VALUES FROM (", lower_us, ") TO (",
-                               upper_us, ")"),
-                  "samples: create partition"));
+    FMPC_RETURN_IF_ERROR(conn.Exec(
+        absl::StrCat("CREATE TABLE IF NOT EXISTS samples_p", partition,
+                     " PARTITION OF samples FOR VALUES FROM (", lower_us, ") TO (", upper_us, ")"),
+        "samples: create partition"));
   }
   return absl::OkStatus();
 }
@@ -221,36 +220,75 @@ absl::StatusOr<int64_t> PgSamples::DropExpired(PgConn& conn, int retention_days)
   return dropped;
 }
 
-absl::StatusOr<TagSeries> ReadSeries(PgConn& conn, const SampleQuery& q, size_t index) {
-  TagSeries series;
-  series.tag = q.tags[index];
-  FMPC_ASSIGN_OR_RETURN(PgResult tag, conn.Query("SELECT id FROM tags WHERE name = $1",
-                                                 {PgText(series.tag)}, "query: find tag"));
-  if (tag.rows() == 0) {
-    return absl::NotFoundError(absl::StrCat("tags[", index, "]: unknown tag '", series.tag, "'"));
+absl::StatusOr<std::vector<int64_t>> PgSamples::KnownTagIds(PgConn& conn,
+                                                            const std::vector<std::string>& tags) {
+  std::vector<int64_t> ids(tags.size(), 0);
+  std::vector<std::string> unknown;
+  {
+    absl::MutexLock lock(&mu_);
+    for (size_t i = 0; i < tags.size(); ++i) {
+      auto it = tag_ids_.find(tags[i]);
+      if (it != tag_ids_.end()) {
+        ids[i] = it->second;
+      } else {
+        unknown.push_back(tags[i]);
+      }
+    }
   }
+  if (unknown.empty()) return ids;
+  FMPC_ASSIGN_OR_RETURN(PgResult r,
+                        conn.Query("SELECT name, id FROM tags WHERE name = ANY($1::text[])",
+                                   {PgParam{TextArray(unknown)}}, "query: find tags"));
+  absl::MutexLock lock(&mu_);
+  // A read sees committed rows only: these ids stay valid (tags are never deleted).
+  for (int row = 0; row < r.rows(); ++row) tag_ids_.emplace(r.Text(row, 0), r.Int(row, 1));
+  for (size_t i = 0; i < tags.size(); ++i) {
+    auto it = tag_ids_.find(tags[i]);
+    if (it == tag_ids_.end()) {
+      return absl::NotFoundError(absl::StrCat("tags[", i, "]: unknown tag '", tags[i], "'"));
+    }
+    ids[i] = it->second;
+  }
+  return ids;
+}
+
+absl::StatusOr<std::vector<TagSeries>> PgSamples::Read(PgConn& conn, const SampleQuery& q) {
+  FMPC_ASSIGN_OR_RETURN(const std::vector<int64_t> ids, KnownTagIds(conn, q.tags));
+  // Every tag in one statement, so one snapshot and one round trip: the tags' ordinal picks the
+  // series, the lateral subquery reads each tag's range through the key.
   static constexpr std::string_view kSql[2][2] = {
-      {"SELECT ts_us, value, quality FROM samples WHERE tag_id = $1 AND ts_us >= $2 AND "
-       "ts_us < $3 ORDER BY ts_us ASC LIMIT $4",
-       "SELECT ts_us, value, quality FROM samples WHERE tag_id = $1 AND ts_us >= $2 AND "
-       "ts_us < $3 AND quality <> 2 ORDER BY ts_us ASC LIMIT $4"},
-      {"SELECT ts_us, value, quality FROM samples WHERE tag_id = $1 AND ts_us >= $2 AND "
-       "ts_us < $3 ORDER BY ts_us DESC LIMIT $4",
-       "SELECT ts_us, value, quality FROM samples WHERE tag_id = $1 AND ts_us >= $2 AND "
-       "ts_us < $3 AND quality <> 2 ORDER BY ts_us DESC LIMIT $4"}};
+      {"SELECT k.i, s.ts_us, s.value, s.quality FROM unnest($1::bigint[]) WITH ORDINALITY AS"
+       " k(tag_id, i) CROSS JOIN LATERAL (SELECT ts_us, value, quality FROM samples WHERE"
+       " tag_id = k.tag_id AND ts_us >= $2 AND ts_us < $3 ORDER BY ts_us ASC LIMIT $4) s"
+       " ORDER BY k.i, s.ts_us ASC",
+       "SELECT k.i, s.ts_us, s.value, s.quality FROM unnest($1::bigint[]) WITH ORDINALITY AS"
+       " k(tag_id, i) CROSS JOIN LATERAL (SELECT ts_us, value, quality FROM samples WHERE"
+       " tag_id = k.tag_id AND ts_us >= $2 AND ts_us < $3 AND quality <> 2 ORDER BY ts_us ASC"
+       " LIMIT $4) s ORDER BY k.i, s.ts_us ASC"},
+      {"SELECT k.i, s.ts_us, s.value, s.quality FROM unnest($1::bigint[]) WITH ORDINALITY AS"
+       " k(tag_id, i) CROSS JOIN LATERAL (SELECT ts_us, value, quality FROM samples WHERE"
+       " tag_id = k.tag_id AND ts_us >= $2 AND ts_us < $3 ORDER BY ts_us DESC LIMIT $4) s"
+       " ORDER BY k.i, s.ts_us DESC",
+       "SELECT k.i, s.ts_us, s.value, s.quality FROM unnest($1::bigint[]) WITH ORDINALITY AS"
+       " k(tag_id, i) CROSS JOIN LATERAL (SELECT ts_us, value, quality FROM samples WHERE"
+       " tag_id = k.tag_id AND ts_us >= $2 AND ts_us < $3 AND quality <> 2 ORDER BY ts_us DESC"
+       " LIMIT $4) s ORDER BY k.i, s.ts_us DESC"}};
   const int64_t limit = q.limit == 0 ? kDefaultQueryLimit : q.limit;
   FMPC_ASSIGN_OR_RETURN(
       PgResult r,
       conn.Query(kSql[q.order == SampleOrder::kDescending ? 1 : 0][q.exclude_bad ? 1 : 0],
-                 {PgInt(tag.Int(0, 0)), PgInt(q.from_us),
+                 {PgParam{IntArray(ids)}, PgInt(q.from_us),
                   PgInt(q.to_us == 0 ? std::numeric_limits<int64_t>::max() : q.to_us),
-                  PgInt(limit + 1)},  // one extra row detects truncation
+                  PgInt(limit + 1)},  // one extra row per tag detects truncation
                  "query: samples"));
+  std::vector<TagSeries> out(q.tags.size());
+  for (size_t i = 0; i < q.tags.size(); ++i) out[i].tag = q.tags[i];
   for (int row = 0; row < r.rows(); ++row) {
-    const StoredPoint point{r.Int(row, 0), r.Float(row, 1), static_cast<Quality>(r.Int(row, 2))};
-    if (!AppendQueryPoint(q, point, series)) break;
+    const auto index = static_cast<size_t>(r.Int(row, 0) - 1);
+    const StoredPoint point{r.Int(row, 1), r.Float(row, 2), static_cast<Quality>(r.Int(row, 3))};
+    (void)AppendQueryPoint(q, point, out[index]);
   }
-  return series;
+  return out;
 }
 
 absl::Status UpsertTagUnit(PgConn& conn, std::string_view tag, std::string_view unit,

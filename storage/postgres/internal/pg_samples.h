@@ -50,6 +50,10 @@ class PgSamples {
   // After COMMIT: remembers the tag ids the ingest used.
   void Committed(const PendingIngest& ingest);
 
+  // The samples of every tag of a (validated) query, in one statement. NOT_FOUND
+  // "tags[i]: unknown tag 'x'".
+  absl::StatusOr<std::vector<TagSeries>> Read(PgConn& conn, const SampleQuery& query);
+
   // Drops the partitions whose whole range ended more than `retention_days` ago; the caller
   // runs it in a transaction. Returns how many went.
   absl::StatusOr<int64_t> DropExpired(PgConn& conn, int retention_days);
@@ -57,6 +61,9 @@ class PgSamples {
  private:
   absl::StatusOr<std::vector<int64_t>> TagIds(PgConn& conn, PendingIngest& ingest,
                                               const SampleBatch& batch);
+  // The ids of `tags`, from memory when known, else from the table.
+  absl::StatusOr<std::vector<int64_t>> KnownTagIds(PgConn& conn,
+                                                   const std::vector<std::string>& tags);
   absl::Status ApplyBatch(PgConn& conn, const SampleBatch& batch,
                           const std::vector<int64_t>& tag_ids, IngestResult& result);
 
@@ -66,9 +73,6 @@ class PgSamples {
   absl::flat_hash_map<std::string, int64_t> tag_ids_ ABSL_GUARDED_BY(mu_);
 };
 
-// The samples of query.tags[index], in the caller's (read) transaction. NOT_FOUND
-// "tags[i]: unknown tag 'x'".
-absl::StatusOr<TagSeries> ReadSeries(PgConn& conn, const SampleQuery& query, size_t index);
 // Sets the unit of `tag` (creating it if new); an empty unit leaves the stored one.
 absl::Status UpsertTagUnit(PgConn& conn, std::string_view tag, std::string_view unit,
                            int64_t now_us);
