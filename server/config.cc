@@ -222,6 +222,54 @@ absl::Status CheckRange(absl::string_view key, std::int64_t value, std::int64_t 
   return absl::OkStatus();
 }
 
+bool IsPostgresUri(absl::string_view db) {
+  return absl::StartsWith(db, "postgresql://") || absl::StartsWith(db, "postgres://");
+}
+
+bool IsKeywordByte(char c) { return absl::ascii_isalnum(static_cast<unsigned char>(c)) || c == '_'; }
+
+// libpq's keyword=value form ("host=db1 dbname=fmpc"): it begins with a keyword and '='.
+bool IsKeywordConnection(absl::string_view db) {
+  db = absl::StripLeadingAsciiWhitespace(db);
+  std::size_t i = 0;
+  while (i < db.size() && IsKeywordByte(db[i])) ++i;
+  if (i == 0) return false;
+  while (i < db.size() && db[i] == ' ') ++i;
+  return i < db.size() && db[i] == '=';
+}
+
+// The keyword=value string with the value of `password` (quoted or not) replaced by ***.
+std::string MaskedKeywordPassword(absl::string_view connection) {
+  const std::string_view text(connection.data(), connection.size());
+  std::string out;
+  std::size_t i = 0;
+  while (i < text.size()) {
+    while (i < text.size() && text[i] == ' ') out.push_back(text[i++]);
+    const std::size_t key_start = i;
+    while (i < text.size() && IsKeywordByte(text[i])) ++i;
+    const std::string_view key = text.substr(key_start, i - key_start);
+    while (i < text.size() && text[i] != '=' && !IsKeywordByte(text[i])) ++i;
+    if (i < text.size() && text[i] == '=') ++i;
+    while (i < text.size() && text[i] == ' ') ++i;
+    out.append(text.substr(key_start, i - key_start));
+    // The value: '...' with backslash escapes, or up to the next blank.
+    const std::size_t value_start = i;
+    if (i < text.size() && text[i] == '\'') {
+      for (++i; i < text.size() && text[i] != '\''; ++i) {
+        if (text[i] == '\\') ++i;
+      }
+      if (i < text.size()) ++i;
+    } else {
+      while (i < text.size() && text[i] != ' ') ++i;
+    }
+    out.append(key == "password" ? "***" : text.substr(value_start, i - value_start));
+    const std::size_t blanks = i;
+    while (i < text.size() && text[i] == ' ') ++i;
+    out.append(text.substr(blanks, i - blanks));
+  }
+  return out;
+}
+
 constexpr std::size_t kMaxReplicaNameBytes = 63;
 
 bool IsReplicaNameByte(char c) {
@@ -240,14 +288,15 @@ absl::Status ValidateDatabase(const ServerConfig& config) {
   if (!config.db_path.empty() && !storage.url.empty()) {
     return absl::InvalidArgumentError(kBothDatabases);
   }
-  if (IsPostgresUrl(config.db_path)) {
+  if (IsPostgresConnection(config.db_path)) {
     return absl::InvalidArgumentError(
         "db: names the SQLite file; a PostgreSQL URL goes in [storage] url (or --db)");
   }
-  if (!storage.url.empty() && !IsPostgresUrl(storage.url)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("storage.url: must start with postgresql:// or postgres://, got '",
-                     MaskedUrl(storage.url), "'"));
+  if (!storage.url.empty() && !IsPostgresConnection(storage.url)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "storage.url: must be a postgresql:// (or postgres://) URL or a libpq keyword=value "
+        "string, got '",
+        MaskedConnection(storage.url), "'"));
   }
   FMPC_RETURN_IF_ERROR(CheckRange("storage.connections", storage.connections, 1, 64));
   FMPC_RETURN_IF_ERROR(CheckRange("storage.partition_days", storage.partition_days, 1, 3660));
@@ -307,31 +356,32 @@ std::string DefaultReplicaName() {
   return name + pid;
 }
 
-bool IsPostgresUrl(absl::string_view db) {
-  return absl::StartsWith(db, "postgresql://") || absl::StartsWith(db, "postgres://");
+bool IsPostgresConnection(absl::string_view db) {
+  return IsPostgresUri(db) || IsKeywordConnection(db);
 }
 
-void SetDatabase(const std::string& db_or_url, ServerConfig* config) {
-  if (IsPostgresUrl(db_or_url)) {
-    config->storage.url = db_or_url;
+void SetDatabase(const std::string& db_or_connection, ServerConfig* config) {
+  if (IsPostgresConnection(db_or_connection)) {
+    config->storage.url = db_or_connection;
     config->db_path.clear();
   } else {
-    config->db_path = db_or_url;
+    config->db_path = db_or_connection;
     config->storage.url.clear();
   }
 }
 
-std::string MaskedUrl(absl::string_view url) {
-  std::string out(url);
-  const std::size_t scheme = out.find("://");
-  if (scheme != std::string::npos) {
-    const std::size_t start = scheme + 3;
-    const std::size_t end = std::min(out.find_first_of("/?", start), out.size());
-    const std::size_t at = out.rfind('@', end);
-    if (at != std::string::npos && at >= start) {
-      const std::size_t colon = out.find(':', start);
-      if (colon < at) out.replace(colon + 1, at - colon - 1, "***");
-    }
+std::string MaskedConnection(absl::string_view connection) {
+  // Any scheme is masked as a URI: a refused one is echoed in an error message.
+  if (connection.find("://") == absl::string_view::npos) {
+    return MaskedKeywordPassword(connection);
+  }
+  std::string out(connection);
+  const std::size_t start = out.find("://") + 3;
+  const std::size_t end = std::min(out.find_first_of("/?", start), out.size());
+  const std::size_t at = out.rfind('@', end);
+  if (at != std::string::npos && at >= start) {
+    const std::size_t colon = out.find(':', start);
+    if (colon < at) out.replace(colon + 1, at - colon - 1, "***");
   }
   // A password= parameter in the query, up to the next '&'.
   const std::size_t query = out.find('?');
@@ -426,7 +476,7 @@ std::string ServerConfig::Describe() const {
   }
   return absl::StrCat(
       "listen=", listen, " http_listen=", http_listen.empty() ? "off" : http_listen,
-      " db=", uses_postgres() ? MaskedUrl(storage.url) : db_path, " replica_name=", replica_name,
+      " db=", uses_postgres() ? MaskedConnection(storage.url) : db_path, " replica_name=", replica_name,
       " tls=", tls.enabled() ? "on" : "off", " insecure=", insecure ? "true" : "false", " tokens=[",
       absl::StrJoin(token_names, ","), "] max_receive_message_bytes=", max_receive_message_bytes,
       " queue_ingest=", queues.ingest_samples, " queue_solves=", queues.solves,

@@ -49,9 +49,9 @@ struct QueueConfig {
 };
 
 struct StorageConfig {
-  // PostgreSQL (storage/postgres/pg_store.h): "postgresql://user:password@host:port/db?..." or
-  // "postgres://..."; "" = the SQLite file `db`. The keys below up to refresh_ms apply to
-  // PostgreSQL only.
+  // PostgreSQL (storage/postgres/pg_store.h): "postgresql://user:password@host:port/db?...",
+  // "postgres://..." or libpq's "host=... dbname=..."; "" = the SQLite file `db`. The keys
+  // below up to refresh_ms apply to PostgreSQL only.
   std::string url;
   int connections = 4;      // pooled connections for reads and model changes, [1, 64]
   int partition_days = 30;  // width of one sample partition, days, [1, 3660]
@@ -106,16 +106,19 @@ struct ServerConfig {
   std::string Describe() const;
 };
 
-// True for a URL of the PostgreSQL store ("postgresql://" or "postgres://").
-bool IsPostgresUrl(absl::string_view db);
+// True for a PostgreSQL connection: a URI ("postgresql://…" or "postgres://…") or libpq's
+// keyword=value form ("host=db1 dbname=fmpc"). A SQLite path that begins with "word=" must be
+// written as "./word=…".
+bool IsPostgresConnection(absl::string_view db);
 
-// `db_or_url` (the --db flag) as the database: a PostgreSQL URL sets storage.url, anything else
-// the SQLite path; the other one is cleared, so the flag overrides the file's choice.
-void SetDatabase(const std::string& db_or_url, ServerConfig* config);
+// `db_or_connection` (the --db flag) as the database: a PostgreSQL connection sets storage.url,
+// anything else the SQLite path; the other one is cleared, so the flag overrides the file's.
+void SetDatabase(const std::string& db_or_connection, ServerConfig* config);
 
-// The URL with its password (in the user info or a password= parameter) replaced by "***", for
-// logs and error messages: "postgresql://fmpc:***@db1/fmpc".
-std::string MaskedUrl(absl::string_view url);
+// The connection string with its password (the URI's user info or password= parameter, or the
+// password keyword) replaced by "***", for logs and error messages:
+// "postgresql://fmpc:***@db1/fmpc", "host=db1 password=***".
+std::string MaskedConnection(absl::string_view connection);
 
 // Parses TOML text. `source` names the file in error messages. Unknown keys are errors (a typo
 // must not silently fall back to a default). Does not call Validate().

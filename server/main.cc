@@ -1,4 +1,4 @@
-// fmpc-server --db PATH|URL [--listen ADDR] [--http-listen ADDR] [--config FILE] [--insecure]
+// fmpc-server --db PATH|POSTGRESQL [--listen ADDR] [--http-listen ADDR] [--config FILE] [--insecure]
 //             [--log-level LEVEL] [--replica-name NAME]
 //
 // Exit codes: 0 after a clean drain on SIGTERM/SIGINT; 2 for a bad command line or config;
@@ -36,8 +36,9 @@ void AddOptions(CLI::App* app, CommandLine* cl) {
   app->option_defaults()->always_capture_default();  // --help shows the defaults
   app->add_option("--config", cl->config_path, "TOML configuration file")->check(CLI::ExistingFile);
   app->add_option("--db", cl->db,
-                  "SQLite database file, or a postgresql:// URL shared by replicas (overrides db "
-                  "and [storage] url in the config)");
+                  "SQLite database file, or a PostgreSQL database shared by replicas "
+                  "(postgresql://... URL or libpq's host=... dbname=...; overrides db and "
+                  "[storage] url in the config)");
   app->add_option("--listen", cl->listen,
                   "host:port, [v6]:port or unix:/path (default 127.0.0.1:50051)");
   app->add_option("--http-listen", cl->http_listen,

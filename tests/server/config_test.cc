@@ -133,7 +133,8 @@ INSTANTIATE_TEST_SUITE_P(
                 "storage.max_database_bytes: must be in"},
         BadCase{"db = \"a\"\n[storage]\nwal = 1", "storage.wal: unknown key"},
         BadCase{"db = \"a\"\n[storage]\nurl = \"postgresql://h/d\"", "storage.url: give either db"},
-        BadCase{"[storage]\nurl = \"mysql://h/d\"", "storage.url: must start with postgresql://"},
+        BadCase{"[storage]\nurl = \"mysql://h/d\"", "storage.url: must be a postgresql://"},
+        BadCase{"db = \"host=h dbname=d\"", "db: names the SQLite file"},
         BadCase{"[storage]\nurl = 5", "storage.url: must be a string"},
         BadCase{"db = \"postgresql://h/d\"", "db: names the SQLite file"},
         BadCase{"[storage]\nurl = \"postgres://h/d\"\nconnections = 0",
@@ -197,6 +198,10 @@ TEST(ServerConfig, DbFlagTakesAPathOrAUrlAndOverridesTheFile) {
   EXPECT_EQ(config->storage.url, "postgres://fmpc@db1/fmpc");
   EXPECT_EQ(config->db_path, "");
   EXPECT_TRUE(config->Validate().ok()) << config->Validate();
+  SetDatabase("user='fmpc' dbname='fmpc' host='db1'", &*config);
+  EXPECT_EQ(config->storage.url, "user='fmpc' dbname='fmpc' host='db1'");
+  EXPECT_EQ(config->db_path, "");
+  EXPECT_TRUE(config->Validate().ok()) << config->Validate();
   SetDatabase("/var/lib/fmpc/b.db", &*config);
   EXPECT_EQ(config->db_path, "/var/lib/fmpc/b.db");
   EXPECT_EQ(config->storage.url, "");
@@ -213,14 +218,19 @@ TEST(ServerConfig, DescribeMasksTheDatabasePassword) {
   EXPECT_THAT(text, HasSubstr("replica_name=" + config->replica_name));
 }
 
-TEST(MaskedUrl, HidesThePasswordWhereverTheUrlCarriesIt) {
-  EXPECT_EQ(MaskedUrl("postgresql://user:pw@host/db"), "postgresql://user:***@host/db");
-  EXPECT_EQ(MaskedUrl("postgres://user@host:5432/db"), "postgres://user@host:5432/db");
-  EXPECT_EQ(MaskedUrl("postgresql://host:5432"), "postgresql://host:5432");
-  EXPECT_EQ(MaskedUrl("postgresql://user:pw@host"), "postgresql://user:***@host");
-  EXPECT_EQ(MaskedUrl("postgresql://host/db?user=u&password=pw&sslmode=require"),
+TEST(MaskedConnection, HidesThePasswordWhereverTheConnectionCarriesIt) {
+  EXPECT_EQ(MaskedConnection("postgresql://user:pw@host/db"), "postgresql://user:***@host/db");
+  EXPECT_EQ(MaskedConnection("postgres://user@host:5432/db"), "postgres://user@host:5432/db");
+  EXPECT_EQ(MaskedConnection("postgresql://host:5432"), "postgresql://host:5432");
+  EXPECT_EQ(MaskedConnection("postgresql://user:pw@host"), "postgresql://user:***@host");
+  EXPECT_EQ(MaskedConnection("postgresql://host/db?user=u&password=pw&sslmode=require"),
             "postgresql://host/db?user=u&password=***&sslmode=require");
-  EXPECT_EQ(MaskedUrl("postgresql://host/db?password=pw"), "postgresql://host/db?password=***");
+  EXPECT_EQ(MaskedConnection("postgresql://host/db?password=pw"), "postgresql://host/db?password=***");
+  EXPECT_EQ(MaskedConnection("host=db1 password=pw dbname=fmpc"),
+            "host=db1 password=*** dbname=fmpc");
+  EXPECT_EQ(MaskedConnection(" user='fmpc' password = 'p w\\'x' host='db1'"),
+            " user='fmpc' password = *** host='db1'");
+  EXPECT_EQ(MaskedConnection("host=db1 dbname=fmpc"), "host=db1 dbname=fmpc");
   // An error message must not carry the password of a URL that is refused, either.
   absl::StatusOr<ServerConfig> config = ParseServerConfig("[storage]\nurl = \"pg://u:pw@h/d\"");
   ASSERT_TRUE(config.ok());
