@@ -174,7 +174,8 @@ TEST_F(Replicas, ActivationRollbackAndDeletionReachTheOther) {
   std::unique_ptr<Connection> cb = ConnectTo(*b);
   MakeModelWithHistory(*ca, 600);
   ASSERT_TRUE(Rebuild(*ca, kModel).ok());
-  // Answered at once: by the refresh of replica B, or before it by reading the store on the miss.
+  // Answered at once: by the other replica's refresh, or before it by its read of the store
+  // when its cached model has no active rule set yet.
   fmpc::v1::PredictResponse first;
   ASSERT_TRUE(PredictOn(*cb, 0, &first).ok());
   EXPECT_EQ(first.rule_set_version(), 1);
