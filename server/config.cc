@@ -18,6 +18,7 @@
 #include "absl/strings/str_join.h"
 #include "core/base/status_macros.h"
 #include "server/listen_policy.h"
+#include "storage/rebuild_locks.h"
 
 namespace fmpc {
 namespace {
@@ -226,7 +227,9 @@ bool IsPostgresUri(absl::string_view db) {
   return absl::StartsWith(db, "postgresql://") || absl::StartsWith(db, "postgres://");
 }
 
-bool IsKeywordByte(char c) { return absl::ascii_isalnum(static_cast<unsigned char>(c)) || c == '_'; }
+bool IsKeywordByte(char c) {
+  return absl::ascii_isalnum(static_cast<unsigned char>(c)) || c == '_';
+}
 
 // libpq's keyword=value form ("host=db1 dbname=fmpc"): it begins with a keyword and '='.
 bool IsKeywordConnection(absl::string_view db) {
@@ -270,13 +273,6 @@ std::string MaskedKeywordPassword(absl::string_view connection) {
   return out;
 }
 
-constexpr std::size_t kMaxReplicaNameBytes = 63;
-
-bool IsReplicaNameByte(char c) {
-  return absl::ascii_isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == ':' ||
-         c == '-';
-}
-
 // Exactly one database, and the keys of the one chosen.
 absl::Status ValidateDatabase(const ServerConfig& config) {
   const StorageConfig& storage = config.storage;
@@ -306,13 +302,7 @@ absl::Status ValidateDatabase(const ServerConfig& config) {
                      storage.retention_days));
   }
   FMPC_RETURN_IF_ERROR(CheckRange("storage.refresh_ms", storage.refresh_ms, 50, 60'000));
-  const std::string& name = config.replica_name;
-  if (name.empty() || name.size() > kMaxReplicaNameBytes ||
-      !std::all_of(name.begin(), name.end(), IsReplicaNameByte)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("replica_name: must be 1..63 bytes of [A-Za-z0-9_.:-], got '", name, "'"));
-  }
-  return absl::OkStatus();
+  return ValidateReplicaName(config.replica_name);
 }
 
 }  // namespace
@@ -476,9 +466,10 @@ std::string ServerConfig::Describe() const {
   }
   return absl::StrCat(
       "listen=", listen, " http_listen=", http_listen.empty() ? "off" : http_listen,
-      " db=", uses_postgres() ? MaskedConnection(storage.url) : db_path, " replica_name=", replica_name,
-      " tls=", tls.enabled() ? "on" : "off", " insecure=", insecure ? "true" : "false", " tokens=[",
-      absl::StrJoin(token_names, ","), "] max_receive_message_bytes=", max_receive_message_bytes,
+      " db=", uses_postgres() ? MaskedConnection(storage.url) : db_path,
+      " replica_name=", replica_name, " tls=", tls.enabled() ? "on" : "off",
+      " insecure=", insecure ? "true" : "false", " tokens=[", absl::StrJoin(token_names, ","),
+      "] max_receive_message_bytes=", max_receive_message_bytes,
       " queue_ingest=", queues.ingest_samples, " queue_solves=", queues.solves,
       " queue_rebuilds=", queues.rebuilds, " queue_storage=", queues.storage,
       " synchronous=", storage.synchronous,

@@ -1,10 +1,25 @@
 #include "storage/rebuild_locks.h"
 
+#include <algorithm>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
 
 namespace fmpc {
+
+bool IsReplicaNameByte(char c) {
+  return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' ||
+         c == '.' || c == ':' || c == '-';
+}
+
+absl::Status ValidateReplicaName(std::string_view name) {
+  if (name.empty() || name.size() > kMaxReplicaNameBytes ||
+      !std::all_of(name.begin(), name.end(), IsReplicaNameByte)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "replica_name: must be 1..63 bytes of [A-Za-z0-9_.:-], got '", std::string(name), "'"));
+  }
+  return absl::OkStatus();
+}
 
 absl::Status RebuildHeldError(std::string_view model, std::string_view holder) {
   return absl::FailedPreconditionError(

@@ -33,6 +33,13 @@ class RebuildLocks {
   virtual absl::StatusOr<std::unique_ptr<RebuildLease>> TryLockRebuild(std::string_view model) = 0;
 };
 
+// A replica's name, which names the holder of its locks: 1..kMaxReplicaNameBytes of
+// [A-Za-z0-9_.:-] (it must fit PostgreSQL's application_name).
+inline constexpr size_t kMaxReplicaNameBytes = 63;
+bool IsReplicaNameByte(char c);
+// INVALID_ARGUMENT "replica_name: must be 1..63 bytes of [A-Za-z0-9_.:-], got '…'".
+absl::Status ValidateReplicaName(std::string_view name);
+
 // The refusal every implementation gives, naming the holder.
 absl::Status RebuildHeldError(std::string_view model, std::string_view holder);
 

@@ -19,6 +19,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/notification.h"
 #include "core/base/status_macros.h"
+#include "storage/internal/group_queue.h"
 #include "storage/internal/reader_pool.h"
 #include "storage/internal/sample_tail.h"
 #include "storage/internal/schema.h"
@@ -44,16 +45,10 @@ absl::Status SqliteStoreOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("reader_connections: must be in [1, 64], got ", reader_connections));
   }
-  if (max_queued_samples < 1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("max_queued_samples: must be >= 1, got ", max_queued_samples));
-  }
-  if (max_group_samples < 1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("max_group_samples: must be >= 1, got ", max_group_samples));
-  }
-  if (enqueue_timeout < absl::ZeroDuration()) {
-    return absl::InvalidArgumentError("enqueue_timeout: must be >= 0");
+  if (absl::Status s =
+          internal::ValidateQueueBounds(max_queued_samples, max_group_samples, enqueue_timeout);
+      !s.ok()) {
+    return s;
   }
   if (max_database_bytes < 0) {
     return absl::InvalidArgumentError(

@@ -28,4 +28,19 @@ absl::StatusOr<std::unique_ptr<Store>> OpenStore(const std::string& backend,
   return std::unique_ptr<Store>(*std::move(store));
 }
 
+bool StoreFixture::OpenNewStore(const std::string& file) {
+  std::optional<std::string> where = NewStoreLocation(Backend(), dir_, file);
+  if (!where) return false;
+  where_ = *where;
+  Reopen();
+  return true;
+}
+
+void StoreFixture::Reopen() {
+  store_.reset();
+  absl::StatusOr<std::unique_ptr<Store>> store = OpenStore(Backend(), where_);
+  ASSERT_TRUE(store.ok()) << store.status();
+  store_ = *std::move(store);
+}
+
 }  // namespace fmpc::testing

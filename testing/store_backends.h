@@ -39,6 +39,22 @@ std::optional<std::string> NewStoreLocation(const std::string& backend, const Te
 absl::StatusOr<std::unique_ptr<Store>> OpenStore(const std::string& backend,
                                                  const std::string& where);
 
+// The fixture of a storage suite on a backend the derived class names: a new store opened by
+// OpenNewStore (from SetUp), reopened on the same file or database by Reopen.
+class StoreFixture : public ::testing::Test {
+ protected:
+  virtual std::string Backend() const = 0;
+  // Opens a new, empty store (a file `file` for SQLite). False when Backend() is "postgresql"
+  // and no test cluster is configured: the caller then skips with kNoPostgres.
+  bool OpenNewStore(const std::string& file);
+  // Closes the store and opens it again on the same file or database.
+  void Reopen();
+
+  TempDir dir_;
+  std::string where_;
+  std::unique_ptr<Store> store_;
+};
+
 }  // namespace fmpc::testing
 
 #endif  // FMPC_TESTING_STORE_BACKENDS_H_

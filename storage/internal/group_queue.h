@@ -23,6 +23,23 @@
 
 namespace fmpc::internal {
 
+// The bounds both stores take from their options; INVALID_ARGUMENT naming the option.
+inline absl::Status ValidateQueueBounds(int64_t max_queued_samples, int64_t max_group_samples,
+                                        absl::Duration enqueue_timeout) {
+  if (max_queued_samples < 1) {
+    return absl::InvalidArgumentError("max_queued_samples: must be >= 1, got " +
+                                      std::to_string(max_queued_samples));
+  }
+  if (max_group_samples < 1) {
+    return absl::InvalidArgumentError("max_group_samples: must be >= 1, got " +
+                                      std::to_string(max_group_samples));
+  }
+  if (enqueue_timeout < absl::ZeroDuration()) {
+    return absl::InvalidArgumentError("enqueue_timeout: must be >= 0");
+  }
+  return absl::OkStatus();
+}
+
 // Item: movable, with an `int64_t weight` member (>= 1).
 template <typename Item>
 class GroupQueue {
@@ -38,9 +55,9 @@ class GroupQueue {
     }
     if (stopping_) return absl::UnavailableError("storage: the store is shutting down");
     if (!HasRoom(item.weight)) {
-      return absl::ResourceExhaustedError(
-          "storage: writer queue full (" + std::to_string(queued_weight_) + " samples waiting, " +
-          "limit " + std::to_string(max_queued_) + ")");
+      return absl::ResourceExhaustedError("storage: writer queue full (" +
+                                          std::to_string(queued_weight_) + " samples waiting, " +
+                                          "limit " + std::to_string(max_queued_) + ")");
     }
     queued_weight_ += item.weight;
     queue_.push_back(std::move(item));
@@ -56,8 +73,7 @@ class GroupQueue {
     while (!stopping_ && queue_.empty() && !work_.WaitWithDeadline(&mu_, wake)) {
     }
     int64_t weight = 0;
-    while (!queue_.empty() &&
-           (group.empty() || weight + queue_.front().weight <= max_group_)) {
+    while (!queue_.empty() && (group.empty() || weight + queue_.front().weight <= max_group_)) {
       weight += queue_.front().weight;
       group.push_back(std::move(queue_.front()));
       queue_.pop_front();

@@ -11,6 +11,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/notification.h"
 #include "core/base/status_macros.h"
+#include "storage/internal/group_queue.h"
 #include "storage/postgres/internal/pg.h"
 #include "storage/postgres/internal/pg_pool.h"
 #include "storage/postgres/internal/pg_samples.h"
@@ -28,32 +29,15 @@ using internal::PgWriter;
 
 absl::Status PgStoreOptions::Validate() const {
   if (url.empty()) return absl::InvalidArgumentError("url: must not be empty");
-  if (replica_name.empty() || replica_name.size() > 63) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("replica_name: must be 1..63 bytes, got ", replica_name.size()));
-  }
-  for (char c : replica_name) {
-    const bool ok = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') ||
-                    c == '_' || c == '.' || c == ':' || c == '-';
-    if (!ok) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("replica_name: must use only [A-Za-z0-9_.:-], got '", replica_name, "'"));
-    }
-  }
+  FMPC_RETURN_IF_ERROR(ValidateReplicaName(replica_name));
   if (connections < 1 || connections > 64) {
     return absl::InvalidArgumentError(
         absl::StrCat("connections: must be in [1, 64], got ", connections));
   }
-  if (max_queued_samples < 1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("max_queued_samples: must be >= 1, got ", max_queued_samples));
-  }
-  if (max_group_samples < 1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("max_group_samples: must be >= 1, got ", max_group_samples));
-  }
-  if (enqueue_timeout < absl::ZeroDuration()) {
-    return absl::InvalidArgumentError("enqueue_timeout: must be >= 0");
+  if (absl::Status s =
+          internal::ValidateQueueBounds(max_queued_samples, max_group_samples, enqueue_timeout);
+      !s.ok()) {
+    return s;
   }
   if (partition_days < 1 || partition_days > 3660) {
     return absl::InvalidArgumentError(

@@ -17,25 +17,13 @@ namespace {
 
 using ::testing::HasSubstr;
 
-class MoveAuditTestBase : public ::testing::Test {
+class MoveAuditTestBase : public testing::StoreFixture {
  protected:
-  virtual std::string Backend() const = 0;
-
   void SetUp() override {
-    std::optional<std::string> where = testing::NewStoreLocation(Backend(), dir_, "moves.db");
-    if (!where) GTEST_SKIP() << testing::kNoPostgres;
-    where_ = *where;
-    ASSERT_NO_FATAL_FAILURE(Reopen());
+    if (!OpenNewStore("moves.db")) GTEST_SKIP() << testing::kNoPostgres;
+    ASSERT_FALSE(HasFatalFailure());
     ASSERT_TRUE(store_->CreateModel("a", "spec", {}).ok());
     ASSERT_TRUE(store_->CreateModel("b", "spec", {}).ok());
-  }
-
-  // Closes the store and opens it again on the same file or database.
-  void Reopen() {
-    store_.reset();
-    absl::StatusOr<std::unique_ptr<Store>> store = testing::OpenStore(Backend(), where_);
-    ASSERT_TRUE(store.ok()) << store.status();
-    store_ = *std::move(store);
   }
 
   // Appends and waits for the commit; returns its status.
@@ -50,10 +38,6 @@ class MoveAuditTestBase : public ::testing::Test {
     done.WaitForNotification();
     return result;
   }
-
-  testing::TempDir dir_;
-  std::string where_;
-  std::unique_ptr<Store> store_;
 };
 
 // Every test below runs on both stores (PgStore/MoveAuditTest.*/sqlite and /postgresql).

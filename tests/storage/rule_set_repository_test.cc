@@ -16,23 +16,11 @@ namespace {
 
 using ::testing::HasSubstr;
 
-class RuleSetRepositoryTestBase : public ::testing::Test {
+class RuleSetRepositoryTestBase : public testing::StoreFixture {
  protected:
-  virtual std::string Backend() const = 0;
-
   void SetUp() override {
-    std::optional<std::string> where = testing::NewStoreLocation(Backend(), dir_, "models.db");
-    if (!where) GTEST_SKIP() << testing::kNoPostgres;
-    where_ = *where;
-    ASSERT_NO_FATAL_FAILURE(Reopen());
-  }
-
-  // Closes the store and opens it again on the same file or database.
-  void Reopen() {
-    store_.reset();
-    absl::StatusOr<std::unique_ptr<Store>> store = testing::OpenStore(Backend(), where_);
-    ASSERT_TRUE(store.ok()) << store.status();
-    store_ = *std::move(store);
+    if (!OpenNewStore("models.db")) GTEST_SKIP() << testing::kNoPostgres;
+    ASSERT_FALSE(HasFatalFailure());
   }
 
   static NewRuleSet MakeSet(int seed, size_t blob_bytes = 64) {
@@ -78,10 +66,6 @@ class RuleSetRepositoryTestBase : public ::testing::Test {
     EXPECT_TRUE(m.ok()) << m.status();
     return m.ok() ? m->active_version : -1;
   }
-
-  testing::TempDir dir_;
-  std::string where_;
-  std::unique_ptr<Store> store_;
 };
 
 // Every test below runs on both stores (PgStore/RuleSetRepositoryTest.*/sqlite and /postgresql).

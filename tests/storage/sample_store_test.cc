@@ -26,23 +26,11 @@ namespace {
 using ::testing::ElementsAre;
 using ::testing::HasSubstr;
 
-class SampleStoreTestBase : public ::testing::Test {
+class SampleStoreTestBase : public testing::StoreFixture {
  protected:
-  virtual std::string Backend() const = 0;
-
   void SetUp() override {
-    std::optional<std::string> where = testing::NewStoreLocation(Backend(), dir_, "historian.db");
-    if (!where) GTEST_SKIP() << testing::kNoPostgres;
-    where_ = *where;
-    ASSERT_NO_FATAL_FAILURE(Reopen());
-  }
-
-  // Closes the store and opens it again on the same file or database.
-  void Reopen() {
-    store_.reset();
-    absl::StatusOr<std::unique_ptr<Store>> store = testing::OpenStore(Backend(), where_);
-    ASSERT_TRUE(store.ok()) << store.status();
-    store_ = *std::move(store);
+    if (!OpenNewStore("historian.db")) GTEST_SKIP() << testing::kNoPostgres;
+    ASSERT_FALSE(HasFatalFailure());
   }
 
   static HistorianSample S(std::string tag, int64_t ts, double value, Quality q = Quality::kGood) {
@@ -67,10 +55,6 @@ class SampleStoreTestBase : public ::testing::Test {
     if (!series.ok() || series->size() != 1) return {};
     return (*series)[0].points;
   }
-
-  testing::TempDir dir_;
-  std::string where_;
-  std::unique_ptr<Store> store_;
 };
 
 // Every test below runs on both stores (PgStore/SampleStoreTest.*/sqlite and /postgresql).
