@@ -1,4 +1,5 @@
-// fmpc-server --db PATH|POSTGRESQL [--listen ADDR] [--http-listen ADDR] [--config FILE] [--insecure]
+// fmpc-server --db PATH|POSTGRESQL [--listen ADDR] [--http-listen ADDR] [--config FILE]
+// [--insecure]
 //             [--log-level LEVEL] [--replica-name NAME]
 //
 // Exit codes: 0 after a clean drain on SIGTERM/SIGINT; 2 for a bad command line or config;

@@ -36,6 +36,12 @@ bool StoreFixture::OpenNewStore(const std::string& file) {
   return true;
 }
 
+SqliteStoreOptions StoreFixture::FileOptions() const {
+  SqliteStoreOptions options;
+  options.path = where_;
+  return options;
+}
+
 void StoreFixture::Reopen() {
   store_.reset();
   absl::StatusOr<std::unique_ptr<Store>> store = OpenStore(Backend(), where_);

@@ -17,6 +17,7 @@
 
 #include "absl/status/statusor.h"
 #include "gtest/gtest.h"
+#include "storage/sqlite_store.h"
 #include "storage/store.h"
 #include "testing/postgres.h"
 #include "testing/temp_dir.h"
@@ -49,6 +50,10 @@ class StoreFixture : public ::testing::Test {
   bool OpenNewStore(const std::string& file);
   // Closes the store and opens it again on the same file or database.
   void Reopen();
+  // For the tests of what only the SQLite file has (Backend() "sqlite"): the store as the file
+  // it is, and the options it was opened with.
+  SqliteStore& sqlite() { return static_cast<SqliteStore&>(*store_); }
+  SqliteStoreOptions FileOptions() const;
 
   TempDir dir_;
   std::string where_;

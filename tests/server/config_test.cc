@@ -225,7 +225,8 @@ TEST(MaskedConnection, HidesThePasswordWhereverTheConnectionCarriesIt) {
   EXPECT_EQ(MaskedConnection("postgresql://user:pw@host"), "postgresql://user:***@host");
   EXPECT_EQ(MaskedConnection("postgresql://host/db?user=u&password=pw&sslmode=require"),
             "postgresql://host/db?user=u&password=***&sslmode=require");
-  EXPECT_EQ(MaskedConnection("postgresql://host/db?password=pw"), "postgresql://host/db?password=***");
+  EXPECT_EQ(MaskedConnection("postgresql://host/db?password=pw"),
+            "postgresql://host/db?password=***");
   EXPECT_EQ(MaskedConnection("host=db1 password=pw dbname=fmpc"),
             "host=db1 password=*** dbname=fmpc");
   EXPECT_EQ(MaskedConnection(" user='fmpc' password = 'p w\\'x' host='db1'"),

@@ -79,12 +79,6 @@ class RuleSetRepositoryTest : public RuleSetRepositoryTestBase,
 class SqliteRuleSetRepositoryTest : public RuleSetRepositoryTestBase {
  protected:
   std::string Backend() const override { return "sqlite"; }
-  SqliteStore& sqlite() { return static_cast<SqliteStore&>(*store_); }
-  SqliteStoreOptions FileOptions() const {
-    SqliteStoreOptions options;
-    options.path = where_;
-    return options;
-  }
 };
 
 TEST_P(RuleSetRepositoryTest, ModelRoundTripsWithBinarySpec) {

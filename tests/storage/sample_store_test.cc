@@ -68,12 +68,6 @@ class SampleStoreTest : public SampleStoreTestBase,
 class SqliteSampleStoreTest : public SampleStoreTestBase {
  protected:
   std::string Backend() const override { return "sqlite"; }
-  SqliteStore& sqlite() { return static_cast<SqliteStore&>(*store_); }
-  SqliteStoreOptions FileOptions() const {
-    SqliteStoreOptions options;
-    options.path = where_;
-    return options;
-  }
 };
 
 TEST_P(SampleStoreTest, IngestedSamplesReadBackExactly) {
