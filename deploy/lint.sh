@@ -52,12 +52,12 @@ if [ "$tsa" -eq 1 ]; then
     -DFMPC_BUILD_TESTS=OFF -DFMPC_BUILD_BENCH=OFF > "$tsa_build.log" 2>&1 ||
     { tail -20 "$tsa_build.log"; echo "lint: cmake for the thread-safety build failed" >&2; exit 1; }
   if ! cmake --build "$tsa_build" -j "${FMPC_JOBS:-$(nproc)}" \
-      --target fmpc_storage fmpc_server_lib fmpc_nmpc >> "$tsa_build.log" 2>&1; then
+      --target fmpc_storage fmpc_storage_postgres fmpc_server_lib fmpc_nmpc >> "$tsa_build.log" 2>&1; then
     grep -E 'warning:|error:' "$tsa_build.log" | sort -u | head -40
     echo "lint: the clang -Wthread-safety build failed (log: $tsa_build.log)" >&2
     exit 1
   fi
-  echo "lint: clang -Wthread-safety ok (fmpc_storage, fmpc_server_lib, fmpc_nmpc)"
+  echo "lint: clang -Wthread-safety ok (fmpc_storage, fmpc_storage_postgres, fmpc_server_lib, fmpc_nmpc)"
 fi
 
 if [ "$tidy" -eq 1 ]; then

@@ -18,6 +18,7 @@
 #include "absl/strings/str_join.h"
 #include "core/base/status_macros.h"
 #include "server/listen_policy.h"
+#include "storage/postgres/pg_store.h"
 #include "storage/rebuild_locks.h"
 
 namespace fmpc {
@@ -296,10 +297,10 @@ absl::Status ValidateDatabase(const ServerConfig& config) {
   }
   FMPC_RETURN_IF_ERROR(CheckRange("storage.connections", storage.connections, 1, 64));
   FMPC_RETURN_IF_ERROR(CheckRange("storage.partition_days", storage.partition_days, 1, 3660));
-  if (storage.retention_days < 0) {
+  if (storage.retention_days < 0 || storage.retention_days > kMaxRetentionDays) {
     return absl::InvalidArgumentError(
-        absl::StrCat("storage.retention_days: must be >= 0 (0 keeps every sample), got ",
-                     storage.retention_days));
+        absl::StrCat("storage.retention_days: must be in [0, ", kMaxRetentionDays,
+                     "] (0 keeps every sample), got ", storage.retention_days));
   }
   FMPC_RETURN_IF_ERROR(CheckRange("storage.refresh_ms", storage.refresh_ms, 50, 60'000));
   return ValidateReplicaName(config.replica_name);

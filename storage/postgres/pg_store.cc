@@ -6,6 +6,7 @@
 #include <limits>
 #include <map>
 #include <set>
+#include <thread>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -43,9 +44,9 @@ absl::Status PgStoreOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("partition_days: must be in [1, 3660], got ", partition_days));
   }
-  if (retention_days < 0) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("retention_days: must be >= 0, got ", retention_days));
+  if (retention_days < 0 || retention_days > kMaxRetentionDays) {
+    return absl::InvalidArgumentError(absl::StrCat("retention_days: must be in [0, ",
+                                                   kMaxRetentionDays, "], got ", retention_days));
   }
   return absl::OkStatus();
 }
@@ -116,13 +117,22 @@ void PgStore::SubmitIngest(std::vector<SampleBatch> batches, absl::Duration wait
   internal::PgSamples* samples = samples_.get();
   std::vector<int64_t> missing = samples->MissingPartitions(*pending);
   if (!missing.empty()) {
+    // Refused at the door (queue full, shutting down): the ingest is refused with it, since its
+    // rows would have no partition to go into.
+    auto refused = std::make_shared<absl::Status>();
     writer_->Submit(
         [samples, missing](PgConn& conn) { return samples->CreatePartitions(conn, missing); }, 1,
         wait,
-        [samples, missing](absl::Status s) {
+        [samples, missing, refused, caller = std::this_thread::get_id()](absl::Status s) {
           if (s.ok()) samples->MarkPartitions(missing);
+          // Inline (on this thread) only when Submit refused it; later, the DDL's own outcome.
+          if (std::this_thread::get_id() == caller) *refused = std::move(s);
         },
         PgWriter::Kind::kSchema);
+    if (!refused->ok()) {
+      done(*refused);
+      return;
+    }
   }
   writer_->Submit([samples, pending](PgConn& conn) { return samples->Apply(conn, *pending); },
                   pending->valid_samples, wait,
@@ -223,7 +233,8 @@ absl::StatusOr<std::unique_ptr<RebuildLease>> PgStore::TryLockRebuild(std::strin
   FMPC_ASSIGN_OR_RETURN(
       PgResult holder,
       conn->Query("SELECT a.application_name FROM pg_locks l JOIN pg_stat_activity a"
-                  " ON a.pid = l.pid WHERE l.locktype = 'advisory' AND l.granted"
+                  " ON a.pid = l.pid WHERE l.locktype = 'advisory' AND l.granted AND l.database ="
+                  " (SELECT oid FROM pg_database WHERE datname = current_database())"
                   " AND l.classid = $1::bigint::oid AND l.objid = $2::bigint::oid"
                   " AND l.objsubid = 2",
                   key, "rebuild lock: find holder"));

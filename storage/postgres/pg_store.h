@@ -40,6 +40,9 @@ class PgSamples;
 class PgWriter;
 }  // namespace internal
 
+// A hundred years: the longest retention (a longer one would overflow the cutoff's µs).
+inline constexpr int kMaxRetentionDays = 36'600;
+
 struct PgStoreOptions {
   // libpq connection string or URI ("postgresql://user:password@host:port/database?...").
   std::string url;
@@ -58,7 +61,7 @@ struct PgStoreOptions {
   // Width of one sample partition, days, in [1, 3660].
   int partition_days = 30;
   // Partitions whose whole range is older than this many days (by the server clock) are
-  // dropped, at Open and then hourly; 0 keeps every sample.
+  // dropped, at Open and then hourly; 0 keeps every sample. At most kMaxRetentionDays.
   int retention_days = 0;
   // How long Open waits for the database, and each connection attempt.
   absl::Duration connect_timeout = absl::Seconds(10);

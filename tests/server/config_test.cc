@@ -146,7 +146,10 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"[storage]\nurl = \"postgres://h/d\"\npartition_days = 3661",
                 "storage.partition_days: must be in [1, 3660]"},
         BadCase{"[storage]\nurl = \"postgres://h/d\"\nretention_days = -1",
-                "storage.retention_days: must be >= 0"},
+                "storage.retention_days: must be in [0, 36600]"},
+        // Beyond a hundred years the cutoff in µs would overflow and drop every partition.
+        BadCase{"[storage]\nurl = \"postgres://h/d\"\nretention_days = 150000",
+                "storage.retention_days: must be in [0, 36600]"},
         BadCase{"[storage]\nurl = \"postgres://h/d\"\nrefresh_ms = 49",
                 "storage.refresh_ms: must be in [50, 60000], got 49"},
         BadCase{"[storage]\nurl = \"postgres://h/d\"\nrefresh_ms = 60001",

@@ -149,6 +149,31 @@ TEST(PgStore, RetentionDropsWholeOldPartitionsOnly) {
   EXPECT_EQ(CountOf(*store, "y"), 3u);
 }
 
+TEST(PgStore, RetentionOnOneReplicaLeavesTheOtherWriting) {
+  std::optional<std::string> url = testing::FreshPostgresDatabase();
+  if (!url) GTEST_SKIP() << testing::kNoPostgres;
+  std::unique_ptr<PgStore> a = MustOpen(*url, "a", /*partition_days=*/1, /*retention_days=*/2);
+  std::unique_ptr<PgStore> b = MustOpen(*url, "b", /*partition_days=*/1, /*retention_days=*/2);
+  ASSERT_TRUE(a != nullptr && b != nullptr);
+  constexpr int64_t kDayUs = 86'400'000'000;
+  const int64_t old_us = absl::ToUnixMicros(absl::Now()) - 10 * kDayUs;
+  // B makes (and remembers) the old partition; A's sweep drops it.
+  ASSERT_TRUE(b->Ingest(Batch("y", old_us, 3)).ok());
+  ASSERT_EQ(a->ApplyRetention().value(), 1);
+  // B's own sweep forgets what is expired even though it dropped nothing itself ...
+  EXPECT_EQ(b->ApplyRetention().value(), 0);
+  absl::StatusOr<IngestResult> again = b->Ingest(Batch("y", old_us, 2));
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->accepted, 2);
+  // ... and without a sweep in between, one refused ingest is the most it costs.
+  ASSERT_EQ(a->ApplyRetention().value(), 1);
+  absl::Status first = b->Ingest(Batch("y", old_us, 1)).status();
+  if (!first.ok()) {
+    EXPECT_EQ(first.code(), absl::StatusCode::kInternal) << first;
+  }
+  EXPECT_TRUE(b->Ingest(Batch("y", old_us, 1)).ok());
+}
+
 TEST(PgStore, NewerSchemaIsRefusedAndOptionsAreChecked) {
   std::optional<std::string> url = testing::FreshPostgresDatabase();
   if (!url) GTEST_SKIP() << testing::kNoPostgres;

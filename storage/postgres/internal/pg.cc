@@ -8,6 +8,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
+#include "core/base/status_macros.h"
 
 namespace fmpc::internal {
 namespace {
@@ -19,6 +20,9 @@ std::string Trimmed(const char* message) {
 // SQLSTATE classes (PostgreSQL manual, appendix A) onto the codes the store promises.
 absl::StatusCode CodeOf(std::string_view sqlstate) {
   if (sqlstate == "23505") return absl::StatusCode::kAlreadyExists;  // unique_violation
+  // foreign_key_violation: a row whose model went meanwhile (a move recorded while the model
+  // is deleted through another replica).
+  if (sqlstate == "23503") return absl::StatusCode::kNotFound;
   if (sqlstate == "40001" || sqlstate == "40P01") return absl::StatusCode::kAborted;
   if (sqlstate.substr(0, 2) == "08" || sqlstate == "57P01" || sqlstate == "57P02" ||
       sqlstate == "57P03") {
@@ -93,7 +97,16 @@ absl::StatusOr<std::unique_ptr<PgConn>> PgConn::Connect(const std::string& conni
     PQfinish(conn);
     return s;
   }
-  return std::unique_ptr<PgConn>(new PgConn(conn, application_name));
+  auto owned = std::unique_ptr<PgConn>(new PgConn(conn, application_name));
+  FMPC_RETURN_IF_ERROR(owned->ConfigureSession());
+  return owned;
+}
+
+// Generic plans: the store's statements are few, fixed and keyed by the primary key, so a plan
+// made once per connection serves every call (partitions are pruned at execution), where
+// PostgreSQL's default re-plans each call with its parameters — most of a window read's time.
+absl::Status PgConn::ConfigureSession() {
+  return Exec("SET plan_cache_mode = force_generic_plan", "postgresql: configure session");
 }
 
 PgConn::~PgConn() { PQfinish(conn_); }
@@ -101,13 +114,15 @@ PgConn::~PgConn() { PQfinish(conn_); }
 absl::Status PgConn::Reconnect() {
   PQreset(conn_);
   prepared_.clear();  // A new session has none of the old one's statements.
-  if (ok()) return absl::OkStatus();
+  if (ok()) return ConfigureSession();
   return absl::UnavailableError(
       absl::StrCat("postgresql: cannot reconnect: ", Trimmed(PQerrorMessage(conn_))));
 }
 
-absl::Status PgConn::StatusOf(const PGresult* result, std::string_view context) const {
+absl::Status PgConn::StatusOf(const PGresult* result, std::string_view context) {
   const ExecStatusType status = PQresultStatus(result);
+  // The server answered (with rows, OK or its own error) unless the connection broke.
+  if (ok() || status == PGRES_COMMAND_OK || status == PGRES_TUPLES_OK) ++answered_;
   if (status == PGRES_COMMAND_OK || status == PGRES_TUPLES_OK) return absl::OkStatus();
   const char* sqlstate = result == nullptr ? nullptr : PQresultErrorField(result, PG_DIAG_SQLSTATE);
   const absl::StatusCode code =
@@ -123,6 +138,25 @@ absl::Status PgConn::StatusOf(const PGresult* result, std::string_view context) 
 absl::Status PgConn::Exec(std::string_view sql, std::string_view context) {
   PgResult result(PQexec(conn_, std::string(sql).c_str()));
   return StatusOf(result.get(), context);
+}
+
+absl::Status PgConn::Commit(std::string_view context) {
+  PgResult result(PQexec(conn_, "COMMIT"));
+  if (absl::Status s = StatusOf(result.get(), context); !s.ok()) {
+    if (!ok()) {
+      return absl::UnavailableError(
+          absl::StrCat(std::string(context),
+                       ": the connection to PostgreSQL was lost while committing; the "
+                       "outcome is unknown (writing the same samples again under the "
+                       "REPLACE policy is safe)"));
+    }
+    return s;
+  }
+  if (std::string_view(PQcmdStatus(const_cast<PGresult*>(result.get()))) != "COMMIT") {
+    return absl::AbortedError(
+        absl::StrCat(std::string(context), ": the transaction was rolled back, not committed"));
+  }
+  return absl::OkStatus();
 }
 
 absl::StatusOr<PgResult> PgConn::Query(std::string_view sql, const std::vector<PgParam>& params,

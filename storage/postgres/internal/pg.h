@@ -68,6 +68,15 @@ class PgConn {
   absl::StatusOr<PgResult> Query(std::string_view sql, const std::vector<PgParam>& params,
                                  std::string_view context);
 
+  // COMMIT, checking that the server committed: a transaction an error had aborted answers
+  // COMMIT with ROLLBACK (ABORTED here). A connection lost during COMMIT is UNAVAILABLE with
+  // "outcome unknown": the server may have committed before the connection went.
+  absl::Status Commit(std::string_view context);
+
+  // Statements this connection has had answered since it was opened; a caller compares two
+  // readings to learn whether anything reached the server in between.
+  int64_t answered() const { return answered_; }
+
   // False once the connection is lost (server restart, network); Reconnect tries once.
   bool ok() const { return PQstatus(conn_) == CONNECTION_OK; }
   absl::Status Reconnect();
@@ -76,10 +85,13 @@ class PgConn {
  private:
   PgConn(PGconn* conn, std::string application_name)
       : conn_(conn), application_name_(std::move(application_name)) {}
-  absl::Status StatusOf(const PGresult* result, std::string_view context) const;
+  // Counts the statement as answered when the server answered it.
+  absl::Status StatusOf(const PGresult* result, std::string_view context);
+  absl::Status ConfigureSession();
 
   PGconn* conn_;
   std::string application_name_;
+  int64_t answered_ = 0;
   absl::flat_hash_map<std::string, std::string> prepared_;  // SQL text → statement name
 };
 
@@ -88,7 +100,7 @@ template <typename Body>
 absl::Status InTransaction(PgConn& conn, std::string_view context, Body&& body) {
   if (absl::Status s = conn.Exec("BEGIN", context); !s.ok()) return s;
   absl::Status s = body();
-  if (s.ok()) return conn.Exec("COMMIT", context);
+  if (s.ok()) return conn.Commit(context);
   if (conn.ok()) (void)conn.Exec("ROLLBACK", context);
   return s;
 }

@@ -64,14 +64,17 @@ class PgPool {
 };
 
 // Runs `f(conn)` on a pooled connection. A connection the database dropped while idle (a restart)
-// is only seen at its first use: when `f` failed on a connection found broken, it runs once more
-// on a fresh one. Callers pass work that is safe to repeat — reads, and transactions that a lost
-// connection rolled back.
+// is only seen at its first use: when `f` failed on a connection found broken before the server
+// had answered any of its statements, nothing of it ran, and it runs once more on a fresh
+// connection. Once a statement was answered it is never repeated (a COMMIT may have happened).
 template <typename F>
 auto WithConnection(PgPool& pool, F&& f) -> decltype(f(std::declval<PgConn&>())) {
   PgPool::Lease conn = pool.Acquire();
+  const int64_t before = conn->answered();
   auto result = f(*conn);
-  if (!result.ok() && !conn->ok() && conn->Reconnect().ok()) result = f(*conn);
+  if (!result.ok() && !conn->ok() && conn->answered() == before && conn->Reconnect().ok()) {
+    result = f(*conn);
+  }
   return result;
 }
 

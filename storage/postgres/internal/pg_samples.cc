@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
@@ -80,6 +82,9 @@ std::vector<int64_t> PgSamples::MissingPartitions(const PendingIngest& ingest) c
 absl::Status PgSamples::CreatePartitions(PgConn& conn, const std::vector<int64_t>& partitions) {
   // Replicas creating the same partition at once would collide in the catalog even with
   // IF NOT EXISTS; the lock orders them.
+  // DDL on a partition locks the whole samples table; a bounded wait fails this ingest (it can
+  // be sent again) instead of queueing every read and write behind a long statement.
+  FMPC_RETURN_IF_ERROR(conn.Exec("SET LOCAL lock_timeout = '5s'", "samples: lock timeout"));
   FMPC_RETURN_IF_ERROR(conn.Query("SELECT pg_advisory_xact_lock($1, $2)",
                                   {PgInt(kPgLockSpace), PgInt(kPgPartitionLock)},
                                   "samples: lock partitions")
@@ -134,7 +139,15 @@ absl::StatusOr<std::vector<int64_t>> PgSamples::TagIds(PgConn& conn, PendingInge
   for (size_t i = 0; i < batch.samples.size(); ++i) {
     const std::string& tag = batch.samples[i].tag;
     auto cached = tag_ids_.find(tag);
-    ids[i] = cached != tag_ids_.end() ? cached->second : found[tag];
+    if (cached != tag_ids_.end()) {
+      ids[i] = cached->second;
+      continue;
+    }
+    auto stored = found.find(tag);
+    if (stored == found.end()) {
+      return absl::InternalError(absl::StrCat("samples: tag '", tag, "' was not read back"));
+    }
+    ids[i] = stored->second;
   }
   return ids;
 }
@@ -183,7 +196,14 @@ absl::Status PgSamples::Apply(PgConn& conn, PendingIngest& ingest) {
   for (const SampleBatch& batch : ingest.batches) {
     if (batch.samples.empty()) continue;
     FMPC_ASSIGN_OR_RETURN(std::vector<int64_t> ids, TagIds(conn, ingest, batch));
-    FMPC_RETURN_IF_ERROR(ApplyBatch(conn, batch, ids, ingest.result));
+    absl::Status applied = ApplyBatch(conn, batch, ids, ingest.result);
+    if (!applied.ok() && absl::StrContains(applied.message(), "no partition")) {
+      // A partition this process saw made is gone (another replica's retention): the next
+      // ingest into that range makes it again.
+      absl::MutexLock lock(&mu_);
+      partitions_.clear();
+    }
+    FMPC_RETURN_IF_ERROR(applied);
   }
   return absl::OkStatus();
 }
@@ -196,10 +216,18 @@ void PgSamples::Committed(const PendingIngest& ingest) {
 absl::StatusOr<int64_t> PgSamples::DropExpired(PgConn& conn, int retention_days) {
   constexpr int64_t kDayUs = 86'400'000'000;
   const int64_t cutoff_us = absl::ToUnixMicros(absl::Now()) - retention_days * kDayUs;
+  FMPC_RETURN_IF_ERROR(conn.Exec("SET LOCAL lock_timeout = '5s'", "retention: lock timeout"));
   FMPC_RETURN_IF_ERROR(conn.Query("SELECT pg_advisory_xact_lock($1, $2)",
                                   {PgInt(kPgLockSpace), PgInt(kPgPartitionLock)},
                                   "retention: lock partitions")
                            .status());
+  {
+    // Another replica may have dropped some already: forget every expired one, listed or not.
+    absl::MutexLock lock(&mu_);
+    for (auto it = partitions_.begin(); it != partitions_.end();) {
+      it = (*it + 1) * partition_us_ <= cutoff_us ? partitions_.erase(it) : std::next(it);
+    }
+  }
   FMPC_ASSIGN_OR_RETURN(PgResult r,
                         conn.Query("SELECT c.relname FROM pg_inherits i JOIN pg_class c ON c.oid ="
                                    " i.inhrelid WHERE i.inhparent = 'samples'::regclass",

@@ -11,8 +11,8 @@ namespace {
 
 // Step 1: everything SQLite's five steps hold, in PostgreSQL's types. samples is partitioned by
 // time range (partitions are made on demand by the writer, dropped whole by retention); its key
-// is the only index a query needs. models.next_version keeps versions from being reused after
-// a race between replicas.
+// is the only index a query needs. A model's versions are numbered under its row lock
+// (storage/postgres/pg_rule_sets.cc), so replicas never give one number twice.
 constexpr std::string_view kStep1 = R"sql(
 CREATE TABLE tags (
   id         bigserial PRIMARY KEY,

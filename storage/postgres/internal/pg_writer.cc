@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <utility>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/notification.h"
 
@@ -93,7 +94,7 @@ std::vector<absl::Status> PgWriter::RunTransaction(std::deque<Item>& items) {
     results[i] = std::move(s);
   }
   if (txn.ok()) {
-    txn = conn_->Exec("COMMIT", "storage: commit");
+    txn = conn_->Commit("storage: commit");
   } else if (conn_->ok()) {
     (void)conn_->Exec("ROLLBACK", "storage: rollback");
   }
