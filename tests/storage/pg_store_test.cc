@@ -157,10 +157,10 @@ TEST(PgStore, RetentionOnOneReplicaLeavesTheOtherWriting) {
   ASSERT_TRUE(a != nullptr && b != nullptr);
   constexpr int64_t kDayUs = 86'400'000'000;
   const int64_t old_us = absl::ToUnixMicros(absl::Now()) - 10 * kDayUs;
-  // B makes (and remembers) the old partition; A's sweep drops it.
+  // The second store makes (and remembers) the old partition; the first one's sweep drops it.
   ASSERT_TRUE(b->Ingest(Batch("y", old_us, 3)).ok());
   ASSERT_EQ(a->ApplyRetention().value(), 1);
-  // B's own sweep forgets what is expired even though it dropped nothing itself ...
+  // The second store's own sweep forgets what is expired even though it dropped nothing ...
   EXPECT_EQ(b->ApplyRetention().value(), 0);
   absl::StatusOr<IngestResult> again = b->Ingest(Batch("y", old_us, 2));
   ASSERT_TRUE(again.ok()) << again.status();
