@@ -204,6 +204,7 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
   set.s_blob = std::move(built.encodings.s_blob);
   set.arx_blob = std::move(built.encodings.arx_blob);
   set.lmn_blob = std::move(built.encodings.lmn_blob);
+  FMPC_RETURN_IF_ERROR(lease->StillHeld());
   FMPC_ASSIGN_OR_RETURN(RuleSetInfo info,
                         context.repository->AddRuleSet(request.model(), set, decision.activate));
   if (decision.activate) {

@@ -23,6 +23,10 @@ namespace fmpc {
 class RebuildLease {
  public:
   virtual ~RebuildLease() = default;
+  // OK while the lock is still this lease's. A lock that lives in a database session ends
+  // with its connection (a database restart, a network cut) while the rebuild runs on; the
+  // rebuild asks before it stores its version. FAILED_PRECONDITION when the lock is gone.
+  virtual absl::Status StillHeld() { return absl::OkStatus(); }
 };
 
 class RebuildLocks {

@@ -208,10 +208,25 @@ namespace {
 // process: the server ends the session when the connection drops).
 class PgRebuildLease final : public RebuildLease {
  public:
-  explicit PgRebuildLease(std::unique_ptr<PgConn> conn) : conn_(std::move(conn)) {}
+  PgRebuildLease(std::unique_ptr<PgConn> conn, std::vector<PgParam> key, std::string model)
+      : conn_(std::move(conn)), key_(std::move(key)), model_(std::move(model)) {}
+
+  absl::Status StillHeld() override {
+    absl::StatusOr<PgResult> held = conn_->Query(
+        "SELECT 1 FROM pg_locks WHERE pid = pg_backend_pid() AND locktype = 'advisory' AND"
+        " granted AND classid = $1::bigint::oid AND objid = $2::bigint::oid AND objsubid = 2",
+        key_, "rebuild lock: check");
+    if (held.ok() && held->rows() == 1) return absl::OkStatus();
+    return absl::FailedPreconditionError(
+        absl::StrCat("model '", model_,
+                     "': the rebuild lost its lock (the database connection holding it ended); "
+                     "nothing was stored, rebuild again"));
+  }
 
  private:
   std::unique_ptr<PgConn> conn_;
+  std::vector<PgParam> key_;
+  std::string model_;
 };
 
 class NoModelLease final : public RebuildLease {};
@@ -229,7 +244,9 @@ absl::StatusOr<std::unique_ptr<RebuildLease>> PgStore::TryLockRebuild(std::strin
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PgConn> conn, pool_->info().Connect());
   FMPC_ASSIGN_OR_RETURN(PgResult got, conn->Query("SELECT pg_try_advisory_lock($1, $2::integer)",
                                                   key, "rebuild lock: take"));
-  if (got.Text(0, 0) == "t") return std::make_unique<PgRebuildLease>(std::move(conn));
+  if (got.Text(0, 0) == "t") {
+    return std::make_unique<PgRebuildLease>(std::move(conn), key, std::string(model));
+  }
   FMPC_ASSIGN_OR_RETURN(
       PgResult holder,
       conn->Query("SELECT a.application_name FROM pg_locks l JOIN pg_stat_activity a"

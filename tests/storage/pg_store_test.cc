@@ -123,8 +123,24 @@ TEST(PgStore, RebuildLockIsHeldAcrossReplicasAndDiesWithItsHolder) {
   EXPECT_EQ(refused.code(), absl::StatusCode::kFailedPrecondition) << refused;
   EXPECT_THAT(std::string(refused.message()), HasSubstr("replica 'replica-a'"));
   EXPECT_TRUE(b->TryLockRebuild("other").ok());  // One model's lock does not hold another.
+  EXPECT_TRUE((*held)->StillHeld().ok());
+  {
+    // The session holding the lock ends (as a database restart or a cut link would end it):
+    // the lease knows, and the model is free for the other replica.
+    std::unique_ptr<PGconn, decltype(&PQfinish)> admin(PQconnectdb(url->c_str()), &PQfinish);
+    PQclear(PQexec(admin.get(),
+                   "SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE "
+                   "application_name = 'replica-a' AND pid IN (SELECT pid FROM pg_locks WHERE "
+                   "locktype = 'advisory')"));
+  }
+  absl::Status lost = (*held)->StillHeld();
+  EXPECT_EQ(lost.code(), absl::StatusCode::kFailedPrecondition) << lost;
+  EXPECT_THAT(std::string(lost.message()), HasSubstr("lost its lock"));
+  absl::StatusOr<std::unique_ptr<RebuildLease>> taken_over = b->TryLockRebuild("m");
+  ASSERT_TRUE(taken_over.ok()) << taken_over.status();
+  taken_over->reset();
   held->reset();
-  EXPECT_TRUE(b->TryLockRebuild("m").ok());
+  EXPECT_TRUE(b->TryLockRebuild("m").ok());  // Nothing held after a lease goes.
   // The holder's store going away (as its process dying does) frees the lock.
   absl::StatusOr<std::unique_ptr<RebuildLease>> again = a->TryLockRebuild("m");
   ASSERT_TRUE(again.ok());
