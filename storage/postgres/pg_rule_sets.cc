@@ -37,11 +37,20 @@ struct ModelRow {
   int64_t active_version = 0;
 };
 
-// The model's id and active version, its row locked until the transaction ends.
-absl::StatusOr<ModelRow> LockModel(PgConn& conn, std::string_view name) {
+enum class RowLock { kChange, kDelete };
+
+// The model's id and active version, its row locked until the transaction ends. A change takes
+// the lock that leaves the row's key alone (FOR NO KEY UPDATE), so that it does not wait for, or
+// hold up, the key-share locks the moves' and rule sets' foreign keys take; a delete takes it all.
+absl::StatusOr<ModelRow> LockModel(PgConn& conn, std::string_view name,
+                                   RowLock lock = RowLock::kChange) {
   FMPC_ASSIGN_OR_RETURN(
       PgResult r,
-      conn.Query("SELECT id, coalesce(active_version, 0) FROM models WHERE name = $1 FOR UPDATE",
+      conn.Query(lock == RowLock::kDelete
+                     ? "SELECT id, coalesce(active_version, 0) FROM models WHERE name = $1 FOR "
+                       "UPDATE"
+                     : "SELECT id, coalesce(active_version, 0) FROM models WHERE name = $1 FOR "
+                       "NO KEY UPDATE",
                  {PgText(name)}, "models: lock"));
   if (r.rows() == 0) return NoSuchModel(name);
   return ModelRow{r.Int(0, 0), r.Int(0, 1)};
@@ -191,7 +200,7 @@ absl::StatusOr<int64_t> PgStore::DeleteModel(std::string_view name) {
   int64_t deleted = 0;
   const absl::Status written = WithConnection(*pool_, [&](PgConn& conn) {
     return InTransaction(conn, "models: delete", [&]() -> absl::Status {
-      FMPC_ASSIGN_OR_RETURN(const ModelRow key, LockModel(conn, name));
+      FMPC_ASSIGN_OR_RETURN(const ModelRow key, LockModel(conn, name, RowLock::kDelete));
       // Children first, explicitly: the foreign keys are a guard, not the mechanism.
       for (std::string_view sql :
            {"DELETE FROM rule_set_activations WHERE model_id = $1",

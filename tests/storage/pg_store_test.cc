@@ -5,6 +5,7 @@
 
 #include <libpq-fe.h>
 
+#include <atomic>
 #include <memory>
 #include <optional>
 #include <string>
@@ -107,6 +108,45 @@ TEST(PgStore, ReplicasReadEachOthersWritesAndNeverShareAVersion) {
   std::sort(all.begin(), all.end());
   ASSERT_EQ(all.size(), 20u);
   for (size_t i = 0; i < all.size(); ++i) EXPECT_EQ(all[i], static_cast<int64_t>(i + 1));
+}
+
+// Two replicas' writers meeting the same new keys in opposite orders (a DCS that sends again
+// through the other replica): PostgreSQL may abort one as a deadlock; the writer runs that
+// operation again, so no call fails and every key is stored once.
+TEST(PgStore, ReplicasWritingTheSameKeysInOppositeOrdersAllSucceed) {
+  std::optional<std::string> url = testing::FreshPostgresDatabase();
+  if (!url) GTEST_SKIP() << testing::kNoPostgres;
+  std::unique_ptr<PgStore> a = MustOpen(*url, "a");
+  std::unique_ptr<PgStore> b = MustOpen(*url, "b");
+  ASSERT_TRUE(a != nullptr && b != nullptr);
+  constexpr int kRounds = 40;
+  std::atomic<int> failures{0};
+  auto writer = [&failures](PgStore* store, bool forward) {
+    for (int round = 0; round < kRounds; ++round) {
+      for (int k = 0; k < 2; ++k) {
+        const std::string tag = ((k == 0) == forward) ? "x" : "y";
+        std::vector<SampleBatch> batch = Batch(tag, round * 10, 10);
+        store->IngestAsync(std::move(batch), [&failures](absl::StatusOr<IngestResult> r) {
+          if (!r.ok()) {
+            ++failures;
+            ADD_FAILURE() << r.status();
+          }
+        });
+      }
+    }
+  };
+  std::thread ta(writer, a.get(), true);
+  std::thread tb(writer, b.get(), false);
+  ta.join();
+  tb.join();
+  // Closing commits what is queued and runs every callback.
+  a.reset();
+  b.reset();
+  EXPECT_EQ(failures.load(), 0);
+  std::unique_ptr<PgStore> reader = MustOpen(*url, "r");
+  ASSERT_NE(reader, nullptr);
+  EXPECT_EQ(CountOf(*reader, "x"), static_cast<size_t>(kRounds * 10));
+  EXPECT_EQ(CountOf(*reader, "y"), static_cast<size_t>(kRounds * 10));
 }
 
 TEST(PgStore, RebuildLockIsHeldAcrossReplicasAndDiesWithItsHolder) {

@@ -1,11 +1,15 @@
 #include "storage/postgres/internal/pg_writer.h"
 
 #include <algorithm>
+#include <chrono>
+#include <random>
+#include <thread>
 #include <utility>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/notification.h"
+#include "absl/time/clock.h"
 
 namespace fmpc::internal {
 
@@ -70,8 +74,19 @@ void PgWriter::Loop() {
   }
 }
 
-std::vector<absl::Status> PgWriter::RunTransaction(std::deque<Item>& items) {
-  std::vector<absl::Status> results(items.size());
+absl::Status PgWriter::RunInSavepoint(const Op& op) {
+  absl::Status s = conn_->Exec("SAVEPOINT op", "storage: savepoint");
+  if (s.ok()) s = op(*conn_);
+  if (s.ok()) return conn_->Exec("RELEASE SAVEPOINT op", "storage: release savepoint");
+  // Undo this operation only; the rest of the group still commits.
+  if (conn_->ok()) {
+    (void)conn_->Exec("ROLLBACK TO SAVEPOINT op; RELEASE SAVEPOINT op",
+                      "storage: rollback savepoint");
+  }
+  return s;
+}
+
+absl::Status PgWriter::Begin() {
   absl::Status txn = conn_->ok() ? absl::OkStatus() : conn_->Reconnect();
   if (txn.ok()) txn = conn_->Exec("BEGIN", "storage: begin write transaction");
   // A connection the database dropped while idle (a restart) is only seen at its next use; no
@@ -79,18 +94,35 @@ std::vector<absl::Status> PgWriter::RunTransaction(std::deque<Item>& items) {
   if (!txn.ok() && !conn_->ok() && conn_->Reconnect().ok()) {
     txn = conn_->Exec("BEGIN", "storage: begin write transaction");
   }
+  return txn;
+}
+
+std::vector<absl::Status> PgWriter::RunTransaction(std::deque<Item>& items) {
+  // A deadlock with another replica's writer (or a serialization failure) aborts one operation,
+  // but the group's earlier operations still hold their locks: the whole group is rolled back
+  // and run again after a short random pause, so that the other transaction can finish first.
+  constexpr int kAttempts = 4;
+  std::minstd_rand jitter(static_cast<unsigned>(absl::ToUnixNanos(absl::Now())));
+  for (int attempt = 1;; ++attempt) {
+    bool deadlocked = false;
+    std::vector<absl::Status> results = RunOnce(items, attempt < kAttempts, &deadlocked);
+    if (!deadlocked) return results;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5 + jitter() % 45));
+  }
+}
+
+std::vector<absl::Status> PgWriter::RunOnce(std::deque<Item>& items, bool may_retry,
+                                            bool* deadlocked) {
+  std::vector<absl::Status> results(items.size());
+  absl::Status txn = Begin();
   for (size_t i = 0; i < items.size() && txn.ok(); ++i) {
-    absl::Status s = conn_->Exec("SAVEPOINT op", "storage: savepoint");
-    if (s.ok()) s = items[i].op(*conn_);
-    if (s.ok()) {
-      s = conn_->Exec("RELEASE SAVEPOINT op", "storage: release savepoint");
-    } else if (!conn_->ok()) {
-      txn = s;  // The connection is gone, and the transaction with it.
-    } else {
-      // Undo this operation only; the rest of the group still commits.
-      (void)conn_->Exec("ROLLBACK TO SAVEPOINT op; RELEASE SAVEPOINT op",
-                        "storage: rollback savepoint");
+    absl::Status s = RunInSavepoint(items[i].op);
+    if (absl::IsAborted(s) && conn_->ok() && may_retry) {
+      *deadlocked = true;
+      (void)conn_->Exec("ROLLBACK", "storage: rollback after a deadlock");
+      return results;
     }
+    if (!s.ok() && !conn_->ok()) txn = s;  // The connection is gone, and the transaction with it.
     results[i] = std::move(s);
   }
   if (txn.ok()) {
@@ -99,8 +131,13 @@ std::vector<absl::Status> PgWriter::RunTransaction(std::deque<Item>& items) {
     (void)conn_->Exec("ROLLBACK", "storage: rollback");
   }
   if (!txn.ok()) {
-    const absl::Status failed(txn.code(),
-                              absl::StrCat("storage: transaction not committed: ", txn.message()));
+    // A COMMIT whose connection was lost says so itself (outcome unknown); any other failure
+    // happened before COMMIT, so nothing of the group was kept.
+    const absl::Status failed =
+        absl::StrContains(txn.message(), "outcome is unknown")
+            ? txn
+            : absl::Status(txn.code(),
+                           absl::StrCat("storage: transaction not committed: ", txn.message()));
     std::fill(results.begin(), results.end(), failed);
   }
   return results;

@@ -58,8 +58,16 @@ class PgWriter {
     Kind kind;
   };
   void Loop();
-  // Runs `items` in one transaction, each in a savepoint; their statuses (or the commit's).
+  // Runs `op` inside a savepoint, rolled back to it when the op fails.
+  absl::Status RunInSavepoint(const Op& op);
+  // BEGIN, reconnecting first when the connection is known to be gone.
+  absl::Status Begin();
+  // Runs `items` in one transaction, each in a savepoint; their statuses (or the commit's). A
+  // group that met a deadlock is run again, a few times at most.
   std::vector<absl::Status> RunTransaction(std::deque<Item>& items);
+  // One attempt; sets `deadlocked` (and commits nothing) when an operation was aborted by a
+  // deadlock or a serialization failure and `may_retry`.
+  std::vector<absl::Status> RunOnce(std::deque<Item>& items, bool may_retry, bool* deadlocked);
 
   const PgWriterOptions options_;
   std::unique_ptr<PgConn> conn_;  // Writer thread only.
