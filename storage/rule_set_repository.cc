@@ -38,9 +38,7 @@ RuleSetInfo InfoOfNewRuleSet(std::string_view model, const NewRuleSet& set, int6
 absl::Status ValidateNewModel(std::string_view name, const std::vector<TagUnit>& tags) {
   if (absl::Status s = ValidateModelName(name); !s.ok()) return s;
   for (size_t i = 0; i < tags.size(); ++i) {
-    HistorianSample probe;
-    probe.tag = tags[i].tag;
-    if (absl::Status s = ValidateSample(probe); !s.ok()) {
+    if (absl::Status s = ValidateTag(tags[i].tag); !s.ok()) {
       return absl::InvalidArgumentError(absl::StrCat("tags[", i, "].", s.message()));
     }
   }

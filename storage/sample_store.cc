@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "absl/synchronization/notification.h"
 
 namespace fmpc {
 
@@ -103,6 +104,24 @@ absl::Status ValidateQuery(const SampleQuery& q) {
         absl::StrCat("limit: must be in [0, ", kMaxQueryLimit, "], got ", q.limit));
   }
   return absl::OkStatus();
+}
+
+absl::Status ValidateTag(std::string_view tag) {
+  HistorianSample probe;
+  probe.tag = std::string(tag);
+  return ValidateSample(probe);
+}
+
+absl::StatusOr<IngestResult> AwaitIngest(
+    const std::function<void(std::function<void(absl::StatusOr<IngestResult>)>)>& submit) {
+  absl::Notification finished;
+  absl::StatusOr<IngestResult> result;
+  submit([&](absl::StatusOr<IngestResult> r) {
+    result = std::move(r);
+    finished.Notify();
+  });
+  finished.WaitForNotification();
+  return result;
 }
 
 absl::Status ValidateSample(const HistorianSample& sample) {

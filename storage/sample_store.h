@@ -117,6 +117,14 @@ struct TagInfo {
 // Used by every implementation so that fakes reject exactly what the file rejects.
 absl::Status ValidateSample(const HistorianSample& sample);
 
+// A tag name checked as ValidateSample checks a sample's ("tag: ...").
+absl::Status ValidateTag(std::string_view tag);
+
+// The blocking Ingest of a store whose writes complete in a callback: runs `submit` with a
+// callback and waits until it has run.
+absl::StatusOr<IngestResult> AwaitIngest(
+    const std::function<void(std::function<void(absl::StatusOr<IngestResult>)>)>& submit);
+
 // Shared by every implementation, so that fakes accept and reject exactly what the file does:
 // Removes invalid samples from `batches` (counted as rejected and reported by index, as
 // ValidateSample says; an oversized batch is rejected whole) and stable-sorts each batch by

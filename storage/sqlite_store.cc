@@ -17,7 +17,6 @@
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
-#include "absl/synchronization/notification.h"
 #include "core/base/status_macros.h"
 #include "storage/internal/group_queue.h"
 #include "storage/internal/reader_pool.h"
@@ -390,21 +389,14 @@ void SqliteStore::IngestAsync(std::vector<SampleBatch> batches,
 absl::StatusOr<IngestResult> SqliteStore::Ingest(std::vector<SampleBatch> batches) {
   std::shared_ptr<PendingIngest> pending = PrepareIngest(std::move(batches));
   if (pending->valid_samples == 0) return std::move(pending->result);
-  absl::Notification finished;
-  absl::StatusOr<IngestResult> result;
-  SubmitIngest(*writer_, tail_.get(), std::move(pending), writer_->enqueue_timeout(),
-               [&](absl::StatusOr<IngestResult> r) {
-                 result = std::move(r);
-                 finished.Notify();
-               });
-  finished.WaitForNotification();
-  return result;
+  return AwaitIngest([&](std::function<void(absl::StatusOr<IngestResult>)> done) {
+    SubmitIngest(*writer_, tail_.get(), std::move(pending), writer_->enqueue_timeout(),
+                 std::move(done));
+  });
 }
 
 absl::Status SqliteStore::SetTagUnit(std::string_view tag, std::string_view unit) {
-  HistorianSample probe;
-  probe.tag = std::string(tag);
-  FMPC_RETURN_IF_ERROR(ValidateSample(probe));
+  FMPC_RETURN_IF_ERROR(ValidateTag(tag));
   return writer_->Run(
       [tag = std::string(tag), unit = std::string(unit)](WriteContext& ctx) {
         return ctx.SetTagUnit(tag, unit, absl::ToUnixMicros(absl::Now()));

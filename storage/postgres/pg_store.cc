@@ -10,7 +10,6 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
-#include "absl/synchronization/notification.h"
 #include "core/base/status_macros.h"
 #include "storage/internal/group_queue.h"
 #include "storage/postgres/internal/pg.h"
@@ -152,20 +151,13 @@ void PgStore::IngestAsync(std::vector<SampleBatch> batches,
 }
 
 absl::StatusOr<IngestResult> PgStore::Ingest(std::vector<SampleBatch> batches) {
-  absl::Notification finished;
-  absl::StatusOr<IngestResult> result;
-  SubmitIngest(std::move(batches), writer_->enqueue_timeout(), [&](absl::StatusOr<IngestResult> r) {
-    result = std::move(r);
-    finished.Notify();
+  return AwaitIngest([&](std::function<void(absl::StatusOr<IngestResult>)> done) {
+    SubmitIngest(std::move(batches), writer_->enqueue_timeout(), std::move(done));
   });
-  finished.WaitForNotification();
-  return result;
 }
 
 absl::Status PgStore::SetTagUnit(std::string_view tag, std::string_view unit) {
-  HistorianSample probe;
-  probe.tag = std::string(tag);
-  FMPC_RETURN_IF_ERROR(ValidateSample(probe));
+  FMPC_RETURN_IF_ERROR(ValidateTag(tag));
   return internal::WithConnection(*pool_, [&](PgConn& conn) {
     return internal::UpsertTagUnit(conn, tag, unit, absl::ToUnixMicros(absl::Now()));
   });

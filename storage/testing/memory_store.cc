@@ -97,12 +97,10 @@ absl::StatusOr<std::vector<TagInfo>> MemoryStore::ListTags(std::string_view pref
 }
 
 absl::Status MemoryStore::SetTagUnit(std::string_view tag, std::string_view unit) {
-  HistorianSample probe;
-  probe.tag = std::string(tag);
-  FMPC_RETURN_IF_ERROR(ValidateSample(probe));
+  FMPC_RETURN_IF_ERROR(ValidateTag(tag));
   absl::MutexLock lock(&mu_);
   FMPC_RETURN_IF_ERROR(fail_writes_);
-  Tag& t = TagFor(probe.tag, NowUs());
+  Tag& t = TagFor(std::string(tag), NowUs());
   if (!unit.empty()) t.unit = std::string(unit);
   return absl::OkStatus();
 }
