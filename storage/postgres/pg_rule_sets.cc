@@ -347,7 +347,8 @@ absl::StatusOr<Activation> PgStore::RollbackRuleSet(std::string_view model) {
 void PgStore::AppendMoveAsync(std::string_view model, int64_t time_us, std::string record,
                               int64_t keep_per_model, std::function<void(absl::Status)> done) {
   if (keep_per_model < 1) keep_per_model = 1;
-  writer_->Submit(
+  // A refusal reaches `done` too.
+  (void)writer_->Submit(
       [model = std::string(model), time_us, record = std::move(record),
        keep_per_model](PgConn& conn) -> absl::Status {
         FMPC_ASSIGN_OR_RETURN(PgResult id, conn.Query("SELECT id FROM models WHERE name = $1",

@@ -6,7 +6,6 @@
 #include <limits>
 #include <map>
 #include <set>
-#include <thread>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -118,31 +117,29 @@ void PgStore::SubmitIngest(std::vector<SampleBatch> batches, absl::Duration wait
   if (!missing.empty()) {
     // Refused at the door (queue full, shutting down): the ingest is refused with it, since its
     // rows would have no partition to go into.
-    auto refused = std::make_shared<absl::Status>();
-    writer_->Submit(
+    const absl::Status queued = writer_->Submit(
         [samples, missing](PgConn& conn) { return samples->CreatePartitions(conn, missing); }, 1,
         wait,
-        [samples, missing, refused, caller = std::this_thread::get_id()](absl::Status s) {
+        [samples, missing](absl::Status s) {
           if (s.ok()) samples->MarkPartitions(missing);
-          // Inline (on this thread) only when Submit refused it; later, the DDL's own outcome.
-          if (std::this_thread::get_id() == caller) *refused = std::move(s);
         },
         PgWriter::Kind::kSchema);
-    if (!refused->ok()) {
-      done(*refused);
+    if (!queued.ok()) {
+      done(queued);
       return;
     }
   }
-  writer_->Submit([samples, pending](PgConn& conn) { return samples->Apply(conn, *pending); },
-                  pending->valid_samples, wait,
-                  [samples, pending, done = std::move(done)](absl::Status s) {
-                    if (!s.ok()) {
-                      done(std::move(s));
-                      return;
-                    }
-                    samples->Committed(*pending);
-                    done(std::move(pending->result));
-                  });
+  // A refusal reaches `done` too.
+  (void)writer_->Submit([samples, pending](PgConn& conn) { return samples->Apply(conn, *pending); },
+                        pending->valid_samples, wait,
+                        [samples, pending, done = std::move(done)](absl::Status s) {
+                          if (!s.ok()) {
+                            done(std::move(s));
+                            return;
+                          }
+                          samples->Committed(*pending);
+                          done(std::move(pending->result));
+                        });
 }
 
 void PgStore::IngestAsync(std::vector<SampleBatch> batches,

@@ -6,7 +6,6 @@
 #include <thread>
 #include <utility>
 
-#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/notification.h"
 #include "absl/time/clock.h"
@@ -25,15 +24,18 @@ PgWriter::~PgWriter() {
   thread_.join();
 }
 
-void PgWriter::Submit(Op op, int64_t weight, absl::Duration wait, Done done, Kind kind) {
+absl::Status PgWriter::Submit(Op op, int64_t weight, absl::Duration wait, Done done, Kind kind) {
   Item item{std::move(op), std::max<int64_t>(weight, 1), std::move(done), kind};
-  if (absl::Status refused = queue_.Push(item, wait); !refused.ok()) item.done(refused);
+  absl::Status queued = queue_.Push(item, wait);
+  if (!queued.ok()) item.done(queued);
+  return queued;
 }
 
 absl::Status PgWriter::Run(Op op, int64_t weight, Kind kind) {
   absl::Notification finished;
   absl::Status result;
-  Submit(
+  // A refusal reaches `done` too.
+  (void)Submit(
       std::move(op), weight, options_.enqueue_timeout,
       [&](absl::Status s) {
         result = std::move(s);
@@ -125,19 +127,20 @@ std::vector<absl::Status> PgWriter::RunOnce(std::deque<Item>& items, bool may_re
     if (!s.ok() && !conn_->ok()) txn = s;  // The connection is gone, and the transaction with it.
     results[i] = std::move(s);
   }
+  bool at_commit = false;
   if (txn.ok()) {
     txn = conn_->Commit("storage: commit");
+    at_commit = true;
   } else if (conn_->ok()) {
     (void)conn_->Exec("ROLLBACK", "storage: rollback");
   }
   if (!txn.ok()) {
-    // A COMMIT whose connection was lost says so itself (outcome unknown); any other failure
-    // happened before COMMIT, so nothing of the group was kept.
+    // A failed COMMIT says itself what became of the group (rolled back, or outcome unknown when
+    // the connection went); any earlier failure means nothing of the group was kept.
     const absl::Status failed =
-        absl::StrContains(txn.message(), "outcome is unknown")
-            ? txn
-            : absl::Status(txn.code(),
-                           absl::StrCat("storage: transaction not committed: ", txn.message()));
+        at_commit ? txn
+                  : absl::Status(txn.code(), absl::StrCat("storage: transaction not committed: ",
+                                                          txn.message()));
     std::fill(results.begin(), results.end(), failed);
   }
   return results;

@@ -44,8 +44,9 @@ class PgWriter {
   PgWriter& operator=(const PgWriter&) = delete;
 
   // Queues `op`; `done` runs once, after COMMIT, or inline with the refusal (UNAVAILABLE when
-  // stopping, RESOURCE_EXHAUSTED when there is no room within `wait`).
-  void Submit(Op op, int64_t weight, absl::Duration wait, Done done, Kind kind = Kind::kData);
+  // stopping, RESOURCE_EXHAUSTED when there is no room within `wait`), which is also returned.
+  absl::Status Submit(Op op, int64_t weight, absl::Duration wait, Done done,
+                      Kind kind = Kind::kData);
   // Submit with the enqueue timeout, then block until `done`.
   absl::Status Run(Op op, int64_t weight, Kind kind = Kind::kData);
   absl::Duration enqueue_timeout() const { return options_.enqueue_timeout; }
