@@ -138,10 +138,15 @@ TEST_F(LoadMix, OverloadAnswersResourceExhaustedAndNeverHangs) {
 TEST_F(LoadMix, ExpiredDeadlineIsDeadlineExceededAndTheServerKeepsServing) {
   StartServer(0);
   fmpc::v1::OptimizeMoveRequest move = testing::MoveRequestOf("plant", "y", 5.0);
+  // Deadlines from 1 ms down to below the loopback round trip: a fast machine may answer a move
+  // within 1 ms, none answers within 30 µs, so some calls must expire wherever they are.
+  const int deadlines_us[] = {1000, 300, 100, 30};
   int expired = 0;
   for (int i = 0; i < 20; ++i) {
     fmpc::v1::OptimizeMoveResponse response;
-    auto context = connection_->NewContext(std::chrono::milliseconds(1));
+    auto context = connection_->NewContext();
+    context->set_deadline(std::chrono::system_clock::now() +
+                          std::chrono::microseconds(deadlines_us[i % 4]));
     const auto start = std::chrono::steady_clock::now();
     const grpc::Status s = connection_->control().OptimizeMove(context.get(), move, &response);
     EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(1));
