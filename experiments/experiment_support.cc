@@ -239,7 +239,11 @@ absl::StatusOr<ControllerRun> RunController(const ExperimentContext& ctx, const 
   Progress(ctx, absl::StrFormat(
                     "  %-22s %s: IAE %.5g, max dev %.4g, settling %.0f%s", label, scenario.name,
                     y.iae, y.max_deviation, y.settling_time,
-                    out.nmpc ? absl::StrFormat(", fallbacks %d, p50 %.1f ms", out.nmpc->fallbacks(),
+                    out.nmpc ? absl::StrFormat(", fallbacks %d (relaxed %d, shifted %d, held %d, "
+                                               "ARX %d), p50 %.1f ms",
+                                               out.nmpc->fallbacks(), out.nmpc->rung_count[2],
+                                               out.nmpc->rung_count[3], out.nmpc->rung_count[4],
+                                               out.nmpc->rung_count[5],
                                                out.nmpc->RoundTripQuantileMs(0.5))
                              : std::string()));
   return out;
@@ -266,6 +270,11 @@ void AppendNmpcJson(const RemoteNmpcStats& nmpc, nlohmann::ordered_json* json) {
   nlohmann::ordered_json& j = *json;
   j["moves"] = nmpc.moves;
   j["fallbacks"] = nmpc.fallbacks();
+  j["moves_by_rung"] = {{"full_solve", nmpc.rung_count[1]},
+                        {"relaxed_solve", nmpc.rung_count[2]},
+                        {"shifted_plan", nmpc.rung_count[3]},
+                        {"hold_last_input", nmpc.rung_count[4]},
+                        {"arx", nmpc.rung_count[5]}};
   j["rule_set_version"] = nmpc.rule_set_version;
   j["optimize_p50_ms"] = nmpc.RoundTripQuantileMs(0.5);
   j["solve_median_ms"] = solve.empty() ? 0.0 : solve[solve.size() / 2];

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -127,35 +128,67 @@ std::chrono::steady_clock::time_point SteadyDeadline(const grpc::CallbackServerC
          std::chrono::duration_cast<std::chrono::steady_clock::duration>(left);
 }
 
-// A plan whose predicted trajectory leaves the band the model was built for is never applied:
-// u_{k−1} is held instead, re-predicted so that the response shows what holding does. Returns
-// why it held (empty: it did not). The solver's own status is left as it was.
-// The range guard: a plan whose predicted outputs leave the band is not applied; u_{k−1} is held
-// instead (`*held` true, the note says why). When holding leaves the band too (the plant is
-// already outside it, or the dead time carries it out) and the plan strays less than holding,
-// the plan stands: it is the one that brings the output back, and holding would keep driving
-// it out (the note says so). Empty note: the plan stays inside the band.
-std::string HoldIfOutOfRange(const LoadedModel& model, const History& history, NmpcResult* r,
-                             bool* held) {
-  *held = false;
-  const RangeViolation violation = CheckOutputRange(r->prediction, model.definition.spec);
-  if (violation.steps == 0 || history.u.cols() == 0) return "";
+// What the range guard did to the solver's answer.
+enum class Guarded { kNothing, kPlanStands, kArxRung, kHeld };
+
+struct GuardVerdict {
+  Guarded action = Guarded::kNothing;
+  std::string note;  // why (empty for kNothing)
+};
+
+// The ARX rung: the same move problem on the version's ARX, taken when one of its solves (full
+// or relaxed) produced it and its predicted trajectory stays inside the band. Null otherwise.
+std::optional<NmpcResult> SolveOnBaseline(ControlEngine& engine, const std::string& model,
+                                          const std::shared_ptr<const LoadedModel>& snapshot,
+                                          const NmpcOptions& options, const std::string& key,
+                                          const NmpcRequest& request) {
+  if (snapshot->baseline == nullptr) return std::nullopt;
+  absl::StatusOr<Nmpc*> arx = engine.ControllerFor(model, snapshot, options, key, true);
+  if (!arx.ok()) return std::nullopt;
+  absl::StatusOr<NmpcResult> r = (*arx)->OptimizeMove(request);
+  if (!r.ok() || (r->rung != Rung::kFullSolve && r->rung != Rung::kRelaxedSolve) ||
+      CheckOutputRange(r->prediction, snapshot->definition.spec).steps > 0) {
+    return std::nullopt;
+  }
+  return *std::move(r);
+}
+
+// The range guard: a plan whose predicted outputs leave the band the model was built for is not
+// applied. The ARX rung is tried first; without it u_{k−1} is held, re-predicted so that the
+// response shows what holding does. When holding leaves the band too (the plant is already
+// outside it, or the dead time carries it out) and the plan strays less than holding, the plan
+// stands: it is the one that brings the output back, and holding would keep driving it out.
+GuardVerdict GuardPlan(ControlEngine& engine, const std::string& model,
+                       const std::shared_ptr<const LoadedModel>& snapshot,
+                       const NmpcOptions& options, const std::string& key,
+                       const NmpcRequest& request, NmpcResult* r) {
+  const ModelSpec& spec = snapshot->definition.spec;
+  const History& history = request.history;
+  const RangeViolation violation = CheckOutputRange(r->prediction, spec);
+  if (violation.steps == 0 || history.u.cols() == 0) return {};
+  if (std::optional<NmpcResult> arx =
+          SolveOnBaseline(engine, model, snapshot, options, key, request)) {
+    *r = *std::move(arx);
+    return {Guarded::kArxRung,
+            absl::StrCat("ARX rung: the model's plan predicts ", violation.Describe(spec),
+                         "; the ARX's plan stays inside")};
+  }
   const Eigen::VectorXd last = history.u.col(history.u.cols() - 1);
   const Eigen::MatrixXd hold_plan = last.replicate(1, std::max<Eigen::Index>(r->plan.cols(), 1));
   Eigen::MatrixXd prediction;
   PredictionQuality quality;
   const bool predicted =
-      model.predictor->Predict(history, hold_plan, &prediction, nullptr, &quality).ok();
+      snapshot->predictor->Predict(history, hold_plan, &prediction, nullptr, &quality).ok();
   if (predicted) {
-    const RangeViolation holding = CheckOutputRange(prediction, model.definition.spec);
+    const RangeViolation holding = CheckOutputRange(prediction, spec);
     if (holding.steps > 0 && violation.excursion < holding.excursion) {
-      return absl::StrCat("range guard: holding the last input predicts ",
-                          holding.Describe(model.definition.spec), " too; the plan strays less (",
-                          absl::StrFormat("%.3g", violation.excursion), " against ",
-                          absl::StrFormat("%.3g", holding.excursion), " span-steps) and stands");
+      return {Guarded::kPlanStands,
+              absl::StrCat("range guard: holding the last input predicts ", holding.Describe(spec),
+                           " too; the plan strays less (",
+                           absl::StrFormat("%.3g", violation.excursion), " against ",
+                           absl::StrFormat("%.3g", holding.excursion), " span-steps) and stands")};
     }
   }
-  *held = true;
   r->move = last;
   r->plan = hold_plan;
   r->screened = false;
@@ -163,8 +196,8 @@ std::string HoldIfOutOfRange(const LoadedModel& model, const History& history, N
     r->prediction = std::move(prediction);
     r->quality = std::move(quality);
   }
-  return absl::StrCat("hold last input: the solver's plan predicts ",
-                      violation.Describe(model.definition.spec));
+  return {Guarded::kHeld,
+          absl::StrCat("hold last input: the solver's plan predicts ", violation.Describe(spec))};
 }
 
 absl::Status RunPredict(const ServiceContext& ctx, const fmpc::v1::PredictRequest& request,
@@ -244,9 +277,12 @@ void ControlEngine::Shutdown() {
 absl::StatusOr<Nmpc*> ControlEngine::ControllerFor(const std::string& model,
                                                    std::shared_ptr<const LoadedModel> snapshot,
                                                    const NmpcOptions& options,
-                                                   const std::string& options_key) {
+                                                   const std::string& options_key, bool baseline) {
   std::map<std::string, Entry>& of_model = controllers_[model];
-  auto it = of_model.find(options_key);
+  // A serialized message never starts with 0xff (it would be wire type 7, which does not exist),
+  // so the baseline's key cannot be another caller's overrides.
+  const std::string key = baseline ? '\xff' + options_key : options_key;
+  auto it = of_model.find(key);
   if (it == of_model.end() && static_cast<int>(of_model.size()) >= kControllersPerModel) {
     auto oldest = of_model.begin();
     for (auto e = of_model.begin(); e != of_model.end(); ++e) {
@@ -254,10 +290,11 @@ absl::StatusOr<Nmpc*> ControlEngine::ControllerFor(const std::string& model,
     }
     of_model.erase(oldest);
   }
-  Entry& e = of_model[options_key];
+  const Predictor* predictor = baseline ? snapshot->baseline.get() : snapshot->predictor.get();
+  if (predictor == nullptr) return absl::FailedPreconditionError("the model has no such predictor");
+  Entry& e = of_model[key];
   if (e.nmpc == nullptr || e.snapshot != snapshot) {
-    FMPC_ASSIGN_OR_RETURN(std::unique_ptr<Nmpc> nmpc,
-                          Nmpc::Create(snapshot->predictor.get(), options));
+    FMPC_ASSIGN_OR_RETURN(std::unique_ptr<Nmpc> nmpc, Nmpc::Create(predictor, options));
     e.nmpc = std::move(nmpc);
     e.snapshot = std::move(snapshot);
   }
@@ -332,17 +369,18 @@ grpc::ServerUnaryReactor* ControlService::OptimizeMove(grpc::CallbackServerConte
                 FMPC_ASSIGN_OR_RETURN(Nmpc * nmpc, ctx->control->ControllerFor(
                                                        request->model(), snapshot, options, key));
                 FMPC_ASSIGN_OR_RETURN(NmpcResult r, nmpc->OptimizeMove(nmpc_request));
-                bool held = false;
-                const std::string guard =
-                    HoldIfOutOfRange(*snapshot, nmpc_request.history, &r, &held);
+                const GuardVerdict guard = GuardPlan(*ctx->control, request->model(), snapshot,
+                                                     options, key, nmpc_request, &r);
                 ToProto(snapshot->spec, r, response);
-                if (held) {
+                if (guard.action == Guarded::kHeld) {
                   response->set_range_guard_held(true);
                   response->mutable_summary()->set_rung(fmpc::v1::FALLBACK_RUNG_HOLD_LAST_INPUT);
+                } else if (guard.action == Guarded::kArxRung) {
+                  response->mutable_summary()->set_rung(fmpc::v1::FALLBACK_RUNG_ARX);
                 }
-                if (!guard.empty()) {
+                if (!guard.note.empty()) {
                   response->mutable_summary()->set_message(
-                      absl::StrCat(guard, "; ", response->summary().message()));
+                      absl::StrCat(guard.note, "; ", response->summary().message()));
                 }
                 response->set_out_of_range_steps(
                     CheckOutputRange(r.prediction, snapshot->definition.spec).steps);

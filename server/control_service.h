@@ -41,10 +41,13 @@ class ControlEngine {
   // (`options_key`), reused across calls (warm start, observer and bias state) and rebuilt when
   // the model's snapshot changes. Each set of overrides has its own controller, so that an
   // ad-hoc call with other overrides does not disturb a running loop's state; a model keeps at
-  // most kControllersPerModel of them (the least recently used goes).
+  // most kControllersPerModel of them (the least recently used goes). With `baseline` the
+  // controller runs on the snapshot's ARX (LoadedModel::baseline, which must not be null)
+  // instead of its predictor, with its own state.
   absl::StatusOr<Nmpc*> ControllerFor(const std::string& model,
                                       std::shared_ptr<const LoadedModel> snapshot,
-                                      const NmpcOptions& options, const std::string& options_key);
+                                      const NmpcOptions& options, const std::string& options_key,
+                                      bool baseline = false);
   // Solver thread only: forgets every controller of the model (plans, estimates); true if there
   // was one.
   bool Reset(const std::string& model);

@@ -42,9 +42,10 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> ModelCache::Build(RuleSetRepo
     return std::shared_ptr<const LoadedModel>(std::move(model));
   }
   model->definition = *std::move(definition);
-  absl::StatusOr<std::shared_ptr<const Predictor>> predictor = factory_(model->definition, set);
+  absl::StatusOr<StoredPredictors> predictor = factory_(model->definition, set);
   if (predictor.ok()) {
-    model->predictor = *std::move(predictor);
+    model->predictor = std::move(predictor->served);
+    model->baseline = std::move(predictor->baseline);
   } else {
     model->load_error = std::string(predictor.status().message());
   }

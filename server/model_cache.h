@@ -42,11 +42,20 @@ struct LoadedModel {
   // The predictor of the active rule set (the model's variant); null when version is 0 or
   // when the set could not be loaded (then `load_error` says why).
   std::shared_ptr<const Predictor> predictor;
+  // The version's least-squares ARX, the range guard's second model (the ARX rung): null when
+  // the served predictor is the ARX itself or the version has none.
+  std::shared_ptr<const Predictor> baseline;
   std::string load_error;
 };
 
-// Builds the predictor for a stored rule set (server/rule_set_builder.h).
-using PredictorFactory = std::function<absl::StatusOr<std::shared_ptr<const Predictor>>(
+// What a stored rule set serves: the model's predictor and the ARX baseline beside it.
+struct StoredPredictors {
+  std::shared_ptr<const Predictor> served;
+  std::shared_ptr<const Predictor> baseline;  // may be null
+};
+
+// Builds the predictors for a stored rule set (server/rule_set_builder.h).
+using PredictorFactory = std::function<absl::StatusOr<StoredPredictors>(
     const ModelDefinition& definition, const RuleSet& rule_set)>;
 
 class ModelCache {

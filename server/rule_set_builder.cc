@@ -143,6 +143,21 @@ int64_t UpdatedUs(const ServiceContext& context, const std::string& model) {
   return record.ok() ? record->updated_us : 0;
 }
 
+// The predictor a version serves and, unless that is the ARX, the version's ARX beside it (an
+// ARX that is missing or does not decode leaves no baseline).
+absl::StatusOr<StoredPredictors> PredictorsOf(const ModelDefinition& definition,
+                                              const ModelEncodings& encodings) {
+  StoredPredictors out;
+  FMPC_ASSIGN_OR_RETURN(out.served, MakePredictor(definition, encodings));
+  if (ServedKind(definition, encodings) != PredictorKind::kArx && !encodings.arx_blob.empty()) {
+    ModelDefinition arx = definition;
+    arx.predictor = PredictorKind::kArx;
+    absl::StatusOr<std::shared_ptr<const Predictor>> baseline = MakePredictor(arx, encodings);
+    if (baseline.ok()) out.baseline = *std::move(baseline);
+  }
+  return out;
+}
+
 }  // namespace
 
 absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
@@ -198,8 +213,7 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
   set.validation = validation.SerializeAsString();
   const ActivationDecision decision = Decide(request, verdict);
   // Decode before storing: a set the server cannot load must not become active.
-  FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const Predictor> predictor,
-                        MakePredictor(definition, built.encodings));
+  FMPC_ASSIGN_OR_RETURN(StoredPredictors predictors, PredictorsOf(definition, built.encodings));
   set.r_blob = std::move(built.encodings.r_blob);
   set.s_blob = std::move(built.encodings.s_blob);
   set.arx_blob = std::move(built.encodings.arx_blob);
@@ -213,7 +227,8 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
     model->definition = definition;
     model->rule_set_version = info.version;
     model->updated_us = UpdatedUs(context, request.model());
-    model->predictor = std::move(predictor);
+    model->predictor = std::move(predictors.served);
+    model->baseline = std::move(predictors.baseline);
     context.models->Put(request.model(), std::move(model));
   }
   sink.Report(fmpc::v1::REBUILD_PHASE_STORING, 1.0, absl::StrCat("version ", info.version));
@@ -279,8 +294,8 @@ absl::StatusOr<fmpc::v1::OrdersChoice> ChooseSpecOrders(const ServiceContext& co
   return out;
 }
 
-absl::StatusOr<std::shared_ptr<const Predictor>> MakeStoredPredictor(
-    const ModelDefinition& definition, const RuleSet& rule_set) {
+absl::StatusOr<StoredPredictors> MakeStoredPredictors(const ModelDefinition& definition,
+                                                      const RuleSet& rule_set) {
   ModelEncodings encodings{rule_set.r_blob, rule_set.s_blob, rule_set.arx_blob, rule_set.lmn_blob};
   // An AUTO model is served by the kind its rebuild chose, kept in the version's validation.
   fmpc::v1::ValidationReport validation;
@@ -290,7 +305,7 @@ absl::StatusOr<std::shared_ptr<const Predictor>> MakeStoredPredictor(
       validation.served_predictor() != fmpc::v1::PREDICTOR_VARIANT_UNSPECIFIED) {
     encodings.served = PredictorKindFromProto(validation.served_predictor());
   }
-  return MakePredictor(definition, encodings);
+  return PredictorsOf(definition, encodings);
 }
 
 }  // namespace fmpc

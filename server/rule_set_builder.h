@@ -21,6 +21,7 @@
 #include "core/model/model_pipeline.h"
 #include "core/nmpc/predictor.h"
 #include "fmpc/v1/models.pb.h"
+#include "server/model_cache.h"
 #include "server/rebuild_worker.h"
 #include "server/service_context.h"
 #include "storage/rule_set_repository.h"
@@ -32,10 +33,11 @@ absl::StatusOr<fmpc::v1::BuildStatistics> BuildRuleSet(
     const ServiceContext& context, const fmpc::v1::RebuildRuleSetRequest& request,
     RebuildProgressSink& sink);
 
-// Decodes a stored rule set into the predictor the model's definition asks for (the model
-// cache's PredictorFactory).
-absl::StatusOr<std::shared_ptr<const Predictor>> MakeStoredPredictor(
-    const ModelDefinition& definition, const RuleSet& rule_set);
+// Decodes a stored rule set into the predictor the model's definition asks for and, unless that
+// is the ARX, the version's ARX as the baseline (the model cache's PredictorFactory). A version
+// stored without an ARX, or whose ARX does not decode, has no baseline; that is not an error.
+absl::StatusOr<StoredPredictors> MakeStoredPredictors(const ModelDefinition& definition,
+                                                      const RuleSet& rule_set);
 
 // Samples per tag the orders of a new model are chosen from: the newest this many (at 1 s, more
 // than a day; enough for any identification run and a bounded read).

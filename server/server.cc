@@ -227,7 +227,7 @@ void FmpcServer::MakeServices(const ServerConfig& config, State* state) {
   state->authenticator = std::make_unique<Authenticator>(config.tokens);
   state->storage_queue = std::make_unique<WorkQueue>("storage", 2, config.queues.storage);
   state->rebuilds = std::make_unique<RebuildWorker>(config.queues.rebuilds, BuildRuleSet);
-  state->models = std::make_unique<ModelCache>(MakeStoredPredictor, config.max_horizon);
+  state->models = std::make_unique<ModelCache>(MakeStoredPredictors, config.max_horizon);
   state->control_engine = std::make_unique<ControlEngine>(config.queues.solves);
   ServiceContext& ctx = state->context;
   ctx.authenticator = state->authenticator.get();

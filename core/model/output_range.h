@@ -1,7 +1,8 @@
 // Whether a predicted trajectory stays where the model can be trusted: inside each output's
 // engineering range widened by kRangeMargin of its span on both sides, and finite. A model
 // built from data inside the range has no support far outside it, so a prediction that leaves
-// the band is flagged to the user and never acted on: the server holds the last input, unless the
+// the band is flagged to the user and never acted on: the server solves the move on the version's
+// ARX instead when that plan stays inside the band, and otherwise holds the last input, unless the
 // output is outside the band whatever is done and the plan strays less than holding would.
 //
 // Thread-safety: free functions.

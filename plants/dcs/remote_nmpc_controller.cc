@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <iterator>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -180,7 +181,7 @@ absl::StatusOr<Eigen::VectorXd> RemoteNmpcController::Move(const ControllerInput
   }
   ++stats_.moves;
   const int rung = static_cast<int>(response.summary().rung());
-  if (rung >= 0 && rung < 5) ++stats_.rung_count[rung];
+  if (rung >= 0 && rung < static_cast<int>(std::size(stats_.rung_count))) ++stats_.rung_count[rung];
   if (response.summary().screened()) ++stats_.screened;
   stats_.solve_ms.push_back(static_cast<double>(response.summary().solve_time_us()) * 1e-3);
   stats_.rule_set_version = response.rule_set_version();

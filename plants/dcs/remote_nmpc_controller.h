@@ -46,8 +46,8 @@ struct RemoteNmpcOptions {
 // Per-run figures of the calls (since the last Reset).
 struct RemoteNmpcStats {
   int moves = 0;
-  int rung_count[5] = {0, 0, 0, 0, 0};  // by fmpc.v1.FallbackRung number (1 = full solve)
-  int screened = 0;                     // moves where a screened ramp replaced the solver's plan
+  int rung_count[6] = {0, 0, 0, 0, 0, 0};  // by fmpc.v1.FallbackRung number (1 = full solve)
+  int screened = 0;                        // moves where a screened ramp replaced the solver's plan
   int64_t rule_set_version = 0;
   std::vector<double> round_trip_ms;  // per OptimizeMove call, wall clock
   std::vector<double> solve_ms;       // per call, the server's SolverSummary.solve_time_us

@@ -74,7 +74,7 @@ class MemoryContext {
 
   MemoryStore store;
   LocalRebuildLocks locks{kTestReplica};
-  ModelCache cache{MakeStoredPredictor, 200};
+  ModelCache cache{MakeStoredPredictors, 200};
   ServiceContext context;
 };
 

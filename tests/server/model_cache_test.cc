@@ -52,7 +52,7 @@ class ModelCacheRefreshTest : public ::testing::Test {
 
   MemoryContext ctx_;
   // The cache of "this replica"; ctx_.cache stands for the replica that built version 1.
-  ModelCache cache_{MakeStoredPredictor, 200};
+  ModelCache cache_{MakeStoredPredictors, 200};
 };
 
 TEST_F(ModelCacheRefreshTest, NewActiveVersionIsServedAfterRefresh) {
@@ -177,7 +177,7 @@ TEST_F(ModelCacheRefreshTest, SnapshotsPublishedDuringARefreshAreNotUndone) {
 
 TEST(ModelRefresher, ChangeBehindTheCacheIsServedWithinOneSecond) {
   MemoryContext ctx;
-  ModelCache cache(MakeStoredPredictor, 200);
+  ModelCache cache(MakeStoredPredictors, 200);
   ModelRefresher refresher(&cache, &ctx.store, absl::Milliseconds(50));
   ASSERT_TRUE(ctx.CreateModel(FirstOrderModel("late")).ok());
   const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(1);

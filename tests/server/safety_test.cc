@@ -150,6 +150,52 @@ TEST_F(Safety, NoMoveFromFlaggedPrediction) {
   EXPECT_NE(free.summary().rung(), fmpc::v1::FALLBACK_RUNG_HOLD_LAST_INPUT);
 }
 
+// A rule model whose plan leaves the band hands the move to the version's ARX when the ARX's plan
+// stays inside. On a window rising by 2.5 per sample, the increments of χ{S} (exact for this
+// linear plant: Δy_{k+1} = 0.9 Δy_k + 0.8 Δu_k) carry y past 11 at the first step whatever the
+// rate-limited move does, while the ARX, in levels, brings it down towards the set point.
+TEST_F(Safety, ArxRungTakesOverFromAFlaggedRuleModel) {
+  fmpc::v1::ModelSpec spec = testing::FirstOrderModel("chi");
+  spec.set_predictor(fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR);
+  ASSERT_TRUE(testing::CreateModel(*admin_, spec).ok());
+  absl::StatusOr<fmpc::v1::BuildStatistics> built = testing::Rebuild(*admin_, "chi");
+  ASSERT_TRUE(built.ok()) << built.status();
+  ASSERT_TRUE(built->activated()) << built->activation_note();
+
+  fmpc::v1::OptimizeMoveRequest r = testing::MoveRequestOf("chi", "y", 6.0);
+  fmpc::v1::Window* w = r.mutable_window();
+  fmpc::v1::TagValues* ys = w->add_series();
+  ys->set_tag("y");
+  ys->add_values(8.0);
+  ys->add_values(10.5);
+  fmpc::v1::TagValues* us = w->add_series();
+  us->set_tag("u");
+  us->add_values(0.5);
+  fmpc::v1::OptimizeMoveResponse response;
+  const grpc::Status s =
+      CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::OptimizeMove, r, &response);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_EQ(response.summary().rung(), fmpc::v1::FALLBACK_RUNG_ARX) << response.summary().message();
+  EXPECT_THAT(response.summary().message(), HasSubstr("ARX rung: the model's plan predicts y = "));
+  EXPECT_THAT(response.summary().message(), HasSubstr("outside [-1, 11]"));
+  EXPECT_FALSE(response.range_guard_held());
+  EXPECT_EQ(response.out_of_range_steps(), 0);
+  ASSERT_EQ(response.move_size(), 1);
+  EXPECT_LT(response.move(0).value(), 0.5);         // down, towards the set point
+  EXPECT_GE(response.move(0).value(), 0.4 - 1e-9);  // the default rate limit
+  for (double y : response.predicted_outputs(0).values()) {
+    EXPECT_GE(y, -1.0);
+    EXPECT_LE(y, 11.0);
+  }
+
+  // The same window on the model served by the ARX: there is no second model to hand over to.
+  *r.mutable_model() = "arx";
+  fmpc::v1::OptimizeMoveResponse own;
+  ASSERT_TRUE(
+      CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::OptimizeMove, r, &own).ok());
+  EXPECT_NE(own.summary().rung(), fmpc::v1::FALLBACK_RUNG_ARX);
+}
+
 // Already outside the band with the input at its top: holding would keep the output out (12.5,
 // 12.05, …) while the plan, lowering the input at the default rate, brings it back sooner — so the
 // plan stands, and the answer says why.
