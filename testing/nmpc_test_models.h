@@ -139,14 +139,21 @@ class SimulatedPlant {
   Eigen::VectorXd last_u_;
 };
 
-// N0 = `horizon`, Nc = `control_horizon`, move weight `move_weight` on each of `nu` inputs,
-// |u| <= `u_bound` and |Δu| <= `du_max`.
-inline NmpcOptions BoxedNmpcOptions(int nu, int horizon, int control_horizon, double move_weight,
-                                    double u_bound, double du_max) {
+// N0 = `horizon`, Nc = `control_horizon` and move weight `move_weight` on each of `nu` inputs;
+// the rest as NmpcOptions' defaults.
+inline NmpcOptions TrackingNmpcOptions(int nu, int horizon, int control_horizon,
+                                       double move_weight) {
   NmpcOptions o;
   o.horizon = horizon;
   o.control_horizon = control_horizon;
   o.move_weight = Eigen::VectorXd::Constant(nu, move_weight);
+  return o;
+}
+
+// TrackingNmpcOptions with |u| <= `u_bound` and |Δu| <= `du_max`.
+inline NmpcOptions BoxedNmpcOptions(int nu, int horizon, int control_horizon, double move_weight,
+                                    double u_bound, double du_max) {
+  NmpcOptions o = TrackingNmpcOptions(nu, horizon, control_horizon, move_weight);
   o.u_min = Eigen::VectorXd::Constant(nu, -u_bound);
   o.u_max = Eigen::VectorXd::Constant(nu, u_bound);
   o.du_max = Eigen::VectorXd::Constant(nu, du_max);

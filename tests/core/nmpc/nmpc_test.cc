@@ -22,6 +22,7 @@ namespace {
 using ::fmpc::testing::SimulatedPlant;
 using ::fmpc::testing::SisoArx;
 using ::fmpc::testing::ToyNonlinearPredictor;
+using ::fmpc::testing::TrackingNmpcOptions;
 using ::fmpc::testing::TwoByTwoArx;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -360,11 +361,8 @@ TEST(Nmpc, AutoSolverFollowsThePredictor) {
 
 TEST(Nmpc, SqpSolvesALinearUnconstrainedProblemInOneStep) {
   const LinearPredictor plant = SisoArx();
-  NmpcOptions options;
-  options.horizon = 10;
-  options.control_horizon = 4;
+  NmpcOptions options = TrackingNmpcOptions(1, 10, 4, 0.1);
   options.output_weight = Eigen::VectorXd::Constant(1, 2.0);
-  options.move_weight = Eigen::VectorXd::Constant(1, 0.1);
   options.solver = MoveSolver::kSqp;
   auto nmpc = Nmpc::Create(&plant, options);
   ASSERT_TRUE(nmpc.ok()) << nmpc.status();
@@ -397,10 +395,7 @@ TEST(Nmpc, BiasIsTheOneStepPredictionErrorAndShrinksOffset) {
                                       DisturbanceModel::kStepBias};
   for (int d = 0; d < 3; ++d) {
     SCOPED_TRACE(d);
-    NmpcOptions options;
-    options.horizon = 10;
-    options.control_horizon = 3;
-    options.move_weight = Eigen::Vector2d(0.01, 0.01);
+    NmpcOptions options = TrackingNmpcOptions(2, 10, 3, 0.01);
     options.disturbance = models[d];
     auto nmpc = Nmpc::Create(&model, options);
     ASSERT_TRUE(nmpc.ok());
@@ -503,10 +498,7 @@ TEST(Estimator, NoOffsetUnderStepDisturbance) {
   const LinearPredictor model = TwoByTwoArx();
   const Eigen::Vector2d ys(0.5, 0.3);
   const Eigen::Vector2d step(0.05, -0.04);  // added to every y_{k+1} from sample 40 on
-  NmpcOptions options;
-  options.horizon = 10;
-  options.control_horizon = 3;
-  options.move_weight = Eigen::Vector2d(0.01, 0.01);
+  NmpcOptions options = TrackingNmpcOptions(2, 10, 3, 0.01);
   options.disturbance = DisturbanceModel::kObserver;
   auto nmpc = Nmpc::Create(&model, options);
   ASSERT_TRUE(nmpc.ok());
@@ -543,10 +535,7 @@ TEST(Nmpc, ObserverKeepsMeasurementNoiseOutOfTheMoves) {
   double iae[2] = {0.0, 0.0};
   const DisturbanceModel models[2] = {DisturbanceModel::kNone, DisturbanceModel::kObserver};
   for (int d = 0; d < 2; ++d) {
-    NmpcOptions options;
-    options.horizon = 10;
-    options.control_horizon = 3;
-    options.move_weight = Eigen::VectorXd::Constant(1, 0.01);
+    NmpcOptions options = TrackingNmpcOptions(1, 10, 3, 0.01);
     options.disturbance = models[d];
     auto nmpc = Nmpc::Create(&model, options);
     ASSERT_TRUE(nmpc.ok());
@@ -598,10 +587,7 @@ TEST(Nmpc, ManyCallsOnOneControllerKeepConverging) {
 
 TEST(Nmpc, SoftOutputLimitTradesTrackingForSlack) {
   const LinearPredictor plant = SisoArx();
-  NmpcOptions options;
-  options.horizon = 10;
-  options.control_horizon = 3;
-  options.move_weight = Eigen::VectorXd::Constant(1, 0.01);
+  NmpcOptions options = TrackingNmpcOptions(1, 10, 3, 0.01);
   options.soft_limits.y_max = Eigen::VectorXd::Constant(1, 0.8);
   options.soft_limits.quadratic_weight = Eigen::VectorXd::Constant(1, 1e4);
   auto nmpc = Nmpc::Create(&plant, options);
@@ -621,10 +607,7 @@ TEST(Nmpc, SoftOutputLimitTradesTrackingForSlack) {
 
 TEST(Nmpc, WarmStartNeedsFewerIterations) {
   const ToyNonlinearPredictor toy;
-  NmpcOptions options;
-  options.horizon = 10;
-  options.control_horizon = 4;
-  options.move_weight = Eigen::VectorXd::Constant(1, 0.05);
+  NmpcOptions options = TrackingNmpcOptions(1, 10, 4, 0.05);
   auto nmpc = Nmpc::Create(&toy, options);
   ASSERT_TRUE(nmpc.ok());
   SimulatedPlant plant(&toy, Eigen::VectorXd::Zero(1), Eigen::VectorXd::Zero(1));
