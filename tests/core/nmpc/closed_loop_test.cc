@@ -28,6 +28,15 @@ NmpcOptions TightOptions() {
   return o;
 }
 
+// The 2×2 plant at y = 0 with inputs 0.1 inside TightOptions' bounds, stepped to (1, -1).
+NmpcRequest StepFromRest() {
+  NmpcRequest request;
+  request.history.y = Eigen::Vector2d::Zero();
+  request.history.u = Eigen::Vector2d(0.1, 0.1);
+  request.setpoint = Eigen::Vector2d(1.0, -1.0);
+  return request;
+}
+
 void ExpectFeasibleMove(const NmpcOptions& o, const Eigen::VectorXd& u_prev, const NmpcResult& r,
                         int step) {
   ASSERT_EQ(r.move.size(), 2) << "step " << step;
@@ -116,10 +125,7 @@ TEST(ClosedLoop, ExpiredDeadlineStillReturnsFeasibleMove) {
   const NmpcOptions options = TightOptions();
   auto nmpc = Nmpc::Create(&model, options);
   ASSERT_TRUE(nmpc.ok());
-  NmpcRequest request;
-  request.history.y = Eigen::Vector2d::Zero();
-  request.history.u = Eigen::Vector2d(0.1, 0.1);
-  request.setpoint = Eigen::Vector2d(1.0, -1.0);
+  NmpcRequest request = StepFromRest();
   request.deadline = std::chrono::steady_clock::now() - std::chrono::seconds(1);
   absl::StatusOr<NmpcResult> r = (*nmpc)->OptimizeMove(request);
   ASSERT_TRUE(r.ok());
@@ -136,10 +142,7 @@ TEST(ClosedLoop, IterationCapIsReportedAndUsable) {
   options.max_iterations = 2;
   auto nmpc = Nmpc::Create(&model, options);
   ASSERT_TRUE(nmpc.ok());
-  NmpcRequest request;
-  request.history.y = Eigen::Vector2d::Zero();
-  request.history.u = Eigen::Vector2d(0.1, 0.1);
-  request.setpoint = Eigen::Vector2d(1.0, -1.0);
+  NmpcRequest request = StepFromRest();
   absl::StatusOr<NmpcResult> r = (*nmpc)->OptimizeMove(request);
   ASSERT_TRUE(r.ok());
   EXPECT_EQ(r->full_solve.termination, SolveTermination::kIterationLimit) << r->full_solve.message;

@@ -127,16 +127,32 @@ TEST(Nmpc, OptimizeMoveRejectsMalformedRequest) {
   ExpectInvalid((*nmpc)->OptimizeMove(r).status(), "last_input");
 }
 
+// The SISO ARX at rest at y = 0 with the last input `last_u`, toward a zero set-point.
+NmpcRequest AtRestRequest(double last_u) {
+  NmpcRequest r;
+  r.history.y = Eigen::RowVector2d(0.0, 0.0);
+  r.history.u = Eigen::MatrixXd::Constant(1, 1, last_u);
+  r.setpoint = Eigen::MatrixXd::Zero(1, 1);
+  return r;
+}
+
+// N0 = Nc = 4 with u in [0, 1] and |Δu| <= 0.2.
+NmpcOptions BoundedFourStepOptions() {
+  NmpcOptions o;
+  o.horizon = 4;
+  o.control_horizon = 4;
+  o.u_min = Eigen::VectorXd::Constant(1, 0.0);
+  o.u_max = Eigen::VectorXd::Constant(1, 1.0);
+  o.du_max = Eigen::VectorXd::Constant(1, 0.2);
+  return o;
+}
+
 TEST(MoveProblem, PlanHoldsInputsAfterControlHorizon) {
   const LinearPredictor p = testing::SisoArx();
   NmpcOptions o;
   o.horizon = 5;
   o.control_horizon = 2;
-  NmpcRequest r;
-  r.history.y = Eigen::RowVector2d(0.0, 0.0);
-  r.history.u = Eigen::MatrixXd::Constant(1, 1, 1.0);
-  r.setpoint = Eigen::MatrixXd::Zero(1, 1);
-  auto problem = MoveProblem::Create(p, o, r, Eigen::VectorXd());
+  auto problem = MoveProblem::Create(p, o, AtRestRequest(1.0), Eigen::VectorXd());
   ASSERT_TRUE(problem.ok());
   const Eigen::MatrixXd plan = problem->Plan(Eigen::Vector2d(0.5, -0.25));
   EXPECT_EQ(plan, (Eigen::MatrixXd(1, 5) << 1.5, 1.25, 1.25, 1.25, 1.25).finished());
@@ -145,17 +161,8 @@ TEST(MoveProblem, PlanHoldsInputsAfterControlHorizon) {
 
 TEST(MoveProblem, ProjectLandsInsideBoundsAndRates) {
   const LinearPredictor p = testing::SisoArx();
-  NmpcOptions o;
-  o.horizon = 4;
-  o.control_horizon = 4;
-  o.u_min = Eigen::VectorXd::Constant(1, 0.0);
-  o.u_max = Eigen::VectorXd::Constant(1, 1.0);
-  o.du_max = Eigen::VectorXd::Constant(1, 0.2);
-  NmpcRequest r;
-  r.history.y = Eigen::RowVector2d(0.0, 0.0);
-  r.history.u = Eigen::MatrixXd::Constant(1, 1, 0.9);
-  r.setpoint = Eigen::MatrixXd::Zero(1, 1);
-  auto problem = MoveProblem::Create(p, o, r, Eigen::VectorXd());
+  auto problem =
+      MoveProblem::Create(p, BoundedFourStepOptions(), AtRestRequest(0.9), Eigen::VectorXd());
   ASSERT_TRUE(problem.ok());
   const Eigen::VectorXd x(Eigen::Vector4d(0.5, -3.0, std::nan(""), 0.1));
   EXPECT_FALSE(problem->IsHardFeasible(x, 1e-9));
@@ -167,17 +174,9 @@ TEST(MoveProblem, ProjectLandsInsideBoundsAndRates) {
 
 TEST(MoveProblem, UnreachableBoundsAreWidenedToAFullRateRamp) {
   const LinearPredictor p = testing::SisoArx();
-  NmpcOptions o;
-  o.horizon = 4;
-  o.control_horizon = 4;
-  o.u_min = Eigen::VectorXd::Constant(1, 0.0);
-  o.u_max = Eigen::VectorXd::Constant(1, 1.0);
-  o.du_max = Eigen::VectorXd::Constant(1, 0.2);
-  NmpcRequest r;
-  r.history.y = Eigen::RowVector2d(0.0, 0.0);
-  r.history.u = Eigen::MatrixXd::Constant(1, 1, 1.5);  // an operator left it above u_max
-  r.setpoint = Eigen::MatrixXd::Zero(1, 1);
-  auto problem = MoveProblem::Create(p, o, r, Eigen::VectorXd());
+  // An operator left the input at 1.5, above u_max.
+  auto problem =
+      MoveProblem::Create(p, BoundedFourStepOptions(), AtRestRequest(1.5), Eigen::VectorXd());
   ASSERT_TRUE(problem.ok());
   Eigen::VectorXd x_lo, x_hi, g_lo, g_hi;
   problem->Bounds(&x_lo, &x_hi, &g_lo, &g_hi);

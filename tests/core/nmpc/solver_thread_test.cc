@@ -24,6 +24,21 @@ NmpcRequest SisoRequest() {
   return r;
 }
 
+// Posts a task that holds the solver thread until `release` is notified, and returns once it
+// runs: what is posted next waits in the queue.
+void OccupyUntil(SolverThread& thread, absl::Notification& release) {
+  absl::Notification started;
+  ASSERT_TRUE(thread
+                  .Post(
+                      [&](absl::Status) {
+                        started.Notify();
+                        release.WaitForNotification();
+                      },
+                      Clock::time_point::max())
+                  .ok());
+  started.WaitForNotification();
+}
+
 TEST(SolverThread, FutureDeliversTheSameMoveAsADirectCall) {
   const LinearPredictor p = testing::SisoArx();
   NmpcOptions o;
@@ -67,16 +82,9 @@ TEST(SolverThread, ManyCallersAreSerializedAndAllAnswered) {
 
 TEST(SolverThread, FullQueueIsResourceExhausted) {
   SolverThread thread(SolverThread::Options{2});
-  absl::Notification started, release;
-  ASSERT_TRUE(thread
-                  .Post(
-                      [&](absl::Status) {
-                        started.Notify();
-                        release.WaitForNotification();
-                      },
-                      Clock::time_point::max())
-                  .ok());
-  started.WaitForNotification();  // the running task does not count against the queue
+  absl::Notification release;
+  // The running task does not count against the queue.
+  ASSERT_NO_FATAL_FAILURE(OccupyUntil(thread, release));
   std::atomic<int> ran{0};
   auto count = [&](absl::Status s) {
     if (s.ok()) ++ran;
@@ -101,16 +109,8 @@ TEST(SolverThread, RequestExpiredWhileQueuedIsDeadlineExceeded) {
   auto nmpc = Nmpc::Create(&p, NmpcOptions());
   ASSERT_TRUE(nmpc.ok());
   SolverThread thread;
-  absl::Notification started, release;
-  ASSERT_TRUE(thread
-                  .Post(
-                      [&](absl::Status) {
-                        started.Notify();
-                        release.WaitForNotification();
-                      },
-                      Clock::time_point::max())
-                  .ok());
-  started.WaitForNotification();
+  absl::Notification release;
+  ASSERT_NO_FATAL_FAILURE(OccupyUntil(thread, release));
   NmpcRequest request = SisoRequest();
   request.deadline = Clock::now() + std::chrono::milliseconds(1);
   auto future = thread.Submit(nmpc->get(), request);
@@ -122,16 +122,8 @@ TEST(SolverThread, RequestExpiredWhileQueuedIsDeadlineExceeded) {
 
 TEST(SolverThread, ShutdownCancelsQueuedAndRefusesNew) {
   auto thread = std::make_unique<SolverThread>();
-  absl::Notification started, release;
-  ASSERT_TRUE(thread
-                  ->Post(
-                      [&](absl::Status) {
-                        started.Notify();
-                        release.WaitForNotification();
-                      },
-                      Clock::time_point::max())
-                  .ok());
-  started.WaitForNotification();
+  absl::Notification release;
+  ASSERT_NO_FATAL_FAILURE(OccupyUntil(*thread, release));
   absl::StatusCode queued_code = absl::StatusCode::kOk;
   ASSERT_TRUE(
       thread->Post([&](absl::Status s) { queued_code = s.code(); }, Clock::time_point::max()).ok());
