@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <random>
 #include <span>
 #include <string>
@@ -53,6 +54,22 @@ void Push(Eigen::MatrixXd* window, const Eigen::VectorXd& newest) {
   window->col(c - 1) = newest;
 }
 
+// One OptimizeMove, its wall time in µs appended to `times_us`; on an error the benchmark is
+// skipped with it and nothing is returned.
+std::optional<NmpcResult> TimedOptimizeMove(benchmark::State& state, Nmpc& nmpc,
+                                            const NmpcRequest& request,
+                                            std::vector<double>* times_us) {
+  const auto t0 = std::chrono::steady_clock::now();
+  absl::StatusOr<NmpcResult> result = nmpc.OptimizeMove(request);
+  const auto t1 = std::chrono::steady_clock::now();
+  if (!result.ok()) {
+    state.SkipWithError(std::string(result.status().message()).c_str());
+    return std::nullopt;
+  }
+  times_us->push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+  return *std::move(result);
+}
+
 void RunClosedLoop(benchmark::State& state, const LinearPredictor& plant, NmpcOptions options,
                    const std::vector<Eigen::VectorXd>& setpoints) {
   options.hessian = state.range(0) == 0 ? HessianApproximation::kGaussNewton
@@ -76,14 +93,8 @@ void RunClosedLoop(benchmark::State& state, const LinearPredictor& plant, NmpcOp
     request.history = h;
     request.last_input = u_prev;
     request.setpoint = setpoints[static_cast<size_t>(calls / 20) % setpoints.size()];
-    const auto t0 = std::chrono::steady_clock::now();
-    absl::StatusOr<NmpcResult> result = nmpc.OptimizeMove(request);
-    const auto t1 = std::chrono::steady_clock::now();
-    if (!result.ok()) {
-      state.SkipWithError(std::string(result.status().message()).c_str());
-      return;
-    }
-    times_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    const std::optional<NmpcResult> result = TimedOptimizeMove(state, nmpc, request, &times_us);
+    if (!result) return;
     const Eigen::VectorXd& u = result->move;
     for (int c = 0; c < nu; ++c) {
       const bool ok = u[c] >= options.u_min[c] - 1e-9 && u[c] <= options.u_max[c] + 1e-9 &&
@@ -116,21 +127,21 @@ void RunClosedLoop(benchmark::State& state, const LinearPredictor& plant, NmpcOp
       calls > 0 ? static_cast<double>(full) / static_cast<double>(calls) : 0.0;
 }
 
-// SISO, N0 = Nc = 10, Q = 1, small R, bounds and rates that bind on the set-point steps.
-void BM_OptimizeMoveSisoN10(benchmark::State& state) {
+// SISO, N0 = Nc = 10, Q = 1, small R, |u| <= `u_bound` and |Δu| <= `du_max`; the set-point
+// steps between 1 and -0.5.
+void RunSisoN10(benchmark::State& state, double u_bound, double du_max) {
   const LinearPredictor plant = testing::SisoArx();
-  NmpcOptions o = BoxedNmpcOptions(1, 10, 10, 0.01, 1.0, 0.2);
-  RunClosedLoop(state, plant, o,
+  RunClosedLoop(state, plant, BoxedNmpcOptions(1, 10, 10, 0.01, u_bound, du_max),
                 {Eigen::VectorXd::Constant(1, 1.0), Eigen::VectorXd::Constant(1, -0.5)});
 }
+
+// Bounds and rates that bind on the set-point steps.
+void BM_OptimizeMoveSisoN10(benchmark::State& state) { RunSisoN10(state, 1.0, 0.2); }
 BENCHMARK(BM_OptimizeMoveSisoN10)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
-// SISO, N0 = 10, Nc = 10, no constraints: one Newton step for Gauss–Newton.
+// No constraints: one Newton step for Gauss–Newton.
 void BM_OptimizeMoveSisoN10Unconstrained(benchmark::State& state) {
-  const LinearPredictor plant = testing::SisoArx();
-  NmpcOptions o = BoxedNmpcOptions(1, 10, 10, 0.01, 1e300, 1e300);
-  RunClosedLoop(state, plant, o,
-                {Eigen::VectorXd::Constant(1, 1.0), Eigen::VectorXd::Constant(1, -0.5)});
+  RunSisoN10(state, 1e300, 1e300);
 }
 BENCHMARK(BM_OptimizeMoveSisoN10Unconstrained)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
@@ -215,14 +226,8 @@ void BM_OptimizeMoveRawRules(benchmark::State& state) {
     NmpcRequest request;
     request.history = h;
     request.setpoint = Eigen::MatrixXd::Constant(1, 1, ys);
-    const auto t0 = std::chrono::steady_clock::now();
-    absl::StatusOr<NmpcResult> result = nmpc.OptimizeMove(request);
-    const auto t1 = std::chrono::steady_clock::now();
-    if (!result.ok()) {
-      state.SkipWithError(std::string(result.status().message()).c_str());
-      return;
-    }
-    times_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    const std::optional<NmpcResult> result = TimedOptimizeMove(state, nmpc, request, &times_us);
+    if (!result) return;
     const double u = result->move[0];
     if (u < -1.0 - 1e-9 || u > 1.0 + 1e-9 || std::abs(u - u_prev) > 0.3 + 1e-9) {
       state.SkipWithError("move outside bounds or rate limits");
