@@ -17,6 +17,16 @@ inline constexpr int kFuzzMaxHorizon = 200;  // the server's default max_horizon
 inline constexpr int kFuzzSpecCount = 3;
 const fmpc::v1::ModelSpec& SpecFor(int index);
 
+// Splits a request fuzzer's input into the spec its byte 0 picks and `request`, parsed from the
+// rest. Null when the input is empty or the rest does not parse.
+template <typename Request>
+const fmpc::v1::ModelSpec* SpecAndRequest(const uint8_t* data, size_t size, Request* request) {
+  if (size < 1) return nullptr;
+  const fmpc::v1::ModelSpec& spec = SpecFor(data[0] % kFuzzSpecCount);
+  if (!request->ParseFromArray(data + 1, static_cast<int>(size - 1))) return nullptr;
+  return &spec;
+}
+
 }  // namespace fmpc::fuzz
 
 #endif  // FMPC_FUZZ_FUZZ_MODEL_SPECS_H_

@@ -4,21 +4,15 @@
 // or counted as rejected.
 #include <cstddef>
 #include <cstdint>
-#include <cstdlib>
 #include <utility>
 #include <vector>
 
 #include "fmpc/v1/historian.pb.h"
+#include "fuzz/fuzz_check.h"
 #include "server/historian_conversion.h"
 #include "storage/sample_store.h"
 
-namespace {
-
-void Check(bool ok) {
-  if (!ok) std::abort();
-}
-
-}  // namespace
+using ::fmpc::fuzz::Check;
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   fmpc::v1::IngestBatch batch;

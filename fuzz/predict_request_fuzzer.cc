@@ -5,25 +5,19 @@
 #include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
-#include <cstdlib>
 
 #include "fmpc/v1/control.pb.h"
+#include "fuzz/fuzz_check.h"
 #include "fuzz/fuzz_model_specs.h"
 #include "server/control_conversion.h"
 
-namespace {
-
-void Check(bool ok) {
-  if (!ok) std::abort();
-}
-
-}  // namespace
+using ::fmpc::fuzz::Check;
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  if (size < 1) return 0;
-  const fmpc::v1::ModelSpec& spec = fmpc::fuzz::SpecFor(data[0] % fmpc::fuzz::kFuzzSpecCount);
   fmpc::v1::PredictRequest request;
-  if (!request.ParseFromArray(data + 1, static_cast<int>(size - 1))) return 0;
+  const fmpc::v1::ModelSpec* picked = fmpc::fuzz::SpecAndRequest(data, size, &request);
+  if (picked == nullptr) return 0;
+  const fmpc::v1::ModelSpec& spec = *picked;
   // ControlService::Predict refuses a horizon outside [1, max_horizon] before converting.
   if (request.horizon() < 1 || request.horizon() > fmpc::fuzz::kFuzzMaxHorizon) return 0;
 

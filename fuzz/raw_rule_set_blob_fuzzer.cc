@@ -5,19 +5,17 @@
 // decodes must round-trip through EncodeBlob and answer a prediction without crashing.
 #include <cstddef>
 #include <cstdint>
-#include <cstdlib>
 #include <string>
 #include <string_view>
 #include <vector>
 
-#include "core/rules/binary_io.h"
 #include "core/rules/raw_rule_set.h"
+#include "fuzz/blob_fuzzing.h"
+#include "fuzz/fuzz_check.h"
 
 namespace {
 
-void Check(bool ok) {
-  if (!ok) std::abort();
-}
+using ::fmpc::fuzz::Check;
 
 void Exercise(std::string_view blob) {
   absl::StatusOr<fmpc::RawRuleSet> set = fmpc::RawRuleSet::DecodeBlob(blob);
@@ -46,11 +44,6 @@ void Exercise(std::string_view blob) {
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  const std::string body(reinterpret_cast<const char*>(data), size);
-  Exercise(body);
-  std::string blob = body;
-  const uint32_t crc = fmpc::Crc32(blob);
-  for (int i = 0; i < 4; ++i) blob.push_back(static_cast<char>((crc >> (8 * i)) & 0xFFu));
-  Exercise(blob);
+  fmpc::fuzz::ExerciseAsGivenAndWithCrc(data, size, Exercise);
   return 0;
 }
