@@ -31,15 +31,12 @@
 #include "plants/pid_controller.h"
 #include "plants/scenario.h"
 #include "testing/model_specs.h"
+#include "tests/plants/named_scenario.h"
 
 namespace fmpc {
 namespace {
 
-Scenario Get(const char* name) {
-  absl::StatusOr<Scenario> s = FindScenario(name);
-  EXPECT_TRUE(s.ok()) << s.status();
-  return *s;
-}
+using ::fmpc::testing::NamedScenario;
 
 struct Row {
   std::string controller;
@@ -128,7 +125,7 @@ struct IdentificationData {
 };
 
 IdentificationData Identify(double center = 420.0, double amplitude = 15.0, int samples = 4000) {
-  Scenario s = Get("ident_cstr");
+  Scenario s = NamedScenario("ident_cstr");
   s.initial_input = Eigen::VectorXd::Constant(1, center);
   s.excitation->amplitude = Eigen::VectorXd::Constant(1, amplitude);
   s.excitation->disturbance_values = {1.0};
@@ -222,7 +219,7 @@ void PrintTable(const std::vector<Row>& rows) {
 }
 
 TEST(ClosedLoop, FractalNmpcBeatsPidOnCstr) {
-  const Scenario fig7 = Get("fig7");
+  const Scenario fig7 = NamedScenario("fig7");
   const Row pid = BestPid(fig7);
   const IdentificationData id = Identify();
   absl::StatusOr<Row> fractal = FractalNmpc(fig7, id, BestFractalTuning());
@@ -236,7 +233,7 @@ TEST(ClosedLoop, FractalNmpcBeatsPidOnCstr) {
 // of the moves come from a full solve that ended CONVERGED (not stalled, capped or a fallback
 // rung), with Ipopt (what the server uses for χ{S}) and with the SQP.
 TEST(Nmpc, ConvergesOnFig7Windows) {
-  const Scenario fig7 = Get("fig7");
+  const Scenario fig7 = NamedScenario("fig7");
   const IdentificationData id = Identify();
   for (MoveSolver solver : {MoveSolver::kIpopt, MoveSolver::kSqp}) {
     SCOPED_TRACE(solver == MoveSolver::kSqp ? "sqp" : "ipopt");
@@ -254,7 +251,7 @@ TEST(Nmpc, ConvergesOnFig7Windows) {
 }
 
 TEST(ClosedLoop, TrueModelNmpcBeatsPidOnCstr) {
-  const Scenario fig7 = Get("fig7");
+  const Scenario fig7 = NamedScenario("fig7");
   const Row pid = BestPid(fig7);
   absl::StatusOr<Row> truth = PhysicalNmpc(fig7, 1.05, "nmpc-true-model");
   ASSERT_TRUE(truth.ok()) << truth.status();
@@ -265,7 +262,7 @@ TEST(ClosedLoop, TrueModelNmpcBeatsPidOnCstr) {
 }
 
 TEST(ClosedLoop, Fig7TableOfEveryController) {
-  const Scenario fig7 = Get("fig7");
+  const Scenario fig7 = NamedScenario("fig7");
   std::vector<Row> rows;
   rows.push_back(BestPid(fig7));
   absl::StatusOr<Row> r = PhysicalNmpc(fig7, 1.05, "nmpc-true-model");

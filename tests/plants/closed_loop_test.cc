@@ -12,18 +12,15 @@
 #include "plants/plant_registry.h"
 #include "plants/prbs.h"
 #include "plants/scenario.h"
+#include "tests/plants/named_scenario.h"
 
 namespace fmpc {
 namespace {
 
-Scenario Get(const char* name) {
-  absl::StatusOr<Scenario> s = FindScenario(name);
-  EXPECT_TRUE(s.ok()) << s.status();
-  return *s;
-}
+using ::fmpc::testing::NamedScenario;
 
 TEST(Pid, ClosedLoopRejectsCstrDisturbance) {
-  const Scenario s = Get("fig7");
+  const Scenario s = NamedScenario("fig7");
   PidDesignOptions o;
   o.type = PidType::kPid;
   absl::StatusOr<PidDesign> design = DesignPid(s, o);
@@ -50,7 +47,7 @@ TEST(Pid, ClosedLoopRejectsCstrDisturbance) {
 }
 
 TEST(Pid, IaeTuningDoesNoWorseThanSimc) {
-  const Scenario s = Get("fig7");
+  const Scenario s = NamedScenario("fig7");
   PidDesignOptions o;
   o.type = PidType::kPi;
   o.tune_by_iae = true;
@@ -113,7 +110,7 @@ class Scripted final : public Controller {
 };
 
 TEST(ClosedLoop, ClampsToBoundsAndRateLimitsAndFollowsTheHistoryContract) {
-  Scenario s = Get("fig7");
+  Scenario s = NamedScenario("fig7");
   s.duration = 300.0;
   Scripted c(Eigen::VectorXd::Constant(1, 1000.0));  // far above T_i ≤ 450 K
   absl::StatusOr<ClosedLoopResult> r = RunClosedLoop(s, c);
@@ -131,7 +128,7 @@ TEST(ClosedLoop, ClampsToBoundsAndRateLimitsAndFollowsTheHistoryContract) {
 }
 
 TEST(ClosedLoop, RejectsControllersReturningWrongSizesOrNaN) {
-  Scenario s = Get("fig7");
+  Scenario s = NamedScenario("fig7");
   s.duration = 60.0;
   Scripted wrong(Eigen::VectorXd::Zero(2));
   EXPECT_EQ(RunClosedLoop(s, wrong).status().code(), absl::StatusCode::kInvalidArgument);
@@ -141,7 +138,7 @@ TEST(ClosedLoop, RejectsControllersReturningWrongSizesOrNaN) {
 
 TEST(Scenario, EveryNamedScenarioIsValidForItsPlant) {
   for (const std::string& name : ScenarioNames()) {
-    const Scenario s = Get(name.c_str());
+    const Scenario s = NamedScenario(name.c_str());
     absl::StatusOr<std::unique_ptr<PlantModel>> m = MakePlantModel(s.plant);
     ASSERT_TRUE(m.ok()) << name;
     EXPECT_TRUE(s.Validate(**m).ok()) << name << ": " << s.Validate(**m);
@@ -152,34 +149,35 @@ TEST(Scenario, EveryNamedScenarioIsValidForItsPlant) {
 }
 
 TEST(Scenario, FiguresCarryThePapersSchedules) {
-  EXPECT_EQ(Get("fig8").noise_percent, 8.0);
-  EXPECT_EQ(Get("fig14").noise_percent, 2.0);
-  EXPECT_EQ(Get("fig14").controlled_outputs.size(), 2u);
-  EXPECT_EQ(Get("fig11").controlled_outputs.size(), 1u);
-  const Scenario f13 = Get("fig13");
+  EXPECT_EQ(NamedScenario("fig8").noise_percent, 8.0);
+  EXPECT_EQ(NamedScenario("fig14").noise_percent, 2.0);
+  EXPECT_EQ(NamedScenario("fig14").controlled_outputs.size(), 2u);
+  EXPECT_EQ(NamedScenario("fig11").controlled_outputs.size(), 1u);
+  const Scenario f13 = NamedScenario("fig13");
   const Eigen::VectorXd r0 = Eigen::Vector2d(0.998, 0.001);
   EXPECT_EQ(ValueAt(f13.setpoint_steps, r0, 149.0)[0], 0.998);
   EXPECT_EQ(ValueAt(f13.setpoint_steps, r0, 150.0)[0], 0.9975);
   EXPECT_EQ(ValueAt(f13.disturbance_steps, Eigen::VectorXd::Constant(1, 0.3), 0.0)[0], 0.2);
   EXPECT_EQ(LastEventTime(f13), 150.0);
-  EXPECT_EQ(ValueAt(Get("fig12").disturbance_steps, Eigen::VectorXd::Constant(1, 0.3), 1.0)[0],
-            0.25);
+  EXPECT_EQ(
+      ValueAt(NamedScenario("fig12").disturbance_steps, Eigen::VectorXd::Constant(1, 0.3), 1.0)[0],
+      0.25);
 }
 
 TEST(Scenario, UnknownNamesAndBadScenariosAreErrors) {
   EXPECT_EQ(FindScenario("fig99").status().code(), absl::StatusCode::kNotFound);
   EXPECT_EQ(MakePlantModel("boiler").status().code(), absl::StatusCode::kNotFound);
   CstrModel m;
-  Scenario s = Get("fig7");
+  Scenario s = NamedScenario("fig7");
   s.setpoint_steps = {{10.0, 3, 0.5}};
   EXPECT_EQ(s.Validate(m).code(), absl::StatusCode::kInvalidArgument);
-  s = Get("fig7");
+  s = NamedScenario("fig7");
   s.initial_input = Eigen::VectorXd::Zero(2);
   EXPECT_EQ(s.Validate(m).code(), absl::StatusCode::kInvalidArgument);
-  s = Get("fig7");
+  s = NamedScenario("fig7");
   s.sample_period = std::nan("");
   EXPECT_EQ(s.Validate(m).code(), absl::StatusCode::kInvalidArgument);
-  s = Get("fig9");
+  s = NamedScenario("fig9");
   EXPECT_EQ(s.Validate(m).code(), absl::StatusCode::kInvalidArgument);  // wrong plant
 }
 
@@ -239,7 +237,7 @@ TEST(Prbs, RejectsBadOptions) {
 }
 
 TEST(Identification, CstrRunHasOneSegmentPerDisturbanceValue) {
-  absl::StatusOr<std::vector<Trajectory>> segs = RunIdentification(Get("ident_cstr"));
+  absl::StatusOr<std::vector<Trajectory>> segs = RunIdentification(NamedScenario("ident_cstr"));
   ASSERT_TRUE(segs.ok()) << segs.status();
   ASSERT_EQ(segs->size(), 2u);
   EXPECT_EQ((*segs)[0].d(0, 0), 1.0);
@@ -250,11 +248,12 @@ TEST(Identification, CstrRunHasOneSegmentPerDisturbanceValue) {
     EXPECT_GE(tr.u.minCoeff(), 400.0);
     EXPECT_GT(tr.u.maxCoeff() - tr.u.minCoeff(), 15.0);  // really excited
   }
-  EXPECT_EQ(RunIdentification(Get("fig7")).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(RunIdentification(NamedScenario("fig7")).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 TEST(ColumnScenario, TrimPutsTheColumnAtTheTable1ProductSpecs) {
-  const Scenario s = Get("fig11");
+  const Scenario s = NamedScenario("fig11");
   absl::StatusOr<std::unique_ptr<PlantModel>> m = MakePlantModel("column");
   ASSERT_TRUE(m.ok());
   absl::StatusOr<OperatingPoint> op = InitialOperatingPoint(s, **m);
