@@ -16,7 +16,7 @@
 # (a program that was not built, no model) are reported, not failures.
 # `deploy/bench.sh --store postgresql` runs instead the stores side by side (deploy/bench_stores.sh).
 set -euo pipefail
-root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 if [ "${1:-}" = "--store" ]; then
   case "${2:-}" in
     postgresql)
@@ -27,7 +27,6 @@ if [ "${1:-}" = "--store" ]; then
     *) echo "usage: deploy/bench.sh [--store sqlite|postgresql]" >&2; exit 2 ;;
   esac
 fi
-build="${FMPC_BUILD_DIR:-$root/build}"
 out="${FMPC_BENCH_OUT:-$root/out/bench}"
 min_time="${FMPC_BENCH_MIN_TIME:-0.05}"
 seconds="${FMPC_BENCH_SECONDS:-3}"
@@ -38,16 +37,7 @@ if [ "${FMPC_BENCH_SKIP_BUILD:-0}" != 1 ]; then
 fi
 mkdir -p "$out"
 rm -f "$out"/*.json "$out"/*.txt "$out"/*.log "$out"/*.out "$out"/*.server_cpu "$out"/summary.md
-tmp="$(mktemp -d /tmp/fmpc_bench.XXXXXX)"
-server_pid=""
-cleanup() {
-  if [ -n "$server_pid" ]; then
-    kill -TERM "$server_pid" 2>/dev/null || true
-    wait "$server_pid" 2>/dev/null || true
-  fi
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
+make_tmp_with_server_cleanup bench
 failures=0
 note() { echo "bench.sh: $*" | tee -a "$out/notes.txt" >&2; }
 loadavg() { cut -d' ' -f1 /proc/loadavg; }
@@ -70,8 +60,6 @@ for rel in bench/core/fmpc_rules_bench bench/core/fmpc_fractal_bench bench/core/
 done
 
 # --- 3. fmpc-server and fmpc-bench -----------------------------------------------------------
-server_bin="$build/server/fmpc-server"
-bench_bin="$build/bench/server/fmpc-bench"
 if [ ! -x "$server_bin" ] || [ ! -x "$bench_bin" ]; then
   note "skip gRPC runs: need $server_bin and $bench_bin"
 else
@@ -79,13 +67,7 @@ else
   "$server_bin" --db "$tmp/bench.db" --listen 127.0.0.1:0 --log-level info \
     2>"$out/server.log" &
   server_pid=$!
-  port=""
-  for _ in $(seq 1 600); do
-    port="$(sed -n 's/.*event=serving port=\([0-9]*\).*/\1/p' "$out/server.log" | head -1)"
-    [ -n "$port" ] && break
-    kill -0 "$server_pid" 2>/dev/null || break
-    sleep 0.1
-  done
+  port="$(serving_port "$out/server.log" "$server_pid")"
   if [ -z "$port" ]; then
     note "FAIL fmpc-server did not start; log:"
     cat "$out/server.log" >&2

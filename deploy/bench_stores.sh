@@ -8,12 +8,9 @@
 # fmpc-bench prepares (bench/server/bench_fixture.h). Raw JSON lines go to out/bench/stores/.
 # Environment: FMPC_BUILD_DIR (build/), FMPC_BENCH_OUT (out/bench/), FMPC_BENCH_SECONDS (5).
 set -euo pipefail
-root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-build="${FMPC_BUILD_DIR:-$root/build}"
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 out="${FMPC_BENCH_OUT:-$root/out/bench}/stores"
 seconds="${FMPC_BENCH_SECONDS:-5}"
-server_bin="$build/server/fmpc-server"
-bench_bin="$build/bench/server/fmpc-bench"
 for b in "$server_bin" "$bench_bin"; do
   [ -x "$b" ] || { echo "bench_stores.sh: $b was not built" >&2; exit 1; }
 done
@@ -23,7 +20,7 @@ tmp="$(mktemp -d /tmp/fmpc_bench_stores.XXXXXX)"
 pg="$(mktemp -d /tmp/fmpc_bench_pg.XXXXXX)"  # its own folder: the cluster's owner must enter it
 pids=()
 cleanup() {
-  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; wait "$p" 2>/dev/null || true; done
+  for p in "${pids[@]}"; do stop_quietly "$p"; done
   if [ -f "$pg/port" ]; then "$root/deploy/pg_cluster.sh" stop "$pg" || true; fi
   rm -rf "$tmp" "$pg"
 }
@@ -39,12 +36,8 @@ start_server() {
   "$server_bin" --db "$db" --listen 127.0.0.1:0 --log-level info --replica-name "$name" \
     2>"$out/server_$name.log" &
   pids+=("$!")
-  port=""
-  for _ in $(seq 1 600); do
-    port="$(sed -n 's/.*event=serving port=\([0-9]*\).*/\1/p' "$out/server_$name.log" | head -1)"
-    [ -n "$port" ] && return 0
-    sleep 0.1
-  done
+  port="$(serving_port "$out/server_$name.log" "$!")"
+  [ -n "$port" ] && return 0
   echo "bench_stores.sh: fmpc-server $name did not start" >&2
   cat "$out/server_$name.log" >&2
   exit 1

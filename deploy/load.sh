@@ -20,8 +20,7 @@
 # FMPC_LOAD_WINDOW_FROM_REQUEST=1 (Predict/OptimizeMove send a synthetic steady window instead of
 # reading the historian). Raw JSON lines and the RSS samples go to out/load/.
 set -euo pipefail
-root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-build="${FMPC_BUILD_DIR:-$root/build}"
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 seconds="${1:-60}"
 clients="${2:-64}"
 warmup="${FMPC_LOAD_WARMUP:-10}"
@@ -34,23 +33,16 @@ out="$root/out/load"
 if [ "${FMPC_LOAD_SKIP_BUILD:-0}" != 1 ]; then
   cmake --build "$build" -j2 --target fmpc-server fmpc-bench
 fi
-server_bin="$build/server/fmpc-server"
-bench_bin="$build/bench/server/fmpc-bench"
 for bin in "$server_bin" "$bench_bin"; do
   [ -x "$bin" ] || { echo "load.sh: $bin was not built" >&2; exit 1; }
 done
 mkdir -p "$out"
 rm -f "$out"/*.json "$out"/*.rss "$out"/*.log
-tmp="$(mktemp -d /tmp/fmpc_load.XXXXXX)"
-server_pid=""
+make_tmp_with_server_cleanup load
 sampler_pid=""
 cleanup() {
   [ -n "$sampler_pid" ] && kill "$sampler_pid" 2>/dev/null || true
-  if [ -n "$server_pid" ]; then
-    kill -TERM "$server_pid" 2>/dev/null || true
-    wait "$server_pid" 2>/dev/null || true
-  fi
-  rm -rf "$tmp"
+  stop_server_and_remove_tmp
 }
 trap cleanup EXIT
 failures=0
@@ -60,13 +52,12 @@ fail() { echo "load.sh: FAIL $*" >&2; failures=$((failures + 1)); }
 start_server() {
   "$server_bin" --config "$1" >"$2" 2>&1 &
   server_pid=$!
-  for _ in $(seq 1 300); do
-    port="$(grep -o 'event=serving port=[0-9]*' "$2" | head -1 | sed 's/.*=//' || true)"
-    [ -n "$port" ] && break
+  port="$(serving_port "$2" "$server_pid" 300)"
+  if [ -z "$port" ]; then
     kill -0 "$server_pid" 2>/dev/null || { cat "$2" >&2; echo "load.sh: server died" >&2; exit 1; }
-    sleep 0.1
-  done
-  [ -n "$port" ] || { echo "load.sh: server did not start" >&2; exit 1; }
+    echo "load.sh: server did not start" >&2
+    exit 1
+  fi
   addr="127.0.0.1:$port"
 }
 stop_server() {

@@ -13,28 +13,17 @@
 # Environment: FMPC_BUILD_DIR (default build/); FMPC_QUICKSTART_NO_BUILD=1 skips install-deps.sh
 # and build.sh (the binaries of FMPC_BUILD_DIR are used as they are).
 set -euo pipefail
-root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 if [ "${FMPC_QUICKSTART_NO_BUILD:-0}" != 1 ]; then
   "$root/deploy/install-deps.sh"
   "$root/deploy/build.sh"
 fi
-build="${FMPC_BUILD_DIR:-$root/build}"
-server_bin="$build/server/fmpc-server"
 fmpc="$build/client/fmpc"
 plant="$build/plants/fmpc-plant"
 out="$root/out/quickstart"
 mkdir -p "$out"
 
-tmp="$(mktemp -d /tmp/fmpc_quickstart.XXXXXX)"
-server_pid=""
-cleanup() {
-  if [ -n "$server_pid" ] && kill -0 "$server_pid" 2>/dev/null; then
-    kill -TERM "$server_pid" 2>/dev/null || true
-    wait "$server_pid" 2>/dev/null || true
-  fi
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
+make_tmp_with_server_cleanup quickstart
 trap 'exit 130' INT TERM
 
 echo
@@ -42,13 +31,7 @@ echo "== fractal-mpc main job: identify, rebuild and control the SISO CSTR throu
 # Port 0: the kernel picks a free port; the server logs it as "event=serving port=N".
 "$server_bin" --db "$tmp/fmpc.db" --listen 127.0.0.1:0 --log-level info 2>"$tmp/server.log" &
 server_pid=$!
-port=""
-for _ in $(seq 1 600); do
-  port="$(sed -n 's/.*event=serving port=\([0-9]*\).*/\1/p' "$tmp/server.log" | head -1)"
-  [ -n "$port" ] && break
-  kill -0 "$server_pid" 2>/dev/null || break
-  sleep 0.1
-done
+port="$(serving_port "$tmp/server.log" "$server_pid")"
 if [ -z "$port" ]; then
   echo "quickstart: fmpc-server did not start; its log:" >&2
   cat "$tmp/server.log" >&2
