@@ -69,6 +69,20 @@ class Replicas : public ::testing::Test {
     return c.ok() ? *std::move(c) : nullptr;
   }
 
+  struct BothReplicas {
+    std::unique_ptr<ChildServer> a, b;
+    std::unique_ptr<Connection> ca, cb;  // to a and to b
+  };
+  // Replicas A and B serving, and a connection to each.
+  BothReplicas StartBothReplicas() {
+    BothReplicas both;
+    both.a = StartReplica(kReplicaA);
+    both.b = StartReplica(kReplicaB);
+    both.ca = ConnectTo(*both.a);
+    both.cb = ConnectTo(*both.b);
+    return both;
+  }
+
   // `samples` of FirstOrderPlantData ingested and the first-order model created, through `c`.
   static void MakeModelWithHistory(const Connection& c, int samples) {
     absl::StatusOr<fmpc::v1::IngestResponse> ingested =
@@ -112,10 +126,7 @@ class Replicas : public ::testing::Test {
 };
 
 TEST_F(Replicas, IngestOnOneReadOnOther) {
-  std::unique_ptr<ChildServer> a = StartReplica(kReplicaA);
-  std::unique_ptr<ChildServer> b = StartReplica(kReplicaB);
-  std::unique_ptr<Connection> ca = ConnectTo(*a);
-  std::unique_ptr<Connection> cb = ConnectTo(*b);
+  auto [a, b, ca, cb] = StartBothReplicas();
   constexpr int kSamples = 5000;
   const std::vector<fmpc::v1::IngestBatch> data = FirstOrderPlantData(kSamples);
   absl::StatusOr<fmpc::v1::IngestResponse> ingested = IngestBatches(*ca, data);
@@ -145,10 +156,7 @@ TEST_F(Replicas, IngestOnOneReadOnOther) {
 }
 
 TEST_F(Replicas, RebuildOnOneServedByOther) {
-  std::unique_ptr<ChildServer> a = StartReplica(kReplicaA);
-  std::unique_ptr<ChildServer> b = StartReplica(kReplicaB);
-  std::unique_ptr<Connection> ca = ConnectTo(*a);
-  std::unique_ptr<Connection> cb = ConnectTo(*b);
+  auto [a, b, ca, cb] = StartBothReplicas();
   MakeModelWithHistory(*ca, 600);
   // B knows the model (without a rule set) before the rebuild, so the new version reaches B
   // by its refresh, not by a first read on a miss.
@@ -168,10 +176,7 @@ TEST_F(Replicas, RebuildOnOneServedByOther) {
 // Activation, rollback and deletion through A, each served by B within 1 s; a model created
 // through A a moment ago is served by B at once.
 TEST_F(Replicas, ActivationRollbackAndDeletionReachTheOther) {
-  std::unique_ptr<ChildServer> a = StartReplica(kReplicaA);
-  std::unique_ptr<ChildServer> b = StartReplica(kReplicaB);
-  std::unique_ptr<Connection> ca = ConnectTo(*a);
-  std::unique_ptr<Connection> cb = ConnectTo(*b);
+  auto [a, b, ca, cb] = StartBothReplicas();
   MakeModelWithHistory(*ca, 600);
   ASSERT_TRUE(Rebuild(*ca, kModel).ok());
   // Answered at once: by the other replica's refresh, or before it by its read of the store
@@ -215,10 +220,7 @@ TEST_F(Replicas, ActivationRollbackAndDeletionReachTheOther) {
 }
 
 TEST_F(Replicas, OneRebuildAtATime) {
-  std::unique_ptr<ChildServer> a = StartReplica(kReplicaA);
-  std::unique_ptr<ChildServer> b = StartReplica(kReplicaB);
-  std::unique_ptr<Connection> ca = ConnectTo(*a);
-  std::unique_ptr<Connection> cb = ConnectTo(*b);
+  auto [a, b, ca, cb] = StartBothReplicas();
   MakeModelWithHistory(*ca, kLongHistory);
 
   std::latch go(2);
@@ -393,10 +395,7 @@ class FirstOrderLoop {
 };
 
 TEST_F(Replicas, FailoverKeepsTheLoop) {
-  std::unique_ptr<ChildServer> a = StartReplica(kReplicaA);
-  std::unique_ptr<ChildServer> b = StartReplica(kReplicaB);
-  std::unique_ptr<Connection> ca = ConnectTo(*a);
-  std::unique_ptr<Connection> cb = ConnectTo(*b);
+  auto [a, b, ca, cb] = StartBothReplicas();
   constexpr int kHistory = 600;
   MakeModelWithHistory(*ca, kHistory);
   ASSERT_TRUE(Rebuild(*ca, kModel).ok());
