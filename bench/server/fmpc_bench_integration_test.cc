@@ -121,6 +121,14 @@ class BenchAgainstServer : public ::testing::Test {
     return result;
   }
 
+  // fmpc-bench against the server with `args` exits `code`, saying `message` on stderr.
+  static void ExpectBenchFails(const std::string& args, int code, const std::string& message) {
+    SCOPED_TRACE("fmpc-bench " + args);
+    const CommandResult r = Bench("--server " + Address() + " " + args);
+    EXPECT_EQ(r.exit_code, code);
+    EXPECT_THAT(r.err, HasSubstr(message));
+  }
+
   static google::protobuf::Struct ParseJsonLine(const std::string& out) {
     google::protobuf::Struct parsed;
     EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << "expected exactly one line: " << out;
@@ -177,17 +185,12 @@ TEST_F(BenchAgainstServer, IngestStoresEverySampleOnTheBenchTags) {
 }
 
 TEST_F(BenchAgainstServer, UnknownModelFailsWithClearMessage) {
-  const CommandResult r = Bench("--server " + Address() +
-                                " --rpc predict --model no_such_model --clients 1 --seconds 1");
-  EXPECT_EQ(r.exit_code, 1);
-  EXPECT_THAT(r.err, HasSubstr("no model 'no_such_model'"));
+  ExpectBenchFails("--rpc predict --model no_such_model --clients 1 --seconds 1", 1,
+                   "no model 'no_such_model'");
 }
 
 TEST_F(BenchAgainstServer, MissingModelFlagIsUsageError) {
-  const CommandResult r =
-      Bench("--server " + Address() + " --rpc optimize --clients 1 --seconds 1");
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_THAT(r.err, HasSubstr("--model: required"));
+  ExpectBenchFails("--rpc optimize --clients 1 --seconds 1", 2, "--model: required");
 }
 
 // Three loops, each on its own model (prepared by the bench), one Ingest and one OptimizeMove
@@ -231,10 +234,8 @@ TEST_F(BenchAgainstServer, LoopsRunEveryLoopOnItsOwnModel) {
 }
 
 TEST_F(BenchAgainstServer, LoopsNeedAtLeastOneModel) {
-  const CommandResult r =
-      Bench("--server " + Address() + " --rpc loops --models 0 --period-ms 500 --seconds 1");
-  EXPECT_EQ(r.exit_code, 2);
-  EXPECT_THAT(r.err, HasSubstr("--models: must be in [1, 2000], got 0"));
+  ExpectBenchFails("--rpc loops --models 0 --period-ms 500 --seconds 1", 2,
+                   "--models: must be in [1, 2000], got 0");
 }
 
 TEST(BenchWithoutServer, UnreachableServerFailsWithClearMessage) {
