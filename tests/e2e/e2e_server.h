@@ -4,10 +4,12 @@
 #ifndef FMPC_TESTS_E2E_E2E_SERVER_H_
 #define FMPC_TESTS_E2E_E2E_SERVER_H_
 
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <string>
 
+#include "fmpc/v1/control.grpc.pb.h"
 #include "tests/e2e/run_command.h"
 #include "tests/server/test_server.h"
 
@@ -26,6 +28,15 @@ struct E2eServer {
   // The `fmpc` command line with `args`, as the admin.
   std::string Cli(const std::string& args) {
     return CliCommand(server.server()->port(), kAdminToken, args);
+  }
+
+  // Control.ListMoves of `model` as the admin, at most `limit` moves (0: the server's default).
+  grpc::Status ListMoves(const std::string& model, int32_t limit,
+                         fmpc::v1::ListMovesResponse* moves) {
+    fmpc::v1::ListMovesRequest request;
+    request.set_model(model);
+    request.set_limit(limit);
+    return CallUnary(*admin, admin->control(), &fmpc::v1::Control::Stub::ListMoves, request, moves);
   }
 
   static ServerConfig Adjusted(ServerConfig config,

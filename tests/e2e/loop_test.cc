@@ -71,13 +71,8 @@ TEST(Loop, HeaterThroughTheBridge) {
   ASSERT_TRUE(last.ok()) << last.status();
   EXPECT_FALSE(last->hold()) << answers.back();
   ASSERT_EQ(last->move().count("HIC-201.OP"), 1u);
-  fmpc::v1::ListMovesRequest list;
-  list.set_model("heater");
-  list.set_limit(1000);
   fmpc::v1::ListMovesResponse audit;
-  ASSERT_TRUE(
-      CallUnary(*e2e.admin, e2e.admin->control(), &fmpc::v1::Control::Stub::ListMoves, list, &audit)
-          .ok());
+  ASSERT_TRUE(e2e.ListMoves("heater", 1000, &audit).ok());
   int answered_moves = 0;
   for (const std::string& a : answers) answered_moves += ParseLoopAnswer(a)->hold() ? 0 : 1;
   EXPECT_GE(audit.moves_size(), answered_moves);
@@ -152,12 +147,8 @@ TEST(Loop, BadLinesAreAnsweredAndTheLoopGoesOn) {
   EXPECT_EQ(a[6].time_us(), 402000000);
   // The set point of line 4 stays in force: the move at 402 s is towards y = 6, above the
   // --setpoint 5.5 of the command line; the audit has it.
-  fmpc::v1::ListMovesRequest list;
-  list.set_model("p");
   fmpc::v1::ListMovesResponse audit;
-  ASSERT_TRUE(
-      CallUnary(*e2e.admin, e2e.admin->control(), &fmpc::v1::Control::Stub::ListMoves, list, &audit)
-          .ok());
+  ASSERT_TRUE(e2e.ListMoves("p", 0, &audit).ok());
   ASSERT_EQ(audit.moves_size(), 3);
   ASSERT_EQ(audit.moves(0).set_points_size(), 1);
   EXPECT_DOUBLE_EQ(audit.moves(0).set_points(0).value(), 6.0);

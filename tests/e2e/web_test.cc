@@ -65,13 +65,8 @@ TEST(Web, OperatorPageShowsLiveLoop) {
   ASSERT_EQ(ran.exit_code, 0) << ran.output;
 
   // What the gRPC API says now.
-  fmpc::v1::ListMovesRequest list;
-  list.set_model("heater");
-  list.set_limit(1);
   fmpc::v1::ListMovesResponse moves;
-  ASSERT_TRUE(
-      CallUnary(*e2e.admin, e2e.admin->control(), &fmpc::v1::Control::Stub::ListMoves, list, &moves)
-          .ok());
+  ASSERT_TRUE(e2e.ListMoves("heater", 1, &moves).ok());
   ASSERT_EQ(moves.moves_size(), 1);
   const fmpc::v1::OptimizeMoveResponse& newest = moves.moves(0).response();
   fmpc::v1::QueryRequest query;
