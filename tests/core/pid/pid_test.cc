@@ -8,6 +8,14 @@
 namespace fmpc {
 namespace {
 
+// `tuning` at sample time `ts`, the other options their defaults.
+PidOptions Options(const PidTuning& tuning, double ts) {
+  PidOptions o;
+  o.tuning = tuning;
+  o.ts = ts;
+  return o;
+}
+
 PidController Make(const PidOptions& o) {
   absl::StatusOr<PidController> pid = PidController::Create(o);
   EXPECT_TRUE(pid.ok()) << pid.status();
@@ -15,9 +23,7 @@ PidController Make(const PidOptions& o) {
 }
 
 TEST(Pid, VelocityFormPiEqualsPositionForm) {
-  PidOptions o;
-  o.tuning = {2.0, 5.0, 0.0, 10.0};
-  o.ts = 0.5;
+  PidOptions o = Options({2.0, 5.0, 0.0, 10.0}, 0.5);
   PidController pid = Make(o);
   pid.Reset(1.0, 0.0, 0.0);
   const std::vector<double> y = {0.3, -0.2, 0.7, 1.1, 0.4, 0.0, -0.5};
@@ -31,9 +37,7 @@ TEST(Pid, VelocityFormPiEqualsPositionForm) {
 }
 
 TEST(Pid, NoDerivativeKickOnSetpointStep) {
-  PidOptions o;
-  o.tuning = {1.5, 4.0, 2.0, 8.0};
-  o.ts = 1.0;
+  PidOptions o = Options({1.5, 4.0, 2.0, 8.0}, 1.0);
   PidController pid = Make(o);
   pid.Reset(0.0, 0.0, 0.0);
   // Set point step of 1 with a constant measurement: P + I only.
@@ -41,9 +45,7 @@ TEST(Pid, NoDerivativeKickOnSetpointStep) {
 }
 
 TEST(Pid, FilteredDerivativeOpposesRisingMeasurement) {
-  PidOptions o;
-  o.tuning = {1.0, 1e9, 2.0, 4.0};  // essentially PD
-  o.ts = 1.0;
+  PidOptions o = Options({1.0, 1e9, 2.0, 4.0}, 1.0);  // essentially PD
   PidController pid = Make(o);
   pid.Reset(0.0, 0.0, 0.0);
   // A measurement ramp: derivative term pushes the input down more than P alone would.
@@ -54,9 +56,7 @@ TEST(Pid, FilteredDerivativeOpposesRisingMeasurement) {
 }
 
 TEST(Pid, AntiWindupLeavesTheBoundAsSoonAsTheErrorReverses) {
-  PidOptions o;
-  o.tuning = {1.0, 2.0, 0.0, 10.0};
-  o.ts = 1.0;
+  PidOptions o = Options({1.0, 2.0, 0.0, 10.0}, 1.0);
   o.u_min = -1.0;
   o.u_max = 1.0;
   PidController pid = Make(o);
@@ -71,9 +71,7 @@ TEST(Pid, AntiWindupLeavesTheBoundAsSoonAsTheErrorReverses) {
 }
 
 TEST(Pid, RespectsRateLimitAndTracksAppliedInput) {
-  PidOptions o;
-  o.tuning = {100.0, 1.0, 0.0, 10.0};
-  o.ts = 1.0;
+  PidOptions o = Options({100.0, 1.0, 0.0, 10.0}, 1.0);
   o.du_max = 0.25;
   PidController pid = Make(o);
   pid.Reset(0.0, 0.0, 0.0);
