@@ -5,6 +5,7 @@
 #include <cmath>
 #include <ctime>
 #include <span>
+#include <string>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -88,6 +89,16 @@ class RecordingController final : public Controller {
   std::vector<int> outputs_, inputs_;
 };
 
+// NMPC on a fractal rule set with `nu` inputs: Nc = 3, a small move weight, no disturbance
+// model, ramp screening on.
+NmpcControllerOptions FractalController(std::string name, int nu) {
+  NmpcControllerOptions co;
+  co.name = std::move(name);
+  co.nmpc = Base(3, 1e-9, nu, DisturbanceModel::kNone);
+  co.screen_ramps = true;
+  return co;
+}
+
 }  // namespace
 
 absl::StatusOr<IdentifiedData> IdentifyCstr(int samples) {
@@ -161,13 +172,7 @@ ChiOptions CstrChiOptions() {
   return c;
 }
 
-NmpcControllerOptions CstrFractalController() {
-  NmpcControllerOptions co;
-  co.name = "nmpc-fractal";
-  co.nmpc = Base(3, 1e-9, 1, DisturbanceModel::kNone);
-  co.screen_ramps = true;
-  return co;
-}
+NmpcControllerOptions CstrFractalController() { return FractalController("nmpc-fractal", 1); }
 
 NmpcControllerOptions CstrRawController() {
   NmpcControllerOptions co;
@@ -185,11 +190,7 @@ ChiOptions ColumnChiOptions() {
 }
 
 NmpcControllerOptions ColumnFractalController() {
-  NmpcControllerOptions co;
-  co.name = "nmpc-fractal-column";
-  co.nmpc = Base(3, 1e-9, 2, DisturbanceModel::kNone);
-  co.screen_ramps = true;
-  return co;
+  return FractalController("nmpc-fractal-column", 2);
 }
 
 absl::StatusOr<RecordedLoop> RecordClosedLoop(const Scenario& scenario, Predictor* predictor,
