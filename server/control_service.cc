@@ -278,6 +278,8 @@ absl::StatusOr<Nmpc*> ControlEngine::ControllerFor(const std::string& model,
                                                    std::shared_ptr<const LoadedModel> snapshot,
                                                    const NmpcOptions& options,
                                                    const std::string& options_key, bool baseline) {
+  const Predictor* predictor = baseline ? snapshot->baseline.get() : snapshot->predictor.get();
+  if (predictor == nullptr) return absl::FailedPreconditionError("the model has no such predictor");
   std::map<std::string, Entry>& of_model = controllers_[model];
   // A serialized message never starts with 0xff (it would be wire type 7, which does not exist),
   // so the baseline's key cannot be another caller's overrides.
@@ -290,8 +292,6 @@ absl::StatusOr<Nmpc*> ControlEngine::ControllerFor(const std::string& model,
     }
     of_model.erase(oldest);
   }
-  const Predictor* predictor = baseline ? snapshot->baseline.get() : snapshot->predictor.get();
-  if (predictor == nullptr) return absl::FailedPreconditionError("the model has no such predictor");
   Entry& e = of_model[key];
   if (e.nmpc == nullptr || e.snapshot != snapshot) {
     FMPC_ASSIGN_OR_RETURN(std::unique_ptr<Nmpc> nmpc, Nmpc::Create(predictor, options));
