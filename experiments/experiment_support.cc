@@ -105,6 +105,22 @@ absl::StatusOr<fmpc::v1::ModelSpec> MakeSpec(const Scenario& scenario, const Spe
   n->set_disturbance_handling(raw ? fmpc::v1::DISTURBANCE_HANDLING_BIAS
                                   : fmpc::v1::DISTURBANCE_HANDLING_NONE);
   n->set_screen_ramps(!raw);
+  // A loop measured with noise its identification run did not have (the paper's Figs. 8, 9 and
+  // 14): the noise-aware χ fit is told the sensor's noise, √2 × its σ per increment in the
+  // model's scaled units, as a user states a transmitter's noise. The data cannot show it: the
+  // identification runs are noise-free.
+  const bool local_fit = p == fmpc::v1::PREDICTOR_VARIANT_CONTEXT ||
+                         p == fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR ||
+                         p == fmpc::v1::PREDICTOR_VARIANT_HYBRID;
+  if (local_fit && scenario.noise_percent > 0.0) {
+    double worst = 0.0;
+    for (int k = 0; k < spec.outputs_size(); ++k) {
+      const Tag& t = model->outputs()[static_cast<size_t>(scenario.controlled_outputs[k])];
+      const double spec_span = spec.outputs(k).range_hi() - spec.outputs(k).range_lo();
+      worst = std::max(worst, scenario.noise_percent / 100.0 * (t.hi - t.lo) / spec_span);
+    }
+    f->set_increment_noise(std::sqrt(2.0) * worst);
+  }
   return spec;
 }
 
