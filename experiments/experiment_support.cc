@@ -109,10 +109,10 @@ absl::StatusOr<fmpc::v1::ModelSpec> MakeSpec(const Scenario& scenario, const Spe
   // 14): the noise-aware χ fit is told the sensor's noise, √2 × its σ per increment in the
   // model's scaled units, as a user states a transmitter's noise. The data cannot show it: the
   // identification runs are noise-free.
-  const bool local_fit = p == fmpc::v1::PREDICTOR_VARIANT_CONTEXT ||
-                         p == fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR ||
-                         p == fmpc::v1::PREDICTOR_VARIANT_HYBRID;
-  if (local_fit && scenario.noise_percent > 0.0) {
+  const bool noise_aware =
+      p == fmpc::v1::PREDICTOR_VARIANT_CONTEXT || p == fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR ||
+      p == fmpc::v1::PREDICTOR_VARIANT_HYBRID || p == fmpc::v1::PREDICTOR_VARIANT_SCHEDULED_LINEAR;
+  if (noise_aware && scenario.noise_percent > 0.0) {
     double worst = 0.0;
     for (int k = 0; k < spec.outputs_size(); ++k) {
       const Tag& t = model->outputs()[static_cast<size_t>(scenario.controlled_outputs[k])];
