@@ -3,11 +3,12 @@
 // random-step run, its model created from tags, ranges and Ts only with the `fmpc` CLI and
 // rebuilt with every server default. Its predictions stay inside the range or are flagged, its
 // moves respect the default rate limit, and in closed loop it controls at least as well as a
-// PI tuned on the scenario.
+// PI tuned on the scenario, for the scenario's identification run and for three others.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <string>
 
@@ -26,19 +27,15 @@ using ::testing::HasSubstr;
 constexpr double kLo = 20.0, kHi = 100.0;  // TI-201, degC
 constexpr double kOpSpan = 100.0;          // HIC-201.OP, %
 
-TEST(Safety, HeaterDefaultsAreSafe) {
-  testing::E2eServer e2e;
-  ASSERT_TRUE(e2e.up());
-  Connection& historian = *e2e.historian;
-  Connection& op = *e2e.op;
-  Connection& admin = *e2e.admin;
-
+// Identifies the heater into `e2e`'s historian (APRBS seed `seed`, 0 = the scenario's) and
+// creates and rebuilds model "heater" from what a user knows of it, nothing else: tags, ranges
+// and Ts, every other choice the server's default.
+void HeaterModelFromDefaults(testing::E2eServer& e2e, uint64_t seed) {
   IdentifyOptions id;
   id.plant = "heater";
-  absl::StatusOr<IdentifySummary> ident = IdentifyToHistorian(historian, id);
+  id.seed = seed;
+  absl::StatusOr<IdentifySummary> ident = IdentifyToHistorian(*e2e.historian, id);
   ASSERT_TRUE(ident.ok()) << ident.status();
-
-  // The model from what a user knows of the heater, nothing else.
   testing::CommandResult created =
       testing::RunCommand(e2e.Cli("model create --name heater --output TI-201:20:100:degC "
                                   "--input HIC-201.OP:0:100:% --ts 10"));
@@ -49,6 +46,41 @@ TEST(Safety, HeaterDefaultsAreSafe) {
   ASSERT_EQ(rebuilt.exit_code, 0) << rebuilt.output;
   EXPECT_THAT(rebuilt.output, HasSubstr("gate: passed"));
   std::printf("%s", rebuilt.output.c_str());
+}
+
+// IAE of the NMPC on `e2e`'s model "heater" and of a PI tuned on the scenario's IAE, both on
+// heater_setpoint through the server.
+struct HeaterIae {
+  double nmpc = 0.0;
+  double pi = 0.0;
+};
+absl::StatusOr<HeaterIae> HeaterSetpointIae(testing::E2eServer& e2e) {
+  DcsRunOptions run;
+  run.plant = "heater";
+  run.scenario = "heater_setpoint";
+  run.model = "heater";
+  absl::StatusOr<DcsRunSummary> nmpc = RunThroughServer(*e2e.historian, *e2e.op, run);
+  if (!nmpc.ok()) return nmpc.status();
+  std::printf("%s\n", SummaryLine(*nmpc).c_str());
+  DcsRunOptions pi = run;
+  pi.controller = "pi";
+  pi.tune = "iae";
+  absl::StatusOr<DcsRunSummary> baseline = RunThroughServer(*e2e.historian, *e2e.op, pi);
+  if (!baseline.ok()) return baseline.status();
+  std::printf("%s\n", SummaryLine(*baseline).c_str());
+  HeaterIae iae{nmpc->result.outputs[0].iae, baseline->result.outputs[0].iae};
+  std::printf(
+      "heater_setpoint through fmpc-server, defaults: IAE NMPC %.1f, tuned PI %.1f degC s\n",
+      iae.nmpc, iae.pi);
+  return iae;
+}
+
+TEST(Safety, HeaterDefaultsAreSafe) {
+  testing::E2eServer e2e;
+  ASSERT_TRUE(e2e.up());
+  Connection& op = *e2e.op;
+  Connection& admin = *e2e.admin;
+  ASSERT_NO_FATAL_FAILURE(HeaterModelFromDefaults(e2e, 0));
 
   // 1. OP = 70 % for 30 samples from the newest window: inside the range, or flagged.
   {
@@ -103,25 +135,23 @@ TEST(Safety, HeaterDefaultsAreSafe) {
   }
 
   // 3. In closed loop: set point 50 -> 60 degC, then the ambient 20 -> 25 degC.
-  DcsRunOptions run;
-  run.plant = "heater";
-  run.scenario = "heater_setpoint";
-  run.model = "heater";
-  absl::StatusOr<DcsRunSummary> nmpc = RunThroughServer(historian, op, run);
-  ASSERT_TRUE(nmpc.ok()) << nmpc.status();
-  std::printf("%s\n", SummaryLine(*nmpc).c_str());
-  DcsRunOptions pi = run;
-  pi.controller = "pi";
-  pi.tune = "iae";
-  absl::StatusOr<DcsRunSummary> baseline = RunThroughServer(historian, op, pi);
-  ASSERT_TRUE(baseline.ok()) << baseline.status();
-  std::printf("%s\n", SummaryLine(*baseline).c_str());
-  const double nmpc_iae = nmpc->result.outputs[0].iae;
-  const double pi_iae = baseline->result.outputs[0].iae;
-  std::printf(
-      "heater_setpoint through fmpc-server, defaults: IAE NMPC %.1f, tuned PI %.1f degC s\n",
-      nmpc_iae, pi_iae);
-  EXPECT_LE(nmpc_iae, pi_iae);
+  absl::StatusOr<HeaterIae> iae = HeaterSetpointIae(e2e);
+  ASSERT_TRUE(iae.ok()) << iae.status();
+  EXPECT_LE(iae->nmpc, iae->pi);
+}
+
+// The same untuned claim on other identification runs of the same design (APRBS seeds other
+// than the scenario's): the win must not rest on one lucky data set.
+TEST(ClosedLoop, DefaultsBeatPiOnHeater) {
+  for (const uint64_t seed : {25u, 26u, 27u}) {
+    SCOPED_TRACE(absl::StrCat("APRBS seed ", seed));
+    testing::E2eServer e2e;
+    ASSERT_TRUE(e2e.up());
+    ASSERT_NO_FATAL_FAILURE(HeaterModelFromDefaults(e2e, seed));
+    absl::StatusOr<HeaterIae> iae = HeaterSetpointIae(e2e);
+    ASSERT_TRUE(iae.ok()) << iae.status();
+    EXPECT_LE(iae->nmpc, iae->pi);
+  }
 }
 
 }  // namespace
