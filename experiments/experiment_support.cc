@@ -105,6 +105,13 @@ absl::StatusOr<fmpc::v1::ModelSpec> MakeSpec(const Scenario& scenario, const Spe
   n->set_disturbance_handling(raw ? fmpc::v1::DISTURBANCE_HANDLING_BIAS
                                   : fmpc::v1::DISTURBANCE_HANDLING_NONE);
   n->set_screen_ramps(!raw);
+  if (!raw && choice.estimation == Estimation::kObserverAndMoveSuppression) {
+    n->set_disturbance_handling(fmpc::v1::DISTURBANCE_HANDLING_OBSERVER);
+    for (int i = 0; i < n->move_weights_size(); ++i) {
+      // One suppression for every input, against the outputs' common weight.
+      n->set_move_weights(i, kNoisyMoveSuppression * n->output_weights(0));
+    }
+  }
   // A loop measured with noise its identification run did not have (the paper's Figs. 8, 9 and
   // 14): the noise-aware χ fit is told the sensor's noise, √2 × its σ per increment in the
   // model's scaled units, as a user states a transmitter's noise. The data cannot show it: the

@@ -58,12 +58,29 @@ struct ExperimentContext {
   std::vector<ControllerIae>* iae = nullptr;
 };
 
+// How the NMPC of a rule model meets the measured outputs.
+enum class Estimation {
+  // The paper's: the incremental χ restarts from the measured y_k (DISTURBANCE_HANDLING_NONE)
+  // and moves are nearly free (move weights 1e-6 of the output weights' order).
+  kPaper,
+  // For a loop measured with heavy noise: the server's observer (DISTURBANCE_HANDLING_OBSERVER,
+  // its default gains) keeps the noise out of the predictor's window, and a move suppression of
+  // kNoisyMoveSuppression times each output weight keeps what noise reaches the disturbance
+  // estimate from driving the inputs.
+  kObserverAndMoveSuppression,
+};
+
+// Move weight per output weight of kObserverAndMoveSuppression, both on scaled units: a move
+// of 1 % of an input's span costs as much as an error of √3 ≈ 1.7 % of an output's span.
+inline constexpr double kNoisyMoveSuppression = 3.0;
+
 // What a rule-based NMPC model is built as (the ablation axes of the figures).
 struct SpecChoice {
   std::string name;  // server model name
   fmpc::v1::PredictorVariant predictor = fmpc::v1::PREDICTOR_VARIANT_CONTEXT;
   fmpc::v1::SimilarityMode mode = fmpc::v1::SIMILARITY_MODE_JOINT;
   fmpc::v1::TNorm t_norm = fmpc::v1::TNORM_MIN;
+  Estimation estimation = Estimation::kPaper;  // raw rules: always eq. 7's bias
 };
 
 // The model spec for `scenario`'s controlled outputs and manipulated inputs.

@@ -120,10 +120,16 @@ absl::StatusOr<v1::ModelSpec> BuildVariant(const ExperimentContext& ctx, const S
   return spec;
 }
 
-Variant Fractal(const std::string& fig) {
-  return {
-      "fractal NMPC",
-      {"exp_" + fig + "_fractal", PREDICTOR_VARIANT_CONTEXT, SIMILARITY_MODE_JOINT, v1::TNORM_MIN}};
+Variant Fractal(const std::string& fig, Estimation estimation = Estimation::kPaper) {
+  return {"fractal NMPC",
+          {"exp_" + fig + "_fractal", PREDICTOR_VARIANT_CONTEXT, SIMILARITY_MODE_JOINT,
+           v1::TNORM_MIN, estimation}};
+}
+// The plotted model as the paper runs it, beside a figure whose plotted model does not.
+Variant FractalAsThePaper(const std::string& fig) {
+  return {"fractal NMPC, the paper's estimation (NONE, moves nearly free)",
+          {"exp_" + fig + "_fractal_paper", PREDICTOR_VARIANT_CONTEXT, SIMILARITY_MODE_JOINT,
+           v1::TNORM_MIN, Estimation::kPaper}};
 }
 Variant Raw(const std::string& fig) {
   return {"raw-rule NMPC",
@@ -163,6 +169,8 @@ struct Fig {
   RuleModels models;
   const char* baseline;  // "pid", "pi", "physical"; "" = none
   AblationRuns ablation;
+  // The plotted fractal model's; any other than the paper's adds the paper's to the ablation.
+  Estimation estimation = Estimation::kPaper;
 };
 
 absl::StatusOr<ControllerRun> RunBaseline(const ExperimentContext& ctx, const Scenario& scenario,
@@ -192,7 +200,7 @@ absl::StatusOr<std::string> RunFig(const ExperimentContext& ctx, const Fig& fig)
     FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, BuildVariant(ctx, scenario, id, v, &rule_sets));
     return RunController(ctx, scenario, v.label, "nmpc", spec.name(), "");
   };
-  std::vector<Variant> rule_models = {Fractal(fig.name)};
+  std::vector<Variant> rule_models = {Fractal(fig.name, fig.estimation)};
   if (fig.models == RuleModels::kFractalAndRaw) rule_models.push_back(Raw(fig.name));
   for (const Variant& v : rule_models) {
     FMPC_ASSIGN_OR_RETURN(ControllerRun r, build_and_run(v));
@@ -204,10 +212,11 @@ absl::StatusOr<std::string> RunFig(const ExperimentContext& ctx, const Fig& fig)
     FMPC_ASSIGN_OR_RETURN(ControllerRun r, RunBaseline(ctx, scenario, baseline));
     runs.push_back(std::move(r));
   }
-  const std::vector<Variant> ablation_runs =
+  std::vector<Variant> ablation_runs =
       fig.ablation == AblationRuns::kNone
           ? std::vector<Variant>{}
           : Ablation(fig.name, ctx.quick, fig.ablation == AblationRuns::kFull);
+  if (fig.estimation != Estimation::kPaper) ablation_runs.push_back(FractalAsThePaper(fig.name));
   nlohmann::ordered_json ablation = nlohmann::ordered_json::array();
   for (const Variant& v : ablation_runs) {
     FMPC_ASSIGN_OR_RETURN(ControllerRun r, build_and_run(v));
@@ -730,10 +739,13 @@ const std::vector<ExperimentEntry>& Experiments() {
       ClosedLoop({"fig13",
                   "Fig. 13: column SISO, x_F 0.3 -> 0.2, set point 0.998 -> 0.9975 at 150 min",
                   Loop::kColumnSiso, RuleModels::kFractal, "physical", AblationRuns::kNone}),
+      // The two loops with 8 % noise: the observer and a move suppression (docs/CONTROL.md).
       ClosedLoop({"fig8", "Fig. 8: SISO CSTR regulation with 8 % measurement noise", Loop::kCstr,
-                  RuleModels::kFractalAndRaw, "pid", AblationRuns::kNone}),
+                  RuleModels::kFractalAndRaw, "pid", AblationRuns::kNone,
+                  Estimation::kObserverAndMoveSuppression}),
       ClosedLoop({"fig9", "Fig. 9: MIMO jacketed CSTR, C_Af +5 %, 8 % noise", Loop::kJacketedCstr,
-                  RuleModels::kFractal, "pid", AblationRuns::kNone}),
+                  RuleModels::kFractal, "pid", AblationRuns::kNone,
+                  Estimation::kObserverAndMoveSuppression}),
       ClosedLoop({"fig12", "Fig. 12: column SISO, x_F 0.3 -> 0.25, fractal vs raw rules",
                   Loop::kColumnSiso, RuleModels::kFractalAndRaw, "", AblationRuns::kNone}),
       ClosedLoop({"fig14", "Fig. 14: column MIMO, x_F 0.3 -> 0.2, 2 % noise", Loop::kColumnMimo,

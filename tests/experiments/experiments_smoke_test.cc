@@ -1,7 +1,8 @@
 // Experiments.SmokeAll: every experiment of `fmpc-plant experiment` at reduced length (--quick)
 // through a private fmpc-server started by the command itself; the CSV, PNG and JSON of each
 // exist and every metric in the JSON is a finite number. Bad inputs: an unknown NAME and a
-// missing server binary fail with a message and a non-zero exit code.
+// missing server binary fail with a message and a non-zero exit code. ClosedLoop.*: a published
+// figure's claim, through the same command at full length.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -164,6 +165,39 @@ TEST(Experiments, SeedsReportMedianAndWorst) {
                                   "--out " + dir.path() + ServerFlag());
   EXPECT_NE(refused.exit_code, 0);
   EXPECT_NE(refused.output.find("--seeds"), std::string::npos) << refused.output;
+}
+
+// The published Fig. 8 at full length through the service (one identification, the figure's
+// spec): under 8 % measurement noise the fractal NMPC beats the best-tuned PID and the same model
+// run with the paper's estimation, and at least 95 % of its moves come from a full solve.
+TEST(ClosedLoop, FractalNmpcBeatsPidUnderNoise) {
+  TempDir dir;
+  const Result r = RunShell(std::string(FMPC_PLANT_BINARY) + " experiment fig8 --out " +
+                            dir.path() + ServerFlag());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json fig8 = ParseFile(dir.path() + "/fig8.json");
+  auto iae_of = [&](const nlohmann::json& list, const std::string& label) {
+    for (const nlohmann::json& c : list) {
+      if (c.value("label", "") == label) return c["outputs"][0].value("iae", NAN);
+    }
+    ADD_FAILURE() << "no controller " << label << " in " << fig8.dump();
+    return NAN;
+  };
+  const nlohmann::json& controllers = fig8["controllers"];
+  const double fractal = iae_of(controllers, "fractal NMPC");
+  const double pid = iae_of(controllers, "PID");
+  const double paper =
+      iae_of(fig8["ablation"], "fractal NMPC, the paper's estimation (NONE, moves nearly free)");
+  std::printf("Fig. 8 IAE: fractal NMPC %.3f, PID %.3f, the paper's estimation %.3f\n", fractal,
+              pid, paper);
+  EXPECT_LT(fractal, pid);
+  EXPECT_LT(fractal, paper);
+  for (const nlohmann::json& c : controllers) {
+    if (c.value("label", "") != "fractal NMPC") continue;
+    const int moves = c.value("moves", 0);
+    ASSERT_GT(moves, 0);
+    EXPECT_GE(c["moves_by_rung"].value("full_solve", 0), 0.95 * moves) << c.dump();
+  }
 }
 
 TEST(Experiments, UnknownNameAndMissingServerFail) {
