@@ -78,9 +78,8 @@ absl::StatusOr<HeaterIae> HeaterSetpointIae(testing::E2eServer& e2e) {
 TEST(Safety, HeaterDefaultsAreSafe) {
   testing::E2eServer e2e;
   ASSERT_TRUE(e2e.up());
-  Connection& op = *e2e.op;
-  Connection& admin = *e2e.admin;
   ASSERT_NO_FATAL_FAILURE(HeaterModelFromDefaults(e2e, 0));
+  const Connection& op = *e2e.op;
 
   // 1. OP = 70 % for 30 samples from the newest window: inside the range, or flagged.
   {
@@ -120,9 +119,9 @@ TEST(Safety, HeaterDefaultsAreSafe) {
     query.set_order(fmpc::v1::QUERY_ORDER_DESCENDING);
     query.set_limit(1);
     fmpc::v1::QueryResponse newest;
-    ASSERT_TRUE(
-        CallUnary(admin, admin.historian(), &fmpc::v1::Historian::Stub::Query, query, &newest)
-            .ok());
+    ASSERT_TRUE(CallUnary(*e2e.admin, e2e.admin->historian(), &fmpc::v1::Historian::Stub::Query,
+                          query, &newest)
+                    .ok());
     ASSERT_EQ(newest.series(0).points_size(), 1);
     const double u_prev = newest.series(0).points(0).value();
     EXPECT_LE(std::abs(response.move(0).value() - u_prev), 0.1 * kOpSpan + 1e-9);
