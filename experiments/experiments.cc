@@ -222,6 +222,12 @@ absl::StatusOr<std::string> RunFig(const ExperimentContext& ctx, const Fig& fig)
     FMPC_ASSIGN_OR_RETURN(ControllerRun r, build_and_run(v));
     ablation.push_back(MetricsJsonOf(r));
   }
+  // Beside the wrong physical model, the true one (once: it uses no identification data).
+  if (baseline == "physical" && ctx.seed_offset == 0) {
+    FMPC_ASSIGN_OR_RETURN(ControllerRun r,
+                          PhysicalModelRun(ctx, scenario, PhysicalModelCase::kTrue));
+    ablation.push_back(MetricsJsonOf(r));
+  }
   nlohmann::ordered_json extra = nlohmann::ordered_json::object();
   extra["rule_sets"] = std::move(rule_sets);
   if (!ablation.empty()) extra["ablation"] = std::move(ablation);

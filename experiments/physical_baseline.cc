@@ -59,11 +59,17 @@ class ProgressController final : public Controller {
   const PhysicalModelPredictor* predictor_;
 };
 
-// The design case's disturbance and the integration settings of the column's ODEs.
-PhysicalModelPredictorOptions PredictorOptions(const Scenario& scenario, const OperatingPoint& op) {
+// The case's disturbance and the integration settings of the column's ODEs.
+PhysicalModelPredictorOptions PredictorOptions(const Scenario& scenario, const OperatingPoint& op,
+                                               PhysicalModelCase which) {
   PhysicalModelPredictorOptions po;
   po.sample_period = scenario.sample_period;
   po.disturbance = op.d;
+  if (which == PhysicalModelCase::kTrue) {
+    po.initial_disturbance = op.d;  // the plant starts at the design case's steady state
+    for (const ScheduledStep& step : scenario.disturbance_steps)
+      po.disturbance[step.index] = step.value;
+  }
   // Tolerances (docs/RESULTS.md, Fig. 13): rtol 1e-6 with atol 1e-10 per unit of state span;
   // the sensitivities under CVODES' error test (accurate to ~1e-5 relative against a 1e-10
   // reference) by forward difference quotients (half the right-hand sides of centered ones,
@@ -146,7 +152,7 @@ std::string SummaryLine(const ControllerRun& run, const Scenario& scenario,
 }  // namespace
 
 absl::StatusOr<ControllerRun> PhysicalModelRun(const ExperimentContext& ctx,
-                                               const Scenario& scenario) {
+                                               const Scenario& scenario, PhysicalModelCase which) {
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<PlantModel> plant_model, MakePlantModel(scenario.plant));
   FMPC_ASSIGN_OR_RETURN(OperatingPoint op, InitialOperatingPoint(scenario, *plant_model));
   // The loop's channels only (x_D <- L for the SISO column): the inputs the scenario does not
@@ -158,14 +164,15 @@ absl::StatusOr<ControllerRun> PhysicalModelRun(const ExperimentContext& ctx,
                                  scenario.controlled_outputs, op.u));
   FMPC_ASSIGN_OR_RETURN(
       std::unique_ptr<PhysicalModelPredictor> p,
-      PhysicalModelPredictor::Create(model->Clone(), PredictorOptions(scenario, op)));
+      PhysicalModelPredictor::Create(model->Clone(), PredictorOptions(scenario, op, which)));
   PhysicalModelPredictor* raw = p.get();
   FMPC_ASSIGN_OR_RETURN(std::unique_ptr<NmpcController> c,
                         NmpcController::Create(raw, ControllerOptions(*model, raw)));
   Scenario run = scenario;
   if (ctx.quick) run.duration = std::min(run.duration, 5.0 * run.sample_period);
   ControllerRun out;
-  out.label = "physical-model NMPC";
+  out.label =
+      which == PhysicalModelCase::kTrue ? "physical-model NMPC, true model" : "physical-model NMPC";
   const double cpu0 = ProcessCpuSeconds();
   const auto wall0 = std::chrono::steady_clock::now();
   ProgressController progress(&ctx, c.get(), raw);
