@@ -62,31 +62,31 @@ template <typename T>
 bool CholeskySolve(std::vector<T>& a, std::vector<T>& b, int dim, int rhs) {
   using std::sqrt;
   for (int j = 0; j < dim; ++j) {
-    T d = a[static_cast<size_t>(j * dim + j)];
+    T d = a[static_cast<size_t>(j) * dim + j];
     for (int k = 0; k < j; ++k)
-      d -= a[static_cast<size_t>(j * dim + k)] * a[static_cast<size_t>(j * dim + k)];
+      d -= a[static_cast<size_t>(j) * dim + k] * a[static_cast<size_t>(j) * dim + k];
     if (!(d > 0.0)) return false;
     const T l = sqrt(d);
-    a[static_cast<size_t>(j * dim + j)] = l;
+    a[static_cast<size_t>(j) * dim + j] = l;
     for (int i = j + 1; i < dim; ++i) {
-      T s = a[static_cast<size_t>(i * dim + j)];
+      T s = a[static_cast<size_t>(i) * dim + j];
       for (int k = 0; k < j; ++k)
-        s -= a[static_cast<size_t>(i * dim + k)] * a[static_cast<size_t>(j * dim + k)];
-      a[static_cast<size_t>(i * dim + j)] = s / l;
+        s -= a[static_cast<size_t>(i) * dim + k] * a[static_cast<size_t>(j) * dim + k];
+      a[static_cast<size_t>(i) * dim + j] = s / l;
     }
   }
   for (int r = 0; r < rhs; ++r) {
     for (int i = 0; i < dim; ++i) {  // forward: L y = b
-      T s = b[static_cast<size_t>(i * rhs + r)];
+      T s = b[static_cast<size_t>(i) * rhs + r];
       for (int k = 0; k < i; ++k)
-        s -= a[static_cast<size_t>(i * dim + k)] * b[static_cast<size_t>(k * rhs + r)];
-      b[static_cast<size_t>(i * rhs + r)] = s / a[static_cast<size_t>(i * dim + i)];
+        s -= a[static_cast<size_t>(i) * dim + k] * b[static_cast<size_t>(k) * rhs + r];
+      b[static_cast<size_t>(i) * rhs + r] = s / a[static_cast<size_t>(i) * dim + i];
     }
     for (int i = dim - 1; i >= 0; --i) {  // backward: Lᵀ x = y
-      T s = b[static_cast<size_t>(i * rhs + r)];
+      T s = b[static_cast<size_t>(i) * rhs + r];
       for (int k = i + 1; k < dim; ++k)
-        s -= a[static_cast<size_t>(k * dim + i)] * b[static_cast<size_t>(k * rhs + r)];
-      b[static_cast<size_t>(i * rhs + r)] = s / a[static_cast<size_t>(i * dim + i)];
+        s -= a[static_cast<size_t>(k) * dim + i] * b[static_cast<size_t>(k) * rhs + r];
+      b[static_cast<size_t>(i) * rhs + r] = s / a[static_cast<size_t>(i) * dim + i];
     }
   }
   return true;
@@ -306,7 +306,7 @@ void FractalChi::BuildSchedule() {
     const double pad = options_.context_width > 0.0 ? options_.context_width : 0.0;
     grid_lo_ = level_lo_ - pad;
     grid_step_ = std::max(1e-12, (level_hi_ + pad - grid_lo_) / (g - 1));
-    const size_t block = static_cast<size_t>(p_ * l.ny);
+    const size_t block = static_cast<size_t>(p_) * l.ny;
     grid_theta_.resize(block * static_cast<size_t>(g));
     grid_mass_.resize(static_cast<size_t>(g));
     for (int i = 0; i < g; ++i) {
@@ -527,7 +527,7 @@ void FractalChi::Candidates(const double* qhat, double radius_sq, const double* 
   double* slab_hi = hibuf;
   const int nu = set_.layout.nu;
   if (p_ > kStack || nu > 16) {
-    heap.resize(static_cast<size_t>(index_.dim() + 2 * nu));
+    heap.resize(static_cast<size_t>(index_.dim()) + 2 * static_cast<size_t>(nu));
     qf = heap.data();
     slab_lo = qf + index_.dim();
     slab_hi = slab_lo + nu;
@@ -792,7 +792,7 @@ ChiStepInfo FractalChi::Nearest(const T* q, const T* c, const T* u_level, const 
 template <typename T>
 ChiStepInfo FractalChi::Scheduled(const T* q, const T* u_level, T* o) const {
   const int ny = set_.layout.ny;
-  const size_t block = static_cast<size_t>(p_ * ny);
+  const size_t block = static_cast<size_t>(p_) * ny;
   if (set_.layout.nu == 1) {
     // Linear interpolation between grid levels; clamped outside the grid.
     const T x = (u_level[0] - grid_lo_) / grid_step_;
@@ -807,14 +807,14 @@ ChiStepInfo FractalChi::Scheduled(const T* q, const T* u_level, T* o) const {
     for (int r = 0; r < ny; ++r) {
       T v(0.0);
       for (int j = 0; j < p_; ++j) {
-        const size_t e = static_cast<size_t>(r * p_ + j);
+        const size_t e = static_cast<size_t>(r) * p_ + j;
         v += (t0[e] + f * (t1[e] - t0[e])) * q[j];
       }
       o[r] = v;
     }
     const double fv = std::clamp(Value(x) - i, 0.0, 1.0);
     const double mass = (1.0 - fv) * grid_mass_[static_cast<size_t>(i)] +
-                        fv * grid_mass_[static_cast<size_t>(i + 1)];
+                        fv * grid_mass_[static_cast<size_t>(i) + 1];
     return ChiStepInfo{std::min(1.0, mass), !(mass > 0.0)};
   }
   // nu > 1: solve at this level (values only: θ is treated as locally constant in ū).
@@ -824,7 +824,7 @@ ChiStepInfo FractalChi::Scheduled(const T* q, const T* u_level, T* o) const {
   FitAtLevel(lv.data(), th.data(), &mass);
   for (int r = 0; r < ny; ++r) {
     T v(0.0);
-    for (int j = 0; j < p_; ++j) v += th[static_cast<size_t>(r * p_ + j)] * q[j];
+    for (int j = 0; j < p_; ++j) v += th[static_cast<size_t>(r) * p_ + j] * q[j];
     o[r] = v;
   }
   return ChiStepInfo{std::min(1.0, mass), !(mass > 0.0)};
@@ -915,7 +915,7 @@ ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, co
   std::vector<std::pair<double, Eigen::Index>>& best = Scratch().ranked;
   const size_t k = static_cast<size_t>(options_.neighbors);
   const size_t admissible = RankNeighbours(uv, cv, qhat, &best);
-  if (admissible < static_cast<size_t>(p_ + 1)) return ChiStepInfo{-1.0, false};
+  if (admissible < static_cast<size_t>(p_) + 1) return ChiStepInfo{-1.0, false};
   // `best` holds min(K + 1, admissible) pairs: the first `used` are the neighbourhood, the next
   // one sets the bandwidth, so that weights vanish continuously as representatives enter or
   // leave it.
@@ -937,8 +937,8 @@ ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, co
   const double sigma2 = options_.increment_noise * options_.increment_noise;
   std::vector<T>& a = ScalarScratch<T>(0);
   std::vector<T>& rhs = ScalarScratch<T>(1);
-  a.assign(static_cast<size_t>(p * p), T(0.0));
-  rhs.assign(static_cast<size_t>(p * ny), T(0.0));
+  a.assign(static_cast<size_t>(p) * p, T(0.0));
+  rhs.assign(static_cast<size_t>(p) * ny, T(0.0));
   T wsum(0.0);
   double mu_sum = 0.0;
   for (size_t j = 0; j < used; ++j) {
@@ -956,12 +956,12 @@ ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, co
     const double inv = 1.0 / std::sqrt(norm2_[s]);
     if (sigma2 > 0.0) {
       for (int r = 0; r < l.h_size(); ++r)
-        a[static_cast<size_t>(r * p + r)] += w * (sigma2 / norm2_[s]);
+        a[static_cast<size_t>(r) * p + r] += w * (sigma2 / norm2_[s]);
     }
     for (int r = 0; r < p; ++r) {
       const T wz = w * unit_(r, s);
-      for (int cc = 0; cc <= r; ++cc) a[static_cast<size_t>(r * p + cc)] += wz * unit_(cc, s);
-      for (int i = 0; i < ny; ++i) rhs[static_cast<size_t>(r * ny + i)] += wz * (out_(i, s) * inv);
+      for (int cc = 0; cc <= r; ++cc) a[static_cast<size_t>(r) * p + cc] += wz * unit_(cc, s);
+      for (int i = 0; i < ny; ++i) rhs[static_cast<size_t>(r) * ny + i] += wz * (out_(i, s) * inv);
     }
   }
   if (!(wsum > 0.0)) return ChiStepInfo{-1.0, false};
@@ -969,15 +969,15 @@ ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, co
   // incremental model instead of on zero.
   const T lambda = options_.ridge * wsum;
   for (int r = 0; r < p; ++r) {
-    a[static_cast<size_t>(r * p + r)] += lambda;
-    for (int i = 0; i < ny; ++i) rhs[static_cast<size_t>(r * ny + i)] += lambda * prior_(r, i);
+    a[static_cast<size_t>(r) * p + r] += lambda;
+    for (int i = 0; i < ny; ++i) rhs[static_cast<size_t>(r) * ny + i] += lambda * prior_(r, i);
     for (int cc = r + 1; cc < p; ++cc)
-      a[static_cast<size_t>(r * p + cc)] = a[static_cast<size_t>(cc * p + r)];
+      a[static_cast<size_t>(r) * p + cc] = a[static_cast<size_t>(cc) * p + r];
   }
   if (!CholeskySolve(a, rhs, p, ny)) return ChiStepInfo{-1.0, false};
   for (int i = 0; i < ny; ++i) {
     T v(0.0);
-    for (int r = 0; r < p; ++r) v += rhs[static_cast<size_t>(r * ny + i)] * q[r];
+    for (int r = 0; r < p; ++r) v += rhs[static_cast<size_t>(r) * ny + i] * q[r];
     o[i] = v;
   }
   return ChiStepInfo{std::min(1.0, mu_sum), mu_sum == 0.0};
@@ -990,7 +990,8 @@ void FractalChi::Predict(const T* y_hist, const T* u_hist, const T* plan, int st
   const int ny = l.ny, nu = l.nu, n = l.n, m = l.m;
   // y (ny), h (ny·n), c (nu·m), o (ny) in one per-thread buffer: no allocation per call.
   std::vector<T>& buffer = ScalarScratch<T>(2);
-  buffer.resize(static_cast<size_t>(2 * ny + ny * n + nu * m));
+  buffer.resize(2 * static_cast<size_t>(ny) + static_cast<size_t>(ny) * n +
+                static_cast<size_t>(nu) * m);
   T* y = buffer.data();
   T* h = y + ny;
   T* c = h + ny * n;
@@ -998,7 +999,7 @@ void FractalChi::Predict(const T* y_hist, const T* u_hist, const T* plan, int st
   for (int i = 0; i < ny; ++i) y[i] = y_hist[ny * n + i];
   for (int j = 0; j < n; ++j) {
     for (int i = 0; i < ny; ++i) {
-      h[static_cast<size_t>(j * ny + i)] = y_hist[(n - j) * ny + i] - y_hist[(n - j - 1) * ny + i];
+      h[static_cast<size_t>(j) * ny + i] = y_hist[(n - j) * ny + i] - y_hist[(n - j - 1) * ny + i];
     }
   }
   // u_{k+t} for t in [−m, steps): hist columns first, then the plan.
@@ -1008,10 +1009,10 @@ void FractalChi::Predict(const T* y_hist, const T* u_hist, const T* plan, int st
   for (int s = 0; s < steps; ++s) {
     for (int j = 0; j < m; ++j) {
       for (int i = 0; i < nu; ++i) {
-        c[static_cast<size_t>(j * nu + i)] = u_at(s - j, i) - u_at(s - j - 1, i);
+        c[static_cast<size_t>(j) * nu + i] = u_at(s - j, i) - u_at(s - j - 1, i);
       }
     }
-    const ChiStepInfo step = Increment(h, c, &plan[s * nu], o);
+    const ChiStepInfo step = Increment(h, c, &plan[static_cast<std::ptrdiff_t>(s) * nu], o);
     if (info != nullptr) info[s] = step;
     for (int i = 0; i < ny; ++i) {
       y[static_cast<size_t>(i)] += o[static_cast<size_t>(i)];
@@ -1019,20 +1020,25 @@ void FractalChi::Predict(const T* y_hist, const T* u_hist, const T* plan, int st
     }
     for (int j = n - 1; j > 0; --j) {
       for (int i = 0; i < ny; ++i) {
-        h[static_cast<size_t>(j * ny + i)] = h[static_cast<size_t>((j - 1) * ny + i)];
+        h[static_cast<size_t>(j) * ny + i] = h[static_cast<size_t>(j - 1) * ny + i];
       }
     }
     for (int i = 0; i < ny; ++i) h[static_cast<size_t>(i)] = o[static_cast<size_t>(i)];
   }
 }
 
-#define FMPC_INSTANTIATE_CHI(T)                                                          \
-  template ChiStepInfo FractalChi::Increment<T>(const T*, const T*, const T*, T*) const; \
-  template void FractalChi::Predict<T>(const T*, const T*, const T*, int, T*, ChiStepInfo*) const;
-FMPC_INSTANTIATE_CHI(double)
-FMPC_INSTANTIATE_CHI(Jet<>)
-FMPC_INSTANTIATE_CHI(SmallJet)
-#undef FMPC_INSTANTIATE_CHI
+template ChiStepInfo FractalChi::Increment<double>(const double*, const double*, const double*,
+                                                   double*) const;
+template void FractalChi::Predict<double>(const double*, const double*, const double*, int, double*,
+                                          ChiStepInfo*) const;
+template ChiStepInfo FractalChi::Increment<Jet<>>(const Jet<>*, const Jet<>*, const Jet<>*,
+                                                  Jet<>*) const;
+template void FractalChi::Predict<Jet<>>(const Jet<>*, const Jet<>*, const Jet<>*, int, Jet<>*,
+                                         ChiStepInfo*) const;
+template ChiStepInfo FractalChi::Increment<SmallJet>(const SmallJet*, const SmallJet*,
+                                                     const SmallJet*, SmallJet*) const;
+template void FractalChi::Predict<SmallJet>(const SmallJet*, const SmallJet*, const SmallJet*, int,
+                                            SmallJet*, ChiStepInfo*) const;
 
 namespace {
 
@@ -1076,25 +1082,25 @@ void PredictWithDerivative(const FractalChi& chi, std::span<const EngineeringRan
   std::vector<J> yj(static_cast<size_t>(ys.size())), uj(static_cast<size_t>(us.size()));
   for (Eigen::Index i = 0; i < ys.size(); ++i) yj[static_cast<size_t>(i)] = J(ys.data()[i]);
   for (Eigen::Index i = 0; i < us.size(); ++i) uj[static_cast<size_t>(i)] = J(us.data()[i]);
-  std::vector<J> pj(static_cast<size_t>(nu * steps));
+  std::vector<J> pj(static_cast<size_t>(nu) * steps);
   for (int j = 0; j < steps; ++j) {
     for (int c = 0; c < nu; ++c) {
       const EngineeringRange& range = u_ranges[static_cast<size_t>(c)];
       const double span = range.span();
       J v((plan(c, j) - range.lo) / span);
       v.v = directions.row(nu * j + c).transpose() / span;  // d(scaled u)/d(engineering u)
-      pj[static_cast<size_t>(nu * j + c)] = v;
+      pj[static_cast<size_t>(nu) * j + c] = v;
     }
   }
-  std::vector<J> out(static_cast<size_t>(ny * steps));
+  std::vector<J> out(static_cast<size_t>(ny) * steps);
   chi.Predict(yj.data(), uj.data(), pj.data(), steps, out.data(), info);
   prediction->resize(ny, steps);
-  derivative->setZero(ny * steps, k);
+  derivative->setZero(Eigen::Index{ny} * steps, k);
   for (int s = 0; s < steps; ++s) {
     for (int r = 0; r < ny; ++r) {
       const EngineeringRange& range = y_ranges[static_cast<size_t>(r)];
       const double span = range.span();
-      const J& o = out[static_cast<size_t>(s * ny + r)];
+      const J& o = out[static_cast<size_t>(s) * ny + r];
       (*prediction)(r, s) = range.lo + span * o.a;
       if (o.v.size() == k) derivative->row(ny * s + r) = span * o.v.transpose();
     }

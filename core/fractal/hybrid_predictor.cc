@@ -42,8 +42,9 @@ absl::Status HybridRulePredictor::Predict(const History& history, const Eigen::M
     const double w = std::clamp(q_raw.coverage.size() > i ? q_raw.coverage[i] : 0.0, 0.0, 1.0);
     prediction->col(i) = w * p_raw.col(i) + (1.0 - w) * p_fr.col(i);
     if (jacobian != nullptr) {
-      jacobian->middleRows(ny_ * i, ny_) =
-          w * j_raw.middleRows(ny_ * i, ny_) + (1.0 - w) * j_fr.middleRows(ny_ * i, ny_);
+      jacobian->middleRows(Eigen::Index{ny_} * i, ny_) =
+          w * j_raw.middleRows(Eigen::Index{ny_} * i, ny_) +
+          (1.0 - w) * j_fr.middleRows(Eigen::Index{ny_} * i, ny_);
     }
     if (quality != nullptr) {
       const double cf = q_fr.coverage.size() > i ? q_fr.coverage[i] : 0.0;
