@@ -62,14 +62,15 @@ absl::StatusOr<FitRows> CollectRows(const ModelSpec& spec, std::span<const Align
   out.target.resize(rows, ny);
   out.z.resize(rows, ny + nu);
   Eigen::Index seen = 0, at = 0;
-  const Eigen::Index u0 = ny * (n + 1);
+  const Eigen::Index u0 = Eigen::Index{ny} * (n + 1);
   for (const AlignedSegment& seg : segments) {
     const Eigen::MatrixXd ys = ScaleColumns(seg.values.leftCols(ny), spec.output_ranges);
     const Eigen::MatrixXd us = ScaleColumns(seg.values.middleCols(ny, nu), spec.input_ranges);
     for (Eigen::Index k = lag; k + 1 < seg.rows(); ++k, ++seen) {
       if (seen % stride != 0) continue;
-      for (int i = 0; i <= n; ++i) out.phi.block(at, i * ny, 1, ny) = ys.row(k - i);
-      for (int j = 0; j <= m; ++j) out.phi.block(at, u0 + j * nu, 1, nu) = us.row(k - j);
+      for (int i = 0; i <= n; ++i) out.phi.block(at, Eigen::Index{i} * ny, 1, ny) = ys.row(k - i);
+      for (int j = 0; j <= m; ++j)
+        out.phi.block(at, u0 + Eigen::Index{j} * nu, 1, nu) = us.row(k - j);
       out.phi(at, d - 1) = 1.0;
       out.target.row(at) = ys.row(k + 1);
       out.z.block(at, 0, 1, ny) = ys.row(k);
@@ -339,12 +340,13 @@ void LocalModelNetwork::CoverageAlong(const History& history, const Eigen::Matri
 void LocalModelNetwork::Regressor(const Eigen::MatrixXd& yb, const Eigen::MatrixXd& ub,
                                   Eigen::Index y_col, Eigen::Index u_col,
                                   Eigen::VectorXd* phi) const {
-  const Eigen::Index u0 = ny_ * (fn_ + 1);
+  const Eigen::Index u0 = Eigen::Index{ny_} * (fn_ + 1);
   for (int i = 0; i <= fn_; ++i) {
-    phi->segment(i * ny_, ny_) = (yb.col(y_col - i) - y_lo_).cwiseQuotient(y_span_);
+    phi->segment(Eigen::Index{i} * ny_, ny_) = (yb.col(y_col - i) - y_lo_).cwiseQuotient(y_span_);
   }
   for (int j = 0; j <= fm_; ++j) {
-    phi->segment(u0 + j * nu_, nu_) = (ub.col(u_col - j) - u_lo_).cwiseQuotient(u_span_);
+    phi->segment(u0 + Eigen::Index{j} * nu_, nu_) =
+        (ub.col(u_col - j) - u_lo_).cwiseQuotient(u_span_);
   }
   (*phi)[phi->size() - 1] = 1.0;
 }
@@ -352,7 +354,7 @@ void LocalModelNetwork::Regressor(const Eigen::MatrixXd& yb, const Eigen::Matrix
 Eigen::VectorXd LocalModelNetwork::Step(const Eigen::VectorXd& phi, Eigen::VectorXd* z,
                                         Eigen::VectorXd* valid, Eigen::MatrixXd* local,
                                         Eigen::MatrixXd* grad) const {
-  *z << phi.head(ny_), phi.segment(ny_ * (fn_ + 1), nu_);
+  *z << phi.head(ny_), phi.segment(Eigen::Index{ny_} * (fn_ + 1), nu_);
   Validity(z->data(), valid, grad);
   for (int c = 0; c < centers(); ++c) {
     local->col(c) = beta_[static_cast<size_t>(c)].transpose() * phi;
@@ -368,7 +370,7 @@ absl::Status LocalModelNetwork::Predict(const History& history, const Eigen::Mat
   const int ny = ny_, nu = nu_, n = n_, m = m_;
   const int steps = static_cast<int>(plan.cols());
   const Eigen::Index d = regressor_dim();
-  const Eigen::Index u0 = ny * (fn_ + 1);
+  const Eigen::Index u0 = Eigen::Index{ny} * (fn_ + 1);
   // Engineering-unit buffers, so that a chained call (which receives the predictions in
   // engineering units) computes what one long call does.
   Eigen::MatrixXd yb(ny, n + 1 + steps), ub(nu, m + steps);
@@ -403,25 +405,25 @@ absl::Status LocalModelNetwork::Predict(const History& history, const Eigen::Mat
     const Eigen::MatrixXd jz = local * grad.transpose();  // ny × (ny + nu)
     jphi.leftCols(ny) += jz.leftCols(ny);
     jphi.middleCols(u0, nu) += jz.rightCols(nu);
-    Eigen::MatrixXd s = Eigen::MatrixXd::Zero(ny, nu * steps);
+    Eigen::MatrixXd s = Eigen::MatrixXd::Zero(ny, Eigen::Index{nu} * steps);
     for (int i = 0; i <= fn_ && t - i >= 1; ++i) {
-      s += jphi.middleCols(i * ny, ny) * sens[static_cast<size_t>(t - i - 1)];
+      s += jphi.middleCols(Eigen::Index{i} * ny, ny) * sens[static_cast<size_t>(t - i - 1)];
     }
     for (int j = 0; j <= fm_ && t - j >= 0; ++j) {
-      s.middleCols((t - j) * nu, nu) += jphi.middleCols(u0 + j * nu, nu);
+      s.middleCols(Eigen::Index{t - j} * nu, nu) += jphi.middleCols(u0 + Eigen::Index{j} * nu, nu);
     }
     sens.push_back(std::move(s));
   }
   *prediction = yb.rightCols(steps);
   if (quality != nullptr) CoverageAlong(history, plan, *prediction, quality);
   if (jacobian != nullptr) {
-    jacobian->resize(ny * steps, nu * steps);
+    jacobian->resize(Eigen::Index{ny} * steps, Eigen::Index{nu} * steps);
     const Eigen::VectorXd u_inv = u_span_.cwiseInverse();
     for (int t = 0; t < steps; ++t) {
       for (int j = 0; j < steps; ++j) {
-        jacobian->block(ny * t, nu * j, ny, nu) =
-            y_span_.asDiagonal() * sens[static_cast<size_t>(t)].middleCols(nu * j, nu) *
-            u_inv.asDiagonal();
+        jacobian->block(Eigen::Index{ny} * t, Eigen::Index{nu} * j, ny, nu) =
+            y_span_.asDiagonal() *
+            sens[static_cast<size_t>(t)].middleCols(Eigen::Index{nu} * j, nu) * u_inv.asDiagonal();
       }
     }
   }

@@ -87,7 +87,7 @@ int InputDelay(const ModelSpec& spec, const Regression& fit, const Regression& h
   auto columns = [&](int d) {
     std::vector<Eigen::Index> keep;
     for (Eigen::Index c = 0; c < fit.x.cols(); ++c) {
-      const Eigen::Index u = c - 2 * ny;
+      const Eigen::Index u = c - 2 * Eigen::Index{ny};
       const bool is_j = u >= 0 && c + 1 < fit.x.cols() && u % nu == input;
       if (!is_j || u / nu >= d) keep.push_back(c);
     }
@@ -135,7 +135,7 @@ absl::StatusOr<OrdersChoice> ChooseOrders(const ModelSpec& spec,
   OrdersChoice choice;
   for (const AlignedSegment& s : split.fit) choice.fit_rows += s.rows();
   for (const AlignedSegment& s : split.held_out) choice.holdout_rows += s.rows();
-  if (split.held_out.empty() || choice.fit_rows < 10 * (longest_lag + 2)) {
+  if (split.held_out.empty() || choice.fit_rows < 10 * int64_t{longest_lag + 2}) {
     int64_t rows = 0;
     for (const AlignedSegment& s : segments) rows += s.rows();
     return absl::FailedPreconditionError(absl::StrCat(

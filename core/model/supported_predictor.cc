@@ -7,7 +7,7 @@ absl::Status SupportedPredictor::Predict(const History& history, const Eigen::Ma
                                          PredictionQuality* quality) const {
   Eigen::MatrixXd own;
   Eigen::MatrixXd* out = prediction != nullptr ? prediction : &own;
-  const absl::Status status = ForwardingPredictor::Predict(history, plan, out, jacobian, nullptr);
+  absl::Status status = ForwardingPredictor::Predict(history, plan, out, jacobian, nullptr);
   if (!status.ok() || quality == nullptr) return status;
   support_->CoverageAlong(history, plan, *out, quality);
   return absl::OkStatus();

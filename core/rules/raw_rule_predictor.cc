@@ -26,13 +26,13 @@ void PredictWithJacobian(const RawRuleSet& rules, const std::vector<double>& yh,
   for (int k = 0; k < nvar; ++k) {
     pj[static_cast<size_t>(k)] = J::Variable(plan_scaled[static_cast<size_t>(k)], k, nvar);
   }
-  std::vector<J> out(static_cast<size_t>(ny * steps));
+  std::vector<J> out(static_cast<size_t>(ny) * steps);
   SimulateRawRules(rules, yj.data(), uj.data(), pj.data(), steps, out.data(), infos->data(),
                    search);
-  jacobian->setZero(ny * steps, nvar);
+  jacobian->setZero(Eigen::Index{ny} * steps, nvar);
   for (int i = 0; i < steps; ++i) {
     for (int r = 0; r < ny; ++r) {
-      const J& o = out[static_cast<size_t>(ny * i + r)];
+      const J& o = out[static_cast<size_t>(ny) * i + r];
       const EngineeringRange& yr = spec.output_ranges[static_cast<size_t>(r)];
       (*prediction)(r, i) = Unscale(o.a, yr);
       if (o.v.size() == 0) continue;  // a constant: extrapolated or independent of the plan
@@ -76,12 +76,12 @@ absl::Status RawRulePredictor::Predict(const History& history, const Eigen::Matr
                                  &infos);
     }
   } else {
-    std::vector<double> out(static_cast<size_t>(ny * steps));
+    std::vector<double> out(static_cast<size_t>(ny) * steps);
     SimulateRawRules(rules_, yh.data(), uh.data(), pv.data(), steps, out.data(), infos.data(),
                      options_.search);
     for (int i = 0; i < steps; ++i) {
       for (int r = 0; r < ny; ++r) {
-        (*prediction)(r, i) = Unscale(out[static_cast<size_t>(ny * i + r)],
+        (*prediction)(r, i) = Unscale(out[static_cast<size_t>(ny) * i + r],
                                       spec.output_ranges[static_cast<size_t>(r)]);
       }
     }
