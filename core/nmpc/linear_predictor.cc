@@ -85,9 +85,10 @@ absl::Status LinearPredictor::Predict(const History& history, const Eigen::Matri
   if (prediction != nullptr) *prediction = y.rightCols(steps);
   if (jacobian != nullptr) {
     const std::vector<Eigen::MatrixXd> g = MarkovParameters(steps);
-    jacobian->setZero(ny_ * steps, nu_ * steps);
+    jacobian->setZero(Eigen::Index{ny_} * steps, Eigen::Index{nu_} * steps);
     for (int i = 0; i < steps; ++i) {
-      for (int j = 0; j <= i; ++j) jacobian->block(ny_ * i, nu_ * j, ny_, nu_) = g[i - j];
+      for (int j = 0; j <= i; ++j)
+        jacobian->block(Eigen::Index{ny_} * i, Eigen::Index{nu_} * j, ny_, nu_) = g[i - j];
     }
   }
   if (quality != nullptr) {

@@ -81,7 +81,7 @@ std::vector<Eigen::VectorXd> RampPlans(const MoveProblem& problem, const Eigen::
     for (bool held : {false, true}) {
       if (held && (a == 0.0 || nc == 1)) continue;
       Eigen::VectorXd x = Eigen::VectorXd::Zero(problem.num_variables());
-      for (int j = 0; j < (held ? 1 : nc); ++j) x.segment(nu * j, nu) = a * du_max;
+      for (int j = 0; j < (held ? 1 : nc); ++j) x.segment(Eigen::Index{nu} * j, nu) = a * du_max;
       plans.push_back(problem.Project(x));
     }
   }
@@ -198,7 +198,7 @@ Eigen::MatrixXd Nmpc::ComputeBias(const NmpcRequest& request, const Eigen::Vecto
   const int ny = predictor_->ny();
   const int nu = predictor_->nu();
   const int n0 = options_.horizon;
-  const Eigen::MatrixXd zero = Eigen::MatrixXd::Zero(ny, n0);
+  Eigen::MatrixXd zero = Eigen::MatrixXd::Zero(ny, n0);
   if (options_.disturbance == DisturbanceModel::kNone ||
       options_.disturbance == DisturbanceModel::kObserver || past_.empty()) {
     return zero;
@@ -357,7 +357,7 @@ absl::StatusOr<NmpcResult> Nmpc::OptimizeMove(const NmpcRequest& measured) {
   // Validates the request (sizes, finiteness) and fixes u_{k−1} before any state changes.
   FMPC_ASSIGN_OR_RETURN(MoveProblem probe,
                         MoveProblem::Create(*predictor_, options_, measured, Eigen::MatrixXd()));
-  const Eigen::VectorXd u_prev = probe.last_input();
+  const Eigen::VectorXd& u_prev = probe.last_input();
   std::string bias_note;
   // With the observer the problem is posed on the estimated window; otherwise on the measured.
   NmpcRequest request = measured;

@@ -283,7 +283,7 @@ void MoveProblem::SetMoveDirections() {
   const int nu = nu_;
   // u_{k+j} depends on Δu_l for every l ≤ j (and is held after Nc): row nu·j + c of the plan,
   // column nu·l + c of the moves.
-  move_directions_.setZero(nu * n0_, num_moves());
+  move_directions_.setZero(Eigen::Index{nu} * n0_, num_moves());
   for (int j = 0; j < n0_; ++j) {
     for (int l = 0; l <= std::min(j, nc_ - 1); ++l) {
       for (int c = 0; c < nu; ++c) move_directions_(nu * j + c, nu * l + c) = 1.0;
@@ -329,7 +329,7 @@ Eigen::MatrixXd MoveProblem::Plan(const Eigen::VectorXd& x) const {
   Eigen::MatrixXd plan(nu_, n0_);
   Eigen::VectorXd u = u_prev_;
   for (int j = 0; j < n0_; ++j) {
-    if (j < nc_) u += x.segment(nu_ * j, nu_);
+    if (j < nc_) u += x.segment(Eigen::Index{nu_} * j, nu_);
     plan.col(j) = u;
   }
   return plan;
@@ -338,8 +338,8 @@ Eigen::MatrixXd MoveProblem::Plan(const Eigen::VectorXd& x) const {
 Eigen::VectorXd MoveProblem::MovesFromPlan(const Eigen::MatrixXd& plan) const {
   Eigen::VectorXd x = Eigen::VectorXd::Zero(num_variables());
   for (int j = 0; j < nc_ && j < plan.cols(); ++j) {
-    x.segment(nu_ * j, nu_) = j == 0 ? Eigen::VectorXd(plan.col(0) - u_prev_)
-                                     : Eigen::VectorXd(plan.col(j) - plan.col(j - 1));
+    x.segment(Eigen::Index{nu_} * j, nu_) = j == 0 ? Eigen::VectorXd(plan.col(0) - u_prev_)
+                                                   : Eigen::VectorXd(plan.col(j) - plan.col(j - 1));
   }
   return x;
 }
@@ -358,7 +358,8 @@ absl::Status MoveProblem::Evaluate(const Eigen::VectorXd& x, bool with_derivativ
   if (ev->prediction.rows() != ny_ || ev->prediction.cols() != n0_ || !ev->prediction.allFinite()) {
     return absl::InternalError("predictor: returned a non-finite or mis-sized prediction");
   }
-  if (with_derivatives && (g.rows() != ny_ * n0_ || g.cols() != nm || !g.allFinite())) {
+  if (with_derivatives &&
+      (g.rows() != Eigen::Index{ny_} * n0_ || g.cols() != nm || !g.allFinite())) {
     return absl::InternalError("predictor: returned a non-finite or mis-sized jacobian");
   }
   ev->prediction += bias_;
@@ -370,7 +371,7 @@ absl::Status MoveProblem::Evaluate(const Eigen::VectorXd& x, bool with_derivativ
   for (int i = 0; i < n0_; ++i) tracking += (q_.array() * err.col(i).array().square()).sum();
   double moves = 0.0;
   for (int j = 0; j < nc_; ++j) {
-    moves += (r_.array() * du.segment(nu_ * j, nu_).array().square()).sum();
+    moves += (r_.array() * du.segment(Eigen::Index{nu_} * j, nu_).array().square()).sum();
   }
   auto penalty = [this](const Eigen::VectorXd& e) {
     return (w1_.array() * e.array() + w2_.array() * e.array().square()).sum();
@@ -380,7 +381,7 @@ absl::Status MoveProblem::Evaluate(const Eigen::VectorXd& x, bool with_derivativ
   // Constraints, and the smallest slack each soft row needs (for the merit).
   ev->constraints.resize(num_constraints());
   const Eigen::MatrixXd u_plan = plan.leftCols(nc_);
-  for (int j = 0; j < nc_; ++j) ev->constraints.segment(nu_ * j, nu_) = u_plan.col(j);
+  for (int j = 0; j < nc_; ++j) ev->constraints.segment(Eigen::Index{nu_} * j, nu_) = u_plan.col(j);
   Eigen::VectorXd needed = Eigen::VectorXd::Zero(num_slacks());
   for (size_t k = 0; k < soft_rows_.size(); ++k) {
     const SoftRow& row = soft_rows_[k];
@@ -426,18 +427,20 @@ void MoveProblem::FillDerivatives(const Eigen::VectorXd& x, const Eigen::MatrixX
   ev->max_sensitivity = g.size() > 0 ? g.cwiseAbs().maxCoeff() : 0.0;
   Eigen::VectorXd weighted(ny_ * n0_);
   for (int i = 0; i < n0_; ++i) {
-    weighted.segment(ny_ * i, ny_) = 2.0 * q_.cwiseProduct(err.col(i));
+    weighted.segment(Eigen::Index{ny_} * i, ny_) = 2.0 * q_.cwiseProduct(err.col(i));
   }
   ev->gradient.resize(num_variables());
   ev->gradient.head(nm) = g.transpose() * weighted;
   for (int j = 0; j < nc_; ++j) {
-    ev->gradient.segment(nu_ * j, nu_) += 2.0 * r_.cwiseProduct(du.segment(nu_ * j, nu_));
+    ev->gradient.segment(Eigen::Index{nu_} * j, nu_) +=
+        2.0 * r_.cwiseProduct(du.segment(Eigen::Index{nu_} * j, nu_));
   }
   ev->gradient.tail(num_slacks()) = w1_ + 2.0 * w2_.cwiseProduct(eps);
 
   Eigen::MatrixXd qg(ny_ * n0_, nm);
   for (int i = 0; i < n0_; ++i) {
-    qg.middleRows(ny_ * i, ny_) = q_.asDiagonal() * g.middleRows(ny_ * i, ny_);
+    qg.middleRows(Eigen::Index{ny_} * i, ny_) =
+        q_.asDiagonal() * g.middleRows(Eigen::Index{ny_} * i, ny_);
   }
   ev->gauss_newton_hessian.setZero(num_variables(), num_variables());
   ev->gauss_newton_hessian.topLeftCorner(nm, nm) = 2.0 * g.transpose() * qg;
@@ -451,7 +454,8 @@ void MoveProblem::FillDerivatives(const Eigen::VectorXd& x, const Eigen::MatrixX
   ev->constraint_jacobian.setZero(num_constraints(), num_variables());
   for (int j = 0; j < nc_; ++j) {
     for (int l = 0; l <= j; ++l) {
-      ev->constraint_jacobian.block(nu_ * j, nu_ * l, nu_, nu_).setIdentity();
+      ev->constraint_jacobian.block(Eigen::Index{nu_} * j, Eigen::Index{nu_} * l, nu_, nu_)
+          .setIdentity();
     }
   }
   for (size_t k = 0; k < soft_rows_.size(); ++k) {

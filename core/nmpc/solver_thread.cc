@@ -45,7 +45,7 @@ absl::Status SolverThread::Submit(Nmpc* nmpc, NmpcRequest request, Callback done
   const Clock::time_point deadline = request.deadline;
   auto shared_request = std::make_shared<NmpcRequest>(std::move(request));
   return Post(
-      [nmpc, shared_request, done = std::move(done)](absl::Status status) {
+      [nmpc, shared_request, done = std::move(done)](const absl::Status& status) {
         if (!status.ok()) {
           done(status);
           return;
