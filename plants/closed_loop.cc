@@ -253,7 +253,7 @@ Eigen::VectorXd SampleLoop::Measure(int k, double t, const Eigen::VectorXd& d,
                                     const Eigen::VectorXd& r) {
   const auto t0 = Clock::now();
   Trajectory& tr = result_.trajectory;
-  const Eigen::VectorXd y = plant_.Measure();
+  Eigen::VectorXd y = plant_.Measure();
   tr.t[k] = t;
   tr.y_true.col(k) = plant_.TrueOutputs();
   tr.y_measured.col(k) = y;

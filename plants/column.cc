@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 
 #include "absl/strings/str_cat.h"
 #include "plants/internal/methanol_water.h"
@@ -120,8 +121,8 @@ absl::Status LoadStages(const double* x, double reboiler_holdup, Stages* s) {
   s->xs[0] = x[0];
   s->hold[0] = reboiler_holdup;
   for (int n = 1; n <= kN; ++n) {
-    s->hold[n] = x[2 * n - 1];
-    s->xs[n] = x[2 * n];
+    s->hold[n] = x[2 * std::ptrdiff_t{n} - 1];
+    s->xs[n] = x[2 * std::ptrdiff_t{n}];
     if (!(s->hold[n] > 1.0) || s->xs[n] < -0.05 || s->xs[n] > 1.05) {
       return absl::OutOfRangeError(absl::StrCat("column: tray ", n, " holdup ", s->hold[n],
                                                 " or composition ", s->xs[n], " out of range"));
@@ -182,10 +183,11 @@ void MaterialBalances(const ColumnParams& params, const Stages& s, double x_f, d
   xdot[0] = (s.liq[1] * (s.xs[1] - s.xs[0]) - s.vap[0] * (s.ys[0] - s.xs[0])) / s.hold[0];
   for (int n = 1; n <= kN; ++n) {
     const double feed = n == kFeed ? params.feed_flow : 0.0;
-    xdot[2 * n - 1] = feed + s.liq[n + 1] + s.vap[n - 1] - s.liq[n] - s.vap[n];
-    xdot[2 * n] = (s.liq[n + 1] * (s.xs[n + 1] - s.xs[n]) + s.vap[n - 1] * (s.ys[n - 1] - s.xs[n]) +
-                   feed * (x_f - s.xs[n]) - s.vap[n] * (s.ys[n] - s.xs[n])) /
-                  s.hold[n];
+    xdot[2 * std::ptrdiff_t{n} - 1] = feed + s.liq[n + 1] + s.vap[n - 1] - s.liq[n] - s.vap[n];
+    xdot[2 * std::ptrdiff_t{n}] =
+        (s.liq[n + 1] * (s.xs[n + 1] - s.xs[n]) + s.vap[n - 1] * (s.ys[n - 1] - s.xs[n]) +
+         feed * (x_f - s.xs[n]) - s.vap[n] * (s.ys[n] - s.xs[n])) /
+        s.hold[n];
   }
   xdot[kXd] = s.vap[kN] * (s.ys[kN] - x_d) / params.condenser_holdup;
 }
@@ -269,8 +271,8 @@ Eigen::VectorXd ColumnModel::InitialGuess(const Eigen::VectorXd& u,
   for (int n = 1; n <= kN; ++n) {
     const double xn = comp(n);
     const double l = n < kFeed + 1 ? u[0] + params_.feed_flow : u[0];
-    x[2 * n - 1] = HoldupForFlow(l, xn);
-    x[2 * n] = xn;
+    x[2 * Eigen::Index{n} - 1] = HoldupForFlow(l, xn);
+    x[2 * Eigen::Index{n}] = xn;
   }
   x[kXd] = comp(kN + 1);
   return x;

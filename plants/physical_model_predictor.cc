@@ -116,7 +116,7 @@ absl::StatusOr<SegmentIntegrator> SegmentIntegrator::Create(const PlantModel& mo
   FMPC_ASSIGN_OR_RETURN(s.mem_, CvodeMemory::Bdf(s.ctx_.get()));
   // Carried vectors: at most nx (the state-transition route) or nu·(N − 1) (the input route).
   const int carried = sensitivities ? std::max(s.nx_, s.nu_ * (o.max_horizon - 1)) : 0;
-  s.p_.assign(static_cast<size_t>(s.nu_ + carried), 1.0);
+  s.p_.assign(static_cast<size_t>(s.nu_) + carried, 1.0);
   s.pbar_.assign(s.p_.size(), 1.0);
   for (int c = 0; c < s.nu_; ++c) {
     s.pbar_[static_cast<size_t>(c)] = model.inputs()[static_cast<size_t>(c)].span();
@@ -389,7 +389,7 @@ absl::Status PhysicalModelPredictor::SimulateCounted(
   FMPC_ASSIGN_OR_RETURN(SegmentIntegrator integ,
                         SegmentIntegrator::Create(*model_, options_, sens));
   outputs->resize(ny, steps);
-  if (sens) jacobian->setZero(ny * steps, nu * steps);
+  if (sens) jacobian->setZero(Eigen::Index{ny} * steps, Eigen::Index{nu} * steps);
   const int nx = model_->nx();
   // held_after (Nc): a plan held from column Nc−1 on is differentiated along u_0 … u_{Nc−2}
   // and the held tail u_{Nc−1} = … = u_{N−1} jointly (the header).
@@ -430,11 +430,12 @@ absl::Status PhysicalModelPredictor::SimulateCounted(
       CarrySensitivities(se, input_route, in_tail, start != nullptr, &dx, &tail);
       OutputDerivatives(*model_, xn, u, d, &cx, &du);
       const int cols = static_cast<int>(dx.cols());
-      if (cols > 0) jacobian->block(ny * j, 0, ny, cols) = cx * dx;
+      if (cols > 0) jacobian->block(Eigen::Index{ny} * j, 0, ny, cols) = cx * dx;
       if (in_tail) {
-        jacobian->block(ny * j, nu * free_cols, ny, nu) = cx * tail + du;
+        jacobian->block(Eigen::Index{ny} * j, Eigen::Index{nu} * free_cols, ny, nu) =
+            cx * tail + du;
       } else {
-        jacobian->block(ny * j, nu * j, ny, nu) += du;
+        jacobian->block(Eigen::Index{ny} * j, Eigen::Index{nu} * j, ny, nu) += du;
       }
     }
     xc = xn;

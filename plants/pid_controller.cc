@@ -43,7 +43,7 @@ absl::Status MultiLoopPid::Reset(const ControllerContext& ctx) {
     FMPC_ASSIGN_OR_RETURN(PidController pid, PidController::Create(o));
     pid.Reset(ctx.initial_input[l.input], ctx.initial_output[l.output],
               ctx.initial_setpoint[l.output]);
-    pids_.push_back(std::move(pid));
+    pids_.push_back(pid);
     labels_.push_back(
         absl::StrCat(ctx.model->outputs()[l.output].name, "<-", ctx.model->inputs()[l.input].name));
   }

@@ -123,7 +123,7 @@ void HistorianStream::AddInputs(int64_t t_us, const Eigen::VectorXd& u) {
 
 absl::Status HistorianStream::Flush() {
   if (pending_.empty()) return absl::OkStatus();
-  const absl::Status status = IngestSamples(*historian_, pending_, batch_size_);
+  absl::Status status = IngestSamples(*historian_, pending_, batch_size_);
   ++ingest_calls_;
   if (!status.ok()) return status;
   samples_sent_ += static_cast<int64_t>(pending_.size());
