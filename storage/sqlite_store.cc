@@ -290,7 +290,7 @@ absl::Status ApplyRows(WriteContext& ctx, const SampleBatch& batch, size_t begin
                        const std::vector<int64_t>& tag_ids, bool* met_existing,
                        IngestResult& result) {
   if (!*met_existing) {
-    const absl::Status plain = InsertChunk(ctx, batch, begin, count, tag_ids, InsertForm::kPlain);
+    absl::Status plain = InsertChunk(ctx, batch, begin, count, tag_ids, InsertForm::kPlain);
     if (plain.ok()) {
       result.accepted += count;
       return absl::OkStatus();
@@ -360,7 +360,7 @@ std::shared_ptr<PendingIngest> PrepareIngest(std::vector<SampleBatch> batches) {
 // there, in commit order and before the acknowledgement, so reads it answers see every
 // acknowledged sample.
 void SubmitIngest(Writer& writer, internal::SampleTail* tail,
-                  std::shared_ptr<PendingIngest> pending, absl::Duration wait,
+                  const std::shared_ptr<PendingIngest>& pending, absl::Duration wait,
                   std::function<void(absl::StatusOr<IngestResult>)> done) {
   const int64_t weight = pending->valid_samples;
   writer.Submit([pending](WriteContext& ctx) { return ApplyIngest(ctx, *pending); }, weight, wait,
@@ -383,15 +383,14 @@ void SqliteStore::IngestAsync(std::vector<SampleBatch> batches,
     done(std::move(pending->result));  // Nothing to write: no need to wait for a commit.
     return;
   }
-  SubmitIngest(*writer_, tail_.get(), std::move(pending), absl::ZeroDuration(), std::move(done));
+  SubmitIngest(*writer_, tail_.get(), pending, absl::ZeroDuration(), std::move(done));
 }
 
 absl::StatusOr<IngestResult> SqliteStore::Ingest(std::vector<SampleBatch> batches) {
   std::shared_ptr<PendingIngest> pending = PrepareIngest(std::move(batches));
   if (pending->valid_samples == 0) return std::move(pending->result);
   return AwaitIngest([&](std::function<void(absl::StatusOr<IngestResult>)> done) {
-    SubmitIngest(*writer_, tail_.get(), std::move(pending), writer_->enqueue_timeout(),
-                 std::move(done));
+    SubmitIngest(*writer_, tail_.get(), pending, writer_->enqueue_timeout(), std::move(done));
   });
 }
 

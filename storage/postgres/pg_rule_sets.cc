@@ -191,6 +191,7 @@ absl::StatusOr<std::vector<ModelRecord>> PgStore::ListModels() {
                                                               " ORDER BY name COLLATE \"C\""),
                                                  {}, "models: list"));
     std::vector<ModelRecord> out;
+    out.reserve(static_cast<size_t>(r.rows()));
     for (int row = 0; row < r.rows(); ++row) out.push_back(ModelAt(r, row));
     return out;
   });
@@ -257,6 +258,7 @@ absl::StatusOr<std::vector<RuleSetInfo>> PgStore::ListRuleSets(std::string_view 
                                                         " ORDER BY r.version DESC"),
                                            {PgText(model)}, "rule sets: list"));
           std::vector<RuleSetInfo> list;
+          list.reserve(static_cast<size_t>(r.rows()));
           for (int row = 0; row < r.rows(); ++row) list.push_back(InfoAt(r, row, model));
           return list;
         });
@@ -392,6 +394,7 @@ absl::StatusOr<std::vector<StoredMove>> PgStore::ListMoves(std::string_view mode
              PgInt(before_id > 0 ? before_id : std::numeric_limits<int64_t>::max()), PgInt(limit)},
             "moves: list"));
     std::vector<StoredMove> out;
+    out.reserve(static_cast<size_t>(r.rows()));
     for (int row = 0; row < r.rows(); ++row) {
       out.push_back(StoredMove{r.Int(row, 0), r.Int(row, 1), r.Bytes(row, 2)});
     }

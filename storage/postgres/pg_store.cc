@@ -120,7 +120,7 @@ void PgStore::SubmitIngest(std::vector<SampleBatch> batches, absl::Duration wait
     const absl::Status queued = writer_->Submit(
         [samples, missing](PgConn& conn) { return samples->CreatePartitions(conn, missing); }, 1,
         wait,
-        [samples, missing](absl::Status s) {
+        [samples, missing](const absl::Status& s) {
           if (s.ok()) samples->MarkPartitions(missing);
         },
         PgWriter::Kind::kSchema);
@@ -180,6 +180,7 @@ absl::StatusOr<std::vector<TagInfo>> PgStore::ListTags(std::string_view prefix) 
                        " FROM tags WHERE starts_with(name, $1) ORDER BY name COLLATE \"C\"",
                        {PgText(prefix)}, "tags: list"));
         std::vector<TagInfo> out;
+        out.reserve(static_cast<size_t>(r.rows()));
         for (int row = 0; row < r.rows(); ++row) {
           out.push_back(
               TagInfo{r.Text(row, 0), r.Text(row, 1), r.Int(row, 2), r.Int(row, 3), r.Int(row, 4)});
