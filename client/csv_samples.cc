@@ -385,7 +385,7 @@ absl::StatusOr<CsvColumns> ReadCsvColumns(std::istream* in, absl::string_view so
 }
 
 CsvSampleReader::CsvSampleReader(std::istream* in, std::string source_name, CsvReadOptions options)
-    : in_(in), source_name_(std::move(source_name)), options_(std::move(options)) {}
+    : in_(in), source_name_(std::move(source_name)), options_(options) {}
 
 absl::Status CsvSampleReader::ReadWideHeader(const std::vector<std::string>& fields,
                                              absl::string_view where) {

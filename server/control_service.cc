@@ -252,7 +252,8 @@ void RecordMove(const ServiceContext& ctx, const fmpc::v1::OptimizeMoveRequest& 
   }
   *record.mutable_response() = response;
   ctx.audit->AppendMoveAsync(request.model(), record.time_us(), record.SerializeAsString(),
-                             ctx.audit_moves_per_model, [model = request.model()](absl::Status s) {
+                             ctx.audit_moves_per_model,
+                             [model = request.model()](const absl::Status& s) {
                                if (!s.ok()) {
                                  spdlog::warn("event=move_not_audited model={} message=\"{}\"",
                                               model, std::string(s.message()));
@@ -455,7 +456,7 @@ grpc::ServerUnaryReactor* ControlService::ResetController(
       // The controllers live on the solver thread: forget this one there.
       if (s.ok()) {
         s = ctx->control->solver().Post(
-            [ctx, request, response, reactor](absl::Status queued) {
+            [ctx, request, response, reactor](const absl::Status& queued) {
               if (queued.ok()) response->set_had_state(ctx->control->Reset(request->model()));
               reactor->Finish(ToGrpcStatus(queued));
             },

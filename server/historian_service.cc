@@ -230,8 +230,9 @@ grpc::ServerUnaryReactor* HistorianService::Query(grpc::CallbackServerContext* c
       *context_, context, Access::kHistorian, "Historian.Query",
       [&]() -> absl::Status {
         absl::StatusOr<SampleQuery> parsed = FromProto(*request);
-        if (parsed.ok()) *query = *std::move(parsed);
-        return parsed.status();
+        if (!parsed.ok()) return parsed.status();
+        *query = *std::move(parsed);
+        return absl::OkStatus();
       },
       [store, query, response]() -> absl::Status {
         absl::StatusOr<std::vector<TagSeries>> series = store->Query(*query);

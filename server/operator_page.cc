@@ -88,7 +88,7 @@ HttpRoute Gateway(const std::string& method, StubCall<Request, Response> call) {
 
 }  // namespace
 
-std::vector<HttpRoute> OperatorPageRoutes(std::shared_ptr<grpc::Channel> channel) {
+std::vector<HttpRoute> OperatorPageRoutes(const std::shared_ptr<grpc::Channel>& channel) {
   namespace v1 = fmpc::v1;
   namespace health = grpc::health::v1;
   std::shared_ptr<v1::Models::Stub> models = v1::Models::NewStub(channel);

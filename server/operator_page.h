@@ -33,7 +33,7 @@
 namespace fmpc {
 
 // `channel` reaches this server (grpc::Server::InProcessChannel); shared by the routes.
-std::vector<HttpRoute> OperatorPageRoutes(std::shared_ptr<grpc::Channel> channel);
+std::vector<HttpRoute> OperatorPageRoutes(const std::shared_ptr<grpc::Channel>& channel);
 
 }  // namespace fmpc
 
