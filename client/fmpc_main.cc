@@ -16,13 +16,17 @@
 // Connection: --server/$FMPC_SERVER, --token/$FMPC_TOKEN, --ca-cert/$FMPC_CA_CERT (see
 // client/connection.h).
 #include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
 #include <string>
 
 #include "client/cli/cli.h"
 #include "client/cli/commands.h"
 #include "fmpc/version.h"
 
-int main(int argc, char** argv) {
+namespace {
+
+int Run(int argc, char** argv) {
   using fmpc::cli::Globals;
   Globals g;
   CLI::App app{"fmpc: admin CLI of fmpc-server"};
@@ -52,4 +56,19 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 2;  // --help and --version exit 0; a bad command line 2
   }
   return cli.result().ok() ? 0 : fmpc::cli::Fail(cli.result());
+}
+
+}  // namespace
+
+// The whole program, so that an exception (std::bad_alloc, an escape from a library) ends it
+// with a message and exit code 1 instead of std::terminate.
+int main(int argc, char** argv) {
+  try {
+    return Run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "fmpc: unexpected exception: %s\n", e.what());
+  } catch (...) {
+    std::fprintf(stderr, "fmpc: unexpected exception\n");
+  }
+  return 1;
 }

@@ -23,6 +23,7 @@
 // excitation segment. Errors go to stderr with a non-zero exit code.
 #include <chrono>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -411,7 +412,9 @@ struct PlantCommands {
 }  // namespace
 }  // namespace fmpc
 
-int main(int argc, char** argv) {
+namespace {
+
+int Run(int argc, char** argv) {
   CLI::App app{
       "fmpc-plant: simulators of the paper's CSTR, jacketed CSTR and column, and of plants of a "
       "user's own (heater, wiener_hammerstein)"};
@@ -435,4 +438,19 @@ int main(int argc, char** argv) {
     return 1;
   }
   return 0;
+}
+
+}  // namespace
+
+// The whole program, so that an exception (std::bad_alloc, an escape from a library) ends it
+// with a message and exit code 1 instead of std::terminate.
+int main(int argc, char** argv) {
+  try {
+    return Run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "fmpc-plant: unexpected exception: %s\n", e.what());
+  } catch (...) {
+    std::fprintf(stderr, "fmpc-plant: unexpected exception\n");
+  }
+  return 1;
 }

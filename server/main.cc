@@ -11,6 +11,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <exception>
 #include <string>
 
 #include "fmpc/version.h"
@@ -107,9 +108,7 @@ int ServeUntilStopped(const fmpc::ServerConfig& config, int drain_seconds) {
   _exit(0);
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int Run(int argc, char** argv) {
   CLI::App app{"fmpc-server: fractal rule-based models and NMPC over gRPC"};
   CommandLine cl;
   AddOptions(&app, &cl);
@@ -125,4 +124,19 @@ int main(int argc, char** argv) {
   }
   fmpc::InitLogging(config->log_level);
   return ServeUntilStopped(*config, cl.drain_seconds);
+}
+
+}  // namespace
+
+// The whole program, so that an exception (std::bad_alloc, an escape from a library) ends it
+// with a message and exit code 1 instead of std::terminate.
+int main(int argc, char** argv) {
+  try {
+    return Run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "fmpc-server: unexpected exception: %s\n", e.what());
+  } catch (...) {
+    std::fprintf(stderr, "fmpc-server: unexpected exception\n");
+  }
+  return 1;
 }
