@@ -8,8 +8,10 @@
 #                             also a clang build (build-tsa/) of the targets that use absl's lock
 #                             annotations with -Wthread-safety -Werror (about 4 min on 2 cores)
 #   deploy/lint.sh --tidy     also clang-tidy (.clang-tidy: bugprone-*, performance-*, the
-#                             function-size rule) over the production sources of
-#                             build/compile_commands.json; about 20 s per file, so by hand only
+#                             function-size rule) over the production sources (core, storage,
+#                             server, client, plants; not the tests), with the compile database
+#                             of build-tidy/, which it configures itself and in which it builds
+#                             only the protoc headers (16 min on 2 cores, 20 CPU min, measured)
 #
 # Excepted: deploy/sanitizers/tsan_include/ (a copy of a system header's layout, kept as the
 # library has it).
@@ -63,8 +65,14 @@ fi
 if [ "$tidy" -eq 1 ]; then
   tidy_bin="$(command -v clang-tidy-14 || command -v clang-tidy || true)"
   [ -n "$tidy_bin" ] || { echo "lint: no clang-tidy" >&2; exit 1; }
-  db="${FMPC_BUILD_DIR:-$root/build}"
-  [ -f "$db/compile_commands.json" ] || { echo "lint: no $db/compile_commands.json (build first)" >&2; exit 1; }
+  # Its own configured tree (the project's default build type, as deploy/test.sh builds): the
+  # compile database, and the generated protobuf headers the sources include; nothing compiled.
+  db="$root/build-tidy"
+  cmake -S "$root" -B "$db" -G Ninja -DCMAKE_EXPORT_COMPILE_COMMANDS=ON \
+    -DFMPC_BUILD_TESTS=OFF -DFMPC_BUILD_BENCH=OFF > "$db.log" 2>&1 ||
+    { tail -20 "$db.log"; echo "lint: cmake for the clang-tidy database failed" >&2; exit 1; }
+  cmake --build "$db" --target fmpc_proto_headers >> "$db.log" 2>&1 ||
+    { tail -20 "$db.log"; echo "lint: generating the protobuf headers failed" >&2; exit 1; }
   mapfile -t sources < <(git ls-files 'core/*.cc' 'storage/*.cc' 'server/*.cc' 'client/*.cc' \
                            'plants/*.cc' | grep -v '_test\.cc$')
   printf '%s\n' "${sources[@]}" |

@@ -44,3 +44,7 @@ target_include_directories(fmpc_proto SYSTEM PUBLIC "${_gen_dir}")
 target_include_directories(fmpc_proto PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(fmpc_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 set_target_properties(fmpc_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# The generated headers alone, without compiling anything: what deploy/lint.sh --tidy needs
+# before clang-tidy can parse the sources that include them.
+add_custom_target(fmpc_proto_headers DEPENDS ${_gen_hdrs})
+add_dependencies(fmpc_proto fmpc_proto_headers)
