@@ -5,7 +5,7 @@
 #   deploy/test.sh --sanitize=address  ASan + UBSan build in build-asan/, whole suite
 #   deploy/test.sh --sanitize=thread   TSan build in build-tsan/, suite minus label tsan_slow
 #   deploy/test.sh --ci                the normal suite, then the ASan+UBSan one (by hand)
-#   deploy/test.sh --lint              the style checks only: deploy/lint.sh --thread-safety
+#   deploy/test.sh --lint              the style checks only: deploy/lint.sh --thread-safety --tidy
 #
 # Sanitizer runs use the suppression files in deploy/sanitizers/ (third-party code only; see the
 # comment on each entry) and stop at the first report. docs/SANITIZERS_AND_FUZZING.md explains
@@ -24,7 +24,7 @@ for arg in "$@"; do
   case "$arg" in
     --sanitize=address | --sanitize=thread) sanitize="${arg#--sanitize=}" ;;
     --ci) ci=1 ;;
-    --lint) exec bash "$root/deploy/lint.sh" --thread-safety ;;
+    --lint) exec bash "$root/deploy/lint.sh" --thread-safety --tidy ;;
     -h | --help) usage ;;
     *)
       echo "deploy/test.sh: unknown argument '$arg'" >&2
