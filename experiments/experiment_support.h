@@ -61,7 +61,7 @@ struct ExperimentContext {
 // How the NMPC of a rule model meets the measured outputs.
 enum class Estimation {
   // The paper's: the incremental χ restarts from the measured y_k (DISTURBANCE_HANDLING_NONE)
-  // and moves are nearly free (move weights 1e-6 of the output weights' order).
+  // and moves are nearly free (move weights 1e-4 to 1e-6 of the output weights).
   kPaper,
   // For a loop measured with heavy noise: the server's observer (DISTURBANCE_HANDLING_OBSERVER,
   // its default gains) keeps the noise out of the predictor's window, and a move suppression of
