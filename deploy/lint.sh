@@ -11,7 +11,7 @@
 #                             function-size rule) over the production sources (core, storage,
 #                             server, client, plants; not the tests), with the compile database
 #                             of build-tidy/, which it configures itself and in which it builds
-#                             only the protoc headers (16 min on 2 cores, 20 CPU min, measured)
+#                             only the protoc headers (10 min on 2 idle cores, 19 CPU min, measured)
 #
 # Excepted: deploy/sanitizers/tsan_include/ (a copy of a system header's layout, kept as the
 # library has it).
