@@ -104,6 +104,15 @@ absl::Status CheckFractal(const fmpc::v1::FractalOptions& f) {
                                                           "] (0 = default), got ", f.neighbors()));
   }
   FMPC_RETURN_IF_ERROR(CheckNonNegative("spec.fractal.increment_noise", f.increment_noise()));
+  if (!(f.bandwidth() >= 0.0 && f.bandwidth() < 1.0)) {
+    return Invalid("spec.fractal.bandwidth",
+                   absl::StrCat("must be in [0, 1), got ", f.bandwidth()));
+  }
+  if (f.bandwidth() > 0.0 && f.neighbors() != 0) {
+    return Invalid(
+        "spec.fractal.neighbors",
+        "leave it 0 with a bandwidth: the bandwidth takes every representative inside it");
+  }
   return absl::OkStatus();
 }
 
@@ -129,6 +138,9 @@ absl::Status CheckOptionsApply(const fmpc::v1::ModelSpec& spec) {
   }
   if (!local_fit && f.neighbors() != 0) {
     return refuse("neighbors", "LOCAL_LINEAR, CONTEXT, HYBRID and AUTO");
+  }
+  if (!local_fit && f.bandwidth() != 0.0) {
+    return refuse("bandwidth", "LOCAL_LINEAR, CONTEXT, HYBRID and AUTO");
   }
   if (!local_fit && p != fmpc::v1::PREDICTOR_VARIANT_SCHEDULED_LINEAR &&
       f.increment_noise() != 0.0) {
@@ -520,6 +532,7 @@ absl::StatusOr<ModelDefinition> ToModelDefinition(const fmpc::v1::ModelSpec& spe
     d.chi.context_filter = f.context_filter();
   }
   d.chi.neighbors = f.neighbors();
+  d.chi.bandwidth = f.bandwidth();
   d.chi.increment_noise = f.increment_noise();
   d.validation.holdout_fraction = spec.validation().has_holdout_fraction()
                                       ? spec.validation().holdout_fraction()

@@ -125,6 +125,9 @@ absl::Status Orders(const PlantCase& p) {
   return absl::OkStatus();
 }
 
+// The fixed bandwidth of the smooth χ the column's closed-loop figures use.
+constexpr double kSmoothBandwidth = 0.5;
+
 absl::Status Table(const PlantCase& p) {
   FMPC_ASSIGN_OR_RETURN(ModelDefinition d, Definition(p));
   FMPC_ASSIGN_OR_RETURN(AlignedSegment ident, Run(p, p.design, 1));
@@ -160,6 +163,17 @@ absl::Status Table(const PlantCase& p) {
                   PredictorKindName(kind), Pct(s.worst_pct.one_step).c_str(),
                   Pct(s.worst_pct.horizon).c_str(), Pct(s.worst_pct.free_run).c_str());
     }
+    // The smooth local-linear χ (a fixed bandwidth, the column loops' spec).
+    ModelDefinition smooth = d;
+    smooth.predictor = PredictorKind::kLocalLinear;
+    smooth.chi.neighbors = 0;
+    smooth.chi.bandwidth = kSmoothBandwidth;
+    FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const Predictor> smooth_predictor,
+                          MakePredictor(smooth, built.encodings));
+    const PredictorScore ss = ScorePredictor(*smooth_predictor, {&fresh, 1}, d.spec, d.validation);
+    std::printf("| | %s = %g | local_linear, bandwidth %g | %s | %s | %s |\n", p.disturbance, dist,
+                kSmoothBandwidth, Pct(ss.worst_pct.one_step).c_str(),
+                Pct(ss.worst_pct.horizon).c_str(), Pct(ss.worst_pct.free_run).c_str());
     // The server's default: the kind the build's own hold-out chose, fitted on 80 % of the run.
     FMPC_ASSIGN_OR_RETURN(std::shared_ptr<const Predictor> chosen,
                           MakePredictor(held, auto_built.encodings));

@@ -154,6 +154,14 @@ absl::Status ChiOptions::Validate() const {
   if (neighbors < 0) {
     return absl::InvalidArgumentError(absl::StrCat("neighbors: must be >= 0, got ", neighbors));
   }
+  if (!(bandwidth >= 0.0 && bandwidth < 1.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("bandwidth: must be in [0, 1), got ", bandwidth));
+  }
+  if (bandwidth > 0.0 && neighbors != 0) {
+    return absl::InvalidArgumentError(
+        "neighbors: a fixed bandwidth uses every representative within it; leave neighbors 0");
+  }
   if (!(ridge > 0.0) || !std::isfinite(ridge)) {
     return absl::InvalidArgumentError(absl::StrCat("ridge: must be > 0, got ", ridge));
   }
@@ -192,7 +200,7 @@ absl::StatusOr<FractalChi> FractalChi::Create(FractalRuleSet set_in, const ChiOp
   const IncrementalLayout& l = set.layout;
   chi.outputs_ = set.options.mode == SimilarityMode::kOutputs;
   chi.p_ = chi.outputs_ ? l.h_size() : l.h_size() + l.c_size();
-  if (o.neighbors == 0) o.neighbors = 4 * chi.p_ + 4;
+  if (o.neighbors == 0 && o.bandwidth == 0.0) o.neighbors = 4 * chi.p_ + 4;
   chi.eta_ = set.options.eta;
   FMPC_RETURN_IF_ERROR(chi.GatherRepresentatives());
   chi.FitPrior();
@@ -840,12 +848,13 @@ size_t FractalChi::RankNeighbours(const double* uv, const double* cv, const doub
   const IncrementalLayout& l = set_.layout;
   const bool positive = set_.options.positive_scale_only;
   const size_t k = static_cast<size_t>(options_.neighbors);
+  const double band2 = options_.bandwidth * options_.bandwidth;
   std::vector<std::pair<double, Eigen::Index>>& best = *ranked;
   best.clear();
   size_t admissible = 0;
   const Eigen::Map<const Eigen::VectorXd> qv(qhat, p_);
   double worst = std::numeric_limits<double>::infinity();  // ρ² of the last kept, once full
-  best.reserve(k + 1);
+  if (band2 == 0.0) best.reserve(k + 1);
   auto consider = [&](Eigen::Index s, double cs) __attribute__((always_inline)) {
     if (positive && cs <= 0.0) return;
     if (outputs_ &&
@@ -854,6 +863,10 @@ size_t FractalChi::RankNeighbours(const double* uv, const double* cv, const doub
     }
     ++admissible;
     const double r2 = std::max(0.0, 1.0 - cs * cs);
+    if (band2 > 0.0) {  // a fixed bandwidth: every one inside it, unranked
+      if (r2 < band2) best.emplace_back(r2, s);
+      return;
+    }
     // Most are rejected by this one compare once `best` is full.
     if (r2 > worst) return;
     const std::pair<double, Eigen::Index> key(r2, s);
@@ -915,24 +928,27 @@ ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, co
   std::vector<std::pair<double, Eigen::Index>>& best = Scratch().ranked;
   const size_t k = static_cast<size_t>(options_.neighbors);
   const size_t admissible = RankNeighbours(uv, cv, qhat, &best);
-  if (admissible < static_cast<size_t>(p_) + 1) return ChiStepInfo{-1.0, false};
-  // `best` holds min(K + 1, admissible) pairs: the first `used` are the neighbourhood, the next
-  // one sets the bandwidth, so that weights vanish continuously as representatives enter or
-  // leave it.
-  const size_t used = std::min(k, admissible - 1);
-  const Eigen::Index edge = best[used].second;
-  std::vector<std::pair<double, Eigen::Index>>& cand = best;
-  // The fit sums in representative order, whatever order the search found them in.
-  std::sort(cand.begin(), cand.begin() + static_cast<std::ptrdiff_t>(used),
-            [](const auto& x, const auto& y) { return x.second < y.second; });
+  const bool fixed = options_.bandwidth > 0.0;
+  if (!fixed && admissible < static_cast<size_t>(p_) + 1) return ChiStepInfo{-1.0, false};
   auto residual2 = [&](Eigen::Index s) {
     T dot(0.0);
     for (int i = 0; i < p_; ++i) dot += q[i] * known_(i, s);
     return T(1.0 - dot * dot / (nq2 * norm2_[s]));
   };
-  T b2 = residual2(edge);
-  const double floor2 = options_.core * options_.core;
-  if (b2 < floor2) b2 = T(floor2);
+  // Ranked: `best` holds min(K + 1, admissible) pairs: the first `used` are the neighbourhood,
+  // the next one sets the bandwidth, so that weights vanish continuously as representatives
+  // enter or leave it. Fixed: `best` is everything inside the bandwidth.
+  const size_t used = fixed ? best.size() : std::min(k, admissible - 1);
+  T b2(options_.bandwidth * options_.bandwidth);
+  if (!fixed) {
+    b2 = residual2(best[used].second);
+    const double floor2 = options_.core * options_.core;
+    if (b2 < floor2) b2 = T(floor2);
+  }
+  std::vector<std::pair<double, Eigen::Index>>& cand = best;
+  // The fit sums in representative order, whatever order the search found them in.
+  std::sort(cand.begin(), cand.begin() + static_cast<std::ptrdiff_t>(used),
+            [](const auto& x, const auto& y) { return x.second < y.second; });
   const int p = p_, ny = l.ny;
   const double sigma2 = options_.increment_noise * options_.increment_noise;
   std::vector<T>& a = ScalarScratch<T>(0);
@@ -964,10 +980,11 @@ ChiStepInfo FractalChi::LocalLinear(const T* q, const T* c, const T* u_level, co
       for (int i = 0; i < ny; ++i) rhs[static_cast<size_t>(r) * ny + i] += wz * (out_(i, s) * inv);
     }
   }
-  if (!(wsum > 0.0)) return ChiStepInfo{-1.0, false};
+  if (!fixed && !(wsum > 0.0)) return ChiStepInfo{-1.0, false};
   // Ridge towards the global fit θ0: sparse neighbourhoods fall back on the global
-  // incremental model instead of on zero.
-  const T lambda = options_.ridge * wsum;
+  // incremental model instead of on zero. With a fixed bandwidth it carries one full weight
+  // more, so that θ goes to θ0 smoothly as the last representative leaves the bandwidth.
+  const T lambda = options_.ridge * (fixed ? wsum + 1.0 : wsum);
   for (int r = 0; r < p; ++r) {
     a[static_cast<size_t>(r) * p + r] += lambda;
     for (int i = 0; i < ny; ++i) rhs[static_cast<size_t>(r) * ny + i] += lambda * prior_(r, i);

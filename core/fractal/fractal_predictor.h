@@ -14,7 +14,9 @@
 //   kLocalLinear  ô = θᵀ q with θ the weighted least-squares fit o_s/‖k_s‖ ≈ θᵀ k_s/‖k_s‖ over
 //                 the K best-matching representatives (weights (1 − ρ²/b²)², b the (K+1)-th
 //                 residual, times the context kernel), ridge-regularized: the same rules used
-//                 as local data. Homogeneous, so disturbance invariance is kept.
+//                 as local data. Homogeneous, so disturbance invariance is kept. With
+//                 `bandwidth` b the weights are (1 − ρ²/b²)² over every representative within b
+//                 instead (smooth, see ChiOptions::bandwidth).
 //   kScheduledLinear  ô = θ(ū_k)ᵀ q: the kLocalLinear fit over every representative, weighted by
 //                 the input-level context kernel only (no direction weighting), so θ depends on
 //                 the context level ū_k alone. For nu = 1 it is precomputed on a grid of
@@ -29,6 +31,7 @@
 //
 // Smoothness: memberships are piecewise linear and the candidate set changes with q, so ŷ is
 // continuous and piecewise smooth in the plan; the Jacobian is exact where it is smooth.
+// kLocalLinear with a fixed bandwidth is continuously differentiable (ChiOptions::bandwidth).
 // Scalar types: the templates are instantiated for double, Jet<> and SmallJet (jet.h).
 //
 // Thread-safety: FractalChi and FractalRulePredictor are immutable after Create; Predict is
@@ -60,6 +63,13 @@ struct ChiOptions {
   // kLocalLinear: representatives used as local data (0: 4·p + 4, p the known dimension).
   // Fewer than p + 1 candidates fall back to kAverage for that step.
   int neighbors = 0;
+  // kLocalLinear: > 0, a fixed residual bandwidth b in (0, 1) instead of the neighbours' rank:
+  // every admissible representative with ρ < b is local data, weighted (1 − ρ²/b²)², and the
+  // ridge leans on θ0 with at least one full weight, so χ is continuously differentiable in the
+  // window and the plan (no neighbour set that switches; with none inside b, θ = θ0) except at
+  // the quiescent threshold η of a window at rest. 0: the nearest `neighbors`. Exclusive with
+  // `neighbors`.
+  double bandwidth = 0.0;
   // kLocalLinear, kScheduledLinear: Tikhonov term ridge · Σw · ‖θ − θ0‖² with θ0 the global
   // least-squares fit over all representatives (so a sparse neighbourhood leans on the global
   // incremental model). Must be > 0.
@@ -245,6 +255,12 @@ class FractalRulePredictor : public Predictor {
                             const Eigen::MatrixXd& directions, Eigen::MatrixXd* prediction,
                             Eigen::MatrixXd* sensitivity,
                             PredictionQuality* quality) const override;
+
+  // The local-linear χ with a fixed bandwidth is continuously differentiable (ChiOptions::
+  // bandwidth); every other variant switches neighbours or memberships.
+  bool IsSmooth() const override {
+    return chi_.options().variant == ChiVariant::kLocalLinear && chi_.options().bandwidth > 0.0;
+  }
 
   const FractalChi& chi() const { return chi_; }
 

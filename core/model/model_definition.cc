@@ -65,6 +65,11 @@ absl::Status ModelDefinition::Validate() const {
         "chi.neighbors: applies to the local_linear, context and hybrid predictors only, not ",
         PredictorKindName(predictor)));
   }
+  if (!local_fit && chi.bandwidth != 0.0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "chi.bandwidth: applies to the local_linear, context and hybrid predictors only, not ",
+        PredictorKindName(predictor)));
+  }
   if (!local_fit && !scheduled && chi.increment_noise != 0.0) {
     return absl::InvalidArgumentError(
         absl::StrCat("chi.increment_noise: applies to the predictors that fit χ locally, not ",

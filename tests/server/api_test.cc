@@ -12,6 +12,7 @@
 #include <thread>
 #include <vector>
 
+#include "absl/strings/match.h"
 #include "tests/server/test_server.h"
 
 namespace fmpc {
@@ -578,6 +579,14 @@ TEST_F(Api, EveryPredictorVariantServesAndChiOptionsAreValidated) {
        "spec.fractal.neighbors"},
       {fmpc::v1::PREDICTOR_VARIANT_ARX, [](auto* f) { f->set_increment_noise(0.01); },
        "spec.fractal.increment_noise"},
+      {fmpc::v1::PREDICTOR_VARIANT_AVERAGE, [](auto* f) { f->set_bandwidth(0.5); },
+       "spec.fractal.bandwidth"},
+      {fmpc::v1::PREDICTOR_VARIANT_CONTEXT,
+       [](auto* f) {
+         f->set_bandwidth(0.5);
+         f->set_neighbors(8);
+       },
+       "spec.fractal.neighbors: leave it 0 with a bandwidth"},
   };
   for (size_t i = 0; i < ignored.size(); ++i) {
     bad = testing::FirstOrderModel("ignored-" + std::to_string(i));
@@ -592,6 +601,40 @@ TEST_F(Api, EveryPredictorVariantServesAndChiOptionsAreValidated) {
   s = Create(bad);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_THAT(s.error_message(), HasSubstr("spec.fractal.neighbors"));
+  bad = testing::FirstOrderModel("bad-bandwidth");
+  bad.set_predictor(fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR);
+  bad.mutable_fractal()->set_bandwidth(1.0);
+  s = Create(bad);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("spec.fractal.bandwidth: must be in [0, 1)"));
+}
+
+// The smooth χ (a fixed bandwidth) is served with the SQP when the spec leaves the solver to
+// the server, and the SQP's move agrees with Ipopt's on the same model.
+TEST_F(Api, SmoothChiIsSolvedByTheSqp) {
+  std::vector<double> moves;
+  for (auto [name, solver] : {std::pair{"smooth_auto", fmpc::v1::MOVE_SOLVER_UNSPECIFIED},
+                              std::pair{"smooth_ipopt", fmpc::v1::MOVE_SOLVER_IPOPT}}) {
+    fmpc::v1::ModelSpec spec = testing::FirstOrderModel(name);
+    spec.set_predictor(fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR);
+    spec.mutable_fractal()->set_bandwidth(0.5);
+    spec.mutable_nmpc()->set_solver(solver);
+    ASSERT_TRUE(Create(spec).ok()) << name;
+    ASSERT_TRUE(testing::Rebuild(*admin_, name).ok()) << name;
+    fmpc::v1::OptimizeMoveRequest r = GoodMove();
+    r.set_model(name);
+    r.mutable_set_points(0)->set_value(0.6);
+    fmpc::v1::OptimizeMoveResponse response;
+    grpc::Status status =
+        CallUnary(*op_, op_->control(), &fmpc::v1::Control::Stub::OptimizeMove, r, &response);
+    ASSERT_TRUE(status.ok()) << name << ": " << status.error_message();
+    EXPECT_EQ(response.summary().rung(), fmpc::v1::FALLBACK_RUNG_FULL_SOLVE) << name;
+    const bool sqp = absl::StartsWith(response.summary().message(), "sqp");
+    EXPECT_EQ(sqp, solver == fmpc::v1::MOVE_SOLVER_UNSPECIFIED)
+        << name << ": " << response.summary().message();
+    moves.push_back(response.move(0).value());
+  }
+  EXPECT_NEAR(moves[0], moves[1], 1e-3);  // u's span is 1; its default rate limit 0.1
 }
 
 // The grid's last-value hold is not data: a longer max_hold_s must not add rules at the end of

@@ -159,6 +159,63 @@ TEST(Prediction, JacobianMatchesCentralDifferencesAverage) {
   CheckJacobian(ChiOptions{}, FractalOptions{});
 }
 
+// The worst relative disagreement of the Jacobian with central differences over random plans
+// (levels anywhere in the input range, so the plans cross the places where the ranked
+// neighbourhood switches).
+double WorstJacobianError(const ChiOptions& co, int plans) {
+  auto pred =
+      FractalRulePredictor::Create(CstrSet(FractalOptions{}), OutputRanges(), InputRanges(), co);
+  EXPECT_TRUE(pred.ok()) << pred.status();
+  if (!pred.ok()) return std::numeric_limits<double>::infinity();
+  // What the NMPC's solver choice reads (MoveSolver::kAuto).
+  EXPECT_EQ((*pred)->IsSmooth(), co.bandwidth > 0.0);
+  testing::AprbsOptions a;
+  a.seed = 98;
+  const testing::CstrRun run = testing::SimulateCstr(testing::Aprbs(600, a), 1.0);
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> row(10, 580);
+  std::uniform_real_distribution<double> level(CstrTestPlant::kTiLo, CstrTestPlant::kTiHi);
+  constexpr int kSteps = 10;
+  constexpr double kStep = 1e-4;  // K
+  double worst = 0.0;
+  for (int p = 0; p < plans; ++p) {
+    const int k = row(rng);
+    History h{run.y.middleRows(k - 3, 4).transpose(), run.u.middleRows(k - 3, 3).transpose()};
+    Eigen::MatrixXd plan(1, kSteps);
+    for (int j = 0; j < kSteps; ++j) plan(0, j) = level(rng);
+    Eigen::MatrixXd y, jac;
+    EXPECT_TRUE((*pred)->Predict(h, plan, &y, &jac, nullptr).ok());
+    const int j = p % kSteps;  // one planned input per plan keeps the test quick
+    auto central = [&](double step) {
+      Eigen::MatrixXd up = plan, dn = plan, pu, pd;
+      up(0, j) += step;
+      dn(0, j) -= step;
+      EXPECT_TRUE((*pred)->Predict(h, up, &pu, nullptr, nullptr).ok());
+      EXPECT_TRUE((*pred)->Predict(h, dn, &pd, nullptr, nullptr).ok());
+      return Eigen::VectorXd((pu - pd).reshaped() / (2 * step));
+    };
+    // Richardson: the h² error of the two central differences cancels.
+    const Eigen::VectorXd fd = (4.0 * central(kStep / 2) - central(kStep)) / 3.0;
+    const double scale = std::max(1e-6, jac.col(j).cwiseAbs().maxCoeff());
+    worst = std::max(worst, (jac.col(j) - fd).cwiseAbs().maxCoeff() / scale);
+  }
+  return worst;
+}
+
+// With a fixed bandwidth χ is continuously differentiable: the Jacobian agrees with central
+// differences everywhere; the ranked neighbourhood's switches break that agreement on the same
+// plans.
+TEST(Prediction, BandwidthChiIsSmoothInPlan) {
+  ChiOptions co;
+  co.variant = ChiVariant::kLocalLinear;
+  co.context_width = 0.15;
+  co.context_filter = 0.78;
+  ChiOptions fixed = co;
+  fixed.bandwidth = 0.7;
+  EXPECT_LT(WorstJacobianError(fixed, 1000), 1e-4);
+  EXPECT_GT(WorstJacobianError(co, 1000), 1e-2);
+}
+
 TEST(Prediction, BadInputIsInvalidArgument) {
   auto pred = FractalRulePredictor::Create(CstrSet(FractalOptions{}, 500), OutputRanges(),
                                            InputRanges(), ChiOptions{});
@@ -186,12 +243,14 @@ TEST(Prediction, BadInputIsInvalidArgument) {
   EXPECT_EQ(code(h, Eigen::MatrixXd(1, 0)), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(code(h, Eigen::MatrixXd::Constant(1, 1000, 427.0)), absl::StatusCode::kInvalidArgument);
   // Bad options and ranges.
-  for (int field = 0; field < 4; ++field) {
+  for (int field = 0; field < 6; ++field) {
     ChiOptions co;
     if (field == 0) co.ridge = 0.0;
     if (field == 1) co.increment_noise = -1.0;
     if (field == 2) co.context_filter = 1.5;
     if (field == 3) co.core = 0.3, co.support = 0.2;
+    if (field == 4) co.bandwidth = 1.0;
+    if (field == 5) co.bandwidth = 0.5, co.neighbors = 8;
     EXPECT_EQ(FractalRulePredictor::Create(CstrSet(FractalOptions{}, 300), OutputRanges(),
                                            InputRanges(), co)
                   .status()
