@@ -13,12 +13,14 @@
 
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <string>
 #include <utility>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
 #include "absl/synchronization/mutex.h"
+#include "absl/synchronization/notification.h"
 #include "absl/time/time.h"
 
 namespace fmpc::internal {
@@ -109,6 +111,38 @@ class GroupQueue {
   absl::CondVar work_;  // Signalled when an item is queued or shutdown begins.
   absl::CondVar room_;  // Signalled when queue weight drops or shutdown begins.
 };
+
+// What a store's writer queues: an operation, its weight (samples, at least 1) and the callback
+// that receives its status, after COMMIT or at once with a refusal.
+template <typename Op>
+struct WriteItem {
+  Op op;
+  int64_t weight = 1;
+  std::function<void(absl::Status)> done;
+};
+
+// Queues `item`, waiting up to `wait` for room; a refusal goes to the item's `done` at once and
+// is returned.
+template <typename Item>
+absl::Status PushOrRefuse(GroupQueue<Item>& queue, Item item, absl::Duration wait) {
+  absl::Status queued = queue.Push(item, wait);
+  if (!queued.ok()) item.done(queued);
+  return queued;
+}
+
+// The blocking form of a writer's Submit: calls `submit` with a `done` callback, waits until
+// that ran and returns its status.
+inline absl::Status WaitForDone(
+    const std::function<void(std::function<void(absl::Status)>)>& submit) {
+  absl::Notification finished;
+  absl::Status result;
+  submit([&](absl::Status s) {
+    result = std::move(s);
+    finished.Notify();
+  });
+  finished.WaitForNotification();
+  return result;
+}
 
 }  // namespace fmpc::internal
 

@@ -6,7 +6,6 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
-#include "absl/synchronization/notification.h"
 
 namespace fmpc::internal {
 
@@ -71,19 +70,13 @@ Writer::~Writer() {
 }
 
 void Writer::Submit(Op op, int64_t weight, absl::Duration wait, Done done) {
-  Item item{std::move(op), std::max<int64_t>(weight, 1), std::move(done)};
-  if (absl::Status refused = queue_.Push(item, wait); !refused.ok()) item.done(refused);
+  (void)PushOrRefuse(queue_, Item{std::move(op), std::max<int64_t>(weight, 1), std::move(done)},
+                     wait);
 }
 
 absl::Status Writer::Run(Op op, int64_t weight) {
-  absl::Notification finished;
-  absl::Status result;
-  Submit(std::move(op), weight, options_.enqueue_timeout, [&](absl::Status s) {
-    result = std::move(s);
-    finished.Notify();
-  });
-  finished.WaitForNotification();
-  return result;
+  return WaitForDone(
+      [&](Done done) { Submit(std::move(op), weight, options_.enqueue_timeout, std::move(done)); });
 }
 
 WriterStats Writer::stats() const {

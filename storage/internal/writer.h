@@ -108,11 +108,7 @@ class Writer {
   absl::Duration enqueue_timeout() const { return options_.enqueue_timeout; }
 
  private:
-  struct Item {
-    Op op;
-    int64_t weight;
-    Done done;
-  };
+  using Item = WriteItem<Op>;
   void Loop();
   void RunGroup(std::deque<Item>& group);
   static int WalHook(void* writer, sqlite3* db, const char* schema, int frames);

@@ -7,7 +7,6 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
-#include "absl/synchronization/notification.h"
 #include "absl/time/clock.h"
 
 namespace fmpc::internal {
@@ -25,25 +24,15 @@ PgWriter::~PgWriter() {
 }
 
 absl::Status PgWriter::Submit(Op op, int64_t weight, absl::Duration wait, Done done, Kind kind) {
-  Item item{std::move(op), std::max<int64_t>(weight, 1), std::move(done), kind};
-  absl::Status queued = queue_.Push(item, wait);
-  if (!queued.ok()) item.done(queued);
-  return queued;
+  return PushOrRefuse(
+      queue_, Item{{std::move(op), std::max<int64_t>(weight, 1), std::move(done)}, kind}, wait);
 }
 
 absl::Status PgWriter::Run(Op op, int64_t weight, Kind kind) {
-  absl::Notification finished;
-  absl::Status result;
   // A refusal reaches `done` too.
-  (void)Submit(
-      std::move(op), weight, options_.enqueue_timeout,
-      [&](absl::Status s) {
-        result = std::move(s);
-        finished.Notify();
-      },
-      kind);
-  finished.WaitForNotification();
-  return result;
+  return WaitForDone([&](Done done) {
+    (void)Submit(std::move(op), weight, options_.enqueue_timeout, std::move(done), kind);
+  });
 }
 
 void PgWriter::Loop() {

@@ -52,11 +52,8 @@ class PgWriter {
   absl::Duration enqueue_timeout() const { return options_.enqueue_timeout; }
 
  private:
-  struct Item {
-    Op op;
-    int64_t weight;
-    Done done;
-    Kind kind;
+  struct Item : WriteItem<Op> {
+    Kind kind = Kind::kData;
   };
   void Loop();
   // Runs `op` inside a savepoint, rolled back to it when the op fails.
