@@ -35,14 +35,10 @@ absl::Status AppendMove(WriteContext& ctx, std::string_view model, int64_t time_
     FMPC_RETURN_IF_ERROR(insert->Run());
   }
   // Retention: everything older than the model's keep_per_model-th newest record goes.
-  FMPC_ASSIGN_OR_RETURN(
-      SqliteStmt * trim,
-      ctx.Stmt("DELETE FROM moves WHERE model_id = ?1 AND id <= (SELECT id FROM moves WHERE "
-               "model_id = ?1 ORDER BY id DESC LIMIT 1 OFFSET ?2)"));
-  ScopedReset reset(*trim);
-  FMPC_RETURN_IF_ERROR(trim->BindInt64(1, key.id));
-  FMPC_RETURN_IF_ERROR(trim->BindInt64(2, keep_per_model));
-  return trim->Run();
+  return ctx.RunWithInts(
+      "DELETE FROM moves WHERE model_id = ?1 AND id <= (SELECT id FROM moves WHERE "
+      "model_id = ?1 ORDER BY id DESC LIMIT 1 OFFSET ?2)",
+      {key.id, keep_per_model});
 }
 
 }  // namespace

@@ -57,31 +57,18 @@ absl::StatusOr<bool> VersionExists(WriteContext& ctx, int64_t model_id, int64_t 
 
 absl::Status SetActivePointer(WriteContext& ctx, int64_t model_id, int64_t version,
                               int64_t now_us) {
-  FMPC_ASSIGN_OR_RETURN(
-      SqliteStmt * stmt,
-      ctx.Stmt("UPDATE models SET active_version = ?2, updated_us = ?3 WHERE id = ?1"));
-  ScopedReset reset(*stmt);
-  FMPC_RETURN_IF_ERROR(stmt->BindInt64(1, model_id));
-  FMPC_RETURN_IF_ERROR(stmt->BindInt64(2, version));
-  FMPC_RETURN_IF_ERROR(stmt->BindInt64(3, now_us));
-  return stmt->Run();
+  return ctx.RunWithInts("UPDATE models SET active_version = ?2, updated_us = ?3 WHERE id = ?1",
+                         {model_id, version, now_us});
 }
 
 // Pushes `version` on the activation history and moves the pointer, in the caller's transaction.
 absl::Status PushActivation(WriteContext& ctx, int64_t model_id, int64_t version) {
   const int64_t now_us = NowUs();
-  FMPC_ASSIGN_OR_RETURN(
-      SqliteStmt * stmt,
-      ctx.Stmt("INSERT INTO rule_set_activations(model_id, seq, version, activated_us) "
-               "SELECT ?1, coalesce(max(seq), 0) + 1, ?2, ?3 FROM rule_set_activations "
-               "WHERE model_id = ?1"));
-  {
-    ScopedReset reset(*stmt);
-    FMPC_RETURN_IF_ERROR(stmt->BindInt64(1, model_id));
-    FMPC_RETURN_IF_ERROR(stmt->BindInt64(2, version));
-    FMPC_RETURN_IF_ERROR(stmt->BindInt64(3, now_us));
-    FMPC_RETURN_IF_ERROR(stmt->Run());
-  }
+  FMPC_RETURN_IF_ERROR(
+      ctx.RunWithInts("INSERT INTO rule_set_activations(model_id, seq, version, activated_us) "
+                      "SELECT ?1, coalesce(max(seq), 0) + 1, ?2, ?3 FROM rule_set_activations "
+                      "WHERE model_id = ?1",
+                      {model_id, version, now_us}));
   return SetActivePointer(ctx, model_id, version, now_us);
 }
 
@@ -221,10 +208,7 @@ absl::StatusOr<int64_t> SqliteStore::DeleteModel(std::string_view name) {
              {"DELETE FROM rule_set_activations WHERE model_id = ?1",
               "DELETE FROM rule_sets WHERE model_id = ?1", "DELETE FROM moves WHERE model_id = ?1",
               "DELETE FROM models WHERE id = ?1"}) {
-          FMPC_ASSIGN_OR_RETURN(SqliteStmt * stmt, ctx.Stmt(sql));
-          ScopedReset reset(*stmt);
-          FMPC_RETURN_IF_ERROR(stmt->BindInt64(1, key.id));
-          FMPC_RETURN_IF_ERROR(stmt->Run());
+          FMPC_RETURN_IF_ERROR(ctx.RunWithInts(sql, {key.id}));
           if (sql.find("rule_sets ") != std::string_view::npos) {
             deleted = sqlite3_changes(ctx.db().get());
           }
@@ -386,15 +370,9 @@ absl::StatusOr<Activation> SqliteStore::RollbackRuleSet(std::string_view model) 
           return absl::FailedPreconditionError(absl::StrCat(
               "model '", internal::AbslView(model), "': no earlier activation to roll back to"));
         }
-        FMPC_ASSIGN_OR_RETURN(
-            SqliteStmt * pop,
-            ctx.Stmt("DELETE FROM rule_set_activations WHERE model_id = ?1 AND seq = ?2"));
-        {
-          ScopedReset reset(*pop);
-          FMPC_RETURN_IF_ERROR(pop->BindInt64(1, key.id));
-          FMPC_RETURN_IF_ERROR(pop->BindInt64(2, top_seq));
-          FMPC_RETURN_IF_ERROR(pop->Run());
-        }
+        FMPC_RETURN_IF_ERROR(
+            ctx.RunWithInts("DELETE FROM rule_set_activations WHERE model_id = ?1 AND seq = ?2",
+                            {key.id, top_seq}));
         FMPC_RETURN_IF_ERROR(SetActivePointer(ctx, key.id, below_version, NowUs()));
         result = Activation{below_version, key.active_version};
         return absl::OkStatus();

@@ -18,6 +18,18 @@ absl::StatusOr<SqliteStmt*> WriteContext::Stmt(std::string_view sql) {
   return &pos->second;
 }
 
+absl::Status WriteContext::RunWithInts(std::string_view sql,
+                                       std::initializer_list<int64_t> params) {
+  absl::StatusOr<SqliteStmt*> stmt = Stmt(sql);
+  if (!stmt.ok()) return stmt.status();
+  ScopedReset reset(**stmt);
+  int index = 1;
+  for (const int64_t value : params) {
+    if (absl::Status s = (*stmt)->BindInt64(index++, value); !s.ok()) return s;
+  }
+  return (*stmt)->Run();
+}
+
 absl::StatusOr<int64_t> WriteContext::TagId(std::string_view tag, int64_t now_us) {
   auto it = tag_ids_.find(AbslView(tag));
   if (it != tag_ids_.end()) return it->second;

@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <deque>
 #include <functional>
+#include <initializer_list>
 #include <string>
 #include <string_view>
 #include <thread>
@@ -43,6 +44,9 @@ class WriteContext {
 
   SqliteDb& db() { return db_; }
   absl::StatusOr<SqliteStmt*> Stmt(std::string_view sql);
+  // Runs `sql` (a cached statement, as Stmt) to completion with `params` bound to ?1, ?2, …:
+  // the writes whose parameters are all integers.
+  absl::Status RunWithInts(std::string_view sql, std::initializer_list<int64_t> params);
 
   // Id of `tag`, inserting the tag row (created_us = now) if it is new. Cached.
   absl::StatusOr<int64_t> TagId(std::string_view tag, int64_t now_us);
