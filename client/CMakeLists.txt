@@ -6,11 +6,10 @@ fmpc_library(fmpc_client
   SYSTEM_DEPS gRPC::grpc++ tomlplusplus::tomlplusplus)
 
 # The CLI: its command groups in cli/ (one file per group), main in fmpc_main.cc.
-add_executable(fmpc fmpc_main.cc cli/cli.cc cli/printers.cc cli/model_commands.cc
-                    cli/historian_commands.cc cli/control_commands.cc)
-target_link_libraries(fmpc PRIVATE fmpc_version)
-target_link_libraries(fmpc PRIVATE fmpc_client CLI11::CLI11)
-fmpc_warnings(fmpc)
+fmpc_executable(fmpc
+  SOURCES fmpc_main.cc cli/cli.cc cli/printers.cc cli/model_commands.cc cli/historian_commands.cc
+          cli/control_commands.cc
+  DEPS fmpc_version fmpc_client CLI11::CLI11)
 # GCC 12 reports a false -Wnull-dereference inside libstdc++ as inlined from CLI11's
 # StringTools.hpp (CLI::detail::split); it is not in our code.
 target_compile_options(fmpc PRIVATE -Wno-null-dereference)

@@ -1,4 +1,4 @@
-# Helpers shared by every folder: warnings for the project's own code and the test wrapper.
+# Helpers shared by every folder: warnings for the project's own code and the program wrappers.
 
 # fmpc_sanitizers(): applies FMPC_SANITIZE to every target defined after it (the project's own
 # code, including the generated protobuf sources; the Debian libraries stay uninstrumented).
@@ -67,6 +67,16 @@ function(fmpc_library name)
   endif()
 endfunction()
 
+# fmpc_executable(name SOURCES ... DEPS ...): one program of the project's own code, linked
+# with DEPS and built with its warnings; the tests, benchmarks and fuzzers below are such
+# programs too.
+function(fmpc_executable name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  fmpc_warnings(${name})
+endfunction()
+
 # fmpc_test(name SOURCES ... DEPS ...): a GoogleTest executable discovered by ctest.
 # Tests run from the build tree with FMPC_SOURCE_DIR pointing at the checkout (for test data).
 function(fmpc_test name)
@@ -74,11 +84,9 @@ function(fmpc_test name)
     return()
   endif()
   cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
-  add_executable(${name} ${ARG_SOURCES})
-  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gmock GTest::gtest_main)
+  fmpc_executable(${name} SOURCES ${ARG_SOURCES} DEPS ${ARG_DEPS} GTest::gmock GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE FMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              FMPC_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  fmpc_warnings(${name})
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()
@@ -88,11 +96,8 @@ endfunction()
 
 # fmpc_benchmark(name SOURCES ... DEPS ...): a Google Benchmark program (not run by ctest).
 function(fmpc_benchmark name)
-  if(NOT FMPC_BUILD_BENCH)
-    return()
+  if(FMPC_BUILD_BENCH)
+    fmpc_executable(${name} ${ARGN})
+    target_link_libraries(${name} PRIVATE benchmark::benchmark)
   endif()
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
-  add_executable(${name} ${ARG_SOURCES})
-  target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark)
-  fmpc_warnings(${name})
 endfunction()

@@ -6,11 +6,8 @@
 
 # fmpc_fuzzer(name SOURCES ... DEPS ...): one libFuzzer executable.
 function(fmpc_fuzzer name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
-  add_executable(${name} ${ARG_SOURCES})
-  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  fmpc_executable(${name} ${ARGN})
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
-  fmpc_warnings(${name})
 endfunction()
 
 # Every target is NAME_fuzzer.cc with its seeds in corpus/NAME/.
@@ -45,9 +42,9 @@ else()
       PROPERTIES COMPILE_DEFINITIONS LLVMFuzzerTestOneInput=${entry})
     list(APPEND sources ${target}_fuzzer.cc)
   endforeach()
-  add_executable(fmpc_fuzz_smoke ${sources})
-  target_link_libraries(fmpc_fuzz_smoke PRIVATE fmpc_server_lib fmpc_client fmpc_rules fmpc_fractal)
-  fmpc_warnings(fmpc_fuzz_smoke)
+  fmpc_executable(fmpc_fuzz_smoke
+    SOURCES ${sources}
+    DEPS fmpc_server_lib fmpc_client fmpc_rules fmpc_fractal)
   set(FMPC_FUZZ_SMOKE_SECONDS 10 CACHE STRING "Seconds of mutations per fuzz target in ctest")
   foreach(target IN LISTS FMPC_FUZZ_TARGETS)
     add_test(NAME Fuzz.${target}
@@ -59,6 +56,6 @@ else()
 endif()
 
 # Writes the seed corpora (fuzz/corpus/NAME/); run by hand when a format changes.
-add_executable(fmpc_fuzz_seeds make_seeds.cc fuzz_model_specs.cc)
-target_link_libraries(fmpc_fuzz_seeds PRIVATE fmpc_server_lib fmpc_rules fmpc_fractal)
-fmpc_warnings(fmpc_fuzz_seeds)
+fmpc_executable(fmpc_fuzz_seeds
+  SOURCES make_seeds.cc fuzz_model_specs.cc
+  DEPS fmpc_server_lib fmpc_rules fmpc_fractal)

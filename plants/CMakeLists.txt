@@ -29,10 +29,8 @@ fmpc_library(fmpc_plants
 add_subdirectory(dcs)
 
 # The executable: the only code in plants/ that writes files (result_writer.cc).
-add_executable(fmpc-plant fmpc_plant_main.cc result_writer.cc)
-target_link_libraries(fmpc-plant PRIVATE fmpc_version)
-target_link_libraries(fmpc-plant PRIVATE fmpc_plants fmpc_plants_dcs CLI11::CLI11
-                                         nlohmann_json::nlohmann_json)
-fmpc_warnings(fmpc-plant)
+fmpc_executable(fmpc-plant
+  SOURCES fmpc_plant_main.cc result_writer.cc
+  DEPS fmpc_version fmpc_plants fmpc_plants_dcs CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 # `fmpc-plant experiment` comes from experiments/, which links itself into fmpc-plant.

@@ -42,7 +42,4 @@ fmpc_library(fmpc_server_lib
   SYSTEM_DEPS gRPC::grpc++ gRPC::grpc++_reflection tomlplusplus::tomlplusplus spdlog::spdlog
               fmpc_civetweb)
 
-add_executable(fmpc-server main.cc)
-target_link_libraries(fmpc-server PRIVATE fmpc_version)
-target_link_libraries(fmpc-server PRIVATE fmpc_server_lib CLI11::CLI11)
-fmpc_warnings(fmpc-server)
+fmpc_executable(fmpc-server SOURCES main.cc DEPS fmpc_version fmpc_server_lib CLI11::CLI11)

@@ -8,9 +8,9 @@ fmpc_benchmark(fmpc_fractal_bench
   SOURCES fractal_bench.cc
   DEPS fmpc_fractal fmpc_testing)
 if(FMPC_BUILD_BENCH)
-  add_executable(fmpc_fractal_accuracy fractal_accuracy.cc)
-  target_link_libraries(fmpc_fractal_accuracy PRIVATE fmpc_fractal fmpc_rules fmpc_testing)
-  fmpc_warnings(fmpc_fractal_accuracy)
+  fmpc_executable(fmpc_fractal_accuracy
+    SOURCES fractal_accuracy.cc
+    DEPS fmpc_fractal fmpc_rules fmpc_testing)
 endif()
 # core/nmpc: OptimizeMove in process, closed loop on the LTI predictor (docs/NMPC.md).
 fmpc_benchmark(fmpc_nmpc_bench

@@ -8,13 +8,13 @@ fmpc_benchmark(fmpc_optimize_move_bench
   DEPS fmpc_plants fmpc_rules fmpc_fractal)
 # The t-norm table of docs/NMPC.md (a measurement program, not a benchmark).
 if(FMPC_BUILD_BENCH)
-  add_executable(fmpc_tnorm_table tnorm_table.cc nmpc_workloads.cc)
-  target_link_libraries(fmpc_tnorm_table PRIVATE fmpc_plants fmpc_rules fmpc_fractal)
-  fmpc_warnings(fmpc_tnorm_table)
+  fmpc_executable(fmpc_tnorm_table
+    SOURCES tnorm_table.cc nmpc_workloads.cc
+    DEPS fmpc_plants fmpc_rules fmpc_fractal)
 endif()
 # The model validation table of docs/MODEL.md (a measurement program, not a benchmark).
 if(FMPC_BUILD_BENCH)
-  add_executable(fmpc_model_validation model_validation.cc)
-  target_link_libraries(fmpc_model_validation PRIVATE fmpc_plants fmpc_model)
-  fmpc_warnings(fmpc_model_validation)
+  fmpc_executable(fmpc_model_validation
+    SOURCES model_validation.cc
+    DEPS fmpc_plants fmpc_model)
 endif()

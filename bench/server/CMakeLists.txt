@@ -12,10 +12,7 @@ fmpc_library(fmpc_bench_load
        absl::time
   SYSTEM_DEPS gRPC::grpc++ nlohmann_json::nlohmann_json)
 
-add_executable(fmpc-bench fmpc_bench_main.cc)
-target_link_libraries(fmpc-bench PRIVATE fmpc_version)
-target_link_libraries(fmpc-bench PRIVATE fmpc_bench_load CLI11::CLI11)
-fmpc_warnings(fmpc-bench)
+fmpc_executable(fmpc-bench SOURCES fmpc_bench_main.cc DEPS fmpc_version fmpc_bench_load CLI11::CLI11)
 # GCC 12 reports a false -Wnull-dereference inside libstdc++ as inlined from CLI11's
 # StringTools.hpp (as for client/'s fmpc); it is not in our code.
 target_compile_options(fmpc-bench PRIVATE -Wno-null-dereference)

@@ -37,10 +37,9 @@ if(TARGET fmpc_server_fault_test)
   # fmpc-server's own main and libraries over the storage-fault shim (fault_vfs.h): its SQLite
   # calls go through a VFS that fails writes and syncs on command, or loses unsynced writes when
   # the process is killed. Built for the tests only; never installed.
-  add_executable(fmpc-server-fault-vfs ${PROJECT_SOURCE_DIR}/server/main.cc fault_vfs.cc)
-  target_link_libraries(fmpc-server-fault-vfs
-    PRIVATE fmpc_version fmpc_server_lib CLI11::CLI11 SQLite::SQLite3)
-  fmpc_warnings(fmpc-server-fault-vfs)
+  fmpc_executable(fmpc-server-fault-vfs
+    SOURCES ${PROJECT_SOURCE_DIR}/server/main.cc fault_vfs.cc
+    DEPS fmpc_version fmpc_server_lib CLI11::CLI11 SQLite::SQLite3)
   add_dependencies(fmpc_server_fault_test fmpc-server fmpc-server-fault-vfs)
 endif()
 
