@@ -22,6 +22,7 @@
 
 #include "client/cli/cli.h"
 #include "client/cli/commands.h"
+#include "client/cli/connection_flags.h"
 #include "fmpc/version.h"
 
 namespace {
@@ -37,11 +38,7 @@ int Run(int argc, char** argv) {
   app.fallthrough();
   // --help shows each option's default (subcommands inherit the option defaults).
   app.option_defaults()->always_capture_default();
-  app.add_option("--server", g.client.server, "host:port ($FMPC_SERVER, default 127.0.0.1:50051)");
-  app.add_option("--token", g.client.token, "bearer token ($FMPC_TOKEN)");
-  app.add_option("--ca-cert", g.client.ca_cert_path,
-                 "PEM CA of the server ($FMPC_CA_CERT); turns TLS on");
-  app.add_flag("--tls", g.client.tls, "TLS with the system roots");
+  fmpc::cli::AddConnectionFlags(app, g.client);
   app.add_flag("--insecure", g.client.allow_insecure,
                "allow a token over plaintext beyond loopback");
   app.add_flag("--json", g.json, "machine-readable output (proto3 JSON)");

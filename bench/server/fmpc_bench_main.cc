@@ -19,6 +19,7 @@
 #include "bench/server/load_generator.h"
 #include "bench/server/load_report.h"
 #include "bench/server/plant_loops.h"
+#include "client/cli/connection_flags.h"
 #include "fmpc/version.h"
 
 namespace {
@@ -31,7 +32,6 @@ struct Flags {
   std::string channels = "per-thread";
   std::string mix = "1:1:1";
   std::string prepare_model;
-  bool tls = false;
   bool json = false;
   int timeout_ms = 10000;
   int period_ms = 1000;
@@ -39,12 +39,7 @@ struct Flags {
 
 void AddFlags(CLI::App& app, Flags& f) {
   fmpc::LoadOptions& o = f.load;
-  app.add_option("--server", o.client.server,
-                 "host:port (default $FMPC_SERVER or 127.0.0.1:50051)");
-  app.add_option("--token", o.client.token, "bearer token (default $FMPC_TOKEN)");
-  app.add_option("--ca-cert", o.client.ca_cert_path,
-                 "PEM CA file; turns TLS on (default $FMPC_CA_CERT)");
-  app.add_flag("--tls", f.tls, "TLS with the system roots");
+  fmpc::cli::AddConnectionFlags(app, o.client);
   app.add_option("--tls-server-name", o.client.tls_server_name,
                  "name checked in the server certificate");
   app.add_option("--rpc", f.rpc, "health | predict | optimize | ingest | mix | loops")->required();
@@ -152,7 +147,6 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 2;  // --help and --version exit 0; a bad command line 2
   }
   fmpc::LoadOptions& options = flags.load;
-  options.client.tls = flags.tls;
   options.client.ApplyEnvironment();
   options.call_timeout = std::chrono::milliseconds(flags.timeout_ms);
   if (flags.rpc != "loops") return RunLoad(flags);
