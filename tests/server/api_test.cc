@@ -18,32 +18,19 @@
 namespace fmpc {
 namespace {
 
-using ::fmpc::testing::kAdminToken;
-using ::fmpc::testing::kHistorianToken;
-using ::fmpc::testing::kOperatorToken;
-using ::fmpc::testing::TempDir;
-using ::fmpc::testing::TestConfig;
-using ::fmpc::testing::TestServer;
 using ::testing::HasSubstr;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // A server with tokens, a 1 MiB message limit, a model "plant" with an active rule set built
 // from first-order plant data, and a model "empty" without one.
-class Api : public ::testing::Test {
+class Api : public testing::FirstOrderPlantServer {
  protected:
   void SetUp() override {
-    ServerConfig config = TestConfig(dir_.path(), /*with_tokens=*/true);
+    ServerConfig config = Config();
     config.max_receive_message_bytes = 1 << 20;
-    server_ = std::make_unique<TestServer>(config);
-    admin_ = server_->Connect(kAdminToken);
-    op_ = server_->Connect(kOperatorToken);
-    hist_ = server_->Connect(kHistorianToken);
-    ASSERT_TRUE(testing::IngestBatches(*hist_, testing::FirstOrderPlantData(400)).ok());
-    ASSERT_TRUE(testing::CreateModel(*admin_, testing::FirstOrderModel("plant")).ok());
+    ASSERT_NO_FATAL_FAILURE(StartWithModel(400, config));
     ASSERT_TRUE(testing::CreateModel(*admin_, testing::FirstOrderModel("empty")).ok());
-    absl::StatusOr<fmpc::v1::BuildStatistics> built = testing::Rebuild(*admin_, "plant");
-    ASSERT_TRUE(built.ok()) << built.status();
   }
 
   fmpc::v1::PredictRequest GoodPredict() const {
@@ -99,10 +86,6 @@ class Api : public ::testing::Test {
     *b.add_samples() = s;
     return testing::IngestBatches(*hist_, {b});
   }
-
-  TempDir dir_;
-  std::unique_ptr<TestServer> server_;
-  std::unique_ptr<Connection> admin_, op_, hist_;
 };
 
 struct BadCase {
@@ -1035,12 +1018,12 @@ TEST_F(Api, SpecsThatCannotBuildAreRefused) {
 }
 
 TEST(Auth, RolesEnforced) {
-  TempDir dir;
-  TestServer server(TestConfig(dir.path(), /*with_tokens=*/true));
+  testing::TempDir dir;
+  testing::TestServer server(testing::TestConfig(dir.path(), /*with_tokens=*/true));
   auto none = server.Connect("");
-  auto hist = server.Connect(kHistorianToken);
-  auto op = server.Connect(kOperatorToken);
-  auto admin = server.Connect(kAdminToken);
+  auto hist = server.Connect(testing::kHistorianToken);
+  auto op = server.Connect(testing::kOperatorToken);
+  auto admin = server.Connect(testing::kAdminToken);
 
   using Call = std::function<grpc::Status(const Connection&)>;
   struct Rpc {

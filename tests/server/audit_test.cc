@@ -15,26 +15,14 @@
 namespace fmpc {
 namespace {
 
-using ::fmpc::testing::kAdminToken;
-using ::fmpc::testing::kHistorianToken;
-using ::fmpc::testing::kOperatorToken;
-using ::fmpc::testing::TempDir;
-using ::fmpc::testing::TestServer;
 using ::testing::HasSubstr;
 
-class Audit : public ::testing::Test {
+class Audit : public testing::FirstOrderPlantServer {
  protected:
   void Start(int64_t moves_per_model) {
-    ServerConfig config = testing::TestConfig(dir_.path(), /*with_tokens=*/true);
+    ServerConfig config = Config();
     config.audit_moves_per_model = moves_per_model;
-    server_ = std::make_unique<TestServer>(config);
-    admin_ = server_->Connect(kAdminToken);
-    op_ = server_->Connect(kOperatorToken);
-    hist_ = server_->Connect(kHistorianToken);
-    ASSERT_TRUE(testing::IngestBatches(*hist_, testing::FirstOrderPlantData(2000)).ok());
-    ASSERT_TRUE(testing::CreateModel(*admin_, testing::FirstOrderModel("plant")).ok());
-    absl::StatusOr<fmpc::v1::BuildStatistics> built = testing::Rebuild(*admin_, "plant");
-    ASSERT_TRUE(built.ok()) << built.status();
+    StartWithModel(2000, config);
   }
 
   // `horizon` > 0: an override of N0 (another controller than the defaults').
@@ -84,10 +72,6 @@ class Audit : public ::testing::Test {
     *had_state = response.had_state();
     return s;
   }
-
-  TempDir dir_;
-  std::unique_ptr<TestServer> server_;
-  std::unique_ptr<Connection> admin_, op_, hist_;
 };
 
 TEST_F(Audit, EveryMoveIsRecorded) {

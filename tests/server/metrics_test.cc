@@ -18,11 +18,6 @@
 namespace fmpc {
 namespace {
 
-using ::fmpc::testing::kAdminToken;
-using ::fmpc::testing::kHistorianToken;
-using ::fmpc::testing::kOperatorToken;
-using ::fmpc::testing::TempDir;
-using ::fmpc::testing::TestServer;
 using ::testing::HasSubstr;
 
 // One HTTP/1.1 request on loopback; the whole answer (status line, headers, body).
@@ -82,30 +77,23 @@ std::map<std::string, double> ParseExposition(const std::string& body) {
   return samples;
 }
 
-TEST(Metrics, ScrapeParsesAndCounts) {
-  TempDir dir;
-  ServerConfig config = testing::TestConfig(dir.path(), /*with_tokens=*/true);
+using Metrics = testing::FirstOrderPlantServer;
+
+TEST_F(Metrics, ScrapeParsesAndCounts) {
+  ServerConfig config = Config();
   config.http_listen = "127.0.0.1:0";
-  TestServer server(config);
-  ASSERT_NE(server.server(), nullptr);
-  const int http_port = server.server()->http_port();
+  ASSERT_NO_FATAL_FAILURE(StartWithModel(1500, config));
+  ASSERT_NE(server_->server(), nullptr);
+  const int http_port = server_->server()->http_port();
   ASSERT_GT(http_port, 0);
-  std::unique_ptr<Connection> admin = server.Connect(kAdminToken);
-  std::unique_ptr<Connection> op = server.Connect(kOperatorToken);
-  std::unique_ptr<Connection> hist = server.Connect(kHistorianToken);
-  absl::StatusOr<fmpc::v1::IngestResponse> ingested =
-      testing::IngestBatches(*hist, testing::FirstOrderPlantData(1500));
-  ASSERT_TRUE(ingested.ok());
-  ASSERT_TRUE(testing::CreateModel(*admin, testing::FirstOrderModel("plant")).ok());
-  ASSERT_TRUE(testing::Rebuild(*admin, "plant").ok());
   for (int horizon : {5, 6, 0}) {  // two good, one INVALID_ARGUMENT
     fmpc::v1::PredictRequest r = testing::PredictRequestOf("plant", horizon, "u", 0.5);
-    (void)testing::StatusOf(*op, op->control(), &fmpc::v1::Control::Stub::Predict, r);
+    (void)testing::StatusOf(*op_, op_->control(), &fmpc::v1::Control::Stub::Predict, r);
   }
   for (double y : {5.0, 6.0}) {
     fmpc::v1::OptimizeMoveRequest r = testing::MoveRequestOf("plant", "y", y);
     ASSERT_TRUE(
-        testing::StatusOf(*op, op->control(), &fmpc::v1::Control::Stub::OptimizeMove, r).ok());
+        testing::StatusOf(*op_, op_->control(), &fmpc::v1::Control::Stub::OptimizeMove, r).ok());
   }
 
   const std::string answer = Http(http_port, "GET", "/metrics");
@@ -127,7 +115,7 @@ TEST(Metrics, ScrapeParsesAndCounts) {
   EXPECT_EQ(at(R"(fmpc_rpc_duration_seconds_bucket{method="/fmpc.v1.Control/Predict",le="+Inf"})"),
             3);
   EXPECT_GT(at(R"(fmpc_rpc_duration_seconds_sum{method="/fmpc.v1.Control/Predict"})"), 0.0);
-  EXPECT_EQ(at("fmpc_ingest_samples_total"), static_cast<double>(ingested->accepted()));
+  EXPECT_EQ(at("fmpc_ingest_samples_total"), static_cast<double>(history_accepted_));
   double solves = 0.0;
   for (const auto& [key, value] : m) {
     if (key.rfind("fmpc_solves_total{", 0) == 0) solves += value;
@@ -154,9 +142,8 @@ TEST(Metrics, ScrapeParsesAndCounts) {
   EXPECT_THAT(Http(http_port, "GET", "/nothing"), HasSubstr("404"));
 }
 
-TEST(Metrics, HttpPortBeyondLoopbackNeedsInsecure) {
-  TempDir dir;
-  ServerConfig config = testing::TestConfig(dir.path(), /*with_tokens=*/true);
+TEST_F(Metrics, HttpPortBeyondLoopbackNeedsInsecure) {
+  ServerConfig config = Config();
   config.http_listen = "0.0.0.0:0";
   absl::Status refused = config.Validate();
   EXPECT_EQ(refused.code(), absl::StatusCode::kFailedPrecondition);

@@ -202,23 +202,6 @@ inline fmpc::v1::OptimizeMoveRequest MoveRequestOf(const std::string& model, con
   return r;
 }
 
-// A server with tokens, admin and operator connections, and `samples` of FirstOrderPlantData
-// in its historian (StartWithHistory, from a derived fixture's SetUp).
-class FirstOrderPlantServer : public ::testing::Test {
- protected:
-  void StartWithHistory(int samples) {
-    server_ = std::make_unique<TestServer>(TestConfig(dir_.path(), /*with_tokens=*/true));
-    admin_ = server_->Connect(kAdminToken);
-    op_ = server_->Connect(kOperatorToken);
-    ASSERT_TRUE(
-        IngestBatches(*server_->Connect(kHistorianToken), FirstOrderPlantData(samples)).ok());
-  }
-
-  TempDir dir_;
-  std::unique_ptr<TestServer> server_;
-  std::unique_ptr<Connection> admin_, op_;
-};
-
 // A rebuild that always activates its version: the suites that use it test serving, and their
 // linear test plant is one the ARX baseline fits exactly, so the validation gate refuses the
 // predictor variants that only approximate it (RAW, AVERAGE; the gate is tested in
@@ -230,6 +213,39 @@ inline absl::StatusOr<fmpc::v1::BuildStatistics> Rebuild(const Connection& c,
   request.set_force_activation(true);
   return RebuildWith(c, request);
 }
+
+// A server with tokens, admin, operator and historian connections, and `samples` of
+// FirstOrderPlantData in its historian (StartWithHistory, from a derived fixture's SetUp);
+// StartWithModel adds the model "plant" with an active rule set built from them.
+class FirstOrderPlantServer : public ::testing::Test {
+ protected:
+  // TestConfig with tokens in this fixture's directory, for a fixture to adjust.
+  ServerConfig Config() const { return TestConfig(dir_.path(), /*with_tokens=*/true); }
+
+  void StartWithHistory(int samples, const ServerConfig& config) {
+    server_ = std::make_unique<TestServer>(config);
+    admin_ = server_->Connect(kAdminToken);
+    op_ = server_->Connect(kOperatorToken);
+    hist_ = server_->Connect(kHistorianToken);
+    absl::StatusOr<fmpc::v1::IngestResponse> ingested =
+        IngestBatches(*hist_, FirstOrderPlantData(samples));
+    ASSERT_TRUE(ingested.ok()) << ingested.status();
+    history_accepted_ = ingested->accepted();
+  }
+  void StartWithHistory(int samples) { StartWithHistory(samples, Config()); }
+
+  void StartWithModel(int samples, const ServerConfig& config) {
+    ASSERT_NO_FATAL_FAILURE(StartWithHistory(samples, config));
+    ASSERT_TRUE(CreateModel(*admin_, FirstOrderModel("plant")).ok());
+    absl::StatusOr<fmpc::v1::BuildStatistics> built = Rebuild(*admin_, "plant");
+    ASSERT_TRUE(built.ok()) << built.status();
+  }
+
+  TempDir dir_;
+  std::unique_ptr<TestServer> server_;
+  std::unique_ptr<Connection> admin_, op_, hist_;
+  int64_t history_accepted_ = 0;  // Samples of the history the historian accepted.
+};
 
 }  // namespace fmpc::testing
 
