@@ -1,6 +1,7 @@
 // fmpc-server as a child process of the test: started with a command line, its stderr/stdout
 // captured to a log file the test can read (and grep for secrets), stopped with a signal of the
-// test's choice. Used by the lifecycle, fault, TLS and load tests — never a mock.
+// test's choice. Used by the lifecycle, fault, TLS and load tests — never a mock. ConnectTo
+// gives a client connection to it.
 //
 //   testing::ChildServer server({"--db", db});
 //   ASSERT_TRUE(server.Start()) << server.log();
@@ -15,6 +16,7 @@
 #define FMPC_TESTS_SERVER_CHILD_SERVER_H_
 
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -24,11 +26,15 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <thread>
 #include <utility>
 #include <vector>
+
+#include "absl/status/statusor.h"
+#include "client/connection.h"
 
 namespace fmpc::testing {
 
@@ -187,6 +193,19 @@ inline std::string DescribeWaitStatus(int status) {
   if (WIFEXITED(status)) return "exited " + std::to_string(WEXITSTATUS(status));
   if (WIFSIGNALED(status)) return "killed by signal " + std::to_string(WTERMSIG(status));
   return "status " + std::to_string(status);
+}
+
+// A client connection to `server` whose calls time out after `timeout`; nullptr, with a test
+// failure, when it cannot be made.
+inline std::unique_ptr<Connection> ConnectTo(
+    const ChildServer& server,
+    std::chrono::milliseconds timeout = ClientOptions{}.default_timeout) {
+  ClientOptions options;
+  options.server = server.address();
+  options.default_timeout = timeout;
+  absl::StatusOr<std::unique_ptr<Connection>> c = Connection::Connect(options);
+  EXPECT_TRUE(c.ok()) << c.status();
+  return c.ok() ? *std::move(c) : nullptr;
 }
 
 }  // namespace fmpc::testing

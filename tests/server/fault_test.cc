@@ -19,6 +19,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
 #include <random>
 #include <string>
 #include <thread>
@@ -36,7 +37,6 @@ namespace {
 using ::fmpc::testing::AckingIngestClient;
 using ::fmpc::testing::ChildServer;
 using ::fmpc::testing::DescribeWaitStatus;
-using ::fmpc::testing::TempDir;
 using ::testing::HasSubstr;
 
 int Trials() {
@@ -122,13 +122,8 @@ class Faults : public ::testing::Test {
   int Uniform(int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(random_); }
   void SleepMicros(int us) { std::this_thread::sleep_for(std::chrono::microseconds(us)); }
 
-  std::unique_ptr<Connection> ConnectTo(const ChildServer& server) {
-    ClientOptions options;
-    options.server = server.address();
-    options.default_timeout = std::chrono::milliseconds(20000);
-    absl::StatusOr<std::unique_ptr<Connection>> c = Connection::Connect(options);
-    EXPECT_TRUE(c.ok()) << c.status();
-    return c.ok() ? *std::move(c) : nullptr;
+  static std::unique_ptr<Connection> ConnectTo(const ChildServer& server) {
+    return testing::ConnectTo(server, std::chrono::milliseconds(20000));
   }
 
   // SIGKILL and reap; the store must then open cleanly with integrity "ok".
@@ -139,6 +134,18 @@ class Faults : public ::testing::Test {
       return "server did not end: " + DescribeWaitStatus(status);
     }
     return testing::VerifyFaultSamples(db_, {}, 0);
+  }
+
+  // After a kill under the ingest load of `client`: stops it and checks that every call
+  // acknowledged in this and the earlier trials (`acked`, which gains the client's) is in the
+  // store; `next_call` moves past the client's calls.
+  void StopAndVerifyAcknowledged(AckingIngestClient& client, std::vector<int64_t>& acked,
+                                 int64_t& next_call, int trial) {
+    client.Stop();
+    ASSERT_THAT(client.unexpected(), ::testing::IsEmpty());
+    acked.insert(acked.end(), client.acked().begin(), client.acked().end());
+    next_call = client.next_call();
+    ASSERT_EQ(testing::VerifyFaultSamples(db_, acked, next_call), "") << "trial " << trial;
   }
 
   // A model "plant" with active version 1 (and, when `versions` is 2, an inactive version 2).
@@ -211,7 +218,39 @@ class Faults : public ::testing::Test {
     return "";
   }
 
-  TempDir dir_;
+  // What one trial of RunActivationTrials reports: KillAndCheckIntegrity's verdict and the
+  // versions that may be active after the restart.
+  struct TrialOutcome {
+    std::string integrity;
+    std::vector<int64_t> allowed;
+  };
+  // Runs the operation under test on the serving `server` (whose rule sets were `before`) and
+  // kills it at the trial's moment.
+  using ActivationTrial =
+      std::function<TrialOutcome(int trial, ChildServer& server, const Connection& c,
+                                 const fmpc::v1::ListRuleSetsResponse& before)>;
+
+  // Trials() kills of fmpc-server on the model of MakeModel, one `trial` each; after every kill
+  // the store is intact and the restarted server serves one of the allowed versions.
+  void RunActivationTrials(const ActivationTrial& trial) {
+    const int trials = Trials();
+    for (int t = 0; t < trials; ++t) {
+      ChildServer server({"--db", db_}, log_path());
+      ASSERT_TRUE(server.Start()) << server.log();
+      std::unique_ptr<Connection> c = ConnectTo(server);
+      ASSERT_NE(c, nullptr);
+      fmpc::v1::ListRuleSetsResponse before;
+      ASSERT_EQ(ListRuleSets(*c, &before), "");
+      const TrialOutcome outcome = trial(t, server, *c, before);
+      ASSERT_EQ(outcome.integrity, "") << "trial " << t;
+      ASSERT_TRUE(server.Start()) << server.log();
+      ASSERT_EQ(CheckActiveServes(server, outcome.allowed), "") << "trial " << t;
+      server.Signal(SIGKILL);
+      server.Wait(std::chrono::seconds(10));
+    }
+  }
+
+  testing::TempDir dir_;
   std::string db_;
   std::string control_;
   unsigned seed_ = 0;
@@ -235,11 +274,7 @@ TEST_F(Faults, KillDuringIngest) {
     SleepMicros(Uniform(0, 200000));
     server.Signal(SIGKILL);
     server.Wait(std::chrono::seconds(10));
-    client.Stop();
-    ASSERT_THAT(client.unexpected(), ::testing::IsEmpty());
-    acked.insert(acked.end(), client.acked().begin(), client.acked().end());
-    next_call = client.next_call();
-    ASSERT_EQ(testing::VerifyFaultSamples(db_, acked, next_call), "") << "trial " << trial;
+    ASSERT_NO_FATAL_FAILURE(StopAndVerifyAcknowledged(client, acked, next_call, trial));
   }
   std::printf("FAULTS scenario=ingest trials=%d acknowledged_calls=%zu held=%d\n", trials,
               acked.size(), trials);
@@ -252,18 +287,13 @@ TEST_F(Faults, KillDuringIngest) {
 using Rebuild = Faults;
 TEST_F(Rebuild, AtomicActivation) {
   ASSERT_NO_FATAL_FAILURE(MakeModel(1));
-  const int trials = Trials();
   int completed = 0;
-  for (int trial = 0; trial < trials; ++trial) {
-    ChildServer server({"--db", db_}, log_path());
-    ASSERT_TRUE(server.Start()) << server.log();
-    std::unique_ptr<Connection> c = ConnectTo(server);
-    fmpc::v1::ListRuleSetsResponse before;
-    ASSERT_EQ(ListRuleSets(*c, &before), "");
+  RunActivationTrials([&](int trial, ChildServer& server, const Connection& c,
+                          const fmpc::v1::ListRuleSetsResponse& before) {
     int64_t newest = 0;
     for (const auto& info : before.rule_sets()) newest = std::max(newest, info.version());
     std::atomic<int64_t> acked_version{0};
-    std::thread rebuild = StartRebuild(*c, &acked_version);
+    std::thread rebuild = StartRebuild(c, &acked_version);
     // Every fourth trial kills right after the client saw the build finish (the acknowledged
     // branch); the others at a random moment of the build.
     const bool after_ack = trial % 4 == 3;
@@ -272,19 +302,15 @@ TEST_F(Rebuild, AtomicActivation) {
     } else {
       SleepMicros(Uniform(0, std::max(20000, rebuild_us_ * 3)));
     }
-    const std::string integrity = KillAndCheckIntegrity(server);
+    TrialOutcome outcome{KillAndCheckIntegrity(server), {before.active_version(), newest + 1}};
     if (!after_ack) rebuild.join();
-    ASSERT_EQ(integrity, "") << "trial " << trial;
-    std::vector<int64_t> allowed = {before.active_version(), newest + 1};
     if (acked_version.load() != 0) {
-      allowed = {acked_version.load()};
+      outcome.allowed = {acked_version.load()};
       ++completed;
     }
-    ASSERT_TRUE(server.Start()) << server.log();
-    ASSERT_EQ(CheckActiveServes(server, allowed), "") << "trial " << trial;
-    server.Signal(SIGKILL);
-    server.Wait(std::chrono::seconds(10));
-  }
+    return outcome;
+  });
+  const int trials = Trials();
   std::printf(
       "FAULTS scenario=rebuild trials=%d completed_before_kill=%d first_rebuild_ms=%d held=%d\n",
       trials, completed, rebuild_us_ / 1000, trials);
@@ -294,19 +320,13 @@ TEST_F(Rebuild, AtomicActivation) {
 // active version is the last acknowledged one or the one in flight, and it serves.
 TEST_F(Faults, KillDuringActivation) {
   ASSERT_NO_FATAL_FAILURE(MakeModel(2));
-  const int trials = Trials();
   int64_t activations = 0;
-  for (int trial = 0; trial < trials; ++trial) {
-    ChildServer server({"--db", db_}, log_path());
-    ASSERT_TRUE(server.Start()) << server.log();
-    std::unique_ptr<Connection> c = ConnectTo(server);
+  RunActivationTrials([&](int, ChildServer& server, const Connection& c,
+                          const fmpc::v1::ListRuleSetsResponse& before) {
     std::atomic<bool> stop{false};
-    std::atomic<int64_t> acked{0};
+    std::atomic<int64_t> acked{before.active_version()};
     std::atomic<int64_t> in_flight{0};
     std::atomic<int64_t> count{0};
-    fmpc::v1::ListRuleSetsResponse before;
-    ASSERT_EQ(ListRuleSets(*c, &before), "");
-    acked.store(before.active_version());
     std::thread flipper([&] {
       while (!stop.load()) {
         const int64_t next = acked.load() == 1 ? 2 : 1;
@@ -315,8 +335,8 @@ TEST_F(Faults, KillDuringActivation) {
         request.set_model("plant");
         request.set_version(next);
         fmpc::v1::ActivationResponse response;
-        const grpc::Status s = CallUnary(*c, c->models(), &fmpc::v1::Models::Stub::ActivateRuleSet,
-                                         request, &response);
+        const grpc::Status s =
+            CallUnary(c, c.models(), &fmpc::v1::Models::Stub::ActivateRuleSet, request, &response);
         if (!s.ok()) return;
         acked.store(response.active_version());
         count.fetch_add(1);
@@ -328,12 +348,9 @@ TEST_F(Faults, KillDuringActivation) {
     stop.store(true);
     flipper.join();
     activations += count.load();
-    ASSERT_EQ(integrity, "") << "trial " << trial;
-    ASSERT_TRUE(server.Start()) << server.log();
-    ASSERT_EQ(CheckActiveServes(server, {acked.load(), in_flight.load()}), "") << "trial " << trial;
-    server.Signal(SIGKILL);
-    server.Wait(std::chrono::seconds(10));
-  }
+    return TrialOutcome{integrity, {acked.load(), in_flight.load()}};
+  });
+  const int trials = Trials();
   std::printf("FAULTS scenario=activation trials=%d acknowledged_activations=%lld held=%d\n",
               trials, static_cast<long long>(activations), trials);
 }
@@ -362,11 +379,7 @@ TEST_F(Faults, KillDuringCheckpoint) {
     }
     server.Signal(SIGKILL);
     server.Wait(std::chrono::seconds(10));
-    client.Stop();
-    ASSERT_THAT(client.unexpected(), ::testing::IsEmpty());
-    acked.insert(acked.end(), client.acked().begin(), client.acked().end());
-    next_call = client.next_call();
-    ASSERT_EQ(testing::VerifyFaultSamples(db_, acked, next_call), "") << "trial " << trial;
+    ASSERT_NO_FATAL_FAILURE(StopAndVerifyAcknowledged(client, acked, next_call, trial));
   }
   // Checkpoints did run: the main file holds far more than the empty schema.
   struct stat st {};
@@ -589,12 +602,8 @@ TEST_F(Faults, PowerLossKeepsAcknowledged) {
     SleepMicros(Uniform(0, std::max(50000, rebuild_us_ * 2)));
     server->Signal(SIGKILL);
     server->Wait(std::chrono::seconds(10));
-    client.Stop();
     rebuild.join();
-    ASSERT_THAT(client.unexpected(), ::testing::IsEmpty());
-    acked.insert(acked.end(), client.acked().begin(), client.acked().end());
-    next_call = client.next_call();
-    ASSERT_EQ(testing::VerifyFaultSamples(db_, acked, next_call), "") << "trial " << trial;
+    ASSERT_NO_FATAL_FAILURE(StopAndVerifyAcknowledged(client, acked, next_call, trial));
     std::vector<int64_t> allowed = {before.active_version(), newest + 1};
     if (acked_version.load() != 0) {
       allowed = {acked_version.load()};

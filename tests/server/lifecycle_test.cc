@@ -28,17 +28,10 @@ namespace {
 
 using ::fmpc::testing::AckingIngestClient;
 using ::fmpc::testing::ChildServer;
+using ::fmpc::testing::ConnectTo;
 using ::fmpc::testing::DescribeWaitStatus;
 using ::fmpc::testing::TempDir;
 using ::testing::HasSubstr;
-
-std::unique_ptr<Connection> ConnectTo(const ChildServer& server) {
-  ClientOptions options;
-  options.server = server.address();
-  absl::StatusOr<std::unique_ptr<Connection>> c = Connection::Connect(options);
-  EXPECT_TRUE(c.ok()) << c.status();
-  return c.ok() ? *std::move(c) : nullptr;
-}
 
 TEST(Lifecycle, SigtermDrainsExitsZeroAndKeepsAcknowledgedSamples) {
   TempDir dir;

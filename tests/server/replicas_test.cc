@@ -61,12 +61,7 @@ class Replicas : public ::testing::Test {
   }
 
   static std::unique_ptr<Connection> ConnectTo(const ChildServer& server) {
-    ClientOptions options;
-    options.server = server.address();
-    options.default_timeout = std::chrono::milliseconds(60000);
-    absl::StatusOr<std::unique_ptr<Connection>> c = Connection::Connect(options);
-    EXPECT_TRUE(c.ok()) << c.status();
-    return c.ok() ? *std::move(c) : nullptr;
+    return testing::ConnectTo(server, std::chrono::milliseconds(60000));
   }
 
   struct BothReplicas {
