@@ -24,19 +24,17 @@
 #include <string>
 #include <thread>
 
+#include "bench/server/bench_run.h"
 #include "fmpc/v1/control.grpc.pb.h"
 #include "fmpc/v1/historian.grpc.pb.h"
 
 namespace fmpc {
 namespace {
 
+using ::fmpc::testing::BenchRun;
+using ::fmpc::testing::Number;
+using ::fmpc::testing::ParseJsonLine;
 using ::testing::HasSubstr;
-
-struct CommandResult {
-  int exit_code = -1;
-  std::string out;  // stdout
-  std::string err;  // stderr
-};
 
 std::string ReadFile(const std::filesystem::path& path) {
   std::ifstream in(path);
@@ -105,42 +103,16 @@ class BenchAgainstServer : public ::testing::Test {
   static std::string Address() { return "127.0.0.1:" + std::to_string(port_); }
 
   // Runs fmpc-bench with `args`; stdout captured, stderr to a file.
-  static CommandResult Bench(const std::string& args) {
-    const std::string err_path = (*dir_ / "bench.err").string();
-    const std::string command = std::string(FMPC_BENCH_BINARY) + " " + args + " 2>" + err_path;
-    CommandResult result;
-    FILE* pipe = popen(command.c_str(), "r");
-    if (pipe == nullptr) return result;
-    std::array<char, 4096> buffer{};
-    while (fgets(buffer.data(), static_cast<int>(buffer.size()), pipe) != nullptr) {
-      result.out += buffer.data();
-    }
-    const int status = pclose(pipe);
-    result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    result.err = ReadFile(err_path);
-    return result;
+  static BenchRun Bench(const std::string& args) {
+    return testing::RunBench(args, (*dir_ / "bench.err").string());
   }
 
   // fmpc-bench against the server with `args` exits `code`, saying `message` on stderr.
   static void ExpectBenchFails(const std::string& args, int code, const std::string& message) {
     SCOPED_TRACE("fmpc-bench " + args);
-    const CommandResult r = Bench("--server " + Address() + " " + args);
+    const BenchRun r = Bench("--server " + Address() + " " + args);
     EXPECT_EQ(r.exit_code, code);
     EXPECT_THAT(r.err, HasSubstr(message));
-  }
-
-  static google::protobuf::Struct ParseJsonLine(const std::string& out) {
-    google::protobuf::Struct parsed;
-    EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << "expected exactly one line: " << out;
-    const auto status = google::protobuf::util::JsonStringToMessage(out, &parsed);
-    EXPECT_TRUE(status.ok()) << status.ToString() << " in: " << out;
-    return parsed;
-  }
-
-  static double Number(const google::protobuf::Struct& s, const std::string& key) {
-    const auto it = s.fields().find(key);
-    EXPECT_NE(it, s.fields().end()) << "missing key " << key;
-    return it == s.fields().end() ? -1.0 : it->second.number_value();
   }
 
   static inline std::filesystem::path* dir_ = nullptr;
@@ -149,7 +121,7 @@ class BenchAgainstServer : public ::testing::Test {
 };
 
 TEST_F(BenchAgainstServer, HealthJsonParsesWithoutErrors) {
-  const CommandResult r =
+  const BenchRun r =
       Bench("--server " + Address() + " --rpc health --clients 2 --seconds 1 --warmup 0.2 --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const google::protobuf::Struct json = ParseJsonLine(r.out);
@@ -163,9 +135,9 @@ TEST_F(BenchAgainstServer, HealthJsonParsesWithoutErrors) {
 }
 
 TEST_F(BenchAgainstServer, IngestStoresEverySampleOnTheBenchTags) {
-  const CommandResult r = Bench("--server " + Address() +
-                                " --rpc ingest --clients 2 --seconds 1 --warmup 0.2 --batch 2000 "
-                                "--json");
+  const BenchRun r = Bench("--server " + Address() +
+                           " --rpc ingest --clients 2 --seconds 1 --warmup 0.2 --batch 2000 "
+                           "--json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const google::protobuf::Struct json = ParseJsonLine(r.out);
   EXPECT_EQ(json.fields().at("rpc").string_value(), "ingest");
@@ -197,8 +169,8 @@ TEST_F(BenchAgainstServer, MissingModelFlagIsUsageError) {
 // per 500 ms period: every sample due in the window is answered in time, and the server holds
 // each loop's samples and moves.
 TEST_F(BenchAgainstServer, LoopsRunEveryLoopOnItsOwnModel) {
-  const CommandResult r = Bench("--server " + Address() +
-                                " --rpc loops --models 3 --period-ms 500 --seconds 2 --warmup 0.5");
+  const BenchRun r = Bench("--server " + Address() +
+                           " --rpc loops --models 3 --period-ms 500 --seconds 2 --warmup 0.5");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const google::protobuf::Struct json = ParseJsonLine(r.out);
   EXPECT_EQ(json.fields().at("rpc").string_value(), "loops");

@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <string>
 
+#include "bench/server/bench_run.h"
 #include "tests/server/child_server.h"
 #include "tests/server/test_server.h"
 
@@ -24,35 +25,6 @@ namespace {
 
 using ::fmpc::testing::ChildServer;
 using ::fmpc::testing::TempDir;
-
-struct Output {
-  int exit_code = -1;
-  std::string out;
-};
-
-Output RunBench(const std::string& args) {
-  Output r;
-  const std::string command = std::string(FMPC_BENCH_BINARY) + " " + args + " 2>/dev/null";
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return r;
-  std::array<char, 4096> buffer{};
-  while (std::fgets(buffer.data(), buffer.size(), pipe) != nullptr) r.out += buffer.data();
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-google::protobuf::Struct Parse(const std::string& line) {
-  google::protobuf::Struct parsed;
-  EXPECT_TRUE(google::protobuf::util::JsonStringToMessage(line, &parsed).ok()) << line;
-  return parsed;
-}
-
-double Number(const google::protobuf::Struct& s, const std::string& key) {
-  const auto it = s.fields().find(key);
-  EXPECT_NE(it, s.fields().end()) << "missing key " << key;
-  return it == s.fields().end() ? -1.0 : it->second.number_value();
-}
 
 class LoadMix : public ::testing::Test {
  protected:
@@ -68,17 +40,19 @@ class LoadMix : public ::testing::Test {
     server_ = std::make_unique<ChildServer>(std::vector<std::string>{"--config", config},
                                             dir_.path() + "/server.log");
     ASSERT_TRUE(server_->Start()) << server_->log();
-    ClientOptions options;
-    options.server = server_->address();
-    absl::StatusOr<std::unique_ptr<Connection>> c = Connection::Connect(options);
-    ASSERT_TRUE(c.ok());
-    connection_ = *std::move(c);
+    connection_ = testing::ConnectTo(*server_);
+    ASSERT_NE(connection_, nullptr);
     if (!built_) {
       ASSERT_TRUE(testing::IngestBatches(*connection_, testing::FirstOrderPlantData(2000)).ok());
       ASSERT_TRUE(testing::CreateModel(*connection_, testing::FirstOrderModel("plant")).ok());
       ASSERT_TRUE(testing::Rebuild(*connection_, "plant").ok());
       built_ = true;
     }
+  }
+
+  // fmpc-bench against the server with `args`.
+  testing::BenchRun Bench(const std::string& args) const {
+    return testing::RunBench("--server " + server_->address() + " " + args);
   }
 
   void StopServer() {
@@ -96,39 +70,39 @@ class LoadMix : public ::testing::Test {
 
 TEST_F(LoadMix, MixedLoadHasNoErrorsAndEveryCallMeetsItsDeadline) {
   StartServer(0);
-  const Output r = RunBench("--server " + server_->address() +
-                            " --rpc mix --model plant --clients 8 --seconds 3 --warmup 0.5"
-                            " --batch 100 --timeout-ms 5000 --json");
+  const testing::BenchRun r = Bench(
+      "--rpc mix --model plant --clients 8 --seconds 3 --warmup 0.5 --batch 100 --timeout-ms 5000"
+      " --json");
   ASSERT_EQ(r.exit_code, 0) << r.out;
-  const google::protobuf::Struct json = Parse(r.out);
+  const google::protobuf::Struct json = testing::ParseJsonLine(r.out);
   EXPECT_EQ(json.fields().at("rpc").string_value(), "mix");
-  EXPECT_EQ(Number(json, "errors"), 0);
-  EXPECT_EQ(Number(json, "late_calls"), 0);
-  EXPECT_GT(Number(json, "p99_us"), 0);
-  EXPECT_GT(Number(json, "samples"), 0);
+  EXPECT_EQ(testing::Number(json, "errors"), 0);
+  EXPECT_EQ(testing::Number(json, "late_calls"), 0);
+  EXPECT_GT(testing::Number(json, "p99_us"), 0);
+  EXPECT_GT(testing::Number(json, "samples"), 0);
   const auto& by_rpc = json.fields().at("by_rpc").struct_value().fields();
   for (const char* rpc : {"ingest", "predict", "optimize"}) {
     ASSERT_EQ(by_rpc.count(rpc), 1u) << r.out;
-    EXPECT_GT(Number(by_rpc.at(rpc).struct_value(), "calls"), 0) << rpc;
-    EXPECT_EQ(Number(by_rpc.at(rpc).struct_value(), "errors"), 0) << rpc;
+    EXPECT_GT(testing::Number(by_rpc.at(rpc).struct_value(), "calls"), 0) << rpc;
+    EXPECT_EQ(testing::Number(by_rpc.at(rpc).struct_value(), "errors"), 0) << rpc;
   }
   StopServer();
 }
 
 TEST_F(LoadMix, OverloadAnswersResourceExhaustedAndNeverHangs) {
   StartServer(1);
-  const Output r = RunBench("--server " + server_->address() +
-                            " --rpc mix --mix 0:1:1 --model plant --clients 16 --seconds 2"
-                            " --warmup 0 --timeout-ms 5000 --json");
+  const testing::BenchRun r = Bench(
+      "--rpc mix --mix 0:1:1 --model plant --clients 16 --seconds 2 --warmup 0 --timeout-ms 5000"
+      " --json");
   EXPECT_EQ(r.exit_code, 1) << "some calls must be refused: " << r.out;
-  const google::protobuf::Struct json = Parse(r.out);
+  const google::protobuf::Struct json = testing::ParseJsonLine(r.out);
   const auto& codes = json.fields().at("errors_by_code").struct_value().fields();
   EXPECT_GT(codes.size(), 0u) << r.out;
   for (const auto& [code, count] : codes) {
     EXPECT_EQ(code, "RESOURCE_EXHAUSTED") << count.number_value() << " calls: " << r.out;
   }
-  EXPECT_GT(Number(json, "calls"), 0) << "the server must keep serving some calls";
-  EXPECT_EQ(Number(json, "late_calls"), 0);
+  EXPECT_GT(testing::Number(json, "calls"), 0) << "the server must keep serving some calls";
+  EXPECT_EQ(testing::Number(json, "late_calls"), 0);
   EXPECT_THAT(json.fields().at("first_error").string_value(),
               ::testing::StartsWith("RESOURCE_EXHAUSTED: "));
   EXPECT_TRUE(testing::IsServing(*connection_));
