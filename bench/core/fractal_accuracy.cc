@@ -23,6 +23,7 @@
 #include "core/fractal/fractal_reducer.h"
 #include "core/rules/raw_rule_predictor.h"
 #include "core/rules/raw_rule_set.h"
+#include "testing/cstr_fractal_tuning.h"
 #include "testing/cstr_test_plant.h"
 
 namespace fmpc {
@@ -163,16 +164,6 @@ ChiOptions LocalLinear() {
   return ll;
 }
 
-// Local linear on the context u_k alone, filtered: ū_k with e^{−Ts/τ}, the residence-time pole
-// (15 s / 60 s).
-ChiOptions FilteredLocalLinear() {
-  ChiOptions llf = LocalLinear();
-  llf.context_width = 0.1;
-  llf.context_filter = 0.78;
-  llf.neighbors = 16;
-  return llf;
-}
-
 ChiOptions ScheduledLinear() {
   ChiOptions sch;
   sch.variant = ChiVariant::kScheduledLinear;
@@ -277,7 +268,7 @@ void AddTableVariants(double noise, std::vector<Variant>* variants) {
   avgc.context_width = 0.1;
   avgf = avgc;
   avgf.context_filter = 0.78;
-  const ChiOptions ll = LocalLinear(), llf = FilteredLocalLinear(), sch = ScheduledLinear();
+  const ChiOptions ll = LocalLinear(), llf = testing::CstrChiOptions(), sch = ScheduledLinear();
   const SimilarityMode joint = SimilarityMode::kJoint;
   const FractalOptions outputs = FractalOptionsOf(SimilarityMode::kOutputs, 0.05, 0);
   const FractalOptions fo = FractalOptionsOf(joint, 0.05, 0);

@@ -14,6 +14,7 @@
 
 #include "core/fractal/fractal_predictor.h"
 #include "core/fractal/fractal_reducer.h"
+#include "testing/cstr_fractal_tuning.h"
 #include "testing/cstr_test_plant.h"
 
 namespace fmpc {
@@ -82,9 +83,7 @@ void BM_Chi10Step(benchmark::State& state) {
   ChiOptions co;
   co.variant = static_cast<ChiVariant>(state.range(0));
   if (co.variant == ChiVariant::kLocalLinear) {
-    co.context_width = 0.1;
-    co.context_filter = 0.78;
-    co.neighbors = 16;
+    co = testing::CstrChiOptions();
   } else if (co.variant == ChiVariant::kScheduledLinear) {
     co.context_width = 0.15;
     co.context_filter = 0.85;

@@ -15,6 +15,7 @@
 #include "core/timeseries/scaling.h"
 #include "plants/column.h"
 #include "plants/cstr.h"
+#include "testing/cstr_fractal_tuning.h"
 
 namespace fmpc {
 namespace {
@@ -155,23 +156,6 @@ absl::StatusOr<std::unique_ptr<RawRulePredictor>> BuildRaw(const IdentifiedData&
   return std::make_unique<RawRulePredictor>(std::move(r1));
 }
 
-FractalOptions CstrReduceOptions() {
-  FractalOptions o;
-  o.mode = SimilarityMode::kJoint;
-  o.epsilon = 0.05;
-  o.eta = 1e-4;
-  return o;
-}
-
-ChiOptions CstrChiOptions() {
-  ChiOptions c;
-  c.variant = ChiVariant::kLocalLinear;
-  c.context_width = 0.1;
-  c.context_filter = 0.78;
-  c.neighbors = 16;
-  return c;
-}
-
 NmpcControllerOptions CstrFractalController() { return FractalController("nmpc-fractal", 1); }
 
 NmpcControllerOptions CstrRawController() {
@@ -181,7 +165,7 @@ NmpcControllerOptions CstrRawController() {
   return co;
 }
 
-FractalOptions ColumnReduceOptions() { return CstrReduceOptions(); }
+FractalOptions ColumnReduceOptions() { return testing::CstrReduceOptions(); }
 
 ChiOptions ColumnChiOptions() {
   ChiOptions c;

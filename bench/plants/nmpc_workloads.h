@@ -59,9 +59,8 @@ absl::StatusOr<FractalBuild> BuildFractal(const IdentifiedData& data, const Frac
 absl::StatusOr<std::unique_ptr<RawRulePredictor>> BuildRaw(const IdentifiedData& data, TNorm t_norm,
                                                            double beta = 0.0);
 
-// The Fig. 7 test's tunings (BestFractalTuning / RawRuleNmpc).
-FractalOptions CstrReduceOptions();
-ChiOptions CstrChiOptions();
+// The Fig. 7 test's tunings (BestFractalTuning / RawRuleNmpc); its S and χ are
+// testing::CstrReduceOptions and testing::CstrChiOptions (testing/cstr_fractal_tuning.h).
 NmpcControllerOptions CstrFractalController();  // with ramp screening, as the test
 NmpcControllerOptions CstrRawController();
 FractalOptions ColumnReduceOptions();

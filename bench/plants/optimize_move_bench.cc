@@ -44,6 +44,7 @@
 #include "bench/plants/nmpc_workloads.h"
 #include "core/fractal/fractal_reducer.h"
 #include "core/nmpc/linear_predictor.h"
+#include "testing/cstr_fractal_tuning.h"
 
 namespace fmpc {
 namespace {
@@ -77,7 +78,7 @@ const FractalBuild* CstrS() {
   static const absl::StatusOr<FractalBuild> s = []() -> absl::StatusOr<FractalBuild> {
     const IdentifiedData* d = CstrData();
     if (d == nullptr) return absl::InternalError("no data");
-    return BuildFractal(*d, CstrReduceOptions(), CstrChiOptions());
+    return BuildFractal(*d, testing::CstrReduceOptions(), testing::CstrChiOptions());
   }();
   return Must(s, "cstr S");
 }
@@ -508,7 +509,7 @@ const FractalBuild* SizedS(int target) {
         int best_size = -1;
         for (int step = 0; step < 24; ++step) {
           const double mid = 0.5 * (lo + hi);
-          FractalOptions f = CstrReduceOptions();
+          FractalOptions f = testing::CstrReduceOptions();
           f.epsilon = std::exp(mid);
           absl::StatusOr<FractalRuleSet> s = ReduceRules(*rules, f);
           if (!s.ok()) break;
@@ -523,9 +524,9 @@ const FractalBuild* SizedS(int target) {
             hi = mid;
           }
         }
-        FractalOptions f = CstrReduceOptions();
+        FractalOptions f = testing::CstrReduceOptions();
         f.epsilon = best_eps;
-        built = BuildFractal(*data, f, CstrChiOptions());
+        built = BuildFractal(*data, f, testing::CstrChiOptions());
         if (built.ok()) {
           std::fprintf(stderr, "|S| target %d: eps %.3g -> |S| = %d of |R| = %d\n", target,
                        best_eps, built->representatives, built->rules);

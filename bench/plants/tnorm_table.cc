@@ -23,6 +23,7 @@
 #include "absl/strings/str_format.h"
 #include "bench/plants/nmpc_workloads.h"
 #include "core/fractal/hybrid_predictor.h"
+#include "testing/cstr_fractal_tuning.h"
 
 namespace fmpc {
 namespace {
@@ -82,7 +83,8 @@ int Main(int argc, char** argv) {
     std::fprintf(stderr, "setup failed\n");
     return 1;
   }
-  absl::StatusOr<FractalBuild> s = BuildFractal(*data, CstrReduceOptions(), CstrChiOptions());
+  absl::StatusOr<FractalBuild> s =
+      BuildFractal(*data, testing::CstrReduceOptions(), testing::CstrChiOptions());
   if (!s.ok()) {
     std::fprintf(stderr, "S: %s\n", std::string(s.status().message()).c_str());
     return 1;

@@ -30,6 +30,7 @@
 #include "plants/physical_model_predictor.h"
 #include "plants/pid_controller.h"
 #include "plants/scenario.h"
+#include "testing/cstr_fractal_tuning.h"
 #include "testing/model_specs.h"
 #include "tests/plants/named_scenario.h"
 
@@ -171,13 +172,8 @@ struct FractalTuning {
 
 FractalTuning BestFractalTuning() {
   FractalTuning t;
-  t.reduce.mode = SimilarityMode::kJoint;
-  t.reduce.epsilon = 0.05;
-  t.reduce.eta = 1e-4;
-  t.chi.variant = ChiVariant::kLocalLinear;
-  t.chi.context_width = 0.1;
-  t.chi.context_filter = 0.78;
-  t.chi.neighbors = 16;
+  t.reduce = testing::CstrReduceOptions();
+  t.chi = testing::CstrChiOptions();
   // N0 = 10, Nc = 3, almost no move suppression (the 5 K rate limit does the damping), no bias
   // (the incremental rules restart from the measured y_k), ramp screening against the local
   // minima of the piecewise-smooth χ.

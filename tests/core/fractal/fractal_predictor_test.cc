@@ -11,6 +11,7 @@
 #include "core/fractal/fractal_reducer.h"
 #include "core/rules/raw_rule_predictor.h"
 #include "core/rules/raw_rule_set.h"
+#include "testing/cstr_fractal_tuning.h"
 #include "testing/cstr_test_plant.h"
 
 namespace fmpc {
@@ -301,12 +302,7 @@ TEST(Prediction, FractalBeatsRawOffDesign) {
   FractalOptions fo;  // joint, ε = 0.05
   auto s = ReduceRules(*rules, fo);
   ASSERT_TRUE(s.ok());
-  ChiOptions co;
-  co.variant = ChiVariant::kLocalLinear;
-  co.context_width = 0.1;
-  co.context_filter = 0.78;
-  co.neighbors = 16;
-  auto chi = FractalChi::Create(*s, co);
+  auto chi = FractalChi::Create(*s, testing::CstrChiOptions());
   ASSERT_TRUE(chi.ok());
   double se_raw = 0.0, se_fractal = 0.0;
   int count = 0;
