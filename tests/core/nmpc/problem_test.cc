@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <limits>
+#include <string>
 
 #include "core/nmpc/nmpc.h"
 #include "testing/nmpc_test_models.h"
@@ -29,67 +31,61 @@ TEST(NmpcOptions, RejectsZeroHorizon) {
   EXPECT_EQ(s.message(), "horizon: must be in [1, 200], got 0");
 }
 
-TEST(NmpcOptions, RejectsHugeHorizon) {
+// The default options changed by `edit` fail Validate(ny, nu) with INVALID_ARGUMENT naming
+// `field`.
+void ExpectInvalidEdit(int ny, int nu, const std::string& field,
+                       const std::function<void(NmpcOptions&)>& edit) {
   NmpcOptions o;
-  o.horizon = 1000000;
-  ExpectInvalid(o.Validate(1, 1), "horizon: must be in [1, 200], got 1000000");
+  edit(o);
+  ExpectInvalid(o.Validate(ny, nu), field);
+}
+
+TEST(NmpcOptions, RejectsHugeHorizon) {
+  ExpectInvalidEdit(1, 1, "horizon: must be in [1, 200], got 1000000",
+                    [](NmpcOptions& o) { o.horizon = 1000000; });
 }
 
 TEST(NmpcOptions, RejectsControlHorizonBeyondHorizon) {
-  NmpcOptions o;
-  o.horizon = 5;
-  o.control_horizon = 6;
-  ExpectInvalid(o.Validate(1, 1), "control_horizon: must be in [1, 5], got 6");
+  ExpectInvalidEdit(1, 1, "control_horizon: must be in [1, 5], got 6", [](NmpcOptions& o) {
+    o.horizon = 5;
+    o.control_horizon = 6;
+  });
 }
 
 TEST(NmpcOptions, RejectsNanWeights) {
-  NmpcOptions o;
-  o.output_weight = Eigen::Vector2d(1.0, std::nan(""));
-  ExpectInvalid(o.Validate(2, 1), "output_weight[1]");
-  NmpcOptions r;
-  r.move_weight = Eigen::VectorXd::Constant(1, -1.0);
-  ExpectInvalid(r.Validate(2, 1), "move_weight[0]");
-  NmpcOptions s;
-  s.soft_limits.quadratic_weight = Eigen::Vector2d(std::nan(""), 1.0);
-  ExpectInvalid(s.Validate(2, 1), "soft_limits.quadratic_weight[0]");
+  ExpectInvalidEdit(2, 1, "output_weight[1]",
+                    [](NmpcOptions& o) { o.output_weight = Eigen::Vector2d(1.0, std::nan("")); });
+  ExpectInvalidEdit(2, 1, "move_weight[0]",
+                    [](NmpcOptions& o) { o.move_weight = Eigen::VectorXd::Constant(1, -1.0); });
+  ExpectInvalidEdit(2, 1, "soft_limits.quadratic_weight[0]", [](NmpcOptions& o) {
+    o.soft_limits.quadratic_weight = Eigen::Vector2d(std::nan(""), 1.0);
+  });
 }
 
 TEST(NmpcOptions, RejectsWrongSizes) {
-  NmpcOptions o;
-  o.output_weight = Eigen::VectorXd::Ones(3);
-  ExpectInvalid(o.Validate(2, 1), "output_weight: must have 2 elements");
-  NmpcOptions u;
-  u.u_min = Eigen::VectorXd::Zero(2);
-  ExpectInvalid(u.Validate(2, 1), "u_min: must have 1 elements");
-  NmpcOptions d;
-  d.du_max = Eigen::VectorXd::Ones(3);
-  ExpectInvalid(d.Validate(2, 2), "du_max");
+  ExpectInvalidEdit(2, 1, "output_weight: must have 2 elements",
+                    [](NmpcOptions& o) { o.output_weight = Eigen::VectorXd::Ones(3); });
+  ExpectInvalidEdit(2, 1, "u_min: must have 1 elements",
+                    [](NmpcOptions& o) { o.u_min = Eigen::VectorXd::Zero(2); });
+  ExpectInvalidEdit(2, 2, "du_max", [](NmpcOptions& o) { o.du_max = Eigen::VectorXd::Ones(3); });
 }
 
 TEST(NmpcOptions, RejectsInvertedBounds) {
-  NmpcOptions o;
-  o.u_min = Eigen::Vector2d(0.0, 1.0);
-  o.u_max = Eigen::Vector2d(1.0, 0.5);
-  ExpectInvalid(o.Validate(1, 2), "u_min[1]: must be <= u_max[1]");
-  NmpcOptions y;
-  y.soft_limits.y_min = Eigen::VectorXd::Constant(1, 2.0);
-  y.soft_limits.y_max = Eigen::VectorXd::Constant(1, 1.0);
-  ExpectInvalid(y.Validate(1, 1), "soft_limits.y_min[0]");
+  ExpectInvalidEdit(1, 2, "u_min[1]: must be <= u_max[1]", [](NmpcOptions& o) {
+    o.u_min = Eigen::Vector2d(0.0, 1.0);
+    o.u_max = Eigen::Vector2d(1.0, 0.5);
+  });
+  ExpectInvalidEdit(1, 1, "soft_limits.y_min[0]", [](NmpcOptions& o) {
+    o.soft_limits.y_min = Eigen::VectorXd::Constant(1, 2.0);
+    o.soft_limits.y_max = Eigen::VectorXd::Constant(1, 1.0);
+  });
 }
 
 TEST(NmpcOptions, RejectsNonPositiveRateLimitAndSolverSettings) {
-  NmpcOptions o;
-  o.du_max = Eigen::VectorXd::Zero(1);
-  ExpectInvalid(o.Validate(1, 1), "du_max[0]");
-  NmpcOptions t;
-  t.time_budget_s = 0.0;
-  ExpectInvalid(t.Validate(1, 1), "time_budget_s");
-  NmpcOptions i;
-  i.max_iterations = 0;
-  ExpectInvalid(i.Validate(1, 1), "max_iterations");
-  NmpcOptions tol;
-  tol.tolerance = std::nan("");
-  ExpectInvalid(tol.Validate(1, 1), "tolerance");
+  ExpectInvalidEdit(1, 1, "du_max[0]", [](NmpcOptions& o) { o.du_max = Eigen::VectorXd::Zero(1); });
+  ExpectInvalidEdit(1, 1, "time_budget_s", [](NmpcOptions& o) { o.time_budget_s = 0.0; });
+  ExpectInvalidEdit(1, 1, "max_iterations", [](NmpcOptions& o) { o.max_iterations = 0; });
+  ExpectInvalidEdit(1, 1, "tolerance", [](NmpcOptions& o) { o.tolerance = std::nan(""); });
 }
 
 TEST(Nmpc, CreateRejectsBadOptions) {
