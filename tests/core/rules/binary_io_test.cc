@@ -3,6 +3,7 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -32,6 +33,13 @@ std::string SampleBlob() {
   w.PutU32s(u32);
   const std::vector<uint64_t> u64 = {};
   w.PutU64s(u64);
+  return w.Finish();
+}
+
+// A version-1 blob of what `write` puts.
+std::string V1Blob(const std::function<void(BlobWriter&)>& write) {
+  BlobWriter w(kMagic, 1);
+  write(w);
   return w.Finish();
 }
 
@@ -157,10 +165,10 @@ TEST(BinaryIo, UnsupportedVersionIsUnimplemented) {
 // A blob whose checksum is valid but whose declared length is absurd must fail before any
 // allocation: the reader compares the count with the bytes actually present.
 TEST(BinaryIo, AbsurdLengthIsRejectedWithoutAllocating) {
-  BlobWriter w(kMagic, 1);
-  w.PutU64(std::numeric_limits<uint64_t>::max() / 2);  // pretends to be a vector count
-  w.PutF64(1.0);
-  const std::string blob = w.Finish();
+  const std::string blob = V1Blob([](BlobWriter& w) {
+    w.PutU64(std::numeric_limits<uint64_t>::max() / 2);  // pretends to be a vector count
+    w.PutF64(1.0);
+  });
   {
     auto r = BlobReader::Open(blob, kMagic, 1, 1);
     ASSERT_TRUE(r.ok());
@@ -180,9 +188,8 @@ TEST(BinaryIo, AbsurdLengthIsRejectedWithoutAllocating) {
 }
 
 TEST(BinaryIo, LengthAboveCallerMaximumIsInvalidArgument) {
-  BlobWriter w(kMagic, 1);
-  w.PutDoubles(std::vector<double>(10, 1.0));
-  const std::string blob = w.Finish();
+  const std::string blob =
+      V1Blob([](BlobWriter& w) { w.PutDoubles(std::vector<double>(10, 1.0)); });
   auto r = BlobReader::Open(blob, kMagic, 1, 1);
   ASSERT_TRUE(r.ok());
   std::vector<double> d;
@@ -195,9 +202,7 @@ TEST(BinaryIo, LengthAboveCallerMaximumIsInvalidArgument) {
 }
 
 TEST(BinaryIo, ReadingPastTheEndIsDataLossNamingTheField) {
-  BlobWriter w(kMagic, 1);
-  w.PutU32(5);
-  const std::string blob = w.Finish();
+  const std::string blob = V1Blob([](BlobWriter& w) { w.PutU32(5); });
   auto r = BlobReader::Open(blob, kMagic, 1, 1);
   ASSERT_TRUE(r.ok());
   uint64_t v = 0;
@@ -212,10 +217,10 @@ TEST(BinaryIo, ReadingPastTheEndIsDataLossNamingTheField) {
 }
 
 TEST(BinaryIo, TrailingBytesAreReported) {
-  BlobWriter w(kMagic, 1);
-  w.PutU32(5);
-  w.PutU8(1);
-  const std::string blob = w.Finish();
+  const std::string blob = V1Blob([](BlobWriter& w) {
+    w.PutU32(5);
+    w.PutU8(1);
+  });
   auto r = BlobReader::Open(blob, kMagic, 1, 1);
   ASSERT_TRUE(r.ok());
   uint32_t u = 0;
@@ -225,9 +230,7 @@ TEST(BinaryIo, TrailingBytesAreReported) {
 }
 
 TEST(BinaryIo, BoolOtherThanZeroOrOneIsCorruption) {
-  BlobWriter w(kMagic, 1);
-  w.PutU8(2);
-  const std::string blob = w.Finish();
+  const std::string blob = V1Blob([](BlobWriter& w) { w.PutU8(2); });
   auto r = BlobReader::Open(blob, kMagic, 1, 1);
   ASSERT_TRUE(r.ok());
   bool b = false;
@@ -235,10 +238,10 @@ TEST(BinaryIo, BoolOtherThanZeroOrOneIsCorruption) {
 }
 
 TEST(BinaryIo, CountChecksElementSize) {
-  BlobWriter w(kMagic, 1);
-  w.PutU64(3);                              // three records ...
-  for (int i = 0; i < 5; ++i) w.PutU32(1);  // ... of 8 bytes need 24 bytes, 20 present
-  const std::string blob = w.Finish();
+  const std::string blob = V1Blob([](BlobWriter& w) {
+    w.PutU64(3);                              // three records ...
+    for (int i = 0; i < 5; ++i) w.PutU32(1);  // ... of 8 bytes need 24 bytes, 20 present
+  });
   auto r = BlobReader::Open(blob, kMagic, 1, 1);
   ASSERT_TRUE(r.ok());
   size_t n = 0;
