@@ -53,16 +53,34 @@ RawRulePredictor MakePredictor(const ModelSpec& spec, int rows = 6000) {
   return RawRulePredictor(*std::move(set));
 }
 
-// History and plan taken from the training trajectory at sample k.
-void WindowAt(const AlignedSegment& seg, const ModelSpec& spec, int k, int steps, History* h,
-              Eigen::MatrixXd* plan) {
+// A predictor of `spec` and the plant run it was built from (MakePredictor's), whose windows
+// (WindowAt) it should predict well.
+struct Trained {
+  Trained(const ModelSpec& spec, int rows)
+      : run(PlantData(spec.ny(), spec.nu(), rows, 3)), predictor(MakePredictor(spec, rows)) {}
+  AlignedSegment run;
+  RawRulePredictor predictor;
+};
+
+// History and plan taken from a run at sample k.
+struct Window {
+  History history;
+  Eigen::MatrixXd plan;
+};
+Window WindowAt(const AlignedSegment& seg, const ModelSpec& spec, int k, int steps) {
   const int ny = spec.ny(), nu = spec.nu(), n = spec.output_order, m = spec.input_order;
-  h->y.resize(ny, n + 1);
-  h->u.resize(nu, m);
-  plan->resize(nu, steps);
-  for (int c = 0; c <= n; ++c) h->y.col(c) = seg.values.row(k - n + c).head(ny).transpose();
-  for (int c = 0; c < m; ++c) h->u.col(c) = seg.values.row(k - m + c).segment(ny, nu).transpose();
-  for (int c = 0; c < steps; ++c) plan->col(c) = seg.values.row(k + c).segment(ny, nu).transpose();
+  Window w;
+  w.history.y.resize(ny, n + 1);
+  w.history.u.resize(nu, m);
+  w.plan.resize(nu, steps);
+  for (int c = 0; c <= n; ++c) {
+    w.history.y.col(c) = seg.values.row(k - n + c).head(ny).transpose();
+  }
+  for (int c = 0; c < m; ++c) {
+    w.history.u.col(c) = seg.values.row(k - m + c).segment(ny, nu).transpose();
+  }
+  for (int c = 0; c < steps; ++c) w.plan.col(c) = seg.values.row(k + c).segment(ny, nu).transpose();
+  return w;
 }
 
 TEST(RawRulePredictor, ReportsItsShape) {
@@ -77,18 +95,17 @@ TEST(RawRulePredictor, ReportsItsShape) {
 // first step as eq. 8–9 on the hand-built antecedent [y_k … y_{k−n}, u_k … u_{k−m}].
 TEST(RawRulePredictor, FirstStepMatchesTheHandBuiltAntecedent) {
   const ModelSpec spec = Spec(1, 1, 2, 2);
-  const RawRulePredictor p = MakePredictor(spec);
-  const AlignedSegment seg = PlantData(1, 1, 6000, 3);
-  History h;
-  Eigen::MatrixXd plan, pred;
-  WindowAt(seg, spec, 500, 1, &h, &plan);
-  ASSERT_TRUE(p.Predict(h, plan, &pred, nullptr, nullptr).ok());
+  const Trained t(spec, 6000);
+  const AlignedSegment& seg = t.run;
+  const Window w = WindowAt(seg, spec, 500, 1);
+  Eigen::MatrixXd pred;
+  ASSERT_TRUE(t.predictor.Predict(w.history, w.plan, &pred, nullptr, nullptr).ok());
   const EngineeringRange yr = spec.output_ranges[0], ur = spec.input_ranges[0];
   const std::vector<double> z = {Scale(seg.values(500, 0), yr), Scale(seg.values(499, 0), yr),
                                  Scale(seg.values(498, 0), yr), Scale(seg.values(500, 1), ur),
                                  Scale(seg.values(499, 1), ur), Scale(seg.values(498, 1), ur)};
   std::vector<double> y(1);
-  ASSERT_TRUE(p.rules().Predict(z, y, nullptr).ok());
+  ASSERT_TRUE(t.predictor.rules().Predict(z, y, nullptr).ok());
   EXPECT_DOUBLE_EQ(pred(0, 0), Unscale(y[0], yr));
   // And it is close to the plant's own next output (the rule set was built on this trajectory).
   EXPECT_NEAR(pred(0, 0), seg.values(501, 0), 0.02);
@@ -96,22 +113,21 @@ TEST(RawRulePredictor, FirstStepMatchesTheHandBuiltAntecedent) {
 
 TEST(RawRulePredictor, MultiStepFeedsBackPredictionsAndThePlan) {
   const ModelSpec spec = Spec(1, 1, 1, 1);
-  const RawRulePredictor p = MakePredictor(spec);
-  const AlignedSegment seg = PlantData(1, 1, 6000, 3);
-  History h;
-  Eigen::MatrixXd plan, pred;
+  const Trained t(spec, 6000);
+  const Window w = WindowAt(t.run, spec, 1000, 10);
+  const History& h = w.history;
+  Eigen::MatrixXd pred;
   PredictionQuality quality;
-  WindowAt(seg, spec, 1000, 10, &h, &plan);
-  ASSERT_TRUE(p.Predict(h, plan, &pred, nullptr, &quality).ok());
+  ASSERT_TRUE(t.predictor.Predict(h, w.plan, &pred, nullptr, &quality).ok());
   ASSERT_EQ(pred.cols(), 10);
   // Step by step by hand: each antecedent uses the previous prediction.
   const EngineeringRange yr = spec.output_ranges[0], ur = spec.input_ranges[0];
   double yk = Scale(h.y(0, 1), yr), ykm1 = Scale(h.y(0, 0), yr), ukm1 = Scale(h.u(0, 0), ur);
   for (int i = 0; i < 10; ++i) {
-    const double uk = Scale(plan(0, i), ur);
+    const double uk = Scale(w.plan(0, i), ur);
     const std::vector<double> z = {yk, ykm1, uk, ukm1};
     std::vector<double> y(1);
-    ASSERT_TRUE(p.rules().Predict(z, y, nullptr).ok());
+    ASSERT_TRUE(t.predictor.rules().Predict(z, y, nullptr).ok());
     EXPECT_DOUBLE_EQ(pred(0, i), Unscale(y[0], yr)) << "step " << i;
     ykm1 = yk;
     yk = y[0];
@@ -119,7 +135,7 @@ TEST(RawRulePredictor, MultiStepFeedsBackPredictionsAndThePlan) {
   }
   // On its own training trajectory the 10-step prediction stays within 5 % of the output span
   // (β = 0.12 smooths a lot; this is a sanity bound, not an accuracy figure).
-  for (int i = 0; i < 10; ++i) EXPECT_NEAR(pred(0, i), seg.values(1001 + i, 0), 0.1);
+  for (int i = 0; i < 10; ++i) EXPECT_NEAR(pred(0, i), t.run.values(1001 + i, 0), 0.1);
   ASSERT_EQ(quality.coverage.size(), 10);
   EXPECT_EQ(quality.extrapolated_steps, 0);
   EXPECT_GT(quality.coverage.minCoeff(), 0.0);
@@ -133,14 +149,15 @@ TEST(RawRulePredictor, JacobianMatchesCentralDifferences) {
       ModelSpec spec = Spec(ny, nu, 1, 1);
       spec.rules.t_norm = t;
       spec.rules.beta = 0.2;
-      const RawRulePredictor p = MakePredictor(spec, 3000);
-      const AlignedSegment seg = PlantData(ny, nu, 3000, 3);
-      History h;
-      Eigen::MatrixXd plan, pred, jac;
-      PredictionQuality quality;
+      const Trained trained(spec, 3000);
+      const RawRulePredictor& p = trained.predictor;
       const int steps = 6;
-      WindowAt(seg, spec, 700, steps, &h, &plan);
+      Window w = WindowAt(trained.run, spec, 700, steps);
+      const History& h = w.history;
+      Eigen::MatrixXd& plan = w.plan;
       plan.array() += 0.0123;  // off the training points
+      Eigen::MatrixXd pred, jac;
+      PredictionQuality quality;
       ASSERT_TRUE(p.Predict(h, plan, &pred, &jac, &quality).ok());
       ASSERT_EQ(quality.extrapolated_steps, 0);
       ASSERT_EQ(jac.rows(), ny * steps);
