@@ -10,6 +10,7 @@
 #include <random>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -45,6 +46,15 @@ class SampleStoreTestBase : public testing::StoreFixture {
     absl::StatusOr<IngestResult> result = store_->Ingest(std::move(batches));
     EXPECT_TRUE(result.ok()) << result.status();
     return result.ok() ? *result : IngestResult{};
+  }
+
+  // Stores y@10 = 1.0, then ingests y@10 = 5.0 (UNCERTAIN) and y@20 = 2.0 under `policy`; that
+  // call's (accepted, replaced, kept_first_skipped).
+  std::tuple<int64_t, int64_t, int64_t> IngestOverStoredSample(DuplicatePolicy policy) {
+    MustIngest({S("y", 10, 1.0)});
+    const IngestResult r =
+        MustIngest({S("y", 10, 5.0, Quality::kUncertain), S("y", 20, 2.0)}, policy);
+    return {r.accepted, r.replaced, r.kept_first_skipped};
   }
 
   std::vector<StoredPoint> All(const std::string& tag) {
@@ -90,21 +100,13 @@ TEST_P(SampleStoreTest, SamplesSurviveReopen) {
 }
 
 TEST_P(SampleStoreTest, ReplacePolicyOverwritesAndCountsReplaced) {
-  MustIngest({S("y", 10, 1.0)});
-  IngestResult r = MustIngest({S("y", 10, 5.0, Quality::kUncertain), S("y", 20, 2.0)});
-  EXPECT_EQ(r.accepted, 1);
-  EXPECT_EQ(r.replaced, 1);
-  EXPECT_EQ(r.kept_first_skipped, 0);
+  EXPECT_EQ(IngestOverStoredSample(DuplicatePolicy::kReplace), std::make_tuple(1, 1, 0));
   EXPECT_THAT(All("y"), ElementsAre(StoredPoint{10, 5.0, Quality::kUncertain},
                                     StoredPoint{20, 2.0, Quality::kGood}));
 }
 
 TEST_P(SampleStoreTest, KeepFirstPolicyKeepsStoredSample) {
-  MustIngest({S("y", 10, 1.0)});
-  IngestResult r = MustIngest({S("y", 10, 5.0), S("y", 20, 2.0)}, DuplicatePolicy::kKeepFirst);
-  EXPECT_EQ(r.accepted, 1);
-  EXPECT_EQ(r.replaced, 0);
-  EXPECT_EQ(r.kept_first_skipped, 1);
+  EXPECT_EQ(IngestOverStoredSample(DuplicatePolicy::kKeepFirst), std::make_tuple(1, 0, 1));
   EXPECT_THAT(All("y"), ElementsAre(StoredPoint{10, 1.0, Quality::kGood},
                                     StoredPoint{20, 2.0, Quality::kGood}));
 }
