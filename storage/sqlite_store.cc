@@ -168,9 +168,8 @@ absl::StatusOr<std::unique_ptr<SqliteStore>> SqliteStore::Open(const SqliteStore
       ReaderPool::Open(options.path, options.reader_connections, options.busy_timeout_ms);
   if (!readers.ok()) return fail(readers.status());
   internal::WriterOptions writer_options;
-  writer_options.max_queued_weight = options.max_queued_samples;
-  writer_options.max_group_weight = options.max_group_samples;
-  writer_options.enqueue_timeout = options.enqueue_timeout;
+  writer_options.queue = {options.max_queued_samples, options.max_group_samples,
+                          options.enqueue_timeout};
   writer_options.checkpoint_pages = options.wal_autocheckpoint_pages;
   writer_options.on_checkpoint = options.on_checkpoint;
   auto writer = std::make_unique<Writer>(*std::move(db), writer_options);

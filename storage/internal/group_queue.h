@@ -42,12 +42,20 @@ inline absl::Status ValidateQueueBounds(int64_t max_queued_samples, int64_t max_
   return absl::OkStatus();
 }
 
+// A writer's queue bounds, as a store takes them from its options (max_queued_samples,
+// max_group_samples, enqueue_timeout).
+struct QueueBounds {
+  int64_t max_queued_weight = 1'000'000;               // Samples waiting, summed over operations.
+  int64_t max_group_weight = 1'000'000;                // Samples per transaction (at least one op).
+  absl::Duration enqueue_timeout = absl::Seconds(10);  // Blocking writes wait this long for room.
+};
+
 // Item: movable, with an `int64_t weight` member (>= 1).
 template <typename Item>
 class GroupQueue {
  public:
-  GroupQueue(int64_t max_queued_weight, int64_t max_group_weight)
-      : max_queued_(max_queued_weight), max_group_(max_group_weight) {}
+  explicit GroupQueue(const QueueBounds& bounds)
+      : max_queued_(bounds.max_queued_weight), max_group_(bounds.max_group_weight) {}
 
   // Queues `item` (moved from only when OK), waiting up to `wait` for room.
   absl::Status Push(Item& item, absl::Duration wait) {

@@ -68,9 +68,7 @@ absl::Status WriteContext::SetTagUnit(std::string_view tag, std::string_view uni
 }
 
 Writer::Writer(SqliteDb db, WriterOptions options)
-    : options_(std::move(options)),
-      ctx_(std::move(db)),
-      queue_(options_.max_queued_weight, options_.max_group_weight) {
+    : options_(std::move(options)), ctx_(std::move(db)), queue_(options_.queue) {
   if (options_.checkpoint_pages > 0) sqlite3_wal_hook(ctx_.db().get(), &Writer::WalHook, this);
   thread_ = std::thread([this] { Loop(); });
 }
@@ -87,8 +85,9 @@ void Writer::Submit(Op op, int64_t weight, absl::Duration wait, Done done) {
 }
 
 absl::Status Writer::Run(Op op, int64_t weight) {
-  return WaitForDone(
-      [&](Done done) { Submit(std::move(op), weight, options_.enqueue_timeout, std::move(done)); });
+  return WaitForDone([&](Done done) {
+    Submit(std::move(op), weight, options_.queue.enqueue_timeout, std::move(done));
+  });
 }
 
 WriterStats Writer::stats() const {

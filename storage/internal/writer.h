@@ -65,9 +65,7 @@ class WriteContext {
 };
 
 struct WriterOptions {
-  int64_t max_queued_weight = 1'000'000;               // Samples waiting, summed over operations.
-  int64_t max_group_weight = 1'000'000;                // Samples per transaction (at least one op).
-  absl::Duration enqueue_timeout = absl::Seconds(10);  // Blocking Submit waits this long.
+  QueueBounds queue;
   // After a commit that leaves at least this many frames in the WAL, checkpoint it (PASSIVE) into
   // the database file; 0: never. This replaces SQLite's automatic checkpoint, whose failures are
   // silent, so that a checkpoint that cannot write (disk full, I/O error) is seen.
@@ -109,7 +107,7 @@ class Writer {
   absl::Status Run(Op op, int64_t weight);
 
   WriterStats stats() const;
-  absl::Duration enqueue_timeout() const { return options_.enqueue_timeout; }
+  absl::Duration enqueue_timeout() const { return options_.queue.enqueue_timeout; }
 
  private:
   using Item = WriteItem<Op>;

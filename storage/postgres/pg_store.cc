@@ -60,9 +60,7 @@ absl::StatusOr<std::unique_ptr<PgStore>> PgStore::Open(const PgStoreOptions& opt
                         internal::PgPool::Create(info, options.connections));
   auto samples = std::make_unique<internal::PgSamples>(partition_us);
   internal::PgWriterOptions wo;
-  wo.max_queued_weight = options.max_queued_samples;
-  wo.max_group_weight = options.max_group_samples;
-  wo.enqueue_timeout = options.enqueue_timeout;
+  wo.queue = {options.max_queued_samples, options.max_group_samples, options.enqueue_timeout};
   if (options.retention_days > 0) {
     wo.chore = [s = samples.get(), days = options.retention_days](PgConn& conn) {
       (void)internal::InTransaction(conn, "retention",

@@ -12,9 +12,7 @@
 namespace fmpc::internal {
 
 PgWriter::PgWriter(std::unique_ptr<PgConn> conn, PgWriterOptions options)
-    : options_(std::move(options)),
-      conn_(std::move(conn)),
-      queue_(options_.max_queued_weight, options_.max_group_weight) {
+    : options_(std::move(options)), conn_(std::move(conn)), queue_(options_.queue) {
   thread_ = std::thread([this] { Loop(); });
 }
 
@@ -31,7 +29,7 @@ absl::Status PgWriter::Submit(Op op, int64_t weight, absl::Duration wait, Done d
 absl::Status PgWriter::Run(Op op, int64_t weight, Kind kind) {
   // A refusal reaches `done` too.
   return WaitForDone([&](Done done) {
-    (void)Submit(std::move(op), weight, options_.enqueue_timeout, std::move(done), kind);
+    (void)Submit(std::move(op), weight, options_.queue.enqueue_timeout, std::move(done), kind);
   });
 }
 

@@ -23,9 +23,7 @@
 namespace fmpc::internal {
 
 struct PgWriterOptions {
-  int64_t max_queued_weight = 2'000'000;
-  int64_t max_group_weight = 1'000'000;
-  absl::Duration enqueue_timeout = absl::Seconds(10);
+  QueueBounds queue{.max_queued_weight = 2'000'000};
   // Run on the writer thread every `chore_period` while the store is open (retention).
   std::function<void(PgConn&)> chore;
   absl::Duration chore_period = absl::Hours(1);
@@ -49,7 +47,7 @@ class PgWriter {
                       Kind kind = Kind::kData);
   // Submit with the enqueue timeout, then block until `done`.
   absl::Status Run(Op op, int64_t weight, Kind kind = Kind::kData);
-  absl::Duration enqueue_timeout() const { return options_.enqueue_timeout; }
+  absl::Duration enqueue_timeout() const { return options_.queue.enqueue_timeout; }
 
  private:
   struct Item : WriteItem<Op> {
