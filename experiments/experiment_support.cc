@@ -94,7 +94,11 @@ absl::StatusOr<fmpc::v1::ModelSpec> MakeSpec(const Scenario& scenario, const Spe
   }
   if (p == fmpc::v1::PREDICTOR_VARIANT_CONTEXT || p == fmpc::v1::PREDICTOR_VARIANT_LOCAL_LINEAR ||
       p == fmpc::v1::PREDICTOR_VARIANT_HYBRID) {
-    f->set_neighbors(16);
+    if (choice.chi == ChiNeighbourhood::kSmooth) {
+      f->set_bandwidth(kSmoothChiBandwidth);
+    } else {
+      f->set_neighbors(16);
+    }
   }
   auto* n = spec.mutable_nmpc();
   n->set_prediction_horizon(10);

@@ -74,6 +74,17 @@ enum class Estimation {
 // of 1 % of an input's span costs as much as an error of √3 ≈ 1.7 % of an output's span.
 inline constexpr double kNoisyMoveSuppression = 3.0;
 
+// How the χ{S} of a CONTEXT model chooses its local data (FractalOptions.bandwidth).
+enum class ChiNeighbourhood {
+  // The nearest 16 representatives, the farthest of them setting the bandwidth: piecewise
+  // smooth in the plan (solved by Ipopt).
+  kRanked,
+  // Every representative within the fixed bandwidth kSmoothChiBandwidth: continuously
+  // differentiable in the plan (solved by the SQP, docs/CONTROL.md).
+  kSmooth,
+};
+inline constexpr double kSmoothChiBandwidth = 0.5;
+
 // What a rule-based NMPC model is built as (the ablation axes of the figures).
 struct SpecChoice {
   std::string name;  // server model name
@@ -81,6 +92,7 @@ struct SpecChoice {
   fmpc::v1::SimilarityMode mode = fmpc::v1::SIMILARITY_MODE_JOINT;
   fmpc::v1::TNorm t_norm = fmpc::v1::TNORM_MIN;
   Estimation estimation = Estimation::kPaper;  // raw rules: always eq. 7's bias
+  ChiNeighbourhood chi = ChiNeighbourhood::kRanked;
 };
 
 // The model spec for `scenario`'s controlled outputs and manipulated inputs.

@@ -120,10 +120,17 @@ absl::StatusOr<v1::ModelSpec> BuildVariant(const ExperimentContext& ctx, const S
   return spec;
 }
 
-Variant Fractal(const std::string& fig, Estimation estimation = Estimation::kPaper) {
+Variant Fractal(const std::string& fig, Estimation estimation = Estimation::kPaper,
+                ChiNeighbourhood chi = ChiNeighbourhood::kRanked) {
   return {"fractal NMPC",
           {"exp_" + fig + "_fractal", PREDICTOR_VARIANT_CONTEXT, SIMILARITY_MODE_JOINT,
-           v1::TNORM_MIN, estimation}};
+           v1::TNORM_MIN, estimation, chi}};
+}
+// The χ the other figures plot, beside a figure that plots the smooth one.
+Variant FractalRanked(const std::string& fig, Estimation estimation) {
+  return {"fractal NMPC, ranked neighbourhood (16 nearest representatives)",
+          {"exp_" + fig + "_fractal_ranked", PREDICTOR_VARIANT_CONTEXT, SIMILARITY_MODE_JOINT,
+           v1::TNORM_MIN, estimation, ChiNeighbourhood::kRanked}};
 }
 // The plotted model as the paper runs it, beside a figure whose plotted model does not.
 Variant FractalAsThePaper(const std::string& fig) {
@@ -136,7 +143,7 @@ Variant Raw(const std::string& fig) {
           {"exp_" + fig + "_raw", PREDICTOR_VARIANT_RAW, SIMILARITY_MODE_JOINT, v1::TNORM_MIN}};
 }
 // τ mode × t-norm; the plotted model is (joint, min).
-std::vector<Variant> Ablation(const std::string& fig, bool quick, bool full = true) {
+std::vector<Variant> Ablation(const std::string& fig, bool quick, bool full, ChiNeighbourhood chi) {
   std::vector<Variant> v;
   const std::pair<v1::SimilarityMode, const char*> modes[] = {{SIMILARITY_MODE_JOINT, "joint"},
                                                               {SIMILARITY_MODE_OUTPUTS, "outputs"}};
@@ -150,7 +157,7 @@ std::vector<Variant> Ablation(const std::string& fig, bool quick, bool full = tr
       if (!full && mode == SIMILARITY_MODE_OUTPUTS && norm != v1::TNORM_MIN) continue;
       v.push_back({absl::StrCat("tau=", mname, " tnorm=", nname),
                    {absl::StrCat("exp_", fig, "_", mname, "_", nname), PREDICTOR_VARIANT_CONTEXT,
-                    mode, norm}});
+                    mode, norm, Estimation::kPaper, chi}});
     }
   }
   return v;
@@ -171,6 +178,8 @@ struct Fig {
   AblationRuns ablation;
   // The plotted fractal model's; any other than the paper's adds the paper's to the ablation.
   Estimation estimation = Estimation::kPaper;
+  // The plotted χ's (and its ablation's); the smooth one adds the ranked one to the ablation.
+  ChiNeighbourhood chi = ChiNeighbourhood::kRanked;
 };
 
 absl::StatusOr<ControllerRun> RunBaseline(const ExperimentContext& ctx, const Scenario& scenario,
@@ -200,7 +209,7 @@ absl::StatusOr<std::string> RunFig(const ExperimentContext& ctx, const Fig& fig)
     FMPC_ASSIGN_OR_RETURN(v1::ModelSpec spec, BuildVariant(ctx, scenario, id, v, &rule_sets));
     return RunController(ctx, scenario, v.label, "nmpc", spec.name(), "");
   };
-  std::vector<Variant> rule_models = {Fractal(fig.name, fig.estimation)};
+  std::vector<Variant> rule_models = {Fractal(fig.name, fig.estimation, fig.chi)};
   if (fig.models == RuleModels::kFractalAndRaw) rule_models.push_back(Raw(fig.name));
   for (const Variant& v : rule_models) {
     FMPC_ASSIGN_OR_RETURN(ControllerRun r, build_and_run(v));
@@ -215,8 +224,11 @@ absl::StatusOr<std::string> RunFig(const ExperimentContext& ctx, const Fig& fig)
   std::vector<Variant> ablation_runs =
       fig.ablation == AblationRuns::kNone
           ? std::vector<Variant>{}
-          : Ablation(fig.name, ctx.quick, fig.ablation == AblationRuns::kFull);
+          : Ablation(fig.name, ctx.quick, fig.ablation == AblationRuns::kFull, fig.chi);
   if (fig.estimation != Estimation::kPaper) ablation_runs.push_back(FractalAsThePaper(fig.name));
+  if (fig.chi != ChiNeighbourhood::kRanked) {
+    ablation_runs.push_back(FractalRanked(fig.name, fig.estimation));
+  }
   nlohmann::ordered_json ablation = nlohmann::ordered_json::array();
   for (const Variant& v : ablation_runs) {
     FMPC_ASSIGN_OR_RETURN(ControllerRun r, build_and_run(v));
@@ -740,11 +752,14 @@ const std::vector<ExperimentEntry>& Experiments() {
       {"fig6", Fig6},
       {"table3", Table3},
       {"fig10", Fig10},
+      // The column's SISO loops plot the smooth χ (docs/CONTROL.md).
       ClosedLoop({"fig11", "Fig. 11: column SISO regulation, x_F 0.3 -> 0.2", Loop::kColumnSiso,
-                  RuleModels::kFractal, "pi", AblationRuns::kReduced}),
+                  RuleModels::kFractal, "pi", AblationRuns::kReduced, Estimation::kPaper,
+                  ChiNeighbourhood::kSmooth}),
       ClosedLoop({"fig13",
                   "Fig. 13: column SISO, x_F 0.3 -> 0.2, set point 0.998 -> 0.9975 at 150 min",
-                  Loop::kColumnSiso, RuleModels::kFractal, "physical", AblationRuns::kNone}),
+                  Loop::kColumnSiso, RuleModels::kFractal, "physical", AblationRuns::kNone,
+                  Estimation::kPaper, ChiNeighbourhood::kSmooth}),
       // The two loops with 8 % noise: the observer and a move suppression (docs/CONTROL.md).
       ClosedLoop({"fig8", "Fig. 8: SISO CSTR regulation with 8 % measurement noise", Loop::kCstr,
                   RuleModels::kFractalAndRaw, "pid", AblationRuns::kNone,
@@ -753,7 +768,8 @@ const std::vector<ExperimentEntry>& Experiments() {
                   RuleModels::kFractal, "pid", AblationRuns::kNone,
                   Estimation::kObserverAndMoveSuppression}),
       ClosedLoop({"fig12", "Fig. 12: column SISO, x_F 0.3 -> 0.25, fractal vs raw rules",
-                  Loop::kColumnSiso, RuleModels::kFractalAndRaw, "", AblationRuns::kNone}),
+                  Loop::kColumnSiso, RuleModels::kFractalAndRaw, "", AblationRuns::kNone,
+                  Estimation::kPaper, ChiNeighbourhood::kSmooth}),
       ClosedLoop({"fig14", "Fig. 14: column MIMO, x_F 0.3 -> 0.2, 2 % noise", Loop::kColumnMimo,
                   RuleModels::kFractal, "pi", AblationRuns::kReduced}),
   };

@@ -15,6 +15,7 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "nlohmann/json.hpp"
 
@@ -198,6 +199,62 @@ TEST(ClosedLoop, FractalNmpcBeatsPidUnderNoise) {
     ASSERT_GT(moves, 0);
     EXPECT_GE(c["moves_by_rung"].value("full_solve", 0), 0.95 * moves) << c.dump();
   }
+}
+
+// Column `name` of a figure's CSV (header row first, comma-separated numbers).
+std::vector<double> CsvColumn(const std::string& path, const std::string& name) {
+  std::istringstream in(ReadAll(path));
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> header;
+  for (std::istringstream h(line); std::getline(h, line, ',');) header.push_back(line);
+  const auto at = std::find(header.begin(), header.end(), name);
+  if (at == header.end()) {
+    ADD_FAILURE() << "no column " << name << " in " << path;
+    return {};
+  }
+  const size_t column = static_cast<size_t>(at - header.begin());
+  std::vector<double> values;
+  while (std::getline(in, line)) {
+    std::istringstream row(line);
+    std::string cell;
+    for (size_t i = 0; i <= column && std::getline(row, cell, ','); ++i) {
+    }
+    values.push_back(std::stod(cell));
+  }
+  return values;
+}
+
+// The published Fig. 11 at full length through the service: the fractal NMPC (the smooth χ the
+// column's loops plot) removes the feed step's offset — mean |x_D − set point| over the last
+// 20 % of the run at most 1e-4 — with a lower IAE than the tuned PI, every move from a full solve.
+TEST(ClosedLoop, OffsetFreeColumn) {
+  TempDir dir;
+  const Result r = RunShell(std::string(FMPC_PLANT_BINARY) + " experiment fig11 --out " +
+                            dir.path() + ServerFlag());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::vector<double> x_d = CsvColumn(dir.path() + "/fig11.csv", "fractal NMPC:x_D");
+  const std::vector<double> set_point = CsvColumn(dir.path() + "/fig11.csv", "setpoint_x_D");
+  ASSERT_EQ(x_d.size(), set_point.size());
+  ASSERT_GT(x_d.size(), 100u);
+  const size_t from = x_d.size() * 4 / 5;
+  double sum = 0.0;
+  for (size_t k = from; k < x_d.size(); ++k) sum += std::abs(x_d[k] - set_point[k]);
+  const double mean_error = sum / static_cast<double>(x_d.size() - from);
+  const nlohmann::json fig11 = ParseFile(dir.path() + "/fig11.json");
+  double fractal = NAN, pi = NAN;
+  for (const nlohmann::json& c : fig11["controllers"]) {
+    const double iae = c["outputs"][0].value("iae", NAN);
+    if (c.value("label", "") == "fractal NMPC") {
+      fractal = iae;
+      EXPECT_EQ(c["moves_by_rung"].value("full_solve", 0), c.value("moves", -1)) << c.dump();
+    }
+    if (c.value("label", "") == "PI") pi = iae;
+  }
+  std::printf("Fig. 11: mean |error| over the last 20 %% %.3g; IAE fractal NMPC %.4f, PI %.4f\n",
+              mean_error, fractal, pi);
+  EXPECT_LE(mean_error, 1e-4);
+  EXPECT_LT(fractal, pi);
 }
 
 TEST(Experiments, UnknownNameAndMissingServerFail) {
