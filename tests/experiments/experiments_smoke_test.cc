@@ -218,8 +218,7 @@ std::vector<double> CsvColumn(const std::string& path, const std::string& name) 
   while (std::getline(in, line)) {
     std::istringstream row(line);
     std::string cell;
-    for (size_t i = 0; i <= column && std::getline(row, cell, ','); ++i) {
-    }
+    for (size_t i = 0; i <= column; ++i) std::getline(row, cell, ',');
     values.push_back(std::stod(cell));
   }
   return values;
