@@ -136,14 +136,18 @@ void BM_Chi10Step(benchmark::State& state) {
 BENCHMARK(BM_Chi10Step)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
 
 // The NMPC's call: engineering units, 10 steps, with the exact 10 × 10 Jacobian.
+// 1: local_linear (16 neighbours), 2: scheduled_linear, 3: local_linear with the fixed bandwidth
+// 0.5 (the smooth χ), each with the filtered context.
 void BM_PredictorWithJacobian(benchmark::State& state) {
   FractalOptions fo;
   auto s = ReduceRules(CstrRules(2000), fo);
+  const bool smooth = state.range(0) == 3;
   ChiOptions co;
-  co.variant = static_cast<ChiVariant>(state.range(0));
+  co.variant = smooth ? ChiVariant::kLocalLinear : static_cast<ChiVariant>(state.range(0));
   co.context_width = co.variant == ChiVariant::kScheduledLinear ? 0.15 : 0.1;
   co.context_filter = co.variant == ChiVariant::kScheduledLinear ? 0.85 : 0.78;
-  co.neighbors = 16;
+  co.neighbors = smooth ? 0 : 16;
+  co.bandwidth = smooth ? 0.5 : 0.0;
   auto pred = FractalRulePredictor::Create(*s, {testing::CstrTestPlant::kOutputRange},
                                            {testing::CstrTestPlant::kInputRange}, co);
   testing::AprbsOptions a;
@@ -161,7 +165,7 @@ void BM_PredictorWithJacobian(benchmark::State& state) {
     benchmark::DoNotOptimize(jac.data());
   }
 }
-BENCHMARK(BM_PredictorWithJacobian)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_PredictorWithJacobian)->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace fmpc
