@@ -128,9 +128,10 @@ Variant Fractal(const std::string& fig, Estimation estimation = Estimation::kPap
 }
 // The χ the other figures plot, beside a figure that plots the smooth one.
 Variant FractalRanked(const std::string& fig, Estimation estimation) {
-  return {"fractal NMPC, ranked neighbourhood (16 nearest representatives)",
-          {"exp_" + fig + "_fractal_ranked", PREDICTOR_VARIANT_CONTEXT, SIMILARITY_MODE_JOINT,
-           v1::TNORM_MIN, estimation, ChiNeighbourhood::kRanked}};
+  Variant v = Fractal(fig, estimation, ChiNeighbourhood::kRanked);
+  v.label = "fractal NMPC, ranked neighbourhood (16 nearest representatives)";
+  v.choice.name += "_ranked";
+  return v;
 }
 // The plotted model as the paper runs it, beside a figure whose plotted model does not.
 Variant FractalAsThePaper(const std::string& fig) {
